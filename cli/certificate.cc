@@ -1,0 +1,119 @@
+#include "cli/certificate.h"
+
+#include <cmath>
+#include <ctime>
+
+#include "core/error.h"
+#include "core/model_io.h"
+
+namespace lyap {
+
+using nlohmann::json;
+
+json JsonNumber(double x) {
+  if (std::isnan(x)) return "nan";
+  if (std::isinf(x)) return x > 0 ? "inf" : "-inf";
+  return x;
+}
+
+namespace {
+
+std::string Now() {
+  std::time_t t = std::time(nullptr);
+  char buf[64];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
+  return buf;
+}
+
+json Point(const Vec& v) {
+  json out = json::array();
+  for (double x : v) out.push_back(JsonNumber(x));
+  return out;
+}
+
+std::string Statement(const GridVerificationSummary& s) {
+  return StrCat(
+      "Checked V(s) > 0 and dV/dt(s) < 0, in double precision and for the controller exactly as "
+      "implemented, at every point of a regular grid over the domain (spacing ", s.spacing.maxCoeff(),
+      ", ", s.points_checked, " points, s* excluded). A grid check is not a proof between grid "
+      "points: a violation narrower than the spacing, or arbitrarily close to s*, is not seen. "
+      "rho is the largest level below min V on the domain's boundary grid points and at every "
+      "violating grid point; the ROA {V <= rho} is certified on the grid only.");
+}
+
+}  // namespace
+
+json CertificateJson(const Model& model, const GridVerificationSummary& s,
+                     const CertificateContext& ctx) {
+  const Problem& p = model.problem;
+  json c;
+  c["lyap_version"] = LYAP_VERSION;
+  c["git_revision"] = LYAP_GIT_REVISION;
+  c["created"] = Now();
+  c["verified"] = s.verified;
+  c["sublevel_verified"] = s.sublevel_verified;
+  c["verifier"] = s.verifier;
+  c["statement"] = Statement(s);
+  c["spacing"] = ctx.verifier_options.spacing;
+  c["spacing_per_dim"] = ToJson(s.spacing);
+  c["points_per_dim"] = json::array();
+  for (int i = 0; i < s.points_per_dim.size(); ++i) c["points_per_dim"].push_back(s.points_per_dim[i]);
+  c["region"] = {{"lo", ToJson(p.domain.lo)}, {"hi", ToJson(p.domain.hi)}};
+  c["points_checked"] = s.points_checked;
+  c["equilibrium_excluded"] = s.equilibrium_on_grid;
+  c["violations"] = s.violations;
+  c["vdot_violations"] = s.vdot_violations;
+  c["v_violations"] = s.v_violations;
+  c["max_vdot"] = JsonNumber(s.max_vdot);
+  c["argmax_vdot"] = Point(s.argmax_vdot);
+  c["min_v"] = JsonNumber(s.min_v);
+  c["argmin_v"] = Point(s.argmin_v);
+  c["min_v_boundary"] = JsonNumber(s.min_v_boundary);
+  c["argmin_v_boundary"] = Point(s.argmin_v_boundary);
+  c["rho"] = JsonNumber(s.rho);
+  c["rho_relative_margin"] = ctx.verifier_options.rho_relative_margin;
+  c["roa_area"] = JsonNumber(s.roa_area);
+  c["roa_area_method"] = "grid cell count: points with V <= rho times the cell volume";
+  c["roa_fraction"] = JsonNumber(s.roa_fraction);
+  c["domain_area"] = p.domain.Volume();
+  json cex = json::array();
+  for (long i = 0; i < std::min<long>(s.counterexamples.cols(), 20); ++i)
+    cex.push_back(Point(s.counterexamples.col(i)));
+  c["counterexamples_sample"] = cex;
+  c["train_seconds"] = ctx.train_seconds;
+  c["verify_seconds"] = s.seconds;
+  c["threads"] = s.threads;
+  if (ctx.seed) c["seed"] = *ctx.seed; else c["seed"] = nullptr;
+  c["settings"] = ctx.settings;
+  c["system"] = {{"name", p.system->name()}, {"parameters", p.system->parameters()},
+                 {"s_star", ToJson(p.s_star)}, {"u_star", ToJson(p.u_star)},
+                 {"input_bounds", {{"lo", ToJson(p.input_bounds.lo)}, {"hi", ToJson(p.input_bounds.hi)}}}};
+  c["clf"] = model.clf->kind();
+  c["controller"] = model.controller->kind();
+  if (ctx.training) {
+    const TrainResult& t = *ctx.training;
+    c["training"] = {{"certified", t.certified}, {"epochs", t.epochs},
+                     {"certified_epoch", t.certified_epoch}, {"stop_reason", t.stop_reason}};
+  }
+  return c;
+}
+
+std::string CertificateText(const Model& model, const GridVerificationSummary& s,
+                            double train_seconds) {
+  const Problem& p = model.problem;
+  std::string params;
+  for (const auto& [k, v] : p.system->parameters()) params += (params.empty() ? "" : ", ") + k + "=" + StrCat(v);
+  std::string out = StrCat("system:      ", p.system->name(), " (", params, ")\n");
+  out += StrCat("certificate: ", s.verified ? "VERIFIED" : "NOT VERIFIED", " by the dense grid (spacing ",
+                s.spacing.maxCoeff(), ", ", s.points_checked, " points, ", s.violations, " violations)\n");
+  out += StrCat("  max dV/dt = ", s.max_vdot, ", min V = ", s.min_v, " (s != s*)\n");
+  out += StrCat("  rho = ", s.rho, ", ROA area = ", s.roa_area, " (", 100.0 * s.roa_fraction,
+                " % of the domain)\n");
+  if (train_seconds > 0) out += StrCat("  train ", train_seconds, " s, ");
+  else out += "  ";
+  out += StrCat("verify ", s.seconds, " s\n");
+  out += "  note: a grid check is not a proof between grid points\n";
+  return out;
+}
+
+}  // namespace lyap

@@ -1,0 +1,252 @@
+#include "cli/lyap_cli.h"
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+
+#include "cli/certificate.h"
+#include "cli/config_file.h"
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "core/model_io.h"
+#include "train/trainer.h"
+#include "verify/grid_verifier.h"
+
+namespace lyap {
+
+namespace {
+
+constexpr int kExitFailure = 1;
+constexpr int kExitUsage = 2;
+constexpr int kExitNotCertified = 3;
+
+std::pair<std::string, std::string> SplitAssignment(const std::string& text, const char* flag) {
+  const auto eq = text.find('=');
+  if (eq == std::string::npos || eq == 0)
+    throw InputError(StrCat(flag, " '", text, "' must have the form name=value"));
+  return {text.substr(0, eq), text.substr(eq + 1)};
+}
+
+double ParseFinite(const std::string& what, const std::string& text) {
+  size_t used = 0;
+  double v = 0.0;
+  try {
+    v = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != text.size()) throw InputError(what + " = '" + text + "' is not a number");
+  if (!std::isfinite(v)) throw InputError(what + " = " + text + " is not finite");
+  return v;
+}
+
+std::string Join(const std::vector<double>& v) {
+  std::string s;
+  for (double x : v) s += (s.empty() ? "" : ", ") + StrCat(x);
+  return s;
+}
+
+// ---- lyap systems -------------------------------------------------------------------
+
+int RunSystems(const SystemRegistry& registry) {
+  for (const SystemEntry& e : registry.entries()) {
+    auto system = registry.Create(e.name, {});
+    const Problem p = Problem::Default(std::move(system));
+    std::cout << e.name << ": " << e.description << "\n  parameters:\n";
+    for (const auto& ps : e.parameters) {
+      std::cout << "    " << ps.name << " = " << ps.default_value << "  (" << ps.description
+                << "; allowed [" << ps.min_value << ", " << ps.max_value << "]";
+      if (!ps.paper_cases.empty()) std::cout << "; paper's cases: " << Join(ps.paper_cases);
+      std::cout << ")\n";
+    }
+    std::cout << "  domain: [" << p.domain.lo.transpose() << "] to [" << p.domain.hi.transpose()
+              << "], input bounds: [" << p.input_bounds.lo.transpose() << "] to ["
+              << p.input_bounds.hi.transpose() << "]\n  s* = (" << p.s_star.transpose()
+              << "), u* = (" << p.u_star.transpose() << ") at the defaults\n  training defaults:";
+    for (const auto& [k, v] : e.training_defaults) std::cout << " " << k << "=" << v;
+    std::cout << "\n\n";
+  }
+  std::cout << "Training options (lyap train --set NAME=VALUE, or [train] in a config file):\n";
+  TrainerOptions defaults;
+  for (const auto& info : TrainerOptionTable())
+    std::cout << "  " << info.name << " = " << info.get(defaults) << "  " << info.description << "\n";
+  return 0;
+}
+
+// ---- lyap train ---------------------------------------------------------------------
+
+struct TrainArgs {
+  std::string system, config, out, shaping;
+  std::vector<std::string> params, sets;
+  int64_t seed = -1;
+  bool quiet = false;
+};
+
+void WriteHistory(const TrainResult& r, const std::filesystem::path& path) {
+  std::string csv =
+      "epoch,phase,loss,loss_lyapunov,loss_clip,loss_shape,fraction_above_margin,train_points,"
+      "checked,check_violations,check_rho,check_area,best_area,elapsed_s\n";
+  for (const EpochRecord& e : r.history)
+    csv += StrCat(e.epoch, ",", e.phase, ",", e.loss.total, ",", e.loss.lyapunov, ",", e.loss.clip,
+                  ",", e.loss.shape, ",", e.loss.fraction_above_margin, ",", e.train_points, ",",
+                  e.checked ? 1 : 0, ",", e.check_violations, ",", e.check_rho, ",", e.check_area,
+                  ",", e.best_area, ",", e.elapsed, "\n");
+  WriteFileAtomically(path, csv);
+}
+
+int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
+  if (args.out.empty()) throw InputError("lyap train needs --out DIR");
+  RunConfig config;
+  if (!args.config.empty()) config = LoadRunConfig(args.config);
+  const std::string name = !args.system.empty() ? args.system : config.system.value_or("");
+  if (name.empty()) throw InputError("lyap train needs --system NAME (or system.name in --config)");
+  const SystemEntry& entry = registry.Find(name);
+
+  ParameterValues params = config.parameters;
+  for (const auto& text : args.params) {
+    const auto [k, v] = SplitAssignment(text, "--param");
+    params[k] = ParseFinite("parameter " + k, v);
+  }
+  Problem problem = Problem::Default(registry.Create(name, params));
+  if (config.domain) problem.domain = *config.domain;
+  if (config.input_bounds) problem.input_bounds = *config.input_bounds;
+  problem.Validate();
+
+  // Precedence: built-in defaults < the system's paper settings < config < flags.
+  TrainerOptions options;
+  for (const auto& [k, v] : entry.training_defaults) SetTrainerOption(options, k, StrCat(v));
+  for (const auto& [k, v] : config.train) SetTrainerOption(options, k, v);
+  for (const auto& text : args.sets) {
+    const auto [k, v] = SplitAssignment(text, "--set");
+    SetTrainerOption(options, k, v);
+  }
+  if (args.seed >= 0) options.seed = static_cast<uint64_t>(args.seed);
+  if (!args.shaping.empty()) SetTrainerOption(options, "shaping", args.shaping);
+  options.quiet = args.quiet;
+  const Trainer trainer(options);
+
+  AtomicDirectory out(args.out);  // checked before the long run, committed after it
+
+  auto progress = [&](const EpochRecord& e) {
+    if (options.quiet || !e.checked) return;
+    std::fprintf(stderr,
+                 "[%7.1fs] epoch %4d %-4s loss %.4g (lya %.3g clip %.3g shape %.3g) points %lld | "
+                 "check: %lld violations, rho %.4g, area %.4g | best %.4g\n",
+                 e.elapsed, e.epoch, e.phase.c_str(), e.loss.total, e.loss.lyapunov, e.loss.clip,
+                 e.loss.shape, static_cast<long long>(e.train_points),
+                 static_cast<long long>(e.check_violations), e.check_rho, e.check_area, e.best_area);
+  };
+  if (!options.quiet)
+    std::fprintf(stderr, "lyap train: %s, seed %llu, shaping %s, %lld threads\n", name.c_str(),
+                 static_cast<unsigned long long>(options.seed), options.loss.shaping ? "on" : "off",
+                 static_cast<long long>(options.threads));
+  const TrainResult result = trainer.Train(problem, progress);
+
+  CertificateContext ctx;
+  ctx.verifier_options.spacing = options.verify_spacing;
+  ctx.seed = options.seed;
+  for (const auto& info : TrainerOptionTable()) ctx.settings[info.name] = info.get(options);
+  ctx.train_seconds = result.train_seconds;
+  ctx.training = &result;
+  SaveModel(result.model, out.staging() / "model.json");
+  WriteFileAtomically(out.staging() / "certificate.json",
+                      CertificateJson(result.model, result.certificate, ctx).dump(2) + "\n");
+  WriteHistory(result, out.staging() / "history.csv");
+  out.Commit();
+
+  std::cout << CertificateText(result.model, result.certificate, result.train_seconds)
+            << "  training: " << result.epochs << " epochs, " << result.stop_reason
+            << (result.certified ? StrCat(", certified model from epoch ", result.certified_epoch) : "")
+            << "\nwrote " << args.out << "/model.json, certificate.json, history.csv\n";
+  return result.certified ? 0 : kExitNotCertified;
+}
+
+// ---- lyap verify --------------------------------------------------------------------
+
+struct VerifyArgs {
+  std::string model, out;
+  double spacing = 0.0;
+  int threads = 0;
+};
+
+int RunVerify(const SystemRegistry& registry, const VerifyArgs& args) {
+  const Model model = LoadModel(args.model, registry);
+  GridVerifierOptions options;
+  if (args.spacing > 0) {
+    options.spacing = args.spacing;
+  } else {
+    // The system's dense spacing when it has one (its paper setting), else the default.
+    for (const auto& [k, v] : registry.Find(model.problem.system->name()).training_defaults)
+      if (k == "verify_spacing") options.spacing = v;
+  }
+  options.threads = args.threads;
+  const GridVerifier verifier(options);
+  const GridVerificationSummary summary = verifier.Verify(model.closed_loop());
+  CertificateContext ctx;
+  ctx.verifier_options = options;
+  ctx.settings = {{"model", args.model}};
+  if (!args.out.empty())
+    WriteFileAtomically(args.out, CertificateJson(model, summary, ctx).dump(2) + "\n");
+  std::cout << CertificateText(model, summary, 0.0);
+  if (!args.out.empty()) std::cout << "wrote " << args.out << "\n";
+  return summary.verified ? 0 : kExitNotCertified;
+}
+
+}  // namespace
+
+int RunLyapCli(const SystemRegistry& registry, int argc, char** argv) {
+  CLI::App app{"lyap: learn and certify neural control Lyapunov functions"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", std::string(LYAP_VERSION) + " (" + LYAP_GIT_REVISION + ")");
+
+  app.add_subcommand("systems", "List the built-in systems, their parameters and settings");
+
+  TrainArgs train;
+  CLI::App* t = app.add_subcommand("train", "Train and certify a neural CLF and its controller");
+  t->add_option("--system", train.system, "System name (see `lyap systems`)");
+  t->add_option("--param", train.params, "System parameter NAME=VALUE (repeatable)");
+  t->add_option("--seed", train.seed, "Random seed (default 10)")->check(CLI::NonNegativeNumber);
+  t->add_option("--shaping", train.shaping, "Geometric shaping term on|off (default on)")
+      ->check(CLI::IsMember({"on", "off", "true", "false"}));
+  t->add_option("--config", train.config, "TOML config file ([system], [train])")
+      ->check(CLI::ExistingFile);
+  t->add_option("--set", train.sets, "Training option NAME=VALUE (repeatable; see `lyap systems`)");
+  t->add_option("--out", train.out, "Output directory (model.json, certificate.json, history.csv)");
+  t->add_flag("--quiet,-q", train.quiet, "No progress on stderr");
+
+  VerifyArgs verify;
+  CLI::App* v = app.add_subcommand("verify", "Re-verify a saved model on a dense grid");
+  v->add_option("model", verify.model, "model.json")->required()->check(CLI::ExistingFile);
+  v->add_option("--spacing", verify.spacing, "Grid spacing (default: the system's dense spacing)")
+      ->check(CLI::PositiveNumber);
+  v->add_option("--out", verify.out, "Write the certificate JSON here");
+  v->add_option("--threads", verify.threads, "OpenMP threads (0 = all)")->check(CLI::NonNegativeNumber);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return kExitUsage;
+  }
+  try {
+    if (app.got_subcommand("systems")) return RunSystems(registry);
+    if (app.got_subcommand("train")) return RunTrain(registry, train);
+    if (app.got_subcommand("verify")) return RunVerify(registry, verify);
+  } catch (const InputError& e) {
+    std::cerr << "lyap: error: " << e.what() << "\n";
+    return kExitFailure;
+  } catch (const std::exception& e) {
+    std::cerr << "lyap: failed: " << e.what() << "\n";
+    return kExitFailure;
+  }
+  return kExitUsage;
+}
+
+}  // namespace lyap

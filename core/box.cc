@@ -1,0 +1,30 @@
+#include "core/box.h"
+
+#include "core/error.h"
+
+namespace lyap {
+
+bool Box::Contains(const Vec& x) const {
+  return x.size() == lo.size() && (x.array() >= lo.array()).all() &&
+         (x.array() <= hi.array()).all();
+}
+
+bool Box::ContainsInInterior(const Vec& x) const {
+  return x.size() == lo.size() && (x.array() > lo.array()).all() &&
+         (x.array() < hi.array()).all();
+}
+
+void Box::Validate(const std::string& what, int dim) const {
+  if (lo.size() != dim || hi.size() != dim)
+    throw InputError(StrCat(what, ": expected ", dim, " lower and upper bounds, got ", lo.size(),
+                            " and ", hi.size()));
+  for (int i = 0; i < dim; ++i) {
+    if (!std::isfinite(lo[i]) || !std::isfinite(hi[i]))
+      throw InputError(StrCat(what, "[", i, "] = [", lo[i], ", ", hi[i], "] is not finite"));
+    if (!(lo[i] < hi[i]))
+      throw InputError(StrCat(what, "[", i, "] = [", lo[i], ", ", hi[i],
+                              "] is empty: the lower bound must be below the upper bound"));
+  }
+}
+
+}  // namespace lyap

@@ -1,0 +1,30 @@
+#pragma once
+// A control Lyapunov function candidate V evaluated with its exact gradient on blocks of
+// points (columns). Implementations: SosClf (the paper's neural SOS CLF), QuadraticClf.
+#include <memory>
+#include <string>
+
+#include "core/types.h"
+
+namespace lyap {
+
+// Per-thread scratch space of a CLF; create one per thread with CreateWorkspace.
+class ClfWorkspace {
+ public:
+  virtual ~ClfWorkspace() = default;
+};
+
+class Clf {
+ public:
+  virtual ~Clf() = default;
+  virtual std::string kind() const = 0;
+  virtual int state_dim() const = 0;
+  virtual std::unique_ptr<ClfWorkspace> CreateWorkspace(int max_block) const = 0;
+  // V (B) and grad_V (n x B) at the columns of S (n x B, B <= max_block). Exact; no
+  // allocation beyond what Eigen's GEMM does per block.
+  virtual void Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V,
+                        Eigen::Ref<Mat> grad_V, ClfWorkspace& ws) const = 0;
+  virtual std::unique_ptr<Clf> Clone() const = 0;
+};
+
+}  // namespace lyap

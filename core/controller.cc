@@ -1,0 +1,123 @@
+#include "core/controller.h"
+
+#include <cmath>
+
+#include "core/error.h"
+
+namespace lyap {
+
+namespace {
+
+void CheckInputVector(const std::string& what, const Vec& v, int m, bool positive) {
+  if (v.size() != m) throw InputError(StrCat(what, " must have ", m, " entries, got ", v.size()));
+  for (int i = 0; i < m; ++i)
+    if (!std::isfinite(v[i]) || (positive && !(v[i] > 0.0)))
+      throw InputError(StrCat(what, "[", i, "] = ", v[i], " must be finite",
+                              positive ? " and positive" : ""));
+}
+
+void CheckGain(const Mat& K, int m) {
+  if (K.rows() != m) throw InputError(StrCat("gain K must have ", m, " rows, got ", K.rows()));
+  if (!K.allFinite()) throw InputError("gain K has non-finite entries");
+}
+
+}  // namespace
+
+ClfBoundedController::ClfBoundedController(ClfControllerOptions options, const Box& input_bounds,
+                                           const Vec& u_star)
+    : q1_(std::move(options.q1)), q2_(std::move(options.q2)), epsilon_(options.epsilon) {
+  const int m = input_bounds.dim();
+  CheckInputVector("controller q1", q1_, m, true);
+  CheckInputVector("controller q2", q2_, m, true);
+  if (!std::isfinite(epsilon_) || !(epsilon_ > 0.0))
+    throw InputError(StrCat("controller epsilon = ", epsilon_, " must be finite and positive"));
+  u1_lo_ = input_bounds.lo - u_star + q1_;
+  u1_hi_ = input_bounds.hi - u_star - q1_;
+  for (int i = 0; i < m; ++i)
+    if (!(u1_lo_[i] < 0.0 && 0.0 < u1_hi_[i]))
+      throw InputError(StrCat("controller: input ", i, " has bounds [", input_bounds.lo[i], ", ",
+                              input_bounds.hi[i], "] and u* = ", u_star[i], "; with q1 = ", q1_[i],
+                              " the cancellation range [", u1_lo_[i] + u_star[i], ", ",
+                              u1_hi_[i] + u_star[i], "] must contain u* strictly"));
+}
+
+void ClfBoundedController::CancellationTerm(double a, const double* c, double* u1) const {
+  const int m = input_dim();
+  double c2 = 0.0;
+  for (int i = 0; i < m; ++i) c2 += c[i] * c[i];
+  const double D = c2 + epsilon_;
+  for (int i = 0; i < m; ++i) u1[i] = -a * c[i] / D;
+}
+
+void ClfBoundedController::Compute(const double* /*ds*/, double a, const double* c,
+                                   double* u_tilde, ControlPartials* partials) const {
+  const int m = input_dim();
+  double c2 = 0.0;
+  for (int i = 0; i < m; ++i) c2 += c[i] * c[i];
+  const double D = c2 + epsilon_;
+  if (partials) {
+    partials->du_da.resize(m);
+    partials->du_dc.setZero(m, m);
+  }
+  for (int i = 0; i < m; ++i) {
+    const double u1 = -a * c[i] / D;
+    const bool free = u1 > u1_lo_[i] && u1 < u1_hi_[i];
+    const double th = std::tanh(q2_[i] * c[i]);
+    u_tilde[i] = std::clamp(u1, u1_lo_[i], u1_hi_[i]) - q1_[i] * th;
+    if (partials) {
+      partials->du_da[i] = free ? -c[i] / D : 0.0;
+      if (free)
+        for (int j = 0; j < m; ++j)
+          partials->du_dc(i, j) = -a * ((i == j ? 1.0 / D : 0.0) - 2.0 * c[i] * c[j] / (D * D));
+      partials->du_dc(i, i) += -q1_[i] * q2_[i] * (1.0 - th * th);
+    }
+  }
+}
+
+LqrController::LqrController(Mat K, const Box& input_bounds, const Vec& u_star)
+    : K_(std::move(K)), lo_(input_bounds.lo - u_star), hi_(input_bounds.hi - u_star) {
+  CheckGain(K_, input_bounds.dim());
+}
+
+void LqrController::Compute(const double* ds, double, const double*, double* u_tilde,
+                            ControlPartials* partials) const {
+  const int m = input_dim(), n = static_cast<int>(K_.cols());
+  for (int i = 0; i < m; ++i) {
+    double u = 0.0;
+    for (int j = 0; j < n; ++j) u += K_(i, j) * ds[j];
+    u_tilde[i] = std::clamp(u, lo_[i], hi_[i]);
+  }
+  if (partials) {
+    partials->du_da.setZero(m);
+    partials->du_dc.setZero(m, m);
+  }
+}
+
+TanhLqrController::TanhLqrController(Mat K, Vec u_amp, const Box& input_bounds, const Vec& u_star)
+    : K_(std::move(K)), u_amp_(std::move(u_amp)) {
+  const int m = input_bounds.dim();
+  CheckGain(K_, m);
+  const Vec room = (input_bounds.hi - u_star).cwiseMin(u_star - input_bounds.lo);
+  if (u_amp_.size() == 0) u_amp_ = room;
+  CheckInputVector("tanh-LQR u_amp", u_amp_, m, true);
+  for (int i = 0; i < m; ++i)
+    if (u_amp_[i] > room[i] * (1.0 + 1e-12))
+      throw InputError(StrCat("tanh-LQR u_amp[", i, "] = ", u_amp_[i],
+                              " would leave the input bounds; at most ", room[i]));
+}
+
+void TanhLqrController::Compute(const double* ds, double, const double*, double* u_tilde,
+                                ControlPartials* partials) const {
+  const int m = input_dim(), n = static_cast<int>(K_.cols());
+  for (int i = 0; i < m; ++i) {
+    double u = 0.0;
+    for (int j = 0; j < n; ++j) u += K_(i, j) * ds[j];
+    u_tilde[i] = u_amp_[i] * std::tanh(u);
+  }
+  if (partials) {
+    partials->du_da.setZero(m);
+    partials->du_dc.setZero(m, m);
+  }
+}
+
+}  // namespace lyap

@@ -1,0 +1,118 @@
+#pragma once
+// Feedback laws u(s), all written about the equilibrium input: u = u* + u_tilde, with
+// u_tilde in the shifted box [u_min - u*, u_max - u*]. The drift the CLF controller cancels
+// is f_tilde = f + g u*, which vanishes at s*, so u(s*) = u* holds exactly (spec §3, the PF
+// trap: a naive regularised u1 gives u(s*) = 0 != u* = v).
+//
+// Every controller sees a = grad V . f_tilde and c = g^T grad V; the CLF controller uses them,
+// the LQR laws ignore them. Partials with respect to (a, c) feed the training gradient.
+#include <memory>
+#include <string>
+
+#include "core/box.h"
+#include "core/types.h"
+
+namespace lyap {
+
+// d u_tilde / d a (m) and d u_tilde / d c (m x m), for the training gradient.
+struct ControlPartials {
+  InputBuffer du_da;
+  InputSquareBuffer du_dc;
+};
+
+class Controller {
+ public:
+  virtual ~Controller() = default;
+  virtual std::string kind() const = 0;
+  virtual int input_dim() const = 0;
+  // u_tilde = u - u* at ds = s - s*, given a and c (m entries). Writes m entries; fills
+  // `partials` when non-null. Must not allocate.
+  virtual void Compute(const double* ds, double a, const double* c, double* u_tilde,
+                       ControlPartials* partials) const = 0;
+  virtual std::unique_ptr<Controller> Clone() const = 0;
+};
+
+struct ClfControllerOptions {
+  // Amplitude of the damping term u2 = -q1 tanh(q2 c); also the margin kept from the input
+  // bounds by the clipped cancellation term. Paper: 2 (IP, PF). One value per input.
+  Vec q1;
+  // Gain inside the tanh of u2. Paper: 1000.
+  Vec q2;
+  // Regularisation of u1 = -a c / (|c|^2 + epsilon): bounds u1 where c = 0 (at s* and on the
+  // curve g^T grad V = 0). Where |c| >> sqrt(epsilon) the cancellation is exact to
+  // epsilon/|c|^2; inside |c| <~ sqrt(epsilon) only part of a is cancelled, so there
+  // V' < 0 needs a < 0 (Sontag's condition), which the verifiers check.
+  double epsilon = 1e-12;
+};
+
+// The paper's CLF-based bounded controller (spec §3), in shifted coordinates:
+//   u1 = -a c / (|c|^2 + epsilon),  u1_bar = clip(u1, lo + q1, hi - q1),
+//   u2 = -q1 .* tanh(q2 .* c),      u_tilde = u1_bar + u2,
+// with [lo, hi] = [u_min - u*, u_max - u*], so u stays inside [u_min, u_max] and u(s*) = u*.
+// Where u1 is not clipped, V' = a eps/(|c|^2+eps) - c . (q1 .* tanh(q2 .* c)).
+class ClfBoundedController final : public Controller {
+ public:
+  // Throws InputError unless q1, q2 have m positive finite entries, epsilon > 0, and
+  // lo + q1 < 0 < hi - q1 (the cancellation range must contain 0, i.e. u*).
+  ClfBoundedController(ClfControllerOptions options, const Box& input_bounds, const Vec& u_star);
+  std::string kind() const override { return "clf_bounded"; }
+  int input_dim() const override { return static_cast<int>(q1_.size()); }
+  void Compute(const double* ds, double a, const double* c, double* u_tilde,
+               ControlPartials* partials) const override;
+  std::unique_ptr<Controller> Clone() const override {
+    return std::make_unique<ClfBoundedController>(*this);
+  }
+  const Vec& q1() const { return q1_; }
+  const Vec& q2() const { return q2_; }
+  double epsilon() const { return epsilon_; }
+  // The range of the cancellation term u1_bar (shifted): [lo + q1, hi - q1].
+  const Vec& u1_lo() const { return u1_lo_; }
+  const Vec& u1_hi() const { return u1_hi_; }
+  // Unclipped u1 for the paper's clipping loss.
+  void CancellationTerm(double a, const double* c, double* u1) const;
+
+ private:
+  Vec q1_, q2_, u1_lo_, u1_hi_;
+  double epsilon_;
+};
+
+// u = clip(u* + K (s - s*), u_min, u_max): the LQR law (ours-l, LQR baseline).
+class LqrController final : public Controller {
+ public:
+  LqrController(Mat K, const Box& input_bounds, const Vec& u_star);
+  std::string kind() const override { return "lqr"; }
+  int input_dim() const override { return static_cast<int>(K_.rows()); }
+  void Compute(const double* ds, double a, const double* c, double* u_tilde,
+               ControlPartials* partials) const override;
+  std::unique_ptr<Controller> Clone() const override {
+    return std::make_unique<LqrController>(*this);
+  }
+  const Mat& K() const { return K_; }
+
+ private:
+  Mat K_;
+  Vec lo_, hi_;
+};
+
+// The paper's ours-t law:
+// u = u* + u_amp .* tanh(K (s - s*)), u_amp <= min(u_max - u*, u* - u_min) so u stays inside.
+class TanhLqrController final : public Controller {
+ public:
+  // u_amp empty: the largest symmetric amplitude that fits, min(u_max - u*, u* - u_min).
+  TanhLqrController(Mat K, Vec u_amp, const Box& input_bounds, const Vec& u_star);
+  std::string kind() const override { return "tanh_lqr"; }
+  int input_dim() const override { return static_cast<int>(K_.rows()); }
+  void Compute(const double* ds, double a, const double* c, double* u_tilde,
+               ControlPartials* partials) const override;
+  std::unique_ptr<Controller> Clone() const override {
+    return std::make_unique<TanhLqrController>(*this);
+  }
+  const Mat& K() const { return K_; }
+  const Vec& u_amp() const { return u_amp_; }
+
+ private:
+  Mat K_;
+  Vec u_amp_;
+};
+
+}  // namespace lyap

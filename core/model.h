@@ -1,0 +1,29 @@
+#pragma once
+// A complete candidate certificate: the problem, the CLF and the controller.
+#include <memory>
+
+#include "core/clf.h"
+#include "core/closed_loop.h"
+#include "core/controller.h"
+#include "core/problem.h"
+
+namespace lyap {
+
+struct Model {
+  Problem problem;
+  std::unique_ptr<Clf> clf;
+  std::unique_ptr<Controller> controller;
+
+  Model() = default;
+  Model(Problem p, std::unique_ptr<Clf> v, std::unique_ptr<Controller> u)
+      : problem(std::move(p)), clf(std::move(v)), controller(std::move(u)) {}
+  Model(const Model& other);
+  Model& operator=(const Model& other);
+  Model(Model&&) = default;
+  Model& operator=(Model&&) = default;
+
+  // The closed loop refers to this model's members: keep the model alive while it is used.
+  ClosedLoop closed_loop() const { return ClosedLoop(problem, *clf, *controller); }
+};
+
+}  // namespace lyap

@@ -1,0 +1,26 @@
+#include "core/quadratic_clf.h"
+
+#include "core/error.h"
+
+namespace lyap {
+
+QuadraticClf::QuadraticClf(Mat P, Vec s_star) : P_(std::move(P)), s_star_(std::move(s_star)) {
+  const long n = s_star_.size();
+  if (P_.rows() != n || P_.cols() != n)
+    throw InputError(StrCat("quadratic CLF: P must be ", n, " x ", n, ", got ", P_.rows(), " x ",
+                            P_.cols()));
+  if (!P_.allFinite()) throw InputError("quadratic CLF: P has non-finite entries");
+  if ((P_ - P_.transpose()).norm() > 1e-9 * (1.0 + P_.norm()))
+    throw InputError("quadratic CLF: P must be symmetric");
+}
+
+void QuadraticClf::Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V,
+                            Eigen::Ref<Mat> grad_V, ClfWorkspace&) const {
+  for (long c = 0; c < S.cols(); ++c) {
+    const StateBuffer d = S.col(c) - s_star_;
+    grad_V.col(c) = 2.0 * P_ * d;
+    V[c] = 0.5 * d.dot(grad_V.col(c));
+  }
+}
+
+}  // namespace lyap

@@ -1,0 +1,92 @@
+#include "core/sos_clf.h"
+
+#include <cmath>
+
+#include "core/error.h"
+
+namespace lyap {
+
+SosClf::SosClf(Mlp phi, double k, Vec s_star)
+    : phi_(std::move(phi)), k_(k), s_star_(std::move(s_star)) {
+  if (!std::isfinite(k_) || k_ < 0.0)
+    throw InputError(StrCat("SOS CLF: k = ", k_, " must be finite and >= 0"));
+  if (phi_.input_dim() != s_star_.size())
+    throw InputError(StrCat("SOS CLF: the network takes ", phi_.input_dim(),
+                            " inputs but the state has ", s_star_.size(), " entries"));
+  set_parameters(phi_.parameters());
+}
+
+SosClf SosClf::Random(const SosClfOptions& options, const Vec& s_star, uint64_t seed) {
+  return SosClf(Mlp::Random(static_cast<int>(s_star.size()), options.hidden, options.output_dim,
+                            options.hidden_activation, options.output_activation, seed),
+                options.k, s_star);
+}
+
+void SosClf::set_parameters(const Vec& theta) {
+  if (!theta.allFinite()) throw InputError("SOS CLF: non-finite network parameters");
+  phi_.set_parameters(theta);
+  Mlp::Workspace ws = phi_.CreateWorkspace(1);
+  phi_.Forward(s_star_, ws);
+  phi_star_ = phi_.output(ws).col(0);
+}
+
+std::unique_ptr<ClfWorkspace> SosClf::CreateWorkspace(int max_block) const {
+  auto ws = std::make_unique<Workspace>();
+  ws->net = phi_.CreateWorkspace(max_block);
+  ws->d.resize(phi_.output_dim(), max_block);
+  ws->A_bar.resize(phi_.output_dim(), (state_dim() + 1) * max_block);
+  return ws;
+}
+
+void SosClf::Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V, Eigen::Ref<Mat> grad_V,
+                      ClfWorkspace& ws_base) const {
+  auto& ws = static_cast<Workspace&>(ws_base);
+  const int n = state_dim(), B = static_cast<int>(S.cols());
+  phi_.Forward(S, ws.net);
+  const auto out = phi_.output(ws.net);
+  auto d = ws.d.leftCols(B);
+  d = out.leftCols(B).colwise() - phi_star_;
+  V = d.colwise().squaredNorm().transpose();
+  for (int j = 0; j < n; ++j)
+    grad_V.row(j) = 2.0 * (d.array() * out.middleCols((j + 1) * B, B).array()).colwise().sum();
+  if (k_ > 0.0) {
+    for (int c = 0; c < B; ++c) {
+      const double sigma = (S.col(c) - s_star_).sum();
+      V[c] += k_ * std::log1p(sigma * sigma);
+      grad_V.col(c).array() += 2.0 * k_ * sigma / (1.0 + sigma * sigma);
+    }
+  }
+}
+
+void SosClf::Backward(const Eigen::Ref<const Vec>& V_bar, const Eigen::Ref<const Mat>& grad_V_bar,
+                      ClfWorkspace& ws_base, Eigen::Ref<Vec> grad,
+                      Eigen::Ref<Vec> phi_star_bar) const {
+  auto& ws = static_cast<Workspace&>(ws_base);
+  const int n = state_dim(), B = ws.net.block;
+  const auto out = phi_.output(ws.net);
+  const auto d = ws.d.leftCols(B);
+  auto A_bar = ws.A_bar.leftCols((n + 1) * B);
+  // V = d.d  -> d_bar = 2 V_bar d;  grad_V_j = 2 J_j . d -> J_j_bar = 2 g_bar_j d,
+  // d_bar += 2 g_bar_j J_j.
+  auto d_bar = A_bar.leftCols(B);
+  d_bar = 2.0 * (d.array().rowwise() * V_bar.transpose().array()).matrix();
+  for (int j = 0; j < n; ++j) {
+    const auto gj = grad_V_bar.row(j).array();
+    d_bar.array() += 2.0 * (out.middleCols((j + 1) * B, B).array().rowwise() * gj);
+    A_bar.middleCols((j + 1) * B, B) = 2.0 * (d.array().rowwise() * gj).matrix();
+  }
+  phi_star_bar -= d_bar.rowwise().sum();
+  phi_.Backward(A_bar, ws.net, grad);
+}
+
+void SosClf::BackwardThroughPhiStar(const Eigen::Ref<const Vec>& phi_star_bar,
+                                    Eigen::Ref<Vec> grad) const {
+  const int n = state_dim();
+  Mlp::Workspace ws = phi_.CreateWorkspace(1);
+  phi_.Forward(s_star_, ws);
+  Mat A_bar = Mat::Zero(phi_.output_dim(), n + 1);
+  A_bar.col(0) = phi_star_bar;
+  phi_.Backward(A_bar, ws, grad);
+}
+
+}  // namespace lyap

@@ -1,0 +1,57 @@
+#include "verify/grid.h"
+
+#include <cmath>
+
+#include "core/error.h"
+
+namespace lyap {
+
+Grid::Grid(const Box& box, double spacing, int64_t max_points) : box_(box) {
+  if (!std::isfinite(spacing) || !(spacing > 0.0))
+    throw InputError(StrCat("grid spacing ", spacing, " must be positive and finite"));
+  const int n = box.dim();
+  count_.resize(n);
+  h_.resize(n);
+  size_ = 1;
+  for (int i = 0; i < n; ++i) {
+    const double cells = std::ceil((box.hi[i] - box.lo[i]) / spacing - 1e-9);
+    if (cells + 1 > static_cast<double>(max_points) || cells + 1 > 2e9)
+      throw InputError(StrCat("grid spacing ", spacing, " gives too many points"));
+    count_[i] = static_cast<int>(std::max(1.0, cells)) + 1;
+    h_[i] = (box.hi[i] - box.lo[i]) / (count_[i] - 1);
+    if (static_cast<double>(size_) * count_[i] > static_cast<double>(max_points))
+      throw InputError(StrCat("a grid of spacing ", spacing, " over the domain has more than ",
+                              max_points, " points; choose a larger spacing"));
+    size_ *= count_[i];
+  }
+}
+
+void Grid::Point(int64_t index, double* s) const {
+  for (int i = 0; i < dim(); ++i) {
+    const int k = static_cast<int>(index % count_[i]);
+    index /= count_[i];
+    // Last point exactly on hi, so faces are hit without rounding.
+    s[i] = k + 1 == count_[i] ? box_.hi[i] : box_.lo[i] + k * h_[i];
+  }
+}
+
+bool Grid::OnBoundary(int64_t index) const {
+  for (int i = 0; i < dim(); ++i) {
+    const int k = static_cast<int>(index % count_[i]);
+    index /= count_[i];
+    if (k == 0 || k + 1 == count_[i]) return true;
+  }
+  return false;
+}
+
+int64_t Grid::NearestIndex(const Vec& x) const {
+  int64_t index = 0, stride = 1;
+  for (int i = 0; i < dim(); ++i) {
+    const long k = std::lround((x[i] - box_.lo[i]) / h_[i]);
+    index += std::clamp<long>(k, 0, count_[i] - 1) * stride;
+    stride *= count_[i];
+  }
+  return index;
+}
+
+}  // namespace lyap

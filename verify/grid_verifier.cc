@@ -1,0 +1,167 @@
+#include "verify/grid_verifier.h"
+
+#include <omp.h>
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "core/error.h"
+
+namespace lyap {
+
+void GridVerifierOptions::Validate() const {
+  if (!std::isfinite(spacing) || !(spacing > 0.0))
+    throw InputError(StrCat("grid verifier: spacing = ", spacing, " must be positive"));
+  if (block_size < 1 || block_size > 1 << 16)
+    throw InputError(StrCat("grid verifier: block_size = ", block_size, " must be in [1, 65536]"));
+  if (max_counterexamples < 0)
+    throw InputError("grid verifier: max_counterexamples must be >= 0");
+  if (!(rho_relative_margin >= 0.0 && rho_relative_margin < 1.0))
+    throw InputError("grid verifier: rho_relative_margin must be in [0, 1)");
+  if (!(equilibrium_tolerance >= 0.0))
+    throw InputError("grid verifier: equilibrium_tolerance must be >= 0");
+  if (threads < 0) throw InputError("grid verifier: threads must be >= 0");
+}
+
+GridVerifier::GridVerifier(GridVerifierOptions options) : options_(std::move(options)) {
+  options_.Validate();
+}
+
+namespace {
+
+// Per-block partial results, merged in block order so the summary does not depend on the
+// number of threads.
+struct BlockStats {
+  int64_t vdot_violations = 0, v_violations = 0, violations = 0;
+  double max_vdot = -1e300, min_v = 1e300, min_v_boundary = 1e300, min_v_violation = 1e300;
+  int64_t argmax_vdot = -1, argmin_v = -1, argmin_v_boundary = -1;
+  std::vector<int64_t> violating;
+  bool equilibrium = false;
+};
+
+}  // namespace
+
+GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
+  const auto start = std::chrono::steady_clock::now();
+  const Problem& problem = loop.problem();
+  const Grid grid(problem.domain, options_.spacing, options_.max_points);
+  const int n = grid.dim();
+  const int B = options_.block_size;
+  const int64_t total = grid.size();
+  const int64_t num_blocks = (total + B - 1) / B;
+  std::vector<double> V_all(total);
+  std::vector<BlockStats> stats(num_blocks);
+  const int threads = options_.threads > 0 ? options_.threads : omp_get_max_threads();
+
+#pragma omp parallel num_threads(threads)
+  {
+    ClosedLoop::Workspace ws = loop.CreateWorkspace(B);
+    Mat S(n, B);
+    Vec V(B), V_dot(B);
+#pragma omp for schedule(dynamic, 16)
+    for (int64_t blk = 0; blk < num_blocks; ++blk) {
+      const int64_t first = blk * B;
+      const int count = static_cast<int>(std::min<int64_t>(B, total - first));
+      for (int c = 0; c < count; ++c) grid.Point(first + c, S.col(c).data());
+      loop.EvaluateBlock(S.leftCols(count), V.head(count), V_dot.head(count), ws);
+      BlockStats& st = stats[blk];
+      for (int c = 0; c < count; ++c) {
+        const int64_t idx = first + c;
+        V_all[idx] = V[c];
+        if ((S.col(c) - problem.s_star).cwiseAbs().maxCoeff() <= options_.equilibrium_tolerance) {
+          st.equilibrium = true;
+          V_all[idx] = 0.0;  // V(s*) = 0 by construction; s* is not checked
+          continue;
+        }
+        // NaN counts as the worst value: V' = +inf, V = -inf.
+        const double inf = std::numeric_limits<double>::infinity();
+        const double vd = std::isnan(V_dot[c]) ? inf : V_dot[c];
+        const double v = std::isnan(V[c]) ? -inf : V[c];
+        const bool bad_vdot = !(vd < 0.0);
+        const bool bad_v = !(v > 0.0);
+        if (st.argmax_vdot < 0 || vd > st.max_vdot) st.max_vdot = vd, st.argmax_vdot = idx;
+        if (st.argmin_v < 0 || v < st.min_v) st.min_v = v, st.argmin_v = idx;
+        if (grid.OnBoundary(idx) && (st.argmin_v_boundary < 0 || v < st.min_v_boundary))
+          st.min_v_boundary = v, st.argmin_v_boundary = idx;
+        if (bad_vdot || bad_v) {
+          ++st.violations;
+          st.vdot_violations += bad_vdot;
+          st.v_violations += bad_v;
+          st.min_v_violation = std::min(st.min_v_violation, v);
+          st.violating.push_back(idx);
+        }
+      }
+    }
+  }
+
+  GridVerificationSummary out;
+  out.spacing = grid.spacing();
+  out.points_per_dim = grid.points_per_dim();
+  out.threads = threads;
+  int64_t argmax = -1, argmin = -1, argmin_b = -1, total_violations = 0;
+  for (const BlockStats& st : stats) {
+    out.equilibrium_on_grid |= st.equilibrium;
+    out.violations += st.violations;
+    out.vdot_violations += st.vdot_violations;
+    out.v_violations += st.v_violations;
+    if (st.argmax_vdot >= 0 && (argmax < 0 || st.max_vdot > out.max_vdot))
+      out.max_vdot = st.max_vdot, argmax = st.argmax_vdot;
+    if (st.argmin_v >= 0 && (argmin < 0 || st.min_v < out.min_v))
+      out.min_v = st.min_v, argmin = st.argmin_v;
+    if (st.argmin_v_boundary >= 0 && (argmin_b < 0 || st.min_v_boundary < out.min_v_boundary))
+      out.min_v_boundary = st.min_v_boundary, argmin_b = st.argmin_v_boundary;
+    out.min_v_violation = std::fmin(out.min_v_violation, st.min_v_violation);
+  }
+  out.points_checked = total - (out.equilibrium_on_grid ? 1 : 0);
+  auto point = [&](int64_t idx) {
+    Vec s(n);
+    if (idx >= 0) grid.Point(idx, s.data());
+    return s;
+  };
+  out.argmax_vdot = point(argmax);
+  out.argmin_v = point(argmin);
+  out.argmin_v_boundary = point(argmin_b);
+
+  // Counterexamples: all, or an even subsample, in grid order.
+  total_violations = out.violations;
+  const int64_t keep = std::min(total_violations, options_.max_counterexamples);
+  out.counterexamples.resize(n, keep);
+  if (keep > 0) {
+    int64_t seen = 0, kept = 0;
+    for (const BlockStats& st : stats)
+      for (int64_t idx : st.violating) {
+        // Keep violation number `seen` if it is the next of `keep` evenly spaced ones.
+        if (kept < keep && seen * keep / total_violations >= kept) {
+          grid.Point(idx, out.counterexamples.col(kept).data());
+          ++kept;
+        }
+        ++seen;
+      }
+  }
+
+  // rho: below the smallest V on the faces and at any violating point.
+  const double cap = std::fmin(out.min_v_boundary, out.min_v_violation);
+  out.rho = std::isfinite(cap) && cap > 0.0 ? cap * (1.0 - options_.rho_relative_margin) : 0.0;
+  if (out.rho > 0.0) {
+    int64_t inside = 0;
+#pragma omp parallel for reduction(+ : inside) num_threads(threads)
+    for (int64_t i = 0; i < total; ++i) inside += V_all[i] <= out.rho;
+    out.roa_points = inside;
+  }
+  out.roa_area = out.roa_points * grid.cell_volume();
+  out.roa_fraction = out.roa_area / problem.domain.Volume();
+  out.sublevel_verified = out.rho > 0.0;
+  out.verified = out.violations == 0 && out.rho > 0.0;
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return out;
+}
+
+std::string GridVerificationSummary::BriefReport() const {
+  return StrCat(verified ? "VERIFIED on the grid" : "NOT verified", ": ", points_checked,
+                " points, ", violations, " violations, max V' = ", max_vdot, ", min V = ", min_v,
+                ", rho = ", rho, ", ROA area = ", roa_area, " (", 100.0 * roa_fraction,
+                "% of the domain), ", seconds, " s");
+}
+
+}  // namespace lyap

@@ -1,0 +1,89 @@
+#pragma once
+// The dense-grid verifier of the paper (spec §4): V and V' at every point of a regular grid
+// over Omega except s*, then the largest sublevel level rho whose set fits Omega and holds
+// no violating grid point.
+//
+// What "verified" means here: at every grid point s != s*, V(s) > 0 and V'(s) < 0, for the
+// controller exactly as implemented, in double precision. It proves NOTHING between grid
+// points and nothing about the limit s -> s*: a violation narrower than the spacing is
+// invisible to it (see verify/README in docs/verification.md). The sound verifier (later)
+// closes that gap; this one is the paper's comparable check.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/closed_loop.h"
+#include "verify/grid.h"
+
+namespace lyap {
+
+struct GridVerifierOptions {
+  // Grid spacing in every dimension (the grid includes both faces; the actual spacing,
+  // reported, may be a little smaller so that it divides the box). Paper: 0.002 IP,
+  // 0.001 PF.
+  double spacing = 0.002;
+  // Points evaluated together per thread: large enough for efficient GEMMs, small enough
+  // to stay in cache.
+  int block_size = 512;
+  // At most this many counterexamples are returned (an even subsample when there are more);
+  // the count is always exact.
+  int64_t max_counterexamples = 100000;
+  // rho is taken this fraction below the smallest V on the boundary or at a violating
+  // point, so that those points lie strictly outside {V <= rho}.
+  double rho_relative_margin = 1e-6;
+  // Grid points within this distance (max norm) of s* are the equilibrium and skipped.
+  double equilibrium_tolerance = 1e-12;
+  // Refuse grids larger than this (memory: 8 bytes a point for the area count).
+  int64_t max_points = int64_t(1) << 28;
+  // OpenMP threads; 0 = all.
+  int threads = 0;
+
+  void Validate() const;  // throws InputError naming the bad field
+};
+
+struct GridVerificationSummary {
+  std::string verifier = "grid";
+  Vec spacing;                       // actual spacing per dimension
+  Eigen::VectorXi points_per_dim;
+  int64_t points_checked = 0;        // grid points other than s*
+  bool equilibrium_on_grid = false;  // s* was a grid point (and skipped)
+
+  int64_t violations = 0;            // points with V' >= 0 or V <= 0 (or non-finite)
+  int64_t vdot_violations = 0;
+  int64_t v_violations = 0;
+  double max_vdot = -1e300;          // over points other than s*
+  Vec argmax_vdot;
+  double min_v = 1e300;              // over points other than s*
+  Vec argmin_v;
+  double min_v_boundary = 1e300;     // over the grid points on the faces of Omega
+  Vec argmin_v_boundary;
+  double min_v_violation = 1e300;    // smallest V at a violating point
+  Mat counterexamples;               // n x k, k <= max_counterexamples
+
+  double rho = 0.0;                  // certified level (0 when none)
+  int64_t roa_points = 0;            // grid points with V <= rho
+  double roa_area = 0.0;             // roa_points x cell volume (area in 2-D)
+  double roa_fraction = 0.0;         // of Omega's volume
+  // No violation at any grid point of Omega (the paper's success criterion).
+  bool verified = false;
+  // No violation inside {V <= rho}, rho > 0: the sublevel set is grid-certified even if
+  // violations exist outside it.
+  bool sublevel_verified = false;
+
+  double seconds = 0.0;
+  int threads = 0;
+
+  std::string BriefReport() const;
+};
+
+class GridVerifier {
+ public:
+  explicit GridVerifier(GridVerifierOptions options);
+  GridVerificationSummary Verify(const ClosedLoop& loop) const;
+  const GridVerifierOptions& options() const { return options_; }
+
+ private:
+  GridVerifierOptions options_;
+};
+
+}  // namespace lyap
