@@ -1,0 +1,181 @@
+// The lyap front end as a user meets it: exit codes, messages, outputs on disk.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Result {
+  int code;
+  std::string output;  // stdout and stderr
+};
+
+Result RunLyap(const std::string& args, const char* binary = LYAP_BINARY) {
+  const std::string cmd = std::string(binary) + " " + args + " 2>&1";
+  FILE* pipe = popen(cmd.c_str(), "r");
+  std::string out;
+  std::array<char, 4096> buf;
+  size_t got;
+  while ((got = fread(buf.data(), 1, buf.size(), pipe)) > 0) out.append(buf.data(), got);
+  const int status = pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+std::string Read(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+class CliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("lyap_cli_test_" + std::to_string(::getpid()) + "_" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
+  void WriteFile(const std::string& name, const std::string& text) const {
+    std::ofstream(dir_ / name) << text;
+  }
+  fs::path dir_;
+};
+
+// Fast settings for runs inside the test suite.
+const char* kCoarse =
+    " --set learn_spacing=0.1 --set check_spacing=0.05 --set verify_spacing=0.02"
+    " --set hidden=16,16 --set output_dim=8 --set grow_epochs=10 --quiet";
+
+void ExpectError(const Result& r, const std::string& needle) {
+  EXPECT_NE(r.code, 0) << r.output;
+  EXPECT_NE(r.code, 3) << r.output;  // an error, not a "not certified" verdict
+  EXPECT_NE(r.output.find(needle), std::string::npos) << "expected '" << needle << "' in:\n" << r.output;
+  EXPECT_EQ(r.output.find("terminate"), std::string::npos) << r.output;  // no crash
+}
+
+TEST_F(CliTest, HelpOnEverySubcommand) {
+  for (const std::string sub : {"", "systems ", "train ", "verify "}) {
+    const Result r = RunLyap(sub + "--help");
+    EXPECT_EQ(r.code, 0) << sub << r.output;
+    EXPECT_NE(r.output.find("Usage"), std::string::npos) << r.output;
+  }
+  const Result sys = RunLyap("systems");
+  EXPECT_EQ(sys.code, 0);
+  EXPECT_NE(sys.output.find("path_following"), std::string::npos);
+  EXPECT_NE(sys.output.find("paper's cases: 0.5, 0.8, 1, 1.2, 1.5"), std::string::npos) << sys.output;
+}
+
+TEST_F(CliTest, BadTrainInputs) {
+  const std::string out = " --out " + Path("out");
+  ExpectError(RunLyap("train --system cartpole" + out), "unknown system 'cartpole'");
+  ExpectError(RunLyap("train --system pendulum --param mass=2" + out), "unknown parameter 'mass'");
+  ExpectError(RunLyap("train --system pendulum --param m=nan" + out), "not finite");
+  ExpectError(RunLyap("train --system pendulum --param m=heavy" + out), "not a number");
+  ExpectError(RunLyap("train --system pendulum --param m=-1" + out), "outside");
+  ExpectError(RunLyap("train --system pendulum"), "needs --out");
+  ExpectError(RunLyap("train --out " + Path("x")), "needs --system");
+  ExpectError(RunLyap("train --system pendulum --set lr=-3" + out), "lr");
+  ExpectError(RunLyap("train --system pendulum --set nonsense=1" + out), "unknown training option");
+  WriteFile("domain.toml", "[system]\nname = \"pendulum\"\ndomain = { lo = [0.5, -4], hi = [4, 4] }\n");
+  ExpectError(RunLyap("train --config " + Path("domain.toml") + out), "does not contain the equilibrium");
+  WriteFile("bounds.toml", "[system]\nname = \"path_following\"\ninput_bounds = { lo = [2], hi = [5] }\n");
+  ExpectError(RunLyap("train --config " + Path("bounds.toml") + out), "exclude the equilibrium input");
+  WriteFile("broken.toml", "[system\nname = pendulum\n");
+  ExpectError(RunLyap("train --config " + Path("broken.toml") + out), "line 1");
+  WriteFile("typo.toml", "[trian]\nlr = 0.1\n");
+  ExpectError(RunLyap("train --system pendulum --config " + Path("typo.toml") + out), "unknown table 'trian'");
+  EXPECT_FALSE(fs::exists(Path("out")));  // nothing written by failed runs
+  EXPECT_EQ(RunLyap("train --system pendulum --seed -4" + out).code, 2);  // usage error
+}
+
+TEST_F(CliTest, TrainVerifyAndNeverClobber) {
+  const Result r = RunLyap("train --system pendulum --seed 12" + std::string(kCoarse) + " --out " + Path("run"));
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("VERIFIED"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("not a proof between grid points"), std::string::npos);
+  const auto cert = nlohmann::json::parse(Read(Path("run/certificate.json")));
+  for (const char* key : {"verified", "verifier", "spacing", "points_checked", "violations", "max_vdot",
+                          "min_v", "rho", "roa_area", "roa_fraction", "train_seconds", "verify_seconds",
+                          "seed", "settings", "lyap_version", "statement"})
+    EXPECT_TRUE(cert.contains(key)) << key;
+  EXPECT_EQ(cert["verified"], true);
+  EXPECT_EQ(cert["verifier"], "grid");
+  EXPECT_EQ(cert["seed"], 12);
+  EXPECT_EQ(cert["violations"], 0);
+  EXPECT_GT(cert["rho"].get<double>(), 0.0);
+  EXPECT_NE(cert["statement"].get<std::string>().find("not a proof between grid points"), std::string::npos);
+  EXPECT_TRUE(fs::exists(Path("run/history.csv")));
+  const std::string model = Read(Path("run/model.json"));
+
+  // Re-verify the saved model, at the training's dense spacing and finer.
+  const Result v = RunLyap("verify " + Path("run/model.json") + " --spacing 0.02 --out " + Path("cert.json"));
+  EXPECT_EQ(v.code, 0) << v.output;
+  const auto again = nlohmann::json::parse(Read(Path("cert.json")));
+  EXPECT_EQ(again["rho"], cert["rho"]);
+  EXPECT_EQ(again["points_checked"], cert["points_checked"]);
+
+  // A failed run leaves the good directory as it was.
+  ExpectError(RunLyap("train --system pendulum --param m=0 --out " + Path("run")), "outside");
+  EXPECT_EQ(Read(Path("run/model.json")), model);
+  // A directory lyap did not write is never replaced.
+  fs::create_directories(Path("mine"));
+  WriteFile("mine/notes.txt", "precious");
+  ExpectError(RunLyap("train --system pendulum" + std::string(kCoarse) + " --out " + Path("mine")), "refusing");
+  EXPECT_EQ(Read(Path("mine/notes.txt")), "precious");
+}
+
+TEST_F(CliTest, BadModelFiles) {
+  ExpectError(RunLyap("verify " + Path("missing.json")), "missing.json");
+  WriteFile("trunc.json", "{\"format\": \"lyap-model\", \"system\": {\"name\": \"pendu");
+  ExpectError(RunLyap("verify " + Path("trunc.json")), "not valid JSON");
+  WriteFile("nan.json", "{\"system\": {\"name\": \"pendulum\"}, \"clf\": {\"kind\": \"quadratic\", "
+                        "\"P\": [[1, NaN], [0, 1]]}, \"controller\": {\"kind\": \"lqr\", \"K\": [[-20, -6]]}}");
+  ExpectError(RunLyap("verify " + Path("nan.json")), "not valid JSON");
+  WriteFile("null.json", "{\"system\": {\"name\": \"pendulum\"}, \"clf\": {\"kind\": \"quadratic\", "
+                         "\"P\": [[1, null], [null, 1]]}, \"controller\": {\"kind\": \"lqr\", \"K\": [[-20, -6]]}}");
+  ExpectError(RunLyap("verify " + Path("null.json")), "clf.P[0][1]");
+}
+
+// A hand-written model (docs/model-format.md): the LQR CLF of the pendulum verifies; a
+// broken P does not, and says so with exit code 3.
+TEST_F(CliTest, HandWrittenModels) {
+  // Riccati solution for m = l = 1, Q = I, R = 1 and its gain (checked in riccati_test).
+  WriteFile("lqr.json", R"({"system": {"name": "pendulum", "domain": {"lo": [-0.5, -0.5], "hi": [0.5, 0.5]}},
+    "clf": {"kind": "quadratic", "P": [[63.62, 19.671], [19.671, 6.2523]]},
+    "controller": {"kind": "lqr", "K": [[-19.671, -6.2523]]}})");
+  Result r = RunLyap("verify " + Path("lqr.json") + " --spacing 0.01");
+  EXPECT_EQ(r.code, 0) << r.output;
+  WriteFile("bad.json", R"({"system": {"name": "pendulum"},
+    "clf": {"kind": "quadratic", "P": [[1.0, 0.0], [0.0, 1.0]]},
+    "controller": {"kind": "lqr", "K": [[0.0, 0.0]]}})");
+  r = RunLyap("verify " + Path("bad.json") + " --spacing 0.05");
+  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("NOT VERIFIED"), std::string::npos) << r.output;
+}
+
+// docs/adding-a-system.md: a user's system in a user's front end, trained and certified.
+TEST_F(CliTest, UserSystemExtensionPoint) {
+  const Result sys = RunLyap("systems", LYAP_DUFFING_BINARY);
+  EXPECT_NE(sys.output.find("duffing"), std::string::npos);
+  const Result r = RunLyap("train --system duffing --param delta=0.5" + std::string(kCoarse) +
+                           " --out " + Path("duffing"), LYAP_DUFFING_BINARY);
+  EXPECT_EQ(r.code, 0) << r.output;
+  const auto cert = nlohmann::json::parse(Read(Path("duffing/certificate.json")));
+  EXPECT_EQ(cert["verified"], true);
+  EXPECT_EQ(cert["system"]["parameters"]["delta"], 0.5);
+  // The stock lyap does not know the system.
+  ExpectError(RunLyap("verify " + Path("duffing/model.json")), "unknown system 'duffing'");
+}
+
+}  // namespace

@@ -1,0 +1,126 @@
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+#include "core/quadratic_clf.h"
+#include "core/riccati.h"
+#include "tests/test_utilities.h"
+#include "verify/grid_verifier.h"
+
+namespace lyap {
+namespace {
+
+struct LinearCase {
+  Problem problem;
+  std::unique_ptr<QuadraticClf> clf;
+  std::unique_ptr<LqrController> controller;
+};
+
+// An unstable linear system, its LQR gain and the Riccati CLF: V' = -s^T (Q + K^T R K) s < 0.
+LinearCase MakeLinearCase() {
+  Mat A(2, 2), B(2, 1);
+  A << 0.0, 1.0, 2.0, -1.0;
+  B << 0.0, 1.0;
+  LinearCase c;
+  c.problem = Problem::Default(std::make_shared<testing::LinearSystem>(A, B, 1.0, 1e3));
+  const LqrDesign lqr = DesignLqr(c.problem, Mat::Identity(2, 2), Mat::Identity(1, 1));
+  c.clf = std::make_unique<QuadraticClf>(lqr.P, c.problem.s_star);
+  c.controller = std::make_unique<LqrController>(lqr.K, c.problem.input_bounds, c.problem.u_star);
+  return c;
+}
+
+GridVerificationSummary VerifyOnGrid(const ClosedLoop& loop, double spacing, int threads = 0,
+                            int64_t max_cex = 100000) {
+  GridVerifierOptions o;
+  o.spacing = spacing;
+  o.threads = threads;
+  o.max_counterexamples = max_cex;
+  return GridVerifier(o).Verify(loop);
+}
+
+TEST(GridVerifierTest, CertifiesKnownGoodQuadraticClf) {
+  const LinearCase c = MakeLinearCase();
+  const ClosedLoop loop(c.problem, *c.clf, *c.controller);
+  const GridVerificationSummary s = VerifyOnGrid(loop, 0.005);
+  EXPECT_TRUE(s.verified) << s.BriefReport();
+  EXPECT_EQ(s.violations, 0);
+  EXPECT_TRUE(s.equilibrium_on_grid);
+  EXPECT_EQ(s.points_checked, 401 * 401 - 1);
+  EXPECT_LT(s.max_vdot, 0.0);
+  // rho: min of s^T P s on the box faces is min_i 1 / (P^-1)_ii; the grid sees it from above
+  // within its resolution.
+  const Mat Pinv = c.clf->P().inverse();
+  const double rho_exact = std::min(1.0 / Pinv(0, 0), 1.0 / Pinv(1, 1));
+  EXPECT_GE(s.rho, rho_exact * (1 - 1e-5));
+  EXPECT_LT(s.rho, rho_exact * (1 + 1e-3));
+  // Area of the ellipse {s^T P s <= rho} is pi rho / sqrt(det P); cell count within 1 %.
+  const double area = M_PI * s.rho / std::sqrt(c.clf->P().determinant());
+  EXPECT_NEAR(s.roa_area, area, 0.01 * area);
+  EXPECT_NEAR(s.roa_fraction, s.roa_area / 4.0, 1e-12);
+}
+
+TEST(GridVerifierTest, FindsPlantedViolation) {
+  // The bump at (0.62, 0.37) of width 0.05: V = |s|^2 increases there.
+  const Problem p = Problem::Default(std::make_shared<testing::BumpSystem>(
+      (Vec(2) << 0.62, 0.37).finished(), 0.05, 3.0));
+  const QuadraticClf clf(Mat::Identity(2, 2), p.s_star);
+  const LqrController zero(Mat::Zero(1, 2), p.input_bounds, p.u_star);
+  const ClosedLoop loop(p, clf, zero);
+  const GridVerificationSummary fine = VerifyOnGrid(loop, 0.01);
+  EXPECT_FALSE(fine.verified);
+  EXPECT_GT(fine.vdot_violations, 0);
+  EXPECT_EQ(fine.v_violations, 0);
+  EXPECT_GT(fine.max_vdot, 0.0);
+  EXPECT_LT((fine.argmax_vdot - (Vec(2) << 0.62, 0.37).finished()).norm(), 0.05);
+  // Counterexamples lie in the bump; rho stays below V there, so the sublevel set is clean.
+  ASSERT_EQ(fine.counterexamples.cols(), fine.violations);
+  for (long i = 0; i < fine.counterexamples.cols(); ++i)
+    EXPECT_LT((fine.counterexamples.col(i) - (Vec(2) << 0.62, 0.37).finished()).norm(), 0.1);
+  EXPECT_TRUE(fine.sublevel_verified);
+  EXPECT_LT(fine.rho, fine.min_v_violation);
+  EXPECT_LT(fine.rho, 0.62 * 0.62 + 0.37 * 0.37);
+  // A coarse grid (spacing 0.25) has no point in the bump and wrongly passes: the grid proves
+  // nothing between its points.
+  const GridVerificationSummary coarse = VerifyOnGrid(loop, 0.25);
+  EXPECT_TRUE(coarse.verified);
+}
+
+TEST(GridVerifierTest, FindsNonPositiveV) {
+  const LinearCase c = MakeLinearCase();
+  Mat P(2, 2);
+  P << 1.0, 0.0, 0.0, -0.1;  // V < 0 along the second axis
+  const QuadraticClf clf(P, c.problem.s_star);
+  const ClosedLoop loop(c.problem, clf, *c.controller);
+  const GridVerificationSummary s = VerifyOnGrid(loop, 0.05);
+  EXPECT_FALSE(s.verified);
+  EXPECT_GT(s.v_violations, 0);
+  EXPECT_LT(s.min_v, 0.0);
+  EXPECT_EQ(s.rho, 0.0);
+  EXPECT_EQ(s.roa_area, 0.0);
+}
+
+TEST(GridVerifierTest, DeterministicAndCapsCounterexamples) {
+  const Problem p = Problem::Default(std::make_shared<testing::BumpSystem>(
+      (Vec(2) << 0.5, 0.5).finished(), 0.2, 3.0));
+  const QuadraticClf clf(Mat::Identity(2, 2), p.s_star);
+  const LqrController zero(Mat::Zero(1, 2), p.input_bounds, p.u_star);
+  const ClosedLoop loop(p, clf, zero);
+  const GridVerificationSummary a = VerifyOnGrid(loop, 0.01, 1), b = VerifyOnGrid(loop, 0.01, 2);
+  EXPECT_EQ(a.violations, b.violations);
+  EXPECT_EQ(a.max_vdot, b.max_vdot);
+  EXPECT_EQ(a.rho, b.rho);
+  EXPECT_EQ((a.counterexamples - b.counterexamples).norm(), 0.0);
+  const GridVerificationSummary capped = VerifyOnGrid(loop, 0.01, 2, 10);
+  EXPECT_EQ(capped.violations, a.violations);
+  EXPECT_EQ(capped.counterexamples.cols(), 10);
+}
+
+TEST(GridVerifierTest, RejectsBadOptions) {
+  GridVerifierOptions o;
+  o.spacing = -1.0;
+  EXPECT_THROW(GridVerifier{o}, InputError);
+  o.spacing = std::nan("");
+  EXPECT_THROW(GridVerifier{o}, InputError);
+}
+
+}  // namespace
+}  // namespace lyap

@@ -1,0 +1,110 @@
+#pragma once
+// Shared test systems and helpers (Drake's test_utilities/).
+#include <cmath>
+#include <functional>
+#include <random>
+
+#include "core/problem.h"
+#include "core/sos_clf.h"
+#include "core/system.h"
+
+namespace lyap::testing {
+
+// s' = A s + B u: the linear system whose quadratic CLFs are known exactly.
+class LinearSystem final : public ControlAffineSystemT<LinearSystem> {
+ public:
+  LinearSystem(Mat A, Mat B, double box = 1.0, double u_bound = 100.0)
+      : A_(std::move(A)), B_(std::move(B)), box_(box), u_bound_(u_bound) {}
+  std::string name() const override { return "linear"; }
+  int state_dim() const override { return static_cast<int>(A_.rows()); }
+  int input_dim() const override { return static_cast<int>(B_.cols()); }
+  std::vector<std::string> state_names() const override {
+    std::vector<std::string> names;
+    for (int i = 0; i < state_dim(); ++i) names.push_back("x" + std::to_string(i));
+    return names;
+  }
+  ParameterValues parameters() const override { return {}; }
+  Vec equilibrium_state() const override { return Vec::Zero(state_dim()); }
+  Vec equilibrium_input() const override { return Vec::Zero(input_dim()); }
+  Box default_domain() const override {
+    return {Vec::Constant(state_dim(), -box_), Vec::Constant(state_dim(), box_)};
+  }
+  Box default_input_bounds() const override {
+    return {Vec::Constant(input_dim(), -u_bound_), Vec::Constant(input_dim(), u_bound_)};
+  }
+  template <typename T>
+  void Dynamics(const T* s, T* f, T* g) const {
+    for (int i = 0; i < state_dim(); ++i) {
+      f[i] = T(0.0);
+      for (int j = 0; j < state_dim(); ++j) f[i] += A_(i, j) * s[j];
+      for (int k = 0; k < input_dim(); ++k) g[i + k * state_dim()] = T(B_(i, k));
+    }
+  }
+
+ private:
+  Mat A_, B_;
+  double box_, u_bound_;
+};
+
+// Central difference of a scalar function along e_j, step h.
+inline double CentralDifference(const std::function<double(const Vec&)>& F, const Vec& x, int j,
+                                double h) {
+  Vec xp = x, xm = x;
+  xp[j] += h;
+  xm[j] -= h;
+  return (F(xp) - F(xm)) / (2.0 * h);
+}
+
+inline Vec RandomPoint(const Box& box, std::mt19937_64& rng) {
+  Vec s(box.dim());
+  for (int i = 0; i < box.dim(); ++i)
+    s[i] = std::uniform_real_distribution<double>(box.lo[i], box.hi[i])(rng);
+  return s;
+}
+
+// V and grad V of a CLF at one point.
+inline double EvaluateV(const Clf& clf, const Vec& s, Vec* grad = nullptr) {
+  auto ws = clf.CreateWorkspace(1);
+  Vec V(1);
+  Mat G(s.size(), 1);
+  clf.Evaluate(s, V, G, *ws);
+  if (grad) *grad = G.col(0);
+  return V[0];
+}
+
+}  // namespace lyap::testing
+
+namespace lyap::testing {
+
+// s' = -s + beta exp(-|s - c|^2 / w^2) s + B u: V = |s|^2 decreases everywhere except in a
+// narrow bump of width w around c, where beta > 1 makes V' > 0: a planted violation that
+// a coarse grid can miss.
+class BumpSystem final : public ControlAffineSystemT<BumpSystem> {
+ public:
+  BumpSystem(Vec center, double width, double beta) : c_(std::move(center)), w_(width), beta_(beta) {}
+  std::string name() const override { return "bump"; }
+  int state_dim() const override { return 2; }
+  int input_dim() const override { return 1; }
+  std::vector<std::string> state_names() const override { return {"x", "y"}; }
+  ParameterValues parameters() const override { return {}; }
+  Vec equilibrium_state() const override { return Vec::Zero(2); }
+  Vec equilibrium_input() const override { return Vec::Zero(1); }
+  Box default_domain() const override { return {Vec::Constant(2, -1.0), Vec::Constant(2, 1.0)}; }
+  Box default_input_bounds() const override { return {Vec::Constant(1, -1.0), Vec::Constant(1, 1.0)}; }
+  template <typename T>
+  void Dynamics(const T* s, T* f, T* g) const {
+    using std::exp;
+    const T r2 = (s[0] - c_[0]) * (s[0] - c_[0]) + (s[1] - c_[1]) * (s[1] - c_[1]);
+    const T bump = beta_ * exp(-r2 / (w_ * w_));
+    f[0] = -s[0] + bump * s[0];
+    f[1] = -s[1] + bump * s[1];
+    g[0] = T(0.0);
+    g[1] = T(1.0);
+  }
+
+ private:
+  Vec c_;
+  double w_, beta_;
+};
+
+}  // namespace lyap::testing
