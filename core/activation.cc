@@ -33,25 +33,24 @@ void ApplyActivation(Activation a, const Eigen::Ref<const Mat>& z, Eigen::Ref<Ma
 }
 
 void ApplyActivation(Activation a, const Eigen::Ref<const Mat>& z, Eigen::Ref<Mat> y,
-                     Eigen::Ref<Mat> d1, Eigen::Ref<Mat> d2) {
+                     Eigen::Ref<Mat> d1) {
   ApplyActivation(a, z, y);
   switch (a) {
-    case Activation::kTanh:
-      d1.array() = 1.0 - y.array().square();
-      d2.array() = -2.0 * y.array() * d1.array();
-      break;
+    case Activation::kTanh: d1.array() = 1.0 - y.array().square(); break;
+    case Activation::kRelu: d1.array() = (z.array() > 0.0).cast<double>(); break;
+    case Activation::kSoftplus: d1.array() = 1.0 / (1.0 + (-z.array()).exp()); break;
+    case Activation::kIdentity: d1.setOnes(); break;
+  }
+}
+
+void ActivationSecondDerivative(Activation a, const Eigen::Ref<const Mat>& /*z*/,
+                                const Eigen::Ref<const Mat>& y, const Eigen::Ref<const Mat>& d1,
+                                Eigen::Ref<Mat> d2) {
+  switch (a) {
+    case Activation::kTanh: d2.array() = -2.0 * y.array() * d1.array(); break;
+    case Activation::kSoftplus: d2.array() = d1.array() * (1.0 - d1.array()); break;
     case Activation::kRelu:
-      d1.array() = (z.array() > 0.0).cast<double>();
-      d2.setZero();
-      break;
-    case Activation::kSoftplus:
-      d1.array() = 1.0 / (1.0 + (-z.array()).exp());
-      d2.array() = d1.array() * (1.0 - d1.array());
-      break;
-    case Activation::kIdentity:
-      d1.setOnes();
-      d2.setZero();
-      break;
+    case Activation::kIdentity: d2.setZero(); break;
   }
 }
 

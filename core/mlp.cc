@@ -105,15 +105,27 @@ void Mlp::Forward(const Eigen::Ref<const Mat>& X, Workspace& ws) const {
   ws.block = B;
   const int S = (n + 1) * B;
   ws.A[0].leftCols(B) = X;
-  ws.A[0].middleCols(B, n * B).setZero();
-  for (int j = 0; j < n; ++j) ws.A[0].row(j).segment((j + 1) * B, B).setOnes();
   for (size_t l = 1; l <= layers_.size(); ++l) {
     const DenseLayer& L = layers_[l - 1];
     auto P = ws.P[l].leftCols(S);
-    P.noalias() = L.W * ws.A[l - 1].leftCols(S);
-    P.leftCols(B).colwise() += L.b;  // bias in place first: see deps.md §2
+    // Start from the bias (value columns) and zero (tangents) and accumulate the product:
+    // Eigen's "=" product would clear P first anyway.
+    P.leftCols(B).colwise() = L.b;
+    if (l == 1) {
+      // The input tangents are unit vectors: W_1 E_j is column j of W_1, so only the value
+      // columns need a product.
+      P.leftCols(B).noalias() += L.W * X;
+      for (int j = 0; j < n; ++j) P.middleCols((j + 1) * B, B).colwise() = L.W.col(j);
+    } else {
+      P.rightCols(n * B).setZero();
+      P.noalias() += L.W * ws.A[l - 1].leftCols(S);
+    }
+    if (L.activation == Activation::kIdentity) {
+      std::swap(ws.A[l], ws.P[l]);  // A_l = P_l; same shapes, so swapping costs nothing
+      continue;
+    }
     auto D1 = ws.D1[l].leftCols(B);
-    ApplyActivation(L.activation, P.leftCols(B), ws.A[l].leftCols(B), D1, ws.D2[l].leftCols(B));
+    ApplyActivation(L.activation, P.leftCols(B), ws.A[l].leftCols(B), D1);
     for (int j = 1; j <= n; ++j)
       ws.A[l].middleCols(j * B, B).array() = D1.array() * P.middleCols(j * B, B).array();
   }
@@ -132,16 +144,27 @@ void Mlp::Backward(const Eigen::Ref<const Mat>& A_bar_out, Workspace& ws,
     const int w = static_cast<int>(L.W.rows()), in = static_cast<int>(L.W.cols());
     auto Ab = A_bar.topLeftCorner(w, S);
     auto Pb = P_bar.topLeftCorner(w, S);
-    const auto D1 = ws.D1[l].leftCols(B).array();
-    const auto D2 = ws.D2[l].leftCols(B).array();
-    Pb.leftCols(B).array() = D1 * Ab.leftCols(B).array();
-    for (int j = 1; j <= n; ++j) {
-      Pb.leftCols(B).array() +=
-          D2 * ws.P[l].middleCols(j * B, B).array() * Ab.middleCols(j * B, B).array();
-      Pb.middleCols(j * B, B).array() = D1 * Ab.middleCols(j * B, B).array();
+    if (L.activation == Activation::kIdentity) {
+      Pb = Ab;
+    } else {
+      ActivationSecondDerivative(L.activation, ws.P[l].leftCols(B), ws.A[l].leftCols(B),
+                                 ws.D1[l].leftCols(B), ws.D2[l].leftCols(B));
+      const auto D1 = ws.D1[l].leftCols(B).array();
+      const auto D2 = ws.D2[l].leftCols(B).array();
+      Pb.leftCols(B).array() = D1 * Ab.leftCols(B).array();
+      for (int j = 1; j <= n; ++j) {
+        Pb.leftCols(B).array() +=
+            D2 * ws.P[l].middleCols(j * B, B).array() * Ab.middleCols(j * B, B).array();
+        Pb.middleCols(j * B, B).array() = D1 * Ab.middleCols(j * B, B).array();
+      }
     }
     Eigen::Map<Mat> W_bar(grad.data() + offsets_[l - 1], w, in);
-    W_bar.noalias() += Pb * ws.A[l - 1].leftCols(S).transpose();
+    if (l == 1) {
+      W_bar.noalias() += Pb.leftCols(B) * ws.A[0].leftCols(B).transpose();
+      for (int j = 0; j < n; ++j) W_bar.col(j) += Pb.middleCols((j + 1) * B, B).rowwise().sum();
+    } else {
+      W_bar.noalias() += Pb * ws.A[l - 1].leftCols(S).transpose();
+    }
     grad.segment(offsets_[l - 1] + w * in, w) += Pb.leftCols(B).rowwise().sum();
     if (l > 1) A_bar.topLeftCorner(in, S).noalias() = L.W.transpose() * Pb;
   }

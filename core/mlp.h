@@ -45,9 +45,9 @@ class Mlp {
   // Buffers for blocks of up to max_block points; one per thread.
   struct Workspace {
     int block = 0;                 // points in the current block
-    std::vector<Mat> A;            // A_0..A_L, each dim x (n+1)*max_block
+    std::vector<Mat> A;            // A_0..A_L, each dim x (n+1)*max_block (A_0: values only)
     std::vector<Mat> P;            // P_1..P_L (index 0 unused)
-    std::vector<Mat> D1, D2;       // sigma', sigma'' at the value columns, width x max_block
+    std::vector<Mat> D1, D2;       // sigma' (Forward), sigma'' (Backward), width x max_block
     Mat A_bar, P_bar;              // backward scratch, max_width x (n+1)*max_block
   };
   Workspace CreateWorkspace(int max_block) const;

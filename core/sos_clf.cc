@@ -34,6 +34,7 @@ std::unique_ptr<ClfWorkspace> SosClf::CreateWorkspace(int max_block) const {
   auto ws = std::make_unique<Workspace>();
   ws->net = phi_.CreateWorkspace(max_block);
   ws->d.resize(phi_.output_dim(), max_block);
+  ws->sigma.resize(max_block);
   ws->A_bar.resize(phi_.output_dim(), (state_dim() + 1) * max_block);
   return ws;
 }
@@ -50,11 +51,11 @@ void SosClf::Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V, Eigen::
   for (int j = 0; j < n; ++j)
     grad_V.row(j) = 2.0 * (d.array() * out.middleCols((j + 1) * B, B).array()).colwise().sum();
   if (k_ > 0.0) {
-    for (int c = 0; c < B; ++c) {
-      const double sigma = (S.col(c) - s_star_).sum();
-      V[c] += k_ * std::log1p(sigma * sigma);
-      grad_V.col(c).array() += 2.0 * k_ * sigma / (1.0 + sigma * sigma);
-    }
+    auto sigma = ws.sigma.head(B);
+    sigma = (S.colwise() - s_star_).colwise().sum().transpose();
+    V.array() += k_ * sigma.array().square().log1p();
+    sigma.array() = 2.0 * k_ * sigma.array() / (1.0 + sigma.array().square());  // the slope
+    grad_V.array().rowwise() += sigma.transpose().array();
   }
 }
 

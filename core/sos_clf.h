@@ -42,6 +42,7 @@ class SosClf final : public Clf {
   struct Workspace final : ClfWorkspace {
     Mlp::Workspace net;
     Mat d;      // phi - phi*, l x B
+    Vec sigma;  // sum_i (s_i - s*_i), B
     Mat A_bar;  // adjoint of the network output stack
   };
   std::unique_ptr<ClfWorkspace> CreateWorkspace(int max_block) const override;

@@ -23,8 +23,8 @@ struct GridVerifierOptions {
   // 0.001 PF.
   double spacing = 0.002;
   // Points evaluated together per thread: large enough for efficient GEMMs, small enough
-  // to stay in cache.
-  int block_size = 512;
+  // to stay in cache (128 was fastest on this machine: docs/benchmarks.md).
+  int block_size = 128;
   // At most this many counterexamples are returned (an even subsample when there are more);
   // the count is always exact.
   int64_t max_counterexamples = 100000;
