@@ -1,1 +1,169 @@
-int main(){return 0;}
+// Benchmarks (not tests: timings belong here). Times train + certify for the built-in systems
+// over several seeds, and dense-grid verdicts (median of repeats, points per second), and
+// writes a Markdown report with the machine, the build and the configuration.
+//
+//   lyap_bench [--seeds 10,11,12,13,14] [--systems pendulum,path_following]
+//              [--grid-repeats 5] [--out docs/benchmarks.md]
+#include <omp.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <sstream>
+
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "core/system_registry.h"
+#include "train/trainer.h"
+#include "verify/grid_verifier.h"
+
+namespace {
+
+using namespace lyap;
+
+std::vector<std::string> Split(const std::string& text) {
+  std::vector<std::string> out;
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) out.push_back(item);
+  return out;
+}
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+std::string CpuModel() {
+  std::ifstream in("/proc/cpuinfo");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
+  return "unknown CPU";
+}
+
+std::string Fixed(double x, int digits) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, x);
+  return buf;
+}
+
+struct Run {
+  std::string system;
+  uint64_t seed;
+  TrainResult result;
+  double wall;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string> seeds = {"10", "11", "12", "13", "14"};
+  std::vector<std::string> systems = {"pendulum", "path_following"};
+  int grid_repeats = 5;
+  std::string out = "docs/benchmarks.md";
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string flag = argv[i], value = argv[i + 1];
+    if (flag == "--seeds") seeds = Split(value);
+    else if (flag == "--systems") systems = Split(value);
+    else if (flag == "--grid-repeats") grid_repeats = std::stoi(value);
+    else if (flag == "--out") out = value;
+    else {
+      std::cerr << "unknown flag " << flag << "\n";
+      return 2;
+    }
+  }
+  const SystemRegistry registry = SystemRegistry::WithBuiltins();
+  std::vector<Run> runs;
+  std::map<std::string, Model> first_model;
+  for (const std::string& name : systems) {
+    const Problem problem = Problem::Default(registry.Create(name, {}));
+    for (const std::string& seed : seeds) {
+      TrainerOptions o;
+      for (const auto& [k, v] : registry.Find(name).training_defaults) SetTrainerOption(o, k, StrCat(v));
+      o.seed = std::stoull(seed);
+      const auto t0 = std::chrono::steady_clock::now();
+      TrainResult r = Trainer(o).Train(problem);
+      const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      std::cerr << name << " seed " << seed << ": " << (r.certified ? "certified" : "NOT certified")
+                << ", area " << r.certificate.roa_area << ", " << wall << " s\n";
+      if (!first_model.count(name)) first_model.emplace(name, r.model);
+      runs.push_back({name, o.seed, std::move(r), wall});
+    }
+  }
+
+  std::ostringstream md;
+  md << "# Benchmarks\n\n"
+     << "Written by `build/lyap_bench` (bench/lyap_bench.cc); rerun it to refresh. Timings are wall "
+        "clock on a shared VM that varies by about ±20 % between runs.\n\n"
+     << "- machine: " << CpuModel() << ", " << omp_get_max_threads() << " OpenMP threads\n"
+     << "- build: lyap " << LYAP_VERSION << " (" << LYAP_GIT_REVISION << "), g++ " << __VERSION__
+     << ", " << LYAP_BUILD_DESCRIPTION << "\n"
+     << "- configuration: each system's default settings (`lyap systems`): SOS CLF 2-32-32-16 tanh, "
+        "k = 6, q1 = 2, q2 = 1000, surrogate clip term, shaping on; dense grid = the paper's "
+        "delta_verify (IP 0.002: 4001^2 points, PF 0.001: 1601^2)\n\n";
+
+  md << "## Train + certify\n\n"
+     << "| system | seed | certified | ROA area | % of Omega | rho | epochs | certified epoch | "
+        "train s | dense verify s | total s |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const Run& r : runs) {
+    const auto& c = r.result.certificate;
+    md << "| " << r.system << " | " << r.seed << " | " << (r.result.certified ? "yes" : "**no**") << " | "
+       << Fixed(c.roa_area, 3) << " | " << Fixed(100 * c.roa_fraction, 1) << " | " << Fixed(c.rho, 4)
+       << " | " << r.result.epochs << " | " << r.result.certified_epoch << " | "
+       << Fixed(r.result.train_seconds, 1) << " | " << Fixed(r.result.verify_seconds, 2) << " | "
+       << Fixed(r.wall, 1) << " |\n";
+  }
+  md << "\n| system | certified | ROA area median [min, max] | total s median [min, max] |\n|---|---|---|---|\n";
+  for (const std::string& name : systems) {
+    std::vector<double> areas, times;
+    int ok = 0, all = 0;
+    for (const Run& r : runs)
+      if (r.system == name) {
+        ++all;
+        ok += r.result.certified;
+        if (r.result.certified) areas.push_back(r.result.certificate.roa_area);
+        times.push_back(r.wall);
+      }
+    md << "| " << name << " | " << ok << " / " << all << " | "
+       << (areas.empty() ? "-" : Fixed(Median(areas), 3) + " [" + Fixed(*std::min_element(areas.begin(), areas.end()), 3) + ", " + Fixed(*std::max_element(areas.begin(), areas.end()), 3) + "]")
+       << " | " << Fixed(Median(times), 1) << " [" << Fixed(*std::min_element(times.begin(), times.end()), 1)
+       << ", " << Fixed(*std::max_element(times.begin(), times.end()), 1) << "] |\n";
+  }
+
+  md << "\n## One dense-grid verdict\n\n"
+     << "The first seed's certified model, verified " << grid_repeats << " times; median [min, max].\n\n"
+     << "| system | spacing | points | threads | seconds | M points/s |\n|---|---|---|---|---|---|\n";
+  for (const std::string& name : systems) {
+    const Model& model = first_model.at(name);
+    GridVerifierOptions o;
+    for (const auto& [k, v] : registry.Find(name).training_defaults)
+      if (k == "verify_spacing") o.spacing = v;
+    std::vector<double> secs;
+    int64_t points = 0;
+    for (int i = 0; i < grid_repeats; ++i) {
+      const GridVerificationSummary s = GridVerifier(o).Verify(model.closed_loop());
+      secs.push_back(s.seconds);
+      points = s.points_checked;
+    }
+    const double med = Median(secs);
+    md << "| " << name << " | " << o.spacing << " | " << points << " | " << omp_get_max_threads() << " | "
+       << Fixed(med, 2) << " [" << Fixed(*std::min_element(secs.begin(), secs.end()), 2) << ", "
+       << Fixed(*std::max_element(secs.begin(), secs.end()), 2) << "] | " << Fixed(points / med / 1e6, 2) << " |\n";
+  }
+  md << "\nReference points (spec §3, measured on this kind of machine): a PyTorch float32 dense IP "
+        "check takes 31-35 s, float64 74 s; the paper reports ~149 s per IP case on a GPU and "
+        "areas 31.32 ± 3.47 (IP) and 1.35 ± 0.23 (PF).\n";
+  try {
+    WriteFileAtomically(out, md.str());
+  } catch (const std::exception& e) {
+    std::cerr << e.what() << "\n";
+    return 1;
+  }
+  std::cout << md.str();
+  return 0;
+}

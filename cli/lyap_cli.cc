@@ -1,6 +1,8 @@
 #include "cli/lyap_cli.h"
 
 #include <CLI/CLI.hpp>
+#include <atomic>
+#include <csignal>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -20,6 +22,12 @@ namespace {
 constexpr int kExitFailure = 1;
 constexpr int kExitUsage = 2;
 constexpr int kExitNotCertified = 3;
+constexpr int kExitInterrupted = 130;
+
+// Set by SIGINT/SIGTERM during `lyap train`: the trainer stops at the next epoch and the
+// staged output is discarded, so DIR keeps its previous contents.
+std::atomic<bool> g_cancel{false};
+extern "C" void OnSignal(int) { g_cancel.store(true); }
 
 std::pair<std::string, std::string> SplitAssignment(const std::string& text, const char* flag) {
   const auto eq = text.find('=');
@@ -141,7 +149,18 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
     std::fprintf(stderr, "lyap train: %s, seed %llu, shaping %s, %lld threads\n", name.c_str(),
                  static_cast<unsigned long long>(options.seed), options.loss.shaping ? "on" : "off",
                  static_cast<long long>(options.threads));
-  const TrainResult result = trainer.Train(problem, progress);
+  g_cancel.store(false);
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  TrainResult result;
+  try {
+    result = trainer.Train(problem, progress, &g_cancel);
+  } catch (const TrainingCancelled&) {
+    std::cerr << "lyap: interrupted; " << args.out << " left as it was\n";
+    return kExitInterrupted;
+  }
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
 
   CertificateContext ctx;
   ctx.verifier_options.spacing = options.verify_spacing;

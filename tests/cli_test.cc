@@ -1,6 +1,9 @@
 // The lyap front end as a user meets it: exit codes, messages, outputs on disk.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
+#include <unistd.h>
+
+#include <csignal>
 
 #include <array>
 #include <cstdio>
@@ -176,6 +179,32 @@ TEST_F(CliTest, UserSystemExtensionPoint) {
   EXPECT_EQ(cert["system"]["parameters"]["delta"], 0.5);
   // The stock lyap does not know the system.
   ExpectError(RunLyap("verify " + Path("duffing/model.json")), "unknown system 'duffing'");
+}
+
+}  // namespace
+
+namespace {
+
+// Ctrl-C during training: exit 130, and the previous results stay as they were.
+TEST_F(CliTest, InterruptLeavesPreviousResults) {
+  ASSERT_EQ(RunLyap("train --system path_following" + std::string(kCoarse) + " --out " + Path("run")).code, 0);
+  const std::string model = Read(Path("run/model.json"));
+  const std::string cmd = std::string(LYAP_BINARY) + " train --system pendulum --quiet --out " +
+                          Path("run") + " > " + Path("log") + " 2>&1 & echo $!";
+  FILE* pipe = popen(cmd.c_str(), "r");
+  int pid = 0;
+  ASSERT_EQ(fscanf(pipe, "%d", &pid), 1);
+  pclose(pipe);
+  ::usleep(1500 * 1000);
+  ::kill(pid, SIGINT);
+  int status = 0;
+  for (int i = 0; i < 300 && ::kill(pid, 0) == 0; ++i) ::usleep(100 * 1000);  // wait up to 30 s
+  (void)status;
+  EXPECT_NE(::kill(pid, 0), 0) << "lyap did not stop after SIGINT";
+  EXPECT_NE(Read(Path("log")).find("interrupted"), std::string::npos) << Read(Path("log"));
+  EXPECT_EQ(Read(Path("run/model.json")), model);
+  for (const auto& entry : fs::directory_iterator(dir_))
+    EXPECT_EQ(entry.path().string().find(".tmp-"), std::string::npos) << entry.path();
 }
 
 }  // namespace

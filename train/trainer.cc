@@ -51,7 +51,8 @@ struct Candidate {
 }  // namespace
 
 TrainResult Trainer::Train(const Problem& problem,
-                           const std::function<void(const EpochRecord&)>& progress) const {
+                           const std::function<void(const EpochRecord&)>& progress,
+                           const std::atomic<bool>* cancel) const {
   using Clock = std::chrono::steady_clock;
   const auto start = Clock::now();
   auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
@@ -96,6 +97,7 @@ TrainResult Trainer::Train(const Problem& problem,
 
   int epoch = 0;
   for (;; ++epoch) {
+    if (cancel && cancel->load()) throw TrainingCancelled();
     EpochRecord rec;
     rec.epoch = epoch;
     rec.phase = growing ? "grow" : "find";

@@ -13,8 +13,10 @@
 //            a candidate; stop after `patience` checks without one, or grow_epochs epochs.
 //            The best candidates are confirmed on the dense grid, best first; the first that
 //            passes (or else the phase-1 model) is returned.
+#include <atomic>
 #include <functional>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -49,13 +51,19 @@ struct TrainResult {
   std::vector<EpochRecord> history;
 };
 
+struct TrainingCancelled : std::runtime_error {
+  TrainingCancelled() : std::runtime_error("training cancelled") {}
+};
+
 class Trainer {
  public:
   // Validates the options (InputError).
   explicit Trainer(TrainerOptions options);
-  // `progress` (optional) is called after every epoch.
+  // `progress` (optional) is called after every epoch. When `cancel` becomes true the run
+  // stops at the next epoch and throws TrainingCancelled (nothing is returned).
   TrainResult Train(const Problem& problem,
-                    const std::function<void(const EpochRecord&)>& progress = {}) const;
+                    const std::function<void(const EpochRecord&)>& progress = {},
+                    const std::atomic<bool>* cancel = nullptr) const;
   // The SOS CLF with the CLF controller, as initialised from the seed.
   Model InitialModel(const Problem& problem) const;
 
