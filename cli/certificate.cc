@@ -35,10 +35,13 @@ std::string Statement(const GridVerificationSummary& s) {
   return StrCat(
       "Checked V(s) > 0 and dV/dt(s) < 0, in double precision and for the controller exactly as "
       "implemented, at every point of a regular grid over the domain (spacing ", s.spacing.maxCoeff(),
-      ", ", s.points_checked, " points, s* excluded). A grid check is not a proof between grid "
-      "points: a violation narrower than the spacing, or arbitrarily close to s*, is not seen. "
+      ", ", s.points_checked, " points, s* excluded) and at ", s.random_points_checked,
+      " uniformly random points of the domain. A grid check is not a proof between grid "
+      "points: a violation narrower than the spacing, or arbitrarily close to s*, can be missed. "
       "rho is the largest level below min V on the domain's boundary grid points and at every "
-      "violating grid point; the ROA {V <= rho} is certified on the grid only.");
+      "violating point; the ROA {V <= rho} is certified on these points only. verified: the ROA "
+      "claim holds on them; domain_verified: no violation anywhere in the domain either (the "
+      "paper's success criterion).");
 }
 
 }  // namespace
@@ -51,7 +54,7 @@ json CertificateJson(const Model& model, const GridVerificationSummary& s,
   c["git_revision"] = LYAP_GIT_REVISION;
   c["created"] = Now();
   c["verified"] = s.verified;
-  c["sublevel_verified"] = s.sublevel_verified;
+  c["domain_verified"] = s.domain_verified;
   c["verifier"] = s.verifier;
   c["statement"] = Statement(s);
   c["spacing"] = ctx.verifier_options.spacing;
@@ -60,6 +63,8 @@ json CertificateJson(const Model& model, const GridVerificationSummary& s,
   for (int i = 0; i < s.points_per_dim.size(); ++i) c["points_per_dim"].push_back(s.points_per_dim[i]);
   c["region"] = {{"lo", ToJson(p.domain.lo)}, {"hi", ToJson(p.domain.hi)}};
   c["points_checked"] = s.points_checked;
+  c["random_points_checked"] = s.random_points_checked;
+  c["random_seed"] = ctx.verifier_options.random_seed;
   c["equilibrium_excluded"] = s.equilibrium_on_grid;
   c["violations"] = s.violations;
   c["vdot_violations"] = s.vdot_violations;
@@ -104,8 +109,13 @@ std::string CertificateText(const Model& model, const GridVerificationSummary& s
   std::string params;
   for (const auto& [k, v] : p.system->parameters()) params += (params.empty() ? "" : ", ") + k + "=" + StrCat(v);
   std::string out = StrCat("system:      ", p.system->name(), " (", params, ")\n");
-  out += StrCat("certificate: ", s.verified ? "VERIFIED" : "NOT VERIFIED", " by the dense grid (spacing ",
-                s.spacing.maxCoeff(), ", ", s.points_checked, " points, ", s.violations, " violations)\n");
+  out += StrCat("certificate: ROA ", s.verified ? "VERIFIED" : "NOT VERIFIED", " by the dense grid (spacing ",
+                s.spacing.maxCoeff(), ", ", s.points_checked, " points + ", s.random_points_checked,
+                " random points)\n");
+  out += s.violations == 0
+             ? std::string("  domain: no violation anywhere in it (the paper's success criterion is met)\n")
+             : StrCat("  domain: ", s.violations, " violating points", s.verified ? ", all outside the ROA" : "",
+                      " (the paper's whole-domain criterion is not met)\n");
   out += StrCat("  max dV/dt = ", s.max_vdot, ", min V = ", s.min_v, " (s != s*)\n");
   out += StrCat("  rho = ", s.rho, ", ROA area = ", s.roa_area, " (", 100.0 * s.roa_fraction,
                 " % of the domain)\n");

@@ -164,6 +164,7 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
 
   CertificateContext ctx;
   ctx.verifier_options.spacing = options.verify_spacing;
+  ctx.verifier_options.random_points = options.random_points;
   ctx.seed = options.seed;
   for (const auto& info : TrainerOptionTable()) ctx.settings[info.name] = info.get(options);
   ctx.train_seconds = result.train_seconds;
@@ -186,6 +187,7 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
 struct VerifyArgs {
   std::string model, out;
   double spacing = 0.0;
+  int64_t random_points = 250000;
   int threads = 0;
 };
 
@@ -200,6 +202,7 @@ int RunVerify(const SystemRegistry& registry, const VerifyArgs& args) {
       if (k == "verify_spacing") options.spacing = v;
   }
   options.threads = args.threads;
+  options.random_points = args.random_points;
   const GridVerifier verifier(options);
   const GridVerificationSummary summary = verifier.Verify(model.closed_loop());
   CertificateContext ctx;
@@ -240,6 +243,9 @@ int RunLyapCli(const SystemRegistry& registry, int argc, char** argv) {
   v->add_option("--spacing", verify.spacing, "Grid spacing (default: the system's dense spacing)")
       ->check(CLI::PositiveNumber);
   v->add_option("--out", verify.out, "Write the certificate JSON here");
+  v->add_option("--random-points", verify.random_points,
+                 "Uniform random points checked besides the grid (default 250000)")
+      ->check(CLI::NonNegativeNumber);
   v->add_option("--threads", verify.threads, "OpenMP threads (0 = all)")->check(CLI::NonNegativeNumber);
 
   try {

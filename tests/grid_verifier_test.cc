@@ -29,8 +29,9 @@ LinearCase MakeLinearCase() {
 }
 
 GridVerificationSummary VerifyOnGrid(const ClosedLoop& loop, double spacing, int threads = 0,
-                            int64_t max_cex = 100000) {
+                            int64_t max_cex = 100000, int64_t random_points = 0) {
   GridVerifierOptions o;
+  o.random_points = random_points;
   o.spacing = spacing;
   o.threads = threads;
   o.max_counterexamples = max_cex;
@@ -42,6 +43,7 @@ TEST(GridVerifierTest, CertifiesKnownGoodQuadraticClf) {
   const ClosedLoop loop(c.problem, *c.clf, *c.controller);
   const GridVerificationSummary s = VerifyOnGrid(loop, 0.005);
   EXPECT_TRUE(s.verified) << s.BriefReport();
+  EXPECT_TRUE(s.domain_verified);
   EXPECT_EQ(s.violations, 0);
   EXPECT_TRUE(s.equilibrium_on_grid);
   EXPECT_EQ(s.points_checked, 401 * 401 - 1);
@@ -66,7 +68,7 @@ TEST(GridVerifierTest, FindsPlantedViolation) {
   const LqrController zero(Mat::Zero(1, 2), p.input_bounds, p.u_star);
   const ClosedLoop loop(p, clf, zero);
   const GridVerificationSummary fine = VerifyOnGrid(loop, 0.01);
-  EXPECT_FALSE(fine.verified);
+  EXPECT_FALSE(fine.domain_verified);
   EXPECT_GT(fine.vdot_violations, 0);
   EXPECT_EQ(fine.v_violations, 0);
   EXPECT_GT(fine.max_vdot, 0.0);
@@ -75,13 +77,21 @@ TEST(GridVerifierTest, FindsPlantedViolation) {
   ASSERT_EQ(fine.counterexamples.cols(), fine.violations);
   for (long i = 0; i < fine.counterexamples.cols(); ++i)
     EXPECT_LT((fine.counterexamples.col(i) - (Vec(2) << 0.62, 0.37).finished()).norm(), 0.1);
-  EXPECT_TRUE(fine.sublevel_verified);
+  EXPECT_TRUE(fine.verified);  // the ROA stops short of the bump
   EXPECT_LT(fine.rho, fine.min_v_violation);
   EXPECT_LT(fine.rho, 0.62 * 0.62 + 0.37 * 0.37);
   // A coarse grid (spacing 0.25) has no point in the bump and wrongly passes: the grid proves
   // nothing between its points.
   const GridVerificationSummary coarse = VerifyOnGrid(loop, 0.25);
-  EXPECT_TRUE(coarse.verified);
+  EXPECT_TRUE(coarse.domain_verified);
+  // Random points between the grid points land in the bump (it covers ~0.2 % of Omega).
+  const GridVerificationSummary sampled = VerifyOnGrid(loop, 0.25, 0, 100000, 20000);
+  EXPECT_FALSE(sampled.domain_verified);
+  EXPECT_GT(sampled.vdot_violations, 0);
+  EXPECT_EQ(sampled.random_points_checked, 20000);
+  EXPECT_EQ(sampled.points_checked, coarse.points_checked);
+  EXPECT_EQ(sampled.roa_points > 0, true);
+  EXPECT_LT(sampled.rho, 0.62 * 0.62 + 0.37 * 0.37);
 }
 
 TEST(GridVerifierTest, FindsNonPositiveV) {
@@ -92,6 +102,7 @@ TEST(GridVerifierTest, FindsNonPositiveV) {
   const ClosedLoop loop(c.problem, clf, *c.controller);
   const GridVerificationSummary s = VerifyOnGrid(loop, 0.05);
   EXPECT_FALSE(s.verified);
+  EXPECT_FALSE(s.domain_verified);
   EXPECT_GT(s.v_violations, 0);
   EXPECT_LT(s.min_v, 0.0);
   EXPECT_EQ(s.rho, 0.0);
@@ -104,12 +115,13 @@ TEST(GridVerifierTest, DeterministicAndCapsCounterexamples) {
   const QuadraticClf clf(Mat::Identity(2, 2), p.s_star);
   const LqrController zero(Mat::Zero(1, 2), p.input_bounds, p.u_star);
   const ClosedLoop loop(p, clf, zero);
-  const GridVerificationSummary a = VerifyOnGrid(loop, 0.01, 1), b = VerifyOnGrid(loop, 0.01, 2);
+  const GridVerificationSummary a = VerifyOnGrid(loop, 0.01, 1, 100000, 5000),
+                                b = VerifyOnGrid(loop, 0.01, 2, 100000, 5000);
   EXPECT_EQ(a.violations, b.violations);
   EXPECT_EQ(a.max_vdot, b.max_vdot);
   EXPECT_EQ(a.rho, b.rho);
   EXPECT_EQ((a.counterexamples - b.counterexamples).norm(), 0.0);
-  const GridVerificationSummary capped = VerifyOnGrid(loop, 0.01, 2, 10);
+  const GridVerificationSummary capped = VerifyOnGrid(loop, 0.01, 2, 10, 5000);
   EXPECT_EQ(capped.violations, a.violations);
   EXPECT_EQ(capped.counterexamples.cols(), 10);
 }

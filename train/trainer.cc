@@ -63,14 +63,19 @@ TrainResult Trainer::Train(const Problem& problem,
   ClfLossOptions loss_options = options_.loss;
   loss_options.threads = options_.threads;
   const ClfLoss loss(loss_options, model.problem);
+  ClfLossOptions unshaped_options = loss_options;
+  unshaped_options.shaping = false;
+  const ClfLoss unshaped_loss(unshaped_options, model.problem);
 
   GridVerifierOptions check_options;
   check_options.spacing = options_.check_spacing;
   check_options.threads = options_.threads;
   check_options.max_counterexamples = options_.max_train_counterexamples;
+  check_options.random_points = 0;
   const GridVerifier check(check_options);
   GridVerifierOptions dense_options = check_options;
   dense_options.spacing = options_.verify_spacing;
+  dense_options.random_points = options_.random_points;
   const GridVerifier dense(dense_options);
 
   const Mat learn_grid = GridPoints(problem.domain, options_.learn_spacing);
@@ -87,10 +92,11 @@ TrainResult Trainer::Train(const Problem& problem,
   std::mt19937_64 rng(options_.seed ^ 0x9e3779b97f4a7c15ull);
 
   TrainResult result;
-  std::optional<Vec> certified_theta;  // phase-1 model that passed the dense grid
-  GridVerificationSummary certified_summary;
-  int certified_epoch = -1;
+  // Models whose check-grid ROA beat the best so far, in order (so the last is the best).
   std::vector<Candidate> candidates;
+  // The phase-1 model that met the paper's criterion on the dense grid, if any.
+  std::optional<Candidate> found;
+  GridVerificationSummary found_summary;
   double best_check_area = 0.0;
   int stale = 0, grow_epoch = 0;
   bool growing = false;
@@ -109,52 +115,50 @@ TrainResult Trainer::Train(const Problem& problem,
       rec.check_rho = s.rho;
       rec.check_area = s.roa_area;
       set_counterexamples(s.counterexamples);
-      if (!growing) {
-        if (s.verified) {
-          const GridVerificationSummary d = dense.Verify(loop);
-          if (d.verified) {
-            certified_theta = clf.parameters();
-            certified_summary = d;
-            certified_epoch = epoch;
-            best_check_area = s.roa_area;
-            growing = true;
-            adam = Adam(AdamOptions{options_.grow_lr}, static_cast<int>(theta.size()));
-          } else {
-            set_counterexamples(d.counterexamples);
-          }
-        }
-      } else if (s.verified && s.roa_area > best_check_area * (1.0 + options_.min_improvement)) {
+      const bool improved =
+          s.verified && s.roa_area > best_check_area * (1.0 + options_.min_improvement);
+      if (improved) {
         best_check_area = s.roa_area;
         candidates.push_back({s.roa_area, epoch, clf.parameters()});
-        stale = 0;
-      } else {
-        ++stale;
+      }
+      if (!growing && s.domain_verified) {
+        // The paper's stop rule, confirmed on the dense grid; then phase 2 starts.
+        const GridVerificationSummary d = dense.Verify(loop);
+        if (d.domain_verified) {
+          found = Candidate{s.roa_area, epoch, clf.parameters()};
+          found_summary = d;
+          growing = true;
+          adam = Adam(AdamOptions{options_.grow_lr}, static_cast<int>(theta.size()));
+        } else {
+          set_counterexamples(d.counterexamples);
+        }
+      } else if (growing) {
+        stale = improved ? 0 : stale + 1;
       }
     }
-    rec.best_area = growing ? best_check_area : 0.0;
+    rec.best_area = best_check_area;
     rec.train_points = train_set.cols();
 
     // Stop rules, checked before the step so the last check describes the final model.
-    if (growing && (stale >= options_.patience || grow_epoch >= options_.grow_epochs)) {
-      result.stop_reason = stale >= options_.patience ? "ROA plateau" : "grow_epochs reached";
+    std::string stop;
+    if (growing && stale >= options_.patience) stop = "ROA plateau";
+    else if (growing && grow_epoch >= options_.grow_epochs) stop = "grow_epochs reached";
+    else if (!growing && epoch >= options_.max_epochs) stop = "max_epochs reached before the paper's criterion was met";
+    else if (elapsed() > options_.max_seconds) stop = "max_seconds reached";
+    if (!stop.empty()) {
+      result.stop_reason = stop;
       rec.elapsed = elapsed();
       result.history.push_back(rec);
       if (progress) progress(rec);
       break;
     }
-    if (!growing && epoch >= options_.max_epochs) {
-      result.stop_reason = "max_epochs reached without a certificate";
-      break;
-    }
-    if (elapsed() > options_.max_seconds) {
-      result.stop_reason = "max_seconds reached";
-      break;
-    }
 
     // One epoch of Adam.
+    const bool pause_shaping = !growing && epoch >= options_.find_shaping_epochs;
+    const ClfLoss& epoch_loss = pause_shaping ? unshaped_loss : loss;
     Vec gradient;
     if (options_.batch_size == 0 || options_.batch_size >= train_set.cols()) {
-      rec.loss = loss.Evaluate(clf, *model.controller, train_set, &gradient);
+      rec.loss = epoch_loss.Evaluate(clf, *model.controller, train_set, &gradient);
       adam.Step(gradient, theta);
       clf.set_parameters(theta);
     } else {
@@ -168,7 +172,7 @@ TrainResult Trainer::Train(const Problem& problem,
         const int64_t count = std::min<int64_t>(options_.batch_size, train_set.cols() - first);
         batch.resize(problem.n(), count);
         for (int64_t i = 0; i < count; ++i) batch.col(i) = train_set.col(order[first + i]);
-        const LossTerms t = loss.Evaluate(clf, *model.controller, batch, &gradient);
+        const LossTerms t = epoch_loss.Evaluate(clf, *model.controller, batch, &gradient);
         adam.Step(gradient, theta);
         clf.set_parameters(theta);
         sum.total += t.total, sum.lyapunov += t.lyapunov, sum.clip += t.clip, sum.shape += t.shape;
@@ -190,32 +194,30 @@ TrainResult Trainer::Train(const Problem& problem,
   }
   result.epochs = epoch;
 
-  // Confirm the best phase-2 candidates on the dense grid, best first.
-  GridVerificationSummary final_summary;
-  bool have_final = false;
+  // Confirm the best candidates on the dense grid, best first; the first whose dense ROA
+  // beats the phase-1 model's (if any) is returned, else the phase-1 model.
   int tried = 0;
   for (auto it = candidates.rbegin(); it != candidates.rend() && tried < options_.dense_confirmations;
        ++it, ++tried) {
+    if (found && it->epoch == found->epoch) break;  // already confirmed
     clf.set_parameters(it->theta);
     const GridVerificationSummary d = dense.Verify(loop);
-    if (d.verified && d.roa_area > certified_summary.roa_area) {
-      final_summary = d;
-      certified_epoch = it->epoch;
-      have_final = true;
+    if (d.verified && (!found || d.roa_area > found_summary.roa_area)) {
+      result.certified = true;
+      result.certificate = d;
+      result.certified_epoch = it->epoch;
       break;
     }
   }
-  if (!have_final && certified_theta) {
-    clf.set_parameters(*certified_theta);
-    final_summary = certified_summary;
-    have_final = true;
-  }
-  if (have_final) {
+  if (!result.certified && found) {
+    clf.set_parameters(found->theta);
     result.certified = true;
-    result.certificate = final_summary;
-    result.certified_epoch = certified_epoch;
-  } else {
-    // Uncertified: report the dense verdict of the last model.
+    result.certificate = found_summary;
+    result.certified_epoch = found->epoch;
+  }
+  if (!result.certified) {
+    // No ROA passed the dense grid: report the last model's verdict.
+    clf.set_parameters(theta);
     result.certificate = dense.Verify(loop);
   }
   result.verify_seconds = result.certificate.seconds;

@@ -6,13 +6,17 @@
 //   phase 1  S = sparse grid (learn_spacing) + counterexamples; one Adam step per epoch
 //            (or minibatches); every verify_every epochs the check grid (check_spacing) is
 //            verified and its counterexamples replace the previous ones. A check with no
-//            violation is confirmed on the dense grid (verify_spacing); if that passes the
-//            model is certified, otherwise the dense counterexamples join S.
-//   phase 2  Adam at grow_lr; every grow_verify_every epochs the check grid is verified and
-//            a model with no violation whose ROA beats the best by min_improvement becomes
-//            a candidate; stop after `patience` checks without one, or grow_epochs epochs.
-//            The best candidates are confirmed on the dense grid, best first; the first that
-//            passes (or else the phase-1 model) is returned.
+//            violation anywhere in Omega (the paper's criterion) is confirmed on the dense
+//            grid (verify_spacing); if that passes phase 2 starts, otherwise the dense
+//            counterexamples join S.
+//   phase 2  Adam at grow_lr; checks every grow_verify_every epochs; stop after `patience`
+//            checks without a better ROA, or grow_epochs epochs.
+//   In both phases a check whose certified ROA beats the best so far by min_improvement
+//   makes the model a candidate. At the end the best candidates are confirmed on the dense
+//   grid, best first; the first that passes with a larger ROA than the phase-1 model is
+//   returned, else the phase-1 model. A returned model has always passed the dense grid
+//   (its ROA, and for the phase-1 model the whole domain); certificate.domain_verified says
+//   whether the paper's whole-domain criterion holds for it.
 #include <atomic>
 #include <functional>
 #include <optional>

@@ -103,9 +103,11 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
       Real("learn_spacing", "spacing of the sparse training grid", LYAP_FIELD(learn_spacing)),
       Real("check_spacing", "spacing of the grid verified inside the loop", LYAP_FIELD(check_spacing)),
       Real("verify_spacing", "spacing of the dense grid that certifies", LYAP_FIELD(verify_spacing)),
+      Integer("random_points", "uniform random points checked with the dense grid", LYAP_FIELD(random_points)),
       Real("lr", "Adam learning rate, phase 1", LYAP_FIELD(lr)),
       Integer("verify_every", "epochs between checks, phase 1", LYAP_FIELD(verify_every)),
       Integer("max_epochs", "epoch cap of phase 1", LYAP_FIELD(max_epochs)),
+      Integer("find_shaping_epochs", "phase-1 epochs with shaping before it is paused", LYAP_FIELD(find_shaping_epochs)),
       Real("grow_lr", "Adam learning rate, phase 2 (ROA growth)", LYAP_FIELD(grow_lr)),
       Integer("grow_verify_every", "epochs between checks, phase 2", LYAP_FIELD(grow_verify_every)),
       Integer("grow_epochs", "epoch cap of phase 2", LYAP_FIELD(grow_epochs)),
@@ -162,10 +164,11 @@ void TrainerOptions::Validate() const {
   non_negative("min_improvement", min_improvement);
   if (verify_every < 1 || grow_verify_every < 1)
     throw InputError("options verify_every and grow_verify_every must be >= 1");
-  if (max_epochs < 0 || grow_epochs < 0 || patience < 1 || dense_confirmations < 0)
+  if (max_epochs < 0 || grow_epochs < 0 || patience < 1 || dense_confirmations < 0 ||
+      find_shaping_epochs < 0)
     throw InputError("options max_epochs, grow_epochs >= 0, patience >= 1, dense_confirmations >= 0");
-  if (max_train_counterexamples < 0 || batch_size < 0 || threads < 0)
-    throw InputError("options max_train_counterexamples, batch_size, threads must be >= 0");
+  if (max_train_counterexamples < 0 || batch_size < 0 || threads < 0 || random_points < 0)
+    throw InputError("options max_train_counterexamples, batch_size, threads, random_points must be >= 0");
 }
 
 }  // namespace lyap

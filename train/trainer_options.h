@@ -32,12 +32,19 @@ struct TrainerOptions {
   double learn_spacing = 0.02;
   double check_spacing = 0.01;
   double verify_spacing = 0.002;
+  // Uniform random points checked with the dense grid (GridVerifierOptions::random_points).
+  int64_t random_points = 250000;
 
   // Phase 1 (find a certificate, paper's Algorithm 1): Adam at lr, verify every
   // verify_every epochs, counterexamples replace the previous ones in the training set.
   double lr = 1e-2;
   int verify_every = 1;
-  int max_epochs = 1000;
+  int max_epochs = 300;
+  // Phase 1 keeps the shaping term (when on) for at most this many epochs; if no certificate
+  // has been found by then it is switched off until the first one (a V shaped like
+  // ||s - s*||^2 can fight V' < 0 on the whole domain, e.g. a heavy pendulum near its input
+  // limit), and phase 2 switches it back on to grow the ROA.
+  int find_shaping_epochs = 30;
   // Phase 2 (grow the ROA): from the first certified model, keep training at grow_lr,
   // check every grow_verify_every epochs; keep the best certified model; stop after
   // `patience` checks without an improvement of min_improvement (relative) or after

@@ -22,6 +22,7 @@ void GridVerifierOptions::Validate() const {
   if (!(equilibrium_tolerance >= 0.0))
     throw InputError("grid verifier: equilibrium_tolerance must be >= 0");
   if (threads < 0) throw InputError("grid verifier: threads must be >= 0");
+  if (random_points < 0) throw InputError("grid verifier: random_points must be >= 0");
 }
 
 GridVerifier::GridVerifier(GridVerifierOptions options) : options_(std::move(options)) {
@@ -40,6 +41,36 @@ struct BlockStats {
   bool equilibrium = false;
 };
 
+// Point `index` of the check set: grid points first, then the random points, each drawn
+// from its own index (splitmix64), so any thread can produce any point reproducibly.
+class CheckPoints {
+ public:
+  CheckPoints(const Grid& grid, int64_t random_points, uint64_t seed)
+      : grid_(grid), random_(random_points), seed_(seed) {}
+  int64_t size() const { return grid_.size() + random_; }
+  bool is_grid(int64_t index) const { return index < grid_.size(); }
+  void Point(int64_t index, double* s) const {
+    if (is_grid(index)) return grid_.Point(index, s);
+    uint64_t state = seed_ ^ (0x9e3779b97f4a7c15ull * static_cast<uint64_t>(index + 1));
+    const Box& box = grid_.box();
+    for (int i = 0; i < grid_.dim(); ++i) {
+      const double u = static_cast<double>(SplitMix64(state) >> 11) * 0x1.0p-53;
+      s[i] = box.lo[i] + u * (box.hi[i] - box.lo[i]);
+    }
+  }
+
+ private:
+  static uint64_t SplitMix64(uint64_t& x) {
+    uint64_t z = (x += 0x9e3779b97f4a7c15ull);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    return z ^ (z >> 31);
+  }
+  const Grid& grid_;
+  int64_t random_;
+  uint64_t seed_;
+};
+
 }  // namespace
 
 GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
@@ -48,9 +79,10 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
   const Grid grid(problem.domain, options_.spacing, options_.max_points);
   const int n = grid.dim();
   const int B = options_.block_size;
-  const int64_t total = grid.size();
+  const CheckPoints points(grid, options_.random_points, options_.random_seed);
+  const int64_t total = points.size();
   const int64_t num_blocks = (total + B - 1) / B;
-  std::vector<double> V_all(total);
+  std::vector<double> V_all(grid.size());  // for the area: grid points only
   std::vector<BlockStats> stats(num_blocks);
   const int threads = options_.threads > 0 ? options_.threads : omp_get_max_threads();
 
@@ -63,15 +95,16 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
     for (int64_t blk = 0; blk < num_blocks; ++blk) {
       const int64_t first = blk * B;
       const int count = static_cast<int>(std::min<int64_t>(B, total - first));
-      for (int c = 0; c < count; ++c) grid.Point(first + c, S.col(c).data());
+      for (int c = 0; c < count; ++c) points.Point(first + c, S.col(c).data());
       loop.EvaluateBlock(S.leftCols(count), V.head(count), V_dot.head(count), ws);
       BlockStats& st = stats[blk];
       for (int c = 0; c < count; ++c) {
         const int64_t idx = first + c;
-        V_all[idx] = V[c];
+        const bool on_grid = points.is_grid(idx);
+        if (on_grid) V_all[idx] = V[c];
         if ((S.col(c) - problem.s_star).cwiseAbs().maxCoeff() <= options_.equilibrium_tolerance) {
-          st.equilibrium = true;
-          V_all[idx] = 0.0;  // V(s*) = 0 by construction; s* is not checked
+          st.equilibrium |= on_grid;
+          if (on_grid) V_all[idx] = 0.0;  // V(s*) = 0 by construction; s* is not checked
           continue;
         }
         // NaN counts as the worst value: V' = +inf, V = -inf.
@@ -82,7 +115,7 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
         const bool bad_v = !(v > 0.0);
         if (st.argmax_vdot < 0 || vd > st.max_vdot) st.max_vdot = vd, st.argmax_vdot = idx;
         if (st.argmin_v < 0 || v < st.min_v) st.min_v = v, st.argmin_v = idx;
-        if (grid.OnBoundary(idx) && (st.argmin_v_boundary < 0 || v < st.min_v_boundary))
+        if (on_grid && grid.OnBoundary(idx) && (st.argmin_v_boundary < 0 || v < st.min_v_boundary))
           st.min_v_boundary = v, st.argmin_v_boundary = idx;
         if (bad_vdot || bad_v) {
           ++st.violations;
@@ -113,10 +146,11 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
       out.min_v_boundary = st.min_v_boundary, argmin_b = st.argmin_v_boundary;
     out.min_v_violation = std::fmin(out.min_v_violation, st.min_v_violation);
   }
-  out.points_checked = total - (out.equilibrium_on_grid ? 1 : 0);
+  out.points_checked = grid.size() - (out.equilibrium_on_grid ? 1 : 0);
+  out.random_points_checked = options_.random_points;
   auto point = [&](int64_t idx) {
     Vec s(n);
-    if (idx >= 0) grid.Point(idx, s.data());
+    if (idx >= 0) points.Point(idx, s.data());
     return s;
   };
   out.argmax_vdot = point(argmax);
@@ -133,7 +167,7 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
       for (int64_t idx : st.violating) {
         // Keep violation number `seen` if it is the next of `keep` evenly spaced ones.
         if (kept < keep && seen * keep / total_violations >= kept) {
-          grid.Point(idx, out.counterexamples.col(kept).data());
+          points.Point(idx, out.counterexamples.col(kept).data());
           ++kept;
         }
         ++seen;
@@ -146,20 +180,21 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
   if (out.rho > 0.0) {
     int64_t inside = 0;
 #pragma omp parallel for reduction(+ : inside) num_threads(threads)
-    for (int64_t i = 0; i < total; ++i) inside += V_all[i] <= out.rho;
+    for (int64_t i = 0; i < grid.size(); ++i) inside += V_all[i] <= out.rho;
     out.roa_points = inside;
   }
   out.roa_area = out.roa_points * grid.cell_volume();
   out.roa_fraction = out.roa_area / problem.domain.Volume();
-  out.sublevel_verified = out.rho > 0.0;
-  out.verified = out.violations == 0 && out.rho > 0.0;
+  out.verified = out.rho > 0.0 && out.roa_points > (out.equilibrium_on_grid ? 1 : 0);
+  out.domain_verified = out.verified && out.violations == 0;
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;
 }
 
 std::string GridVerificationSummary::BriefReport() const {
-  return StrCat(verified ? "VERIFIED on the grid" : "NOT verified", ": ", points_checked,
-                " points, ", violations, " violations, max V' = ", max_vdot, ", min V = ", min_v,
+  return StrCat(verified ? (domain_verified ? "VERIFIED on the grid (ROA and domain)" : "ROA VERIFIED on the grid")
+                         : "NOT verified", ": ", points_checked,
+                " grid points + ", random_points_checked, " random points, ", violations, " violations, max V' = ", max_vdot, ", min V = ", min_v,
                 ", rho = ", rho, ", ROA area = ", roa_area, " (", 100.0 * roa_fraction,
                 "% of the domain), ", seconds, " s");
 }

@@ -3,11 +3,11 @@
 // over Omega except s*, then the largest sublevel level rho whose set fits Omega and holds
 // no violating grid point.
 //
-// What "verified" means here: at every grid point s != s*, V(s) > 0 and V'(s) < 0, for the
-// controller exactly as implemented, in double precision. It proves NOTHING between grid
-// points and nothing about the limit s -> s*: a violation narrower than the spacing is
-// invisible to it (see verify/README in docs/verification.md). The sound verifier (later)
-// closes that gap; this one is the paper's comparable check.
+// What "verified" means here: at every grid point s != s* (and at `random_points` extra
+// uniform points) inside {V <= rho}, V(s) > 0 and V'(s) < 0, for the controller exactly as
+// implemented, in double precision; "domain_verified" asks the same of all of Omega. It proves NOTHING between those points and nothing about the limit
+// s -> s*: a violation narrower than the spacing can be missed (docs/verification.md). The
+// sound verifier (later) closes that gap; this one is the paper's comparable check.
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -33,6 +33,11 @@ struct GridVerifierOptions {
   double rho_relative_margin = 1e-6;
   // Grid points within this distance (max norm) of s* are the equilibrium and skipped.
   double equilibrium_tolerance = 1e-12;
+  // Extra check points drawn uniformly in Omega (reproducibly, from random_seed), treated
+  // like grid points for violations, the worst values and rho, but not counted in the area:
+  // evidence between the grid points at a few per cent of the grid's cost.
+  int64_t random_points = 250000;
+  uint64_t random_seed = 0;
   // Refuse grids larger than this (memory: 8 bytes a point for the area count).
   int64_t max_points = int64_t(1) << 28;
   // OpenMP threads; 0 = all.
@@ -46,6 +51,7 @@ struct GridVerificationSummary {
   Vec spacing;                       // actual spacing per dimension
   Eigen::VectorXi points_per_dim;
   int64_t points_checked = 0;        // grid points other than s*
+  int64_t random_points_checked = 0; // extra uniform points (see GridVerifierOptions)
   bool equilibrium_on_grid = false;  // s* was a grid point (and skipped)
 
   int64_t violations = 0;            // points with V' >= 0 or V <= 0 (or non-finite)
@@ -64,11 +70,11 @@ struct GridVerificationSummary {
   int64_t roa_points = 0;            // grid points with V <= rho
   double roa_area = 0.0;             // roa_points x cell volume (area in 2-D)
   double roa_fraction = 0.0;         // of Omega's volume
-  // No violation at any grid point of Omega (the paper's success criterion).
+  // The ROA claim: rho > 0, {V <= rho} holds grid points besides s*, and no checked point
+  // inside it violates (true by construction of rho), whatever happens outside it.
   bool verified = false;
-  // No violation inside {V <= rho}, rho > 0: the sublevel set is grid-certified even if
-  // violations exist outside it.
-  bool sublevel_verified = false;
+  // verified, and no violation at any checked point of Omega: the paper's success criterion.
+  bool domain_verified = false;
 
   double seconds = 0.0;
   int threads = 0;
