@@ -108,39 +108,46 @@ int main(int argc, char** argv) {
         "delta_verify (IP 0.002: 4001^2 points, PF 0.001: 1601^2)\n\n";
 
   md << "## Train + certify\n\n"
-     << "| system | seed | certified | ROA area | % of Omega | rho | epochs | certified epoch | "
-        "train s | dense verify s | total s |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+     << "certified: the returned model's ROA passed the dense grid (and its random points); "
+        "domain: no violation anywhere in Omega either (the paper's success criterion).\n\n"
+     << "| system | seed | certified | domain | ROA area | % of Omega | rho | epochs | certified epoch | "
+        "train s | dense verify s | total s |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const Run& r : runs) {
     const auto& c = r.result.certificate;
     md << "| " << r.system << " | " << r.seed << " | " << (r.result.certified ? "yes" : "**no**") << " | "
-       << Fixed(c.roa_area, 3) << " | " << Fixed(100 * c.roa_fraction, 1) << " | " << Fixed(c.rho, 4)
+       << (c.domain_verified ? "yes" : "no") << " | " << Fixed(c.roa_area, 3) << " | " << Fixed(100 * c.roa_fraction, 1) << " | " << Fixed(c.rho, 4)
        << " | " << r.result.epochs << " | " << r.result.certified_epoch << " | "
        << Fixed(r.result.train_seconds, 1) << " | " << Fixed(r.result.verify_seconds, 2) << " | "
        << Fixed(r.wall, 1) << " |\n";
   }
-  md << "\n| system | certified | ROA area median [min, max] | total s median [min, max] |\n|---|---|---|---|\n";
+  md << "\n| system | certified | domain | ROA area median [min, max] | total s median [min, max] |\n|---|---|---|---|---|\n";
   for (const std::string& name : systems) {
     std::vector<double> areas, times;
-    int ok = 0, all = 0;
+    int ok = 0, all = 0, domain = 0;
     for (const Run& r : runs)
       if (r.system == name) {
         ++all;
         ok += r.result.certified;
+        domain += r.result.certified && r.result.certificate.domain_verified;
         if (r.result.certified) areas.push_back(r.result.certificate.roa_area);
         times.push_back(r.wall);
       }
-    md << "| " << name << " | " << ok << " / " << all << " | "
+    md << "| " << name << " | " << ok << " / " << all << " | " << domain << " / " << all << " | "
        << (areas.empty() ? "-" : Fixed(Median(areas), 3) + " [" + Fixed(*std::min_element(areas.begin(), areas.end()), 3) + ", " + Fixed(*std::max_element(areas.begin(), areas.end()), 3) + "]")
        << " | " << Fixed(Median(times), 1) << " [" << Fixed(*std::min_element(times.begin(), times.end()), 1)
        << ", " << Fixed(*std::max_element(times.begin(), times.end()), 1) << "] |\n";
   }
 
   md << "\n## One dense-grid verdict\n\n"
-     << "The first seed's certified model, verified " << grid_repeats << " times; median [min, max].\n\n"
-     << "| system | spacing | points | threads | seconds | M points/s |\n|---|---|---|---|---|---|\n";
-  for (const std::string& name : systems) {
+     << "The first seed's certified model, verified " << grid_repeats << " times; median [min, max]. "
+        "`random` is the number of uniform random points checked besides the grid (0 = the paper's "
+        "grid-only check; 250 000 is lyap's default).\n\n"
+     << "| system | spacing | grid points | random | threads | seconds | M points/s |\n|---|---|---|---|---|---|---|\n";
+  for (const std::string& name : systems)
+  for (const int64_t random : {int64_t(0), int64_t(250000)}) {
     const Model& model = first_model.at(name);
     GridVerifierOptions o;
+    o.random_points = random;
     for (const auto& [k, v] : registry.Find(name).training_defaults)
       if (k == "verify_spacing") o.spacing = v;
     std::vector<double> secs;
@@ -148,10 +155,11 @@ int main(int argc, char** argv) {
     for (int i = 0; i < grid_repeats; ++i) {
       const GridVerificationSummary s = GridVerifier(o).Verify(model.closed_loop());
       secs.push_back(s.seconds);
-      points = s.points_checked;
+      points = s.points_checked + s.random_points_checked;
     }
     const double med = Median(secs);
-    md << "| " << name << " | " << o.spacing << " | " << points << " | " << omp_get_max_threads() << " | "
+    md << "| " << name << " | " << o.spacing << " | " << points - random << " | " << random << " | "
+       << omp_get_max_threads() << " | "
        << Fixed(med, 2) << " [" << Fixed(*std::min_element(secs.begin(), secs.end()), 2) << ", "
        << Fixed(*std::max_element(secs.begin(), secs.end()), 2) << "] | " << Fixed(points / med / 1e6, 2) << " |\n";
   }

@@ -36,19 +36,6 @@ std::pair<std::string, std::string> SplitAssignment(const std::string& text, con
   return {text.substr(0, eq), text.substr(eq + 1)};
 }
 
-double ParseFinite(const std::string& what, const std::string& text) {
-  size_t used = 0;
-  double v = 0.0;
-  try {
-    v = std::stod(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used == 0 || used != text.size()) throw InputError(what + " = '" + text + "' is not a number");
-  if (!std::isfinite(v)) throw InputError(what + " = " + text + " is not finite");
-  return v;
-}
-
 std::string Join(const std::vector<double>& v) {
   std::string s;
   for (double x : v) s += (s.empty() ? "" : ", ") + StrCat(x);
@@ -114,7 +101,7 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
   ParameterValues params = config.parameters;
   for (const auto& text : args.params) {
     const auto [k, v] = SplitAssignment(text, "--param");
-    params[k] = ParseFinite("parameter " + k, v);
+    params[k] = ParseFiniteNumber("parameter " + k, v);
   }
   Problem problem = Problem::Default(registry.Create(name, params));
   if (config.domain) problem.domain = *config.domain;

@@ -21,6 +21,22 @@ void CheckGain(const Mat& K, int m) {
   if (!K.allFinite()) throw InputError("gain K has non-finite entries");
 }
 
+// u_tilde_i = shape_i((K ds)_i); the LQR laws ignore (a, c), so their partials are zero.
+template <typename Shape>
+void ComputeGainLaw(const Mat& K, const double* ds, double* u_tilde, ControlPartials* partials,
+                    Shape shape) {
+  const int m = static_cast<int>(K.rows()), n = static_cast<int>(K.cols());
+  for (int i = 0; i < m; ++i) {
+    double u = 0.0;
+    for (int j = 0; j < n; ++j) u += K(i, j) * ds[j];
+    u_tilde[i] = shape(i, u);
+  }
+  if (partials) {
+    partials->du_da.setZero(m);
+    partials->du_dc.setZero(m, m);
+  }
+}
+
 }  // namespace
 
 ClfBoundedController::ClfBoundedController(ClfControllerOptions options, const Box& input_bounds,
@@ -81,16 +97,8 @@ LqrController::LqrController(Mat K, const Box& input_bounds, const Vec& u_star)
 
 void LqrController::Compute(const double* ds, double, const double*, double* u_tilde,
                             ControlPartials* partials) const {
-  const int m = input_dim(), n = static_cast<int>(K_.cols());
-  for (int i = 0; i < m; ++i) {
-    double u = 0.0;
-    for (int j = 0; j < n; ++j) u += K_(i, j) * ds[j];
-    u_tilde[i] = std::clamp(u, lo_[i], hi_[i]);
-  }
-  if (partials) {
-    partials->du_da.setZero(m);
-    partials->du_dc.setZero(m, m);
-  }
+  ComputeGainLaw(K_, ds, u_tilde, partials,
+                 [this](int i, double u) { return std::clamp(u, lo_[i], hi_[i]); });
 }
 
 TanhLqrController::TanhLqrController(Mat K, Vec u_amp, const Box& input_bounds, const Vec& u_star)
@@ -108,16 +116,8 @@ TanhLqrController::TanhLqrController(Mat K, Vec u_amp, const Box& input_bounds, 
 
 void TanhLqrController::Compute(const double* ds, double, const double*, double* u_tilde,
                                 ControlPartials* partials) const {
-  const int m = input_dim(), n = static_cast<int>(K_.cols());
-  for (int i = 0; i < m; ++i) {
-    double u = 0.0;
-    for (int j = 0; j < n; ++j) u += K_(i, j) * ds[j];
-    u_tilde[i] = u_amp_[i] * std::tanh(u);
-  }
-  if (partials) {
-    partials->du_da.setZero(m);
-    partials->du_dc.setZero(m, m);
-  }
+  ComputeGainLaw(K_, ds, u_tilde, partials,
+                 [this](int i, double u) { return u_amp_[i] * std::tanh(u); });
 }
 
 }  // namespace lyap

@@ -38,6 +38,10 @@ std::string StrCat(const Args&... args) {
   return out.str();
 }
 
+// The whole of `text` as a finite number; otherwise InputError "<what> = '<text>' is not a
+// number" (or "... is not finite").
+double ParseFiniteNumber(const std::string& what, const std::string& text);
+
 }  // namespace lyap
 
 #define LYAP_DEMAND(condition)                                                        \

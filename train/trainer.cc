@@ -97,7 +97,8 @@ TrainResult Trainer::Train(const Problem& problem,
   // The phase-1 model that met the paper's criterion on the dense grid, if any.
   std::optional<Candidate> found;
   GridVerificationSummary found_summary;
-  double best_check_area = 0.0;
+  double best_check_area = 0.0;  // over all checks: decides candidates
+  double grow_best_area = 0.0;   // over phase 2 only: decides the plateau
   int stale = 0, grow_epoch = 0;
   bool growing = false;
 
@@ -127,13 +128,16 @@ TrainResult Trainer::Train(const Problem& problem,
         if (d.domain_verified) {
           found = Candidate{s.roa_area, epoch, clf.parameters()};
           found_summary = d;
+          grow_best_area = s.roa_area;
           growing = true;
           adam = Adam(AdamOptions{options_.grow_lr}, static_cast<int>(theta.size()));
         } else {
           set_counterexamples(d.counterexamples);
         }
       } else if (growing) {
-        stale = improved ? 0 : stale + 1;
+        const bool grew = s.verified && s.roa_area > grow_best_area * (1.0 + options_.min_improvement);
+        if (grew) grow_best_area = s.roa_area;
+        stale = grew ? 0 : stale + 1;
       }
     }
     rec.best_area = best_check_area;

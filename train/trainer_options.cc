@@ -11,17 +11,7 @@ namespace lyap {
 namespace {
 
 double ParseDouble(const std::string& name, const std::string& text) {
-  size_t used = 0;
-  double v = 0.0;
-  try {
-    v = std::stod(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used == 0 || used != text.size())
-    throw InputError(StrCat("option ", name, " = '", text, "' is not a number"));
-  if (!std::isfinite(v)) throw InputError(StrCat("option ", name, " = ", text, " is not finite"));
-  return v;
+  return ParseFiniteNumber("option " + name, text);
 }
 
 int64_t ParseInt(const std::string& name, const std::string& text) {

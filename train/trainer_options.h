@@ -45,10 +45,9 @@ struct TrainerOptions {
   // ||s - s*||^2 can fight V' < 0 on the whole domain, e.g. a heavy pendulum near its input
   // limit), and phase 2 switches it back on to grow the ROA.
   int find_shaping_epochs = 30;
-  // Phase 2 (grow the ROA): from the first certified model, keep training at grow_lr,
-  // check every grow_verify_every epochs; keep the best certified model; stop after
-  // `patience` checks without an improvement of min_improvement (relative) or after
-  // grow_epochs epochs.
+  // Phase 2 (grow the ROA): from the phase-1 model, keep training at grow_lr, check every
+  // grow_verify_every epochs; stop after `patience` checks in which the ROA did not beat
+  // phase 2's best by min_improvement (relative), or after grow_epochs epochs.
   double grow_lr = 1e-3;
   int grow_verify_every = 5;
   int grow_epochs = 300;
