@@ -44,6 +44,25 @@ bool Grid::OnBoundary(int64_t index) const {
   return false;
 }
 
+void Grid::Points(int64_t first, int count, double* S, uint8_t* on_boundary) const {
+  const int n = dim();
+  int k[kMaxStateDim];
+  int64_t rest = first;
+  for (int i = 0; i < n; ++i) {
+    k[i] = static_cast<int>(rest % count_[i]);
+    rest /= count_[i];
+  }
+  for (int c = 0; c < count; ++c) {
+    bool face = false;
+    for (int i = 0; i < n; ++i) {
+      S[c * n + i] = k[i] + 1 == count_[i] ? box_.hi[i] : box_.lo[i] + k[i] * h_[i];
+      face |= k[i] == 0 || k[i] + 1 == count_[i];
+    }
+    on_boundary[c] = face;
+    for (int i = 0; i < n && ++k[i] == count_[i]; ++i) k[i] = 0;  // odometer
+  }
+}
+
 int64_t Grid::NearestIndex(const Vec& x) const {
   int64_t index = 0, stride = 1;
   for (int i = 0; i < dim(); ++i) {

@@ -49,6 +49,15 @@ class CheckPoints {
       : grid_(grid), random_(random_points), seed_(seed) {}
   int64_t size() const { return grid_.size() + random_; }
   bool is_grid(int64_t index) const { return index < grid_.size(); }
+  // Points first .. first+count-1 into S's columns; on_boundary for grid points on a face.
+  void Fill(int64_t first, int count, Mat& S, uint8_t* on_boundary) const {
+    const int grid_count = static_cast<int>(std::clamp<int64_t>(grid_.size() - first, 0, count));
+    if (grid_count > 0) grid_.Points(first, grid_count, S.data(), on_boundary);
+    for (int c = grid_count; c < count; ++c) {
+      Point(first + c, S.col(c).data());
+      on_boundary[c] = false;
+    }
+  }
   void Point(int64_t index, double* s) const {
     if (is_grid(index)) return grid_.Point(index, s);
     uint64_t state = seed_ ^ (0x9e3779b97f4a7c15ull * static_cast<uint64_t>(index + 1));
@@ -91,11 +100,13 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
     ClosedLoop::Workspace ws = loop.CreateWorkspace(B);
     Mat S(n, B);
     Vec V(B), V_dot(B);
+    std::vector<uint8_t> boundary_flags(B);
+    uint8_t* on_boundary = boundary_flags.data();
 #pragma omp for schedule(dynamic, 16)
     for (int64_t blk = 0; blk < num_blocks; ++blk) {
       const int64_t first = blk * B;
       const int count = static_cast<int>(std::min<int64_t>(B, total - first));
-      for (int c = 0; c < count; ++c) points.Point(first + c, S.col(c).data());
+      points.Fill(first, count, S, on_boundary);
       loop.EvaluateBlock(S.leftCols(count), V.head(count), V_dot.head(count), ws);
       BlockStats& st = stats[blk];
       for (int c = 0; c < count; ++c) {
@@ -115,7 +126,7 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
         const bool bad_v = !(v > 0.0);
         if (st.argmax_vdot < 0 || vd > st.max_vdot) st.max_vdot = vd, st.argmax_vdot = idx;
         if (st.argmin_v < 0 || v < st.min_v) st.min_v = v, st.argmin_v = idx;
-        if (on_grid && grid.OnBoundary(idx) && (st.argmin_v_boundary < 0 || v < st.min_v_boundary))
+        if (on_boundary[c] && (st.argmin_v_boundary < 0 || v < st.min_v_boundary))
           st.min_v_boundary = v, st.argmin_v_boundary = idx;
         if (bad_vdot || bad_v) {
           ++st.violations;
