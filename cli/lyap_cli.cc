@@ -142,7 +142,7 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
   TrainResult result;
   try {
     result = trainer.Train(problem, progress, &g_cancel);
-  } catch (const TrainingCancelled&) {
+  } catch (const Cancelled&) {
     std::cerr << "lyap: interrupted; " << args.out << " left as it was\n";
     return kExitInterrupted;
   }

@@ -31,6 +31,12 @@ void AppendText(std::ostringstream& out, const T& x) {
 }
 }  // namespace internal
 
+// A long computation stopped because its cancel flag was raised (Ctrl-C in the CLI).
+class Cancelled : public std::runtime_error {
+ public:
+  Cancelled() : std::runtime_error("cancelled") {}
+};
+
 template <typename... Args>
 std::string StrCat(const Args&... args) {
   std::ostringstream out;

@@ -70,6 +70,7 @@ TrainResult Trainer::Train(const Problem& problem,
   GridVerifierOptions check_options;
   check_options.spacing = options_.check_spacing;
   check_options.threads = options_.threads;
+  check_options.cancel = cancel;
   check_options.max_counterexamples = options_.max_train_counterexamples;
   check_options.random_points = 0;
   const GridVerifier check(check_options);
@@ -104,7 +105,7 @@ TrainResult Trainer::Train(const Problem& problem,
 
   int epoch = 0;
   for (;; ++epoch) {
-    if (cancel && cancel->load()) throw TrainingCancelled();
+    if (cancel && cancel->load()) throw Cancelled();
     EpochRecord rec;
     rec.epoch = epoch;
     rec.phase = growing ? "grow" : "find";

@@ -55,16 +55,12 @@ struct TrainResult {
   std::vector<EpochRecord> history;
 };
 
-struct TrainingCancelled : std::runtime_error {
-  TrainingCancelled() : std::runtime_error("training cancelled") {}
-};
-
 class Trainer {
  public:
   // Validates the options (InputError).
   explicit Trainer(TrainerOptions options);
   // `progress` (optional) is called after every epoch. When `cancel` becomes true the run
-  // stops at the next epoch and throws TrainingCancelled (nothing is returned).
+  // stops within one block of work and throws lyap::Cancelled (nothing is returned).
   TrainResult Train(const Problem& problem,
                     const std::function<void(const EpochRecord&)>& progress = {},
                     const std::atomic<bool>* cancel = nullptr) const;

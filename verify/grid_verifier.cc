@@ -104,6 +104,7 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
     uint8_t* on_boundary = boundary_flags.data();
 #pragma omp for schedule(dynamic, 16)
     for (int64_t blk = 0; blk < num_blocks; ++blk) {
+      if (options_.cancel && options_.cancel->load(std::memory_order_relaxed)) continue;
       const int64_t first = blk * B;
       const int count = static_cast<int>(std::min<int64_t>(B, total - first));
       points.Fill(first, count, S, on_boundary);
@@ -138,6 +139,8 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
       }
     }
   }
+
+  if (options_.cancel && options_.cancel->load()) throw Cancelled();
 
   GridVerificationSummary out;
   out.spacing = grid.spacing();

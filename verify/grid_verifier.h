@@ -8,6 +8,7 @@
 // implemented, in double precision; "domain_verified" asks the same of all of Omega. It proves NOTHING between those points and nothing about the limit
 // s -> s*: a violation narrower than the spacing can be missed (docs/verification.md). The
 // sound verifier (later) closes that gap; this one is the paper's comparable check.
+#include <atomic>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -42,6 +43,9 @@ struct GridVerifierOptions {
   int64_t max_points = int64_t(1) << 28;
   // OpenMP threads; 0 = all.
   int threads = 0;
+  // When non-null and raised, Verify stops within a block per thread and throws
+  // lyap::Cancelled.
+  const std::atomic<bool>* cancel = nullptr;
 
   void Validate() const;  // throws InputError naming the bad field
 };
