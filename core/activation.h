@@ -3,6 +3,7 @@
 // differentiates the network's Jacobian, so sigma'' is needed).
 #include <string>
 
+#include "core/autodiff.h"
 #include "core/types.h"
 
 namespace lyap {
@@ -24,5 +25,36 @@ void ActivationSecondDerivative(Activation a, const Eigen::Ref<const Mat>& z,
                                 Eigen::Ref<Mat> d2);
 // y = sigma(z) only.
 void ApplyActivation(Activation a, const Eigen::Ref<const Mat>& z, Eigen::Ref<Mat> y);
+
+// sigma(z) and sigma'(z) at one value, for double or ADScalar (per-point evaluation, e.g.
+// the solver verifier's exact gradients). Same formulas as the block versions.
+inline double ValueOf(double x) { return x; }
+template <typename Derivatives>
+double ValueOf(const Eigen::AutoDiffScalar<Derivatives>& x) { return x.value(); }
+
+template <typename T>
+void ActivationAt(Activation a, const T& z, T& y, T& slope) {
+  using std::abs;
+  using std::exp;
+  using std::log;
+  switch (a) {
+    case Activation::kTanh:
+      y = 1.0 - 2.0 / (exp(2.0 * z) + 1.0);
+      slope = 1.0 - y * y;
+      return;
+    case Activation::kRelu:
+      y = ValueOf(z) > 0.0 ? z : ConstantLike(z, 0.0);
+      slope = ConstantLike(z, ValueOf(z) > 0.0 ? 1.0 : 0.0);
+      return;
+    case Activation::kSoftplus:
+      y = (ValueOf(z) > 0.0 ? z : ConstantLike(z, 0.0)) + log(1.0 + exp(-abs(z)));
+      slope = 1.0 / (1.0 + exp(-z));
+      return;
+    case Activation::kIdentity:
+      y = z;
+      slope = ConstantLike(z, 1.0);
+      return;
+  }
+}
 
 }  // namespace lyap

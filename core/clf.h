@@ -4,6 +4,7 @@
 #include <memory>
 #include <string>
 
+#include "core/autodiff.h"
 #include "core/types.h"
 
 namespace lyap {
@@ -24,6 +25,9 @@ class Clf {
   // allocation beyond what Eigen's GEMM does per block.
   virtual void Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V,
                         Eigen::Ref<Mat> grad_V, ClfWorkspace& ws) const = 0;
+  // V and grad V at one point in automatic-differentiation scalars: grad V is computed
+  // analytically, so its derivatives are the exact Hessian of V (solver verifier).
+  virtual void EvaluatePointAD(const ADScalar* s, ADScalar& V, ADScalar* grad_V) const = 0;
   virtual std::unique_ptr<Clf> Clone() const = 0;
 };
 

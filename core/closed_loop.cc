@@ -31,6 +31,42 @@ void ClosedLoop::EvaluatePoint(const double* s, const double* grad_V, PointTerms
   out.V_dot = out.a + out.c.dot(out.u_tilde);
 }
 
+double ClosedLoop::VdotWithGradient(const double* s, double* gradient) const {
+  const int n = problem_.n(), m = problem_.m();
+  ADScalar x[kMaxStateDim], ds[kMaxStateDim], grad_V[kMaxStateDim], f[kMaxStateDim];
+  ADScalar g[kMaxStateDim * kMaxInputDim], c[kMaxInputDim], u[kMaxInputDim];
+  for (int j = 0; j < n; ++j) {
+    x[j] = Independent(s[j], n, j);
+    ds[j] = x[j] - problem_.s_star[j];
+  }
+  ADScalar V;
+  clf_.EvaluatePointAD(x, V, grad_V);
+  problem_.system->EvaluateAD(x, f, g);
+  ADScalar a = ConstantLike(x[0], 0.0);
+  for (int i = 0; i < n; ++i) {
+    for (int k = 0; k < m; ++k) f[i] += g[i + k * n] * problem_.u_star[k];  // f_tilde
+    a += grad_V[i] * f[i];
+  }
+  for (int k = 0; k < m; ++k) {
+    c[k] = ConstantLike(x[0], 0.0);
+    for (int i = 0; i < n; ++i) c[k] += g[i + k * n] * grad_V[i];
+  }
+  controller_.ComputeAD(ds, a, c, u);
+  ADScalar V_dot = a;
+  for (int k = 0; k < m; ++k) V_dot += c[k] * u[k];
+  for (int j = 0; j < n; ++j) gradient[j] = Derivative(V_dot, j);
+  return V_dot.value();
+}
+
+double ClosedLoop::VWithGradient(const double* s, double* gradient) const {
+  const int n = problem_.n();
+  ADScalar x[kMaxStateDim], grad_V[kMaxStateDim], V;
+  for (int j = 0; j < n; ++j) x[j] = Independent(s[j], n, j);
+  clf_.EvaluatePointAD(x, V, grad_V);
+  for (int j = 0; j < n; ++j) gradient[j] = Derivative(V, j);
+  return V.value();
+}
+
 ClosedLoop::Workspace ClosedLoop::CreateWorkspace(int max_block) const {
   Workspace ws;
   ws.clf = clf_.CreateWorkspace(max_block);

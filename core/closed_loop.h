@@ -35,6 +35,13 @@ class ClosedLoop {
   void EvaluatePoint(const double* s, const double* grad_V, PointTerms& out,
                      ControlPartials* partials = nullptr) const;
 
+  // V'(s) and its exact gradient d V'/ds (n entries), by forward-mode automatic
+  // differentiation through V's Hessian, f, g and the controller (whose clip and
+  // saturation kinks take the branch of the value). For the solver verifier.
+  double VdotWithGradient(const double* s, double* gradient) const;
+  // V(s) and grad V(s).
+  double VWithGradient(const double* s, double* gradient) const;
+
   struct Workspace {
     std::unique_ptr<ClfWorkspace> clf;
     Vec V;

@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "core/activation.h"
 #include "core/error.h"
 
 namespace lyap {
@@ -21,13 +22,20 @@ void CheckGain(const Mat& K, int m) {
   if (!K.allFinite()) throw InputError("gain K has non-finite entries");
 }
 
+// clip(x, lo, hi) for double or ADScalar; at a kink the branch follows the value.
+template <typename T>
+T Clip(const T& x, double lo, double hi) {
+  if (ValueOf(x) < lo) return ConstantLike(x, lo);
+  if (ValueOf(x) > hi) return ConstantLike(x, hi);
+  return x;
+}
+
 // u_tilde_i = shape_i((K ds)_i); the LQR laws ignore (a, c), so their partials are zero.
-template <typename Shape>
-void ComputeGainLaw(const Mat& K, const double* ds, double* u_tilde, ControlPartials* partials,
-                    Shape shape) {
+template <typename T, typename Shape>
+void ComputeGainLaw(const Mat& K, const T* ds, T* u_tilde, ControlPartials* partials, Shape shape) {
   const int m = static_cast<int>(K.rows()), n = static_cast<int>(K.cols());
   for (int i = 0; i < m; ++i) {
-    double u = 0.0;
+    T u = ConstantLike(ds[0], 0.0);
     for (int j = 0; j < n; ++j) u += K(i, j) * ds[j];
     u_tilde[i] = shape(i, u);
   }
@@ -65,28 +73,41 @@ void ClfBoundedController::CancellationTerm(double a, const double* c, double* u
   for (int i = 0; i < m; ++i) u1[i] = -a * c[i] / D;
 }
 
+template <typename T>
+void ClfBoundedController::Law(const T& a, const T* c, T* u_tilde) const {
+  using std::tanh;
+  const int m = input_dim();
+  T c2 = ConstantLike(a, 0.0);
+  for (int i = 0; i < m; ++i) c2 += c[i] * c[i];
+  const T D = c2 + epsilon_;
+  for (int i = 0; i < m; ++i)
+    u_tilde[i] = Clip(T(-a * c[i] / D), u1_lo_[i], u1_hi_[i]) - q1_[i] * tanh(q2_[i] * c[i]);
+}
+
+void ClfBoundedController::ComputeAD(const ADScalar*, const ADScalar& a, const ADScalar* c,
+                                     ADScalar* u_tilde) const {
+  Law(a, c, u_tilde);
+}
+
 void ClfBoundedController::Compute(const double* /*ds*/, double a, const double* c,
                                    double* u_tilde, ControlPartials* partials) const {
+  Law(a, c, u_tilde);
+  if (!partials) return;
   const int m = input_dim();
   double c2 = 0.0;
   for (int i = 0; i < m; ++i) c2 += c[i] * c[i];
   const double D = c2 + epsilon_;
-  if (partials) {
-    partials->du_da.resize(m);
-    partials->du_dc.setZero(m, m);
-  }
+  partials->du_da.resize(m);
+  partials->du_dc.setZero(m, m);
   for (int i = 0; i < m; ++i) {
     const double u1 = -a * c[i] / D;
-    const bool free = u1 > u1_lo_[i] && u1 < u1_hi_[i];
+    const bool free = u1 >= u1_lo_[i] && u1 <= u1_hi_[i];  // Clip's branch
     const double th = std::tanh(q2_[i] * c[i]);
-    u_tilde[i] = std::clamp(u1, u1_lo_[i], u1_hi_[i]) - q1_[i] * th;
-    if (partials) {
-      partials->du_da[i] = free ? -c[i] / D : 0.0;
-      if (free)
-        for (int j = 0; j < m; ++j)
-          partials->du_dc(i, j) = -a * ((i == j ? 1.0 / D : 0.0) - 2.0 * c[i] * c[j] / (D * D));
-      partials->du_dc(i, i) += -q1_[i] * q2_[i] * (1.0 - th * th);
-    }
+    partials->du_da[i] = free ? -c[i] / D : 0.0;
+    if (free)
+      for (int j = 0; j < m; ++j)
+        partials->du_dc(i, j) = -a * ((i == j ? 1.0 / D : 0.0) - 2.0 * c[i] * c[j] / (D * D));
+    partials->du_dc(i, i) += -q1_[i] * q2_[i] * (1.0 - th * th);
   }
 }
 
@@ -97,8 +118,13 @@ LqrController::LqrController(Mat K, const Box& input_bounds, const Vec& u_star)
 
 void LqrController::Compute(const double* ds, double, const double*, double* u_tilde,
                             ControlPartials* partials) const {
-  ComputeGainLaw(K_, ds, u_tilde, partials,
-                 [this](int i, double u) { return std::clamp(u, lo_[i], hi_[i]); });
+  ComputeGainLaw(K_, ds, u_tilde, partials, [this](int i, double u) { return Clip(u, lo_[i], hi_[i]); });
+}
+
+void LqrController::ComputeAD(const ADScalar* ds, const ADScalar&, const ADScalar*,
+                              ADScalar* u_tilde) const {
+  ComputeGainLaw(K_, ds, u_tilde, nullptr,
+                 [this](int i, const ADScalar& u) { return Clip(u, lo_[i], hi_[i]); });
 }
 
 TanhLqrController::TanhLqrController(Mat K, Vec u_amp, const Box& input_bounds, const Vec& u_star)
@@ -116,8 +142,14 @@ TanhLqrController::TanhLqrController(Mat K, Vec u_amp, const Box& input_bounds, 
 
 void TanhLqrController::Compute(const double* ds, double, const double*, double* u_tilde,
                                 ControlPartials* partials) const {
-  ComputeGainLaw(K_, ds, u_tilde, partials,
-                 [this](int i, double u) { return u_amp_[i] * std::tanh(u); });
+  ComputeGainLaw(K_, ds, u_tilde, partials, [this](int i, double u) { return u_amp_[i] * std::tanh(u); });
+}
+
+void TanhLqrController::ComputeAD(const ADScalar* ds, const ADScalar&, const ADScalar*,
+                                  ADScalar* u_tilde) const {
+  using std::tanh;
+  ComputeGainLaw(K_, ds, u_tilde, nullptr,
+                 [this](int i, const ADScalar& u) { return ADScalar(u_amp_[i] * tanh(u)); });
 }
 
 }  // namespace lyap

@@ -9,6 +9,7 @@
 #include <memory>
 #include <string>
 
+#include "core/autodiff.h"
 #include "core/box.h"
 #include "core/types.h"
 
@@ -29,6 +30,10 @@ class Controller {
   // `partials` when non-null. Must not allocate.
   virtual void Compute(const double* ds, double a, const double* c, double* u_tilde,
                        ControlPartials* partials) const = 0;
+  // The same law in automatic-differentiation scalars (the clip's kinks take the branch of
+  // the value, as Compute's partials do).
+  virtual void ComputeAD(const ADScalar* ds, const ADScalar& a, const ADScalar* c,
+                         ADScalar* u_tilde) const = 0;
   virtual std::unique_ptr<Controller> Clone() const = 0;
 };
 
@@ -59,6 +64,8 @@ class ClfBoundedController final : public Controller {
   int input_dim() const override { return static_cast<int>(q1_.size()); }
   void Compute(const double* ds, double a, const double* c, double* u_tilde,
                ControlPartials* partials) const override;
+  void ComputeAD(const ADScalar* ds, const ADScalar& a, const ADScalar* c,
+                 ADScalar* u_tilde) const override;
   std::unique_ptr<Controller> Clone() const override {
     return std::make_unique<ClfBoundedController>(*this);
   }
@@ -72,6 +79,8 @@ class ClfBoundedController final : public Controller {
   void CancellationTerm(double a, const double* c, double* u1) const;
 
  private:
+  template <typename T>
+  void Law(const T& a, const T* c, T* u_tilde) const;
   Vec q1_, q2_, u1_lo_, u1_hi_;
   double epsilon_;
 };
@@ -84,6 +93,8 @@ class LqrController final : public Controller {
   int input_dim() const override { return static_cast<int>(K_.rows()); }
   void Compute(const double* ds, double a, const double* c, double* u_tilde,
                ControlPartials* partials) const override;
+  void ComputeAD(const ADScalar* ds, const ADScalar& a, const ADScalar* c,
+                 ADScalar* u_tilde) const override;
   std::unique_ptr<Controller> Clone() const override {
     return std::make_unique<LqrController>(*this);
   }
@@ -104,6 +115,8 @@ class TanhLqrController final : public Controller {
   int input_dim() const override { return static_cast<int>(K_.rows()); }
   void Compute(const double* ds, double a, const double* c, double* u_tilde,
                ControlPartials* partials) const override;
+  void ComputeAD(const ADScalar* ds, const ADScalar& a, const ADScalar* c,
+                 ADScalar* u_tilde) const override;
   std::unique_ptr<Controller> Clone() const override {
     return std::make_unique<TanhLqrController>(*this);
   }

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "core/activation.h"
+#include "core/autodiff.h"
 #include "core/types.h"
 
 namespace lyap {
@@ -63,9 +64,45 @@ class Mlp {
   void Backward(const Eigen::Ref<const Mat>& A_bar_out, Workspace& ws,
                 Eigen::Ref<Vec> grad) const;
 
+  // One point, any scalar type: phi (l entries) and J = d phi / dx (l x n, column-major),
+  // by the same forward-tangent recursion as Forward. With T = ADScalar the derivatives of
+  // J give phi's second derivatives, exactly.
+  template <typename T>
+  void PointForward(const T* x, T* phi, T* J) const;
+
  private:
   std::vector<DenseLayer> layers_;
   std::vector<int> offsets_;  // start of each layer's parameters in the flat vector
 };
+
+template <typename T>
+void Mlp::PointForward(const T* x, T* phi, T* J) const {
+  const int n = input_dim();
+  // Values and tangents of the current layer: h (w), t (w x n, column-major).
+  const T zero = ConstantLike(x[0], 0.0);
+  std::vector<T> h(x, x + n), t(n * n, zero), h_next, t_next;
+  for (int j = 0; j < n; ++j) t[j + j * n] = ConstantLike(x[0], 1.0);
+  for (const DenseLayer& L : layers_) {
+    const int w = static_cast<int>(L.W.rows()), in = static_cast<int>(L.W.cols());
+    h_next.assign(w, zero);
+    t_next.assign(w * n, zero);
+    for (int i = 0; i < w; ++i) {
+      T z = ConstantLike(x[0], L.b[i]);
+      for (int k = 0; k < in; ++k) z += L.W(i, k) * h[k];
+      T slope = zero;
+      ActivationAt(L.activation, z, h_next[i], slope);
+      for (int j = 0; j < n; ++j) {
+        T dz = zero;
+        for (int k = 0; k < in; ++k) dz += L.W(i, k) * t[k + j * in];
+        t_next[i + j * w] = slope * dz;
+      }
+    }
+    h.swap(h_next);
+    t.swap(t_next);
+  }
+  const int l = output_dim();
+  for (int i = 0; i < l; ++i) phi[i] = h[i];
+  for (int k = 0; k < l * n; ++k) J[k] = t[k];
+}
 
 }  // namespace lyap

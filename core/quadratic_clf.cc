@@ -23,4 +23,14 @@ void QuadraticClf::Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V,
   }
 }
 
+void QuadraticClf::EvaluatePointAD(const ADScalar* s, ADScalar& V, ADScalar* grad_V) const {
+  const int n = state_dim();
+  V = ConstantLike(s[0], 0.0);
+  for (int i = 0; i < n; ++i) {
+    grad_V[i] = ConstantLike(s[0], 0.0);
+    for (int j = 0; j < n; ++j) grad_V[i] += 2.0 * P_(i, j) * (s[j] - s_star_[j]);
+    V += 0.5 * (s[i] - s_star_[i]) * grad_V[i];
+  }
+}
+
 }  // namespace lyap

@@ -19,6 +19,7 @@ class QuadraticClf final : public Clf {
   void Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V, Eigen::Ref<Mat> grad_V,
                 ClfWorkspace& ws) const override;
   std::unique_ptr<Clf> Clone() const override { return std::make_unique<QuadraticClf>(*this); }
+  void EvaluatePointAD(const ADScalar* s, ADScalar& V, ADScalar* grad_V) const override;
 
  private:
   Mat P_;

@@ -59,6 +59,27 @@ void SosClf::Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V, Eigen::
   }
 }
 
+void SosClf::EvaluatePointAD(const ADScalar* s, ADScalar& V, ADScalar* grad_V) const {
+  using std::log;
+  const int n = state_dim(), l = phi_.output_dim();
+  std::vector<ADScalar> phi(l), J(l * n);
+  phi_.PointForward(s, phi.data(), J.data());
+  V = ConstantLike(s[0], 0.0);
+  for (int j = 0; j < n; ++j) grad_V[j] = ConstantLike(s[0], 0.0);
+  for (int o = 0; o < l; ++o) {
+    const ADScalar d = phi[o] - phi_star_[o];
+    V += d * d;
+    for (int j = 0; j < n; ++j) grad_V[j] += 2.0 * d * J[o + j * l];
+  }
+  if (k_ > 0.0) {
+    ADScalar sigma = ConstantLike(s[0], 0.0);
+    for (int j = 0; j < n; ++j) sigma += s[j] - s_star_[j];
+    V += k_ * log(1.0 + sigma * sigma);
+    const ADScalar slope = 2.0 * k_ * sigma / (1.0 + sigma * sigma);
+    for (int j = 0; j < n; ++j) grad_V[j] += slope;
+  }
+}
+
 void SosClf::Backward(const Eigen::Ref<const Vec>& V_bar, const Eigen::Ref<const Mat>& grad_V_bar,
                       ClfWorkspace& ws_base, Eigen::Ref<Vec> grad,
                       Eigen::Ref<Vec> phi_star_bar) const {

@@ -9,9 +9,7 @@
 #include <string>
 #include <vector>
 
-#include <Eigen/Core>
-#include <unsupported/Eigen/AutoDiff>
-
+#include "core/autodiff.h"
 #include "core/box.h"
 #include "core/types.h"
 
@@ -42,6 +40,8 @@ class ControlAffineSystem {
   // Df (n x n, column-major, Df(i,j) = d f_i / d s_j) and Dg (m blocks of n x n: block k is
   // the Jacobian of column k of g). Exact (automatic differentiation); may allocate.
   virtual void EvaluateJacobians(const double* s, double* Df, double* Dg) const = 0;
+  // f and g in automatic-differentiation scalars (for exact gradients of V' in s).
+  virtual void EvaluateAD(const ADScalar* s, ADScalar* f, ADScalar* g) const = 0;
 
   // Empty when the model is well defined on all of `domain`; otherwise why it is not (e.g. a
   // singularity inside). Problem::Validate calls it; override when the model has one.
@@ -59,12 +59,18 @@ class ControlAffineSystemT : public ControlAffineSystem {
     derived().template Dynamics<double>(s, f, g);
   }
 
-  void EvaluateJacobians(const double* s, double* Df, double* Dg) const final {
-    using AD = Eigen::AutoDiffScalar<Eigen::VectorXd>;
+  void EvaluateAD(const ADScalar* s, ADScalar* f, ADScalar* g) const final {
+    derived().template Dynamics<ADScalar>(s, f, g);
     const int n = this->state_dim(), m = this->input_dim();
-    std::vector<AD> s_ad(n), f_ad(n), g_ad(n * m);
-    for (int j = 0; j < n; ++j) s_ad[j] = AD(s[j], n, j);
-    derived().template Dynamics<AD>(s_ad.data(), f_ad.data(), g_ad.data());
+    for (int i = 0; i < n; ++i) Cohere(f[i], n);
+    for (int k = 0; k < n * m; ++k) Cohere(g[k], n);
+  }
+
+  void EvaluateJacobians(const double* s, double* Df, double* Dg) const final {
+    const int n = this->state_dim(), m = this->input_dim();
+    ADScalar s_ad[kMaxStateDim], f_ad[kMaxStateDim], g_ad[kMaxStateDim * kMaxInputDim];
+    for (int j = 0; j < n; ++j) s_ad[j] = Independent(s[j], n, j);
+    EvaluateAD(s_ad, f_ad, g_ad);
     for (int i = 0; i < n; ++i)
       for (int j = 0; j < n; ++j) Df[i + j * n] = Derivative(f_ad[i], j);
     for (int k = 0; k < m; ++k)
@@ -74,10 +80,6 @@ class ControlAffineSystemT : public ControlAffineSystem {
 
  private:
   const Derived& derived() const { return static_cast<const Derived&>(*this); }
-  // Outputs that do not depend on s carry an empty derivative vector.
-  static double Derivative(const Eigen::AutoDiffScalar<Eigen::VectorXd>& x, int j) {
-    return x.derivatives().size() > j ? x.derivatives()[j] : 0.0;
-  }
 };
 
 }  // namespace lyap
