@@ -1,5 +1,6 @@
 #include "cli/certificate.h"
 
+#include <algorithm>
 #include <cmath>
 #include <ctime>
 
@@ -101,6 +102,76 @@ json CertificateJson(const Model& model, const GridVerificationSummary& s,
                      {"certified_epoch", t.certified_epoch}, {"stop_reason", t.stop_reason}};
   }
   return c;
+}
+
+json IpoptSectionJson(const IpoptVerificationSummary& s, const IpoptVerifierOptions& o) {
+  json optima = json::array();
+  for (const LocalOptimum& opt : s.optima)
+    optima.push_back({{"objective", opt.objective}, {"start", Point(opt.start)},
+                      {"location", Point(opt.location)}, {"value", JsonNumber(opt.value)},
+                      {"status", opt.status}, {"iterations", opt.iterations},
+                      {"seconds", opt.seconds}, {"feasible", opt.feasible}, {"violates", opt.violates}});
+  return {{"verifier", "ipopt"},
+          {"statement", "Local maxima of dV/dt and minima of V found by Ipopt multistarts (exact first "
+                        "derivatives, limited-memory Hessian), outside a ball of radius exclusion_radius "
+                        "around s*. A violation found is real; finding none is not a proof."},
+          {"options", {{"grid_starts", o.grid_starts}, {"random_starts", o.random_starts},
+                       {"seed_spacing", o.seed_spacing}, {"local_boxes", o.local_boxes},
+                       {"neighbourhood_cells", o.neighbourhood_cells},
+                       {"exclusion_radius", o.exclusion_radius}, {"tolerance", o.tolerance},
+                       {"max_iterations", o.max_iterations}}},
+          {"region_rho", JsonNumber(s.rho)},
+          {"violation_found", s.violation_found},
+          {"max_vdot", JsonNumber(s.max_vdot)}, {"argmax_vdot", Point(s.argmax_vdot)},
+          {"min_v", JsonNumber(s.min_v)}, {"argmin_v", Point(s.argmin_v)},
+          {"solves", s.solves}, {"failed_solves", s.failed_solves},
+          {"evaluations", s.evaluations}, {"seed_points", s.seed_points},
+          {"seconds", s.seconds}, {"optima", optima}};
+}
+
+VerifierComparison CompareVerifiers(const Model& model, const GridVerificationSummary& grid,
+                                    const IpoptVerificationSummary& solver) {
+  VerifierComparison c;
+  const Vec cell = grid.spacing;
+  auto near = [&](const Vec& a, const Vec& b) {
+    return ((a - b).cwiseAbs().array() <= cell.array() * (1.0 + 1e-9)).all();
+  };
+  const ClosedLoop loop = model.closed_loop();
+  std::vector<Vec> solver_violations;
+  for (const LocalOptimum& opt : solver.optima)
+    if (opt.violates) solver_violations.push_back(opt.location);
+  for (const Vec& p : solver_violations) {
+    bool seen = false;
+    for (long i = 0; i < grid.counterexamples.cols() && !seen; ++i) seen = near(p, grid.counterexamples.col(i));
+    if (!seen) c.missed_by_grid.push_back(p);
+    Vec g(p.size());
+    if (grid.rho > 0.0 && loop.VWithGradient(p.data(), g.data()) <= grid.rho) c.inside_roa.push_back(p);
+  }
+  for (long i = 0; i < grid.counterexamples.cols(); ++i) {
+    bool seen = false;
+    for (const Vec& p : solver_violations) seen = seen || near(p, grid.counterexamples.col(i));
+    c.missed_by_solver += !seen;
+  }
+  return c;
+}
+
+json ComparisonJson(const VerifierComparison& c, const GridVerificationSummary& grid,
+                    const IpoptVerificationSummary& solver) {
+  json missed = json::array(), inside = json::array();
+  for (const Vec& p : c.missed_by_grid) missed.push_back(Point(p));
+  for (const Vec& p : c.inside_roa) inside.push_back(Point(p));
+  return {{"grid", {{"max_vdot", JsonNumber(grid.max_vdot)}, {"argmax_vdot", Point(grid.argmax_vdot)},
+                    {"min_v", JsonNumber(grid.min_v)}, {"argmin_v", Point(grid.argmin_v)},
+                    {"evaluations", grid.points_checked + grid.random_points_checked},
+                    {"seconds", grid.seconds}, {"violations", grid.violations}}},
+          {"ipopt", {{"max_vdot", JsonNumber(solver.max_vdot)}, {"argmax_vdot", Point(solver.argmax_vdot)},
+                     {"min_v", JsonNumber(solver.min_v)}, {"argmin_v", Point(solver.argmin_v)},
+                     {"evaluations", solver.evaluations}, {"seconds", solver.seconds},
+                     {"violations", static_cast<int64_t>(std::count_if(solver.optima.begin(), solver.optima.end(),
+                                                                     [](const LocalOptimum& o) { return o.violates; }))}}},
+          {"solver_violations_missed_by_grid", missed},
+          {"grid_counterexamples_missed_by_solver", c.missed_by_solver},
+          {"solver_violations_inside_grid_roa", inside}};
 }
 
 std::string CertificateText(const Model& model, const GridVerificationSummary& s,

@@ -9,6 +9,7 @@
 #include "core/model.h"
 #include "train/trainer.h"
 #include "verify/grid_verifier.h"
+#include "verify/ipopt_verifier.h"
 
 namespace lyap {
 
@@ -25,6 +26,21 @@ nlohmann::json CertificateJson(const Model& model, const GridVerificationSummary
 // A few lines for the terminal.
 std::string CertificateText(const Model& model, const GridVerificationSummary& summary,
                             double train_seconds);
+// The solver verifier's section: options, best values, every local optimum.
+nlohmann::json IpoptSectionJson(const IpoptVerificationSummary& s, const IpoptVerifierOptions& o);
+// Grid vs solver on the same CLF: solver violations with no grid counterexample within one
+// grid cell (the grid missed them), grid counterexamples with no solver violation within one
+// cell, and solver violations inside the grid's ROA (which refute it).
+struct VerifierComparison {
+  std::vector<Vec> missed_by_grid;
+  int64_t missed_by_solver = 0;  // grid counterexamples (of those returned) far from every solver violation
+  std::vector<Vec> inside_roa;
+};
+VerifierComparison CompareVerifiers(const Model& model, const GridVerificationSummary& grid,
+                                    const IpoptVerificationSummary& solver);
+nlohmann::json ComparisonJson(const VerifierComparison& c, const GridVerificationSummary& grid,
+                              const IpoptVerificationSummary& solver);
+
 // JSON number, or a string for inf/nan (nlohmann writes those as null).
 nlohmann::json JsonNumber(double x);
 

@@ -14,6 +14,7 @@
 #include "core/model_io.h"
 #include "train/trainer.h"
 #include "verify/grid_verifier.h"
+#include "verify/ipopt_verifier.h"
 
 namespace lyap {
 
@@ -172,34 +173,83 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
 // ---- lyap verify --------------------------------------------------------------------
 
 struct VerifyArgs {
-  std::string model, out;
+  std::string model, out, verifier = "grid";
   double spacing = 0.0;
   int64_t random_points = 250000;
+  int starts = 64;
   int threads = 0;
 };
 
 int RunVerify(const SystemRegistry& registry, const VerifyArgs& args) {
   const Model model = LoadModel(args.model, registry);
-  GridVerifierOptions options;
-  if (args.spacing > 0) {
-    options.spacing = args.spacing;
-  } else {
-    // The system's dense spacing when it has one (its paper setting), else the default.
-    for (const auto& [k, v] : registry.Find(model.problem.system->name()).training_defaults)
-      if (k == "verify_spacing") options.spacing = v;
-  }
-  options.threads = args.threads;
-  options.random_points = args.random_points;
-  const GridVerifier verifier(options);
-  const GridVerificationSummary summary = verifier.Verify(model.closed_loop());
+  const ClosedLoop loop = model.closed_loop();
+  const bool use_grid = args.verifier != "ipopt", use_ipopt = args.verifier != "grid";
   CertificateContext ctx;
-  ctx.verifier_options = options;
-  ctx.settings = {{"model", args.model}};
-  if (!args.out.empty())
-    WriteFileAtomically(args.out, CertificateJson(model, summary, ctx).dump(2) + "\n");
-  std::cout << CertificateText(model, summary, 0.0);
-  if (!args.out.empty()) std::cout << "wrote " << args.out << "\n";
-  return summary.verified ? 0 : kExitNotCertified;
+  ctx.settings = {{"model", args.model}, {"verifier", args.verifier}};
+  nlohmann::json cert;
+  bool verified = true;
+
+  GridVerificationSummary grid;
+  if (use_grid) {
+    GridVerifierOptions& options = ctx.verifier_options;
+    if (args.spacing > 0) {
+      options.spacing = args.spacing;
+    } else {
+      // The system's dense spacing when it has one (its paper setting), else the default.
+      for (const auto& [k, v] : registry.Find(model.problem.system->name()).training_defaults)
+        if (k == "verify_spacing") options.spacing = v;
+    }
+    options.threads = args.threads;
+    options.random_points = args.random_points;
+    grid = GridVerifier(options).Verify(loop);
+    cert = CertificateJson(model, grid, ctx);
+    std::cout << CertificateText(model, grid, 0.0);
+    verified = grid.verified;
+  }
+  if (use_ipopt) {
+    IpoptVerifierOptions options;
+    options.grid_starts = (args.starts + 1) / 2;
+    options.random_starts = args.starts / 2;
+    // Both: search the grid's ROA (the claim); alone: all of Omega.
+    const double rho = use_grid && grid.verified ? grid.rho : 0.0;
+    const IpoptVerificationSummary solver = IpoptVerifier(options).Verify(loop, rho);
+    std::cout << "ipopt (" << (rho > 0 ? "inside the grid's ROA" : "whole domain") << "): "
+              << solver.BriefReport() << "\n  max dV/dt at (" << solver.argmax_vdot.transpose()
+              << "), min V at (" << solver.argmin_v.transpose() << ")\n";
+    if (!use_grid) {
+      cert = {{"lyap_version", LYAP_VERSION}, {"verifier", "ipopt"}, {"rho", nullptr},
+              {"verified", !solver.violation_found}, {"domain_verified", !solver.violation_found},
+              {"statement", "No rho is computed by the solver verifier alone; verified means only "
+                            "that no local optimum violates. It is not a proof."},
+              {"system", {{"name", model.problem.system->name()}, {"parameters", model.problem.system->parameters()}}},
+              {"settings", ctx.settings}};
+      verified = !solver.violation_found;
+    }
+    cert["ipopt"] = IpoptSectionJson(solver, options);
+    if (use_grid) {
+      const VerifierComparison cmp = CompareVerifiers(model, grid, solver);
+      cert["comparison"] = ComparisonJson(cmp, grid, solver);
+      std::cout << "comparison: grid max dV/dt " << grid.max_vdot << " (" << grid.points_checked
+                << " points, " << grid.seconds << " s) vs ipopt " << solver.max_vdot << " ("
+                << solver.evaluations << " evaluations, " << solver.seconds << " s)\n  "
+                << cmp.missed_by_grid.size() << " solver violations missed by the grid, "
+                << cmp.missed_by_solver << " grid counterexamples missed by the solver, "
+                << cmp.inside_roa.size() << " solver violations inside the grid's ROA\n";
+      for (const Vec& p : cmp.missed_by_grid) std::cout << "  missed by the grid: (" << p.transpose() << ")\n";
+      if (!cmp.inside_roa.empty()) {
+        std::cout << "  the solver refutes the grid's ROA: it is NOT verified\n";
+        cert["verified"] = false;
+        cert["domain_verified"] = false;
+        verified = false;
+      }
+      if (solver.violation_found) cert["domain_verified"] = false;
+    }
+  }
+  if (!args.out.empty()) {
+    WriteFileAtomically(args.out, cert.dump(2) + "\n");
+    std::cout << "wrote " << args.out << "\n";
+  }
+  return verified ? 0 : kExitNotCertified;
 }
 
 }  // namespace
@@ -234,6 +284,10 @@ int RunLyapCli(const SystemRegistry& registry, int argc, char** argv) {
                  "Uniform random points checked besides the grid (default 250000)")
       ->check(CLI::NonNegativeNumber);
   v->add_option("--threads", verify.threads, "OpenMP threads (0 = all)")->check(CLI::NonNegativeNumber);
+  v->add_option("--verifier", verify.verifier, "grid (default), ipopt, or both (with a comparison)")
+      ->check(CLI::IsMember({"grid", "ipopt", "both"}));
+  v->add_option("--starts", verify.starts, "Ipopt starts per search (half from the grid, half Halton; default 64)")
+      ->check(CLI::PositiveNumber);
 
   try {
     app.parse(argc, argv);

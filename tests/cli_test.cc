@@ -159,6 +159,14 @@ TEST_F(CliTest, HandWrittenModels) {
     "controller": {"kind": "lqr", "K": [[-19.671, -6.2523]]}})");
   Result r = RunLyap("verify " + Path("lqr.json") + " --spacing 0.01");
   EXPECT_EQ(r.code, 0) << r.output;
+  // Grid and solver side by side on the same CLF.
+  r = RunLyap("verify " + Path("lqr.json") + " --spacing 0.01 --verifier both --starts 8 --out " + Path("both.json"));
+  EXPECT_EQ(r.code, 0) << r.output;
+  const auto both = nlohmann::json::parse(Read(Path("both.json")));
+  EXPECT_EQ(both["ipopt"]["solves"], 16);
+  EXPECT_EQ(both["ipopt"]["violation_found"], false);
+  EXPECT_TRUE(both["comparison"].contains("solver_violations_missed_by_grid"));
+  EXPECT_LT(both["ipopt"]["max_vdot"].get<double>(), 0.0);
   WriteFile("bad.json", R"({"system": {"name": "pendulum"},
     "clf": {"kind": "quadratic", "P": [[1.0, 0.0], [0.0, 1.0]]},
     "controller": {"kind": "lqr", "K": [[0.0, 0.0]]}})");
