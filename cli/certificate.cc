@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <ctime>
 
 #include "core/error.h"
@@ -30,6 +31,13 @@ json Point(const Vec& v) {
   json out = json::array();
   for (double x : v) out.push_back(JsonNumber(x));
   return out;
+}
+
+// Six significant digits, for the terminal (the JSON keeps full precision).
+std::string Short(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", x);
+  return buf;
 }
 
 std::string Statement(const GridVerificationSummary& s) {
@@ -187,12 +195,12 @@ std::string CertificateText(const Model& model, const GridVerificationSummary& s
              ? std::string("  domain: no violation anywhere in it (the paper's success criterion is met)\n")
              : StrCat("  domain: ", s.violations, " violating points", s.verified ? ", all outside the ROA" : "",
                       " (the paper's whole-domain criterion is not met)\n");
-  out += StrCat("  max dV/dt = ", s.max_vdot, ", min V = ", s.min_v, " (s != s*)\n");
-  out += StrCat("  rho = ", s.rho, ", ROA area = ", s.roa_area, " (", 100.0 * s.roa_fraction,
+  out += StrCat("  max dV/dt = ", Short(s.max_vdot), ", min V = ", Short(s.min_v), " (s != s*)\n");
+  out += StrCat("  rho = ", Short(s.rho), ", ROA area = ", Short(s.roa_area), " (", Short(100.0 * s.roa_fraction),
                 " % of the domain)\n");
-  if (train_seconds > 0) out += StrCat("  train ", train_seconds, " s, ");
+  if (train_seconds > 0) out += StrCat("  train ", Short(train_seconds), " s, ");
   else out += "  ";
-  out += StrCat("verify ", s.seconds, " s\n");
+  out += StrCat("verify ", Short(s.seconds), " s\n");
   out += "  note: a grid check is not a proof between grid points\n";
   return out;
 }

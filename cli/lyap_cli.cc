@@ -126,6 +126,12 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
 
   auto progress = [&](const EpochRecord& e) {
     if (options.quiet || !e.checked) return;
+    if (!e.stepped) {
+      std::fprintf(stderr, "[%7.1fs] epoch %4d %-4s final check: %lld violations, rho %.4g, area %.4g | best %.4g\n",
+                   e.elapsed, e.epoch, e.phase.c_str(), static_cast<long long>(e.check_violations),
+                   e.check_rho, e.check_area, e.best_area);
+      return;
+    }
     std::fprintf(stderr,
                  "[%7.1fs] epoch %4d %-4s loss %.4g (lya %.3g clip %.3g shape %.3g) points %lld | "
                  "check: %lld violations, rho %.4g, area %.4g | best %.4g\n",

@@ -49,12 +49,13 @@ AtomicDirectory::AtomicDirectory(fs::path target) : target_(std::move(target)) {
                        "' is not empty and was not written by lyap (no model.json); "
                        "refusing to replace it");
   }
-  fs::path parent = fs::absolute(target_).parent_path();
-  if (!fs::is_directory(parent))
-    throw InputError("cannot create '" + target_.string() + "': directory '" + parent.string() +
-                     "' does not exist");
-  staging_ = fs::absolute(target_).string() + PidSuffix();
+  const fs::path parent = fs::absolute(target_).parent_path();
   std::error_code ec;
+  fs::create_directories(parent, ec);  // like mkdir -p for the parents
+  if (!fs::is_directory(parent))
+    throw InputError("cannot create '" + target_.string() + "': cannot create directory '" +
+                     parent.string() + "'");
+  staging_ = fs::absolute(target_).string() + PidSuffix();
   fs::remove_all(staging_, ec);
   if (!fs::create_directory(staging_, ec) || ec)
     throw InputError("cannot create '" + staging_.string() + "': " + ec.message());

@@ -14,6 +14,7 @@ class AtomicDirectory {
  public:
   // Refuses (InputError) a target that exists and is not a directory, or that is a
   // non-empty directory lyap did not write (it has no model.json): it would be replaced.
+  // Missing parent directories are created.
   explicit AtomicDirectory(std::filesystem::path target);
   // Removes the staging directory unless committed: a failed run leaves the target as it was.
   ~AtomicDirectory();

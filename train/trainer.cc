@@ -193,6 +193,7 @@ TrainResult Trainer::Train(const Problem& problem,
       break;
     }
     if (growing) ++grow_epoch;
+    rec.stepped = true;
     rec.elapsed = elapsed();
     result.history.push_back(rec);
     if (progress) progress(rec);

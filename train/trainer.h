@@ -33,6 +33,7 @@ namespace lyap {
 struct EpochRecord {
   int epoch = 0;
   std::string phase;  // "find" or "grow"
+  bool stepped = false;  // an Adam epoch ran (the final record of a run has none)
   LossTerms loss;
   int64_t train_points = 0;
   bool checked = false;  // a grid check ran before this epoch's step
