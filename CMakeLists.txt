@@ -51,7 +51,7 @@ target_include_directories(lyap_core PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(lyap_core PUBLIC lyap_flags Eigen3::Eigen OpenMP::OpenMP_CXX
   nlohmann_json::nlohmann_json)
 
-add_library(lyap_verify verify/grid.cc verify/grid_verifier.cc verify/ipopt_verifier.cc
+add_library(lyap_verify verify/grid.cc verify/grid_verifier.cc verify/contour_area.cc verify/ipopt_verifier.cc
   verify/internal/closed_loop_nlp.cc)
 target_link_libraries(lyap_verify PUBLIC lyap_core PRIVATE PkgConfig::IPOPT)
 

@@ -88,6 +88,8 @@ json CertificateJson(const Model& model, const GridVerificationSummary& s,
   c["rho_relative_margin"] = ctx.verifier_options.rho_relative_margin;
   c["roa_area"] = JsonNumber(s.roa_area);
   c["roa_area_method"] = "grid cell count: points with V <= rho times the cell volume";
+  c["roa_area_contour"] = s.roa_area_contour >= 0 ? json(s.roa_area_contour) : json(nullptr);
+  c["roa_area_contour_method"] = "2-D: marching squares on the grid values, shoelace formula (Green's theorem)";
   c["roa_fraction"] = JsonNumber(s.roa_fraction);
   c["domain_area"] = p.domain.Volume();
   json cex = json::array();

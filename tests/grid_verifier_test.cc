@@ -4,6 +4,7 @@
 #include "core/quadratic_clf.h"
 #include "core/riccati.h"
 #include "tests/test_utilities.h"
+#include "verify/contour_area.h"
 #include "verify/grid_verifier.h"
 
 namespace lyap {
@@ -57,6 +58,7 @@ TEST(GridVerifierTest, CertifiesKnownGoodQuadraticClf) {
   // Area of the ellipse {s^T P s <= rho} is pi rho / sqrt(det P); cell count within 1 %.
   const double area = M_PI * s.rho / std::sqrt(c.clf->P().determinant());
   EXPECT_NEAR(s.roa_area, area, 0.01 * area);
+  EXPECT_NEAR(s.roa_area_contour, area, 1e-3 * area);  // the contour is far more accurate
   EXPECT_NEAR(s.roa_fraction, s.roa_area / 4.0, 1e-12);
 }
 
@@ -132,6 +134,27 @@ TEST(GridVerifierTest, RejectsBadOptions) {
   EXPECT_THROW(GridVerifier{o}, InputError);
   o.spacing = std::nan("");
   EXPECT_THROW(GridVerifier{o}, InputError);
+}
+
+}  // namespace
+}  // namespace lyap
+
+namespace lyap {
+namespace {
+
+// The contour area of an ellipse x^2/a^2 + y^2/b^2 <= 1 is pi a b to 1e-3 (relative).
+TEST(ContourAreaTest, EllipseArea) {
+  const double a = 1.7, b = 0.9;
+  const Grid grid({Vec::Constant(2, -2.0), Vec::Constant(2, 2.0)}, 0.01, 1 << 24);
+  std::vector<double> V(grid.size());
+  Vec s(2);
+  for (int64_t i = 0; i < grid.size(); ++i) {
+    grid.Point(i, s.data());
+    V[i] = s[0] * s[0] / (a * a) + s[1] * s[1] / (b * b);
+  }
+  EXPECT_NEAR(SublevelAreaByContour(grid, V, 1.0), M_PI * a * b, 1e-3 * M_PI * a * b);
+  EXPECT_NEAR(SublevelAreaByContour(grid, V, 1e9), 16.0, 1e-9);  // the whole box
+  EXPECT_EQ(SublevelAreaByContour(grid, V, -1.0), 0.0);
 }
 
 }  // namespace

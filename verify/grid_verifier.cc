@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "core/error.h"
+#include "verify/contour_area.h"
 
 namespace lyap {
 
@@ -198,6 +199,7 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
     out.roa_points = inside;
   }
   out.roa_area = out.roa_points * grid.cell_volume();
+  if (n == 2) out.roa_area_contour = out.rho > 0.0 ? SublevelAreaByContour(grid, V_all, out.rho) : 0.0;
   out.roa_fraction = out.roa_area / problem.domain.Volume();
   out.verified = out.rho > 0.0 && out.roa_points > (out.equilibrium_on_grid ? 1 : 0);
   out.domain_verified = out.verified && out.violations == 0;

@@ -73,6 +73,7 @@ struct GridVerificationSummary {
   double rho = 0.0;                  // certified level (0 when none)
   int64_t roa_points = 0;            // grid points with V <= rho
   double roa_area = 0.0;             // roa_points x cell volume (area in 2-D)
+  double roa_area_contour = -1.0;    // 2-D only: marching squares + shoelace; -1 otherwise
   double roa_fraction = 0.0;         // of Omega's volume
   // The ROA claim: rho > 0, {V <= rho} holds grid points besides s*, and no checked point
   // inside it violates (true by construction of rho), whatever happens outside it.
