@@ -18,6 +18,7 @@ find_package(OpenMP REQUIRED)
 find_package(nlohmann_json 3.11 CONFIG REQUIRED)
 find_package(tomlplusplus 3 CONFIG REQUIRED)
 find_package(CLI11 2 CONFIG REQUIRED)
+find_package(NLopt 2.7 CONFIG REQUIRED)  # NLopt::nlopt, the C library (deps.md §3)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)  # Ipopt 3.11: no CMake config (deps.md §4)
 
@@ -51,9 +52,9 @@ target_include_directories(lyap_core PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(lyap_core PUBLIC lyap_flags Eigen3::Eigen OpenMP::OpenMP_CXX
   nlohmann_json::nlohmann_json)
 
-add_library(lyap_verify verify/grid.cc verify/grid_verifier.cc verify/contour_area.cc verify/ipopt_verifier.cc
+add_library(lyap_verify verify/grid.cc verify/grid_verifier.cc verify/contour_area.cc verify/ipopt_verifier.cc verify/level_set.cc
   verify/internal/closed_loop_nlp.cc)
-target_link_libraries(lyap_verify PUBLIC lyap_core PRIVATE PkgConfig::IPOPT)
+target_link_libraries(lyap_verify PUBLIC lyap_core PRIVATE PkgConfig::IPOPT NLopt::nlopt)
 
 add_library(lyap_train train/adam.cc train/clf_loss.cc train/trainer_options.cc train/trainer.cc)
 target_link_libraries(lyap_train PUBLIC lyap_core lyap_verify)

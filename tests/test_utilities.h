@@ -108,3 +108,29 @@ class BumpSystem final : public ControlAffineSystemT<BumpSystem> {
 };
 
 }  // namespace lyap::testing
+
+namespace lyap::testing {
+
+// Parrilo's example (style.md): x' = -x + y, y' = 0.1 x - 2 y - x^2 - 0.1 x^3, autonomous
+// (g = 0). With V = x^2 + y^2 the largest level on which V' < 0 is gamma = 2.66673^2.
+class ParriloSystem final : public ControlAffineSystemT<ParriloSystem> {
+ public:
+  std::string name() const override { return "parrilo"; }
+  int state_dim() const override { return 2; }
+  int input_dim() const override { return 1; }
+  std::vector<std::string> state_names() const override { return {"x", "y"}; }
+  ParameterValues parameters() const override { return {}; }
+  Vec equilibrium_state() const override { return Vec::Zero(2); }
+  Vec equilibrium_input() const override { return Vec::Zero(1); }
+  Box default_domain() const override { return {Vec::Constant(2, -4.0), Vec::Constant(2, 4.0)}; }
+  Box default_input_bounds() const override { return {Vec::Constant(1, -1.0), Vec::Constant(1, 1.0)}; }
+  template <typename T>
+  void Dynamics(const T* s, T* f, T* g) const {
+    f[0] = -s[0] + s[1];
+    f[1] = 0.1 * s[0] - 2.0 * s[1] - s[0] * s[0] - 0.1 * s[0] * s[0] * s[0];
+    g[0] = T(0.0);
+    g[1] = T(0.0);
+  }
+};
+
+}  // namespace lyap::testing

@@ -25,7 +25,7 @@ bool ClosedLoopNlp::get_bounds_info(Index n, Number* x_l, Number* x_u, Index m, 
   for (Index i = 0; i < n; ++i) x_l[i] = lo_[i], x_u[i] = hi_[i];
   g_l[0] = r0_ > 0.0 ? 1.0 : -2e19;  // ||s - s*||^2 / r0^2 >= 1 (scaled: r0^2 is tiny)
   g_u[0] = 2e19;       // Ipopt's "infinity"
-  if (m > 1) g_l[1] = -2e19, g_u[1] = rho_;  // V(s) <= rho
+  if (m > 1) g_l[1] = -2e19, g_u[1] = 1.0;  // V(s) / rho <= 1 (scaled like the first)
   return true;
 }
 
@@ -60,7 +60,7 @@ bool ClosedLoopNlp::eval_g(Index n, const Number* x, bool, Index m, Number* g) {
   g[0] *= inv_r0_squared();
   if (m > 1) {
     Vec grad(n);
-    g[1] = loop_.VWithGradient(x, grad.data());
+    g[1] = loop_.VWithGradient(x, grad.data()) / rho_;
   }
   return true;
 }
@@ -73,7 +73,10 @@ bool ClosedLoopNlp::eval_jac_g(Index n, const Number* x, bool, Index m, Index, I
     return true;
   }
   for (Index j = 0; j < n; ++j) values[j] = 2.0 * (x[j] - loop_.problem().s_star[j]) * inv_r0_squared();
-  if (m > 1) loop_.VWithGradient(x, values + n);
+  if (m > 1) {
+    loop_.VWithGradient(x, values + n);
+    for (Index j = 0; j < n; ++j) values[n + j] /= rho_;
+  }
   return true;
 }
 
@@ -89,7 +92,7 @@ void ClosedLoopNlp::finalize_solution(Ipopt::SolverReturn, Index n, const Number
                                                 : loop_.VWithGradient(solution_.data(), grad.data());
   const double r2 = (solution_ - loop_.problem().s_star).squaredNorm();
   bool ok = r2 >= r0_ * r0_ * (1.0 - 1e-3);  // Ipopt's constraint tolerance, relative
-  if (m > 1) ok = ok && loop_.VWithGradient(solution_.data(), grad.data()) <= rho_ * (1.0 + 1e-9);
+  if (m > 1) ok = ok && loop_.VWithGradient(solution_.data(), grad.data()) <= rho_ * (1.0 + 1e-4);
   (void)g;
   feasible_ = ok;
 }
