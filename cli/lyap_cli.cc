@@ -15,6 +15,7 @@
 #include "train/trainer.h"
 #include "verify/grid_verifier.h"
 #include "verify/ipopt_verifier.h"
+#include "verify/level_set.h"
 
 namespace lyap {
 
@@ -216,20 +217,40 @@ int RunVerify(const SystemRegistry& registry, const VerifyArgs& args) {
     IpoptVerifierOptions options;
     options.grid_starts = (args.starts + 1) / 2;
     options.random_starts = args.starts / 2;
-    // Both: search the grid's ROA (the claim); alone: all of Omega.
-    const double rho = use_grid && grid.verified ? grid.rho : 0.0;
+    LevelSetOptions level;
+    level.solver = options;
+    // Both: search the grid's ROA (the claim). Alone: rho by NLopt (min V on the boundary)
+    // and bisection with the solver's searches, then the search at that rho is reported.
+    double rho = use_grid && grid.verified ? grid.rho : 0.0;
+    LevelSetSummary ls;
+    if (!use_grid) {
+      ls = FindLevelSet(loop, level);
+      rho = ls.rho;
+      std::cout << "level set (NLopt + Ipopt bisection): " << ls.BriefReport() << "\n";
+    }
     const IpoptVerificationSummary solver = IpoptVerifier(options).Verify(loop, rho);
-    std::cout << "ipopt (" << (rho > 0 ? "inside the grid's ROA" : "whole domain") << "): "
+    std::cout << "ipopt (" << (rho > 0 ? "inside {V <= rho}" : "whole domain") << "): "
               << solver.BriefReport() << "\n  max dV/dt at (" << solver.argmax_vdot.transpose()
               << "), min V at (" << solver.argmin_v.transpose() << ")\n";
     if (!use_grid) {
-      cert = {{"lyap_version", LYAP_VERSION}, {"verifier", "ipopt"}, {"rho", nullptr},
-              {"verified", !solver.violation_found}, {"domain_verified", !solver.violation_found},
-              {"statement", "No rho is computed by the solver verifier alone; verified means only "
-                            "that no local optimum violates. It is not a proof."},
+      const bool ok = ls.violation_free && !solver.violation_found;
+      cert = {{"lyap_version", LYAP_VERSION}, {"verifier", "ipopt"}, {"rho", JsonNumber(ls.rho)},
+              {"rho_upper", JsonNumber(ls.rho_upper)}, {"min_v_boundary", JsonNumber(ls.boundary_min_v)},
+              {"level_set_rounds", ls.rounds}, {"rho_tolerance", level.rho_tolerance},
+              {"verified", ok}, {"domain_verified", nullptr},
+              {"statement", "rho: below the minimum of V on the domain's boundary (NLopt, every face) "
+                            "and the highest level at which the Ipopt multistart search found no "
+                            "violation (bisection). Local searches can miss violations: not a proof."},
               {"system", {{"name", model.problem.system->name()}, {"parameters", model.problem.system->parameters()}}},
               {"settings", ctx.settings}};
-      verified = !solver.violation_found;
+      verified = ok;
+    } else {
+      Vec where;
+      const double boundary = MinimumOfVOnBoundary(loop, level, &where);
+      cert["nlopt_min_v_boundary"] = JsonNumber(boundary);
+      cert["nlopt_argmin_v_boundary"] = ToJson(where);
+      std::cout << "NLopt: min V on the boundary = " << boundary << " at (" << where.transpose()
+                << "); the grid's boundary minimum is " << grid.min_v_boundary << "\n";
     }
     cert["ipopt"] = IpoptSectionJson(solver, options);
     if (use_grid) {
