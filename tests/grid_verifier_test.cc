@@ -10,25 +10,6 @@
 namespace lyap {
 namespace {
 
-struct LinearCase {
-  Problem problem;
-  std::unique_ptr<QuadraticClf> clf;
-  std::unique_ptr<LqrController> controller;
-};
-
-// An unstable linear system, its LQR gain and the Riccati CLF: V' = -s^T (Q + K^T R K) s < 0.
-LinearCase MakeLinearCase() {
-  Mat A(2, 2), B(2, 1);
-  A << 0.0, 1.0, 2.0, -1.0;
-  B << 0.0, 1.0;
-  LinearCase c;
-  c.problem = Problem::Default(std::make_shared<testing::LinearSystem>(A, B, 1.0, 1e3));
-  const LqrDesign lqr = DesignLqr(c.problem, Mat::Identity(2, 2), Mat::Identity(1, 1));
-  c.clf = std::make_unique<QuadraticClf>(lqr.P, c.problem.s_star);
-  c.controller = std::make_unique<LqrController>(lqr.K, c.problem.input_bounds, c.problem.u_star);
-  return c;
-}
-
 GridVerificationSummary VerifyOnGrid(const ClosedLoop& loop, double spacing, int threads = 0,
                             int64_t max_cex = 100000, int64_t random_points = 0) {
   GridVerifierOptions o;
@@ -40,8 +21,8 @@ GridVerificationSummary VerifyOnGrid(const ClosedLoop& loop, double spacing, int
 }
 
 TEST(GridVerifierTest, CertifiesKnownGoodQuadraticClf) {
-  const LinearCase c = MakeLinearCase();
-  const ClosedLoop loop(c.problem, *c.clf, *c.controller);
+  const Model c = testing::LinearLqrModel();
+  const ClosedLoop loop = c.closed_loop();
   const GridVerificationSummary s = VerifyOnGrid(loop, 0.005);
   EXPECT_TRUE(s.verified) << s.BriefReport();
   EXPECT_TRUE(s.domain_verified);
@@ -51,12 +32,13 @@ TEST(GridVerifierTest, CertifiesKnownGoodQuadraticClf) {
   EXPECT_LT(s.max_vdot, 0.0);
   // rho: min of s^T P s on the box faces is min_i 1 / (P^-1)_ii; the grid sees it from above
   // within its resolution.
-  const Mat Pinv = c.clf->P().inverse();
+  const Mat& P = testing::RiccatiP(c);
+  const Mat Pinv = P.inverse();
   const double rho_exact = std::min(1.0 / Pinv(0, 0), 1.0 / Pinv(1, 1));
   EXPECT_GE(s.rho, rho_exact * (1 - 1e-5));
   EXPECT_LT(s.rho, rho_exact * (1 + 1e-3));
   // Area of the ellipse {s^T P s <= rho} is pi rho / sqrt(det P); cell count within 1 %.
-  const double area = M_PI * s.rho / std::sqrt(c.clf->P().determinant());
+  const double area = M_PI * s.rho / std::sqrt(P.determinant());
   EXPECT_NEAR(s.roa_area, area, 0.01 * area);
   EXPECT_NEAR(s.roa_area_contour, area, 1e-3 * area);  // the contour is far more accurate
   EXPECT_NEAR(s.roa_fraction, s.roa_area / 4.0, 1e-12);
@@ -97,7 +79,7 @@ TEST(GridVerifierTest, FindsPlantedViolation) {
 }
 
 TEST(GridVerifierTest, FindsNonPositiveV) {
-  const LinearCase c = MakeLinearCase();
+  const Model c = testing::LinearLqrModel();
   Mat P(2, 2);
   P << 1.0, 0.0, 0.0, -0.1;  // V < 0 along the second axis
   const QuadraticClf clf(P, c.problem.s_star);

@@ -21,14 +21,8 @@ double BlockVdot(const ClosedLoop& loop, const Vec& s, double* V_out = nullptr) 
 }
 
 TEST(IpoptVerifierTest, KnownGoodClfHasNoViolation) {
-  Mat A(2, 2), B(2, 1);
-  A << 0.0, 1.0, 2.0, -1.0;
-  B << 0.0, 1.0;
-  const Problem p = Problem::Default(std::make_shared<testing::LinearSystem>(A, B, 1.0, 1e3));
-  const LqrDesign lqr = DesignLqr(p, Mat::Identity(2, 2), Mat::Identity(1, 1));
-  const QuadraticClf clf(lqr.P, p.s_star);
-  const LqrController u(lqr.K, p.input_bounds, p.u_star);
-  const IpoptVerificationSummary s = IpoptVerifier({}).Verify(ClosedLoop(p, clf, u));
+  const Model m = testing::LinearLqrModel();
+  const IpoptVerificationSummary s = IpoptVerifier({}).Verify(m.closed_loop());
   EXPECT_FALSE(s.violation_found) << s.BriefReport();
   EXPECT_LT(s.max_vdot, 0.0);
   EXPECT_GT(s.min_v, 0.0);
@@ -38,7 +32,7 @@ TEST(IpoptVerifierTest, KnownGoodClfHasNoViolation) {
   GridVerifierOptions g;
   g.spacing = 0.02;
   g.random_points = 0;
-  EXPECT_GE(s.max_vdot, GridVerifier(g).Verify(ClosedLoop(p, clf, u)).max_vdot - 1e-12);
+  EXPECT_GE(s.max_vdot, GridVerifier(g).Verify(m.closed_loop()).max_vdot - 1e-12);
 }
 
 // A violation of radius ~0.0105 between the points of a 0.02 grid: the grid misses it, the

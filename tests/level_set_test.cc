@@ -11,15 +11,9 @@ namespace {
 
 // For V = s^T P s on a box [-1, 1]^2, min V on the boundary is min_i 1 / (P^-1)_ii.
 TEST(LevelSetTest, QuadraticClfOfALinearSystem) {
-  Mat A(2, 2), B(2, 1);
-  A << 0.0, 1.0, 2.0, -1.0;
-  B << 0.0, 1.0;
-  const Problem p = Problem::Default(std::make_shared<testing::LinearSystem>(A, B, 1.0, 1e3));
-  const LqrDesign lqr = DesignLqr(p, Mat::Identity(2, 2), Mat::Identity(1, 1));
-  const QuadraticClf clf(lqr.P, p.s_star);
-  const LqrController u(lqr.K, p.input_bounds, p.u_star);
-  const ClosedLoop loop(p, clf, u);
-  const Mat Pinv = lqr.P.inverse();
+  const Model m = testing::LinearLqrModel();
+  const ClosedLoop loop = m.closed_loop();
+  const Mat Pinv = testing::RiccatiP(m).inverse();
   const double exact = std::min(1.0 / Pinv(0, 0), 1.0 / Pinv(1, 1));
   LevelSetOptions o;
   o.solver.grid_starts = 8;

@@ -4,7 +4,10 @@
 #include <functional>
 #include <random>
 
+#include "core/model.h"
 #include "core/problem.h"
+#include "core/quadratic_clf.h"
+#include "core/riccati.h"
 #include "core/sos_clf.h"
 #include "core/system.h"
 
@@ -46,6 +49,19 @@ class LinearSystem final : public ControlAffineSystemT<LinearSystem> {
   double box_, u_bound_;
 };
 
+// The unstable linear system s' = [0 1; 2 -1] s + [0; 1] u on [-1, 1]^2 with its LQR gain
+// (Q = I, R = 1) and the Riccati CLF: V' = -s^T (Q + K^T R K) s < 0, a known-good certificate.
+inline Model LinearLqrModel() {
+  Mat A(2, 2), B(2, 1);
+  A << 0.0, 1.0, 2.0, -1.0;
+  B << 0.0, 1.0;
+  Problem p = Problem::Default(std::make_shared<LinearSystem>(A, B, 1.0, 1e3));
+  const LqrDesign lqr = DesignLqr(p, Mat::Identity(2, 2), Mat::Identity(1, 1));
+  return Model(p, std::make_unique<QuadraticClf>(lqr.P, p.s_star),
+               std::make_unique<LqrController>(lqr.K, p.input_bounds, p.u_star));
+}
+inline const Mat& RiccatiP(const Model& m) { return static_cast<const QuadraticClf&>(*m.clf).P(); }
+
 // Central difference of a scalar function along e_j, step h.
 inline double CentralDifference(const std::function<double(const Vec&)>& F, const Vec& x, int j,
                                 double h) {
@@ -76,21 +92,33 @@ inline double EvaluateV(const Clf& clf, const Vec& s, Vec* grad = nullptr) {
 
 namespace lyap::testing {
 
-// s' = -s + beta exp(-|s - c|^2 / w^2) s + B u: V = |s|^2 decreases everywhere except in a
-// narrow bump of width w around c, where beta > 1 makes V' > 0: a planted violation that
-// a coarse grid can miss.
-class BumpSystem final : public ControlAffineSystemT<BumpSystem> {
+// A planar test system with one input, s* = 0, u* = 0, Omega = [-box, box]^2, |u| <= 1:
+// Derived adds name() and Dynamics.
+template <typename Derived>
+class PlanarTestSystem : public ControlAffineSystemT<Derived> {
  public:
-  BumpSystem(Vec center, double width, double beta) : c_(std::move(center)), w_(width), beta_(beta) {}
-  std::string name() const override { return "bump"; }
+  explicit PlanarTestSystem(double box) : box_(box) {}
   int state_dim() const override { return 2; }
   int input_dim() const override { return 1; }
   std::vector<std::string> state_names() const override { return {"x", "y"}; }
   ParameterValues parameters() const override { return {}; }
   Vec equilibrium_state() const override { return Vec::Zero(2); }
   Vec equilibrium_input() const override { return Vec::Zero(1); }
-  Box default_domain() const override { return {Vec::Constant(2, -1.0), Vec::Constant(2, 1.0)}; }
+  Box default_domain() const override { return {Vec::Constant(2, -box_), Vec::Constant(2, box_)}; }
   Box default_input_bounds() const override { return {Vec::Constant(1, -1.0), Vec::Constant(1, 1.0)}; }
+
+ private:
+  double box_;
+};
+
+// s' = -s + beta exp(-|s - c|^2 / w^2) s + B u: V = |s|^2 decreases everywhere except in a
+// narrow bump of width w around c, where beta > 1 makes V' > 0: a planted violation that
+// a coarse grid can miss.
+class BumpSystem final : public PlanarTestSystem<BumpSystem> {
+ public:
+  BumpSystem(Vec center, double width, double beta)
+      : PlanarTestSystem(1.0), c_(std::move(center)), w_(width), beta_(beta) {}
+  std::string name() const override { return "bump"; }
   template <typename T>
   void Dynamics(const T* s, T* f, T* g) const {
     using std::exp;
@@ -113,17 +141,10 @@ namespace lyap::testing {
 
 // Parrilo's example (style.md): x' = -x + y, y' = 0.1 x - 2 y - x^2 - 0.1 x^3, autonomous
 // (g = 0). With V = x^2 + y^2 the largest level on which V' < 0 is gamma = 2.66673^2.
-class ParriloSystem final : public ControlAffineSystemT<ParriloSystem> {
+class ParriloSystem final : public PlanarTestSystem<ParriloSystem> {
  public:
+  ParriloSystem() : PlanarTestSystem(4.0) {}
   std::string name() const override { return "parrilo"; }
-  int state_dim() const override { return 2; }
-  int input_dim() const override { return 1; }
-  std::vector<std::string> state_names() const override { return {"x", "y"}; }
-  ParameterValues parameters() const override { return {}; }
-  Vec equilibrium_state() const override { return Vec::Zero(2); }
-  Vec equilibrium_input() const override { return Vec::Zero(1); }
-  Box default_domain() const override { return {Vec::Constant(2, -4.0), Vec::Constant(2, 4.0)}; }
-  Box default_input_bounds() const override { return {Vec::Constant(1, -1.0), Vec::Constant(1, 1.0)}; }
   template <typename T>
   void Dynamics(const T* s, T* f, T* g) const {
     f[0] = -s[0] + s[1];
