@@ -19,6 +19,8 @@
 #include "core/system_registry.h"
 #include "train/trainer.h"
 #include "verify/grid_verifier.h"
+#include "verify/ipopt_verifier.h"
+#include "verify/level_set.h"
 
 namespace {
 
@@ -162,6 +164,36 @@ int main(int argc, char** argv) {
        << omp_get_max_threads() << " | "
        << Fixed(med, 2) << " [" << Fixed(*std::min_element(secs.begin(), secs.end()), 2) << ", "
        << Fixed(*std::max_element(secs.begin(), secs.end()), 2) << "] | " << Fixed(points / med / 1e6, 2) << " |\n";
+  }
+  md << "\n## Solver verifier and level set\n\n"
+     << "The same models. Ipopt: 64 solves in all (16 seed-grid + 16 Halton starts for each of the "
+        "V' and V searches), over the grid's ROA, " << grid_repeats << " runs, median [min, max] "
+        "seconds. NLopt: min V on the domain's boundary against the grid's rho.\n\n"
+     << "| system | Ipopt s | solves (failed) | best max V' | grid's worst V' | NLopt min V on boundary | grid rho | relative difference |\n"
+     << "|---|---|---|---|---|---|---|---|\n";
+  for (const std::string& name : systems) {
+    const Model& model = first_model.at(name);
+    const ClosedLoop loop = model.closed_loop();
+    GridVerifierOptions g;
+    for (const auto& [k, v] : registry.Find(name).training_defaults)
+      if (k == "verify_spacing") g.spacing = v;
+    const GridVerificationSummary grid = GridVerifier(g).Verify(loop);
+    IpoptVerifierOptions o;
+    o.grid_starts = 16;
+    o.random_starts = 16;
+    std::vector<double> secs;
+    IpoptVerificationSummary solver;
+    for (int i = 0; i < grid_repeats; ++i) {
+      solver = IpoptVerifier(o).Verify(loop, grid.rho);
+      secs.push_back(solver.seconds);
+    }
+    LevelSetOptions level;
+    const double boundary = MinimumOfVOnBoundary(loop, level, nullptr);
+    const double rho_nlopt = boundary * (1.0 - level.relative_margin);
+    md << "| " << name << " | " << Fixed(Median(secs), 2) << " [" << Fixed(*std::min_element(secs.begin(), secs.end()), 2)
+       << ", " << Fixed(*std::max_element(secs.begin(), secs.end()), 2) << "] | " << solver.solves << " ("
+       << solver.failed_solves << ") | " << solver.max_vdot << " | " << grid.max_vdot << " | " << boundary
+       << " | " << grid.rho << " | " << std::abs(rho_nlopt - grid.rho) / grid.rho << " |\n";
   }
   md << "\nReference points (spec §3, measured on this kind of machine): a PyTorch float32 dense IP "
         "check takes 31-35 s, float64 74 s; the paper reports ~149 s per IP case on a GPU and "

@@ -90,6 +90,11 @@ json CertificateJson(const Model& model, const GridVerificationSummary& s,
   c["roa_area_method"] = "grid cell count: points with V <= rho times the cell volume";
   c["roa_area_contour"] = s.roa_area_contour >= 0 ? json(s.roa_area_contour) : json(nullptr);
   c["roa_area_contour_method"] = "2-D: marching squares on the grid values, shoelace formula (Green's theorem)";
+  if (s.roa_volume_sampled >= 0) {
+    c["roa_volume_sampled"] = s.roa_volume_sampled;
+    c["roa_volume_ci95"] = {s.roa_volume_ci_lo, s.roa_volume_ci_hi};
+    c["roa_volume_method"] = "share of the uniform random points with V <= rho times the domain's volume; 95 % Wilson interval";
+  }
   c["roa_fraction"] = JsonNumber(s.roa_fraction);
   c["domain_area"] = p.domain.Volume();
   json cex = json::array();

@@ -185,6 +185,7 @@ struct VerifyArgs {
   int64_t random_points = 250000;
   int starts = 64;
   int threads = 0;
+  bool ipopt_print = false;
 };
 
 int RunVerify(const SystemRegistry& registry, const VerifyArgs& args) {
@@ -217,6 +218,7 @@ int RunVerify(const SystemRegistry& registry, const VerifyArgs& args) {
     IpoptVerifierOptions options;
     options.grid_starts = (args.starts + 1) / 2;
     options.random_starts = args.starts / 2;
+    options.print = args.ipopt_print;
     LevelSetOptions level;
     level.solver = options;
     // Both: search the grid's ROA (the claim). Alone: rho by NLopt (min V on the boundary)
@@ -315,6 +317,7 @@ int RunLyapCli(const SystemRegistry& registry, int argc, char** argv) {
       ->check(CLI::IsMember({"grid", "ipopt", "both"}));
   v->add_option("--starts", verify.starts, "Ipopt starts per search (half from the grid, half Halton; default 64)")
       ->check(CLI::PositiveNumber);
+  v->add_flag("--ipopt-print", verify.ipopt_print, "Show Ipopt's own output (silenced by default)");
 
   try {
     app.parse(argc, argv);

@@ -41,6 +41,11 @@ TEST(GridVerifierTest, CertifiesKnownGoodQuadraticClf) {
   const double area = M_PI * s.rho / std::sqrt(P.determinant());
   EXPECT_NEAR(s.roa_area, area, 0.01 * area);
   EXPECT_NEAR(s.roa_area_contour, area, 1e-3 * area);  // the contour is far more accurate
+  // The sampled volume's 95 % interval holds the true area.
+  const GridVerificationSummary sampled = VerifyOnGrid(loop, 0.005, 0, 100000, 200000);
+  EXPECT_LE(sampled.roa_volume_ci_lo, area);
+  EXPECT_GE(sampled.roa_volume_ci_hi, area);
+  EXPECT_LT(sampled.roa_volume_ci_hi - sampled.roa_volume_ci_lo, 0.05 * area);
   EXPECT_NEAR(s.roa_fraction, s.roa_area / 4.0, 1e-12);
 }
 
@@ -137,6 +142,33 @@ TEST(ContourAreaTest, EllipseArea) {
   EXPECT_NEAR(SublevelAreaByContour(grid, V, 1.0), M_PI * a * b, 1e-3 * M_PI * a * b);
   EXPECT_NEAR(SublevelAreaByContour(grid, V, 1e9), 16.0, 1e-9);  // the whole box
   EXPECT_EQ(SublevelAreaByContour(grid, V, -1.0), 0.0);
+}
+
+}  // namespace
+}  // namespace lyap
+
+namespace lyap {
+namespace {
+
+// n = 3: no contour; the sampled volume's interval holds the ellipsoid's volume
+// (4/3) pi rho^(3/2) / sqrt(det P).
+TEST(GridVerifierTest, SampledVolumeInThreeDimensions) {
+  Mat A(3, 3), B(3, 1);
+  A << 0, 1, 0, 0, 0, 1, 1, -1, -1;
+  B << 0, 0, 1;
+  const Problem p = Problem::Default(std::make_shared<testing::LinearSystem>(A, B, 1.0, 1e3));
+  const LqrDesign lqr = DesignLqr(p, Mat::Identity(3, 3), Mat::Identity(1, 1));
+  const QuadraticClf clf(lqr.P, p.s_star);
+  const LqrController u(lqr.K, p.input_bounds, p.u_star);
+  GridVerifierOptions o;
+  o.spacing = 0.05;
+  o.random_points = 400000;
+  const GridVerificationSummary s = GridVerifier(o).Verify(ClosedLoop(p, clf, u));
+  EXPECT_TRUE(s.domain_verified) << s.BriefReport();
+  EXPECT_EQ(s.roa_area_contour, -1.0);
+  const double volume = 4.0 / 3.0 * M_PI * std::pow(s.rho, 1.5) / std::sqrt(lqr.P.determinant());
+  EXPECT_LE(s.roa_volume_ci_lo, volume);
+  EXPECT_GE(s.roa_volume_ci_hi, volume);
 }
 
 }  // namespace

@@ -36,6 +36,7 @@ namespace {
 // number of threads.
 struct BlockStats {
   int64_t vdot_violations = 0, v_violations = 0, violations = 0;
+  std::vector<double> random_V;  // V at this block's random points (for the sampled volume)
   double max_vdot = -1e300, min_v = 1e300, min_v_boundary = 1e300, min_v_violation = 1e300;
   int64_t argmax_vdot = -1, argmin_v = -1, argmin_v_boundary = -1;
   std::vector<int64_t> violating;
@@ -115,6 +116,7 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
         const int64_t idx = first + c;
         const bool on_grid = points.is_grid(idx);
         if (on_grid) V_all[idx] = V[c];
+        else st.random_V.push_back(V[c]);
         if ((S.col(c) - problem.s_star).cwiseAbs().maxCoeff() <= options_.equilibrium_tolerance) {
           st.equilibrium |= on_grid;
           if (on_grid) V_all[idx] = 0.0;  // V(s*) = 0 by construction; s* is not checked
@@ -199,6 +201,19 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
     out.roa_points = inside;
   }
   out.roa_area = out.roa_points * grid.cell_volume();
+  if (options_.random_points > 0) {
+    int64_t inside = 0;
+    for (const BlockStats& st : stats)
+      for (double v : st.random_V) inside += v <= out.rho && out.rho > 0.0;
+    // Wilson score interval, z = 1.96.
+    const double N = static_cast<double>(options_.random_points), p = inside / N, z = 1.96;
+    const double center = (p + z * z / (2 * N)) / (1 + z * z / N);
+    const double half = z * std::sqrt(p * (1 - p) / N + z * z / (4 * N * N)) / (1 + z * z / N);
+    const double volume = problem.domain.Volume();
+    out.roa_volume_sampled = p * volume;
+    out.roa_volume_ci_lo = std::max(0.0, center - half) * volume;
+    out.roa_volume_ci_hi = std::min(1.0, center + half) * volume;
+  }
   if (n == 2) out.roa_area_contour = out.rho > 0.0 ? SublevelAreaByContour(grid, V_all, out.rho) : 0.0;
   out.roa_fraction = out.roa_area / problem.domain.Volume();
   out.verified = out.rho > 0.0 && out.roa_points > (out.equilibrium_on_grid ? 1 : 0);

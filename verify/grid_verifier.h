@@ -74,6 +74,10 @@ struct GridVerificationSummary {
   int64_t roa_points = 0;            // grid points with V <= rho
   double roa_area = 0.0;             // roa_points x cell volume (area in 2-D)
   double roa_area_contour = -1.0;    // 2-D only: marching squares + shoelace; -1 otherwise
+  // From the random points (any dimension): share with V <= rho times vol(Omega), with a
+  // 95 % Wilson confidence interval; -1 when there are no random points.
+  double roa_volume_sampled = -1.0;
+  double roa_volume_ci_lo = -1.0, roa_volume_ci_hi = -1.0;
   double roa_fraction = 0.0;         // of Omega's volume
   // The ROA claim: rho > 0, {V <= rho} holds grid points besides s*, and no checked point
   // inside it violates (true by construction of rho), whatever happens outside it.
