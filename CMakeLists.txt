@@ -45,7 +45,7 @@ endif()
 
 # core -> train -> verify -> cli/bench: each library links only the stages before it.
 add_library(lyap_core
-  core/error.cc core/box.cc core/activation.cc core/system.cc core/system_registry.cc core/pendulum.cc core/path_following.cc
+  core/error.cc core/box.cc core/activation.cc core/system_registry.cc core/pendulum.cc core/path_following.cc
   core/problem.cc core/mlp.cc core/sos_clf.cc core/quadratic_clf.cc core/controller.cc
   core/riccati.cc core/closed_loop.cc core/model.cc core/model_io.cc core/atomic_file.cc)
 target_include_directories(lyap_core PUBLIC ${CMAKE_SOURCE_DIR})

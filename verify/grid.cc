@@ -35,15 +35,6 @@ void Grid::Point(int64_t index, double* s) const {
   }
 }
 
-bool Grid::OnBoundary(int64_t index) const {
-  for (int i = 0; i < dim(); ++i) {
-    const int k = static_cast<int>(index % count_[i]);
-    index /= count_[i];
-    if (k == 0 || k + 1 == count_[i]) return true;
-  }
-  return false;
-}
-
 void Grid::Points(int64_t first, int count, double* S, uint8_t* on_boundary) const {
   const int n = dim();
   int k[kMaxStateDim];
@@ -61,16 +52,6 @@ void Grid::Points(int64_t first, int count, double* S, uint8_t* on_boundary) con
     on_boundary[c] = face;
     for (int i = 0; i < n && ++k[i] == count_[i]; ++i) k[i] = 0;  // odometer
   }
-}
-
-int64_t Grid::NearestIndex(const Vec& x) const {
-  int64_t index = 0, stride = 1;
-  for (int i = 0; i < dim(); ++i) {
-    const long k = std::lround((x[i] - box_.lo[i]) / h_[i]);
-    index += std::clamp<long>(k, 0, count_[i] - 1) * stride;
-    stride *= count_[i];
-  }
-  return index;
 }
 
 }  // namespace lyap

@@ -23,13 +23,9 @@ class Grid {
 
   // Writes point `index` into s (dim entries).
   void Point(int64_t index, double* s) const;
-  // True when the point lies on a face of the box.
-  bool OnBoundary(int64_t index) const;
   // Points first .. first+count-1 into the columns of S (dim x count, column-major) and
   // whether each lies on a face; one division per block instead of per point.
   void Points(int64_t first, int count, double* S, uint8_t* on_boundary) const;
-  // Index of the grid point nearest x (clamped into the box).
-  int64_t NearestIndex(const Vec& x) const;
 
  private:
   Box box_;
