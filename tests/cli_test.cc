@@ -205,9 +205,7 @@ TEST_F(CliTest, InterruptLeavesPreviousResults) {
   pclose(pipe);
   ::usleep(1500 * 1000);
   ::kill(pid, SIGINT);
-  int status = 0;
   for (int i = 0; i < 1200 && ::kill(pid, 0) == 0; ++i) ::usleep(100 * 1000);  // up to 120 s
-  (void)status;
   EXPECT_NE(::kill(pid, 0), 0) << "lyap did not stop after SIGINT";
   EXPECT_NE(Read(Path("log")).find("interrupted"), std::string::npos) << Read(Path("log"));
   EXPECT_EQ(Read(Path("run/model.json")), model);

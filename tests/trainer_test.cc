@@ -55,6 +55,22 @@ TEST(TrainerTest, DeterministicForASeed) {
   EXPECT_GT((static_cast<const SosClf&>(*c.model.clf).parameters() - ca.parameters()).norm(), 0.0);
 }
 
+// Minibatches: several Adam steps per epoch, loss terms averaged over the batches.
+TEST(TrainerTest, MinibatchesTrainAndAreDeterministic) {
+  const SystemRegistry registry = SystemRegistry::WithBuiltins();
+  const Problem p = Problem::Default(registry.Create("path_following", {}));
+  TrainerOptions o = Coarse(registry.Find("path_following"));
+  o.batch_size = 1000;
+  o.grow_epochs = 10;
+  const TrainResult a = Trainer(o).Train(p), b = Trainer(o).Train(p);
+  EXPECT_TRUE(a.certified) << a.stop_reason;
+  ASSERT_FALSE(a.history.empty());
+  EXPECT_GT(a.history.front().loss.total, 0.0);
+  EXPECT_EQ(a.history.front().loss.total, b.history.front().loss.total);
+  EXPECT_EQ((static_cast<const SosClf&>(*a.model.clf).parameters() -
+             static_cast<const SosClf&>(*b.model.clf).parameters()).norm(), 0.0);
+}
+
 TEST(TrainerTest, OptionsAreValidated) {
   TrainerOptions o;
   EXPECT_THROW(SetTrainerOption(o, "learning_rate", "0.1"), InputError);

@@ -37,6 +37,16 @@ struct LossTerms {
   double clip = 0.0;      // lambda2 mean(clip term)
   double shape = 0.0;     // eta1 mean(...)^2, 0 without shaping
   double fraction_above_margin = 0.0;  // share of points with V' + b > 0
+
+  LossTerms& operator+=(const LossTerms& o) {
+    total += o.total, lyapunov += o.lyapunov, clip += o.clip, shape += o.shape;
+    fraction_above_margin += o.fraction_above_margin;
+    return *this;
+  }
+  LossTerms& operator/=(double k) {
+    total /= k, lyapunov /= k, clip /= k, shape /= k, fraction_above_margin /= k;
+    return *this;
+  }
 };
 
 class ClfLoss {

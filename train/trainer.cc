@@ -177,16 +177,12 @@ TrainResult Trainer::Train(const Problem& problem,
         const int64_t count = std::min<int64_t>(options_.batch_size, train_set.cols() - first);
         batch.resize(problem.n(), count);
         for (int64_t i = 0; i < count; ++i) batch.col(i) = train_set.col(order[first + i]);
-        const LossTerms t = epoch_loss.Evaluate(clf, *model.controller, batch, &gradient);
+        sum += epoch_loss.Evaluate(clf, *model.controller, batch, &gradient);
         adam.Step(gradient, theta);
         clf.set_parameters(theta);
-        sum.total += t.total, sum.lyapunov += t.lyapunov, sum.clip += t.clip, sum.shape += t.shape;
-        sum.fraction_above_margin += t.fraction_above_margin;
         ++batches;
       }
-      rec.loss = sum;
-      rec.loss.total /= batches, rec.loss.lyapunov /= batches, rec.loss.clip /= batches;
-      rec.loss.shape /= batches, rec.loss.fraction_above_margin /= batches;
+      rec.loss = sum /= batches;
     }
     if (!theta.allFinite()) {
       result.stop_reason = "training diverged (non-finite parameters)";
