@@ -21,6 +21,7 @@ find_package(CLI11 2 CONFIG REQUIRED)
 find_package(NLopt 2.7 CONFIG REQUIRED)  # NLopt::nlopt, the C library (deps.md §3)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)  # Ipopt 3.11: no CMake config (deps.md §4)
+find_package(SUNDIALS 6 CONFIG REQUIRED COMPONENTS cvode nvecserial sunmatrixdense sunlinsoldense)
 
 execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
                 OUTPUT_VARIABLE LYAP_GIT_REVISION OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
@@ -53,13 +54,15 @@ target_link_libraries(lyap_core PUBLIC lyap_flags Eigen3::Eigen OpenMP::OpenMP_C
   nlohmann_json::nlohmann_json)
 
 add_library(lyap_verify verify/grid.cc verify/grid_verifier.cc verify/contour_area.cc verify/ipopt_verifier.cc verify/level_set.cc
-  verify/internal/closed_loop_nlp.cc)
-target_link_libraries(lyap_verify PUBLIC lyap_core PRIVATE PkgConfig::IPOPT NLopt::nlopt)
+  verify/internal/closed_loop_nlp.cc verify/simulator.cc verify/initial_states.cc)
+target_link_libraries(lyap_verify PUBLIC lyap_core PRIVATE PkgConfig::IPOPT NLopt::nlopt
+  SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunmatrixdense SUNDIALS::sunlinsoldense)
 
 add_library(lyap_train train/adam.cc train/clf_loss.cc train/trainer_options.cc train/trainer.cc)
 target_link_libraries(lyap_train PUBLIC lyap_core lyap_verify)
 
-add_library(lyap_cli cli/lyap_cli.cc cli/config_file.cc cli/certificate.cc)
+add_library(lyap_cli cli/lyap_cli.cc cli/config_file.cc cli/certificate.cc cli/figures.cc
+  cli/simulation_files.cc)
 target_link_libraries(lyap_cli PUBLIC lyap_train lyap_verify PRIVATE CLI11::CLI11
   tomlplusplus::tomlplusplus)
 

@@ -98,7 +98,7 @@ json CertificateJson(const Model& model, const GridVerificationSummary& s,
   c["roa_fraction"] = JsonNumber(s.roa_fraction);
   c["domain_area"] = p.domain.Volume();
   json cex = json::array();
-  for (long i = 0; i < std::min<long>(s.counterexamples.cols(), 20); ++i)
+  for (long i = 0; i < std::min<long>(s.counterexamples.cols(), 200); ++i)
     cex.push_back(Point(s.counterexamples.col(i)));
   c["counterexamples_sample"] = cex;
   c["train_seconds"] = ctx.train_seconds;

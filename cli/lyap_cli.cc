@@ -1,21 +1,30 @@
 #include "cli/lyap_cli.h"
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <atomic>
+#include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <optional>
+#include <sstream>
 
 #include "cli/certificate.h"
 #include "cli/config_file.h"
+#include "cli/figures.h"
+#include "cli/simulation_files.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/model_io.h"
 #include "train/trainer.h"
 #include "verify/grid_verifier.h"
 #include "verify/ipopt_verifier.h"
+#include "verify/initial_states.h"
 #include "verify/level_set.h"
+#include "verify/simulator.h"
 
 namespace lyap {
 
@@ -42,6 +51,108 @@ std::string Join(const std::vector<double>& v) {
   std::string s;
   for (double x : v) s += (s.empty() ? "" : ", ") + StrCat(x);
   return s;
+}
+
+// ---- shared by train, simulate and plot ----------------------------------------------
+
+// --slice X,Y (state names or indices), --at s1,...,sn, --size WxH, --resolution N.
+struct FigureArgs {
+  std::string slice, at, size;
+  int resolution = 301;
+  int trajectories = 20;
+};
+
+void AddFigureOptions(CLI::App* app, FigureArgs& args, bool with_trajectories) {
+  app->add_option("--slice", args.slice, "The two states on the figures' axes, by name or index (default the first two)");
+  app->add_option("--at", args.at, "For n > 2: the state the slice passes through, n comma-separated values (default s*)");
+  app->add_option("--size", args.size, "Figure size in pixels, WxH (default 900x720)");
+  app->add_option("--resolution", args.resolution, "Map samples per axis (default 301)");
+  if (with_trajectories)
+    app->add_option("--trajectories", args.trajectories,
+                    "Trajectories drawn, from the certified ROA (the box when none; default 20)")
+        ->check(CLI::Range(1, 100000));
+}
+
+std::vector<std::string> SplitList(const std::string& text) {
+  std::vector<std::string> out;
+  std::string item;
+  std::istringstream in(text);
+  while (std::getline(in, item, ',')) out.push_back(item);
+  return out;
+}
+
+FigureOptions ParseFigureArgs(const FigureArgs& args, const Problem& problem) {
+  FigureOptions o;
+  o.resolution = args.resolution;
+  const auto names = problem.system->state_names();
+  if (!args.slice.empty()) {
+    const auto parts = SplitList(args.slice);
+    if (parts.size() != 2) throw InputError("--slice '" + args.slice + "' must name two states, e.g. --slice 0,1");
+    int* target[2] = {&o.slice_x, &o.slice_y};
+    for (int k = 0; k < 2; ++k) {
+      const auto it = std::find(names.begin(), names.end(), parts[k]);
+      if (it != names.end()) {
+        *target[k] = static_cast<int>(it - names.begin());
+      } else {
+        const double index = ParseFiniteNumber("--slice entry '" + parts[k] + "' (a state name or index)", parts[k]);
+        if (index != std::floor(index)) throw InputError("--slice entry '" + parts[k] + "' is not an index");
+        *target[k] = static_cast<int>(index);
+      }
+    }
+  }
+  if (!args.at.empty()) {
+    const auto parts = SplitList(args.at);
+    o.slice_at.resize(static_cast<long>(parts.size()));
+    for (size_t i = 0; i < parts.size(); ++i) o.slice_at[static_cast<long>(i)] = ParseFiniteNumber("--at entry", parts[i]);
+  }
+  if (!args.size.empty()) {
+    const auto x = args.size.find('x');
+    if (x == std::string::npos) throw InputError("--size '" + args.size + "' must be WxH, e.g. 900x720");
+    o.width = static_cast<int>(ParseFiniteNumber("--size width", args.size.substr(0, x)));
+    o.height = static_cast<int>(ParseFiniteNumber("--size height", args.size.substr(x + 1)));
+  }
+  o.Validate(problem.n());
+  return o;
+}
+
+// certificate.json: the given path, else the one beside the model (none: nullopt). It must
+// be about the model's system.
+std::optional<nlohmann::json> LoadCertificate(const std::string& explicit_path,
+                                              const std::filesystem::path& model_path,
+                                              const Model& model) {
+  std::filesystem::path path = explicit_path;
+  if (path.empty()) {
+    path = model_path.parent_path() / "certificate.json";
+    if (!std::filesystem::exists(path)) return std::nullopt;
+  }
+  std::ifstream f(path);
+  if (!f) throw InputError("cannot read the certificate '" + path.string() + "'");
+  nlohmann::json c;
+  try {
+    c = nlohmann::json::parse(f);
+    const auto& system = c.at("system");
+    if (system.at("name").get<std::string>() != model.problem.system->name() ||
+        system.at("parameters") != nlohmann::json(model.problem.system->parameters()))
+      throw InputError("the certificate '" + path.string() + "' is about another system or other parameters than the model");
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError("certificate '" + path.string() + "': " + e.what());
+  }
+  return c;
+}
+
+// Trajectories for the figures: from the certified ROA, or the whole box when there is none.
+std::vector<Trajectory> FigureTrajectories(const Model& model, const CertifiedRegion& region, int count) {
+  const Problem& p = model.problem;
+  const Mat starts = region.verified && region.rho > 0
+                         ? SampleSublevelSet(*model.clf, p.domain, region.rho, count, 1)
+                         : SampleBox(p.domain, count, 1);
+  return Simulator().SimulateMany(model.closed_loop(), starts);
+}
+
+void PrintFigures(const std::vector<std::filesystem::path>& paths) {
+  std::cout << "figures:";
+  for (const auto& f : paths) std::cout << " " << f.string();
+  std::cout << "\n";
 }
 
 // ---- lyap systems -------------------------------------------------------------------
@@ -78,6 +189,8 @@ struct TrainArgs {
   std::vector<std::string> params, sets;
   int64_t seed = -1;
   bool quiet = false;
+  bool plot = false;
+  FigureArgs figures;
 };
 
 void WriteHistory(const TrainResult& r, const std::filesystem::path& path) {
@@ -122,8 +235,9 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
   if (!args.shaping.empty()) SetTrainerOption(options, "shaping", args.shaping);
   options.quiet = args.quiet;
   const Trainer trainer(options);
+  const FigureOptions figure_options = args.plot ? ParseFigureArgs(args.figures, problem) : FigureOptions{};
 
-  AtomicDirectory out(args.out);  // checked before the long run, committed after it
+  AtomicDirectory out(args.out, "model.json");  // checked before the long run, committed after it
 
   auto progress = [&](const EpochRecord& e) {
     if (options.quiet || !e.checked) return;
@@ -165,15 +279,24 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
   ctx.train_seconds = result.train_seconds;
   ctx.training = &result;
   SaveModel(result.model, out.staging() / "model.json");
-  WriteFileAtomically(out.staging() / "certificate.json",
-                      CertificateJson(result.model, result.certificate, ctx).dump(2) + "\n");
+  const nlohmann::json cert = CertificateJson(result.model, result.certificate, ctx);
+  WriteFileAtomically(out.staging() / "certificate.json", cert.dump(2) + "\n");
   WriteHistory(result, out.staging() / "history.csv");
+  std::vector<std::filesystem::path> figures;
+  if (args.plot) {
+    const CertifiedRegion region = CertifiedRegionFromJson(cert);
+    for (const auto& f : WriteFigures(result.model, region,
+                                      FigureTrajectories(result.model, region, args.figures.trajectories),
+                                      figure_options, out.staging()))
+      figures.push_back(std::filesystem::path(args.out) / f.filename());
+  }
   out.Commit();
 
   std::cout << CertificateText(result.model, result.certificate, result.train_seconds)
             << "  training: " << result.epochs << " epochs, " << result.stop_reason
             << (result.certified ? StrCat(", certified model from epoch ", result.certified_epoch) : "")
             << "\nwrote " << args.out << "/model.json, certificate.json, history.csv\n";
+  if (!figures.empty()) PrintFigures(figures);
   return result.certified ? 0 : kExitNotCertified;
 }
 
@@ -281,6 +404,119 @@ int RunVerify(const SystemRegistry& registry, const VerifyArgs& args) {
   return verified ? 0 : kExitNotCertified;
 }
 
+// ---- lyap simulate -------------------------------------------------------------------
+
+struct SimulateArgs {
+  std::string model, out, from = "roa", certificate;
+  int count = 100;
+  int64_t seed = 1;
+  double rho = 0.0;
+  SimulatorOptions options;
+  bool plot = false;
+  FigureArgs figures;
+};
+
+int RunSimulate(const SystemRegistry& registry, const SimulateArgs& args) {
+  if (args.out.empty()) throw InputError("lyap simulate needs --out DIR");
+  const Model model = LoadModel(args.model, registry);
+  const Problem& p = model.problem;
+  const Simulator simulator(args.options);
+  const FigureOptions figure_options = args.plot ? ParseFigureArgs(args.figures, p) : FigureOptions{};
+
+  // The region the starts are compared with: --rho, else the certificate's certified level.
+  CertifiedRegion region;
+  const auto certificate = LoadCertificate(args.certificate, args.model, model);
+  if (certificate) region = CertifiedRegionFromJson(*certificate);
+  if (args.rho > 0) {
+    region.verified = true;
+    region.rho = args.rho;
+    region.description = "level given by --rho, not from a certificate";
+  }
+  const bool certified = region.verified && region.rho > 0;
+  Mat starts;
+  if (args.from == "roa") {
+    if (!certified)
+      throw InputError(certificate ? "the certificate certifies no region (verified: false or rho = 0); "
+                                     "use --from box, a file, or --rho"
+                                   : "no certificate.json beside the model; give --certificate FILE or --rho, or use --from box");
+    starts = SampleSublevelSet(*model.clf, p.domain, region.rho, args.count, static_cast<uint64_t>(args.seed));
+  } else if (args.from == "box") {
+    starts = SampleBox(p.domain, args.count, static_cast<uint64_t>(args.seed));
+  } else {
+    starts = ReadStatesFile(args.from, p.n());
+  }
+  AtomicDirectory out(args.out, "simulation.json");
+
+  const auto clock = std::chrono::steady_clock::now();
+  const std::vector<Trajectory> trajectories = simulator.SimulateMany(model.closed_loop(), starts);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - clock).count();
+  Vec start_V(static_cast<long>(trajectories.size()));
+  for (size_t j = 0; j < trajectories.size(); ++j) start_V[static_cast<long>(j)] = trajectories[j].samples.front().V;
+  const SimulationReport report = Summarise(trajectories, start_V, certified ? region.rho : 0.0, seconds);
+
+  nlohmann::json context = {{"lyap_version", LYAP_VERSION}, {"model", args.model},
+                            {"from", args.from}, {"seed", args.seed},
+                            {"rho", certified ? JsonNumber(region.rho) : nlohmann::json(nullptr)},
+                            {"rho_source", region.description},
+                            {"system", {{"name", p.system->name()}, {"parameters", p.system->parameters()}}}};
+  WriteFileAtomically(out.staging() / "trajectories.csv", TrajectoriesCsv(p, trajectories));
+  WriteFileAtomically(out.staging() / "simulation.json",
+                      SimulationJson(trajectories, start_V, report, simulator.options(), context).dump(2) + "\n");
+  std::vector<std::filesystem::path> figures;
+  if (args.plot)
+    for (const auto& f : WriteFigures(model, region, trajectories, figure_options, out.staging()))
+      figures.push_back(std::filesystem::path(args.out) / f.filename());
+  out.Commit();
+
+  std::printf("%d trajectories (%s): %d converged (%.1f %%) to |s - s*| < %g within %g s; V decreasing "
+              "along %d\n",
+              report.total, args.from == "roa" ? "uniform in the certified ROA" : args.from == "box" ? "uniform in the domain" : args.from.c_str(),
+              report.converged, 100.0 * report.converged / std::max(report.total, 1),
+              args.options.convergence_radius, args.options.time_limit, report.v_decreasing);
+  if (certified)
+    std::printf("  %d started inside {V <= %g}, %d of them converged\n", report.started_in_roa, region.rho,
+                report.converged_in_roa);
+  if (report.median_time_to_converge >= 0)
+    std::printf("  time to converge: median %.3g s, max %.3g s; max |u| %.4g; %.3f s in all\n",
+                report.median_time_to_converge, report.max_time_to_converge, report.max_abs_u, seconds);
+  std::cout << "wrote " << args.out << "/trajectories.csv, simulation.json\n";
+  if (!figures.empty()) PrintFigures(figures);
+  for (int j : report.contradictions) {
+    const Trajectory& t = trajectories[j];
+    std::cerr << "lyap: CONTRADICTION: trajectory " << j << " starts inside the certified ROA (V = "
+              << start_V[j] << " <= " << region.rho << ") and "
+              << (t.converged() ? StrCat("V rose by ", t.max_v_increase, " along it")
+                                : StrCat("did not converge (", ToString(t.outcome), " at t = ", t.end_time,
+                                         ", |s - s*| = ", t.final_distance, ")"))
+              << ": the certificate (" << region.description << ") is contradicted\n";
+  }
+  return report.contradictions.empty() ? 0 : kExitNotCertified;
+}
+
+// ---- lyap plot -----------------------------------------------------------------------
+
+struct PlotArgs {
+  std::string dir, out, certificate;
+  FigureArgs figures;
+};
+
+int RunPlot(const SystemRegistry& registry, const PlotArgs& args) {
+  const std::filesystem::path dir = args.dir;
+  const std::filesystem::path model_path = std::filesystem::is_directory(dir) ? dir / "model.json" : dir;
+  if (!std::filesystem::exists(model_path)) throw InputError("no model.json in '" + dir.string() + "'");
+  const Model model = LoadModel(model_path, registry);
+  const FigureOptions options = ParseFigureArgs(args.figures, model.problem);
+  CertifiedRegion region;
+  const auto certificate = LoadCertificate(args.certificate, model_path, model);
+  if (certificate) region = CertifiedRegionFromJson(*certificate);
+  const std::filesystem::path out = args.out.empty() ? model_path.parent_path() : std::filesystem::path(args.out);
+  std::error_code ec;
+  std::filesystem::create_directories(out, ec);
+  PrintFigures(WriteFigures(model, region, FigureTrajectories(model, region, args.figures.trajectories), options,
+                            out.empty() ? "." : out));
+  return 0;
+}
+
 }  // namespace
 
 int RunLyapCli(const SystemRegistry& registry, int argc, char** argv) {
@@ -302,6 +538,8 @@ int RunLyapCli(const SystemRegistry& registry, int argc, char** argv) {
   t->add_option("--set", train.sets, "Training option NAME=VALUE (repeatable; see `lyap systems`)");
   t->add_option("--out", train.out, "Output directory (model.json, certificate.json, history.csv)");
   t->add_flag("--quiet,-q", train.quiet, "No progress on stderr");
+  t->add_flag("--plot", train.plot, "Also write the figures (figure_*.png) into DIR");
+  AddFigureOptions(t, train.figures, true);
 
   VerifyArgs verify;
   CLI::App* v = app.add_subcommand("verify", "Re-verify a saved model on a dense grid");
@@ -319,6 +557,36 @@ int RunLyapCli(const SystemRegistry& registry, int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   v->add_flag("--ipopt-print", verify.ipopt_print, "Show Ipopt's own output (silenced by default)");
 
+  SimulateArgs simulate;
+  CLI::App* sim = app.add_subcommand("simulate", "Simulate the closed loop of a saved model with CVODE");
+  sim->add_option("model", simulate.model, "model.json")->required()->check(CLI::ExistingFile);
+  sim->add_option("--n", simulate.count, "Number of initial states sampled (default 100)")->check(CLI::Range(1, 10000000));
+  sim->add_option("--from", simulate.from,
+                  "roa (uniform in the certified ROA, default), box (uniform in the domain), or a file of states");
+  sim->add_option("--seed", simulate.seed, "Seed of the sampled initial states (default 1)")->check(CLI::NonNegativeNumber);
+  sim->add_option("--certificate", simulate.certificate, "certificate.json with the ROA (default: the one beside the model)")
+      ->check(CLI::ExistingFile);
+  sim->add_option("--rho", simulate.rho, "Use {V <= RHO} as the region instead of the certificate's")->check(CLI::PositiveNumber);
+  sim->add_option("--time-limit", simulate.options.time_limit, "Seconds simulated at most (default 30)")->check(CLI::PositiveNumber);
+  sim->add_option("--radius", simulate.options.convergence_radius, "Converged when |s - s*| < RADIUS (default 1e-3)")
+      ->check(CLI::PositiveNumber);
+  sim->add_option("--rtol", simulate.options.relative_tolerance, "CVODE relative tolerance (default 1e-8)")->check(CLI::PositiveNumber);
+  sim->add_option("--atol", simulate.options.absolute_tolerance, "CVODE absolute tolerance (default 1e-10)")->check(CLI::PositiveNumber);
+  sim->add_option("--output-interval", simulate.options.output_interval, "Seconds between samples (default 0.01)")
+      ->check(CLI::PositiveNumber);
+  sim->add_option("--threads", simulate.options.threads, "OpenMP threads (0 = all)")->check(CLI::NonNegativeNumber);
+  sim->add_option("--out", simulate.out, "Output directory (trajectories.csv, simulation.json)");
+  sim->add_flag("--plot", simulate.plot, "Also write the figures (figure_*.png) into DIR, with these trajectories");
+  AddFigureOptions(sim, simulate.figures, false);
+
+  PlotArgs plot;
+  CLI::App* pl = app.add_subcommand("plot", "Write the figures of a trained model (figure_*.png)");
+  pl->add_option("dir", plot.dir, "A training output directory (or its model.json)")->required()->check(CLI::ExistingPath);
+  pl->add_option("--certificate", plot.certificate, "certificate.json (default: the one beside the model)")
+      ->check(CLI::ExistingFile);
+  pl->add_option("--out", plot.out, "Directory for the figures (default: beside the model)");
+  AddFigureOptions(pl, plot.figures, true);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -335,6 +603,8 @@ int RunLyapCli(const SystemRegistry& registry, int argc, char** argv) {
     if (app.got_subcommand("systems")) return RunSystems(registry);
     if (app.got_subcommand("train")) return RunTrain(registry, train);
     if (app.got_subcommand("verify")) return RunVerify(registry, verify);
+    if (app.got_subcommand("simulate")) return RunSimulate(registry, simulate);
+    if (app.got_subcommand("plot")) return RunPlot(registry, plot);
   } catch (const InputError& e) {
     std::cerr << "lyap: error: " << e.what() << "\n";
     return kExitFailure;

@@ -28,10 +28,6 @@ void ApplyActivation(Activation a, const Eigen::Ref<const Mat>& z, Eigen::Ref<Ma
 
 // sigma(z) and sigma'(z) at one value, for double or ADScalar (per-point evaluation, e.g.
 // the solver verifier's exact gradients). Same formulas as the block versions.
-inline double ValueOf(double x) { return x; }
-template <typename Derivatives>
-double ValueOf(const Eigen::AutoDiffScalar<Derivatives>& x) { return x.value(); }
-
 template <typename T>
 void ActivationAt(Activation a, const T& z, T& y, T& slope) {
   using std::abs;

@@ -39,15 +39,15 @@ void WriteFileAtomically(const fs::path& path, const std::string& content) {
   }
 }
 
-AtomicDirectory::AtomicDirectory(fs::path target) : target_(std::move(target)) {
+AtomicDirectory::AtomicDirectory(fs::path target, const std::string& marker)
+    : target_(std::move(target)) {
   if (target_.empty()) throw InputError("the output directory name is empty");
   if (fs::exists(target_)) {
     if (!fs::is_directory(target_))
       throw InputError("output '" + target_.string() + "' exists and is not a directory");
-    if (!fs::is_empty(target_) && !fs::exists(target_ / "model.json"))
-      throw InputError("output directory '" + target_.string() +
-                       "' is not empty and was not written by lyap (no model.json); "
-                       "refusing to replace it");
+    if (!fs::is_empty(target_) && !fs::exists(target_ / marker))
+      throw InputError("output directory '" + target_.string() + "' is not empty and is not a " +
+                       "lyap output of this kind (no " + marker + "); refusing to replace it");
   }
   const fs::path parent = fs::absolute(target_).parent_path();
   std::error_code ec;

@@ -13,9 +13,10 @@ void WriteFileAtomically(const std::filesystem::path& path, const std::string& c
 class AtomicDirectory {
  public:
   // Refuses (InputError) a target that exists and is not a directory, or that is a
-  // non-empty directory lyap did not write (it has no model.json): it would be replaced.
-  // Missing parent directories are created.
-  explicit AtomicDirectory(std::filesystem::path target);
+  // non-empty directory without `marker`, the file every output of this kind holds
+  // (model.json for a training run): it would be replaced. Missing parent directories are
+  // created.
+  AtomicDirectory(std::filesystem::path target, const std::string& marker);
   // Removes the staging directory unless committed: a failed run leaves the target as it was.
   ~AtomicDirectory();
   AtomicDirectory(const AtomicDirectory&) = delete;

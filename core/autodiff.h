@@ -27,6 +27,10 @@ inline double ConstantLike(double /*like*/, double value) { return value; }
 inline ADScalar ConstantLike(const ADScalar& like, double value) {
   return ADScalar(value, Eigen::VectorXd::Zero(like.derivatives().size()));
 }
+// The value of a double or an AD scalar (for branches that follow the value).
+inline double ValueOf(double x) { return x; }
+inline double ValueOf(const ADScalar& x) { return x.value(); }
+
 inline void Cohere(ADScalar& x, int n) {
   if (x.derivatives().size() == 0) x.derivatives() = Eigen::VectorXd::Zero(n);
 }

@@ -15,7 +15,7 @@ ClosedLoop::ClosedLoop(const Problem& problem, const Clf& clf, const Controller&
 }
 
 void ClosedLoop::EvaluatePoint(const double* s, const double* grad_V, PointTerms& out,
-                               ControlPartials* partials) const {
+                               ControlPartials* partials, int side) const {
   const int n = problem_.n(), m = problem_.m();
   out.f_tilde.resize(n);
   out.g.resize(n, m);
@@ -27,35 +27,94 @@ void ClosedLoop::EvaluatePoint(const double* s, const double* grad_V, PointTerms
   out.a = gV.dot(out.f_tilde);
   out.c.noalias() = out.g.transpose() * gV;
   StateBuffer ds = Eigen::Map<const Vec>(s, n) - problem_.s_star;
-  controller_.Compute(ds.data(), out.a, out.c.data(), out.u_tilde.data(), partials);
+  if (side == 0)
+    controller_.Compute(ds.data(), out.a, out.c.data(), out.u_tilde.data(), partials);
+  else
+    controller_.ComputeOnSide(ds.data(), out.a, out.c.data(), side, out.u_tilde.data());
   out.V_dot = out.a + out.c.dot(out.u_tilde);
 }
 
-double ClosedLoop::VdotWithGradient(const double* s, double* gradient) const {
+struct ClosedLoop::ADTerms {
+  ADScalar f[kMaxStateDim];  // f_tilde
+  ADScalar g[kMaxStateDim * kMaxInputDim];
+  ADScalar u[kMaxInputDim];  // u_tilde
+  ADScalar a, c[kMaxInputDim], V, grad_V[kMaxStateDim];
+  ADScalar V_dot;
+};
+
+void ClosedLoop::EvaluateAD(const double* s, ADTerms& out, int side) const {
   const int n = problem_.n(), m = problem_.m();
-  ADScalar x[kMaxStateDim], ds[kMaxStateDim], grad_V[kMaxStateDim], f[kMaxStateDim];
-  ADScalar g[kMaxStateDim * kMaxInputDim], c[kMaxInputDim], u[kMaxInputDim];
+  ADScalar x[kMaxStateDim], ds[kMaxStateDim];
   for (int j = 0; j < n; ++j) {
     x[j] = Independent(s[j], n, j);
     ds[j] = x[j] - problem_.s_star[j];
   }
-  ADScalar V;
-  clf_.EvaluatePointAD(x, V, grad_V);
-  problem_.system->EvaluateAD(x, f, g);
-  ADScalar a = ConstantLike(x[0], 0.0);
+  ADScalar* grad_V = out.grad_V;
+  ADScalar* c = out.c;
+  clf_.EvaluatePointAD(x, out.V, grad_V);
+  problem_.system->EvaluateAD(x, out.f, out.g);
+  ADScalar& a = out.a;
+  a = ConstantLike(x[0], 0.0);
   for (int i = 0; i < n; ++i) {
-    for (int k = 0; k < m; ++k) f[i] += g[i + k * n] * problem_.u_star[k];  // f_tilde
-    a += grad_V[i] * f[i];
+    for (int k = 0; k < m; ++k) out.f[i] += out.g[i + k * n] * problem_.u_star[k];
+    a += grad_V[i] * out.f[i];
   }
   for (int k = 0; k < m; ++k) {
     c[k] = ConstantLike(x[0], 0.0);
-    for (int i = 0; i < n; ++i) c[k] += g[i + k * n] * grad_V[i];
+    for (int i = 0; i < n; ++i) c[k] += out.g[i + k * n] * grad_V[i];
   }
-  controller_.ComputeAD(ds, a, c, u);
-  ADScalar V_dot = a;
-  for (int k = 0; k < m; ++k) V_dot += c[k] * u[k];
-  for (int j = 0; j < n; ++j) gradient[j] = Derivative(V_dot, j);
-  return V_dot.value();
+  if (side == 0)
+    controller_.ComputeAD(ds, a, c, out.u);
+  else
+    controller_.ComputeOnSideAD(ds, a, c, side, out.u);
+  out.V_dot = a;
+  for (int k = 0; k < m; ++k) out.V_dot += c[k] * out.u[k];
+}
+
+double ClosedLoop::VdotWithGradient(const double* s, double* gradient) const {
+  ADTerms t;
+  EvaluateAD(s, t);
+  for (int j = 0; j < problem_.n(); ++j) gradient[j] = Derivative(t.V_dot, j);
+  return t.V_dot.value();
+}
+
+void ClosedLoop::VectorFieldJacobian(const double* s, double* jacobian, int side) const {
+  const int n = problem_.n(), m = problem_.m();
+  ADTerms t;
+  EvaluateAD(s, t, side);
+  for (int i = 0; i < n; ++i) {
+    ADScalar s_dot = t.f[i];
+    for (int k = 0; k < m; ++k) s_dot += t.g[i + k * n] * t.u[k];
+    for (int j = 0; j < n; ++j) jacobian[i + j * n] = Derivative(s_dot, j);
+  }
+}
+
+void ClosedLoop::EvaluateSurface(const double* s, SurfaceTerms& out) const {
+  const int n = problem_.n();
+  if (problem_.m() != 1) throw InputError("switching surfaces are handled for one input only");
+  ADTerms t;
+  EvaluateAD(s, t, +1);
+  out.c = t.c[0].value();
+  out.a = t.a.value();
+  out.V = t.V.value();
+  out.grad_c.resize(n);
+  out.grad_V.resize(n);
+  out.field_plus.resize(n);
+  out.field_minus.resize(n);
+  for (int j = 0; j < n; ++j) {
+    out.grad_c[j] = Derivative(t.c[0], j);
+    out.grad_V[j] = t.grad_V[j].value();
+  }
+  StateBuffer ds = Eigen::Map<const Vec>(s, n) - problem_.s_star;
+  double u_minus = 0.0;
+  controller_.ComputeOnSide(ds.data(), out.a, &out.c, -1, &u_minus);
+  const double u_plus = t.u[0].value();
+  for (int i = 0; i < n; ++i) {
+    out.field_plus[i] = t.f[i].value() + t.g[i].value() * u_plus;
+    out.field_minus[i] = t.f[i].value() + t.g[i].value() * u_minus;
+  }
+  out.u_plus.setConstant(1, problem_.u_star[0] + u_plus);
+  out.u_minus.setConstant(1, problem_.u_star[0] + u_minus);
 }
 
 double ClosedLoop::VWithGradient(const double* s, double* gradient) const {
@@ -84,6 +143,17 @@ void ClosedLoop::EvaluateBlock(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V
     EvaluatePoint(S.col(c).data(), grad_V.col(c).data(), ws.point);
     V_dot[c] = ws.point.V_dot;
   }
+}
+
+void ClosedLoop::VectorField(const double* s, double* s_dot, double* u, Workspace& ws,
+                             int side) const {
+  const int n = problem_.n(), m = problem_.m();
+  const Eigen::Map<const Mat> S(s, n, 1);
+  clf_.Evaluate(S, ws.V.head(1), ws.grad_V.leftCols(1), *ws.clf);
+  PointTerms& p = ws.point;
+  EvaluatePoint(s, ws.grad_V.col(0).data(), p, nullptr, side);
+  Eigen::Map<Vec>(s_dot, n).noalias() = p.f_tilde + p.g * p.u_tilde;
+  Eigen::Map<Vec>(u, m) = problem_.u_star + p.u_tilde;
 }
 
 }  // namespace lyap

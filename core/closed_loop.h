@@ -32,8 +32,9 @@ class ClosedLoop {
   const Controller& controller() const { return controller_; }
 
   // f_tilde, g, a, c, u_tilde and V' at s given grad V; partials of u_tilde when non-null.
+  // side = +-1: with the controller's side law (Controller::ComputeOnSide; no partials).
   void EvaluatePoint(const double* s, const double* grad_V, PointTerms& out,
-                     ControlPartials* partials = nullptr) const;
+                     ControlPartials* partials = nullptr, int side = 0) const;
 
   // V'(s) and its exact gradient d V'/ds (n entries), by forward-mode automatic
   // differentiation through V's Hessian, f, g and the controller (whose clip and
@@ -41,6 +42,21 @@ class ClosedLoop {
   double VdotWithGradient(const double* s, double* gradient) const;
   // V(s) and grad V(s).
   double VWithGradient(const double* s, double* gradient) const;
+  // The closed-loop field s' = f(s) + g(s) u(s) and its exact Jacobian d s'/ds (n x n,
+  // column-major), by the same forward-mode pass as VdotWithGradient. For the simulator;
+  // side as in EvaluatePoint.
+  void VectorFieldJacobian(const double* s, double* jacobian, int side = 0) const;
+
+  // At a point, for the simulator's sliding mode (one input, a controller with a switching
+  // surface): c = g^T grad V and its exact gradient, a, grad V, and the fields and inputs of
+  // both side laws.
+  struct SurfaceTerms {
+    double c = 0.0, a = 0.0, V = 0.0;
+    StateBuffer grad_c, grad_V;
+    StateBuffer field_plus, field_minus;  // f + g u with the side laws +1 and -1
+    InputBuffer u_plus, u_minus;          // u = u* + u_tilde of each side
+  };
+  void EvaluateSurface(const double* s, SurfaceTerms& out) const;
 
   struct Workspace {
     std::unique_ptr<ClfWorkspace> clf;
@@ -52,8 +68,16 @@ class ClosedLoop {
   // V and V' at the columns of S (n x B); grad V stays in ws.grad_V.
   void EvaluateBlock(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V, Eigen::Ref<Vec> V_dot,
                      Workspace& ws) const;
+  // s' (n entries) and u = u* + u_tilde (m entries) at one point; V and V' are returned in
+  // ws.V[0] and ws.point.V_dot. Needs a workspace for blocks of at least 1. side as in
+  // EvaluatePoint.
+  void VectorField(const double* s, double* s_dot, double* u, Workspace& ws, int side = 0) const;
 
  private:
+  struct ADTerms;
+  // f_tilde, g, a, c, u_tilde and V' at s in AD scalars (derivatives w.r.t. s).
+  void EvaluateAD(const double* s, ADTerms& out, int side = 0) const;
+
   const Problem& problem_;
   const Clf& clf_;
   const Controller& controller_;

@@ -74,14 +74,31 @@ void ClfBoundedController::CancellationTerm(double a, const double* c, double* u
 }
 
 template <typename T>
-void ClfBoundedController::Law(const T& a, const T* c, T* u_tilde) const {
+void ClfBoundedController::Law(const T& a, const T* c, T* u_tilde, int side) const {
   using std::tanh;
   const int m = input_dim();
+  if (side != 0 && m == 1) {  // the side law: c held at side * sqrt(eps) inside u1's layer
+    const double edge = std::sqrt(epsilon_);
+    const T c1 = side * ValueOf(c[0]) >= edge ? c[0] : ConstantLike(a, side * edge);
+    u_tilde[0] = Clip(T(-a * c1 / (c1 * c1 + epsilon_)), u1_lo_[0], u1_hi_[0]) -
+                 q1_[0] * tanh(q2_[0] * c[0]);
+    return;
+  }
   T c2 = ConstantLike(a, 0.0);
   for (int i = 0; i < m; ++i) c2 += c[i] * c[i];
   const T D = c2 + epsilon_;
   for (int i = 0; i < m; ++i)
     u_tilde[i] = Clip(T(-a * c[i] / D), u1_lo_[i], u1_hi_[i]) - q1_[i] * tanh(q2_[i] * c[i]);
+}
+
+void ClfBoundedController::ComputeOnSide(const double*, double a, const double* c, int side,
+                                         double* u_tilde) const {
+  Law(a, c, u_tilde, side);
+}
+
+void ClfBoundedController::ComputeOnSideAD(const ADScalar*, const ADScalar& a, const ADScalar* c,
+                                           int side, ADScalar* u_tilde) const {
+  Law(a, c, u_tilde, side);
 }
 
 void ClfBoundedController::ComputeAD(const ADScalar*, const ADScalar& a, const ADScalar* c,

@@ -35,6 +35,21 @@ class Controller {
   virtual void ComputeAD(const ADScalar* ds, const ADScalar& a, const ADScalar* c,
                          ADScalar* u_tilde) const = 0;
   virtual std::unique_ptr<Controller> Clone() const = 0;
+
+  // A law that jumps across a surface makes the closed loop a discontinuous ODE, which the
+  // simulator integrates side by side with Filippov sliding on the surface
+  // (verify/simulator.h). The surface is c = 0 (one input). True only for such laws.
+  virtual bool HasSwitchingSurface() const { return false; }
+  // The law on one side of the surface (side = +1: c > 0, -1: c < 0), extended smoothly
+  // across it; equal to Compute away from the thin layer where the jump happens.
+  virtual void ComputeOnSide(const double* ds, double a, const double* c, int /*side*/,
+                             double* u_tilde) const {
+    Compute(ds, a, c, u_tilde, nullptr);
+  }
+  virtual void ComputeOnSideAD(const ADScalar* ds, const ADScalar& a, const ADScalar* c,
+                               int /*side*/, ADScalar* u_tilde) const {
+    ComputeAD(ds, a, c, u_tilde);
+  }
 };
 
 struct ClfControllerOptions {
@@ -69,6 +84,15 @@ class ClfBoundedController final : public Controller {
   std::unique_ptr<Controller> Clone() const override {
     return std::make_unique<ClfBoundedController>(*this);
   }
+  // One input: where c -> 0 with a != 0, u1 = -a c/(c^2 + eps) rises to |a|/(2 sqrt(eps)) at
+  // |c| = sqrt(eps) (clipped when that exceeds the range) and falls back through 0 across
+  // c = 0: a jump of up to the whole range inside |c| < sqrt(eps) (1e-6 by default). The side
+  // laws hold c at +-sqrt(eps) inside u1 there, and are exact elsewhere.
+  bool HasSwitchingSurface() const override { return input_dim() == 1; }
+  void ComputeOnSide(const double* ds, double a, const double* c, int side,
+                     double* u_tilde) const override;
+  void ComputeOnSideAD(const ADScalar* ds, const ADScalar& a, const ADScalar* c, int side,
+                       ADScalar* u_tilde) const override;
   const Vec& q1() const { return q1_; }
   const Vec& q2() const { return q2_; }
   double epsilon() const { return epsilon_; }
@@ -79,8 +103,9 @@ class ClfBoundedController final : public Controller {
   void CancellationTerm(double a, const double* c, double* u1) const;
 
  private:
+  // side = 0: the law as implemented; +-1: a side law (one input).
   template <typename T>
-  void Law(const T& a, const T* c, T* u_tilde) const;
+  void Law(const T& a, const T* c, T* u_tilde, int side = 0) const;
   Vec q1_, q2_, u1_lo_, u1_hi_;
   double epsilon_;
 };

@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "core/error.h"
+#include "core/random_points.h"
 #include "verify/contour_area.h"
 
 namespace lyap {
@@ -62,21 +63,10 @@ class CheckPoints {
   }
   void Point(int64_t index, double* s) const {
     if (is_grid(index)) return grid_.Point(index, s);
-    uint64_t state = seed_ ^ (0x9e3779b97f4a7c15ull * static_cast<uint64_t>(index + 1));
-    const Box& box = grid_.box();
-    for (int i = 0; i < grid_.dim(); ++i) {
-      const double u = static_cast<double>(SplitMix64(state) >> 11) * 0x1.0p-53;
-      s[i] = box.lo[i] + u * (box.hi[i] - box.lo[i]);
-    }
+    UniformPointInBox(grid_.box(), seed_, index, s);
   }
 
  private:
-  static uint64_t SplitMix64(uint64_t& x) {
-    uint64_t z = (x += 0x9e3779b97f4a7c15ull);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-    return z ^ (z >> 31);
-  }
   const Grid& grid_;
   int64_t random_;
   uint64_t seed_;

@@ -1,0 +1,332 @@
+#include "cli/figures.h"
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+#include "core/atomic_file.h"
+#include "core/error.h"
+
+namespace lyap {
+
+namespace fs = std::filesystem;
+
+CertifiedRegion CertifiedRegionFromJson(const nlohmann::json& c) {
+  CertifiedRegion r;
+  try {
+    r.verified = c.at("verified").get<bool>();
+    const auto& rho = c.at("rho");
+    r.rho = rho.is_number() ? rho.get<double>() : 0.0;
+    if (!std::isfinite(r.rho) || r.rho < 0.0) r.rho = 0.0;
+    const std::string verifier = c.value("verifier", std::string("unknown"));
+    if (verifier == "grid") {
+      r.description = StrCat("grid verifier, spacing ", c.at("spacing").get<double>(), ", ",
+                             c.at("points_checked").get<int64_t>(), " points: not a proof between points");
+    } else {
+      r.description = StrCat(verifier, " verifier");
+    }
+    if (c.contains("counterexamples_sample"))
+      for (const auto& point : c.at("counterexamples_sample")) {
+        Vec v(point.size());
+        for (size_t i = 0; i < point.size(); ++i) v[i] = point[i].get<double>();
+        r.counterexamples.push_back(v);
+      }
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(StrCat("certificate: ", e.what()));
+  }
+  return r;
+}
+
+void FigureOptions::Validate(int n) const {
+  if (width < 64 || height < 64 || width > 8000 || height > 8000)
+    throw InputError(StrCat("figure size ", width, "x", height, " must be between 64x64 and 8000x8000"));
+  if (resolution < 11 || resolution > 4001)
+    throw InputError(StrCat("figure resolution ", resolution, " must be in [11, 4001]"));
+  if (slice_x < 0 || slice_x >= n || slice_y < 0 || slice_y >= n || slice_x == slice_y)
+    throw InputError(StrCat("slice (", slice_x, ", ", slice_y, ") must name two different states of ", n));
+  if (slice_at.size() != 0 && slice_at.size() != n)
+    throw InputError(StrCat("the slice point has ", slice_at.size(), " entries, the system ", n));
+  if (slice_at.size() != 0 && !slice_at.allFinite()) throw InputError("the slice point is not finite");
+}
+
+namespace {
+
+// A private scratch directory for gnuplot's data and script, removed afterwards.
+class ScratchDirectory {
+ public:
+  ScratchDirectory() {
+    std::string pattern = (fs::temp_directory_path() / "lyap-plot-XXXXXX").string();
+    if (!mkdtemp(pattern.data())) throw InputError("cannot create a temporary directory for the figures");
+    path_ = pattern;
+  }
+  ~ScratchDirectory() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  const fs::path& path() const { return path_; }
+
+ private:
+  fs::path path_;
+};
+
+// A gnuplot double-quoted string (where \n is a line break).
+std::string Quote(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') out += '\\';
+    if (c == '\n') {
+      out += "\\n";
+      continue;
+    }
+    out += c;
+  }
+  return out + "\"";
+}
+
+std::string Num(double x) { return StrCat(x); }
+// Six significant digits, for titles and labels.
+std::string Short(double x) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.6g", x);
+  return text;
+}
+
+// V and dV/dt on the slice, in gnuplot's "nonuniform matrix" layout.
+struct SliceMaps {
+  Vec xs, ys;
+  Mat V, V_dot;  // rows: y, columns: x
+};
+
+SliceMaps EvaluateSlice(const Model& model, const FigureOptions& o) {
+  const Problem& p = model.problem;
+  const ClosedLoop loop = model.closed_loop();
+  const int n = p.n(), N = o.resolution;
+  SliceMaps maps;
+  maps.xs = Vec::LinSpaced(N, p.domain.lo[o.slice_x], p.domain.hi[o.slice_x]);
+  maps.ys = Vec::LinSpaced(N, p.domain.lo[o.slice_y], p.domain.hi[o.slice_y]);
+  maps.V.resize(N, N);
+  maps.V_dot.resize(N, N);
+  const Vec at = o.slice_at.size() ? o.slice_at : p.s_star;
+  auto ws = loop.CreateWorkspace(N);
+  Mat S(n, N);
+  Vec V(N), V_dot(N);
+  for (int r = 0; r < N; ++r) {
+    for (int c = 0; c < N; ++c) {
+      S.col(c) = at;
+      S(o.slice_x, c) = maps.xs[c];
+      S(o.slice_y, c) = maps.ys[r];
+    }
+    loop.EvaluateBlock(S, V, V_dot, ws);
+    maps.V.row(r) = V.transpose();
+    maps.V_dot.row(r) = V_dot.transpose();
+  }
+  return maps;
+}
+
+void WriteMatrix(const fs::path& path, const SliceMaps& maps, const Mat& values) {
+  std::ofstream f(path);
+  f.precision(9);
+  f << maps.xs.size();
+  for (double x : maps.xs) f << ' ' << x;
+  f << '\n';
+  for (long r = 0; r < values.rows(); ++r) {
+    f << maps.ys[r];
+    for (long c = 0; c < values.cols(); ++c) f << ' ' << values(r, c);
+    f << '\n';
+  }
+  if (!f) throw InputError("cannot write the figure data to " + path.string());
+}
+
+double Quantile(const Mat& values, double q) {
+  std::vector<double> v(values.data(), values.data() + values.size());
+  const size_t k = static_cast<size_t>(q * static_cast<double>(v.size() - 1));
+  std::nth_element(v.begin(), v.begin() + static_cast<long>(k), v.end());
+  return v[k];
+}
+
+std::string RunGnuplot(const fs::path& script, const fs::path& errors) {
+  const std::string command = "gnuplot '" + script.string() + "' 2> '" + errors.string() + "'";
+  const int status = std::system(command.c_str());
+  if (status != -1 && WIFEXITED(status) && WEXITSTATUS(status) == 0) return "";
+  std::ifstream f(errors);
+  std::stringstream text;
+  text << f.rdbuf();
+  if (status != -1 && WIFEXITED(status) && WEXITSTATUS(status) == 127)
+    return "gnuplot is not installed (Debian: apt-get install gnuplot-nox)";
+  return "gnuplot failed: " + text.str();
+}
+
+}  // namespace
+
+std::vector<fs::path> WriteFigures(const Model& model, const CertifiedRegion& region,
+                                   const std::vector<Trajectory>& trajectories,
+                                   const FigureOptions& options, const fs::path& dir) {
+  const Problem& p = model.problem;
+  const int n = p.n(), ix = options.slice_x, iy = options.slice_y;
+  options.Validate(n);
+  if (!fs::is_directory(dir)) throw InputError("figure directory '" + dir.string() + "' does not exist");
+  const ScratchDirectory scratch;
+  const fs::path& tmp = scratch.path();
+  auto file = [&](const char* name) { return Quote((tmp / name).string()); };
+
+  // ---- data ----
+  const SliceMaps maps = EvaluateSlice(model, options);
+  const double v_max = std::max(maps.V.maxCoeff(), 1e-300);
+  const double v_floor = std::max(v_max * 1e-6, 1e-300);
+  WriteMatrix(tmp / "v.dat", maps, maps.V.cwiseMax(v_floor));
+  WriteMatrix(tmp / "v_raw.dat", maps, maps.V);
+  double q = Quantile(maps.V_dot.cwiseAbs(), 0.98);
+  // Map points with dV/dt >= 0 other than s* (where dV/dt = 0 by construction).
+  int64_t nonnegative = 0;
+  for (long r = 0; r < maps.V_dot.rows(); ++r)
+    for (long c = 0; c < maps.V_dot.cols(); ++c)
+      if (maps.V_dot(r, c) >= 0.0 && maps.V(r, c) > 0.0) ++nonnegative;
+  if (!(q > 0.0) || !std::isfinite(q)) q = 1.0;
+  WriteMatrix(tmp / "vdot.dat", maps, maps.V_dot.cwiseMax(-q).cwiseMin(q));
+  WriteMatrix(tmp / "vdot_raw.dat", maps, maps.V_dot);
+
+  const Vec at = options.slice_at.size() ? options.slice_at : p.s_star;
+  {
+    std::ofstream f(tmp / "cex.dat");
+    for (const Vec& c : region.counterexamples) {
+      if (c.size() != n) continue;
+      bool on_slice = true;
+      for (int k = 0; k < n; ++k)
+        if (k != ix && k != iy && std::abs(c[k] - at[k]) > 0.01 * (p.domain.hi[k] - p.domain.lo[k]))
+          on_slice = false;
+      if (on_slice) f << c[ix] << ' ' << c[iy] << '\n';
+    }
+  }
+  int failed = 0;
+  {
+    std::ofstream ok(tmp / "traj_ok.dat"), bad(tmp / "traj_bad.dat"), starts(tmp / "starts.dat"),
+        ends(tmp / "ends.dat");
+    for (const Trajectory& t : trajectories) {
+      if (t.samples.empty() || t.start.size() != n) continue;
+      std::ofstream& f = t.converged() ? ok : bad;
+      failed += !t.converged();
+      for (const TrajectorySample& s : t.samples)
+        f << s.s[ix] << ' ' << s.s[iy] << ' ' << s.t << ' ' << std::max(s.V, 1e-300) << '\n';
+      f << "\n";
+      starts << t.start[ix] << ' ' << t.start[iy] << '\n';
+      ends << t.samples.back().s[ix] << ' ' << t.samples.back().s[iy] << '\n';
+    }
+  }
+
+  // ---- titles ----
+  const auto names = p.system->state_names();
+  const std::string xname = names[ix], yname = names[iy];
+  std::string what = region.verified && region.rho > 0
+                         ? StrCat("certified ROA {V <= ", Short(region.rho), "} (", region.description, ")")
+                         : StrCat("NOT certified (", region.description.empty() ? "no certificate" : region.description, ")");
+  std::string slice;
+  if (n > 2) {
+    slice = "\nslice through";
+    for (int k = 0; k < n; ++k)
+      if (k != ix && k != iy) slice += StrCat(" ", names[k], " = ", at[k]);
+  }
+  const std::string head = StrCat(p.system->name(), ", ", model.clf->kind(), " CLF, ",
+                                  model.controller->kind(), " controller");
+
+  // ---- script ----
+  std::ostringstream gp;
+  gp.precision(12);
+  gp << "set terminal pngcairo noenhanced size " << options.width << "," << options.height
+     << " font 'Sans,10'\n";
+  gp << "set xrange [" << Num(p.domain.lo[ix]) << ":" << Num(p.domain.hi[ix]) << "]\n";
+  gp << "set yrange [" << Num(p.domain.lo[iy]) << ":" << Num(p.domain.hi[iy]) << "]\n";
+  gp << "set xlabel " << Quote(xname) << "\nset ylabel " << Quote(yname) << "\n";
+  // Contour lines come from gnuplot's own contouring, tabulated first and drawn on 2-D plots.
+  gp << "set contour base\nunset surface\nset view map\n";
+  const double rho = region.verified ? region.rho : 0.0;
+  std::string levels;
+  if (rho > 0) {
+    for (double f : {1.0 / 16, 1.0 / 4, 4.0, 16.0}) levels += (levels.empty() ? "" : ",") + Num(f * rho);
+  } else {
+    for (double f : {0.001, 0.01, 0.1, 0.5}) levels += (levels.empty() ? "" : ",") + Num(f * v_max);
+  }
+  gp << "set cntrparam levels discrete " << levels << "\nset table " << file("v_levels.dat")
+     << "\nsplot " << file("v_raw.dat") << " nonuniform matrix\nunset table\n";
+  if (rho > 0)
+    gp << "set cntrparam levels discrete " << Num(rho) << "\nset table " << file("roa.dat")
+       << "\nsplot " << file("v_raw.dat") << " nonuniform matrix\nunset table\n";
+  gp << "set cntrparam levels discrete 0\nset table " << file("vdot_zero.dat") << "\nsplot "
+     << file("vdot_raw.dat") << " nonuniform matrix\nunset table\n";
+  gp << "unset contour\nset key top right opaque box\nset size ratio -1\n";
+  const std::string roa_line = rho > 0 ? StrCat(", ", file("roa.dat"),
+                                                " using 1:2 with lines lw 3 lc rgb '#d62728' title 'certified ROA V = rho'")
+                                       : "";
+  const std::string domain_box = StrCat("set object 1 rect from ", Num(p.domain.lo[ix]), ",", Num(p.domain.lo[iy]),
+                                        " to ", Num(p.domain.hi[ix]), ",", Num(p.domain.hi[iy]),
+                                        " fs empty border lc rgb 'black' lw 1 front\n");
+  gp << domain_box;
+
+  // (a) V
+  gp << "set output " << file("figure_v.png") << "\n";
+  gp << "set palette defined (0 '#440154', 1 '#3b528b', 2 '#21918c', 3 '#5ec962', 4 '#fde725')\n";
+  gp << "set logscale cb\nset cbrange [" << Num(v_floor) << ":" << Num(v_max) << "]\nset cblabel 'V (log scale)'\n";
+  gp << "set title " << Quote(StrCat("V: ", head, slice, "\n", what)) << "\n";
+  gp << "plot " << file("v.dat") << " nonuniform matrix with image notitle, " << file("v_levels.dat")
+     << " using 1:2 with lines lw 1 lc rgb '#dddddd' title 'level sets of V'" << roa_line << "\n";
+  gp << "unset logscale cb\n";
+
+  // (b) dV/dt
+  gp << "set output " << file("figure_vdot.png") << "\n";
+  gp << "set palette defined (-1 '#2166ac', 0 '#f7f7f7', 1 '#b2182b')\n";
+  gp << "set cbrange [" << Num(-q) << ":" << Num(q) << "]\nset cblabel "
+     << Quote(StrCat("dV/dt (colour clipped to +-", Short(q), ")")) << "\n";
+  const std::string sign_note =
+      nonnegative == 0 ? StrCat("dV/dt < 0 at all ", maps.V.size(), " map points but s*")
+                       : StrCat("dV/dt >= 0 at ", nonnegative, " of ", maps.V.size(), " map points (outlined)");
+  gp << "set title " << Quote(StrCat("dV/dt: ", head, slice, "\n", sign_note, "\n", what)) << "\n";
+  gp << "plot " << file("vdot.dat") << " nonuniform matrix with image notitle, " << file("vdot_zero.dat")
+     << " using 1:2 with lines lw 2 lc rgb 'black' title 'dV/dt = 0 (outline of dV/dt >= 0)'" << roa_line
+     << ", " << file("cex.dat") << " using 1:2 with points pt 2 ps 1.2 lc rgb '#ff7f0e' title "
+     << Quote(StrCat("counterexamples (", region.counterexamples.size(), " in the certificate's sample)"))
+     << "\n";
+
+  // (c) trajectories over the ROA
+  const std::string traj_what = StrCat(trajectories.size(), " closed-loop trajectories (CVODE BDF), ",
+                                       trajectories.size() - failed, " converged", n > 2 ? ", projected" : "");
+  gp << "set output " << file("figure_trajectories.png") << "\nunset colorbox\n";
+  gp << "set title " << Quote(StrCat("Trajectories: ", head, slice, "\n", traj_what, "\n", what)) << "\n";
+  gp << "plot " << file("v_levels.dat") << " using 1:2 with lines lw 1 lc rgb '#bbbbbb' title 'level sets of V'"
+     << roa_line << ", " << file("traj_ok.dat") << " using 1:2 with lines lw 1 lc rgb '#1f77b4' title 'converged', "
+     << file("traj_bad.dat") << " using 1:2 with lines lw 2 lc rgb '#ff7f0e' title 'not converged', "
+     << file("starts.dat") << " using 1:2 with points pt 6 ps 0.8 lc rgb 'black' title 'start', "
+     << file("ends.dat") << " using 1:2 with points pt 7 ps 0.6 lc rgb '#2ca02c' title 'end'\n";
+
+  // (d) V(t)
+  gp << "set output " << file("figure_v_of_t.png") << "\nset size noratio\nunset object 1\n";
+  gp << "set autoscale xy\nset logscale y\nset format y '%.0e'\nset xlabel 't (s)'\nset ylabel 'V(s(t)) (log scale)'\n";
+  gp << "set title " << Quote(StrCat("V along the trajectories: ", head, "\n", traj_what)) << "\n";
+  gp << "plot " << file("traj_ok.dat") << " using 3:4 with lines lw 1 lc rgb '#1f77b4' title 'converged', "
+     << file("traj_bad.dat") << " using 3:4 with lines lw 2 lc rgb '#ff7f0e' title 'not converged'";
+  if (rho > 0) gp << ", " << Num(rho) << " with lines dt 2 lw 2 lc rgb '#d62728' title 'rho'";
+  gp << "\n";
+  {
+    std::ofstream f(tmp / "figures.gp");
+    f << gp.str();
+  }
+  const std::string error = RunGnuplot(tmp / "figures.gp", tmp / "gnuplot.err");
+  if (!error.empty()) throw InputError(error);
+
+  std::vector<fs::path> written;
+  for (const char* name : {"figure_v.png", "figure_vdot.png", "figure_trajectories.png", "figure_v_of_t.png"}) {
+    std::ifstream f(tmp / name, std::ios::binary);
+    if (!f) throw InputError(StrCat("gnuplot wrote no ", name));
+    std::stringstream bytes;
+    bytes << f.rdbuf();
+    WriteFileAtomically(dir / name, bytes.str());
+    written.push_back(dir / name);
+  }
+  return written;
+}
+
+}  // namespace lyap

@@ -1,0 +1,45 @@
+#pragma once
+// The files of `lyap simulate`: initial states read from a file, the trajectories as CSV and
+// simulation.json (options, per-trajectory verdicts, summary; docs/cli.md lists the fields).
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "core/problem.h"
+#include "verify/simulator.h"
+
+namespace lyap {
+
+// Initial states, one per line: n numbers separated by commas or blanks; blank lines, lines
+// starting with '#' and a non-numeric header line are skipped. Throws InputError naming the
+// line on a wrong count or a non-finite number, or when the file holds no state.
+Mat ReadStatesFile(const std::filesystem::path& path, int n);
+
+// One row per sample: trajectory, t, the states (by name), the inputs u0.., V, V_dot.
+std::string TrajectoriesCsv(const Problem& problem, const std::vector<Trajectory>& trajectories);
+
+// What the simulation established. rho > 0: the certified level the starts are compared
+// with (inside: V(s0) <= rho); a trajectory that starts inside and does not converge
+// contradicts the certificate.
+struct SimulationReport {
+  int total = 0;
+  int converged = 0;
+  int started_in_roa = 0;
+  int converged_in_roa = 0;
+  int v_decreasing = 0;
+  std::vector<int> contradictions;  // indices of trajectories that contradict the certificate
+  double median_time_to_converge = -1.0;
+  double max_time_to_converge = -1.0;
+  double max_abs_u = 0.0;
+  double seconds = 0.0;
+};
+SimulationReport Summarise(const std::vector<Trajectory>& trajectories, const Vec& start_V,
+                           double rho, double seconds);
+
+nlohmann::json SimulationJson(const std::vector<Trajectory>& trajectories, const Vec& start_V,
+                              const SimulationReport& report, const SimulatorOptions& options,
+                              const nlohmann::json& context);
+
+}  // namespace lyap
