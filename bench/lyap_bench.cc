@@ -20,7 +20,9 @@
 #include "train/trainer.h"
 #include "verify/grid_verifier.h"
 #include "verify/ipopt_verifier.h"
+#include "verify/initial_states.h"
 #include "verify/level_set.h"
+#include "verify/simulator.h"
 
 namespace {
 
@@ -195,6 +197,39 @@ int main(int argc, char** argv) {
        << solver.failed_solves << ") | " << solver.max_vdot << " | " << grid.max_vdot << " | " << boundary
        << " | " << grid.rho << " | " << std::abs(rho_nlopt - grid.rho) / grid.rho << " |\n";
   }
+  md << "\n## Closed-loop simulation\n\n"
+     << "100 initial states uniform in each certified ROA {V <= rho} (seed 1), simulated with CVODE "
+        "(BDF, exact Jacobian, rtol 1e-8, atol 1e-10) until |s - s*| < 1e-3, leaving Omega, or 30 s "
+        "(verify/simulator.h). Seconds for the 100 in all (both cores), one run per model; "
+        "sliding: trajectories that slid along the CLF controller's switching surface c = 0.\n\n"
+     << "| system | seed | converged | V decreasing | sliding | median time to converge s | median steps | seconds |\n"
+     << "|---|---|---|---|---|---|---|---|\n";
+  std::map<std::string, std::vector<double>> sim_seconds;
+  for (const Run& r : runs) {
+    if (!r.result.certified) continue;
+    const Model& model = r.result.model;
+    const Mat starts = SampleSublevelSet(*model.clf, model.problem.domain, r.result.certificate.rho, 100, 1);
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto trajectories = Simulator().SimulateMany(model.closed_loop(), starts);
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    sim_seconds[r.system].push_back(secs);
+    int converged = 0, decreasing = 0, sliding = 0;
+    std::vector<double> times, steps;
+    for (const Trajectory& t : trajectories) {
+      converged += t.converged();
+      decreasing += t.v_decreasing;
+      sliding += t.sliding_entries > 0;
+      if (t.converged()) times.push_back(t.time_to_converge);
+      steps.push_back(static_cast<double>(t.steps));
+    }
+    md << "| " << r.system << " | " << r.seed << " | " << converged << " / 100 | " << decreasing << " / 100 | "
+       << sliding << " | " << (times.empty() ? "-" : Fixed(Median(times), 2)) << " | " << Fixed(Median(steps), 0)
+       << " | " << Fixed(secs, 2) << " |\n";
+  }
+  for (const auto& [name, secs] : sim_seconds)
+    md << "\n" << name << ": 100 trajectories in " << Fixed(Median(secs), 2) << " s median over the "
+       << secs.size() << " models [" << Fixed(*std::min_element(secs.begin(), secs.end()), 2) << ", "
+       << Fixed(*std::max_element(secs.begin(), secs.end()), 2) << "].\n";
   md << "\nReference points (spec §3, measured on this kind of machine): a PyTorch float32 dense IP "
         "check takes 31-35 s, float64 74 s; the paper reports ~149 s per IP case on a GPU and "
         "areas 31.32 ± 3.47 (IP) and 1.35 ± 0.23 (PF).\n";

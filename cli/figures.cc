@@ -192,6 +192,7 @@ std::vector<fs::path> WriteFigures(const Model& model, const CertifiedRegion& re
   WriteMatrix(tmp / "vdot_raw.dat", maps, maps.V_dot);
 
   const Vec at = options.slice_at.size() ? options.slice_at : p.s_star;
+  int counterexamples_on_slice = 0;
   {
     std::ofstream f(tmp / "cex.dat");
     for (const Vec& c : region.counterexamples) {
@@ -200,7 +201,10 @@ std::vector<fs::path> WriteFigures(const Model& model, const CertifiedRegion& re
       for (int k = 0; k < n; ++k)
         if (k != ix && k != iy && std::abs(c[k] - at[k]) > 0.01 * (p.domain.hi[k] - p.domain.lo[k]))
           on_slice = false;
-      if (on_slice) f << c[ix] << ' ' << c[iy] << '\n';
+      if (on_slice) {
+        f << c[ix] << ' ' << c[iy] << '\n';
+        ++counterexamples_on_slice;
+      }
     }
   }
   int failed = 0;
@@ -285,11 +289,14 @@ std::vector<fs::path> WriteFigures(const Model& model, const CertifiedRegion& re
       nonnegative == 0 ? StrCat("dV/dt < 0 at all ", maps.V.size(), " map points but s*")
                        : StrCat("dV/dt >= 0 at ", nonnegative, " of ", maps.V.size(), " map points (outlined)");
   gp << "set title " << Quote(StrCat("dV/dt: ", head, slice, "\n", sign_note, "\n", what)) << "\n";
-  gp << "plot " << file("vdot.dat") << " nonuniform matrix with image notitle, " << file("vdot_zero.dat")
-     << " using 1:2 with lines lw 2 lc rgb 'black' title 'dV/dt = 0 (outline of dV/dt >= 0)'" << roa_line
-     << ", " << file("cex.dat") << " using 1:2 with points pt 2 ps 1.2 lc rgb '#ff7f0e' title "
-     << Quote(StrCat("counterexamples (", region.counterexamples.size(), " in the certificate's sample)"))
-     << "\n";
+  gp << "plot " << file("vdot.dat") << " nonuniform matrix with image notitle" << roa_line;
+  if (nonnegative > 0)
+    gp << ", " << file("vdot_zero.dat") << " using 1:2 with lines lw 2 lc rgb 'black' title 'dV/dt = 0 (outline of dV/dt >= 0)'";
+  if (counterexamples_on_slice > 0)
+    gp << ", " << file("cex.dat") << " using 1:2 with points pt 2 ps 1.2 lc rgb '#ff7f0e' title "
+       << Quote(StrCat("counterexamples (", counterexamples_on_slice, n > 2 ? " near the slice" : "",
+                       " of the certificate's sample)"));
+  gp << "\n";
 
   // (c) trajectories over the ROA
   const std::string traj_what = StrCat(trajectories.size(), " closed-loop trajectories (CVODE BDF), ",
@@ -297,17 +304,18 @@ std::vector<fs::path> WriteFigures(const Model& model, const CertifiedRegion& re
   gp << "set output " << file("figure_trajectories.png") << "\nunset colorbox\n";
   gp << "set title " << Quote(StrCat("Trajectories: ", head, slice, "\n", traj_what, "\n", what)) << "\n";
   gp << "plot " << file("v_levels.dat") << " using 1:2 with lines lw 1 lc rgb '#bbbbbb' title 'level sets of V'"
-     << roa_line << ", " << file("traj_ok.dat") << " using 1:2 with lines lw 1 lc rgb '#1f77b4' title 'converged', "
-     << file("traj_bad.dat") << " using 1:2 with lines lw 2 lc rgb '#ff7f0e' title 'not converged', "
-     << file("starts.dat") << " using 1:2 with points pt 6 ps 0.8 lc rgb 'black' title 'start', "
+     << roa_line << ", " << file("traj_ok.dat") << " using 1:2 with lines lw 1 lc rgb '#1f77b4' title 'converged', ";
+  if (failed > 0)
+    gp << file("traj_bad.dat") << " using 1:2 with lines lw 2 lc rgb '#ff7f0e' title 'not converged', ";
+  gp << file("starts.dat") << " using 1:2 with points pt 6 ps 0.8 lc rgb 'black' title 'start', "
      << file("ends.dat") << " using 1:2 with points pt 7 ps 0.6 lc rgb '#2ca02c' title 'end'\n";
 
   // (d) V(t)
   gp << "set output " << file("figure_v_of_t.png") << "\nset size noratio\nunset object 1\n";
   gp << "set autoscale xy\nset logscale y\nset format y '%.0e'\nset xlabel 't (s)'\nset ylabel 'V(s(t)) (log scale)'\n";
   gp << "set title " << Quote(StrCat("V along the trajectories: ", head, "\n", traj_what)) << "\n";
-  gp << "plot " << file("traj_ok.dat") << " using 3:4 with lines lw 1 lc rgb '#1f77b4' title 'converged', "
-     << file("traj_bad.dat") << " using 3:4 with lines lw 2 lc rgb '#ff7f0e' title 'not converged'";
+  gp << "plot " << file("traj_ok.dat") << " using 3:4 with lines lw 1 lc rgb '#1f77b4' title 'converged'";
+  if (failed > 0) gp << ", " << file("traj_bad.dat") << " using 3:4 with lines lw 2 lc rgb '#ff7f0e' title 'not converged'";
   if (rho > 0) gp << ", " << Num(rho) << " with lines dt 2 lw 2 lc rgb '#d62728' title 'rho'";
   gp << "\n";
   {

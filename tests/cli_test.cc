@@ -175,6 +175,73 @@ TEST_F(CliTest, HandWrittenModels) {
   EXPECT_NE(r.output.find("NOT VERIFIED"), std::string::npos) << r.output;
 }
 
+// lyap simulate and lyap plot on a trained model, their outputs, and their bad inputs.
+TEST_F(CliTest, SimulateAndPlot) {
+  const Result t = RunLyap("train --system path_following --plot --trajectories 4 --resolution 41" +
+                           std::string(kCoarse) + " --out " + Path("run"));
+  ASSERT_EQ(t.code, 0) << t.output;
+  for (const char* f : {"figure_v.png", "figure_vdot.png", "figure_trajectories.png", "figure_v_of_t.png"})
+    EXPECT_TRUE(fs::exists(Path("run/") + f)) << f;
+
+  Result r = RunLyap("simulate " + Path("run/model.json") + " --n 12 --out " + Path("sim"));
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("12 converged (100.0 %)"), std::string::npos) << r.output;
+  const auto sim = nlohmann::json::parse(Read(Path("sim/simulation.json")));
+  EXPECT_EQ(sim["summary"]["trajectories"], 12);
+  EXPECT_EQ(sim["summary"]["started_in_roa"], 12);
+  EXPECT_EQ(sim["summary"]["converged_in_roa"], 12);
+  EXPECT_TRUE(sim["summary"]["contradictions"].empty());
+  for (const auto& tr : sim["trajectories"]) {
+    EXPECT_EQ(tr["outcome"], "converged");
+    EXPECT_EQ(tr["v_decreasing"], true);
+    EXPECT_LE(tr["max_abs_u"].get<double>(), 5.0);  // |u| <= 5 for path following
+    EXPECT_LT(tr["final_distance"].get<double>(), 1e-3 * (1 + 1e-9));
+  }
+  const std::string csv = Read(Path("sim/trajectories.csv"));
+  EXPECT_EQ(csv.substr(0, csv.find('\n')), "trajectory,t,d_e,theta_e,u0,V,V_dot");
+
+  // States from a file; the box; a directory that is not a simulation's is never replaced.
+  WriteFile("starts.csv", "d_e,theta_e\n0.1, -0.1\n# a comment\n-0.2 0.05\n");
+  r = RunLyap("simulate " + Path("run/model.json") + " --from " + Path("starts.csv") + " --out " + Path("sim"));
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(nlohmann::json::parse(Read(Path("sim/simulation.json")))["summary"]["trajectories"], 2);
+  EXPECT_EQ(RunLyap("simulate " + Path("run/model.json") + " --from box --n 3 --seed 4 --out " + Path("box")).code, 0);
+  const std::string model = Read(Path("run/model.json"));
+  ExpectError(RunLyap("simulate " + Path("run/model.json") + " --n 2 --out " + Path("run")), "refusing");
+  EXPECT_EQ(Read(Path("run/model.json")), model);
+  WriteFile("short.csv", "0.1\n");
+  ExpectError(RunLyap("simulate " + Path("run/model.json") + " --from " + Path("short.csv") + " --out " + Path("s2")),
+              "short.csv:1: 1 numbers");
+  WriteFile("outside.csv", "0.1, 5\n");
+  ExpectError(RunLyap("simulate " + Path("run/model.json") + " --from " + Path("outside.csv") + " --out " + Path("s2")),
+              "not a finite point of the domain");
+  ExpectError(RunLyap("simulate " + Path("run/model.json") + " --from " + Path("nothing.csv") + " --out " + Path("s2")),
+              "cannot read");
+  ExpectError(RunLyap("simulate " + Path("run/model.json") + " --n 2"), "needs --out");
+
+  // Figures elsewhere, at another size; bad figure options.
+  r = RunLyap("plot " + Path("run") + " --out " + Path("figs") + " --size 320x240 --resolution 31 --trajectories 3");
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(fs::exists(Path("figs/figure_v_of_t.png")));
+  ExpectError(RunLyap("plot " + Path("run") + " --slice d_e,d_e"), "two different states");
+  ExpectError(RunLyap("plot " + Path("run") + " --slice d_e,psi"), "--slice entry 'psi'");
+  ExpectError(RunLyap("plot " + Path("run") + " --size 10"), "WxH");
+}
+
+// A trajectory that starts in the claimed region and does not converge contradicts it, loudly.
+TEST_F(CliTest, SimulationContradictsAFalseRegion) {
+  WriteFile("bad.json", R"({"system": {"name": "pendulum"},
+    "clf": {"kind": "quadratic", "P": [[1.0, 0.0], [0.0, 1.0]]},
+    "controller": {"kind": "lqr", "K": [[0.0, 0.0]]}})");
+  ExpectError(RunLyap("simulate " + Path("bad.json") + " --out " + Path("sim")), "no certificate.json");
+  const Result r = RunLyap("simulate " + Path("bad.json") + " --rho 0.5 --n 4 --out " + Path("sim"));
+  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("CONTRADICTION"), std::string::npos) << r.output;
+  const auto sim = nlohmann::json::parse(Read(Path("sim/simulation.json")));
+  EXPECT_EQ(sim["summary"]["contradictions"].size(), 4u);
+  EXPECT_EQ(sim["trajectories"][0]["converged"], false);
+}
+
 // docs/adding-a-system.md: a user's system in a user's front end, trained and certified.
 TEST_F(CliTest, UserSystemExtensionPoint) {
   const Result sys = RunLyap("systems", LYAP_DUFFING_BINARY);
