@@ -58,7 +58,8 @@ add_library(lyap_verify verify/grid.cc verify/grid_verifier.cc verify/contour_ar
 target_link_libraries(lyap_verify PUBLIC lyap_core PRIVATE PkgConfig::IPOPT NLopt::nlopt
   SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunmatrixdense SUNDIALS::sunlinsoldense)
 
-add_library(lyap_train train/adam.cc train/clf_loss.cc train/trainer_options.cc train/trainer.cc)
+add_library(lyap_train train/adam.cc train/clf_loss.cc train/trainer_options.cc train/trainer.cc
+  train/methods.cc train/lqr_baseline.cc)
 target_link_libraries(lyap_train PUBLIC lyap_core lyap_verify)
 
 add_library(lyap_cli cli/lyap_cli.cc cli/config_file.cc cli/certificate.cc cli/figures.cc

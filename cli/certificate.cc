@@ -50,7 +50,13 @@ std::string Statement(const GridVerificationSummary& s) {
       "rho is the largest level below min V on the domain's boundary grid points and at every "
       "violating point; the ROA {V <= rho} is certified on these points only. verified: the ROA "
       "claim holds on them; domain_verified: no violation anywhere in the domain either (the "
-      "paper's success criterion).");
+      "paper's success criterion).",
+      s.overlooked_radius > 0
+          ? StrCat(" The method leaves the ball |s - s*| < ", s.overlooked_radius, " unchecked: "
+                   "*_outside_ball state its claim without the ball; verified, rho and roa_area "
+                   "check the ball too (what is really shown); holds_only_outside_ball flags a "
+                   "certificate that passes only because of its hole.")
+          : "");
 }
 
 }  // namespace
@@ -62,8 +68,16 @@ json CertificateJson(const Model& model, const GridVerificationSummary& s,
   c["lyap_version"] = LYAP_VERSION;
   c["git_revision"] = LYAP_GIT_REVISION;
   c["created"] = Now();
+  c["method"] = ctx.method;
   c["verified"] = s.verified;
   c["domain_verified"] = s.domain_verified;
+  c["overlooked_radius"] = s.overlooked_radius;
+  c["ball_violations"] = s.ball_violations;
+  c["verified_outside_ball"] = s.verified_outside_ball;
+  c["domain_verified_outside_ball"] = s.domain_verified_outside_ball;
+  c["rho_outside_ball"] = JsonNumber(s.rho_outside_ball);
+  c["roa_area_outside_ball"] = JsonNumber(s.roa_area_outside_ball);
+  c["holds_only_outside_ball"] = s.verified_outside_ball && !s.verified;
   c["verifier"] = s.verifier;
   c["statement"] = Statement(s);
   c["spacing"] = ctx.verifier_options.spacing;
@@ -202,6 +216,15 @@ std::string CertificateText(const Model& model, const GridVerificationSummary& s
              ? std::string("  domain: no violation anywhere in it (the paper's success criterion is met)\n")
              : StrCat("  domain: ", s.violations, " violating points", s.verified ? ", all outside the ROA" : "",
                       " (the paper's whole-domain criterion is not met)\n");
+  if (s.overlooked_radius > 0)
+    out += StrCat("  overlooked ball |s - s*| < ", Short(s.overlooked_radius), ": ", s.ball_violations,
+                  " violating points in it; outside it the ROA is ",
+                  s.verified_outside_ball ? StrCat("verified (rho = ", Short(s.rho_outside_ball), ", area ",
+                                                   Short(s.roa_area_outside_ball), ")")
+                                          : "not verified either",
+                  s.verified_outside_ball && !s.verified
+                      ? "\n  WARNING: the certificate holds only outside the ball (a \"fake\" CLF near s*)\n"
+                      : "\n");
   out += StrCat("  max dV/dt = ", Short(s.max_vdot), ", min V = ", Short(s.min_v), " (s != s*)\n");
   out += StrCat("  rho = ", Short(s.rho), ", ROA area = ", Short(s.roa_area), " (", Short(100.0 * s.roa_fraction),
                 " % of the domain)\n");

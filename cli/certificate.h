@@ -14,6 +14,7 @@
 namespace lyap {
 
 struct CertificateContext {
+  std::string method = "ours";  // train/methods.h; "unknown" for a model verified on its own
   GridVerifierOptions verifier_options;
   std::optional<uint64_t> seed;
   nlohmann::json settings = nlohmann::json::object();

@@ -19,6 +19,8 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/model_io.h"
+#include "train/lqr_baseline.h"
+#include "train/methods.h"
 #include "train/trainer.h"
 #include "verify/grid_verifier.h"
 #include "verify/ipopt_verifier.h"
@@ -185,7 +187,7 @@ int RunSystems(const SystemRegistry& registry) {
 // ---- lyap train ---------------------------------------------------------------------
 
 struct TrainArgs {
-  std::string system, config, out, shaping;
+  std::string system, config, out, shaping, method = "ours";
   std::vector<std::string> params, sets;
   int64_t seed = -1;
   bool quiet = false;
@@ -223,9 +225,12 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
   if (config.input_bounds) problem.input_bounds = *config.input_bounds;
   problem.Validate();
 
-  // Precedence: built-in defaults < the system's paper settings < config < flags.
+  // Precedence: built-in defaults < the system's paper settings < the method < config < flags.
+  const MethodEntry& method = FindMethod(args.method);
   TrainerOptions options;
   for (const auto& [k, v] : entry.training_defaults) SetTrainerOption(options, k, StrCat(v));
+  for (const auto& [k, v] : method.options) SetTrainerOption(options, k, v);
+  options.overlooked_radius = OverlookedRadius(entry, method.name);
   for (const auto& [k, v] : config.train) SetTrainerOption(options, k, v);
   for (const auto& text : args.sets) {
     const auto [k, v] = SplitAssignment(text, "--set");
@@ -255,27 +260,36 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
                  static_cast<long long>(e.check_violations), e.check_rho, e.check_area, e.best_area);
   };
   if (!options.quiet)
-    std::fprintf(stderr, "lyap train: %s, seed %llu, shaping %s, %lld threads\n", name.c_str(),
-                 static_cast<unsigned long long>(options.seed), options.loss.shaping ? "on" : "off",
-                 static_cast<long long>(options.threads));
+    std::fprintf(stderr, "lyap train: %s, method %s, seed %llu, shaping %s, %lld threads\n", name.c_str(),
+                 method.name.c_str(), static_cast<unsigned long long>(options.seed),
+                 options.loss.shaping ? "on" : "off", static_cast<long long>(options.threads));
   g_cancel.store(false);
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   TrainResult result;
   try {
-    result = trainer.Train(problem, progress, &g_cancel);
+    result = method.trains ? trainer.Train(problem, progress, &g_cancel)
+                           : CertifyLqrBaseline(problem, options, Mat::Identity(problem.n(), problem.n()),
+                                                Mat::Identity(problem.m(), problem.m()));
   } catch (const Cancelled&) {
     std::cerr << "lyap: interrupted; " << args.out << " left as it was\n";
     return kExitInterrupted;
   }
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
+  result.model.method = method.name;
+  result.model.overlooked_radius = options.overlooked_radius;
 
   CertificateContext ctx;
+  ctx.method = method.name;
   ctx.verifier_options.spacing = options.verify_spacing;
   ctx.verifier_options.random_points = options.random_points;
   ctx.seed = options.seed;
   for (const auto& info : TrainerOptionTable()) ctx.settings[info.name] = info.get(options);
+  if (!method.trains) ctx.settings = {{"lqr_Q", "identity"}, {"lqr_R", "identity"},
+                                      {"verify_spacing", options.verify_spacing},
+                                      {"random_points", options.random_points},
+                                      {"overlooked_radius", options.overlooked_radius}};
   ctx.train_seconds = result.train_seconds;
   ctx.training = &result;
   SaveModel(result.model, out.staging() / "model.json");
@@ -297,7 +311,8 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
             << (result.certified ? StrCat(", certified model from epoch ", result.certified_epoch) : "")
             << "\nwrote " << args.out << "/model.json, certificate.json, history.csv\n";
   if (!figures.empty()) PrintFigures(figures);
-  return result.certified ? 0 : kExitNotCertified;
+  // Exit 0 only for what is really shown: the whole domain, overlooked ball included.
+  return result.certificate.verified ? 0 : kExitNotCertified;
 }
 
 // ---- lyap verify --------------------------------------------------------------------
@@ -305,6 +320,7 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
 struct VerifyArgs {
   std::string model, out, verifier = "grid";
   double spacing = 0.0;
+  double overlooked_radius = -1.0;  // < 0: the model's own
   int64_t random_points = 250000;
   int starts = 64;
   int threads = 0;
@@ -316,6 +332,7 @@ int RunVerify(const SystemRegistry& registry, const VerifyArgs& args) {
   const ClosedLoop loop = model.closed_loop();
   const bool use_grid = args.verifier != "ipopt", use_ipopt = args.verifier != "grid";
   CertificateContext ctx;
+  ctx.method = model.method;
   ctx.settings = {{"model", args.model}, {"verifier", args.verifier}};
   nlohmann::json cert;
   bool verified = true;
@@ -332,6 +349,7 @@ int RunVerify(const SystemRegistry& registry, const VerifyArgs& args) {
     }
     options.threads = args.threads;
     options.random_points = args.random_points;
+    options.overlooked_radius = args.overlooked_radius >= 0 ? args.overlooked_radius : model.overlooked_radius;
     grid = GridVerifier(options).Verify(loop);
     cert = CertificateJson(model, grid, ctx);
     std::cout << CertificateText(model, grid, 0.0);
@@ -530,6 +548,8 @@ int RunLyapCli(const SystemRegistry& registry, int argc, char** argv) {
   CLI::App* t = app.add_subcommand("train", "Train and certify a neural CLF and its controller");
   t->add_option("--system", train.system, "System name (see `lyap systems`)");
   t->add_option("--param", train.params, "System parameter NAME=VALUE (repeatable)");
+  t->add_option("--method", train.method,
+                "ours (default), ours-t, ours-l, lqr (nlc, ulc, lsnnc: not yet); docs/methods.md");
   t->add_option("--seed", train.seed, "Random seed (default 10)")->check(CLI::NonNegativeNumber);
   t->add_option("--shaping", train.shaping, "Geometric shaping term on|off (default on)")
       ->check(CLI::IsMember({"on", "off", "true", "false"}));
@@ -556,6 +576,10 @@ int RunLyapCli(const SystemRegistry& registry, int argc, char** argv) {
   v->add_option("--starts", verify.starts, "Ipopt starts per search (half from the grid, half Halton; default 64)")
       ->check(CLI::PositiveNumber);
   v->add_flag("--ipopt-print", verify.ipopt_print, "Show Ipopt's own output (silenced by default)");
+  v->add_option("--overlooked-radius", verify.overlooked_radius,
+                "Also state the verdict with the ball |s - s*| < R unchecked, as NLC-style methods do "
+                "(default: the model's own, 0 for lyap's method)")
+      ->check(CLI::NonNegativeNumber);
 
   SimulateArgs simulate;
   CLI::App* sim = app.add_subcommand("simulate", "Simulate the closed loop of a saved model with CVODE");

@@ -1,6 +1,7 @@
 #pragma once
 // A complete candidate certificate: the problem, the CLF and the controller.
 #include <memory>
+#include <string>
 
 #include "core/clf.h"
 #include "core/closed_loop.h"
@@ -13,6 +14,10 @@ struct Model {
   Problem problem;
   std::unique_ptr<Clf> clf;
   std::unique_ptr<Controller> controller;
+  // Provenance: the method that produced the model (train/methods.h; "unknown" for a
+  // hand-written one) and the ball around s* that method leaves unchecked (0: none).
+  std::string method = "unknown";
+  double overlooked_radius = 0.0;
 
   Model() = default;
   Model(Problem p, std::unique_ptr<Clf> v, std::unique_ptr<Controller> u)

@@ -118,6 +118,7 @@ json ModelToJson(const Model& model) {
     throw std::logic_error("ModelToJson: unknown controller kind " + model.controller->kind());
   }
   return {{"format", "lyap-model"}, {"format_version", kModelFormatVersion},
+          {"method", model.method}, {"overlooked_radius", model.overlooked_radius},
           {"system", system}, {"clf", clf}, {"controller", controller}};
 }
 
@@ -194,6 +195,11 @@ Model ModelFromJson(const json& j, const SystemRegistry& registry) {
     ctl.at("kind").fail("must be \"clf_bounded\", \"lqr\" or \"tanh_lqr\", is \"" + ctl_kind + "\"");
   }
   model.problem = std::move(problem);
+  if (root.has("method")) model.method = root.at("method").string();
+  if (root.has("overlooked_radius")) {
+    model.overlooked_radius = root.at("overlooked_radius").number();
+    if (model.overlooked_radius < 0.0) root.at("overlooked_radius").fail("must be >= 0");
+  }
   return model;
 }
 

@@ -20,6 +20,9 @@ SystemEntry PathFollowing::Entry() {
                          {"q2", 1000},             {"lambda1", 1}, {"lambda2", 1},
                          {"margin_b", 0.1},        {"eta1", 2},    {"eta2", 0.2},
                          {"lr", 0.01},             {"verify_every", 2}};
+  // The LQR-type controllers do not stabilise path following right up to s* (the paper, so
+  // its ours-t and ours-l runs leave a ball too).
+  e.overlooked_radius = {{"nlc", 0.1}, {"ulc", 0.1}, {"ours-t", 0.1}, {"ours-l", 0.1}};
   e.make = [](const ParameterValues& p) { return std::make_unique<PathFollowing>(p); };
   return e;
 }

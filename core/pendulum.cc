@@ -18,6 +18,7 @@ SystemEntry InvertedPendulum::Entry() {
                          {"q2", 1000},            {"lambda1", 1}, {"lambda2", 1},
                          {"margin_b", 0.1},       {"eta1", 1},    {"eta2", 1},
                          {"lr", 0.01},            {"verify_every", 1}};
+  e.overlooked_radius = {{"nlc", 0.2}, {"ulc", 0.2}};
   e.make = [](const ParameterValues& p) { return std::make_unique<InvertedPendulum>(p); };
   return e;
 }

@@ -228,6 +228,48 @@ TEST_F(CliTest, SimulateAndPlot) {
   ExpectError(RunLyap("plot " + Path("run") + " --size 10"), "WxH");
 }
 
+// --method: each runs to a certificate that names the method, its controller and its ball.
+TEST_F(CliTest, MethodsRecordThemselves) {
+  struct Case { const char* system; const char* method; const char* clf; const char* controller; double radius; };
+  for (const Case& c : {Case{"pendulum", "ours-t", "sos", "tanh_lqr", 0.0},
+                        Case{"path_following", "ours-l", "sos", "lqr", 0.1},
+                        Case{"pendulum", "lqr", "quadratic", "lqr", 0.0},
+                        Case{"path_following", "ours", "sos", "clf_bounded", 0.0}}) {
+    const std::string dir = Path(std::string(c.system) + "_" + c.method);
+    const Result r = RunLyap(std::string("train --system ") + c.system + " --method " + c.method +
+                             kCoarse + " --set grow_epochs=5 --out " + dir);
+    EXPECT_TRUE(r.code == 0 || r.code == 3) << c.method << "\n" << r.output;
+    const auto cert = nlohmann::json::parse(Read(dir + "/certificate.json"));
+    EXPECT_EQ(cert["method"], c.method);
+    EXPECT_EQ(cert["clf"], c.clf);
+    EXPECT_EQ(cert["controller"], c.controller);
+    EXPECT_EQ(cert["overlooked_radius"].get<double>(), c.radius) << c.method;
+    for (const char* key : {"verified_outside_ball", "rho_outside_ball", "ball_violations", "holds_only_outside_ball"})
+      EXPECT_TRUE(cert.contains(key)) << key;
+    EXPECT_EQ(r.code == 0, cert["verified"].get<bool>()) << c.method;  // exit 0 = the whole domain
+    const auto model = nlohmann::json::parse(Read(dir + "/model.json"));
+    EXPECT_EQ(model["method"], c.method);
+    EXPECT_EQ(model["overlooked_radius"].get<double>(), c.radius);
+  }
+  ExpectError(RunLyap("train --system pendulum --method nlc --out " + Path("x")), "not implemented yet");
+  ExpectError(RunLyap("train --system pendulum --method magic --out " + Path("x")), "unknown method 'magic'");
+  ExpectError(RunLyap("train --system pendulum --set controller=pid --out " + Path("x")), "valid: clf_bounded");
+
+  // A hand-written model checked with an overlooked ball: both verdicts are stated.
+  WriteFile("lqr.json", R"({"system": {"name": "pendulum", "domain": {"lo": [-0.5, -0.5], "hi": [0.5, 0.5]}},
+    "clf": {"kind": "quadratic", "P": [[63.62, 19.671], [19.671, 6.2523]]},
+    "controller": {"kind": "lqr", "K": [[-19.671, -6.2523]]}})");
+  const Result v = RunLyap("verify " + Path("lqr.json") + " --spacing 0.01 --overlooked-radius 0.2 --out " + Path("c.json"));
+  EXPECT_EQ(v.code, 0) << v.output;
+  EXPECT_NE(v.output.find("overlooked ball"), std::string::npos) << v.output;
+  const auto cert = nlohmann::json::parse(Read(Path("c.json")));
+  EXPECT_EQ(cert["method"], "unknown");
+  EXPECT_EQ(cert["overlooked_radius"], 0.2);
+  EXPECT_EQ(cert["verified"], true);
+  EXPECT_EQ(cert["verified_outside_ball"], true);
+  EXPECT_EQ(cert["holds_only_outside_ball"], false);
+}
+
 // A trajectory that starts in the claimed region and does not converge contradicts it, loudly.
 TEST_F(CliTest, SimulationContradictsAFalseRegion) {
   WriteFile("bad.json", R"({"system": {"name": "pendulum"},

@@ -49,6 +49,41 @@ TEST(GridVerifierTest, CertifiesKnownGoodQuadraticClf) {
   EXPECT_NEAR(s.roa_fraction, s.roa_area / 4.0, 1e-12);
 }
 
+// A "fake" certificate in the sense of the paper's Fig. 4: V = |s|^2 rises in a bump of
+// width 0.05 at s* itself, so it is a Lyapunov function only outside a ball. NLC-style
+// verification with an overlooked ball of radius 0.1 passes; the whole domain does not.
+TEST(GridVerifierTest, OverlookedBallFlagsACertificateThatHoldsOnlyOutsideIt) {
+  const Problem p = Problem::Default(std::make_shared<testing::BumpSystem>(Vec::Zero(2), 0.05, 2.0));
+  const QuadraticClf clf(Mat::Identity(2, 2), p.s_star);
+  const LqrController zero(Mat::Zero(1, 2), p.input_bounds, p.u_star);
+  const ClosedLoop loop(p, clf, zero);
+  GridVerifierOptions o;
+  o.spacing = 0.01;
+  o.random_points = 0;
+  o.overlooked_radius = 0.1;
+  const GridVerificationSummary ball = GridVerifier(o).Verify(loop);
+  // V' > 0 exactly where |s| < 0.05 sqrt(ln 2) = 0.0416: all inside the ball.
+  EXPECT_GT(ball.ball_violations, 0);
+  EXPECT_EQ(ball.ball_violations, ball.violations);
+  EXPECT_TRUE(ball.verified_outside_ball);
+  EXPECT_TRUE(ball.domain_verified_outside_ball);
+  EXPECT_NEAR(ball.rho_outside_ball, 1.0, 1e-5);  // min V on the faces of [-1, 1]^2
+  EXPECT_NEAR(ball.roa_area_outside_ball, M_PI, 0.02);  // the unit disk
+  EXPECT_FALSE(ball.verified);  // what is really shown: nothing beyond s* itself
+  EXPECT_FALSE(ball.domain_verified);
+  EXPECT_LT(ball.rho, 0.0416 * 0.0416);
+  // Without a ball the plain verdict is the same and the outside-ball claim coincides with it.
+  o.overlooked_radius = 0.0;
+  const GridVerificationSummary plain = GridVerifier(o).Verify(loop);
+  EXPECT_EQ(plain.ball_violations, 0);
+  EXPECT_EQ(plain.rho, ball.rho);
+  EXPECT_EQ(plain.violations, ball.violations);
+  EXPECT_EQ(plain.verified_outside_ball, plain.verified);
+  EXPECT_EQ(plain.rho_outside_ball, plain.rho);
+  o.overlooked_radius = -1.0;
+  EXPECT_THROW(GridVerifier{o}, InputError);
+}
+
 TEST(GridVerifierTest, FindsPlantedViolation) {
   // The bump at (0.62, 0.37) of width 0.05: V = |s|^2 increases there.
   const Problem p = Problem::Default(std::make_shared<testing::BumpSystem>(

@@ -6,6 +6,7 @@
 #include <random>
 
 #include "core/error.h"
+#include "core/riccati.h"
 #include "train/adam.h"
 #include "train/clf_loss.h"
 
@@ -15,13 +16,23 @@ Trainer::Trainer(TrainerOptions options) : options_(std::move(options)) { option
 
 Model Trainer::InitialModel(const Problem& problem) const {
   const int m = problem.m();
-  ClfControllerOptions c;
-  c.q1 = Vec::Constant(m, options_.q1);
-  c.q2 = Vec::Constant(m, options_.q2);
-  c.epsilon = options_.epsilon;
+  std::unique_ptr<Controller> controller;
+  if (options_.controller == "clf_bounded") {
+    ClfControllerOptions c;
+    c.q1 = Vec::Constant(m, options_.q1);
+    c.q2 = Vec::Constant(m, options_.q2);
+    c.epsilon = options_.epsilon;
+    controller = std::make_unique<ClfBoundedController>(c, problem.input_bounds, problem.u_star);
+  } else {
+    const LqrDesign lqr = DesignLqr(problem, Mat::Identity(problem.n(), problem.n()), Mat::Identity(m, m));
+    if (options_.controller == "lqr")
+      controller = std::make_unique<LqrController>(lqr.K, problem.input_bounds, problem.u_star);
+    else
+      controller = std::make_unique<TanhLqrController>(lqr.K, Vec(), problem.input_bounds, problem.u_star);
+  }
   return Model(problem,
                std::make_unique<SosClf>(SosClf::Random(options_.network, problem.s_star, options_.seed)),
-               std::make_unique<ClfBoundedController>(c, problem.input_bounds, problem.u_star));
+               std::move(controller));
 }
 
 namespace {
@@ -48,6 +59,27 @@ struct Candidate {
   Vec theta;
 };
 
+// What training pursues: the claim outside the overlooked ball when there is one (NLC-style
+// methods), which is the whole-domain verdict when there is none.
+struct Claim {
+  bool verified, domain_verified;
+  double area;
+};
+Claim ClaimOf(const GridVerificationSummary& s) {
+  return {s.verified_outside_ball, s.domain_verified_outside_ball, s.roa_area_outside_ball};
+}
+
+// Counterexamples outside the overlooked ball (the method does not ask for the ball).
+Mat OutsideBall(const Mat& points, const Vec& center, double radius) {
+  if (radius <= 0.0) return points;
+  std::vector<long> keep;
+  for (long j = 0; j < points.cols(); ++j)
+    if ((points.col(j) - center).norm() >= radius) keep.push_back(j);
+  Mat out(points.rows(), static_cast<long>(keep.size()));
+  for (size_t k = 0; k < keep.size(); ++k) out.col(static_cast<long>(k)) = points.col(keep[k]);
+  return out;
+}
+
 }  // namespace
 
 TrainResult Trainer::Train(const Problem& problem,
@@ -73,6 +105,7 @@ TrainResult Trainer::Train(const Problem& problem,
   check_options.cancel = cancel;
   check_options.max_counterexamples = options_.max_train_counterexamples;
   check_options.random_points = 0;
+  check_options.overlooked_radius = options_.overlooked_radius;
   const GridVerifier check(check_options);
   GridVerifierOptions dense_options = check_options;
   dense_options.spacing = options_.verify_spacing;
@@ -83,7 +116,8 @@ TrainResult Trainer::Train(const Problem& problem,
   Mat counterexamples(problem.n(), 0);
   Mat train_set = learn_grid;
   auto set_counterexamples = [&](const Mat& cex) {
-    counterexamples = Subsample(cex, options_.max_train_counterexamples);
+    counterexamples = Subsample(OutsideBall(cex, problem.s_star, options_.overlooked_radius),
+                                options_.max_train_counterexamples);
     train_set.resize(problem.n(), learn_grid.cols() + counterexamples.cols());
     train_set << learn_grid, counterexamples;
   };
@@ -111,33 +145,33 @@ TrainResult Trainer::Train(const Problem& problem,
     rec.phase = growing ? "grow" : "find";
     const int every = growing ? options_.grow_verify_every : options_.verify_every;
     if ((growing ? grow_epoch : epoch) % every == 0) {
-      const GridVerificationSummary s = check.Verify(loop);
+      const GridVerificationSummary summary = check.Verify(loop);
+      const Claim s = ClaimOf(summary);
       rec.checked = true;
-      rec.check_violations = s.violations;
-      rec.check_rho = s.rho;
-      rec.check_area = s.roa_area;
-      set_counterexamples(s.counterexamples);
-      const bool improved =
-          s.verified && s.roa_area > best_check_area * (1.0 + options_.min_improvement);
+      rec.check_violations = summary.violations - summary.ball_violations;
+      rec.check_rho = summary.rho_outside_ball;
+      rec.check_area = s.area;
+      set_counterexamples(summary.counterexamples);
+      const bool improved = s.verified && s.area > best_check_area * (1.0 + options_.min_improvement);
       if (improved) {
-        best_check_area = s.roa_area;
-        candidates.push_back({s.roa_area, epoch, clf.parameters()});
+        best_check_area = s.area;
+        candidates.push_back({s.area, epoch, clf.parameters()});
       }
       if (!growing && s.domain_verified) {
         // The paper's stop rule, confirmed on the dense grid; then phase 2 starts.
         const GridVerificationSummary d = dense.Verify(loop);
-        if (d.domain_verified) {
-          found = Candidate{s.roa_area, epoch, clf.parameters()};
+        if (ClaimOf(d).domain_verified) {
+          found = Candidate{s.area, epoch, clf.parameters()};
           found_summary = d;
-          grow_best_area = s.roa_area;
+          grow_best_area = s.area;
           growing = true;
           adam = Adam(AdamOptions{options_.grow_lr}, static_cast<int>(theta.size()));
         } else {
           set_counterexamples(d.counterexamples);
         }
       } else if (growing) {
-        const bool grew = s.verified && s.roa_area > grow_best_area * (1.0 + options_.min_improvement);
-        if (grew) grow_best_area = s.roa_area;
+        const bool grew = s.verified && s.area > grow_best_area * (1.0 + options_.min_improvement);
+        if (grew) grow_best_area = s.area;
         stale = grew ? 0 : stale + 1;
       }
     }
@@ -204,7 +238,7 @@ TrainResult Trainer::Train(const Problem& problem,
     if (found && it->epoch == found->epoch) break;  // already confirmed
     clf.set_parameters(it->theta);
     const GridVerificationSummary d = dense.Verify(loop);
-    if (d.verified && (!found || d.roa_area > found_summary.roa_area)) {
+    if (ClaimOf(d).verified && (!found || ClaimOf(d).area > ClaimOf(found_summary).area)) {
       result.certified = true;
       result.certificate = d;
       result.certified_epoch = it->epoch;

@@ -79,6 +79,15 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
       Real("q1", "amplitude q1 of the controller's tanh term and clip margin", LYAP_FIELD(q1)),
       Real("q2", "gain q2 inside the controller's tanh term", LYAP_FIELD(q2)),
       Real("epsilon", "regulariser of u1's denominator", LYAP_FIELD(epsilon)),
+      {"controller", "controller trained with the CLF: clf_bounded, tanh_lqr (ours-t) or lqr (ours-l)",
+       [](TrainerOptions& o, const std::string& t) {
+         if (t != "clf_bounded" && t != "tanh_lqr" && t != "lqr")
+           throw InputError("option controller = '" + t + "': valid: clf_bounded, tanh_lqr, lqr");
+         o.controller = t;
+       },
+       [](const TrainerOptions& o) { return o.controller; }},
+      Real("overlooked_radius", "ball around s* left unchecked by the verification (0 = none)",
+           LYAP_FIELD(overlooked_radius)),
       Real("lambda1", "weight of the Lyapunov risk", LYAP_FIELD(loss.lambda1)),
       Real("lambda2", "weight of the clip term", LYAP_FIELD(loss.lambda2)),
       Real("margin_b", "training margin b of the Lyapunov risk", LYAP_FIELD(loss.margin_b)),
@@ -140,6 +149,9 @@ void TrainerOptions::Validate() const {
   positive("q1", q1);
   positive("q2", q2);
   positive("epsilon", epsilon);
+  non_negative("overlooked_radius", overlooked_radius);
+  if (controller != "clf_bounded" && controller != "tanh_lqr" && controller != "lqr")
+    throw InputError("option controller = '" + controller + "': valid: clf_bounded, tanh_lqr, lqr");
   non_negative("lambda1", loss.lambda1);
   non_negative("lambda2", loss.lambda2);
   non_negative("margin_b", loss.margin_b);

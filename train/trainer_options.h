@@ -22,6 +22,14 @@ struct TrainerOptions {
   double q1 = 2.0;
   double q2 = 1000.0;
   double epsilon = 1e-12;  // u1's regulariser, see ClfControllerOptions
+  // The controller trained with the SOS CLF: "clf_bounded" (the paper's, lyap's default),
+  // "tanh_lqr" (ours-t: u* + u_amp tanh(K ds)) or "lqr" (ours-l: clip(u* + K ds)); K is the
+  // LQR gain of the linearisation at s* with Q = I, R = I (core/riccati.h).
+  std::string controller = "clf_bounded";
+  // Radius of the ball around s* that the verification leaves unchecked (NLC-style
+  // methods; GridVerifierOptions::overlooked_radius). 0: none. Training success is then the
+  // claim outside the ball; the certificate reports the whole domain beside it.
+  double overlooked_radius = 0.0;
 
   // Loss weights (paper's table), shaping on by default.
   ClfLossOptions loss;

@@ -15,6 +15,8 @@ namespace lyap {
 void GridVerifierOptions::Validate() const {
   if (!std::isfinite(spacing) || !(spacing > 0.0))
     throw InputError(StrCat("grid verifier: spacing = ", spacing, " must be positive"));
+  if (!std::isfinite(overlooked_radius) || overlooked_radius < 0.0)
+    throw InputError(StrCat("grid verifier: overlooked_radius = ", overlooked_radius, " must be >= 0"));
   if (block_size < 1 || block_size > 1 << 16)
     throw InputError(StrCat("grid verifier: block_size = ", block_size, " must be in [1, 65536]"));
   if (max_counterexamples < 0)
@@ -39,6 +41,8 @@ struct BlockStats {
   int64_t vdot_violations = 0, v_violations = 0, violations = 0;
   std::vector<double> random_V;  // V at this block's random points (for the sampled volume)
   double max_vdot = -1e300, min_v = 1e300, min_v_boundary = 1e300, min_v_violation = 1e300;
+  int64_t ball_violations = 0;
+  double min_v_violation_outside = 1e300;  // at violating points outside the overlooked ball
   int64_t argmax_vdot = -1, argmin_v = -1, argmin_v_boundary = -1;
   std::vector<int64_t> violating;
   bool equilibrium = false;
@@ -86,6 +90,7 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
   std::vector<double> V_all(grid.size());  // for the area: grid points only
   std::vector<BlockStats> stats(num_blocks);
   const int threads = options_.threads > 0 ? options_.threads : omp_get_max_threads();
+  const double ball2 = options_.overlooked_radius * options_.overlooked_radius;
 
 #pragma omp parallel num_threads(threads)
   {
@@ -128,6 +133,10 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
           st.v_violations += bad_v;
           st.min_v_violation = std::min(st.min_v_violation, v);
           st.violating.push_back(idx);
+          if (ball2 > 0.0 && (S.col(c) - problem.s_star).squaredNorm() < ball2)
+            ++st.ball_violations;
+          else
+            st.min_v_violation_outside = std::min(st.min_v_violation_outside, v);
         }
       }
     }
@@ -140,6 +149,7 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
   out.points_per_dim = grid.points_per_dim();
   out.threads = threads;
   int64_t argmax = -1, argmin = -1, argmin_b = -1, total_violations = 0;
+  double min_v_violation_outside = 1e300;
   for (const BlockStats& st : stats) {
     out.equilibrium_on_grid |= st.equilibrium;
     out.violations += st.violations;
@@ -152,7 +162,10 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
     if (st.argmin_v_boundary >= 0 && (argmin_b < 0 || st.min_v_boundary < out.min_v_boundary))
       out.min_v_boundary = st.min_v_boundary, argmin_b = st.argmin_v_boundary;
     out.min_v_violation = std::fmin(out.min_v_violation, st.min_v_violation);
+    out.ball_violations += st.ball_violations;
+    min_v_violation_outside = std::fmin(min_v_violation_outside, st.min_v_violation_outside);
   }
+  out.overlooked_radius = options_.overlooked_radius;
   out.points_checked = grid.size() - (out.equilibrium_on_grid ? 1 : 0);
   out.random_points_checked = options_.random_points;
   auto point = [&](int64_t idx) {
@@ -181,16 +194,34 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
       }
   }
 
-  // rho: below the smallest V on the faces and at any violating point.
-  const double cap = std::fmin(out.min_v_boundary, out.min_v_violation);
-  out.rho = std::isfinite(cap) && cap > 0.0 ? cap * (1.0 - options_.rho_relative_margin) : 0.0;
-  if (out.rho > 0.0) {
+  // rho: below the smallest V on the faces and at any violating point (outside the ball
+  // only, for the overlooked-ball claim).
+  auto level = [&](double cap) {
+    return std::isfinite(cap) && cap > 0.0 ? cap * (1.0 - options_.rho_relative_margin) : 0.0;
+  };
+  auto count_inside = [&](double rho) {
     int64_t inside = 0;
+    if (rho > 0.0) {
 #pragma omp parallel for reduction(+ : inside) num_threads(threads)
-    for (int64_t i = 0; i < grid.size(); ++i) inside += V_all[i] <= out.rho;
-    out.roa_points = inside;
-  }
+      for (int64_t i = 0; i < grid.size(); ++i) inside += V_all[i] <= rho;
+    }
+    return inside;
+  };
+  out.rho = level(std::fmin(out.min_v_boundary, out.min_v_violation));
+  out.roa_points = count_inside(out.rho);
   out.roa_area = out.roa_points * grid.cell_volume();
+  const int64_t trivial = out.equilibrium_on_grid ? 1 : 0;  // {V <= rho} must hold more than s*
+  if (out.ball_violations == 0) {
+    out.rho_outside_ball = out.rho;
+    out.roa_area_outside_ball = out.roa_area;
+    out.verified_outside_ball = out.rho > 0.0 && out.roa_points > trivial;
+  } else {
+    out.rho_outside_ball = level(std::fmin(out.min_v_boundary, min_v_violation_outside));
+    const int64_t inside = count_inside(out.rho_outside_ball);
+    out.roa_area_outside_ball = inside * grid.cell_volume();
+    out.verified_outside_ball = out.rho_outside_ball > 0.0 && inside > trivial;
+  }
+  out.domain_verified_outside_ball = out.verified_outside_ball && out.violations == out.ball_violations;
   if (options_.random_points > 0) {
     int64_t inside = 0;
     for (const BlockStats& st : stats)
@@ -206,7 +237,7 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
   }
   if (n == 2) out.roa_area_contour = out.rho > 0.0 ? SublevelAreaByContour(grid, V_all, out.rho) : 0.0;
   out.roa_fraction = out.roa_area / problem.domain.Volume();
-  out.verified = out.rho > 0.0 && out.roa_points > (out.equilibrium_on_grid ? 1 : 0);
+  out.verified = out.rho > 0.0 && out.roa_points > trivial;
   out.domain_verified = out.verified && out.violations == 0;
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;

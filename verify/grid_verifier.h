@@ -39,6 +39,11 @@ struct GridVerifierOptions {
   // evidence between the grid points at a few per cent of the grid's cost.
   int64_t random_points = 250000;
   uint64_t random_seed = 0;
+  // The overlooked ball of NLC, ULC and LSNNC-style certificates: violations at points with
+  // |s - s*| < overlooked_radius (Euclidean) are not held against the *_outside_ball claim,
+  // which is what those methods certify; the plain verdict (verified, rho, ...) always checks
+  // the whole domain, ball included. 0: no ball (lyap's own method).
+  double overlooked_radius = 0.0;
   // Refuse grids larger than this (memory: 8 bytes a point for the area count).
   int64_t max_points = int64_t(1) << 28;
   // OpenMP threads; 0 = all.
@@ -68,7 +73,9 @@ struct GridVerificationSummary {
   double min_v_boundary = 1e300;     // over the grid points on the faces of Omega
   Vec argmin_v_boundary;
   double min_v_violation = 1e300;    // smallest V at a violating point
-  Mat counterexamples;               // n x k, k <= max_counterexamples
+  Mat counterexamples;               // n x k, k <= max_counterexamples (ball included)
+  double overlooked_radius = 0.0;    // GridVerifierOptions::overlooked_radius
+  int64_t ball_violations = 0;       // violating points inside the overlooked ball
 
   double rho = 0.0;                  // certified level (0 when none)
   int64_t roa_points = 0;            // grid points with V <= rho
@@ -84,6 +91,13 @@ struct GridVerificationSummary {
   bool verified = false;
   // verified, and no violation at any checked point of Omega: the paper's success criterion.
   bool domain_verified = false;
+  // The same claims with the overlooked ball left unchecked, as NLC-style methods state
+  // them; equal to the plain ones when there is no ball. verified_outside_ball && !verified:
+  // the certificate holds only because of its hole.
+  double rho_outside_ball = 0.0;
+  double roa_area_outside_ball = 0.0;
+  bool verified_outside_ball = false;
+  bool domain_verified_outside_ball = false;
 
   double seconds = 0.0;
   int threads = 0;

@@ -1,0 +1,32 @@
+#pragma once
+// The methods `lyap train --method` runs (docs/methods.md): lyap's own (the paper's SOS CLF
+// with the CLF controller), its ablations with LQR-type controllers, and the baselines of the
+// paper's comparison. Each is a set of training-option overrides applied after the system's
+// defaults, plus the overlooked ball of the methods that leave one unchecked.
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/system_registry.h"
+
+namespace lyap {
+
+struct MethodEntry {
+  std::string name;
+  std::string description;
+  // Training options set by the method (before a config file and --set).
+  std::vector<std::pair<std::string, std::string>> options;
+  // False for a method that only computes and certifies (lqr).
+  bool trains = true;
+  // False for a method lyap does not run yet; asking for it is an error naming it.
+  bool implemented = true;
+};
+
+const std::vector<MethodEntry>& Methods();
+// Throws InputError naming the known methods.
+const MethodEntry& FindMethod(const std::string& name);
+
+// The overlooked radius the method uses on this system (the paper's r0 for it; 0 = none).
+double OverlookedRadius(const SystemEntry& system, const std::string& method);
+
+}  // namespace lyap
