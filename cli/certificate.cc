@@ -42,7 +42,7 @@ std::string Short(double x) {
 
 std::string Statement(const GridVerificationSummary& s) {
   return StrCat(
-      "Checked V(s) > 0 and dV/dt(s) < 0, in double precision and for the controller exactly as "
+      "Checked V(s) > V(s*) (V(s*) = 0 for lyap's SOS CLF) and dV/dt(s) < 0, in double precision and for the controller exactly as "
       "implemented, at every point of a regular grid over the domain (spacing ", s.spacing.maxCoeff(),
       ", ", s.points_checked, " points, s* excluded) and at ", s.random_points_checked,
       " uniformly random points of the domain. A grid check is not a proof between grid "
@@ -94,6 +94,7 @@ json CertificateJson(const Model& model, const GridVerificationSummary& s,
   c["v_violations"] = s.v_violations;
   c["max_vdot"] = JsonNumber(s.max_vdot);
   c["argmax_vdot"] = Point(s.argmax_vdot);
+  c["v_at_equilibrium"] = JsonNumber(s.v_star);
   c["min_v"] = JsonNumber(s.min_v);
   c["argmin_v"] = Point(s.argmin_v);
   c["min_v_boundary"] = JsonNumber(s.min_v_boundary);

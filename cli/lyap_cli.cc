@@ -19,7 +19,6 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/model_io.h"
-#include "train/lqr_baseline.h"
 #include "train/methods.h"
 #include "train/trainer.h"
 #include "verify/grid_verifier.h"
@@ -227,10 +226,7 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
 
   // Precedence: built-in defaults < the system's paper settings < the method < config < flags.
   const MethodEntry& method = FindMethod(args.method);
-  TrainerOptions options;
-  for (const auto& [k, v] : entry.training_defaults) SetTrainerOption(options, k, StrCat(v));
-  for (const auto& [k, v] : method.options) SetTrainerOption(options, k, v);
-  options.overlooked_radius = OverlookedRadius(entry, method.name);
+  TrainerOptions options = MethodTrainerOptions(entry, method);
   for (const auto& [k, v] : config.train) SetTrainerOption(options, k, v);
   for (const auto& text : args.sets) {
     const auto [k, v] = SplitAssignment(text, "--set");
@@ -239,7 +235,7 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
   if (args.seed >= 0) options.seed = static_cast<uint64_t>(args.seed);
   if (!args.shaping.empty()) SetTrainerOption(options, "shaping", args.shaping);
   options.quiet = args.quiet;
-  const Trainer trainer(options);
+  options.Validate();  // bad options fail here, before the output directory is touched
   const FigureOptions figure_options = args.plot ? ParseFigureArgs(args.figures, problem) : FigureOptions{};
 
   AtomicDirectory out(args.out, "model.json");  // checked before the long run, committed after it
@@ -268,25 +264,20 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
   std::signal(SIGTERM, OnSignal);
   TrainResult result;
   try {
-    result = method.trains ? trainer.Train(problem, progress, &g_cancel)
-                           : CertifyLqrBaseline(problem, options, Mat::Identity(problem.n(), problem.n()),
-                                                Mat::Identity(problem.m(), problem.m()));
+    result = RunMethod(problem, method, options, progress, &g_cancel);
   } catch (const Cancelled&) {
     std::cerr << "lyap: interrupted; " << args.out << " left as it was\n";
     return kExitInterrupted;
   }
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
-  result.model.method = method.name;
-  result.model.overlooked_radius = options.overlooked_radius;
-
   CertificateContext ctx;
   ctx.method = method.name;
   ctx.verifier_options.spacing = options.verify_spacing;
   ctx.verifier_options.random_points = options.random_points;
   ctx.seed = options.seed;
   for (const auto& info : TrainerOptionTable()) ctx.settings[info.name] = info.get(options);
-  if (!method.trains) ctx.settings = {{"lqr_Q", "identity"}, {"lqr_R", "identity"},
+  if (method.runner == MethodEntry::Runner::kNone) ctx.settings = {{"lqr_Q", "identity"}, {"lqr_R", "identity"},
                                       {"verify_spacing", options.verify_spacing},
                                       {"random_points", options.random_points},
                                       {"overlooked_radius", options.overlooked_radius}};
@@ -549,7 +540,7 @@ int RunLyapCli(const SystemRegistry& registry, int argc, char** argv) {
   t->add_option("--system", train.system, "System name (see `lyap systems`)");
   t->add_option("--param", train.params, "System parameter NAME=VALUE (repeatable)");
   t->add_option("--method", train.method,
-                "ours (default), ours-t, ours-l, lqr (nlc, ulc, lsnnc: not yet); docs/methods.md");
+                "ours (default), ours-t, ours-l, lqr, nlc, ulc (lsnnc: not yet); docs/methods.md");
   t->add_option("--seed", train.seed, "Random seed (default 10)")->check(CLI::NonNegativeNumber);
   t->add_option("--shaping", train.shaping, "Geometric shaping term on|off (default on)")
       ->check(CLI::IsMember({"on", "off", "true", "false"}));

@@ -117,6 +117,11 @@ void ClosedLoop::EvaluateSurface(const double* s, SurfaceTerms& out) const {
   out.u_minus.setConstant(1, problem_.u_star[0] + u_minus);
 }
 
+double ClosedLoop::VAtEquilibrium() const {
+  StateBuffer gradient(problem_.n());
+  return VWithGradient(problem_.s_star.data(), gradient.data());
+}
+
 double ClosedLoop::VWithGradient(const double* s, double* gradient) const {
   const int n = problem_.n();
   ADScalar x[kMaxStateDim], grad_V[kMaxStateDim], V;

@@ -42,6 +42,9 @@ class ClosedLoop {
   double VdotWithGradient(const double* s, double* gradient) const;
   // V(s) and grad V(s).
   double VWithGradient(const double* s, double* gradient) const;
+  // V(s*): 0 for the SOS and quadratic CLFs by construction, anything for a plain network
+  // (NLC). The Lyapunov conditions are checked for V - V(s*), which has the same V'.
+  double VAtEquilibrium() const;
   // The closed-loop field s' = f(s) + g(s) u(s) and its exact Jacobian d s'/ds (n x n,
   // column-major), by the same forward-mode pass as VdotWithGradient. For the simulator;
   // side as in EvaluatePoint.

@@ -128,9 +128,22 @@ void ClfBoundedController::Compute(const double* /*ds*/, double a, const double*
   }
 }
 
+GainController::GainController(Mat K, int input_dim) : K_(std::move(K)) { CheckGain(K_, input_dim); }
+
+void GainController::set_K(const Mat& K) {
+  if (K.rows() != K_.rows() || K.cols() != K_.cols())
+    throw InputError(StrCat("gain K must be ", K_.rows(), " x ", K_.cols(), ", got ", K.rows(), " x ", K.cols()));
+  CheckGain(K, static_cast<int>(K_.rows()));
+  K_ = K;
+}
+
 LqrController::LqrController(Mat K, const Box& input_bounds, const Vec& u_star)
-    : K_(std::move(K)), lo_(input_bounds.lo - u_star), hi_(input_bounds.hi - u_star) {
-  CheckGain(K_, input_bounds.dim());
+    : GainController(std::move(K), input_bounds.dim()), lo_(input_bounds.lo - u_star),
+      hi_(input_bounds.hi - u_star) {}
+
+void LqrController::Shape(int i, double z, double& u, double& slope) const {
+  u = Clip(z, lo_[i], hi_[i]);
+  slope = (z < lo_[i] || z > hi_[i]) ? 0.0 : 1.0;
 }
 
 void LqrController::Compute(const double* ds, double, const double*, double* u_tilde,
@@ -145,9 +158,8 @@ void LqrController::ComputeAD(const ADScalar* ds, const ADScalar&, const ADScala
 }
 
 TanhLqrController::TanhLqrController(Mat K, Vec u_amp, const Box& input_bounds, const Vec& u_star)
-    : K_(std::move(K)), u_amp_(std::move(u_amp)) {
+    : GainController(std::move(K), input_bounds.dim()), u_amp_(std::move(u_amp)) {
   const int m = input_bounds.dim();
-  CheckGain(K_, m);
   const Vec room = (input_bounds.hi - u_star).cwiseMin(u_star - input_bounds.lo);
   if (u_amp_.size() == 0) u_amp_ = room;
   CheckInputVector("tanh-LQR u_amp", u_amp_, m, true);
@@ -160,6 +172,12 @@ TanhLqrController::TanhLqrController(Mat K, Vec u_amp, const Box& input_bounds, 
 void TanhLqrController::Compute(const double* ds, double, const double*, double* u_tilde,
                                 ControlPartials* partials) const {
   ComputeGainLaw(K_, ds, u_tilde, partials, [this](int i, double u) { return u_amp_[i] * std::tanh(u); });
+}
+
+void TanhLqrController::Shape(int i, double z, double& u, double& slope) const {
+  const double t = std::tanh(z);
+  u = u_amp_[i] * t;
+  slope = u_amp_[i] * (1.0 - t * t);
 }
 
 void TanhLqrController::ComputeAD(const ADScalar* ds, const ADScalar&, const ADScalar*,

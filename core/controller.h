@@ -110,12 +110,27 @@ class ClfBoundedController final : public Controller {
   double epsilon_;
 };
 
-// u = clip(u* + K (s - s*), u_min, u_max): the LQR law (ours-l, LQR baseline).
-class LqrController final : public Controller {
+// u_tilde_i = shape_i((K (s - s*))_i): the LQR-type laws, whose gain K the NLC and ULC
+// baselines train.
+class GainController : public Controller {
+ public:
+  int input_dim() const override { return static_cast<int>(K_.rows()); }
+  const Mat& K() const { return K_; }
+  // Throws InputError unless K has the same size and is finite.
+  void set_K(const Mat& K);
+  // shape_i(z) and its slope d shape_i / dz (at a kink, the branch of the value).
+  virtual void Shape(int i, double z, double& u, double& slope) const = 0;
+
+ protected:
+  GainController(Mat K, int input_dim);
+  Mat K_;
+};
+
+// u = clip(u* + K (s - s*), u_min, u_max): the LQR law (ours-l, LQR baseline, NLC).
+class LqrController final : public GainController {
  public:
   LqrController(Mat K, const Box& input_bounds, const Vec& u_star);
   std::string kind() const override { return "lqr"; }
-  int input_dim() const override { return static_cast<int>(K_.rows()); }
   void Compute(const double* ds, double a, const double* c, double* u_tilde,
                ControlPartials* partials) const override;
   void ComputeAD(const ADScalar* ds, const ADScalar& a, const ADScalar* c,
@@ -123,21 +138,19 @@ class LqrController final : public Controller {
   std::unique_ptr<Controller> Clone() const override {
     return std::make_unique<LqrController>(*this);
   }
-  const Mat& K() const { return K_; }
+  void Shape(int i, double z, double& u, double& slope) const override;
 
  private:
-  Mat K_;
   Vec lo_, hi_;
 };
 
 // The paper's ours-t law:
 // u = u* + u_amp .* tanh(K (s - s*)), u_amp <= min(u_max - u*, u* - u_min) so u stays inside.
-class TanhLqrController final : public Controller {
+class TanhLqrController final : public GainController {
  public:
   // u_amp empty: the largest symmetric amplitude that fits, min(u_max - u*, u* - u_min).
   TanhLqrController(Mat K, Vec u_amp, const Box& input_bounds, const Vec& u_star);
   std::string kind() const override { return "tanh_lqr"; }
-  int input_dim() const override { return static_cast<int>(K_.rows()); }
   void Compute(const double* ds, double a, const double* c, double* u_tilde,
                ControlPartials* partials) const override;
   void ComputeAD(const ADScalar* ds, const ADScalar& a, const ADScalar* c,
@@ -145,11 +158,10 @@ class TanhLqrController final : public Controller {
   std::unique_ptr<Controller> Clone() const override {
     return std::make_unique<TanhLqrController>(*this);
   }
-  const Mat& K() const { return K_; }
   const Vec& u_amp() const { return u_amp_; }
+  void Shape(int i, double z, double& u, double& slope) const override;
 
  private:
-  Mat K_;
   Vec u_amp_;
 };
 

@@ -6,6 +6,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/network_clf.h"
 #include "core/quadratic_clf.h"
 #include "core/sos_clf.h"
 
@@ -84,6 +85,31 @@ Box ReadBox(const Reader& r, int dim) {
 
 json BoxToJson(const Box& b) { return {{"lo", ToJson(b.lo)}, {"hi", ToJson(b.hi)}}; }
 
+json LayersToJson(const Mlp& phi) {
+  json layers = json::array();
+  for (const auto& L : phi.layers())
+    layers.push_back({{"weights", ToJson(L.W)}, {"bias", ToJson(L.b)}, {"activation", ToString(L.activation)}});
+  return layers;
+}
+
+// An MLP taking `n` inputs, from a non-empty array of {weights, bias, activation}.
+Mlp ReadLayers(const Reader& layers, int n) {
+  if (!layers.raw().is_array() || layers.raw().empty()) layers.fail("must be a non-empty array");
+  std::vector<DenseLayer> net;
+  long in = n;
+  for (size_t l = 0; l < layers.raw().size(); ++l) {
+    const Reader L(layers.raw()[l], StrCat("clf.layers[", l, "]"));
+    DenseLayer layer;
+    layer.b = L.at("bias").vector();
+    layer.W = L.at("weights").matrix(layer.b.size(), in);
+    layer.activation = L.has("activation") ? ActivationFromString(L.at("activation").string())
+                                           : Activation::kTanh;
+    in = layer.W.rows();
+    net.push_back(std::move(layer));
+  }
+  return Mlp(std::move(net));
+}
+
 }  // namespace
 
 json ModelToJson(const Model& model) {
@@ -97,10 +123,9 @@ json ModelToJson(const Model& model) {
                  {"u_star", ToJson(p.u_star)}};
   json clf;
   if (const auto* sos = dynamic_cast<const SosClf*>(model.clf.get())) {
-    clf = {{"kind", "sos"}, {"k", sos->k()}, {"layers", json::array()}};
-    for (const auto& L : sos->phi().layers())
-      clf["layers"].push_back(
-          {{"weights", ToJson(L.W)}, {"bias", ToJson(L.b)}, {"activation", ToString(L.activation)}});
+    clf = {{"kind", "sos"}, {"k", sos->k()}, {"layers", LayersToJson(sos->phi())}};
+  } else if (const auto* net = dynamic_cast<const NetworkClf*>(model.clf.get())) {
+    clf = {{"kind", "mlp"}, {"layers", LayersToJson(net->phi())}};
   } else if (const auto* quad = dynamic_cast<const QuadraticClf*>(model.clf.get())) {
     clf = {{"kind", "quadratic"}, {"P", ToJson(quad->P())}};
   } else {
@@ -153,26 +178,17 @@ Model ModelFromJson(const json& j, const SystemRegistry& registry) {
   const Reader clf = root.at("clf");
   const std::string clf_kind = clf.at("kind").string();
   if (clf_kind == "sos") {
-    const Reader layers = clf.at("layers");
-    if (!layers.raw().is_array() || layers.raw().empty()) layers.fail("must be a non-empty array");
-    std::vector<DenseLayer> net;
-    long in = n;
-    for (size_t l = 0; l < layers.raw().size(); ++l) {
-      const Reader L(layers.raw()[l], StrCat("clf.layers[", l, "]"));
-      DenseLayer layer;
-      layer.b = L.at("bias").vector();
-      layer.W = L.at("weights").matrix(layer.b.size(), in);
-      layer.activation = L.has("activation") ? ActivationFromString(L.at("activation").string())
-                                             : Activation::kTanh;
-      in = layer.W.rows();
-      net.push_back(std::move(layer));
-    }
     const double k = clf.at("k").number();
-    model.clf = std::make_unique<SosClf>(Mlp(std::move(net)), k, problem.s_star);
+    model.clf = std::make_unique<SosClf>(ReadLayers(clf.at("layers"), n), k, problem.s_star);
+  } else if (clf_kind == "mlp") {
+    const Reader layers = clf.at("layers");
+    Mlp phi = ReadLayers(layers, n);
+    if (phi.output_dim() != 1) layers.fail(StrCat("must end in one output, ends in ", phi.output_dim()));
+    model.clf = std::make_unique<NetworkClf>(std::move(phi));
   } else if (clf_kind == "quadratic") {
     model.clf = std::make_unique<QuadraticClf>(clf.at("P").matrix(n, n), problem.s_star);
   } else {
-    clf.at("kind").fail("must be \"sos\" or \"quadratic\", is \"" + clf_kind + "\"");
+    clf.at("kind").fail("must be \"sos\", \"mlp\" or \"quadratic\", is \"" + clf_kind + "\"");
   }
 
   const Reader ctl = root.at("controller");

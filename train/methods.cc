@@ -1,6 +1,8 @@
 #include "train/methods.h"
 
 #include "core/error.h"
+#include "train/lqr_baseline.h"
+#include "train/nlc_trainer.h"
 
 namespace lyap {
 
@@ -9,10 +11,14 @@ const std::vector<MethodEntry>& Methods() {
       {"ours", "SOS neural CLF + CLF-based bounded controller (the paper's method)", {}},
       {"ours-t", "SOS neural CLF + tanh-LQR controller u* + u_amp tanh(K ds)", {{"controller", "tanh_lqr"}}},
       {"ours-l", "SOS neural CLF + clipped LQR controller clip(u* + K ds)", {{"controller", "lqr"}}},
-      {"lqr", "quadratic Riccati CLF (Q = I, R = I) + clipped LQR controller, certified, no training", {}, false},
-      {"nlc", "neural Lyapunov control (Chang et al. 2019): tanh MLP V, trained LQR controller", {}, true, false},
-      {"ulc", "unknown Lyapunov control (Zhou et al. 2022): as nlc with a tanh-LQR controller", {}, true, false},
-      {"lsnnc", "Lyapunov-stable neural network control (Dai et al. 2021): ReLU networks", {}, true, false},
+      {"lqr", "quadratic Riccati CLF (Q = I, R = I) + clipped LQR controller, certified, no training", {},
+       MethodEntry::Runner::kNone},
+      {"nlc", "neural Lyapunov control (Chang et al. 2019): tanh MLP V, trained (clipped) LQR controller",
+       {{"controller", "lqr"}}, MethodEntry::Runner::kNlc},
+      {"ulc", "unknown Lyapunov control (Zhou et al. 2022): as nlc with a trained tanh-LQR controller",
+       {{"controller", "tanh_lqr"}}, MethodEntry::Runner::kNlc},
+      {"lsnnc", "Lyapunov-stable neural network control (Dai et al. 2021): ReLU networks", {},
+       MethodEntry::Runner::kSosClf, false},
   };
   return methods;
 }
@@ -23,7 +29,7 @@ const MethodEntry& FindMethod(const std::string& name) {
     if (m.name == name) {
       if (!m.implemented)
         throw InputError("method '" + name + "' (" + m.description +
-                         ") is not implemented yet; available: ours, ours-t, ours-l, lqr");
+                         ") is not implemented yet; available: ours, ours-t, ours-l, lqr, nlc, ulc");
       return m;
     }
     known += (known.empty() ? "" : ", ") + m.name;
@@ -35,6 +41,31 @@ double OverlookedRadius(const SystemEntry& system, const std::string& method) {
   for (const auto& [name, radius] : system.overlooked_radius)
     if (name == method) return radius;
   return 0.0;
+}
+
+TrainerOptions MethodTrainerOptions(const SystemEntry& system, const MethodEntry& method) {
+  TrainerOptions options;
+  for (const auto& [k, v] : system.training_defaults) SetTrainerOption(options, k, StrCat(v));
+  for (const auto& [k, v] : method.options) SetTrainerOption(options, k, v);
+  options.overlooked_radius = OverlookedRadius(system, method.name);
+  return options;
+}
+
+TrainResult RunMethod(const Problem& problem, const MethodEntry& method, const TrainerOptions& options,
+                      const std::function<void(const EpochRecord&)>& progress,
+                      const std::atomic<bool>* cancel) {
+  TrainResult result;
+  switch (method.runner) {
+    case MethodEntry::Runner::kSosClf: result = Trainer(options).Train(problem, progress, cancel); break;
+    case MethodEntry::Runner::kNlc: result = TrainNlc(problem, options, progress, cancel); break;
+    case MethodEntry::Runner::kNone:
+      result = CertifyLqrBaseline(problem, options, Mat::Identity(problem.n(), problem.n()),
+                                  Mat::Identity(problem.m(), problem.m()));
+      break;
+  }
+  result.model.method = method.name;
+  result.model.overlooked_radius = options.overlooked_radius;
+  return result;
 }
 
 }  // namespace lyap

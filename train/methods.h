@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "core/system_registry.h"
+#include "train/trainer.h"
 
 namespace lyap {
 
@@ -16,8 +17,10 @@ struct MethodEntry {
   std::string description;
   // Training options set by the method (before a config file and --set).
   std::vector<std::pair<std::string, std::string>> options;
-  // False for a method that only computes and certifies (lqr).
-  bool trains = true;
+  // Which loop runs it: the SOS-CLF trainer (train/trainer.h), the NLC/ULC trainer
+  // (train/nlc_trainer.h), or none (lqr: computed and certified).
+  enum class Runner { kSosClf, kNlc, kNone };
+  Runner runner = Runner::kSosClf;
   // False for a method lyap does not run yet; asking for it is an error naming it.
   bool implemented = true;
 };
@@ -28,5 +31,14 @@ const MethodEntry& FindMethod(const std::string& name);
 
 // The overlooked radius the method uses on this system (the paper's r0 for it; 0 = none).
 double OverlookedRadius(const SystemEntry& system, const std::string& method);
+
+// lyap's defaults, then the system's training defaults, then the method's options and its
+// overlooked radius (a config file and flags come after, in the front end).
+TrainerOptions MethodTrainerOptions(const SystemEntry& system, const MethodEntry& method);
+
+// Runs the method's loop; the returned model records the method and its ball.
+TrainResult RunMethod(const Problem& problem, const MethodEntry& method, const TrainerOptions& options,
+                      const std::function<void(const EpochRecord&)>& progress = nullptr,
+                      const std::atomic<bool>* cancel = nullptr);
 
 }  // namespace lyap

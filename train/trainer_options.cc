@@ -99,6 +99,16 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
       {"clip_loss", "clip term: surrogate (default) or paper",
        [](TrainerOptions& o, const std::string& t) { o.loss.clip_loss = ClipLossFromString(t); },
        [](const TrainerOptions& o) { return ToString(o.loss.clip_loss); }},
+      Integer("nlc_hidden", "nlc/ulc: hidden tanh units of V", LYAP_FIELD(nlc_hidden)),
+      Integer("nlc_samples", "nlc/ulc: uniform training points", LYAP_FIELD(nlc_samples)),
+      Integer("nlc_max_epochs", "nlc/ulc: epoch cap", LYAP_FIELD(nlc_max_epochs)),
+      Integer("nlc_verify_every", "nlc/ulc: epochs between checks", LYAP_FIELD(nlc_verify_every)),
+      Real("nlc_w_vdot", "nlc/ulc: weight of relu(V' + margin)", LYAP_FIELD(nlc_loss.w_vdot)),
+      Real("nlc_vdot_margin", "nlc/ulc: margin of the V' term", LYAP_FIELD(nlc_loss.vdot_margin)),
+      Real("nlc_w_tune", "nlc/ulc: weight of the tuning term", LYAP_FIELD(nlc_loss.w_tune)),
+      Real("nlc_tune_alpha", "nlc/ulc: alpha of the tuning term (|s - s*| - alpha V)^2", LYAP_FIELD(nlc_loss.tune_alpha)),
+      Real("nlc_w_origin", "nlc/ulc: weight of V(s*)^2", LYAP_FIELD(nlc_loss.w_origin)),
+      Real("nlc_w_grad_origin", "nlc/ulc: weight of |grad V(s*)|", LYAP_FIELD(nlc_loss.w_grad_origin)),
       Real("learn_spacing", "spacing of the sparse training grid", LYAP_FIELD(learn_spacing)),
       Real("check_spacing", "spacing of the grid verified inside the loop", LYAP_FIELD(check_spacing)),
       Real("verify_spacing", "spacing of the dense grid that certifies", LYAP_FIELD(verify_spacing)),
@@ -150,6 +160,14 @@ void TrainerOptions::Validate() const {
   positive("q2", q2);
   positive("epsilon", epsilon);
   non_negative("overlooked_radius", overlooked_radius);
+  if (nlc_hidden < 1 || nlc_hidden > 4096 || nlc_samples < 1 || nlc_max_epochs < 0 || nlc_verify_every < 1)
+    throw InputError("options nlc_hidden in [1, 4096], nlc_samples >= 1, nlc_max_epochs >= 0, nlc_verify_every >= 1");
+  non_negative("nlc_w_vdot", nlc_loss.w_vdot);
+  non_negative("nlc_vdot_margin", nlc_loss.vdot_margin);
+  non_negative("nlc_w_tune", nlc_loss.w_tune);
+  non_negative("nlc_tune_alpha", nlc_loss.tune_alpha);
+  non_negative("nlc_w_origin", nlc_loss.w_origin);
+  non_negative("nlc_w_grad_origin", nlc_loss.w_grad_origin);
   if (controller != "clf_bounded" && controller != "tanh_lqr" && controller != "lqr")
     throw InputError("option controller = '" + controller + "': valid: clf_bounded, tanh_lqr, lqr");
   non_negative("lambda1", loss.lambda1);

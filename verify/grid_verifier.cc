@@ -91,6 +91,7 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
   std::vector<BlockStats> stats(num_blocks);
   const int threads = options_.threads > 0 ? options_.threads : omp_get_max_threads();
   const double ball2 = options_.overlooked_radius * options_.overlooked_radius;
+  const double v_star = loop.VAtEquilibrium();
 
 #pragma omp parallel num_threads(threads)
   {
@@ -122,7 +123,7 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
         const double vd = std::isnan(V_dot[c]) ? inf : V_dot[c];
         const double v = std::isnan(V[c]) ? -inf : V[c];
         const bool bad_vdot = !(vd < 0.0);
-        const bool bad_v = !(v > 0.0);
+        const bool bad_v = !(v > v_star);
         if (st.argmax_vdot < 0 || vd > st.max_vdot) st.max_vdot = vd, st.argmax_vdot = idx;
         if (st.argmin_v < 0 || v < st.min_v) st.min_v = v, st.argmin_v = idx;
         if (on_boundary[c] && (st.argmin_v_boundary < 0 || v < st.min_v_boundary))
@@ -166,6 +167,7 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
     min_v_violation_outside = std::fmin(min_v_violation_outside, st.min_v_violation_outside);
   }
   out.overlooked_radius = options_.overlooked_radius;
+  out.v_star = v_star;
   out.points_checked = grid.size() - (out.equilibrium_on_grid ? 1 : 0);
   out.random_points_checked = options_.random_points;
   auto point = [&](int64_t idx) {
@@ -196,8 +198,10 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
 
   // rho: below the smallest V on the faces and at any violating point (outside the ball
   // only, for the overlooked-ball claim).
+  // A level must exceed V(s*), or {V <= rho} does not even hold s*.
   auto level = [&](double cap) {
-    return std::isfinite(cap) && cap > 0.0 ? cap * (1.0 - options_.rho_relative_margin) : 0.0;
+    if (!std::isfinite(cap) || !(cap > v_star)) return 0.0;
+    return std::max(v_star, cap - std::abs(cap) * options_.rho_relative_margin);
   };
   auto count_inside = [&](double rho) {
     int64_t inside = 0;
@@ -214,12 +218,12 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
   if (out.ball_violations == 0) {
     out.rho_outside_ball = out.rho;
     out.roa_area_outside_ball = out.roa_area;
-    out.verified_outside_ball = out.rho > 0.0 && out.roa_points > trivial;
+    out.verified_outside_ball = out.rho > v_star && out.roa_points > trivial;
   } else {
     out.rho_outside_ball = level(std::fmin(out.min_v_boundary, min_v_violation_outside));
     const int64_t inside = count_inside(out.rho_outside_ball);
     out.roa_area_outside_ball = inside * grid.cell_volume();
-    out.verified_outside_ball = out.rho_outside_ball > 0.0 && inside > trivial;
+    out.verified_outside_ball = out.rho_outside_ball > v_star && inside > trivial;
   }
   out.domain_verified_outside_ball = out.verified_outside_ball && out.violations == out.ball_violations;
   if (options_.random_points > 0) {
@@ -237,7 +241,7 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
   }
   if (n == 2) out.roa_area_contour = out.rho > 0.0 ? SublevelAreaByContour(grid, V_all, out.rho) : 0.0;
   out.roa_fraction = out.roa_area / problem.domain.Volume();
-  out.verified = out.rho > 0.0 && out.roa_points > trivial;
+  out.verified = out.rho > v_star && out.roa_points > trivial;
   out.domain_verified = out.verified && out.violations == 0;
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;

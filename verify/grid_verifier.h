@@ -75,7 +75,10 @@ struct GridVerificationSummary {
   double min_v_violation = 1e300;    // smallest V at a violating point
   Mat counterexamples;               // n x k, k <= max_counterexamples (ball included)
   double overlooked_radius = 0.0;    // GridVerifierOptions::overlooked_radius
-  int64_t ball_violations = 0;       // violating points inside the overlooked ball
+  int64_t ball_violations = 0;
+  // V(s*): the conditions are V > V(s*) and V' < 0 (V - V(s*) is the Lyapunov function), and
+  // rho > V(s*). 0 for the SOS and quadratic CLFs.
+  double v_star = 0.0;       // violating points inside the overlooked ball
 
   double rho = 0.0;                  // certified level (0 when none)
   int64_t roa_points = 0;            // grid points with V <= rho

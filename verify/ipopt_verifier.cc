@@ -71,6 +71,7 @@ IpoptVerificationSummary IpoptVerifier::Verify(const ClosedLoop& loop, double rh
   using Clock = std::chrono::steady_clock;
   const auto start_time = Clock::now();
   const Problem& problem = loop.problem();
+  const double v_star = loop.VAtEquilibrium();  // V > V(s*) is the positivity condition
   const Box& region = problem.domain;
   const int n = problem.n();
   IpoptVerificationSummary out;
@@ -157,7 +158,7 @@ IpoptVerificationSummary IpoptVerifier::Verify(const ClosedLoop& loop, double rh
         opt.violates = !(opt.value < 0.0);
         if (opt.value > out.max_vdot) out.max_vdot = opt.value, out.argmax_vdot = opt.location;
       } else {
-        opt.violates = !(opt.value > 0.0);
+        opt.violates = !(opt.value > v_star);
         if (opt.value < out.min_v) out.min_v = opt.value, out.argmin_v = opt.location;
       }
     }
