@@ -49,7 +49,7 @@ add_library(lyap_core
   core/error.cc core/box.cc core/activation.cc core/system_registry.cc core/pendulum.cc core/path_following.cc
   core/problem.cc core/mlp.cc core/sos_clf.cc core/quadratic_clf.cc core/controller.cc
   core/riccati.cc core/closed_loop.cc core/model.cc core/model_io.cc core/atomic_file.cc
-  core/network_clf.cc)
+  core/network_clf.cc core/network_controller.cc)
 target_include_directories(lyap_core PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(lyap_core PUBLIC lyap_flags Eigen3::Eigen OpenMP::OpenMP_CXX
   nlohmann_json::nlohmann_json)
@@ -60,7 +60,8 @@ target_link_libraries(lyap_verify PUBLIC lyap_core PRIVATE PkgConfig::IPOPT NLop
   SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunmatrixdense SUNDIALS::sunlinsoldense)
 
 add_library(lyap_train train/adam.cc train/clf_loss.cc train/trainer_options.cc train/trainer.cc
-  train/methods.cc train/lqr_baseline.cc train/nlc_loss.cc train/nlc_trainer.cc)
+  train/methods.cc train/lqr_baseline.cc train/baseline_loop.cc train/nlc_loss.cc train/nlc_trainer.cc
+  train/lsnnc_loss.cc train/lsnnc.cc)
 target_link_libraries(lyap_train PUBLIC lyap_core lyap_verify)
 
 add_library(lyap_cli cli/lyap_cli.cc cli/config_file.cc cli/certificate.cc cli/figures.cc

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -17,6 +18,7 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/system_registry.h"
+#include "train/methods.h"
 #include "train/trainer.h"
 #include "verify/grid_verifier.h"
 #include "verify/ipopt_verifier.h"
@@ -69,12 +71,16 @@ int main(int argc, char** argv) {
   std::vector<std::string> seeds = {"10", "11", "12", "13", "14"};
   std::vector<std::string> systems = {"pendulum", "path_following"};
   int grid_repeats = 5;
+  std::vector<std::string> method_seeds = {"10", "11", "12"};
+  std::vector<std::string> methods = {"ours-t", "ours-l", "lqr", "nlc", "ulc"};
   std::string out = "docs/benchmarks.md";
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string flag = argv[i], value = argv[i + 1];
     if (flag == "--seeds") seeds = Split(value);
     else if (flag == "--systems") systems = Split(value);
     else if (flag == "--grid-repeats") grid_repeats = std::stoi(value);
+    else if (flag == "--method-seeds") method_seeds = Split(value);
+    else if (flag == "--methods") methods = Split(value == "none" ? "" : value);
     else if (flag == "--out") out = value;
     else {
       std::cerr << "unknown flag " << flag << "\n";
@@ -87,11 +93,10 @@ int main(int argc, char** argv) {
   for (const std::string& name : systems) {
     const Problem problem = Problem::Default(registry.Create(name, {}));
     for (const std::string& seed : seeds) {
-      TrainerOptions o;
-      for (const auto& [k, v] : registry.Find(name).training_defaults) SetTrainerOption(o, k, StrCat(v));
+      TrainerOptions o = MethodTrainerOptions(registry.Find(name), FindMethod("ours"));
       o.seed = std::stoull(seed);
       const auto t0 = std::chrono::steady_clock::now();
-      TrainResult r = Trainer(o).Train(problem);
+      TrainResult r = RunMethod(problem, FindMethod("ours"), o);
       const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       std::cerr << name << " seed " << seed << ": " << (r.certified ? "certified" : "NOT certified")
                 << ", area " << r.certificate.roa_area << ", " << wall << " s\n";
@@ -230,6 +235,74 @@ int main(int argc, char** argv) {
     md << "\n" << name << ": 100 trajectories in " << Fixed(Median(secs), 2) << " s median over the "
        << secs.size() << " models [" << Fixed(*std::min_element(secs.begin(), secs.end()), 2) << ", "
        << Fixed(*std::max_element(secs.begin(), secs.end()), 2) << "].\n";
+  // ---- methods (issue 5): every method on the same systems, seeds and verifier ----
+  struct MethodRun {
+    std::string system, method;
+    uint64_t seed;
+    TrainResult result;
+    double wall;
+  };
+  std::vector<MethodRun> method_runs;
+  for (const std::string& name : systems) {
+    const Problem problem = Problem::Default(registry.Create(name, {}));
+    for (const std::string& method : methods)
+      for (const std::string& seed : method_seeds) {
+        const MethodEntry& entry = FindMethod(method);
+        if (entry.runner == MethodEntry::Runner::kNone && seed != method_seeds.front()) continue;  // no seed
+        TrainerOptions o = MethodTrainerOptions(registry.Find(name), entry);
+        o.seed = std::stoull(seed);
+        const auto t0 = std::chrono::steady_clock::now();
+        TrainResult r = RunMethod(problem, entry, o);
+        const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        std::cerr << name << " " << method << " seed " << seed << ": claim "
+                  << (r.certificate.domain_verified_outside_ball ? "met" : "not met") << ", whole domain ROA "
+                  << (r.certificate.verified ? "verified" : "not verified") << ", " << wall << " s\n";
+        method_runs.push_back({name, method, o.seed, std::move(r), wall});
+      }
+    for (const Run& r : runs)  // ours, from the first section
+      if (r.system == name && std::find(method_seeds.begin(), method_seeds.end(), std::to_string(r.seed)) != method_seeds.end())
+        method_runs.push_back({name, "ours", r.seed, r.result, r.wall});
+  }
+  if (!method_runs.empty()) {
+    md << "\n## Methods (`lyap train --method`)\n\n"
+       << "Each system's default case, seeds " << method_seeds.front() << "-" << method_seeds.back()
+       << " (lqr has no seed), every method checked by the same dense grid (+ 250 000 random points). "
+          "success: the method's own criterion, the paper's: no violation anywhere in Omega outside "
+          "its overlooked ball (r0: nlc/ulc 0.2 IP, 0.1 PF; ours-t/ours-l 0.1 on PF). whole: the ROA "
+          "{V <= rho} verified with the ball checked too (what is really shown). Areas: the claimed "
+          "ROA outside the ball, mean ± std over the successes; whole-domain ROA area in brackets. "
+          "docs/methods.md describes each method.\n\n"
+       << "| system | method | success | whole | claimed ROA area | whole ROA area | s per run |\n"
+       << "|---|---|---|---|---|---|---|\n";
+    for (const std::string& name : systems)
+      for (const std::string& method : [&] { std::vector<std::string> all = {"ours"}; all.insert(all.end(), methods.begin(), methods.end()); return all; }()) {
+        int runs_n = 0, success = 0, whole = 0;
+        std::vector<double> claimed, honest, secs;
+        for (const MethodRun& r : method_runs) {
+          if (r.system != name || r.method != method) continue;
+          const auto& c = r.result.certificate;
+          ++runs_n;
+          secs.push_back(r.wall);
+          if (c.domain_verified_outside_ball) ++success, claimed.push_back(c.roa_area_outside_ball);
+          if (c.verified) ++whole, honest.push_back(c.roa_area);
+        }
+        if (runs_n == 0) continue;
+        auto mean_std = [](const std::vector<double>& v) -> std::string {
+          if (v.empty()) return "-";
+          double mean = 0, var = 0;
+          for (double x : v) mean += x / v.size();
+          for (double x : v) var += (x - mean) * (x - mean) / v.size();
+          return Fixed(mean, 3) + " ± " + Fixed(std::sqrt(var), 3);
+        };
+        md << "| " << name << " | " << method << " | " << success << " / " << runs_n << " | " << whole << " / "
+           << runs_n << " | " << mean_std(claimed) << " | " << mean_std(honest) << " | " << Fixed(Median(secs), 1) << " |\n";
+      }
+    md << "\nThe paper's Table III for comparison (all 150 / 90 cases, shaping on): IP success ours 98.67 %, "
+          "ours-t 99.33 %, ours-l failed, ULC 36.66 %, NLC 89.33 %; areas 31.32, 17.75, -, 11.33, 15.59, "
+          "LQR 6.86. PF: ours 96.67 %, ours-t 97.77 %, ours-l 87.78 %, ULC 43.33 %, NLC failed; areas "
+          "1.35, 1.18, 0.92, 0.93, -, LQR failed.\n";
+  }
+
   md << "\nReference points (spec §3, measured on this kind of machine): a PyTorch float32 dense IP "
         "check takes 31-35 s, float64 74 s; the paper reports ~149 s per IP case on a GPU and "
         "areas 31.32 ± 3.47 (IP) and 1.35 ± 0.23 (PF).\n";

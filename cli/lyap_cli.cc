@@ -540,7 +540,7 @@ int RunLyapCli(const SystemRegistry& registry, int argc, char** argv) {
   t->add_option("--system", train.system, "System name (see `lyap systems`)");
   t->add_option("--param", train.params, "System parameter NAME=VALUE (repeatable)");
   t->add_option("--method", train.method,
-                "ours (default), ours-t, ours-l, lqr, nlc, ulc (lsnnc: not yet); docs/methods.md");
+                "ours (default), ours-t, ours-l, lqr, nlc, ulc, lsnnc; docs/methods.md");
   t->add_option("--seed", train.seed, "Random seed (default 10)")->check(CLI::NonNegativeNumber);
   t->add_option("--shaping", train.shaping, "Geometric shaping term on|off (default on)")
       ->check(CLI::IsMember({"on", "off", "true", "false"}));

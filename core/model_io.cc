@@ -7,6 +7,7 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/network_clf.h"
+#include "core/network_controller.h"
 #include "core/quadratic_clf.h"
 #include "core/sos_clf.h"
 
@@ -48,6 +49,11 @@ class Reader {
   std::string string() const {
     if (!j_.is_string()) fail("must be a string");
     return j_.get<std::string>();
+  }
+  const std::string& path() const { return path_; }
+  bool boolean() const {
+    if (!j_.is_boolean()) fail("must be true or false");
+    return j_.get<bool>();
   }
   Vec vector(long expected = -1) const {
     if (!j_.is_array()) fail("must be an array of numbers");
@@ -98,7 +104,7 @@ Mlp ReadLayers(const Reader& layers, int n) {
   std::vector<DenseLayer> net;
   long in = n;
   for (size_t l = 0; l < layers.raw().size(); ++l) {
-    const Reader L(layers.raw()[l], StrCat("clf.layers[", l, "]"));
+    const Reader L(layers.raw()[l], StrCat(layers.path(), "[", l, "]"));
     DenseLayer layer;
     layer.b = L.at("bias").vector();
     layer.W = L.at("weights").matrix(layer.b.size(), in);
@@ -125,7 +131,8 @@ json ModelToJson(const Model& model) {
   if (const auto* sos = dynamic_cast<const SosClf*>(model.clf.get())) {
     clf = {{"kind", "sos"}, {"k", sos->k()}, {"layers", LayersToJson(sos->phi())}};
   } else if (const auto* net = dynamic_cast<const NetworkClf*>(model.clf.get())) {
-    clf = {{"kind", "mlp"}, {"layers", LayersToJson(net->phi())}};
+    clf = {{"kind", "mlp"}, {"layers", LayersToJson(net->phi())},
+           {"subtract_at_equilibrium", net->subtract_at_equilibrium()}, {"l1_weight", net->l1_weight()}};
   } else if (const auto* quad = dynamic_cast<const QuadraticClf*>(model.clf.get())) {
     clf = {{"kind", "quadratic"}, {"P", ToJson(quad->P())}};
   } else {
@@ -137,6 +144,8 @@ json ModelToJson(const Model& model) {
                   {"epsilon", u->epsilon()}};
   } else if (const auto* lqr = dynamic_cast<const LqrController*>(model.controller.get())) {
     controller = {{"kind", lqr->kind()}, {"K", ToJson(lqr->K())}};
+  } else if (const auto* net = dynamic_cast<const NetworkController*>(model.controller.get())) {
+    controller = {{"kind", net->kind()}, {"layers", LayersToJson(net->psi())}};
   } else if (const auto* t = dynamic_cast<const TanhLqrController*>(model.controller.get())) {
     controller = {{"kind", t->kind()}, {"K", ToJson(t->K())}, {"u_amp", ToJson(t->u_amp())}};
   } else {
@@ -184,7 +193,10 @@ Model ModelFromJson(const json& j, const SystemRegistry& registry) {
     const Reader layers = clf.at("layers");
     Mlp phi = ReadLayers(layers, n);
     if (phi.output_dim() != 1) layers.fail(StrCat("must end in one output, ends in ", phi.output_dim()));
-    model.clf = std::make_unique<NetworkClf>(std::move(phi));
+    const bool subtract = clf.has("subtract_at_equilibrium") && clf.at("subtract_at_equilibrium").boolean();
+    const double lambda = clf.has("l1_weight") ? clf.at("l1_weight").number() : 0.0;
+    if (lambda < 0.0) clf.at("l1_weight").fail("must be >= 0");
+    model.clf = std::make_unique<NetworkClf>(std::move(phi), subtract, lambda, problem.s_star);
   } else if (clf_kind == "quadratic") {
     model.clf = std::make_unique<QuadraticClf>(clf.at("P").matrix(n, n), problem.s_star);
   } else {
@@ -207,8 +219,11 @@ Model ModelFromJson(const json& j, const SystemRegistry& registry) {
     model.controller = std::make_unique<TanhLqrController>(
         ctl.at("K").matrix(m, n), ctl.has("u_amp") ? ctl.at("u_amp").vector(m) : Vec(),
         problem.input_bounds, problem.u_star);
+  } else if (ctl_kind == "network") {
+    model.controller = std::make_unique<NetworkController>(ReadLayers(ctl.at("layers"), n), problem.input_bounds,
+                                                           problem.s_star, problem.u_star);
   } else {
-    ctl.at("kind").fail("must be \"clf_bounded\", \"lqr\" or \"tanh_lqr\", is \"" + ctl_kind + "\"");
+    ctl.at("kind").fail("must be \"clf_bounded\", \"lqr\", \"tanh_lqr\" or \"network\", is \"" + ctl_kind + "\"");
   }
   model.problem = std::move(problem);
   if (root.has("method")) model.method = root.at("method").string();

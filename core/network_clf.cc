@@ -2,12 +2,28 @@
 
 #include "core/error.h"
 
+#include <cmath>
+
 namespace lyap {
 
-NetworkClf::NetworkClf(Mlp phi) : phi_(std::move(phi)) {
+NetworkClf::NetworkClf(Mlp phi, bool subtract_at_equilibrium, double l1_weight, Vec s_star)
+    : phi_(std::move(phi)), subtract_(subtract_at_equilibrium), lambda_(l1_weight), s_star_(std::move(s_star)) {
   if (phi_.layers().empty() || phi_.output_dim() != 1)
     throw InputError(StrCat("a network CLF needs one output, this network has ",
                             phi_.layers().empty() ? 0 : phi_.output_dim()));
+  if (!std::isfinite(lambda_) || lambda_ < 0.0)
+    throw InputError(StrCat("network CLF: l1 weight ", lambda_, " must be >= 0"));
+  if ((subtract_ || lambda_ > 0.0) && s_star_.size() != phi_.input_dim())
+    throw InputError("network CLF: phi(s*) and the l1 term need s* of the network's input size");
+  set_parameters(phi_.parameters());
+}
+
+void NetworkClf::set_parameters(const Vec& theta) {
+  phi_.set_parameters(theta);
+  if (subtract_) {
+    double J[kMaxStateDim];
+    phi_.PointForward(s_star_.data(), &phi_star_, J);
+  }
 }
 
 std::unique_ptr<ClfWorkspace> NetworkClf::CreateWorkspace(int max_block) const {
@@ -25,10 +41,26 @@ void NetworkClf::Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V, Eig
   const auto out = phi_.output(ws.net);
   V = out.leftCols(B).transpose();
   for (int j = 0; j < n; ++j) grad_V.row(j) = out.middleCols((j + 1) * B, B);
+  if (subtract_) V.array() -= phi_star_;
+  if (lambda_ > 0.0)
+    for (int c = 0; c < B; ++c)
+      for (int j = 0; j < n; ++j) {
+        const double d = S(j, c) - s_star_[j];
+        V[c] += lambda_ * std::abs(d);
+        grad_V(j, c) += lambda_ * (d > 0.0 ? 1.0 : d < 0.0 ? -1.0 : 0.0);  // a subgradient at 0
+      }
 }
 
 void NetworkClf::EvaluatePointAD(const ADScalar* s, ADScalar& V, ADScalar* grad_V) const {
   phi_.PointForward(s, &V, grad_V);  // J is 1 x n: the gradient
+  if (subtract_) V -= phi_star_;
+  if (lambda_ > 0.0)
+    for (int j = 0; j < state_dim(); ++j) {
+      const ADScalar d = s[j] - s_star_[j];
+      const double sign = d.value() > 0.0 ? 1.0 : d.value() < 0.0 ? -1.0 : 0.0;
+      V += lambda_ * sign * d;
+      grad_V[j] += ConstantLike(s[0], lambda_ * sign);
+    }
 }
 
 void NetworkClf::Backward(const Eigen::Ref<const Vec>& V_bar, const Eigen::Ref<const Mat>& grad_V_bar,
@@ -39,6 +71,17 @@ void NetworkClf::Backward(const Eigen::Ref<const Vec>& V_bar, const Eigen::Ref<c
   A_bar.leftCols(B) = V_bar.transpose();
   for (int j = 0; j < n; ++j) A_bar.middleCols((j + 1) * B, B) = grad_V_bar.row(j);
   phi_.Backward(A_bar, ws.net, grad);
+}
+
+void NetworkClf::BackwardThroughEquilibrium(double V_bar_sum, Eigen::Ref<Vec> grad) const {
+  if (!subtract_ || V_bar_sum == 0.0) return;
+  // d(-phi(s*))/d theta, weighted by the summed adjoint of V.
+  const int n = state_dim();
+  auto ws = phi_.CreateWorkspace(1);
+  phi_.Forward(s_star_, ws);
+  Mat A_bar = Mat::Zero(1, n + 1);
+  A_bar(0, 0) = -V_bar_sum;
+  phi_.Backward(A_bar, ws, grad);
 }
 
 }  // namespace lyap

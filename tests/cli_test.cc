@@ -236,10 +236,11 @@ TEST_F(CliTest, MethodsRecordThemselves) {
                         Case{"pendulum", "lqr", "quadratic", "lqr", 0.0},
                         Case{"path_following", "ours", "sos", "clf_bounded", 0.0},
                         Case{"path_following", "nlc", "mlp", "lqr", 0.1},
-                        Case{"pendulum", "ulc", "mlp", "tanh_lqr", 0.2}}) {
+                        Case{"pendulum", "ulc", "mlp", "tanh_lqr", 0.2},
+                        Case{"path_following", "lsnnc", "mlp", "network", 0.0}}) {
     const std::string dir = Path(std::string(c.system) + "_" + c.method);
     const Result r = RunLyap(std::string("train --system ") + c.system + " --method " + c.method +
-                             kCoarse + " --set grow_epochs=5 --set nlc_max_epochs=200 --out " + dir);
+                             kCoarse + " --set grow_epochs=5 --set baseline_max_epochs=200 --out " + dir);
     EXPECT_TRUE(r.code == 0 || r.code == 3) << c.method << "\n" << r.output;
     const auto cert = nlohmann::json::parse(Read(dir + "/certificate.json"));
     EXPECT_EQ(cert["method"], c.method);
@@ -253,7 +254,6 @@ TEST_F(CliTest, MethodsRecordThemselves) {
     EXPECT_EQ(model["method"], c.method);
     EXPECT_EQ(model["overlooked_radius"].get<double>(), c.radius);
   }
-  ExpectError(RunLyap("train --system pendulum --method lsnnc --out " + Path("x")), "not implemented yet");
   ExpectError(RunLyap("train --system pendulum --method magic --out " + Path("x")), "unknown method 'magic'");
   ExpectError(RunLyap("train --system pendulum --set controller=pid --out " + Path("x")), "valid: clf_bounded");
 

@@ -2,6 +2,7 @@
 
 #include "core/error.h"
 #include "train/lqr_baseline.h"
+#include "train/lsnnc.h"
 #include "train/nlc_trainer.h"
 
 namespace lyap {
@@ -17,8 +18,8 @@ const std::vector<MethodEntry>& Methods() {
        {{"controller", "lqr"}}, MethodEntry::Runner::kNlc},
       {"ulc", "unknown Lyapunov control (Zhou et al. 2022): as nlc with a trained tanh-LQR controller",
        {{"controller", "tanh_lqr"}}, MethodEntry::Runner::kNlc},
-      {"lsnnc", "Lyapunov-stable neural network control (Dai et al. 2021): ReLU networks", {},
-       MethodEntry::Runner::kSosClf, false},
+      {"lsnnc", "Lyapunov-stable neural network control (Dai et al. 2021): ReLU networks for V and u", {},
+       MethodEntry::Runner::kLsnnc},
   };
   return methods;
 }
@@ -26,12 +27,7 @@ const std::vector<MethodEntry>& Methods() {
 const MethodEntry& FindMethod(const std::string& name) {
   std::string known;
   for (const MethodEntry& m : Methods()) {
-    if (m.name == name) {
-      if (!m.implemented)
-        throw InputError("method '" + name + "' (" + m.description +
-                         ") is not implemented yet; available: ours, ours-t, ours-l, lqr, nlc, ulc");
-      return m;
-    }
+    if (m.name == name) return m;
     known += (known.empty() ? "" : ", ") + m.name;
   }
   throw InputError("unknown method '" + name + "'; known: " + known);
@@ -58,6 +54,7 @@ TrainResult RunMethod(const Problem& problem, const MethodEntry& method, const T
   switch (method.runner) {
     case MethodEntry::Runner::kSosClf: result = Trainer(options).Train(problem, progress, cancel); break;
     case MethodEntry::Runner::kNlc: result = TrainNlc(problem, options, progress, cancel); break;
+    case MethodEntry::Runner::kLsnnc: result = TrainLsnnc(problem, options, progress, cancel); break;
     case MethodEntry::Runner::kNone:
       result = CertifyLqrBaseline(problem, options, Mat::Identity(problem.n(), problem.n()),
                                   Mat::Identity(problem.m(), problem.m()));

@@ -17,12 +17,11 @@ struct MethodEntry {
   std::string description;
   // Training options set by the method (before a config file and --set).
   std::vector<std::pair<std::string, std::string>> options;
-  // Which loop runs it: the SOS-CLF trainer (train/trainer.h), the NLC/ULC trainer
-  // (train/nlc_trainer.h), or none (lqr: computed and certified).
-  enum class Runner { kSosClf, kNlc, kNone };
+  // Which loop runs it: the SOS-CLF trainer (train/trainer.h), the NLC/ULC or LSNNC
+  // learners in the baseline loop (train/baseline_loop.h), or none (lqr: computed and
+  // certified).
+  enum class Runner { kSosClf, kNlc, kLsnnc, kNone };
   Runner runner = Runner::kSosClf;
-  // False for a method lyap does not run yet; asking for it is an error naming it.
-  bool implemented = true;
 };
 
 const std::vector<MethodEntry>& Methods();

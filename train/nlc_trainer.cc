@@ -1,43 +1,20 @@
 #include "train/nlc_trainer.h"
 
-#include <chrono>
-
 #include "core/error.h"
 #include "core/network_clf.h"
 #include "core/riccati.h"
-#include "verify/grid_verifier.h"
-#include "verify/initial_states.h"
-#include "train/adam.h"
+#include "train/baseline_loop.h"
 #include "train/nlc_loss.h"
 
 namespace lyap {
-
-namespace {
-
-// Violating points outside the ball, at most `cap` of them (an even subsample).
-Mat NewCounterexamples(const GridVerificationSummary& s, const Vec& s_star, double radius, int64_t cap) {
-  std::vector<long> keep;
-  for (long j = 0; j < s.counterexamples.cols(); ++j)
-    if ((s.counterexamples.col(j) - s_star).norm() >= radius) keep.push_back(j);
-  const int64_t k = static_cast<int64_t>(keep.size()), take = std::min(k, cap);
-  Mat out(s_star.size(), take);
-  for (int64_t i = 0; i < take; ++i) out.col(i) = s.counterexamples.col(keep[i * k / take]);
-  return out;
-}
-
-}  // namespace
 
 TrainResult TrainNlc(const Problem& problem, const TrainerOptions& options,
                      const std::function<void(const EpochRecord&)>& progress,
                      const std::atomic<bool>* cancel) {
   options.Validate();
-  using Clock = std::chrono::steady_clock;
-  const auto start = Clock::now();
-  auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
   const int n = problem.n(), m = problem.m();
   if (options.controller != "lqr" && options.controller != "tanh_lqr")
     throw InputError("nlc/ulc train an LQR-type controller: option controller must be lqr or tanh_lqr");
-
   const LqrDesign lqr = DesignLqr(problem, Mat::Identity(n, n), Mat::Identity(m, m));
   std::unique_ptr<GainController> controller;
   if (options.controller == "lqr")
@@ -46,98 +23,24 @@ TrainResult TrainNlc(const Problem& problem, const TrainerOptions& options,
     controller = std::make_unique<TanhLqrController>(lqr.K, Vec(), problem.input_bounds, problem.u_star);
   NetworkClf clf(Mlp::Random(n, {options.nlc_hidden}, 1, Activation::kTanh, Activation::kTanh, options.seed));
   const NlcLoss loss(options.nlc_loss, problem);
-
-  GridVerifierOptions check_options;
-  check_options.spacing = options.check_spacing;
-  check_options.threads = options.threads;
-  check_options.cancel = cancel;
-  check_options.random_points = 0;
-  check_options.overlooked_radius = options.overlooked_radius;
-  check_options.max_counterexamples = options.max_train_counterexamples;
-  GridVerifierOptions dense_options = check_options;
-  dense_options.spacing = options.verify_spacing;
-  dense_options.random_points = options.random_points;
-
-  Mat train_set = SampleBox(problem.domain, static_cast<int>(options.nlc_samples), options.seed);
-  const int64_t samples = train_set.cols();
   const int P = clf.num_parameters();
-  Vec theta(P + m * n);
-  theta << clf.parameters(), Eigen::Map<const Vec>(controller->K().data(), m * n);
-  Adam adam(AdamOptions{options.lr}, static_cast<int>(theta.size()));
 
-  TrainResult result;
-  auto model = [&] {
-    Model out(problem, clf.Clone(), controller->Clone());
-    out.overlooked_radius = options.overlooked_radius;
-    return out;
+  BaselineLearner learner;
+  learner.parameters = [&] {
+    Vec theta(P + m * n);
+    theta << clf.parameters(), Eigen::Map<const Vec>(controller->K().data(), m * n);
+    return theta;
   };
-  int epoch = 0;
-  for (;; ++epoch) {
-    if (cancel && cancel->load()) throw Cancelled();
-    EpochRecord rec;
-    rec.epoch = epoch;
-    rec.phase = "find";
-    if (epoch % options.nlc_verify_every == 0) {
-      const Model current = model();
-      const GridVerificationSummary s = GridVerifier(check_options).Verify(current.closed_loop());
-      rec.checked = true;
-      rec.check_violations = s.violations - s.ball_violations;
-      rec.check_rho = s.rho_outside_ball;
-      rec.check_area = s.roa_area_outside_ball;
-      if (s.domain_verified_outside_ball) {
-        const GridVerificationSummary d = GridVerifier(dense_options).Verify(current.closed_loop());
-        if (d.domain_verified_outside_ball) {
-          result.certified = true;
-          result.certificate = d;
-          result.certified_epoch = epoch;
-          result.stop_reason = "valid outside the overlooked ball (NLC's stop rule)";
-        }
-      }
-      if (!result.certified) {
-        // NLC keeps every counterexample: they join the training points (capped).
-        const int64_t room = std::max<int64_t>(0, samples + options.max_train_counterexamples - train_set.cols());
-        const Mat cex = NewCounterexamples(s, problem.s_star, options.overlooked_radius,
-                                           std::min<int64_t>(room, 1000));
-        train_set.conservativeResize(n, train_set.cols() + cex.cols());
-        train_set.rightCols(cex.cols()) = cex;
-      }
-    }
-    rec.train_points = train_set.cols();
-    std::string stop = result.stop_reason;
-    if (stop.empty() && epoch >= options.nlc_max_epochs) stop = "nlc_max_epochs reached";
-    if (stop.empty() && elapsed() > options.max_seconds) stop = "max_seconds reached";
-    if (!stop.empty()) {
-      result.stop_reason = stop;
-      rec.elapsed = elapsed();
-      result.history.push_back(rec);
-      if (progress) progress(rec);
-      break;
-    }
-    Vec gradient;
-    const NlcLossTerms t = loss.Evaluate(clf, *controller, train_set, &gradient);
-    adam.Step(gradient, theta);
-    if (!theta.allFinite()) {
-      result.stop_reason = "training diverged (non-finite parameters)";
-      break;
-    }
+  learner.set_parameters = [&](const Vec& theta) {
     clf.set_parameters(theta.head(P));
     controller->set_K(Eigen::Map<const Mat>(theta.tail(m * n).data(), m, n));
-    rec.loss.total = t.total;
-    rec.loss.lyapunov = t.risk;
-    rec.loss.shape = t.tune;
-    rec.loss.clip = t.origin;
-    rec.loss.fraction_above_margin = t.fraction_vdot_active;
-    rec.stepped = true;
-    rec.elapsed = elapsed();
-    result.history.push_back(rec);
-    if (progress) progress(rec);
-  }
-  result.epochs = epoch;
-  result.model = model();
-  if (!result.certified) result.certificate = GridVerifier(dense_options).Verify(result.model.closed_loop());
-  result.verify_seconds = result.certificate.seconds;
-  result.train_seconds = elapsed() - result.verify_seconds;
-  return result;
+  };
+  learner.loss = [&](const Mat& points, Vec* gradient) {
+    const NlcLossTerms t = loss.Evaluate(clf, *controller, points, gradient);
+    return BaselineLossTerms{t.total, t.risk, t.tune, t.origin, t.fraction_vdot_active};
+  };
+  learner.model = [&] { return Model(problem, clf.Clone(), controller->Clone()); };
+  return RunBaselineLoop(problem, options, learner, progress, cancel);
 }
 
 }  // namespace lyap

@@ -99,10 +99,14 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
       {"clip_loss", "clip term: surrogate (default) or paper",
        [](TrainerOptions& o, const std::string& t) { o.loss.clip_loss = ClipLossFromString(t); },
        [](const TrainerOptions& o) { return ToString(o.loss.clip_loss); }},
+      Integer("baseline_samples", "nlc/ulc/lsnnc: uniform training points", LYAP_FIELD(baseline_samples)),
+      Integer("baseline_max_epochs", "nlc/ulc/lsnnc: epoch cap", LYAP_FIELD(baseline_max_epochs)),
+      Integer("baseline_verify_every", "nlc/ulc/lsnnc: epochs between checks", LYAP_FIELD(baseline_verify_every)),
       Integer("nlc_hidden", "nlc/ulc: hidden tanh units of V", LYAP_FIELD(nlc_hidden)),
-      Integer("nlc_samples", "nlc/ulc: uniform training points", LYAP_FIELD(nlc_samples)),
-      Integer("nlc_max_epochs", "nlc/ulc: epoch cap", LYAP_FIELD(nlc_max_epochs)),
-      Integer("nlc_verify_every", "nlc/ulc: epochs between checks", LYAP_FIELD(nlc_verify_every)),
+      Integer("lsnnc_width", "lsnnc: width of the two hidden ReLU layers of V and of the controller", LYAP_FIELD(lsnnc.width)),
+      Real("lsnnc_lambda", "lsnnc: weight of |s - s*|_1 in V", LYAP_FIELD(lsnnc.lambda)),
+      Real("lsnnc_decay", "lsnnc: rate in the V' + decay V <= 0 condition", LYAP_FIELD(lsnnc.decay)),
+      Real("lsnnc_positivity", "lsnnc: margin in the V >= positivity |s - s*|_1 condition", LYAP_FIELD(lsnnc.positivity)),
       Real("nlc_w_vdot", "nlc/ulc: weight of relu(V' + margin)", LYAP_FIELD(nlc_loss.w_vdot)),
       Real("nlc_vdot_margin", "nlc/ulc: margin of the V' term", LYAP_FIELD(nlc_loss.vdot_margin)),
       Real("nlc_w_tune", "nlc/ulc: weight of the tuning term", LYAP_FIELD(nlc_loss.w_tune)),
@@ -160,8 +164,13 @@ void TrainerOptions::Validate() const {
   positive("q2", q2);
   positive("epsilon", epsilon);
   non_negative("overlooked_radius", overlooked_radius);
-  if (nlc_hidden < 1 || nlc_hidden > 4096 || nlc_samples < 1 || nlc_max_epochs < 0 || nlc_verify_every < 1)
-    throw InputError("options nlc_hidden in [1, 4096], nlc_samples >= 1, nlc_max_epochs >= 0, nlc_verify_every >= 1");
+  if (nlc_hidden < 1 || nlc_hidden > 4096 || baseline_samples < 1 || baseline_max_epochs < 0 ||
+      baseline_verify_every < 1)
+    throw InputError("options nlc_hidden in [1, 4096], baseline_samples >= 1, baseline_max_epochs >= 0, baseline_verify_every >= 1");
+  if (lsnnc.width < 1 || lsnnc.width > 256) throw InputError("option lsnnc_width must be in [1, 256]");
+  non_negative("lsnnc_lambda", lsnnc.lambda);
+  non_negative("lsnnc_decay", lsnnc.decay);
+  non_negative("lsnnc_positivity", lsnnc.positivity);
   non_negative("nlc_w_vdot", nlc_loss.w_vdot);
   non_negative("nlc_vdot_margin", nlc_loss.vdot_margin);
   non_negative("nlc_w_tune", nlc_loss.w_tune);

@@ -10,6 +10,7 @@
 
 #include "core/sos_clf.h"
 #include "train/clf_loss.h"
+#include "train/lsnnc_loss.h"
 #include "train/nlc_loss.h"
 
 namespace lyap {
@@ -35,15 +36,18 @@ struct TrainerOptions {
   // Loss weights (paper's table), shaping on by default.
   ClfLossOptions loss;
 
-  // The NLC and ULC baselines (train/nlc_trainer.h): V = phi(s), one hidden tanh layer of
-  // nlc_hidden units and a tanh output (NLC: 6), their loss weights, nlc_samples uniform
-  // training points (NLC: 500) plus the counterexamples found, Adam at `lr`, a check every
-  // nlc_verify_every epochs, at most nlc_max_epochs epochs (NLC: 2000 iterations).
+  // The baselines' loop (train/baseline_loop.h): baseline_samples uniform training points
+  // (NLC: 500) plus the counterexamples found, Adam at `lr`, a check every
+  // baseline_verify_every epochs, at most baseline_max_epochs epochs (NLC: 2000 iterations).
+  int64_t baseline_samples = 500;
+  int baseline_max_epochs = 2000;
+  int baseline_verify_every = 10;
+  // NLC and ULC (train/nlc_trainer.h): V = phi(s), one hidden tanh layer of nlc_hidden units
+  // and a tanh output (NLC: 6), and their loss weights.
   int nlc_hidden = 6;
-  int64_t nlc_samples = 500;
-  int nlc_max_epochs = 2000;
-  int nlc_verify_every = 10;
   NlcLossOptions nlc_loss;
+  // LSNNC (train/lsnnc.h): ReLU networks for V and the controller, and its loss.
+  LsnncOptions lsnnc;
 
   // Grids. learn_spacing: the sparse training grid (paper: delta_learn). check_spacing: the
   // cheap grid verified inside the loop. verify_spacing: the dense grid that certifies
