@@ -72,7 +72,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> systems = {"pendulum", "path_following"};
   int grid_repeats = 5;
   std::vector<std::string> method_seeds = {"10", "11", "12"};
-  std::vector<std::string> methods = {"ours-t", "ours-l", "lqr", "nlc", "ulc"};
+  std::vector<std::string> methods = {"ours-t", "ours-l", "lqr", "nlc", "ulc", "lsnnc"};
   std::string out = "docs/benchmarks.md";
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string flag = argv[i], value = argv[i + 1];
@@ -298,7 +298,7 @@ int main(int argc, char** argv) {
            << runs_n << " | " << mean_std(claimed) << " | " << mean_std(honest) << " | " << Fixed(Median(secs), 1) << " |\n";
       }
     md << "\nThe paper's Table III for comparison (all 150 / 90 cases, shaping on): IP success ours 98.67 %, "
-          "ours-t 99.33 %, ours-l failed, ULC 36.66 %, NLC 89.33 %; areas 31.32, 17.75, -, 11.33, 15.59, "
+          "ours-t 99.33 %, ours-l failed, ULC 36.66 %, NLC 89.33 %, LSNNC (no shaping) 69.33 %; areas 31.32, 17.75, -, 11.33, 15.59, LSNNC 30.78 (no shaping), "
           "LQR 6.86. PF: ours 96.67 %, ours-t 97.77 %, ours-l 87.78 %, ULC 43.33 %, NLC failed; areas "
           "1.35, 1.18, 0.92, 0.93, -, LQR failed.\n";
   }

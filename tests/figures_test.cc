@@ -85,6 +85,38 @@ TEST_F(FiguresTest, FourNonBlankPngsOfTheRequestedSize) {
     EXPECT_EQ(entry.path().extension(), ".png") << entry.path();
 }
 
+// n > 2: the maps are a slice through the chosen point, the trajectories projected onto it.
+TEST_F(FiguresTest, SliceOfAThreeStateModel) {
+  Mat A(3, 3), B(3, 1);
+  A << 0, 1, 0, 0, 0, 1, 1, -2, -2;
+  B << 0, 0, 1;
+  const Problem p = Problem::Default(std::make_shared<testing::LinearSystem>(A, B, 1.0, 1e3));
+  const LqrDesign lqr = DesignLqr(p, Mat::Identity(3, 3), Mat::Identity(1, 1));
+  const Model model(p, std::make_unique<QuadraticClf>(lqr.P, p.s_star),
+                    std::make_unique<LqrController>(lqr.K, p.input_bounds, p.u_star));
+  Mat starts(3, 2);
+  starts << 0.2, -0.3, 0.1, 0.2, 0.3, -0.1;
+  const auto trajectories = Simulator().SimulateMany(model.closed_loop(), starts);
+  FigureOptions options;
+  options.width = 400;
+  options.height = 300;
+  options.resolution = 41;
+  options.slice_x = 2;
+  options.slice_y = 0;
+  options.slice_at = (Vec(3) << 0.0, 0.25, 0.0).finished();
+  CertifiedRegion region;
+  region.verified = true;
+  region.rho = 0.1;
+  region.description = "test";
+  for (const auto& f : WriteFigures(model, region, trajectories, options, dir_)) {
+    const PngStatistics st = ReadPng(f);
+    EXPECT_EQ(st.width, 400) << f;
+    EXPECT_GT(st.colours, 30u) << f;
+  }
+  options.slice_at = Vec::Zero(2);
+  EXPECT_THROW(WriteFigures(model, region, trajectories, options, dir_), InputError);
+}
+
 TEST_F(FiguresTest, BadOptionsAndCertificates) {
   const Model model = testing::LinearLqrModel();
   FigureOptions o;
