@@ -270,7 +270,7 @@ int main(int argc, char** argv) {
           "success: the method's own criterion, the paper's: no violation anywhere in Omega outside "
           "its overlooked ball (r0: nlc/ulc 0.2 IP, 0.1 PF; ours-t/ours-l 0.1 on PF). whole: the ROA "
           "{V <= rho} verified with the ball checked too (what is really shown). Areas: the claimed "
-          "ROA outside the ball, mean ± std over the successes; whole-domain ROA area in brackets. "
+          "ROA outside the ball, mean ± std over the successes; whole ROA area: over the runs whose whole-domain ROA is verified. Seconds per run are medians, measured while other jobs shared the two cores. "
           "docs/methods.md describes each method.\n\n"
        << "| system | method | success | whole | claimed ROA area | whole ROA area | s per run |\n"
        << "|---|---|---|---|---|---|---|\n";

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "core/autodiff.h"
+#include "core/interval.h"
 #include "core/types.h"
 
 namespace lyap {
@@ -28,6 +29,9 @@ class Clf {
   // V and grad V at one point in automatic-differentiation scalars: grad V is computed
   // analytically, so its derivatives are the exact Hessian of V (solver verifier).
   virtual void EvaluatePointAD(const ADScalar* s, ADScalar& V, ADScalar* grad_V) const = 0;
+  // Enclosures of V and grad V over the box s (n intervals): the natural interval extension
+  // of the exact function the weights define, outward rounded (core/interval.h).
+  virtual void EvaluateBox(const Interval* s, Interval& V, Interval* grad_V) const = 0;
   virtual std::unique_ptr<Clf> Clone() const = 0;
 };
 

@@ -117,6 +117,21 @@ void ClosedLoop::EvaluateSurface(const double* s, SurfaceTerms& out) const {
   out.u_minus.setConstant(1, problem_.u_star[0] + u_minus);
 }
 
+void ClosedLoop::EncloseBox(const Interval* box, BoxTerms& out) const {
+  const int n = problem_.n(), m = problem_.m();
+  clf_.EvaluateBox(box, out.V, out.grad_V);
+  problem_.system->EvaluateInterval(box, out.f_tilde, out.g);
+  out.a = Interval(0.0);
+  for (int i = 0; i < n; ++i) {
+    for (int k = 0; k < m; ++k) out.f_tilde[i] += out.g[i + k * n] * problem_.u_star[k];
+    out.a += out.grad_V[i] * out.f_tilde[i];
+  }
+  for (int k = 0; k < m; ++k) {
+    out.c[k] = Interval(0.0);
+    for (int i = 0; i < n; ++i) out.c[k] += out.g[i + k * n] * out.grad_V[i];
+  }
+}
+
 double ClosedLoop::VAtEquilibrium() const {
   StateBuffer gradient(problem_.n());
   return VWithGradient(problem_.s_star.data(), gradient.data());

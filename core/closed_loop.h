@@ -61,6 +61,19 @@ class ClosedLoop {
   };
   void EvaluateSurface(const double* s, SurfaceTerms& out) const;
 
+  // Enclosures over a box (n intervals) of V, grad V, f_tilde = f + g u*, g, a = grad V .
+  // f_tilde and c = g^T grad V: the smooth quantities the sound verifier bounds before it
+  // applies the controller's structure (issue 6). Natural interval extension, outward rounded.
+  struct BoxTerms {
+    Interval V;
+    Interval grad_V[kMaxStateDim];
+    Interval f_tilde[kMaxStateDim];
+    Interval g[kMaxStateDim * kMaxInputDim];  // n x m, column-major
+    Interval a;
+    Interval c[kMaxInputDim];
+  };
+  void EncloseBox(const Interval* box, BoxTerms& out) const;
+
   struct Workspace {
     std::unique_ptr<ClfWorkspace> clf;
     Vec V;

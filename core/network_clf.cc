@@ -63,6 +63,23 @@ void NetworkClf::EvaluatePointAD(const ADScalar* s, ADScalar& V, ADScalar* grad_
     }
 }
 
+void NetworkClf::EvaluateBox(const Interval* s, Interval& V, Interval* grad_V) const {
+  const int n = state_dim();
+  phi_.PointForward(s, &V, grad_V);
+  if (subtract_) {
+    std::vector<Interval> star(s_star_.data(), s_star_.data() + n), J(n);
+    Interval phi_star;
+    phi_.PointForward(star.data(), &phi_star, J.data());
+    V -= phi_star;
+  }
+  if (lambda_ > 0.0)
+    for (int j = 0; j < n; ++j) {
+      const Interval d = s[j] - s_star_[j];
+      V += lambda_ * abs(d);
+      grad_V[j] += lambda_ * (d.lo > 0.0 ? Interval(1.0) : d.hi < 0.0 ? Interval(-1.0) : Interval(-1.0, 1.0));
+    }
+}
+
 void NetworkClf::Backward(const Eigen::Ref<const Vec>& V_bar, const Eigen::Ref<const Mat>& grad_V_bar,
                           ClfWorkspace& ws_base, Eigen::Ref<Vec> grad) const {
   auto& ws = static_cast<Workspace&>(ws_base);

@@ -32,6 +32,7 @@ class NetworkClf final : public Clf {
   void Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V, Eigen::Ref<Mat> grad_V,
                 ClfWorkspace& ws) const override;
   void EvaluatePointAD(const ADScalar* s, ADScalar& V, ADScalar* grad_V) const override;
+  void EvaluateBox(const Interval* s, Interval& V, Interval* grad_V) const override;
   std::unique_ptr<Clf> Clone() const override { return std::make_unique<NetworkClf>(*this); }
   // Reverse mode for training: after Evaluate on a block, adds d(loss)/d(theta) to grad given
   // the adjoints V_bar (B) and grad_V_bar (n x B).

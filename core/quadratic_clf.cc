@@ -33,4 +33,20 @@ void QuadraticClf::EvaluatePointAD(const ADScalar* s, ADScalar& V, ADScalar* gra
   }
 }
 
+void QuadraticClf::EvaluateBox(const Interval* s, Interval& V, Interval* grad_V) const {
+  const int n = state_dim();
+  Interval ds[kMaxStateDim];
+  for (int j = 0; j < n; ++j) ds[j] = s[j] - s_star_[j];
+  V = Interval(0.0);
+  for (int i = 0; i < n; ++i) {
+    Interval Pds(0.0), grad(0.0);
+    for (int j = 0; j < n; ++j) {
+      Pds += P_(i, j) * ds[j];
+      grad += (P_(i, j) + P_(j, i)) * ds[j];  // the exact gradient, symmetric or not
+    }
+    grad_V[i] = grad;
+    V += ds[i] * Pds;
+  }
+}
+
 }  // namespace lyap

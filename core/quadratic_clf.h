@@ -20,6 +20,7 @@ class QuadraticClf final : public Clf {
                 ClfWorkspace& ws) const override;
   std::unique_ptr<Clf> Clone() const override { return std::make_unique<QuadraticClf>(*this); }
   void EvaluatePointAD(const ADScalar* s, ADScalar& V, ADScalar* grad_V) const override;
+  void EvaluateBox(const Interval* s, Interval& V, Interval* grad_V) const override;
 
  private:
   Mat P_;

@@ -80,6 +80,29 @@ void SosClf::EvaluatePointAD(const ADScalar* s, ADScalar& V, ADScalar* grad_V) c
   }
 }
 
+void SosClf::EvaluateBox(const Interval* s, Interval& V, Interval* grad_V) const {
+  const int n = state_dim(), l = phi_.output_dim();
+  std::vector<Interval> phi(l), J(l * n), star(l), J_star(l * n), s_star(s_star_.data(), s_star_.data() + n);
+  phi_.PointForward(s, phi.data(), J.data());
+  phi_.PointForward(s_star.data(), star.data(), J_star.data());  // the exact phi(s*), enclosed
+  V = Interval(0.0);
+  for (int j = 0; j < n; ++j) grad_V[j] = Interval(0.0);
+  for (int o = 0; o < l; ++o) {
+    const Interval d = phi[o] - star[o];
+    V += Square(d);
+    for (int j = 0; j < n; ++j) grad_V[j] += 2.0 * d * J[o + j * l];
+  }
+  if (k_ > 0.0) {
+    Interval sigma(0.0);
+    for (int j = 0; j < n; ++j) sigma += s[j] - s_star_[j];
+    const Interval sigma2 = Square(sigma);
+    V += k_ * log1p(sigma2);
+    // 2 k sigma / (1 + sigma^2): the natural extension, intersected with its range [-k, k].
+    const Interval slope = Intersect(2.0 * k_ * sigma / (1.0 + sigma2), Interval(-k_, k_));
+    for (int j = 0; j < n; ++j) grad_V[j] += slope;
+  }
+}
+
 void SosClf::Backward(const Eigen::Ref<const Vec>& V_bar, const Eigen::Ref<const Mat>& grad_V_bar,
                       ClfWorkspace& ws_base, Eigen::Ref<Vec> grad,
                       Eigen::Ref<Vec> phi_star_bar) const {

@@ -50,6 +50,7 @@ class SosClf final : public Clf {
                 ClfWorkspace& ws) const override;
   std::unique_ptr<Clf> Clone() const override { return std::make_unique<SosClf>(*this); }
   void EvaluatePointAD(const ADScalar* s, ADScalar& V, ADScalar* grad_V) const override;
+  void EvaluateBox(const Interval* s, Interval& V, Interval* grad_V) const override;
 
   // Reverse mode for training. After Evaluate on a block, given the adjoints V_bar (B) and
   // grad_V_bar (n x B) of some loss, adds d(loss)/d(theta) along the path through phi(s) to

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/autodiff.h"
+#include "core/interval.h"
 #include "core/box.h"
 #include "core/types.h"
 
@@ -42,6 +43,9 @@ class ControlAffineSystem {
   virtual void EvaluateJacobians(const double* s, double* Df, double* Dg) const = 0;
   // f and g in automatic-differentiation scalars (for exact gradients of V' in s).
   virtual void EvaluateAD(const ADScalar* s, ADScalar* f, ADScalar* g) const = 0;
+  // Enclosures of f and g over the box s (natural interval extension of Dynamics, outward
+  // rounded; core/interval.h), for the sound verifier.
+  virtual void EvaluateInterval(const Interval* s, Interval* f, Interval* g) const = 0;
 
   // Empty when the model is well defined on all of `domain`; otherwise why it is not (e.g. a
   // singularity inside). Problem::Validate calls it; override when the model has one.
@@ -64,6 +68,10 @@ class ControlAffineSystemT : public ControlAffineSystem {
     const int n = this->state_dim(), m = this->input_dim();
     for (int i = 0; i < n; ++i) Cohere(f[i], n);
     for (int k = 0; k < n * m; ++k) Cohere(g[k], n);
+  }
+
+  void EvaluateInterval(const Interval* s, Interval* f, Interval* g) const final {
+    derived().template Dynamics<Interval>(s, f, g);
   }
 
   void EvaluateJacobians(const double* s, double* Df, double* Dg) const final {

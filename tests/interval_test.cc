@@ -1,0 +1,120 @@
+// Interval arithmetic and the box enclosures of the sound verifier (issue 6, first slice):
+// every enclosure must hold the exact value at every point of its box.
+#include "core/interval.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "core/closed_loop.h"
+#include "core/network_clf.h"
+#include "core/system_registry.h"
+#include "test_utilities.h"
+
+namespace lyap {
+namespace {
+
+// Random points of [x]: its ends, its midpoint, uniform ones.
+std::vector<double> PointsOf(const Interval& x, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(x.lo, x.hi);
+  std::vector<double> p = {x.lo, x.hi, x.mid()};
+  for (int i = 0; i < 20; ++i) p.push_back(u(rng));
+  return p;
+}
+
+TEST(IntervalTest, ElementaryFunctionsEncloseTheirValues) {
+  std::mt19937_64 rng(1);
+  std::uniform_real_distribution<double> centre(-7.0, 7.0), width(0.0, 3.0);
+  int checked = 0;
+  for (int trial = 0; trial < 2000; ++trial) {
+    const double c = centre(rng), w = std::pow(10.0, -6.0 * width(rng) / 3.0) * width(rng);
+    const Interval x(c - w, c + w), y(-c * 0.3 - w, -c * 0.3 + 2 * w);
+    for (double p : PointsOf(x, rng)) {
+      const double q = y.mid();
+      EXPECT_TRUE(sin(x).contains(std::sin(p))) << p;
+      EXPECT_TRUE(cos(x).contains(std::cos(p))) << p;
+      EXPECT_TRUE(tanh(x).contains(std::tanh(p)));
+      EXPECT_TRUE(exp(x).contains(std::exp(p)));
+      EXPECT_TRUE(Square(x).contains(p * p));
+      EXPECT_TRUE((x * y).contains(p * q));
+      EXPECT_TRUE((x - y).contains(p - q));
+      EXPECT_TRUE((x / Interval(2.0, 3.0)).contains(p / 2.5));
+      if (x.lo > -1.0) {
+        EXPECT_TRUE(log1p(x).contains(std::log1p(p)));
+      }
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 40000);
+  // Critical points inside: sin reaches +-1, a product's sign flips are covered.
+  EXPECT_EQ(sin(Interval(1.0, 2.0)).hi, 1.0);
+  EXPECT_EQ(sin(Interval(4.0, 5.0)).lo, -1.0);
+  EXPECT_EQ(cos(Interval(-0.1, 0.1)).hi, 1.0);
+  EXPECT_LE((Interval(-1.0, 2.0) * Interval(-3.0, 1.0)).lo, -6.0);
+  // Outward rounding: 0.1 + 0.2 is not a double; the sum's interval holds it strictly.
+  const Interval s = Interval(0.1) + Interval(0.2);
+  EXPECT_LT(s.lo, 0.1 + 0.2);
+  EXPECT_GT(s.hi, 0.1 + 0.2);
+  EXPECT_TRUE(std::isinf((Interval(1.0) / Interval(-1.0, 1.0)).hi));
+}
+
+// V, grad V, a = grad V . f_tilde and c = g^T grad V over random boxes of several sizes hold
+// the point values at points of the box, for the SOS CLF on both built-in systems, the
+// quadratic CLF and the network CLFs (tanh and ReLU with the l1 term).
+TEST(IntervalTest, BoxEnclosuresHoldThePointValues) {
+  const SystemRegistry registry = SystemRegistry::WithBuiltins();
+  std::mt19937_64 rng(2);
+  int boxes = 0;
+  for (const std::string name : {"pendulum", "path_following"}) {
+    const Problem p = Problem::Default(registry.Create(name, {}));
+    SosClfOptions o;
+    o.hidden = {16, 16};
+    o.output_dim = 8;
+    std::vector<std::unique_ptr<Clf>> clfs;
+    clfs.push_back(std::make_unique<SosClf>(SosClf::Random(o, p.s_star, 3)));
+    clfs.push_back(std::make_unique<QuadraticClf>((Mat(2, 2) << 3.0, 1.0, 1.0, 2.0).finished(), p.s_star));
+    clfs.push_back(std::make_unique<NetworkClf>(Mlp::Random(2, {6}, 1, Activation::kTanh, Activation::kTanh, 4)));
+    clfs.push_back(std::make_unique<NetworkClf>(Mlp::Random(2, {8, 8}, 1, Activation::kRelu, Activation::kIdentity, 5),
+                                                true, 0.1, p.s_star));
+    const LqrController zero(Mat::Zero(1, 2), p.input_bounds, p.u_star);
+    for (const auto& clf : clfs) {
+      const ClosedLoop loop(p, *clf, zero);
+      auto ws = loop.CreateWorkspace(1);
+      for (double half : {0.3, 1e-2, 1e-4, 1e-7}) {
+        for (int trial = 0; trial < 30; ++trial) {
+          const Vec c = testing::RandomPoint(p.domain, rng);
+          Interval box[2];
+          for (int j = 0; j < 2; ++j) box[j] = Interval(std::max(c[j] - half, p.domain.lo[j]), std::min(c[j] + half, p.domain.hi[j]));
+          ClosedLoop::BoxTerms t;
+          loop.EncloseBox(box, t);
+          ++boxes;
+          for (int k = 0; k < 12; ++k) {
+            std::uniform_real_distribution<double> u0(box[0].lo, box[0].hi), u1(box[1].lo, box[1].hi);
+            const double s[2] = {k == 0 ? box[0].lo : u0(rng), k == 0 ? box[1].hi : u1(rng)};
+            StateBuffer s_dot(2);
+            double u;
+            loop.VectorField(s, s_dot.data(), &u, ws);
+            // The point values carry their own rounding: allow it, relative 1e-12.
+            auto holds = [](const Interval& x, double v) {
+              const double slack = 1e-12 * (1.0 + std::abs(v));
+              return x.lo - slack <= v && v <= x.hi + slack;
+            };
+            EXPECT_TRUE(holds(t.V, ws.V[0])) << name << " " << clf->kind() << " half " << half;
+            EXPECT_TRUE(holds(t.grad_V[0], ws.grad_V(0, 0)) && holds(t.grad_V[1], ws.grad_V(1, 0)))
+                << name << " " << clf->kind();
+            EXPECT_TRUE(holds(t.a, ws.point.a)) << name << " " << clf->kind() << " half " << half;
+            EXPECT_TRUE(holds(t.c[0], ws.point.c[0])) << name << " " << clf->kind();
+          }
+          // Small boxes give tight enclosures (the natural extension converges).
+          if (half == 1e-7 && clf->kind() == "sos") {
+            EXPECT_LT(t.V.width(), 1e-4 * (1.0 + std::abs(t.V.mid())));
+          }
+        }
+      }
+    }
+  }
+  EXPECT_EQ(boxes, 2 * 4 * 4 * 30);
+}
+
+}  // namespace
+}  // namespace lyap
