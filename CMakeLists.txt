@@ -61,7 +61,7 @@ target_link_libraries(lyap_verify PUBLIC lyap_core PRIVATE PkgConfig::IPOPT NLop
 
 add_library(lyap_train train/adam.cc train/clf_loss.cc train/trainer_options.cc train/trainer.cc
   train/methods.cc train/lqr_baseline.cc train/baseline_loop.cc train/nlc_loss.cc train/nlc_trainer.cc
-  train/lsnnc_loss.cc train/lsnnc.cc)
+  train/lsnnc_loss.cc train/lsnnc.cc train/counterexamples.cc)
 target_link_libraries(lyap_train PUBLIC lyap_core lyap_verify)
 
 add_library(lyap_cli cli/lyap_cli.cc cli/config_file.cc cli/certificate.cc cli/figures.cc

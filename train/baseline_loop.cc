@@ -4,25 +4,11 @@
 
 #include "core/error.h"
 #include "train/adam.h"
+#include "train/counterexamples.h"
 #include "verify/grid_verifier.h"
 #include "verify/initial_states.h"
 
 namespace lyap {
-
-namespace {
-
-// Violating points outside the ball, at most `cap` of them (an even subsample).
-Mat NewCounterexamples(const GridVerificationSummary& s, const Vec& s_star, double radius, int64_t cap) {
-  std::vector<long> keep;
-  for (long j = 0; j < s.counterexamples.cols(); ++j)
-    if ((s.counterexamples.col(j) - s_star).norm() >= radius) keep.push_back(j);
-  const int64_t k = static_cast<int64_t>(keep.size()), take = std::min(k, cap);
-  Mat out(s_star.size(), take);
-  for (int64_t i = 0; i < take; ++i) out.col(i) = s.counterexamples.col(keep[i * k / take]);
-  return out;
-}
-
-}  // namespace
 
 TrainResult RunBaselineLoop(const Problem& problem, const TrainerOptions& options,
                             const BaselineLearner& learner,
@@ -81,7 +67,7 @@ TrainResult RunBaselineLoop(const Problem& problem, const TrainerOptions& option
       if (!result.certified) {
         // NLC keeps every counterexample: they join the training points (capped).
         const int64_t room = std::max<int64_t>(0, samples + options.max_train_counterexamples - train_set.cols());
-        const Mat cex = NewCounterexamples(s, problem.s_star, options.overlooked_radius,
+        const Mat cex = TrainingCounterexamples(s.counterexamples, problem.s_star, options.overlooked_radius,
                                            std::min<int64_t>(room, 1000));
         train_set.conservativeResize(n, train_set.cols() + cex.cols());
         train_set.rightCols(cex.cols()) = cex;

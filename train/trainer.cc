@@ -8,6 +8,7 @@
 #include "core/error.h"
 #include "core/riccati.h"
 #include "train/adam.h"
+#include "train/counterexamples.h"
 #include "train/clf_loss.h"
 
 namespace lyap {
@@ -44,15 +45,6 @@ Mat GridPoints(const Box& box, double spacing) {
   return points;
 }
 
-// An even subsample of at most `cap` columns.
-Mat Subsample(const Mat& points, int64_t cap) {
-  const int64_t k = points.cols();
-  if (k <= cap) return points;
-  Mat out(points.rows(), cap);
-  for (int64_t i = 0; i < cap; ++i) out.col(i) = points.col(i * k / cap);
-  return out;
-}
-
 struct Candidate {
   double check_area;
   int epoch;
@@ -67,17 +59,6 @@ struct Claim {
 };
 Claim ClaimOf(const GridVerificationSummary& s) {
   return {s.verified_outside_ball, s.domain_verified_outside_ball, s.roa_area_outside_ball};
-}
-
-// Counterexamples outside the overlooked ball (the method does not ask for the ball).
-Mat OutsideBall(const Mat& points, const Vec& center, double radius) {
-  if (radius <= 0.0) return points;
-  std::vector<long> keep;
-  for (long j = 0; j < points.cols(); ++j)
-    if ((points.col(j) - center).norm() >= radius) keep.push_back(j);
-  Mat out(points.rows(), static_cast<long>(keep.size()));
-  for (size_t k = 0; k < keep.size(); ++k) out.col(static_cast<long>(k)) = points.col(keep[k]);
-  return out;
 }
 
 }  // namespace
@@ -116,8 +97,8 @@ TrainResult Trainer::Train(const Problem& problem,
   Mat counterexamples(problem.n(), 0);
   Mat train_set = learn_grid;
   auto set_counterexamples = [&](const Mat& cex) {
-    counterexamples = Subsample(OutsideBall(cex, problem.s_star, options_.overlooked_radius),
-                                options_.max_train_counterexamples);
+    counterexamples = TrainingCounterexamples(cex, problem.s_star, options_.overlooked_radius,
+                                              options_.max_train_counterexamples);
     train_set.resize(problem.n(), learn_grid.cols() + counterexamples.cols());
     train_set << learn_grid, counterexamples;
   };
