@@ -9,6 +9,7 @@
 #include "core/closed_loop.h"
 #include "core/network_clf.h"
 #include "core/system_registry.h"
+#include "verify/structured_sup.h"
 #include "test_utilities.h"
 
 namespace lyap {
@@ -114,6 +115,45 @@ TEST(IntervalTest, BoxEnclosuresHoldThePointValues) {
     }
   }
   EXPECT_EQ(boxes, 2 * 4 * 4 * 30);
+}
+
+// The structured bound against V' of the implemented controller (its own Compute) sampled
+// densely over random rectangles: never below a sample, and attained (a_hi, nearest b) when
+// a_hi >= 0.
+TEST(IntervalTest, StructuredSupBoundsTheControllersVdot) {
+  const Box bounds{Vec::Constant(1, -20.0), Vec::Constant(1, 20.0)};
+  ClfControllerOptions o;
+  o.q1 = Vec::Constant(1, 2.0);
+  o.q2 = Vec::Constant(1, 1000.0);
+  const ClfBoundedController u(o, bounds, Vec::Constant(1, 3.0));  // u* = 3: L = -21, H = 15
+  auto vdot = [&](double a, double b) {
+    double ut;
+    u.Compute(nullptr, a, &b, &ut, nullptr);
+    return a + b * ut;
+  };
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> centre(-1.0, 1.0), unit(0.0, 1.0);
+  int attained = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    const double scale = std::pow(10.0, -8.0 * unit(rng));  // rectangles from 1 down to 1e-8 wide
+    const Interval a(centre(rng), 0.0), b(centre(rng) * scale, 0.0);
+    const Interval A(a.lo, a.lo + scale * unit(rng)), Bi(b.lo, b.lo + scale * unit(rng));
+    const double bound = ClfVdotUpperBound(A, Bi, u);
+    for (int i = 0; i <= 8; ++i)
+      for (int j = 0; j <= 8; ++j) {
+        const double x = A.lo + A.width() * i / 8.0, y = Bi.lo + Bi.width() * j / 8.0;
+        EXPECT_LE(vdot(x, y), bound + 1e-15 * (1.0 + std::abs(bound))) << x << " " << y;
+      }
+    if (A.hi >= 0.0) {
+      const double nearest = Bi.contains(0.0) ? 0.0 : (Bi.lo > 0.0 ? Bi.lo : Bi.hi);
+      EXPECT_NEAR(vdot(A.hi, nearest), bound, 1e-12 * (1.0 + std::abs(bound)));
+      ++attained;
+    }
+    if (A.hi < 0.0) {
+      EXPECT_LT(bound, 0.0);
+    }
+  }
+  EXPECT_GT(attained, 500);
 }
 
 }  // namespace
