@@ -33,12 +33,6 @@ json Point(const Vec& v) {
   return out;
 }
 
-// Six significant digits, for the terminal (the JSON keeps full precision).
-std::string Short(double x) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", x);
-  return buf;
-}
 
 std::string Statement(const GridVerificationSummary& s) {
   return StrCat(
@@ -218,20 +212,20 @@ std::string CertificateText(const Model& model, const GridVerificationSummary& s
              : StrCat("  domain: ", s.violations, " violating points", s.verified ? ", all outside the ROA" : "",
                       " (the paper's whole-domain criterion is not met)\n");
   if (s.overlooked_radius > 0)
-    out += StrCat("  overlooked ball |s - s*| < ", Short(s.overlooked_radius), ": ", s.ball_violations,
+    out += StrCat("  overlooked ball |s - s*| < ", FormatShort(s.overlooked_radius), ": ", s.ball_violations,
                   " violating points in it; outside it the ROA is ",
-                  s.verified_outside_ball ? StrCat("verified (rho = ", Short(s.rho_outside_ball), ", area ",
-                                                   Short(s.roa_area_outside_ball), ")")
+                  s.verified_outside_ball ? StrCat("verified (rho = ", FormatShort(s.rho_outside_ball), ", area ",
+                                                   FormatShort(s.roa_area_outside_ball), ")")
                                           : "not verified either",
                   s.verified_outside_ball && !s.verified
                       ? "\n  WARNING: the certificate holds only outside the ball (a \"fake\" CLF near s*)\n"
                       : "\n");
-  out += StrCat("  max dV/dt = ", Short(s.max_vdot), ", min V = ", Short(s.min_v), " (s != s*)\n");
-  out += StrCat("  rho = ", Short(s.rho), ", ROA area = ", Short(s.roa_area), " (", Short(100.0 * s.roa_fraction),
+  out += StrCat("  max dV/dt = ", FormatShort(s.max_vdot), ", min V = ", FormatShort(s.min_v), " (s != s*)\n");
+  out += StrCat("  rho = ", FormatShort(s.rho), ", ROA area = ", FormatShort(s.roa_area), " (", FormatShort(100.0 * s.roa_fraction),
                 " % of the domain)\n");
-  if (train_seconds > 0) out += StrCat("  train ", Short(train_seconds), " s, ");
+  if (train_seconds > 0) out += StrCat("  train ", FormatShort(train_seconds), " s, ");
   else out += "  ";
-  out += StrCat("verify ", Short(s.seconds), " s\n");
+  out += StrCat("verify ", FormatShort(s.seconds), " s\n");
   out += "  note: a grid check is not a proof between grid points\n";
   return out;
 }

@@ -1,7 +1,6 @@
 #include "cli/figures.h"
 
 #include <sys/wait.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -90,12 +89,7 @@ std::string Quote(const std::string& s) {
 }
 
 std::string Num(double x) { return StrCat(x); }
-// Six significant digits, for titles and labels.
-std::string Short(double x) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%.6g", x);
-  return text;
-}
+
 
 // V and dV/dt on the slice, in gnuplot's "nonuniform matrix" layout.
 struct SliceMaps {
@@ -227,7 +221,7 @@ std::vector<fs::path> WriteFigures(const Model& model, const CertifiedRegion& re
   const auto names = p.system->state_names();
   const std::string xname = names[ix], yname = names[iy];
   std::string what = region.verified && region.rho > 0
-                         ? StrCat("certified ROA {V <= ", Short(region.rho), "} (", region.description, ")")
+                         ? StrCat("certified ROA {V <= ", FormatShort(region.rho), "} (", region.description, ")")
                          : StrCat("NOT certified (", region.description.empty() ? "no certificate" : region.description, ")");
   std::string slice;
   if (n > 2) {
@@ -284,7 +278,7 @@ std::vector<fs::path> WriteFigures(const Model& model, const CertifiedRegion& re
   gp << "set output " << file("figure_vdot.png") << "\n";
   gp << "set palette defined (-1 '#2166ac', 0 '#f7f7f7', 1 '#b2182b')\n";
   gp << "set cbrange [" << Num(-q) << ":" << Num(q) << "]\nset cblabel "
-     << Quote(StrCat("dV/dt (colour clipped to +-", Short(q), ")")) << "\n";
+     << Quote(StrCat("dV/dt (colour clipped to +-", FormatShort(q), ")")) << "\n";
   const std::string sign_note =
       nonnegative == 0 ? StrCat("dV/dt < 0 at all ", maps.V.size(), " map points but s*")
                        : StrCat("dV/dt >= 0 at ", nonnegative, " of ", maps.V.size(), " map points (outlined)");

@@ -2,6 +2,7 @@
 // Error tiers (Drake style): LYAP_DEMAND for invariants that must hold in release builds;
 // lyap::InputError for bad user input. Library code never exits; main turns errors into codes.
 #include <charconv>
+#include <cstdio>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -21,6 +22,13 @@ inline std::string FormatNumber(double x) {
   char buf[32];
   const auto r = std::to_chars(buf, buf + sizeof buf, x);
   return std::string(buf, r.ptr);
+}
+
+// Six significant digits, for terminal summaries and figure titles (files keep full precision).
+inline std::string FormatShort(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", x);
+  return buf;
 }
 
 namespace internal {

@@ -1,8 +1,8 @@
 #include "core/network_clf.h"
 
-#include "core/error.h"
-
 #include <cmath>
+
+#include "core/error.h"
 
 namespace lyap {
 

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/closed_loop.h"
+
 namespace lyap {
 
 LsnncLoss::LsnncLoss(LsnncOptions options, const Problem& problem) : options_(options), problem_(problem) {}
@@ -18,12 +20,14 @@ LsnncLossTerms LsnncLoss::Evaluate(const NetworkClf& clf, const NetworkControlle
   auto ws = clf.CreateWorkspace(kBlock);
   auto psi_ws = psi.CreateWorkspace(kBlock);
   Vec V(kBlock), V_bar(kBlock);
-  Mat grad_V(n, kBlock), grad_V_bar(n, kBlock), f_g(n, 1 + m);
+  Mat grad_V(n, kBlock), grad_V_bar(n, kBlock);
   Mat psi_bar = Mat::Zero(m, (n + 1) * kBlock);  // adjoint of psi's output stack (values only)
   Vec psi_star_bar = Vec::Zero(m);
   double V_bar_sum = 0.0;
+  const ClosedLoop loop(problem_, clf, controller);  // V' exactly as verified
+  PointTerms pt;
   StateBuffer ds(n), F(n);
-  InputBuffer u(m);
+  InputBuffer unclipped(m);
   bool inside[kMaxInputDim];
   const double N = static_cast<double>(points.cols());
   int64_t active = 0;
@@ -33,14 +37,10 @@ LsnncLossTerms LsnncLoss::Evaluate(const NetworkClf& clf, const NetworkControlle
     clf.Evaluate(S, V.head(B), grad_V.leftCols(B), *ws);
     psi_bar.leftCols((n + 1) * B).setZero();
     for (int j = 0; j < B; ++j) {
-      problem_.system->Evaluate(S.col(j).data(), f_g.col(0).data(), f_g.rightCols(m).data());
-      const auto g = f_g.rightCols(m);
+      loop.EvaluatePoint(S.col(j).data(), grad_V.col(j).data(), pt);
       ds = S.col(j) - problem_.s_star;
-      controller.Unclipped(ds.data(), u.data(), inside);
-      for (int k = 0; k < m; ++k) u[k] = std::clamp(u[k], problem_.input_bounds.lo[k] - problem_.u_star[k],
-                                                    problem_.input_bounds.hi[k] - problem_.u_star[k]);
-      F = f_g.col(0) + g * (problem_.u_star + u);
-      const double v = V[j], v_dot = grad_V.col(j).dot(F);
+      F = pt.f_tilde + pt.g * pt.u_tilde;  // f + g u
+      const double v = V[j], v_dot = pt.V_dot;
       const double dec = v_dot + options_.decay * v, pos = options_.positivity * ds.lpNorm<1>() - v;
       terms.decrease += std::max(dec, 0.0);
       terms.positive += std::max(pos, 0.0);
@@ -49,9 +49,10 @@ LsnncLossTerms LsnncLoss::Evaluate(const NetworkClf& clf, const NetworkControlle
       const double w = dec > 0.0 ? 1.0 / N : 0.0;
       V_bar[j] = w * options_.decay - (pos > 0.0 ? 1.0 / N : 0.0);
       grad_V_bar.col(j) = w * F;
+      controller.Unclipped(ds.data(), unclipped.data(), inside);
       for (int k = 0; k < m; ++k) {
         // d loss / d psi_k(s) through the unclipped input: w (g^T grad V)_k.
-        const double bar = inside[k] ? w * g.col(k).dot(grad_V.col(j)) : 0.0;
+        const double bar = inside[k] ? w * pt.c[k] : 0.0;
         psi_bar(k, j) = bar;
         psi_star_bar[k] -= bar;
       }

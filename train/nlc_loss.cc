@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/closed_loop.h"
+
 namespace lyap {
 
 NlcLoss::NlcLoss(NlcLossOptions options, const Problem& problem)
@@ -20,9 +22,10 @@ NlcLossTerms NlcLoss::Evaluate(const NetworkClf& clf, const GainController& cont
   auto ws = clf.CreateWorkspace(kBlock);
   Vec V(kBlock), V_bar(kBlock);
   Mat grad_V(n, kBlock), grad_V_bar(n, kBlock), K_bar = Mat::Zero(m, n);
-  Mat f_g(n, 1 + m);
+  const ClosedLoop loop(problem_, clf, controller);  // V' exactly as verified
+  PointTerms pt;
   StateBuffer ds(n), F(n);
-  InputBuffer c(m), u_bar(m), slope(m), u(m);
+  InputBuffer slope(m);
   const double N = static_cast<double>(points.cols());
   int64_t active = 0;
   for (long first = 0; first < points.cols(); first += kBlock) {
@@ -30,12 +33,10 @@ NlcLossTerms NlcLoss::Evaluate(const NetworkClf& clf, const GainController& cont
     const auto S = points.middleCols(first, B);
     clf.Evaluate(S, V.head(B), grad_V.leftCols(B), *ws);
     for (int j = 0; j < B; ++j) {
-      problem_.system->Evaluate(S.col(j).data(), f_g.col(0).data(), f_g.rightCols(m).data());
-      const auto g = f_g.rightCols(m);
+      loop.EvaluatePoint(S.col(j).data(), grad_V.col(j).data(), pt);
       ds = S.col(j) - problem_.s_star;
-      for (int k = 0; k < m; ++k) controller.Shape(k, K.row(k).dot(ds), u[k], slope[k]);
-      F = f_g.col(0) + g * (problem_.u_star + u);  // f + g u, u = u* + u_tilde
-      const double v = V[j], v_dot = grad_V.col(j).dot(F), r = ds.norm();
+      F = pt.f_tilde + pt.g * pt.u_tilde;  // f + g u
+      const double v = V[j], v_dot = pt.V_dot, r = ds.norm();
       const double excess = v_dot + o.vdot_margin;
       const double misfit = r - o.tune_alpha * v;
       terms.risk += std::max(-v, 0.0) + o.w_vdot * std::max(excess, 0.0);
@@ -45,9 +46,12 @@ NlcLossTerms NlcLoss::Evaluate(const NetworkClf& clf, const GainController& cont
       V_bar[j] = ((v < 0.0 ? -1.0 : 0.0) - 2.0 * o.w_tune * o.tune_alpha * misfit) / N;
       const double w = excess > 0.0 ? o.w_vdot / N : 0.0;
       grad_V_bar.col(j) = w * F;
-      c = g.transpose() * grad_V.col(j);
-      u_bar = w * c;  // d loss / d u_tilde
-      for (int k = 0; k < m; ++k) K_bar.row(k) += u_bar[k] * slope[k] * ds.transpose();
+      // d loss / d u_tilde = w c, through the law's slope at z = (K ds)_k.
+      for (int k = 0; k < m; ++k) {
+        double u_k;
+        controller.Shape(k, K.row(k).dot(ds), u_k, slope[k]);
+        K_bar.row(k) += w * pt.c[k] * slope[k] * ds.transpose();
+      }
     }
     if (gradient) clf.Backward(V_bar.head(B), grad_V_bar.leftCols(B), *ws, gradient->head(P));
   }
