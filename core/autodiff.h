@@ -31,6 +31,14 @@ inline ADScalar ConstantLike(const ADScalar& like, double value) {
 inline double ValueOf(double x) { return x; }
 inline double ValueOf(const ADScalar& x) { return x.value(); }
 
+// x^2, log(1 + x) and range narrowing for code templated over double, ADScalar and the
+// interval types (core/interval.h); narrowing only tightens enclosures, so it is a no-op here.
+inline double Square(double x) { return x * x; }
+inline ADScalar Square(const ADScalar& x) { return x * x; }
+inline ADScalar log1p(const ADScalar& x) { return log(1.0 + x); }
+inline void NarrowTo(double&, double, double) {}
+inline void NarrowTo(ADScalar&, double, double) {}
+
 inline void Cohere(ADScalar& x, int n) {
   if (x.derivatives().size() == 0) x.derivatives() = Eigen::VectorXd::Zero(n);
 }

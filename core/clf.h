@@ -5,7 +5,7 @@
 #include <string>
 
 #include "core/autodiff.h"
-#include "core/interval.h"
+#include "core/interval_jet.h"
 #include "core/types.h"
 
 namespace lyap {
@@ -32,6 +32,12 @@ class Clf {
   // Enclosures of V and grad V over the box s (n intervals): the natural interval extension
   // of the exact function the weights define, outward rounded (core/interval.h).
   virtual void EvaluateBox(const Interval* s, Interval& V, Interval* grad_V) const = 0;
+  // The same over jets (core/interval_jet.h): the derivatives of grad_V enclose the Hessian
+  // of V over the box, for the mean-value form. Returns false when V is not twice
+  // differentiable (then only EvaluateBox holds); the default.
+  virtual bool EvaluateBoxJet(const IntervalJet* /*s*/, IntervalJet& /*V*/, IntervalJet* /*grad_V*/) const {
+    return false;
+  }
   virtual std::unique_ptr<Clf> Clone() const = 0;
 };
 

@@ -1,5 +1,7 @@
 #include "core/closed_loop.h"
 
+#include <algorithm>
+
 #include "core/error.h"
 
 namespace lyap {
@@ -117,19 +119,66 @@ void ClosedLoop::EvaluateSurface(const double* s, SurfaceTerms& out) const {
   out.u_minus.setConstant(1, problem_.u_star[0] + u_minus);
 }
 
-void ClosedLoop::EncloseBox(const Interval* box, BoxTerms& out) const {
-  const int n = problem_.n(), m = problem_.m();
-  clf_.EvaluateBox(box, out.V, out.grad_V);
-  problem_.system->EvaluateInterval(box, out.f_tilde, out.g);
-  out.a = Interval(0.0);
+namespace {
+
+// f_tilde = f + g u*, a = grad V . f_tilde and c = g^T grad V, in Interval or IntervalJet.
+template <typename T>
+void DriftTerms(const Problem& p, const T* grad_V, T* f_tilde, const T* g, T& a, T* c) {
+  const int n = p.n(), m = p.m();
+  a = T(0.0);
   for (int i = 0; i < n; ++i) {
-    for (int k = 0; k < m; ++k) out.f_tilde[i] += out.g[i + k * n] * problem_.u_star[k];
-    out.a += out.grad_V[i] * out.f_tilde[i];
+    for (int k = 0; k < m; ++k) f_tilde[i] += g[i + k * n] * p.u_star[k];
+    a += grad_V[i] * f_tilde[i];
   }
   for (int k = 0; k < m; ++k) {
-    out.c[k] = Interval(0.0);
-    for (int i = 0; i < n; ++i) out.c[k] += out.g[i + k * n] * out.grad_V[i];
+    c[k] = T(0.0);
+    for (int i = 0; i < n; ++i) c[k] += g[i + k * n] * grad_V[i];
   }
+}
+
+// q(m) + sum_j [d q / d s_j](box) (box_j - m_j), intersected with the natural q(box).
+Interval MeanValue(const Interval& natural, const Interval& at_centre, const IntervalJet& q,
+                   const Interval* offset) {
+  Interval r = at_centre;
+  for (int j = 0; j < q.n; ++j) r += q.d[j] * offset[j];
+  return Intersect(natural, r);
+}
+
+}  // namespace
+
+void ClosedLoop::EncloseBox(const Interval* box, BoxTerms& out, bool mean_value) const {
+  const int n = problem_.n(), m = problem_.m();
+  IntervalJet x[kMaxStateDim], V, grad_V[kMaxStateDim], f[kMaxStateDim], g[kMaxStateDim * kMaxInputDim], a,
+      c[kMaxInputDim];
+  if (mean_value && n <= kJetMaxDim) {
+    for (int j = 0; j < n; ++j) x[j] = IntervalJet::Variable(box[j], n, j);
+    mean_value = clf_.EvaluateBoxJet(x, V, grad_V);
+  }
+  if (!mean_value || n > kJetMaxDim) {
+    clf_.EvaluateBox(box, out.V, out.grad_V);
+    problem_.system->EvaluateInterval(box, out.f_tilde, out.g);
+    DriftTerms(problem_, out.grad_V, out.f_tilde, out.g, out.a, out.c);
+    return;
+  }
+  problem_.system->EvaluateIntervalJet(x, f, g);
+  DriftTerms(problem_, grad_V, f, g, a, c);
+  // The same quantities at the centre (a point, enclosed), and box - centre.
+  Interval centre[kMaxStateDim], offset[kMaxStateDim];
+  for (int j = 0; j < n; ++j) {
+    const double mid = std::clamp(box[j].mid(), box[j].lo, box[j].hi);
+    centre[j] = Interval(mid);
+    offset[j] = box[j] - mid;
+  }
+  BoxTerms at;
+  EncloseBox(centre, at, false);
+  out.V = MeanValue(V.v, at.V, V, offset);
+  for (int i = 0; i < n; ++i) {
+    out.grad_V[i] = MeanValue(grad_V[i].v, at.grad_V[i], grad_V[i], offset);
+    out.f_tilde[i] = MeanValue(f[i].v, at.f_tilde[i], f[i], offset);
+  }
+  for (int k = 0; k < n * m; ++k) out.g[k] = MeanValue(g[k].v, at.g[k], g[k], offset);
+  out.a = MeanValue(a.v, at.a, a, offset);
+  for (int k = 0; k < m; ++k) out.c[k] = MeanValue(c[k].v, at.c[k], c[k], offset);
 }
 
 double ClosedLoop::VAtEquilibrium() const {

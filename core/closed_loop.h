@@ -63,7 +63,11 @@ class ClosedLoop {
 
   // Enclosures over a box (n intervals) of V, grad V, f_tilde = f + g u*, g, a = grad V .
   // f_tilde and c = g^T grad V: the smooth quantities the sound verifier bounds before it
-  // applies the controller's structure (issue 6). Natural interval extension, outward rounded.
+  // applies the controller's structure (issue 6). The natural interval extension, outward
+  // rounded; with mean_value (and a twice-differentiable V, n <= kJetMaxDim) V, grad V, a
+  // and c are intersected with their mean-value forms q(m) + [grad q](box) (box - m) about
+  // the centre m, from jets (interval Hessian of V, interval Df): tighter by a factor that
+  // grows as the box shrinks (soundness.md §2).
   struct BoxTerms {
     Interval V;
     Interval grad_V[kMaxStateDim];
@@ -72,7 +76,7 @@ class ClosedLoop {
     Interval a;
     Interval c[kMaxInputDim];
   };
-  void EncloseBox(const Interval* box, BoxTerms& out) const;
+  void EncloseBox(const Interval* box, BoxTerms& out, bool mean_value = true) const;
 
   struct Workspace {
     std::unique_ptr<ClfWorkspace> clf;

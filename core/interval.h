@@ -2,7 +2,8 @@
 // Closed intervals of doubles with outward rounding, for the sound verifier's box enclosures
 // (issue 6). Every bound is computed in the default round-to-nearest mode and then moved
 // outward: IEEE 754 round-to-nearest errs by at most half an ulp on +, -, *, / and sqrt, so
-// one ulp outward (std::nextafter) contains the exact result. libm's exp, log, log1p, sin,
+// a step of one ulp outward (Up, Down) contains the exact result. No bound is ever the
+// result of two roundings: each operation widens its own result. libm's exp, log, log1p, sin,
 // cos and tanh are not correctly rounded; glibc documents at most 2-3 ulp on x86-64 for
 // them, and lyap widens their results by kLibmUlps = 8 ulps each way.
 //
@@ -32,13 +33,20 @@ struct Interval {
 
 inline constexpr int kLibmUlps = 8;
 
+// Outward steps without nextafter (a libm call, most of the prover's time when it was used):
+// for a double x computed to nearest, x + (2k)(|x| 2^-52 + 2^-1074) rounded to nearest is at
+// least k ulps above x (the scaling by 2^-52 is exact above the subnormals, where the
+// 2^-1074 term covers the spacing; rounding is monotone), so it bounds a result that lies
+// within k ulps of x. Twice the needed step: slack for a step that crosses a binade.
+inline double OutwardStep(double x, int ulps) {
+  return (2.0 * ulps) * (std::abs(x) * 0x1p-52 + 0x1p-1074);
+}
+// An overflowed bound (+-inf) on the inner side moves to the largest finite double.
 inline double Down(double x, int ulps = 1) {
-  for (int i = 0; i < ulps; ++i) x = std::nextafter(x, -std::numeric_limits<double>::infinity());
-  return x;
+  return x == std::numeric_limits<double>::infinity() ? std::numeric_limits<double>::max() : x - OutwardStep(x, ulps);
 }
 inline double Up(double x, int ulps = 1) {
-  for (int i = 0; i < ulps; ++i) x = std::nextafter(x, std::numeric_limits<double>::infinity());
-  return x;
+  return x == -std::numeric_limits<double>::infinity() ? -std::numeric_limits<double>::max() : x + OutwardStep(x, ulps);
 }
 // [lo, hi] computed to nearest, widened by `ulps` each way.
 inline Interval Outward(double lo, double hi, int ulps = 1) { return {Down(lo, ulps), Up(hi, ulps)}; }
@@ -46,10 +54,21 @@ inline Interval Outward(double lo, double hi, int ulps = 1) { return {Down(lo, u
 inline Interval operator+(const Interval& a, const Interval& b) { return Outward(a.lo + b.lo, a.hi + b.hi); }
 inline Interval operator-(const Interval& a, const Interval& b) { return Outward(a.lo - b.hi, a.hi - b.lo); }
 inline Interval operator-(const Interval& a) { return {-a.hi, -a.lo}; }
+// 0 times an unbounded end is 0 (the set convention; IEEE gives NaN).
+inline double ProductOrZero(double x, double y) { return x == 0.0 || y == 0.0 ? 0.0 : x * y; }
 inline Interval operator*(const Interval& a, const Interval& b) {
-  const double p[4] = {a.lo * b.lo, a.lo * b.hi, a.hi * b.lo, a.hi * b.hi};
-  return Outward(*std::min_element(p, p + 4), *std::max_element(p, p + 4));
+  double p[4] = {a.lo * b.lo, a.lo * b.hi, a.hi * b.lo, a.hi * b.hi};
+  if (std::isnan(p[0] + p[1] + p[2] + p[3]))
+    p[0] = ProductOrZero(a.lo, b.lo), p[1] = ProductOrZero(a.lo, b.hi), p[2] = ProductOrZero(a.hi, b.lo),
+    p[3] = ProductOrZero(a.hi, b.hi);
+  return Outward(std::min(std::min(p[0], p[1]), std::min(p[2], p[3])), std::max(std::max(p[0], p[1]), std::max(p[2], p[3])));
 }
+// A point times an interval: two products instead of four.
+inline Interval operator*(double w, const Interval& x) {
+  if (w == 0.0) return Interval(0.0);
+  return w > 0.0 ? Outward(w * x.lo, w * x.hi) : Outward(w * x.hi, w * x.lo);
+}
+inline Interval operator*(const Interval& x, double w) { return w * x; }
 // Division by an interval holding 0 gives the whole line (a valid, useless enclosure).
 inline Interval operator/(const Interval& a, const Interval& b) {
   if (b.lo <= 0.0 && 0.0 <= b.hi) {
@@ -126,6 +145,8 @@ inline Interval Intersect(const Interval& a, const Interval& b) {
 }
 
 inline Interval ConstantLike(const Interval&, double value) { return Interval(value); }
+// Narrows x to [lo, hi], a range known from the math (e.g. of 2 k s / (1 + s^2)).
+inline void NarrowTo(Interval& x, double lo, double hi) { x = Intersect(x, Interval(lo, hi)); }
 
 // sigma([z]) and sigma'([z]) (the Mlp's forward-tangent recursion picks this overload for
 // intervals; ReLU's slope at its kink is the Clarke range [0, 1]).

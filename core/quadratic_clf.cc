@@ -23,23 +23,14 @@ void QuadraticClf::Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V,
   }
 }
 
-void QuadraticClf::EvaluatePointAD(const ADScalar* s, ADScalar& V, ADScalar* grad_V) const {
+template <typename T>
+void QuadraticClf::EvaluateAt(const T* s, T& V, T* grad_V) const {
   const int n = state_dim();
+  T ds[kMaxStateDim];
+  for (int j = 0; j < n; ++j) ds[j] = s[j] - s_star_[j];
   V = ConstantLike(s[0], 0.0);
   for (int i = 0; i < n; ++i) {
-    grad_V[i] = ConstantLike(s[0], 0.0);
-    for (int j = 0; j < n; ++j) grad_V[i] += 2.0 * P_(i, j) * (s[j] - s_star_[j]);
-    V += 0.5 * (s[i] - s_star_[i]) * grad_V[i];
-  }
-}
-
-void QuadraticClf::EvaluateBox(const Interval* s, Interval& V, Interval* grad_V) const {
-  const int n = state_dim();
-  Interval ds[kMaxStateDim];
-  for (int j = 0; j < n; ++j) ds[j] = s[j] - s_star_[j];
-  V = Interval(0.0);
-  for (int i = 0; i < n; ++i) {
-    Interval Pds(0.0), grad(0.0);
+    T Pds = ConstantLike(s[0], 0.0), grad = ConstantLike(s[0], 0.0);
     for (int j = 0; j < n; ++j) {
       Pds += P_(i, j) * ds[j];
       grad += (P_(i, j) + P_(j, i)) * ds[j];  // the exact gradient, symmetric or not
@@ -47,6 +38,17 @@ void QuadraticClf::EvaluateBox(const Interval* s, Interval& V, Interval* grad_V)
     grad_V[i] = grad;
     V += ds[i] * Pds;
   }
+}
+
+void QuadraticClf::EvaluatePointAD(const ADScalar* s, ADScalar& V, ADScalar* grad_V) const {
+  EvaluateAt(s, V, grad_V);
+}
+void QuadraticClf::EvaluateBox(const Interval* s, Interval& V, Interval* grad_V) const {
+  EvaluateAt(s, V, grad_V);
+}
+bool QuadraticClf::EvaluateBoxJet(const IntervalJet* s, IntervalJet& V, IntervalJet* grad_V) const {
+  EvaluateAt(s, V, grad_V);
+  return true;
 }
 
 }  // namespace lyap

@@ -21,8 +21,11 @@ class QuadraticClf final : public Clf {
   std::unique_ptr<Clf> Clone() const override { return std::make_unique<QuadraticClf>(*this); }
   void EvaluatePointAD(const ADScalar* s, ADScalar& V, ADScalar* grad_V) const override;
   void EvaluateBox(const Interval* s, Interval& V, Interval* grad_V) const override;
+  bool EvaluateBoxJet(const IntervalJet* s, IntervalJet& V, IntervalJet* grad_V) const override;
 
  private:
+  template <typename T>
+  void EvaluateAt(const T* s, T& V, T* grad_V) const;
   Mat P_;
   Vec s_star_;
 };

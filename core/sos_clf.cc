@@ -28,6 +28,11 @@ void SosClf::set_parameters(const Vec& theta) {
   Mlp::Workspace ws = phi_.CreateWorkspace(1);
   phi_.Forward(s_star_, ws);
   phi_star_ = phi_.output(ws).col(0);
+  // phi(s*) enclosed once, for the box enclosures.
+  const int n = state_dim(), l = phi_.output_dim();
+  std::vector<Interval> star(s_star_.data(), s_star_.data() + n), J(l * n);
+  phi_star_box_.resize(l);
+  phi_.PointForward(star.data(), phi_star_box_.data(), J.data());
 }
 
 std::unique_ptr<ClfWorkspace> SosClf::CreateWorkspace(int max_block) const {
@@ -59,48 +64,44 @@ void SosClf::Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V, Eigen::
   }
 }
 
-void SosClf::EvaluatePointAD(const ADScalar* s, ADScalar& V, ADScalar* grad_V) const {
-  using std::log;
+// V and grad V in any scalar of the per-point and box code: ADScalar (phi* as doubles),
+// Interval and IntervalJet (phi* enclosed: the exact network value at s*).
+template <typename T, typename Star>
+void SosClf::EvaluateAt(const T* s, const Star* phi_star, T& V, T* grad_V) const {
   const int n = state_dim(), l = phi_.output_dim();
-  std::vector<ADScalar> phi(l), J(l * n);
+  std::vector<T> phi(l), J(l * n);
   phi_.PointForward(s, phi.data(), J.data());
   V = ConstantLike(s[0], 0.0);
   for (int j = 0; j < n; ++j) grad_V[j] = ConstantLike(s[0], 0.0);
   for (int o = 0; o < l; ++o) {
-    const ADScalar d = phi[o] - phi_star_[o];
-    V += d * d;
-    for (int j = 0; j < n; ++j) grad_V[j] += 2.0 * d * J[o + j * l];
-  }
-  if (k_ > 0.0) {
-    ADScalar sigma = ConstantLike(s[0], 0.0);
-    for (int j = 0; j < n; ++j) sigma += s[j] - s_star_[j];
-    V += k_ * log(1.0 + sigma * sigma);
-    const ADScalar slope = 2.0 * k_ * sigma / (1.0 + sigma * sigma);
-    for (int j = 0; j < n; ++j) grad_V[j] += slope;
-  }
-}
-
-void SosClf::EvaluateBox(const Interval* s, Interval& V, Interval* grad_V) const {
-  const int n = state_dim(), l = phi_.output_dim();
-  std::vector<Interval> phi(l), J(l * n), star(l), J_star(l * n), s_star(s_star_.data(), s_star_.data() + n);
-  phi_.PointForward(s, phi.data(), J.data());
-  phi_.PointForward(s_star.data(), star.data(), J_star.data());  // the exact phi(s*), enclosed
-  V = Interval(0.0);
-  for (int j = 0; j < n; ++j) grad_V[j] = Interval(0.0);
-  for (int o = 0; o < l; ++o) {
-    const Interval d = phi[o] - star[o];
+    const T d = phi[o] - phi_star[o];
     V += Square(d);
     for (int j = 0; j < n; ++j) grad_V[j] += 2.0 * d * J[o + j * l];
   }
   if (k_ > 0.0) {
-    Interval sigma(0.0);
+    T sigma = ConstantLike(s[0], 0.0);
     for (int j = 0; j < n; ++j) sigma += s[j] - s_star_[j];
-    const Interval sigma2 = Square(sigma);
+    const T sigma2 = Square(sigma);
     V += k_ * log1p(sigma2);
-    // 2 k sigma / (1 + sigma^2): the natural extension, intersected with its range [-k, k].
-    const Interval slope = Intersect(2.0 * k_ * sigma / (1.0 + sigma2), Interval(-k_, k_));
+    T slope = 2.0 * k_ * sigma / (1.0 + sigma2);
+    NarrowTo(slope, -k_, k_);  // the range of 2 k sigma / (1 + sigma^2)
     for (int j = 0; j < n; ++j) grad_V[j] += slope;
   }
+}
+
+void SosClf::EvaluatePointAD(const ADScalar* s, ADScalar& V, ADScalar* grad_V) const {
+  EvaluateAt(s, phi_star_.data(), V, grad_V);
+}
+
+void SosClf::EvaluateBox(const Interval* s, Interval& V, Interval* grad_V) const {
+  EvaluateAt(s, phi_star_box_.data(), V, grad_V);
+}
+
+bool SosClf::EvaluateBoxJet(const IntervalJet* s, IntervalJet& V, IntervalJet* grad_V) const {
+  // Twice differentiable unless phi has a ReLU (its jets then carry unbounded slopes where a
+  // kink is crossed, which is still sound, but the mean-value form gains nothing).
+  EvaluateAt(s, phi_star_box_.data(), V, grad_V);
+  return true;
 }
 
 void SosClf::Backward(const Eigen::Ref<const Vec>& V_bar, const Eigen::Ref<const Mat>& grad_V_bar,

@@ -51,6 +51,7 @@ class SosClf final : public Clf {
   std::unique_ptr<Clf> Clone() const override { return std::make_unique<SosClf>(*this); }
   void EvaluatePointAD(const ADScalar* s, ADScalar& V, ADScalar* grad_V) const override;
   void EvaluateBox(const Interval* s, Interval& V, Interval* grad_V) const override;
+  bool EvaluateBoxJet(const IntervalJet* s, IntervalJet& V, IntervalJet* grad_V) const override;
 
   // Reverse mode for training. After Evaluate on a block, given the adjoints V_bar (B) and
   // grad_V_bar (n x B) of some loss, adds d(loss)/d(theta) along the path through phi(s) to
@@ -66,6 +67,10 @@ class SosClf final : public Clf {
   double k_;
   Vec s_star_;
   Vec phi_star_;
+  std::vector<Interval> phi_star_box_;  // phi(s*) enclosed (the exact value the weights define)
+
+  template <typename T, typename Star>
+  void EvaluateAt(const T* s, const Star* phi_star, T& V, T* grad_V) const;
 };
 
 }  // namespace lyap

@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "core/autodiff.h"
-#include "core/interval.h"
+#include "core/interval_jet.h"
 #include "core/box.h"
 #include "core/types.h"
 
@@ -46,6 +46,8 @@ class ControlAffineSystem {
   // Enclosures of f and g over the box s (natural interval extension of Dynamics, outward
   // rounded; core/interval.h), for the sound verifier.
   virtual void EvaluateInterval(const Interval* s, Interval* f, Interval* g) const = 0;
+  // The same over jets: their derivatives enclose Df and Dg over the box (mean-value form).
+  virtual void EvaluateIntervalJet(const IntervalJet* s, IntervalJet* f, IntervalJet* g) const = 0;
 
   // Empty when the model is well defined on all of `domain`; otherwise why it is not (e.g. a
   // singularity inside). Problem::Validate calls it; override when the model has one.
@@ -72,6 +74,9 @@ class ControlAffineSystemT : public ControlAffineSystem {
 
   void EvaluateInterval(const Interval* s, Interval* f, Interval* g) const final {
     derived().template Dynamics<Interval>(s, f, g);
+  }
+  void EvaluateIntervalJet(const IntervalJet* s, IntervalJet* f, IntervalJet* g) const final {
+    derived().template Dynamics<IntervalJet>(s, f, g);
   }
 
   void EvaluateJacobians(const double* s, double* Df, double* Dg) const final {

@@ -8,6 +8,7 @@
 
 #include "core/closed_loop.h"
 #include "core/network_clf.h"
+#include "core/sos_clf.h"
 #include "core/system_registry.h"
 #include "verify/structured_sup.h"
 #include "test_utilities.h"
@@ -66,6 +67,7 @@ TEST(IntervalTest, BoxEnclosuresHoldThePointValues) {
   const SystemRegistry registry = SystemRegistry::WithBuiltins();
   std::mt19937_64 rng(2);
   int boxes = 0;
+  double width_natural = 0.0, width_mean_value = 0.0;
   for (const std::string name : {"pendulum", "path_following"}) {
     const Problem p = Problem::Default(registry.Create(name, {}));
     SosClfOptions o;
@@ -86,8 +88,9 @@ TEST(IntervalTest, BoxEnclosuresHoldThePointValues) {
           const Vec c = testing::RandomPoint(p.domain, rng);
           Interval box[2];
           for (int j = 0; j < 2; ++j) box[j] = Interval(std::max(c[j] - half, p.domain.lo[j]), std::min(c[j] + half, p.domain.hi[j]));
-          ClosedLoop::BoxTerms t;
-          loop.EncloseBox(box, t);
+          ClosedLoop::BoxTerms natural, t;
+          loop.EncloseBox(box, natural, false);
+          loop.EncloseBox(box, t);  // with the mean-value form where V is twice differentiable
           ++boxes;
           for (int k = 0; k < 12; ++k) {
             std::uniform_real_distribution<double> u0(box[0].lo, box[0].hi), u1(box[1].lo, box[1].hi);
@@ -100,21 +103,71 @@ TEST(IntervalTest, BoxEnclosuresHoldThePointValues) {
               const double slack = 1e-12 * (1.0 + std::abs(v));
               return x.lo - slack <= v && v <= x.hi + slack;
             };
-            EXPECT_TRUE(holds(t.V, ws.V[0])) << name << " " << clf->kind() << " half " << half;
-            EXPECT_TRUE(holds(t.grad_V[0], ws.grad_V(0, 0)) && holds(t.grad_V[1], ws.grad_V(1, 0)))
-                << name << " " << clf->kind();
-            EXPECT_TRUE(holds(t.a, ws.point.a)) << name << " " << clf->kind() << " half " << half;
-            EXPECT_TRUE(holds(t.c[0], ws.point.c[0])) << name << " " << clf->kind();
+            for (const ClosedLoop::BoxTerms* e : {&natural, &t}) {
+              const char* form = e == &t ? "mean-value" : "natural";
+              EXPECT_TRUE(holds(e->V, ws.V[0])) << name << " " << clf->kind() << " half " << half << " " << form;
+              EXPECT_TRUE(holds(e->grad_V[0], ws.grad_V(0, 0)) && holds(e->grad_V[1], ws.grad_V(1, 0)))
+                  << name << " " << clf->kind() << " " << form;
+              EXPECT_TRUE(holds(e->a, ws.point.a)) << name << " " << clf->kind() << " half " << half << " " << form;
+              EXPECT_TRUE(holds(e->c[0], ws.point.c[0])) << name << " " << clf->kind() << " " << form;
+              EXPECT_TRUE(holds(e->f_tilde[1], s_dot[1] - ws.point.g(1, 0) * ws.point.u_tilde[0])) << form;
+            }
           }
-          // Small boxes give tight enclosures (the natural extension converges).
+          // Small boxes give tight enclosures (the natural extension converges), and the
+          // mean-value form is much tighter than the natural one (its excess width is O(r^2)).
           if (half == 1e-7 && clf->kind() == "sos") {
             EXPECT_LT(t.V.width(), 1e-4 * (1.0 + std::abs(t.V.mid())));
           }
+          EXPECT_LE(t.a.width(), natural.a.width());
+          if (half <= 1e-4 && clf->kind() == "sos") {
+            width_natural += natural.a.width() + natural.c[0].width();
+            width_mean_value += t.a.width() + t.c[0].width();
+          }
+          if (clf->kind() == "mlp") EXPECT_EQ(t.a.lo, natural.a.lo);  // not twice differentiable: natural only
         }
       }
     }
   }
   EXPECT_EQ(boxes, 2 * 4 * 4 * 30);
+  EXPECT_LT(width_mean_value, 0.5 * width_natural);
+}
+
+// Jets over a box enclose the derivatives at its points: the SOS CLF's Hessian (the
+// derivatives of grad V) against forward-mode AD of its exact gradient, and Df of both
+// systems against their AD Jacobians.
+TEST(IntervalTest, JetsEncloseTheHessianOfVAndTheJacobianOfF) {
+  const SystemRegistry registry = SystemRegistry::WithBuiltins();
+  std::mt19937_64 rng(3);
+  int checked = 0;
+  for (const std::string name : {"pendulum", "path_following"}) {
+    const Problem p = Problem::Default(registry.Create(name, {}));
+    const SosClf clf = SosClf::Random(SosClfOptions{}, p.s_star, 11);
+    for (double half : {0.2, 1e-3, 1e-6}) {
+      for (int trial = 0; trial < 20; ++trial) {
+        const Vec c = testing::RandomPoint(p.domain, rng);
+        IntervalJet x[2], V, grad_V[2], f[2], g[2];
+        for (int j = 0; j < 2; ++j)
+          x[j] = IntervalJet::Variable(Interval(std::max(c[j] - half, p.domain.lo[j]), std::min(c[j] + half, p.domain.hi[j])), 2, j);
+        ASSERT_TRUE(clf.EvaluateBoxJet(x, V, grad_V));
+        p.system->EvaluateIntervalJet(x, f, g);
+        for (int k = 0; k < 5; ++k) {
+          std::uniform_real_distribution<double> u0(x[0].v.lo, x[0].v.hi), u1(x[1].v.lo, x[1].v.hi);
+          const double s[2] = {u0(rng), u1(rng)};
+          ADScalar sa[2] = {Independent(s[0], 2, 0), Independent(s[1], 2, 1)}, Va, ga[2], fa[2], gga[2];
+          clf.EvaluatePointAD(sa, Va, ga);
+          p.system->EvaluateAD(sa, fa, gga);
+          for (int i = 0; i < 2; ++i)
+            for (int j = 0; j < 2; ++j) {
+              const double h = Derivative(ga[i], j), df = Derivative(fa[i], j), slack = 1e-10 * (1.0 + std::abs(h));
+              EXPECT_TRUE(grad_V[i].d[j].lo - slack <= h && h <= grad_V[i].d[j].hi + slack) << name << " H" << i << j;
+              EXPECT_TRUE(f[i].Derivative(j).lo - 1e-12 <= df && df <= f[i].Derivative(j).hi + 1e-12) << name;
+              ++checked;
+            }
+        }
+      }
+    }
+  }
+  EXPECT_EQ(checked, 2 * 3 * 20 * 5 * 4);
 }
 
 // The structured bound against V' of the implemented controller (its own Compute) sampled
