@@ -1,6 +1,7 @@
 #include "core/closed_loop.h"
 
 #include <algorithm>
+#include <limits>
 
 #include "core/error.h"
 
@@ -148,8 +149,9 @@ Interval MeanValue(const Interval& natural, const Interval& at_centre, const Int
 
 void ClosedLoop::EncloseBox(const Interval* box, BoxTerms& out, bool mean_value) const {
   const int n = problem_.n(), m = problem_.m();
-  IntervalJet x[kMaxStateDim], V, grad_V[kMaxStateDim], f[kMaxStateDim], g[kMaxStateDim * kMaxInputDim], a,
-      c[kMaxInputDim];
+  IntervalJet x[kMaxStateDim], ds[kMaxStateDim], V, grad_V[kMaxStateDim], f[kMaxStateDim],
+      g[kMaxStateDim * kMaxInputDim], a, c[kMaxInputDim], u[kMaxInputDim], vdot;
+  const double inf = std::numeric_limits<double>::infinity();
   if (mean_value && n <= kJetMaxDim) {
     for (int j = 0; j < n; ++j) x[j] = IntervalJet::Variable(box[j], n, j);
     mean_value = clf_.EvaluateBoxJet(x, V, grad_V);
@@ -158,10 +160,23 @@ void ClosedLoop::EncloseBox(const Interval* box, BoxTerms& out, bool mean_value)
     clf_.EvaluateBox(box, out.V, out.grad_V);
     problem_.system->EvaluateInterval(box, out.f_tilde, out.g);
     DriftTerms(problem_, out.grad_V, out.f_tilde, out.g, out.a, out.c);
+    // The controller over the box: jets without derivatives are plain intervals.
+    for (int j = 0; j < n; ++j) ds[j] = IntervalJet(box[j] - problem_.s_star[j]);
+    out.vdot = Interval(-inf, inf);
+    if (controller_.ComputeBox(ds, u)) {
+      out.vdot = out.a;
+      for (int k = 0; k < m; ++k) out.vdot += out.c[k] * u[k].v;
+    }
     return;
   }
   problem_.system->EvaluateIntervalJet(x, f, g);
   DriftTerms(problem_, grad_V, f, g, a, c);
+  for (int j = 0; j < n; ++j) ds[j] = x[j] - problem_.s_star[j];
+  const bool generic = controller_.ComputeBox(ds, u);
+  if (generic) {
+    vdot = a;
+    for (int k = 0; k < m; ++k) vdot += c[k] * u[k];
+  }
   // The same quantities at the centre (a point, enclosed), and box - centre.
   Interval centre[kMaxStateDim], offset[kMaxStateDim];
   for (int j = 0; j < n; ++j) {
@@ -179,6 +194,7 @@ void ClosedLoop::EncloseBox(const Interval* box, BoxTerms& out, bool mean_value)
   for (int k = 0; k < n * m; ++k) out.g[k] = MeanValue(g[k].v, at.g[k], g[k], offset);
   out.a = MeanValue(a.v, at.a, a, offset);
   for (int k = 0; k < m; ++k) out.c[k] = MeanValue(c[k].v, at.c[k], c[k], offset);
+  out.vdot = generic ? MeanValue(vdot.v, at.vdot, vdot, offset) : Interval(-inf, inf);
 }
 
 double ClosedLoop::VAtEquilibrium() const {

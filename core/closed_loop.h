@@ -75,6 +75,9 @@ class ClosedLoop {
     Interval g[kMaxStateDim * kMaxInputDim];  // n x m, column-major
     Interval a;
     Interval c[kMaxInputDim];
+    // V' = a + c . u_tilde for controllers with Controller::ComputeBox (mean-value form too);
+    // the whole line for the CLF controller, whose V' the structured bound decides.
+    Interval vdot;
   };
   void EncloseBox(const Interval* box, BoxTerms& out, bool mean_value = true) const;
 

@@ -187,4 +187,32 @@ void TanhLqrController::ComputeAD(const ADScalar* ds, const ADScalar&, const ADS
                  [this](int i, const ADScalar& u) { return ADScalar(u_amp_[i] * tanh(u)); });
 }
 
+bool LqrController::ComputeBox(const IntervalJet* ds, IntervalJet* u_tilde) const {
+  ComputeGainLaw(K_, ds, u_tilde, nullptr, [this](int i, const IntervalJet& u) { return Clip(u, lo_[i], hi_[i]); });
+  return true;
+}
+
+bool TanhLqrController::ComputeBox(const IntervalJet* ds, IntervalJet* u_tilde) const {
+  ComputeGainLaw(K_, ds, u_tilde, nullptr, [this](int i, const IntervalJet& u) { return u_amp_[i] * tanh(u); });
+  return true;
+}
+
+void ZeroController::Compute(const double*, double, const double*, double* u_tilde,
+                             ControlPartials* partials) const {
+  for (int k = 0; k < m_; ++k) u_tilde[k] = 0.0;
+  if (partials) {
+    partials->du_da.setZero(m_);
+    partials->du_dc.setZero(m_, m_);
+  }
+}
+
+void ZeroController::ComputeAD(const ADScalar* ds, const ADScalar&, const ADScalar*, ADScalar* u_tilde) const {
+  for (int k = 0; k < m_; ++k) u_tilde[k] = ConstantLike(ds[0], 0.0);
+}
+
+bool ZeroController::ComputeBox(const IntervalJet*, IntervalJet* u_tilde) const {
+  for (int k = 0; k < m_; ++k) u_tilde[k] = IntervalJet(0.0);
+  return true;
+}
+
 }  // namespace lyap

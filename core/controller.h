@@ -11,6 +11,7 @@
 
 #include "core/autodiff.h"
 #include "core/box.h"
+#include "core/interval_jet.h"
 #include "core/types.h"
 
 namespace lyap {
@@ -35,6 +36,12 @@ class Controller {
   virtual void ComputeAD(const ADScalar* ds, const ADScalar& a, const ADScalar* c,
                          ADScalar* u_tilde) const = 0;
   virtual std::unique_ptr<Controller> Clone() const = 0;
+  // u_tilde over a box of ds as interval jets (value: an enclosure over the box; derivatives:
+  // of d u_tilde / d s, Clarke's at kinks), for the sound verifier's generic V' bound and its
+  // local certificate. Laws that ignore (a, c) provide it. False for the CLF controller,
+  // whose division by |c|^2 + eps is handled by its exact structure instead
+  // (verify/structured_sup.h); the default.
+  virtual bool ComputeBox(const IntervalJet* /*ds*/, IntervalJet* /*u_tilde*/) const { return false; }
 
   // A law that jumps across a surface makes the closed loop a discontinuous ODE, which the
   // simulator integrates side by side with Filippov sliding on the surface
@@ -138,6 +145,7 @@ class LqrController final : public GainController {
   std::unique_ptr<Controller> Clone() const override {
     return std::make_unique<LqrController>(*this);
   }
+  bool ComputeBox(const IntervalJet* ds, IntervalJet* u_tilde) const override;
   void Shape(int i, double z, double& u, double& slope) const override;
 
  private:
@@ -158,11 +166,27 @@ class TanhLqrController final : public GainController {
   std::unique_ptr<Controller> Clone() const override {
     return std::make_unique<TanhLqrController>(*this);
   }
+  bool ComputeBox(const IntervalJet* ds, IntervalJet* u_tilde) const override;
   const Vec& u_amp() const { return u_amp_; }
   void Shape(int i, double z, double& u, double& slope) const override;
 
  private:
   Vec u_amp_;
+};
+
+// u = u*: no feedback, for autonomous systems (g = 0) or open-loop checks; kind "none".
+class ZeroController final : public Controller {
+ public:
+  explicit ZeroController(int input_dim) : m_(input_dim) {}
+  std::string kind() const override { return "none"; }
+  int input_dim() const override { return m_; }
+  void Compute(const double*, double, const double*, double* u_tilde, ControlPartials* partials) const override;
+  void ComputeAD(const ADScalar* ds, const ADScalar&, const ADScalar*, ADScalar* u_tilde) const override;
+  bool ComputeBox(const IntervalJet*, IntervalJet* u_tilde) const override;
+  std::unique_ptr<Controller> Clone() const override { return std::make_unique<ZeroController>(*this); }
+
+ private:
+  int m_;
 };
 
 }  // namespace lyap

@@ -110,6 +110,14 @@ inline IntervalJet abs(const IntervalJet& x) {
 }
 
 inline IntervalJet ConstantLike(const IntervalJet&, double value) { return IntervalJet(value); }
+// clip(x, lo, hi): where the box may cross a bound, the value is clipped and the derivative
+// is Clarke's [0, 1] times x's.
+inline IntervalJet Clip(const IntervalJet& x, double lo, double hi) {
+  if (x.v.lo >= lo && x.v.hi <= hi) return x;
+  if (x.v.hi <= lo) return IntervalJet(lo);
+  if (x.v.lo >= hi) return IntervalJet(hi);
+  return ChainRule(Interval(std::max(x.v.lo, lo), std::min(x.v.hi, hi)), Interval(0.0, 1.0), x);
+}
 // Narrows the value to [lo, hi], a range known from the math (the derivatives stay).
 inline void NarrowTo(IntervalJet& x, double lo, double hi) { x.v = Intersect(x.v, Interval(lo, hi)); }
 

@@ -20,6 +20,10 @@ void NetworkController::set_parameters(const Vec& theta) {
   psi_.set_parameters(theta);
   psi_star_.resize(psi_.output_dim());
   PsiAt(s_star_.data(), psi_star_.data());
+  const int n = psi_.input_dim(), m = psi_.output_dim();
+  std::vector<Interval> star(s_star_.data(), s_star_.data() + n), J(m * n);
+  psi_star_box_.resize(m);
+  psi_.PointForward(star.data(), psi_star_box_.data(), J.data());
 }
 
 void NetworkController::PsiAt(const double* s, double* out) const {
@@ -75,6 +79,15 @@ void NetworkController::ComputeAD(const ADScalar* ds, const ADScalar&, const ADS
     if (u_tilde[k].value() < lo_[k]) u_tilde[k] = ConstantLike(ds[0], lo_[k]);
     else if (u_tilde[k].value() > hi_[k]) u_tilde[k] = ConstantLike(ds[0], hi_[k]);
   }
+}
+
+bool NetworkController::ComputeBox(const IntervalJet* ds, IntervalJet* u_tilde) const {
+  const int n = psi_.input_dim(), m = input_dim();
+  std::vector<IntervalJet> s(n), J(m * n);
+  for (int j = 0; j < n; ++j) s[j] = ds[j] + s_star_[j];
+  psi_.PointForward(s.data(), u_tilde, J.data());
+  for (int k = 0; k < m; ++k) u_tilde[k] = Clip(u_tilde[k] - psi_star_box_[k], lo_[k], hi_[k]);
+  return true;
 }
 
 }  // namespace lyap

@@ -24,6 +24,8 @@ class NetworkController final : public Controller {
   std::unique_ptr<Controller> Clone() const override {
     return std::make_unique<NetworkController>(*this);
   }
+  // psi(s) - psi(s*) with psi(s*) enclosed (the exact function the weights define), clipped.
+  bool ComputeBox(const IntervalJet* ds, IntervalJet* u_tilde) const override;
   const Mlp& psi() const { return psi_; }
   int num_parameters() const { return psi_.num_parameters(); }
   Vec parameters() const { return psi_.parameters(); }
@@ -37,6 +39,7 @@ class NetworkController final : public Controller {
   Mlp psi_;
   Vec s_star_, lo_, hi_;  // lo, hi: the bounds shifted by u*
   Vec psi_star_;
+  std::vector<Interval> psi_star_box_;
 };
 
 }  // namespace lyap

@@ -123,7 +123,9 @@ TEST(IntervalTest, BoxEnclosuresHoldThePointValues) {
             width_natural += natural.a.width() + natural.c[0].width();
             width_mean_value += t.a.width() + t.c[0].width();
           }
-          if (clf->kind() == "mlp") EXPECT_EQ(t.a.lo, natural.a.lo);  // not twice differentiable: natural only
+          if (clf->kind() == "mlp") {
+            EXPECT_EQ(t.a.lo, natural.a.lo);  // not twice differentiable: natural only
+          }
         }
       }
     }

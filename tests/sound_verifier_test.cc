@@ -35,8 +35,25 @@ TEST(SoundVerifierTest, ProvesTheRiccatiClfOfThePendulum) {
   EXPECT_GT(s.outside_leaves, 0);
   EXPECT_EQ(s.counterexamples, 0);
   EXPECT_THROW(ProveDecrease(loop, 0.0, o), InputError);
+  // The replayed leaves show the same; a leaf dropped or a verdict changed is caught.
+  EXPECT_TRUE(ReplayProof(loop, 2.0, o, s.leaves).valid);
+  std::vector<ProofLeaf> missing = s.leaves;
+  missing.pop_back();
+  EXPECT_FALSE(ReplayProof(loop, 2.0, o, missing).valid);
+  std::vector<ProofLeaf> forged = s.leaves;
+  for (ProofLeaf& leaf : forged)
+    if (leaf.verdict == ProofLeaf::Verdict::kOutside) {
+      leaf.verdict = ProofLeaf::Verdict::kProven;
+      break;
+    }
+  EXPECT_FALSE(ReplayProof(loop, 2.0, o, forged).valid);
+  EXPECT_FALSE(ReplayProof(loop, 2.5, o, s.leaves).valid) << "outside leaves at rho = 2 need not be at 2.5";
+
+  // The clipped LQR law with the same V: the generic enclosure of V'.
   const LqrController lqr_u(lqr.K, p.input_bounds, p.u_star);
-  EXPECT_THROW(ProveDecrease(ClosedLoop(p, clf, lqr_u), 2.0, o), InputError);  // not yet
+  const SoundVerificationSummary l = ProveDecrease(ClosedLoop(p, clf, lqr_u), 0.5, o);
+  EXPECT_TRUE(l.proven) << l.failed.size() << " failed";
+  EXPECT_EQ(l.vdot_bound, "interval enclosure of V'");
 }
 
 // V = |s|^2 rises in a bump of width 0.05 at (0.62, 0.37) (tests/test_utilities.h), which

@@ -2,6 +2,7 @@
 
 #include <omp.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -22,114 +23,230 @@ void SoundVerifierOptions::Validate() const {
 
 namespace {
 
+constexpr int kMaxProverDim = 8;  // a child index fits a byte
+
 struct Cell {
   StateBuffer lo, hi;
+  int64_t cell = 0;
+  std::string path;
 };
-enum class Verdict : uint8_t { kProven, kOutside, kBall, kSplit, kFailed };
+
+// The CLF controller with one input (the structured bound), or null for a generic law.
+const ClfBoundedController* StructuredController(const ClosedLoop& loop) {
+  const auto* u = dynamic_cast<const ClfBoundedController*>(&loop.controller());
+  return u && loop.problem().m() == 1 ? u : nullptr;
+}
+
+void CheckProblem(const ClosedLoop& loop, double rho) {
+  if (!std::isfinite(rho) || !(rho > 0.0)) throw InputError(StrCat("sound verifier: rho = ", rho, " must be positive"));
+  if (loop.problem().n() > kMaxProverDim)
+    throw InputError(StrCat("the sound verifier handles at most ", kMaxProverDim, " states"));
+  IntervalJet ds[kMaxStateDim], u[kMaxInputDim];
+  for (int j = 0; j < loop.problem().n(); ++j) ds[j] = IntervalJet(0.0);
+  if (!StructuredController(loop) && !loop.controller().ComputeBox(ds, u))
+    throw InputError(StrCat("the sound verifier has no bound of V' for the '", loop.controller().kind(),
+                            "' controller with ", loop.problem().m(), " inputs"));
+}
+
+Cell InitialCell(const Problem& p, int cells, int64_t index) {
+  const int n = p.n();
+  Cell c{StateBuffer(n), StateBuffer(n), index, {}};
+  int64_t rest = index;
+  for (int j = 0; j < n; ++j) {
+    const int k = static_cast<int>(rest % cells);
+    rest /= cells;
+    const double w = (p.domain.hi[j] - p.domain.lo[j]) / cells;
+    c.lo[j] = p.domain.lo[j] + k * w;
+    c.hi[j] = k + 1 == cells ? p.domain.hi[j] : p.domain.lo[j] + (k + 1) * w;
+  }
+  return c;
+}
+
+Cell Child(const Cell& parent, int child) {
+  Cell c = parent;
+  for (int j = 0; j < parent.lo.size(); ++j) {
+    const double mid = 0.5 * (parent.lo[j] + parent.hi[j]);
+    if (child >> j & 1) c.lo[j] = mid;
+    else c.hi[j] = mid;
+  }
+  c.path.push_back(static_cast<char>(child));
+  return c;
+}
+
+struct Decision {
+  ProofLeaf::Verdict verdict;
+  double bound;
+  bool split;  // undecided and still wider than min_half_width
+};
+
+// What one box shows: the one decision the prover and the replay share.
+Decision DecideBox(const ClosedLoop& loop, const ClfBoundedController* structured, const Cell& c, double rho,
+                   const SoundVerifierOptions& o) {
+  const Problem& p = loop.problem();
+  const int n = p.n();
+  Interval box[kMaxStateDim];
+  bool in_ball = true;
+  double half = 0.0;
+  for (int j = 0; j < n; ++j) {
+    box[j] = Interval(c.lo[j], c.hi[j]);
+    // Inside C_R: both ends within R of s*, with the subtraction rounded outward.
+    const Interval d = box[j] - p.s_star[j];
+    in_ball = in_ball && d.lo >= -o.ball_radius && d.hi <= o.ball_radius;
+    half = std::max(half, 0.5 * (c.hi[j] - c.lo[j]));
+  }
+  if (in_ball) return {ProofLeaf::Verdict::kBall, 0.0, false};
+  ClosedLoop::BoxTerms t;
+  loop.EncloseBox(box, t, o.mean_value);
+  if (t.V.lo > rho) return {ProofLeaf::Verdict::kOutside, t.V.lo, false};
+  const double bound = structured ? ClfVdotUpperBound(t.a, t.c[0], *structured) : t.vdot.hi;
+  if (bound < 0.0) return {ProofLeaf::Verdict::kProven, bound, false};
+  return {ProofLeaf::Verdict::kFailed, t.V.lo, half > o.min_half_width};
+}
 
 }  // namespace
 
+void LeafBox(const Problem& p, int initial_cells, const ProofLeaf& leaf, double* lo, double* hi) {
+  Cell c = InitialCell(p, initial_cells, leaf.cell);
+  for (char child : leaf.path) c = Child(c, static_cast<unsigned char>(child));
+  for (int j = 0; j < p.n(); ++j) lo[j] = c.lo[j], hi[j] = c.hi[j];
+}
+
 SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho, const SoundVerifierOptions& o) {
   o.Validate();
+  CheckProblem(loop, rho);
   const auto start = std::chrono::steady_clock::now();
-  const auto* controller = dynamic_cast<const ClfBoundedController*>(&loop.controller());
+  const ClfBoundedController* structured = StructuredController(loop);
   const Problem& p = loop.problem();
-  if (!controller || p.m() != 1)
-    throw InputError("the sound verifier handles the CLF-based controller with one input (so far)");
-  if (!std::isfinite(rho) || !(rho > 0.0)) throw InputError(StrCat("sound verifier: rho = ", rho, " must be positive"));
   const int n = p.n();
   SoundVerificationSummary out;
   out.rho = rho;
   out.ball_radius = o.ball_radius;
-  out.delta = std::numeric_limits<double>::infinity();
+  out.vdot_bound = structured ? "structured supremum over [a] x [b] (CLF controller)" : "interval enclosure of V'";
+  out.smallest_half_width = std::numeric_limits<double>::infinity();
 
   std::vector<Cell> level;
   const int64_t cells = static_cast<int64_t>(std::pow(o.initial_cells, n));
-  for (int64_t index = 0; index < cells; ++index) {
-    Cell c{StateBuffer(n), StateBuffer(n)};
-    int64_t rest = index;
-    for (int j = 0; j < n; ++j) {
-      const int k = static_cast<int>(rest % o.initial_cells);
-      rest /= o.initial_cells;
-      const double w = (p.domain.hi[j] - p.domain.lo[j]) / o.initial_cells;
-      c.lo[j] = p.domain.lo[j] + k * w;
-      c.hi[j] = k + 1 == o.initial_cells ? p.domain.hi[j] : p.domain.lo[j] + (k + 1) * w;
-    }
-    level.push_back(c);
-  }
+  for (int64_t index = 0; index < cells; ++index) level.push_back(InitialCell(p, o.initial_cells, index));
   const int threads = o.threads > 0 ? o.threads : omp_get_max_threads();
   double max_bound = -std::numeric_limits<double>::infinity();
+  auto ws = loop.CreateWorkspace(1);
   while (!level.empty()) {
     if (out.boxes + static_cast<int64_t>(level.size()) > o.max_boxes) {
       out.box_limit_reached = true;
       break;
     }
     out.boxes += static_cast<int64_t>(level.size());
-    std::vector<Verdict> verdict(level.size());
-    std::vector<double> bound(level.size(), -std::numeric_limits<double>::infinity());
+    std::vector<Decision> decision(level.size());
 #pragma omp parallel for schedule(dynamic, 64) num_threads(threads)
-    for (size_t i = 0; i < level.size(); ++i) {
-      const Cell& c = level[i];
-      Interval box[kMaxStateDim];
-      double far2 = 0.0, half = 0.0;
-      for (int j = 0; j < n; ++j) {
-        box[j] = Interval(c.lo[j], c.hi[j]);
-        const double d = std::max(std::abs(c.lo[j] - p.s_star[j]), std::abs(c.hi[j] - p.s_star[j]));
-        far2 += d * d;
-        half = std::max(half, 0.5 * (c.hi[j] - c.lo[j]));
-      }
-      // Inside the ball: its farthest corner is (rounded up) within R.
-      if (Up(std::sqrt(Up(far2)), 2) < o.ball_radius) {
-        verdict[i] = Verdict::kBall;
-        continue;
-      }
-      ClosedLoop::BoxTerms t;
-      loop.EncloseBox(box, t);
-      if (t.V.lo > rho) {
-        verdict[i] = Verdict::kOutside;
-        continue;
-      }
-      bound[i] = ClfVdotUpperBound(t.a, t.c[0], *controller);
-      verdict[i] = bound[i] < 0.0 ? Verdict::kProven : half > o.min_half_width ? Verdict::kSplit : Verdict::kFailed;
-    }
+    for (size_t i = 0; i < level.size(); ++i) decision[i] = DecideBox(loop, structured, level[i], rho, o);
     std::vector<Cell> next;
-    auto ws = loop.CreateWorkspace(1);
     for (size_t i = 0; i < level.size(); ++i) {
-      switch (verdict[i]) {
-        case Verdict::kProven:
+      const Decision& d = decision[i];
+      if (d.split) {
+        for (int child = 0; child < (1 << n); ++child) next.push_back(Child(level[i], child));
+        continue;
+      }
+      out.leaves.push_back({level[i].cell, level[i].path, d.verdict, d.bound});
+      switch (d.verdict) {
+        case ProofLeaf::Verdict::kProven:
           ++out.proven_leaves;
-          max_bound = std::max(max_bound, bound[i]);
+          max_bound = std::max(max_bound, d.bound);
+          for (int j = 0; j < n; ++j)
+            out.smallest_half_width = std::min(out.smallest_half_width, 0.5 * (level[i].hi[j] - level[i].lo[j]));
           break;
-        case Verdict::kOutside: ++out.outside_leaves; break;
-        case Verdict::kBall: ++out.ball_leaves; break;
-        case Verdict::kFailed: {
-          FailedBox f{level[i].lo, level[i].hi, 0.5 * (level[i].lo + level[i].hi), 0.0};
+        case ProofLeaf::Verdict::kOutside: ++out.outside_leaves; break;
+        case ProofLeaf::Verdict::kBall: ++out.ball_leaves; break;
+        case ProofLeaf::Verdict::kFailed: {
+          FailedBox f{level[i].lo, level[i].hi, 0.5 * (level[i].lo + level[i].hi), 0.0, d.bound};
           StateBuffer s_dot(n);
-          InputBuffer u(1);
+          InputBuffer u(p.m());
           loop.VectorField(f.centre.data(), s_dot.data(), u.data(), ws);
           f.vdot_centre = ws.point.V_dot;
           out.counterexamples += f.vdot_centre >= 0.0;
           out.failed.push_back(std::move(f));
           break;
         }
-        case Verdict::kSplit:
-          for (int64_t child = 0; child < (int64_t(1) << n); ++child) {
-            Cell c = level[i];
-            for (int j = 0; j < n; ++j) {
-              const double mid = 0.5 * (level[i].lo[j] + level[i].hi[j]);
-              if (child >> j & 1) c.lo[j] = mid;
-              else c.hi[j] = mid;
-            }
-            next.push_back(c);
-          }
-          break;
       }
     }
     level.swap(next);
   }
   out.proven = !out.box_limit_reached && out.failed.empty();
   out.delta = out.proven_leaves > 0 ? -max_bound : 0.0;
+  if (out.proven_leaves == 0) out.smallest_half_width = 0.0;
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return out;
+}
+
+namespace {
+
+// The paths of one cell's leaves, sorted, tile the cell iff they form a complete prefix-free
+// code over 2^n children: checked recursively on the range [begin, end) sharing `depth` chars.
+bool Tiles(const std::vector<const std::string*>& paths, size_t begin, size_t end, size_t depth, int children) {
+  if (end - begin == 1 && paths[begin]->size() == depth) return true;
+  size_t i = begin;
+  for (int child = 0; child < children; ++child) {
+    size_t j = i;
+    while (j < end && paths[j]->size() > depth && static_cast<unsigned char>((*paths[j])[depth]) == child) ++j;
+    if (j == i || !Tiles(paths, i, j, depth + 1, children)) return false;
+    i = j;
+  }
+  return i == end;
+}
+
+}  // namespace
+
+ReplaySummary ReplayProof(const ClosedLoop& loop, double rho, const SoundVerifierOptions& o,
+                          const std::vector<ProofLeaf>& leaves) {
+  o.Validate();
+  CheckProblem(loop, rho);
+  const Problem& p = loop.problem();
+  const int n = p.n();
+  const ClfBoundedController* structured = StructuredController(loop);
+  ReplaySummary out;
+  out.leaves = static_cast<int64_t>(leaves.size());
+  const int64_t cells = static_cast<int64_t>(std::pow(o.initial_cells, n));
+  std::vector<std::vector<const std::string*>> by_cell(cells);
+  for (const ProofLeaf& leaf : leaves) {
+    if (leaf.cell < 0 || leaf.cell >= cells) {
+      out.problem = StrCat("a leaf names cell ", leaf.cell, " of ", cells);
+      return out;
+    }
+    for (char child : leaf.path)
+      if (static_cast<unsigned char>(child) >= (1u << n)) {
+        out.problem = StrCat("a leaf of cell ", leaf.cell, " names child ", static_cast<int>(static_cast<unsigned char>(child)));
+        return out;
+      }
+    by_cell[leaf.cell].push_back(&leaf.path);
+  }
+  for (int64_t c = 0; c < cells; ++c) {
+    auto& paths = by_cell[c];
+    std::sort(paths.begin(), paths.end(), [](const std::string* a, const std::string* b) {
+      return std::lexicographical_compare(a->begin(), a->end(), b->begin(), b->end(),
+                                          [](char x, char y) { return static_cast<unsigned char>(x) < static_cast<unsigned char>(y); });
+    });
+    if (paths.empty() || !Tiles(paths, 0, paths.size(), 0, 1 << n)) {
+      out.problem = StrCat("the leaves of cell ", c, " do not tile it (a box missing, repeated or nested)");
+      return out;
+    }
+  }
+  std::vector<char> ok(leaves.size(), 0);
+  const int threads = o.threads > 0 ? o.threads : omp_get_max_threads();
+#pragma omp parallel for schedule(dynamic, 64) num_threads(threads)
+  for (size_t i = 0; i < leaves.size(); ++i) {
+    Cell c = InitialCell(p, o.initial_cells, leaves[i].cell);
+    for (char child : leaves[i].path) c = Child(c, static_cast<unsigned char>(child));
+    const Decision d = DecideBox(loop, structured, c, rho, o);
+    ok[i] = leaves[i].verdict != ProofLeaf::Verdict::kFailed && d.verdict == leaves[i].verdict;
+  }
+  for (size_t i = 0; i < leaves.size(); ++i) {
+    if (!ok[i]) {
+      out.problem = StrCat("leaf ", i, " (cell ", leaves[i].cell, ", depth ", leaves[i].path.size(),
+                           ") does not show what it records");
+      return out;
+    }
+    ++out.rechecked;
+  }
+  out.valid = true;
   return out;
 }
 

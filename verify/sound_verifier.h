@@ -1,17 +1,21 @@
 #pragma once
-// The box prover of the sound verifier (issue 6; ../shared/docs/soundness.md §2), first
-// slice: V' < 0 on {V <= rho} ∩ Omega outside the ball B_R around s*, proven with
-// outward-rounded interval enclosures (ClosedLoop::EncloseBox, natural extension) and the
-// exact structured supremum of the CLF controller's V' (verify/structured_sup.h).
+// The box prover of the sound verifier (issue 6; ../shared/docs/soundness.md §2): V' < 0 on
+// {V <= rho} ∩ Omega outside the cube C_R = {|s - s*|_inf <= R} around s*, proven with
+// outward-rounded interval enclosures (ClosedLoop::EncloseBox: natural extension intersected
+// with the mean-value form) and, for the CLF controller, the exact structured supremum of its
+// V' (verify/structured_sup.h); other controllers use the enclosure of V' itself.
 //
 // Adaptive bisection from a grid of cells: a box is dropped when V > rho on all of it or it
-// lies inside B_R, proven when the supremum of V' over it is < 0, and split into 2^n children
+// lies inside C_R, proven when the supremum of V' over it is < 0, and split into 2^n children
 // otherwise, down to min_half_width; a box still undecided there is reported as failed with
 // V' at its centre, so a true counterexample (V'(centre) >= 0) is told from looseness.
 //
-// Not yet: rho proven on the boundary, the local (sector) certificate inside B_R, the
-// mean-value form; until then this proves only the part it states.
+// Every leaf is recorded by its cell and its path of children, so the proof can be replayed
+// (ReplayProof): each leaf's verdict recomputed, and the leaves checked to tile Omega.
+// rho on the boundary and the part inside C_R are proven elsewhere (verify/boundary_level.h,
+// verify/local_certificate.h); verify/sound_certificate.h puts the three together.
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "core/closed_loop.h"
@@ -19,10 +23,11 @@
 namespace lyap {
 
 struct SoundVerifierOptions {
-  double ball_radius = 1e-4;       // R: boxes inside B_R are left to the local certificate
+  double ball_radius = 1e-4;       // R: boxes inside the cube C_R are left to the local certificate
   double min_half_width = 1e-7;    // boxes are not split below this half-width
   int initial_cells = 16;          // per dimension
   int64_t max_boxes = 20'000'000;  // evaluated boxes; beyond it the run stops, unproven
+  bool mean_value = true;          // intersect with the mean-value form (false: natural only)
   int threads = 0;                 // OpenMP threads, 0 = all
   void Validate() const;           // throws InputError
 };
@@ -31,23 +36,52 @@ struct FailedBox {
   Vec lo, hi;
   Vec centre;
   double vdot_centre;  // V' of the implemented loop at the centre: >= 0 is a counterexample
+  double v_lo;         // the lower bound of V on the box
+};
+
+// A leaf of the bisection: initial cell, children taken (one byte each, bit j = upper half in
+// dimension j), what was shown on it, and the bound that showed it.
+struct ProofLeaf {
+  enum class Verdict : uint8_t { kProven, kOutside, kBall, kFailed };
+  int64_t cell = 0;
+  std::string path;
+  Verdict verdict = Verdict::kFailed;
+  double bound = 0.0;  // proven: sup V' < bound < 0; outside: V >= bound > rho
 };
 
 struct SoundVerificationSummary {
-  bool proven = false;          // every box of {V <= rho} outside B_R proven, within max_boxes
+  bool proven = false;          // every box of {V <= rho} outside C_R proven, within max_boxes
   double rho = 0.0;
   double ball_radius = 0.0;
+  std::string vdot_bound;       // "structured (CLF controller)" or "interval enclosure of V'"
   int64_t boxes = 0;            // evaluated
   int64_t proven_leaves = 0, outside_leaves = 0, ball_leaves = 0;
   double delta = 0.0;           // V' <= -delta on the proven part (the largest upper bound, negated)
+  double smallest_half_width = 0.0;  // of a proven leaf
   std::vector<FailedBox> failed;
   int64_t counterexamples = 0;  // failed boxes whose centre has V' >= 0
   bool box_limit_reached = false;
+  std::vector<ProofLeaf> leaves;
   double seconds = 0.0;
 };
 
-// Throws InputError unless the controller is the CLF-based one with one input, or rho is not
-// positive and finite.
+// Throws InputError when rho is not positive and finite, the state has more than 8
+// dimensions, or the controller has neither the structured bound (the CLF controller, one
+// input) nor Controller::ComputeBox.
 SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho, const SoundVerifierOptions& options);
+
+// The box of a leaf (lo, hi: n entries), by the same splitting as the prover.
+void LeafBox(const Problem& problem, int initial_cells, const ProofLeaf& leaf, double* lo, double* hi);
+
+struct ReplaySummary {
+  bool valid = false;
+  int64_t leaves = 0, rechecked = 0;
+  std::string problem;  // the first reason it is not valid
+};
+// Re-checks a recorded proof: every leaf's verdict recomputed with the same enclosures (a
+// proven leaf's sup V' < 0, an outside leaf's V > rho, a ball leaf inside C_R; no failed
+// leaves), and the leaves tile Omega exactly (a complete, prefix-free set of paths per cell).
+ReplaySummary ReplayProof(const ClosedLoop& loop, double rho, const SoundVerifierOptions& options,
+                          const std::vector<ProofLeaf>& leaves);
 
 }  // namespace lyap

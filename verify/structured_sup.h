@@ -14,9 +14,10 @@
 namespace lyap {
 
 // An upper bound of sup F over [a] x [b], rigorous (outward rounding): exact up to rounding
-// when a_hi >= 0; when a_hi < 0 a negative bound from the clip cap and the damping at the
-// nearest |b| (never above a_hi eps/(B^2 + eps), B = max |b|), so the sign decides the box
-// either way and proven boxes carry a real margin. Requires a one-input controller.
+// when a_hi >= 0; when a_hi < 0 a negative bound that is within one of 40 geometric pieces
+// of |[b]| of the supremum (the cancellation capped by the clip, the damping; never above
+// a_hi eps/(B^2 + eps), B = max |b|), so the sign decides the box either way and proven
+// boxes carry their real margin. Requires a one-input controller.
 double ClfVdotUpperBound(const Interval& a, const Interval& b, const ClfBoundedController& controller);
 
 }  // namespace lyap
