@@ -56,7 +56,7 @@ target_link_libraries(lyap_core PUBLIC lyap_flags Eigen3::Eigen OpenMP::OpenMP_C
 
 add_library(lyap_verify verify/grid.cc verify/grid_verifier.cc verify/contour_area.cc verify/ipopt_verifier.cc verify/level_set.cc
   verify/internal/closed_loop_nlp.cc verify/simulator.cc verify/initial_states.cc verify/structured_sup.cc
-  verify/sound_verifier.cc)
+  verify/sound_verifier.cc verify/boundary_level.cc verify/local_certificate.cc verify/sound_certificate.cc)
 target_link_libraries(lyap_verify PUBLIC lyap_core PRIVATE PkgConfig::IPOPT NLopt::nlopt
   SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunmatrixdense SUNDIALS::sunlinsoldense)
 

@@ -38,6 +38,9 @@ class Clf {
   virtual bool EvaluateBoxJet(const IntervalJet* /*s*/, IntervalJet& /*V*/, IntervalJet* /*grad_V*/) const {
     return false;
   }
+  // True when grad V(s*) = 0 holds exactly by construction (V - V(s*) >= 0 and smooth, or a
+  // quadratic form), which the sound verifier's local certificate needs; the default false.
+  virtual bool GradientVanishesAtEquilibrium() const { return false; }
   virtual std::unique_ptr<Clf> Clone() const = 0;
 };
 

@@ -22,6 +22,7 @@ class QuadraticClf final : public Clf {
   void EvaluatePointAD(const ADScalar* s, ADScalar& V, ADScalar* grad_V) const override;
   void EvaluateBox(const Interval* s, Interval& V, Interval* grad_V) const override;
   bool EvaluateBoxJet(const IntervalJet* s, IntervalJet& V, IntervalJet* grad_V) const override;
+  bool GradientVanishesAtEquilibrium() const override { return true; }  // (P + P^T) 0 = 0
 
  private:
   template <typename T>

@@ -52,6 +52,8 @@ class SosClf final : public Clf {
   void EvaluatePointAD(const ADScalar* s, ADScalar& V, ADScalar* grad_V) const override;
   void EvaluateBox(const Interval* s, Interval& V, Interval* grad_V) const override;
   bool EvaluateBoxJet(const IntervalJet* s, IntervalJet& V, IntervalJet* grad_V) const override;
+  // V >= 0 = V(s*) and V is smooth, so s* is a minimum with grad V(s*) = 0.
+  bool GradientVanishesAtEquilibrium() const override { return true; }
 
   // Reverse mode for training. After Evaluate on a block, given the adjoints V_bar (B) and
   // grad_V_bar (n x B) of some loss, adds d(loss)/d(theta) along the path through phi(s) to
