@@ -66,7 +66,7 @@ add_library(lyap_train train/adam.cc train/clf_loss.cc train/trainer_options.cc 
 target_link_libraries(lyap_train PUBLIC lyap_core lyap_verify)
 
 add_library(lyap_cli cli/lyap_cli.cc cli/config_file.cc cli/certificate.cc cli/figures.cc
-  cli/simulation_files.cc)
+  cli/simulation_files.cc cli/sound_files.cc)
 target_link_libraries(lyap_cli PUBLIC lyap_train lyap_verify PRIVATE CLI11::CLI11
   tomlplusplus::tomlplusplus)
 

@@ -16,6 +16,7 @@
 #include "cli/config_file.h"
 #include "cli/figures.h"
 #include "cli/simulation_files.h"
+#include "cli/sound_files.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/model_io.h"
@@ -23,6 +24,7 @@
 #include "train/trainer.h"
 #include "verify/grid_verifier.h"
 #include "verify/ipopt_verifier.h"
+#include "verify/sound_certificate.h"
 #include "verify/initial_states.h"
 #include "verify/level_set.h"
 #include "verify/simulator.h"
@@ -309,7 +311,9 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
 // ---- lyap verify --------------------------------------------------------------------
 
 struct VerifyArgs {
-  std::string model, out, verifier = "grid";
+  std::string model, out, verifier = "grid", boxes, replay;
+  double rho = 0.0;
+  SoundCertificateOptions sound;
   double spacing = 0.0;
   double overlooked_radius = -1.0;  // < 0: the model's own
   int64_t random_points = 250000;
@@ -318,8 +322,63 @@ struct VerifyArgs {
   bool ipopt_print = false;
 };
 
+// lyap verify --verifier sound: the complete sound certificate, or the replay of a box list.
+int RunSoundVerify(const Model& model, const VerifyArgs& args) {
+  const ClosedLoop loop = model.closed_loop();
+  SoundCertificateOptions options = args.sound;
+  options.rho = args.rho;
+  options.boxes.threads = args.threads;
+  if (!args.replay.empty()) {
+    ProofBoxesHeader header;
+    const std::vector<ProofLeaf> leaves = ReadProofBoxes(args.replay, header);
+    if (header.model_hash != ModelHash(model))
+      throw InputError(StrCat(args.replay, " was written for another model (hash ", header.model_hash, ", this model's is ",
+                              ModelHash(model), ")"));
+    header.options.threads = args.threads;
+    const auto clock = std::chrono::steady_clock::now();
+    const ReplaySummary replay = ReplayProof(loop, header.rho, header.options, leaves);
+    // The boundary and the local part are cheap: proven again, not read.
+    const BoundaryLevel boundary = ProveBoundaryLevel(loop, header.rho, options.boundary);
+    const bool boundary_ok = boundary.lower_bound > header.rho;
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - clock).count();
+    std::cout << "replay of " << args.replay << ": " << replay.leaves << " leaves, " << replay.rechecked << " re-checked, "
+              << (replay.valid ? "every verdict holds and the leaves tile Omega" : "INVALID: " + replay.problem) << "\n"
+              << "  V > rho = " << FormatShort(header.rho) << " on the boundary: "
+              << (boundary_ok ? "proven again" : "NOT proven") << " (lower bound " << FormatShort(boundary.lower_bound)
+              << "); " << FormatShort(seconds) << " s\n";
+    return replay.valid && boundary_ok ? 0 : kExitNotCertified;
+  }
+  const SoundCertificate cert = CertifySound(loop, options);
+  const SoundVerificationSummary& d = cert.decrease;
+  std::cout << "lyap verify (sound): " << model.problem.system->name() << ", " << model.clf->kind() << " CLF, "
+            << model.controller->kind() << " controller\n  verdict: " << cert.verdict << " (rho = " << FormatShort(cert.rho)
+            << ", " << FormatShort(cert.seconds) << " s)\n  " << cert.statement << "\n  boxes: " << d.boxes
+            << " evaluated, " << d.proven_leaves << " proven, " << d.outside_leaves << " outside, " << d.failed.size()
+            << " failed (" << d.counterexamples << " true counterexamples); boundary " << cert.boundary.boxes
+            << " boxes; local: " << (cert.local.proven ? StrCat("cube half-width ", FormatShort(cert.local.radius)) : cert.local.reason)
+            << "\n";
+  for (size_t i = 0; i < d.failed.size() && i < 5; ++i)
+    std::cout << "  failed box centre (" << d.failed[i].centre.transpose() << "): V' = " << d.failed[i].vdot_centre
+              << (d.failed[i].vdot_centre >= 0 ? "  COUNTEREXAMPLE" : "  (looseness)") << "\n";
+  nlohmann::json json = SoundCertificateJson(model, cert, options);
+  if (!args.boxes.empty() && !d.leaves.empty()) {
+    ProofBoxesHeader header{ModelHash(model), model.problem.system->name(), cert.rho, options.boxes};
+    header.options.ball_radius = d.ball_radius;
+    WriteProofBoxes(args.boxes, header, d.leaves);
+    json["boxes_file"] = args.boxes;
+    std::cout << "wrote " << args.boxes << " (" << d.leaves.size() << " leaves; replay with lyap verify "
+              << args.model << " --replay " << args.boxes << ")\n";
+  }
+  if (!args.out.empty()) {
+    WriteFileAtomically(args.out, json.dump(2) + "\n");
+    std::cout << "wrote " << args.out << "\n";
+  }
+  return cert.proven ? 0 : kExitNotCertified;
+}
+
 int RunVerify(const SystemRegistry& registry, const VerifyArgs& args) {
   const Model model = LoadModel(args.model, registry);
+  if (args.verifier == "sound" || !args.replay.empty()) return RunSoundVerify(model, args);
   const ClosedLoop loop = model.closed_loop();
   const bool use_grid = args.verifier != "ipopt", use_ipopt = args.verifier != "grid";
   CertificateContext ctx;
@@ -562,8 +621,20 @@ int RunLyapCli(const SystemRegistry& registry, int argc, char** argv) {
                  "Uniform random points checked besides the grid (default 250000)")
       ->check(CLI::NonNegativeNumber);
   v->add_option("--threads", verify.threads, "OpenMP threads (0 = all)")->check(CLI::NonNegativeNumber);
-  v->add_option("--verifier", verify.verifier, "grid (default), ipopt, or both (with a comparison)")
-      ->check(CLI::IsMember({"grid", "ipopt", "both"}));
+  v->add_option("--verifier", verify.verifier,
+                 "grid (default), ipopt, both (with a comparison), or sound (interval proof, docs/verification.md)")
+      ->check(CLI::IsMember({"grid", "ipopt", "both", "sound"}));
+  v->add_option("--rho", verify.rho, "sound: the level to prove (default: as high as V on the boundary allows)")
+      ->check(CLI::PositiveNumber);
+  v->add_option("--boxes", verify.boxes, "sound: write the proof's box list here (for --replay)");
+  v->add_option("--replay", verify.replay, "Re-check a box list written by --boxes against this model")->check(CLI::ExistingFile);
+  v->add_option("--ball-radius", verify.sound.boxes.ball_radius,
+                "sound: the cube around s* left out when the local certificate fails (default 1e-4)")
+      ->check(CLI::PositiveNumber);
+  v->add_option("--min-half-width", verify.sound.boxes.min_half_width, "sound: smallest box half-width (default 1e-7)")
+      ->check(CLI::PositiveNumber);
+  v->add_option("--max-boxes", verify.sound.boxes.max_boxes, "sound: boxes evaluated at most (default 2e7)")
+      ->check(CLI::PositiveNumber);
   v->add_option("--starts", verify.starts, "Ipopt starts per search (half from the grid, half Halton; default 64)")
       ->check(CLI::PositiveNumber);
   v->add_flag("--ipopt-print", verify.ipopt_print, "Show Ipopt's own output (silenced by default)");

@@ -1,0 +1,35 @@
+#pragma once
+// The sound verifier's files (issue 6): the certificate JSON, and the box list that lets the
+// proof be replayed (`lyap verify --replay BOXES`), with the model's hash so a list is never
+// replayed against other weights.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "core/model.h"
+#include "verify/sound_certificate.h"
+
+namespace lyap {
+
+// FNV-1a (64 bit) of the model's canonical JSON (weights, system, parameters, controller):
+// an identity check of what was certified, not a cryptographic signature.
+std::string ModelHash(const Model& model);
+
+nlohmann::json SoundCertificateJson(const Model& model, const SoundCertificate& cert,
+                                    const SoundCertificateOptions& options);
+
+// What a box list records besides its leaves.
+struct ProofBoxesHeader {
+  std::string model_hash, system;
+  double rho = 0.0;
+  SoundVerifierOptions options;  // ball_radius, initial_cells, mean_value, min_half_width
+};
+// Written atomically. Throws on I/O errors.
+void WriteProofBoxes(const std::filesystem::path& path, const ProofBoxesHeader& header,
+                     const std::vector<ProofLeaf>& leaves);
+// Throws InputError with the line number on a malformed file.
+std::vector<ProofLeaf> ReadProofBoxes(const std::filesystem::path& path, ProofBoxesHeader& header);
+
+}  // namespace lyap
