@@ -359,7 +359,7 @@ int RunSoundVerify(const Model& model, const VerifyArgs& args) {
             << "\n";
   for (size_t i = 0; i < d.failed.size() && i < 5; ++i)
     std::cout << "  failed box centre (" << d.failed[i].centre.transpose() << "): V' = " << d.failed[i].vdot_centre
-              << (d.failed[i].vdot_centre >= 0 ? "  COUNTEREXAMPLE" : "  (looseness)") << "\n";
+              << (d.failed[i].counterexample ? "  COUNTEREXAMPLE" : "  (looseness)") << "\n";
   nlohmann::json json = SoundCertificateJson(model, cert, options);
   if (!args.boxes.empty() && !d.leaves.empty()) {
     ProofBoxesHeader header{ModelHash(model), model.problem.system->name(), cert.rho, options.boxes};

@@ -30,7 +30,7 @@ nlohmann::json SoundCertificateJson(const Model& model, const SoundCertificate& 
   for (size_t i = 0; i < d.failed.size() && i < 20; ++i)
     failed.push_back({{"lo", ToJson(d.failed[i].lo)}, {"hi", ToJson(d.failed[i].hi)},
                       {"centre", ToJson(d.failed[i].centre)}, {"vdot_centre", JsonNumber(d.failed[i].vdot_centre)},
-                      {"counterexample", d.failed[i].vdot_centre >= 0.0}});
+                      {"counterexample", d.failed[i].counterexample}});
   nlohmann::json local = {{"equilibrium", c.local.equilibrium}, {"equilibrium_note", c.local.equilibrium_note},
                           {"proven", c.local.proven}, {"cube_half_width", JsonNumber(c.local.radius)},
                           {"direction_pieces", c.local.pieces}, {"method", c.local.method}, {"reason", c.local.reason}};

@@ -128,6 +128,35 @@ TEST_F(CliTest, TrainVerifyAndNeverClobber) {
   EXPECT_EQ(again["rho"], cert["rho"]);
   EXPECT_EQ(again["points_checked"], cert["points_checked"]);
 
+  // The sound verifier on the trained model: a complete certificate, its box list replayed,
+  // and a tampered or foreign list refused.
+  const Result sound = RunLyap("verify " + Path("run/model.json") + " --verifier sound --out " + Path("sound.json") +
+                               " --boxes " + Path("proof.boxes"));
+  EXPECT_EQ(sound.code, 0) << sound.output;
+  const auto sj = nlohmann::json::parse(Read(Path("sound.json")));
+  EXPECT_EQ(sj["verifier"], "sound");
+  EXPECT_EQ(sj["verdict"], "asymptotic stability");
+  EXPECT_EQ(sj["local"]["proven"], true);
+  EXPECT_GT(sj["decrease"]["delta"].get<double>(), 0.0);
+  EXPECT_EQ(sj["decrease"]["failed_boxes"], 0);
+  EXPECT_GT(sj["boundary"]["v_lower_bound"].get<double>(), sj["rho"].get<double>());
+  for (const char* key : {"model_hash", "arithmetic", "statement", "rho"}) EXPECT_TRUE(sj.contains(key)) << key;
+  EXPECT_EQ(RunLyap("verify " + Path("run/model.json") + " --replay " + Path("proof.boxes")).code, 0);
+  std::string boxes = Read(Path("proof.boxes"));
+  const size_t outside = boxes.find(" O ", boxes.find("\nleaves "));
+  ASSERT_NE(outside, std::string::npos);
+  boxes[outside + 1] = 'P';  // claim V' < 0 on a box outside the level set
+  WriteFile("forged.boxes", boxes);
+  const Result forged = RunLyap("verify " + Path("run/model.json") + " --replay " + Path("forged.boxes"));
+  EXPECT_EQ(forged.code, 3) << forged.output;
+  EXPECT_NE(forged.output.find("INVALID"), std::string::npos) << forged.output;
+  WriteFile("short.boxes", boxes.substr(0, boxes.size() / 2));
+  ExpectError(RunLyap("verify " + Path("run/model.json") + " --replay " + Path("short.boxes")), "short.boxes:");
+  WriteFile("lqr.json", R"({"system": {"name": "pendulum", "domain": {"lo": [-0.5, -0.5], "hi": [0.5, 0.5]}},
+    "clf": {"kind": "quadratic", "P": [[63.62, 19.671], [19.671, 6.2523]]},
+    "controller": {"kind": "lqr", "K": [[-19.671, -6.2523]]}})");
+  ExpectError(RunLyap("verify " + Path("lqr.json") + " --replay " + Path("proof.boxes")), "another model");
+
   // A failed run leaves the good directory as it was.
   ExpectError(RunLyap("train --system pendulum --param m=0 --out " + Path("run")), "outside");
   EXPECT_EQ(Read(Path("run/model.json")), model);
@@ -167,12 +196,19 @@ TEST_F(CliTest, HandWrittenModels) {
   EXPECT_EQ(both["ipopt"]["violation_found"], false);
   EXPECT_TRUE(both["comparison"].contains("solver_violations_missed_by_grid"));
   EXPECT_LT(both["ipopt"]["max_vdot"].get<double>(), 0.0);
+  // The sound verifier with the LQR law (generic interval bound of V'): proven at rho = 2.
+  r = RunLyap("verify " + Path("lqr.json") + " --verifier sound --rho 2 --out " + Path("sound.json"));
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(nlohmann::json::parse(Read(Path("sound.json")))["decrease"]["vdot_bound"], "interval enclosure of V'");
   WriteFile("bad.json", R"({"system": {"name": "pendulum"},
     "clf": {"kind": "quadratic", "P": [[1.0, 0.0], [0.0, 1.0]]},
     "controller": {"kind": "lqr", "K": [[0.0, 0.0]]}})");
   r = RunLyap("verify " + Path("bad.json") + " --spacing 0.05");
   EXPECT_EQ(r.code, 3) << r.output;
   EXPECT_NE(r.output.find("NOT VERIFIED"), std::string::npos) << r.output;
+  r = RunLyap("verify " + Path("bad.json") + " --verifier sound --max-boxes 200000");
+  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("COUNTEREXAMPLE"), std::string::npos) << r.output;
 }
 
 // lyap simulate and lyap plot on a trained model, their outputs, and their bad inputs.

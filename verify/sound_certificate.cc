@@ -35,7 +35,9 @@ SoundCertificate CertifySound(const ClosedLoop& loop, const SoundCertificateOpti
   out.boundary = ProveBoundaryLevel(loop, o.rho, o.boundary);
   double rho = out.boundary.rho;
   std::string refuted;
-  if (rho > out.v_max_on_ball) {
+  // Levels must exceed V over the cube unless the cube itself is proven (then V(s*) suffices).
+  const double floor = out.local.proven ? loop.VAtEquilibrium() : out.v_max_on_ball;
+  if (rho > floor) {
     for (out.rounds = 1;; ++out.rounds) {
       out.decrease = ProveDecrease(loop, rho, boxes);
       if (out.decrease.proven || out.decrease.box_limit_reached || out.rounds > o.level_rounds) break;
@@ -44,7 +46,7 @@ SoundCertificate CertifySound(const ClosedLoop& loop, const SoundCertificateOpti
       for (const FailedBox& f : out.decrease.failed) lowest = std::min(lowest, f.v_lo);
       if (out.decrease.counterexamples > 0 && refuted.empty()) {
         for (const FailedBox& f : out.decrease.failed)
-          if (f.vdot_centre >= 0.0) {
+          if (f.counterexample) {
             refuted = StrCat("rho = ", FormatShort(rho), " is refuted: V' = ", FormatShort(f.vdot_centre), " >= 0 at (",
                              FormatShort(f.centre[0]), f.centre.size() > 1 ? StrCat(", ", FormatShort(f.centre[1])) : "",
                              f.centre.size() > 2 ? ", ..." : "", "). ");
@@ -52,12 +54,12 @@ SoundCertificate CertifySound(const ClosedLoop& loop, const SoundCertificateOpti
           }
       }
       const double next = std::nextafter(lowest, -std::numeric_limits<double>::infinity());
-      if (!(next > out.v_max_on_ball) || !(next < rho)) break;
+      if (!(next > floor) || !(next < rho)) break;
       rho = next;
     }
   }
   out.rho = rho;
-  const bool decrease = out.decrease.proven && rho > out.v_max_on_ball;
+  const bool decrease = out.decrease.proven && rho > floor;
   const double R = boxes.ball_radius;
   if (decrease && out.local.proven) {
     out.verdict = "asymptotic stability";
@@ -81,7 +83,7 @@ SoundCertificate CertifySound(const ClosedLoop& loop, const SoundCertificateOpti
     out.statement = StrCat(
         refuted, "No level could be proven: ",
         out.decrease.box_limit_reached ? "the box limit was reached. "
-        : rho > out.v_max_on_ball    ? StrCat(out.decrease.failed.size(), " boxes failed at rho = ", FormatShort(rho), " (",
+        : rho > floor                ? StrCat(out.decrease.failed.size(), " boxes failed at rho = ", FormatShort(rho), " (",
                                                out.decrease.counterexamples, " with V' >= 0 at their centre: true counterexamples). ")
                                      : StrCat("the provable level does not exceed V's bound ", FormatShort(out.v_max_on_ball),
                                               " over the cube around s*. "),

@@ -73,6 +73,17 @@ Cell Child(const Cell& parent, int child) {
   return c;
 }
 
+// V' at the box's centre (the implemented loop, in double) when V <= rho there, else 0.
+double IsCounterexample(const ClosedLoop& loop, const Cell& c, double rho) {
+  const int n = loop.problem().n();
+  auto ws = loop.CreateWorkspace(1);
+  const StateBuffer centre = 0.5 * (c.lo + c.hi);
+  StateBuffer s_dot(n);
+  InputBuffer u(loop.problem().m());
+  loop.VectorField(centre.data(), s_dot.data(), u.data(), ws);
+  return ws.V[0] - loop.VAtEquilibrium() <= rho ? ws.point.V_dot : 0.0;
+}
+
 struct Decision {
   ProofLeaf::Verdict verdict;
   double bound;
@@ -100,7 +111,10 @@ Decision DecideBox(const ClosedLoop& loop, const ClfBoundedController* structure
   if (t.V.lo > rho) return {ProofLeaf::Verdict::kOutside, t.V.lo, false};
   const double bound = structured ? ClfVdotUpperBound(t.a, t.c[0], *structured) : t.vdot.hi;
   if (bound < 0.0) return {ProofLeaf::Verdict::kProven, bound, false};
-  return {ProofLeaf::Verdict::kFailed, t.V.lo, half > o.min_half_width};
+  // Undecided. A centre inside {V <= rho} with V' > 0 there is a true counterexample: no
+  // splitting can prove the box, so it fails now.
+  if (half > o.min_half_width && !(IsCounterexample(loop, c, rho) > 0.0)) return {ProofLeaf::Verdict::kFailed, t.V.lo, true};
+  return {ProofLeaf::Verdict::kFailed, t.V.lo, false};
 }
 
 }  // namespace
@@ -130,6 +144,7 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho, const
   const int threads = o.threads > 0 ? o.threads : omp_get_max_threads();
   double max_bound = -std::numeric_limits<double>::infinity();
   auto ws = loop.CreateWorkspace(1);
+  const double v_star = loop.VAtEquilibrium();
   while (!level.empty()) {
     if (out.boxes + static_cast<int64_t>(level.size()) > o.max_boxes) {
       out.box_limit_reached = true;
@@ -157,12 +172,13 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho, const
         case ProofLeaf::Verdict::kOutside: ++out.outside_leaves; break;
         case ProofLeaf::Verdict::kBall: ++out.ball_leaves; break;
         case ProofLeaf::Verdict::kFailed: {
-          FailedBox f{level[i].lo, level[i].hi, 0.5 * (level[i].lo + level[i].hi), 0.0, d.bound};
+          FailedBox f{level[i].lo, level[i].hi, 0.5 * (level[i].lo + level[i].hi), 0.0, d.bound, false};
           StateBuffer s_dot(n);
           InputBuffer u(p.m());
           loop.VectorField(f.centre.data(), s_dot.data(), u.data(), ws);
           f.vdot_centre = ws.point.V_dot;
-          out.counterexamples += f.vdot_centre >= 0.0;
+          f.counterexample = f.vdot_centre >= 0.0 && ws.V[0] - v_star <= rho;
+          out.counterexamples += f.counterexample;
           out.failed.push_back(std::move(f));
           break;
         }

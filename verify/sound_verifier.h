@@ -8,7 +8,8 @@
 // Adaptive bisection from a grid of cells: a box is dropped when V > rho on all of it or it
 // lies inside C_R, proven when the supremum of V' over it is < 0, and split into 2^n children
 // otherwise, down to min_half_width; a box still undecided there is reported as failed with
-// V' at its centre, so a true counterexample (V'(centre) >= 0) is told from looseness.
+// V' at its centre, so a true counterexample (V'(centre) >= 0 inside {V <= rho}) is told from
+// looseness. An undecided box whose centre is already such a counterexample fails at once.
 //
 // Every leaf is recorded by its cell and its path of children, so the proof can be replayed
 // (ReplayProof): each leaf's verdict recomputed, and the leaves checked to tile Omega.
@@ -35,8 +36,9 @@ struct SoundVerifierOptions {
 struct FailedBox {
   Vec lo, hi;
   Vec centre;
-  double vdot_centre;  // V' of the implemented loop at the centre: >= 0 is a counterexample
-  double v_lo;         // the lower bound of V on the box
+  double vdot_centre;   // V' of the implemented loop at the centre
+  double v_lo;          // the lower bound of V on the box
+  bool counterexample;  // V'(centre) >= 0 with the centre inside {V <= rho}: a true counterexample
 };
 
 // A leaf of the bisection: initial cell, children taken (one byte each, bit j = upper half in
@@ -59,7 +61,7 @@ struct SoundVerificationSummary {
   double delta = 0.0;           // V' <= -delta on the proven part (the largest upper bound, negated)
   double smallest_half_width = 0.0;  // of a proven leaf
   std::vector<FailedBox> failed;
-  int64_t counterexamples = 0;  // failed boxes whose centre has V' >= 0
+  int64_t counterexamples = 0;  // failed boxes that are true counterexamples
   bool box_limit_reached = false;
   std::vector<ProofLeaf> leaves;
   double seconds = 0.0;
