@@ -25,6 +25,7 @@
 #include "verify/initial_states.h"
 #include "verify/level_set.h"
 #include "verify/simulator.h"
+#include "verify/sound_certificate.h"
 
 namespace {
 
@@ -234,6 +235,37 @@ int main(int argc, char** argv) {
   for (const auto& [name, secs] : sim_seconds)
     md << "\n" << name << ": 100 trajectories in " << Fixed(Median(secs), 2) << " s median over the "
        << secs.size() << " models [" << Fixed(*std::min_element(secs.begin(), secs.end()), 2) << ", "
+       << Fixed(*std::max_element(secs.begin(), secs.end()), 2) << "].\n";
+  // ---- sound verification (issue 6): every certified model, at the grid's rho ----
+  md << "\n## Sound verification (`lyap verify --verifier sound`)\n\n"
+     << "Every certified model above, the wanted level being the grid's rho (its claim); "
+        "verify/sound_certificate.h: rho proven on the boundary, V' < 0 by interval boxes outside the "
+        "cube |s - s*|_inf <= R, the cube by the sector test. " << grid_repeats << " runs, median [min, max] "
+        "seconds; the dense grid's seconds are the training's final verdict of the same model.\n\n"
+     << "| system | seed | verdict | grid rho | proven rho | cube R | boxes | proven | failed (counterexamples) | delta | "
+        "seconds | dense grid s |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  std::map<std::string, std::vector<double>> sound_seconds;
+  for (const Run& r : runs) {
+    if (!r.result.certified) continue;
+    const ClosedLoop loop = r.result.model.closed_loop();
+    SoundCertificateOptions so;
+    so.rho = r.result.certificate.rho;
+    std::vector<double> secs;
+    SoundCertificate c;
+    for (int i = 0; i < grid_repeats; ++i) {
+      c = CertifySound(loop, so);
+      secs.push_back(c.seconds);
+    }
+    if (c.proven) sound_seconds[r.system].push_back(Median(secs));
+    md << "| " << r.system << " | " << r.seed << " | " << c.verdict << " | " << Fixed(so.rho, 6) << " | " << Fixed(c.rho, 6)
+       << " | " << (c.local.proven ? Fixed(c.local.radius, 4) : "-") << " | " << c.decrease.boxes << " | "
+       << c.decrease.proven_leaves << " | " << c.decrease.failed.size() << " (" << c.decrease.counterexamples << ") | "
+       << c.decrease.delta << " | " << Fixed(Median(secs), 2) << " [" << Fixed(*std::min_element(secs.begin(), secs.end()), 2)
+       << ", " << Fixed(*std::max_element(secs.begin(), secs.end()), 2) << "] | " << Fixed(r.result.verify_seconds, 2) << " |\n";
+  }
+  for (const auto& [name, secs] : sound_seconds)
+    md << "\n" << name << ": complete sound certificate in " << Fixed(Median(secs), 2) << " s median over the "
+       << secs.size() << " proven models [" << Fixed(*std::min_element(secs.begin(), secs.end()), 2) << ", "
        << Fixed(*std::max_element(secs.begin(), secs.end()), 2) << "].\n";
   // ---- methods (issue 5): every method on the same systems, seeds and verifier ----
   struct MethodRun {

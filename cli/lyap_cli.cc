@@ -633,7 +633,7 @@ int RunLyapCli(const SystemRegistry& registry, int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   v->add_option("--min-half-width", verify.sound.boxes.min_half_width, "sound: smallest box half-width (default 1e-7)")
       ->check(CLI::PositiveNumber);
-  v->add_option("--max-boxes", verify.sound.boxes.max_boxes, "sound: boxes evaluated at most (default 2e7)")
+  v->add_option("--max-boxes", verify.sound.boxes.max_boxes, "sound: boxes evaluated at most (default 2e6)")
       ->check(CLI::PositiveNumber);
   v->add_option("--starts", verify.starts, "Ipopt starts per search (half from the grid, half Halton; default 64)")
       ->check(CLI::PositiveNumber);

@@ -60,6 +60,35 @@ TEST(IntervalTest, ElementaryFunctionsEncloseTheirValues) {
   EXPECT_TRUE(std::isinf((Interval(1.0) / Interval(-1.0, 1.0)).hi));
 }
 
+// Point operands: exact results stay points (so f(s*) = 0 can be shown), inexact ones are
+// enclosed; the exact value is p + e with e the fma / TwoSum error term.
+TEST(IntervalTest, PointArithmeticKeepsExactResultsExact) {
+  EXPECT_EQ((Interval(3.0) * Interval(0.5)).width(), 0.0);
+  EXPECT_EQ((Interval(1.0) + Interval(2.0)).width(), 0.0);
+  EXPECT_EQ((Interval(6.0) / Interval(3.0)).width(), 0.0);
+  EXPECT_EQ((Interval(-1.0) * 1.0 + Interval(1.0)).hi, 0.0);
+  EXPECT_EQ(sin(Interval(0.0)).width(), 0.0);
+  EXPECT_EQ(cos(Interval(0.0)).lo, 1.0);
+  EXPECT_GT((Interval(0.1) + Interval(0.2)).width(), 0.0);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-10.0, 10.0);
+  for (int trial = 0; trial < 20000; ++trial) {
+    const double x = trial % 3 == 0 ? std::round(u(rng)) : u(rng), y = trial % 5 == 0 ? std::round(u(rng)) : u(rng);
+    const Interval p = Interval(x) * Interval(y);
+    const double prod = x * y, e = std::fma(x, y, -prod);
+    EXPECT_TRUE(p.lo <= prod && prod <= p.hi && (e <= 0.0 || p.hi > prod) && (e >= 0.0 || p.lo < prod)) << x << " " << y;
+    const Interval s = Interval(x) + Interval(y);
+    const double sum = x + y, yy = sum - x, es = (x - (sum - yy)) + (y - yy);
+    EXPECT_TRUE(s.lo <= sum && sum <= s.hi && (es <= 0.0 || s.hi > sum) && (es >= 0.0 || s.lo < sum)) << x << " " << y;
+    if (y != 0.0) {
+      const Interval q = Interval(x) / Interval(y);
+      const double quo = x / y, r = std::fma(quo, y, -x);  // quo y - x: the sign of quo - x/y times sign(y)
+      const double sign = r * (y > 0 ? 1.0 : -1.0);
+      EXPECT_TRUE(q.lo <= quo && quo <= q.hi && (sign >= 0.0 || q.hi > quo) && (sign <= 0.0 || q.lo < quo)) << x << " " << y;
+    }
+  }
+}
+
 // V, grad V, a = grad V . f_tilde and c = g^T grad V over random boxes of several sizes hold
 // the point values at points of the box, for the SOS CLF on both built-in systems, the
 // quadratic CLF and the network CLFs (tanh and ReLU with the l1 term).

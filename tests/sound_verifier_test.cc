@@ -131,7 +131,9 @@ TEST(SoundCertificateTest, CubicCertifiedBelowOneRefutedAbove) {
   EXPECT_FALSE(above.proven);
   EXPECT_GT(above.counterexamples, 0);
   for (const FailedBox& f : above.failed)
-    if (f.counterexample) EXPECT_GE(f.centre[0] * f.centre[0], 1.0);
+    if (f.counterexample) {
+      EXPECT_GE(f.centre[0] * f.centre[0], 1.0);
+    }
   o.rho = 1.2;
   const SoundCertificate lowered = CertifySound(loop, o);
   EXPECT_LT(lowered.rho, 1.0);
@@ -165,7 +167,9 @@ TEST(SoundCertificateTest, PathFollowingLiteralControllerRefutedNearEquilibrium)
   EXPECT_FALSE(near.proven);
   ASSERT_GT(near.counterexamples, 0);
   for (const FailedBox& f : near.failed)
-    if (f.counterexample) EXPECT_LT(f.centre.norm(), 1e-2) << f.centre.transpose();
+    if (f.counterexample) {
+      EXPECT_LT(f.centre.norm(), 1e-2) << f.centre.transpose();
+    }
 }
 
 }  // namespace

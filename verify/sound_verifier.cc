@@ -74,14 +74,14 @@ Cell Child(const Cell& parent, int child) {
 }
 
 // V' at the box's centre (the implemented loop, in double) when V <= rho there, else 0.
-double IsCounterexample(const ClosedLoop& loop, const Cell& c, double rho) {
+double CentreVdotInside(const ClosedLoop& loop, const Cell& c, double rho) {
   const int n = loop.problem().n();
   auto ws = loop.CreateWorkspace(1);
   const StateBuffer centre = 0.5 * (c.lo + c.hi);
   StateBuffer s_dot(n);
   InputBuffer u(loop.problem().m());
   loop.VectorField(centre.data(), s_dot.data(), u.data(), ws);
-  return ws.V[0] - loop.VAtEquilibrium() <= rho ? ws.point.V_dot : 0.0;
+  return ws.V[0] <= rho ? ws.point.V_dot : 0.0;
 }
 
 struct Decision {
@@ -113,7 +113,7 @@ Decision DecideBox(const ClosedLoop& loop, const ClfBoundedController* structure
   if (bound < 0.0) return {ProofLeaf::Verdict::kProven, bound, false};
   // Undecided. A centre inside {V <= rho} with V' > 0 there is a true counterexample: no
   // splitting can prove the box, so it fails now.
-  if (half > o.min_half_width && !(IsCounterexample(loop, c, rho) > 0.0)) return {ProofLeaf::Verdict::kFailed, t.V.lo, true};
+  if (half > o.min_half_width && !(CentreVdotInside(loop, c, rho) > 0.0)) return {ProofLeaf::Verdict::kFailed, t.V.lo, true};
   return {ProofLeaf::Verdict::kFailed, t.V.lo, false};
 }
 
@@ -144,7 +144,6 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho, const
   const int threads = o.threads > 0 ? o.threads : omp_get_max_threads();
   double max_bound = -std::numeric_limits<double>::infinity();
   auto ws = loop.CreateWorkspace(1);
-  const double v_star = loop.VAtEquilibrium();
   while (!level.empty()) {
     if (out.boxes + static_cast<int64_t>(level.size()) > o.max_boxes) {
       out.box_limit_reached = true;
@@ -177,7 +176,7 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho, const
           InputBuffer u(p.m());
           loop.VectorField(f.centre.data(), s_dot.data(), u.data(), ws);
           f.vdot_centre = ws.point.V_dot;
-          f.counterexample = f.vdot_centre >= 0.0 && ws.V[0] - v_star <= rho;
+          f.counterexample = f.vdot_centre >= 0.0 && ws.V[0] <= rho;
           out.counterexamples += f.counterexample;
           out.failed.push_back(std::move(f));
           break;

@@ -27,7 +27,9 @@ struct SoundVerifierOptions {
   double ball_radius = 1e-4;       // R: boxes inside the cube C_R are left to the local certificate
   double min_half_width = 1e-7;    // boxes are not split below this half-width
   int initial_cells = 16;          // per dimension
-  int64_t max_boxes = 20'000'000;  // evaluated boxes; beyond it the run stops, unproven
+  // Evaluated boxes; beyond it the run stops, unproven. 2e6 bounds a failing 2-D run to a
+  // minute or two on 2 cores and ~0.6 GB (the 2-D certificates take ~1e4).
+  int64_t max_boxes = 2'000'000;
   bool mean_value = true;          // intersect with the mean-value form (false: natural only)
   int threads = 0;                 // OpenMP threads, 0 = all
   void Validate() const;           // throws InputError
