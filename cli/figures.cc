@@ -27,6 +27,8 @@ CertifiedRegion CertifiedRegionFromJson(const nlohmann::json& c) {
     if (verifier == "grid") {
       r.description = StrCat("grid verifier, spacing ", c.at("spacing").get<double>(), ", ",
                              c.at("points_checked").get<int64_t>(), " points: not a proof between points");
+    } else if (verifier == "sound") {
+      r.description = StrCat("sound verifier (interval proof): ", c.value("verdict", std::string("?")));
     } else {
       r.description = StrCat(verifier, " verifier");
     }

@@ -327,6 +327,19 @@ int RunSoundVerify(const Model& model, const VerifyArgs& args) {
   const ClosedLoop loop = model.closed_loop();
   SoundCertificateOptions options = args.sound;
   options.rho = args.rho;
+  // Without --rho, the claim of the certificate beside the model (the grid's level) is the
+  // level wanted; without one, as high as the boundary allows.
+  if (!(options.rho > 0.0) && args.replay.empty()) {
+    const auto certificate = LoadCertificate("", args.model, model);
+    if (certificate) {
+      const CertifiedRegion region = CertifiedRegionFromJson(*certificate);
+      if (region.verified && region.rho > 0.0) {
+        options.rho = region.rho;
+        std::cout << "wanted level: rho = " << FormatShort(region.rho) << " from the certificate beside the model ("
+                  << region.description << ")\n";
+      }
+    }
+  }
   options.boxes.threads = args.threads;
   if (!args.replay.empty()) {
     ProofBoxesHeader header;
