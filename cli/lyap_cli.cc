@@ -193,6 +193,7 @@ struct TrainArgs {
   int64_t seed = -1;
   bool quiet = false;
   bool plot = false;
+  bool sound = true;
   FigureArgs figures;
 };
 
@@ -289,6 +290,25 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
   const nlohmann::json cert = CertificateJson(result.model, result.certificate, ctx);
   WriteFileAtomically(out.staging() / "certificate.json", cert.dump(2) + "\n");
   WriteHistory(result, out.staging() / "history.csv");
+  // The grid's claim proven soundly (docs/verification.md): a bounded effort here (a failing
+  // proof stops at 5e5 boxes and 2 level rounds); `lyap verify --verifier sound` goes further.
+  std::string sound_line;
+  if (args.sound && result.certified) {
+    try {
+      SoundCertificateOptions so;
+      so.rho = result.certificate.rho;
+      so.boxes.max_boxes = 500'000;
+      so.level_rounds = 2;
+      so.boxes.threads = static_cast<int>(options.threads);
+      const SoundCertificate sc = CertifySound(result.model.closed_loop(), so);
+      WriteFileAtomically(out.staging() / "sound_certificate.json", SoundCertificateJson(result.model, sc, so).dump(2) + "\n");
+      sound_line = StrCat("  sound verifier: ", sc.verdict, " on {V <= ", FormatShort(sc.rho), "}",
+                          sc.decrease.box_limit_reached ? " (box limit of this quick check reached)" : "", ", ",
+                          FormatShort(sc.seconds), " s; sound_certificate.json\n");
+    } catch (const InputError& e) {
+      sound_line = StrCat("  sound verifier: not applicable (", e.what(), ")\n");
+    }
+  }
   std::vector<std::filesystem::path> figures;
   if (args.plot) {
     const CertifiedRegion region = CertifiedRegionFromJson(cert);
@@ -302,7 +322,8 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
   std::cout << CertificateText(result.model, result.certificate, result.train_seconds)
             << "  training: " << result.epochs << " epochs, " << result.stop_reason
             << (result.certified ? StrCat(", certified model from epoch ", result.certified_epoch) : "")
-            << "\nwrote " << args.out << "/model.json, certificate.json, history.csv\n";
+            << "\n" << sound_line << "wrote " << args.out << "/model.json, certificate.json, history.csv"
+            << (sound_line.find("json") != std::string::npos ? ", sound_certificate.json" : "") << "\n";
   if (!figures.empty()) PrintFigures(figures);
   // Exit 0 only for what is really shown: the whole domain, overlooked ball included.
   return result.certificate.verified ? 0 : kExitNotCertified;
@@ -622,6 +643,8 @@ int RunLyapCli(const SystemRegistry& registry, int argc, char** argv) {
   t->add_option("--out", train.out, "Output directory (model.json, certificate.json, history.csv)");
   t->add_flag("--quiet,-q", train.quiet, "No progress on stderr");
   t->add_flag("--plot", train.plot, "Also write the figures (figure_*.png) into DIR");
+  t->add_flag("--sound,!--no-sound", train.sound,
+              "Prove the certified level with the sound verifier too (sound_certificate.json; default on)");
   AddFigureOptions(t, train.figures, true);
 
   VerifyArgs verify;

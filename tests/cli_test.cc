@@ -119,6 +119,11 @@ TEST_F(CliTest, TrainVerifyAndNeverClobber) {
   EXPECT_GT(cert["rho"].get<double>(), 0.0);
   EXPECT_NE(cert["statement"].get<std::string>().find("not a proof between grid points"), std::string::npos);
   EXPECT_TRUE(fs::exists(Path("run/history.csv")));
+  // The quick sound check of the certified level, beside the grid's certificate.
+  const auto quick = nlohmann::json::parse(Read(Path("run/sound_certificate.json")));
+  EXPECT_EQ(quick["verifier"], "sound");
+  EXPECT_LE(quick["rho"].get<double>(), cert["rho"].get<double>());
+  EXPECT_NE(r.output.find("sound verifier: "), std::string::npos) << r.output;
   const std::string model = Read(Path("run/model.json"));
 
   // Re-verify the saved model, at the training's dense spacing and finer.
