@@ -27,4 +27,20 @@ void Box::Validate(const std::string& what, int dim) const {
   }
 }
 
+void Box::Cell(int cells, int64_t index, double* cell_lo, double* cell_hi, int skip_dim) const {
+  int64_t rest = index;
+  for (int j = 0; j < dim(); ++j) {
+    if (j == skip_dim) {
+      cell_lo[j] = lo[j];
+      cell_hi[j] = hi[j];
+      continue;
+    }
+    const int k = static_cast<int>(rest % cells);
+    rest /= cells;
+    const double w = (hi[j] - lo[j]) / cells;
+    cell_lo[j] = lo[j] + k * w;
+    cell_hi[j] = k + 1 == cells ? hi[j] : lo[j] + (k + 1) * w;
+  }
+}
+
 }  // namespace lyap

@@ -1,5 +1,6 @@
 #pragma once
 // An axis-aligned box {x : lo <= x <= hi}: the domain Omega and the input bounds.
+#include <cstdint>
 #include <string>
 
 #include "core/types.h"
@@ -18,6 +19,10 @@ struct Box {
   // Throws InputError (naming `what`) unless lo and hi have dimension `dim`, are finite and
   // lo < hi componentwise.
   void Validate(const std::string& what, int dim) const;
+  // Cell `index` (dimension 0 fastest) of the box cut into `cells` equal parts per dimension,
+  // into lo, hi (dim entries); dimension skip_dim (if >= 0) is not cut and keeps the box's
+  // sides. The last cell ends exactly on hi. For the sound verifier's box and face grids.
+  void Cell(int cells, int64_t index, double* cell_lo, double* cell_hi, int skip_dim = -1) const;
 };
 
 }  // namespace lyap

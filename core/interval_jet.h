@@ -37,31 +37,34 @@ struct IntervalJet {
   IntervalJet& operator*=(const IntervalJet& o);
 };
 
+// Derivative entries of a result (at most kJetMaxDim, which also tells the compiler so).
+inline int JetDims(int a, int b) { return std::min(std::max(a, b), kJetMaxDim); }
+
 // r = value with derivative scale * x.d (the chain rule for a function of one argument).
 inline IntervalJet ChainRule(const Interval& value, const Interval& scale, const IntervalJet& x) {
   IntervalJet r(value);
-  r.n = x.n;
-  for (int j = 0; j < x.n; ++j) r.d[j] = scale * x.d[j];
+  r.n = JetDims(x.n, 0);
+  for (int j = 0; j < r.n; ++j) r.d[j] = scale * x.d[j];
   return r;
 }
 
 inline IntervalJet operator+(const IntervalJet& a, const IntervalJet& b) {
   IntervalJet r(a.v + b.v);
-  r.n = std::max(a.n, b.n);
+  r.n = JetDims(a.n, b.n);
   for (int j = 0; j < r.n; ++j)
     r.d[j] = j >= a.n ? b.d[j] : j >= b.n ? a.d[j] : a.d[j] + b.d[j];
   return r;
 }
 inline IntervalJet operator-(const IntervalJet& a) {
   IntervalJet r(-a.v);
-  r.n = a.n;
-  for (int j = 0; j < a.n; ++j) r.d[j] = -a.d[j];
+  r.n = JetDims(a.n, 0);
+  for (int j = 0; j < r.n; ++j) r.d[j] = -a.d[j];
   return r;
 }
 inline IntervalJet operator-(const IntervalJet& a, const IntervalJet& b) { return a + (-b); }
 inline IntervalJet operator*(const IntervalJet& a, const IntervalJet& b) {
   IntervalJet r(a.v * b.v);
-  r.n = std::max(a.n, b.n);
+  r.n = JetDims(a.n, b.n);
   for (int j = 0; j < r.n; ++j)
     r.d[j] = j >= a.n ? a.v * b.d[j] : j >= b.n ? b.v * a.d[j] : a.v * b.d[j] + b.v * a.d[j];
   return r;
@@ -71,7 +74,7 @@ inline IntervalJet operator*(const IntervalJet& x, double w) { return w * x; }
 inline IntervalJet operator/(const IntervalJet& a, const IntervalJet& b) {
   const Interval q = a.v / b.v;
   IntervalJet r(q);
-  r.n = std::max(a.n, b.n);
+  r.n = JetDims(a.n, b.n);
   // (a/b)' = (a' - q b') / b
   for (int j = 0; j < r.n; ++j) r.d[j] = (a.Derivative(j) - q * b.Derivative(j)) / b.v;
   return r;

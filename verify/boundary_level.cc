@@ -52,18 +52,8 @@ BoundaryLevel ProveBoundaryLevel(const ClosedLoop& loop, double rho_wanted, cons
     const int64_t cells = static_cast<int64_t>(std::pow(o.initial_cells, n - 1));
     for (int64_t index = 0; index < cells; ++index) {
       FaceBox b{StateBuffer(n), StateBuffer(n), 0.0};
-      int64_t rest = index;
-      for (int j = 0; j < n; ++j) {
-        if (j == fixed) {
-          b.lo[j] = b.hi[j] = face % 2 == 0 ? p.domain.lo[j] : p.domain.hi[j];
-          continue;
-        }
-        const int k = static_cast<int>(rest % o.initial_cells);
-        rest /= o.initial_cells;
-        const double w = (p.domain.hi[j] - p.domain.lo[j]) / o.initial_cells;
-        b.lo[j] = p.domain.lo[j] + k * w;
-        b.hi[j] = k + 1 == o.initial_cells ? p.domain.hi[j] : p.domain.lo[j] + (k + 1) * w;
-      }
+      p.domain.Cell(o.initial_cells, index, b.lo.data(), b.hi.data(), fixed);
+      b.lo[fixed] = b.hi[fixed] = face % 2 == 0 ? p.domain.lo[fixed] : p.domain.hi[fixed];
       evaluate(b);
       open.push(b);
     }

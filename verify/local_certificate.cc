@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "verify/structured_sup.h"
 
 namespace lyap {
 
@@ -31,8 +32,8 @@ void SecondOrderTerms(const ClosedLoop& loop, LocalCertificate& out) {
       out.jacobian(i, j) = Derivative(f[i], j);
     }
   }
-  const auto* u = dynamic_cast<const ClfBoundedController*>(&loop.controller());
-  if (!u || m != 1) return;
+  const ClfBoundedController* u = StructuredLaw(loop.controller());
+  if (!u) return;
   const Vec Hg = out.hessian * G.col(0);
   const Mat HA = out.hessian * out.jacobian;
   if (n == 2 && Hg.norm() > 0.0) {
@@ -88,8 +89,7 @@ LocalCertificate ProveNearEquilibrium(const ClosedLoop& loop, const LocalCertifi
     out.reason = StrCat("the sector test needs the Hessian enclosure, available for n <= ", kJetMaxDim);
     return out;
   }
-  const auto* structured = dynamic_cast<const ClfBoundedController*>(&loop.controller());
-  if (structured && m != 1) structured = nullptr;
+  const ClfBoundedController* structured = StructuredLaw(loop.controller());
   out.method = structured ? "sector test, structured (CLF controller)" : "sector test, interval V'";
   for (double R : o.radii) {
     // C_R, inside Omega.

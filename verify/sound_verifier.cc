@@ -31,34 +31,20 @@ struct Cell {
   std::string path;
 };
 
-// The CLF controller with one input (the structured bound), or null for a generic law.
-const ClfBoundedController* StructuredController(const ClosedLoop& loop) {
-  const auto* u = dynamic_cast<const ClfBoundedController*>(&loop.controller());
-  return u && loop.problem().m() == 1 ? u : nullptr;
-}
-
 void CheckProblem(const ClosedLoop& loop, double rho) {
   if (!std::isfinite(rho) || !(rho > 0.0)) throw InputError(StrCat("sound verifier: rho = ", rho, " must be positive"));
   if (loop.problem().n() > kMaxProverDim)
     throw InputError(StrCat("the sound verifier handles at most ", kMaxProverDim, " states"));
   IntervalJet ds[kMaxStateDim], u[kMaxInputDim];
   for (int j = 0; j < loop.problem().n(); ++j) ds[j] = IntervalJet(0.0);
-  if (!StructuredController(loop) && !loop.controller().ComputeBox(ds, u))
+  if (!StructuredLaw(loop.controller()) && !loop.controller().ComputeBox(ds, u))
     throw InputError(StrCat("the sound verifier has no bound of V' for the '", loop.controller().kind(),
                             "' controller with ", loop.problem().m(), " inputs"));
 }
 
 Cell InitialCell(const Problem& p, int cells, int64_t index) {
-  const int n = p.n();
-  Cell c{StateBuffer(n), StateBuffer(n), index, {}};
-  int64_t rest = index;
-  for (int j = 0; j < n; ++j) {
-    const int k = static_cast<int>(rest % cells);
-    rest /= cells;
-    const double w = (p.domain.hi[j] - p.domain.lo[j]) / cells;
-    c.lo[j] = p.domain.lo[j] + k * w;
-    c.hi[j] = k + 1 == cells ? p.domain.hi[j] : p.domain.lo[j] + (k + 1) * w;
-  }
+  Cell c{StateBuffer(p.n()), StateBuffer(p.n()), index, {}};
+  p.domain.Cell(cells, index, c.lo.data(), c.hi.data());
   return c;
 }
 
@@ -129,7 +115,7 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho, const
   o.Validate();
   CheckProblem(loop, rho);
   const auto start = std::chrono::steady_clock::now();
-  const ClfBoundedController* structured = StructuredController(loop);
+  const ClfBoundedController* structured = StructuredLaw(loop.controller());
   const Problem& p = loop.problem();
   const int n = p.n();
   SoundVerificationSummary out;
@@ -216,7 +202,7 @@ ReplaySummary ReplayProof(const ClosedLoop& loop, double rho, const SoundVerifie
   CheckProblem(loop, rho);
   const Problem& p = loop.problem();
   const int n = p.n();
-  const ClfBoundedController* structured = StructuredController(loop);
+  const ClfBoundedController* structured = StructuredLaw(loop.controller());
   ReplaySummary out;
   out.leaves = static_cast<int64_t>(leaves.size());
   const int64_t cells = static_cast<int64_t>(std::pow(o.initial_cells, n));

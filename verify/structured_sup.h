@@ -20,4 +20,10 @@ namespace lyap {
 // boxes carry their real margin. Requires a one-input controller.
 double ClfVdotUpperBound(const Interval& a, const Interval& b, const ClfBoundedController& controller);
 
+// The law as the CLF controller with one input (the structured bound applies), else null.
+inline const ClfBoundedController* StructuredLaw(const Controller& controller) {
+  const auto* u = dynamic_cast<const ClfBoundedController*>(&controller);
+  return u && u->input_dim() == 1 ? u : nullptr;
+}
+
 }  // namespace lyap
