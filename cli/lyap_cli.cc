@@ -369,18 +369,16 @@ int RunSoundVerify(const Model& model, const VerifyArgs& args) {
       throw InputError(StrCat(args.replay, " was written for another model (hash ", header.model_hash, ", this model's is ",
                               ModelHash(model), ")"));
     header.options.threads = args.threads;
-    const auto clock = std::chrono::steady_clock::now();
-    const ReplaySummary replay = ReplayProof(loop, header.rho, header.options, leaves);
-    // The boundary and the local part are cheap: proven again, not read.
-    const BoundaryLevel boundary = ProveBoundaryLevel(loop, header.rho, options.boundary);
-    const bool boundary_ok = boundary.lower_bound > header.rho;
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - clock).count();
-    std::cout << "replay of " << args.replay << ": " << replay.leaves << " leaves, " << replay.rechecked << " re-checked, "
-              << (replay.valid ? "every verdict holds and the leaves tile Omega" : "INVALID: " + replay.problem) << "\n"
+    const CertificateReplay r = ReplayCertificate(loop, header.rho, header.options, leaves, options);
+    std::cout << "replay of " << args.replay << ": " << r.boxes.leaves << " leaves, " << r.boxes.rechecked << " re-checked, "
+              << (r.boxes.valid ? "every verdict holds and the leaves tile Omega" : "INVALID: " + r.boxes.problem) << "\n"
               << "  V > rho = " << FormatShort(header.rho) << " on the boundary: "
-              << (boundary_ok ? "proven again" : "NOT proven") << " (lower bound " << FormatShort(boundary.lower_bound)
-              << "); " << FormatShort(seconds) << " s\n";
-    return replay.valid && boundary_ok ? 0 : kExitNotCertified;
+              << (r.boundary_holds ? "proven again" : "NOT proven") << " (lower bound " << FormatShort(r.boundary.lower_bound)
+              << ")\n  the cube |s - s*|_inf <= " << FormatShort(header.options.ball_radius) << " left to the local certificate: "
+              << (r.cube_covered ? StrCat("proven again (up to ", FormatShort(r.local.radius), ")")
+                                 : StrCat("NOT proven (", r.local.proven ? StrCat("only up to ", FormatShort(r.local.radius)) : r.local.reason, ")"))
+              << "\n  verdict: " << r.verdict << "; " << FormatShort(r.seconds) << " s\n";
+    return r.verdict == "asymptotic stability" ? 0 : kExitNotCertified;
   }
   const SoundCertificate cert = CertifySound(loop, options);
   const SoundVerificationSummary& d = cert.decrease;

@@ -2,10 +2,11 @@
 // Closed intervals of doubles with outward rounding, for the sound verifier's box enclosures
 // (issue 6). Every bound is computed in the default round-to-nearest mode and then moved
 // outward: IEEE 754 round-to-nearest errs by at most half an ulp on +, -, *, / and sqrt, so
-// a step of one ulp outward (Up, Down) contains the exact result. No bound is ever the
+// a step of one ulp outward contains the exact result; Up and Down step twice what they are
+// asked (slack at binade crossings), so + - * / move by 2 ulps. No bound is ever the
 // result of two roundings: each operation widens its own result. libm's exp, log, log1p, sin,
 // cos and tanh are not correctly rounded; glibc documents at most 2-3 ulp on x86-64 for
-// them, and lyap widens their results by kLibmUlps = 8 ulps each way.
+// them, and lyap asks for kLibmUlps = 8 (a 16-ulp step) each way.
 //
 // The type models a scalar, so templated code (a system's Dynamics<T>, Mlp::PointForward)
 // runs on it unchanged and yields the natural interval extension.

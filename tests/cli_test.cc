@@ -155,6 +155,13 @@ TEST_F(CliTest, TrainVerifyAndNeverClobber) {
   const Result forged = RunLyap("verify " + Path("run/model.json") + " --replay " + Path("forged.boxes"));
   EXPECT_EQ(forged.code, 3) << forged.output;
   EXPECT_NE(forged.output.find("INVALID"), std::string::npos) << forged.output;
+  // A list that leaves all of Omega to the "cube": its one box is in the cube, so the boxes
+  // replay, but no local certificate covers the cube: not asymptotic stability.
+  const std::string header = boxes.substr(0, boxes.find("ball_radius"));
+  WriteFile("cube.boxes", header + "ball_radius 1000\ninitial_cells 1\nmean_value 1\nmin_half_width 1e-7\nleaves 1\n0 - B 0\n");
+  const Result cube = RunLyap("verify " + Path("run/model.json") + " --replay " + Path("cube.boxes"));
+  EXPECT_EQ(cube.code, 3) << cube.output;
+  EXPECT_NE(cube.output.find("verdict: ultimate bound"), std::string::npos) << cube.output;
   WriteFile("short.boxes", boxes.substr(0, boxes.size() / 2));
   ExpectError(RunLyap("verify " + Path("run/model.json") + " --replay " + Path("short.boxes")), "short.boxes:");
   WriteFile("lqr.json", R"({"system": {"name": "pendulum", "domain": {"lo": [-0.5, -0.5], "hi": [0.5, 0.5]}},

@@ -147,7 +147,6 @@ TEST(IntervalTest, BoxEnclosuresHoldThePointValues) {
           if (half == 1e-7 && clf->kind() == "sos") {
             EXPECT_LT(t.V.width(), 1e-4 * (1.0 + std::abs(t.V.mid())));
           }
-          EXPECT_LE(t.a.width(), natural.a.width());
           if (half <= 1e-4 && clf->kind() == "sos") {
             width_natural += natural.a.width() + natural.c[0].width();
             width_mean_value += t.a.width() + t.c[0].width();

@@ -93,4 +93,20 @@ SoundCertificate CertifySound(const ClosedLoop& loop, const SoundCertificateOpti
   return out;
 }
 
+CertificateReplay ReplayCertificate(const ClosedLoop& loop, double rho, const SoundVerifierOptions& boxes,
+                                    const std::vector<ProofLeaf>& leaves, const SoundCertificateOptions& o) {
+  const auto start = std::chrono::steady_clock::now();
+  CertificateReplay out;
+  out.boxes = ReplayProof(loop, rho, boxes, leaves);
+  out.boundary = ProveBoundaryLevel(loop, rho, o.boundary);
+  out.boundary_holds = out.boundary.lower_bound > rho;
+  out.local = ProveNearEquilibrium(loop, o.local);
+  out.cube_covered = out.local.proven && out.local.radius >= boxes.ball_radius;
+  out.verdict = !out.boxes.valid || !out.boundary_holds ? "invalid"
+                : out.cube_covered                      ? "asymptotic stability"
+                                                        : "ultimate bound";
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return out;
+}
+
 }  // namespace lyap

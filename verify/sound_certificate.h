@@ -41,4 +41,20 @@ struct SoundCertificate {
 
 SoundCertificate CertifySound(const ClosedLoop& loop, const SoundCertificateOptions& options);
 
+// A recorded proof checked again as a whole: the box list (ReplayProof), V > rho on the
+// boundary, and the cube left to the local certificate, proven again at least as large as
+// the list's ball_radius. A list with a larger cube than can be proven gives at most
+// "ultimate bound".
+struct CertificateReplay {
+  ReplaySummary boxes;
+  BoundaryLevel boundary;
+  LocalCertificate local;
+  bool boundary_holds = false;  // V > rho on the boundary
+  bool cube_covered = false;    // the local certificate covers the list's cube
+  std::string verdict;          // "asymptotic stability", "ultimate bound", "invalid"
+  double seconds = 0.0;
+};
+CertificateReplay ReplayCertificate(const ClosedLoop& loop, double rho, const SoundVerifierOptions& boxes,
+                                    const std::vector<ProofLeaf>& leaves, const SoundCertificateOptions& options = {});
+
 }  // namespace lyap

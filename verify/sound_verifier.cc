@@ -59,15 +59,25 @@ Cell Child(const Cell& parent, int child) {
   return c;
 }
 
-// V' at the box's centre (the implemented loop, in double) when V <= rho there, else 0.
-double CentreVdotInside(const ClosedLoop& loop, const Cell& c, double rho) {
-  const int n = loop.problem().n();
-  auto ws = loop.CreateWorkspace(1);
+// The implemented loop (in double) at the box's centre: V' there, and whether that is a true
+// counterexample (V' >= 0 with the centre inside {V <= rho}).
+struct CentreCheck {
+  double vdot;
+  bool counterexample;
+};
+CentreCheck CheckCentre(const ClosedLoop& loop, const Cell& c, double rho, ClosedLoop::Workspace& ws) {
   const StateBuffer centre = 0.5 * (c.lo + c.hi);
-  StateBuffer s_dot(n);
+  StateBuffer s_dot(loop.problem().n());
   InputBuffer u(loop.problem().m());
   loop.VectorField(centre.data(), s_dot.data(), u.data(), ws);
-  return ws.V[0] <= rho ? ws.point.V_dot : 0.0;
+  return {ws.point.V_dot, ws.point.V_dot >= 0.0 && ws.V[0] <= rho};
+}
+
+// Per-thread workspaces for the centre checks (no allocation per box).
+std::vector<ClosedLoop::Workspace> Workspaces(const ClosedLoop& loop, int threads) {
+  std::vector<ClosedLoop::Workspace> ws;
+  for (int t = 0; t < threads; ++t) ws.push_back(loop.CreateWorkspace(1));
+  return ws;
 }
 
 struct Decision {
@@ -78,7 +88,7 @@ struct Decision {
 
 // What one box shows: the one decision the prover and the replay share.
 Decision DecideBox(const ClosedLoop& loop, const ClfBoundedController* structured, const Cell& c, double rho,
-                   const SoundVerifierOptions& o) {
+                   const SoundVerifierOptions& o, ClosedLoop::Workspace& ws) {
   const Problem& p = loop.problem();
   const int n = p.n();
   Interval box[kMaxStateDim];
@@ -99,15 +109,24 @@ Decision DecideBox(const ClosedLoop& loop, const ClfBoundedController* structure
   if (bound < 0.0) return {ProofLeaf::Verdict::kProven, bound, false};
   // Undecided. A centre inside {V <= rho} with V' > 0 there is a true counterexample: no
   // splitting can prove the box, so it fails now.
-  if (half > o.min_half_width && !(CentreVdotInside(loop, c, rho) > 0.0)) return {ProofLeaf::Verdict::kFailed, t.V.lo, true};
-  return {ProofLeaf::Verdict::kFailed, t.V.lo, false};
+  const bool splittable = half > o.min_half_width;
+  return {ProofLeaf::Verdict::kFailed, t.V.lo, splittable && !(CheckCentre(loop, c, rho, ws).counterexample)};
+}
+
+}  // namespace
+
+namespace {
+
+Cell CellOfLeaf(const Problem& p, int initial_cells, const ProofLeaf& leaf) {
+  Cell c = InitialCell(p, initial_cells, leaf.cell);
+  for (char child : leaf.path) c = Child(c, static_cast<unsigned char>(child));
+  return c;
 }
 
 }  // namespace
 
 void LeafBox(const Problem& p, int initial_cells, const ProofLeaf& leaf, double* lo, double* hi) {
-  Cell c = InitialCell(p, initial_cells, leaf.cell);
-  for (char child : leaf.path) c = Child(c, static_cast<unsigned char>(child));
+  const Cell c = CellOfLeaf(p, initial_cells, leaf);
   for (int j = 0; j < p.n(); ++j) lo[j] = c.lo[j], hi[j] = c.hi[j];
 }
 
@@ -129,7 +148,7 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho, const
   for (int64_t index = 0; index < cells; ++index) level.push_back(InitialCell(p, o.initial_cells, index));
   const int threads = o.threads > 0 ? o.threads : omp_get_max_threads();
   double max_bound = -std::numeric_limits<double>::infinity();
-  auto ws = loop.CreateWorkspace(1);
+  std::vector<ClosedLoop::Workspace> ws = Workspaces(loop, threads);
   while (!level.empty()) {
     if (out.boxes + static_cast<int64_t>(level.size()) > o.max_boxes) {
       out.box_limit_reached = true;
@@ -138,7 +157,8 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho, const
     out.boxes += static_cast<int64_t>(level.size());
     std::vector<Decision> decision(level.size());
 #pragma omp parallel for schedule(dynamic, 64) num_threads(threads)
-    for (size_t i = 0; i < level.size(); ++i) decision[i] = DecideBox(loop, structured, level[i], rho, o);
+    for (size_t i = 0; i < level.size(); ++i)
+      decision[i] = DecideBox(loop, structured, level[i], rho, o, ws[omp_get_thread_num()]);
     std::vector<Cell> next;
     for (size_t i = 0; i < level.size(); ++i) {
       const Decision& d = decision[i];
@@ -157,12 +177,8 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho, const
         case ProofLeaf::Verdict::kOutside: ++out.outside_leaves; break;
         case ProofLeaf::Verdict::kBall: ++out.ball_leaves; break;
         case ProofLeaf::Verdict::kFailed: {
-          FailedBox f{level[i].lo, level[i].hi, 0.5 * (level[i].lo + level[i].hi), 0.0, d.bound, false};
-          StateBuffer s_dot(n);
-          InputBuffer u(p.m());
-          loop.VectorField(f.centre.data(), s_dot.data(), u.data(), ws);
-          f.vdot_centre = ws.point.V_dot;
-          f.counterexample = f.vdot_centre >= 0.0 && ws.V[0] <= rho;
+          const CentreCheck centre = CheckCentre(loop, level[i], rho, ws[0]);
+          FailedBox f{level[i].lo, level[i].hi, 0.5 * (level[i].lo + level[i].hi), centre.vdot, d.bound, centre.counterexample};
           out.counterexamples += f.counterexample;
           out.failed.push_back(std::move(f));
           break;
@@ -232,11 +248,10 @@ ReplaySummary ReplayProof(const ClosedLoop& loop, double rho, const SoundVerifie
   }
   std::vector<char> ok(leaves.size(), 0);
   const int threads = o.threads > 0 ? o.threads : omp_get_max_threads();
+  std::vector<ClosedLoop::Workspace> ws = Workspaces(loop, threads);
 #pragma omp parallel for schedule(dynamic, 64) num_threads(threads)
   for (size_t i = 0; i < leaves.size(); ++i) {
-    Cell c = InitialCell(p, o.initial_cells, leaves[i].cell);
-    for (char child : leaves[i].path) c = Child(c, static_cast<unsigned char>(child));
-    const Decision d = DecideBox(loop, structured, c, rho, o);
+    const Decision d = DecideBox(loop, structured, CellOfLeaf(p, o.initial_cells, leaves[i]), rho, o, ws[omp_get_thread_num()]);
     ok[i] = leaves[i].verdict != ProofLeaf::Verdict::kFailed && d.verdict == leaves[i].verdict;
   }
   for (size_t i = 0; i < leaves.size(); ++i) {
