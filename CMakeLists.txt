@@ -8,88 +8,127 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
-option(LYAP_NATIVE "Tune for this CPU (-march=native); the binary then runs only on CPUs like it" ON)
+# Portable by default: a binary built with -march=native runs only on CPUs like the one that
+# built it. docs/benchmarks.md says how to build native for timings.
+option(LYAP_NATIVE "Tune for this CPU (-march=native)" OFF)
 option(LYAP_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
-option(LYAP_BUILD_TESTS "Build the GoogleTest suite" ON)
-option(LYAP_BUILD_BENCH "Build the benchmark executable" ON)
+option(LYAP_WERROR "Treat warnings as errors (the ci preset)" OFF)
+option(LYAP_BUILD_TESTS "Build the GoogleTest suite" ${PROJECT_IS_TOP_LEVEL})
+option(LYAP_BUILD_BENCH "Build the benchmark executable" ${PROJECT_IS_TOP_LEVEL})
+option(LYAP_BUILD_EXAMPLES "Build docs/examples (the Duffing front end)" ${PROJECT_IS_TOP_LEVEL})
 
+# lyap's dependencies, all from Debian's packages (.ci/install-deps). The same lines are run
+# here and written into the installed package config, so a project that links an installed
+# lyap finds exactly what lyap was built against.
+set(LYAP_FIND_DEPENDENCIES [[
 find_package(Eigen3 3.4 CONFIG REQUIRED)
 find_package(OpenMP REQUIRED)
 find_package(nlohmann_json 3.11 CONFIG REQUIRED)
 find_package(tomlplusplus 3 CONFIG REQUIRED)
 find_package(CLI11 2 CONFIG REQUIRED)
-find_package(NLopt 2.7 CONFIG REQUIRED)  # NLopt::nlopt, the C library (deps.md §3)
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)  # Ipopt 3.11: no CMake config (deps.md §4)
+# NLopt::nlopt is the C library; Debian also ships a C++ config (docs/design.md: dependencies).
+find_package(NLopt 2.7 CONFIG REQUIRED)
 find_package(SUNDIALS 6 CONFIG REQUIRED COMPONENTS cvode nvecserial sunmatrixdense sunlinsoldense)
+# Ipopt 3.11 ships no CMake config, only pkg-config.
+find_package(PkgConfig REQUIRED)
+if(NOT TARGET PkgConfig::IPOPT)
+  pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET GLOBAL ipopt)
+endif()
+]])
+cmake_language(EVAL CODE "${LYAP_FIND_DEPENDENCIES}")
 
-execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
                 OUTPUT_VARIABLE LYAP_GIT_REVISION OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
 if(NOT LYAP_GIT_REVISION)
   set(LYAP_GIT_REVISION "unknown")
 endif()
 
-# One set of flags for every target: mixing -m flags across translation units that pass
-# fixed-size Eigen objects is an alignment hazard (deps.md §2).
-add_library(lyap_flags INTERFACE)
-target_compile_options(lyap_flags INTERFACE -Wall -Wextra -Wpedantic -Wno-maybe-uninitialized
-  -Wno-restrict)  # gcc 12 false positives inside std::string concatenation
-target_compile_definitions(lyap_flags INTERFACE EIGEN_DONT_PARALLELIZE
-  LYAP_VERSION="${PROJECT_VERSION}" LYAP_GIT_REVISION="${LYAP_GIT_REVISION}")
+# Flags that must agree between lyap and whatever links it: EIGEN_DONT_PARALLELIZE and the -m
+# flags (mixing -m flags across translation units that pass fixed-size Eigen objects is an
+# alignment hazard, docs/design.md). Exported with the libraries.
+add_library(lyap_abi INTERFACE)
+add_library(lyap::abi ALIAS lyap_abi)
+target_compile_definitions(lyap_abi INTERFACE EIGEN_DONT_PARALLELIZE)
 if(LYAP_NATIVE)
-  target_compile_options(lyap_flags INTERFACE -march=native)
+  target_compile_options(lyap_abi INTERFACE -march=native)
 endif()
 if(LYAP_SANITIZE)
-  target_compile_options(lyap_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
-  target_link_options(lyap_flags INTERFACE -fsanitize=address,undefined)
+  target_compile_options(lyap_abi INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
+  target_link_options(lyap_abi INTERFACE -fsanitize=address,undefined)
 endif()
 
-# core -> train -> verify -> cli/bench: each library links only the stages before it.
-add_library(lyap_core
-  core/error.cc core/box.cc core/activation.cc core/system_registry.cc core/pendulum.cc core/path_following.cc
-  core/problem.cc core/mlp.cc core/sos_clf.cc core/quadratic_clf.cc core/controller.cc
-  core/riccati.cc core/closed_loop.cc core/model.cc core/model_io.cc core/atomic_file.cc
-  core/network_clf.cc core/network_controller.cc)
-target_include_directories(lyap_core PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(lyap_core PUBLIC lyap_flags Eigen3::Eigen OpenMP::OpenMP_CXX
-  nlohmann_json::nlohmann_json)
+# lyap's own warnings: for lyap's targets only, never passed on to a user's project.
+add_library(lyap_warnings INTERFACE)
+target_compile_options(lyap_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-maybe-uninitialized
+  -Wno-restrict)  # gcc 12 false positives inside std::string concatenation
+if(LYAP_WERROR)
+  target_compile_options(lyap_warnings INTERFACE -Werror)
+endif()
 
-add_library(lyap_verify verify/grid.cc verify/grid_verifier.cc verify/contour_area.cc verify/ipopt_verifier.cc verify/level_set.cc
-  verify/internal/closed_loop_nlp.cc verify/simulator.cc verify/initial_states.cc verify/structured_sup.cc
-  verify/sound_verifier.cc verify/boundary_level.cc verify/local_certificate.cc verify/sound_certificate.cc)
-target_link_libraries(lyap_verify PUBLIC lyap_core PRIVATE PkgConfig::IPOPT NLopt::nlopt
-  SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunmatrixdense SUNDIALS::sunlinsoldense)
+# One helper for every library: the include root is the repository root (`core/...`), the
+# installed root is include/lyap.
+function(lyap_library name)
+  add_library(${name} ${ARGN})
+  string(REPLACE "lyap_" "" short ${name})
+  add_library(lyap::${short} ALIAS ${name})
+  set_target_properties(${name} PROPERTIES EXPORT_NAME ${short} POSITION_INDEPENDENT_CODE ON)
+  target_include_directories(${name} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+                                            $<INSTALL_INTERFACE:include/lyap>)
+  target_link_libraries(${name} PUBLIC lyap_abi PRIVATE $<BUILD_INTERFACE:lyap_warnings>)
+  set_property(GLOBAL APPEND PROPERTY LYAP_LIBRARIES ${name})
+endfunction()
 
-add_library(lyap_train train/adam.cc train/clf_loss.cc train/trainer_options.cc train/trainer.cc
-  train/methods.cc train/lqr_baseline.cc train/baseline_loop.cc train/nlc_loss.cc train/nlc_trainer.cc
-  train/lsnnc_loss.cc train/lsnnc.cc train/counterexamples.cc)
-target_link_libraries(lyap_train PUBLIC lyap_core lyap_verify)
+# The pipeline, each library linking only those before it (docs/design.md draws the arrows):
+#   core -> check (verify/grid) -> train
+#   core -> check -> search (Ipopt, NLopt), sound, simulate (SUNDIALS) = verify
+#   train + verify -> cli -> lyap, lyap_bench
+add_subdirectory(core)
+add_subdirectory(verify)
+add_subdirectory(train)
+add_subdirectory(cli)
 
-add_library(lyap_cli cli/lyap_cli.cc cli/config_file.cc cli/certificate.cc cli/figures.cc
-  cli/simulation_files.cc cli/sound_files.cc)
-target_link_libraries(lyap_cli PUBLIC lyap_train lyap_verify PRIVATE CLI11::CLI11
-  tomlplusplus::tomlplusplus)
-
-add_executable(lyap cli/main.cc)
-target_link_libraries(lyap PRIVATE lyap_cli)
-
-# The worked example of docs/adding-a-system.md: a user's own system, registered without
-# touching library code, in its own front end.
-add_executable(lyap_with_duffing docs/examples/duffing_main.cc)
-target_link_libraries(lyap_with_duffing PRIVATE lyap_cli)
+if(LYAP_BUILD_EXAMPLES)
+  # The worked example of docs/adding-a-system.md: a user's own system in its own front end,
+  # built the way a user's project builds it (its own CMakeLists.txt, lyap:: targets).
+  add_subdirectory(docs/examples)
+endif()
 
 if(LYAP_BUILD_BENCH)
-  add_executable(lyap_bench bench/lyap_bench.cc)
-  target_link_libraries(lyap_bench PRIVATE lyap_train lyap_verify)
-  string(TOUPPER "${CMAKE_BUILD_TYPE}" LYAP_BUILD_TYPE_UPPER)
-  set(LYAP_BUILD_DESCRIPTION "${CMAKE_BUILD_TYPE} ${CMAKE_CXX_FLAGS_${LYAP_BUILD_TYPE_UPPER}}")
-  if(LYAP_NATIVE)
-    string(APPEND LYAP_BUILD_DESCRIPTION " -march=native")
-  endif()
-  target_compile_definitions(lyap_bench PRIVATE LYAP_BUILD_DESCRIPTION="${LYAP_BUILD_DESCRIPTION}")
+  add_subdirectory(bench)
 endif()
 
 if(LYAP_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+# `cmake --install build --prefix P` puts the headers under P/include/lyap, the libraries
+# under P/lib and a package config under P/lib/cmake/lyap, so that a user's project says
+#   find_package(lyap CONFIG REQUIRED)
+#   target_link_libraries(my_front_end PRIVATE lyap::cli)
+# (docs/adding-a-system.md). Tested by tests/cmake/package_test.sh (an out-of-tree build of
+# the Duffing example against an installed copy, and lyap as a subproject).
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+get_property(lyap_libraries GLOBAL PROPERTY LYAP_LIBRARIES)
+install(TARGETS ${lyap_libraries} lyap_abi EXPORT lyapTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+if(TARGET lyap)
+  install(TARGETS lyap RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()
+set_target_properties(lyap_abi PROPERTIES EXPORT_NAME abi)
+foreach(folder core verify train cli)
+  install(DIRECTORY ${PROJECT_SOURCE_DIR}/${folder}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/lyap/${folder}
+          FILES_MATCHING PATTERN "*.h")
+endforeach()
+install(EXPORT lyapTargets NAMESPACE lyap:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/lyap)
+# The package config: the dependencies as found above, then lyap's targets (lyap::core,
+# lyap::check, lyap::train, lyap::search, lyap::sound, lyap::simulate, lyap::verify, lyap::cli).
+file(WRITE ${PROJECT_BINARY_DIR}/lyapConfig.cmake "${LYAP_FIND_DEPENDENCIES}"
+  "include(\"\${CMAKE_CURRENT_LIST_DIR}/lyapTargets.cmake\")\n")
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/lyapConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/lyapConfig.cmake ${PROJECT_BINARY_DIR}/lyapConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/lyap)

@@ -15,17 +15,18 @@
 #include <map>
 #include <sstream>
 
-#include "core/atomic_file.h"
-#include "core/error.h"
-#include "core/system_registry.h"
-#include "train/methods.h"
-#include "train/trainer.h"
-#include "verify/grid_verifier.h"
-#include "verify/ipopt_verifier.h"
-#include "verify/initial_states.h"
-#include "verify/level_set.h"
-#include "verify/simulator.h"
-#include "verify/sound_certificate.h"
+#include "core/io/atomic_file.h"
+#include "core/base/error.h"
+#include "core/base/version.h"
+#include "core/systems/system_registry.h"
+#include "train/methods/methods.h"
+#include "train/loop/trainer.h"
+#include "verify/grid/grid_verifier.h"
+#include "verify/search/ipopt_verifier.h"
+#include "verify/grid/initial_states.h"
+#include "verify/search/level_set.h"
+#include "verify/simulate/simulator.h"
+#include "verify/sound/sound_certificate.h"
 
 namespace {
 
@@ -111,7 +112,7 @@ int main(int argc, char** argv) {
      << "Written by `build/lyap_bench` (bench/lyap_bench.cc); rerun it to refresh. Timings are wall "
         "clock on a shared VM that varies by about ±20 % between runs.\n\n"
      << "- machine: " << CpuModel() << ", " << omp_get_max_threads() << " OpenMP threads\n"
-     << "- build: lyap " << LYAP_VERSION << " (" << LYAP_GIT_REVISION << "), g++ " << __VERSION__
+     << "- build: lyap " << LyapVersion() << " (" << LyapGitRevision() << "), g++ " << __VERSION__
      << ", " << LYAP_BUILD_DESCRIPTION << "\n"
      << "- configuration: each system's default settings (`lyap systems`): SOS CLF 2-32-32-16 tanh, "
         "k = 6, q1 = 2, q2 = 1000, surrogate clip term, shaping on; dense grid = the paper's "
@@ -206,7 +207,7 @@ int main(int argc, char** argv) {
   md << "\n## Closed-loop simulation\n\n"
      << "100 initial states uniform in each certified ROA {V <= rho} (seed 1), simulated with CVODE "
         "(BDF, exact Jacobian, rtol 1e-8, atol 1e-10) until |s - s*| < 1e-3, leaving Omega, or 30 s "
-        "(verify/simulator.h). Seconds for the 100 in all (both cores), one run per model; "
+        "(verify/simulate/simulator.h). Seconds for the 100 in all (both cores), one run per model; "
         "sliding: trajectories that slid along the CLF controller's switching surface c = 0.\n\n"
      << "| system | seed | converged | V decreasing | sliding | median time to converge s | median steps | seconds |\n"
      << "|---|---|---|---|---|---|---|---|\n";
@@ -236,10 +237,10 @@ int main(int argc, char** argv) {
     md << "\n" << name << ": 100 trajectories in " << Fixed(Median(secs), 2) << " s median over the "
        << secs.size() << " models [" << Fixed(*std::min_element(secs.begin(), secs.end()), 2) << ", "
        << Fixed(*std::max_element(secs.begin(), secs.end()), 2) << "].\n";
-  // ---- sound verification (issue 6): every certified model, at the grid's rho ----
+  // ---- sound verification: every certified model, at the grid's rho ----
   md << "\n## Sound verification (`lyap verify --verifier sound`)\n\n"
      << "Every certified model above, the wanted level being the grid's rho (its claim); "
-        "verify/sound_certificate.h: rho proven on the boundary, V' < 0 by interval boxes outside the "
+        "verify/sound/sound_certificate.h: rho proven on the boundary, V' < 0 by interval boxes outside the "
         "cube |s - s*|_inf <= R, the cube by the sector test. " << grid_repeats << " runs, median [min, max] "
         "seconds; the dense grid's seconds are the training's final verdict of the same model.\n\n"
      << "| system | seed | verdict | grid rho | proven rho | cube R | boxes | proven | failed (counterexamples) | delta | "
@@ -267,7 +268,7 @@ int main(int argc, char** argv) {
     md << "\n" << name << ": complete sound certificate in " << Fixed(Median(secs), 2) << " s median over the "
        << secs.size() << " proven models [" << Fixed(*std::min_element(secs.begin(), secs.end()), 2) << ", "
        << Fixed(*std::max_element(secs.begin(), secs.end()), 2) << "].\n";
-  // ---- methods (issue 5): every method on the same systems, seeds and verifier ----
+  // ---- methods: every method on the same systems, seeds and verifier ----
   struct MethodRun {
     std::string system, method;
     uint64_t seed;
@@ -335,7 +336,7 @@ int main(int argc, char** argv) {
           "1.35, 1.18, 0.92, 0.93, -, LQR failed.\n";
   }
 
-  md << "\nReference points (spec §3, measured on this kind of machine): a PyTorch float32 dense IP "
+  md << "\nReference points (a PyTorch re-implementation of the paper, measured on this kind of machine; docs/training.md): a PyTorch float32 dense IP "
         "check takes 31-35 s, float64 74 s; the paper reports ~149 s per IP case on a GPU and "
         "areas 31.32 ± 3.47 (IP) and 1.35 ± 0.23 (PF).\n";
   try {

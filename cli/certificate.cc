@@ -5,8 +5,9 @@
 #include <cstdio>
 #include <ctime>
 
-#include "core/error.h"
-#include "core/model_io.h"
+#include "core/base/error.h"
+#include "core/base/version.h"
+#include "core/io/model_io.h"
 
 namespace lyap {
 
@@ -59,8 +60,8 @@ json CertificateJson(const Model& model, const GridVerificationSummary& s,
                      const CertificateContext& ctx) {
   const Problem& p = model.problem;
   json c;
-  c["lyap_version"] = LYAP_VERSION;
-  c["git_revision"] = LYAP_GIT_REVISION;
+  c["lyap_version"] = LyapVersion();
+  c["git_revision"] = LyapGitRevision();
   c["created"] = Now();
   c["method"] = ctx.method;
   c["verified"] = s.verified;

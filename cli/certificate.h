@@ -6,15 +6,15 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/model.h"
-#include "train/trainer.h"
-#include "verify/grid_verifier.h"
-#include "verify/ipopt_verifier.h"
+#include "core/model/model.h"
+#include "train/loop/trainer.h"
+#include "verify/grid/grid_verifier.h"
+#include "verify/search/ipopt_verifier.h"
 
 namespace lyap {
 
 struct CertificateContext {
-  std::string method = "ours";  // train/methods.h; "unknown" for a model verified on its own
+  std::string method = "ours";  // train/methods/methods.h; "unknown" for a model verified on its own
   GridVerifierOptions verifier_options;
   std::optional<uint64_t> seed;
   nlohmann::json settings = nlohmann::json::object();

@@ -9,8 +9,8 @@
 #include <utility>
 #include <vector>
 
-#include "core/box.h"
-#include "core/system.h"
+#include "core/math/box.h"
+#include "core/systems/system.h"
 
 namespace lyap {
 

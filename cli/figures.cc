@@ -9,8 +9,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "core/atomic_file.h"
-#include "core/error.h"
+#include "core/io/atomic_file.h"
+#include "core/base/error.h"
 
 namespace lyap {
 

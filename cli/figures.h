@@ -12,8 +12,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/model.h"
-#include "verify/simulator.h"
+#include "core/model/model.h"
+#include "verify/simulate/simulator.h"
 
 namespace lyap {
 

@@ -17,17 +17,18 @@
 #include "cli/figures.h"
 #include "cli/simulation_files.h"
 #include "cli/sound_files.h"
-#include "core/atomic_file.h"
-#include "core/error.h"
-#include "core/model_io.h"
-#include "train/methods.h"
-#include "train/trainer.h"
-#include "verify/grid_verifier.h"
-#include "verify/ipopt_verifier.h"
-#include "verify/sound_certificate.h"
-#include "verify/initial_states.h"
-#include "verify/level_set.h"
-#include "verify/simulator.h"
+#include "core/io/atomic_file.h"
+#include "core/base/error.h"
+#include "core/base/version.h"
+#include "core/io/model_io.h"
+#include "train/methods/methods.h"
+#include "train/loop/trainer.h"
+#include "verify/grid/grid_verifier.h"
+#include "verify/search/ipopt_verifier.h"
+#include "verify/sound/sound_certificate.h"
+#include "verify/grid/initial_states.h"
+#include "verify/search/level_set.h"
+#include "verify/simulate/simulator.h"
 
 namespace lyap {
 
@@ -459,7 +460,7 @@ int RunVerify(const SystemRegistry& registry, const VerifyArgs& args) {
               << "), min V at (" << solver.argmin_v.transpose() << ")\n";
     if (!use_grid) {
       const bool ok = ls.violation_free && !solver.violation_found;
-      cert = {{"lyap_version", LYAP_VERSION}, {"verifier", "ipopt"}, {"rho", JsonNumber(ls.rho)},
+      cert = {{"lyap_version", LyapVersion()}, {"verifier", "ipopt"}, {"rho", JsonNumber(ls.rho)},
               {"rho_upper", JsonNumber(ls.rho_upper)}, {"min_v_boundary", JsonNumber(ls.boundary_min_v)},
               {"level_set_rounds", ls.rounds}, {"rho_tolerance", level.rho_tolerance},
               {"verified", ok}, {"domain_verified", nullptr},
@@ -554,7 +555,7 @@ int RunSimulate(const SystemRegistry& registry, const SimulateArgs& args) {
   for (size_t j = 0; j < trajectories.size(); ++j) start_V[static_cast<long>(j)] = trajectories[j].samples.front().V;
   const SimulationReport report = Summarise(trajectories, start_V, certified ? region.rho : 0.0, seconds);
 
-  nlohmann::json context = {{"lyap_version", LYAP_VERSION}, {"model", args.model},
+  nlohmann::json context = {{"lyap_version", LyapVersion()}, {"model", args.model},
                             {"from", args.from}, {"seed", args.seed},
                             {"rho", certified ? JsonNumber(region.rho) : nlohmann::json(nullptr)},
                             {"rho_source", region.description},
@@ -622,7 +623,7 @@ int RunPlot(const SystemRegistry& registry, const PlotArgs& args) {
 int RunLyapCli(const SystemRegistry& registry, int argc, char** argv) {
   CLI::App app{"lyap: learn and certify neural control Lyapunov functions"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", std::string(LYAP_VERSION) + " (" + LYAP_GIT_REVISION + ")");
+  app.set_version_flag("--version", std::string(LyapVersion()) + " (" + LyapGitRevision() + ")");
 
   app.add_subcommand("systems", "List the built-in systems, their parameters and settings");
 

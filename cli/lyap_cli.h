@@ -1,7 +1,7 @@
 #pragma once
 // The `lyap` command-line front end. A user's own front end registers its systems and calls
 // RunLyapCli (docs/adding-a-system.md).
-#include "core/system_registry.h"
+#include "core/systems/system_registry.h"
 
 namespace lyap {
 

@@ -5,8 +5,8 @@
 #include <sstream>
 
 #include "cli/certificate.h"
-#include "core/error.h"
-#include "core/model_io.h"
+#include "core/base/error.h"
+#include "core/io/model_io.h"
 
 namespace lyap {
 

@@ -7,8 +7,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/problem.h"
-#include "verify/simulator.h"
+#include "core/systems/problem.h"
+#include "verify/simulate/simulator.h"
 
 namespace lyap {
 

@@ -6,9 +6,10 @@
 #include <sstream>
 
 #include "cli/certificate.h"
-#include "core/atomic_file.h"
-#include "core/error.h"
-#include "core/model_io.h"
+#include "core/io/atomic_file.h"
+#include "core/base/error.h"
+#include "core/base/version.h"
+#include "core/io/model_io.h"
 
 namespace lyap {
 
@@ -43,7 +44,7 @@ nlohmann::json SoundCertificateJson(const Model& model, const SoundCertificate& 
                              {"eps_form_max_eigenvalue", JsonNumber(c.local.eps_form_max_eigenvalue)},
                              {"note", "floating point at s*, a diagnostic: the sector test is the proof"}};
   return {
-      {"lyap_version", LYAP_VERSION},
+      {"lyap_version", LyapVersion()},
       {"verifier", "sound"},
       {"verdict", c.verdict},
       {"verified", c.proven},

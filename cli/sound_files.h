@@ -1,5 +1,5 @@
 #pragma once
-// The sound verifier's files (issue 6): the certificate JSON, and the box list that lets the
+// The sound verifier's files: the certificate JSON, and the box list that lets the
 // proof be replayed (`lyap verify --replay BOXES`), with the model's hash so a list is never
 // replayed against other weights.
 #include <filesystem>
@@ -8,8 +8,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/model.h"
-#include "verify/sound_certificate.h"
+#include "core/model/model.h"
+#include "verify/sound/sound_certificate.h"
 
 namespace lyap {
 

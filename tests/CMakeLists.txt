@@ -1,32 +1,52 @@
 find_package(GTest CONFIG REQUIRED)
 include(GoogleTest)
 
-# One helper registers a test binary with CTest and labels it (Ceres' ceres_test()).
-function(lyap_test name)
-  add_executable(${name} ${name}.cc)
-  target_link_libraries(${name} PRIVATE lyap_train lyap_verify GTest::gtest_main ${ARGN})
+# One helper registers a test binary with CTest and labels it (Ceres' ceres_test()) with one
+# label, FOLDER/NAME, and /slow for the tests that train or run the real binary: ctest matches
+# labels as regular expressions, so `-L verify` runs a folder, `-L sound_verifier` a binary and
+# `-LE slow` skips the slow ones. (One label: gtest_discover_tests drops the rest of a list.)
+function(lyap_test path)
+  cmake_parse_arguments(ARG "SLOW" "" "LIBS" ${ARGN})
+  get_filename_component(name ${path} NAME_WE)
+  get_filename_component(folder ${path} DIRECTORY)
+  add_executable(${name} ${path}.cc)
+  target_link_libraries(${name} PRIVATE lyap_train lyap_verify lyap_warnings GTest::gtest_main
+                                        ${ARG_LIBS})
   target_compile_definitions(${name} PRIVATE
     LYAP_BINARY="$<TARGET_FILE:lyap>" LYAP_DUFFING_BINARY="$<TARGET_FILE:lyap_with_duffing>"
-    LYAP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST PROPERTIES LABELS ${name} TIMEOUT 600)
+    LYAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  set(label ${folder}/${name})
+  if(ARG_SLOW)
+    string(APPEND label /slow)
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST PROPERTIES LABELS ${label} TIMEOUT 600)
 endfunction()
 
-lyap_test(system_test)
-lyap_test(sos_clf_test)
-lyap_test(controller_test)
-lyap_test(riccati_test)
-lyap_test(clf_loss_test)
-lyap_test(closed_loop_test)
-lyap_test(grid_verifier_test)
-lyap_test(ipopt_verifier_test)
-lyap_test(level_set_test)
-lyap_test(model_io_test)
-lyap_test(trainer_test)
-lyap_test(cli_test)
+lyap_test(core/system_test)
+lyap_test(core/sos_clf_test)
+lyap_test(core/controller_test)
+lyap_test(core/riccati_test)
+lyap_test(core/closed_loop_test)
+lyap_test(core/model_io_test)
+lyap_test(core/interval_test)
+lyap_test(train/clf_loss_test)
+lyap_test(train/trainer_test SLOW)
+lyap_test(train/baselines_test)
+lyap_test(verify/grid_verifier_test)
+lyap_test(verify/ipopt_verifier_test SLOW)
+lyap_test(verify/level_set_test SLOW)
+lyap_test(verify/simulator_test)
+lyap_test(verify/sound_verifier_test)
+lyap_test(cli/cli_test SLOW)
 add_dependencies(cli_test lyap lyap_with_duffing)
-lyap_test(simulator_test)
-lyap_test(baselines_test)
-lyap_test(interval_test)
-lyap_test(sound_verifier_test)
 find_package(PNG REQUIRED)  # reads the figures back (libpng-dev)
-lyap_test(figures_test lyap_cli PNG::PNG)
+lyap_test(cli/figures_test LIBS lyap_cli PNG::PNG)
+
+# lyap from a user's project: installed (find_package) and as a subproject.
+foreach(mode install subproject)
+  add_test(NAME Package.${mode}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cmake/package_test.sh ${mode}
+                   ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}
+                   ${CMAKE_CURRENT_BINARY_DIR}/package_${mode})
+  set_tests_properties(Package.${mode} PROPERTIES LABELS cmake/package_test/slow TIMEOUT 600)
+endforeach()

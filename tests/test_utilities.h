@@ -4,12 +4,12 @@
 #include <functional>
 #include <random>
 
-#include "core/model.h"
-#include "core/problem.h"
-#include "core/quadratic_clf.h"
-#include "core/riccati.h"
-#include "core/sos_clf.h"
-#include "core/system.h"
+#include "core/model/model.h"
+#include "core/systems/problem.h"
+#include "core/clf/quadratic_clf.h"
+#include "core/math/riccati.h"
+#include "core/clf/sos_clf.h"
+#include "core/systems/system.h"
 
 namespace lyap::testing {
 
@@ -139,7 +139,7 @@ class BumpSystem final : public PlanarTestSystem<BumpSystem> {
 
 namespace lyap::testing {
 
-// Parrilo's example (style.md): x' = -x + y, y' = 0.1 x - 2 y - x^2 - 0.1 x^3, autonomous
+// Parrilo's example (a classic example of SOS programming): x' = -x + y, y' = 0.1 x - 2 y - x^2 - 0.1 x^3, autonomous
 // (g = 0). With V = x^2 + y^2 the largest level on which V' < 0 is gamma = 2.66673^2.
 class ParriloSystem final : public PlanarTestSystem<ParriloSystem> {
  public:

@@ -1,7 +1,7 @@
 // A front end of one's own: lyap's built-in systems plus the Duffing oscillator, with the
 // whole lyap command line (train, verify, systems) unchanged.
 #include "cli/lyap_cli.h"
-#include "docs/examples/duffing_system.h"
+#include "duffing_system.h"
 
 int main(int argc, char** argv) {
   lyap::SystemRegistry registry = lyap::SystemRegistry::WithBuiltins();

@@ -2,8 +2,8 @@
 // The worked example of docs/adding-a-system.md: a controlled Duffing oscillator
 //   x' = y,   y' = alpha x - beta x^3 - delta y + u,
 // whose origin is a saddle for alpha > 0 (unstable without control).
-#include "core/system.h"
-#include "core/system_registry.h"
+#include "core/systems/system.h"
+#include "core/systems/system_registry.h"
 
 namespace duffing {
 

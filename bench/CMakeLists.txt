@@ -1,0 +1,8 @@
+add_executable(lyap_bench lyap_bench.cc)
+target_link_libraries(lyap_bench PRIVATE lyap_train lyap_verify lyap_warnings)
+string(TOUPPER "${CMAKE_BUILD_TYPE}" LYAP_BUILD_TYPE_UPPER)
+set(LYAP_BUILD_DESCRIPTION "${CMAKE_BUILD_TYPE} ${CMAKE_CXX_FLAGS_${LYAP_BUILD_TYPE_UPPER}}")
+if(LYAP_NATIVE)
+  string(APPEND LYAP_BUILD_DESCRIPTION " -march=native")
+endif()
+target_compile_definitions(lyap_bench PRIVATE LYAP_BUILD_DESCRIPTION="${LYAP_BUILD_DESCRIPTION}")

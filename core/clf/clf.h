@@ -1,0 +1,47 @@
+#pragma once
+// A control Lyapunov function candidate V evaluated with its exact gradient on blocks of
+// points (columns). Implementations: SosClf (the paper's neural SOS CLF), QuadraticClf.
+#include <memory>
+#include <string>
+
+#include "core/math/autodiff.h"
+#include "core/math/interval_jet.h"
+#include "core/base/types.h"
+
+namespace lyap {
+
+// Per-thread scratch space of a CLF; create one per thread with CreateWorkspace.
+class ClfWorkspace {
+ public:
+  virtual ~ClfWorkspace() = default;
+};
+
+class Clf {
+ public:
+  virtual ~Clf() = default;
+  virtual std::string kind() const = 0;
+  virtual int state_dim() const = 0;
+  virtual std::unique_ptr<ClfWorkspace> CreateWorkspace(int max_block) const = 0;
+  // V (B) and grad_V (n x B) at the columns of S (n x B, B <= max_block). Exact; no
+  // allocation beyond what Eigen's GEMM does per block.
+  virtual void Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V,
+                        Eigen::Ref<Mat> grad_V, ClfWorkspace& ws) const = 0;
+  // V and grad V at one point in automatic-differentiation scalars: grad V is computed
+  // analytically, so its derivatives are the exact Hessian of V (solver verifier).
+  virtual void EvaluatePointAD(const ADScalar* s, ADScalar& V, ADScalar* grad_V) const = 0;
+  // Enclosures of V and grad V over the box s (n intervals): the natural interval extension
+  // of the exact function the weights define, outward rounded (core/math/interval.h).
+  virtual void EvaluateBox(const Interval* s, Interval& V, Interval* grad_V) const = 0;
+  // The same over jets (core/math/interval_jet.h): the derivatives of grad_V enclose the Hessian
+  // of V over the box, for the mean-value form. Returns false when V is not twice
+  // differentiable (then only EvaluateBox holds); the default.
+  virtual bool EvaluateBoxJet(const IntervalJet* /*s*/, IntervalJet& /*V*/, IntervalJet* /*grad_V*/) const {
+    return false;
+  }
+  // True when grad V(s*) = 0 holds exactly by construction (V - V(s*) >= 0 and smooth, or a
+  // quadratic form), which the sound verifier's local certificate needs; the default false.
+  virtual bool GradientVanishesAtEquilibrium() const { return false; }
+  virtual std::unique_ptr<Clf> Clone() const = 0;
+};
+
+}  // namespace lyap

@@ -1,0 +1,104 @@
+#include "core/clf/network_clf.h"
+
+#include <cmath>
+
+#include "core/base/error.h"
+
+namespace lyap {
+
+NetworkClf::NetworkClf(Mlp phi, bool subtract_at_equilibrium, double l1_weight, Vec s_star)
+    : phi_(std::move(phi)), subtract_(subtract_at_equilibrium), lambda_(l1_weight), s_star_(std::move(s_star)) {
+  if (phi_.layers().empty() || phi_.output_dim() != 1)
+    throw InputError(StrCat("a network CLF needs one output, this network has ",
+                            phi_.layers().empty() ? 0 : phi_.output_dim()));
+  if (!std::isfinite(lambda_) || lambda_ < 0.0)
+    throw InputError(StrCat("network CLF: l1 weight ", lambda_, " must be >= 0"));
+  if ((subtract_ || lambda_ > 0.0) && s_star_.size() != phi_.input_dim())
+    throw InputError("network CLF: phi(s*) and the l1 term need s* of the network's input size");
+  set_parameters(phi_.parameters());
+}
+
+void NetworkClf::set_parameters(const Vec& theta) {
+  phi_.set_parameters(theta);
+  if (subtract_) {
+    double J[kMaxStateDim];
+    phi_.PointForward(s_star_.data(), &phi_star_, J);
+  }
+}
+
+std::unique_ptr<ClfWorkspace> NetworkClf::CreateWorkspace(int max_block) const {
+  auto ws = std::make_unique<Workspace>();
+  ws->net = phi_.CreateWorkspace(max_block);
+  ws->A_bar.resize(1, (state_dim() + 1) * max_block);
+  return ws;
+}
+
+void NetworkClf::Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V, Eigen::Ref<Mat> grad_V,
+                          ClfWorkspace& ws_base) const {
+  auto& ws = static_cast<Workspace&>(ws_base);
+  const int n = state_dim(), B = static_cast<int>(S.cols());
+  phi_.Forward(S, ws.net);
+  const auto out = phi_.output(ws.net);
+  V = out.leftCols(B).transpose();
+  for (int j = 0; j < n; ++j) grad_V.row(j) = out.middleCols((j + 1) * B, B);
+  if (subtract_) V.array() -= phi_star_;
+  if (lambda_ > 0.0)
+    for (int c = 0; c < B; ++c)
+      for (int j = 0; j < n; ++j) {
+        const double d = S(j, c) - s_star_[j];
+        V[c] += lambda_ * std::abs(d);
+        grad_V(j, c) += lambda_ * (d > 0.0 ? 1.0 : d < 0.0 ? -1.0 : 0.0);  // a subgradient at 0
+      }
+}
+
+void NetworkClf::EvaluatePointAD(const ADScalar* s, ADScalar& V, ADScalar* grad_V) const {
+  phi_.PointForward(s, &V, grad_V);  // J is 1 x n: the gradient
+  if (subtract_) V -= phi_star_;
+  if (lambda_ > 0.0)
+    for (int j = 0; j < state_dim(); ++j) {
+      const ADScalar d = s[j] - s_star_[j];
+      const double sign = d.value() > 0.0 ? 1.0 : d.value() < 0.0 ? -1.0 : 0.0;
+      V += lambda_ * sign * d;
+      grad_V[j] += ConstantLike(s[0], lambda_ * sign);
+    }
+}
+
+void NetworkClf::EvaluateBox(const Interval* s, Interval& V, Interval* grad_V) const {
+  const int n = state_dim();
+  phi_.PointForward(s, &V, grad_V);
+  if (subtract_) {
+    std::vector<Interval> star(s_star_.data(), s_star_.data() + n), J(n);
+    Interval phi_star;
+    phi_.PointForward(star.data(), &phi_star, J.data());
+    V -= phi_star;
+  }
+  if (lambda_ > 0.0)
+    for (int j = 0; j < n; ++j) {
+      const Interval d = s[j] - s_star_[j];
+      V += lambda_ * abs(d);
+      grad_V[j] += lambda_ * (d.lo > 0.0 ? Interval(1.0) : d.hi < 0.0 ? Interval(-1.0) : Interval(-1.0, 1.0));
+    }
+}
+
+void NetworkClf::Backward(const Eigen::Ref<const Vec>& V_bar, const Eigen::Ref<const Mat>& grad_V_bar,
+                          ClfWorkspace& ws_base, Eigen::Ref<Vec> grad) const {
+  auto& ws = static_cast<Workspace&>(ws_base);
+  const int n = state_dim(), B = ws.net.block;
+  auto A_bar = ws.A_bar.leftCols((n + 1) * B);
+  A_bar.leftCols(B) = V_bar.transpose();
+  for (int j = 0; j < n; ++j) A_bar.middleCols((j + 1) * B, B) = grad_V_bar.row(j);
+  phi_.Backward(A_bar, ws.net, grad);
+}
+
+void NetworkClf::BackwardThroughEquilibrium(double V_bar_sum, Eigen::Ref<Vec> grad) const {
+  if (!subtract_ || V_bar_sum == 0.0) return;
+  // d(-phi(s*))/d theta, weighted by the summed adjoint of V.
+  const int n = state_dim();
+  auto ws = phi_.CreateWorkspace(1);
+  phi_.Forward(s_star_, ws);
+  Mat A_bar = Mat::Zero(1, n + 1);
+  A_bar(0, 0) = -V_bar_sum;
+  phi_.Backward(A_bar, ws, grad);
+}
+
+}  // namespace lyap

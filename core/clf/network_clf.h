@@ -1,0 +1,53 @@
+#pragma once
+// A neural CLF candidate built from one network phi: R^n -> R,
+//   V(s) = phi(s) [- phi(s*)] + lambda |s - s*|_1,
+// NLC's and ULC's plain V = phi(s) (one hidden layer of 6 tanh units, a tanh output), or
+// LSNNC's phi(s) - phi(s*) + lambda |R (s - s*)|_1 with ReLU phi (R = I here). Nothing makes
+// V > 0 away from s*: the baselines' losses ask for it and the verifiers check it.
+#include "core/clf/clf.h"
+#include "core/nn/mlp.h"
+
+namespace lyap {
+
+class NetworkClf final : public Clf {
+ public:
+  // Throws InputError unless phi has one output, s* has its input size (or is empty, for the
+  // plain form) and lambda >= 0.
+  explicit NetworkClf(Mlp phi, bool subtract_at_equilibrium = false, double l1_weight = 0.0,
+                      Vec s_star = Vec());
+  bool subtract_at_equilibrium() const { return subtract_; }
+  double l1_weight() const { return lambda_; }
+  std::string kind() const override { return "mlp"; }
+  int state_dim() const override { return phi_.input_dim(); }
+  const Mlp& phi() const { return phi_; }
+  int num_parameters() const { return phi_.num_parameters(); }
+  Vec parameters() const { return phi_.parameters(); }
+  void set_parameters(const Vec& theta);
+
+  struct Workspace final : ClfWorkspace {
+    Mlp::Workspace net;
+    Mat A_bar;  // adjoint of the network output stack, 1 x (n+1)B
+  };
+  std::unique_ptr<ClfWorkspace> CreateWorkspace(int max_block) const override;
+  void Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V, Eigen::Ref<Mat> grad_V,
+                ClfWorkspace& ws) const override;
+  void EvaluatePointAD(const ADScalar* s, ADScalar& V, ADScalar* grad_V) const override;
+  void EvaluateBox(const Interval* s, Interval& V, Interval* grad_V) const override;
+  std::unique_ptr<Clf> Clone() const override { return std::make_unique<NetworkClf>(*this); }
+  // Reverse mode for training: after Evaluate on a block, adds d(loss)/d(theta) to grad given
+  // the adjoints V_bar (B) and grad_V_bar (n x B).
+  // The phi(s*) term's part is added by BackwardThroughEquilibrium, once per batch, with
+  // the sum of the V_bar of every block.
+  void Backward(const Eigen::Ref<const Vec>& V_bar, const Eigen::Ref<const Mat>& grad_V_bar,
+                ClfWorkspace& ws, Eigen::Ref<Vec> grad) const;
+  void BackwardThroughEquilibrium(double V_bar_sum, Eigen::Ref<Vec> grad) const;
+
+ private:
+  Mlp phi_;
+  bool subtract_;
+  double lambda_;
+  Vec s_star_;
+  double phi_star_ = 0.0;
+};
+
+}  // namespace lyap

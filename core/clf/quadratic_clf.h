@@ -1,0 +1,34 @@
+#pragma once
+// V(s) = (s - s*)^T P (s - s*), grad V = 2 P (s - s*), P symmetric (the LQR CLF, and the
+// known-good CLF of linear test systems).
+#include "core/clf/clf.h"
+
+namespace lyap {
+
+class QuadraticClf final : public Clf {
+ public:
+  // Throws InputError unless P is square, matches s*, finite and symmetric (to 1e-9 rel).
+  QuadraticClf(Mat P, Vec s_star);
+  std::string kind() const override { return "quadratic"; }
+  int state_dim() const override { return static_cast<int>(s_star_.size()); }
+  const Mat& P() const { return P_; }
+  const Vec& s_star() const { return s_star_; }
+  std::unique_ptr<ClfWorkspace> CreateWorkspace(int) const override {
+    return std::make_unique<ClfWorkspace>();
+  }
+  void Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V, Eigen::Ref<Mat> grad_V,
+                ClfWorkspace& ws) const override;
+  std::unique_ptr<Clf> Clone() const override { return std::make_unique<QuadraticClf>(*this); }
+  void EvaluatePointAD(const ADScalar* s, ADScalar& V, ADScalar* grad_V) const override;
+  void EvaluateBox(const Interval* s, Interval& V, Interval* grad_V) const override;
+  bool EvaluateBoxJet(const IntervalJet* s, IntervalJet& V, IntervalJet* grad_V) const override;
+  bool GradientVanishesAtEquilibrium() const override { return true; }  // (P + P^T) 0 = 0
+
+ private:
+  template <typename T>
+  void EvaluateAt(const T* s, T& V, T* grad_V) const;
+  Mat P_;
+  Vec s_star_;
+};
+
+}  // namespace lyap

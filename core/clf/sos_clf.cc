@@ -1,0 +1,138 @@
+#include "core/clf/sos_clf.h"
+
+#include <cmath>
+
+#include "core/base/error.h"
+
+namespace lyap {
+
+SosClf::SosClf(Mlp phi, double k, Vec s_star)
+    : phi_(std::move(phi)), k_(k), s_star_(std::move(s_star)) {
+  if (!std::isfinite(k_) || k_ < 0.0)
+    throw InputError(StrCat("SOS CLF: k = ", k_, " must be finite and >= 0"));
+  if (phi_.input_dim() != s_star_.size())
+    throw InputError(StrCat("SOS CLF: the network takes ", phi_.input_dim(),
+                            " inputs but the state has ", s_star_.size(), " entries"));
+  set_parameters(phi_.parameters());
+}
+
+SosClf SosClf::Random(const SosClfOptions& options, const Vec& s_star, uint64_t seed) {
+  return SosClf(Mlp::Random(static_cast<int>(s_star.size()), options.hidden, options.output_dim,
+                            options.hidden_activation, options.output_activation, seed),
+                options.k, s_star);
+}
+
+void SosClf::set_parameters(const Vec& theta) {
+  if (!theta.allFinite()) throw InputError("SOS CLF: non-finite network parameters");
+  phi_.set_parameters(theta);
+  Mlp::Workspace ws = phi_.CreateWorkspace(1);
+  phi_.Forward(s_star_, ws);
+  phi_star_ = phi_.output(ws).col(0);
+  // phi(s*) enclosed once, for the box enclosures.
+  const int n = state_dim(), l = phi_.output_dim();
+  std::vector<Interval> star(s_star_.data(), s_star_.data() + n), J(l * n);
+  phi_star_box_.resize(l);
+  phi_.PointForward(star.data(), phi_star_box_.data(), J.data());
+}
+
+std::unique_ptr<ClfWorkspace> SosClf::CreateWorkspace(int max_block) const {
+  auto ws = std::make_unique<Workspace>();
+  ws->net = phi_.CreateWorkspace(max_block);
+  ws->d.resize(phi_.output_dim(), max_block);
+  ws->sigma.resize(max_block);
+  ws->A_bar.resize(phi_.output_dim(), (state_dim() + 1) * max_block);
+  return ws;
+}
+
+void SosClf::Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V, Eigen::Ref<Mat> grad_V,
+                      ClfWorkspace& ws_base) const {
+  auto& ws = static_cast<Workspace&>(ws_base);
+  const int n = state_dim(), B = static_cast<int>(S.cols());
+  phi_.Forward(S, ws.net);
+  const auto out = phi_.output(ws.net);
+  auto d = ws.d.leftCols(B);
+  d = out.leftCols(B).colwise() - phi_star_;
+  V = d.colwise().squaredNorm().transpose();
+  for (int j = 0; j < n; ++j)
+    grad_V.row(j) = 2.0 * (d.array() * out.middleCols((j + 1) * B, B).array()).colwise().sum();
+  if (k_ > 0.0) {
+    auto sigma = ws.sigma.head(B);
+    sigma = (S.colwise() - s_star_).colwise().sum().transpose();
+    V.array() += k_ * sigma.array().square().log1p();
+    sigma.array() = 2.0 * k_ * sigma.array() / (1.0 + sigma.array().square());  // the slope
+    grad_V.array().rowwise() += sigma.transpose().array();
+  }
+}
+
+// V and grad V in any scalar of the per-point and box code: ADScalar (phi* as doubles),
+// Interval and IntervalJet (phi* enclosed: the exact network value at s*).
+template <typename T, typename Star>
+void SosClf::EvaluateAt(const T* s, const Star* phi_star, T& V, T* grad_V) const {
+  const int n = state_dim(), l = phi_.output_dim();
+  std::vector<T> phi(l), J(l * n);
+  phi_.PointForward(s, phi.data(), J.data());
+  V = ConstantLike(s[0], 0.0);
+  for (int j = 0; j < n; ++j) grad_V[j] = ConstantLike(s[0], 0.0);
+  for (int o = 0; o < l; ++o) {
+    const T d = phi[o] - phi_star[o];
+    V += Square(d);
+    for (int j = 0; j < n; ++j) grad_V[j] += 2.0 * d * J[o + j * l];
+  }
+  if (k_ > 0.0) {
+    T sigma = ConstantLike(s[0], 0.0);
+    for (int j = 0; j < n; ++j) sigma += s[j] - s_star_[j];
+    const T sigma2 = Square(sigma);
+    V += k_ * log1p(sigma2);
+    T slope = 2.0 * k_ * sigma / (1.0 + sigma2);
+    NarrowTo(slope, -k_, k_);  // the range of 2 k sigma / (1 + sigma^2)
+    for (int j = 0; j < n; ++j) grad_V[j] += slope;
+  }
+}
+
+void SosClf::EvaluatePointAD(const ADScalar* s, ADScalar& V, ADScalar* grad_V) const {
+  EvaluateAt(s, phi_star_.data(), V, grad_V);
+}
+
+void SosClf::EvaluateBox(const Interval* s, Interval& V, Interval* grad_V) const {
+  EvaluateAt(s, phi_star_box_.data(), V, grad_V);
+}
+
+bool SosClf::EvaluateBoxJet(const IntervalJet* s, IntervalJet& V, IntervalJet* grad_V) const {
+  // Twice differentiable unless phi has a ReLU (its jets then carry unbounded slopes where a
+  // kink is crossed, which is still sound, but the mean-value form gains nothing).
+  EvaluateAt(s, phi_star_box_.data(), V, grad_V);
+  return true;
+}
+
+void SosClf::Backward(const Eigen::Ref<const Vec>& V_bar, const Eigen::Ref<const Mat>& grad_V_bar,
+                      ClfWorkspace& ws_base, Eigen::Ref<Vec> grad,
+                      Eigen::Ref<Vec> phi_star_bar) const {
+  auto& ws = static_cast<Workspace&>(ws_base);
+  const int n = state_dim(), B = ws.net.block;
+  const auto out = phi_.output(ws.net);
+  const auto d = ws.d.leftCols(B);
+  auto A_bar = ws.A_bar.leftCols((n + 1) * B);
+  // V = d.d  -> d_bar = 2 V_bar d;  grad_V_j = 2 J_j . d -> J_j_bar = 2 g_bar_j d,
+  // d_bar += 2 g_bar_j J_j.
+  auto d_bar = A_bar.leftCols(B);
+  d_bar = 2.0 * (d.array().rowwise() * V_bar.transpose().array()).matrix();
+  for (int j = 0; j < n; ++j) {
+    const auto gj = grad_V_bar.row(j).array();
+    d_bar.array() += 2.0 * (out.middleCols((j + 1) * B, B).array().rowwise() * gj);
+    A_bar.middleCols((j + 1) * B, B) = 2.0 * (d.array().rowwise() * gj).matrix();
+  }
+  phi_star_bar -= d_bar.rowwise().sum();
+  phi_.Backward(A_bar, ws.net, grad);
+}
+
+void SosClf::BackwardThroughPhiStar(const Eigen::Ref<const Vec>& phi_star_bar,
+                                    Eigen::Ref<Vec> grad) const {
+  const int n = state_dim();
+  Mlp::Workspace ws = phi_.CreateWorkspace(1);
+  phi_.Forward(s_star_, ws);
+  Mat A_bar = Mat::Zero(phi_.output_dim(), n + 1);
+  A_bar.col(0) = phi_star_bar;
+  phi_.Backward(A_bar, ws, grad);
+}
+
+}  // namespace lyap

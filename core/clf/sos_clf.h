@@ -1,0 +1,78 @@
+#pragma once
+// The sum-of-squares neural CLF of docs/training.md:
+//   V(s) = ||phi(s) - phi(s*)||^2 + k log(1 + sigma^2),   sigma = sum_i (s_i - s*_i),
+//   grad V = 2 (d phi/ds)^T (phi(s) - phi(s*)) + 2 k sigma / (1 + sigma^2) * 1.
+// V(s*) = 0 and V >= 0 by construction; V > 0 away from s* is NOT guaranteed (phi need not
+// be injective and the log term vanishes on sigma = 0), so verifiers check it.
+#include "core/clf/clf.h"
+#include "core/nn/mlp.h"
+
+namespace lyap {
+
+struct SosClfOptions {
+  // Hidden layer widths of phi. 2 x 32 is ample for the 2-D systems and keeps one dense IP
+  // grid verdict (16 M points) to a few seconds in double precision (docs/benchmarks.md).
+  std::vector<int> hidden = {32, 32};
+  // Output dimension l of phi.
+  int output_dim = 16;
+  Activation hidden_activation = Activation::kTanh;
+  Activation output_activation = Activation::kIdentity;
+  // Weight of the log term; the paper uses 6 for IP and PF.
+  double k = 6.0;
+};
+
+class SosClf final : public Clf {
+ public:
+  // Throws InputError if k < 0 or not finite, or phi's input size differs from s*'s.
+  SosClf(Mlp phi, double k, Vec s_star);
+  static SosClf Random(const SosClfOptions& options, const Vec& s_star, uint64_t seed);
+
+  std::string kind() const override { return "sos"; }
+  int state_dim() const override { return static_cast<int>(s_star_.size()); }
+  const Mlp& phi() const { return phi_; }
+  double k() const { return k_; }
+  const Vec& s_star() const { return s_star_; }
+  const Vec& phi_star() const { return phi_star_; }
+
+  int num_parameters() const { return phi_.num_parameters(); }
+  Vec parameters() const { return phi_.parameters(); }
+  // Also recomputes phi(s*). Throws InputError on non-finite values.
+  void set_parameters(const Vec& theta);
+
+  struct Workspace final : ClfWorkspace {
+    Mlp::Workspace net;
+    Mat d;      // phi - phi*, l x B
+    Vec sigma;  // sum_i (s_i - s*_i), B
+    Mat A_bar;  // adjoint of the network output stack
+  };
+  std::unique_ptr<ClfWorkspace> CreateWorkspace(int max_block) const override;
+  void Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V, Eigen::Ref<Mat> grad_V,
+                ClfWorkspace& ws) const override;
+  std::unique_ptr<Clf> Clone() const override { return std::make_unique<SosClf>(*this); }
+  void EvaluatePointAD(const ADScalar* s, ADScalar& V, ADScalar* grad_V) const override;
+  void EvaluateBox(const Interval* s, Interval& V, Interval* grad_V) const override;
+  bool EvaluateBoxJet(const IntervalJet* s, IntervalJet& V, IntervalJet* grad_V) const override;
+  // V >= 0 = V(s*) and V is smooth, so s* is a minimum with grad V(s*) = 0.
+  bool GradientVanishesAtEquilibrium() const override { return true; }
+
+  // Reverse mode for training. After Evaluate on a block, given the adjoints V_bar (B) and
+  // grad_V_bar (n x B) of some loss, adds d(loss)/d(theta) along the path through phi(s) to
+  // `grad`, and d(loss)/d(phi*) to `phi_star_bar`: phi* depends on theta too, and its
+  // contribution is added once per batch by BackwardThroughPhiStar.
+  void Backward(const Eigen::Ref<const Vec>& V_bar, const Eigen::Ref<const Mat>& grad_V_bar,
+                ClfWorkspace& ws, Eigen::Ref<Vec> grad, Eigen::Ref<Vec> phi_star_bar) const;
+  void BackwardThroughPhiStar(const Eigen::Ref<const Vec>& phi_star_bar,
+                              Eigen::Ref<Vec> grad) const;
+
+ private:
+  Mlp phi_;
+  double k_;
+  Vec s_star_;
+  Vec phi_star_;
+  std::vector<Interval> phi_star_box_;  // phi(s*) enclosed (the exact value the weights define)
+
+  template <typename T, typename Star>
+  void EvaluateAt(const T* s, const Star* phi_star, T& V, T* grad_V) const;
+};
+
+}  // namespace lyap

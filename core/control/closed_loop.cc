@@ -1,0 +1,244 @@
+#include "core/control/closed_loop.h"
+
+#include <algorithm>
+#include <limits>
+
+#include "core/base/error.h"
+
+namespace lyap {
+
+ClosedLoop::ClosedLoop(const Problem& problem, const Clf& clf, const Controller& controller)
+    : problem_(problem), clf_(clf), controller_(controller) {
+  if (clf.state_dim() != problem.n())
+    throw InputError(StrCat("the CLF takes ", clf.state_dim(), " states but the system has ",
+                            problem.n()));
+  if (controller.input_dim() != problem.m())
+    throw InputError(StrCat("the controller gives ", controller.input_dim(),
+                            " inputs but the system has ", problem.m()));
+}
+
+void ClosedLoop::EvaluatePoint(const double* s, const double* grad_V, PointTerms& out,
+                               ControlPartials* partials, int side) const {
+  const int n = problem_.n(), m = problem_.m();
+  out.f_tilde.resize(n);
+  out.g.resize(n, m);
+  out.c.resize(m);
+  out.u_tilde.resize(m);
+  problem_.system->Evaluate(s, out.f_tilde.data(), out.g.data());
+  out.f_tilde.noalias() += out.g * problem_.u_star;
+  const Eigen::Map<const Vec> gV(grad_V, n);
+  out.a = gV.dot(out.f_tilde);
+  out.c.noalias() = out.g.transpose() * gV;
+  StateBuffer ds = Eigen::Map<const Vec>(s, n) - problem_.s_star;
+  if (side == 0)
+    controller_.Compute(ds.data(), out.a, out.c.data(), out.u_tilde.data(), partials);
+  else
+    controller_.ComputeOnSide(ds.data(), out.a, out.c.data(), side, out.u_tilde.data());
+  out.V_dot = out.a + out.c.dot(out.u_tilde);
+}
+
+struct ClosedLoop::ADTerms {
+  ADScalar f[kMaxStateDim];  // f_tilde
+  ADScalar g[kMaxStateDim * kMaxInputDim];
+  ADScalar u[kMaxInputDim];  // u_tilde
+  ADScalar a, c[kMaxInputDim], V, grad_V[kMaxStateDim];
+  ADScalar V_dot;
+};
+
+void ClosedLoop::EvaluateAD(const double* s, ADTerms& out, int side) const {
+  const int n = problem_.n(), m = problem_.m();
+  ADScalar x[kMaxStateDim], ds[kMaxStateDim];
+  for (int j = 0; j < n; ++j) {
+    x[j] = Independent(s[j], n, j);
+    ds[j] = x[j] - problem_.s_star[j];
+  }
+  ADScalar* grad_V = out.grad_V;
+  ADScalar* c = out.c;
+  clf_.EvaluatePointAD(x, out.V, grad_V);
+  problem_.system->EvaluateAD(x, out.f, out.g);
+  ADScalar& a = out.a;
+  a = ConstantLike(x[0], 0.0);
+  for (int i = 0; i < n; ++i) {
+    for (int k = 0; k < m; ++k) out.f[i] += out.g[i + k * n] * problem_.u_star[k];
+    a += grad_V[i] * out.f[i];
+  }
+  for (int k = 0; k < m; ++k) {
+    c[k] = ConstantLike(x[0], 0.0);
+    for (int i = 0; i < n; ++i) c[k] += out.g[i + k * n] * grad_V[i];
+  }
+  if (side == 0)
+    controller_.ComputeAD(ds, a, c, out.u);
+  else
+    controller_.ComputeOnSideAD(ds, a, c, side, out.u);
+  out.V_dot = a;
+  for (int k = 0; k < m; ++k) out.V_dot += c[k] * out.u[k];
+}
+
+double ClosedLoop::VdotWithGradient(const double* s, double* gradient) const {
+  ADTerms t;
+  EvaluateAD(s, t);
+  for (int j = 0; j < problem_.n(); ++j) gradient[j] = Derivative(t.V_dot, j);
+  return t.V_dot.value();
+}
+
+void ClosedLoop::VectorFieldJacobian(const double* s, double* jacobian, int side) const {
+  const int n = problem_.n(), m = problem_.m();
+  ADTerms t;
+  EvaluateAD(s, t, side);
+  for (int i = 0; i < n; ++i) {
+    ADScalar s_dot = t.f[i];
+    for (int k = 0; k < m; ++k) s_dot += t.g[i + k * n] * t.u[k];
+    for (int j = 0; j < n; ++j) jacobian[i + j * n] = Derivative(s_dot, j);
+  }
+}
+
+void ClosedLoop::EvaluateSurface(const double* s, SurfaceTerms& out) const {
+  const int n = problem_.n();
+  if (problem_.m() != 1) throw InputError("switching surfaces are handled for one input only");
+  ADTerms t;
+  EvaluateAD(s, t, +1);
+  out.c = t.c[0].value();
+  out.a = t.a.value();
+  out.V = t.V.value();
+  out.grad_c.resize(n);
+  out.grad_V.resize(n);
+  out.field_plus.resize(n);
+  out.field_minus.resize(n);
+  for (int j = 0; j < n; ++j) {
+    out.grad_c[j] = Derivative(t.c[0], j);
+    out.grad_V[j] = t.grad_V[j].value();
+  }
+  StateBuffer ds = Eigen::Map<const Vec>(s, n) - problem_.s_star;
+  double u_minus = 0.0;
+  controller_.ComputeOnSide(ds.data(), out.a, &out.c, -1, &u_minus);
+  const double u_plus = t.u[0].value();
+  for (int i = 0; i < n; ++i) {
+    out.field_plus[i] = t.f[i].value() + t.g[i].value() * u_plus;
+    out.field_minus[i] = t.f[i].value() + t.g[i].value() * u_minus;
+  }
+  out.u_plus.setConstant(1, problem_.u_star[0] + u_plus);
+  out.u_minus.setConstant(1, problem_.u_star[0] + u_minus);
+}
+
+namespace {
+
+// f_tilde = f + g u*, a = grad V . f_tilde and c = g^T grad V, in Interval or IntervalJet.
+template <typename T>
+void DriftTerms(const Problem& p, const T* grad_V, T* f_tilde, const T* g, T& a, T* c) {
+  const int n = p.n(), m = p.m();
+  a = T(0.0);
+  for (int i = 0; i < n; ++i) {
+    for (int k = 0; k < m; ++k) f_tilde[i] += g[i + k * n] * p.u_star[k];
+    a += grad_V[i] * f_tilde[i];
+  }
+  for (int k = 0; k < m; ++k) {
+    c[k] = T(0.0);
+    for (int i = 0; i < n; ++i) c[k] += g[i + k * n] * grad_V[i];
+  }
+}
+
+// q(m) + sum_j [d q / d s_j](box) (box_j - m_j), intersected with the natural q(box).
+Interval MeanValue(const Interval& natural, const Interval& at_centre, const IntervalJet& q,
+                   const Interval* offset) {
+  Interval r = at_centre;
+  for (int j = 0; j < q.n; ++j) r += q.d[j] * offset[j];
+  return Intersect(natural, r);
+}
+
+}  // namespace
+
+void ClosedLoop::EncloseBox(const Interval* box, BoxTerms& out, bool mean_value) const {
+  const int n = problem_.n(), m = problem_.m();
+  IntervalJet x[kMaxStateDim], ds[kMaxStateDim], V, grad_V[kMaxStateDim], f[kMaxStateDim],
+      g[kMaxStateDim * kMaxInputDim], a, c[kMaxInputDim], u[kMaxInputDim], vdot;
+  const double inf = std::numeric_limits<double>::infinity();
+  if (mean_value && n <= kJetMaxDim) {
+    for (int j = 0; j < n; ++j) x[j] = IntervalJet::Variable(box[j], n, j);
+    mean_value = clf_.EvaluateBoxJet(x, V, grad_V);
+  }
+  if (!mean_value || n > kJetMaxDim) {
+    clf_.EvaluateBox(box, out.V, out.grad_V);
+    problem_.system->EvaluateInterval(box, out.f_tilde, out.g);
+    DriftTerms(problem_, out.grad_V, out.f_tilde, out.g, out.a, out.c);
+    // The controller over the box: jets without derivatives are plain intervals.
+    for (int j = 0; j < n; ++j) ds[j] = IntervalJet(box[j] - problem_.s_star[j]);
+    out.vdot = Interval(-inf, inf);
+    if (controller_.ComputeBox(ds, u)) {
+      out.vdot = out.a;
+      for (int k = 0; k < m; ++k) out.vdot += out.c[k] * u[k].v;
+    }
+    return;
+  }
+  problem_.system->EvaluateIntervalJet(x, f, g);
+  DriftTerms(problem_, grad_V, f, g, a, c);
+  for (int j = 0; j < n; ++j) ds[j] = x[j] - problem_.s_star[j];
+  const bool generic = controller_.ComputeBox(ds, u);
+  if (generic) {
+    vdot = a;
+    for (int k = 0; k < m; ++k) vdot += c[k] * u[k];
+  }
+  // The same quantities at the centre (a point, enclosed), and box - centre.
+  Interval centre[kMaxStateDim], offset[kMaxStateDim];
+  for (int j = 0; j < n; ++j) {
+    const double mid = std::clamp(box[j].mid(), box[j].lo, box[j].hi);
+    centre[j] = Interval(mid);
+    offset[j] = box[j] - mid;
+  }
+  BoxTerms at;
+  EncloseBox(centre, at, false);
+  out.V = MeanValue(V.v, at.V, V, offset);
+  for (int i = 0; i < n; ++i) {
+    out.grad_V[i] = MeanValue(grad_V[i].v, at.grad_V[i], grad_V[i], offset);
+    out.f_tilde[i] = MeanValue(f[i].v, at.f_tilde[i], f[i], offset);
+  }
+  for (int k = 0; k < n * m; ++k) out.g[k] = MeanValue(g[k].v, at.g[k], g[k], offset);
+  out.a = MeanValue(a.v, at.a, a, offset);
+  for (int k = 0; k < m; ++k) out.c[k] = MeanValue(c[k].v, at.c[k], c[k], offset);
+  out.vdot = generic ? MeanValue(vdot.v, at.vdot, vdot, offset) : Interval(-inf, inf);
+}
+
+double ClosedLoop::VAtEquilibrium() const {
+  StateBuffer gradient(problem_.n());
+  return VWithGradient(problem_.s_star.data(), gradient.data());
+}
+
+double ClosedLoop::VWithGradient(const double* s, double* gradient) const {
+  const int n = problem_.n();
+  ADScalar x[kMaxStateDim], grad_V[kMaxStateDim], V;
+  for (int j = 0; j < n; ++j) x[j] = Independent(s[j], n, j);
+  clf_.EvaluatePointAD(x, V, grad_V);
+  for (int j = 0; j < n; ++j) gradient[j] = Derivative(V, j);
+  return V.value();
+}
+
+ClosedLoop::Workspace ClosedLoop::CreateWorkspace(int max_block) const {
+  Workspace ws;
+  ws.clf = clf_.CreateWorkspace(max_block);
+  ws.V.resize(max_block);
+  ws.grad_V.resize(problem_.n(), max_block);
+  return ws;
+}
+
+void ClosedLoop::EvaluateBlock(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V,
+                               Eigen::Ref<Vec> V_dot, Workspace& ws) const {
+  const long B = S.cols();
+  auto grad_V = ws.grad_V.leftCols(B);
+  clf_.Evaluate(S, V, grad_V, *ws.clf);
+  for (long c = 0; c < B; ++c) {
+    EvaluatePoint(S.col(c).data(), grad_V.col(c).data(), ws.point);
+    V_dot[c] = ws.point.V_dot;
+  }
+}
+
+void ClosedLoop::VectorField(const double* s, double* s_dot, double* u, Workspace& ws,
+                             int side) const {
+  const int n = problem_.n(), m = problem_.m();
+  const Eigen::Map<const Mat> S(s, n, 1);
+  clf_.Evaluate(S, ws.V.head(1), ws.grad_V.leftCols(1), *ws.clf);
+  PointTerms& p = ws.point;
+  EvaluatePoint(s, ws.grad_V.col(0).data(), p, nullptr, side);
+  Eigen::Map<Vec>(s_dot, n).noalias() = p.f_tilde + p.g * p.u_tilde;
+  Eigen::Map<Vec>(u, m) = problem_.u_star + p.u_tilde;
+}
+
+}  // namespace lyap

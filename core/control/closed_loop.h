@@ -1,0 +1,109 @@
+#pragma once
+// The implemented closed loop s' = f(s) + g(s) u(s) of a CLF, a controller and a problem,
+// and V' = grad V . (f + g u) on blocks of points: the one piece of code the verifiers,
+// the trainer and the simulator share, so they all check the controller exactly as
+// it is implemented.
+#include <memory>
+
+#include "core/clf/clf.h"
+#include "core/control/controller.h"
+#include "core/systems/problem.h"
+
+namespace lyap {
+
+// Everything about one point once V and grad V are known.
+struct PointTerms {
+  StateBuffer f_tilde;  // f + g u*
+  InputMatrixBuffer g;  // n x m
+  double a = 0.0;       // grad V . f_tilde
+  InputBuffer c;        // g^T grad V
+  InputBuffer u_tilde;  // u - u*
+  double V_dot = 0.0;   // a + c . u_tilde
+};
+
+class ClosedLoop {
+ public:
+  // Keeps references: problem, clf and controller must outlive it. Throws InputError if the
+  // dimensions disagree.
+  ClosedLoop(const Problem& problem, const Clf& clf, const Controller& controller);
+
+  const Problem& problem() const { return problem_; }
+  const Clf& clf() const { return clf_; }
+  const Controller& controller() const { return controller_; }
+
+  // f_tilde, g, a, c, u_tilde and V' at s given grad V; partials of u_tilde when non-null.
+  // side = +-1: with the controller's side law (Controller::ComputeOnSide; no partials).
+  void EvaluatePoint(const double* s, const double* grad_V, PointTerms& out,
+                     ControlPartials* partials = nullptr, int side = 0) const;
+
+  // V'(s) and its exact gradient d V'/ds (n entries), by forward-mode automatic
+  // differentiation through V's Hessian, f, g and the controller (whose clip and
+  // saturation kinks take the branch of the value). For the solver verifier.
+  double VdotWithGradient(const double* s, double* gradient) const;
+  // V(s) and grad V(s).
+  double VWithGradient(const double* s, double* gradient) const;
+  // V(s*): 0 for the SOS and quadratic CLFs by construction, anything for a plain network
+  // (NLC). The Lyapunov conditions are checked for V - V(s*), which has the same V'.
+  double VAtEquilibrium() const;
+  // The closed-loop field s' = f(s) + g(s) u(s) and its exact Jacobian d s'/ds (n x n,
+  // column-major), by the same forward-mode pass as VdotWithGradient. For the simulator;
+  // side as in EvaluatePoint.
+  void VectorFieldJacobian(const double* s, double* jacobian, int side = 0) const;
+
+  // At a point, for the simulator's sliding mode (one input, a controller with a switching
+  // surface): c = g^T grad V and its exact gradient, a, grad V, and the fields and inputs of
+  // both side laws.
+  struct SurfaceTerms {
+    double c = 0.0, a = 0.0, V = 0.0;
+    StateBuffer grad_c, grad_V;
+    StateBuffer field_plus, field_minus;  // f + g u with the side laws +1 and -1
+    InputBuffer u_plus, u_minus;          // u = u* + u_tilde of each side
+  };
+  void EvaluateSurface(const double* s, SurfaceTerms& out) const;
+
+  // Enclosures over a box (n intervals) of V, grad V, f_tilde = f + g u*, g, a = grad V .
+  // f_tilde and c = g^T grad V: the smooth quantities the sound verifier bounds before it
+  // applies the controller's structure. The natural interval extension, outward
+  // rounded; with mean_value (and a twice-differentiable V, n <= kJetMaxDim) V, grad V, a
+  // and c are intersected with their mean-value forms q(m) + [grad q](box) (box - m) about
+  // the centre m, from jets (interval Hessian of V, interval Df): tighter by a factor that
+  // grows as the box shrinks (docs/verification.md, sound verification).
+  struct BoxTerms {
+    Interval V;
+    Interval grad_V[kMaxStateDim];
+    Interval f_tilde[kMaxStateDim];
+    Interval g[kMaxStateDim * kMaxInputDim];  // n x m, column-major
+    Interval a;
+    Interval c[kMaxInputDim];
+    // V' = a + c . u_tilde for controllers with Controller::ComputeBox (mean-value form too);
+    // the whole line for the CLF controller, whose V' the structured bound decides.
+    Interval vdot;
+  };
+  void EncloseBox(const Interval* box, BoxTerms& out, bool mean_value = true) const;
+
+  struct Workspace {
+    std::unique_ptr<ClfWorkspace> clf;
+    Vec V;
+    Mat grad_V;
+    PointTerms point;
+  };
+  Workspace CreateWorkspace(int max_block) const;
+  // V and V' at the columns of S (n x B); grad V stays in ws.grad_V.
+  void EvaluateBlock(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V, Eigen::Ref<Vec> V_dot,
+                     Workspace& ws) const;
+  // s' (n entries) and u = u* + u_tilde (m entries) at one point; V and V' are returned in
+  // ws.V[0] and ws.point.V_dot. Needs a workspace for blocks of at least 1. side as in
+  // EvaluatePoint.
+  void VectorField(const double* s, double* s_dot, double* u, Workspace& ws, int side = 0) const;
+
+ private:
+  struct ADTerms;
+  // f_tilde, g, a, c, u_tilde and V' at s in AD scalars (derivatives w.r.t. s).
+  void EvaluateAD(const double* s, ADTerms& out, int side = 0) const;
+
+  const Problem& problem_;
+  const Clf& clf_;
+  const Controller& controller_;
+};
+
+}  // namespace lyap

@@ -1,0 +1,88 @@
+#include "core/math/riccati.h"
+
+#include <cmath>
+
+#include "core/base/error.h"
+
+namespace lyap {
+
+double RiccatiResidual(const Mat& A, const Mat& B, const Mat& Q, const Mat& R, const Mat& P) {
+  const Mat S = B * R.llt().solve(B.transpose());
+  return (A.transpose() * P + P * A - P * S * P + Q).norm();
+}
+
+Mat SolveContinuousRiccati(const Mat& A, const Mat& B, const Mat& Q, const Mat& R) {
+  const long n = A.rows(), m = B.cols();
+  if (A.cols() != n || B.rows() != n || Q.rows() != n || Q.cols() != n || R.rows() != m ||
+      R.cols() != m)
+    throw InputError("Riccati: A, B, Q, R have inconsistent sizes");
+  Eigen::LLT<Mat> R_llt(R);
+  if (R_llt.info() != Eigen::Success) throw InputError("Riccati: R must be positive definite");
+  const Mat S = B * R_llt.solve(B.transpose());
+  // Hamiltonian H = [A -S; -Q -A^T]; sign(H) by Newton's iteration with determinant scaling.
+  Mat Z(2 * n, 2 * n);
+  Z << A, -S, -Q, -A.transpose();
+  for (int it = 0; it < 100; ++it) {
+    Eigen::PartialPivLU<Mat> lu(Z);
+    const double det_abs = std::abs(lu.determinant());
+    if (!std::isfinite(det_abs) || det_abs == 0.0)
+      throw InputError("Riccati: the Hamiltonian has eigenvalues on the imaginary axis "
+                       "(is (A, B) stabilisable and (A, Q) detectable?)");
+    const double c = std::pow(det_abs, -1.0 / (2.0 * n));
+    const Mat Z_next = 0.5 * (c * Z + lu.inverse() / c);
+    const double change = (Z_next - Z).norm() / Z.norm();
+    Z = Z_next;
+    if (change < 1e-13) break;
+  }
+  // P solves [W12; W22 + I] P = -[W11 + I; W21] in the least-squares sense.
+  const Mat I = Mat::Identity(n, n);
+  Mat M(2 * n, n), rhs(2 * n, n);
+  M << Z.topRightCorner(n, n), Z.bottomRightCorner(n, n) + I;
+  rhs << -(Z.topLeftCorner(n, n) + I), -Z.bottomLeftCorner(n, n);
+  Mat P = M.colPivHouseholderQr().solve(rhs);
+  P = 0.5 * (P + P.transpose());
+  // Newton-Kleinman polish: solve the Lyapunov equation of the closed loop, by Kronecker
+  // products (n is small).
+  for (int it = 0; it < 5; ++it) {
+    const Mat K = R_llt.solve(B.transpose() * P);
+    const Mat Acl = A - B * K;
+    const Mat Qk = Q + K.transpose() * R * K;
+    Mat L = Mat::Zero(n * n, n * n);
+    for (long i = 0; i < n; ++i)
+      for (long j = 0; j < n; ++j) {
+        // vec(Acl^T P + P Acl) = (I kron Acl^T + Acl^T kron I) vec(P)
+        L.block(j * n, j * n, n, n) += Acl.transpose();
+        L.block(i * n, j * n, n, n).diagonal().array() += Acl(j, i);
+      }
+    const Vec p = L.fullPivLu().solve(-Qk.reshaped());
+    Mat P_next = p.reshaped(n, n);
+    P_next = 0.5 * (P_next + P_next.transpose());
+    if (!P_next.allFinite()) break;
+    const bool better = RiccatiResidual(A, B, Q, R, P_next) < RiccatiResidual(A, B, Q, R, P);
+    if (!better) break;
+    P = P_next;
+  }
+  if (!P.allFinite() || P.llt().info() != Eigen::Success)
+    throw InputError("Riccati: no positive definite stabilising solution found");
+  return P;
+}
+
+Linearization Linearize(const Problem& problem) {
+  const int n = problem.n(), m = problem.m();
+  Mat Df(n, n), Dg(n, n * m), f(n, 1), g(n, m);
+  problem.system->EvaluateJacobians(problem.s_star.data(), Df.data(), Dg.data());
+  problem.system->Evaluate(problem.s_star.data(), f.data(), g.data());
+  Linearization lin{Df, g};
+  for (int k = 0; k < m; ++k) lin.A += problem.u_star[k] * Dg.middleCols(k * n, n);
+  return lin;
+}
+
+LqrDesign DesignLqr(const Problem& problem, const Mat& Q, const Mat& R) {
+  const Linearization lin = Linearize(problem);
+  LqrDesign design;
+  design.P = SolveContinuousRiccati(lin.A, lin.B, Q, R);
+  design.K = -R.llt().solve(lin.B.transpose() * design.P);
+  return design;
+}
+
+}  // namespace lyap

@@ -1,0 +1,108 @@
+#pragma once
+// A multilayer perceptron phi: R^n -> R^l evaluated on blocks of points (columns) together
+// with its input Jacobian, in forward tangent mode, and the exact reverse-mode gradient of
+// any function of (phi, d phi/ds) with respect to every weight and bias.
+//
+// Forward, per layer l (A_0 = [X | E_1 | ... | E_n], E_j = unit vector e_j in every column):
+//   P_l = W_l A_{l-1};  P_l[:, value] += b_l;
+//   A_l[:, value] = sigma(P_l[:, value]);  A_l[:, tangent j] = sigma'(.) .* P_l[:, tangent j].
+// So A_L = [phi | d phi/ds_1 | ... | d phi/ds_n]: one GEMM per layer serves value and
+// Jacobian, and the backward pass mirrors it with sigma'' for the tangent terms.
+#include <cstdint>
+#include <vector>
+
+#include "core/nn/activation.h"
+#include "core/math/autodiff.h"
+#include "core/base/types.h"
+
+namespace lyap {
+
+struct DenseLayer {
+  Mat W;  // out x in
+  Vec b;  // out
+  Activation activation = Activation::kTanh;
+};
+
+class Mlp {
+ public:
+  Mlp() = default;
+  // Throws InputError if consecutive layer sizes disagree or any weight is not finite.
+  explicit Mlp(std::vector<DenseLayer> layers);
+  // Hidden layers use `hidden_activation`, the last layer `output_activation`; weights and
+  // biases ~ U(-1/sqrt(fan_in), 1/sqrt(fan_in)) (PyTorch's default), from `seed`.
+  static Mlp Random(int input_dim, const std::vector<int>& hidden, int output_dim,
+                    Activation hidden_activation, Activation output_activation, uint64_t seed);
+
+  int input_dim() const { return static_cast<int>(layers_.front().W.cols()); }
+  int output_dim() const { return static_cast<int>(layers_.back().W.rows()); }
+  int max_width() const;
+  const std::vector<DenseLayer>& layers() const { return layers_; }
+
+  // Flat parameters: per layer, W (column-major) then b.
+  int num_parameters() const;
+  Vec parameters() const;
+  void set_parameters(const Vec& theta);
+
+  // Buffers for blocks of up to max_block points; one per thread.
+  struct Workspace {
+    int block = 0;                 // points in the current block
+    std::vector<Mat> A;            // A_0..A_L, each dim x (n+1)*max_block (A_0: values only)
+    std::vector<Mat> P;            // P_1..P_L (index 0 unused)
+    std::vector<Mat> D1, D2;       // sigma' (Forward), sigma'' (Backward), width x max_block
+    Mat A_bar, P_bar;              // backward scratch, max_width x (n+1)*max_block
+  };
+  Workspace CreateWorkspace(int max_block) const;
+
+  // Forward pass on X (n x B, B <= max_block). Afterwards output(ws) is l x (n+1)B:
+  // columns [0, B) hold phi, columns [jB, (j+1)B) hold d phi / d s_j (j = 1..n).
+  void Forward(const Eigen::Ref<const Mat>& X, Workspace& ws) const;
+  Mat::ColsBlockXpr output(Workspace& ws) const {
+    return ws.A.back().leftCols((input_dim() + 1) * ws.block);
+  }
+  // Given the adjoint of output(ws)'s first (n+1)B columns, adds d(loss)/d(theta) to grad
+  // (flat layout). Uses the buffers Forward filled; A_bar_out may alias ws.A_bar.
+  void Backward(const Eigen::Ref<const Mat>& A_bar_out, Workspace& ws,
+                Eigen::Ref<Vec> grad) const;
+
+  // One point, any scalar type: phi (l entries) and J = d phi / dx (l x n, column-major),
+  // by the same forward-tangent recursion as Forward. With T = ADScalar the derivatives of
+  // J give phi's second derivatives, exactly.
+  template <typename T>
+  void PointForward(const T* x, T* phi, T* J) const;
+
+ private:
+  std::vector<DenseLayer> layers_;
+  std::vector<int> offsets_;  // start of each layer's parameters in the flat vector
+};
+
+template <typename T>
+void Mlp::PointForward(const T* x, T* phi, T* J) const {
+  const int n = input_dim();
+  // Values and tangents of the current layer: h (w), t (w x n, column-major).
+  const T zero = ConstantLike(x[0], 0.0);
+  std::vector<T> h(x, x + n), t(n * n, zero), h_next, t_next;
+  for (int j = 0; j < n; ++j) t[j + j * n] = ConstantLike(x[0], 1.0);
+  for (const DenseLayer& L : layers_) {
+    const int w = static_cast<int>(L.W.rows()), in = static_cast<int>(L.W.cols());
+    h_next.assign(w, zero);
+    t_next.assign(w * n, zero);
+    for (int i = 0; i < w; ++i) {
+      T z = ConstantLike(x[0], L.b[i]);
+      for (int k = 0; k < in; ++k) z += L.W(i, k) * h[k];
+      T slope = zero;
+      ActivationAt(L.activation, z, h_next[i], slope);
+      for (int j = 0; j < n; ++j) {
+        T dz = zero;
+        for (int k = 0; k < in; ++k) dz += L.W(i, k) * t[k + j * in];
+        t_next[i + j * w] = slope * dz;
+      }
+    }
+    h.swap(h_next);
+    t.swap(t_next);
+  }
+  const int l = output_dim();
+  for (int i = 0; i < l; ++i) phi[i] = h[i];
+  for (int k = 0; k < l * n; ++k) J[k] = t[k];
+}
+
+}  // namespace lyap

@@ -1,0 +1,98 @@
+#pragma once
+// A control-affine system  s' = f(s) + g(s) u  with bounded input (docs/systems.md).
+//
+// Users add a system by deriving from ControlAffineSystemT<Derived> and writing one templated
+// member, Dynamics<T>(s, f, g); exact Jacobians then come from forward-mode automatic
+// differentiation of that same code (docs/adding-a-system.md).
+#include <map>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "core/math/autodiff.h"
+#include "core/math/interval_jet.h"
+#include "core/math/box.h"
+#include "core/base/types.h"
+
+namespace lyap {
+
+using ParameterValues = std::map<std::string, double>;
+
+class ControlAffineSystem {
+ public:
+  virtual ~ControlAffineSystem() = default;
+
+  virtual std::string name() const = 0;
+  virtual int state_dim() const = 0;
+  virtual int input_dim() const = 0;
+  virtual std::vector<std::string> state_names() const = 0;
+  // The parameter values this instance was built with (all of them, defaults included).
+  virtual ParameterValues parameters() const = 0;
+
+  // The equilibrium s* and its input u*, with f(s*) + g(s*) u* = 0.
+  virtual Vec equilibrium_state() const = 0;
+  virtual Vec equilibrium_input() const = 0;
+  // Omega and the input box of the paper's experiments; a Problem may override both.
+  virtual Box default_domain() const = 0;
+  virtual Box default_input_bounds() const = 0;
+
+  // f (n) and g (n x m, column-major) at s. Caller-owned buffers; must not allocate.
+  virtual void Evaluate(const double* s, double* f, double* g) const = 0;
+  // Df (n x n, column-major, Df(i,j) = d f_i / d s_j) and Dg (m blocks of n x n: block k is
+  // the Jacobian of column k of g). Exact (automatic differentiation); may allocate.
+  virtual void EvaluateJacobians(const double* s, double* Df, double* Dg) const = 0;
+  // f and g in automatic-differentiation scalars (for exact gradients of V' in s).
+  virtual void EvaluateAD(const ADScalar* s, ADScalar* f, ADScalar* g) const = 0;
+  // Enclosures of f and g over the box s (natural interval extension of Dynamics, outward
+  // rounded; core/math/interval.h), for the sound verifier.
+  virtual void EvaluateInterval(const Interval* s, Interval* f, Interval* g) const = 0;
+  // The same over jets: their derivatives enclose Df and Dg over the box (mean-value form).
+  virtual void EvaluateIntervalJet(const IntervalJet* s, IntervalJet* f, IntervalJet* g) const = 0;
+
+  // Empty when the model is well defined on all of `domain`; otherwise why it is not (e.g. a
+  // singularity inside). Problem::Validate calls it; override when the model has one.
+  virtual std::string DomainProblem(const Box& /*domain*/) const { return ""; }
+};
+
+// CRTP base: Derived provides
+//   template <typename T> void Dynamics(const T* s, T* f, T* g) const;
+// writing f (n entries) and g (n*m entries, column-major). Math functions must be called
+// unqualified after `using std::sin;` etc., so that automatic differentiation finds them.
+template <typename Derived>
+class ControlAffineSystemT : public ControlAffineSystem {
+ public:
+  void Evaluate(const double* s, double* f, double* g) const final {
+    derived().template Dynamics<double>(s, f, g);
+  }
+
+  void EvaluateAD(const ADScalar* s, ADScalar* f, ADScalar* g) const final {
+    derived().template Dynamics<ADScalar>(s, f, g);
+    const int n = this->state_dim(), m = this->input_dim();
+    for (int i = 0; i < n; ++i) Cohere(f[i], n);
+    for (int k = 0; k < n * m; ++k) Cohere(g[k], n);
+  }
+
+  void EvaluateInterval(const Interval* s, Interval* f, Interval* g) const final {
+    derived().template Dynamics<Interval>(s, f, g);
+  }
+  void EvaluateIntervalJet(const IntervalJet* s, IntervalJet* f, IntervalJet* g) const final {
+    derived().template Dynamics<IntervalJet>(s, f, g);
+  }
+
+  void EvaluateJacobians(const double* s, double* Df, double* Dg) const final {
+    const int n = this->state_dim(), m = this->input_dim();
+    ADScalar s_ad[kMaxStateDim], f_ad[kMaxStateDim], g_ad[kMaxStateDim * kMaxInputDim];
+    for (int j = 0; j < n; ++j) s_ad[j] = Independent(s[j], n, j);
+    EvaluateAD(s_ad, f_ad, g_ad);
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) Df[i + j * n] = Derivative(f_ad[i], j);
+    for (int k = 0; k < m; ++k)
+      for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j) Dg[k * n * n + i + j * n] = Derivative(g_ad[i + k * n], j);
+  }
+
+ private:
+  const Derived& derived() const { return static_cast<const Derived&>(*this); }
+};
+
+}  // namespace lyap

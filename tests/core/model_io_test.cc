@@ -1,0 +1,100 @@
+#include <gtest/gtest.h>
+
+#include "core/base/error.h"
+#include "core/io/model_io.h"
+#include "core/clf/quadratic_clf.h"
+#include "core/math/riccati.h"
+#include "tests/test_utilities.h"
+#include "train/loop/trainer.h"
+
+namespace lyap {
+namespace {
+
+using nlohmann::json;
+
+const SystemRegistry& Registry() {
+  static const SystemRegistry r = SystemRegistry::WithBuiltins();
+  return r;
+}
+
+Model SosModel(const std::string& system, const ParameterValues& params = {}) {
+  TrainerOptions o;
+  o.network.hidden = {8, 8};
+  o.network.output_dim = 4;
+  return Trainer(o).InitialModel(Problem::Default(Registry().Create(system, params)));
+}
+
+void ExpectSameClosedLoop(const Model& a, const Model& b) {
+  std::mt19937_64 rng(3);
+  const ClosedLoop la = a.closed_loop(), lb = b.closed_loop();
+  auto wa = la.CreateWorkspace(50), wb = lb.CreateWorkspace(50);
+  Mat S(a.problem.n(), 50);
+  for (int c = 0; c < 50; ++c) S.col(c) = testing::RandomPoint(a.problem.domain, rng);
+  Vec Va(50), Vb(50), Da(50), Db(50);
+  la.EvaluateBlock(S, Va, Da, wa);
+  lb.EvaluateBlock(S, Vb, Db, wb);
+  EXPECT_EQ((Va - Vb).norm(), 0.0);
+  EXPECT_EQ((Da - Db).norm(), 0.0);
+}
+
+TEST(ModelIoTest, RoundTripIsBitExact) {
+  const Model sos = SosModel("path_following", {{"v", 1.5}, {"kappa", 0.8}});
+  const Model back = ParseModel(ModelToJson(sos).dump(), Registry(), "test");
+  EXPECT_EQ(back.problem.system->parameters().at("v"), 1.5);
+  EXPECT_EQ(back.problem.u_star[0], 1.5);
+  ExpectSameClosedLoop(sos, back);
+
+  const Problem p = Problem::Default(Registry().Create("pendulum", {}));
+  const LqrDesign lqr = DesignLqr(p, Mat::Identity(2, 2), Mat::Identity(1, 1));
+  const Model quad(p, std::make_unique<QuadraticClf>(lqr.P, p.s_star),
+                   std::make_unique<LqrController>(lqr.K, p.input_bounds, p.u_star));
+  ExpectSameClosedLoop(quad, ParseModel(ModelToJson(quad).dump(), Registry(), "test"));
+  const Model tanh_model(p, std::make_unique<QuadraticClf>(lqr.P, p.s_star),
+                         std::make_unique<TanhLqrController>(lqr.K, Vec(), p.input_bounds, p.u_star));
+  ExpectSameClosedLoop(tanh_model, ParseModel(ModelToJson(tanh_model).dump(), Registry(), "test"));
+}
+
+// Each broken document gives an InputError whose message names the problem.
+TEST(ModelIoTest, BadModelsGiveClearErrors) {
+  const json good = ModelToJson(SosModel("pendulum"));
+  const std::string text = good.dump();
+  auto expect_error = [&](const std::string& doc, const std::string& needle) {
+    try {
+      ParseModel(doc, Registry(), "model.json");
+      ADD_FAILURE() << "accepted a bad model; expected an error mentioning '" << needle << "'";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    }
+  };
+  auto edited = [&](const std::function<void(json&)>& edit) {
+    json j = good;
+    edit(j);
+    return j.dump();
+  };
+  expect_error(text.substr(0, text.size() / 2), "not valid JSON");
+  expect_error("", "not valid JSON");
+  expect_error("[1, 2]", "must be a JSON object");
+  expect_error(edited([](json& j) { j.erase("clf"); }), "missing field 'clf'");
+  expect_error(edited([](json& j) { j["system"]["name"] = "cartpole"; }), "unknown system");
+  expect_error(edited([](json& j) { j["system"]["parameters"]["mass"] = 1; }), "unknown parameter");
+  expect_error(edited([](json& j) { j["system"]["parameters"]["m"] = "heavy"; }), "must be a number");
+  expect_error(edited([](json& j) { j["clf"]["layers"][0]["weights"][0][0] = nullptr; }),
+               "clf.layers[0].weights[0][0]");  // NaN is written as null
+  expect_error(edited([](json& j) { j["clf"]["layers"][1]["bias"].push_back(0.5); }), "layers[1]");
+  expect_error(edited([](json& j) { j["clf"]["layers"][0]["activation"] = "swish"; }), "unknown activation");
+  expect_error(edited([](json& j) { j["clf"]["k"] = -1; }), "k = -1");
+  expect_error(edited([](json& j) { j["clf"]["kind"] = "icnn"; }), "clf.kind");
+  expect_error(edited([](json& j) { j["controller"]["q1"] = json::array({2, 2}); }), "controller.q1");
+  expect_error(edited([](json& j) { j["system"]["domain"]["lo"] = json::array({1, -4}); }),
+               "does not contain the equilibrium");
+  expect_error(edited([](json& j) { j["system"]["input_bounds"]["lo"] = json::array({1}); }),
+               "exclude the equilibrium input");
+  expect_error(edited([](json& j) { j["system"]["s_star"] = json::array({1, 0}); }), "not an equilibrium");
+}
+
+TEST(ModelIoTest, MissingFile) {
+  EXPECT_THROW(LoadModel("/nonexistent/model.json", Registry()), InputError);
+}
+
+}  // namespace
+}  // namespace lyap

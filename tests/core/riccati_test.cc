@@ -1,0 +1,57 @@
+#include <gtest/gtest.h>
+
+#include "core/math/riccati.h"
+#include "core/systems/system_registry.h"
+#include "tests/test_utilities.h"
+
+namespace lyap {
+namespace {
+
+TEST(RiccatiTest, ResidualIsSmallOnRandomSystems) {
+  std::mt19937_64 rng(4);
+  std::normal_distribution<double> N(0.0, 1.0);
+  for (int n : {1, 2, 3, 5}) {
+    for (int trial = 0; trial < 5; ++trial) {
+      Mat A(n, n), B(n, 2);
+      for (auto* M : {&A, &B})
+        for (long i = 0; i < M->size(); ++i) M->data()[i] = N(rng);
+      const Mat Q = Mat::Identity(n, n), R = Mat::Identity(2, 2);
+      const Mat P = SolveContinuousRiccati(A, B, Q, R);
+      EXPECT_LT(RiccatiResidual(A, B, Q, R, P), 1e-9 * (1.0 + P.norm()));
+      // Stabilising: A - B R^-1 B^T P is Hurwitz.
+      const Mat Acl = A - B * R.llt().solve(B.transpose() * P);
+      EXPECT_LT(Acl.eigenvalues().real().maxCoeff(), 0.0);
+    }
+  }
+}
+
+TEST(RiccatiTest, DoubleIntegratorKnownSolution) {
+  Mat A(2, 2), B(2, 1);
+  A << 0, 1, 0, 0;
+  B << 0, 1;
+  const Mat P = SolveContinuousRiccati(A, B, Mat::Identity(2, 2), Mat::Identity(1, 1));
+  Mat expected(2, 2);
+  expected << std::sqrt(3.0), 1.0, 1.0, std::sqrt(3.0);
+  EXPECT_LT((P - expected).norm(), 1e-12);
+}
+
+// docs/methods.md: IP m = l = 1, Q = I, R = 1 gives K = [-19.67, -6.25] (u = K s).
+TEST(RiccatiTest, PendulumGainAsMeasured) {
+  const Problem p = Problem::Default(SystemRegistry::WithBuiltins().Create("pendulum", {}));
+  const LqrDesign lqr = DesignLqr(p, Mat::Identity(2, 2), Mat::Identity(1, 1));
+  EXPECT_NEAR(lqr.K(0, 0), -19.67, 0.01);
+  EXPECT_NEAR(lqr.K(0, 1), -6.25, 0.01);
+}
+
+// The NLC repository's pendulum (m = 0.15, l = 0.5, b = 0.1, Q = I, R = 1): the correct gain
+// is K = [1.9773, 0.9762] in its u = -K s convention.
+TEST(RiccatiTest, NlcPendulumGain) {
+  const Problem p = Problem::Default(
+      SystemRegistry::WithBuiltins().Create("pendulum", {{"m", 0.15}, {"l", 0.5}, {"D", 0.1}}));
+  const LqrDesign lqr = DesignLqr(p, Mat::Identity(2, 2), Mat::Identity(1, 1));
+  EXPECT_NEAR(-lqr.K(0, 0), 1.9773, 1e-4);
+  EXPECT_NEAR(-lqr.K(0, 1), 0.9762, 1e-4);
+}
+
+}  // namespace
+}  // namespace lyap

@@ -1,0 +1,96 @@
+#include <gtest/gtest.h>
+
+#include "core/base/error.h"
+#include "core/clf/quadratic_clf.h"
+#include "core/clf/sos_clf.h"
+#include "tests/test_utilities.h"
+
+namespace lyap {
+namespace {
+
+using testing::CentralDifference;
+using testing::EvaluateV;
+
+SosClf MakeClf(uint64_t seed, double weight_scale = 1.0, int n = 2) {
+  SosClfOptions o;
+  o.hidden = {16, 12};
+  o.output_dim = 8;
+  SosClf clf = SosClf::Random(o, Vec::LinSpaced(n, 0.1, 0.3), seed);
+  clf.set_parameters(weight_scale * clf.parameters());
+  return clf;
+}
+
+void ExpectGradientMatches(const Clf& clf, const Vec& s) {
+  Vec grad;
+  EvaluateV(clf, s, &grad);
+  auto V = [&](const Vec& x) { return EvaluateV(clf, x); };
+  for (int j = 0; j < s.size(); ++j) {
+    const double h = 1e-6 * (1.0 + std::abs(s[j]));
+    EXPECT_NEAR(grad[j], CentralDifference(V, s, j, h), 1e-6 * (1.0 + std::abs(grad[j])))
+        << "at s = " << s.transpose() << ", component " << j;
+  }
+}
+
+TEST(SosClfTest, VanishesAtEquilibriumWithZeroGradient) {
+  const SosClf clf = MakeClf(3);
+  Vec grad;
+  EXPECT_EQ(EvaluateV(clf, clf.s_star(), &grad), 0.0);
+  EXPECT_LT(grad.norm(), 1e-15);
+}
+
+TEST(SosClfTest, GradientMatchesFiniteDifferences) {
+  std::mt19937_64 rng(7);
+  const Box box{Vec::Constant(3, -4.0), Vec::Constant(3, 4.0)};
+  for (int n : {2, 3}) {
+    const SosClf clf = MakeClf(11, 1.0, n);
+    const Box b{box.lo.head(n), box.hi.head(n)};
+    for (int trial = 0; trial < 30; ++trial) ExpectGradientMatches(clf, testing::RandomPoint(b, rng));
+    ExpectGradientMatches(clf, clf.s_star() + Vec::Constant(n, 1e-3));  // near s*
+    ExpectGradientMatches(clf, Vec::Constant(n, 50.0));                 // large |s|
+  }
+  // Saturated tanh units: large weights push |z| >> 1 almost everywhere.
+  const SosClf saturated = MakeClf(5, 20.0);
+  for (int trial = 0; trial < 20; ++trial)
+    ExpectGradientMatches(saturated, testing::RandomPoint({box.lo.head(2), box.hi.head(2)}, rng));
+}
+
+TEST(SosClfTest, BlockEvaluationEqualsPointwise) {
+  const SosClf clf = MakeClf(2);
+  std::mt19937_64 rng(3);
+  Mat S(2, 37);
+  for (int c = 0; c < S.cols(); ++c) S.col(c) = testing::RandomPoint({Vec::Constant(2, -4), Vec::Constant(2, 4)}, rng);
+  auto ws = clf.CreateWorkspace(64);
+  Vec V(37);
+  Mat G(2, 37);
+  clf.Evaluate(S, V, G, *ws);
+  for (int c = 0; c < S.cols(); ++c) {
+    Vec g;
+    EXPECT_DOUBLE_EQ(V[c], EvaluateV(clf, S.col(c), &g));
+    EXPECT_NEAR((G.col(c) - g).norm(), 0.0, 1e-12);
+  }
+}
+
+TEST(SosClfTest, RejectsBadParameters) {
+  SosClf clf = MakeClf(1);
+  Vec theta = clf.parameters();
+  theta[3] = std::nan("");
+  EXPECT_THROW(clf.set_parameters(theta), InputError);
+  EXPECT_THROW(SosClf(clf.phi(), -1.0, clf.s_star()), InputError);
+  EXPECT_THROW(SosClf(clf.phi(), 6.0, Vec::Zero(3)), InputError);
+}
+
+TEST(QuadraticClfTest, GradientAndValue) {
+  Mat P(2, 2);
+  P << 2.0, 0.5, 0.5, 1.0;
+  const QuadraticClf clf(P, Vec::Zero(2));
+  Vec s(2);
+  s << 0.3, -0.7;
+  EXPECT_NEAR(EvaluateV(clf, s), s.dot(P * s), 1e-15);
+  ExpectGradientMatches(clf, s);
+  Mat asym = P;
+  asym(0, 1) = 3.0;
+  EXPECT_THROW(QuadraticClf(asym, Vec::Zero(2)), InputError);
+}
+
+}  // namespace
+}  // namespace lyap

@@ -1,0 +1,206 @@
+// The baselines NLC, ULC and LSNNC: the network CLF's and controller's evaluation, the
+// losses' exact gradients (against finite differences), model.json round trips, and short
+// training runs.
+#include <gtest/gtest.h>
+
+#include "core/base/error.h"
+#include "core/io/model_io.h"
+#include "core/clf/network_clf.h"
+#include "core/math/riccati.h"
+#include "core/systems/system_registry.h"
+#include "tests/test_utilities.h"
+#include "train/methods/lsnnc.h"
+#include "train/losses/lsnnc_loss.h"
+#include "train/losses/nlc_loss.h"
+#include "train/methods/nlc_trainer.h"
+
+namespace lyap {
+namespace {
+
+Problem Pendulum() { return Problem::Default(SystemRegistry::WithBuiltins().Create("pendulum", {})); }
+
+NetworkClf RandomNetwork(uint64_t seed) {
+  return NetworkClf(Mlp::Random(2, {6}, 1, Activation::kTanh, Activation::kTanh, seed));
+}
+
+TEST(BaselinesTest, NetworkClfGradientMatchesFiniteDifferences) {
+  const NetworkClf clf = RandomNetwork(4);
+  std::mt19937_64 rng(1);
+  const Box box = Pendulum().domain;
+  for (int trial = 0; trial < 20; ++trial) {
+    const Vec s = testing::RandomPoint(box, rng);
+    Vec grad;
+    testing::EvaluateV(clf, s, &grad);
+    for (int j = 0; j < 2; ++j) {
+      const double fd = testing::CentralDifference([&](const Vec& x) { return testing::EvaluateV(clf, x); }, s, j, 1e-6);
+      EXPECT_NEAR(grad[j], fd, 1e-7 * (1 + std::abs(fd)));
+    }
+    // The AD path (solver verifier, simulator) agrees with the batched one.
+    ADScalar x[2] = {Independent(s[0], 2, 0), Independent(s[1], 2, 1)}, V, g[2];
+    clf.EvaluatePointAD(x, V, g);
+    EXPECT_NEAR(V.value(), testing::EvaluateV(clf, s), 1e-14);
+    EXPECT_NEAR(g[1].value(), grad[1], 1e-12);
+  }
+  EXPECT_THROW(NetworkClf(Mlp::Random(2, {6}, 2, Activation::kTanh, Activation::kTanh, 1)), InputError);
+}
+
+// d loss / d [theta; vec K] against central differences, for the clipped LQR (NLC) and the
+// tanh-LQR (ULC) laws.
+TEST(BaselinesTest, LossGradientMatchesFiniteDifferences) {
+  const Problem p = Pendulum();
+  const LqrDesign lqr = DesignLqr(p, Mat::Identity(2, 2), Mat::Identity(1, 1));
+  std::mt19937_64 rng(3);
+  Mat points(2, 60);
+  for (int c = 0; c < points.cols(); ++c) points.col(c) = testing::RandomPoint(p.domain, rng);
+  for (int law = 0; law < 2; ++law) {
+    NetworkClf clf = RandomNetwork(7 + law);
+    std::unique_ptr<GainController> u;
+    // Small gains keep the clip inactive at the sample points (its kink has no derivative).
+    const Mat K = 0.05 * lqr.K;
+    if (law == 0) u = std::make_unique<LqrController>(K, p.input_bounds, p.u_star);
+    else u = std::make_unique<TanhLqrController>(K, Vec(), p.input_bounds, p.u_star);
+    const NlcLoss loss(NlcLossOptions{}, p);
+    Vec gradient;
+    const NlcLossTerms t = loss.Evaluate(clf, *u, points, &gradient);
+    EXPECT_NEAR(t.total, t.risk + t.tune + t.origin, 1e-12);
+    const int P = clf.num_parameters();
+    ASSERT_EQ(gradient.size(), P + 2);
+    Vec theta(P + 2);
+    theta << clf.parameters(), Eigen::Map<const Vec>(u->K().data(), 2);
+    auto value = [&](const Vec& th) {
+      NetworkClf c = clf;
+      c.set_parameters(th.head(P));
+      std::unique_ptr<GainController> v(static_cast<GainController*>(u->Clone().release()));
+      v->set_K(Eigen::Map<const Mat>(th.tail(2).data(), 1, 2));
+      return loss.Evaluate(c, *v, points, nullptr).total;
+    };
+    int close = 0;
+    for (int i = 0; i < theta.size(); ++i) {
+      const double fd = testing::CentralDifference(value, theta, i, 1e-6);
+      close += std::abs(gradient[i] - fd) < 1e-5 * (1 + std::abs(fd));
+    }
+    // relu's kinks can sit within a step of a sample; nearly every entry must agree.
+    EXPECT_GE(close, theta.size() - 1) << "law " << law;
+  }
+}
+
+// LSNNC's V = phi(s) - phi(s*) + lambda |ds|_1 and u = clip(psi(s) - psi(s*) + u*): the loss
+// gradient w.r.t. both networks, smooth activations (exact check) and ReLU (its kinks can
+// sit within a step of a sample, so nearly every entry must agree).
+TEST(BaselinesTest, LsnncLossGradientMatchesFiniteDifferences) {
+  const Problem p = Pendulum();
+  std::mt19937_64 rng(9);
+  Mat points(2, 50);
+  for (int c = 0; c < points.cols(); ++c) points.col(c) = testing::RandomPoint(p.domain, rng);
+  for (const Activation act : {Activation::kSoftplus, Activation::kRelu}) {
+    NetworkClf clf(Mlp::Random(2, {8, 8}, 1, act, Activation::kIdentity, 3), true, 0.1, p.s_star);
+    NetworkController u(Mlp::Random(2, {8}, 1, act, Activation::kIdentity, 4), p.input_bounds, p.s_star, p.u_star);
+    EXPECT_NEAR(testing::EvaluateV(clf, p.s_star), 0.0, 1e-14);  // V(s*) = 0 by construction
+    double u_star_tilde;
+    const double zero[2] = {0.0, 0.0};
+    u.Compute(zero, 0.0, nullptr, &u_star_tilde, nullptr);
+    EXPECT_NEAR(u_star_tilde, 0.0, 1e-14);  // u(s*) = u*
+    LsnncOptions o;
+    o.decay = 0.5;
+    o.positivity = 0.5;  // both hinges active somewhere
+    const LsnncLoss loss(o, p);
+    Vec gradient;
+    const LsnncLossTerms t = loss.Evaluate(clf, u, points, &gradient);
+    EXPECT_GT(t.fraction_active, 0.0);
+    const int P = clf.num_parameters(), Q = u.num_parameters();
+    Vec theta(P + Q);
+    theta << clf.parameters(), u.parameters();
+    auto value = [&](const Vec& th) {
+      NetworkClf c = clf;
+      NetworkController v = u;
+      c.set_parameters(th.head(P));
+      v.set_parameters(th.tail(Q));
+      return loss.Evaluate(c, v, points, nullptr).total;
+    };
+    int close = 0;
+    for (int i = 0; i < theta.size(); ++i) {
+      const double fd = testing::CentralDifference(value, theta, i, 1e-6);
+      close += std::abs(gradient[i] - fd) < 1e-5 * (1 + std::abs(fd));
+    }
+    if (act == Activation::kSoftplus) EXPECT_EQ(close, theta.size());
+    else EXPECT_GE(close, 0.9 * theta.size());
+  }
+}
+
+TEST(BaselinesTest, NetworkControllerMatchesItsAdPathAndStaysInBounds) {
+  const Problem p = Pendulum();
+  NetworkController u(Mlp::Random(2, {16, 16}, 1, Activation::kRelu, Activation::kIdentity, 5), p.input_bounds,
+                      p.s_star, p.u_star);
+  NetworkController big = u;
+  big.set_parameters(50.0 * u.parameters());  // large outputs: the clip acts
+  std::mt19937_64 rng(2);
+  for (int trial = 0; trial < 50; ++trial) {
+    const Vec s = testing::RandomPoint(p.domain, rng);
+    for (const NetworkController* c : {&u, &big}) {
+      double value;
+      c->Compute(s.data(), 0.0, nullptr, &value, nullptr);
+      EXPECT_LE(std::abs(value), 20.0);
+      ADScalar ds[2] = {Independent(s[0], 2, 0), Independent(s[1], 2, 1)}, a = ConstantLike(ds[0], 0.0), out;
+      c->ComputeAD(ds, a, nullptr, &out);
+      EXPECT_NEAR(out.value(), value, 1e-12);
+    }
+  }
+}
+
+TEST(BaselinesTest, ModelJsonRoundTrip) {
+  const Problem p = Pendulum();
+  Model m(p, std::make_unique<NetworkClf>(RandomNetwork(2)),
+          std::make_unique<LqrController>(Mat::Constant(1, 2, -3.0), p.input_bounds, p.u_star));
+  m.method = "nlc";
+  m.overlooked_radius = 0.2;
+  const Model back = ParseModel(ModelToJson(m).dump(), SystemRegistry::WithBuiltins(), "test");
+  EXPECT_EQ(back.clf->kind(), "mlp");
+  EXPECT_EQ(back.method, "nlc");
+  EXPECT_EQ(back.overlooked_radius, 0.2);
+  const Vec s = (Vec(2) << 0.3, -1.1).finished();
+  EXPECT_EQ(testing::EvaluateV(*back.clf, s), testing::EvaluateV(*m.clf, s));
+
+  // LSNNC's pair: the l1 term, phi(s*) and the network controller survive the round trip.
+  Model l(p, std::make_unique<NetworkClf>(Mlp::Random(2, {4}, 1, Activation::kRelu, Activation::kIdentity, 1), true, 0.3, p.s_star),
+          std::make_unique<NetworkController>(Mlp::Random(2, {4}, 1, Activation::kRelu, Activation::kIdentity, 2),
+                                              p.input_bounds, p.s_star, p.u_star));
+  const Model l2 = ParseModel(ModelToJson(l).dump(), SystemRegistry::WithBuiltins(), "test");
+  EXPECT_EQ(l2.controller->kind(), "network");
+  EXPECT_EQ(testing::EvaluateV(*l2.clf, s), testing::EvaluateV(*l.clf, s));
+  double u1, u2;
+  l.controller->Compute(s.data(), 0.0, nullptr, &u1, nullptr);
+  l2.controller->Compute(s.data(), 0.0, nullptr, &u2, nullptr);
+  EXPECT_EQ(u1, u2);
+}
+
+TEST(BaselinesTest, ShortTrainingRunsToAVerdictWithTheBall) {
+  TrainerOptions o;
+  o.controller = "tanh_lqr";
+  o.overlooked_radius = 0.2;
+  o.check_spacing = 0.1;
+  o.verify_spacing = 0.05;
+  o.random_points = 1000;
+  o.baseline_max_epochs = 30;
+  o.quiet = true;
+  const TrainResult r = TrainNlc(Pendulum(), o);
+  EXPECT_EQ(r.model.clf->kind(), "mlp");
+  EXPECT_EQ(r.model.controller->kind(), "tanh_lqr");
+  EXPECT_EQ(r.model.overlooked_radius, 0.2);
+  EXPECT_EQ(r.certificate.overlooked_radius, 0.2);
+  EXPECT_FALSE(r.stop_reason.empty());
+  EXPECT_EQ(r.certified, r.certificate.domain_verified_outside_ball);
+  // The gain moved from the LQR gain: K is trained.
+  const LqrDesign lqr = DesignLqr(Pendulum(), Mat::Identity(2, 2), Mat::Identity(1, 1));
+  EXPECT_GT((static_cast<const GainController&>(*r.model.controller).K() - lqr.K).norm(), 1e-6);
+  o.controller = "clf_bounded";
+  EXPECT_THROW(TrainNlc(Pendulum(), o), InputError);
+
+  o.overlooked_radius = 0.0;
+  const TrainResult l = TrainLsnnc(Pendulum(), o);
+  EXPECT_EQ(l.model.controller->kind(), "network");
+  EXPECT_EQ(l.certificate.overlooked_radius, 0.0);
+  EXPECT_EQ(l.certified, l.certificate.domain_verified);
+}
+
+}  // namespace
+}  // namespace lyap

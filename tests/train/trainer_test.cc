@@ -1,0 +1,89 @@
+#include <gtest/gtest.h>
+
+#include "core/base/error.h"
+#include "core/systems/system_registry.h"
+#include "train/loop/trainer.h"
+
+namespace lyap {
+namespace {
+
+// Coarse grids so the whole loop runs in seconds.
+TrainerOptions Coarse(const SystemEntry& entry) {
+  TrainerOptions o;
+  for (const auto& [k, v] : entry.training_defaults) SetTrainerOption(o, k, std::to_string(v));
+  o.network.hidden = {16, 16};
+  o.network.output_dim = 8;
+  o.learn_spacing *= 5;
+  o.check_spacing *= 5;
+  o.verify_spacing *= 10;
+  o.grow_epochs = 30;
+  return o;
+}
+
+TEST(TrainerTest, ShortTrainingEndsCertified) {
+  const SystemRegistry registry = SystemRegistry::WithBuiltins();
+  for (const std::string name : {"pendulum", "path_following"}) {
+    const Problem p = Problem::Default(registry.Create(name, {}));
+    const TrainResult r = Trainer(Coarse(registry.Find(name))).Train(p);
+    EXPECT_TRUE(r.certified) << name << ": " << r.stop_reason;
+    EXPECT_TRUE(r.certificate.verified);
+    EXPECT_EQ(r.certificate.violations, 0);
+    EXPECT_GT(r.certificate.roa_area, 0.0);
+    EXPECT_GT(r.epochs, 0);
+    ASSERT_FALSE(r.history.empty());
+    // The returned model really is the certified one: re-verify it independently.
+    GridVerifierOptions vo;
+    vo.spacing = Coarse(registry.Find(name)).verify_spacing;
+    const GridVerificationSummary again = GridVerifier(vo).Verify(r.model.closed_loop());
+    EXPECT_TRUE(again.verified);
+    EXPECT_EQ(again.rho, r.certificate.rho);
+  }
+}
+
+TEST(TrainerTest, DeterministicForASeed) {
+  const SystemRegistry registry = SystemRegistry::WithBuiltins();
+  const Problem p = Problem::Default(registry.Create("pendulum", {{"m", 1.2}}));
+  TrainerOptions o = Coarse(registry.Find("pendulum"));
+  o.grow_epochs = 10;
+  const TrainResult a = Trainer(o).Train(p), b = Trainer(o).Train(p);
+  const auto& ca = static_cast<const SosClf&>(*a.model.clf);
+  const auto& cb = static_cast<const SosClf&>(*b.model.clf);
+  EXPECT_EQ((ca.parameters() - cb.parameters()).norm(), 0.0);
+  EXPECT_EQ(a.epochs, b.epochs);
+  o.seed = 11;
+  const TrainResult c = Trainer(o).Train(p);
+  EXPECT_GT((static_cast<const SosClf&>(*c.model.clf).parameters() - ca.parameters()).norm(), 0.0);
+}
+
+// Minibatches: several Adam steps per epoch, loss terms averaged over the batches.
+TEST(TrainerTest, MinibatchesTrainAndAreDeterministic) {
+  const SystemRegistry registry = SystemRegistry::WithBuiltins();
+  const Problem p = Problem::Default(registry.Create("path_following", {}));
+  TrainerOptions o = Coarse(registry.Find("path_following"));
+  o.batch_size = 1000;
+  o.grow_epochs = 10;
+  const TrainResult a = Trainer(o).Train(p), b = Trainer(o).Train(p);
+  EXPECT_TRUE(a.certified) << a.stop_reason;
+  ASSERT_FALSE(a.history.empty());
+  EXPECT_GT(a.history.front().loss.total, 0.0);
+  EXPECT_EQ(a.history.front().loss.total, b.history.front().loss.total);
+  EXPECT_EQ((static_cast<const SosClf&>(*a.model.clf).parameters() -
+             static_cast<const SosClf&>(*b.model.clf).parameters()).norm(), 0.0);
+}
+
+TEST(TrainerTest, OptionsAreValidated) {
+  TrainerOptions o;
+  EXPECT_THROW(SetTrainerOption(o, "learning_rate", "0.1"), InputError);
+  EXPECT_THROW(SetTrainerOption(o, "lr", "fast"), InputError);
+  EXPECT_THROW(SetTrainerOption(o, "lr", "nan"), InputError);
+  EXPECT_THROW(SetTrainerOption(o, "max_epochs", "2.5"), InputError);
+  SetTrainerOption(o, "lr", "-1");
+  EXPECT_THROW(Trainer{o}, InputError);
+  SetTrainerOption(o, "lr", "0.01");
+  SetTrainerOption(o, "hidden", "8,4,2");
+  EXPECT_EQ(o.network.hidden, (std::vector<int>{8, 4, 2}));
+  EXPECT_NO_THROW(Trainer{o});
+}
+
+}  // namespace
+}  // namespace lyap

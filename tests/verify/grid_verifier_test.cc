@@ -1,0 +1,210 @@
+#include <gtest/gtest.h>
+
+#include "core/base/error.h"
+#include "core/clf/quadratic_clf.h"
+#include "core/math/riccati.h"
+#include "tests/test_utilities.h"
+#include "verify/grid/contour_area.h"
+#include "verify/grid/grid_verifier.h"
+
+namespace lyap {
+namespace {
+
+GridVerificationSummary VerifyOnGrid(const ClosedLoop& loop, double spacing, int threads = 0,
+                            int64_t max_cex = 100000, int64_t random_points = 0) {
+  GridVerifierOptions o;
+  o.random_points = random_points;
+  o.spacing = spacing;
+  o.threads = threads;
+  o.max_counterexamples = max_cex;
+  return GridVerifier(o).Verify(loop);
+}
+
+TEST(GridVerifierTest, CertifiesKnownGoodQuadraticClf) {
+  const Model c = testing::LinearLqrModel();
+  const ClosedLoop loop = c.closed_loop();
+  const GridVerificationSummary s = VerifyOnGrid(loop, 0.005);
+  EXPECT_TRUE(s.verified) << s.BriefReport();
+  EXPECT_TRUE(s.domain_verified);
+  EXPECT_EQ(s.violations, 0);
+  EXPECT_TRUE(s.equilibrium_on_grid);
+  EXPECT_EQ(s.points_checked, 401 * 401 - 1);
+  EXPECT_LT(s.max_vdot, 0.0);
+  // rho: min of s^T P s on the box faces is min_i 1 / (P^-1)_ii; the grid sees it from above
+  // within its resolution.
+  const Mat& P = testing::RiccatiP(c);
+  const Mat Pinv = P.inverse();
+  const double rho_exact = std::min(1.0 / Pinv(0, 0), 1.0 / Pinv(1, 1));
+  EXPECT_GE(s.rho, rho_exact * (1 - 1e-5));
+  EXPECT_LT(s.rho, rho_exact * (1 + 1e-3));
+  // Area of the ellipse {s^T P s <= rho} is pi rho / sqrt(det P); cell count within 1 %.
+  const double area = M_PI * s.rho / std::sqrt(P.determinant());
+  EXPECT_NEAR(s.roa_area, area, 0.01 * area);
+  EXPECT_NEAR(s.roa_area_contour, area, 1e-3 * area);  // the contour is far more accurate
+  // The sampled volume's 95 % interval holds the true area.
+  const GridVerificationSummary sampled = VerifyOnGrid(loop, 0.005, 0, 100000, 200000);
+  EXPECT_LE(sampled.roa_volume_ci_lo, area);
+  EXPECT_GE(sampled.roa_volume_ci_hi, area);
+  EXPECT_LT(sampled.roa_volume_ci_hi - sampled.roa_volume_ci_lo, 0.05 * area);
+  EXPECT_NEAR(s.roa_fraction, s.roa_area / 4.0, 1e-12);
+}
+
+// A "fake" certificate in the sense of the paper's Fig. 4: V = |s|^2 rises in a bump of
+// width 0.05 at s* itself, so it is a Lyapunov function only outside a ball. NLC-style
+// verification with an overlooked ball of radius 0.1 passes; the whole domain does not.
+TEST(GridVerifierTest, OverlookedBallFlagsACertificateThatHoldsOnlyOutsideIt) {
+  const Problem p = Problem::Default(std::make_shared<testing::BumpSystem>(Vec::Zero(2), 0.05, 2.0));
+  const QuadraticClf clf(Mat::Identity(2, 2), p.s_star);
+  const LqrController zero(Mat::Zero(1, 2), p.input_bounds, p.u_star);
+  const ClosedLoop loop(p, clf, zero);
+  GridVerifierOptions o;
+  o.spacing = 0.01;
+  o.random_points = 0;
+  o.overlooked_radius = 0.1;
+  const GridVerificationSummary ball = GridVerifier(o).Verify(loop);
+  // V' > 0 exactly where |s| < 0.05 sqrt(ln 2) = 0.0416: all inside the ball.
+  EXPECT_GT(ball.ball_violations, 0);
+  EXPECT_EQ(ball.ball_violations, ball.violations);
+  EXPECT_TRUE(ball.verified_outside_ball);
+  EXPECT_TRUE(ball.domain_verified_outside_ball);
+  EXPECT_NEAR(ball.rho_outside_ball, 1.0, 1e-5);  // min V on the faces of [-1, 1]^2
+  EXPECT_NEAR(ball.roa_area_outside_ball, M_PI, 0.02);  // the unit disk
+  EXPECT_FALSE(ball.verified);  // what is really shown: nothing beyond s* itself
+  EXPECT_FALSE(ball.domain_verified);
+  EXPECT_LT(ball.rho, 0.0416 * 0.0416);
+  // Without a ball the plain verdict is the same and the outside-ball claim coincides with it.
+  o.overlooked_radius = 0.0;
+  const GridVerificationSummary plain = GridVerifier(o).Verify(loop);
+  EXPECT_EQ(plain.ball_violations, 0);
+  EXPECT_EQ(plain.rho, ball.rho);
+  EXPECT_EQ(plain.violations, ball.violations);
+  EXPECT_EQ(plain.verified_outside_ball, plain.verified);
+  EXPECT_EQ(plain.rho_outside_ball, plain.rho);
+  o.overlooked_radius = -1.0;
+  EXPECT_THROW(GridVerifier{o}, InputError);
+}
+
+TEST(GridVerifierTest, FindsPlantedViolation) {
+  // The bump at (0.62, 0.37) of width 0.05: V = |s|^2 increases there.
+  const Problem p = Problem::Default(std::make_shared<testing::BumpSystem>(
+      (Vec(2) << 0.62, 0.37).finished(), 0.05, 3.0));
+  const QuadraticClf clf(Mat::Identity(2, 2), p.s_star);
+  const LqrController zero(Mat::Zero(1, 2), p.input_bounds, p.u_star);
+  const ClosedLoop loop(p, clf, zero);
+  const GridVerificationSummary fine = VerifyOnGrid(loop, 0.01);
+  EXPECT_FALSE(fine.domain_verified);
+  EXPECT_GT(fine.vdot_violations, 0);
+  EXPECT_EQ(fine.v_violations, 0);
+  EXPECT_GT(fine.max_vdot, 0.0);
+  EXPECT_LT((fine.argmax_vdot - (Vec(2) << 0.62, 0.37).finished()).norm(), 0.05);
+  // Counterexamples lie in the bump; rho stays below V there, so the sublevel set is clean.
+  ASSERT_EQ(fine.counterexamples.cols(), fine.violations);
+  for (long i = 0; i < fine.counterexamples.cols(); ++i)
+    EXPECT_LT((fine.counterexamples.col(i) - (Vec(2) << 0.62, 0.37).finished()).norm(), 0.1);
+  EXPECT_TRUE(fine.verified);  // the ROA stops short of the bump
+  EXPECT_LT(fine.rho, fine.min_v_violation);
+  EXPECT_LT(fine.rho, 0.62 * 0.62 + 0.37 * 0.37);
+  // A coarse grid (spacing 0.25) has no point in the bump and wrongly passes: the grid proves
+  // nothing between its points.
+  const GridVerificationSummary coarse = VerifyOnGrid(loop, 0.25);
+  EXPECT_TRUE(coarse.domain_verified);
+  // Random points between the grid points land in the bump (it covers ~0.2 % of Omega).
+  const GridVerificationSummary sampled = VerifyOnGrid(loop, 0.25, 0, 100000, 20000);
+  EXPECT_FALSE(sampled.domain_verified);
+  EXPECT_GT(sampled.vdot_violations, 0);
+  EXPECT_EQ(sampled.random_points_checked, 20000);
+  EXPECT_EQ(sampled.points_checked, coarse.points_checked);
+  EXPECT_EQ(sampled.roa_points > 0, true);
+  EXPECT_LT(sampled.rho, 0.62 * 0.62 + 0.37 * 0.37);
+}
+
+TEST(GridVerifierTest, FindsNonPositiveV) {
+  const Model c = testing::LinearLqrModel();
+  Mat P(2, 2);
+  P << 1.0, 0.0, 0.0, -0.1;  // V < 0 along the second axis
+  const QuadraticClf clf(P, c.problem.s_star);
+  const ClosedLoop loop(c.problem, clf, *c.controller);
+  const GridVerificationSummary s = VerifyOnGrid(loop, 0.05);
+  EXPECT_FALSE(s.verified);
+  EXPECT_FALSE(s.domain_verified);
+  EXPECT_GT(s.v_violations, 0);
+  EXPECT_LT(s.min_v, 0.0);
+  EXPECT_EQ(s.rho, 0.0);
+  EXPECT_EQ(s.roa_area, 0.0);
+}
+
+TEST(GridVerifierTest, DeterministicAndCapsCounterexamples) {
+  const Problem p = Problem::Default(std::make_shared<testing::BumpSystem>(
+      (Vec(2) << 0.5, 0.5).finished(), 0.2, 3.0));
+  const QuadraticClf clf(Mat::Identity(2, 2), p.s_star);
+  const LqrController zero(Mat::Zero(1, 2), p.input_bounds, p.u_star);
+  const ClosedLoop loop(p, clf, zero);
+  const GridVerificationSummary a = VerifyOnGrid(loop, 0.01, 1, 100000, 5000),
+                                b = VerifyOnGrid(loop, 0.01, 2, 100000, 5000);
+  EXPECT_EQ(a.violations, b.violations);
+  EXPECT_EQ(a.max_vdot, b.max_vdot);
+  EXPECT_EQ(a.rho, b.rho);
+  EXPECT_EQ((a.counterexamples - b.counterexamples).norm(), 0.0);
+  const GridVerificationSummary capped = VerifyOnGrid(loop, 0.01, 2, 10, 5000);
+  EXPECT_EQ(capped.violations, a.violations);
+  EXPECT_EQ(capped.counterexamples.cols(), 10);
+}
+
+TEST(GridVerifierTest, RejectsBadOptions) {
+  GridVerifierOptions o;
+  o.spacing = -1.0;
+  EXPECT_THROW(GridVerifier{o}, InputError);
+  o.spacing = std::nan("");
+  EXPECT_THROW(GridVerifier{o}, InputError);
+}
+
+}  // namespace
+}  // namespace lyap
+
+namespace lyap {
+namespace {
+
+// The contour area of an ellipse x^2/a^2 + y^2/b^2 <= 1 is pi a b to 1e-3 (relative).
+TEST(ContourAreaTest, EllipseArea) {
+  const double a = 1.7, b = 0.9;
+  const Grid grid({Vec::Constant(2, -2.0), Vec::Constant(2, 2.0)}, 0.01, 1 << 24);
+  std::vector<double> V(grid.size());
+  Vec s(2);
+  for (int64_t i = 0; i < grid.size(); ++i) {
+    grid.Point(i, s.data());
+    V[i] = s[0] * s[0] / (a * a) + s[1] * s[1] / (b * b);
+  }
+  EXPECT_NEAR(SublevelAreaByContour(grid, V, 1.0), M_PI * a * b, 1e-3 * M_PI * a * b);
+  EXPECT_NEAR(SublevelAreaByContour(grid, V, 1e9), 16.0, 1e-9);  // the whole box
+  EXPECT_EQ(SublevelAreaByContour(grid, V, -1.0), 0.0);
+}
+
+}  // namespace
+}  // namespace lyap
+
+namespace lyap {
+namespace {
+
+// n = 3: no contour; the sampled volume's interval holds the ellipsoid's volume
+// (4/3) pi rho^(3/2) / sqrt(det P).
+TEST(GridVerifierTest, SampledVolumeInThreeDimensions) {
+  Mat A(3, 3), B(3, 1);
+  A << 0, 1, 0, 0, 0, 1, 1, -1, -1;
+  B << 0, 0, 1;
+  const Problem p = Problem::Default(std::make_shared<testing::LinearSystem>(A, B, 1.0, 1e3));
+  const LqrDesign lqr = DesignLqr(p, Mat::Identity(3, 3), Mat::Identity(1, 1));
+  const QuadraticClf clf(lqr.P, p.s_star);
+  const LqrController u(lqr.K, p.input_bounds, p.u_star);
+  GridVerifierOptions o;
+  o.spacing = 0.05;
+  o.random_points = 400000;
+  const GridVerificationSummary s = GridVerifier(o).Verify(ClosedLoop(p, clf, u));
+  EXPECT_TRUE(s.domain_verified) << s.BriefReport();
+  EXPECT_EQ(s.roa_area_contour, -1.0);
+  const double volume = 4.0 / 3.0 * M_PI * std::pow(s.rho, 1.5) / std::sqrt(lqr.P.determinant());
+  EXPECT_LE(s.roa_volume_ci_lo, volume);
+  EXPECT_GE(s.roa_volume_ci_hi, volume);
+}
+
+}  // namespace
+}  // namespace lyap

@@ -1,0 +1,201 @@
+// The CVODE simulator: accuracy against exact solutions and a fine reference, the stopping
+// rules, the sliding treatment of the CLF controller's switching surface, and its Jacobian.
+#include "verify/simulate/simulator.h"
+
+#include <gtest/gtest.h>
+
+#include <unsupported/Eigen/MatrixFunctions>
+
+#include "core/control/controller.h"
+#include "core/base/error.h"
+#include "core/systems/system_registry.h"
+#include "tests/test_utilities.h"
+#include "verify/grid/initial_states.h"
+
+namespace lyap {
+namespace {
+
+using testing::LinearLqrModel;
+
+Vec Vec2(double a, double b) { return (Vec(2) << a, b).finished(); }
+
+// The pendulum (m = l = 1) with its LQR Riccati CLF and the paper's CLF controller, whose
+// law jumps across g^T grad V = 0.
+Model PendulumClfModel() {
+  Problem p = Problem::Default(SystemRegistry::WithBuiltins().Create("pendulum", {}));
+  const LqrDesign lqr = DesignLqr(p, Mat::Identity(2, 2), Mat::Identity(1, 1));
+  ClfControllerOptions o;
+  o.q1 = Vec::Constant(1, 2.0);
+  o.q2 = Vec::Constant(1, 1000.0);
+  return Model(p, std::make_unique<QuadraticClf>(lqr.P, p.s_star),
+               std::make_unique<ClfBoundedController>(o, p.input_bounds, p.u_star));
+}
+
+TEST(SimulatorTest, LinearClosedLoopMatchesTheMatrixExponential) {
+  const Model model = LinearLqrModel();
+  const ClosedLoop loop = model.closed_loop();
+  const auto& lqr = static_cast<const LqrController&>(*model.controller);
+  Mat A(2, 2), B(2, 1);
+  A << 0.0, 1.0, 2.0, -1.0;
+  B << 0.0, 1.0;
+  const Mat closed = A + B * lqr.K();
+  const Vec s0 = Vec2(0.6, -0.4);
+  const Trajectory t = Simulator().Simulate(loop, s0);
+  ASSERT_TRUE(t.converged()) << ToString(t.outcome) << " " << t.message;
+  ASSERT_GT(t.samples.size(), 100u);
+  double worst = 0.0;
+  for (const TrajectorySample& s : t.samples) {
+    const Vec exact = (closed * s.t).exp() * s0;
+    worst = std::max(worst, (s.s - exact).norm());
+  }
+  EXPECT_LT(worst, 1e-6);
+  EXPECT_TRUE(t.v_decreasing);
+  EXPECT_LT((t.samples.back().s).norm(), 1e-3 * (1 + 1e-6));
+  EXPECT_NEAR(t.time_to_converge, t.end_time, 0.0);
+  // V' recorded along the trajectory is the closed loop's: -s^T (Q + K^T R K) s.
+  const Mat M = Mat::Identity(2, 2) + lqr.K().transpose() * lqr.K();
+  for (size_t k = 0; k < t.samples.size(); k += 50)
+    EXPECT_NEAR(t.samples[k].V_dot, -t.samples[k].s.dot(M * t.samples[k].s), 1e-9);
+}
+
+TEST(SimulatorTest, LeavingTheDomainIsDetectedOnItsBoundary) {
+  Model model = LinearLqrModel();
+  model.controller = std::make_unique<LqrController>(Mat::Zero(1, 2), model.problem.input_bounds,
+                                                     model.problem.u_star);  // open loop: unstable
+  const Trajectory t = Simulator().Simulate(model.closed_loop(), Vec2(0.3, 0.3));
+  EXPECT_EQ(t.outcome, TrajectoryOutcome::kLeftDomain);
+  EXPECT_FALSE(t.converged());
+  const Vec end = t.samples.back().s;
+  EXPECT_NEAR(end.cwiseAbs().maxCoeff(), 1.0, 1e-7);  // on the face of [-1, 1]^2
+  EXPECT_GT(t.end_time, 0.1);
+  EXPECT_FALSE(t.v_decreasing);
+}
+
+TEST(SimulatorTest, TimeLimitAndBadStarts) {
+  SimulatorOptions o;
+  o.time_limit = 0.05;
+  const Model model = LinearLqrModel();
+  const Trajectory t = Simulator(o).Simulate(model.closed_loop(), Vec2(0.6, -0.4));
+  EXPECT_EQ(t.outcome, TrajectoryOutcome::kTimeLimit);
+  EXPECT_DOUBLE_EQ(t.end_time, 0.05);
+  EXPECT_THROW(Simulator().Simulate(model.closed_loop(), Vec2(1.5, 0.0)), InputError);
+  EXPECT_THROW(Simulator().Simulate(model.closed_loop(), Vec2(std::nan(""), 0.0)), InputError);
+  o.relative_tolerance = -1.0;
+  EXPECT_THROW(Simulator{o}, InputError);
+}
+
+// The hybrid integration (side laws, Filippov sliding on c = 0) against a fine explicit
+// integration of the law exactly as implemented, whose chattering across the surface averages
+// to the sliding motion. The system s' = (-s2, u) with V = s1^2 + s1 s2 + s2^2 has a > 0 on
+// c = s1 + 2 s2 = 0, where the CLF controller's jump pushes both sides onto the surface.
+TEST(SimulatorTest, SlidingOnTheSwitchingSurfaceMatchesAFineReference) {
+  Mat A(2, 2), B(2, 1), P(2, 2);
+  A << 0.0, -1.0, 0.0, 0.0;
+  B << 0.0, 1.0;
+  P << 1.0, 0.5, 0.5, 1.0;
+  const Problem p = Problem::Default(std::make_shared<testing::LinearSystem>(A, B, 1.0, 5.0));
+  ClfControllerOptions co;
+  co.q1 = Vec::Constant(1, 1.0);
+  co.q2 = Vec::Constant(1, 1000.0);
+  const Model model(p, std::make_unique<QuadraticClf>(P, p.s_star),
+                    std::make_unique<ClfBoundedController>(co, p.input_bounds, p.u_star));
+  const ClosedLoop loop = model.closed_loop();
+  ASSERT_TRUE(model.controller->HasSwitchingSurface());
+  SimulatorOptions o;
+  o.time_limit = 1.0;
+  const Vec s0 = Vec2(0.5, 0.3);
+  const Trajectory t = Simulator(o).Simulate(loop, s0);
+  ASSERT_EQ(t.outcome, TrajectoryOutcome::kTimeLimit) << t.message;
+  EXPECT_EQ(t.sliding_entries, 1);  // the case this test is about
+  EXPECT_LT(t.steps, 5000);         // no stall at the surface
+  // Sliding along c = 0, V' = a > 0: V rises, and the samples say so.
+  EXPECT_NEAR(t.samples.back().s[0] + 2 * t.samples.back().s[1], 0.0, 1e-6);
+  EXPECT_FALSE(t.v_decreasing);
+
+  auto ws = loop.CreateWorkspace(1);
+  Vec s = s0, k1(2), k2(2), mid(2);
+  double u;
+  const double h = 2e-6;
+  size_t next = 1;
+  double worst = 0.0;
+  for (int step = 1; step <= static_cast<int>(std::lround(o.time_limit / h)); ++step) {
+    loop.VectorField(s.data(), k1.data(), &u, ws);
+    mid = s + 0.5 * h * k1;
+    loop.VectorField(mid.data(), k2.data(), &u, ws);
+    s += h * k2;
+    while (next < t.samples.size() && std::abs(t.samples[next].t - step * h) < 0.5 * h) {
+      worst = std::max(worst, (t.samples[next].s - s).norm());
+      ++next;
+    }
+  }
+  EXPECT_GT(next, 50u);
+  EXPECT_LT(worst, 1e-4);
+}
+
+TEST(SimulatorTest, CertifiedRegionConvergesWithVDecreasing) {
+  const Model model = PendulumClfModel();
+  const ClosedLoop loop = model.closed_loop();
+  // A small level of the Riccati CLF, where the CLF controller is certainly stabilising.
+  const Mat starts = SampleSublevelSet(*model.clf, model.problem.domain, 2.0, 8, 3);
+  SimulatorOptions o;
+  o.threads = 2;
+  const auto many = Simulator(o).SimulateMany(loop, starts);
+  o.threads = 1;
+  const auto one = Simulator(o).SimulateMany(loop, starts);
+  ASSERT_EQ(many.size(), 8u);
+  for (size_t j = 0; j < many.size(); ++j) {
+    EXPECT_TRUE(many[j].converged()) << j << " " << ToString(many[j].outcome) << " " << many[j].message;
+    EXPECT_TRUE(many[j].v_decreasing) << j;
+    EXPECT_LE(many[j].max_abs_u, 20.0 + 1e-12);  // inside the input bounds
+    ASSERT_EQ(many[j].samples.size(), one[j].samples.size());  // independent of the threads
+    EXPECT_EQ(many[j].samples.back().s, one[j].samples.back().s);
+  }
+}
+
+TEST(SimulatorTest, InitialStatesLieInTheSublevelSet) {
+  const Model model = LinearLqrModel();
+  const Mat S = SampleSublevelSet(*model.clf, model.problem.domain, 0.5, 200, 7);
+  for (long j = 0; j < S.cols(); ++j) {
+    EXPECT_LE(testing::EvaluateV(*model.clf, S.col(j)), 0.5);
+    EXPECT_TRUE(model.problem.domain.Contains(S.col(j)));
+  }
+  EXPECT_EQ(S, SampleSublevelSet(*model.clf, model.problem.domain, 0.5, 200, 7));  // by seed
+  EXPECT_NE(S, SampleSublevelSet(*model.clf, model.problem.domain, 0.5, 200, 8));
+  EXPECT_THROW(SampleSublevelSet(*model.clf, model.problem.domain, 0.0, 10, 1), InputError);
+  EXPECT_THROW(SampleSublevelSet(*model.clf, model.problem.domain, 1e-9, 10, 1, 10000), InputError);
+}
+
+// The Jacobian CVODE gets (automatic differentiation) against central differences of the
+// field, for the law as implemented and for both side laws.
+TEST(SimulatorTest, VectorFieldJacobianMatchesFiniteDifferences) {
+  const Model model = PendulumClfModel();
+  const ClosedLoop loop = model.closed_loop();
+  auto ws = loop.CreateWorkspace(1);
+  std::mt19937_64 rng(5);
+  int checked = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    const Vec s = testing::RandomPoint(model.problem.domain, rng);
+    for (int side : {0, -1, 1}) {
+      double J[4];
+      loop.VectorFieldJacobian(s.data(), J, side);
+      for (int j = 0; j < 2; ++j) {
+        const double h = 1e-7;
+        Vec a = s, b = s, fa(2), fb(2);
+        a[j] += h;
+        b[j] -= h;
+        double u;
+        loop.VectorField(a.data(), fa.data(), &u, ws, side);
+        loop.VectorField(b.data(), fb.data(), &u, ws, side);
+        const Vec fd = (fa - fb) / (2 * h);
+        // A point within a step of one of clip's kinks (one-sided slopes differ) is skipped;
+        // a wrong Jacobian fails nearly every column.
+        const Eigen::Map<const Vec> column(J + 2 * j, 2);
+        checked += (fd - column).norm() < 1e-4 * (1 + column.norm());
+      }
+    }
+  }
+  EXPECT_GT(checked, 200);  // nearly all of the 240 columns
+}
+
+}  // namespace
+}  // namespace lyap

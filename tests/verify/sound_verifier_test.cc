@@ -1,0 +1,176 @@
+// The sound verifier's box prover: a known-good certificate is proven,
+// a planted violation comes back as failed boxes whose centres violate, and Parrilo's level
+// gamma is proven from below and refuted from above.
+#include "verify/sound/sound_verifier.h"
+
+#include <gtest/gtest.h>
+
+#include "core/base/error.h"
+#include "core/math/riccati.h"
+#include "core/systems/system_registry.h"
+#include "verify/sound/sound_certificate.h"
+#include "tests/test_utilities.h"
+
+namespace lyap {
+namespace {
+
+ClfBoundedController ClfController(const Problem& p, double q1) {
+  ClfControllerOptions o;
+  o.q1 = Vec::Constant(1, q1);
+  o.q2 = Vec::Constant(1, 1000.0);
+  return ClfBoundedController(o, p.input_bounds, p.u_star);
+}
+
+TEST(SoundVerifierTest, ProvesTheRiccatiClfOfThePendulum) {
+  const Problem p = Problem::Default(SystemRegistry::WithBuiltins().Create("pendulum", {}));
+  const LqrDesign lqr = DesignLqr(p, Mat::Identity(2, 2), Mat::Identity(1, 1));
+  const QuadraticClf clf(lqr.P, p.s_star);
+  const ClfBoundedController u = ClfController(p, 2.0);
+  const ClosedLoop loop(p, clf, u);
+  SoundVerifierOptions o;
+  o.ball_radius = 0.05;
+  const SoundVerificationSummary s = ProveDecrease(loop, 2.0, o);
+  EXPECT_TRUE(s.proven) << s.failed.size() << " failed, " << s.boxes << " boxes";
+  EXPECT_GT(s.delta, 0.0);
+  EXPECT_GT(s.proven_leaves, 0);
+  EXPECT_GT(s.outside_leaves, 0);
+  EXPECT_EQ(s.counterexamples, 0);
+  EXPECT_THROW(ProveDecrease(loop, 0.0, o), InputError);
+  // The replayed leaves show the same; a leaf dropped or a verdict changed is caught.
+  EXPECT_TRUE(ReplayProof(loop, 2.0, o, s.leaves).valid);
+  std::vector<ProofLeaf> missing = s.leaves;
+  missing.pop_back();
+  EXPECT_FALSE(ReplayProof(loop, 2.0, o, missing).valid);
+  std::vector<ProofLeaf> forged = s.leaves;
+  for (ProofLeaf& leaf : forged)
+    if (leaf.verdict == ProofLeaf::Verdict::kOutside) {
+      leaf.verdict = ProofLeaf::Verdict::kProven;
+      break;
+    }
+  EXPECT_FALSE(ReplayProof(loop, 2.0, o, forged).valid);
+  EXPECT_FALSE(ReplayProof(loop, 2.5, o, s.leaves).valid) << "outside leaves at rho = 2 need not be at 2.5";
+
+  // The clipped LQR law with the same V: the generic enclosure of V'.
+  const LqrController lqr_u(lqr.K, p.input_bounds, p.u_star);
+  const SoundVerificationSummary l = ProveDecrease(ClosedLoop(p, clf, lqr_u), 0.5, o);
+  EXPECT_TRUE(l.proven) << l.failed.size() << " failed";
+  EXPECT_EQ(l.vdot_bound, "interval enclosure of V'");
+}
+
+// V = |s|^2 rises in a bump of width 0.05 at (0.62, 0.37) (tests/test_utilities.h), which
+// the controller cannot cancel within its bounds: failed boxes there, centres violating.
+TEST(SoundVerifierTest, PlantedViolationComesBackAsFailedBoxes) {
+  const Problem p = Problem::Default(std::make_shared<testing::BumpSystem>((Vec(2) << 0.62, 0.37).finished(), 0.05, 3.0));
+  const QuadraticClf clf(Mat::Identity(2, 2), p.s_star);
+  const ClfBoundedController u = ClfController(p, 0.2);
+  const ClosedLoop loop(p, clf, u);
+  SoundVerifierOptions o;
+  o.ball_radius = 0.05;
+  o.min_half_width = 1e-3;
+  const SoundVerificationSummary s = ProveDecrease(loop, 0.99, o);
+  EXPECT_FALSE(s.proven);
+  ASSERT_FALSE(s.failed.empty());
+  EXPECT_GT(s.counterexamples, 0);
+  for (const FailedBox& f : s.failed) EXPECT_LT((f.centre - (Vec(2) << 0.62, 0.37).finished()).norm(), 0.2);
+}
+
+// Parrilo's example (autonomous, g = 0, so b = 0 and the test is a_hi < 0): V = x^2 + y^2
+// decreases on {V <= gamma}, gamma = 2.66673^2, and not beyond.
+TEST(SoundVerifierTest, ParriloLevelProvenBelowAndRefutedAbove) {
+  const Problem p = Problem::Default(std::make_shared<testing::ParriloSystem>());
+  const QuadraticClf clf(Mat::Identity(2, 2), p.s_star);
+  const ClfBoundedController u = ClfController(p, 0.5);
+  const ClosedLoop loop(p, clf, u);
+  const double gamma = 2.66673 * 2.66673;
+  SoundVerifierOptions o;
+  o.ball_radius = 0.05;
+  o.min_half_width = 1e-3;
+  EXPECT_TRUE(ProveDecrease(loop, 0.95 * gamma, o).proven);
+  const SoundVerificationSummary above = ProveDecrease(loop, 1.05 * gamma, o);
+  EXPECT_FALSE(above.proven);
+  EXPECT_GT(above.counterexamples, 0);
+}
+
+// x' = -x + x^3 (autonomous: g = 0, no controller), V = x^2: V' = -2 x^2 (1 - x^2) < 0
+// exactly on 0 < x^2 < 1, so {x^2 <= rho} is certified for rho < 1 and refuted above.
+class CubicSystem final : public ControlAffineSystemT<CubicSystem> {
+ public:
+  std::string name() const override { return "cubic"; }
+  int state_dim() const override { return 1; }
+  int input_dim() const override { return 1; }
+  std::vector<std::string> state_names() const override { return {"x"}; }
+  ParameterValues parameters() const override { return {}; }
+  Vec equilibrium_state() const override { return Vec::Zero(1); }
+  Vec equilibrium_input() const override { return Vec::Zero(1); }
+  Box default_domain() const override { return {Vec::Constant(1, -1.5), Vec::Constant(1, 1.5)}; }
+  Box default_input_bounds() const override { return {Vec::Constant(1, -1.0), Vec::Constant(1, 1.0)}; }
+  template <typename T>
+  void Dynamics(const T* s, T* f, T* g) const {
+    f[0] = -s[0] + s[0] * s[0] * s[0];
+    g[0] = T(0.0);
+  }
+};
+
+TEST(SoundCertificateTest, CubicCertifiedBelowOneRefutedAbove) {
+  const Problem p = Problem::Default(std::make_shared<CubicSystem>());
+  const QuadraticClf clf(Mat::Identity(1, 1), p.s_star);
+  const ZeroController none(1);
+  const ClosedLoop loop(p, clf, none);
+  SoundCertificateOptions o;
+  o.rho = 0.95;
+  const SoundCertificate below = CertifySound(loop, o);
+  EXPECT_TRUE(below.proven) << below.statement;
+  EXPECT_EQ(below.verdict, "asymptotic stability");
+  EXPECT_EQ(below.rho, 0.95);
+  EXPECT_TRUE(below.local.proven);
+  // Above 1: the box prover finds true counterexamples, and the certificate lowers rho below
+  // them, to a level under 1, saying that the wanted level is refuted.
+  SoundVerifierOptions b;
+  b.min_half_width = 1e-6;
+  const SoundVerificationSummary above = ProveDecrease(loop, 1.2, b);
+  EXPECT_FALSE(above.proven);
+  EXPECT_GT(above.counterexamples, 0);
+  for (const FailedBox& f : above.failed)
+    if (f.counterexample) {
+      EXPECT_GE(f.centre[0] * f.centre[0], 1.0);
+    }
+  o.rho = 1.2;
+  const SoundCertificate lowered = CertifySound(loop, o);
+  EXPECT_LT(lowered.rho, 1.0);
+  EXPECT_NE(lowered.statement.find("rho = 1.2 is refuted"), std::string::npos) << lowered.statement;
+}
+
+// Path following with the Riccati CLF and the CLF controller: written about u* = v it is
+// certified right up to s*; the literal controller (built on the unshifted drift, u(s*) = 0)
+// leaves s* off the closed loop's equilibria, and the prover finds V' > 0 next to s* on the
+// strip |g^T grad V| ~ sqrt(eps), which no grid sees.
+TEST(SoundCertificateTest, PathFollowingLiteralControllerRefutedNearEquilibrium) {
+  const Problem p = Problem::Default(SystemRegistry::WithBuiltins().Create("path_following", {}));
+  const LqrDesign lqr = DesignLqr(p, Mat::Identity(2, 2), Mat::Identity(1, 1));
+  const QuadraticClf clf(lqr.P, p.s_star);
+  const ClfBoundedController shifted = ClfController(p, 2.0);
+  SoundCertificateOptions o;
+  o.rho = 0.05;
+  const SoundCertificate good = CertifySound(ClosedLoop(p, clf, shifted), o);
+  EXPECT_TRUE(good.proven) << good.statement;
+
+  Problem literal = p;
+  literal.u_star = Vec::Zero(1);  // the paper's regularised u1 on f itself: u(s*) = 0 != v
+  const ClfBoundedController naive = ClfController(literal, 2.0);
+  const ClosedLoop loop(literal, clf, naive);
+  const LocalCertificate local = ProveNearEquilibrium(loop);
+  EXPECT_FALSE(local.equilibrium);
+  EXPECT_NE(local.reason.find("not shown to be 0"), std::string::npos) << local.reason;
+  SoundVerifierOptions b;
+  b.ball_radius = 1e-5;
+  const SoundVerificationSummary near = ProveDecrease(loop, 0.05, b);
+  EXPECT_FALSE(near.proven);
+  ASSERT_GT(near.counterexamples, 0);
+  for (const FailedBox& f : near.failed)
+    if (f.counterexample) {
+      EXPECT_LT(f.centre.norm(), 1e-2) << f.centre.transpose();
+    }
+}
+
+}  // namespace
+}  // namespace lyap

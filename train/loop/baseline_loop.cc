@@ -1,0 +1,113 @@
+#include "train/loop/baseline_loop.h"
+
+#include <chrono>
+
+#include "core/base/error.h"
+#include "train/optim/adam.h"
+#include "train/loop/counterexamples.h"
+#include "verify/grid/grid_verifier.h"
+#include "verify/grid/initial_states.h"
+
+namespace lyap {
+
+TrainResult RunBaselineLoop(const Problem& problem, const TrainerOptions& options,
+                            const BaselineLearner& learner,
+                            const std::function<void(const EpochRecord&)>& progress,
+                            const std::atomic<bool>* cancel) {
+  options.Validate();
+  using Clock = std::chrono::steady_clock;
+  const auto start = Clock::now();
+  auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
+  const int n = problem.n();
+
+  GridVerifierOptions check_options;
+  check_options.spacing = options.check_spacing;
+  check_options.threads = options.threads;
+  check_options.cancel = cancel;
+  check_options.random_points = 0;
+  check_options.overlooked_radius = options.overlooked_radius;
+  check_options.max_counterexamples = options.max_train_counterexamples;
+  GridVerifierOptions dense_options = check_options;
+  dense_options.spacing = options.verify_spacing;
+  dense_options.random_points = options.random_points;
+
+  Mat train_set = SampleBox(problem.domain, static_cast<int>(options.baseline_samples), options.seed);
+  const int64_t samples = train_set.cols();
+  Vec theta = learner.parameters();
+  Adam adam(AdamOptions{options.lr}, static_cast<int>(theta.size()));
+
+  TrainResult result;
+  auto model = [&] {
+    Model out = learner.model();
+    out.overlooked_radius = options.overlooked_radius;
+    return out;
+  };
+  int epoch = 0;
+  for (;; ++epoch) {
+    if (cancel && cancel->load()) throw Cancelled();
+    EpochRecord rec;
+    rec.epoch = epoch;
+    rec.phase = "find";
+    if (epoch % options.baseline_verify_every == 0) {
+      const Model current = model();
+      const GridVerificationSummary s = GridVerifier(check_options).Verify(current.closed_loop());
+      rec.checked = true;
+      rec.check_violations = s.violations - s.ball_violations;
+      rec.check_rho = s.rho_outside_ball;
+      rec.check_area = s.roa_area_outside_ball;
+      if (s.domain_verified_outside_ball) {
+        const GridVerificationSummary d = GridVerifier(dense_options).Verify(current.closed_loop());
+        if (d.domain_verified_outside_ball) {
+          result.certified = true;
+          result.certificate = d;
+          result.certified_epoch = epoch;
+          result.stop_reason = "valid outside the overlooked ball (NLC's stop rule)";
+        }
+      }
+      if (!result.certified) {
+        // NLC keeps every counterexample: they join the training points (capped).
+        const int64_t room = std::max<int64_t>(0, samples + options.max_train_counterexamples - train_set.cols());
+        const Mat cex = TrainingCounterexamples(s.counterexamples, problem.s_star, options.overlooked_radius,
+                                           std::min<int64_t>(room, 1000));
+        train_set.conservativeResize(n, train_set.cols() + cex.cols());
+        train_set.rightCols(cex.cols()) = cex;
+      }
+    }
+    rec.train_points = train_set.cols();
+    std::string stop = result.stop_reason;
+    if (stop.empty() && epoch >= options.baseline_max_epochs) stop = "baseline_max_epochs reached";
+    if (stop.empty() && elapsed() > options.max_seconds) stop = "max_seconds reached";
+    if (!stop.empty()) {
+      result.stop_reason = stop;
+      rec.elapsed = elapsed();
+      result.history.push_back(rec);
+      if (progress) progress(rec);
+      break;
+    }
+    Vec gradient;
+    const BaselineLossTerms t = learner.loss(train_set, &gradient);
+    adam.Step(gradient, theta);
+    if (!theta.allFinite()) {
+      result.stop_reason = "training diverged (non-finite parameters)";
+      break;
+    }
+    learner.set_parameters(theta);
+    rec.loss.total = t.total;
+    rec.loss.lyapunov = t.risk;
+    rec.loss.shape = t.tune;
+    rec.loss.clip = t.origin;
+    rec.loss.fraction_above_margin = t.fraction_active;
+    rec.stepped = true;
+    rec.elapsed = elapsed();
+    result.history.push_back(rec);
+    if (progress) progress(rec);
+  }
+  result.epochs = epoch;
+  result.model = model();
+  if (!result.certified) result.certificate = GridVerifier(dense_options).Verify(result.model.closed_loop());
+  result.verify_seconds = result.certificate.seconds;
+  result.train_seconds = elapsed() - result.verify_seconds;
+  return result;
+}
+
+}  // namespace lyap

@@ -1,0 +1,75 @@
+#pragma once
+// The counterexample-guided training loop (paper's Algorithm 1) followed by ROA growth
+// (docs/training.md): lyap keeps training after the first certificate and returns the best model
+// that passed the dense grid.
+//
+//   phase 1  S = sparse grid (learn_spacing) + counterexamples; one Adam step per epoch
+//            (or minibatches); every verify_every epochs the check grid (check_spacing) is
+//            verified and its counterexamples replace the previous ones. A check with no
+//            violation anywhere in Omega (the paper's criterion) is confirmed on the dense
+//            grid (verify_spacing); if that passes phase 2 starts, otherwise the dense
+//            counterexamples join S.
+//   phase 2  Adam at grow_lr; checks every grow_verify_every epochs; stop after `patience`
+//            checks without a better ROA, or grow_epochs epochs.
+//   In both phases a check whose certified ROA beats the best so far by min_improvement
+//   makes the model a candidate. At the end the best candidates are confirmed on the dense
+//   grid, best first; the first that passes with a larger ROA than the phase-1 model is
+//   returned, else the phase-1 model. A returned model has always passed the dense grid
+//   (its ROA, and for the phase-1 model the whole domain); certificate.domain_verified says
+//   whether the paper's whole-domain criterion holds for it.
+#include <atomic>
+#include <functional>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "core/model/model.h"
+#include "train/loop/trainer_options.h"
+#include "verify/grid/grid_verifier.h"
+
+namespace lyap {
+
+struct EpochRecord {
+  int epoch = 0;
+  std::string phase;  // "find" or "grow"
+  bool stepped = false;  // an Adam epoch ran (the final record of a run has none)
+  LossTerms loss;
+  int64_t train_points = 0;
+  bool checked = false;  // a grid check ran before this epoch's step
+  int64_t check_violations = -1;
+  double check_rho = 0.0;
+  double check_area = 0.0;
+  double best_area = 0.0;  // best certified ROA so far (check grid in phase 2)
+  double elapsed = 0.0;    // seconds since the start
+};
+
+struct TrainResult {
+  bool certified = false;       // `model` passed the dense grid
+  Model model;                  // the certified model, or the last one if none
+  GridVerificationSummary certificate;  // dense-grid verdict of `model`
+  int epochs = 0;               // Adam epochs run
+  int certified_epoch = -1;     // epoch of the returned model
+  std::string stop_reason;
+  double train_seconds = 0.0;   // everything except the final dense verdict
+  double verify_seconds = 0.0;  // the final dense verdict
+  std::vector<EpochRecord> history;
+};
+
+class Trainer {
+ public:
+  // Validates the options (InputError).
+  explicit Trainer(TrainerOptions options);
+  // `progress` (optional) is called after every epoch. When `cancel` becomes true the run
+  // stops within one block of work and throws lyap::Cancelled (nothing is returned).
+  TrainResult Train(const Problem& problem,
+                    const std::function<void(const EpochRecord&)>& progress = {},
+                    const std::atomic<bool>* cancel = nullptr) const;
+  // The SOS CLF with the CLF controller, as initialised from the seed.
+  Model InitialModel(const Problem& problem) const;
+
+ private:
+  TrainerOptions options_;
+};
+
+}  // namespace lyap

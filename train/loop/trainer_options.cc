@@ -1,0 +1,203 @@
+#include "train/loop/trainer_options.h"
+
+#include <cmath>
+#include <sstream>
+#include <type_traits>
+
+#include "core/base/error.h"
+
+namespace lyap {
+
+namespace {
+
+double ParseDouble(const std::string& name, const std::string& text) {
+  return ParseFiniteNumber("option " + name, text);
+}
+
+int64_t ParseInt(const std::string& name, const std::string& text) {
+  const double v = ParseDouble(name, text);
+  if (v != std::floor(v) || std::abs(v) > 9e15)
+    throw InputError(StrCat("option ", name, " = ", text, " must be an integer"));
+  return static_cast<int64_t>(v);
+}
+
+bool ParseBool(const std::string& name, const std::string& text) {
+  if (text == "true" || text == "on" || text == "1") return true;
+  if (text == "false" || text == "off" || text == "0") return false;
+  throw InputError(StrCat("option ", name, " = '", text, "' must be true/false (or on/off)"));
+}
+
+std::vector<int> ParseIntList(const std::string& name, const std::string& text) {
+  std::vector<int> out;
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) out.push_back(static_cast<int>(ParseInt(name, item)));
+  if (out.empty()) throw InputError(StrCat("option ", name, " needs at least one width"));
+  return out;
+}
+
+std::string Text(double v) { return StrCat(v); }
+
+// Options are reached through an accessor returning a reference to the field, so nested
+// fields (loss.*, network.*) work like top-level ones.
+template <typename Access>
+TrainerOptionInfo Real(std::string name, std::string doc, Access field) {
+  return {name, doc,
+          [field, name](TrainerOptions& o, const std::string& t) { field(o) = ParseDouble(name, t); },
+          [field](const TrainerOptions& o) { return Text(field(const_cast<TrainerOptions&>(o))); }};
+}
+
+template <typename Access>
+TrainerOptionInfo Integer(std::string name, std::string doc, Access field) {
+  return {name, doc,
+          [field, name](TrainerOptions& o, const std::string& t) {
+            using T = std::remove_reference_t<decltype(field(o))>;
+            field(o) = static_cast<T>(ParseInt(name, t));
+          },
+          [field](const TrainerOptions& o) { return StrCat(field(const_cast<TrainerOptions&>(o))); }};
+}
+
+#define LYAP_FIELD(expr) [](TrainerOptions& o) -> auto& { return o.expr; }
+
+}  // namespace
+
+const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
+  static const std::vector<TrainerOptionInfo> table = {
+      Integer("seed", "random seed of the network initialisation", LYAP_FIELD(seed)),
+      {"hidden", "hidden layer widths of phi, comma-separated",
+       [](TrainerOptions& o, const std::string& t) { o.network.hidden = ParseIntList("hidden", t); },
+       [](const TrainerOptions& o) {
+         std::string s;
+         for (int w : o.network.hidden) s += (s.empty() ? "" : ",") + std::to_string(w);
+         return s;
+       }},
+      Integer("output_dim", "output dimension l of phi", LYAP_FIELD(network.output_dim)),
+      {"activation", "hidden activation of phi (tanh, softplus, relu, identity)",
+       [](TrainerOptions& o, const std::string& t) { o.network.hidden_activation = ActivationFromString(t); },
+       [](const TrainerOptions& o) { return ToString(o.network.hidden_activation); }},
+      Real("k", "weight k of the log term of V", LYAP_FIELD(network.k)),
+      Real("q1", "amplitude q1 of the controller's tanh term and clip margin", LYAP_FIELD(q1)),
+      Real("q2", "gain q2 inside the controller's tanh term", LYAP_FIELD(q2)),
+      Real("epsilon", "regulariser of u1's denominator", LYAP_FIELD(epsilon)),
+      {"controller", "controller trained with the CLF: clf_bounded, tanh_lqr (ours-t) or lqr (ours-l)",
+       [](TrainerOptions& o, const std::string& t) {
+         if (t != "clf_bounded" && t != "tanh_lqr" && t != "lqr")
+           throw InputError("option controller = '" + t + "': valid: clf_bounded, tanh_lqr, lqr");
+         o.controller = t;
+       },
+       [](const TrainerOptions& o) { return o.controller; }},
+      Real("overlooked_radius", "ball around s* left unchecked by the verification (0 = none)",
+           LYAP_FIELD(overlooked_radius)),
+      Real("lambda1", "weight of the Lyapunov risk", LYAP_FIELD(loss.lambda1)),
+      Real("lambda2", "weight of the clip term", LYAP_FIELD(loss.lambda2)),
+      Real("margin_b", "training margin b of the Lyapunov risk", LYAP_FIELD(loss.margin_b)),
+      Real("eta1", "weight of the shaping term", LYAP_FIELD(loss.eta1)),
+      Real("eta2", "scale of V in the shaping term", LYAP_FIELD(loss.eta2)),
+      {"shaping", "add the geometric shaping term (true/false)",
+       [](TrainerOptions& o, const std::string& t) { o.loss.shaping = ParseBool("shaping", t); },
+       [](const TrainerOptions& o) { return std::string(o.loss.shaping ? "true" : "false"); }},
+      {"clip_loss", "clip term: surrogate (default) or paper",
+       [](TrainerOptions& o, const std::string& t) { o.loss.clip_loss = ClipLossFromString(t); },
+       [](const TrainerOptions& o) { return ToString(o.loss.clip_loss); }},
+      Integer("baseline_samples", "nlc/ulc/lsnnc: uniform training points", LYAP_FIELD(baseline_samples)),
+      Integer("baseline_max_epochs", "nlc/ulc/lsnnc: epoch cap", LYAP_FIELD(baseline_max_epochs)),
+      Integer("baseline_verify_every", "nlc/ulc/lsnnc: epochs between checks", LYAP_FIELD(baseline_verify_every)),
+      Integer("nlc_hidden", "nlc/ulc: hidden tanh units of V", LYAP_FIELD(nlc_hidden)),
+      Integer("lsnnc_width", "lsnnc: width of the two hidden ReLU layers of V and of the controller", LYAP_FIELD(lsnnc.width)),
+      Real("lsnnc_lambda", "lsnnc: weight of |s - s*|_1 in V", LYAP_FIELD(lsnnc.lambda)),
+      Real("lsnnc_decay", "lsnnc: rate in the V' + decay V <= 0 condition", LYAP_FIELD(lsnnc.decay)),
+      Real("lsnnc_positivity", "lsnnc: margin in the V >= positivity |s - s*|_1 condition", LYAP_FIELD(lsnnc.positivity)),
+      Real("nlc_w_vdot", "nlc/ulc: weight of relu(V' + margin)", LYAP_FIELD(nlc_loss.w_vdot)),
+      Real("nlc_vdot_margin", "nlc/ulc: margin of the V' term", LYAP_FIELD(nlc_loss.vdot_margin)),
+      Real("nlc_w_tune", "nlc/ulc: weight of the tuning term", LYAP_FIELD(nlc_loss.w_tune)),
+      Real("nlc_tune_alpha", "nlc/ulc: alpha of the tuning term (|s - s*| - alpha V)^2", LYAP_FIELD(nlc_loss.tune_alpha)),
+      Real("nlc_w_origin", "nlc/ulc: weight of V(s*)^2", LYAP_FIELD(nlc_loss.w_origin)),
+      Real("nlc_w_grad_origin", "nlc/ulc: weight of |grad V(s*)|", LYAP_FIELD(nlc_loss.w_grad_origin)),
+      Real("learn_spacing", "spacing of the sparse training grid", LYAP_FIELD(learn_spacing)),
+      Real("check_spacing", "spacing of the grid verified inside the loop", LYAP_FIELD(check_spacing)),
+      Real("verify_spacing", "spacing of the dense grid that certifies", LYAP_FIELD(verify_spacing)),
+      Integer("random_points", "uniform random points checked with the dense grid", LYAP_FIELD(random_points)),
+      Real("lr", "Adam learning rate, phase 1", LYAP_FIELD(lr)),
+      Integer("verify_every", "epochs between checks, phase 1", LYAP_FIELD(verify_every)),
+      Integer("max_epochs", "epoch cap of phase 1", LYAP_FIELD(max_epochs)),
+      Integer("find_shaping_epochs", "phase-1 epochs with shaping before it is paused", LYAP_FIELD(find_shaping_epochs)),
+      Real("grow_lr", "Adam learning rate, phase 2 (ROA growth)", LYAP_FIELD(grow_lr)),
+      Integer("grow_verify_every", "epochs between checks, phase 2", LYAP_FIELD(grow_verify_every)),
+      Integer("grow_epochs", "epoch cap of phase 2", LYAP_FIELD(grow_epochs)),
+      Integer("patience", "phase-2 checks without improvement before stopping", LYAP_FIELD(patience)),
+      Real("min_improvement", "relative ROA gain that counts as an improvement", LYAP_FIELD(min_improvement)),
+      Integer("dense_confirmations", "phase-2 candidates re-checked on the dense grid", LYAP_FIELD(dense_confirmations)),
+      Integer("max_train_counterexamples", "cap on counterexamples in the training set", LYAP_FIELD(max_train_counterexamples)),
+      Integer("batch_size", "minibatch size, 0 = full batch", LYAP_FIELD(batch_size)),
+      Real("max_seconds", "wall-clock cap of the run, seconds", LYAP_FIELD(max_seconds)),
+      Integer("threads", "OpenMP threads, 0 = all", LYAP_FIELD(threads)),
+  };
+  return table;
+}
+
+void SetTrainerOption(TrainerOptions& options, const std::string& name, const std::string& value) {
+  for (const auto& info : TrainerOptionTable())
+    if (info.name == name) {
+      info.set(options, value);
+      return;
+    }
+  std::string known;
+  for (const auto& info : TrainerOptionTable()) known += (known.empty() ? "" : ", ") + info.name;
+  throw InputError("unknown training option '" + name + "'; known: " + known);
+}
+
+void TrainerOptions::Validate() const {
+  auto positive = [](const char* name, double v) {
+    if (!std::isfinite(v) || !(v > 0.0))
+      throw InputError(StrCat("option ", name, " = ", v, " must be positive"));
+  };
+  auto non_negative = [](const char* name, double v) {
+    if (!std::isfinite(v) || v < 0.0)
+      throw InputError(StrCat("option ", name, " = ", v, " must be >= 0"));
+  };
+  for (int w : network.hidden)
+    if (w < 1 || w > 4096) throw InputError(StrCat("option hidden: width ", w, " must be in [1, 4096]"));
+  if (network.output_dim < 1 || network.output_dim > 4096)
+    throw InputError(StrCat("option output_dim = ", network.output_dim, " must be in [1, 4096]"));
+  non_negative("k", network.k);
+  positive("q1", q1);
+  positive("q2", q2);
+  positive("epsilon", epsilon);
+  non_negative("overlooked_radius", overlooked_radius);
+  if (nlc_hidden < 1 || nlc_hidden > 4096 || baseline_samples < 1 || baseline_max_epochs < 0 ||
+      baseline_verify_every < 1)
+    throw InputError("options nlc_hidden in [1, 4096], baseline_samples >= 1, baseline_max_epochs >= 0, baseline_verify_every >= 1");
+  if (lsnnc.width < 1 || lsnnc.width > 256) throw InputError("option lsnnc_width must be in [1, 256]");
+  non_negative("lsnnc_lambda", lsnnc.lambda);
+  non_negative("lsnnc_decay", lsnnc.decay);
+  non_negative("lsnnc_positivity", lsnnc.positivity);
+  non_negative("nlc_w_vdot", nlc_loss.w_vdot);
+  non_negative("nlc_vdot_margin", nlc_loss.vdot_margin);
+  non_negative("nlc_w_tune", nlc_loss.w_tune);
+  non_negative("nlc_tune_alpha", nlc_loss.tune_alpha);
+  non_negative("nlc_w_origin", nlc_loss.w_origin);
+  non_negative("nlc_w_grad_origin", nlc_loss.w_grad_origin);
+  if (controller != "clf_bounded" && controller != "tanh_lqr" && controller != "lqr")
+    throw InputError("option controller = '" + controller + "': valid: clf_bounded, tanh_lqr, lqr");
+  non_negative("lambda1", loss.lambda1);
+  non_negative("lambda2", loss.lambda2);
+  non_negative("margin_b", loss.margin_b);
+  non_negative("eta1", loss.eta1);
+  non_negative("eta2", loss.eta2);
+  positive("learn_spacing", learn_spacing);
+  positive("check_spacing", check_spacing);
+  positive("verify_spacing", verify_spacing);
+  positive("lr", lr);
+  positive("grow_lr", grow_lr);
+  positive("max_seconds", max_seconds);
+  non_negative("min_improvement", min_improvement);
+  if (verify_every < 1 || grow_verify_every < 1)
+    throw InputError("options verify_every and grow_verify_every must be >= 1");
+  if (max_epochs < 0 || grow_epochs < 0 || patience < 1 || dense_confirmations < 0 ||
+      find_shaping_epochs < 0)
+    throw InputError("options max_epochs, grow_epochs >= 0, patience >= 1, dense_confirmations >= 0");
+  if (max_train_counterexamples < 0 || batch_size < 0 || threads < 0 || random_points < 0)
+    throw InputError("options max_train_counterexamples, batch_size, threads, random_points must be >= 0");
+}
+
+}  // namespace lyap

@@ -1,0 +1,107 @@
+#pragma once
+// Everything that controls a training run, with documented defaults. Each field has a
+// config name (the TOML key in a config file's [train] table, the key of a system's
+// training defaults, and the name in certificate.json's "settings"): one table,
+// TrainerOptionTable(), maps all three onto the struct.
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "core/clf/sos_clf.h"
+#include "train/losses/clf_loss.h"
+#include "train/losses/lsnnc_loss.h"
+#include "train/losses/nlc_loss.h"
+
+namespace lyap {
+
+struct TrainerOptions {
+  uint64_t seed = 10;  // network initialisation; the run is deterministic given the seed
+
+  // The SOS CLF (docs/training.md); widths and k as in SosClfOptions.
+  SosClfOptions network;
+  // The CLF controller (paper: q1 = 2, q2 = 1000), one value used for every input.
+  double q1 = 2.0;
+  double q2 = 1000.0;
+  double epsilon = 1e-12;  // u1's regulariser, see ClfControllerOptions
+  // The controller trained with the SOS CLF: "clf_bounded" (the paper's, lyap's default),
+  // "tanh_lqr" (ours-t: u* + u_amp tanh(K ds)) or "lqr" (ours-l: clip(u* + K ds)); K is the
+  // LQR gain of the linearisation at s* with Q = I, R = I (core/math/riccati.h).
+  std::string controller = "clf_bounded";
+  // Radius of the ball around s* that the verification leaves unchecked (NLC-style
+  // methods; GridVerifierOptions::overlooked_radius). 0: none. Training success is then the
+  // claim outside the ball; the certificate reports the whole domain beside it.
+  double overlooked_radius = 0.0;
+
+  // Loss weights (paper's table), shaping on by default.
+  ClfLossOptions loss;
+
+  // The baselines' loop (train/loop/baseline_loop.h): baseline_samples uniform training points
+  // (NLC: 500) plus the counterexamples found, Adam at `lr`, a check every
+  // baseline_verify_every epochs, at most baseline_max_epochs epochs (NLC: 2000 iterations).
+  int64_t baseline_samples = 500;
+  int baseline_max_epochs = 2000;
+  int baseline_verify_every = 10;
+  // NLC and ULC (train/methods/nlc_trainer.h): V = phi(s), one hidden tanh layer of nlc_hidden units
+  // and a tanh output (NLC: 6), and their loss weights.
+  int nlc_hidden = 6;
+  NlcLossOptions nlc_loss;
+  // LSNNC (train/methods/lsnnc.h): ReLU networks for V and the controller, and its loss.
+  LsnncOptions lsnnc;
+
+  // Grids. learn_spacing: the sparse training grid (paper: delta_learn). check_spacing: the
+  // cheap grid verified inside the loop. verify_spacing: the dense grid that certifies
+  // (paper: delta_verify); every certified model has passed it.
+  double learn_spacing = 0.02;
+  double check_spacing = 0.01;
+  double verify_spacing = 0.002;
+  // Uniform random points checked with the dense grid (GridVerifierOptions::random_points).
+  int64_t random_points = 250000;
+
+  // Phase 1 (find a certificate, paper's Algorithm 1): Adam at lr, verify every
+  // verify_every epochs, counterexamples replace the previous ones in the training set.
+  double lr = 1e-2;
+  int verify_every = 1;
+  int max_epochs = 300;
+  // Phase 1 keeps the shaping term (when on) for at most this many epochs; if no certificate
+  // has been found by then it is switched off until the first one (a V shaped like
+  // ||s - s*||^2 can fight V' < 0 on the whole domain, e.g. a heavy pendulum near its input
+  // limit), and phase 2 switches it back on to grow the ROA.
+  int find_shaping_epochs = 30;
+  // Phase 2 (grow the ROA): from the phase-1 model, keep training at grow_lr, check every
+  // grow_verify_every epochs; stop after `patience` checks in which the ROA did not beat
+  // phase 2's best by min_improvement (relative), or after grow_epochs epochs.
+  double grow_lr = 1e-3;
+  int grow_verify_every = 5;
+  int grow_epochs = 300;
+  int patience = 8;
+  double min_improvement = 0.005;
+  // The best few phase-2 candidates are re-checked on the dense grid at the end, best first.
+  int dense_confirmations = 3;
+
+  // At most this many counterexamples join the training set (an even subsample).
+  int64_t max_train_counterexamples = 20000;
+  // Minibatch size; 0 = the whole training set (one Adam step per epoch, as the paper).
+  int64_t batch_size = 0;
+  // Wall-clock cap for the whole run, seconds.
+  double max_seconds = 600.0;
+  int threads = 0;  // OpenMP threads, 0 = all
+  bool quiet = false;
+
+  // Throws InputError naming the field, its value and the rule.
+  void Validate() const;
+};
+
+// One row per option: its config name, a sentence, and how to read and write it as text.
+struct TrainerOptionInfo {
+  std::string name;
+  std::string description;
+  std::function<void(TrainerOptions&, const std::string&)> set;  // throws InputError
+  std::function<std::string(const TrainerOptions&)> get;
+};
+const std::vector<TrainerOptionInfo>& TrainerOptionTable();
+// Sets option `name` from text ("0.01", "true", "32,32"); throws InputError for an unknown
+// name or a value of the wrong type.
+void SetTrainerOption(TrainerOptions& options, const std::string& name, const std::string& value);
+
+}  // namespace lyap

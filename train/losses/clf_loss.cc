@@ -1,0 +1,150 @@
+#include "train/losses/clf_loss.h"
+
+#include <omp.h>
+
+#include <cmath>
+
+#include "core/base/error.h"
+
+namespace lyap {
+
+std::string ToString(ClipLoss c) { return c == ClipLoss::kPaper ? "paper" : "surrogate"; }
+
+ClipLoss ClipLossFromString(const std::string& name) {
+  if (name == "paper") return ClipLoss::kPaper;
+  if (name == "surrogate") return ClipLoss::kSurrogate;
+  throw InputError("unknown clip loss '" + name + "'; valid: surrogate, paper");
+}
+
+ClfLoss::ClfLoss(ClfLossOptions options, const Problem& problem)
+    : options_(options), problem_(problem) {
+  const Vec half = 0.5 * (problem.domain.hi - problem.domain.lo);
+  H_diag_ = half.maxCoeff() * half.cwiseInverse();
+}
+
+namespace {
+
+struct BlockResult {
+  double lyapunov = 0.0, clip = 0.0, shape = 0.0;
+  int64_t above = 0;
+  Vec gradient;
+  Vec phi_star_bar;
+};
+
+}  // namespace
+
+LossTerms ClfLoss::Evaluate(const SosClf& clf, const Controller& controller, const Mat& points,
+                            Vec* gradient) const {
+  const int n = problem_.n(), m = problem_.m();
+  const long N = points.cols();
+  LYAP_DEMAND(N > 0 && points.rows() == n);
+  const int B = options_.block_size;
+  const long num_blocks = (N + B - 1) / B;
+  const auto* clf_controller = dynamic_cast<const ClfBoundedController*>(&controller);
+  const ClosedLoop loop(problem_, clf, controller);
+  const int P = clf.num_parameters(), l = clf.phi().output_dim();
+  const double inv_N = 1.0 / static_cast<double>(N);
+  std::vector<BlockResult> results(num_blocks);
+  const int threads = options_.threads > 0 ? options_.threads : omp_get_max_threads();
+
+#pragma omp parallel num_threads(threads)
+  {
+    auto ws = clf.CreateWorkspace(B);
+    Vec V(B), V_bar(B);
+    Mat grad_V(n, B), grad_V_bar(n, B);
+    PointTerms pt;
+    ControlPartials partials;
+    InputBuffer u1(m), dL_dc(m);
+#pragma omp for schedule(dynamic, 1)
+    for (long blk = 0; blk < num_blocks; ++blk) {
+      const long first = blk * B;
+      const int count = static_cast<int>(std::min<long>(B, N - first));
+      const auto S = points.middleCols(first, count);
+      clf.Evaluate(S, V.head(count), grad_V.leftCols(count), *ws);
+      BlockResult& r = results[blk];
+      for (int c = 0; c < count; ++c) {
+        loop.EvaluatePoint(S.col(c).data(), grad_V.col(c).data(), pt, gradient ? &partials : nullptr);
+        // Lyapunov risk.
+        const double excess = std::max(pt.V_dot + options_.margin_b, 0.0);
+        r.lyapunov += options_.lambda1 * excess * excess;
+        r.above += excess > 0.0;
+        const double dL_dVdot = 2.0 * options_.lambda1 * excess;
+        double dL_da = 0.0;
+        dL_dc.setZero(m);
+        if (gradient && excess > 0.0) {
+          // V' = a + c . u(a, c).
+          dL_da += dL_dVdot * (1.0 + pt.c.dot(partials.du_da));
+          dL_dc += dL_dVdot * (pt.u_tilde + partials.du_dc.transpose() * pt.c);
+        }
+        // Clip term (CLF controller only).
+        if (clf_controller) {
+          const Vec& lo = clf_controller->u1_lo();
+          const Vec& hi = clf_controller->u1_hi();
+          if (options_.clip_loss == ClipLoss::kSurrogate) {
+            double e = pt.a;
+            for (int i = 0; i < m; ++i) e += pt.c[i] > 0.0 ? pt.c[i] * lo[i] : pt.c[i] * hi[i];
+            if (e > 0.0) {
+              r.clip += options_.lambda2 * e;
+              dL_da += options_.lambda2;
+              for (int i = 0; i < m; ++i) dL_dc[i] += options_.lambda2 * (pt.c[i] > 0.0 ? lo[i] : hi[i]);
+            }
+          } else {
+            clf_controller->CancellationTerm(pt.a, pt.c.data(), u1.data());
+            const InputBuffer excess_u = u1 - u1.cwiseMax(lo).cwiseMin(hi);
+            const double e = excess_u.norm();
+            if (e > 0.0) {
+              r.clip += options_.lambda2 * e;
+              const double D = pt.c.squaredNorm() + clf_controller->epsilon();
+              const InputBuffer w = options_.lambda2 * excess_u / e;
+              // u1 = -a c / D.
+              dL_da += -w.dot(pt.c) / D;
+              dL_dc += -pt.a * (w / D - 2.0 * pt.c * (w.dot(pt.c)) / (D * D));
+            }
+          }
+        }
+        // Shaping.
+        double dL_dV = 0.0;
+        if (options_.shaping) {
+          const double h = (H_diag_.array() * (S.col(c) - problem_.s_star).array()).matrix().squaredNorm() -
+                           options_.eta2 * V[c];
+          r.shape += options_.eta1 * h * h;
+          dL_dV = -2.0 * options_.eta1 * options_.eta2 * h;
+        }
+        if (gradient) {
+          V_bar[c] = dL_dV * inv_N;
+          // a = grad V . f_tilde, c = g^T grad V.
+          grad_V_bar.col(c) = (dL_da * pt.f_tilde + pt.g * dL_dc) * inv_N;
+        }
+      }
+      if (gradient) {
+        r.gradient.setZero(P);
+        r.phi_star_bar.setZero(l);
+        clf.Backward(V_bar.head(count), grad_V_bar.leftCols(count), *ws, r.gradient, r.phi_star_bar);
+      }
+    }
+  }
+
+  LossTerms terms;
+  int64_t above = 0;
+  Vec phi_star_bar = Vec::Zero(l);
+  if (gradient) gradient->setZero(P);
+  for (const BlockResult& r : results) {
+    terms.lyapunov += r.lyapunov;
+    terms.clip += r.clip;
+    terms.shape += r.shape;
+    above += r.above;
+    if (gradient) {
+      *gradient += r.gradient;
+      phi_star_bar += r.phi_star_bar;
+    }
+  }
+  if (gradient) clf.BackwardThroughPhiStar(phi_star_bar, *gradient);
+  terms.lyapunov *= inv_N;
+  terms.clip *= inv_N;
+  terms.shape *= inv_N;
+  terms.total = terms.lyapunov + terms.clip + terms.shape;
+  terms.fraction_above_margin = above * inv_N;
+  return terms;
+}
+
+}  // namespace lyap

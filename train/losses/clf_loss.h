@@ -1,0 +1,69 @@
+#pragma once
+// The training loss of docs/training.md with its exact gradient with respect to every parameter of
+// the SOS CLF's network (reverse mode through V, grad V and the controller):
+//   L = lambda1 mean(max(V' + b, 0)^2) + lambda2 mean(clip term)
+//       + [shaping] eta1 mean((||H (s - s*)||^2 - eta2 V)^2).
+// The clip term is the paper's ||u1 - clip(u1)|| ("paper") or, by default, the bounded
+// surrogate max(a + min over the clip box of c . u1_bar, 0) ("surrogate"): how much drift
+// the clipped cancellation cannot remove. Near g^T grad V = 0 the paper's term has huge,
+// erratic gradients that take over Adam; the surrogate penalises only clipping that costs
+// V' (docs/training.md, the clipping term).
+#include <string>
+
+#include "core/control/closed_loop.h"
+#include "core/clf/sos_clf.h"
+
+namespace lyap {
+
+enum class ClipLoss { kSurrogate, kPaper };
+std::string ToString(ClipLoss c);
+ClipLoss ClipLossFromString(const std::string& name);  // throws InputError
+
+struct ClfLossOptions {
+  double lambda1 = 1.0;  // weight of the Lyapunov risk
+  double lambda2 = 1.0;  // weight of the clip term
+  double margin_b = 0.1; // training margin b: the risk pushes V' below -b
+  bool shaping = true;   // add the geometric shaping term
+  double eta1 = 1.0;     // shaping weight
+  double eta2 = 1.0;     // shaping scale of V against ||H (s - s*)||^2
+  ClipLoss clip_loss = ClipLoss::kSurrogate;
+  int block_size = 512;  // points per block in the batched evaluation
+  int threads = 0;       // OpenMP threads, 0 = all
+};
+
+struct LossTerms {
+  double total = 0.0;
+  double lyapunov = 0.0;  // lambda1 mean(max(V' + b, 0)^2)
+  double clip = 0.0;      // lambda2 mean(clip term)
+  double shape = 0.0;     // eta1 mean(...)^2, 0 without shaping
+  double fraction_above_margin = 0.0;  // share of points with V' + b > 0
+
+  LossTerms& operator+=(const LossTerms& o) {
+    total += o.total, lyapunov += o.lyapunov, clip += o.clip, shape += o.shape;
+    fraction_above_margin += o.fraction_above_margin;
+    return *this;
+  }
+  LossTerms& operator/=(double k) {
+    total /= k, lyapunov /= k, clip /= k, shape /= k, fraction_above_margin /= k;
+    return *this;
+  }
+};
+
+class ClfLoss {
+ public:
+  // H = diag(max half-width / half-width_i): level sets of ||H (s - s*)||^2 fit Omega's
+  // shape (H = I on a square Omega, as in the paper).
+  ClfLoss(ClfLossOptions options, const Problem& problem);
+
+  // Loss over the columns of `points` and, when gradient is non-null, its gradient with
+  // respect to clf.parameters(). Deterministic: blocks are reduced in a fixed order.
+  LossTerms Evaluate(const SosClf& clf, const Controller& controller, const Mat& points,
+                     Vec* gradient) const;
+
+ private:
+  ClfLossOptions options_;
+  const Problem& problem_;
+  Vec H_diag_;
+};
+
+}  // namespace lyap

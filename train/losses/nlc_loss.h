@@ -1,0 +1,44 @@
+#pragma once
+// The multi-term Lyapunov risk of NLC (Chang et al. 2019, its inverted-pendulum code) and
+// ULC, for a network CLF V = phi(s) and an LQR-type controller whose gain K is trained too:
+//   mean( relu(-V) + w_vdot relu(V' + vdot_margin) + w_tune (|s - s*| - alpha V)^2 )
+//   + w_origin V(s*)^2 + w_grad_origin |grad V(s*)|,
+// with its exact gradient with respect to phi's weights and K (reverse mode; no finite
+// differences).
+#include "core/control/controller.h"
+#include "core/clf/network_clf.h"
+#include "core/systems/problem.h"
+
+namespace lyap {
+
+struct NlcLossOptions {
+  double w_vdot = 1.5;        // NLC: 1.5 relu(L_V + 0.5)
+  double vdot_margin = 0.5;
+  double w_tune = 2.2;        // NLC's circle-tuning term 2.2 (|x| - 6 V)^2
+  double tune_alpha = 6.0;
+  double w_origin = 1.0;      // NLC: V(0)^2
+  double w_grad_origin = 1.0; // |grad V(0)| (ULC's)
+};
+
+struct NlcLossTerms {
+  double total = 0.0;
+  double risk = 0.0;    // mean(relu(-V) + w_vdot relu(V' + margin))
+  double tune = 0.0;    // mean(w_tune (...)^2)
+  double origin = 0.0;  // w_origin V(s*)^2 + w_grad_origin |grad V(s*)|
+  double fraction_vdot_active = 0.0;  // share of points with V' + margin > 0
+};
+
+class NlcLoss {
+ public:
+  NlcLoss(NlcLossOptions options, const Problem& problem);
+  // Over the columns of `points`; when gradient is non-null it gets d(loss)/d[theta; vec(K)]
+  // (phi's flat parameters, then K column-major).
+  NlcLossTerms Evaluate(const NetworkClf& clf, const GainController& controller, const Mat& points,
+                        Vec* gradient) const;
+
+ private:
+  NlcLossOptions options_;
+  const Problem& problem_;
+};
+
+}  // namespace lyap

@@ -1,0 +1,68 @@
+#include "train/methods/methods.h"
+
+#include "core/base/error.h"
+#include "train/methods/lqr_baseline.h"
+#include "train/methods/lsnnc.h"
+#include "train/methods/nlc_trainer.h"
+
+namespace lyap {
+
+const std::vector<MethodEntry>& Methods() {
+  static const std::vector<MethodEntry> methods = {
+      {"ours", "SOS neural CLF + CLF-based bounded controller (the paper's method)", {}},
+      {"ours-t", "SOS neural CLF + tanh-LQR controller u* + u_amp tanh(K ds)", {{"controller", "tanh_lqr"}}},
+      {"ours-l", "SOS neural CLF + clipped LQR controller clip(u* + K ds)", {{"controller", "lqr"}}},
+      {"lqr", "quadratic Riccati CLF (Q = I, R = I) + clipped LQR controller, certified, no training", {},
+       MethodEntry::Runner::kNone},
+      {"nlc", "neural Lyapunov control (Chang et al. 2019): tanh MLP V, trained (clipped) LQR controller",
+       {{"controller", "lqr"}}, MethodEntry::Runner::kNlc},
+      {"ulc", "unknown Lyapunov control (Zhou et al. 2022): as nlc with a trained tanh-LQR controller",
+       {{"controller", "tanh_lqr"}}, MethodEntry::Runner::kNlc},
+      {"lsnnc", "Lyapunov-stable neural network control (Dai et al. 2021): ReLU networks for V and u", {},
+       MethodEntry::Runner::kLsnnc},
+  };
+  return methods;
+}
+
+const MethodEntry& FindMethod(const std::string& name) {
+  std::string known;
+  for (const MethodEntry& m : Methods()) {
+    if (m.name == name) return m;
+    known += (known.empty() ? "" : ", ") + m.name;
+  }
+  throw InputError("unknown method '" + name + "'; known: " + known);
+}
+
+double OverlookedRadius(const SystemEntry& system, const std::string& method) {
+  for (const auto& [name, radius] : system.overlooked_radius)
+    if (name == method) return radius;
+  return 0.0;
+}
+
+TrainerOptions MethodTrainerOptions(const SystemEntry& system, const MethodEntry& method) {
+  TrainerOptions options;
+  for (const auto& [k, v] : system.training_defaults) SetTrainerOption(options, k, StrCat(v));
+  for (const auto& [k, v] : method.options) SetTrainerOption(options, k, v);
+  options.overlooked_radius = OverlookedRadius(system, method.name);
+  return options;
+}
+
+TrainResult RunMethod(const Problem& problem, const MethodEntry& method, const TrainerOptions& options,
+                      const std::function<void(const EpochRecord&)>& progress,
+                      const std::atomic<bool>* cancel) {
+  TrainResult result;
+  switch (method.runner) {
+    case MethodEntry::Runner::kSosClf: result = Trainer(options).Train(problem, progress, cancel); break;
+    case MethodEntry::Runner::kNlc: result = TrainNlc(problem, options, progress, cancel); break;
+    case MethodEntry::Runner::kLsnnc: result = TrainLsnnc(problem, options, progress, cancel); break;
+    case MethodEntry::Runner::kNone:
+      result = CertifyLqrBaseline(problem, options, Mat::Identity(problem.n(), problem.n()),
+                                  Mat::Identity(problem.m(), problem.m()));
+      break;
+  }
+  result.model.method = method.name;
+  result.model.overlooked_radius = options.overlooked_radius;
+  return result;
+}
+
+}  // namespace lyap

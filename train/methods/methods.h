@@ -1,0 +1,43 @@
+#pragma once
+// The methods `lyap train --method` runs (docs/methods.md): lyap's own (the paper's SOS CLF
+// with the CLF controller), its ablations with LQR-type controllers, and the baselines of the
+// paper's comparison. Each is a set of training-option overrides applied after the system's
+// defaults, plus the overlooked ball of the methods that leave one unchecked.
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/systems/system_registry.h"
+#include "train/loop/trainer.h"
+
+namespace lyap {
+
+struct MethodEntry {
+  std::string name;
+  std::string description;
+  // Training options set by the method (before a config file and --set).
+  std::vector<std::pair<std::string, std::string>> options;
+  // Which loop runs it: the SOS-CLF trainer (train/loop/trainer.h), the NLC/ULC or LSNNC
+  // learners in the baseline loop (train/loop/baseline_loop.h), or none (lqr: computed and
+  // certified).
+  enum class Runner { kSosClf, kNlc, kLsnnc, kNone };
+  Runner runner = Runner::kSosClf;
+};
+
+const std::vector<MethodEntry>& Methods();
+// Throws InputError naming the known methods.
+const MethodEntry& FindMethod(const std::string& name);
+
+// The overlooked radius the method uses on this system (the paper's r0 for it; 0 = none).
+double OverlookedRadius(const SystemEntry& system, const std::string& method);
+
+// lyap's defaults, then the system's training defaults, then the method's options and its
+// overlooked radius (a config file and flags come after, in the front end).
+TrainerOptions MethodTrainerOptions(const SystemEntry& system, const MethodEntry& method);
+
+// Runs the method's loop; the returned model records the method and its ball.
+TrainResult RunMethod(const Problem& problem, const MethodEntry& method, const TrainerOptions& options,
+                      const std::function<void(const EpochRecord&)>& progress = nullptr,
+                      const std::atomic<bool>* cancel = nullptr);
+
+}  // namespace lyap

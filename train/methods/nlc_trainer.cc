@@ -1,0 +1,46 @@
+#include "train/methods/nlc_trainer.h"
+
+#include "core/base/error.h"
+#include "core/clf/network_clf.h"
+#include "core/math/riccati.h"
+#include "train/loop/baseline_loop.h"
+#include "train/losses/nlc_loss.h"
+
+namespace lyap {
+
+TrainResult TrainNlc(const Problem& problem, const TrainerOptions& options,
+                     const std::function<void(const EpochRecord&)>& progress,
+                     const std::atomic<bool>* cancel) {
+  options.Validate();
+  const int n = problem.n(), m = problem.m();
+  if (options.controller != "lqr" && options.controller != "tanh_lqr")
+    throw InputError("nlc/ulc train an LQR-type controller: option controller must be lqr or tanh_lqr");
+  const LqrDesign lqr = DesignLqr(problem, Mat::Identity(n, n), Mat::Identity(m, m));
+  std::unique_ptr<GainController> controller;
+  if (options.controller == "lqr")
+    controller = std::make_unique<LqrController>(lqr.K, problem.input_bounds, problem.u_star);
+  else
+    controller = std::make_unique<TanhLqrController>(lqr.K, Vec(), problem.input_bounds, problem.u_star);
+  NetworkClf clf(Mlp::Random(n, {options.nlc_hidden}, 1, Activation::kTanh, Activation::kTanh, options.seed));
+  const NlcLoss loss(options.nlc_loss, problem);
+  const int P = clf.num_parameters();
+
+  BaselineLearner learner;
+  learner.parameters = [&] {
+    Vec theta(P + m * n);
+    theta << clf.parameters(), Eigen::Map<const Vec>(controller->K().data(), m * n);
+    return theta;
+  };
+  learner.set_parameters = [&](const Vec& theta) {
+    clf.set_parameters(theta.head(P));
+    controller->set_K(Eigen::Map<const Mat>(theta.tail(m * n).data(), m, n));
+  };
+  learner.loss = [&](const Mat& points, Vec* gradient) {
+    const NlcLossTerms t = loss.Evaluate(clf, *controller, points, gradient);
+    return BaselineLossTerms{t.total, t.risk, t.tune, t.origin, t.fraction_vdot_active};
+  };
+  learner.model = [&] { return Model(problem, clf.Clone(), controller->Clone()); };
+  return RunBaselineLoop(problem, options, learner, progress, cancel);
+}
+
+}  // namespace lyap

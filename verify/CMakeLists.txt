@@ -1,0 +1,27 @@
+# check: the grid, the dense-grid verifier, contour areas and sampling. No solver: the
+# trainer's falsifier links this and nothing heavier.
+lyap_library(lyap_check grid/grid.cc grid/grid_verifier.cc grid/contour_area.cc
+  grid/initial_states.cc)
+target_link_libraries(lyap_check PUBLIC lyap_core)
+
+# search: the Ipopt multistart verifier and the NLopt level-set bisection.
+lyap_library(lyap_search search/ipopt_verifier.cc search/internal/closed_loop_nlp.cc
+  search/level_set.cc)
+target_link_libraries(lyap_search PUBLIC lyap_check PRIVATE PkgConfig::IPOPT NLopt::nlopt)
+
+# sound: interval branch and bound, the boundary level, the local certificate.
+lyap_library(lyap_sound sound/structured_sup.cc sound/sound_verifier.cc sound/boundary_level.cc
+  sound/local_certificate.cc sound/sound_certificate.cc)
+target_link_libraries(lyap_sound PUBLIC lyap_core)
+
+# simulate: CVODE closed-loop trajectories.
+lyap_library(lyap_simulate simulate/simulator.cc)
+target_link_libraries(lyap_simulate PUBLIC lyap_core PRIVATE SUNDIALS::cvode SUNDIALS::nvecserial
+  SUNDIALS::sunmatrixdense SUNDIALS::sunlinsoldense)
+
+# Every verifier, for front ends that want them all.
+add_library(lyap_verify INTERFACE)
+add_library(lyap::verify ALIAS lyap_verify)
+set_target_properties(lyap_verify PROPERTIES EXPORT_NAME verify)
+target_link_libraries(lyap_verify INTERFACE lyap_check lyap_search lyap_sound lyap_simulate)
+set_property(GLOBAL APPEND PROPERTY LYAP_LIBRARIES lyap_verify)

@@ -1,0 +1,121 @@
+#pragma once
+// The dense-grid verifier of the paper (docs/verification.md): V and V' at every point of a regular grid
+// over Omega except s*, then the largest sublevel level rho whose set fits Omega and holds
+// no violating grid point.
+//
+// What "verified" means here: at every grid point s != s* (and at `random_points` extra
+// uniform points) inside {V <= rho}, V(s) > 0 and V'(s) < 0, for the controller exactly as
+// implemented, in double precision; "domain_verified" asks the same of all of Omega. It proves NOTHING between those points and nothing about the limit
+// s -> s*: a violation narrower than the spacing can be missed (docs/verification.md). The
+// sound verifier closes that gap; this one is the paper's comparable check.
+#include <atomic>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/control/closed_loop.h"
+#include "verify/grid/grid.h"
+
+namespace lyap {
+
+struct GridVerifierOptions {
+  // Grid spacing in every dimension (the grid includes both faces; the actual spacing,
+  // reported, may be a little smaller so that it divides the box). Paper: 0.002 IP,
+  // 0.001 PF.
+  double spacing = 0.002;
+  // Points evaluated together per thread: large enough for efficient GEMMs, small enough
+  // to stay in cache (128 was fastest on this machine: docs/benchmarks.md).
+  int block_size = 128;
+  // At most this many counterexamples are returned (an even subsample when there are more);
+  // the count is always exact.
+  int64_t max_counterexamples = 100000;
+  // rho is taken this fraction below the smallest V on the boundary or at a violating
+  // point, so that those points lie strictly outside {V <= rho}.
+  double rho_relative_margin = 1e-6;
+  // Grid points within this distance (max norm) of s* are the equilibrium and skipped.
+  double equilibrium_tolerance = 1e-12;
+  // Extra check points drawn uniformly in Omega (reproducibly, from random_seed), treated
+  // like grid points for violations, the worst values and rho, but not counted in the area:
+  // evidence between the grid points at a few per cent of the grid's cost.
+  int64_t random_points = 250000;
+  uint64_t random_seed = 0;
+  // The overlooked ball of NLC, ULC and LSNNC-style certificates: violations at points with
+  // |s - s*| < overlooked_radius (Euclidean) are not held against the *_outside_ball claim,
+  // which is what those methods certify; the plain verdict (verified, rho, ...) always checks
+  // the whole domain, ball included. 0: no ball (lyap's own method).
+  double overlooked_radius = 0.0;
+  // Refuse grids larger than this (memory: 8 bytes a point for the area count).
+  int64_t max_points = int64_t(1) << 28;
+  // OpenMP threads; 0 = all.
+  int threads = 0;
+  // When non-null and raised, Verify stops within a block per thread and throws
+  // lyap::Cancelled.
+  const std::atomic<bool>* cancel = nullptr;
+
+  void Validate() const;  // throws InputError naming the bad field
+};
+
+struct GridVerificationSummary {
+  std::string verifier = "grid";
+  Vec spacing;                       // actual spacing per dimension
+  Eigen::VectorXi points_per_dim;
+  int64_t points_checked = 0;        // grid points other than s*
+  int64_t random_points_checked = 0; // extra uniform points (see GridVerifierOptions)
+  bool equilibrium_on_grid = false;  // s* was a grid point (and skipped)
+
+  int64_t violations = 0;            // points with V' >= 0 or V <= 0 (or non-finite)
+  int64_t vdot_violations = 0;
+  int64_t v_violations = 0;
+  double max_vdot = -1e300;          // over points other than s*
+  Vec argmax_vdot;
+  double min_v = 1e300;              // over points other than s*
+  Vec argmin_v;
+  double min_v_boundary = 1e300;     // over the grid points on the faces of Omega
+  Vec argmin_v_boundary;
+  double min_v_violation = 1e300;    // smallest V at a violating point
+  Mat counterexamples;               // n x k, k <= max_counterexamples (ball included)
+  double overlooked_radius = 0.0;    // GridVerifierOptions::overlooked_radius
+  int64_t ball_violations = 0;
+  // V(s*): the conditions are V > V(s*) and V' < 0 (V - V(s*) is the Lyapunov function), and
+  // rho > V(s*). 0 for the SOS and quadratic CLFs.
+  double v_star = 0.0;       // violating points inside the overlooked ball
+
+  double rho = 0.0;                  // certified level (0 when none)
+  int64_t roa_points = 0;            // grid points with V <= rho
+  double roa_area = 0.0;             // roa_points x cell volume (area in 2-D)
+  double roa_area_contour = -1.0;    // 2-D only: marching squares + shoelace; -1 otherwise
+  // From the random points (any dimension): share with V <= rho times vol(Omega), with a
+  // 95 % Wilson confidence interval; -1 when there are no random points.
+  double roa_volume_sampled = -1.0;
+  double roa_volume_ci_lo = -1.0, roa_volume_ci_hi = -1.0;
+  double roa_fraction = 0.0;         // of Omega's volume
+  // The ROA claim: rho > 0, {V <= rho} holds grid points besides s*, and no checked point
+  // inside it violates (true by construction of rho), whatever happens outside it.
+  bool verified = false;
+  // verified, and no violation at any checked point of Omega: the paper's success criterion.
+  bool domain_verified = false;
+  // The same claims with the overlooked ball left unchecked, as NLC-style methods state
+  // them; equal to the plain ones when there is no ball. verified_outside_ball && !verified:
+  // the certificate holds only because of its hole.
+  double rho_outside_ball = 0.0;
+  double roa_area_outside_ball = 0.0;
+  bool verified_outside_ball = false;
+  bool domain_verified_outside_ball = false;
+
+  double seconds = 0.0;
+  int threads = 0;
+
+  std::string BriefReport() const;
+};
+
+class GridVerifier {
+ public:
+  explicit GridVerifier(GridVerifierOptions options);
+  GridVerificationSummary Verify(const ClosedLoop& loop) const;
+  const GridVerifierOptions& options() const { return options_; }
+
+ private:
+  GridVerifierOptions options_;
+};
+
+}  // namespace lyap

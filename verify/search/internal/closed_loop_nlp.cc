@@ -1,0 +1,100 @@
+#include "verify/search/internal/closed_loop_nlp.h"
+
+namespace lyap::internal {
+
+using Ipopt::Index;
+using Ipopt::Number;
+
+ClosedLoopNlp::ClosedLoopNlp(const ClosedLoop& loop, NlpObjective objective, Vec lo, Vec hi,
+                             Vec start, double exclusion_radius, double rho)
+    : loop_(loop), objective_(objective), lo_(std::move(lo)), hi_(std::move(hi)),
+      start_(std::move(start)), r0_(exclusion_radius), rho_(rho), solution_(start_) {}
+
+bool ClosedLoopNlp::get_nlp_info(Index& n, Index& m, Index& nnz_jac_g, Index& nnz_h_lag,
+                                 IndexStyleEnum& index_style) {
+  n = static_cast<Index>(lo_.size());
+  m = constraint_count();
+  nnz_jac_g = n * m;
+  nnz_h_lag = 0;  // limited-memory Hessian
+  index_style = TNLP::C_STYLE;
+  return true;
+}
+
+bool ClosedLoopNlp::get_bounds_info(Index n, Number* x_l, Number* x_u, Index m, Number* g_l,
+                                    Number* g_u) {
+  for (Index i = 0; i < n; ++i) x_l[i] = lo_[i], x_u[i] = hi_[i];
+  g_l[0] = r0_ > 0.0 ? 1.0 : -2e19;  // ||s - s*||^2 / r0^2 >= 1 (scaled: r0^2 is tiny)
+  g_u[0] = 2e19;       // Ipopt's "infinity"
+  if (m > 1) g_l[1] = -2e19, g_u[1] = 1.0;  // V(s) / rho <= 1 (scaled like the first)
+  return true;
+}
+
+bool ClosedLoopNlp::get_starting_point(Index n, bool, Number* x, bool, Number*, Number*, Index,
+                                       bool, Number*) {
+  for (Index i = 0; i < n; ++i) x[i] = start_[i];
+  return true;
+}
+
+bool ClosedLoopNlp::eval_f(Index n, const Number* x, bool, Number& obj_value) {
+  Vec grad(n);
+  ++evaluations_;
+  obj_value = objective_ == NlpObjective::kMaxVdot ? -loop_.VdotWithGradient(x, grad.data())
+                                                   : loop_.VWithGradient(x, grad.data());
+  return std::isfinite(obj_value);
+}
+
+bool ClosedLoopNlp::eval_grad_f(Index n, const Number* x, bool, Number* grad_f) {
+  ++evaluations_;
+  if (objective_ == NlpObjective::kMaxVdot) {
+    loop_.VdotWithGradient(x, grad_f);
+    for (Index i = 0; i < n; ++i) grad_f[i] = -grad_f[i];
+  } else {
+    loop_.VWithGradient(x, grad_f);
+  }
+  return true;
+}
+
+bool ClosedLoopNlp::eval_g(Index n, const Number* x, bool, Index m, Number* g) {
+  g[0] = 0.0;
+  for (Index i = 0; i < n; ++i) g[0] += (x[i] - loop_.problem().s_star[i]) * (x[i] - loop_.problem().s_star[i]);
+  g[0] *= inv_r0_squared();
+  if (m > 1) {
+    Vec grad(n);
+    g[1] = loop_.VWithGradient(x, grad.data()) / rho_;
+  }
+  return true;
+}
+
+bool ClosedLoopNlp::eval_jac_g(Index n, const Number* x, bool, Index m, Index, Index* iRow,
+                               Index* jCol, Number* values) {
+  if (values == nullptr) {
+    for (Index r = 0; r < m; ++r)
+      for (Index j = 0; j < n; ++j) iRow[r * n + j] = r, jCol[r * n + j] = j;
+    return true;
+  }
+  for (Index j = 0; j < n; ++j) values[j] = 2.0 * (x[j] - loop_.problem().s_star[j]) * inv_r0_squared();
+  if (m > 1) {
+    loop_.VWithGradient(x, values + n);
+    for (Index j = 0; j < n; ++j) values[n + j] /= rho_;
+  }
+  return true;
+}
+
+void ClosedLoopNlp::finalize_solution(Ipopt::SolverReturn, Index n, const Number* x, const Number*,
+                                      const Number*, Index m, const Number* g, const Number*,
+                                      Number, const Ipopt::IpoptData*,
+                                      Ipopt::IpoptCalculatedQuantities*) {
+  // Ipopt relaxes bounds by ~1e-8 (bound_relax_factor): project back into the box, and
+  // report the value at the projected point, which is the one checked.
+  solution_ = Eigen::Map<const Vec>(x, n).cwiseMax(lo_).cwiseMin(hi_);
+  Vec grad(n);
+  value_ = objective_ == NlpObjective::kMaxVdot ? loop_.VdotWithGradient(solution_.data(), grad.data())
+                                                : loop_.VWithGradient(solution_.data(), grad.data());
+  const double r2 = (solution_ - loop_.problem().s_star).squaredNorm();
+  bool ok = r2 >= r0_ * r0_ * (1.0 - 1e-3);  // Ipopt's constraint tolerance, relative
+  if (m > 1) ok = ok && loop_.VWithGradient(solution_.data(), grad.data()) <= rho_ * (1.0 + 1e-4);
+  (void)g;
+  feasible_ = ok;
+}
+
+}  // namespace lyap::internal

@@ -1,0 +1,195 @@
+#include "verify/search/ipopt_verifier.h"
+
+#include <IpIpoptApplication.hpp>
+#include <IpSolveStatistics.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "core/base/error.h"
+#include "verify/grid/grid.h"
+#include "verify/search/internal/closed_loop_nlp.h"
+
+namespace lyap {
+
+void IpoptVerifierOptions::Validate() const {
+  if (grid_starts < 0 || random_starts < 0 || grid_starts + random_starts < 1)
+    throw InputError("ipopt verifier: grid_starts and random_starts must be >= 0, not both 0");
+  if (!std::isfinite(seed_spacing) || seed_spacing < 0.0)
+    throw InputError("ipopt verifier: seed_spacing must be >= 0");
+  if (neighbourhood_cells < 1) throw InputError("ipopt verifier: neighbourhood_cells must be >= 1");
+  if (!std::isfinite(exclusion_radius) || exclusion_radius < 0.0)
+    throw InputError("ipopt verifier: exclusion_radius must be >= 0");
+  if (!(tolerance > 0.0) || max_iterations < 1)
+    throw InputError("ipopt verifier: tolerance must be > 0 and max_iterations >= 1");
+}
+
+IpoptVerifier::IpoptVerifier(IpoptVerifierOptions options) : options_(std::move(options)) {
+  options_.Validate();
+}
+
+namespace {
+
+// Point `index` of the Halton sequence in the box (bases 2, 3, 5, ...).
+Vec HaltonPoint(int64_t index, const Box& box) {
+  static const int kPrimes[kMaxStateDim] = {2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53};
+  Vec s(box.dim());
+  for (int i = 0; i < box.dim(); ++i) {
+    double f = 1.0, r = 0.0;
+    for (int64_t k = index + 1; k > 0; k /= kPrimes[i]) {
+      f /= kPrimes[i];
+      r += f * static_cast<double>(k % kPrimes[i]);
+    }
+    s[i] = box.lo[i] + r * (box.hi[i] - box.lo[i]);
+  }
+  return s;
+}
+
+std::string StatusName(Ipopt::ApplicationReturnStatus status) {
+  switch (status) {
+    case Ipopt::Solve_Succeeded: return "Solve_Succeeded";
+    case Ipopt::Solved_To_Acceptable_Level: return "Solved_To_Acceptable_Level";
+    case Ipopt::Infeasible_Problem_Detected: return "Infeasible_Problem_Detected";
+    case Ipopt::Search_Direction_Becomes_Too_Small: return "Search_Direction_Becomes_Too_Small";
+    case Ipopt::Maximum_Iterations_Exceeded: return "Maximum_Iterations_Exceeded";
+    case Ipopt::Restoration_Failed: return "Restoration_Failed";
+    case Ipopt::Error_In_Step_Computation: return "Error_In_Step_Computation";
+    case Ipopt::Invalid_Number_Detected: return "Invalid_Number_Detected";
+    default: return "Ipopt_status_" + std::to_string(static_cast<int>(status));
+  }
+}
+
+struct Seed {
+  double score;
+  Vec s;
+};
+
+}  // namespace
+
+IpoptVerificationSummary IpoptVerifier::Verify(const ClosedLoop& loop, double rho) const {
+  using Clock = std::chrono::steady_clock;
+  const auto start_time = Clock::now();
+  const Problem& problem = loop.problem();
+  const double v_star = loop.VAtEquilibrium();  // V > V(s*) is the positivity condition
+  const Box& region = problem.domain;
+  const int n = problem.n();
+  IpoptVerificationSummary out;
+  out.rho = rho;
+
+  // Seed grid: the largest V' and the smallest V among admissible points.
+  const double spacing =
+      options_.seed_spacing > 0 ? options_.seed_spacing : (region.hi - region.lo).maxCoeff() / 100.0;
+  const Grid grid(region, spacing, int64_t(1) << 24);
+  out.seed_points = grid.size();
+  std::vector<Seed> by_vdot, by_rate, by_v;
+  {
+    const int B = 256;
+    ClosedLoop::Workspace ws = loop.CreateWorkspace(B);
+    Mat S(n, B);
+    Vec V(B), V_dot(B);
+    for (int64_t first = 0; first < grid.size(); first += B) {
+      const int count = static_cast<int>(std::min<int64_t>(B, grid.size() - first));
+      for (int c = 0; c < count; ++c) grid.Point(first + c, S.col(c).data());
+      loop.EvaluateBlock(S.leftCols(count), V.head(count), V_dot.head(count), ws);
+      for (int c = 0; c < count; ++c) {
+        if ((S.col(c) - problem.s_star).norm() < options_.exclusion_radius) continue;
+        if (rho > 0.0 && !(V[c] <= rho)) continue;
+        // Scale-free scores: near s* V' and V vanish for every CLF, so raw values would
+        // pick only the points next to s*. V'/V is the local decay rate; V/|s - s*|^2
+        // how flat V is.
+        const double r2 = (S.col(c) - problem.s_star).squaredNorm();
+        by_vdot.push_back({V_dot[c], S.col(c)});
+        by_rate.push_back({V[c] > 0.0 ? V_dot[c] / V[c] : V_dot[c] > 0 ? 1e300 : 0.0, S.col(c)});
+        by_v.push_back({-V[c] / r2, S.col(c)});
+      }
+    }
+  }
+  auto top = [&](std::vector<Seed>& seeds, int count) {
+    const size_t k = std::min<size_t>(count, seeds.size());
+    std::partial_sort(seeds.begin(), seeds.begin() + k, seeds.end(),
+                      [](const Seed& a, const Seed& b) { return a.score > b.score; });
+    seeds.resize(k);
+  };
+  // Half the V' starts from the largest V' (the grid's worst points), half from the largest
+  // decay rate V'/V (where V' is least negative for its level).
+  top(by_vdot, (options_.grid_starts + 1) / 2);
+  top(by_rate, options_.grid_starts / 2);
+  by_vdot.insert(by_vdot.end(), by_rate.begin(), by_rate.end());
+  top(by_v, options_.grid_starts);
+
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
+  app->Options()->SetIntegerValue("print_level", options_.print ? 5 : 0);
+  app->Options()->SetStringValue("sb", "yes");
+  app->Options()->SetStringValue("hessian_approximation", "limited-memory");
+  app->Options()->SetNumericValue("tol", options_.tolerance);
+  app->Options()->SetIntegerValue("max_iter", options_.max_iterations);
+  if (app->Initialize() != Ipopt::Solve_Succeeded)
+    throw std::runtime_error("ipopt verifier: Ipopt failed to initialise");
+
+  auto solve = [&](internal::NlpObjective objective, const Vec& start) {
+    Vec lo = region.lo, hi = region.hi;
+    if (options_.local_boxes) {
+      const double reach = options_.neighbourhood_cells * spacing;
+      lo = lo.array().max(start.array() - reach).matrix();
+      hi = hi.array().min(start.array() + reach).matrix();
+    }
+    const auto t0 = Clock::now();
+    auto* raw = new internal::ClosedLoopNlp(loop, objective, lo, hi, start, options_.exclusion_radius, rho);
+    Ipopt::SmartPtr<Ipopt::TNLP> nlp = raw;
+    const Ipopt::ApplicationReturnStatus status = app->OptimizeTNLP(nlp);
+    LocalOptimum opt;
+    opt.objective = objective == internal::NlpObjective::kMaxVdot ? "max_vdot" : "min_v";
+    opt.start = start;
+    opt.location = raw->solution();
+    opt.value = raw->value();
+    opt.status = StatusName(status);
+    opt.iterations = IsValid(app->Statistics()) ? app->Statistics()->IterationCount() : 0;
+    opt.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+    opt.feasible = raw->feasible() && std::isfinite(opt.value);
+    const bool ok_status = status == Ipopt::Solve_Succeeded || status == Ipopt::Solved_To_Acceptable_Level ||
+                           status == Ipopt::Maximum_Iterations_Exceeded ||
+                           status == Ipopt::Search_Direction_Becomes_Too_Small;
+    out.failed_solves += !(ok_status && opt.feasible);
+    out.evaluations += raw->evaluations();
+    ++out.solves;
+    if (opt.feasible) {
+      if (objective == internal::NlpObjective::kMaxVdot) {
+        opt.violates = !(opt.value < 0.0);
+        if (opt.value > out.max_vdot) out.max_vdot = opt.value, out.argmax_vdot = opt.location;
+      } else {
+        opt.violates = !(opt.value > v_star);
+        if (opt.value < out.min_v) out.min_v = opt.value, out.argmin_v = opt.location;
+      }
+    }
+    out.violation_found |= opt.violates;
+    out.optima.push_back(std::move(opt));
+  };
+
+  // Quasi-random starts, kept only where admissible.
+  std::vector<Vec> random;
+  for (int64_t k = 0; static_cast<int>(random.size()) < options_.random_starts && k < 100 * options_.random_starts + 100; ++k) {
+    const Vec s = HaltonPoint(k, region);
+    if ((s - problem.s_star).norm() < options_.exclusion_radius) continue;
+    if (rho > 0.0) {
+      Vec g(n);
+      if (!(loop.VWithGradient(s.data(), g.data()) <= rho)) continue;
+    }
+    random.push_back(s);
+  }
+  for (const Seed& seed : by_vdot) solve(internal::NlpObjective::kMaxVdot, seed.s);
+  for (const Vec& s : random) solve(internal::NlpObjective::kMaxVdot, s);
+  for (const Seed& seed : by_v) solve(internal::NlpObjective::kMinV, seed.s);
+  for (const Vec& s : random) solve(internal::NlpObjective::kMinV, s);
+
+  out.seconds = std::chrono::duration<double>(Clock::now() - start_time).count();
+  return out;
+}
+
+std::string IpoptVerificationSummary::BriefReport() const {
+  return StrCat(violation_found ? "VIOLATION found" : "no violation found", " by ", solves,
+                " Ipopt solves (", failed_solves, " failed): max V' = ", max_vdot, ", min V = ", min_v,
+                ", ", evaluations, " evaluations, ", seconds, " s");
+}
+
+}  // namespace lyap

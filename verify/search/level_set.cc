@@ -1,0 +1,150 @@
+#include "verify/search/level_set.h"
+
+#include <nlopt.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "core/base/error.h"
+
+namespace lyap {
+
+void LevelSetOptions::Validate() const {
+  if (starts_per_face < 1 || face_points < 2 || max_evaluations < 1 || max_rounds < 1)
+    throw InputError("level set: starts_per_face, max_evaluations, max_rounds >= 1, face_points >= 2");
+  if (!(xtol_rel > 0.0) || !(relative_margin >= 0.0 && relative_margin < 1.0))
+    throw InputError("level set: xtol_rel > 0 and relative_margin in [0, 1)");
+  solver.Validate();
+}
+
+namespace {
+
+// V restricted to a face: the face's fixed coordinate is inserted around the free ones.
+struct FaceObjective {
+  const ClosedLoop* loop;
+  int fixed;
+  double value;
+  int64_t evaluations = 0;
+  Vec Full(const std::vector<double>& x) const {
+    Vec s(x.size() + 1);
+    for (int i = 0, k = 0; i < s.size(); ++i) s[i] = i == fixed ? value : x[k++];
+    return s;
+  }
+};
+
+double FaceV(const std::vector<double>& x, std::vector<double>& grad, void* data) {
+  auto* face = static_cast<FaceObjective*>(data);
+  ++face->evaluations;
+  const Vec s = face->Full(x);
+  Vec g(s.size());
+  const double V = face->loop->VWithGradient(s.data(), g.data());
+  if (!grad.empty())
+    for (int i = 0, k = 0; i < s.size(); ++i)
+      if (i != face->fixed) grad[k++] = g[i];
+  return V;
+}
+
+}  // namespace
+
+double MinimumOfVOnBoundary(const ClosedLoop& loop, const LevelSetOptions& options, Vec* argmin,
+                            int64_t* evaluations) {
+  const Box& box = loop.problem().domain;
+  const int n = box.dim();
+  double best = std::numeric_limits<double>::infinity();
+  Vec best_s(n);
+  int64_t evals = 0;
+  for (int fixed = 0; fixed < n; ++fixed) {
+    for (double value : {box.lo[fixed], box.hi[fixed]}) {
+      // Candidate starts: the face's grid (face_points per side, at most ~2e5 points).
+      std::vector<std::pair<double, Vec>> seeds;
+      const int free_dims = n - 1;
+      const int per_side = free_dims == 0 ? 1
+                           : std::max(2, std::min(options.face_points,
+                                                  static_cast<int>(std::pow(2e5, 1.0 / free_dims))));
+      int64_t total = 1;
+      for (int d = 0; d < free_dims; ++d) total *= per_side;
+      Vec s(n), g(n);
+      for (int64_t idx = 0; idx < total; ++idx) {
+        int64_t rest = idx;
+        for (int i = 0; i < n; ++i) {
+          if (i == fixed) {
+            s[i] = value;
+            continue;
+          }
+          const int k = static_cast<int>(rest % per_side);
+          rest /= per_side;
+          s[i] = box.lo[i] + (box.hi[i] - box.lo[i]) * k / std::max(1, per_side - 1);
+        }
+        seeds.push_back({loop.VWithGradient(s.data(), g.data()), s});
+      }
+      const size_t k = std::min<size_t>(options.starts_per_face, seeds.size());
+      std::partial_sort(seeds.begin(), seeds.begin() + k, seeds.end(),
+                        [](const auto& a, const auto& b) { return a.first < b.first; });
+      for (size_t i = 0; i < k; ++i) {
+        if (seeds[i].first < best) best = seeds[i].first, best_s = seeds[i].second;
+        if (free_dims == 0) continue;
+        FaceObjective face{&loop, fixed, value};
+        nlopt::opt opt(nlopt::LD_SLSQP, free_dims);
+        std::vector<double> lo, hi, x;
+        for (int d = 0; d < n; ++d)
+          if (d != fixed) lo.push_back(box.lo[d]), hi.push_back(box.hi[d]), x.push_back(seeds[i].second[d]);
+        opt.set_lower_bounds(lo);
+        opt.set_upper_bounds(hi);
+        opt.set_min_objective(FaceV, &face);
+        opt.set_xtol_rel(options.xtol_rel);
+        opt.set_maxeval(options.max_evaluations);
+        double f = seeds[i].first;
+        try {
+          opt.optimize(x, f);
+        } catch (const std::exception&) {
+          // roundoff_limited and friends: x holds the best point NLopt reached.
+        }
+        evals += face.evaluations;
+        for (size_t d = 0; d < x.size(); ++d) x[d] = std::clamp(x[d], lo[d], hi[d]);
+        const Vec full = face.Full(x);
+        const double V = loop.VWithGradient(full.data(), g.data());
+        if (V < best) best = V, best_s = full;
+      }
+    }
+  }
+  if (argmin) *argmin = best_s;
+  if (evaluations) *evaluations += evals;
+  return best;
+}
+
+LevelSetSummary FindLevelSet(const ClosedLoop& loop, const LevelSetOptions& options,
+                             double rho_cap) {
+  options.Validate();
+  const auto start = std::chrono::steady_clock::now();
+  LevelSetSummary out;
+  out.boundary_min_v = MinimumOfVOnBoundary(loop, options, &out.argmin_boundary, &out.evaluations);
+  double hi = out.boundary_min_v * (1.0 - options.relative_margin);
+  if (rho_cap > 0.0) hi = std::min(hi, rho_cap);
+  double lo = 0.0;
+  const IpoptVerifier solver(options.solver);
+  auto violation_free = [&](double rho) {
+    ++out.rounds;
+    return !solver.Verify(loop, rho).violation_found;
+  };
+  if (hi > 0.0 && violation_free(hi)) {
+    lo = hi;
+  } else {
+    while (hi > 0.0 && out.rounds < options.max_rounds && hi - lo > options.rho_tolerance * hi) {
+      const double mid = 0.5 * (lo + hi);
+      (violation_free(mid) ? lo : hi) = mid;
+    }
+  }
+  out.rho = lo;
+  out.rho_upper = hi;
+  out.violation_free = lo > 0.0;
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return out;
+}
+
+std::string LevelSetSummary::BriefReport() const {
+  return StrCat("rho = ", rho, " (bracket [", rho, ", ", rho_upper, "], min V on the boundary ",
+                boundary_min_v, "), ", rounds, " solver searches, ", seconds, " s");
+}
+
+}  // namespace lyap

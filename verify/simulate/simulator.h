@@ -1,0 +1,98 @@
+#pragma once
+// Closed-loop simulation of a model with SUNDIALS CVODE, the controller as certified.
+//
+// The stiff part: the damping term -q1 tanh(q2 c), q2 = 1000, has gains ~ q1 q2 in a band
+// |c| <~ 1e-3 around c = g^T grad V = 0, so CVODE runs BDF with Newton's iteration on the exact
+// (automatic-differentiation) Jacobian, refreshed every step.
+//
+// The saturation: clip and tanh are continuous, but for one input the CLF controller's
+// clipped u1 = -a c/(c^2 + eps) swings between its bounds across c = 0 inside |c| < sqrt(eps)
+// (1e-6) wherever a != 0: a jump no step size can resolve (the integrator stalls there, at
+// steps of 1e-11). So the simulator treats the loop as the discontinuous ODE it is
+// (Controller::HasSwitchingSurface): it integrates the law of the side it is on, extended
+// smoothly across c = 0, finds the crossing by CVODE's root finding, and restarts there
+// either on the other side or, when both sides' fields push onto c = 0, sliding along it
+// with Filippov's convex combination (the limit of the implemented law as the layer's
+// width, ~eps/|a|, goes to 0); it leaves the surface when one side's field turns away.
+// Every restart is counted; too many (chattering) and too many steps are reported as a solver
+// failure, never a hang. Other controllers are continuous and integrated as they are.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/control/closed_loop.h"
+
+namespace lyap {
+
+struct SimulatorOptions {
+  // CVODE's relative and absolute tolerances (scalar; states are O(1) in the built-ins).
+  double relative_tolerance = 1e-8;
+  double absolute_tolerance = 1e-10;
+  // Stop and report "time_limit" at this time (s).
+  double time_limit = 30.0;
+  // Stop and report "converged" when |s - s*| (Euclidean) falls below this radius.
+  double convergence_radius = 1e-3;
+  // Samples of the trajectory (what the CSV holds and the V check sees) every this many
+  // seconds, plus the start and the end.
+  double output_interval = 0.01;
+  // CVODE internal steps allowed per output interval before "solver_failure".
+  int64_t max_steps = 200000;
+  // Restarts at a switching surface allowed per trajectory before "solver_failure".
+  int64_t max_mode_switches = 10000;
+  // V counts as decreasing while V(t_k+1) <= V(t_k) + tol * max(V(s0), 1e-12) at the samples:
+  // room for the integrator's error (relative_tolerance) and nothing more.
+  double v_increase_tolerance = 1e-6;
+  // OpenMP threads for SimulateMany (0 = all).
+  int threads = 0;
+
+  // Throws InputError on a non-positive or non-finite setting.
+  void Validate() const;
+};
+
+enum class TrajectoryOutcome { kConverged, kLeftDomain, kTimeLimit, kSolverFailure };
+std::string ToString(TrajectoryOutcome outcome);
+
+struct TrajectorySample {
+  double t = 0.0;
+  StateBuffer s;
+  InputBuffer u;
+  double V = 0.0;
+  double V_dot = 0.0;
+};
+
+struct Trajectory {
+  Vec start;
+  std::vector<TrajectorySample> samples;  // start, every output_interval, end
+  TrajectoryOutcome outcome = TrajectoryOutcome::kSolverFailure;
+  bool converged() const { return outcome == TrajectoryOutcome::kConverged; }
+  double end_time = 0.0;
+  double final_distance = 0.0;    // |s(end) - s*|
+  double time_to_converge = -1;   // end_time when converged, else -1
+  bool v_decreasing = true;       // see SimulatorOptions::v_increase_tolerance
+  double max_v_increase = 0.0;    // largest V(t_k+1) - V(t_k) over the samples (>= 0)
+  double max_abs_u = 0.0;         // over the samples, all inputs
+  int64_t steps = 0;              // CVODE internal steps
+  int64_t rhs_evaluations = 0;
+  int64_t mode_switches = 0;      // arrivals at and departures from the switching surface
+  int64_t sliding_entries = 0;    // of which entries into sliding along it
+  std::string message;            // CVODE's error for a solver failure
+};
+
+class Simulator {
+ public:
+  explicit Simulator(SimulatorOptions options = {});
+  const SimulatorOptions& options() const { return options_; }
+
+  // One trajectory from s0 (n entries). Throws InputError if s0 is not finite or not inside
+  // the domain. V and V' in the samples are along the field integrated (in sliding, the
+  // Filippov field, where V' = a).
+  Trajectory Simulate(const ClosedLoop& loop, const Vec& s0) const;
+  // One trajectory per column of `starts` (n x N), in parallel; the results do not depend on
+  // the thread count.
+  std::vector<Trajectory> SimulateMany(const ClosedLoop& loop, const Mat& starts) const;
+
+ private:
+  SimulatorOptions options_;
+};
+
+}  // namespace lyap

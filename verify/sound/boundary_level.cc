@@ -1,0 +1,101 @@
+#include "verify/sound/boundary_level.h"
+
+#include <cmath>
+#include <limits>
+#include <queue>
+
+#include "core/base/error.h"
+
+namespace lyap {
+
+namespace {
+
+struct FaceBox {
+  StateBuffer lo, hi;
+  double v_lo;
+  bool operator<(const FaceBox& o) const { return v_lo > o.v_lo; }  // smallest bound first
+};
+
+}  // namespace
+
+BoundaryLevel ProveBoundaryLevel(const ClosedLoop& loop, double rho_wanted, const BoundaryLevelOptions& o) {
+  if (!(o.relative_gap > 0.0) || o.max_boxes < 1 || o.initial_cells < 1 || o.initial_cells > 4096)
+    throw InputError("boundary level: relative_gap > 0, max_boxes >= 1, initial_cells in [1, 4096]");
+  const Problem& p = loop.problem();
+  const int n = p.n();
+  const double inf = std::numeric_limits<double>::infinity();
+  const double cap = rho_wanted > 0.0 ? rho_wanted : inf;
+  BoundaryLevel out;
+  out.upper_bound = inf;
+  auto ws = loop.CreateWorkspace(1);
+  // Encloses V on a box and keeps the centre's value as a candidate minimum.
+  auto evaluate = [&](FaceBox& b) {
+    Interval box[kMaxStateDim];
+    for (int j = 0; j < n; ++j) box[j] = Interval(b.lo[j], b.hi[j]);
+    ClosedLoop::BoxTerms t;
+    loop.EncloseBox(box, t);
+    b.v_lo = t.V.lo;
+    const StateBuffer centre = 0.5 * (b.lo + b.hi);
+    StateBuffer s_dot(n);
+    InputBuffer u(p.m());
+    loop.VectorField(centre.data(), s_dot.data(), u.data(), ws);
+    if (ws.V[0] < out.upper_bound) {
+      out.upper_bound = ws.V[0];
+      out.argmin = centre;
+    }
+    ++out.boxes;
+  };
+  std::priority_queue<FaceBox> open;
+  double settled = inf;  // the smallest bound of the boxes no longer refined
+  for (int face = 0; face < 2 * n; ++face) {
+    const int fixed = face / 2;
+    const int64_t cells = static_cast<int64_t>(std::pow(o.initial_cells, n - 1));
+    for (int64_t index = 0; index < cells; ++index) {
+      FaceBox b{StateBuffer(n), StateBuffer(n), 0.0};
+      p.domain.Cell(o.initial_cells, index, b.lo.data(), b.hi.data(), fixed);
+      b.lo[fixed] = b.hi[fixed] = face % 2 == 0 ? p.domain.lo[fixed] : p.domain.hi[fixed];
+      evaluate(b);
+      open.push(b);
+    }
+  }
+  while (!open.empty()) {
+    FaceBox b = open.top();
+    const double target = std::min(cap, out.upper_bound);
+    // Settled: its bound is above the wanted level, or within the gap of the best value.
+    if (b.v_lo > cap || b.v_lo >= target - o.relative_gap * std::abs(target)) {
+      settled = std::min(settled, b.v_lo);
+      open.pop();
+      continue;
+    }
+    if (out.boxes + 2 > o.max_boxes) {
+      out.box_limit_reached = true;
+      break;
+    }
+    open.pop();
+    int widest = 0;
+    for (int j = 1; j < n; ++j)
+      if (b.hi[j] - b.lo[j] > b.hi[widest] - b.lo[widest]) widest = j;
+    const double mid = 0.5 * (b.lo[widest] + b.hi[widest]);
+    FaceBox left = b, right = b;
+    left.hi[widest] = mid;
+    right.lo[widest] = mid;
+    if (!(mid > b.lo[widest] && mid < b.hi[widest])) {  // cannot be split further
+      settled = std::min(settled, b.v_lo);
+      continue;
+    }
+    evaluate(left);
+    evaluate(right);
+    open.push(left);
+    open.push(right);
+  }
+  while (!open.empty()) {
+    settled = std::min(settled, open.top().v_lo);
+    open.pop();
+  }
+  out.lower_bound = settled;
+  // V > rho needs rho strictly below the bound.
+  out.rho = std::min(cap, std::nextafter(settled, -inf));
+  return out;
+}
+
+}  // namespace lyap

@@ -1,0 +1,33 @@
+#pragma once
+// rho proven, not taken from a grid: a rigorous lower bound of min V over
+// the boundary of Omega by branch and bound on its faces (each an (n-1)-dimensional box),
+// with the same outward-rounded enclosures of V as the box prover (natural intersected with
+// the mean-value form). Then V > rho on the boundary for every rho below that bound, so
+// {V <= rho} ∩ Omega cannot be left through the boundary.
+#include <cstdint>
+
+#include "core/control/closed_loop.h"
+
+namespace lyap {
+
+struct BoundaryLevelOptions {
+  // Stop refining a face box once its lower bound is within this relative gap of the best
+  // point value found (or above the wanted level): the bound is then min V (1 - gap) or better.
+  double relative_gap = 1e-7;
+  int64_t max_boxes = 2'000'000;
+  int initial_cells = 16;  // per face dimension
+};
+
+struct BoundaryLevel {
+  double lower_bound = 0.0;  // V >= lower_bound on the whole boundary (rigorous)
+  double upper_bound = 0.0;  // V at a boundary point found (the minimum is in between)
+  Vec argmin;                // that point
+  double rho = 0.0;          // the level proven: the largest double below lower_bound and <= wanted
+  int64_t boxes = 0;
+  bool box_limit_reached = false;
+};
+
+// rho_wanted <= 0: no cap (the whole gap to min V is closed). Throws InputError on a bad option.
+BoundaryLevel ProveBoundaryLevel(const ClosedLoop& loop, double rho_wanted, const BoundaryLevelOptions& options = {});
+
+}  // namespace lyap

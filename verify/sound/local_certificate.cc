@@ -1,0 +1,201 @@
+#include "verify/sound/local_certificate.h"
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <vector>
+
+#include "core/base/error.h"
+#include "verify/sound/structured_sup.h"
+
+namespace lyap {
+
+namespace {
+
+// Hess V(s*), D f_tilde(s*) and g(s*) by automatic differentiation (diagnostics only).
+void SecondOrderTerms(const ClosedLoop& loop, LocalCertificate& out) {
+  const Problem& p = loop.problem();
+  const int n = p.n(), m = p.m();
+  ADScalar x[kMaxStateDim], V, grad_V[kMaxStateDim], f[kMaxStateDim], g[kMaxStateDim * kMaxInputDim];
+  for (int j = 0; j < n; ++j) x[j] = Independent(p.s_star[j], n, j);
+  loop.clf().EvaluatePointAD(x, V, grad_V);
+  p.system->EvaluateAD(x, f, g);
+  out.hessian.resize(n, n);
+  out.jacobian.resize(n, n);
+  Mat G(n, m);
+  for (int i = 0; i < n; ++i) {
+    for (int k = 0; k < m; ++k) {
+      f[i] += g[i + k * n] * p.u_star[k];
+      G(i, k) = g[i + k * n].value();
+    }
+    for (int j = 0; j < n; ++j) {
+      out.hessian(i, j) = Derivative(grad_V[i], j);
+      out.jacobian(i, j) = Derivative(f[i], j);
+    }
+  }
+  const ClfBoundedController* u = StructuredLaw(loop.controller());
+  if (!u) return;
+  const Vec Hg = out.hessian * G.col(0);
+  const Mat HA = out.hessian * out.jacobian;
+  if (n == 2 && Hg.norm() > 0.0) {
+    const Vec d0 = Vec((Vec(2) << -Hg[1], Hg[0]).finished()).normalized();
+    out.sontag_null_direction = d0.dot(HA * d0);
+  }
+  const Mat form = 0.5 * (HA + HA.transpose()) - u->q1()[0] * u->q2()[0] * Hg * Hg.transpose();
+  out.eps_form_max_eigenvalue = Eigen::SelfAdjointEigenSolver<Mat>(form).eigenvalues().maxCoeff();
+  out.has_second_order = true;
+}
+
+// f_tilde(s*) = 0 exactly (its point enclosure is [0, 0]), and u_tilde(s*) = 0: every lyap
+// law is written about u* and gives u_tilde = 0 at ds = 0, a = 0, c = 0 (core/control/controller.h).
+bool CheckEquilibrium(const ClosedLoop& loop, std::string& note) {
+  const Problem& p = loop.problem();
+  const int n = p.n(), m = p.m();
+  if (!loop.clf().GradientVanishesAtEquilibrium()) {
+    note = StrCat("grad V(s*) = 0 is not known for the '", loop.clf().kind(), "' CLF");
+    return false;
+  }
+  Interval s[kMaxStateDim], f[kMaxStateDim], g[kMaxStateDim * kMaxInputDim];
+  for (int j = 0; j < n; ++j) s[j] = Interval(p.s_star[j]);
+  p.system->EvaluateInterval(s, f, g);
+  for (int i = 0; i < n; ++i) {
+    for (int k = 0; k < m; ++k) f[i] += g[i + k * n] * p.u_star[k];
+    if (!(f[i].lo == 0.0 && f[i].hi == 0.0)) {
+      note = StrCat("f(s*) + g(s*) u* is not shown to be 0: component ", i, " encloses [", f[i].lo, ", ", f[i].hi,
+                    "]; s* may not be an equilibrium of the closed loop");
+      return false;
+    }
+  }
+  note = "f(s*) + g(s*) u* = 0 exactly (interval evaluation at s*), u(s*) = u* (grad V(s*) = 0 and the law's form)";
+  return true;
+}
+
+struct Piece {
+  Interval d[kMaxStateDim];
+};
+
+}  // namespace
+
+LocalCertificate ProveNearEquilibrium(const ClosedLoop& loop, const LocalCertificateOptions& o) {
+  const Problem& p = loop.problem();
+  const int n = p.n(), m = p.m();
+  LocalCertificate out;
+  SecondOrderTerms(loop, out);
+  out.equilibrium = CheckEquilibrium(loop, out.equilibrium_note);
+  if (!out.equilibrium) {
+    out.reason = out.equilibrium_note;
+    return out;
+  }
+  if (n > kJetMaxDim) {
+    out.reason = StrCat("the sector test needs the Hessian enclosure, available for n <= ", kJetMaxDim);
+    return out;
+  }
+  const ClfBoundedController* structured = StructuredLaw(loop.controller());
+  out.method = structured ? "sector test, structured (CLF controller)" : "sector test, interval V'";
+  for (double R : o.radii) {
+    // C_R, inside Omega.
+    IntervalJet x[kMaxStateDim], ds[kMaxStateDim], V, grad_V[kMaxStateDim], f[kMaxStateDim],
+        g[kMaxStateDim * kMaxInputDim], u[kMaxInputDim];
+    bool inside = true;
+    for (int j = 0; j < n; ++j) {
+      const Interval side = Interval(p.s_star[j]) + Interval(-R, R);
+      inside = inside && side.lo >= p.domain.lo[j] && side.hi <= p.domain.hi[j];
+      x[j] = IntervalJet::Variable(side, n, j);
+      ds[j] = x[j] - p.s_star[j];
+    }
+    if (!inside) continue;
+    if (!loop.clf().EvaluateBoxJet(x, V, grad_V)) {
+      out.reason = "V is not twice differentiable (no Hessian enclosure)";
+      return out;
+    }
+    p.system->EvaluateIntervalJet(x, f, g);
+    for (int i = 0; i < n; ++i)
+      for (int k = 0; k < m; ++k) f[i] += g[i + k * n] * p.u_star[k];
+    if (!structured && !loop.controller().ComputeBox(ds, u)) {
+      out.reason = StrCat("no enclosure of the '", loop.controller().kind(), "' law");
+      return out;
+    }
+    // The piece test: alpha, beta (and the generic V') over directions [d].
+    auto proves = [&](const Piece& piece) {
+      Interval Hd[kMaxStateDim], Ad[kMaxStateDim], alpha(0.0), definite(0.0);
+      for (int i = 0; i < n; ++i) {
+        Hd[i] = Interval(0.0);
+        Ad[i] = Interval(0.0);
+        for (int j = 0; j < n; ++j) {
+          Hd[i] += grad_V[i].d[j] * piece.d[j];
+          Ad[i] += f[i].d[j] * piece.d[j];
+        }
+      }
+      for (int i = 0; i < n; ++i) {
+        alpha += Hd[i] * Ad[i];
+        definite += piece.d[i] * Hd[i];
+      }
+      if (!(definite.lo > 0.0)) return false;
+      Interval beta[kMaxInputDim];
+      for (int k = 0; k < m; ++k) {
+        beta[k] = Interval(0.0);
+        for (int i = 0; i < n; ++i) beta[k] += g[i + k * n].v * Hd[i];
+      }
+      if (!structured) {
+        Interval vdot = alpha;
+        for (int k = 0; k < m; ++k) {
+          Interval Ud(0.0);
+          for (int j = 0; j < n; ++j) Ud += u[k].Derivative(j) * piece.d[j];
+          vdot += beta[k] * Ud;
+        }
+        return vdot.hi < 0.0;
+      }
+      if (alpha.hi < 0.0) return true;
+      const Interval& b = beta[0];
+      if (b.contains(0.0)) return false;
+      const double beta_min = b.lo > 0.0 ? b.lo : -b.hi;
+      const double C = b.lo > 0.0 ? -structured->u1_lo()[0] : structured->u1_hi()[0];
+      const double q1 = structured->q1()[0], q2 = structured->q2()[0];
+      const Interval bm(beta_min);
+      const double damping = (q1 * bm * tanh(Interval(q2) * Interval(R) * bm) / Interval(R)).lo;
+      return alpha.hi < damping && (Interval(R) * alpha.hi).hi < (bm * C).lo;
+    };
+    std::vector<Piece> work;
+    for (int face = 0; face < 2 * n; ++face) {
+      Piece piece;
+      for (int j = 0; j < n; ++j) piece.d[j] = Interval(-1.0, 1.0);
+      piece.d[face / 2] = Interval(face % 2 == 0 ? -1.0 : 1.0);
+      work.push_back(piece);
+    }
+    int64_t pieces = 0;
+    bool ok = true;
+    while (!work.empty() && ok) {
+      const Piece piece = work.back();
+      work.pop_back();
+      if (++pieces > o.max_pieces) {
+        ok = false;
+        break;
+      }
+      if (proves(piece)) continue;
+      int widest = 0;
+      for (int j = 1; j < n; ++j)
+        if (piece.d[j].width() > piece.d[widest].width()) widest = j;
+      if (piece.d[widest].width() <= o.min_piece_width) {
+        ok = false;
+        break;
+      }
+      const double mid = piece.d[widest].mid();
+      Piece lo = piece, hi = piece;
+      lo.d[widest].hi = mid;
+      hi.d[widest].lo = mid;
+      work.push_back(lo);
+      work.push_back(hi);
+    }
+    if (ok) {
+      out.proven = true;
+      out.radius = R;
+      out.pieces = pieces;
+      out.reason.clear();
+      return out;
+    }
+    out.reason = StrCat("the sector test fails at every radius tried (down to R = ", R, ")");
+  }
+  if (out.reason.empty()) out.reason = "no radius tried fits inside Omega";
+  return out;
+}
+
+}  // namespace lyap

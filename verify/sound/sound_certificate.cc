@@ -1,0 +1,112 @@
+#include "verify/sound/sound_certificate.h"
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "core/base/error.h"
+
+namespace lyap {
+
+namespace {
+
+// A rigorous upper bound of V over C_R.
+double MaxOfVOnCube(const ClosedLoop& loop, double R) {
+  const Problem& p = loop.problem();
+  Interval box[kMaxStateDim];
+  for (int j = 0; j < p.n(); ++j) box[j] = Interval(p.s_star[j]) + Interval(-R, R);
+  ClosedLoop::BoxTerms t;
+  loop.EncloseBox(box, t);
+  return t.V.hi;
+}
+
+}  // namespace
+
+SoundCertificate CertifySound(const ClosedLoop& loop, const SoundCertificateOptions& o) {
+  const auto start = std::chrono::steady_clock::now();
+  if (!(o.rho >= 0.0) || !std::isfinite(o.rho) || o.level_rounds < 0)
+    throw InputError(StrCat("sound certificate: rho = ", o.rho, " must be finite and >= 0, level_rounds >= 0"));
+  o.boxes.Validate();
+  SoundCertificate out;
+  out.local = ProveNearEquilibrium(loop, o.local);
+  SoundVerifierOptions boxes = o.boxes;
+  if (out.local.proven) boxes.ball_radius = out.local.radius;
+  out.v_max_on_ball = MaxOfVOnCube(loop, boxes.ball_radius);
+  out.boundary = ProveBoundaryLevel(loop, o.rho, o.boundary);
+  double rho = out.boundary.rho;
+  std::string refuted;
+  // Levels must exceed V over the cube unless the cube itself is proven (then V(s*) suffices).
+  const double floor = out.local.proven ? loop.VAtEquilibrium() : out.v_max_on_ball;
+  if (rho > floor) {
+    for (out.rounds = 1;; ++out.rounds) {
+      out.decrease = ProveDecrease(loop, rho, boxes);
+      if (out.decrease.proven || out.decrease.box_limit_reached || out.rounds > o.level_rounds) break;
+      // Exclude every failed box: the next level lies below V on all of them.
+      double lowest = std::numeric_limits<double>::infinity();
+      for (const FailedBox& f : out.decrease.failed) lowest = std::min(lowest, f.v_lo);
+      if (out.decrease.counterexamples > 0 && refuted.empty()) {
+        for (const FailedBox& f : out.decrease.failed)
+          if (f.counterexample) {
+            refuted = StrCat("rho = ", FormatShort(rho), " is refuted: V' = ", FormatShort(f.vdot_centre), " >= 0 at (",
+                             FormatShort(f.centre[0]), f.centre.size() > 1 ? StrCat(", ", FormatShort(f.centre[1])) : "",
+                             f.centre.size() > 2 ? ", ..." : "", "). ");
+            break;
+          }
+      }
+      const double next = std::nextafter(lowest, -std::numeric_limits<double>::infinity());
+      if (!(next > floor) || !(next < rho)) break;
+      rho = next;
+    }
+  }
+  out.rho = rho;
+  const bool decrease = out.decrease.proven && rho > floor;
+  const double R = boxes.ball_radius;
+  if (decrease && out.local.proven) {
+    out.verdict = "asymptotic stability";
+    out.proven = true;
+    out.statement = StrCat(
+        refuted, "Proven with outward-rounded interval arithmetic: V > ", FormatShort(rho), " on the boundary of Omega; V' <= -",
+        FormatShort(out.decrease.delta), " on {V <= rho} outside the cube |s - s*|_inf <= ", FormatShort(R), " (",
+        out.decrease.proven_leaves, " proven boxes, ", out.decrease.vdot_bound, "); V' < 0 and V > V(s*) on that cube "
+        "minus s* (", out.local.method, ", ", out.local.pieces, " direction pieces); s* an equilibrium with u(s*) = u*. "
+        "So {V <= rho} ∩ Omega is forward invariant and lies in the region of attraction of s*.");
+  } else if (decrease) {
+    out.verdict = "ultimate bound";
+    out.statement = StrCat(
+        refuted, "Proven with outward-rounded interval arithmetic: V > ", FormatShort(rho), " on the boundary of Omega and V' <= -",
+        FormatShort(out.decrease.delta), " on {V <= rho} outside the cube |s - s*|_inf <= ", FormatShort(R),
+        ". The part near s* is NOT proven (", out.local.reason, "), so only this holds: trajectories starting in {V <= rho} ∩ Omega "
+        "stay there and reach {V <= ", FormatShort(out.v_max_on_ball), "} (V's bound over the cube) in finite time; "
+        "not asymptotic stability.");
+  } else {
+    out.verdict = "not proven";
+    out.statement = StrCat(
+        refuted, "No level could be proven: ",
+        out.decrease.box_limit_reached ? "the box limit was reached. "
+        : rho > floor                ? StrCat(out.decrease.failed.size(), " boxes failed at rho = ", FormatShort(rho), " (",
+                                               out.decrease.counterexamples, " with V' >= 0 at their centre: true counterexamples). ")
+                                     : StrCat("the provable level does not exceed V's bound ", FormatShort(out.v_max_on_ball),
+                                              " over the cube around s*. "),
+        out.local.proven ? "" : StrCat("Near s*: ", out.local.reason, "."));
+  }
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return out;
+}
+
+CertificateReplay ReplayCertificate(const ClosedLoop& loop, double rho, const SoundVerifierOptions& boxes,
+                                    const std::vector<ProofLeaf>& leaves, const SoundCertificateOptions& o) {
+  const auto start = std::chrono::steady_clock::now();
+  CertificateReplay out;
+  out.boxes = ReplayProof(loop, rho, boxes, leaves);
+  out.boundary = ProveBoundaryLevel(loop, rho, o.boundary);
+  out.boundary_holds = out.boundary.lower_bound > rho;
+  out.local = ProveNearEquilibrium(loop, o.local);
+  out.cube_covered = out.local.proven && out.local.radius >= boxes.ball_radius;
+  out.verdict = !out.boxes.valid || !out.boundary_holds ? "invalid"
+                : out.cube_covered                      ? "asymptotic stability"
+                                                        : "ultimate bound";
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return out;
+}
+
+}  // namespace lyap

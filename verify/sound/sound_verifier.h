@@ -1,0 +1,91 @@
+#pragma once
+// The box prover of the sound verifier (docs/verification.md, sound verification): V' < 0 on
+// {V <= rho} ∩ Omega outside the cube C_R = {|s - s*|_inf <= R} around s*, proven with
+// outward-rounded interval enclosures (ClosedLoop::EncloseBox: natural extension intersected
+// with the mean-value form) and, for the CLF controller, the exact structured supremum of its
+// V' (verify/sound/structured_sup.h); other controllers use the enclosure of V' itself.
+//
+// Adaptive bisection from a grid of cells: a box is dropped when V > rho on all of it or it
+// lies inside C_R, proven when the supremum of V' over it is < 0, and split into 2^n children
+// otherwise, down to min_half_width; a box still undecided there is reported as failed with
+// V' at its centre, so a true counterexample (V'(centre) >= 0 inside {V <= rho}) is told from
+// looseness. An undecided box whose centre is already such a counterexample fails at once.
+//
+// Every leaf is recorded by its cell and its path of children, so the proof can be replayed
+// (ReplayProof): each leaf's verdict recomputed, and the leaves checked to tile Omega.
+// rho on the boundary and the part inside C_R are proven elsewhere (verify/sound/boundary_level.h,
+// verify/sound/local_certificate.h); verify/sound/sound_certificate.h puts the three together.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/control/closed_loop.h"
+
+namespace lyap {
+
+struct SoundVerifierOptions {
+  double ball_radius = 1e-4;       // R: boxes inside the cube C_R are left to the local certificate
+  double min_half_width = 1e-7;    // boxes are not split below this half-width
+  int initial_cells = 16;          // per dimension
+  // Evaluated boxes; beyond it the run stops, unproven. 2e6 bounds a failing 2-D run to a
+  // minute or two on 2 cores and ~0.6 GB (the 2-D certificates take ~1e4).
+  int64_t max_boxes = 2'000'000;
+  bool mean_value = true;          // intersect with the mean-value form (false: natural only)
+  int threads = 0;                 // OpenMP threads, 0 = all
+  void Validate() const;           // throws InputError
+};
+
+struct FailedBox {
+  Vec lo, hi;
+  Vec centre;
+  double vdot_centre;   // V' of the implemented loop at the centre
+  double v_lo;          // the lower bound of V on the box
+  bool counterexample;  // V'(centre) >= 0 with the centre inside {V <= rho}: a true counterexample
+};
+
+// A leaf of the bisection: initial cell, children taken (one byte each, bit j = upper half in
+// dimension j), what was shown on it, and the bound that showed it.
+struct ProofLeaf {
+  enum class Verdict : uint8_t { kProven, kOutside, kBall, kFailed };
+  int64_t cell = 0;
+  std::string path;
+  Verdict verdict = Verdict::kFailed;
+  double bound = 0.0;  // proven: sup V' < bound < 0; outside: V >= bound > rho
+};
+
+struct SoundVerificationSummary {
+  bool proven = false;          // every box of {V <= rho} outside C_R proven, within max_boxes
+  double rho = 0.0;
+  double ball_radius = 0.0;
+  std::string vdot_bound;       // "structured (CLF controller)" or "interval enclosure of V'"
+  int64_t boxes = 0;            // evaluated
+  int64_t proven_leaves = 0, outside_leaves = 0, ball_leaves = 0;
+  double delta = 0.0;           // V' <= -delta on the proven part (the largest upper bound, negated)
+  double smallest_half_width = 0.0;  // of a proven leaf
+  std::vector<FailedBox> failed;
+  int64_t counterexamples = 0;  // failed boxes that are true counterexamples
+  bool box_limit_reached = false;
+  std::vector<ProofLeaf> leaves;
+  double seconds = 0.0;
+};
+
+// Throws InputError when rho is not positive and finite, the state has more than 8
+// dimensions, or the controller has neither the structured bound (the CLF controller, one
+// input) nor Controller::ComputeBox.
+SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho, const SoundVerifierOptions& options);
+
+// The box of a leaf (lo, hi: n entries), by the same splitting as the prover.
+void LeafBox(const Problem& problem, int initial_cells, const ProofLeaf& leaf, double* lo, double* hi);
+
+struct ReplaySummary {
+  bool valid = false;
+  int64_t leaves = 0, rechecked = 0;
+  std::string problem;  // the first reason it is not valid
+};
+// Re-checks a recorded proof: every leaf's verdict recomputed with the same enclosures (a
+// proven leaf's sup V' < 0, an outside leaf's V > rho, a ball leaf inside C_R; no failed
+// leaves), and the leaves tile Omega exactly (a complete, prefix-free set of paths per cell).
+ReplaySummary ReplayProof(const ClosedLoop& loop, double rho, const SoundVerifierOptions& options,
+                          const std::vector<ProofLeaf>& leaves);
+
+}  // namespace lyap

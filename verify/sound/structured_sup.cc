@@ -1,0 +1,64 @@
+#include "verify/sound/structured_sup.h"
+
+#include <cmath>
+#include <limits>
+
+#include "core/base/error.h"
+
+namespace lyap {
+
+namespace {
+
+// a_hi < 0. F is nondecreasing in a, so take a = a_hi; with beta = |b| the cancellation adds
+// b u1 = beta min(|a| beta/(beta^2 + eps), C') >= 0 (the clip caps it at C' = H for b > 0,
+// |L| for b < 0) and the damping removes q1 beta tanh(q2 beta), both nondecreasing in beta.
+// So on a piece [beta1, beta2] of |[b]|, F <= a + min(|a| beta2^2/(beta2^2 + eps), beta2 C')
+// - q1 beta1 tanh(q2 beta1); the bound is the largest over geometric pieces. Near b = 0 it
+// is a eps/(beta^2 + eps) < 0 (Sontag's condition), further out the damping's real margin.
+double NegativeDriftBound(double a_hi, const Interval& b, const ClfBoundedController& u) {
+  const double eps = u.epsilon(), q1 = u.q1()[0], q2 = u.q2()[0];
+  const double B = std::max(std::abs(b.lo), std::abs(b.hi));
+  const double beta_lo = b.contains(0.0) ? 0.0 : std::min(std::abs(b.lo), std::abs(b.hi));
+  const double C = b.lo >= 0.0 ? u.u1_hi()[0] : b.hi <= 0.0 ? -u.u1_lo()[0] : std::max(u.u1_hi()[0], -u.u1_lo()[0]);
+  const Interval A(a_hi), minus_a(-a_hi);
+  auto piece = [&](double beta1, double beta2) {
+    const Interval b2(beta2), b1(beta1);
+    const Interval cancel = minus_a * Square(b2) / (Square(b2) + eps);
+    const double gain = std::min(cancel.hi, (b2 * C).hi);
+    return (A + Interval(gain) - q1 * b1 * tanh(q2 * b1)).hi;
+  };
+  constexpr int kPieces = 40;
+  const double start = std::max(beta_lo, 1e-9 * B);
+  double bound = start > beta_lo ? piece(beta_lo, start) : -std::numeric_limits<double>::infinity();
+  if (B > start) {
+    const double ratio = std::pow(B / start, 1.0 / kPieces);
+    double beta1 = start;
+    for (int i = 1; i <= kPieces; ++i) {
+      const double beta2 = i == kPieces ? B : beta1 * ratio;
+      bound = std::max(bound, piece(beta1, beta2));
+      beta1 = beta2;
+    }
+  } else {
+    bound = std::max(bound, piece(start, B));
+  }
+  // Never above a eps/(B^2 + eps) < 0, which holds for every beta <= B.
+  return std::min(bound, (A * eps / (Square(Interval(B)) + eps)).hi);
+}
+
+}  // namespace
+
+double ClfVdotUpperBound(const Interval& a, const Interval& b, const ClfBoundedController& u) {
+  if (u.input_dim() != 1) throw InputError("the structured V' bound is for one input");
+  if (a.hi < 0.0) return NegativeDriftBound(a.hi, b, u);
+  const double eps = u.epsilon(), q1 = u.q1()[0], q2 = u.q2()[0];
+  if (b.lo <= 0.0 && 0.0 <= b.hi) return a.hi;  // F(a_hi, 0) = a_hi, and F <= a everywhere
+  const double beta = b.lo > 0.0 ? b.lo : -b.hi;  // |b| at the end nearest 0
+  const double C = b.lo > 0.0 ? -u.u1_lo()[0] : u.u1_hi()[0];
+  const Interval A(a.hi), beta_i(beta);
+  const Interval unclipped = A * eps / (Square(beta_i) + eps);
+  const Interval clipped = A - beta_i * C;
+  const Interval damping = q1 * beta_i * tanh(q2 * beta_i);
+  return (Interval(std::max(unclipped.hi, clipped.hi)) - damping).hi;
+}
+
+}  // namespace lyap

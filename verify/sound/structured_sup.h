@@ -1,0 +1,29 @@
+#pragma once
+// The exact supremum of the CLF controller's V' over a rectangle [a] x [b] of a = grad V .
+// f_tilde and b = g^T grad V (one input; docs/verification.md, sound verification): the sound
+// verifier's box test, which never puts an interval through u1's division or tanh(q2 b).
+//
+// With L = u1_lo < 0 < H = u1_hi, V' = F(a, b) = a + b clip(-a b/(b^2 + eps), L, H)
+// - q1 b tanh(q2 b). F is nondecreasing in a; a < 0 gives F <= a eps/(b^2 + eps) < 0; for
+// a >= 0, F = max(a eps/(b^2+eps), a - |b| C) - q1 |b| tanh(q2 |b|) with C = |L| (b > 0) or
+// H (b < 0), nonincreasing in |b| on each side of 0. So the supremum is attained at a_hi and
+// the end of [b] nearest 0 (it is a_hi itself when [b] holds 0).
+#include "core/control/controller.h"
+#include "core/math/interval.h"
+
+namespace lyap {
+
+// An upper bound of sup F over [a] x [b], rigorous (outward rounding): exact up to rounding
+// when a_hi >= 0; when a_hi < 0 a negative bound that is within one of 40 geometric pieces
+// of |[b]| of the supremum (the cancellation capped by the clip, the damping; never above
+// a_hi eps/(B^2 + eps), B = max |b|), so the sign decides the box either way and proven
+// boxes carry their real margin. Requires a one-input controller.
+double ClfVdotUpperBound(const Interval& a, const Interval& b, const ClfBoundedController& controller);
+
+// The law as the CLF controller with one input (the structured bound applies), else null.
+inline const ClfBoundedController* StructuredLaw(const Controller& controller) {
+  const auto* u = dynamic_cast<const ClfBoundedController*>(&controller);
+  return u && u->input_dim() == 1 ? u : nullptr;
+}
+
+}  // namespace lyap
