@@ -34,12 +34,13 @@ json Point(const Vec& v) {
   return out;
 }
 
-
 std::string Statement(const GridVerificationSummary& s) {
   return StrCat(
-      "Checked V(s) > V(s*) (V(s*) = 0 for lyap's SOS CLF) and dV/dt(s) < 0, in double precision and for the controller exactly as "
-      "implemented, at every point of a regular grid over the domain (spacing ", s.spacing.maxCoeff(),
-      ", ", s.points_checked, " points, s* excluded) and at ", s.random_points_checked,
+      "Checked V(s) > V(s*) (V(s*) = 0 for lyap's SOS CLF) and dV/dt(s) < 0, in double precision "
+      "and for the controller exactly as "
+      "implemented, at every point of a regular grid over the domain (spacing ",
+      s.spacing.maxCoeff(), ", ", s.points_checked, " points, s* excluded) and at ",
+      s.random_points_checked,
       " uniformly random points of the domain. A grid check is not a proof between grid "
       "points: a violation narrower than the spacing, or arbitrarily close to s*, can be missed. "
       "rho is the largest level below min V on the domain's boundary grid points and at every "
@@ -47,7 +48,8 @@ std::string Statement(const GridVerificationSummary& s) {
       "claim holds on them; domain_verified: no violation anywhere in the domain either (the "
       "paper's success criterion).",
       s.overlooked_radius > 0
-          ? StrCat(" The method leaves the ball |s - s*| < ", s.overlooked_radius, " unchecked: "
+          ? StrCat(" The method leaves the ball |s - s*| < ", s.overlooked_radius,
+                   " unchecked: "
                    "*_outside_ball state its claim without the ball; verified, rho and roa_area "
                    "check the ball too (what is really shown); holds_only_outside_ball flags a "
                    "certificate that passes only because of its hole.")
@@ -78,7 +80,8 @@ json CertificateJson(const Model& model, const GridVerificationSummary& s,
   c["spacing"] = ctx.verifier_options.spacing;
   c["spacing_per_dim"] = ToJson(s.spacing);
   c["points_per_dim"] = json::array();
-  for (int i = 0; i < s.points_per_dim.size(); ++i) c["points_per_dim"].push_back(s.points_per_dim[i]);
+  for (int i = 0; i < s.points_per_dim.size(); ++i)
+    c["points_per_dim"].push_back(s.points_per_dim[i]);
   c["region"] = {{"lo", ToJson(p.domain.lo)}, {"hi", ToJson(p.domain.hi)}};
   c["points_checked"] = s.points_checked;
   c["random_points_checked"] = s.random_points_checked;
@@ -99,11 +102,14 @@ json CertificateJson(const Model& model, const GridVerificationSummary& s,
   c["roa_area"] = JsonNumber(s.roa_area);
   c["roa_area_method"] = "grid cell count: points with V <= rho times the cell volume";
   c["roa_area_contour"] = s.roa_area_contour >= 0 ? json(s.roa_area_contour) : json(nullptr);
-  c["roa_area_contour_method"] = "2-D: marching squares on the grid values, shoelace formula (Green's theorem)";
+  c["roa_area_contour_method"] =
+      "2-D: marching squares on the grid values, shoelace formula (Green's theorem)";
   if (s.roa_volume_sampled >= 0) {
     c["roa_volume_sampled"] = s.roa_volume_sampled;
     c["roa_volume_ci95"] = {s.roa_volume_ci_lo, s.roa_volume_ci_hi};
-    c["roa_volume_method"] = "share of the uniform random points with V <= rho times the domain's volume; 95 % Wilson interval";
+    c["roa_volume_method"] =
+        "share of the uniform random points with V <= rho times the domain's volume; 95 % Wilson "
+        "interval";
   }
   c["roa_fraction"] = JsonNumber(s.roa_fraction);
   c["domain_area"] = p.domain.Volume();
@@ -114,17 +120,25 @@ json CertificateJson(const Model& model, const GridVerificationSummary& s,
   c["train_seconds"] = ctx.train_seconds;
   c["verify_seconds"] = s.seconds;
   c["threads"] = s.threads;
-  if (ctx.seed) c["seed"] = *ctx.seed; else c["seed"] = nullptr;
+  if (ctx.seed)
+    c["seed"] = *ctx.seed;
+  else
+    c["seed"] = nullptr;
   c["settings"] = ctx.settings;
-  c["system"] = {{"name", p.system->name()}, {"parameters", p.system->parameters()},
-                 {"s_star", ToJson(p.s_star)}, {"u_star", ToJson(p.u_star)},
-                 {"input_bounds", {{"lo", ToJson(p.input_bounds.lo)}, {"hi", ToJson(p.input_bounds.hi)}}}};
+  c["system"] = {
+      {"name", p.system->name()},
+      {"parameters", p.system->parameters()},
+      {"s_star", ToJson(p.s_star)},
+      {"u_star", ToJson(p.u_star)},
+      {"input_bounds", {{"lo", ToJson(p.input_bounds.lo)}, {"hi", ToJson(p.input_bounds.hi)}}}};
   c["clf"] = model.clf->kind();
   c["controller"] = model.controller->kind();
   if (ctx.training) {
     const TrainResult& t = *ctx.training;
-    c["training"] = {{"certified", t.certified}, {"epochs", t.epochs},
-                     {"certified_epoch", t.certified_epoch}, {"stop_reason", t.stop_reason}};
+    c["training"] = {{"certified", t.certified},
+                     {"epochs", t.epochs},
+                     {"certified_epoch", t.certified_epoch},
+                     {"stop_reason", t.stop_reason}};
   }
   return c;
 }
@@ -132,26 +146,41 @@ json CertificateJson(const Model& model, const GridVerificationSummary& s,
 json IpoptSectionJson(const IpoptVerificationSummary& s, const IpoptVerifierOptions& o) {
   json optima = json::array();
   for (const LocalOptimum& opt : s.optima)
-    optima.push_back({{"objective", opt.objective}, {"start", Point(opt.start)},
-                      {"location", Point(opt.location)}, {"value", JsonNumber(opt.value)},
-                      {"status", opt.status}, {"iterations", opt.iterations},
-                      {"seconds", opt.seconds}, {"feasible", opt.feasible}, {"violates", opt.violates}});
+    optima.push_back({{"objective", opt.objective},
+                      {"start", Point(opt.start)},
+                      {"location", Point(opt.location)},
+                      {"value", JsonNumber(opt.value)},
+                      {"status", opt.status},
+                      {"iterations", opt.iterations},
+                      {"seconds", opt.seconds},
+                      {"feasible", opt.feasible},
+                      {"violates", opt.violates}});
   return {{"verifier", "ipopt"},
-          {"statement", "Local maxima of dV/dt and minima of V found by Ipopt multistarts (exact first "
-                        "derivatives, limited-memory Hessian), outside a ball of radius exclusion_radius "
-                        "around s*. A violation found is real; finding none is not a proof."},
-          {"options", {{"grid_starts", o.grid_starts}, {"random_starts", o.random_starts},
-                       {"seed_spacing", o.seed_spacing}, {"local_boxes", o.local_boxes},
-                       {"neighbourhood_cells", o.neighbourhood_cells},
-                       {"exclusion_radius", o.exclusion_radius}, {"tolerance", o.tolerance},
-                       {"max_iterations", o.max_iterations}}},
+          {"statement",
+           "Local maxima of dV/dt and minima of V found by Ipopt multistarts (exact first "
+           "derivatives, limited-memory Hessian), outside a ball of radius exclusion_radius "
+           "around s*. A violation found is real; finding none is not a proof."},
+          {"options",
+           {{"grid_starts", o.grid_starts},
+            {"random_starts", o.random_starts},
+            {"seed_spacing", o.seed_spacing},
+            {"local_boxes", o.local_boxes},
+            {"neighbourhood_cells", o.neighbourhood_cells},
+            {"exclusion_radius", o.exclusion_radius},
+            {"tolerance", o.tolerance},
+            {"max_iterations", o.max_iterations}}},
           {"region_rho", JsonNumber(s.rho)},
           {"violation_found", s.violation_found},
-          {"max_vdot", JsonNumber(s.max_vdot)}, {"argmax_vdot", Point(s.argmax_vdot)},
-          {"min_v", JsonNumber(s.min_v)}, {"argmin_v", Point(s.argmin_v)},
-          {"solves", s.solves}, {"failed_solves", s.failed_solves},
-          {"evaluations", s.evaluations}, {"seed_points", s.seed_points},
-          {"seconds", s.seconds}, {"optima", optima}};
+          {"max_vdot", JsonNumber(s.max_vdot)},
+          {"argmax_vdot", Point(s.argmax_vdot)},
+          {"min_v", JsonNumber(s.min_v)},
+          {"argmin_v", Point(s.argmin_v)},
+          {"solves", s.solves},
+          {"failed_solves", s.failed_solves},
+          {"evaluations", s.evaluations},
+          {"seed_points", s.seed_points},
+          {"seconds", s.seconds},
+          {"optima", optima}};
 }
 
 VerifierComparison CompareVerifiers(const Model& model, const GridVerificationSummary& grid,
@@ -167,10 +196,12 @@ VerifierComparison CompareVerifiers(const Model& model, const GridVerificationSu
     if (opt.violates) solver_violations.push_back(opt.location);
   for (const Vec& p : solver_violations) {
     bool seen = false;
-    for (long i = 0; i < grid.counterexamples.cols() && !seen; ++i) seen = near(p, grid.counterexamples.col(i));
+    for (long i = 0; i < grid.counterexamples.cols() && !seen; ++i)
+      seen = near(p, grid.counterexamples.col(i));
     if (!seen) c.missed_by_grid.push_back(p);
     Vec g(p.size());
-    if (grid.rho > 0.0 && loop.VWithGradient(p.data(), g.data()) <= grid.rho) c.inside_roa.push_back(p);
+    if (grid.rho > 0.0 && loop.VWithGradient(p.data(), g.data()) <= grid.rho)
+      c.inside_roa.push_back(p);
   }
   for (long i = 0; i < grid.counterexamples.cols(); ++i) {
     bool seen = false;
@@ -185,15 +216,24 @@ json ComparisonJson(const VerifierComparison& c, const GridVerificationSummary& 
   json missed = json::array(), inside = json::array();
   for (const Vec& p : c.missed_by_grid) missed.push_back(Point(p));
   for (const Vec& p : c.inside_roa) inside.push_back(Point(p));
-  return {{"grid", {{"max_vdot", JsonNumber(grid.max_vdot)}, {"argmax_vdot", Point(grid.argmax_vdot)},
-                    {"min_v", JsonNumber(grid.min_v)}, {"argmin_v", Point(grid.argmin_v)},
-                    {"evaluations", grid.points_checked + grid.random_points_checked},
-                    {"seconds", grid.seconds}, {"violations", grid.violations}}},
-          {"ipopt", {{"max_vdot", JsonNumber(solver.max_vdot)}, {"argmax_vdot", Point(solver.argmax_vdot)},
-                     {"min_v", JsonNumber(solver.min_v)}, {"argmin_v", Point(solver.argmin_v)},
-                     {"evaluations", solver.evaluations}, {"seconds", solver.seconds},
-                     {"violations", static_cast<int64_t>(std::count_if(solver.optima.begin(), solver.optima.end(),
-                                                                     [](const LocalOptimum& o) { return o.violates; }))}}},
+  return {{"grid",
+           {{"max_vdot", JsonNumber(grid.max_vdot)},
+            {"argmax_vdot", Point(grid.argmax_vdot)},
+            {"min_v", JsonNumber(grid.min_v)},
+            {"argmin_v", Point(grid.argmin_v)},
+            {"evaluations", grid.points_checked + grid.random_points_checked},
+            {"seconds", grid.seconds},
+            {"violations", grid.violations}}},
+          {"ipopt",
+           {{"max_vdot", JsonNumber(solver.max_vdot)},
+            {"argmax_vdot", Point(solver.argmax_vdot)},
+            {"min_v", JsonNumber(solver.min_v)},
+            {"argmin_v", Point(solver.argmin_v)},
+            {"evaluations", solver.evaluations},
+            {"seconds", solver.seconds},
+            {"violations", static_cast<int64_t>(
+                               std::count_if(solver.optima.begin(), solver.optima.end(),
+                                             [](const LocalOptimum& o) { return o.violates; }))}}},
           {"solver_violations_missed_by_grid", missed},
           {"grid_counterexamples_missed_by_solver", c.missed_by_solver},
           {"solver_violations_inside_grid_roa", inside}};
@@ -203,29 +243,36 @@ std::string CertificateText(const Model& model, const GridVerificationSummary& s
                             double train_seconds) {
   const Problem& p = model.problem;
   std::string params;
-  for (const auto& [k, v] : p.system->parameters()) params += (params.empty() ? "" : ", ") + k + "=" + StrCat(v);
+  for (const auto& [k, v] : p.system->parameters())
+    params += (params.empty() ? "" : ", ") + k + "=" + StrCat(v);
   std::string out = StrCat("system:      ", p.system->name(), " (", params, ")\n");
-  out += StrCat("certificate: ROA ", s.verified ? "VERIFIED" : "NOT VERIFIED", " by the dense grid (spacing ",
-                s.spacing.maxCoeff(), ", ", s.points_checked, " points + ", s.random_points_checked,
-                " random points)\n");
+  out += StrCat("certificate: ROA ", s.verified ? "VERIFIED" : "NOT VERIFIED",
+                " by the dense grid (spacing ", s.spacing.maxCoeff(), ", ", s.points_checked,
+                " points + ", s.random_points_checked, " random points)\n");
   out += s.violations == 0
-             ? std::string("  domain: no violation anywhere in it (the paper's success criterion is met)\n")
-             : StrCat("  domain: ", s.violations, " violating points", s.verified ? ", all outside the ROA" : "",
+             ? std::string(
+                   "  domain: no violation anywhere in it (the paper's success criterion is met)\n")
+             : StrCat("  domain: ", s.violations, " violating points",
+                      s.verified ? ", all outside the ROA" : "",
                       " (the paper's whole-domain criterion is not met)\n");
   if (s.overlooked_radius > 0)
-    out += StrCat("  overlooked ball |s - s*| < ", FormatShort(s.overlooked_radius), ": ", s.ball_violations,
-                  " violating points in it; outside it the ROA is ",
-                  s.verified_outside_ball ? StrCat("verified (rho = ", FormatShort(s.rho_outside_ball), ", area ",
-                                                   FormatShort(s.roa_area_outside_ball), ")")
-                                          : "not verified either",
-                  s.verified_outside_ball && !s.verified
-                      ? "\n  WARNING: the certificate holds only outside the ball (a \"fake\" CLF near s*)\n"
-                      : "\n");
-  out += StrCat("  max dV/dt = ", FormatShort(s.max_vdot), ", min V = ", FormatShort(s.min_v), " (s != s*)\n");
-  out += StrCat("  rho = ", FormatShort(s.rho), ", ROA area = ", FormatShort(s.roa_area), " (", FormatShort(100.0 * s.roa_fraction),
-                " % of the domain)\n");
-  if (train_seconds > 0) out += StrCat("  train ", FormatShort(train_seconds), " s, ");
-  else out += "  ";
+    out += StrCat(
+        "  overlooked ball |s - s*| < ", FormatShort(s.overlooked_radius), ": ", s.ball_violations,
+        " violating points in it; outside it the ROA is ",
+        s.verified_outside_ball ? StrCat("verified (rho = ", FormatShort(s.rho_outside_ball),
+                                         ", area ", FormatShort(s.roa_area_outside_ball), ")")
+                                : "not verified either",
+        s.verified_outside_ball && !s.verified
+            ? "\n  WARNING: the certificate holds only outside the ball (a \"fake\" CLF near s*)\n"
+            : "\n");
+  out += StrCat("  max dV/dt = ", FormatShort(s.max_vdot), ", min V = ", FormatShort(s.min_v),
+                " (s != s*)\n");
+  out += StrCat("  rho = ", FormatShort(s.rho), ", ROA area = ", FormatShort(s.roa_area), " (",
+                FormatShort(100.0 * s.roa_fraction), " % of the domain)\n");
+  if (train_seconds > 0)
+    out += StrCat("  train ", FormatShort(train_seconds), " s, ");
+  else
+    out += "  ";
   out += StrCat("verify ", FormatShort(s.seconds), " s\n");
   out += "  note: a grid check is not a proof between grid points\n";
   return out;

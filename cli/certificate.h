@@ -14,7 +14,8 @@
 namespace lyap {
 
 struct CertificateContext {
-  std::string method = "ours";  // train/methods/methods.h; "unknown" for a model verified on its own
+  std::string method =
+      "ours";  // train/methods/methods.h; "unknown" for a model verified on its own
   GridVerifierOptions verifier_options;
   std::optional<uint64_t> seed;
   nlohmann::json settings = nlohmann::json::object();
@@ -34,7 +35,8 @@ nlohmann::json IpoptSectionJson(const IpoptVerificationSummary& s, const IpoptVe
 // cell, and solver violations inside the grid's ROA (which refute it).
 struct VerifierComparison {
   std::vector<Vec> missed_by_grid;
-  int64_t missed_by_solver = 0;  // grid counterexamples (of those returned) far from every solver violation
+  int64_t missed_by_solver =
+      0;  // grid counterexamples (of those returned) far from every solver violation
   std::vector<Vec> inside_roa;
 };
 VerifierComparison CompareVerifiers(const Model& model, const GridVerificationSummary& grid,

@@ -29,7 +29,8 @@ Vec Numbers(const toml::node& node, const std::string& key) {
 Box ReadBox(const toml::node& node, const std::string& key) {
   const toml::table* t = node.as_table();
   if (!t || !t->contains("lo") || !t->contains("hi"))
-    throw InputError("config: '" + key + "' must be a table { lo = [...], hi = [...] }" + Where(node));
+    throw InputError("config: '" + key + "' must be a table { lo = [...], hi = [...] }" +
+                     Where(node));
   return Box{Numbers(*t->get("lo"), key + ".lo"), Numbers(*t->get("hi"), key + ".hi")};
 }
 
@@ -77,7 +78,8 @@ RunConfig LoadRunConfig(const std::filesystem::path& path) {
         const toml::table* params = node.as_table();
         if (!params) throw InputError("config: system.parameters must be a table" + Where(node));
         for (const auto& [pk, pv] : *params)
-          config.parameters[std::string(pk.str())] = Number(pv, "system.parameters." + std::string(pk.str()));
+          config.parameters[std::string(pk.str())] =
+              Number(pv, "system.parameters." + std::string(pk.str()));
       } else if (k == "domain") {
         config.domain = ReadBox(node, "system.domain");
       } else if (k == "input_bounds") {

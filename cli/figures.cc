@@ -9,8 +9,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "core/io/atomic_file.h"
 #include "core/base/error.h"
+#include "core/io/atomic_file.h"
 
 namespace lyap {
 
@@ -25,10 +25,12 @@ CertifiedRegion CertifiedRegionFromJson(const nlohmann::json& c) {
     if (!std::isfinite(r.rho) || r.rho < 0.0) r.rho = 0.0;
     const std::string verifier = c.value("verifier", std::string("unknown"));
     if (verifier == "grid") {
-      r.description = StrCat("grid verifier, spacing ", c.at("spacing").get<double>(), ", ",
-                             c.at("points_checked").get<int64_t>(), " points: not a proof between points");
+      r.description =
+          StrCat("grid verifier, spacing ", c.at("spacing").get<double>(), ", ",
+                 c.at("points_checked").get<int64_t>(), " points: not a proof between points");
     } else if (verifier == "sound") {
-      r.description = StrCat("sound verifier (interval proof): ", c.value("verdict", std::string("?")));
+      r.description =
+          StrCat("sound verifier (interval proof): ", c.value("verdict", std::string("?")));
     } else {
       r.description = StrCat(verifier, " verifier");
     }
@@ -46,14 +48,17 @@ CertifiedRegion CertifiedRegionFromJson(const nlohmann::json& c) {
 
 void FigureOptions::Validate(int n) const {
   if (width < 64 || height < 64 || width > 8000 || height > 8000)
-    throw InputError(StrCat("figure size ", width, "x", height, " must be between 64x64 and 8000x8000"));
+    throw InputError(
+        StrCat("figure size ", width, "x", height, " must be between 64x64 and 8000x8000"));
   if (resolution < 11 || resolution > 4001)
     throw InputError(StrCat("figure resolution ", resolution, " must be in [11, 4001]"));
   if (slice_x < 0 || slice_x >= n || slice_y < 0 || slice_y >= n || slice_x == slice_y)
-    throw InputError(StrCat("slice (", slice_x, ", ", slice_y, ") must name two different states of ", n));
+    throw InputError(
+        StrCat("slice (", slice_x, ", ", slice_y, ") must name two different states of ", n));
   if (slice_at.size() != 0 && slice_at.size() != n)
     throw InputError(StrCat("the slice point has ", slice_at.size(), " entries, the system ", n));
-  if (slice_at.size() != 0 && !slice_at.allFinite()) throw InputError("the slice point is not finite");
+  if (slice_at.size() != 0 && !slice_at.allFinite())
+    throw InputError("the slice point is not finite");
 }
 
 namespace {
@@ -63,7 +68,8 @@ class ScratchDirectory {
  public:
   ScratchDirectory() {
     std::string pattern = (fs::temp_directory_path() / "lyap-plot-XXXXXX").string();
-    if (!mkdtemp(pattern.data())) throw InputError("cannot create a temporary directory for the figures");
+    if (!mkdtemp(pattern.data()))
+      throw InputError("cannot create a temporary directory for the figures");
     path_ = pattern;
   }
   ~ScratchDirectory() {
@@ -91,7 +97,6 @@ std::string Quote(const std::string& s) {
 }
 
 std::string Num(double x) { return StrCat(x); }
-
 
 // V and dV/dt on the slice, in gnuplot's "nonuniform matrix" layout.
 struct SliceMaps {
@@ -166,7 +171,8 @@ std::vector<fs::path> WriteFigures(const Model& model, const CertifiedRegion& re
   const Problem& p = model.problem;
   const int n = p.n(), ix = options.slice_x, iy = options.slice_y;
   options.Validate(n);
-  if (!fs::is_directory(dir)) throw InputError("figure directory '" + dir.string() + "' does not exist");
+  if (!fs::is_directory(dir))
+    throw InputError("figure directory '" + dir.string() + "' does not exist");
   const ScratchDirectory scratch;
   const fs::path& tmp = scratch.path();
   auto file = [&](const char* name) { return Quote((tmp / name).string()); };
@@ -222,9 +228,11 @@ std::vector<fs::path> WriteFigures(const Model& model, const CertifiedRegion& re
   // ---- titles ----
   const auto names = p.system->state_names();
   const std::string xname = names[ix], yname = names[iy];
-  std::string what = region.verified && region.rho > 0
-                         ? StrCat("certified ROA {V <= ", FormatShort(region.rho), "} (", region.description, ")")
-                         : StrCat("NOT certified (", region.description.empty() ? "no certificate" : region.description, ")");
+  std::string what =
+      region.verified && region.rho > 0
+          ? StrCat("certified ROA {V <= ", FormatShort(region.rho), "} (", region.description, ")")
+          : StrCat("NOT certified (",
+                   region.description.empty() ? "no certificate" : region.description, ")");
   std::string slice;
   if (n > 2) {
     slice = "\nslice through";
@@ -247,7 +255,8 @@ std::vector<fs::path> WriteFigures(const Model& model, const CertifiedRegion& re
   const double rho = region.verified ? region.rho : 0.0;
   std::string levels;
   if (rho > 0) {
-    for (double f : {1.0 / 16, 1.0 / 4, 4.0, 16.0}) levels += (levels.empty() ? "" : ",") + Num(f * rho);
+    for (double f : {1.0 / 16, 1.0 / 4, 4.0, 16.0})
+      levels += (levels.empty() ? "" : ",") + Num(f * rho);
   } else {
     for (double f : {0.001, 0.01, 0.1, 0.5}) levels += (levels.empty() ? "" : ",") + Num(f * v_max);
   }
@@ -259,20 +268,24 @@ std::vector<fs::path> WriteFigures(const Model& model, const CertifiedRegion& re
   gp << "set cntrparam levels discrete 0\nset table " << file("vdot_zero.dat") << "\nsplot "
      << file("vdot_raw.dat") << " nonuniform matrix\nunset table\n";
   gp << "unset contour\nset key top right opaque box\nset size ratio -1\n";
-  const std::string roa_line = rho > 0 ? StrCat(", ", file("roa.dat"),
-                                                " using 1:2 with lines lw 3 lc rgb '#d62728' title 'certified ROA V = rho'")
-                                       : "";
-  const std::string domain_box = StrCat("set object 1 rect from ", Num(p.domain.lo[ix]), ",", Num(p.domain.lo[iy]),
-                                        " to ", Num(p.domain.hi[ix]), ",", Num(p.domain.hi[iy]),
-                                        " fs empty border lc rgb 'black' lw 1 front\n");
+  const std::string roa_line =
+      rho > 0 ? StrCat(", ", file("roa.dat"),
+                       " using 1:2 with lines lw 3 lc rgb '#d62728' title 'certified ROA V = rho'")
+              : "";
+  const std::string domain_box =
+      StrCat("set object 1 rect from ", Num(p.domain.lo[ix]), ",", Num(p.domain.lo[iy]), " to ",
+             Num(p.domain.hi[ix]), ",", Num(p.domain.hi[iy]),
+             " fs empty border lc rgb 'black' lw 1 front\n");
   gp << domain_box;
 
   // (a) V
   gp << "set output " << file("figure_v.png") << "\n";
   gp << "set palette defined (0 '#440154', 1 '#3b528b', 2 '#21918c', 3 '#5ec962', 4 '#fde725')\n";
-  gp << "set logscale cb\nset cbrange [" << Num(v_floor) << ":" << Num(v_max) << "]\nset cblabel 'V (log scale)'\n";
+  gp << "set logscale cb\nset cbrange [" << Num(v_floor) << ":" << Num(v_max)
+     << "]\nset cblabel 'V (log scale)'\n";
   gp << "set title " << Quote(StrCat("V: ", head, slice, "\n", what)) << "\n";
-  gp << "plot " << file("v.dat") << " nonuniform matrix with image notitle, " << file("v_levels.dat")
+  gp << "plot " << file("v.dat") << " nonuniform matrix with image notitle, "
+     << file("v_levels.dat")
      << " using 1:2 with lines lw 1 lc rgb '#dddddd' title 'level sets of V'" << roa_line << "\n";
   gp << "unset logscale cb\n";
 
@@ -282,36 +295,46 @@ std::vector<fs::path> WriteFigures(const Model& model, const CertifiedRegion& re
   gp << "set cbrange [" << Num(-q) << ":" << Num(q) << "]\nset cblabel "
      << Quote(StrCat("dV/dt (colour clipped to +-", FormatShort(q), ")")) << "\n";
   const std::string sign_note =
-      nonnegative == 0 ? StrCat("dV/dt < 0 at all ", maps.V.size(), " map points but s*")
-                       : StrCat("dV/dt >= 0 at ", nonnegative, " of ", maps.V.size(), " map points (outlined)");
+      nonnegative == 0
+          ? StrCat("dV/dt < 0 at all ", maps.V.size(), " map points but s*")
+          : StrCat("dV/dt >= 0 at ", nonnegative, " of ", maps.V.size(), " map points (outlined)");
   gp << "set title " << Quote(StrCat("dV/dt: ", head, slice, "\n", sign_note, "\n", what)) << "\n";
   gp << "plot " << file("vdot.dat") << " nonuniform matrix with image notitle" << roa_line;
   if (nonnegative > 0)
-    gp << ", " << file("vdot_zero.dat") << " using 1:2 with lines lw 2 lc rgb 'black' title 'dV/dt = 0 (outline of dV/dt >= 0)'";
+    gp << ", " << file("vdot_zero.dat")
+       << " using 1:2 with lines lw 2 lc rgb 'black' title 'dV/dt = 0 (outline of dV/dt >= 0)'";
   if (counterexamples_on_slice > 0)
     gp << ", " << file("cex.dat") << " using 1:2 with points pt 2 ps 1.2 lc rgb '#ff7f0e' title "
-       << Quote(StrCat("counterexamples (", counterexamples_on_slice, n > 2 ? " near the slice" : "",
-                       " of the certificate's sample)"));
+       << Quote(StrCat("counterexamples (", counterexamples_on_slice,
+                       n > 2 ? " near the slice" : "", " of the certificate's sample)"));
   gp << "\n";
 
   // (c) trajectories over the ROA
-  const std::string traj_what = StrCat(trajectories.size(), " closed-loop trajectories (CVODE BDF), ",
-                                       trajectories.size() - failed, " converged", n > 2 ? ", projected" : "");
+  const std::string traj_what =
+      StrCat(trajectories.size(), " closed-loop trajectories (CVODE BDF), ",
+             trajectories.size() - failed, " converged", n > 2 ? ", projected" : "");
   gp << "set output " << file("figure_trajectories.png") << "\nunset colorbox\n";
-  gp << "set title " << Quote(StrCat("Trajectories: ", head, slice, "\n", traj_what, "\n", what)) << "\n";
-  gp << "plot " << file("v_levels.dat") << " using 1:2 with lines lw 1 lc rgb '#bbbbbb' title 'level sets of V'"
-     << roa_line << ", " << file("traj_ok.dat") << " using 1:2 with lines lw 1 lc rgb '#1f77b4' title 'converged', ";
+  gp << "set title " << Quote(StrCat("Trajectories: ", head, slice, "\n", traj_what, "\n", what))
+     << "\n";
+  gp << "plot " << file("v_levels.dat")
+     << " using 1:2 with lines lw 1 lc rgb '#bbbbbb' title 'level sets of V'" << roa_line << ", "
+     << file("traj_ok.dat") << " using 1:2 with lines lw 1 lc rgb '#1f77b4' title 'converged', ";
   if (failed > 0)
-    gp << file("traj_bad.dat") << " using 1:2 with lines lw 2 lc rgb '#ff7f0e' title 'not converged', ";
+    gp << file("traj_bad.dat")
+       << " using 1:2 with lines lw 2 lc rgb '#ff7f0e' title 'not converged', ";
   gp << file("starts.dat") << " using 1:2 with points pt 6 ps 0.8 lc rgb 'black' title 'start', "
      << file("ends.dat") << " using 1:2 with points pt 7 ps 0.6 lc rgb '#2ca02c' title 'end'\n";
 
   // (d) V(t)
   gp << "set output " << file("figure_v_of_t.png") << "\nset size noratio\nunset object 1\n";
-  gp << "set autoscale xy\nset logscale y\nset format y '%.0e'\nset xlabel 't (s)'\nset ylabel 'V(s(t)) (log scale)'\n";
+  gp << "set autoscale xy\nset logscale y\nset format y '%.0e'\nset xlabel 't (s)'\nset ylabel "
+        "'V(s(t)) (log scale)'\n";
   gp << "set title " << Quote(StrCat("V along the trajectories: ", head, "\n", traj_what)) << "\n";
-  gp << "plot " << file("traj_ok.dat") << " using 3:4 with lines lw 1 lc rgb '#1f77b4' title 'converged'";
-  if (failed > 0) gp << ", " << file("traj_bad.dat") << " using 3:4 with lines lw 2 lc rgb '#ff7f0e' title 'not converged'";
+  gp << "plot " << file("traj_ok.dat")
+     << " using 3:4 with lines lw 1 lc rgb '#1f77b4' title 'converged'";
+  if (failed > 0)
+    gp << ", " << file("traj_bad.dat")
+       << " using 3:4 with lines lw 2 lc rgb '#ff7f0e' title 'not converged'";
   if (rho > 0) gp << ", " << Num(rho) << " with lines dt 2 lw 2 lc rgb '#d62728' title 'rho'";
   gp << "\n";
   {
@@ -322,7 +345,8 @@ std::vector<fs::path> WriteFigures(const Model& model, const CertifiedRegion& re
   if (!error.empty()) throw InputError(error);
 
   std::vector<fs::path> written;
-  for (const char* name : {"figure_v.png", "figure_vdot.png", "figure_trajectories.png", "figure_v_of_t.png"}) {
+  for (const char* name :
+       {"figure_v.png", "figure_vdot.png", "figure_trajectories.png", "figure_v_of_t.png"}) {
     std::ifstream f(tmp / name, std::ios::binary);
     if (!f) throw InputError(StrCat("gnuplot wrote no ", name));
     std::stringstream bytes;

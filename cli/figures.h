@@ -20,20 +20,20 @@ namespace lyap {
 // What a certificate established, as the titles and contours need it.
 struct CertifiedRegion {
   bool verified = false;
-  double rho = 0.0;              // the certified level, 0 when none
-  std::string description;       // "grid verifier, spacing 0.003, ... (not a proof between points)"
+  double rho = 0.0;         // the certified level, 0 when none
+  std::string description;  // "grid verifier, spacing 0.003, ... (not a proof between points)"
   std::vector<Vec> counterexamples;
 };
 // From certificate.json (any verifier). Throws InputError on a malformed certificate.
 CertifiedRegion CertifiedRegionFromJson(const nlohmann::json& certificate);
 
 struct FigureOptions {
-  int width = 900;        // pixels
+  int width = 900;  // pixels
   int height = 720;
-  int resolution = 301;   // map samples per axis
-  int slice_x = 0;        // state indices on the axes
+  int resolution = 301;  // map samples per axis
+  int slice_x = 0;       // state indices on the axes
   int slice_y = 1;
-  Vec slice_at;           // the other states' values for n > 2; empty: s*
+  Vec slice_at;  // the other states' values for n > 2; empty: s*
   // Throws InputError on a size below 64 x 64 or above 8000 x 8000, a resolution outside
   // [11, 4001], slice indices out of range or equal, or slice_at of the wrong size.
   void Validate(int state_dim) const;

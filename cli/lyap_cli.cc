@@ -17,18 +17,18 @@
 #include "cli/figures.h"
 #include "cli/simulation_files.h"
 #include "cli/sound_files.h"
-#include "core/io/atomic_file.h"
 #include "core/base/error.h"
 #include "core/base/version.h"
+#include "core/io/atomic_file.h"
 #include "core/io/model_io.h"
-#include "train/methods/methods.h"
 #include "train/loop/trainer.h"
+#include "train/methods/methods.h"
 #include "verify/grid/grid_verifier.h"
-#include "verify/search/ipopt_verifier.h"
-#include "verify/sound/sound_certificate.h"
 #include "verify/grid/initial_states.h"
+#include "verify/search/ipopt_verifier.h"
 #include "verify/search/level_set.h"
 #include "verify/simulate/simulator.h"
+#include "verify/sound/sound_certificate.h"
 
 namespace lyap {
 
@@ -67,8 +67,11 @@ struct FigureArgs {
 };
 
 void AddFigureOptions(CLI::App* app, FigureArgs& args, bool with_trajectories) {
-  app->add_option("--slice", args.slice, "The two states on the figures' axes, by name or index (default the first two)");
-  app->add_option("--at", args.at, "For n > 2: the state the slice passes through, n comma-separated values (default s*)");
+  app->add_option("--slice", args.slice,
+                  "The two states on the figures' axes, by name or index (default the first two)");
+  app->add_option(
+      "--at", args.at,
+      "For n > 2: the state the slice passes through, n comma-separated values (default s*)");
   app->add_option("--size", args.size, "Figure size in pixels, WxH (default 900x720)");
   app->add_option("--resolution", args.resolution, "Map samples per axis (default 301)");
   if (with_trajectories)
@@ -91,15 +94,18 @@ FigureOptions ParseFigureArgs(const FigureArgs& args, const Problem& problem) {
   const auto names = problem.system->state_names();
   if (!args.slice.empty()) {
     const auto parts = SplitList(args.slice);
-    if (parts.size() != 2) throw InputError("--slice '" + args.slice + "' must name two states, e.g. --slice 0,1");
+    if (parts.size() != 2)
+      throw InputError("--slice '" + args.slice + "' must name two states, e.g. --slice 0,1");
     int* target[2] = {&o.slice_x, &o.slice_y};
     for (int k = 0; k < 2; ++k) {
       const auto it = std::find(names.begin(), names.end(), parts[k]);
       if (it != names.end()) {
         *target[k] = static_cast<int>(it - names.begin());
       } else {
-        const double index = ParseFiniteNumber("--slice entry '" + parts[k] + "' (a state name or index)", parts[k]);
-        if (index != std::floor(index)) throw InputError("--slice entry '" + parts[k] + "' is not an index");
+        const double index =
+            ParseFiniteNumber("--slice entry '" + parts[k] + "' (a state name or index)", parts[k]);
+        if (index != std::floor(index))
+          throw InputError("--slice entry '" + parts[k] + "' is not an index");
         *target[k] = static_cast<int>(index);
       }
     }
@@ -107,11 +113,13 @@ FigureOptions ParseFigureArgs(const FigureArgs& args, const Problem& problem) {
   if (!args.at.empty()) {
     const auto parts = SplitList(args.at);
     o.slice_at.resize(static_cast<long>(parts.size()));
-    for (size_t i = 0; i < parts.size(); ++i) o.slice_at[static_cast<long>(i)] = ParseFiniteNumber("--at entry", parts[i]);
+    for (size_t i = 0; i < parts.size(); ++i)
+      o.slice_at[static_cast<long>(i)] = ParseFiniteNumber("--at entry", parts[i]);
   }
   if (!args.size.empty()) {
     const auto x = args.size.find('x');
-    if (x == std::string::npos) throw InputError("--size '" + args.size + "' must be WxH, e.g. 900x720");
+    if (x == std::string::npos)
+      throw InputError("--size '" + args.size + "' must be WxH, e.g. 900x720");
     o.width = static_cast<int>(ParseFiniteNumber("--size width", args.size.substr(0, x)));
     o.height = static_cast<int>(ParseFiniteNumber("--size height", args.size.substr(x + 1)));
   }
@@ -137,7 +145,8 @@ std::optional<nlohmann::json> LoadCertificate(const std::string& explicit_path,
     const auto& system = c.at("system");
     if (system.at("name").get<std::string>() != model.problem.system->name() ||
         system.at("parameters") != nlohmann::json(model.problem.system->parameters()))
-      throw InputError("the certificate '" + path.string() + "' is about another system or other parameters than the model");
+      throw InputError("the certificate '" + path.string() +
+                       "' is about another system or other parameters than the model");
   } catch (const nlohmann::json::exception& e) {
     throw InputError("certificate '" + path.string() + "': " + e.what());
   }
@@ -145,7 +154,8 @@ std::optional<nlohmann::json> LoadCertificate(const std::string& explicit_path,
 }
 
 // Trajectories for the figures: from the certified ROA, or the whole box when there is none.
-std::vector<Trajectory> FigureTrajectories(const Model& model, const CertifiedRegion& region, int count) {
+std::vector<Trajectory> FigureTrajectories(const Model& model, const CertifiedRegion& region,
+                                           int count) {
   const Problem& p = model.problem;
   const Mat starts = region.verified && region.rho > 0
                          ? SampleSublevelSet(*model.clf, p.domain, region.rho, count, 1)
@@ -182,7 +192,8 @@ int RunSystems(const SystemRegistry& registry) {
   std::cout << "Training options (lyap train --set NAME=VALUE, or [train] in a config file):\n";
   TrainerOptions defaults;
   for (const auto& info : TrainerOptionTable())
-    std::cout << "  " << info.name << " = " << info.get(defaults) << "  " << info.description << "\n";
+    std::cout << "  " << info.name << " = " << info.get(defaults) << "  " << info.description
+              << "\n";
   return 0;
 }
 
@@ -240,16 +251,19 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
   if (!args.shaping.empty()) SetTrainerOption(options, "shaping", args.shaping);
   options.quiet = args.quiet;
   options.Validate();  // bad options fail here, before the output directory is touched
-  const FigureOptions figure_options = args.plot ? ParseFigureArgs(args.figures, problem) : FigureOptions{};
+  const FigureOptions figure_options =
+      args.plot ? ParseFigureArgs(args.figures, problem) : FigureOptions{};
 
   AtomicDirectory out(args.out, "model.json");  // checked before the long run, committed after it
 
   auto progress = [&](const EpochRecord& e) {
     if (options.quiet || !e.checked) return;
     if (!e.stepped) {
-      std::fprintf(stderr, "[%7.1fs] epoch %4d %-4s final check: %lld violations, rho %.4g, area %.4g | best %.4g\n",
-                   e.elapsed, e.epoch, e.phase.c_str(), static_cast<long long>(e.check_violations),
-                   e.check_rho, e.check_area, e.best_area);
+      std::fprintf(
+          stderr,
+          "[%7.1fs] epoch %4d %-4s final check: %lld violations, rho %.4g, area %.4g | best %.4g\n",
+          e.elapsed, e.epoch, e.phase.c_str(), static_cast<long long>(e.check_violations),
+          e.check_rho, e.check_area, e.best_area);
       return;
     }
     std::fprintf(stderr,
@@ -257,11 +271,12 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
                  "check: %lld violations, rho %.4g, area %.4g | best %.4g\n",
                  e.elapsed, e.epoch, e.phase.c_str(), e.loss.total, e.loss.lyapunov, e.loss.clip,
                  e.loss.shape, static_cast<long long>(e.train_points),
-                 static_cast<long long>(e.check_violations), e.check_rho, e.check_area, e.best_area);
+                 static_cast<long long>(e.check_violations), e.check_rho, e.check_area,
+                 e.best_area);
   };
   if (!options.quiet)
-    std::fprintf(stderr, "lyap train: %s, method %s, seed %llu, shaping %s, %lld threads\n", name.c_str(),
-                 method.name.c_str(), static_cast<unsigned long long>(options.seed),
+    std::fprintf(stderr, "lyap train: %s, method %s, seed %llu, shaping %s, %lld threads\n",
+                 name.c_str(), method.name.c_str(), static_cast<unsigned long long>(options.seed),
                  options.loss.shaping ? "on" : "off", static_cast<long long>(options.threads));
   g_cancel.store(false);
   std::signal(SIGINT, OnSignal);
@@ -281,10 +296,12 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
   ctx.verifier_options.random_points = options.random_points;
   ctx.seed = options.seed;
   for (const auto& info : TrainerOptionTable()) ctx.settings[info.name] = info.get(options);
-  if (method.runner == MethodEntry::Runner::kNone) ctx.settings = {{"lqr_Q", "identity"}, {"lqr_R", "identity"},
-                                      {"verify_spacing", options.verify_spacing},
-                                      {"random_points", options.random_points},
-                                      {"overlooked_radius", options.overlooked_radius}};
+  if (method.runner == MethodEntry::Runner::kNone)
+    ctx.settings = {{"lqr_Q", "identity"},
+                    {"lqr_R", "identity"},
+                    {"verify_spacing", options.verify_spacing},
+                    {"random_points", options.random_points},
+                    {"overlooked_radius", options.overlooked_radius}};
   ctx.train_seconds = result.train_seconds;
   ctx.training = &result;
   SaveModel(result.model, out.staging() / "model.json");
@@ -302,10 +319,12 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
       so.level_rounds = 2;
       so.boxes.threads = static_cast<int>(options.threads);
       const SoundCertificate sc = CertifySound(result.model.closed_loop(), so);
-      WriteFileAtomically(out.staging() / "sound_certificate.json", SoundCertificateJson(result.model, sc, so).dump(2) + "\n");
-      sound_line = StrCat("  sound verifier: ", sc.verdict, " on {V <= ", FormatShort(sc.rho), "}",
-                          sc.decrease.box_limit_reached ? " (box limit of this quick check reached)" : "", ", ",
-                          FormatShort(sc.seconds), " s; sound_certificate.json\n");
+      WriteFileAtomically(out.staging() / "sound_certificate.json",
+                          SoundCertificateJson(result.model, sc, so).dump(2) + "\n");
+      sound_line =
+          StrCat("  sound verifier: ", sc.verdict, " on {V <= ", FormatShort(sc.rho), "}",
+                 sc.decrease.box_limit_reached ? " (box limit of this quick check reached)" : "",
+                 ", ", FormatShort(sc.seconds), " s; sound_certificate.json\n");
     } catch (const InputError& e) {
       sound_line = StrCat("  sound verifier: not applicable (", e.what(), ")\n");
     }
@@ -313,18 +332,22 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
   std::vector<std::filesystem::path> figures;
   if (args.plot) {
     const CertifiedRegion region = CertifiedRegionFromJson(cert);
-    for (const auto& f : WriteFigures(result.model, region,
-                                      FigureTrajectories(result.model, region, args.figures.trajectories),
-                                      figure_options, out.staging()))
+    for (const auto& f :
+         WriteFigures(result.model, region,
+                      FigureTrajectories(result.model, region, args.figures.trajectories),
+                      figure_options, out.staging()))
       figures.push_back(std::filesystem::path(args.out) / f.filename());
   }
   out.Commit();
 
   std::cout << CertificateText(result.model, result.certificate, result.train_seconds)
             << "  training: " << result.epochs << " epochs, " << result.stop_reason
-            << (result.certified ? StrCat(", certified model from epoch ", result.certified_epoch) : "")
-            << "\n" << sound_line << "wrote " << args.out << "/model.json, certificate.json, history.csv"
-            << (sound_line.find("json") != std::string::npos ? ", sound_certificate.json" : "") << "\n";
+            << (result.certified ? StrCat(", certified model from epoch ", result.certified_epoch)
+                                 : "")
+            << "\n"
+            << sound_line << "wrote " << args.out << "/model.json, certificate.json, history.csv"
+            << (sound_line.find("json") != std::string::npos ? ", sound_certificate.json" : "")
+            << "\n";
   if (!figures.empty()) PrintFigures(figures);
   // Exit 0 only for what is really shown: the whole domain, overlooked ball included.
   return result.certificate.verified ? 0 : kExitNotCertified;
@@ -357,8 +380,8 @@ int RunSoundVerify(const Model& model, const VerifyArgs& args) {
       const CertifiedRegion region = CertifiedRegionFromJson(*certificate);
       if (region.verified && region.rho > 0.0) {
         options.rho = region.rho;
-        std::cout << "wanted level: rho = " << FormatShort(region.rho) << " from the certificate beside the model ("
-                  << region.description << ")\n";
+        std::cout << "wanted level: rho = " << FormatShort(region.rho)
+                  << " from the certificate beside the model (" << region.description << ")\n";
       }
     }
   }
@@ -367,40 +390,56 @@ int RunSoundVerify(const Model& model, const VerifyArgs& args) {
     ProofBoxesHeader header;
     const std::vector<ProofLeaf> leaves = ReadProofBoxes(args.replay, header);
     if (header.model_hash != ModelHash(model))
-      throw InputError(StrCat(args.replay, " was written for another model (hash ", header.model_hash, ", this model's is ",
-                              ModelHash(model), ")"));
+      throw InputError(StrCat(args.replay, " was written for another model (hash ",
+                              header.model_hash, ", this model's is ", ModelHash(model), ")"));
     header.options.threads = args.threads;
-    const CertificateReplay r = ReplayCertificate(loop, header.rho, header.options, leaves, options);
-    std::cout << "replay of " << args.replay << ": " << r.boxes.leaves << " leaves, " << r.boxes.rechecked << " re-checked, "
-              << (r.boxes.valid ? "every verdict holds and the leaves tile Omega" : "INVALID: " + r.boxes.problem) << "\n"
-              << "  V > rho = " << FormatShort(header.rho) << " on the boundary: "
-              << (r.boundary_holds ? "proven again" : "NOT proven") << " (lower bound " << FormatShort(r.boundary.lower_bound)
-              << ")\n  the cube |s - s*|_inf <= " << FormatShort(header.options.ball_radius) << " left to the local certificate: "
-              << (r.cube_covered ? StrCat("proven again (up to ", FormatShort(r.local.radius), ")")
-                                 : StrCat("NOT proven (", r.local.proven ? StrCat("only up to ", FormatShort(r.local.radius)) : r.local.reason, ")"))
+    const CertificateReplay r =
+        ReplayCertificate(loop, header.rho, header.options, leaves, options);
+    std::cout << "replay of " << args.replay << ": " << r.boxes.leaves << " leaves, "
+              << r.boxes.rechecked << " re-checked, "
+              << (r.boxes.valid ? "every verdict holds and the leaves tile Omega"
+                                : "INVALID: " + r.boxes.problem)
+              << "\n"
+              << "  V > rho = " << FormatShort(header.rho)
+              << " on the boundary: " << (r.boundary_holds ? "proven again" : "NOT proven")
+              << " (lower bound " << FormatShort(r.boundary.lower_bound)
+              << ")\n  the cube |s - s*|_inf <= " << FormatShort(header.options.ball_radius)
+              << " left to the local certificate: "
+              << (r.cube_covered
+                      ? StrCat("proven again (up to ", FormatShort(r.local.radius), ")")
+                      : StrCat("NOT proven (",
+                               r.local.proven ? StrCat("only up to ", FormatShort(r.local.radius))
+                                              : r.local.reason,
+                               ")"))
               << "\n  verdict: " << r.verdict << "; " << FormatShort(r.seconds) << " s\n";
     return r.verdict == "asymptotic stability" ? 0 : kExitNotCertified;
   }
   const SoundCertificate cert = CertifySound(loop, options);
   const SoundVerificationSummary& d = cert.decrease;
-  std::cout << "lyap verify (sound): " << model.problem.system->name() << ", " << model.clf->kind() << " CLF, "
-            << model.controller->kind() << " controller\n  verdict: " << cert.verdict << " (rho = " << FormatShort(cert.rho)
-            << ", " << FormatShort(cert.seconds) << " s)\n  " << cert.statement << "\n  boxes: " << d.boxes
-            << " evaluated, " << d.proven_leaves << " proven, " << d.outside_leaves << " outside, " << d.failed.size()
-            << " failed (" << d.counterexamples << " true counterexamples); boundary " << cert.boundary.boxes
-            << " boxes; local: " << (cert.local.proven ? StrCat("cube half-width ", FormatShort(cert.local.radius)) : cert.local.reason)
+  std::cout << "lyap verify (sound): " << model.problem.system->name() << ", " << model.clf->kind()
+            << " CLF, " << model.controller->kind() << " controller\n  verdict: " << cert.verdict
+            << " (rho = " << FormatShort(cert.rho) << ", " << FormatShort(cert.seconds) << " s)\n  "
+            << cert.statement << "\n  boxes: " << d.boxes << " evaluated, " << d.proven_leaves
+            << " proven, " << d.outside_leaves << " outside, " << d.failed.size() << " failed ("
+            << d.counterexamples << " true counterexamples); boundary " << cert.boundary.boxes
+            << " boxes; local: "
+            << (cert.local.proven ? StrCat("cube half-width ", FormatShort(cert.local.radius))
+                                  : cert.local.reason)
             << "\n";
   for (size_t i = 0; i < d.failed.size() && i < 5; ++i)
-    std::cout << "  failed box centre (" << d.failed[i].centre.transpose() << "): V' = " << d.failed[i].vdot_centre
+    std::cout << "  failed box centre (" << d.failed[i].centre.transpose()
+              << "): V' = " << d.failed[i].vdot_centre
               << (d.failed[i].counterexample ? "  COUNTEREXAMPLE" : "  (looseness)") << "\n";
   nlohmann::json json = SoundCertificateJson(model, cert, options);
   if (!args.boxes.empty() && !d.leaves.empty()) {
-    ProofBoxesHeader header{ModelHash(model), model.problem.system->name(), cert.rho, options.boxes};
+    ProofBoxesHeader header{ModelHash(model), model.problem.system->name(), cert.rho,
+                            options.boxes};
     header.options.ball_radius = d.ball_radius;
     WriteProofBoxes(args.boxes, header, d.leaves);
     json["boxes_file"] = args.boxes;
-    std::cout << "wrote " << args.boxes << " (" << d.leaves.size() << " leaves; replay with lyap verify "
-              << args.model << " --replay " << args.boxes << ")\n";
+    std::cout << "wrote " << args.boxes << " (" << d.leaves.size()
+              << " leaves; replay with lyap verify " << args.model << " --replay " << args.boxes
+              << ")\n";
   }
   if (!args.out.empty()) {
     WriteFileAtomically(args.out, json.dump(2) + "\n");
@@ -432,7 +471,8 @@ int RunVerify(const SystemRegistry& registry, const VerifyArgs& args) {
     }
     options.threads = args.threads;
     options.random_points = args.random_points;
-    options.overlooked_radius = args.overlooked_radius >= 0 ? args.overlooked_radius : model.overlooked_radius;
+    options.overlooked_radius =
+        args.overlooked_radius >= 0 ? args.overlooked_radius : model.overlooked_radius;
     grid = GridVerifier(options).Verify(loop);
     cert = CertificateJson(model, grid, ctx);
     std::cout << CertificateText(model, grid, 0.0);
@@ -455,19 +495,28 @@ int RunVerify(const SystemRegistry& registry, const VerifyArgs& args) {
       std::cout << "level set (NLopt + Ipopt bisection): " << ls.BriefReport() << "\n";
     }
     const IpoptVerificationSummary solver = IpoptVerifier(options).Verify(loop, rho);
-    std::cout << "ipopt (" << (rho > 0 ? "inside {V <= rho}" : "whole domain") << "): "
-              << solver.BriefReport() << "\n  max dV/dt at (" << solver.argmax_vdot.transpose()
-              << "), min V at (" << solver.argmin_v.transpose() << ")\n";
+    std::cout << "ipopt (" << (rho > 0 ? "inside {V <= rho}" : "whole domain")
+              << "): " << solver.BriefReport() << "\n  max dV/dt at ("
+              << solver.argmax_vdot.transpose() << "), min V at (" << solver.argmin_v.transpose()
+              << ")\n";
     if (!use_grid) {
       const bool ok = ls.violation_free && !solver.violation_found;
-      cert = {{"lyap_version", LyapVersion()}, {"verifier", "ipopt"}, {"rho", JsonNumber(ls.rho)},
-              {"rho_upper", JsonNumber(ls.rho_upper)}, {"min_v_boundary", JsonNumber(ls.boundary_min_v)},
-              {"level_set_rounds", ls.rounds}, {"rho_tolerance", level.rho_tolerance},
-              {"verified", ok}, {"domain_verified", nullptr},
-              {"statement", "rho: below the minimum of V on the domain's boundary (NLopt, every face) "
-                            "and the highest level at which the Ipopt multistart search found no "
-                            "violation (bisection). Local searches can miss violations: not a proof."},
-              {"system", {{"name", model.problem.system->name()}, {"parameters", model.problem.system->parameters()}}},
+      cert = {{"lyap_version", LyapVersion()},
+              {"verifier", "ipopt"},
+              {"rho", JsonNumber(ls.rho)},
+              {"rho_upper", JsonNumber(ls.rho_upper)},
+              {"min_v_boundary", JsonNumber(ls.boundary_min_v)},
+              {"level_set_rounds", ls.rounds},
+              {"rho_tolerance", level.rho_tolerance},
+              {"verified", ok},
+              {"domain_verified", nullptr},
+              {"statement",
+               "rho: below the minimum of V on the domain's boundary (NLopt, every face) "
+               "and the highest level at which the Ipopt multistart search found no "
+               "violation (bisection). Local searches can miss violations: not a proof."},
+              {"system",
+               {{"name", model.problem.system->name()},
+                {"parameters", model.problem.system->parameters()}}},
               {"settings", ctx.settings}};
       verified = ok;
     } else {
@@ -488,7 +537,8 @@ int RunVerify(const SystemRegistry& registry, const VerifyArgs& args) {
                 << cmp.missed_by_grid.size() << " solver violations missed by the grid, "
                 << cmp.missed_by_solver << " grid counterexamples missed by the solver, "
                 << cmp.inside_roa.size() << " solver violations inside the grid's ROA\n";
-      for (const Vec& p : cmp.missed_by_grid) std::cout << "  missed by the grid: (" << p.transpose() << ")\n";
+      for (const Vec& p : cmp.missed_by_grid)
+        std::cout << "  missed by the grid: (" << p.transpose() << ")\n";
       if (!cmp.inside_roa.empty()) {
         std::cout << "  the solver refutes the grid's ROA: it is NOT verified\n";
         cert["verified"] = false;
@@ -522,7 +572,8 @@ int RunSimulate(const SystemRegistry& registry, const SimulateArgs& args) {
   const Model model = LoadModel(args.model, registry);
   const Problem& p = model.problem;
   const Simulator simulator(args.options);
-  const FigureOptions figure_options = args.plot ? ParseFigureArgs(args.figures, p) : FigureOptions{};
+  const FigureOptions figure_options =
+      args.plot ? ParseFigureArgs(args.figures, p) : FigureOptions{};
 
   // The region the starts are compared with: --rho, else the certificate's certified level.
   CertifiedRegion region;
@@ -537,10 +588,13 @@ int RunSimulate(const SystemRegistry& registry, const SimulateArgs& args) {
   Mat starts;
   if (args.from == "roa") {
     if (!certified)
-      throw InputError(certificate ? "the certificate certifies no region (verified: false or rho = 0); "
-                                     "use --from box, a file, or --rho"
-                                   : "no certificate.json beside the model; give --certificate FILE or --rho, or use --from box");
-    starts = SampleSublevelSet(*model.clf, p.domain, region.rho, args.count, static_cast<uint64_t>(args.seed));
+      throw InputError(certificate
+                           ? "the certificate certifies no region (verified: false or rho = 0); "
+                             "use --from box, a file, or --rho"
+                           : "no certificate.json beside the model; give --certificate FILE or "
+                             "--rho, or use --from box");
+    starts = SampleSublevelSet(*model.clf, p.domain, region.rho, args.count,
+                               static_cast<uint64_t>(args.seed));
   } else if (args.from == "box") {
     starts = SampleBox(p.domain, args.count, static_cast<uint64_t>(args.seed));
   } else {
@@ -550,45 +604,59 @@ int RunSimulate(const SystemRegistry& registry, const SimulateArgs& args) {
 
   const auto clock = std::chrono::steady_clock::now();
   const std::vector<Trajectory> trajectories = simulator.SimulateMany(model.closed_loop(), starts);
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - clock).count();
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - clock).count();
   Vec start_V(static_cast<long>(trajectories.size()));
-  for (size_t j = 0; j < trajectories.size(); ++j) start_V[static_cast<long>(j)] = trajectories[j].samples.front().V;
-  const SimulationReport report = Summarise(trajectories, start_V, certified ? region.rho : 0.0, seconds);
+  for (size_t j = 0; j < trajectories.size(); ++j)
+    start_V[static_cast<long>(j)] = trajectories[j].samples.front().V;
+  const SimulationReport report =
+      Summarise(trajectories, start_V, certified ? region.rho : 0.0, seconds);
 
-  nlohmann::json context = {{"lyap_version", LyapVersion()}, {"model", args.model},
-                            {"from", args.from}, {"seed", args.seed},
-                            {"rho", certified ? JsonNumber(region.rho) : nlohmann::json(nullptr)},
-                            {"rho_source", region.description},
-                            {"system", {{"name", p.system->name()}, {"parameters", p.system->parameters()}}}};
+  nlohmann::json context = {
+      {"lyap_version", LyapVersion()},
+      {"model", args.model},
+      {"from", args.from},
+      {"seed", args.seed},
+      {"rho", certified ? JsonNumber(region.rho) : nlohmann::json(nullptr)},
+      {"rho_source", region.description},
+      {"system", {{"name", p.system->name()}, {"parameters", p.system->parameters()}}}};
   WriteFileAtomically(out.staging() / "trajectories.csv", TrajectoriesCsv(p, trajectories));
-  WriteFileAtomically(out.staging() / "simulation.json",
-                      SimulationJson(trajectories, start_V, report, simulator.options(), context).dump(2) + "\n");
+  WriteFileAtomically(
+      out.staging() / "simulation.json",
+      SimulationJson(trajectories, start_V, report, simulator.options(), context).dump(2) + "\n");
   std::vector<std::filesystem::path> figures;
   if (args.plot)
     for (const auto& f : WriteFigures(model, region, trajectories, figure_options, out.staging()))
       figures.push_back(std::filesystem::path(args.out) / f.filename());
   out.Commit();
 
-  std::printf("%d trajectories (%s): %d converged (%.1f %%) to |s - s*| < %g within %g s; V decreasing "
-              "along %d\n",
-              report.total, args.from == "roa" ? "uniform in the certified ROA" : args.from == "box" ? "uniform in the domain" : args.from.c_str(),
-              report.converged, 100.0 * report.converged / std::max(report.total, 1),
-              args.options.convergence_radius, args.options.time_limit, report.v_decreasing);
+  std::printf(
+      "%d trajectories (%s): %d converged (%.1f %%) to |s - s*| < %g within %g s; V decreasing "
+      "along %d\n",
+      report.total,
+      args.from == "roa"   ? "uniform in the certified ROA"
+      : args.from == "box" ? "uniform in the domain"
+                           : args.from.c_str(),
+      report.converged, 100.0 * report.converged / std::max(report.total, 1),
+      args.options.convergence_radius, args.options.time_limit, report.v_decreasing);
   if (certified)
-    std::printf("  %d started inside {V <= %g}, %d of them converged\n", report.started_in_roa, region.rho,
-                report.converged_in_roa);
+    std::printf("  %d started inside {V <= %g}, %d of them converged\n", report.started_in_roa,
+                region.rho, report.converged_in_roa);
   if (report.median_time_to_converge >= 0)
     std::printf("  time to converge: median %.3g s, max %.3g s; max |u| %.4g; %.3f s in all\n",
-                report.median_time_to_converge, report.max_time_to_converge, report.max_abs_u, seconds);
+                report.median_time_to_converge, report.max_time_to_converge, report.max_abs_u,
+                seconds);
   std::cout << "wrote " << args.out << "/trajectories.csv, simulation.json\n";
   if (!figures.empty()) PrintFigures(figures);
   for (int j : report.contradictions) {
     const Trajectory& t = trajectories[j];
-    std::cerr << "lyap: CONTRADICTION: trajectory " << j << " starts inside the certified ROA (V = "
-              << start_V[j] << " <= " << region.rho << ") and "
-              << (t.converged() ? StrCat("V rose by ", t.max_v_increase, " along it")
-                                : StrCat("did not converge (", ToString(t.outcome), " at t = ", t.end_time,
-                                         ", |s - s*| = ", t.final_distance, ")"))
+    std::cerr << "lyap: CONTRADICTION: trajectory " << j
+              << " starts inside the certified ROA (V = " << start_V[j] << " <= " << region.rho
+              << ") and "
+              << (t.converged()
+                      ? StrCat("V rose by ", t.max_v_increase, " along it")
+                      : StrCat("did not converge (", ToString(t.outcome), " at t = ", t.end_time,
+                               ", |s - s*| = ", t.final_distance, ")"))
               << ": the certificate (" << region.description << ") is contradicted\n";
   }
   return report.contradictions.empty() ? 0 : kExitNotCertified;
@@ -603,17 +671,21 @@ struct PlotArgs {
 
 int RunPlot(const SystemRegistry& registry, const PlotArgs& args) {
   const std::filesystem::path dir = args.dir;
-  const std::filesystem::path model_path = std::filesystem::is_directory(dir) ? dir / "model.json" : dir;
-  if (!std::filesystem::exists(model_path)) throw InputError("no model.json in '" + dir.string() + "'");
+  const std::filesystem::path model_path =
+      std::filesystem::is_directory(dir) ? dir / "model.json" : dir;
+  if (!std::filesystem::exists(model_path))
+    throw InputError("no model.json in '" + dir.string() + "'");
   const Model model = LoadModel(model_path, registry);
   const FigureOptions options = ParseFigureArgs(args.figures, model.problem);
   CertifiedRegion region;
   const auto certificate = LoadCertificate(args.certificate, model_path, model);
   if (certificate) region = CertifiedRegionFromJson(*certificate);
-  const std::filesystem::path out = args.out.empty() ? model_path.parent_path() : std::filesystem::path(args.out);
+  const std::filesystem::path out =
+      args.out.empty() ? model_path.parent_path() : std::filesystem::path(args.out);
   std::error_code ec;
   std::filesystem::create_directories(out, ec);
-  PrintFigures(WriteFigures(model, region, FigureTrajectories(model, region, args.figures.trajectories), options,
+  PrintFigures(WriteFigures(model, region,
+                            FigureTrajectories(model, region, args.figures.trajectories), options,
                             out.empty() ? "." : out));
   return 0;
 }
@@ -642,8 +714,9 @@ int RunLyapCli(const SystemRegistry& registry, int argc, char** argv) {
   t->add_option("--out", train.out, "Output directory (model.json, certificate.json, history.csv)");
   t->add_flag("--quiet,-q", train.quiet, "No progress on stderr");
   t->add_flag("--plot", train.plot, "Also write the figures (figure_*.png) into DIR");
-  t->add_flag("--sound,!--no-sound", train.sound,
-              "Prove the certified level with the sound verifier too (sound_certificate.json; default on)");
+  t->add_flag(
+      "--sound,!--no-sound", train.sound,
+      "Prove the certified level with the sound verifier too (sound_certificate.json; default on)");
   AddFigureOptions(t, train.figures, true);
 
   VerifyArgs verify;
@@ -653,57 +726,87 @@ int RunLyapCli(const SystemRegistry& registry, int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   v->add_option("--out", verify.out, "Write the certificate JSON here");
   v->add_option("--random-points", verify.random_points,
-                 "Uniform random points checked besides the grid (default 250000)")
+                "Uniform random points checked besides the grid (default 250000)")
       ->check(CLI::NonNegativeNumber);
-  v->add_option("--threads", verify.threads, "OpenMP threads (0 = all)")->check(CLI::NonNegativeNumber);
+  v->add_option("--threads", verify.threads, "OpenMP threads (0 = all)")
+      ->check(CLI::NonNegativeNumber);
   v->add_option("--verifier", verify.verifier,
-                 "grid (default), ipopt, both (with a comparison), or sound (interval proof, docs/verification.md)")
+                "grid (default), ipopt, both (with a comparison), or sound (interval proof, "
+                "docs/verification.md)")
       ->check(CLI::IsMember({"grid", "ipopt", "both", "sound"}));
-  v->add_option("--rho", verify.rho, "sound: the level to prove (default: as high as V on the boundary allows)")
+  v->add_option("--rho", verify.rho,
+                "sound: the level to prove (default: as high as V on the boundary allows)")
       ->check(CLI::PositiveNumber);
   v->add_option("--boxes", verify.boxes, "sound: write the proof's box list here (for --replay)");
-  v->add_option("--replay", verify.replay, "Re-check a box list written by --boxes against this model")->check(CLI::ExistingFile);
-  v->add_option("--ball-radius", verify.sound.boxes.ball_radius,
-                "sound: the cube around s* left out when the local certificate fails (default 1e-4)")
+  v->add_option("--replay", verify.replay,
+                "Re-check a box list written by --boxes against this model")
+      ->check(CLI::ExistingFile);
+  v->add_option(
+       "--ball-radius", verify.sound.boxes.ball_radius,
+       "sound: the cube around s* left out when the local certificate fails (default 1e-4)")
       ->check(CLI::PositiveNumber);
-  v->add_option("--min-half-width", verify.sound.boxes.min_half_width, "sound: smallest box half-width (default 1e-7)")
+  v->add_option("--min-half-width", verify.sound.boxes.min_half_width,
+                "sound: smallest box half-width (default 1e-7)")
       ->check(CLI::PositiveNumber);
-  v->add_option("--max-boxes", verify.sound.boxes.max_boxes, "sound: boxes evaluated at most (default 2e6)")
+  v->add_option("--max-boxes", verify.sound.boxes.max_boxes,
+                "sound: boxes evaluated at most (default 2e6)")
       ->check(CLI::PositiveNumber);
-  v->add_option("--starts", verify.starts, "Ipopt starts per search (half from the grid, half Halton; default 64)")
+  v->add_option("--starts", verify.starts,
+                "Ipopt starts per search (half from the grid, half Halton; default 64)")
       ->check(CLI::PositiveNumber);
   v->add_flag("--ipopt-print", verify.ipopt_print, "Show Ipopt's own output (silenced by default)");
-  v->add_option("--overlooked-radius", verify.overlooked_radius,
-                "Also state the verdict with the ball |s - s*| < R unchecked, as NLC-style methods do "
-                "(default: the model's own, 0 for lyap's method)")
+  v->add_option(
+       "--overlooked-radius", verify.overlooked_radius,
+       "Also state the verdict with the ball |s - s*| < R unchecked, as NLC-style methods do "
+       "(default: the model's own, 0 for lyap's method)")
       ->check(CLI::NonNegativeNumber);
 
   SimulateArgs simulate;
-  CLI::App* sim = app.add_subcommand("simulate", "Simulate the closed loop of a saved model with CVODE");
+  CLI::App* sim =
+      app.add_subcommand("simulate", "Simulate the closed loop of a saved model with CVODE");
   sim->add_option("model", simulate.model, "model.json")->required()->check(CLI::ExistingFile);
-  sim->add_option("--n", simulate.count, "Number of initial states sampled (default 100)")->check(CLI::Range(1, 10000000));
+  sim->add_option("--n", simulate.count, "Number of initial states sampled (default 100)")
+      ->check(CLI::Range(1, 10000000));
   sim->add_option("--from", simulate.from,
-                  "roa (uniform in the certified ROA, default), box (uniform in the domain), or a file of states");
-  sim->add_option("--seed", simulate.seed, "Seed of the sampled initial states (default 1)")->check(CLI::NonNegativeNumber);
-  sim->add_option("--certificate", simulate.certificate, "certificate.json with the ROA (default: the one beside the model)")
+                  "roa (uniform in the certified ROA, default), box (uniform in the domain), or a "
+                  "file of states");
+  sim->add_option("--seed", simulate.seed, "Seed of the sampled initial states (default 1)")
+      ->check(CLI::NonNegativeNumber);
+  sim->add_option("--certificate", simulate.certificate,
+                  "certificate.json with the ROA (default: the one beside the model)")
       ->check(CLI::ExistingFile);
-  sim->add_option("--rho", simulate.rho, "Use {V <= RHO} as the region instead of the certificate's")->check(CLI::PositiveNumber);
-  sim->add_option("--time-limit", simulate.options.time_limit, "Seconds simulated at most (default 30)")->check(CLI::PositiveNumber);
-  sim->add_option("--radius", simulate.options.convergence_radius, "Converged when |s - s*| < RADIUS (default 1e-3)")
+  sim->add_option("--rho", simulate.rho,
+                  "Use {V <= RHO} as the region instead of the certificate's")
       ->check(CLI::PositiveNumber);
-  sim->add_option("--rtol", simulate.options.relative_tolerance, "CVODE relative tolerance (default 1e-8)")->check(CLI::PositiveNumber);
-  sim->add_option("--atol", simulate.options.absolute_tolerance, "CVODE absolute tolerance (default 1e-10)")->check(CLI::PositiveNumber);
-  sim->add_option("--output-interval", simulate.options.output_interval, "Seconds between samples (default 0.01)")
+  sim->add_option("--time-limit", simulate.options.time_limit,
+                  "Seconds simulated at most (default 30)")
       ->check(CLI::PositiveNumber);
-  sim->add_option("--threads", simulate.options.threads, "OpenMP threads (0 = all)")->check(CLI::NonNegativeNumber);
+  sim->add_option("--radius", simulate.options.convergence_radius,
+                  "Converged when |s - s*| < RADIUS (default 1e-3)")
+      ->check(CLI::PositiveNumber);
+  sim->add_option("--rtol", simulate.options.relative_tolerance,
+                  "CVODE relative tolerance (default 1e-8)")
+      ->check(CLI::PositiveNumber);
+  sim->add_option("--atol", simulate.options.absolute_tolerance,
+                  "CVODE absolute tolerance (default 1e-10)")
+      ->check(CLI::PositiveNumber);
+  sim->add_option("--output-interval", simulate.options.output_interval,
+                  "Seconds between samples (default 0.01)")
+      ->check(CLI::PositiveNumber);
+  sim->add_option("--threads", simulate.options.threads, "OpenMP threads (0 = all)")
+      ->check(CLI::NonNegativeNumber);
   sim->add_option("--out", simulate.out, "Output directory (trajectories.csv, simulation.json)");
-  sim->add_flag("--plot", simulate.plot, "Also write the figures (figure_*.png) into DIR, with these trajectories");
+  sim->add_flag("--plot", simulate.plot,
+                "Also write the figures (figure_*.png) into DIR, with these trajectories");
   AddFigureOptions(sim, simulate.figures, false);
 
   PlotArgs plot;
   CLI::App* pl = app.add_subcommand("plot", "Write the figures of a trained model (figure_*.png)");
-  pl->add_option("dir", plot.dir, "A training output directory (or its model.json)")->required()->check(CLI::ExistingPath);
-  pl->add_option("--certificate", plot.certificate, "certificate.json (default: the one beside the model)")
+  pl->add_option("dir", plot.dir, "A training output directory (or its model.json)")
+      ->required()
+      ->check(CLI::ExistingPath);
+  pl->add_option("--certificate", plot.certificate,
+                 "certificate.json (default: the one beside the model)")
       ->check(CLI::ExistingFile);
   pl->add_option("--out", plot.out, "Directory for the figures (default: beside the model)");
   AddFigureOptions(pl, plot.figures, true);

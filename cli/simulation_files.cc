@@ -27,9 +27,11 @@ Mat ReadStatesFile(const std::filesystem::path& path, int n) {
     std::strtod(tokens[0].c_str(), &end);
     if (states.empty() && end == tokens[0].c_str()) continue;
     if (static_cast<int>(tokens.size()) != n)
-      throw InputError(StrCat(where, ": ", tokens.size(), " numbers, the system has ", n, " states"));
+      throw InputError(
+          StrCat(where, ": ", tokens.size(), " numbers, the system has ", n, " states"));
     Vec s(n);
-    for (int i = 0; i < n; ++i) s[i] = ParseFiniteNumber(StrCat(where, " entry ", i + 1), tokens[i]);
+    for (int i = 0; i < n; ++i)
+      s[i] = ParseFiniteNumber(StrCat(where, " entry ", i + 1), tokens[i]);
     states.push_back(s);
   }
   if (states.empty()) throw InputError("'" + path.string() + "' holds no initial state");
@@ -85,31 +87,48 @@ nlohmann::json SimulationJson(const std::vector<Trajectory>& trajectories, const
   json list = json::array();
   for (size_t j = 0; j < trajectories.size(); ++j) {
     const Trajectory& t = trajectories[j];
-    list.push_back({{"index", j}, {"start", ToJson(t.start)}, {"start_V", JsonNumber(start_V[j])},
-                    {"outcome", ToString(t.outcome)}, {"converged", t.converged()},
-                    {"end_time", t.end_time}, {"final_distance", JsonNumber(t.final_distance)},
+    list.push_back({{"index", j},
+                    {"start", ToJson(t.start)},
+                    {"start_V", JsonNumber(start_V[j])},
+                    {"outcome", ToString(t.outcome)},
+                    {"converged", t.converged()},
+                    {"end_time", t.end_time},
+                    {"final_distance", JsonNumber(t.final_distance)},
                     {"time_to_converge", t.converged() ? json(t.time_to_converge) : json(nullptr)},
-                    {"v_decreasing", t.v_decreasing}, {"max_v_increase", JsonNumber(t.max_v_increase)},
-                    {"max_abs_u", JsonNumber(t.max_abs_u)}, {"steps", t.steps},
-                    {"rhs_evaluations", t.rhs_evaluations}, {"samples", t.samples.size()},
+                    {"v_decreasing", t.v_decreasing},
+                    {"max_v_increase", JsonNumber(t.max_v_increase)},
+                    {"max_abs_u", JsonNumber(t.max_abs_u)},
+                    {"steps", t.steps},
+                    {"rhs_evaluations", t.rhs_evaluations},
+                    {"samples", t.samples.size()},
                     {"message", t.message}});
   }
   json out = context;
   out["format"] = "lyap-simulation";
   out["integrator"] = "SUNDIALS CVODE, BDF, Newton with a dense solver and the exact (AD) Jacobian";
-  out["options"] = {{"relative_tolerance", o.relative_tolerance}, {"absolute_tolerance", o.absolute_tolerance},
-                    {"time_limit", o.time_limit}, {"convergence_radius", o.convergence_radius},
-                    {"output_interval", o.output_interval}, {"max_steps", o.max_steps},
+  out["options"] = {{"relative_tolerance", o.relative_tolerance},
+                    {"absolute_tolerance", o.absolute_tolerance},
+                    {"time_limit", o.time_limit},
+                    {"convergence_radius", o.convergence_radius},
+                    {"output_interval", o.output_interval},
+                    {"max_steps", o.max_steps},
                     {"v_increase_tolerance", o.v_increase_tolerance}};
   out["v_decreasing_means"] =
       "V(t_k+1) <= V(t_k) + v_increase_tolerance * max(V(s0), 1e-12) at every output sample";
-  out["summary"] = {{"trajectories", r.total}, {"converged", r.converged},
-                    {"fraction_converged", r.total ? static_cast<double>(r.converged) / r.total : 0.0},
-                    {"started_in_roa", r.started_in_roa}, {"converged_in_roa", r.converged_in_roa},
-                    {"v_decreasing", r.v_decreasing}, {"contradictions", r.contradictions},
-                    {"median_time_to_converge", r.median_time_to_converge >= 0 ? json(r.median_time_to_converge) : json(nullptr)},
-                    {"max_time_to_converge", r.max_time_to_converge >= 0 ? json(r.max_time_to_converge) : json(nullptr)},
-                    {"max_abs_u", r.max_abs_u}, {"seconds", r.seconds}};
+  out["summary"] = {
+      {"trajectories", r.total},
+      {"converged", r.converged},
+      {"fraction_converged", r.total ? static_cast<double>(r.converged) / r.total : 0.0},
+      {"started_in_roa", r.started_in_roa},
+      {"converged_in_roa", r.converged_in_roa},
+      {"v_decreasing", r.v_decreasing},
+      {"contradictions", r.contradictions},
+      {"median_time_to_converge",
+       r.median_time_to_converge >= 0 ? json(r.median_time_to_converge) : json(nullptr)},
+      {"max_time_to_converge",
+       r.max_time_to_converge >= 0 ? json(r.max_time_to_converge) : json(nullptr)},
+      {"max_abs_u", r.max_abs_u},
+      {"seconds", r.seconds}};
   out["trajectories"] = list;
   return out;
 }

@@ -6,9 +6,9 @@
 #include <sstream>
 
 #include "cli/certificate.h"
-#include "core/io/atomic_file.h"
 #include "core/base/error.h"
 #include "core/base/version.h"
+#include "core/io/atomic_file.h"
 #include "core/io/model_io.h"
 
 namespace lyap {
@@ -25,24 +25,32 @@ std::string ModelHash(const Model& model) {
   return buffer;
 }
 
-nlohmann::json SoundCertificateJson(const Model& model, const SoundCertificate& c, const SoundCertificateOptions& o) {
+nlohmann::json SoundCertificateJson(const Model& model, const SoundCertificate& c,
+                                    const SoundCertificateOptions& o) {
   const SoundVerificationSummary& d = c.decrease;
   nlohmann::json failed = nlohmann::json::array();
   for (size_t i = 0; i < d.failed.size() && i < 20; ++i)
-    failed.push_back({{"lo", ToJson(d.failed[i].lo)}, {"hi", ToJson(d.failed[i].hi)},
-                      {"centre", ToJson(d.failed[i].centre)}, {"vdot_centre", JsonNumber(d.failed[i].vdot_centre)},
+    failed.push_back({{"lo", ToJson(d.failed[i].lo)},
+                      {"hi", ToJson(d.failed[i].hi)},
+                      {"centre", ToJson(d.failed[i].centre)},
+                      {"vdot_centre", JsonNumber(d.failed[i].vdot_centre)},
                       {"counterexample", d.failed[i].counterexample}});
-  nlohmann::json local = {{"equilibrium", c.local.equilibrium}, {"equilibrium_note", c.local.equilibrium_note},
-                          {"proven", c.local.proven}, {"cube_half_width", JsonNumber(c.local.radius)},
-                          {"direction_pieces", c.local.pieces}, {"method", c.local.method}, {"reason", c.local.reason}};
+  nlohmann::json local = {{"equilibrium", c.local.equilibrium},
+                          {"equilibrium_note", c.local.equilibrium_note},
+                          {"proven", c.local.proven},
+                          {"cube_half_width", JsonNumber(c.local.radius)},
+                          {"direction_pieces", c.local.pieces},
+                          {"method", c.local.method},
+                          {"reason", c.local.reason}};
   if (c.local.hessian.size() > 0) {
     local["hessian_at_equilibrium"] = ToJson(c.local.hessian);
     local["jacobian_at_equilibrium"] = ToJson(c.local.jacobian);
   }
   if (c.local.has_second_order)
-    local["second_order"] = {{"null_direction_dHAd", JsonNumber(c.local.sontag_null_direction)},
-                             {"eps_form_max_eigenvalue", JsonNumber(c.local.eps_form_max_eigenvalue)},
-                             {"note", "floating point at s*, a diagnostic: the sector test is the proof"}};
+    local["second_order"] = {
+        {"null_direction_dHAd", JsonNumber(c.local.sontag_null_direction)},
+        {"eps_form_max_eigenvalue", JsonNumber(c.local.eps_form_max_eigenvalue)},
+        {"note", "floating point at s*, a diagnostic: the sector test is the proof"}};
   return {
       {"lyap_version", LyapVersion()},
       {"verifier", "sound"},
@@ -52,24 +60,42 @@ nlohmann::json SoundCertificateJson(const Model& model, const SoundCertificate& 
       {"rho_wanted", JsonNumber(o.rho)},
       {"statement", c.statement},
       {"model_hash", ModelHash(model)},
-      {"model_hash_method", "FNV-1a 64 of the model's canonical JSON (weights, system, controller)"},
+      {"model_hash_method",
+       "FNV-1a 64 of the model's canonical JSON (weights, system, controller)"},
       {"arithmetic",
-       "IEEE double, round to nearest, every bound widened outward (2 ulps for + - * /, exact results kept exact via "
-       "fma/TwoSum error terms); libm exp, log, log1p, sin, cos, tanh widened by 16 ulps (glibc documents <= 2-3 ulps; "
+       "IEEE double, round to nearest, every bound widened outward (2 ulps for + - * /, exact "
+       "results kept exact via "
+       "fma/TwoSum error terms); libm exp, log, log1p, sin, cos, tanh widened by 16 ulps (glibc "
+       "documents <= 2-3 ulps; "
        "an assumption, libm is not certified)"},
-      {"system", {{"name", model.problem.system->name()}, {"parameters", model.problem.system->parameters()}}},
+      {"system",
+       {{"name", model.problem.system->name()},
+        {"parameters", model.problem.system->parameters()}}},
       {"clf", model.clf->kind()},
       {"controller", model.controller->kind()},
-      {"boundary", {{"v_lower_bound", JsonNumber(c.boundary.lower_bound)}, {"v_upper_bound", JsonNumber(c.boundary.upper_bound)},
-                    {"argmin", ToJson(c.boundary.argmin)}, {"boxes", c.boundary.boxes},
-                    {"relative_gap", o.boundary.relative_gap}, {"box_limit_reached", c.boundary.box_limit_reached}}},
-      {"decrease", {{"cube_half_width", JsonNumber(d.ball_radius)}, {"vdot_bound", d.vdot_bound},
-                    {"boxes_evaluated", d.boxes}, {"proven_leaves", d.proven_leaves}, {"outside_leaves", d.outside_leaves},
-                    {"cube_leaves", d.ball_leaves}, {"delta", JsonNumber(d.delta)},
-                    {"smallest_proven_half_width", JsonNumber(d.smallest_half_width)},
-                    {"failed_boxes", d.failed.size()}, {"counterexamples", d.counterexamples}, {"failed", failed},
-                    {"min_half_width", o.boxes.min_half_width}, {"initial_cells", o.boxes.initial_cells},
-                    {"mean_value_form", o.boxes.mean_value}, {"box_limit_reached", d.box_limit_reached}}},
+      {"boundary",
+       {{"v_lower_bound", JsonNumber(c.boundary.lower_bound)},
+        {"v_upper_bound", JsonNumber(c.boundary.upper_bound)},
+        {"argmin", ToJson(c.boundary.argmin)},
+        {"boxes", c.boundary.boxes},
+        {"relative_gap", o.boundary.relative_gap},
+        {"box_limit_reached", c.boundary.box_limit_reached}}},
+      {"decrease",
+       {{"cube_half_width", JsonNumber(d.ball_radius)},
+        {"vdot_bound", d.vdot_bound},
+        {"boxes_evaluated", d.boxes},
+        {"proven_leaves", d.proven_leaves},
+        {"outside_leaves", d.outside_leaves},
+        {"cube_leaves", d.ball_leaves},
+        {"delta", JsonNumber(d.delta)},
+        {"smallest_proven_half_width", JsonNumber(d.smallest_half_width)},
+        {"failed_boxes", d.failed.size()},
+        {"counterexamples", d.counterexamples},
+        {"failed", failed},
+        {"min_half_width", o.boxes.min_half_width},
+        {"initial_cells", o.boxes.initial_cells},
+        {"mean_value_form", o.boxes.mean_value},
+        {"box_limit_reached", d.box_limit_reached}}},
       {"local", local},
       {"v_max_on_cube", JsonNumber(c.v_max_on_ball)},
       {"level_rounds", c.rounds},
@@ -81,23 +107,32 @@ namespace {
 
 char VerdictLetter(ProofLeaf::Verdict v) {
   switch (v) {
-    case ProofLeaf::Verdict::kProven: return 'P';
-    case ProofLeaf::Verdict::kOutside: return 'O';
-    case ProofLeaf::Verdict::kBall: return 'B';
-    case ProofLeaf::Verdict::kFailed: return 'F';
+    case ProofLeaf::Verdict::kProven:
+      return 'P';
+    case ProofLeaf::Verdict::kOutside:
+      return 'O';
+    case ProofLeaf::Verdict::kBall:
+      return 'B';
+    case ProofLeaf::Verdict::kFailed:
+      return 'F';
   }
   return 'F';
 }
 
 }  // namespace
 
-void WriteProofBoxes(const std::filesystem::path& path, const ProofBoxesHeader& h, const std::vector<ProofLeaf>& leaves) {
-  std::string text = "# lyap sound proof boxes v1: cell, path (hex byte per split, - for none), verdict "
-                     "(P proven, O outside {V <= rho}, B inside the cube), bound\n";
+void WriteProofBoxes(const std::filesystem::path& path, const ProofBoxesHeader& h,
+                     const std::vector<ProofLeaf>& leaves) {
+  std::string text =
+      "# lyap sound proof boxes v1: cell, path (hex byte per split, - for none), verdict "
+      "(P proven, O outside {V <= rho}, B inside the cube), bound\n";
   char line[512];
-  std::snprintf(line, sizeof line, "model_hash %s\nsystem %s\nrho %.17g\nball_radius %.17g\ninitial_cells %d\nmean_value %d\n"
-                "min_half_width %.17g\nleaves %zu\n", h.model_hash.c_str(), h.system.c_str(), h.rho, h.options.ball_radius,
-                h.options.initial_cells, h.options.mean_value ? 1 : 0, h.options.min_half_width, leaves.size());
+  std::snprintf(
+      line, sizeof line,
+      "model_hash %s\nsystem %s\nrho %.17g\nball_radius %.17g\ninitial_cells %d\nmean_value %d\n"
+      "min_half_width %.17g\nleaves %zu\n",
+      h.model_hash.c_str(), h.system.c_str(), h.rho, h.options.ball_radius, h.options.initial_cells,
+      h.options.mean_value ? 1 : 0, h.options.min_half_width, leaves.size());
   text += line;
   for (const ProofLeaf& leaf : leaves) {
     std::string hex;
@@ -106,8 +141,8 @@ void WriteProofBoxes(const std::filesystem::path& path, const ProofBoxesHeader& 
       std::snprintf(b, sizeof b, "%02x", static_cast<unsigned char>(c));
       hex += b;
     }
-    std::snprintf(line, sizeof line, "%" PRId64 " %s %c %.17g\n", leaf.cell, hex.empty() ? "-" : hex.c_str(),
-                  VerdictLetter(leaf.verdict), leaf.bound);
+    std::snprintf(line, sizeof line, "%" PRId64 " %s %c %.17g\n", leaf.cell,
+                  hex.empty() ? "-" : hex.c_str(), VerdictLetter(leaf.verdict), leaf.bound);
     text += line;
   }
   WriteFileAtomically(path, text);
@@ -118,7 +153,9 @@ std::vector<ProofLeaf> ReadProofBoxes(const std::filesystem::path& path, ProofBo
   if (!in) throw InputError(StrCat("cannot read the box list ", path.string()));
   std::string line;
   int number = 0;
-  auto fail = [&](const std::string& why) { throw InputError(StrCat(path.string(), ":", number, ": ", why)); };
+  auto fail = [&](const std::string& why) {
+    throw InputError(StrCat(path.string(), ":", number, ": ", why));
+  };
   auto next = [&]() {
     do {
       if (!std::getline(in, line)) fail("unexpected end of file");
@@ -140,7 +177,8 @@ std::vector<ProofLeaf> ReadProofBoxes(const std::filesystem::path& path, ProofBo
     } catch (const std::exception&) {
       fail(StrCat("'", text, "' is not a number"));
     }
-    if (used != text.size() || !std::isfinite(x)) fail(StrCat("'", text, "' is not a finite number"));
+    if (used != text.size() || !std::isfinite(x))
+      fail(StrCat("'", text, "' is not a finite number"));
     return x;
   };
   h.model_hash = field("model_hash");
@@ -156,18 +194,25 @@ std::vector<ProofLeaf> ReadProofBoxes(const std::filesystem::path& path, ProofBo
   for (ProofLeaf& leaf : leaves) {
     std::istringstream s = next();
     std::string cell, hex, verdict, bound, extra;
-    if (!(s >> cell >> hex >> verdict >> bound) || (s >> extra)) fail("expected 'CELL PATH VERDICT BOUND'");
+    if (!(s >> cell >> hex >> verdict >> bound) || (s >> extra))
+      fail("expected 'CELL PATH VERDICT BOUND'");
     const double c = number_of(cell);
     if (c < 0 || c != std::floor(c)) fail("bad cell index");
     leaf.cell = static_cast<int64_t>(c);
     if (hex != "-") {
-      if (hex.size() % 2 != 0 || hex.find_first_not_of("0123456789abcdef") != std::string::npos) fail("bad path");
-      for (size_t i = 0; i < hex.size(); i += 2) leaf.path.push_back(static_cast<char>(std::stoi(hex.substr(i, 2), nullptr, 16)));
+      if (hex.size() % 2 != 0 || hex.find_first_not_of("0123456789abcdef") != std::string::npos)
+        fail("bad path");
+      for (size_t i = 0; i < hex.size(); i += 2)
+        leaf.path.push_back(static_cast<char>(std::stoi(hex.substr(i, 2), nullptr, 16)));
     }
-    if (verdict == "P") leaf.verdict = ProofLeaf::Verdict::kProven;
-    else if (verdict == "O") leaf.verdict = ProofLeaf::Verdict::kOutside;
-    else if (verdict == "B") leaf.verdict = ProofLeaf::Verdict::kBall;
-    else fail("verdict must be P, O or B");
+    if (verdict == "P")
+      leaf.verdict = ProofLeaf::Verdict::kProven;
+    else if (verdict == "O")
+      leaf.verdict = ProofLeaf::Verdict::kOutside;
+    else if (verdict == "B")
+      leaf.verdict = ProofLeaf::Verdict::kBall;
+    else
+      fail("verdict must be P, O or B");
     leaf.bound = number_of(bound);
   }
   return leaves;

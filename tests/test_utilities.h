@@ -4,11 +4,11 @@
 #include <functional>
 #include <random>
 
+#include "core/clf/quadratic_clf.h"
+#include "core/clf/sos_clf.h"
+#include "core/math/riccati.h"
 #include "core/model/model.h"
 #include "core/systems/problem.h"
-#include "core/clf/quadratic_clf.h"
-#include "core/math/riccati.h"
-#include "core/clf/sos_clf.h"
 #include "core/systems/system.h"
 
 namespace lyap::testing {
@@ -105,7 +105,9 @@ class PlanarTestSystem : public ControlAffineSystemT<Derived> {
   Vec equilibrium_state() const override { return Vec::Zero(2); }
   Vec equilibrium_input() const override { return Vec::Zero(1); }
   Box default_domain() const override { return {Vec::Constant(2, -box_), Vec::Constant(2, box_)}; }
-  Box default_input_bounds() const override { return {Vec::Constant(1, -1.0), Vec::Constant(1, 1.0)}; }
+  Box default_input_bounds() const override {
+    return {Vec::Constant(1, -1.0), Vec::Constant(1, 1.0)};
+  }
 
  private:
   double box_;
@@ -139,8 +141,9 @@ class BumpSystem final : public PlanarTestSystem<BumpSystem> {
 
 namespace lyap::testing {
 
-// Parrilo's example (a classic example of SOS programming): x' = -x + y, y' = 0.1 x - 2 y - x^2 - 0.1 x^3, autonomous
-// (g = 0). With V = x^2 + y^2 the largest level on which V' < 0 is gamma = 2.66673^2.
+// Parrilo's example (a classic example of SOS programming): x' = -x + y, y' = 0.1 x - 2 y - x^2 -
+// 0.1 x^3, autonomous (g = 0). With V = x^2 + y^2 the largest level on which V' < 0 is gamma
+// = 2.66673^2.
 class ParriloSystem final : public PlanarTestSystem<ParriloSystem> {
  public:
   ParriloSystem() : PlanarTestSystem(4.0) {}

@@ -12,7 +12,8 @@ double ParseFiniteNumber(const std::string& what, const std::string& text) {
   } catch (const std::exception&) {
     used = 0;
   }
-  if (used == 0 || used != text.size()) throw InputError(what + " = '" + text + "' is not a number");
+  if (used == 0 || used != text.size())
+    throw InputError(what + " = '" + text + "' is not a number");
   if (!std::isfinite(v)) throw InputError(what + " = " + text + " is not finite");
   return v;
 }

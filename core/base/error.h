@@ -34,8 +34,10 @@ inline std::string FormatShort(double x) {
 namespace internal {
 template <typename T>
 void AppendText(std::ostringstream& out, const T& x) {
-  if constexpr (std::is_floating_point_v<T>) out << FormatNumber(static_cast<double>(x));
-  else out << x;
+  if constexpr (std::is_floating_point_v<T>)
+    out << FormatNumber(static_cast<double>(x));
+  else
+    out << x;
 }
 }  // namespace internal
 
@@ -58,9 +60,9 @@ double ParseFiniteNumber(const std::string& what, const std::string& text);
 
 }  // namespace lyap
 
-#define LYAP_DEMAND(condition)                                                        \
-  do {                                                                                \
-    if (!(condition))                                                                 \
-      throw std::logic_error(std::string("internal error: ") + #condition + " at " + \
-                             __FILE__ + ":" + std::to_string(__LINE__));              \
+#define LYAP_DEMAND(condition)                                                                  \
+  do {                                                                                          \
+    if (!(condition))                                                                           \
+      throw std::logic_error(std::string("internal error: ") + #condition + " at " + __FILE__ + \
+                             ":" + std::to_string(__LINE__));                                   \
   } while (0)

@@ -4,9 +4,9 @@
 #include <memory>
 #include <string>
 
+#include "core/base/types.h"
 #include "core/math/autodiff.h"
 #include "core/math/interval_jet.h"
-#include "core/base/types.h"
 
 namespace lyap {
 
@@ -24,8 +24,8 @@ class Clf {
   virtual std::unique_ptr<ClfWorkspace> CreateWorkspace(int max_block) const = 0;
   // V (B) and grad_V (n x B) at the columns of S (n x B, B <= max_block). Exact; no
   // allocation beyond what Eigen's GEMM does per block.
-  virtual void Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V,
-                        Eigen::Ref<Mat> grad_V, ClfWorkspace& ws) const = 0;
+  virtual void Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V, Eigen::Ref<Mat> grad_V,
+                        ClfWorkspace& ws) const = 0;
   // V and grad V at one point in automatic-differentiation scalars: grad V is computed
   // analytically, so its derivatives are the exact Hessian of V (solver verifier).
   virtual void EvaluatePointAD(const ADScalar* s, ADScalar& V, ADScalar* grad_V) const = 0;
@@ -35,7 +35,8 @@ class Clf {
   // The same over jets (core/math/interval_jet.h): the derivatives of grad_V enclose the Hessian
   // of V over the box, for the mean-value form. Returns false when V is not twice
   // differentiable (then only EvaluateBox holds); the default.
-  virtual bool EvaluateBoxJet(const IntervalJet* /*s*/, IntervalJet& /*V*/, IntervalJet* /*grad_V*/) const {
+  virtual bool EvaluateBoxJet(const IntervalJet* /*s*/, IntervalJet& /*V*/,
+                              IntervalJet* /*grad_V*/) const {
     return false;
   }
   // True when grad V(s*) = 0 holds exactly by construction (V - V(s*) >= 0 and smooth, or a

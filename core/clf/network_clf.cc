@@ -7,7 +7,10 @@
 namespace lyap {
 
 NetworkClf::NetworkClf(Mlp phi, bool subtract_at_equilibrium, double l1_weight, Vec s_star)
-    : phi_(std::move(phi)), subtract_(subtract_at_equilibrium), lambda_(l1_weight), s_star_(std::move(s_star)) {
+    : phi_(std::move(phi)),
+      subtract_(subtract_at_equilibrium),
+      lambda_(l1_weight),
+      s_star_(std::move(s_star)) {
   if (phi_.layers().empty() || phi_.output_dim() != 1)
     throw InputError(StrCat("a network CLF needs one output, this network has ",
                             phi_.layers().empty() ? 0 : phi_.output_dim()));
@@ -76,12 +79,15 @@ void NetworkClf::EvaluateBox(const Interval* s, Interval& V, Interval* grad_V) c
     for (int j = 0; j < n; ++j) {
       const Interval d = s[j] - s_star_[j];
       V += lambda_ * abs(d);
-      grad_V[j] += lambda_ * (d.lo > 0.0 ? Interval(1.0) : d.hi < 0.0 ? Interval(-1.0) : Interval(-1.0, 1.0));
+      grad_V[j] += lambda_ * (d.lo > 0.0   ? Interval(1.0)
+                              : d.hi < 0.0 ? Interval(-1.0)
+                                           : Interval(-1.0, 1.0));
     }
 }
 
-void NetworkClf::Backward(const Eigen::Ref<const Vec>& V_bar, const Eigen::Ref<const Mat>& grad_V_bar,
-                          ClfWorkspace& ws_base, Eigen::Ref<Vec> grad) const {
+void NetworkClf::Backward(const Eigen::Ref<const Vec>& V_bar,
+                          const Eigen::Ref<const Mat>& grad_V_bar, ClfWorkspace& ws_base,
+                          Eigen::Ref<Vec> grad) const {
   auto& ws = static_cast<Workspace&>(ws_base);
   const int n = state_dim(), B = ws.net.block;
   auto A_bar = ws.A_bar.leftCols((n + 1) * B);

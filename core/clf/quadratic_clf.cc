@@ -7,8 +7,8 @@ namespace lyap {
 QuadraticClf::QuadraticClf(Mat P, Vec s_star) : P_(std::move(P)), s_star_(std::move(s_star)) {
   const long n = s_star_.size();
   if (P_.rows() != n || P_.cols() != n)
-    throw InputError(StrCat("quadratic CLF: P must be ", n, " x ", n, ", got ", P_.rows(), " x ",
-                            P_.cols()));
+    throw InputError(
+        StrCat("quadratic CLF: P must be ", n, " x ", n, ", got ", P_.rows(), " x ", P_.cols()));
   if (!P_.allFinite()) throw InputError("quadratic CLF: P has non-finite entries");
   if ((P_ - P_.transpose()).norm() > 1e-9 * (1.0 + P_.norm()))
     throw InputError("quadratic CLF: P must be symmetric");

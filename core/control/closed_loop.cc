@@ -10,8 +10,8 @@ namespace lyap {
 ClosedLoop::ClosedLoop(const Problem& problem, const Clf& clf, const Controller& controller)
     : problem_(problem), clf_(clf), controller_(controller) {
   if (clf.state_dim() != problem.n())
-    throw InputError(StrCat("the CLF takes ", clf.state_dim(), " states but the system has ",
-                            problem.n()));
+    throw InputError(
+        StrCat("the CLF takes ", clf.state_dim(), " states but the system has ", problem.n()));
   if (controller.input_dim() != problem.m())
     throw InputError(StrCat("the controller gives ", controller.input_dim(),
                             " inputs but the system has ", problem.m()));

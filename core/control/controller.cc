@@ -2,8 +2,8 @@
 
 #include <cmath>
 
-#include "core/nn/activation.h"
 #include "core/base/error.h"
+#include "core/nn/activation.h"
 
 namespace lyap {
 
@@ -13,8 +13,8 @@ void CheckInputVector(const std::string& what, const Vec& v, int m, bool positiv
   if (v.size() != m) throw InputError(StrCat(what, " must have ", m, " entries, got ", v.size()));
   for (int i = 0; i < m; ++i)
     if (!std::isfinite(v[i]) || (positive && !(v[i] > 0.0)))
-      throw InputError(StrCat(what, "[", i, "] = ", v[i], " must be finite",
-                              positive ? " and positive" : ""));
+      throw InputError(
+          StrCat(what, "[", i, "] = ", v[i], " must be finite", positive ? " and positive" : ""));
 }
 
 void CheckGain(const Mat& K, int m) {
@@ -106,8 +106,8 @@ void ClfBoundedController::ComputeAD(const ADScalar*, const ADScalar& a, const A
   Law(a, c, u_tilde);
 }
 
-void ClfBoundedController::Compute(const double* /*ds*/, double a, const double* c,
-                                   double* u_tilde, ControlPartials* partials) const {
+void ClfBoundedController::Compute(const double* /*ds*/, double a, const double* c, double* u_tilde,
+                                   ControlPartials* partials) const {
   Law(a, c, u_tilde);
   if (!partials) return;
   const int m = input_dim();
@@ -128,17 +128,21 @@ void ClfBoundedController::Compute(const double* /*ds*/, double a, const double*
   }
 }
 
-GainController::GainController(Mat K, int input_dim) : K_(std::move(K)) { CheckGain(K_, input_dim); }
+GainController::GainController(Mat K, int input_dim) : K_(std::move(K)) {
+  CheckGain(K_, input_dim);
+}
 
 void GainController::set_K(const Mat& K) {
   if (K.rows() != K_.rows() || K.cols() != K_.cols())
-    throw InputError(StrCat("gain K must be ", K_.rows(), " x ", K_.cols(), ", got ", K.rows(), " x ", K.cols()));
+    throw InputError(StrCat("gain K must be ", K_.rows(), " x ", K_.cols(), ", got ", K.rows(),
+                            " x ", K.cols()));
   CheckGain(K, static_cast<int>(K_.rows()));
   K_ = K;
 }
 
 LqrController::LqrController(Mat K, const Box& input_bounds, const Vec& u_star)
-    : GainController(std::move(K), input_bounds.dim()), lo_(input_bounds.lo - u_star),
+    : GainController(std::move(K), input_bounds.dim()),
+      lo_(input_bounds.lo - u_star),
       hi_(input_bounds.hi - u_star) {}
 
 void LqrController::Shape(int i, double z, double& u, double& slope) const {
@@ -148,7 +152,8 @@ void LqrController::Shape(int i, double z, double& u, double& slope) const {
 
 void LqrController::Compute(const double* ds, double, const double*, double* u_tilde,
                             ControlPartials* partials) const {
-  ComputeGainLaw(K_, ds, u_tilde, partials, [this](int i, double u) { return Clip(u, lo_[i], hi_[i]); });
+  ComputeGainLaw(K_, ds, u_tilde, partials,
+                 [this](int i, double u) { return Clip(u, lo_[i], hi_[i]); });
 }
 
 void LqrController::ComputeAD(const ADScalar* ds, const ADScalar&, const ADScalar*,
@@ -171,7 +176,8 @@ TanhLqrController::TanhLqrController(Mat K, Vec u_amp, const Box& input_bounds, 
 
 void TanhLqrController::Compute(const double* ds, double, const double*, double* u_tilde,
                                 ControlPartials* partials) const {
-  ComputeGainLaw(K_, ds, u_tilde, partials, [this](int i, double u) { return u_amp_[i] * std::tanh(u); });
+  ComputeGainLaw(K_, ds, u_tilde, partials,
+                 [this](int i, double u) { return u_amp_[i] * std::tanh(u); });
 }
 
 void TanhLqrController::Shape(int i, double z, double& u, double& slope) const {
@@ -188,12 +194,14 @@ void TanhLqrController::ComputeAD(const ADScalar* ds, const ADScalar&, const ADS
 }
 
 bool LqrController::ComputeBox(const IntervalJet* ds, IntervalJet* u_tilde) const {
-  ComputeGainLaw(K_, ds, u_tilde, nullptr, [this](int i, const IntervalJet& u) { return Clip(u, lo_[i], hi_[i]); });
+  ComputeGainLaw(K_, ds, u_tilde, nullptr,
+                 [this](int i, const IntervalJet& u) { return Clip(u, lo_[i], hi_[i]); });
   return true;
 }
 
 bool TanhLqrController::ComputeBox(const IntervalJet* ds, IntervalJet* u_tilde) const {
-  ComputeGainLaw(K_, ds, u_tilde, nullptr, [this](int i, const IntervalJet& u) { return u_amp_[i] * tanh(u); });
+  ComputeGainLaw(K_, ds, u_tilde, nullptr,
+                 [this](int i, const IntervalJet& u) { return u_amp_[i] * tanh(u); });
   return true;
 }
 
@@ -206,7 +214,8 @@ void ZeroController::Compute(const double*, double, const double*, double* u_til
   }
 }
 
-void ZeroController::ComputeAD(const ADScalar* ds, const ADScalar&, const ADScalar*, ADScalar* u_tilde) const {
+void ZeroController::ComputeAD(const ADScalar* ds, const ADScalar&, const ADScalar*,
+                               ADScalar* u_tilde) const {
   for (int k = 0; k < m_; ++k) u_tilde[k] = ConstantLike(ds[0], 0.0);
 }
 

@@ -1,18 +1,18 @@
 #pragma once
 // Feedback laws u(s), all written about the equilibrium input: u = u* + u_tilde, with
 // u_tilde in the shifted box [u_min - u*, u_max - u*]. The drift the CLF controller cancels
-// is f_tilde = f + g u*, which vanishes at s*, so u(s*) = u* holds exactly (docs/training.md, the PF
-// trap: a naive regularised u1 gives u(s*) = 0 != u* = v).
+// is f_tilde = f + g u*, which vanishes at s*, so u(s*) = u* holds exactly (docs/training.md, the
+// PF trap: a naive regularised u1 gives u(s*) = 0 != u* = v).
 //
 // Every controller sees a = grad V . f_tilde and c = g^T grad V; the CLF controller uses them,
 // the LQR laws ignore them. Partials with respect to (a, c) feed the training gradient.
 #include <memory>
 #include <string>
 
+#include "core/base/types.h"
 #include "core/math/autodiff.h"
 #include "core/math/box.h"
 #include "core/math/interval_jet.h"
-#include "core/base/types.h"
 
 namespace lyap {
 
@@ -41,7 +41,9 @@ class Controller {
   // local certificate. Laws that ignore (a, c) provide it. False for the CLF controller,
   // whose division by |c|^2 + eps is handled by its exact structure instead
   // (verify/sound/structured_sup.h); the default.
-  virtual bool ComputeBox(const IntervalJet* /*ds*/, IntervalJet* /*u_tilde*/) const { return false; }
+  virtual bool ComputeBox(const IntervalJet* /*ds*/, IntervalJet* /*u_tilde*/) const {
+    return false;
+  }
 
   // A law that jumps across a surface makes the closed loop a discontinuous ODE, which the
   // simulator integrates side by side with Filippov sliding on the surface
@@ -180,10 +182,14 @@ class ZeroController final : public Controller {
   explicit ZeroController(int input_dim) : m_(input_dim) {}
   std::string kind() const override { return "none"; }
   int input_dim() const override { return m_; }
-  void Compute(const double*, double, const double*, double* u_tilde, ControlPartials* partials) const override;
-  void ComputeAD(const ADScalar* ds, const ADScalar&, const ADScalar*, ADScalar* u_tilde) const override;
+  void Compute(const double*, double, const double*, double* u_tilde,
+               ControlPartials* partials) const override;
+  void ComputeAD(const ADScalar* ds, const ADScalar&, const ADScalar*,
+                 ADScalar* u_tilde) const override;
   bool ComputeBox(const IntervalJet*, IntervalJet* u_tilde) const override;
-  std::unique_ptr<Controller> Clone() const override { return std::make_unique<ZeroController>(*this); }
+  std::unique_ptr<Controller> Clone() const override {
+    return std::make_unique<ZeroController>(*this);
+  }
 
  private:
   int m_;

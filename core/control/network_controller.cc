@@ -6,9 +6,14 @@
 
 namespace lyap {
 
-NetworkController::NetworkController(Mlp psi, const Box& input_bounds, const Vec& s_star, const Vec& u_star)
-    : psi_(std::move(psi)), s_star_(s_star), lo_(input_bounds.lo - u_star), hi_(input_bounds.hi - u_star) {
-  if (psi_.layers().empty() || psi_.input_dim() != s_star_.size() || psi_.output_dim() != input_bounds.dim())
+NetworkController::NetworkController(Mlp psi, const Box& input_bounds, const Vec& s_star,
+                                     const Vec& u_star)
+    : psi_(std::move(psi)),
+      s_star_(s_star),
+      lo_(input_bounds.lo - u_star),
+      hi_(input_bounds.hi - u_star) {
+  if (psi_.layers().empty() || psi_.input_dim() != s_star_.size() ||
+      psi_.output_dim() != input_bounds.dim())
     throw InputError(StrCat("a network controller must map ", s_star_.size(), " states to ",
                             input_bounds.dim(), " inputs"));
   if (psi_.max_width() > kMaxWidth || psi_.input_dim() > kMaxStateDim)
@@ -76,8 +81,10 @@ void NetworkController::ComputeAD(const ADScalar* ds, const ADScalar&, const ADS
   psi_.PointForward(s.data(), u_tilde, J.data());
   for (int k = 0; k < m; ++k) {
     u_tilde[k] -= psi_star_[k];
-    if (u_tilde[k].value() < lo_[k]) u_tilde[k] = ConstantLike(ds[0], lo_[k]);
-    else if (u_tilde[k].value() > hi_[k]) u_tilde[k] = ConstantLike(ds[0], hi_[k]);
+    if (u_tilde[k].value() < lo_[k])
+      u_tilde[k] = ConstantLike(ds[0], lo_[k]);
+    else if (u_tilde[k].value() > hi_[k])
+      u_tilde[k] = ConstantLike(ds[0], hi_[k]);
   }
 }
 

@@ -3,8 +3,8 @@
 //   u = clip(psi(s) - psi(s*) + u*, u_min, u_max),
 // psi: R^n -> R^m a multilayer perceptron (ReLU in LSNNC), so u(s*) = u* exactly. It ignores
 // (a, c) like the LQR laws; its weights are trained by the LSNNC baseline.
-#include "core/math/box.h"
 #include "core/control/controller.h"
+#include "core/math/box.h"
 #include "core/nn/mlp.h"
 
 namespace lyap {

@@ -4,12 +4,12 @@
 #include <fstream>
 #include <sstream>
 
-#include "core/io/atomic_file.h"
 #include "core/base/error.h"
 #include "core/clf/network_clf.h"
-#include "core/control/network_controller.h"
 #include "core/clf/quadratic_clf.h"
 #include "core/clf/sos_clf.h"
+#include "core/control/network_controller.h"
+#include "core/io/atomic_file.h"
 
 namespace lyap {
 
@@ -60,7 +60,8 @@ class Reader {
     if (expected >= 0 && static_cast<long>(j_.size()) != expected)
       fail(StrCat("must have ", expected, " entries, has ", j_.size()));
     Vec v(j_.size());
-    for (size_t i = 0; i < j_.size(); ++i) v[i] = Reader(j_[i], StrCat(path_, "[", i, "]")).number();
+    for (size_t i = 0; i < j_.size(); ++i)
+      v[i] = Reader(j_[i], StrCat(path_, "[", i, "]")).number();
     return v;
   }
   Mat matrix(long rows = -1, long cols = -1) const {
@@ -94,7 +95,8 @@ json BoxToJson(const Box& b) { return {{"lo", ToJson(b.lo)}, {"hi", ToJson(b.hi)
 json LayersToJson(const Mlp& phi) {
   json layers = json::array();
   for (const auto& L : phi.layers())
-    layers.push_back({{"weights", ToJson(L.W)}, {"bias", ToJson(L.b)}, {"activation", ToString(L.activation)}});
+    layers.push_back(
+        {{"weights", ToJson(L.W)}, {"bias", ToJson(L.b)}, {"activation", ToString(L.activation)}});
   return layers;
 }
 
@@ -108,8 +110,8 @@ Mlp ReadLayers(const Reader& layers, int n) {
     DenseLayer layer;
     layer.b = L.at("bias").vector();
     layer.W = L.at("weights").matrix(layer.b.size(), in);
-    layer.activation = L.has("activation") ? ActivationFromString(L.at("activation").string())
-                                           : Activation::kTanh;
+    layer.activation =
+        L.has("activation") ? ActivationFromString(L.at("activation").string()) : Activation::kTanh;
     in = layer.W.rows();
     net.push_back(std::move(layer));
   }
@@ -131,8 +133,10 @@ json ModelToJson(const Model& model) {
   if (const auto* sos = dynamic_cast<const SosClf*>(model.clf.get())) {
     clf = {{"kind", "sos"}, {"k", sos->k()}, {"layers", LayersToJson(sos->phi())}};
   } else if (const auto* net = dynamic_cast<const NetworkClf*>(model.clf.get())) {
-    clf = {{"kind", "mlp"}, {"layers", LayersToJson(net->phi())},
-           {"subtract_at_equilibrium", net->subtract_at_equilibrium()}, {"l1_weight", net->l1_weight()}};
+    clf = {{"kind", "mlp"},
+           {"layers", LayersToJson(net->phi())},
+           {"subtract_at_equilibrium", net->subtract_at_equilibrium()},
+           {"l1_weight", net->l1_weight()}};
   } else if (const auto* quad = dynamic_cast<const QuadraticClf*>(model.clf.get())) {
     clf = {{"kind", "quadratic"}, {"P", ToJson(quad->P())}};
   } else {
@@ -140,7 +144,9 @@ json ModelToJson(const Model& model) {
   }
   json controller;
   if (const auto* u = dynamic_cast<const ClfBoundedController*>(model.controller.get())) {
-    controller = {{"kind", u->kind()}, {"q1", ToJson(u->q1())}, {"q2", ToJson(u->q2())},
+    controller = {{"kind", u->kind()},
+                  {"q1", ToJson(u->q1())},
+                  {"q2", ToJson(u->q2())},
                   {"epsilon", u->epsilon()}};
   } else if (const auto* lqr = dynamic_cast<const LqrController*>(model.controller.get())) {
     controller = {{"kind", lqr->kind()}, {"K", ToJson(lqr->K())}};
@@ -151,9 +157,10 @@ json ModelToJson(const Model& model) {
   } else {
     throw std::logic_error("ModelToJson: unknown controller kind " + model.controller->kind());
   }
-  return {{"format", "lyap-model"}, {"format_version", kModelFormatVersion},
-          {"method", model.method}, {"overlooked_radius", model.overlooked_radius},
-          {"system", system}, {"clf", clf}, {"controller", controller}};
+  return {{"format", "lyap-model"},  {"format_version", kModelFormatVersion},
+          {"method", model.method},  {"overlooked_radius", model.overlooked_radius},
+          {"system", system},        {"clf", clf},
+          {"controller", controller}};
 }
 
 Model ModelFromJson(const json& j, const SystemRegistry& registry) {
@@ -192,8 +199,10 @@ Model ModelFromJson(const json& j, const SystemRegistry& registry) {
   } else if (clf_kind == "mlp") {
     const Reader layers = clf.at("layers");
     Mlp phi = ReadLayers(layers, n);
-    if (phi.output_dim() != 1) layers.fail(StrCat("must end in one output, ends in ", phi.output_dim()));
-    const bool subtract = clf.has("subtract_at_equilibrium") && clf.at("subtract_at_equilibrium").boolean();
+    if (phi.output_dim() != 1)
+      layers.fail(StrCat("must end in one output, ends in ", phi.output_dim()));
+    const bool subtract =
+        clf.has("subtract_at_equilibrium") && clf.at("subtract_at_equilibrium").boolean();
     const double lambda = clf.has("l1_weight") ? clf.at("l1_weight").number() : 0.0;
     if (lambda < 0.0) clf.at("l1_weight").fail("must be >= 0");
     model.clf = std::make_unique<NetworkClf>(std::move(phi), subtract, lambda, problem.s_star);
@@ -220,10 +229,11 @@ Model ModelFromJson(const json& j, const SystemRegistry& registry) {
         ctl.at("K").matrix(m, n), ctl.has("u_amp") ? ctl.at("u_amp").vector(m) : Vec(),
         problem.input_bounds, problem.u_star);
   } else if (ctl_kind == "network") {
-    model.controller = std::make_unique<NetworkController>(ReadLayers(ctl.at("layers"), n), problem.input_bounds,
-                                                           problem.s_star, problem.u_star);
+    model.controller = std::make_unique<NetworkController>(
+        ReadLayers(ctl.at("layers"), n), problem.input_bounds, problem.s_star, problem.u_star);
   } else {
-    ctl.at("kind").fail("must be \"clf_bounded\", \"lqr\", \"tanh_lqr\" or \"network\", is \"" + ctl_kind + "\"");
+    ctl.at("kind").fail("must be \"clf_bounded\", \"lqr\", \"tanh_lqr\" or \"network\", is \"" +
+                        ctl_kind + "\"");
   }
   model.problem = std::move(problem);
   if (root.has("method")) model.method = root.at("method").string();

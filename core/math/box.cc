@@ -10,8 +10,7 @@ bool Box::Contains(const Vec& x) const {
 }
 
 bool Box::ContainsInInterior(const Vec& x) const {
-  return x.size() == lo.size() && (x.array() > lo.array()).all() &&
-         (x.array() < hi.array()).all();
+  return x.size() == lo.size() && (x.array() > lo.array()).all() && (x.array() < hi.array()).all();
 }
 
 void Box::Validate(const std::string& what, int dim) const {

@@ -44,13 +44,17 @@ inline double OutwardStep(double x, int ulps) {
 }
 // An overflowed bound (+-inf) on the inner side moves to the largest finite double.
 inline double Down(double x, int ulps = 1) {
-  return x == std::numeric_limits<double>::infinity() ? std::numeric_limits<double>::max() : x - OutwardStep(x, ulps);
+  return x == std::numeric_limits<double>::infinity() ? std::numeric_limits<double>::max()
+                                                      : x - OutwardStep(x, ulps);
 }
 inline double Up(double x, int ulps = 1) {
-  return x == -std::numeric_limits<double>::infinity() ? -std::numeric_limits<double>::max() : x + OutwardStep(x, ulps);
+  return x == -std::numeric_limits<double>::infinity() ? -std::numeric_limits<double>::max()
+                                                       : x + OutwardStep(x, ulps);
 }
 // [lo, hi] computed to nearest, widened by `ulps` each way.
-inline Interval Outward(double lo, double hi, int ulps = 1) { return {Down(lo, ulps), Up(hi, ulps)}; }
+inline Interval Outward(double lo, double hi, int ulps = 1) {
+  return {Down(lo, ulps), Up(hi, ulps)};
+}
 
 // Exact results stay exact, so that an equilibrium's f(s*) = 0 can be shown as [0, 0]:
 // - a sum computed to nearest is exact when it rounds to a subnormal or to 0 (gradual
@@ -58,8 +62,14 @@ inline Interval Outward(double lo, double hi, int ulps = 1) { return {Down(lo, u
 //   points is also exact when its TwoSum error term is 0;
 // - a product or quotient is exact when its error term fma(x, y, -p) (or fma(q, b, -a)) is 0
 //   and it is far from the underflow range; otherwise it moves outward (Up, Down).
-inline double SumDown(double x) { return x == std::numeric_limits<double>::infinity() ? std::numeric_limits<double>::max() : x - 0x1p-51 * std::abs(x); }
-inline double SumUp(double x) { return x == -std::numeric_limits<double>::infinity() ? -std::numeric_limits<double>::max() : x + 0x1p-51 * std::abs(x); }
+inline double SumDown(double x) {
+  return x == std::numeric_limits<double>::infinity() ? std::numeric_limits<double>::max()
+                                                      : x - 0x1p-51 * std::abs(x);
+}
+inline double SumUp(double x) {
+  return x == -std::numeric_limits<double>::infinity() ? -std::numeric_limits<double>::max()
+                                                       : x + 0x1p-51 * std::abs(x);
+}
 inline constexpr double kExactFloor = 0x1p-960;  // above it an fma error term of 0 means exact
 inline bool ExactProduct(double x, double y, double p) {
   return x == 0.0 || y == 0.0 || (std::abs(p) > kExactFloor && std::fma(x, y, -p) == 0.0);
@@ -76,11 +86,15 @@ inline double MulUp(double x, double y) {
 }
 inline double DivDown(double a, double b) {
   const double q = a / b;
-  return a == 0.0 || (std::abs(q) > kExactFloor && std::isfinite(q) && std::fma(q, b, -a) == 0.0) ? q : Down(q);
+  return a == 0.0 || (std::abs(q) > kExactFloor && std::isfinite(q) && std::fma(q, b, -a) == 0.0)
+             ? q
+             : Down(q);
 }
 inline double DivUp(double a, double b) {
   const double q = a / b;
-  return a == 0.0 || (std::abs(q) > kExactFloor && std::isfinite(q) && std::fma(q, b, -a) == 0.0) ? q : Up(q);
+  return a == 0.0 || (std::abs(q) > kExactFloor && std::isfinite(q) && std::fma(q, b, -a) == 0.0)
+             ? q
+             : Up(q);
 }
 
 // x + y is exact when Knuth's TwoSum error term is 0 (finite operands).
@@ -107,8 +121,10 @@ inline Interval operator*(const Interval& a, const Interval& b) {
   if (a.lo == a.hi && b.lo == b.hi) return {MulDown(a.lo, b.lo), MulUp(a.lo, b.lo)};
   double p[4] = {a.lo * b.lo, a.lo * b.hi, a.hi * b.lo, a.hi * b.hi};
   if (std::isnan(p[0] + p[1] + p[2] + p[3]))  // 0 times an unbounded end is 0 (the set convention)
-    p[0] = MulDown(a.lo, b.lo), p[1] = MulDown(a.lo, b.hi), p[2] = MulDown(a.hi, b.lo), p[3] = MulDown(a.hi, b.hi);
-  return Outward(std::min(std::min(p[0], p[1]), std::min(p[2], p[3])), std::max(std::max(p[0], p[1]), std::max(p[2], p[3])));
+    p[0] = MulDown(a.lo, b.lo), p[1] = MulDown(a.lo, b.hi), p[2] = MulDown(a.hi, b.lo),
+    p[3] = MulDown(a.hi, b.hi);
+  return Outward(std::min(std::min(p[0], p[1]), std::min(p[2], p[3])),
+                 std::max(std::max(p[0], p[1]), std::max(p[2], p[3])));
 }
 // A point times an interval: two products instead of four.
 inline Interval operator*(double w, const Interval& x) {
@@ -125,7 +141,8 @@ inline Interval operator/(const Interval& a, const Interval& b) {
   }
   if (a.lo == a.hi && b.lo == b.hi) return {DivDown(a.lo, b.lo), DivUp(a.lo, b.lo)};
   const double p[4] = {a.lo / b.lo, a.lo / b.hi, a.hi / b.lo, a.hi / b.hi};
-  return Outward(std::min(std::min(p[0], p[1]), std::min(p[2], p[3])), std::max(std::max(p[0], p[1]), std::max(p[2], p[3])));
+  return Outward(std::min(std::min(p[0], p[1]), std::min(p[2], p[3])),
+                 std::max(std::max(p[0], p[1]), std::max(p[2], p[3])));
 }
 inline Interval& Interval::operator+=(const Interval& o) { return *this = *this + o; }
 inline Interval& Interval::operator-=(const Interval& o) { return *this = *this - o; }
@@ -143,28 +160,38 @@ inline Interval abs(const Interval& x) {
   if (x.hi <= 0.0) return -x;
   return {0.0, std::max(-x.lo, x.hi)};
 }
-inline Interval Hull(const Interval& a, const Interval& b) { return {std::min(a.lo, b.lo), std::max(a.hi, b.hi)}; }
+inline Interval Hull(const Interval& a, const Interval& b) {
+  return {std::min(a.lo, b.lo), std::max(a.hi, b.hi)};
+}
 // Bounds of a monotone nondecreasing libm function. At an end that is exactly 0 the value
 // is taken as exact: C's Annex F fixes exp(0) = 1 and sin, tanh, log1p, sqrt of +-0 = +-0.
 // (Only callers whose function has such a value pass exact_at_zero.)
 template <typename F>
 Interval Monotone(const Interval& x, F f, bool exact_at_zero = false) {
   const double lo = f(x.lo), hi = f(x.hi);
-  return {exact_at_zero && x.lo == 0.0 ? lo : Down(lo, kLibmUlps), exact_at_zero && x.hi == 0.0 ? hi : Up(hi, kLibmUlps)};
+  return {exact_at_zero && x.lo == 0.0 ? lo : Down(lo, kLibmUlps),
+          exact_at_zero && x.hi == 0.0 ? hi : Up(hi, kLibmUlps)};
 }
 inline Interval exp(const Interval& x) {
-  Interval r = Monotone(x, [](double t) { return std::exp(t); }, true);
+  Interval r = Monotone(
+      x, [](double t) { return std::exp(t); }, true);
   r.lo = std::max(r.lo, 0.0);
   return r;
 }
-inline Interval log(const Interval& x) { return Monotone(x, [](double t) { return std::log(t); }); }
-inline Interval log1p(const Interval& x) { return Monotone(x, [](double t) { return std::log1p(t); }, true); }
+inline Interval log(const Interval& x) {
+  return Monotone(x, [](double t) { return std::log(t); });
+}
+inline Interval log1p(const Interval& x) {
+  return Monotone(
+      x, [](double t) { return std::log1p(t); }, true);
+}
 inline Interval sqrt(const Interval& x) {  // correctly rounded (IEEE 754): one step, exact at 0
   const double lo = std::sqrt(std::max(x.lo, 0.0)), hi = std::sqrt(std::max(x.hi, 0.0));
   return {lo == 0.0 ? 0.0 : Down(lo), hi == 0.0 ? 0.0 : Up(hi)};
 }
 inline Interval tanh(const Interval& x) {
-  Interval r = Monotone(x, [](double t) { return std::tanh(t); }, true);
+  Interval r = Monotone(
+      x, [](double t) { return std::tanh(t); }, true);
   return {std::max(r.lo, -1.0), std::min(r.hi, 1.0)};
 }
 // sin over [lo, hi]: the endpoint values, and +-1 where a maximum (pi/2 + 2 pi k) or a
@@ -177,13 +204,16 @@ inline Interval sin(const Interval& x) {
   Interval r = Outward(std::min(a, b), std::max(a, b), kLibmUlps);
   constexpr double kTwoPi = 6.283185307179586, kHalfPi = 1.5707963267948966;
   // k range of critical points c_k = kHalfPi + pi k that may lie in [lo, hi], widened.
-  const double k_lo = std::floor((x.lo - kHalfPi) / (0.5 * kTwoPi)) - 1, k_hi = std::ceil((x.hi - kHalfPi) / (0.5 * kTwoPi)) + 1;
+  const double k_lo = std::floor((x.lo - kHalfPi) / (0.5 * kTwoPi)) - 1,
+               k_hi = std::ceil((x.hi - kHalfPi) / (0.5 * kTwoPi)) + 1;
   for (double k = k_lo; k <= k_hi; ++k) {
     const double c = kHalfPi + 0.5 * kTwoPi * k;
     // A critical point within 1e-12 of the interval counts as inside (rounding of c).
     if (c >= x.lo - 1e-12 && c <= x.hi + 1e-12) {
-      if (std::fmod(std::abs(k), 2.0) == 0.0) r.hi = 1.0;  // sin = +1 at pi/2 + 2 pi j
-      else r.lo = -1.0;
+      if (std::fmod(std::abs(k), 2.0) == 0.0)
+        r.hi = 1.0;  // sin = +1 at pi/2 + 2 pi j
+      else
+        r.lo = -1.0;
     }
   }
   return {std::max(r.lo, -1.0), std::min(r.hi, 1.0)};
@@ -221,7 +251,9 @@ inline void ActivationAt(Activation a, const Interval& z, Interval& y, Interval&
       slope = z.lo > 0.0 ? Interval(1.0) : z.hi < 0.0 ? Interval(0.0) : Interval(0.0, 1.0);
       return;
     case Activation::kSoftplus:
-      y = Monotone(z, [](double t) { return t > 0.0 ? t + std::log1p(std::exp(-t)) : std::log1p(std::exp(t)); });
+      y = Monotone(z, [](double t) {
+        return t > 0.0 ? t + std::log1p(std::exp(-t)) : std::log1p(std::exp(t));
+      });
       y.lo = std::max(y.lo, 0.0);
       slope = Monotone(z, [](double t) { return 1.0 / (1.0 + std::exp(-t)); });
       slope = {std::max(slope.lo, 0.0), std::min(slope.hi, 1.0)};

@@ -22,8 +22,8 @@ struct IntervalJet {
   int n = 0;  // derivative entries in use; a constant has none (all zero)
 
   IntervalJet() = default;
-  IntervalJet(double x) : v(x) {}             // NOLINT: constants in templated code
-  IntervalJet(const Interval& x) : v(x) {}    // NOLINT
+  IntervalJet(double x) : v(x) {}           // NOLINT: constants in templated code
+  IntervalJet(const Interval& x) : v(x) {}  // NOLINT
   // The independent variable j of n over the interval x.
   static IntervalJet Variable(const Interval& x, int n, int j) {
     IntervalJet r(x);
@@ -51,8 +51,7 @@ inline IntervalJet ChainRule(const Interval& value, const Interval& scale, const
 inline IntervalJet operator+(const IntervalJet& a, const IntervalJet& b) {
   IntervalJet r(a.v + b.v);
   r.n = JetDims(a.n, b.n);
-  for (int j = 0; j < r.n; ++j)
-    r.d[j] = j >= a.n ? b.d[j] : j >= b.n ? a.d[j] : a.d[j] + b.d[j];
+  for (int j = 0; j < r.n; ++j) r.d[j] = j >= a.n ? b.d[j] : j >= b.n ? a.d[j] : a.d[j] + b.d[j];
   return r;
 }
 inline IntervalJet operator-(const IntervalJet& a) {
@@ -69,7 +68,9 @@ inline IntervalJet operator*(const IntervalJet& a, const IntervalJet& b) {
     r.d[j] = j >= a.n ? a.v * b.d[j] : j >= b.n ? b.v * a.d[j] : a.v * b.d[j] + b.v * a.d[j];
   return r;
 }
-inline IntervalJet operator*(double w, const IntervalJet& x) { return ChainRule(w * x.v, Interval(w), x); }
+inline IntervalJet operator*(double w, const IntervalJet& x) {
+  return ChainRule(w * x.v, Interval(w), x);
+}
 inline IntervalJet operator*(const IntervalJet& x, double w) { return w * x; }
 inline IntervalJet operator/(const IntervalJet& a, const IntervalJet& b) {
   const Interval q = a.v / b.v;
@@ -91,7 +92,9 @@ inline IntervalJet exp(const IntervalJet& x) {
   return ChainRule(y, y, x);
 }
 inline IntervalJet log(const IntervalJet& x) { return ChainRule(log(x.v), Interval(1.0) / x.v, x); }
-inline IntervalJet log1p(const IntervalJet& x) { return ChainRule(log1p(x.v), Interval(1.0) / (1.0 + x.v), x); }
+inline IntervalJet log1p(const IntervalJet& x) {
+  return ChainRule(log1p(x.v), Interval(1.0) / (1.0 + x.v), x);
+}
 inline IntervalJet sqrt(const IntervalJet& x) {
   const Interval y = sqrt(x.v);
   return ChainRule(y, Interval(1.0) / (2.0 * y), x);
@@ -108,7 +111,9 @@ inline IntervalJet tanh(const IntervalJet& x) {
 }
 // |x|: Clarke's derivative sign(x), [-1, 1] where the box holds 0.
 inline IntervalJet abs(const IntervalJet& x) {
-  const Interval sign = x.v.lo >= 0.0 ? Interval(1.0) : x.v.hi <= 0.0 ? Interval(-1.0) : Interval(-1.0, 1.0);
+  const Interval sign = x.v.lo >= 0.0   ? Interval(1.0)
+                        : x.v.hi <= 0.0 ? Interval(-1.0)
+                                        : Interval(-1.0, 1.0);
   return ChainRule(abs(x.v), sign, x);
 }
 
@@ -122,7 +127,9 @@ inline IntervalJet Clip(const IntervalJet& x, double lo, double hi) {
   return ChainRule(Interval(std::max(x.v.lo, lo), std::min(x.v.hi, hi)), Interval(0.0, 1.0), x);
 }
 // Narrows the value to [lo, hi], a range known from the math (the derivatives stay).
-inline void NarrowTo(IntervalJet& x, double lo, double hi) { x.v = Intersect(x.v, Interval(lo, hi)); }
+inline void NarrowTo(IntervalJet& x, double lo, double hi) {
+  x.v = Intersect(x.v, Interval(lo, hi));
+}
 
 // sigma and sigma' as jets (Mlp::PointForward on jets: its tangents' derivatives are the
 // network's second derivatives over the box).

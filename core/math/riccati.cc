@@ -26,8 +26,9 @@ Mat SolveContinuousRiccati(const Mat& A, const Mat& B, const Mat& Q, const Mat& 
     Eigen::PartialPivLU<Mat> lu(Z);
     const double det_abs = std::abs(lu.determinant());
     if (!std::isfinite(det_abs) || det_abs == 0.0)
-      throw InputError("Riccati: the Hamiltonian has eigenvalues on the imaginary axis "
-                       "(is (A, B) stabilisable and (A, Q) detectable?)");
+      throw InputError(
+          "Riccati: the Hamiltonian has eigenvalues on the imaginary axis "
+          "(is (A, B) stabilisable and (A, Q) detectable?)");
     const double c = std::pow(det_abs, -1.0 / (2.0 * n));
     const Mat Z_next = 0.5 * (c * Z + lu.inverse() / c);
     const double change = (Z_next - Z).norm() / Z.norm();

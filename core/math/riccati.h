@@ -1,7 +1,7 @@
 #pragma once
 // Continuous-time algebraic Riccati equation and LQR gains.
-#include "core/systems/problem.h"
 #include "core/base/types.h"
+#include "core/systems/problem.h"
 
 namespace lyap {
 

@@ -3,8 +3,8 @@
 // differentiates the network's Jacobian, so sigma'' is needed).
 #include <string>
 
-#include "core/math/autodiff.h"
 #include "core/base/types.h"
+#include "core/math/autodiff.h"
 
 namespace lyap {
 

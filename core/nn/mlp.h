@@ -11,9 +11,9 @@
 #include <cstdint>
 #include <vector>
 
-#include "core/nn/activation.h"
-#include "core/math/autodiff.h"
 #include "core/base/types.h"
+#include "core/math/autodiff.h"
+#include "core/nn/activation.h"
 
 namespace lyap {
 
@@ -45,11 +45,11 @@ class Mlp {
 
   // Buffers for blocks of up to max_block points; one per thread.
   struct Workspace {
-    int block = 0;                 // points in the current block
-    std::vector<Mat> A;            // A_0..A_L, each dim x (n+1)*max_block (A_0: values only)
-    std::vector<Mat> P;            // P_1..P_L (index 0 unused)
-    std::vector<Mat> D1, D2;       // sigma' (Forward), sigma'' (Backward), width x max_block
-    Mat A_bar, P_bar;              // backward scratch, max_width x (n+1)*max_block
+    int block = 0;            // points in the current block
+    std::vector<Mat> A;       // A_0..A_L, each dim x (n+1)*max_block (A_0: values only)
+    std::vector<Mat> P;       // P_1..P_L (index 0 unused)
+    std::vector<Mat> D1, D2;  // sigma' (Forward), sigma'' (Backward), width x max_block
+    Mat A_bar, P_bar;         // backward scratch, max_width x (n+1)*max_block
   };
   Workspace CreateWorkspace(int max_block) const;
 
@@ -61,8 +61,7 @@ class Mlp {
   }
   // Given the adjoint of output(ws)'s first (n+1)B columns, adds d(loss)/d(theta) to grad
   // (flat layout). Uses the buffers Forward filled; A_bar_out may alias ws.A_bar.
-  void Backward(const Eigen::Ref<const Mat>& A_bar_out, Workspace& ws,
-                Eigen::Ref<Vec> grad) const;
+  void Backward(const Eigen::Ref<const Mat>& A_bar_out, Workspace& ws, Eigen::Ref<Vec> grad) const;
 
   // One point, any scalar type: phi (l entries) and J = d phi / dx (l x n, column-major),
   // by the same forward-tangent recursion as Forward. With T = ADScalar the derivatives of

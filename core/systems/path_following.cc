@@ -15,11 +15,19 @@ SystemEntry PathFollowing::Entry() {
       {"kappa", 1.0, -1e6, 1e6, "path curvature [1/m]", {0.8, 1.0, 1.2}},
       {"v", 1.0, 1e-6, 1e6, "forward speed [m/s]", {1.0, 1.5, 2.0}},
   };
-  e.training_defaults = {{"learn_spacing", 0.005}, {"verify_spacing", 0.001},
-                         {"check_spacing", 0.002}, {"k", 6},  {"q1", 2},
-                         {"q2", 1000},             {"lambda1", 1}, {"lambda2", 1},
-                         {"margin_b", 0.1},        {"eta1", 2},    {"eta2", 0.2},
-                         {"lr", 0.01},             {"verify_every", 2}};
+  e.training_defaults = {{"learn_spacing", 0.005},
+                         {"verify_spacing", 0.001},
+                         {"check_spacing", 0.002},
+                         {"k", 6},
+                         {"q1", 2},
+                         {"q2", 1000},
+                         {"lambda1", 1},
+                         {"lambda2", 1},
+                         {"margin_b", 0.1},
+                         {"eta1", 2},
+                         {"eta2", 0.2},
+                         {"lr", 0.01},
+                         {"verify_every", 2}};
   // The LQR-type controllers do not stabilise path following right up to s* (the paper, so
   // its ours-t and ours-l runs leave a ball too).
   e.overlooked_radius = {{"nlc", 0.1}, {"ulc", 0.1}, {"ours-t", 0.1}, {"ours-l", 0.1}};

@@ -13,11 +13,19 @@ SystemEntry InvertedPendulum::Entry() {
       {"D", 0.1, 0.0, 1e6, "damping [N m s]", {}},
   };
   // The paper's IP settings; the growth-phase values are ours (docs/training.md).
-  e.training_defaults = {{"learn_spacing", 0.02}, {"verify_spacing", 0.002},
-                         {"check_spacing", 0.01}, {"k", 6},  {"q1", 2},
-                         {"q2", 1000},            {"lambda1", 1}, {"lambda2", 1},
-                         {"margin_b", 0.1},       {"eta1", 1},    {"eta2", 1},
-                         {"lr", 0.01},            {"verify_every", 1}};
+  e.training_defaults = {{"learn_spacing", 0.02},
+                         {"verify_spacing", 0.002},
+                         {"check_spacing", 0.01},
+                         {"k", 6},
+                         {"q1", 2},
+                         {"q2", 1000},
+                         {"lambda1", 1},
+                         {"lambda2", 1},
+                         {"margin_b", 0.1},
+                         {"eta1", 1},
+                         {"eta2", 1},
+                         {"lr", 0.01},
+                         {"verify_every", 1}};
   e.overlooked_radius = {{"nlc", 0.2}, {"ulc", 0.2}};
   e.make = [](const ParameterValues& p) { return std::make_unique<InvertedPendulum>(p); };
   return e;

@@ -46,8 +46,8 @@ void Problem::Validate() const {
                             " in its interior"));
   if (!input_bounds.ContainsInInterior(u_star))
     throw InputError(StrCat("the input bounds [", Format(input_bounds.lo), ", ",
-                            Format(input_bounds.hi), "] exclude the equilibrium input u* = ",
-                            Format(u_star)));
+                            Format(input_bounds.hi),
+                            "] exclude the equilibrium input u* = ", Format(u_star)));
   if (const std::string why = system->DomainProblem(domain); !why.empty())
     throw InputError("invalid domain for '" + system->name() + "': " + why);
   Vec f(n), xdot(n);

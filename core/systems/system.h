@@ -9,10 +9,10 @@
 #include <string>
 #include <vector>
 
-#include "core/math/autodiff.h"
-#include "core/math/interval_jet.h"
-#include "core/math/box.h"
 #include "core/base/types.h"
+#include "core/math/autodiff.h"
+#include "core/math/box.h"
+#include "core/math/interval_jet.h"
 
 namespace lyap {
 

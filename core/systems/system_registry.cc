@@ -19,7 +19,8 @@ void SystemRegistry::Add(SystemEntry entry) {
   if (entry.name.empty() || !entry.make)
     throw InputError("a system entry needs a name and a factory");
   for (const auto& e : entries_)
-    if (e.name == entry.name) throw InputError(StrCat("system '", entry.name, "' is registered twice"));
+    if (e.name == entry.name)
+      throw InputError(StrCat("system '", entry.name, "' is registered twice"));
   entries_.push_back(std::move(entry));
 }
 

@@ -42,8 +42,9 @@ std::string Read(const fs::path& p) {
 class CliTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("lyap_cli_test_" + std::to_string(::getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    dir_ = fs::temp_directory_path() /
+           ("lyap_cli_test_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }
@@ -63,7 +64,8 @@ const char* kCoarse =
 void ExpectError(const Result& r, const std::string& needle) {
   EXPECT_NE(r.code, 0) << r.output;
   EXPECT_NE(r.code, 3) << r.output;  // an error, not a "not certified" verdict
-  EXPECT_NE(r.output.find(needle), std::string::npos) << "expected '" << needle << "' in:\n" << r.output;
+  EXPECT_NE(r.output.find(needle), std::string::npos) << "expected '" << needle << "' in:\n"
+                                                      << r.output;
   EXPECT_EQ(r.output.find("terminate"), std::string::npos) << r.output;  // no crash
 }
 
@@ -76,7 +78,8 @@ TEST_F(CliTest, HelpOnEverySubcommand) {
   const Result sys = RunLyap("systems");
   EXPECT_EQ(sys.code, 0);
   EXPECT_NE(sys.output.find("path_following"), std::string::npos);
-  EXPECT_NE(sys.output.find("paper's cases: 0.5, 0.8, 1, 1.2, 1.5"), std::string::npos) << sys.output;
+  EXPECT_NE(sys.output.find("paper's cases: 0.5, 0.8, 1, 1.2, 1.5"), std::string::npos)
+      << sys.output;
 }
 
 TEST_F(CliTest, BadTrainInputs) {
@@ -90,34 +93,41 @@ TEST_F(CliTest, BadTrainInputs) {
   ExpectError(RunLyap("train --out " + Path("x")), "needs --system");
   ExpectError(RunLyap("train --system pendulum --set lr=-3" + out), "lr");
   ExpectError(RunLyap("train --system pendulum --set nonsense=1" + out), "unknown training option");
-  WriteFile("domain.toml", "[system]\nname = \"pendulum\"\ndomain = { lo = [0.5, -4], hi = [4, 4] }\n");
-  ExpectError(RunLyap("train --config " + Path("domain.toml") + out), "does not contain the equilibrium");
-  WriteFile("bounds.toml", "[system]\nname = \"path_following\"\ninput_bounds = { lo = [2], hi = [5] }\n");
-  ExpectError(RunLyap("train --config " + Path("bounds.toml") + out), "exclude the equilibrium input");
+  WriteFile("domain.toml",
+            "[system]\nname = \"pendulum\"\ndomain = { lo = [0.5, -4], hi = [4, 4] }\n");
+  ExpectError(RunLyap("train --config " + Path("domain.toml") + out),
+              "does not contain the equilibrium");
+  WriteFile("bounds.toml",
+            "[system]\nname = \"path_following\"\ninput_bounds = { lo = [2], hi = [5] }\n");
+  ExpectError(RunLyap("train --config " + Path("bounds.toml") + out),
+              "exclude the equilibrium input");
   WriteFile("broken.toml", "[system\nname = pendulum\n");
   ExpectError(RunLyap("train --config " + Path("broken.toml") + out), "line 1");
   WriteFile("typo.toml", "[trian]\nlr = 0.1\n");
-  ExpectError(RunLyap("train --system pendulum --config " + Path("typo.toml") + out), "unknown table 'trian'");
+  ExpectError(RunLyap("train --system pendulum --config " + Path("typo.toml") + out),
+              "unknown table 'trian'");
   EXPECT_FALSE(fs::exists(Path("out")));  // nothing written by failed runs
   EXPECT_EQ(RunLyap("train --system pendulum --seed -4" + out).code, 2);  // usage error
 }
 
 TEST_F(CliTest, TrainVerifyAndNeverClobber) {
-  const Result r = RunLyap("train --system pendulum --seed 12" + std::string(kCoarse) + " --out " + Path("run"));
+  const Result r =
+      RunLyap("train --system pendulum --seed 12" + std::string(kCoarse) + " --out " + Path("run"));
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("VERIFIED"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("not a proof between grid points"), std::string::npos);
   const auto cert = nlohmann::json::parse(Read(Path("run/certificate.json")));
-  for (const char* key : {"verified", "verifier", "spacing", "points_checked", "violations", "max_vdot",
-                          "min_v", "rho", "roa_area", "roa_fraction", "train_seconds", "verify_seconds",
-                          "seed", "settings", "lyap_version", "statement"})
+  for (const char* key : {"verified", "verifier", "spacing", "points_checked", "violations",
+                          "max_vdot", "min_v", "rho", "roa_area", "roa_fraction", "train_seconds",
+                          "verify_seconds", "seed", "settings", "lyap_version", "statement"})
     EXPECT_TRUE(cert.contains(key)) << key;
   EXPECT_EQ(cert["verified"], true);
   EXPECT_EQ(cert["verifier"], "grid");
   EXPECT_EQ(cert["seed"], 12);
   EXPECT_EQ(cert["violations"], 0);
   EXPECT_GT(cert["rho"].get<double>(), 0.0);
-  EXPECT_NE(cert["statement"].get<std::string>().find("not a proof between grid points"), std::string::npos);
+  EXPECT_NE(cert["statement"].get<std::string>().find("not a proof between grid points"),
+            std::string::npos);
   EXPECT_TRUE(fs::exists(Path("run/history.csv")));
   // The quick sound check of the certified level, beside the grid's certificate.
   const auto quick = nlohmann::json::parse(Read(Path("run/sound_certificate.json")));
@@ -127,7 +137,8 @@ TEST_F(CliTest, TrainVerifyAndNeverClobber) {
   const std::string model = Read(Path("run/model.json"));
 
   // Re-verify the saved model, at the training's dense spacing and finer.
-  const Result v = RunLyap("verify " + Path("run/model.json") + " --spacing 0.02 --out " + Path("cert.json"));
+  const Result v =
+      RunLyap("verify " + Path("run/model.json") + " --spacing 0.02 --out " + Path("cert.json"));
   EXPECT_EQ(v.code, 0) << v.output;
   const auto again = nlohmann::json::parse(Read(Path("cert.json")));
   EXPECT_EQ(again["rho"], cert["rho"]);
@@ -135,8 +146,8 @@ TEST_F(CliTest, TrainVerifyAndNeverClobber) {
 
   // The sound verifier on the trained model: a complete certificate, its box list replayed,
   // and a tampered or foreign list refused.
-  const Result sound = RunLyap("verify " + Path("run/model.json") + " --verifier sound --out " + Path("sound.json") +
-                               " --boxes " + Path("proof.boxes"));
+  const Result sound = RunLyap("verify " + Path("run/model.json") + " --verifier sound --out " +
+                               Path("sound.json") + " --boxes " + Path("proof.boxes"));
   EXPECT_EQ(sound.code, 0) << sound.output;
   const auto sj = nlohmann::json::parse(Read(Path("sound.json")));
   EXPECT_EQ(sj["verifier"], "sound");
@@ -145,29 +156,38 @@ TEST_F(CliTest, TrainVerifyAndNeverClobber) {
   EXPECT_GT(sj["decrease"]["delta"].get<double>(), 0.0);
   EXPECT_EQ(sj["decrease"]["failed_boxes"], 0);
   EXPECT_GT(sj["boundary"]["v_lower_bound"].get<double>(), sj["rho"].get<double>());
-  for (const char* key : {"model_hash", "arithmetic", "statement", "rho"}) EXPECT_TRUE(sj.contains(key)) << key;
-  EXPECT_EQ(RunLyap("verify " + Path("run/model.json") + " --replay " + Path("proof.boxes")).code, 0);
+  for (const char* key : {"model_hash", "arithmetic", "statement", "rho"})
+    EXPECT_TRUE(sj.contains(key)) << key;
+  EXPECT_EQ(RunLyap("verify " + Path("run/model.json") + " --replay " + Path("proof.boxes")).code,
+            0);
   std::string boxes = Read(Path("proof.boxes"));
   const size_t outside = boxes.find(" O ", boxes.find("\nleaves "));
   ASSERT_NE(outside, std::string::npos);
   boxes[outside + 1] = 'P';  // claim V' < 0 on a box outside the level set
   WriteFile("forged.boxes", boxes);
-  const Result forged = RunLyap("verify " + Path("run/model.json") + " --replay " + Path("forged.boxes"));
+  const Result forged =
+      RunLyap("verify " + Path("run/model.json") + " --replay " + Path("forged.boxes"));
   EXPECT_EQ(forged.code, 3) << forged.output;
   EXPECT_NE(forged.output.find("INVALID"), std::string::npos) << forged.output;
   // A list that leaves all of Omega to the "cube": its one box is in the cube, so the boxes
   // replay, but no local certificate covers the cube: not asymptotic stability.
   const std::string header = boxes.substr(0, boxes.find("ball_radius"));
-  WriteFile("cube.boxes", header + "ball_radius 1000\ninitial_cells 1\nmean_value 1\nmin_half_width 1e-7\nleaves 1\n0 - B 0\n");
-  const Result cube = RunLyap("verify " + Path("run/model.json") + " --replay " + Path("cube.boxes"));
+  WriteFile("cube.boxes", header +
+                              "ball_radius 1000\ninitial_cells 1\nmean_value 1\nmin_half_width "
+                              "1e-7\nleaves 1\n0 - B 0\n");
+  const Result cube =
+      RunLyap("verify " + Path("run/model.json") + " --replay " + Path("cube.boxes"));
   EXPECT_EQ(cube.code, 3) << cube.output;
   EXPECT_NE(cube.output.find("verdict: ultimate bound"), std::string::npos) << cube.output;
   WriteFile("short.boxes", boxes.substr(0, boxes.size() / 2));
-  ExpectError(RunLyap("verify " + Path("run/model.json") + " --replay " + Path("short.boxes")), "short.boxes:");
-  WriteFile("lqr.json", R"({"system": {"name": "pendulum", "domain": {"lo": [-0.5, -0.5], "hi": [0.5, 0.5]}},
+  ExpectError(RunLyap("verify " + Path("run/model.json") + " --replay " + Path("short.boxes")),
+              "short.boxes:");
+  WriteFile("lqr.json",
+            R"({"system": {"name": "pendulum", "domain": {"lo": [-0.5, -0.5], "hi": [0.5, 0.5]}},
     "clf": {"kind": "quadratic", "P": [[63.62, 19.671], [19.671, 6.2523]]},
     "controller": {"kind": "lqr", "K": [[-19.671, -6.2523]]}})");
-  ExpectError(RunLyap("verify " + Path("lqr.json") + " --replay " + Path("proof.boxes")), "another model");
+  ExpectError(RunLyap("verify " + Path("lqr.json") + " --replay " + Path("proof.boxes")),
+              "another model");
 
   // A failed run leaves the good directory as it was.
   ExpectError(RunLyap("train --system pendulum --param m=0 --out " + Path("run")), "outside");
@@ -175,7 +195,8 @@ TEST_F(CliTest, TrainVerifyAndNeverClobber) {
   // A directory lyap did not write is never replaced.
   fs::create_directories(Path("mine"));
   WriteFile("mine/notes.txt", "precious");
-  ExpectError(RunLyap("train --system pendulum" + std::string(kCoarse) + " --out " + Path("mine")), "refusing");
+  ExpectError(RunLyap("train --system pendulum" + std::string(kCoarse) + " --out " + Path("mine")),
+              "refusing");
   EXPECT_EQ(Read(Path("mine/notes.txt")), "precious");
 }
 
@@ -183,11 +204,14 @@ TEST_F(CliTest, BadModelFiles) {
   ExpectError(RunLyap("verify " + Path("missing.json")), "missing.json");
   WriteFile("trunc.json", "{\"format\": \"lyap-model\", \"system\": {\"name\": \"pendu");
   ExpectError(RunLyap("verify " + Path("trunc.json")), "not valid JSON");
-  WriteFile("nan.json", "{\"system\": {\"name\": \"pendulum\"}, \"clf\": {\"kind\": \"quadratic\", "
-                        "\"P\": [[1, NaN], [0, 1]]}, \"controller\": {\"kind\": \"lqr\", \"K\": [[-20, -6]]}}");
+  WriteFile("nan.json",
+            "{\"system\": {\"name\": \"pendulum\"}, \"clf\": {\"kind\": \"quadratic\", "
+            "\"P\": [[1, NaN], [0, 1]]}, \"controller\": {\"kind\": \"lqr\", \"K\": [[-20, -6]]}}");
   ExpectError(RunLyap("verify " + Path("nan.json")), "not valid JSON");
-  WriteFile("null.json", "{\"system\": {\"name\": \"pendulum\"}, \"clf\": {\"kind\": \"quadratic\", "
-                         "\"P\": [[1, null], [null, 1]]}, \"controller\": {\"kind\": \"lqr\", \"K\": [[-20, -6]]}}");
+  WriteFile(
+      "null.json",
+      "{\"system\": {\"name\": \"pendulum\"}, \"clf\": {\"kind\": \"quadratic\", "
+      "\"P\": [[1, null], [null, 1]]}, \"controller\": {\"kind\": \"lqr\", \"K\": [[-20, -6]]}}");
   ExpectError(RunLyap("verify " + Path("null.json")), "clf.P[0][1]");
 }
 
@@ -195,13 +219,15 @@ TEST_F(CliTest, BadModelFiles) {
 // broken P does not, and says so with exit code 3.
 TEST_F(CliTest, HandWrittenModels) {
   // Riccati solution for m = l = 1, Q = I, R = 1 and its gain (checked in riccati_test).
-  WriteFile("lqr.json", R"({"system": {"name": "pendulum", "domain": {"lo": [-0.5, -0.5], "hi": [0.5, 0.5]}},
+  WriteFile("lqr.json",
+            R"({"system": {"name": "pendulum", "domain": {"lo": [-0.5, -0.5], "hi": [0.5, 0.5]}},
     "clf": {"kind": "quadratic", "P": [[63.62, 19.671], [19.671, 6.2523]]},
     "controller": {"kind": "lqr", "K": [[-19.671, -6.2523]]}})");
   Result r = RunLyap("verify " + Path("lqr.json") + " --spacing 0.01");
   EXPECT_EQ(r.code, 0) << r.output;
   // Grid and solver side by side on the same CLF.
-  r = RunLyap("verify " + Path("lqr.json") + " --spacing 0.01 --verifier both --starts 8 --out " + Path("both.json"));
+  r = RunLyap("verify " + Path("lqr.json") + " --spacing 0.01 --verifier both --starts 8 --out " +
+              Path("both.json"));
   EXPECT_EQ(r.code, 0) << r.output;
   const auto both = nlohmann::json::parse(Read(Path("both.json")));
   EXPECT_EQ(both["ipopt"]["solves"], 16);
@@ -209,9 +235,11 @@ TEST_F(CliTest, HandWrittenModels) {
   EXPECT_TRUE(both["comparison"].contains("solver_violations_missed_by_grid"));
   EXPECT_LT(both["ipopt"]["max_vdot"].get<double>(), 0.0);
   // The sound verifier with the LQR law (generic interval bound of V'): proven at rho = 2.
-  r = RunLyap("verify " + Path("lqr.json") + " --verifier sound --rho 2 --out " + Path("sound.json"));
+  r = RunLyap("verify " + Path("lqr.json") + " --verifier sound --rho 2 --out " +
+              Path("sound.json"));
   EXPECT_EQ(r.code, 0) << r.output;
-  EXPECT_EQ(nlohmann::json::parse(Read(Path("sound.json")))["decrease"]["vdot_bound"], "interval enclosure of V'");
+  EXPECT_EQ(nlohmann::json::parse(Read(Path("sound.json")))["decrease"]["vdot_bound"],
+            "interval enclosure of V'");
   WriteFile("bad.json", R"({"system": {"name": "pendulum"},
     "clf": {"kind": "quadratic", "P": [[1.0, 0.0], [0.0, 1.0]]},
     "controller": {"kind": "lqr", "K": [[0.0, 0.0]]}})");
@@ -228,7 +256,8 @@ TEST_F(CliTest, SimulateAndPlot) {
   const Result t = RunLyap("train --system path_following --plot --trajectories 4 --resolution 41" +
                            std::string(kCoarse) + " --out " + Path("run"));
   ASSERT_EQ(t.code, 0) << t.output;
-  for (const char* f : {"figure_v.png", "figure_vdot.png", "figure_trajectories.png", "figure_v_of_t.png"})
+  for (const char* f :
+       {"figure_v.png", "figure_vdot.png", "figure_trajectories.png", "figure_v_of_t.png"})
     EXPECT_TRUE(fs::exists(Path("run/") + f)) << f;
 
   Result r = RunLyap("simulate " + Path("run/model.json") + " --n 12 --out " + Path("sim"));
@@ -250,25 +279,34 @@ TEST_F(CliTest, SimulateAndPlot) {
 
   // States from a file; the box; a directory that is not a simulation's is never replaced.
   WriteFile("starts.csv", "d_e,theta_e\n0.1, -0.1\n# a comment\n-0.2 0.05\n");
-  r = RunLyap("simulate " + Path("run/model.json") + " --from " + Path("starts.csv") + " --out " + Path("sim"));
+  r = RunLyap("simulate " + Path("run/model.json") + " --from " + Path("starts.csv") + " --out " +
+              Path("sim"));
   EXPECT_EQ(r.code, 0) << r.output;
   EXPECT_EQ(nlohmann::json::parse(Read(Path("sim/simulation.json")))["summary"]["trajectories"], 2);
-  EXPECT_EQ(RunLyap("simulate " + Path("run/model.json") + " --from box --n 3 --seed 4 --out " + Path("box")).code, 0);
+  EXPECT_EQ(RunLyap("simulate " + Path("run/model.json") + " --from box --n 3 --seed 4 --out " +
+                    Path("box"))
+                .code,
+            0);
   const std::string model = Read(Path("run/model.json"));
-  ExpectError(RunLyap("simulate " + Path("run/model.json") + " --n 2 --out " + Path("run")), "refusing");
+  ExpectError(RunLyap("simulate " + Path("run/model.json") + " --n 2 --out " + Path("run")),
+              "refusing");
   EXPECT_EQ(Read(Path("run/model.json")), model);
   WriteFile("short.csv", "0.1\n");
-  ExpectError(RunLyap("simulate " + Path("run/model.json") + " --from " + Path("short.csv") + " --out " + Path("s2")),
+  ExpectError(RunLyap("simulate " + Path("run/model.json") + " --from " + Path("short.csv") +
+                      " --out " + Path("s2")),
               "short.csv:1: 1 numbers");
   WriteFile("outside.csv", "0.1, 5\n");
-  ExpectError(RunLyap("simulate " + Path("run/model.json") + " --from " + Path("outside.csv") + " --out " + Path("s2")),
+  ExpectError(RunLyap("simulate " + Path("run/model.json") + " --from " + Path("outside.csv") +
+                      " --out " + Path("s2")),
               "not a finite point of the domain");
-  ExpectError(RunLyap("simulate " + Path("run/model.json") + " --from " + Path("nothing.csv") + " --out " + Path("s2")),
+  ExpectError(RunLyap("simulate " + Path("run/model.json") + " --from " + Path("nothing.csv") +
+                      " --out " + Path("s2")),
               "cannot read");
   ExpectError(RunLyap("simulate " + Path("run/model.json") + " --n 2"), "needs --out");
 
   // Figures elsewhere, at another size; bad figure options.
-  r = RunLyap("plot " + Path("run") + " --out " + Path("figs") + " --size 320x240 --resolution 31 --trajectories 3");
+  r = RunLyap("plot " + Path("run") + " --out " + Path("figs") +
+              " --size 320x240 --resolution 31 --trajectories 3");
   EXPECT_EQ(r.code, 0) << r.output;
   EXPECT_TRUE(fs::exists(Path("figs/figure_v_of_t.png")));
   ExpectError(RunLyap("plot " + Path("run") + " --slice d_e,d_e"), "two different states");
@@ -278,7 +316,13 @@ TEST_F(CliTest, SimulateAndPlot) {
 
 // --method: each runs to a certificate that names the method, its controller and its ball.
 TEST_F(CliTest, MethodsRecordThemselves) {
-  struct Case { const char* system; const char* method; const char* clf; const char* controller; double radius; };
+  struct Case {
+    const char* system;
+    const char* method;
+    const char* clf;
+    const char* controller;
+    double radius;
+  };
   for (const Case& c : {Case{"pendulum", "ours-t", "sos", "tanh_lqr", 0.0},
                         Case{"path_following", "ours-l", "sos", "lqr", 0.1},
                         Case{"pendulum", "lqr", "quadratic", "lqr", 0.0},
@@ -287,29 +331,35 @@ TEST_F(CliTest, MethodsRecordThemselves) {
                         Case{"pendulum", "ulc", "mlp", "tanh_lqr", 0.2},
                         Case{"path_following", "lsnnc", "mlp", "network", 0.0}}) {
     const std::string dir = Path(std::string(c.system) + "_" + c.method);
-    const Result r = RunLyap(std::string("train --system ") + c.system + " --method " + c.method +
-                             kCoarse + " --set grow_epochs=5 --set baseline_max_epochs=200 --out " + dir);
+    const Result r =
+        RunLyap(std::string("train --system ") + c.system + " --method " + c.method + kCoarse +
+                " --set grow_epochs=5 --set baseline_max_epochs=200 --out " + dir);
     EXPECT_TRUE(r.code == 0 || r.code == 3) << c.method << "\n" << r.output;
     const auto cert = nlohmann::json::parse(Read(dir + "/certificate.json"));
     EXPECT_EQ(cert["method"], c.method);
     EXPECT_EQ(cert["clf"], c.clf);
     EXPECT_EQ(cert["controller"], c.controller);
     EXPECT_EQ(cert["overlooked_radius"].get<double>(), c.radius) << c.method;
-    for (const char* key : {"verified_outside_ball", "rho_outside_ball", "ball_violations", "holds_only_outside_ball"})
+    for (const char* key : {"verified_outside_ball", "rho_outside_ball", "ball_violations",
+                            "holds_only_outside_ball"})
       EXPECT_TRUE(cert.contains(key)) << key;
     EXPECT_EQ(r.code == 0, cert["verified"].get<bool>()) << c.method;  // exit 0 = the whole domain
     const auto model = nlohmann::json::parse(Read(dir + "/model.json"));
     EXPECT_EQ(model["method"], c.method);
     EXPECT_EQ(model["overlooked_radius"].get<double>(), c.radius);
   }
-  ExpectError(RunLyap("train --system pendulum --method magic --out " + Path("x")), "unknown method 'magic'");
-  ExpectError(RunLyap("train --system pendulum --set controller=pid --out " + Path("x")), "valid: clf_bounded");
+  ExpectError(RunLyap("train --system pendulum --method magic --out " + Path("x")),
+              "unknown method 'magic'");
+  ExpectError(RunLyap("train --system pendulum --set controller=pid --out " + Path("x")),
+              "valid: clf_bounded");
 
   // A hand-written model checked with an overlooked ball: both verdicts are stated.
-  WriteFile("lqr.json", R"({"system": {"name": "pendulum", "domain": {"lo": [-0.5, -0.5], "hi": [0.5, 0.5]}},
+  WriteFile("lqr.json",
+            R"({"system": {"name": "pendulum", "domain": {"lo": [-0.5, -0.5], "hi": [0.5, 0.5]}},
     "clf": {"kind": "quadratic", "P": [[63.62, 19.671], [19.671, 6.2523]]},
     "controller": {"kind": "lqr", "K": [[-19.671, -6.2523]]}})");
-  const Result v = RunLyap("verify " + Path("lqr.json") + " --spacing 0.01 --overlooked-radius 0.2 --out " + Path("c.json"));
+  const Result v = RunLyap("verify " + Path("lqr.json") +
+                           " --spacing 0.01 --overlooked-radius 0.2 --out " + Path("c.json"));
   EXPECT_EQ(v.code, 0) << v.output;
   EXPECT_NE(v.output.find("overlooked ball"), std::string::npos) << v.output;
   const auto cert = nlohmann::json::parse(Read(Path("c.json")));
@@ -325,8 +375,10 @@ TEST_F(CliTest, SimulationContradictsAFalseRegion) {
   WriteFile("bad.json", R"({"system": {"name": "pendulum"},
     "clf": {"kind": "quadratic", "P": [[1.0, 0.0], [0.0, 1.0]]},
     "controller": {"kind": "lqr", "K": [[0.0, 0.0]]}})");
-  ExpectError(RunLyap("simulate " + Path("bad.json") + " --out " + Path("sim")), "no certificate.json");
-  const Result r = RunLyap("simulate " + Path("bad.json") + " --rho 0.5 --n 4 --out " + Path("sim"));
+  ExpectError(RunLyap("simulate " + Path("bad.json") + " --out " + Path("sim")),
+              "no certificate.json");
+  const Result r =
+      RunLyap("simulate " + Path("bad.json") + " --rho 0.5 --n 4 --out " + Path("sim"));
   EXPECT_EQ(r.code, 3) << r.output;
   EXPECT_NE(r.output.find("CONTRADICTION"), std::string::npos) << r.output;
   const auto sim = nlohmann::json::parse(Read(Path("sim/simulation.json")));
@@ -339,7 +391,8 @@ TEST_F(CliTest, UserSystemExtensionPoint) {
   const Result sys = RunLyap("systems", LYAP_DUFFING_BINARY);
   EXPECT_NE(sys.output.find("duffing"), std::string::npos);
   const Result r = RunLyap("train --system duffing --param delta=0.5" + std::string(kCoarse) +
-                           " --out " + Path("duffing"), LYAP_DUFFING_BINARY);
+                               " --out " + Path("duffing"),
+                           LYAP_DUFFING_BINARY);
   EXPECT_EQ(r.code, 0) << r.output;
   const auto cert = nlohmann::json::parse(Read(Path("duffing/certificate.json")));
   EXPECT_EQ(cert["verified"], true);
@@ -354,7 +407,10 @@ namespace {
 
 // Ctrl-C during training: exit 130, and the previous results stay as they were.
 TEST_F(CliTest, InterruptLeavesPreviousResults) {
-  ASSERT_EQ(RunLyap("train --system path_following" + std::string(kCoarse) + " --out " + Path("run")).code, 0);
+  ASSERT_EQ(
+      RunLyap("train --system path_following" + std::string(kCoarse) + " --out " + Path("run"))
+          .code,
+      0);
   const std::string model = Read(Path("run/model.json"));
   const std::string cmd = std::string(LYAP_BINARY) + " train --system pendulum --quiet --out " +
                           Path("run") + " > " + Path("log") + " 2>&1 & echo $!";

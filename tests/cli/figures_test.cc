@@ -24,7 +24,8 @@ struct PngStatistics {
 PngStatistics ReadPng(const fs::path& path) {
   png_image image{};
   image.version = PNG_IMAGE_VERSION;
-  if (!png_image_begin_read_from_file(&image, path.c_str())) throw std::runtime_error("not a PNG: " + path.string());
+  if (!png_image_begin_read_from_file(&image, path.c_str()))
+    throw std::runtime_error("not a PNG: " + path.string());
   image.format = PNG_FORMAT_RGB;
   std::vector<png_byte> pixels(PNG_IMAGE_SIZE(image));
   if (!png_image_finish_read(&image, nullptr, pixels.data(), 0, nullptr))
@@ -57,7 +58,10 @@ TEST_F(FiguresTest, FourNonBlankPngsOfTheRequestedSize) {
   const Model model = testing::LinearLqrModel();
   CertifiedRegion region;
   region.verified = true;
-  region.rho = 0.5 / testing::RiccatiP(model).inverse().diagonal().maxCoeff();  // half the largest level inside [-1, 1]^2
+  region.rho = 0.5 / testing::RiccatiP(model)
+                         .inverse()
+                         .diagonal()
+                         .maxCoeff();  // half the largest level inside [-1, 1]^2
   region.description = "test region";
   region.counterexamples = {Vec::Constant(2, 0.5)};
   Mat starts(2, 3);
@@ -74,8 +78,8 @@ TEST_F(FiguresTest, FourNonBlankPngsOfTheRequestedSize) {
     const PngStatistics st = ReadPng(f);
     EXPECT_EQ(st.width, 640) << f;
     EXPECT_EQ(st.height, 480) << f;
-    EXPECT_GT(st.colours, 30u) << f;           // a plot, not a flat image
-    EXPECT_GT(st.non_background, 0.04) << f;   // something drawn on the background
+    EXPECT_GT(st.colours, 30u) << f;          // a plot, not a flat image
+    EXPECT_GT(st.non_background, 0.04) << f;  // something drawn on the background
   }
   // The colour maps fill most of the frame.
   EXPECT_GT(ReadPng(dir_ / "figure_v.png").non_background, 0.3);

@@ -1,7 +1,7 @@
 #include <gtest/gtest.h>
 
-#include "core/control/closed_loop.h"
 #include "core/clf/quadratic_clf.h"
+#include "core/control/closed_loop.h"
 #include "core/math/riccati.h"
 #include "core/systems/system_registry.h"
 #include "tests/test_utilities.h"
@@ -28,9 +28,9 @@ std::vector<Case> Cases() {
     cases.push_back({system + "/quadratic+lqr",
                      Model(p, std::make_unique<QuadraticClf>(lqr.P, p.s_star),
                            std::make_unique<LqrController>(lqr.K, p.input_bounds, p.u_star))});
-    cases.push_back({system + "/sos+tanh_lqr",
-                     Model(p, Trainer(o).InitialModel(p).clf->Clone(),
-                           std::make_unique<TanhLqrController>(lqr.K, Vec(), p.input_bounds, p.u_star))});
+    cases.push_back({system + "/sos+tanh_lqr", Model(p, Trainer(o).InitialModel(p).clf->Clone(),
+                                                     std::make_unique<TanhLqrController>(
+                                                         lqr.K, Vec(), p.input_bounds, p.u_star))});
   }
   return cases;
 }

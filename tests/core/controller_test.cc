@@ -1,8 +1,8 @@
 #include <gtest/gtest.h>
 
+#include "core/base/error.h"
 #include "core/control/closed_loop.h"
 #include "core/control/controller.h"
-#include "core/base/error.h"
 #include "core/systems/system_registry.h"
 #include "tests/test_utilities.h"
 
@@ -31,7 +31,8 @@ TEST(ClfBoundedControllerTest, OutputInsideBounds) {
     std::normal_distribution<double> N(0.0, 1.0);
     for (int trial = 0; trial < 20000; ++trial) {
       const double a = std::pow(10.0, 4 * N(rng)) * (N(rng) > 0 ? 1 : -1);
-      const double c = std::pow(10.0, 4 * N(rng)) * (N(rng) > 0 ? 1 : -1) * (trial % 7 == 0 ? 0 : 1);
+      const double c =
+          std::pow(10.0, 4 * N(rng)) * (N(rng) > 0 ? 1 : -1) * (trial % 7 == 0 ? 0 : 1);
       double ut;
       u.Compute(nullptr, a, &c, &ut, nullptr);
       const double uu = ut + p.u_star[0];
@@ -82,13 +83,19 @@ TEST(ClfBoundedControllerTest, PartialsMatchFiniteDifferences) {
     return ut;
   };
   // Unclipped, clipped, and near the saturation boundary on either side.
-  for (auto [a, c] : {std::pair{0.3, 0.5}, {5.0, 0.1}, {-0.01, 0.002}, {-0.001, 0.002}, {-1.9, 1.0}, {-2.1, 1.0}}) {
+  for (auto [a, c] : {std::pair{0.3, 0.5},
+                      {5.0, 0.1},
+                      {-0.01, 0.002},
+                      {-0.001, 0.002},
+                      {-1.9, 1.0},
+                      {-2.1, 1.0}}) {
     double ut;
     ControlPartials d;
     u.Compute(nullptr, a, &c, &ut, &d);
     const double h = 1e-7;
     EXPECT_NEAR(d.du_da[0], (U(a + h, c) - U(a - h, c)) / (2 * h), 1e-5) << a << " " << c;
-    EXPECT_NEAR(d.du_dc(0, 0), (U(a, c + h) - U(a, c - h)) / (2 * h), 1e-4 * (1 + std::abs(d.du_dc(0, 0))))
+    EXPECT_NEAR(d.du_dc(0, 0), (U(a, c + h) - U(a, c - h)) / (2 * h),
+                1e-4 * (1 + std::abs(d.du_dc(0, 0))))
         << a << " " << c;
   }
 }
@@ -111,7 +118,8 @@ TEST(LqrControllersTest, StayInsideBoundsAndVanishAtEquilibrium) {
   std::mt19937_64 rng(2);
   for (int trial = 0; trial < 1000; ++trial) {
     const Vec ds = RandomPoint(p.domain, rng);
-    for (const Controller* u : {static_cast<const Controller*>(&lqr), static_cast<const Controller*>(&tanh_lqr)}) {
+    for (const Controller* u :
+         {static_cast<const Controller*>(&lqr), static_cast<const Controller*>(&tanh_lqr)}) {
       double ut;
       u->Compute(ds.data(), 0.0, nullptr, &ut, nullptr);
       EXPECT_GE(ut + p.u_star[0], p.input_bounds.lo[0]);

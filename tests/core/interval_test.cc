@@ -6,12 +6,12 @@
 
 #include <random>
 
-#include "core/control/closed_loop.h"
 #include "core/clf/network_clf.h"
 #include "core/clf/sos_clf.h"
+#include "core/control/closed_loop.h"
 #include "core/systems/system_registry.h"
-#include "verify/sound/structured_sup.h"
 #include "tests/test_utilities.h"
+#include "verify/sound/structured_sup.h"
 
 namespace lyap {
 namespace {
@@ -73,18 +73,26 @@ TEST(IntervalTest, PointArithmeticKeepsExactResultsExact) {
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> u(-10.0, 10.0);
   for (int trial = 0; trial < 20000; ++trial) {
-    const double x = trial % 3 == 0 ? std::round(u(rng)) : u(rng), y = trial % 5 == 0 ? std::round(u(rng)) : u(rng);
+    const double x = trial % 3 == 0 ? std::round(u(rng)) : u(rng),
+                 y = trial % 5 == 0 ? std::round(u(rng)) : u(rng);
     const Interval p = Interval(x) * Interval(y);
     const double prod = x * y, e = std::fma(x, y, -prod);
-    EXPECT_TRUE(p.lo <= prod && prod <= p.hi && (e <= 0.0 || p.hi > prod) && (e >= 0.0 || p.lo < prod)) << x << " " << y;
+    EXPECT_TRUE(p.lo <= prod && prod <= p.hi && (e <= 0.0 || p.hi > prod) &&
+                (e >= 0.0 || p.lo < prod))
+        << x << " " << y;
     const Interval s = Interval(x) + Interval(y);
     const double sum = x + y, yy = sum - x, es = (x - (sum - yy)) + (y - yy);
-    EXPECT_TRUE(s.lo <= sum && sum <= s.hi && (es <= 0.0 || s.hi > sum) && (es >= 0.0 || s.lo < sum)) << x << " " << y;
+    EXPECT_TRUE(s.lo <= sum && sum <= s.hi && (es <= 0.0 || s.hi > sum) &&
+                (es >= 0.0 || s.lo < sum))
+        << x << " " << y;
     if (y != 0.0) {
       const Interval q = Interval(x) / Interval(y);
-      const double quo = x / y, r = std::fma(quo, y, -x);  // quo y - x: the sign of quo - x/y times sign(y)
+      const double quo = x / y,
+                   r = std::fma(quo, y, -x);  // quo y - x: the sign of quo - x/y times sign(y)
       const double sign = r * (y > 0 ? 1.0 : -1.0);
-      EXPECT_TRUE(q.lo <= quo && quo <= q.hi && (sign >= 0.0 || q.hi > quo) && (sign <= 0.0 || q.lo < quo)) << x << " " << y;
+      EXPECT_TRUE(q.lo <= quo && quo <= q.hi && (sign >= 0.0 || q.hi > quo) &&
+                  (sign <= 0.0 || q.lo < quo))
+          << x << " " << y;
     }
   }
 }
@@ -104,10 +112,13 @@ TEST(IntervalTest, BoxEnclosuresHoldThePointValues) {
     o.output_dim = 8;
     std::vector<std::unique_ptr<Clf>> clfs;
     clfs.push_back(std::make_unique<SosClf>(SosClf::Random(o, p.s_star, 3)));
-    clfs.push_back(std::make_unique<QuadraticClf>((Mat(2, 2) << 3.0, 1.0, 1.0, 2.0).finished(), p.s_star));
-    clfs.push_back(std::make_unique<NetworkClf>(Mlp::Random(2, {6}, 1, Activation::kTanh, Activation::kTanh, 4)));
-    clfs.push_back(std::make_unique<NetworkClf>(Mlp::Random(2, {8, 8}, 1, Activation::kRelu, Activation::kIdentity, 5),
-                                                true, 0.1, p.s_star));
+    clfs.push_back(
+        std::make_unique<QuadraticClf>((Mat(2, 2) << 3.0, 1.0, 1.0, 2.0).finished(), p.s_star));
+    clfs.push_back(std::make_unique<NetworkClf>(
+        Mlp::Random(2, {6}, 1, Activation::kTanh, Activation::kTanh, 4)));
+    clfs.push_back(std::make_unique<NetworkClf>(
+        Mlp::Random(2, {8, 8}, 1, Activation::kRelu, Activation::kIdentity, 5), true, 0.1,
+        p.s_star));
     const LqrController zero(Mat::Zero(1, 2), p.input_bounds, p.u_star);
     for (const auto& clf : clfs) {
       const ClosedLoop loop(p, *clf, zero);
@@ -116,13 +127,16 @@ TEST(IntervalTest, BoxEnclosuresHoldThePointValues) {
         for (int trial = 0; trial < 30; ++trial) {
           const Vec c = testing::RandomPoint(p.domain, rng);
           Interval box[2];
-          for (int j = 0; j < 2; ++j) box[j] = Interval(std::max(c[j] - half, p.domain.lo[j]), std::min(c[j] + half, p.domain.hi[j]));
+          for (int j = 0; j < 2; ++j)
+            box[j] = Interval(std::max(c[j] - half, p.domain.lo[j]),
+                              std::min(c[j] + half, p.domain.hi[j]));
           ClosedLoop::BoxTerms natural, t;
           loop.EncloseBox(box, natural, false);
           loop.EncloseBox(box, t);  // with the mean-value form where V is twice differentiable
           ++boxes;
           for (int k = 0; k < 12; ++k) {
-            std::uniform_real_distribution<double> u0(box[0].lo, box[0].hi), u1(box[1].lo, box[1].hi);
+            std::uniform_real_distribution<double> u0(box[0].lo, box[0].hi),
+                u1(box[1].lo, box[1].hi);
             const double s[2] = {k == 0 ? box[0].lo : u0(rng), k == 0 ? box[1].hi : u1(rng)};
             StateBuffer s_dot(2);
             double u;
@@ -134,12 +148,17 @@ TEST(IntervalTest, BoxEnclosuresHoldThePointValues) {
             };
             for (const ClosedLoop::BoxTerms* e : {&natural, &t}) {
               const char* form = e == &t ? "mean-value" : "natural";
-              EXPECT_TRUE(holds(e->V, ws.V[0])) << name << " " << clf->kind() << " half " << half << " " << form;
-              EXPECT_TRUE(holds(e->grad_V[0], ws.grad_V(0, 0)) && holds(e->grad_V[1], ws.grad_V(1, 0)))
+              EXPECT_TRUE(holds(e->V, ws.V[0]))
+                  << name << " " << clf->kind() << " half " << half << " " << form;
+              EXPECT_TRUE(holds(e->grad_V[0], ws.grad_V(0, 0)) &&
+                          holds(e->grad_V[1], ws.grad_V(1, 0)))
                   << name << " " << clf->kind() << " " << form;
-              EXPECT_TRUE(holds(e->a, ws.point.a)) << name << " " << clf->kind() << " half " << half << " " << form;
-              EXPECT_TRUE(holds(e->c[0], ws.point.c[0])) << name << " " << clf->kind() << " " << form;
-              EXPECT_TRUE(holds(e->f_tilde[1], s_dot[1] - ws.point.g(1, 0) * ws.point.u_tilde[0])) << form;
+              EXPECT_TRUE(holds(e->a, ws.point.a))
+                  << name << " " << clf->kind() << " half " << half << " " << form;
+              EXPECT_TRUE(holds(e->c[0], ws.point.c[0]))
+                  << name << " " << clf->kind() << " " << form;
+              EXPECT_TRUE(holds(e->f_tilde[1], s_dot[1] - ws.point.g(1, 0) * ws.point.u_tilde[0]))
+                  << form;
             }
           }
           // Small boxes give tight enclosures (the natural extension converges), and the
@@ -177,20 +196,27 @@ TEST(IntervalTest, JetsEncloseTheHessianOfVAndTheJacobianOfF) {
         const Vec c = testing::RandomPoint(p.domain, rng);
         IntervalJet x[2], V, grad_V[2], f[2], g[2];
         for (int j = 0; j < 2; ++j)
-          x[j] = IntervalJet::Variable(Interval(std::max(c[j] - half, p.domain.lo[j]), std::min(c[j] + half, p.domain.hi[j])), 2, j);
+          x[j] = IntervalJet::Variable(Interval(std::max(c[j] - half, p.domain.lo[j]),
+                                                std::min(c[j] + half, p.domain.hi[j])),
+                                       2, j);
         ASSERT_TRUE(clf.EvaluateBoxJet(x, V, grad_V));
         p.system->EvaluateIntervalJet(x, f, g);
         for (int k = 0; k < 5; ++k) {
           std::uniform_real_distribution<double> u0(x[0].v.lo, x[0].v.hi), u1(x[1].v.lo, x[1].v.hi);
           const double s[2] = {u0(rng), u1(rng)};
-          ADScalar sa[2] = {Independent(s[0], 2, 0), Independent(s[1], 2, 1)}, Va, ga[2], fa[2], gga[2];
+          ADScalar sa[2] = {Independent(s[0], 2, 0), Independent(s[1], 2, 1)}, Va, ga[2], fa[2],
+                   gga[2];
           clf.EvaluatePointAD(sa, Va, ga);
           p.system->EvaluateAD(sa, fa, gga);
           for (int i = 0; i < 2; ++i)
             for (int j = 0; j < 2; ++j) {
-              const double h = Derivative(ga[i], j), df = Derivative(fa[i], j), slack = 1e-10 * (1.0 + std::abs(h));
-              EXPECT_TRUE(grad_V[i].d[j].lo - slack <= h && h <= grad_V[i].d[j].hi + slack) << name << " H" << i << j;
-              EXPECT_TRUE(f[i].Derivative(j).lo - 1e-12 <= df && df <= f[i].Derivative(j).hi + 1e-12) << name;
+              const double h = Derivative(ga[i], j), df = Derivative(fa[i], j),
+                           slack = 1e-10 * (1.0 + std::abs(h));
+              EXPECT_TRUE(grad_V[i].d[j].lo - slack <= h && h <= grad_V[i].d[j].hi + slack)
+                  << name << " H" << i << j;
+              EXPECT_TRUE(f[i].Derivative(j).lo - 1e-12 <= df &&
+                          df <= f[i].Derivative(j).hi + 1e-12)
+                  << name;
               ++checked;
             }
         }

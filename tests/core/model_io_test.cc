@@ -1,8 +1,8 @@
 #include <gtest/gtest.h>
 
 #include "core/base/error.h"
-#include "core/io/model_io.h"
 #include "core/clf/quadratic_clf.h"
+#include "core/io/model_io.h"
 #include "core/math/riccati.h"
 #include "tests/test_utilities.h"
 #include "train/loop/trainer.h"
@@ -49,8 +49,9 @@ TEST(ModelIoTest, RoundTripIsBitExact) {
   const Model quad(p, std::make_unique<QuadraticClf>(lqr.P, p.s_star),
                    std::make_unique<LqrController>(lqr.K, p.input_bounds, p.u_star));
   ExpectSameClosedLoop(quad, ParseModel(ModelToJson(quad).dump(), Registry(), "test"));
-  const Model tanh_model(p, std::make_unique<QuadraticClf>(lqr.P, p.s_star),
-                         std::make_unique<TanhLqrController>(lqr.K, Vec(), p.input_bounds, p.u_star));
+  const Model tanh_model(
+      p, std::make_unique<QuadraticClf>(lqr.P, p.s_star),
+      std::make_unique<TanhLqrController>(lqr.K, Vec(), p.input_bounds, p.u_star));
   ExpectSameClosedLoop(tanh_model, ParseModel(ModelToJson(tanh_model).dump(), Registry(), "test"));
 }
 
@@ -77,19 +78,29 @@ TEST(ModelIoTest, BadModelsGiveClearErrors) {
   expect_error(edited([](json& j) { j.erase("clf"); }), "missing field 'clf'");
   expect_error(edited([](json& j) { j["system"]["name"] = "cartpole"; }), "unknown system");
   expect_error(edited([](json& j) { j["system"]["parameters"]["mass"] = 1; }), "unknown parameter");
-  expect_error(edited([](json& j) { j["system"]["parameters"]["m"] = "heavy"; }), "must be a number");
+  expect_error(edited([](json& j) { j["system"]["parameters"]["m"] = "heavy"; }),
+               "must be a number");
   expect_error(edited([](json& j) { j["clf"]["layers"][0]["weights"][0][0] = nullptr; }),
                "clf.layers[0].weights[0][0]");  // NaN is written as null
   expect_error(edited([](json& j) { j["clf"]["layers"][1]["bias"].push_back(0.5); }), "layers[1]");
-  expect_error(edited([](json& j) { j["clf"]["layers"][0]["activation"] = "swish"; }), "unknown activation");
+  expect_error(edited([](json& j) { j["clf"]["layers"][0]["activation"] = "swish"; }),
+               "unknown activation");
   expect_error(edited([](json& j) { j["clf"]["k"] = -1; }), "k = -1");
   expect_error(edited([](json& j) { j["clf"]["kind"] = "icnn"; }), "clf.kind");
-  expect_error(edited([](json& j) { j["controller"]["q1"] = json::array({2, 2}); }), "controller.q1");
-  expect_error(edited([](json& j) { j["system"]["domain"]["lo"] = json::array({1, -4}); }),
+  expect_error(edited([](json& j) {
+                 j["controller"]["q1"] = json::array({2, 2});
+               }),
+               "controller.q1");
+  expect_error(edited([](json& j) {
+                 j["system"]["domain"]["lo"] = json::array({1, -4});
+               }),
                "does not contain the equilibrium");
   expect_error(edited([](json& j) { j["system"]["input_bounds"]["lo"] = json::array({1}); }),
                "exclude the equilibrium input");
-  expect_error(edited([](json& j) { j["system"]["s_star"] = json::array({1, 0}); }), "not an equilibrium");
+  expect_error(edited([](json& j) {
+                 j["system"]["s_star"] = json::array({1, 0});
+               }),
+               "not an equilibrium");
 }
 
 TEST(ModelIoTest, MissingFile) {

@@ -44,7 +44,8 @@ TEST(SosClfTest, GradientMatchesFiniteDifferences) {
   for (int n : {2, 3}) {
     const SosClf clf = MakeClf(11, 1.0, n);
     const Box b{box.lo.head(n), box.hi.head(n)};
-    for (int trial = 0; trial < 30; ++trial) ExpectGradientMatches(clf, testing::RandomPoint(b, rng));
+    for (int trial = 0; trial < 30; ++trial)
+      ExpectGradientMatches(clf, testing::RandomPoint(b, rng));
     ExpectGradientMatches(clf, clf.s_star() + Vec::Constant(n, 1e-3));  // near s*
     ExpectGradientMatches(clf, Vec::Constant(n, 50.0));                 // large |s|
   }
@@ -58,7 +59,8 @@ TEST(SosClfTest, BlockEvaluationEqualsPointwise) {
   const SosClf clf = MakeClf(2);
   std::mt19937_64 rng(3);
   Mat S(2, 37);
-  for (int c = 0; c < S.cols(); ++c) S.col(c) = testing::RandomPoint({Vec::Constant(2, -4), Vec::Constant(2, 4)}, rng);
+  for (int c = 0; c < S.cols(); ++c)
+    S.col(c) = testing::RandomPoint({Vec::Constant(2, -4), Vec::Constant(2, 4)}, rng);
   auto ws = clf.CreateWorkspace(64);
   Vec V(37);
   Mat G(2, 37);

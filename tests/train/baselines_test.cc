@@ -4,20 +4,22 @@
 #include <gtest/gtest.h>
 
 #include "core/base/error.h"
-#include "core/io/model_io.h"
 #include "core/clf/network_clf.h"
+#include "core/io/model_io.h"
 #include "core/math/riccati.h"
 #include "core/systems/system_registry.h"
 #include "tests/test_utilities.h"
-#include "train/methods/lsnnc.h"
 #include "train/losses/lsnnc_loss.h"
 #include "train/losses/nlc_loss.h"
+#include "train/methods/lsnnc.h"
 #include "train/methods/nlc_trainer.h"
 
 namespace lyap {
 namespace {
 
-Problem Pendulum() { return Problem::Default(SystemRegistry::WithBuiltins().Create("pendulum", {})); }
+Problem Pendulum() {
+  return Problem::Default(SystemRegistry::WithBuiltins().Create("pendulum", {}));
+}
 
 NetworkClf RandomNetwork(uint64_t seed) {
   return NetworkClf(Mlp::Random(2, {6}, 1, Activation::kTanh, Activation::kTanh, seed));
@@ -32,7 +34,8 @@ TEST(BaselinesTest, NetworkClfGradientMatchesFiniteDifferences) {
     Vec grad;
     testing::EvaluateV(clf, s, &grad);
     for (int j = 0; j < 2; ++j) {
-      const double fd = testing::CentralDifference([&](const Vec& x) { return testing::EvaluateV(clf, x); }, s, j, 1e-6);
+      const double fd = testing::CentralDifference(
+          [&](const Vec& x) { return testing::EvaluateV(clf, x); }, s, j, 1e-6);
       EXPECT_NEAR(grad[j], fd, 1e-7 * (1 + std::abs(fd)));
     }
     // The AD path (solver verifier, simulator) agrees with the batched one.
@@ -41,7 +44,8 @@ TEST(BaselinesTest, NetworkClfGradientMatchesFiniteDifferences) {
     EXPECT_NEAR(V.value(), testing::EvaluateV(clf, s), 1e-14);
     EXPECT_NEAR(g[1].value(), grad[1], 1e-12);
   }
-  EXPECT_THROW(NetworkClf(Mlp::Random(2, {6}, 2, Activation::kTanh, Activation::kTanh, 1)), InputError);
+  EXPECT_THROW(NetworkClf(Mlp::Random(2, {6}, 2, Activation::kTanh, Activation::kTanh, 1)),
+               InputError);
 }
 
 // d loss / d [theta; vec K] against central differences, for the clipped LQR (NLC) and the
@@ -57,8 +61,10 @@ TEST(BaselinesTest, LossGradientMatchesFiniteDifferences) {
     std::unique_ptr<GainController> u;
     // Small gains keep the clip inactive at the sample points (its kink has no derivative).
     const Mat K = 0.05 * lqr.K;
-    if (law == 0) u = std::make_unique<LqrController>(K, p.input_bounds, p.u_star);
-    else u = std::make_unique<TanhLqrController>(K, Vec(), p.input_bounds, p.u_star);
+    if (law == 0)
+      u = std::make_unique<LqrController>(K, p.input_bounds, p.u_star);
+    else
+      u = std::make_unique<TanhLqrController>(K, Vec(), p.input_bounds, p.u_star);
     const NlcLoss loss(NlcLossOptions{}, p);
     Vec gradient;
     const NlcLossTerms t = loss.Evaluate(clf, *u, points, &gradient);
@@ -94,7 +100,8 @@ TEST(BaselinesTest, LsnncLossGradientMatchesFiniteDifferences) {
   for (int c = 0; c < points.cols(); ++c) points.col(c) = testing::RandomPoint(p.domain, rng);
   for (const Activation act : {Activation::kSoftplus, Activation::kRelu}) {
     NetworkClf clf(Mlp::Random(2, {8, 8}, 1, act, Activation::kIdentity, 3), true, 0.1, p.s_star);
-    NetworkController u(Mlp::Random(2, {8}, 1, act, Activation::kIdentity, 4), p.input_bounds, p.s_star, p.u_star);
+    NetworkController u(Mlp::Random(2, {8}, 1, act, Activation::kIdentity, 4), p.input_bounds,
+                        p.s_star, p.u_star);
     EXPECT_NEAR(testing::EvaluateV(clf, p.s_star), 0.0, 1e-14);  // V(s*) = 0 by construction
     double u_star_tilde;
     const double zero[2] = {0.0, 0.0};
@@ -122,15 +129,17 @@ TEST(BaselinesTest, LsnncLossGradientMatchesFiniteDifferences) {
       const double fd = testing::CentralDifference(value, theta, i, 1e-6);
       close += std::abs(gradient[i] - fd) < 1e-5 * (1 + std::abs(fd));
     }
-    if (act == Activation::kSoftplus) EXPECT_EQ(close, theta.size());
-    else EXPECT_GE(close, 0.9 * theta.size());
+    if (act == Activation::kSoftplus)
+      EXPECT_EQ(close, theta.size());
+    else
+      EXPECT_GE(close, 0.9 * theta.size());
   }
 }
 
 TEST(BaselinesTest, NetworkControllerMatchesItsAdPathAndStaysInBounds) {
   const Problem p = Pendulum();
-  NetworkController u(Mlp::Random(2, {16, 16}, 1, Activation::kRelu, Activation::kIdentity, 5), p.input_bounds,
-                      p.s_star, p.u_star);
+  NetworkController u(Mlp::Random(2, {16, 16}, 1, Activation::kRelu, Activation::kIdentity, 5),
+                      p.input_bounds, p.s_star, p.u_star);
   NetworkController big = u;
   big.set_parameters(50.0 * u.parameters());  // large outputs: the clip acts
   std::mt19937_64 rng(2);
@@ -140,7 +149,8 @@ TEST(BaselinesTest, NetworkControllerMatchesItsAdPathAndStaysInBounds) {
       double value;
       c->Compute(s.data(), 0.0, nullptr, &value, nullptr);
       EXPECT_LE(std::abs(value), 20.0);
-      ADScalar ds[2] = {Independent(s[0], 2, 0), Independent(s[1], 2, 1)}, a = ConstantLike(ds[0], 0.0), out;
+      ADScalar ds[2] = {Independent(s[0], 2, 0), Independent(s[1], 2, 1)},
+               a = ConstantLike(ds[0], 0.0), out;
       c->ComputeAD(ds, a, nullptr, &out);
       EXPECT_NEAR(out.value(), value, 1e-12);
     }
@@ -161,9 +171,13 @@ TEST(BaselinesTest, ModelJsonRoundTrip) {
   EXPECT_EQ(testing::EvaluateV(*back.clf, s), testing::EvaluateV(*m.clf, s));
 
   // LSNNC's pair: the l1 term, phi(s*) and the network controller survive the round trip.
-  Model l(p, std::make_unique<NetworkClf>(Mlp::Random(2, {4}, 1, Activation::kRelu, Activation::kIdentity, 1), true, 0.3, p.s_star),
-          std::make_unique<NetworkController>(Mlp::Random(2, {4}, 1, Activation::kRelu, Activation::kIdentity, 2),
-                                              p.input_bounds, p.s_star, p.u_star));
+  Model l(
+      p,
+      std::make_unique<NetworkClf>(
+          Mlp::Random(2, {4}, 1, Activation::kRelu, Activation::kIdentity, 1), true, 0.3, p.s_star),
+      std::make_unique<NetworkController>(
+          Mlp::Random(2, {4}, 1, Activation::kRelu, Activation::kIdentity, 2), p.input_bounds,
+          p.s_star, p.u_star));
   const Model l2 = ParseModel(ModelToJson(l).dump(), SystemRegistry::WithBuiltins(), "test");
   EXPECT_EQ(l2.controller->kind(), "network");
   EXPECT_EQ(testing::EvaluateV(*l2.clf, s), testing::EvaluateV(*l.clf, s));

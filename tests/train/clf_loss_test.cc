@@ -48,7 +48,8 @@ TEST(ClfLossTest, VdotMatchesDirectionalDerivative) {
       const Vec velocity = pt.f_tilde + pt.g * pt.u_tilde;
       const double h = 1e-6;
       const double fd = (testing::EvaluateV(s.clf, S.col(c) + h * velocity) -
-                         testing::EvaluateV(s.clf, S.col(c) - h * velocity)) / (2 * h);
+                         testing::EvaluateV(s.clf, S.col(c) - h * velocity)) /
+                        (2 * h);
       EXPECT_NEAR(pt.V_dot, fd, 1e-6 * (1 + std::abs(fd)));
     }
   }
@@ -89,7 +90,8 @@ TEST(ClfLossTest, GradientMatchesFiniteDifferences) {
         plus.set_parameters(theta + h * dir);
         minus.set_parameters(theta - h * dir);
         const double fd = (loss.Evaluate(plus, s.controller, S, nullptr).total -
-                           loss.Evaluate(minus, s.controller, S, nullptr).total) / (2 * h);
+                           loss.Evaluate(minus, s.controller, S, nullptr).total) /
+                          (2 * h);
         EXPECT_NEAR(grad.dot(dir), fd, 2e-5 * (1 + std::abs(fd)))
             << system << " " << ToString(clip) << " trial " << trial;
       }

@@ -68,7 +68,9 @@ TEST(TrainerTest, MinibatchesTrainAndAreDeterministic) {
   EXPECT_GT(a.history.front().loss.total, 0.0);
   EXPECT_EQ(a.history.front().loss.total, b.history.front().loss.total);
   EXPECT_EQ((static_cast<const SosClf&>(*a.model.clf).parameters() -
-             static_cast<const SosClf&>(*b.model.clf).parameters()).norm(), 0.0);
+             static_cast<const SosClf&>(*b.model.clf).parameters())
+                .norm(),
+            0.0);
 }
 
 TEST(TrainerTest, OptionsAreValidated) {

@@ -11,7 +11,7 @@ namespace lyap {
 namespace {
 
 GridVerificationSummary VerifyOnGrid(const ClosedLoop& loop, double spacing, int threads = 0,
-                            int64_t max_cex = 100000, int64_t random_points = 0) {
+                                     int64_t max_cex = 100000, int64_t random_points = 0) {
   GridVerifierOptions o;
   o.random_points = random_points;
   o.spacing = spacing;
@@ -53,7 +53,8 @@ TEST(GridVerifierTest, CertifiesKnownGoodQuadraticClf) {
 // width 0.05 at s* itself, so it is a Lyapunov function only outside a ball. NLC-style
 // verification with an overlooked ball of radius 0.1 passes; the whole domain does not.
 TEST(GridVerifierTest, OverlookedBallFlagsACertificateThatHoldsOnlyOutsideIt) {
-  const Problem p = Problem::Default(std::make_shared<testing::BumpSystem>(Vec::Zero(2), 0.05, 2.0));
+  const Problem p =
+      Problem::Default(std::make_shared<testing::BumpSystem>(Vec::Zero(2), 0.05, 2.0));
   const QuadraticClf clf(Mat::Identity(2, 2), p.s_star);
   const LqrController zero(Mat::Zero(1, 2), p.input_bounds, p.u_star);
   const ClosedLoop loop(p, clf, zero);
@@ -67,7 +68,7 @@ TEST(GridVerifierTest, OverlookedBallFlagsACertificateThatHoldsOnlyOutsideIt) {
   EXPECT_EQ(ball.ball_violations, ball.violations);
   EXPECT_TRUE(ball.verified_outside_ball);
   EXPECT_TRUE(ball.domain_verified_outside_ball);
-  EXPECT_NEAR(ball.rho_outside_ball, 1.0, 1e-5);  // min V on the faces of [-1, 1]^2
+  EXPECT_NEAR(ball.rho_outside_ball, 1.0, 1e-5);        // min V on the faces of [-1, 1]^2
   EXPECT_NEAR(ball.roa_area_outside_ball, M_PI, 0.02);  // the unit disk
   EXPECT_FALSE(ball.verified);  // what is really shown: nothing beyond s* itself
   EXPECT_FALSE(ball.domain_verified);
@@ -86,8 +87,8 @@ TEST(GridVerifierTest, OverlookedBallFlagsACertificateThatHoldsOnlyOutsideIt) {
 
 TEST(GridVerifierTest, FindsPlantedViolation) {
   // The bump at (0.62, 0.37) of width 0.05: V = |s|^2 increases there.
-  const Problem p = Problem::Default(std::make_shared<testing::BumpSystem>(
-      (Vec(2) << 0.62, 0.37).finished(), 0.05, 3.0));
+  const Problem p = Problem::Default(
+      std::make_shared<testing::BumpSystem>((Vec(2) << 0.62, 0.37).finished(), 0.05, 3.0));
   const QuadraticClf clf(Mat::Identity(2, 2), p.s_star);
   const LqrController zero(Mat::Zero(1, 2), p.input_bounds, p.u_star);
   const ClosedLoop loop(p, clf, zero);
@@ -134,8 +135,8 @@ TEST(GridVerifierTest, FindsNonPositiveV) {
 }
 
 TEST(GridVerifierTest, DeterministicAndCapsCounterexamples) {
-  const Problem p = Problem::Default(std::make_shared<testing::BumpSystem>(
-      (Vec(2) << 0.5, 0.5).finished(), 0.2, 3.0));
+  const Problem p = Problem::Default(
+      std::make_shared<testing::BumpSystem>((Vec(2) << 0.5, 0.5).finished(), 0.2, 3.0));
   const QuadraticClf clf(Mat::Identity(2, 2), p.s_star);
   const LqrController zero(Mat::Zero(1, 2), p.input_bounds, p.u_star);
   const ClosedLoop loop(p, clf, zero);

@@ -82,7 +82,8 @@ TEST(IpoptVerifierTest, ReportsConsistentOptimaOnNeuralClf) {
     if (!opt.feasible) continue;
     double V = 0.0;
     const double V_dot = BlockVdot(loop, opt.location, &V);
-    EXPECT_NEAR(opt.value, opt.objective == "max_vdot" ? V_dot : V, 1e-9 * (1 + std::abs(opt.value)));
+    EXPECT_NEAR(opt.value, opt.objective == "max_vdot" ? V_dot : V,
+                1e-9 * (1 + std::abs(opt.value)));
     EXPECT_LE(V, rho * (1 + 1e-6));
     EXPECT_TRUE(p.domain.Contains(opt.location));
   }

@@ -6,8 +6,8 @@
 
 #include <unsupported/Eigen/MatrixFunctions>
 
-#include "core/control/controller.h"
 #include "core/base/error.h"
+#include "core/control/controller.h"
 #include "core/systems/system_registry.h"
 #include "tests/test_utilities.h"
 #include "verify/grid/initial_states.h"
@@ -144,9 +144,10 @@ TEST(SimulatorTest, CertifiedRegionConvergesWithVDecreasing) {
   const auto one = Simulator(o).SimulateMany(loop, starts);
   ASSERT_EQ(many.size(), 8u);
   for (size_t j = 0; j < many.size(); ++j) {
-    EXPECT_TRUE(many[j].converged()) << j << " " << ToString(many[j].outcome) << " " << many[j].message;
+    EXPECT_TRUE(many[j].converged())
+        << j << " " << ToString(many[j].outcome) << " " << many[j].message;
     EXPECT_TRUE(many[j].v_decreasing) << j;
-    EXPECT_LE(many[j].max_abs_u, 20.0 + 1e-12);  // inside the input bounds
+    EXPECT_LE(many[j].max_abs_u, 20.0 + 1e-12);                // inside the input bounds
     ASSERT_EQ(many[j].samples.size(), one[j].samples.size());  // independent of the threads
     EXPECT_EQ(many[j].samples.back().s, one[j].samples.back().s);
   }

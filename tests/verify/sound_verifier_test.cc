@@ -8,8 +8,8 @@
 #include "core/base/error.h"
 #include "core/math/riccati.h"
 #include "core/systems/system_registry.h"
-#include "verify/sound/sound_certificate.h"
 #include "tests/test_utilities.h"
+#include "verify/sound/sound_certificate.h"
 
 namespace lyap {
 namespace {
@@ -48,7 +48,8 @@ TEST(SoundVerifierTest, ProvesTheRiccatiClfOfThePendulum) {
       break;
     }
   EXPECT_FALSE(ReplayProof(loop, 2.0, o, forged).valid);
-  EXPECT_FALSE(ReplayProof(loop, 2.5, o, s.leaves).valid) << "outside leaves at rho = 2 need not be at 2.5";
+  EXPECT_FALSE(ReplayProof(loop, 2.5, o, s.leaves).valid)
+      << "outside leaves at rho = 2 need not be at 2.5";
 
   // The clipped LQR law with the same V: the generic enclosure of V'.
   const LqrController lqr_u(lqr.K, p.input_bounds, p.u_star);
@@ -60,7 +61,8 @@ TEST(SoundVerifierTest, ProvesTheRiccatiClfOfThePendulum) {
 // V = |s|^2 rises in a bump of width 0.05 at (0.62, 0.37) (tests/test_utilities.h), which
 // the controller cannot cancel within its bounds: failed boxes there, centres violating.
 TEST(SoundVerifierTest, PlantedViolationComesBackAsFailedBoxes) {
-  const Problem p = Problem::Default(std::make_shared<testing::BumpSystem>((Vec(2) << 0.62, 0.37).finished(), 0.05, 3.0));
+  const Problem p = Problem::Default(
+      std::make_shared<testing::BumpSystem>((Vec(2) << 0.62, 0.37).finished(), 0.05, 3.0));
   const QuadraticClf clf(Mat::Identity(2, 2), p.s_star);
   const ClfBoundedController u = ClfController(p, 0.2);
   const ClosedLoop loop(p, clf, u);
@@ -71,7 +73,8 @@ TEST(SoundVerifierTest, PlantedViolationComesBackAsFailedBoxes) {
   EXPECT_FALSE(s.proven);
   ASSERT_FALSE(s.failed.empty());
   EXPECT_GT(s.counterexamples, 0);
-  for (const FailedBox& f : s.failed) EXPECT_LT((f.centre - (Vec(2) << 0.62, 0.37).finished()).norm(), 0.2);
+  for (const FailedBox& f : s.failed)
+    EXPECT_LT((f.centre - (Vec(2) << 0.62, 0.37).finished()).norm(), 0.2);
 }
 
 // Parrilo's example (autonomous, g = 0, so b = 0 and the test is a_hi < 0): V = x^2 + y^2
@@ -103,7 +106,9 @@ class CubicSystem final : public ControlAffineSystemT<CubicSystem> {
   Vec equilibrium_state() const override { return Vec::Zero(1); }
   Vec equilibrium_input() const override { return Vec::Zero(1); }
   Box default_domain() const override { return {Vec::Constant(1, -1.5), Vec::Constant(1, 1.5)}; }
-  Box default_input_bounds() const override { return {Vec::Constant(1, -1.0), Vec::Constant(1, 1.0)}; }
+  Box default_input_bounds() const override {
+    return {Vec::Constant(1, -1.0), Vec::Constant(1, 1.0)};
+  }
   template <typename T>
   void Dynamics(const T* s, T* f, T* g) const {
     f[0] = -s[0] + s[0] * s[0] * s[0];

@@ -3,8 +3,8 @@
 #include <chrono>
 
 #include "core/base/error.h"
-#include "train/optim/adam.h"
 #include "train/loop/counterexamples.h"
+#include "train/optim/adam.h"
 #include "verify/grid/grid_verifier.h"
 #include "verify/grid/initial_states.h"
 
@@ -31,7 +31,8 @@ TrainResult RunBaselineLoop(const Problem& problem, const TrainerOptions& option
   dense_options.spacing = options.verify_spacing;
   dense_options.random_points = options.random_points;
 
-  Mat train_set = SampleBox(problem.domain, static_cast<int>(options.baseline_samples), options.seed);
+  Mat train_set =
+      SampleBox(problem.domain, static_cast<int>(options.baseline_samples), options.seed);
   const int64_t samples = train_set.cols();
   Vec theta = learner.parameters();
   Adam adam(AdamOptions{options.lr}, static_cast<int>(theta.size()));
@@ -66,9 +67,11 @@ TrainResult RunBaselineLoop(const Problem& problem, const TrainerOptions& option
       }
       if (!result.certified) {
         // NLC keeps every counterexample: they join the training points (capped).
-        const int64_t room = std::max<int64_t>(0, samples + options.max_train_counterexamples - train_set.cols());
-        const Mat cex = TrainingCounterexamples(s.counterexamples, problem.s_star, options.overlooked_radius,
-                                           std::min<int64_t>(room, 1000));
+        const int64_t room =
+            std::max<int64_t>(0, samples + options.max_train_counterexamples - train_set.cols());
+        const Mat cex =
+            TrainingCounterexamples(s.counterexamples, problem.s_star, options.overlooked_radius,
+                                    std::min<int64_t>(room, 1000));
         train_set.conservativeResize(n, train_set.cols() + cex.cols());
         train_set.rightCols(cex.cols()) = cex;
       }
@@ -104,7 +107,8 @@ TrainResult RunBaselineLoop(const Problem& problem, const TrainerOptions& option
   }
   result.epochs = epoch;
   result.model = model();
-  if (!result.certified) result.certificate = GridVerifier(dense_options).Verify(result.model.closed_loop());
+  if (!result.certified)
+    result.certificate = GridVerifier(dense_options).Verify(result.model.closed_loop());
   result.verify_seconds = result.certificate.seconds;
   result.train_seconds = elapsed() - result.verify_seconds;
   return result;

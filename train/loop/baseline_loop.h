@@ -13,9 +13,9 @@ namespace lyap {
 
 struct BaselineLossTerms {
   double total = 0.0;
-  double risk = 0.0;    // the Lyapunov-condition terms (history.csv: loss_lyapunov)
-  double tune = 0.0;    // a shaping/tuning term (loss_shape)
-  double origin = 0.0;  // terms at s* (loss_clip)
+  double risk = 0.0;             // the Lyapunov-condition terms (history.csv: loss_lyapunov)
+  double tune = 0.0;             // a shaping/tuning term (loss_shape)
+  double origin = 0.0;           // terms at s* (loss_clip)
   double fraction_active = 0.0;  // share of points where the V' term is active
 };
 

@@ -8,6 +8,7 @@
 
 namespace lyap {
 
-Mat TrainingCounterexamples(const Mat& points, const Vec& s_star, double overlooked_radius, int64_t cap);
+Mat TrainingCounterexamples(const Mat& points, const Vec& s_star, double overlooked_radius,
+                            int64_t cap);
 
 }  // namespace lyap

@@ -7,9 +7,9 @@
 
 #include "core/base/error.h"
 #include "core/math/riccati.h"
-#include "train/optim/adam.h"
 #include "train/loop/counterexamples.h"
 #include "train/losses/clf_loss.h"
+#include "train/optim/adam.h"
 
 namespace lyap {
 
@@ -25,15 +25,18 @@ Model Trainer::InitialModel(const Problem& problem) const {
     c.epsilon = options_.epsilon;
     controller = std::make_unique<ClfBoundedController>(c, problem.input_bounds, problem.u_star);
   } else {
-    const LqrDesign lqr = DesignLqr(problem, Mat::Identity(problem.n(), problem.n()), Mat::Identity(m, m));
+    const LqrDesign lqr =
+        DesignLqr(problem, Mat::Identity(problem.n(), problem.n()), Mat::Identity(m, m));
     if (options_.controller == "lqr")
       controller = std::make_unique<LqrController>(lqr.K, problem.input_bounds, problem.u_star);
     else
-      controller = std::make_unique<TanhLqrController>(lqr.K, Vec(), problem.input_bounds, problem.u_star);
+      controller =
+          std::make_unique<TanhLqrController>(lqr.K, Vec(), problem.input_bounds, problem.u_star);
   }
-  return Model(problem,
-               std::make_unique<SosClf>(SosClf::Random(options_.network, problem.s_star, options_.seed)),
-               std::move(controller));
+  return Model(
+      problem,
+      std::make_unique<SosClf>(SosClf::Random(options_.network, problem.s_star, options_.seed)),
+      std::move(controller));
 }
 
 namespace {
@@ -133,7 +136,8 @@ TrainResult Trainer::Train(const Problem& problem,
       rec.check_rho = summary.rho_outside_ball;
       rec.check_area = s.area;
       set_counterexamples(summary.counterexamples);
-      const bool improved = s.verified && s.area > best_check_area * (1.0 + options_.min_improvement);
+      const bool improved =
+          s.verified && s.area > best_check_area * (1.0 + options_.min_improvement);
       if (improved) {
         best_check_area = s.area;
         candidates.push_back({s.area, epoch, clf.parameters()});
@@ -161,10 +165,14 @@ TrainResult Trainer::Train(const Problem& problem,
 
     // Stop rules, checked before the step so the last check describes the final model.
     std::string stop;
-    if (growing && stale >= options_.patience) stop = "ROA plateau";
-    else if (growing && grow_epoch >= options_.grow_epochs) stop = "grow_epochs reached";
-    else if (!growing && epoch >= options_.max_epochs) stop = "max_epochs reached before the paper's criterion was met";
-    else if (elapsed() > options_.max_seconds) stop = "max_seconds reached";
+    if (growing && stale >= options_.patience)
+      stop = "ROA plateau";
+    else if (growing && grow_epoch >= options_.grow_epochs)
+      stop = "grow_epochs reached";
+    else if (!growing && epoch >= options_.max_epochs)
+      stop = "max_epochs reached before the paper's criterion was met";
+    else if (elapsed() > options_.max_seconds)
+      stop = "max_seconds reached";
     if (!stop.empty()) {
       result.stop_reason = stop;
       rec.elapsed = elapsed();
@@ -214,8 +222,8 @@ TrainResult Trainer::Train(const Problem& problem,
   // Confirm the best candidates on the dense grid, best first; the first whose dense ROA
   // beats the phase-1 model's (if any) is returned, else the phase-1 model.
   int tried = 0;
-  for (auto it = candidates.rbegin(); it != candidates.rend() && tried < options_.dense_confirmations;
-       ++it, ++tried) {
+  for (auto it = candidates.rbegin();
+       it != candidates.rend() && tried < options_.dense_confirmations; ++it, ++tried) {
     if (found && it->epoch == found->epoch) break;  // already confirmed
     clf.set_parameters(it->theta);
     const GridVerificationSummary d = dense.Verify(loop);

@@ -32,7 +32,7 @@ namespace lyap {
 
 struct EpochRecord {
   int epoch = 0;
-  std::string phase;  // "find" or "grow"
+  std::string phase;     // "find" or "grow"
   bool stepped = false;  // an Adam epoch ran (the final record of a run has none)
   LossTerms loss;
   int64_t train_points = 0;
@@ -45,11 +45,11 @@ struct EpochRecord {
 };
 
 struct TrainResult {
-  bool certified = false;       // `model` passed the dense grid
-  Model model;                  // the certified model, or the last one if none
+  bool certified = false;               // `model` passed the dense grid
+  Model model;                          // the certified model, or the last one if none
   GridVerificationSummary certificate;  // dense-grid verdict of `model`
-  int epochs = 0;               // Adam epochs run
-  int certified_epoch = -1;     // epoch of the returned model
+  int epochs = 0;                       // Adam epochs run
+  int certified_epoch = -1;             // epoch of the returned model
   std::string stop_reason;
   double train_seconds = 0.0;   // everything except the final dense verdict
   double verify_seconds = 0.0;  // the final dense verdict

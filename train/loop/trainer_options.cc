@@ -42,22 +42,25 @@ std::string Text(double v) { return StrCat(v); }
 // fields (loss.*, network.*) work like top-level ones.
 template <typename Access>
 TrainerOptionInfo Real(std::string name, std::string doc, Access field) {
-  return {name, doc,
-          [field, name](TrainerOptions& o, const std::string& t) { field(o) = ParseDouble(name, t); },
-          [field](const TrainerOptions& o) { return Text(field(const_cast<TrainerOptions&>(o))); }};
+  return {
+      name, doc,
+      [field, name](TrainerOptions& o, const std::string& t) { field(o) = ParseDouble(name, t); },
+      [field](const TrainerOptions& o) { return Text(field(const_cast<TrainerOptions&>(o))); }};
 }
 
 template <typename Access>
 TrainerOptionInfo Integer(std::string name, std::string doc, Access field) {
-  return {name, doc,
-          [field, name](TrainerOptions& o, const std::string& t) {
-            using T = std::remove_reference_t<decltype(field(o))>;
-            field(o) = static_cast<T>(ParseInt(name, t));
-          },
-          [field](const TrainerOptions& o) { return StrCat(field(const_cast<TrainerOptions&>(o))); }};
+  return {
+      name, doc,
+      [field, name](TrainerOptions& o, const std::string& t) {
+        using T = std::remove_reference_t<decltype(field(o))>;
+        field(o) = static_cast<T>(ParseInt(name, t));
+      },
+      [field](const TrainerOptions& o) { return StrCat(field(const_cast<TrainerOptions&>(o))); }};
 }
 
-#define LYAP_FIELD(expr) [](TrainerOptions& o) -> auto& { return o.expr; }
+#define LYAP_FIELD(expr) \
+  [](TrainerOptions & o) -> auto& { return o.expr; }
 
 }  // namespace
 
@@ -65,7 +68,9 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
   static const std::vector<TrainerOptionInfo> table = {
       Integer("seed", "random seed of the network initialisation", LYAP_FIELD(seed)),
       {"hidden", "hidden layer widths of phi, comma-separated",
-       [](TrainerOptions& o, const std::string& t) { o.network.hidden = ParseIntList("hidden", t); },
+       [](TrainerOptions& o, const std::string& t) {
+         o.network.hidden = ParseIntList("hidden", t);
+       },
        [](const TrainerOptions& o) {
          std::string s;
          for (int w : o.network.hidden) s += (s.empty() ? "" : ",") + std::to_string(w);
@@ -73,13 +78,16 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
        }},
       Integer("output_dim", "output dimension l of phi", LYAP_FIELD(network.output_dim)),
       {"activation", "hidden activation of phi (tanh, softplus, relu, identity)",
-       [](TrainerOptions& o, const std::string& t) { o.network.hidden_activation = ActivationFromString(t); },
+       [](TrainerOptions& o, const std::string& t) {
+         o.network.hidden_activation = ActivationFromString(t);
+       },
        [](const TrainerOptions& o) { return ToString(o.network.hidden_activation); }},
       Real("k", "weight k of the log term of V", LYAP_FIELD(network.k)),
       Real("q1", "amplitude q1 of the controller's tanh term and clip margin", LYAP_FIELD(q1)),
       Real("q2", "gain q2 inside the controller's tanh term", LYAP_FIELD(q2)),
       Real("epsilon", "regulariser of u1's denominator", LYAP_FIELD(epsilon)),
-      {"controller", "controller trained with the CLF: clf_bounded, tanh_lqr (ours-t) or lqr (ours-l)",
+      {"controller",
+       "controller trained with the CLF: clf_bounded, tanh_lqr (ours-t) or lqr (ours-l)",
        [](TrainerOptions& o, const std::string& t) {
          if (t != "clf_bounded" && t != "tanh_lqr" && t != "lqr")
            throw InputError("option controller = '" + t + "': valid: clf_bounded, tanh_lqr, lqr");
@@ -99,35 +107,51 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
       {"clip_loss", "clip term: surrogate (default) or paper",
        [](TrainerOptions& o, const std::string& t) { o.loss.clip_loss = ClipLossFromString(t); },
        [](const TrainerOptions& o) { return ToString(o.loss.clip_loss); }},
-      Integer("baseline_samples", "nlc/ulc/lsnnc: uniform training points", LYAP_FIELD(baseline_samples)),
+      Integer("baseline_samples", "nlc/ulc/lsnnc: uniform training points",
+              LYAP_FIELD(baseline_samples)),
       Integer("baseline_max_epochs", "nlc/ulc/lsnnc: epoch cap", LYAP_FIELD(baseline_max_epochs)),
-      Integer("baseline_verify_every", "nlc/ulc/lsnnc: epochs between checks", LYAP_FIELD(baseline_verify_every)),
+      Integer("baseline_verify_every", "nlc/ulc/lsnnc: epochs between checks",
+              LYAP_FIELD(baseline_verify_every)),
       Integer("nlc_hidden", "nlc/ulc: hidden tanh units of V", LYAP_FIELD(nlc_hidden)),
-      Integer("lsnnc_width", "lsnnc: width of the two hidden ReLU layers of V and of the controller", LYAP_FIELD(lsnnc.width)),
+      Integer("lsnnc_width",
+              "lsnnc: width of the two hidden ReLU layers of V and of the controller",
+              LYAP_FIELD(lsnnc.width)),
       Real("lsnnc_lambda", "lsnnc: weight of |s - s*|_1 in V", LYAP_FIELD(lsnnc.lambda)),
-      Real("lsnnc_decay", "lsnnc: rate in the V' + decay V <= 0 condition", LYAP_FIELD(lsnnc.decay)),
-      Real("lsnnc_positivity", "lsnnc: margin in the V >= positivity |s - s*|_1 condition", LYAP_FIELD(lsnnc.positivity)),
+      Real("lsnnc_decay", "lsnnc: rate in the V' + decay V <= 0 condition",
+           LYAP_FIELD(lsnnc.decay)),
+      Real("lsnnc_positivity", "lsnnc: margin in the V >= positivity |s - s*|_1 condition",
+           LYAP_FIELD(lsnnc.positivity)),
       Real("nlc_w_vdot", "nlc/ulc: weight of relu(V' + margin)", LYAP_FIELD(nlc_loss.w_vdot)),
       Real("nlc_vdot_margin", "nlc/ulc: margin of the V' term", LYAP_FIELD(nlc_loss.vdot_margin)),
       Real("nlc_w_tune", "nlc/ulc: weight of the tuning term", LYAP_FIELD(nlc_loss.w_tune)),
-      Real("nlc_tune_alpha", "nlc/ulc: alpha of the tuning term (|s - s*| - alpha V)^2", LYAP_FIELD(nlc_loss.tune_alpha)),
+      Real("nlc_tune_alpha", "nlc/ulc: alpha of the tuning term (|s - s*| - alpha V)^2",
+           LYAP_FIELD(nlc_loss.tune_alpha)),
       Real("nlc_w_origin", "nlc/ulc: weight of V(s*)^2", LYAP_FIELD(nlc_loss.w_origin)),
-      Real("nlc_w_grad_origin", "nlc/ulc: weight of |grad V(s*)|", LYAP_FIELD(nlc_loss.w_grad_origin)),
+      Real("nlc_w_grad_origin", "nlc/ulc: weight of |grad V(s*)|",
+           LYAP_FIELD(nlc_loss.w_grad_origin)),
       Real("learn_spacing", "spacing of the sparse training grid", LYAP_FIELD(learn_spacing)),
-      Real("check_spacing", "spacing of the grid verified inside the loop", LYAP_FIELD(check_spacing)),
-      Real("verify_spacing", "spacing of the dense grid that certifies", LYAP_FIELD(verify_spacing)),
-      Integer("random_points", "uniform random points checked with the dense grid", LYAP_FIELD(random_points)),
+      Real("check_spacing", "spacing of the grid verified inside the loop",
+           LYAP_FIELD(check_spacing)),
+      Real("verify_spacing", "spacing of the dense grid that certifies",
+           LYAP_FIELD(verify_spacing)),
+      Integer("random_points", "uniform random points checked with the dense grid",
+              LYAP_FIELD(random_points)),
       Real("lr", "Adam learning rate, phase 1", LYAP_FIELD(lr)),
       Integer("verify_every", "epochs between checks, phase 1", LYAP_FIELD(verify_every)),
       Integer("max_epochs", "epoch cap of phase 1", LYAP_FIELD(max_epochs)),
-      Integer("find_shaping_epochs", "phase-1 epochs with shaping before it is paused", LYAP_FIELD(find_shaping_epochs)),
+      Integer("find_shaping_epochs", "phase-1 epochs with shaping before it is paused",
+              LYAP_FIELD(find_shaping_epochs)),
       Real("grow_lr", "Adam learning rate, phase 2 (ROA growth)", LYAP_FIELD(grow_lr)),
       Integer("grow_verify_every", "epochs between checks, phase 2", LYAP_FIELD(grow_verify_every)),
       Integer("grow_epochs", "epoch cap of phase 2", LYAP_FIELD(grow_epochs)),
-      Integer("patience", "phase-2 checks without improvement before stopping", LYAP_FIELD(patience)),
-      Real("min_improvement", "relative ROA gain that counts as an improvement", LYAP_FIELD(min_improvement)),
-      Integer("dense_confirmations", "phase-2 candidates re-checked on the dense grid", LYAP_FIELD(dense_confirmations)),
-      Integer("max_train_counterexamples", "cap on counterexamples in the training set", LYAP_FIELD(max_train_counterexamples)),
+      Integer("patience", "phase-2 checks without improvement before stopping",
+              LYAP_FIELD(patience)),
+      Real("min_improvement", "relative ROA gain that counts as an improvement",
+           LYAP_FIELD(min_improvement)),
+      Integer("dense_confirmations", "phase-2 candidates re-checked on the dense grid",
+              LYAP_FIELD(dense_confirmations)),
+      Integer("max_train_counterexamples", "cap on counterexamples in the training set",
+              LYAP_FIELD(max_train_counterexamples)),
       Integer("batch_size", "minibatch size, 0 = full batch", LYAP_FIELD(batch_size)),
       Real("max_seconds", "wall-clock cap of the run, seconds", LYAP_FIELD(max_seconds)),
       Integer("threads", "OpenMP threads, 0 = all", LYAP_FIELD(threads)),
@@ -156,7 +180,8 @@ void TrainerOptions::Validate() const {
       throw InputError(StrCat("option ", name, " = ", v, " must be >= 0"));
   };
   for (int w : network.hidden)
-    if (w < 1 || w > 4096) throw InputError(StrCat("option hidden: width ", w, " must be in [1, 4096]"));
+    if (w < 1 || w > 4096)
+      throw InputError(StrCat("option hidden: width ", w, " must be in [1, 4096]"));
   if (network.output_dim < 1 || network.output_dim > 4096)
     throw InputError(StrCat("option output_dim = ", network.output_dim, " must be in [1, 4096]"));
   non_negative("k", network.k);
@@ -166,8 +191,11 @@ void TrainerOptions::Validate() const {
   non_negative("overlooked_radius", overlooked_radius);
   if (nlc_hidden < 1 || nlc_hidden > 4096 || baseline_samples < 1 || baseline_max_epochs < 0 ||
       baseline_verify_every < 1)
-    throw InputError("options nlc_hidden in [1, 4096], baseline_samples >= 1, baseline_max_epochs >= 0, baseline_verify_every >= 1");
-  if (lsnnc.width < 1 || lsnnc.width > 256) throw InputError("option lsnnc_width must be in [1, 256]");
+    throw InputError(
+        "options nlc_hidden in [1, 4096], baseline_samples >= 1, baseline_max_epochs >= 0, "
+        "baseline_verify_every >= 1");
+  if (lsnnc.width < 1 || lsnnc.width > 256)
+    throw InputError("option lsnnc_width must be in [1, 256]");
   non_negative("lsnnc_lambda", lsnnc.lambda);
   non_negative("lsnnc_decay", lsnnc.decay);
   non_negative("lsnnc_positivity", lsnnc.positivity);
@@ -195,9 +223,11 @@ void TrainerOptions::Validate() const {
     throw InputError("options verify_every and grow_verify_every must be >= 1");
   if (max_epochs < 0 || grow_epochs < 0 || patience < 1 || dense_confirmations < 0 ||
       find_shaping_epochs < 0)
-    throw InputError("options max_epochs, grow_epochs >= 0, patience >= 1, dense_confirmations >= 0");
+    throw InputError(
+        "options max_epochs, grow_epochs >= 0, patience >= 1, dense_confirmations >= 0");
   if (max_train_counterexamples < 0 || batch_size < 0 || threads < 0 || random_points < 0)
-    throw InputError("options max_train_counterexamples, batch_size, threads, random_points must be >= 0");
+    throw InputError(
+        "options max_train_counterexamples, batch_size, threads, random_points must be >= 0");
 }
 
 }  // namespace lyap

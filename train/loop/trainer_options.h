@@ -42,8 +42,8 @@ struct TrainerOptions {
   int64_t baseline_samples = 500;
   int baseline_max_epochs = 2000;
   int baseline_verify_every = 10;
-  // NLC and ULC (train/methods/nlc_trainer.h): V = phi(s), one hidden tanh layer of nlc_hidden units
-  // and a tanh output (NLC: 6), and their loss weights.
+  // NLC and ULC (train/methods/nlc_trainer.h): V = phi(s), one hidden tanh layer of nlc_hidden
+  // units and a tanh output (NLC: 6), and their loss weights.
   int nlc_hidden = 6;
   NlcLossOptions nlc_loss;
   // LSNNC (train/methods/lsnnc.h): ReLU networks for V and the controller, and its loss.

@@ -63,7 +63,8 @@ LossTerms ClfLoss::Evaluate(const SosClf& clf, const Controller& controller, con
       clf.Evaluate(S, V.head(count), grad_V.leftCols(count), *ws);
       BlockResult& r = results[blk];
       for (int c = 0; c < count; ++c) {
-        loop.EvaluatePoint(S.col(c).data(), grad_V.col(c).data(), pt, gradient ? &partials : nullptr);
+        loop.EvaluatePoint(S.col(c).data(), grad_V.col(c).data(), pt,
+                           gradient ? &partials : nullptr);
         // Lyapunov risk.
         const double excess = std::max(pt.V_dot + options_.margin_b, 0.0);
         r.lyapunov += options_.lambda1 * excess * excess;
@@ -86,7 +87,8 @@ LossTerms ClfLoss::Evaluate(const SosClf& clf, const Controller& controller, con
             if (e > 0.0) {
               r.clip += options_.lambda2 * e;
               dL_da += options_.lambda2;
-              for (int i = 0; i < m; ++i) dL_dc[i] += options_.lambda2 * (pt.c[i] > 0.0 ? lo[i] : hi[i]);
+              for (int i = 0; i < m; ++i)
+                dL_dc[i] += options_.lambda2 * (pt.c[i] > 0.0 ? lo[i] : hi[i]);
             }
           } else {
             clf_controller->CancellationTerm(pt.a, pt.c.data(), u1.data());
@@ -105,8 +107,9 @@ LossTerms ClfLoss::Evaluate(const SosClf& clf, const Controller& controller, con
         // Shaping.
         double dL_dV = 0.0;
         if (options_.shaping) {
-          const double h = (H_diag_.array() * (S.col(c) - problem_.s_star).array()).matrix().squaredNorm() -
-                           options_.eta2 * V[c];
+          const double h =
+              (H_diag_.array() * (S.col(c) - problem_.s_star).array()).matrix().squaredNorm() -
+              options_.eta2 * V[c];
           r.shape += options_.eta1 * h * h;
           dL_dV = -2.0 * options_.eta1 * options_.eta2 * h;
         }
@@ -119,7 +122,8 @@ LossTerms ClfLoss::Evaluate(const SosClf& clf, const Controller& controller, con
       if (gradient) {
         r.gradient.setZero(P);
         r.phi_star_bar.setZero(l);
-        clf.Backward(V_bar.head(count), grad_V_bar.leftCols(count), *ws, r.gradient, r.phi_star_bar);
+        clf.Backward(V_bar.head(count), grad_V_bar.leftCols(count), *ws, r.gradient,
+                     r.phi_star_bar);
       }
     }
   }

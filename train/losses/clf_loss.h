@@ -10,8 +10,8 @@
 // V' (docs/training.md, the clipping term).
 #include <string>
 
-#include "core/control/closed_loop.h"
 #include "core/clf/sos_clf.h"
+#include "core/control/closed_loop.h"
 
 namespace lyap {
 
@@ -20,12 +20,12 @@ std::string ToString(ClipLoss c);
 ClipLoss ClipLossFromString(const std::string& name);  // throws InputError
 
 struct ClfLossOptions {
-  double lambda1 = 1.0;  // weight of the Lyapunov risk
-  double lambda2 = 1.0;  // weight of the clip term
-  double margin_b = 0.1; // training margin b: the risk pushes V' below -b
-  bool shaping = true;   // add the geometric shaping term
-  double eta1 = 1.0;     // shaping weight
-  double eta2 = 1.0;     // shaping scale of V against ||H (s - s*)||^2
+  double lambda1 = 1.0;   // weight of the Lyapunov risk
+  double lambda2 = 1.0;   // weight of the clip term
+  double margin_b = 0.1;  // training margin b: the risk pushes V' below -b
+  bool shaping = true;    // add the geometric shaping term
+  double eta1 = 1.0;      // shaping weight
+  double eta2 = 1.0;      // shaping scale of V against ||H (s - s*)||^2
   ClipLoss clip_loss = ClipLoss::kSurrogate;
   int block_size = 512;  // points per block in the batched evaluation
   int threads = 0;       // OpenMP threads, 0 = all
@@ -33,9 +33,9 @@ struct ClfLossOptions {
 
 struct LossTerms {
   double total = 0.0;
-  double lyapunov = 0.0;  // lambda1 mean(max(V' + b, 0)^2)
-  double clip = 0.0;      // lambda2 mean(clip term)
-  double shape = 0.0;     // eta1 mean(...)^2, 0 without shaping
+  double lyapunov = 0.0;               // lambda1 mean(max(V' + b, 0)^2)
+  double clip = 0.0;                   // lambda2 mean(clip term)
+  double shape = 0.0;                  // eta1 mean(...)^2, 0 without shaping
   double fraction_above_margin = 0.0;  // share of points with V' + b > 0
 
   LossTerms& operator+=(const LossTerms& o) {

@@ -7,7 +7,8 @@
 
 namespace lyap {
 
-LsnncLoss::LsnncLoss(LsnncOptions options, const Problem& problem) : options_(options), problem_(problem) {}
+LsnncLoss::LsnncLoss(LsnncOptions options, const Problem& problem)
+    : options_(options), problem_(problem) {}
 
 LsnncLossTerms LsnncLoss::Evaluate(const NetworkClf& clf, const NetworkController& controller,
                                    const Mat& points, Vec* gradient) const {

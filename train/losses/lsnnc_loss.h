@@ -12,16 +12,16 @@
 namespace lyap {
 
 struct LsnncOptions {
-  int width = 16;           // two hidden ReLU layers of this width, for V and for the controller
-  double lambda = 0.1;      // weight of |s - s*|_1 in V (R = I)
-  double decay = 0.01;      // V' <= -decay V
-  double positivity = 0.01; // V >= positivity |s - s*|_1
+  int width = 16;            // two hidden ReLU layers of this width, for V and for the controller
+  double lambda = 0.1;       // weight of |s - s*|_1 in V (R = I)
+  double decay = 0.01;       // V' <= -decay V
+  double positivity = 0.01;  // V >= positivity |s - s*|_1
 };
 
 struct LsnncLossTerms {
   double total = 0.0;
-  double decrease = 0.0;  // mean relu(V' + decay V)
-  double positive = 0.0;  // mean relu(positivity |ds|_1 - V)
+  double decrease = 0.0;         // mean relu(V' + decay V)
+  double positive = 0.0;         // mean relu(positivity |ds|_1 - V)
   double fraction_active = 0.0;  // share of points with V' + decay V > 0
 };
 
@@ -29,8 +29,8 @@ class LsnncLoss {
  public:
   LsnncLoss(LsnncOptions options, const Problem& problem);
   // gradient: d loss / d [V's parameters; the controller's parameters].
-  LsnncLossTerms Evaluate(const NetworkClf& clf, const NetworkController& controller, const Mat& points,
-                          Vec* gradient) const;
+  LsnncLossTerms Evaluate(const NetworkClf& clf, const NetworkController& controller,
+                          const Mat& points, Vec* gradient) const;
 
  private:
   LsnncOptions options_;

@@ -5,26 +5,26 @@
 //   + w_origin V(s*)^2 + w_grad_origin |grad V(s*)|,
 // with its exact gradient with respect to phi's weights and K (reverse mode; no finite
 // differences).
-#include "core/control/controller.h"
 #include "core/clf/network_clf.h"
+#include "core/control/controller.h"
 #include "core/systems/problem.h"
 
 namespace lyap {
 
 struct NlcLossOptions {
-  double w_vdot = 1.5;        // NLC: 1.5 relu(L_V + 0.5)
+  double w_vdot = 1.5;  // NLC: 1.5 relu(L_V + 0.5)
   double vdot_margin = 0.5;
-  double w_tune = 2.2;        // NLC's circle-tuning term 2.2 (|x| - 6 V)^2
+  double w_tune = 2.2;  // NLC's circle-tuning term 2.2 (|x| - 6 V)^2
   double tune_alpha = 6.0;
-  double w_origin = 1.0;      // NLC: V(0)^2
-  double w_grad_origin = 1.0; // |grad V(0)| (ULC's)
+  double w_origin = 1.0;       // NLC: V(0)^2
+  double w_grad_origin = 1.0;  // |grad V(0)| (ULC's)
 };
 
 struct NlcLossTerms {
   double total = 0.0;
-  double risk = 0.0;    // mean(relu(-V) + w_vdot relu(V' + margin))
-  double tune = 0.0;    // mean(w_tune (...)^2)
-  double origin = 0.0;  // w_origin V(s*)^2 + w_grad_origin |grad V(s*)|
+  double risk = 0.0;                  // mean(relu(-V) + w_vdot relu(V' + margin))
+  double tune = 0.0;                  // mean(w_tune (...)^2)
+  double origin = 0.0;                // w_origin V(s*)^2 + w_grad_origin |grad V(s*)|
   double fraction_vdot_active = 0.0;  // share of points with V' + margin > 0
 };
 

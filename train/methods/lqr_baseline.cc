@@ -13,8 +13,9 @@ TrainResult CertifyLqrBaseline(const Problem& problem, const TrainerOptions& opt
   const auto start = std::chrono::steady_clock::now();
   const LqrDesign lqr = DesignLqr(problem, Q, R);
   TrainResult result;
-  result.model = Model(problem, std::make_unique<QuadraticClf>(lqr.P, problem.s_star),
-                       std::make_unique<LqrController>(lqr.K, problem.input_bounds, problem.u_star));
+  result.model =
+      Model(problem, std::make_unique<QuadraticClf>(lqr.P, problem.s_star),
+            std::make_unique<LqrController>(lqr.K, problem.input_bounds, problem.u_star));
   GridVerifierOptions g;
   g.spacing = options.verify_spacing;
   g.random_points = options.random_points;
@@ -26,7 +27,8 @@ TrainResult CertifyLqrBaseline(const Problem& problem, const TrainerOptions& opt
   result.stop_reason = "no training (Riccati solution)";
   result.verify_seconds = result.certificate.seconds;
   result.train_seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() - result.verify_seconds;
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() -
+      result.verify_seconds;
   return result;
 }
 

@@ -10,15 +10,27 @@ namespace lyap {
 const std::vector<MethodEntry>& Methods() {
   static const std::vector<MethodEntry> methods = {
       {"ours", "SOS neural CLF + CLF-based bounded controller (the paper's method)", {}},
-      {"ours-t", "SOS neural CLF + tanh-LQR controller u* + u_amp tanh(K ds)", {{"controller", "tanh_lqr"}}},
-      {"ours-l", "SOS neural CLF + clipped LQR controller clip(u* + K ds)", {{"controller", "lqr"}}},
-      {"lqr", "quadratic Riccati CLF (Q = I, R = I) + clipped LQR controller, certified, no training", {},
+      {"ours-t",
+       "SOS neural CLF + tanh-LQR controller u* + u_amp tanh(K ds)",
+       {{"controller", "tanh_lqr"}}},
+      {"ours-l",
+       "SOS neural CLF + clipped LQR controller clip(u* + K ds)",
+       {{"controller", "lqr"}}},
+      {"lqr",
+       "quadratic Riccati CLF (Q = I, R = I) + clipped LQR controller, certified, no training",
+       {},
        MethodEntry::Runner::kNone},
-      {"nlc", "neural Lyapunov control (Chang et al. 2019): tanh MLP V, trained (clipped) LQR controller",
-       {{"controller", "lqr"}}, MethodEntry::Runner::kNlc},
-      {"ulc", "unknown Lyapunov control (Zhou et al. 2022): as nlc with a trained tanh-LQR controller",
-       {{"controller", "tanh_lqr"}}, MethodEntry::Runner::kNlc},
-      {"lsnnc", "Lyapunov-stable neural network control (Dai et al. 2021): ReLU networks for V and u", {},
+      {"nlc",
+       "neural Lyapunov control (Chang et al. 2019): tanh MLP V, trained (clipped) LQR controller",
+       {{"controller", "lqr"}},
+       MethodEntry::Runner::kNlc},
+      {"ulc",
+       "unknown Lyapunov control (Zhou et al. 2022): as nlc with a trained tanh-LQR controller",
+       {{"controller", "tanh_lqr"}},
+       MethodEntry::Runner::kNlc},
+      {"lsnnc",
+       "Lyapunov-stable neural network control (Dai et al. 2021): ReLU networks for V and u",
+       {},
        MethodEntry::Runner::kLsnnc},
   };
   return methods;
@@ -47,14 +59,21 @@ TrainerOptions MethodTrainerOptions(const SystemEntry& system, const MethodEntry
   return options;
 }
 
-TrainResult RunMethod(const Problem& problem, const MethodEntry& method, const TrainerOptions& options,
+TrainResult RunMethod(const Problem& problem, const MethodEntry& method,
+                      const TrainerOptions& options,
                       const std::function<void(const EpochRecord&)>& progress,
                       const std::atomic<bool>* cancel) {
   TrainResult result;
   switch (method.runner) {
-    case MethodEntry::Runner::kSosClf: result = Trainer(options).Train(problem, progress, cancel); break;
-    case MethodEntry::Runner::kNlc: result = TrainNlc(problem, options, progress, cancel); break;
-    case MethodEntry::Runner::kLsnnc: result = TrainLsnnc(problem, options, progress, cancel); break;
+    case MethodEntry::Runner::kSosClf:
+      result = Trainer(options).Train(problem, progress, cancel);
+      break;
+    case MethodEntry::Runner::kNlc:
+      result = TrainNlc(problem, options, progress, cancel);
+      break;
+    case MethodEntry::Runner::kLsnnc:
+      result = TrainLsnnc(problem, options, progress, cancel);
+      break;
     case MethodEntry::Runner::kNone:
       result = CertifyLqrBaseline(problem, options, Mat::Identity(problem.n(), problem.n()),
                                   Mat::Identity(problem.m(), problem.m()));

@@ -36,7 +36,8 @@ double OverlookedRadius(const SystemEntry& system, const std::string& method);
 TrainerOptions MethodTrainerOptions(const SystemEntry& system, const MethodEntry& method);
 
 // Runs the method's loop; the returned model records the method and its ball.
-TrainResult RunMethod(const Problem& problem, const MethodEntry& method, const TrainerOptions& options,
+TrainResult RunMethod(const Problem& problem, const MethodEntry& method,
+                      const TrainerOptions& options,
                       const std::function<void(const EpochRecord&)>& progress = nullptr,
                       const std::atomic<bool>* cancel = nullptr);
 

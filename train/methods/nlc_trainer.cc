@@ -14,14 +14,17 @@ TrainResult TrainNlc(const Problem& problem, const TrainerOptions& options,
   options.Validate();
   const int n = problem.n(), m = problem.m();
   if (options.controller != "lqr" && options.controller != "tanh_lqr")
-    throw InputError("nlc/ulc train an LQR-type controller: option controller must be lqr or tanh_lqr");
+    throw InputError(
+        "nlc/ulc train an LQR-type controller: option controller must be lqr or tanh_lqr");
   const LqrDesign lqr = DesignLqr(problem, Mat::Identity(n, n), Mat::Identity(m, m));
   std::unique_ptr<GainController> controller;
   if (options.controller == "lqr")
     controller = std::make_unique<LqrController>(lqr.K, problem.input_bounds, problem.u_star);
   else
-    controller = std::make_unique<TanhLqrController>(lqr.K, Vec(), problem.input_bounds, problem.u_star);
-  NetworkClf clf(Mlp::Random(n, {options.nlc_hidden}, 1, Activation::kTanh, Activation::kTanh, options.seed));
+    controller =
+        std::make_unique<TanhLqrController>(lqr.K, Vec(), problem.input_bounds, problem.u_star);
+  NetworkClf clf(
+      Mlp::Random(n, {options.nlc_hidden}, 1, Activation::kTanh, Activation::kTanh, options.seed));
   const NlcLoss loss(options.nlc_loss, problem);
   const int P = clf.num_parameters();
 

@@ -19,8 +19,8 @@ void Adam::Step(const Vec& gradient, Vec& theta) {
   v_ = options_.beta2 * v_ + (1.0 - options_.beta2) * gradient.cwiseAbs2();
   const double c1 = 1.0 - std::pow(options_.beta1, static_cast<double>(t_));
   const double c2 = 1.0 - std::pow(options_.beta2, static_cast<double>(t_));
-  theta.array() -= options_.learning_rate * (m_.array() / c1) /
-                   ((v_.array() / c2).sqrt() + options_.epsilon);
+  theta.array() -=
+      options_.learning_rate * (m_.array() / c1) / ((v_.array() / c2).sqrt() + options_.epsilon);
 }
 
 }  // namespace lyap

@@ -17,7 +17,8 @@ double SublevelAreaByContour(const Grid& grid, const std::vector<double>& V, dou
     for (int i = 0; i + 1 < nx; ++i) {
       // Corners counter-clockwise in cell coordinates.
       const double cx[4] = {0.0, hx, hx, 0.0}, cy[4] = {0.0, 0.0, hy, hy};
-      const double v[4] = {V[j * nx + i], V[j * nx + i + 1], V[(j + 1) * nx + i + 1], V[(j + 1) * nx + i]};
+      const double v[4] = {V[j * nx + i], V[j * nx + i + 1], V[(j + 1) * nx + i + 1],
+                           V[(j + 1) * nx + i]};
       int inside = 0;
       for (double x : v) inside += x <= rho;
       if (inside == 0) continue;

@@ -16,11 +16,11 @@ void GridVerifierOptions::Validate() const {
   if (!std::isfinite(spacing) || !(spacing > 0.0))
     throw InputError(StrCat("grid verifier: spacing = ", spacing, " must be positive"));
   if (!std::isfinite(overlooked_radius) || overlooked_radius < 0.0)
-    throw InputError(StrCat("grid verifier: overlooked_radius = ", overlooked_radius, " must be >= 0"));
+    throw InputError(
+        StrCat("grid verifier: overlooked_radius = ", overlooked_radius, " must be >= 0"));
   if (block_size < 1 || block_size > 1 << 16)
     throw InputError(StrCat("grid verifier: block_size = ", block_size, " must be in [1, 65536]"));
-  if (max_counterexamples < 0)
-    throw InputError("grid verifier: max_counterexamples must be >= 0");
+  if (max_counterexamples < 0) throw InputError("grid verifier: max_counterexamples must be >= 0");
   if (!(rho_relative_margin >= 0.0 && rho_relative_margin < 1.0))
     throw InputError("grid verifier: rho_relative_margin must be in [0, 1)");
   if (!(equilibrium_tolerance >= 0.0))
@@ -111,8 +111,10 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
       for (int c = 0; c < count; ++c) {
         const int64_t idx = first + c;
         const bool on_grid = points.is_grid(idx);
-        if (on_grid) V_all[idx] = V[c];
-        else st.random_V.push_back(V[c]);
+        if (on_grid)
+          V_all[idx] = V[c];
+        else
+          st.random_V.push_back(V[c]);
         if ((S.col(c) - problem.s_star).cwiseAbs().maxCoeff() <= options_.equilibrium_tolerance) {
           st.equilibrium |= on_grid;
           if (on_grid) V_all[idx] = 0.0;  // V(s*) = 0 by construction; s* is not checked
@@ -225,7 +227,8 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
     out.roa_area_outside_ball = inside * grid.cell_volume();
     out.verified_outside_ball = out.rho_outside_ball > v_star && inside > trivial;
   }
-  out.domain_verified_outside_ball = out.verified_outside_ball && out.violations == out.ball_violations;
+  out.domain_verified_outside_ball =
+      out.verified_outside_ball && out.violations == out.ball_violations;
   if (options_.random_points > 0) {
     int64_t inside = 0;
     for (const BlockStats& st : stats)
@@ -239,7 +242,8 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
     out.roa_volume_ci_lo = std::max(0.0, center - half) * volume;
     out.roa_volume_ci_hi = std::min(1.0, center + half) * volume;
   }
-  if (n == 2) out.roa_area_contour = out.rho > 0.0 ? SublevelAreaByContour(grid, V_all, out.rho) : 0.0;
+  if (n == 2)
+    out.roa_area_contour = out.rho > 0.0 ? SublevelAreaByContour(grid, V_all, out.rho) : 0.0;
   out.roa_fraction = out.roa_area / problem.domain.Volume();
   out.verified = out.rho > v_star && out.roa_points > trivial;
   out.domain_verified = out.verified && out.violations == 0;
@@ -248,11 +252,13 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
 }
 
 std::string GridVerificationSummary::BriefReport() const {
-  return StrCat(verified ? (domain_verified ? "VERIFIED on the grid (ROA and domain)" : "ROA VERIFIED on the grid")
-                         : "NOT verified", ": ", points_checked,
-                " grid points + ", random_points_checked, " random points, ", violations, " violations, max V' = ", max_vdot, ", min V = ", min_v,
-                ", rho = ", rho, ", ROA area = ", roa_area, " (", 100.0 * roa_fraction,
-                "% of the domain), ", seconds, " s");
+  return StrCat(
+      verified
+          ? (domain_verified ? "VERIFIED on the grid (ROA and domain)" : "ROA VERIFIED on the grid")
+          : "NOT verified",
+      ": ", points_checked, " grid points + ", random_points_checked, " random points, ",
+      violations, " violations, max V' = ", max_vdot, ", min V = ", min_v, ", rho = ", rho,
+      ", ROA area = ", roa_area, " (", 100.0 * roa_fraction, "% of the domain), ", seconds, " s");
 }
 
 }  // namespace lyap

@@ -1,13 +1,14 @@
 #pragma once
-// The dense-grid verifier of the paper (docs/verification.md): V and V' at every point of a regular grid
-// over Omega except s*, then the largest sublevel level rho whose set fits Omega and holds
-// no violating grid point.
+// The dense-grid verifier of the paper (docs/verification.md): V and V' at every point of a regular
+// grid over Omega except s*, then the largest sublevel level rho whose set fits Omega and holds no
+// violating grid point.
 //
 // What "verified" means here: at every grid point s != s* (and at `random_points` extra
 // uniform points) inside {V <= rho}, V(s) > 0 and V'(s) < 0, for the controller exactly as
-// implemented, in double precision; "domain_verified" asks the same of all of Omega. It proves NOTHING between those points and nothing about the limit
-// s -> s*: a violation narrower than the spacing can be missed (docs/verification.md). The
-// sound verifier closes that gap; this one is the paper's comparable check.
+// implemented, in double precision; "domain_verified" asks the same of all of Omega. It proves
+// NOTHING between those points and nothing about the limit s -> s*: a violation narrower than the
+// spacing can be missed (docs/verification.md). The sound verifier closes that gap; this one is the
+// paper's comparable check.
 #include <atomic>
 #include <cstdint>
 #include <string>
@@ -57,38 +58,38 @@ struct GridVerifierOptions {
 
 struct GridVerificationSummary {
   std::string verifier = "grid";
-  Vec spacing;                       // actual spacing per dimension
+  Vec spacing;  // actual spacing per dimension
   Eigen::VectorXi points_per_dim;
-  int64_t points_checked = 0;        // grid points other than s*
-  int64_t random_points_checked = 0; // extra uniform points (see GridVerifierOptions)
-  bool equilibrium_on_grid = false;  // s* was a grid point (and skipped)
+  int64_t points_checked = 0;         // grid points other than s*
+  int64_t random_points_checked = 0;  // extra uniform points (see GridVerifierOptions)
+  bool equilibrium_on_grid = false;   // s* was a grid point (and skipped)
 
-  int64_t violations = 0;            // points with V' >= 0 or V <= 0 (or non-finite)
+  int64_t violations = 0;  // points with V' >= 0 or V <= 0 (or non-finite)
   int64_t vdot_violations = 0;
   int64_t v_violations = 0;
-  double max_vdot = -1e300;          // over points other than s*
+  double max_vdot = -1e300;  // over points other than s*
   Vec argmax_vdot;
-  double min_v = 1e300;              // over points other than s*
+  double min_v = 1e300;  // over points other than s*
   Vec argmin_v;
-  double min_v_boundary = 1e300;     // over the grid points on the faces of Omega
+  double min_v_boundary = 1e300;  // over the grid points on the faces of Omega
   Vec argmin_v_boundary;
-  double min_v_violation = 1e300;    // smallest V at a violating point
-  Mat counterexamples;               // n x k, k <= max_counterexamples (ball included)
-  double overlooked_radius = 0.0;    // GridVerifierOptions::overlooked_radius
+  double min_v_violation = 1e300;  // smallest V at a violating point
+  Mat counterexamples;             // n x k, k <= max_counterexamples (ball included)
+  double overlooked_radius = 0.0;  // GridVerifierOptions::overlooked_radius
   int64_t ball_violations = 0;
   // V(s*): the conditions are V > V(s*) and V' < 0 (V - V(s*) is the Lyapunov function), and
   // rho > V(s*). 0 for the SOS and quadratic CLFs.
-  double v_star = 0.0;       // violating points inside the overlooked ball
+  double v_star = 0.0;  // violating points inside the overlooked ball
 
-  double rho = 0.0;                  // certified level (0 when none)
-  int64_t roa_points = 0;            // grid points with V <= rho
-  double roa_area = 0.0;             // roa_points x cell volume (area in 2-D)
-  double roa_area_contour = -1.0;    // 2-D only: marching squares + shoelace; -1 otherwise
+  double rho = 0.0;                // certified level (0 when none)
+  int64_t roa_points = 0;          // grid points with V <= rho
+  double roa_area = 0.0;           // roa_points x cell volume (area in 2-D)
+  double roa_area_contour = -1.0;  // 2-D only: marching squares + shoelace; -1 otherwise
   // From the random points (any dimension): share with V <= rho times vol(Omega), with a
   // 95 % Wilson confidence interval; -1 when there are no random points.
   double roa_volume_sampled = -1.0;
   double roa_volume_ci_lo = -1.0, roa_volume_ci_hi = -1.0;
-  double roa_fraction = 0.0;         // of Omega's volume
+  double roa_fraction = 0.0;  // of Omega's volume
   // The ROA claim: rho > 0, {V <= rho} holds grid points besides s*, and no checked point
   // inside it violates (true by construction of rho), whatever happens outside it.
   bool verified = false;

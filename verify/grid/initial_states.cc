@@ -16,7 +16,8 @@ Mat SampleBox(const Box& box, int count, uint64_t seed) {
 Mat SampleSublevelSet(const Clf& clf, const Box& box, double rho, int count, uint64_t seed,
                       int64_t max_draws) {
   if (!std::isfinite(rho) || !(rho > 0.0))
-    throw InputError(StrCat("cannot sample {V <= rho} for rho = ", rho, ": there is no certified region"));
+    throw InputError(
+        StrCat("cannot sample {V <= rho} for rho = ", rho, ": there is no certified region"));
   constexpr int kBlock = 1024;
   const int n = box.dim();
   auto ws = clf.CreateWorkspace(kBlock);

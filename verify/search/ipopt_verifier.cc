@@ -33,7 +33,8 @@ namespace {
 
 // Point `index` of the Halton sequence in the box (bases 2, 3, 5, ...).
 Vec HaltonPoint(int64_t index, const Box& box) {
-  static const int kPrimes[kMaxStateDim] = {2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53};
+  static const int kPrimes[kMaxStateDim] = {2,  3,  5,  7,  11, 13, 17, 19,
+                                            23, 29, 31, 37, 41, 43, 47, 53};
   Vec s(box.dim());
   for (int i = 0; i < box.dim(); ++i) {
     double f = 1.0, r = 0.0;
@@ -48,15 +49,24 @@ Vec HaltonPoint(int64_t index, const Box& box) {
 
 std::string StatusName(Ipopt::ApplicationReturnStatus status) {
   switch (status) {
-    case Ipopt::Solve_Succeeded: return "Solve_Succeeded";
-    case Ipopt::Solved_To_Acceptable_Level: return "Solved_To_Acceptable_Level";
-    case Ipopt::Infeasible_Problem_Detected: return "Infeasible_Problem_Detected";
-    case Ipopt::Search_Direction_Becomes_Too_Small: return "Search_Direction_Becomes_Too_Small";
-    case Ipopt::Maximum_Iterations_Exceeded: return "Maximum_Iterations_Exceeded";
-    case Ipopt::Restoration_Failed: return "Restoration_Failed";
-    case Ipopt::Error_In_Step_Computation: return "Error_In_Step_Computation";
-    case Ipopt::Invalid_Number_Detected: return "Invalid_Number_Detected";
-    default: return "Ipopt_status_" + std::to_string(static_cast<int>(status));
+    case Ipopt::Solve_Succeeded:
+      return "Solve_Succeeded";
+    case Ipopt::Solved_To_Acceptable_Level:
+      return "Solved_To_Acceptable_Level";
+    case Ipopt::Infeasible_Problem_Detected:
+      return "Infeasible_Problem_Detected";
+    case Ipopt::Search_Direction_Becomes_Too_Small:
+      return "Search_Direction_Becomes_Too_Small";
+    case Ipopt::Maximum_Iterations_Exceeded:
+      return "Maximum_Iterations_Exceeded";
+    case Ipopt::Restoration_Failed:
+      return "Restoration_Failed";
+    case Ipopt::Error_In_Step_Computation:
+      return "Error_In_Step_Computation";
+    case Ipopt::Invalid_Number_Detected:
+      return "Invalid_Number_Detected";
+    default:
+      return "Ipopt_status_" + std::to_string(static_cast<int>(status));
   }
 }
 
@@ -78,8 +88,8 @@ IpoptVerificationSummary IpoptVerifier::Verify(const ClosedLoop& loop, double rh
   out.rho = rho;
 
   // Seed grid: the largest V' and the smallest V among admissible points.
-  const double spacing =
-      options_.seed_spacing > 0 ? options_.seed_spacing : (region.hi - region.lo).maxCoeff() / 100.0;
+  const double spacing = options_.seed_spacing > 0 ? options_.seed_spacing
+                                                   : (region.hi - region.lo).maxCoeff() / 100.0;
   const Grid grid(region, spacing, int64_t(1) << 24);
   out.seed_points = grid.size();
   std::vector<Seed> by_vdot, by_rate, by_v;
@@ -135,7 +145,8 @@ IpoptVerificationSummary IpoptVerifier::Verify(const ClosedLoop& loop, double rh
       hi = hi.array().min(start.array() + reach).matrix();
     }
     const auto t0 = Clock::now();
-    auto* raw = new internal::ClosedLoopNlp(loop, objective, lo, hi, start, options_.exclusion_radius, rho);
+    auto* raw =
+        new internal::ClosedLoopNlp(loop, objective, lo, hi, start, options_.exclusion_radius, rho);
     Ipopt::SmartPtr<Ipopt::TNLP> nlp = raw;
     const Ipopt::ApplicationReturnStatus status = app->OptimizeTNLP(nlp);
     LocalOptimum opt;
@@ -147,7 +158,8 @@ IpoptVerificationSummary IpoptVerifier::Verify(const ClosedLoop& loop, double rh
     opt.iterations = IsValid(app->Statistics()) ? app->Statistics()->IterationCount() : 0;
     opt.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
     opt.feasible = raw->feasible() && std::isfinite(opt.value);
-    const bool ok_status = status == Ipopt::Solve_Succeeded || status == Ipopt::Solved_To_Acceptable_Level ||
+    const bool ok_status = status == Ipopt::Solve_Succeeded ||
+                           status == Ipopt::Solved_To_Acceptable_Level ||
                            status == Ipopt::Maximum_Iterations_Exceeded ||
                            status == Ipopt::Search_Direction_Becomes_Too_Small;
     out.failed_solves += !(ok_status && opt.feasible);
@@ -168,7 +180,9 @@ IpoptVerificationSummary IpoptVerifier::Verify(const ClosedLoop& loop, double rh
 
   // Quasi-random starts, kept only where admissible.
   std::vector<Vec> random;
-  for (int64_t k = 0; static_cast<int>(random.size()) < options_.random_starts && k < 100 * options_.random_starts + 100; ++k) {
+  for (int64_t k = 0; static_cast<int>(random.size()) < options_.random_starts &&
+                      k < 100 * options_.random_starts + 100;
+       ++k) {
     const Vec s = HaltonPoint(k, region);
     if ((s - problem.s_star).norm() < options_.exclusion_radius) continue;
     if (rho > 0.0) {
@@ -188,8 +202,8 @@ IpoptVerificationSummary IpoptVerifier::Verify(const ClosedLoop& loop, double rh
 
 std::string IpoptVerificationSummary::BriefReport() const {
   return StrCat(violation_found ? "VIOLATION found" : "no violation found", " by ", solves,
-                " Ipopt solves (", failed_solves, " failed): max V' = ", max_vdot, ", min V = ", min_v,
-                ", ", evaluations, " evaluations, ", seconds, " s");
+                " Ipopt solves (", failed_solves, " failed): max V' = ", max_vdot,
+                ", min V = ", min_v, ", ", evaluations, " evaluations, ", seconds, " s");
 }
 
 }  // namespace lyap

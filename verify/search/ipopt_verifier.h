@@ -46,8 +46,8 @@ struct LocalOptimum {
   std::string objective;  // "max_vdot" or "min_v"
   Vec start;
   Vec location;
-  double value = 0.0;     // V' or V at location
-  std::string status;     // Ipopt's return status
+  double value = 0.0;  // V' or V at location
+  std::string status;  // Ipopt's return status
   int iterations = 0;
   double seconds = 0.0;
   bool feasible = false;  // location satisfies the region and exclusion constraints
@@ -60,12 +60,12 @@ struct IpoptVerificationSummary {
   std::vector<LocalOptimum> optima;
   double max_vdot = -1e300;  // best feasible maximum of V'
   Vec argmax_vdot;
-  double min_v = 1e300;      // best feasible minimum of V
+  double min_v = 1e300;  // best feasible minimum of V
   Vec argmin_v;
   int solves = 0;
-  int failed_solves = 0;     // Ipopt ended with an error status or an infeasible point
-  int64_t evaluations = 0;   // V' / V evaluations (with gradients) by all solves
-  int64_t seed_points = 0;   // grid points evaluated to choose starts
+  int failed_solves = 0;    // Ipopt ended with an error status or an infeasible point
+  int64_t evaluations = 0;  // V' / V evaluations (with gradients) by all solves
+  int64_t seed_points = 0;  // grid points evaluated to choose starts
   bool violation_found = false;
   double seconds = 0.0;
 

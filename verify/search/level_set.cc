@@ -12,7 +12,8 @@ namespace lyap {
 
 void LevelSetOptions::Validate() const {
   if (starts_per_face < 1 || face_points < 2 || max_evaluations < 1 || max_rounds < 1)
-    throw InputError("level set: starts_per_face, max_evaluations, max_rounds >= 1, face_points >= 2");
+    throw InputError(
+        "level set: starts_per_face, max_evaluations, max_rounds >= 1, face_points >= 2");
   if (!(xtol_rel > 0.0) || !(relative_margin >= 0.0 && relative_margin < 1.0))
     throw InputError("level set: xtol_rel > 0 and relative_margin in [0, 1)");
   solver.Validate();
@@ -59,9 +60,10 @@ double MinimumOfVOnBoundary(const ClosedLoop& loop, const LevelSetOptions& optio
       // Candidate starts: the face's grid (face_points per side, at most ~2e5 points).
       std::vector<std::pair<double, Vec>> seeds;
       const int free_dims = n - 1;
-      const int per_side = free_dims == 0 ? 1
-                           : std::max(2, std::min(options.face_points,
-                                                  static_cast<int>(std::pow(2e5, 1.0 / free_dims))));
+      const int per_side =
+          free_dims == 0 ? 1
+                         : std::max(2, std::min(options.face_points,
+                                                static_cast<int>(std::pow(2e5, 1.0 / free_dims))));
       int64_t total = 1;
       for (int d = 0; d < free_dims; ++d) total *= per_side;
       Vec s(n), g(n);
@@ -88,7 +90,8 @@ double MinimumOfVOnBoundary(const ClosedLoop& loop, const LevelSetOptions& optio
         nlopt::opt opt(nlopt::LD_SLSQP, free_dims);
         std::vector<double> lo, hi, x;
         for (int d = 0; d < n; ++d)
-          if (d != fixed) lo.push_back(box.lo[d]), hi.push_back(box.hi[d]), x.push_back(seeds[i].second[d]);
+          if (d != fixed)
+            lo.push_back(box.lo[d]), hi.push_back(box.hi[d]), x.push_back(seeds[i].second[d]);
         opt.set_lower_bounds(lo);
         opt.set_upper_bounds(hi);
         opt.set_min_objective(FaceV, &face);

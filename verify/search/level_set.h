@@ -1,6 +1,6 @@
 #pragma once
-// The largest sublevel level rho (docs/verification.md): {V <= rho} inside Omega, i.e. rho below the
-// minimum of V on the boundary of Omega (found with NLopt on every face), and no violation
+// The largest sublevel level rho (docs/verification.md): {V <= rho} inside Omega, i.e. rho below
+// the minimum of V on the boundary of Omega (found with NLopt on every face), and no violation
 // inside {V <= rho} according to the solver verifier (Ipopt), by bisection on rho: a level
 // whose search finds a violation is too high, one whose search finds none is kept, until the
 // bracket is within rho_tolerance (relative). As good as the solver's searches: not a proof.

@@ -26,16 +26,21 @@ void SimulatorOptions::Validate() const {
   positive("convergence_radius", convergence_radius);
   positive("output_interval", output_interval);
   positive("v_increase_tolerance", v_increase_tolerance);
-  if (max_steps < 1) throw InputError(StrCat("simulator: max_steps = ", max_steps, " must be >= 1"));
+  if (max_steps < 1)
+    throw InputError(StrCat("simulator: max_steps = ", max_steps, " must be >= 1"));
   if (threads < 0) throw InputError(StrCat("simulator: threads = ", threads, " must be >= 0"));
 }
 
 std::string ToString(TrajectoryOutcome outcome) {
   switch (outcome) {
-    case TrajectoryOutcome::kConverged: return "converged";
-    case TrajectoryOutcome::kLeftDomain: return "left_domain";
-    case TrajectoryOutcome::kTimeLimit: return "time_limit";
-    case TrajectoryOutcome::kSolverFailure: return "solver_failure";
+    case TrajectoryOutcome::kConverged:
+      return "converged";
+    case TrajectoryOutcome::kLeftDomain:
+      return "left_domain";
+    case TrajectoryOutcome::kTimeLimit:
+      return "time_limit";
+    case TrajectoryOutcome::kSolverFailure:
+      return "solver_failure";
   }
   return "unknown";
 }
@@ -170,8 +175,10 @@ void ConfigureMode(void* memory, const Callbacks& cb, int n) {
   const int roots = 1 + 2 * n + surface_roots;
   Demand(CVodeRootInit(memory, roots, Roots), "CVodeRootInit");
   std::vector<int> direction(roots, -1);
-  if (cb.mode == kSliding) direction[1 + 2 * n] = +1;  // F+ turns away into c > 0
-  else if (cb.mode != 0) direction[1 + 2 * n] = -cb.mode;  // c heads for the other side
+  if (cb.mode == kSliding)
+    direction[1 + 2 * n] = +1;  // F+ turns away into c > 0
+  else if (cb.mode != 0)
+    direction[1 + 2 * n] = -cb.mode;  // c heads for the other side
   Demand(CVodeSetRootDirection(memory, direction.data()), "CVodeSetRootDirection");
   Demand(CVodeSetJacFn(memory, cb.mode == kSliding ? nullptr : Jacobian), "CVodeSetJacFn");
 }
@@ -190,12 +197,15 @@ int NextMode(const ClosedLoop& loop, const double* s, int mode, const int* found
 
 }  // namespace
 
-Simulator::Simulator(SimulatorOptions options) : options_(std::move(options)) { options_.Validate(); }
+Simulator::Simulator(SimulatorOptions options) : options_(std::move(options)) {
+  options_.Validate();
+}
 
 Trajectory Simulator::Simulate(const ClosedLoop& loop, const Vec& s0) const {
   const Problem& p = loop.problem();
   const int n = p.n(), m = p.m();
-  if (s0.size() != n) throw InputError(StrCat("initial state has ", s0.size(), " entries, the system ", n));
+  if (s0.size() != n)
+    throw InputError(StrCat("initial state has ", s0.size(), " entries, the system ", n));
   if (!s0.allFinite()) throw InputError("initial state is not finite");
   if (!p.domain.Contains(s0))
     throw InputError(StrCat("initial state (", s0.transpose(), ") is outside the domain"));
@@ -221,7 +231,8 @@ Trajectory Simulator::Simulate(const ClosedLoop& loop, const Vec& s0) const {
     sample.u.resize(m);
     StateBuffer s_dot(n);
     ModeField(cb, s, s_dot.data(), sample.u.data(), sample.V, sample.V_dot);
-    if (traj.samples.empty()) V0 = sample.V;
+    if (traj.samples.empty())
+      V0 = sample.V;
     else {
       const double rise = sample.V - traj.samples.back().V;
       traj.max_v_increase = std::max(traj.max_v_increase, rise);
@@ -239,7 +250,8 @@ Trajectory Simulator::Simulate(const ClosedLoop& loop, const Vec& s0) const {
   };
 
   record(0.0, s0.data());
-  if ((s0 - p.s_star).norm() < options_.convergence_radius) return finish(0.0, TrajectoryOutcome::kConverged);
+  if ((s0 - p.s_star).norm() < options_.convergence_radius)
+    return finish(0.0, TrajectoryOutcome::kConverged);
 
   CvodeSession cv;
   Demand(SUNContext_Create(nullptr, &cv.context), "SUNContext_Create");
@@ -308,7 +320,8 @@ Trajectory Simulator::Simulate(const ClosedLoop& loop, const Vec& s0) const {
     if (++traj.mode_switches > options_.max_mode_switches) {
       record(t, y.data());
       outcome = TrajectoryOutcome::kSolverFailure;
-      traj.message = StrCat("more than ", options_.max_mode_switches, " switches at the surface c = 0 (chattering)");
+      traj.message = StrCat("more than ", options_.max_mode_switches,
+                            " switches at the surface c = 0 (chattering)");
       break;
     }
     cb.mode = NextMode(loop, y.data(), cb.mode, found.data(), n, cb.surface);
@@ -328,7 +341,8 @@ Trajectory Simulator::Simulate(const ClosedLoop& loop, const Vec& s0) const {
 std::vector<Trajectory> Simulator::SimulateMany(const ClosedLoop& loop, const Mat& starts) const {
   const Problem& p = loop.problem();
   if (starts.rows() != p.n())
-    throw InputError(StrCat("initial states have ", starts.rows(), " rows, the system ", p.n(), " states"));
+    throw InputError(
+        StrCat("initial states have ", starts.rows(), " rows, the system ", p.n(), " states"));
   for (long j = 0; j < starts.cols(); ++j) {
     if (!starts.col(j).allFinite() || !p.domain.Contains(starts.col(j)))
       throw InputError(StrCat("initial state ", j + 1, " (", starts.col(j).transpose(),

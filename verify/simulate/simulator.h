@@ -66,16 +66,16 @@ struct Trajectory {
   TrajectoryOutcome outcome = TrajectoryOutcome::kSolverFailure;
   bool converged() const { return outcome == TrajectoryOutcome::kConverged; }
   double end_time = 0.0;
-  double final_distance = 0.0;    // |s(end) - s*|
-  double time_to_converge = -1;   // end_time when converged, else -1
-  bool v_decreasing = true;       // see SimulatorOptions::v_increase_tolerance
-  double max_v_increase = 0.0;    // largest V(t_k+1) - V(t_k) over the samples (>= 0)
-  double max_abs_u = 0.0;         // over the samples, all inputs
-  int64_t steps = 0;              // CVODE internal steps
+  double final_distance = 0.0;   // |s(end) - s*|
+  double time_to_converge = -1;  // end_time when converged, else -1
+  bool v_decreasing = true;      // see SimulatorOptions::v_increase_tolerance
+  double max_v_increase = 0.0;   // largest V(t_k+1) - V(t_k) over the samples (>= 0)
+  double max_abs_u = 0.0;        // over the samples, all inputs
+  int64_t steps = 0;             // CVODE internal steps
   int64_t rhs_evaluations = 0;
-  int64_t mode_switches = 0;      // arrivals at and departures from the switching surface
-  int64_t sliding_entries = 0;    // of which entries into sliding along it
-  std::string message;            // CVODE's error for a solver failure
+  int64_t mode_switches = 0;    // arrivals at and departures from the switching surface
+  int64_t sliding_entries = 0;  // of which entries into sliding along it
+  std::string message;          // CVODE's error for a solver failure
 };
 
 class Simulator {

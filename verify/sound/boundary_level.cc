@@ -18,9 +18,11 @@ struct FaceBox {
 
 }  // namespace
 
-BoundaryLevel ProveBoundaryLevel(const ClosedLoop& loop, double rho_wanted, const BoundaryLevelOptions& o) {
+BoundaryLevel ProveBoundaryLevel(const ClosedLoop& loop, double rho_wanted,
+                                 const BoundaryLevelOptions& o) {
   if (!(o.relative_gap > 0.0) || o.max_boxes < 1 || o.initial_cells < 1 || o.initial_cells > 4096)
-    throw InputError("boundary level: relative_gap > 0, max_boxes >= 1, initial_cells in [1, 4096]");
+    throw InputError(
+        "boundary level: relative_gap > 0, max_boxes >= 1, initial_cells in [1, 4096]");
   const Problem& p = loop.problem();
   const int n = p.n();
   const double inf = std::numeric_limits<double>::infinity();

@@ -28,6 +28,7 @@ struct BoundaryLevel {
 };
 
 // rho_wanted <= 0: no cap (the whole gap to min V is closed). Throws InputError on a bad option.
-BoundaryLevel ProveBoundaryLevel(const ClosedLoop& loop, double rho_wanted, const BoundaryLevelOptions& options = {});
+BoundaryLevel ProveBoundaryLevel(const ClosedLoop& loop, double rho_wanted,
+                                 const BoundaryLevelOptions& options = {});
 
 }  // namespace lyap

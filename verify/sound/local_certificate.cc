@@ -15,7 +15,8 @@ namespace {
 void SecondOrderTerms(const ClosedLoop& loop, LocalCertificate& out) {
   const Problem& p = loop.problem();
   const int n = p.n(), m = p.m();
-  ADScalar x[kMaxStateDim], V, grad_V[kMaxStateDim], f[kMaxStateDim], g[kMaxStateDim * kMaxInputDim];
+  ADScalar x[kMaxStateDim], V, grad_V[kMaxStateDim], f[kMaxStateDim],
+      g[kMaxStateDim * kMaxInputDim];
   for (int j = 0; j < n; ++j) x[j] = Independent(p.s_star[j], n, j);
   loop.clf().EvaluatePointAD(x, V, grad_V);
   p.system->EvaluateAD(x, f, g);
@@ -46,7 +47,8 @@ void SecondOrderTerms(const ClosedLoop& loop, LocalCertificate& out) {
 }
 
 // f_tilde(s*) = 0 exactly (its point enclosure is [0, 0]), and u_tilde(s*) = 0: every lyap
-// law is written about u* and gives u_tilde = 0 at ds = 0, a = 0, c = 0 (core/control/controller.h).
+// law is written about u* and gives u_tilde = 0 at ds = 0, a = 0, c = 0
+// (core/control/controller.h).
 bool CheckEquilibrium(const ClosedLoop& loop, std::string& note) {
   const Problem& p = loop.problem();
   const int n = p.n(), m = p.m();
@@ -60,12 +62,14 @@ bool CheckEquilibrium(const ClosedLoop& loop, std::string& note) {
   for (int i = 0; i < n; ++i) {
     for (int k = 0; k < m; ++k) f[i] += g[i + k * n] * p.u_star[k];
     if (!(f[i].lo == 0.0 && f[i].hi == 0.0)) {
-      note = StrCat("f(s*) + g(s*) u* is not shown to be 0: component ", i, " encloses [", f[i].lo, ", ", f[i].hi,
-                    "]; s* may not be an equilibrium of the closed loop");
+      note = StrCat("f(s*) + g(s*) u* is not shown to be 0: component ", i, " encloses [", f[i].lo,
+                    ", ", f[i].hi, "]; s* may not be an equilibrium of the closed loop");
       return false;
     }
   }
-  note = "f(s*) + g(s*) u* = 0 exactly (interval evaluation at s*), u(s*) = u* (grad V(s*) = 0 and the law's form)";
+  note =
+      "f(s*) + g(s*) u* = 0 exactly (interval evaluation at s*), u(s*) = u* (grad V(s*) = 0 and "
+      "the law's form)";
   return true;
 }
 
@@ -86,7 +90,8 @@ LocalCertificate ProveNearEquilibrium(const ClosedLoop& loop, const LocalCertifi
     return out;
   }
   if (n > kJetMaxDim) {
-    out.reason = StrCat("the sector test needs the Hessian enclosure, available for n <= ", kJetMaxDim);
+    out.reason =
+        StrCat("the sector test needs the Hessian enclosure, available for n <= ", kJetMaxDim);
     return out;
   }
   const ClfBoundedController* structured = StructuredLaw(loop.controller());

@@ -30,13 +30,14 @@ struct LocalCertificateOptions {
 };
 
 struct LocalCertificate {
-  bool equilibrium = false;  // f_tilde(s*) = 0 exactly and u(s*) = u* (grad V(s*) = 0 by construction)
+  bool equilibrium =
+      false;  // f_tilde(s*) = 0 exactly and u(s*) = u* (grad V(s*) = 0 by construction)
   std::string equilibrium_note;
-  bool proven = false;       // V' < 0 and V > V(s*) on C_R \ {s*}
-  double radius = 0.0;       // R proven (0 when not)
-  int64_t pieces = 0;        // surface pieces of that proof
-  std::string method;        // "sector test, structured (CLF controller)" or "sector test, interval V'"
-  std::string reason;        // why not proven
+  bool proven = false;  // V' < 0 and V > V(s*) on C_R \ {s*}
+  double radius = 0.0;  // R proven (0 when not)
+  int64_t pieces = 0;   // surface pieces of that proof
+  std::string method;   // "sector test, structured (CLF controller)" or "sector test, interval V'"
+  std::string reason;   // why not proven
   // Floating-point diagnostics at s* (not part of the proof): Hess V(s*), D f_tilde(s*), and
   // the second-order (quadratic Sontag) condition for one input: d0^T H A d0 < 0 along the
   // null direction d0 of (H g)^T (2-D), and the largest eigenvalue of
@@ -47,6 +48,7 @@ struct LocalCertificate {
   bool has_second_order = false;
 };
 
-LocalCertificate ProveNearEquilibrium(const ClosedLoop& loop, const LocalCertificateOptions& options = {});
+LocalCertificate ProveNearEquilibrium(const ClosedLoop& loop,
+                                      const LocalCertificateOptions& options = {});
 
 }  // namespace lyap

@@ -25,7 +25,8 @@ double MaxOfVOnCube(const ClosedLoop& loop, double R) {
 SoundCertificate CertifySound(const ClosedLoop& loop, const SoundCertificateOptions& o) {
   const auto start = std::chrono::steady_clock::now();
   if (!(o.rho >= 0.0) || !std::isfinite(o.rho) || o.level_rounds < 0)
-    throw InputError(StrCat("sound certificate: rho = ", o.rho, " must be finite and >= 0, level_rounds >= 0"));
+    throw InputError(
+        StrCat("sound certificate: rho = ", o.rho, " must be finite and >= 0, level_rounds >= 0"));
   o.boxes.Validate();
   SoundCertificate out;
   out.local = ProveNearEquilibrium(loop, o.local);
@@ -40,16 +41,19 @@ SoundCertificate CertifySound(const ClosedLoop& loop, const SoundCertificateOpti
   if (rho > floor) {
     for (out.rounds = 1;; ++out.rounds) {
       out.decrease = ProveDecrease(loop, rho, boxes);
-      if (out.decrease.proven || out.decrease.box_limit_reached || out.rounds > o.level_rounds) break;
+      if (out.decrease.proven || out.decrease.box_limit_reached || out.rounds > o.level_rounds)
+        break;
       // Exclude every failed box: the next level lies below V on all of them.
       double lowest = std::numeric_limits<double>::infinity();
       for (const FailedBox& f : out.decrease.failed) lowest = std::min(lowest, f.v_lo);
       if (out.decrease.counterexamples > 0 && refuted.empty()) {
         for (const FailedBox& f : out.decrease.failed)
           if (f.counterexample) {
-            refuted = StrCat("rho = ", FormatShort(rho), " is refuted: V' = ", FormatShort(f.vdot_centre), " >= 0 at (",
-                             FormatShort(f.centre[0]), f.centre.size() > 1 ? StrCat(", ", FormatShort(f.centre[1])) : "",
-                             f.centre.size() > 2 ? ", ..." : "", "). ");
+            refuted =
+                StrCat("rho = ", FormatShort(rho), " is refuted: V' = ", FormatShort(f.vdot_centre),
+                       " >= 0 at (", FormatShort(f.centre[0]),
+                       f.centre.size() > 1 ? StrCat(", ", FormatShort(f.centre[1])) : "",
+                       f.centre.size() > 2 ? ", ..." : "", "). ");
             break;
           }
       }
@@ -65,36 +69,48 @@ SoundCertificate CertifySound(const ClosedLoop& loop, const SoundCertificateOpti
     out.verdict = "asymptotic stability";
     out.proven = true;
     out.statement = StrCat(
-        refuted, "Proven with outward-rounded interval arithmetic: V > ", FormatShort(rho), " on the boundary of Omega; V' <= -",
-        FormatShort(out.decrease.delta), " on {V <= rho} outside the cube |s - s*|_inf <= ", FormatShort(R), " (",
-        out.decrease.proven_leaves, " proven boxes, ", out.decrease.vdot_bound, "); V' < 0 and V > V(s*) on that cube "
-        "minus s* (", out.local.method, ", ", out.local.pieces, " direction pieces); s* an equilibrium with u(s*) = u*. "
+        refuted, "Proven with outward-rounded interval arithmetic: V > ", FormatShort(rho),
+        " on the boundary of Omega; V' <= -", FormatShort(out.decrease.delta),
+        " on {V <= rho} outside the cube |s - s*|_inf <= ", FormatShort(R), " (",
+        out.decrease.proven_leaves, " proven boxes, ", out.decrease.vdot_bound,
+        "); V' < 0 and V > V(s*) on that cube "
+        "minus s* (",
+        out.local.method, ", ", out.local.pieces,
+        " direction pieces); s* an equilibrium with u(s*) = u*. "
         "So {V <= rho} ∩ Omega is forward invariant and lies in the region of attraction of s*.");
   } else if (decrease) {
     out.verdict = "ultimate bound";
-    out.statement = StrCat(
-        refuted, "Proven with outward-rounded interval arithmetic: V > ", FormatShort(rho), " on the boundary of Omega and V' <= -",
-        FormatShort(out.decrease.delta), " on {V <= rho} outside the cube |s - s*|_inf <= ", FormatShort(R),
-        ". The part near s* is NOT proven (", out.local.reason, "), so only this holds: trajectories starting in {V <= rho} ∩ Omega "
-        "stay there and reach {V <= ", FormatShort(out.v_max_on_ball), "} (V's bound over the cube) in finite time; "
-        "not asymptotic stability.");
+    out.statement =
+        StrCat(refuted, "Proven with outward-rounded interval arithmetic: V > ", FormatShort(rho),
+               " on the boundary of Omega and V' <= -", FormatShort(out.decrease.delta),
+               " on {V <= rho} outside the cube |s - s*|_inf <= ", FormatShort(R),
+               ". The part near s* is NOT proven (", out.local.reason,
+               "), so only this holds: trajectories starting in {V <= rho} ∩ Omega "
+               "stay there and reach {V <= ",
+               FormatShort(out.v_max_on_ball),
+               "} (V's bound over the cube) in finite time; "
+               "not asymptotic stability.");
   } else {
     out.verdict = "not proven";
-    out.statement = StrCat(
-        refuted, "No level could be proven: ",
-        out.decrease.box_limit_reached ? "the box limit was reached. "
-        : rho > floor                ? StrCat(out.decrease.failed.size(), " boxes failed at rho = ", FormatShort(rho), " (",
-                                               out.decrease.counterexamples, " with V' >= 0 at their centre: true counterexamples). ")
-                                     : StrCat("the provable level does not exceed V's bound ", FormatShort(out.v_max_on_ball),
-                                              " over the cube around s*. "),
-        out.local.proven ? "" : StrCat("Near s*: ", out.local.reason, "."));
+    out.statement =
+        StrCat(refuted, "No level could be proven: ",
+               out.decrease.box_limit_reached ? "the box limit was reached. "
+               : rho > floor
+                   ? StrCat(out.decrease.failed.size(), " boxes failed at rho = ", FormatShort(rho),
+                            " (", out.decrease.counterexamples,
+                            " with V' >= 0 at their centre: true counterexamples). ")
+                   : StrCat("the provable level does not exceed V's bound ",
+                            FormatShort(out.v_max_on_ball), " over the cube around s*. "),
+               out.local.proven ? "" : StrCat("Near s*: ", out.local.reason, "."));
   }
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;
 }
 
-CertificateReplay ReplayCertificate(const ClosedLoop& loop, double rho, const SoundVerifierOptions& boxes,
-                                    const std::vector<ProofLeaf>& leaves, const SoundCertificateOptions& o) {
+CertificateReplay ReplayCertificate(const ClosedLoop& loop, double rho,
+                                    const SoundVerifierOptions& boxes,
+                                    const std::vector<ProofLeaf>& leaves,
+                                    const SoundCertificateOptions& o) {
   const auto start = std::chrono::steady_clock::now();
   CertificateReplay out;
   out.boxes = ReplayProof(loop, rho, boxes, leaves);

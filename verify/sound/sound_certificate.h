@@ -27,15 +27,15 @@ struct SoundCertificateOptions {
 };
 
 struct SoundCertificate {
-  std::string verdict;       // "asymptotic stability", "ultimate bound", "not proven"
-  bool proven = false;       // verdict == "asymptotic stability"
-  double rho = 0.0;          // the level the statements are about
+  std::string verdict;         // "asymptotic stability", "ultimate bound", "not proven"
+  bool proven = false;         // verdict == "asymptotic stability"
+  double rho = 0.0;            // the level the statements are about
   double v_max_on_ball = 0.0;  // rigorous upper bound of V over C_R (the ultimate bound)
   LocalCertificate local;
   BoundaryLevel boundary;
   SoundVerificationSummary decrease;
   int rounds = 0;
-  std::string statement;     // what was proven, in words
+  std::string statement;  // what was proven, in words
   double seconds = 0.0;
 };
 
@@ -54,7 +54,9 @@ struct CertificateReplay {
   std::string verdict;          // "asymptotic stability", "ultimate bound", "invalid"
   double seconds = 0.0;
 };
-CertificateReplay ReplayCertificate(const ClosedLoop& loop, double rho, const SoundVerifierOptions& boxes,
-                                    const std::vector<ProofLeaf>& leaves, const SoundCertificateOptions& options = {});
+CertificateReplay ReplayCertificate(const ClosedLoop& loop, double rho,
+                                    const SoundVerifierOptions& boxes,
+                                    const std::vector<ProofLeaf>& leaves,
+                                    const SoundCertificateOptions& options = {});
 
 }  // namespace lyap

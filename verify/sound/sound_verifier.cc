@@ -16,7 +16,8 @@ void SoundVerifierOptions::Validate() const {
   if (!std::isfinite(ball_radius) || ball_radius < 0.0)
     throw InputError(StrCat("sound verifier: ball_radius = ", ball_radius, " must be >= 0"));
   if (!std::isfinite(min_half_width) || !(min_half_width > 0.0))
-    throw InputError(StrCat("sound verifier: min_half_width = ", min_half_width, " must be positive"));
+    throw InputError(
+        StrCat("sound verifier: min_half_width = ", min_half_width, " must be positive"));
   if (initial_cells < 1 || initial_cells > 4096 || max_boxes < 1 || threads < 0)
     throw InputError("sound verifier: initial_cells in [1, 4096], max_boxes >= 1, threads >= 0");
 }
@@ -32,14 +33,16 @@ struct Cell {
 };
 
 void CheckProblem(const ClosedLoop& loop, double rho) {
-  if (!std::isfinite(rho) || !(rho > 0.0)) throw InputError(StrCat("sound verifier: rho = ", rho, " must be positive"));
+  if (!std::isfinite(rho) || !(rho > 0.0))
+    throw InputError(StrCat("sound verifier: rho = ", rho, " must be positive"));
   if (loop.problem().n() > kMaxProverDim)
     throw InputError(StrCat("the sound verifier handles at most ", kMaxProverDim, " states"));
   IntervalJet ds[kMaxStateDim], u[kMaxInputDim];
   for (int j = 0; j < loop.problem().n(); ++j) ds[j] = IntervalJet(0.0);
   if (!StructuredLaw(loop.controller()) && !loop.controller().ComputeBox(ds, u))
-    throw InputError(StrCat("the sound verifier has no bound of V' for the '", loop.controller().kind(),
-                            "' controller with ", loop.problem().m(), " inputs"));
+    throw InputError(StrCat("the sound verifier has no bound of V' for the '",
+                            loop.controller().kind(), "' controller with ", loop.problem().m(),
+                            " inputs"));
 }
 
 Cell InitialCell(const Problem& p, int cells, int64_t index) {
@@ -52,8 +55,10 @@ Cell Child(const Cell& parent, int child) {
   Cell c = parent;
   for (int j = 0; j < parent.lo.size(); ++j) {
     const double mid = 0.5 * (parent.lo[j] + parent.hi[j]);
-    if (child >> j & 1) c.lo[j] = mid;
-    else c.hi[j] = mid;
+    if (child >> j & 1)
+      c.lo[j] = mid;
+    else
+      c.hi[j] = mid;
   }
   c.path.push_back(static_cast<char>(child));
   return c;
@@ -65,7 +70,8 @@ struct CentreCheck {
   double vdot;
   bool counterexample;
 };
-CentreCheck CheckCentre(const ClosedLoop& loop, const Cell& c, double rho, ClosedLoop::Workspace& ws) {
+CentreCheck CheckCentre(const ClosedLoop& loop, const Cell& c, double rho,
+                        ClosedLoop::Workspace& ws) {
   const StateBuffer centre = 0.5 * (c.lo + c.hi);
   StateBuffer s_dot(loop.problem().n());
   InputBuffer u(loop.problem().m());
@@ -87,8 +93,8 @@ struct Decision {
 };
 
 // What one box shows: the one decision the prover and the replay share.
-Decision DecideBox(const ClosedLoop& loop, const ClfBoundedController* structured, const Cell& c, double rho,
-                   const SoundVerifierOptions& o, ClosedLoop::Workspace& ws) {
+Decision DecideBox(const ClosedLoop& loop, const ClfBoundedController* structured, const Cell& c,
+                   double rho, const SoundVerifierOptions& o, ClosedLoop::Workspace& ws) {
   const Problem& p = loop.problem();
   const int n = p.n();
   Interval box[kMaxStateDim];
@@ -110,7 +116,8 @@ Decision DecideBox(const ClosedLoop& loop, const ClfBoundedController* structure
   // Undecided. A centre inside {V <= rho} with V' > 0 there is a true counterexample: no
   // splitting can prove the box, so it fails now.
   const bool splittable = half > o.min_half_width;
-  return {ProofLeaf::Verdict::kFailed, t.V.lo, splittable && !(CheckCentre(loop, c, rho, ws).counterexample)};
+  return {ProofLeaf::Verdict::kFailed, t.V.lo,
+          splittable && !(CheckCentre(loop, c, rho, ws).counterexample)};
 }
 
 }  // namespace
@@ -130,7 +137,8 @@ void LeafBox(const Problem& p, int initial_cells, const ProofLeaf& leaf, double*
   for (int j = 0; j < p.n(); ++j) lo[j] = c.lo[j], hi[j] = c.hi[j];
 }
 
-SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho, const SoundVerifierOptions& o) {
+SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho,
+                                       const SoundVerifierOptions& o) {
   o.Validate();
   CheckProblem(loop, rho);
   const auto start = std::chrono::steady_clock::now();
@@ -140,12 +148,14 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho, const
   SoundVerificationSummary out;
   out.rho = rho;
   out.ball_radius = o.ball_radius;
-  out.vdot_bound = structured ? "structured supremum over [a] x [b] (CLF controller)" : "interval enclosure of V'";
+  out.vdot_bound = structured ? "structured supremum over [a] x [b] (CLF controller)"
+                              : "interval enclosure of V'";
   out.smallest_half_width = std::numeric_limits<double>::infinity();
 
   std::vector<Cell> level;
   const int64_t cells = static_cast<int64_t>(std::pow(o.initial_cells, n));
-  for (int64_t index = 0; index < cells; ++index) level.push_back(InitialCell(p, o.initial_cells, index));
+  for (int64_t index = 0; index < cells; ++index)
+    level.push_back(InitialCell(p, o.initial_cells, index));
   const int threads = o.threads > 0 ? o.threads : omp_get_max_threads();
   double max_bound = -std::numeric_limits<double>::infinity();
   std::vector<ClosedLoop::Workspace> ws = Workspaces(loop, threads);
@@ -172,13 +182,19 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho, const
           ++out.proven_leaves;
           max_bound = std::max(max_bound, d.bound);
           for (int j = 0; j < n; ++j)
-            out.smallest_half_width = std::min(out.smallest_half_width, 0.5 * (level[i].hi[j] - level[i].lo[j]));
+            out.smallest_half_width =
+                std::min(out.smallest_half_width, 0.5 * (level[i].hi[j] - level[i].lo[j]));
           break;
-        case ProofLeaf::Verdict::kOutside: ++out.outside_leaves; break;
-        case ProofLeaf::Verdict::kBall: ++out.ball_leaves; break;
+        case ProofLeaf::Verdict::kOutside:
+          ++out.outside_leaves;
+          break;
+        case ProofLeaf::Verdict::kBall:
+          ++out.ball_leaves;
+          break;
         case ProofLeaf::Verdict::kFailed: {
           const CentreCheck centre = CheckCentre(loop, level[i], rho, ws[0]);
-          FailedBox f{level[i].lo, level[i].hi, 0.5 * (level[i].lo + level[i].hi), centre.vdot, d.bound, centre.counterexample};
+          FailedBox f{level[i].lo, level[i].hi, 0.5 * (level[i].lo + level[i].hi),
+                      centre.vdot, d.bound,     centre.counterexample};
           out.counterexamples += f.counterexample;
           out.failed.push_back(std::move(f));
           break;
@@ -198,12 +214,15 @@ namespace {
 
 // The paths of one cell's leaves, sorted, tile the cell iff they form a complete prefix-free
 // code over 2^n children: checked recursively on the range [begin, end) sharing `depth` chars.
-bool Tiles(const std::vector<const std::string*>& paths, size_t begin, size_t end, size_t depth, int children) {
+bool Tiles(const std::vector<const std::string*>& paths, size_t begin, size_t end, size_t depth,
+           int children) {
   if (end - begin == 1 && paths[begin]->size() == depth) return true;
   size_t i = begin;
   for (int child = 0; child < children; ++child) {
     size_t j = i;
-    while (j < end && paths[j]->size() > depth && static_cast<unsigned char>((*paths[j])[depth]) == child) ++j;
+    while (j < end && paths[j]->size() > depth &&
+           static_cast<unsigned char>((*paths[j])[depth]) == child)
+      ++j;
     if (j == i || !Tiles(paths, i, j, depth + 1, children)) return false;
     i = j;
   }
@@ -230,7 +249,8 @@ ReplaySummary ReplayProof(const ClosedLoop& loop, double rho, const SoundVerifie
     }
     for (char child : leaf.path)
       if (static_cast<unsigned char>(child) >= (1u << n)) {
-        out.problem = StrCat("a leaf of cell ", leaf.cell, " names child ", static_cast<int>(static_cast<unsigned char>(child)));
+        out.problem = StrCat("a leaf of cell ", leaf.cell, " names child ",
+                             static_cast<int>(static_cast<unsigned char>(child)));
         return out;
       }
     by_cell[leaf.cell].push_back(&leaf.path);
@@ -238,11 +258,14 @@ ReplaySummary ReplayProof(const ClosedLoop& loop, double rho, const SoundVerifie
   for (int64_t c = 0; c < cells; ++c) {
     auto& paths = by_cell[c];
     std::sort(paths.begin(), paths.end(), [](const std::string* a, const std::string* b) {
-      return std::lexicographical_compare(a->begin(), a->end(), b->begin(), b->end(),
-                                          [](char x, char y) { return static_cast<unsigned char>(x) < static_cast<unsigned char>(y); });
+      return std::lexicographical_compare(
+          a->begin(), a->end(), b->begin(), b->end(), [](char x, char y) {
+            return static_cast<unsigned char>(x) < static_cast<unsigned char>(y);
+          });
     });
     if (paths.empty() || !Tiles(paths, 0, paths.size(), 0, 1 << n)) {
-      out.problem = StrCat("the leaves of cell ", c, " do not tile it (a box missing, repeated or nested)");
+      out.problem =
+          StrCat("the leaves of cell ", c, " do not tile it (a box missing, repeated or nested)");
       return out;
     }
   }
@@ -251,7 +274,8 @@ ReplaySummary ReplayProof(const ClosedLoop& loop, double rho, const SoundVerifie
   std::vector<ClosedLoop::Workspace> ws = Workspaces(loop, threads);
 #pragma omp parallel for schedule(dynamic, 64) num_threads(threads)
   for (size_t i = 0; i < leaves.size(); ++i) {
-    const Decision d = DecideBox(loop, structured, CellOfLeaf(p, o.initial_cells, leaves[i]), rho, o, ws[omp_get_thread_num()]);
+    const Decision d = DecideBox(loop, structured, CellOfLeaf(p, o.initial_cells, leaves[i]), rho,
+                                 o, ws[omp_get_thread_num()]);
     ok[i] = leaves[i].verdict != ProofLeaf::Verdict::kFailed && d.verdict == leaves[i].verdict;
   }
   for (size_t i = 0; i < leaves.size(); ++i) {

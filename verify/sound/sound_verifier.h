@@ -24,15 +24,15 @@
 namespace lyap {
 
 struct SoundVerifierOptions {
-  double ball_radius = 1e-4;       // R: boxes inside the cube C_R are left to the local certificate
-  double min_half_width = 1e-7;    // boxes are not split below this half-width
-  int initial_cells = 16;          // per dimension
+  double ball_radius = 1e-4;     // R: boxes inside the cube C_R are left to the local certificate
+  double min_half_width = 1e-7;  // boxes are not split below this half-width
+  int initial_cells = 16;        // per dimension
   // Evaluated boxes; beyond it the run stops, unproven. 2e6 bounds a failing 2-D run to a
   // minute or two on 2 cores and ~0.6 GB (the 2-D certificates take ~1e4).
   int64_t max_boxes = 2'000'000;
-  bool mean_value = true;          // intersect with the mean-value form (false: natural only)
-  int threads = 0;                 // OpenMP threads, 0 = all
-  void Validate() const;           // throws InputError
+  bool mean_value = true;  // intersect with the mean-value form (false: natural only)
+  int threads = 0;         // OpenMP threads, 0 = all
+  void Validate() const;   // throws InputError
 };
 
 struct FailedBox {
@@ -54,13 +54,13 @@ struct ProofLeaf {
 };
 
 struct SoundVerificationSummary {
-  bool proven = false;          // every box of {V <= rho} outside C_R proven, within max_boxes
+  bool proven = false;  // every box of {V <= rho} outside C_R proven, within max_boxes
   double rho = 0.0;
   double ball_radius = 0.0;
-  std::string vdot_bound;       // "structured (CLF controller)" or "interval enclosure of V'"
-  int64_t boxes = 0;            // evaluated
+  std::string vdot_bound;  // "structured (CLF controller)" or "interval enclosure of V'"
+  int64_t boxes = 0;       // evaluated
   int64_t proven_leaves = 0, outside_leaves = 0, ball_leaves = 0;
-  double delta = 0.0;           // V' <= -delta on the proven part (the largest upper bound, negated)
+  double delta = 0.0;  // V' <= -delta on the proven part (the largest upper bound, negated)
   double smallest_half_width = 0.0;  // of a proven leaf
   std::vector<FailedBox> failed;
   int64_t counterexamples = 0;  // failed boxes that are true counterexamples
@@ -72,10 +72,12 @@ struct SoundVerificationSummary {
 // Throws InputError when rho is not positive and finite, the state has more than 8
 // dimensions, or the controller has neither the structured bound (the CLF controller, one
 // input) nor Controller::ComputeBox.
-SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho, const SoundVerifierOptions& options);
+SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho,
+                                       const SoundVerifierOptions& options);
 
 // The box of a leaf (lo, hi: n entries), by the same splitting as the prover.
-void LeafBox(const Problem& problem, int initial_cells, const ProofLeaf& leaf, double* lo, double* hi);
+void LeafBox(const Problem& problem, int initial_cells, const ProofLeaf& leaf, double* lo,
+             double* hi);
 
 struct ReplaySummary {
   bool valid = false;

@@ -19,7 +19,9 @@ double NegativeDriftBound(double a_hi, const Interval& b, const ClfBoundedContro
   const double eps = u.epsilon(), q1 = u.q1()[0], q2 = u.q2()[0];
   const double B = std::max(std::abs(b.lo), std::abs(b.hi));
   const double beta_lo = b.contains(0.0) ? 0.0 : std::min(std::abs(b.lo), std::abs(b.hi));
-  const double C = b.lo >= 0.0 ? u.u1_hi()[0] : b.hi <= 0.0 ? -u.u1_lo()[0] : std::max(u.u1_hi()[0], -u.u1_lo()[0]);
+  const double C = b.lo >= 0.0   ? u.u1_hi()[0]
+                   : b.hi <= 0.0 ? -u.u1_lo()[0]
+                                 : std::max(u.u1_hi()[0], -u.u1_lo()[0]);
   const Interval A(a_hi), minus_a(-a_hi);
   auto piece = [&](double beta1, double beta2) {
     const Interval b2(beta2), b1(beta1);
@@ -51,7 +53,7 @@ double ClfVdotUpperBound(const Interval& a, const Interval& b, const ClfBoundedC
   if (u.input_dim() != 1) throw InputError("the structured V' bound is for one input");
   if (a.hi < 0.0) return NegativeDriftBound(a.hi, b, u);
   const double eps = u.epsilon(), q1 = u.q1()[0], q2 = u.q2()[0];
-  if (b.lo <= 0.0 && 0.0 <= b.hi) return a.hi;  // F(a_hi, 0) = a_hi, and F <= a everywhere
+  if (b.lo <= 0.0 && 0.0 <= b.hi) return a.hi;    // F(a_hi, 0) = a_hi, and F <= a everywhere
   const double beta = b.lo > 0.0 ? b.lo : -b.hi;  // |b| at the end nearest 0
   const double C = b.lo > 0.0 ? -u.u1_lo()[0] : u.u1_hi()[0];
   const Interval A(a.hi), beta_i(beta);

@@ -18,7 +18,8 @@ namespace lyap {
 // of |[b]| of the supremum (the cancellation capped by the clip, the damping; never above
 // a_hi eps/(B^2 + eps), B = max |b|), so the sign decides the box either way and proven
 // boxes carry their real margin. Requires a one-input controller.
-double ClfVdotUpperBound(const Interval& a, const Interval& b, const ClfBoundedController& controller);
+double ClfVdotUpperBound(const Interval& a, const Interval& b,
+                         const ClfBoundedController& controller);
 
 // The law as the CLF controller with one input (the structured bound applies), else null.
 inline const ClfBoundedController* StructuredLaw(const Controller& controller) {

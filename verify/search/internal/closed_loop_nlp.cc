@@ -7,8 +7,14 @@ using Ipopt::Number;
 
 ClosedLoopNlp::ClosedLoopNlp(const ClosedLoop& loop, NlpObjective objective, Vec lo, Vec hi,
                              Vec start, double exclusion_radius, double rho)
-    : loop_(loop), objective_(objective), lo_(std::move(lo)), hi_(std::move(hi)),
-      start_(std::move(start)), r0_(exclusion_radius), rho_(rho), solution_(start_) {}
+    : loop_(loop),
+      objective_(objective),
+      lo_(std::move(lo)),
+      hi_(std::move(hi)),
+      start_(std::move(start)),
+      r0_(exclusion_radius),
+      rho_(rho),
+      solution_(start_) {}
 
 bool ClosedLoopNlp::get_nlp_info(Index& n, Index& m, Index& nnz_jac_g, Index& nnz_h_lag,
                                  IndexStyleEnum& index_style) {
@@ -23,8 +29,8 @@ bool ClosedLoopNlp::get_nlp_info(Index& n, Index& m, Index& nnz_jac_g, Index& nn
 bool ClosedLoopNlp::get_bounds_info(Index n, Number* x_l, Number* x_u, Index m, Number* g_l,
                                     Number* g_u) {
   for (Index i = 0; i < n; ++i) x_l[i] = lo_[i], x_u[i] = hi_[i];
-  g_l[0] = r0_ > 0.0 ? 1.0 : -2e19;  // ||s - s*||^2 / r0^2 >= 1 (scaled: r0^2 is tiny)
-  g_u[0] = 2e19;       // Ipopt's "infinity"
+  g_l[0] = r0_ > 0.0 ? 1.0 : -2e19;         // ||s - s*||^2 / r0^2 >= 1 (scaled: r0^2 is tiny)
+  g_u[0] = 2e19;                            // Ipopt's "infinity"
   if (m > 1) g_l[1] = -2e19, g_u[1] = 1.0;  // V(s) / rho <= 1 (scaled like the first)
   return true;
 }
@@ -56,7 +62,8 @@ bool ClosedLoopNlp::eval_grad_f(Index n, const Number* x, bool, Number* grad_f) 
 
 bool ClosedLoopNlp::eval_g(Index n, const Number* x, bool, Index m, Number* g) {
   g[0] = 0.0;
-  for (Index i = 0; i < n; ++i) g[0] += (x[i] - loop_.problem().s_star[i]) * (x[i] - loop_.problem().s_star[i]);
+  for (Index i = 0; i < n; ++i)
+    g[0] += (x[i] - loop_.problem().s_star[i]) * (x[i] - loop_.problem().s_star[i]);
   g[0] *= inv_r0_squared();
   if (m > 1) {
     Vec grad(n);
@@ -72,7 +79,8 @@ bool ClosedLoopNlp::eval_jac_g(Index n, const Number* x, bool, Index m, Index, I
       for (Index j = 0; j < n; ++j) iRow[r * n + j] = r, jCol[r * n + j] = j;
     return true;
   }
-  for (Index j = 0; j < n; ++j) values[j] = 2.0 * (x[j] - loop_.problem().s_star[j]) * inv_r0_squared();
+  for (Index j = 0; j < n; ++j)
+    values[j] = 2.0 * (x[j] - loop_.problem().s_star[j]) * inv_r0_squared();
   if (m > 1) {
     loop_.VWithGradient(x, values + n);
     for (Index j = 0; j < n; ++j) values[n + j] /= rho_;
@@ -88,8 +96,9 @@ void ClosedLoopNlp::finalize_solution(Ipopt::SolverReturn, Index n, const Number
   // report the value at the projected point, which is the one checked.
   solution_ = Eigen::Map<const Vec>(x, n).cwiseMax(lo_).cwiseMin(hi_);
   Vec grad(n);
-  value_ = objective_ == NlpObjective::kMaxVdot ? loop_.VdotWithGradient(solution_.data(), grad.data())
-                                                : loop_.VWithGradient(solution_.data(), grad.data());
+  value_ = objective_ == NlpObjective::kMaxVdot
+               ? loop_.VdotWithGradient(solution_.data(), grad.data())
+               : loop_.VWithGradient(solution_.data(), grad.data());
   const double r2 = (solution_ - loop_.problem().s_star).squaredNorm();
   bool ok = r2 >= r0_ * r0_ * (1.0 - 1e-3);  // Ipopt's constraint tolerance, relative
   if (m > 1) ok = ok && loop_.VWithGradient(solution_.data(), grad.data()) <= rho_ * (1.0 + 1e-4);
