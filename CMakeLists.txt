@@ -59,8 +59,10 @@ endif()
 
 # lyap's own warnings: for lyap's targets only, never passed on to a user's project.
 add_library(lyap_warnings INTERFACE)
+# gcc 12 false positives: -Wrestrict inside std::string concatenation, -Wstringop-overread in
+# Eigen's SSE stores into a column block (portable builds).
 target_compile_options(lyap_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-maybe-uninitialized
-  -Wno-restrict)  # gcc 12 false positives inside std::string concatenation
+  -Wno-restrict -Wno-stringop-overread)
 if(LYAP_WERROR)
   target_compile_options(lyap_warnings INTERFACE -Werror)
 endif()

@@ -20,6 +20,7 @@
 #include "core/io/atomic_file.h"
 #include "core/systems/system_registry.h"
 #include "train/loop/trainer.h"
+#include "train/train_and_certify.h"
 #include "train/methods/methods.h"
 #include "verify/grid/grid_verifier.h"
 #include "verify/grid/initial_states.h"
@@ -104,7 +105,10 @@ int main(int argc, char** argv) {
       TrainerOptions o = MethodTrainerOptions(registry.Find(name), FindMethod("ours"));
       o.seed = std::stoull(seed);
       const auto t0 = std::chrono::steady_clock::now();
-      TrainResult r = RunMethod(problem, FindMethod("ours"), o);
+      // The sound check is timed on its own below, with repeats.
+      TrainAndCertifyOptions certify;
+      certify.sound = false;
+      TrainResult r = TrainAndCertify(problem, FindMethod("ours"), o, certify).training;
       const double wall =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       std::cerr << name << " seed " << seed << ": " << (r.certified ? "certified" : "NOT certified")
@@ -325,7 +329,9 @@ int main(int argc, char** argv) {
         TrainerOptions o = MethodTrainerOptions(registry.Find(name), entry);
         o.seed = std::stoull(seed);
         const auto t0 = std::chrono::steady_clock::now();
-        TrainResult r = RunMethod(problem, entry, o);
+        TrainAndCertifyOptions certify;
+        certify.sound = false;
+        TrainResult r = TrainAndCertify(problem, entry, o, certify).training;
         const double wall =
             std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         std::cerr << name << " " << method << " seed " << seed << ": claim "

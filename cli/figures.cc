@@ -16,36 +16,6 @@ namespace lyap {
 
 namespace fs = std::filesystem;
 
-CertifiedRegion CertifiedRegionFromJson(const nlohmann::json& c) {
-  CertifiedRegion r;
-  try {
-    r.verified = c.at("verified").get<bool>();
-    const auto& rho = c.at("rho");
-    r.rho = rho.is_number() ? rho.get<double>() : 0.0;
-    if (!std::isfinite(r.rho) || r.rho < 0.0) r.rho = 0.0;
-    const std::string verifier = c.value("verifier", std::string("unknown"));
-    if (verifier == "grid") {
-      r.description =
-          StrCat("grid verifier, spacing ", c.at("spacing").get<double>(), ", ",
-                 c.at("points_checked").get<int64_t>(), " points: not a proof between points");
-    } else if (verifier == "sound") {
-      r.description =
-          StrCat("sound verifier (interval proof): ", c.value("verdict", std::string("?")));
-    } else {
-      r.description = StrCat(verifier, " verifier");
-    }
-    if (c.contains("counterexamples_sample"))
-      for (const auto& point : c.at("counterexamples_sample")) {
-        Vec v(point.size());
-        for (size_t i = 0; i < point.size(); ++i) v[i] = point[i].get<double>();
-        r.counterexamples.push_back(v);
-      }
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(StrCat("certificate: ", e.what()));
-  }
-  return r;
-}
-
 void FigureOptions::Validate(int n) const {
   if (width < 64 || height < 64 || width > 8000 || height > 8000)
     throw InputError(

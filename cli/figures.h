@@ -13,19 +13,10 @@
 #include <nlohmann/json.hpp>
 
 #include "core/model/model.h"
+#include "verify/report/certified_region.h"
 #include "verify/simulate/simulator.h"
 
 namespace lyap {
-
-// What a certificate established, as the titles and contours need it.
-struct CertifiedRegion {
-  bool verified = false;
-  double rho = 0.0;         // the certified level, 0 when none
-  std::string description;  // "grid verifier, spacing 0.003, ... (not a proof between points)"
-  std::vector<Vec> counterexamples;
-};
-// From certificate.json (any verifier). Throws InputError on a malformed certificate.
-CertifiedRegion CertifiedRegionFromJson(const nlohmann::json& certificate);
 
 struct FigureOptions {
   int width = 900;  // pixels

@@ -10,7 +10,7 @@ function(lyap_test path)
   get_filename_component(name ${path} NAME_WE)
   get_filename_component(folder ${path} DIRECTORY)
   add_executable(${name} ${path}.cc)
-  target_link_libraries(${name} PRIVATE lyap_train lyap_verify lyap_warnings GTest::gtest_main
+  target_link_libraries(${name} PRIVATE lyap_pipeline lyap_warnings GTest::gtest_main
                                         ${ARG_LIBS})
   target_compile_definitions(${name} PRIVATE
     LYAP_BINARY="$<TARGET_FILE:lyap>" LYAP_DUFFING_BINARY="$<TARGET_FILE:lyap_with_duffing>"

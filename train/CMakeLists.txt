@@ -5,3 +5,8 @@ lyap_library(lyap_train optim/adam.cc
   loop/trainer_options.cc loop/trainer.cc loop/counterexamples.cc loop/baseline_loop.cc
   methods/methods.cc methods/lqr_baseline.cc methods/nlc_trainer.cc methods/lsnnc.cc)
 target_link_libraries(lyap_train PUBLIC lyap_check)
+
+# pipeline: the main job as a library function (train, then certify with the grid and the sound
+# verifier, and write the outputs): the one place training meets the solver-backed verifiers.
+lyap_library(lyap_pipeline train_and_certify.cc)
+target_link_libraries(lyap_pipeline PUBLIC lyap_train lyap_verify)

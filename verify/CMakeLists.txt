@@ -19,9 +19,13 @@ lyap_library(lyap_simulate simulate/simulator.cc)
 target_link_libraries(lyap_simulate PUBLIC lyap_core PRIVATE SUNDIALS::cvode SUNDIALS::nvecserial
   SUNDIALS::sunmatrixdense SUNDIALS::sunlinsoldense)
 
-# Every verifier, for front ends that want them all.
-add_library(lyap_verify INTERFACE)
-add_library(lyap::verify ALIAS lyap_verify)
-set_target_properties(lyap_verify PROPERTIES EXPORT_NAME verify)
-target_link_libraries(lyap_verify INTERFACE lyap_check lyap_search lyap_sound lyap_simulate)
-set_property(GLOBAL APPEND PROPERTY LYAP_LIBRARIES lyap_verify)
+# report: the files verifier results are written as and read back from (certificate.json,
+# sound certificates and box lists, simulation.json and trajectories.csv).
+lyap_library(lyap_report report/certificate_json.cc report/certified_region.cc
+  report/sound_files.cc report/simulation_files.cc)
+target_link_libraries(lyap_report PUBLIC lyap_check lyap_search lyap_sound lyap_simulate)
+
+# verify: every verifier, and a saved model verified as `lyap verify` does it.
+lyap_library(lyap_verify verify_model.cc)
+target_link_libraries(lyap_verify PUBLIC lyap_check lyap_search lyap_sound lyap_simulate
+  lyap_report)

@@ -17,7 +17,8 @@ case "$mode" in
     test -f "$work/prefix/lib/cmake/lyap/lyapConfig.cmake"
     cmake -S "$source/docs/examples" -B "$work/example" -DCMAKE_PREFIX_PATH="$work/prefix" >/dev/null
     cmake --build "$work/example" -j2 >/dev/null
-    "$work/example/lyap_with_duffing" systems | grep -q '^duffing'
+    systems=$("$work/example/lyap_with_duffing" systems)  # not piped into grep -q: SIGPIPE
+    grep -q '^duffing' <<<"$systems"
     "$work/example/lyap_with_duffing" --version
     echo "install: the out-of-tree example built and lists duffing"
     ;;

@@ -1,11 +1,11 @@
-#include "cli/sound_files.h"
+#include "verify/report/sound_files.h"
 
 #include <cinttypes>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
 
-#include "cli/certificate.h"
+#include "verify/report/certificate_json.h"
 #include "core/base/error.h"
 #include "core/base/version.h"
 #include "core/io/atomic_file.h"

@@ -7,20 +7,20 @@
 #include <nlohmann/json.hpp>
 
 #include "core/model/model.h"
-#include "train/loop/trainer.h"
 #include "verify/grid/grid_verifier.h"
 #include "verify/search/ipopt_verifier.h"
 
 namespace lyap {
 
 struct CertificateContext {
-  std::string method =
-      "ours";  // train/methods/methods.h; "unknown" for a model verified on its own
+  std::string method = "ours";  // train/methods/methods.h; "unknown" for a model verified alone
   GridVerifierOptions verifier_options;
   std::optional<uint64_t> seed;
   nlohmann::json settings = nlohmann::json::object();
   double train_seconds = 0.0;
-  const TrainResult* training = nullptr;  // when the certificate comes from `lyap train`
+  // The training summary when the certificate comes from training (TrainingSummaryJson in
+  // train/train_and_certify.h); null otherwise.
+  nlohmann::json training;
 };
 
 nlohmann::json CertificateJson(const Model& model, const GridVerificationSummary& summary,

@@ -1,4 +1,4 @@
-#include "cli/certificate.h"
+#include "verify/report/certificate_json.h"
 
 #include <algorithm>
 #include <cmath>
@@ -133,13 +133,7 @@ json CertificateJson(const Model& model, const GridVerificationSummary& s,
       {"input_bounds", {{"lo", ToJson(p.input_bounds.lo)}, {"hi", ToJson(p.input_bounds.hi)}}}};
   c["clf"] = model.clf->kind();
   c["controller"] = model.controller->kind();
-  if (ctx.training) {
-    const TrainResult& t = *ctx.training;
-    c["training"] = {{"certified", t.certified},
-                     {"epochs", t.epochs},
-                     {"certified_epoch", t.certified_epoch},
-                     {"stop_reason", t.stop_reason}};
-  }
+  if (!ctx.training.is_null()) c["training"] = ctx.training;
   return c;
 }
 

@@ -1,10 +1,10 @@
-#include "cli/simulation_files.h"
+#include "verify/report/simulation_files.h"
 
 #include <algorithm>
 #include <fstream>
 #include <sstream>
 
-#include "cli/certificate.h"
+#include "verify/report/certificate_json.h"
 #include "core/base/error.h"
 #include "core/io/model_io.h"
 

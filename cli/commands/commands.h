@@ -1,0 +1,105 @@
+#pragma once
+// The `lyap` subcommands: each has its arguments, an Add<Name> that declares its options on
+// the CLI11 app and a Run<Name> that runs it (cli/commands/<name>.cc), calling the library's
+// pipelines (train/train_and_certify.h, verify/, verify/report/). cli/lyap_cli.cc dispatches.
+// Run<Name> throws InputError on bad input; the exit codes are below.
+#include <atomic>
+#include <filesystem>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "cli/figures.h"
+#include "core/systems/system_registry.h"
+#include "verify/report/certified_region.h"
+#include "verify/simulate/simulator.h"
+#include "verify/sound/sound_certificate.h"
+
+namespace lyap::cli {
+
+constexpr int kExitFailure = 1;
+constexpr int kExitUsage = 2;
+constexpr int kExitNotCertified = 3;
+constexpr int kExitInterrupted = 130;
+
+// Set by SIGINT/SIGTERM during `lyap train`: the trainer stops at the next epoch and the
+// staged output is discarded, so DIR keeps its previous contents.
+extern std::atomic<bool> g_cancel;
+extern "C" void OnSignal(int);
+
+// ---- shared by several commands (cli/commands/common.cc) ------------------------------
+
+// "name=value" split at the first '='; InputError naming `flag` otherwise.
+std::pair<std::string, std::string> SplitAssignment(const std::string& text, const char* flag);
+std::string Join(const std::vector<double>& v);
+std::vector<std::string> SplitList(const std::string& text);
+
+// --slice X,Y (state names or indices), --at s1,...,sn, --size WxH, --resolution N.
+struct FigureArgs {
+  std::string slice, at, size;
+  int resolution = 301;
+  int trajectories = 20;
+};
+void AddFigureOptions(CLI::App* app, FigureArgs& args, bool with_trajectories);
+FigureOptions ParseFigureArgs(const FigureArgs& args, const Problem& problem);
+// Trajectories for the figures: from the certified ROA, or the whole box when there is none.
+std::vector<Trajectory> FigureTrajectories(const Model& model, const CertifiedRegion& region,
+                                           int count);
+void PrintFigures(const std::vector<std::filesystem::path>& paths);
+
+// ---- lyap systems ---------------------------------------------------------------------
+void AddSystems(CLI::App& app);
+int RunSystems(const SystemRegistry& registry);
+
+// ---- lyap train -----------------------------------------------------------------------
+struct TrainArgs {
+  std::string system, config, out, shaping, method = "ours";
+  std::vector<std::string> params, sets;
+  int64_t seed = -1;
+  bool quiet = false;
+  bool plot = false;
+  bool sound = true;
+  FigureArgs figures;
+};
+void AddTrain(CLI::App& app, TrainArgs& args);
+int RunTrain(const SystemRegistry& registry, const TrainArgs& args);
+
+// ---- lyap verify ----------------------------------------------------------------------
+struct VerifyArgs {
+  std::string model, out, verifier = "grid", boxes, replay;
+  double rho = 0.0;
+  SoundCertificateOptions sound;
+  double spacing = 0.0;
+  double overlooked_radius = -1.0;  // < 0: the model's own
+  int64_t random_points = 250000;
+  int starts = 64;
+  int threads = 0;
+  bool ipopt_print = false;
+};
+void AddVerify(CLI::App& app, VerifyArgs& args);
+int RunVerify(const SystemRegistry& registry, const VerifyArgs& args);
+
+// ---- lyap simulate --------------------------------------------------------------------
+struct SimulateArgs {
+  std::string model, out, from = "roa", certificate;
+  int count = 100;
+  int64_t seed = 1;
+  double rho = 0.0;
+  SimulatorOptions options;
+  bool plot = false;
+  FigureArgs figures;
+};
+void AddSimulate(CLI::App& app, SimulateArgs& args);
+int RunSimulate(const SystemRegistry& registry, const SimulateArgs& args);
+
+// ---- lyap plot ------------------------------------------------------------------------
+struct PlotArgs {
+  std::string dir, out, certificate;
+  FigureArgs figures;
+};
+void AddPlot(CLI::App& app, PlotArgs& args);
+int RunPlot(const SystemRegistry& registry, const PlotArgs& args);
+
+}  // namespace lyap::cli

@@ -1,0 +1,126 @@
+// lyap train: TrainAndCertify (train/train_and_certify.h) into an output directory.
+#include <csignal>
+#include <cstdio>
+#include <iostream>
+
+#include "cli/commands/commands.h"
+#include "cli/config_file.h"
+#include "core/base/error.h"
+#include "core/io/atomic_file.h"
+#include "train/train_and_certify.h"
+
+namespace lyap::cli {
+
+int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
+  if (args.out.empty()) throw InputError("lyap train needs --out DIR");
+  RunConfig config;
+  if (!args.config.empty()) config = LoadRunConfig(args.config);
+  const std::string name = !args.system.empty() ? args.system : config.system.value_or("");
+  if (name.empty()) throw InputError("lyap train needs --system NAME (or system.name in --config)");
+  const SystemEntry& entry = registry.Find(name);
+
+  ParameterValues params = config.parameters;
+  for (const auto& text : args.params) {
+    const auto [k, v] = SplitAssignment(text, "--param");
+    params[k] = ParseFiniteNumber("parameter " + k, v);
+  }
+  Problem problem = Problem::Default(registry.Create(name, params));
+  if (config.domain) problem.domain = *config.domain;
+  if (config.input_bounds) problem.input_bounds = *config.input_bounds;
+  problem.Validate();
+
+  // Precedence: built-in defaults < the system's paper settings < the method < config < flags.
+  const MethodEntry& method = FindMethod(args.method);
+  TrainerOptions options = MethodTrainerOptions(entry, method);
+  for (const auto& [k, v] : config.train) SetTrainerOption(options, k, v);
+  for (const auto& text : args.sets) {
+    const auto [k, v] = SplitAssignment(text, "--set");
+    SetTrainerOption(options, k, v);
+  }
+  if (args.seed >= 0) options.seed = static_cast<uint64_t>(args.seed);
+  if (!args.shaping.empty()) SetTrainerOption(options, "shaping", args.shaping);
+  options.quiet = args.quiet;
+  options.Validate();  // bad options fail here, before the output directory is touched
+  const FigureOptions figure_options =
+      args.plot ? ParseFigureArgs(args.figures, problem) : FigureOptions{};
+
+  AtomicDirectory out(args.out, "model.json");  // checked before the long run, committed after it
+
+  auto progress = [&](const EpochRecord& e) {
+    if (options.quiet || !e.checked) return;
+    if (!e.stepped) {
+      std::fprintf(
+          stderr,
+          "[%7.1fs] epoch %4d %-4s final check: %lld violations, rho %.4g, area %.4g | best %.4g\n",
+          e.elapsed, e.epoch, e.phase.c_str(), static_cast<long long>(e.check_violations),
+          e.check_rho, e.check_area, e.best_area);
+      return;
+    }
+    std::fprintf(stderr,
+                 "[%7.1fs] epoch %4d %-4s loss %.4g (lya %.3g clip %.3g shape %.3g) points %lld | "
+                 "check: %lld violations, rho %.4g, area %.4g | best %.4g\n",
+                 e.elapsed, e.epoch, e.phase.c_str(), e.loss.total, e.loss.lyapunov, e.loss.clip,
+                 e.loss.shape, static_cast<long long>(e.train_points),
+                 static_cast<long long>(e.check_violations), e.check_rho, e.check_area,
+                 e.best_area);
+  };
+  if (!options.quiet)
+    std::fprintf(stderr, "lyap train: %s, method %s, seed %llu, shaping %s, %lld threads\n",
+                 name.c_str(), method.name.c_str(), static_cast<unsigned long long>(options.seed),
+                 options.loss.shaping ? "on" : "off", static_cast<long long>(options.threads));
+  g_cancel.store(false);
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  TrainAndCertifyOptions certify;
+  certify.sound = args.sound;
+  TrainAndCertifyResult result;
+  try {
+    result = TrainAndCertify(problem, method, options, certify, progress, &g_cancel);
+  } catch (const Cancelled&) {
+    std::cerr << "lyap: interrupted; " << args.out << " left as it was\n";
+    return kExitInterrupted;
+  }
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+  WriteTrainingOutputs(result, out.staging());
+  const Model& model = result.training.model;
+  std::vector<std::filesystem::path> figures;
+  if (args.plot) {
+    const CertifiedRegion region = CertifiedRegionFromJson(result.certificate);
+    for (const auto& f :
+         WriteFigures(model, region, FigureTrajectories(model, region, args.figures.trajectories),
+                      figure_options, out.staging()))
+      figures.push_back(std::filesystem::path(args.out) / f.filename());
+  }
+  out.Commit();
+
+  std::cout << TrainingReportText(result) << "wrote " << args.out
+            << "/model.json, certificate.json, history.csv"
+            << (result.sound ? ", sound_certificate.json" : "") << "\n";
+  if (!figures.empty()) PrintFigures(figures);
+  // Exit 0 only for what is really shown: the whole domain, overlooked ball included.
+  return result.training.certificate.verified ? 0 : kExitNotCertified;
+}
+
+void AddTrain(CLI::App& app, TrainArgs& args) {
+  CLI::App* t = app.add_subcommand("train", "Train and certify a neural CLF and its controller");
+  t->add_option("--system", args.system, "System name (see `lyap systems`)");
+  t->add_option("--param", args.params, "System parameter NAME=VALUE (repeatable)");
+  t->add_option("--method", args.method,
+                "ours (default), ours-t, ours-l, lqr, nlc, ulc, lsnnc; docs/methods.md");
+  t->add_option("--seed", args.seed, "Random seed (default 10)")->check(CLI::NonNegativeNumber);
+  t->add_option("--shaping", args.shaping, "Geometric shaping term on|off (default on)")
+      ->check(CLI::IsMember({"on", "off", "true", "false"}));
+  t->add_option("--config", args.config, "TOML config file ([system], [train])")
+      ->check(CLI::ExistingFile);
+  t->add_option("--set", args.sets, "Training option NAME=VALUE (repeatable; see `lyap systems`)");
+  t->add_option("--out", args.out, "Output directory (model.json, certificate.json, history.csv)");
+  t->add_flag("--quiet,-q", args.quiet, "No progress on stderr");
+  t->add_flag("--plot", args.plot, "Also write the figures (figure_*.png) into DIR");
+  t->add_flag(
+      "--sound,!--no-sound", args.sound,
+      "Prove the certified level with the sound verifier too (sound_certificate.json; default on)");
+  AddFigureOptions(t, args.figures, true);
+}
+
+}  // namespace lyap::cli

@@ -1,0 +1,167 @@
+// lyap verify: the grid, Ipopt and sound verifiers on a saved model.
+#include <iostream>
+
+#include "cli/commands/commands.h"
+#include "core/base/error.h"
+#include "core/io/atomic_file.h"
+#include "core/io/model_io.h"
+#include "verify/report/sound_files.h"
+#include "verify/verify_model.h"
+
+namespace lyap::cli {
+
+// lyap verify --verifier sound: the complete sound certificate, or the replay of a box list.
+int RunSoundVerify(const Model& model, const VerifyArgs& args) {
+  const ClosedLoop loop = model.closed_loop();
+  SoundCertificateOptions options = args.sound;
+  options.rho = args.rho;
+  // Without --rho, the claim of the certificate beside the model (the grid's level) is the
+  // level wanted; without one, as high as the boundary allows.
+  if (!(options.rho > 0.0) && args.replay.empty()) {
+    const auto certificate = LoadCertificate("", args.model, model);
+    if (certificate) {
+      const CertifiedRegion region = CertifiedRegionFromJson(*certificate);
+      if (region.verified && region.rho > 0.0) {
+        options.rho = region.rho;
+        std::cout << "wanted level: rho = " << FormatShort(region.rho)
+                  << " from the certificate beside the model (" << region.description << ")\n";
+      }
+    }
+  }
+  options.boxes.threads = args.threads;
+  if (!args.replay.empty()) {
+    ProofBoxesHeader header;
+    const std::vector<ProofLeaf> leaves = ReadProofBoxes(args.replay, header);
+    if (header.model_hash != ModelHash(model))
+      throw InputError(StrCat(args.replay, " was written for another model (hash ",
+                              header.model_hash, ", this model's is ", ModelHash(model), ")"));
+    header.options.threads = args.threads;
+    const CertificateReplay r =
+        ReplayCertificate(loop, header.rho, header.options, leaves, options);
+    std::cout << "replay of " << args.replay << ": " << r.boxes.leaves << " leaves, "
+              << r.boxes.rechecked << " re-checked, "
+              << (r.boxes.valid ? "every verdict holds and the leaves tile Omega"
+                                : "INVALID: " + r.boxes.problem)
+              << "\n"
+              << "  V > rho = " << FormatShort(header.rho)
+              << " on the boundary: " << (r.boundary_holds ? "proven again" : "NOT proven")
+              << " (lower bound " << FormatShort(r.boundary.lower_bound)
+              << ")\n  the cube |s - s*|_inf <= " << FormatShort(header.options.ball_radius)
+              << " left to the local certificate: "
+              << (r.cube_covered
+                      ? StrCat("proven again (up to ", FormatShort(r.local.radius), ")")
+                      : StrCat("NOT proven (",
+                               r.local.proven ? StrCat("only up to ", FormatShort(r.local.radius))
+                                              : r.local.reason,
+                               ")"))
+              << "\n  verdict: " << r.verdict << "; " << FormatShort(r.seconds) << " s\n";
+    return r.verdict == "asymptotic stability" ? 0 : kExitNotCertified;
+  }
+  const SoundCertificate cert = CertifySound(loop, options);
+  const SoundVerificationSummary& d = cert.decrease;
+  std::cout << "lyap verify (sound): " << model.problem.system->name() << ", " << model.clf->kind()
+            << " CLF, " << model.controller->kind() << " controller\n  verdict: " << cert.verdict
+            << " (rho = " << FormatShort(cert.rho) << ", " << FormatShort(cert.seconds) << " s)\n  "
+            << cert.statement << "\n  boxes: " << d.boxes << " evaluated, " << d.proven_leaves
+            << " proven, " << d.outside_leaves << " outside, " << d.failed.size() << " failed ("
+            << d.counterexamples << " true counterexamples); boundary " << cert.boundary.boxes
+            << " boxes; local: "
+            << (cert.local.proven ? StrCat("cube half-width ", FormatShort(cert.local.radius))
+                                  : cert.local.reason)
+            << "\n";
+  for (size_t i = 0; i < d.failed.size() && i < 5; ++i)
+    std::cout << "  failed box centre (" << d.failed[i].centre.transpose()
+              << "): V' = " << d.failed[i].vdot_centre
+              << (d.failed[i].counterexample ? "  COUNTEREXAMPLE" : "  (looseness)") << "\n";
+  nlohmann::json json = SoundCertificateJson(model, cert, options);
+  if (!args.boxes.empty() && !d.leaves.empty()) {
+    ProofBoxesHeader header{ModelHash(model), model.problem.system->name(), cert.rho,
+                            options.boxes};
+    header.options.ball_radius = d.ball_radius;
+    WriteProofBoxes(args.boxes, header, d.leaves);
+    json["boxes_file"] = args.boxes;
+    std::cout << "wrote " << args.boxes << " (" << d.leaves.size()
+              << " leaves; replay with lyap verify " << args.model << " --replay " << args.boxes
+              << ")\n";
+  }
+  if (!args.out.empty()) {
+    WriteFileAtomically(args.out, json.dump(2) + "\n");
+    std::cout << "wrote " << args.out << "\n";
+  }
+  return cert.proven ? 0 : kExitNotCertified;
+}
+
+int RunVerify(const SystemRegistry& registry, const VerifyArgs& args) {
+  const Model model = LoadModel(args.model, registry);
+  if (args.verifier == "sound" || !args.replay.empty()) return RunSoundVerify(model, args);
+  VerifyModelOptions options;
+  options.verifier = ParseGridOrSolver(args.verifier);
+  options.settings = {{"model", args.model}, {"verifier", args.verifier}};
+  GridVerifierOptions& grid = options.grid;
+  if (args.spacing > 0) {
+    grid.spacing = args.spacing;
+  } else {
+    // The system's dense spacing when it has one (its paper setting), else the default.
+    for (const auto& [k, v] : registry.Find(model.problem.system->name()).training_defaults)
+      if (k == "verify_spacing") grid.spacing = v;
+  }
+  grid.threads = args.threads;
+  grid.random_points = args.random_points;
+  grid.overlooked_radius =
+      args.overlooked_radius >= 0 ? args.overlooked_radius : model.overlooked_radius;
+  options.ipopt.grid_starts = (args.starts + 1) / 2;
+  options.ipopt.random_starts = args.starts / 2;
+  options.ipopt.print = args.ipopt_print;
+  const ModelVerification result = VerifyModel(model, options);
+  std::cout << result.report;
+  if (!args.out.empty()) {
+    WriteFileAtomically(args.out, result.certificate.dump(2) + "\n");
+    std::cout << "wrote " << args.out << "\n";
+  }
+  return result.verified ? 0 : kExitNotCertified;
+}
+
+void AddVerify(CLI::App& app, VerifyArgs& args) {
+  CLI::App* v = app.add_subcommand("verify", "Re-verify a saved model on a dense grid");
+  v->add_option("model", args.model, "model.json")->required()->check(CLI::ExistingFile);
+  v->add_option("--spacing", args.spacing, "Grid spacing (default: the system's dense spacing)")
+      ->check(CLI::PositiveNumber);
+  v->add_option("--out", args.out, "Write the certificate JSON here");
+  v->add_option("--random-points", args.random_points,
+                "Uniform random points checked besides the grid (default 250000)")
+      ->check(CLI::NonNegativeNumber);
+  v->add_option("--threads", args.threads, "OpenMP threads (0 = all)")
+      ->check(CLI::NonNegativeNumber);
+  v->add_option("--verifier", args.verifier,
+                "grid (default), ipopt, both (with a comparison), or sound (interval proof, "
+                "docs/verification.md)")
+      ->check(CLI::IsMember({"grid", "ipopt", "both", "sound"}));
+  v->add_option("--rho", args.rho,
+                "sound: the level to prove (default: as high as V on the boundary allows)")
+      ->check(CLI::PositiveNumber);
+  v->add_option("--boxes", args.boxes, "sound: write the proof's box list here (for --replay)");
+  v->add_option("--replay", args.replay,
+                "Re-check a box list written by --boxes against this model")
+      ->check(CLI::ExistingFile);
+  v->add_option(
+       "--ball-radius", args.sound.boxes.ball_radius,
+       "sound: the cube around s* left out when the local certificate fails (default 1e-4)")
+      ->check(CLI::PositiveNumber);
+  v->add_option("--min-half-width", args.sound.boxes.min_half_width,
+                "sound: smallest box half-width (default 1e-7)")
+      ->check(CLI::PositiveNumber);
+  v->add_option("--max-boxes", args.sound.boxes.max_boxes,
+                "sound: boxes evaluated at most (default 2e6)")
+      ->check(CLI::PositiveNumber);
+  v->add_option("--starts", args.starts,
+                "Ipopt starts per search (half from the grid, half Halton; default 64)")
+      ->check(CLI::PositiveNumber);
+  v->add_flag("--ipopt-print", args.ipopt_print, "Show Ipopt's own output (silenced by default)");
+  v->add_option(
+       "--overlooked-radius", args.overlooked_radius,
+       "Also state the verdict with the ball |s - s*| < R unchecked, as NLC-style methods do "
+       "(default: the model's own, 0 for lyap's method)")
+      ->check(CLI::NonNegativeNumber);
+}
+
+}  // namespace lyap::cli

@@ -1,0 +1,110 @@
+#include "train/train_and_certify.h"
+
+#include "core/base/error.h"
+#include "core/io/atomic_file.h"
+#include "core/io/model_io.h"
+#include "verify/report/certificate_json.h"
+#include "verify/report/sound_files.h"
+
+namespace lyap {
+
+namespace {
+
+std::string HistoryCsv(const TrainResult& r) {
+  std::string csv =
+      "epoch,phase,loss,loss_lyapunov,loss_clip,loss_shape,fraction_above_margin,train_points,"
+      "checked,check_violations,check_rho,check_area,best_area,elapsed_s\n";
+  for (const EpochRecord& e : r.history)
+    csv += StrCat(e.epoch, ",", e.phase, ",", e.loss.total, ",", e.loss.lyapunov, ",", e.loss.clip,
+                  ",", e.loss.shape, ",", e.loss.fraction_above_margin, ",", e.train_points, ",",
+                  e.checked ? 1 : 0, ",", e.check_violations, ",", e.check_rho, ",", e.check_area,
+                  ",", e.best_area, ",", e.elapsed, "\n");
+  return csv;
+}
+
+// The settings a certificate records: every trainer option, or for the LQR baseline (which
+// trains nothing) what it used.
+nlohmann::json SettingsJson(const MethodEntry& method, const TrainerOptions& options) {
+  if (method.runner == MethodEntry::Runner::kNone)
+    return {{"lqr_Q", "identity"},
+            {"lqr_R", "identity"},
+            {"verify_spacing", options.verify_spacing},
+            {"random_points", options.random_points},
+            {"overlooked_radius", options.overlooked_radius}};
+  nlohmann::json settings = nlohmann::json::object();
+  for (const auto& info : TrainerOptionTable()) settings[info.name] = info.get(options);
+  return settings;
+}
+
+}  // namespace
+
+nlohmann::json TrainingSummaryJson(const TrainResult& t) {
+  return {{"certified", t.certified},
+          {"epochs", t.epochs},
+          {"certified_epoch", t.certified_epoch},
+          {"stop_reason", t.stop_reason}};
+}
+
+TrainAndCertifyResult TrainAndCertify(const Problem& problem, const MethodEntry& method,
+                                      const TrainerOptions& options,
+                                      const TrainAndCertifyOptions& certify,
+                                      const std::function<void(const EpochRecord&)>& progress,
+                                      const std::atomic<bool>* cancel) {
+  options.Validate();
+  TrainAndCertifyResult out;
+  out.training = RunMethod(problem, method, options, progress, cancel);
+  const TrainResult& t = out.training;
+
+  CertificateContext ctx;
+  ctx.method = method.name;
+  ctx.verifier_options.spacing = options.verify_spacing;
+  ctx.verifier_options.random_points = options.random_points;
+  ctx.seed = options.seed;
+  ctx.settings = SettingsJson(method, options);
+  ctx.train_seconds = t.train_seconds;
+  ctx.training = TrainingSummaryJson(t);
+  out.certificate = CertificateJson(t.model, t.certificate, ctx);
+
+  if (certify.sound && t.certified) {
+    SoundCertificateOptions& so = out.sound_options;
+    so.rho = t.certificate.rho;
+    so.boxes.max_boxes = certify.sound_max_boxes;
+    so.level_rounds = certify.sound_level_rounds;
+    so.boxes.threads = static_cast<int>(options.threads);
+    try {
+      out.sound = CertifySound(t.model.closed_loop(), so);
+    } catch (const InputError& e) {
+      out.sound_not_applicable = e.what();
+    }
+  }
+  return out;
+}
+
+void WriteTrainingOutputs(const TrainAndCertifyResult& r, const std::filesystem::path& dir) {
+  SaveModel(r.training.model, dir / "model.json");
+  WriteFileAtomically(dir / "certificate.json", r.certificate.dump(2) + "\n");
+  WriteFileAtomically(dir / "history.csv", HistoryCsv(r.training));
+  if (r.sound)
+    WriteFileAtomically(dir / "sound_certificate.json",
+                        SoundCertificateJson(r.training.model, *r.sound, r.sound_options).dump(2) +
+                            "\n");
+}
+
+std::string TrainingReportText(const TrainAndCertifyResult& r) {
+  const TrainResult& t = r.training;
+  std::string text = CertificateText(t.model, t.certificate, t.train_seconds);
+  text += StrCat("  training: ", t.epochs, " epochs, ", t.stop_reason,
+                 t.certified ? StrCat(", certified model from epoch ", t.certified_epoch) : "",
+                 "\n");
+  if (r.sound) {
+    const SoundCertificate& sc = *r.sound;
+    text += StrCat("  sound verifier: ", sc.verdict, " on {V <= ", FormatShort(sc.rho), "}",
+                   sc.decrease.box_limit_reached ? " (box limit of this quick check reached)" : "",
+                   ", ", FormatShort(sc.seconds), " s; sound_certificate.json\n");
+  } else if (!r.sound_not_applicable.empty()) {
+    text += StrCat("  sound verifier: not applicable (", r.sound_not_applicable, ")\n");
+  }
+  return text;
+}
+
+}  // namespace lyap

@@ -1,0 +1,61 @@
+#pragma once
+// The main job as a library function: train a method on a problem, certify the result on the
+// dense grid (the trainer's final verdict) and, for a certified model, prove the certified
+// level with the sound verifier (a bounded quick check). `lyap train` and the benchmark both
+// call it; WriteTrainingOutputs writes what `lyap train` leaves in its output directory.
+//
+// This is the one place that joins training to the solver-backed verifiers: lyap_train itself
+// links only the grid check (docs/design.md), lyap_pipeline links both.
+#include <atomic>
+#include <filesystem>
+#include <functional>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "train/loop/trainer.h"
+#include "train/methods/methods.h"
+#include "verify/sound/sound_certificate.h"
+
+namespace lyap {
+
+struct TrainAndCertifyOptions {
+  // Prove the grid's certified level with the sound verifier after training.
+  bool sound = true;
+  // The quick check's bounds: a failing proof stops at this many boxes and level rounds
+  // (`lyap verify --verifier sound` goes further).
+  int64_t sound_max_boxes = 500'000;
+  int sound_level_rounds = 2;
+};
+
+struct TrainAndCertifyResult {
+  TrainResult training;
+  nlohmann::json certificate;  // certificate.json (docs/model-format.md)
+  // The sound check's outcome, when it ran (sound on and the model certified).
+  std::optional<SoundCertificate> sound;
+  SoundCertificateOptions sound_options;
+  // Why the sound check did not run although asked for (e.g. a controller it cannot bound);
+  // empty otherwise.
+  std::string sound_not_applicable;
+};
+
+// The training summary that certificate.json carries in "training".
+nlohmann::json TrainingSummaryJson(const TrainResult& result);
+
+// `options` is validated first (InputError). `progress` and `cancel` as in Trainer::Train
+// (throws Cancelled when cancelled).
+TrainAndCertifyResult TrainAndCertify(
+    const Problem& problem, const MethodEntry& method, const TrainerOptions& options,
+    const TrainAndCertifyOptions& certify = {},
+    const std::function<void(const EpochRecord&)>& progress = nullptr,
+    const std::atomic<bool>* cancel = nullptr);
+
+// Writes model.json, certificate.json, history.csv and (when the sound check ran)
+// sound_certificate.json into `dir`, each atomically.
+void WriteTrainingOutputs(const TrainAndCertifyResult& result, const std::filesystem::path& dir);
+
+// The terminal summary `lyap train` prints: the certificate, the training and the sound check.
+std::string TrainingReportText(const TrainAndCertifyResult& result);
+
+}  // namespace lyap
