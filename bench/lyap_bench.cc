@@ -20,8 +20,8 @@
 #include "core/io/atomic_file.h"
 #include "core/systems/system_registry.h"
 #include "train/loop/trainer.h"
-#include "train/train_and_certify.h"
 #include "train/methods/methods.h"
+#include "train/train_and_certify.h"
 #include "verify/grid/grid_verifier.h"
 #include "verify/grid/initial_states.h"
 #include "verify/search/ipopt_verifier.h"
@@ -296,13 +296,13 @@ int main(int argc, char** argv) {
       secs.push_back(c.seconds);
     }
     if (c.proven) sound_seconds[r.system].push_back(Median(secs));
-    md << "| " << r.system << " | " << r.seed << " | " << c.verdict << " | " << Fixed(so.rho, 6)
-       << " | " << Fixed(c.rho, 6) << " | " << (c.local.proven ? Fixed(c.local.radius, 4) : "-")
-       << " | " << c.decrease.boxes << " | " << c.decrease.proven_leaves << " | "
-       << c.decrease.failed.size() << " (" << c.decrease.counterexamples << ") | "
-       << c.decrease.delta << " | " << Fixed(Median(secs), 2) << " ["
-       << Fixed(*std::min_element(secs.begin(), secs.end()), 2) << ", "
-       << Fixed(*std::max_element(secs.begin(), secs.end()), 2) << "] | "
+    md << "| " << r.system << " | " << r.seed << " | " << SoundVerdictName(c.verdict) << " | "
+       << Fixed(so.rho, 6) << " | " << Fixed(c.rho, 6) << " | "
+       << (c.local.proven ? Fixed(c.local.radius, 4) : "-") << " | " << c.decrease.boxes << " | "
+       << c.decrease.proven_leaves << " | " << c.decrease.failed.size() << " ("
+       << c.decrease.counterexamples << ") | " << c.decrease.delta << " | "
+       << Fixed(Median(secs), 2) << " [" << Fixed(*std::min_element(secs.begin(), secs.end()), 2)
+       << ", " << Fixed(*std::max_element(secs.begin(), secs.end()), 2) << "] | "
        << Fixed(r.result.verify_seconds, 2) << " |\n";
   }
   for (const auto& [name, secs] : sound_seconds)
@@ -324,8 +324,7 @@ int main(int argc, char** argv) {
     for (const std::string& method : methods)
       for (const std::string& seed : method_seeds) {
         const MethodEntry& entry = FindMethod(method);
-        if (entry.runner == MethodEntry::Runner::kNone && seed != method_seeds.front())
-          continue;  // no seed
+        if (!entry.trains && seed != method_seeds.front()) continue;  // no seed
         TrainerOptions o = MethodTrainerOptions(registry.Find(name), entry);
         o.seed = std::stoull(seed);
         const auto t0 = std::chrono::steady_clock::now();

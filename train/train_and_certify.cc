@@ -15,17 +15,17 @@ std::string HistoryCsv(const TrainResult& r) {
       "epoch,phase,loss,loss_lyapunov,loss_clip,loss_shape,fraction_above_margin,train_points,"
       "checked,check_violations,check_rho,check_area,best_area,elapsed_s\n";
   for (const EpochRecord& e : r.history)
-    csv += StrCat(e.epoch, ",", e.phase, ",", e.loss.total, ",", e.loss.lyapunov, ",", e.loss.clip,
-                  ",", e.loss.shape, ",", e.loss.fraction_above_margin, ",", e.train_points, ",",
-                  e.checked ? 1 : 0, ",", e.check_violations, ",", e.check_rho, ",", e.check_area,
-                  ",", e.best_area, ",", e.elapsed, "\n");
+    csv += StrCat(e.epoch, ",", TrainingPhaseName(e.phase), ",", e.loss.total, ",", e.loss.lyapunov,
+                  ",", e.loss.clip, ",", e.loss.shape, ",", e.loss.fraction_above_margin, ",",
+                  e.train_points, ",", e.checked ? 1 : 0, ",", e.check_violations, ",", e.check_rho,
+                  ",", e.check_area, ",", e.best_area, ",", e.elapsed, "\n");
   return csv;
 }
 
 // The settings a certificate records: every trainer option, or for the LQR baseline (which
 // trains nothing) what it used.
 nlohmann::json SettingsJson(const MethodEntry& method, const TrainerOptions& options) {
-  if (method.runner == MethodEntry::Runner::kNone)
+  if (!method.trains)
     return {{"lqr_Q", "identity"},
             {"lqr_R", "identity"},
             {"verify_spacing", options.verify_spacing},
@@ -85,20 +85,21 @@ void WriteTrainingOutputs(const TrainAndCertifyResult& r, const std::filesystem:
   WriteFileAtomically(dir / "certificate.json", r.certificate.dump(2) + "\n");
   WriteFileAtomically(dir / "history.csv", HistoryCsv(r.training));
   if (r.sound)
-    WriteFileAtomically(dir / "sound_certificate.json",
-                        SoundCertificateJson(r.training.model, *r.sound, r.sound_options).dump(2) +
-                            "\n");
+    WriteFileAtomically(
+        dir / "sound_certificate.json",
+        SoundCertificateJson(r.training.model, *r.sound, r.sound_options).dump(2) + "\n");
 }
 
 std::string TrainingReportText(const TrainAndCertifyResult& r) {
   const TrainResult& t = r.training;
   std::string text = CertificateText(t.model, t.certificate, t.train_seconds);
-  text += StrCat("  training: ", t.epochs, " epochs, ", t.stop_reason,
-                 t.certified ? StrCat(", certified model from epoch ", t.certified_epoch) : "",
-                 "\n");
+  text +=
+      StrCat("  training: ", t.epochs, " epochs, ", t.stop_reason,
+             t.certified ? StrCat(", certified model from epoch ", t.certified_epoch) : "", "\n");
   if (r.sound) {
     const SoundCertificate& sc = *r.sound;
-    text += StrCat("  sound verifier: ", sc.verdict, " on {V <= ", FormatShort(sc.rho), "}",
+    text += StrCat("  sound verifier: ", SoundVerdictName(sc.verdict),
+                   " on {V <= ", FormatShort(sc.rho), "}",
                    sc.decrease.box_limit_reached ? " (box limit of this quick check reached)" : "",
                    ", ", FormatShort(sc.seconds), " s; sound_certificate.json\n");
   } else if (!r.sound_not_applicable.empty()) {

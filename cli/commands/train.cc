@@ -52,15 +52,15 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
       std::fprintf(
           stderr,
           "[%7.1fs] epoch %4d %-4s final check: %lld violations, rho %.4g, area %.4g | best %.4g\n",
-          e.elapsed, e.epoch, e.phase.c_str(), static_cast<long long>(e.check_violations),
-          e.check_rho, e.check_area, e.best_area);
+          e.elapsed, e.epoch, TrainingPhaseName(e.phase),
+          static_cast<long long>(e.check_violations), e.check_rho, e.check_area, e.best_area);
       return;
     }
     std::fprintf(stderr,
                  "[%7.1fs] epoch %4d %-4s loss %.4g (lya %.3g clip %.3g shape %.3g) points %lld | "
                  "check: %lld violations, rho %.4g, area %.4g | best %.4g\n",
-                 e.elapsed, e.epoch, e.phase.c_str(), e.loss.total, e.loss.lyapunov, e.loss.clip,
-                 e.loss.shape, static_cast<long long>(e.train_points),
+                 e.elapsed, e.epoch, TrainingPhaseName(e.phase), e.loss.total, e.loss.lyapunov,
+                 e.loss.clip, e.loss.shape, static_cast<long long>(e.train_points),
                  static_cast<long long>(e.check_violations), e.check_rho, e.check_area,
                  e.best_area);
   };

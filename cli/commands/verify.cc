@@ -54,13 +54,15 @@ int RunSoundVerify(const Model& model, const VerifyArgs& args) {
                                r.local.proven ? StrCat("only up to ", FormatShort(r.local.radius))
                                               : r.local.reason,
                                ")"))
-              << "\n  verdict: " << r.verdict << "; " << FormatShort(r.seconds) << " s\n";
-    return r.verdict == "asymptotic stability" ? 0 : kExitNotCertified;
+              << "\n  verdict: " << SoundVerdictName(r.verdict) << "; " << FormatShort(r.seconds)
+              << " s\n";
+    return r.verdict == SoundVerdict::kAsymptoticStability ? 0 : kExitNotCertified;
   }
   const SoundCertificate cert = CertifySound(loop, options);
   const SoundVerificationSummary& d = cert.decrease;
   std::cout << "lyap verify (sound): " << model.problem.system->name() << ", " << model.clf->kind()
-            << " CLF, " << model.controller->kind() << " controller\n  verdict: " << cert.verdict
+            << " CLF, " << model.controller->kind()
+            << " controller\n  verdict: " << SoundVerdictName(cert.verdict)
             << " (rho = " << FormatShort(cert.rho) << ", " << FormatShort(cert.seconds) << " s)\n  "
             << cert.statement << "\n  boxes: " << d.boxes << " evaluated, " << d.proven_leaves
             << " proven, " << d.outside_leaves << " outside, " << d.failed.size() << " failed ("

@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/io/json_reader.h"  // ToJson of vectors and matrices
 #include "core/model/model.h"
 #include "core/systems/system_registry.h"
 
@@ -21,8 +22,5 @@ Model ParseModel(const std::string& text, const SystemRegistry& registry,
                  const std::string& source);
 Model LoadModel(const std::filesystem::path& path, const SystemRegistry& registry);
 void SaveModel(const Model& model, const std::filesystem::path& path);  // atomic
-
-nlohmann::json ToJson(const Vec& v);
-nlohmann::json ToJson(const Mat& M);  // rows of numbers
 
 }  // namespace lyap

@@ -2,9 +2,11 @@
 
 #include "core/base/error.h"
 #include "core/clf/quadratic_clf.h"
+#include "core/io/component_formats.h"
 #include "core/io/model_io.h"
 #include "core/math/riccati.h"
 #include "tests/test_utilities.h"
+#include "train/loop/initial_controller.h"
 #include "train/loop/trainer.h"
 
 namespace lyap {
@@ -105,6 +107,69 @@ TEST(ModelIoTest, BadModelsGiveClearErrors) {
 
 TEST(ModelIoTest, MissingFile) {
   EXPECT_THROW(LoadModel("/nonexistent/model.json", Registry()), InputError);
+}
+
+}  // namespace
+}  // namespace lyap
+
+namespace lyap {
+namespace {
+
+// The kinds model.json knows come from one registry: each name is unique, unknown kinds are
+// refused with the registered names, and a front end can add a kind of its own that then
+// round-trips like a built-in (here the autonomous `none` controller, which has no built-in
+// JSON form).
+TEST(ComponentFormatsTest, RegistryNamesKindsAndTakesNewOnes) {
+  EXPECT_EQ(ClfKindNames(), "\"sos\", \"mlp\" or \"quadratic\"");
+  EXPECT_EQ(ControllerKindNames(), "\"clf_bounded\", \"lqr\", \"tanh_lqr\" or \"network\"");
+  EXPECT_THROW(RegisterClfFormat(ClfFormats().front()), InputError);  // name taken
+  EXPECT_THROW(RegisterControllerFormat({"half_made", nullptr, nullptr}), InputError);
+
+  const Problem p = Problem::Default(Registry().Create("pendulum", {}));
+  const LqrDesign lqr = DesignLqr(p, Mat::Identity(2, 2), Mat::Identity(1, 1));
+  const Model unforeseen(p, std::make_unique<QuadraticClf>(lqr.P, p.s_star),
+                         std::make_unique<ZeroController>(1));
+  try {
+    ModelToJson(unforeseen);
+    ADD_FAILURE() << "a kind without a format was written";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("'none'"), std::string::npos) << e.what();
+  }
+  json doc = ModelToJson(SosModel("pendulum"));
+  doc["controller"]["kind"] = "none";
+  try {
+    ParseModel(doc.dump(), Registry(), "m.json");
+    ADD_FAILURE() << "an unregistered kind was read";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("\"network\""), std::string::npos) << e.what();
+  }
+
+  RegisterControllerFormat(
+      {"none", [](const Controller&) { return json::object(); },
+       [](const JsonReader&, const Problem& problem) -> std::unique_ptr<Controller> {
+         return std::make_unique<ZeroController>(problem.m());
+       }});
+  const Model back = ParseModel(ModelToJson(unforeseen).dump(), Registry(), "test");
+  EXPECT_EQ(back.controller->kind(), "none");
+  ExpectSameClosedLoop(unforeseen, back);
+}
+
+// Every registered kind writes the kind() of its class and reads back the same closed loop.
+TEST(ComponentFormatsTest, EveryBuiltinControllerRoundTrips) {
+  const Problem p = Problem::Default(Registry().Create("path_following", {{"v", 1.5}}));
+  TrainerOptions o;
+  for (const InitialControllerKind& kind : InitialControllerKinds()) {
+    const std::unique_ptr<Controller> c = kind.make(p, o);
+    EXPECT_EQ(c->kind(), kind.name);
+    EXPECT_NE(FindControllerFormat(kind.name), nullptr) << kind.name;
+    if (kind.make_gain) {
+      EXPECT_EQ(kind.make_gain(p)->kind(), kind.name);
+    }
+    const Model model(p, std::make_unique<QuadraticClf>(Mat::Identity(2, 2), p.s_star),
+                      kind.make(p, o));
+    ExpectSameClosedLoop(model, ParseModel(ModelToJson(model).dump(), Registry(), "test"));
+  }
+  EXPECT_THROW(FindInitialControllerKind("network"), InputError);
 }
 
 }  // namespace

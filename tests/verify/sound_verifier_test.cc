@@ -125,7 +125,7 @@ TEST(SoundCertificateTest, CubicCertifiedBelowOneRefutedAbove) {
   o.rho = 0.95;
   const SoundCertificate below = CertifySound(loop, o);
   EXPECT_TRUE(below.proven) << below.statement;
-  EXPECT_EQ(below.verdict, "asymptotic stability");
+  EXPECT_EQ(below.verdict, SoundVerdict::kAsymptoticStability);
   EXPECT_EQ(below.rho, 0.95);
   EXPECT_TRUE(below.local.proven);
   // Above 1: the box prover finds true counterexamples, and the certificate lowers rho below

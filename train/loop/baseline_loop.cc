@@ -48,7 +48,7 @@ TrainResult RunBaselineLoop(const Problem& problem, const TrainerOptions& option
     if (cancel && cancel->load()) throw Cancelled();
     EpochRecord rec;
     rec.epoch = epoch;
-    rec.phase = "find";
+    rec.phase = TrainingPhase::kFind;
     if (epoch % options.baseline_verify_every == 0) {
       const Model current = model();
       const GridVerificationSummary s = GridVerifier(check_options).Verify(current.closed_loop());

@@ -8,31 +8,21 @@
 #include "core/base/error.h"
 #include "core/math/riccati.h"
 #include "train/loop/counterexamples.h"
+#include "train/loop/initial_controller.h"
 #include "train/losses/clf_loss.h"
 #include "train/optim/adam.h"
 
 namespace lyap {
 
+const char* TrainingPhaseName(TrainingPhase phase) {
+  return phase == TrainingPhase::kGrow ? "grow" : "find";
+}
+
 Trainer::Trainer(TrainerOptions options) : options_(std::move(options)) { options_.Validate(); }
 
 Model Trainer::InitialModel(const Problem& problem) const {
-  const int m = problem.m();
-  std::unique_ptr<Controller> controller;
-  if (options_.controller == "clf_bounded") {
-    ClfControllerOptions c;
-    c.q1 = Vec::Constant(m, options_.q1);
-    c.q2 = Vec::Constant(m, options_.q2);
-    c.epsilon = options_.epsilon;
-    controller = std::make_unique<ClfBoundedController>(c, problem.input_bounds, problem.u_star);
-  } else {
-    const LqrDesign lqr =
-        DesignLqr(problem, Mat::Identity(problem.n(), problem.n()), Mat::Identity(m, m));
-    if (options_.controller == "lqr")
-      controller = std::make_unique<LqrController>(lqr.K, problem.input_bounds, problem.u_star);
-    else
-      controller =
-          std::make_unique<TanhLqrController>(lqr.K, Vec(), problem.input_bounds, problem.u_star);
-  }
+  std::unique_ptr<Controller> controller =
+      FindInitialControllerKind(options_.controller).make(problem, options_);
   return Model(
       problem,
       std::make_unique<SosClf>(SosClf::Random(options_.network, problem.s_star, options_.seed)),
@@ -126,7 +116,7 @@ TrainResult Trainer::Train(const Problem& problem,
     if (cancel && cancel->load()) throw Cancelled();
     EpochRecord rec;
     rec.epoch = epoch;
-    rec.phase = growing ? "grow" : "find";
+    rec.phase = growing ? TrainingPhase::kGrow : TrainingPhase::kFind;
     const int every = growing ? options_.grow_verify_every : options_.verify_every;
     if ((growing ? grow_epoch : epoch) % every == 0) {
       const GridVerificationSummary summary = check.Verify(loop);

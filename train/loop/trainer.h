@@ -30,9 +30,13 @@
 
 namespace lyap {
 
+// Phase 1 finds a first certificate, phase 2 grows its ROA (above).
+enum class TrainingPhase { kFind, kGrow };
+const char* TrainingPhaseName(TrainingPhase phase);  // "find", "grow"
+
 struct EpochRecord {
   int epoch = 0;
-  std::string phase;     // "find" or "grow"
+  TrainingPhase phase = TrainingPhase::kFind;
   bool stepped = false;  // an Adam epoch ran (the final record of a run has none)
   LossTerms loss;
   int64_t train_points = 0;

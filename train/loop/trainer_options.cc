@@ -5,6 +5,7 @@
 #include <type_traits>
 
 #include "core/base/error.h"
+#include "train/loop/initial_controller.h"
 
 namespace lyap {
 
@@ -89,9 +90,7 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
       {"controller",
        "controller trained with the CLF: clf_bounded, tanh_lqr (ours-t) or lqr (ours-l)",
        [](TrainerOptions& o, const std::string& t) {
-         if (t != "clf_bounded" && t != "tanh_lqr" && t != "lqr")
-           throw InputError("option controller = '" + t + "': valid: clf_bounded, tanh_lqr, lqr");
-         o.controller = t;
+         o.controller = FindInitialControllerKind(t).name;
        },
        [](const TrainerOptions& o) { return o.controller; }},
       Real("overlooked_radius", "ball around s* left unchecked by the verification (0 = none)",
@@ -205,8 +204,7 @@ void TrainerOptions::Validate() const {
   non_negative("nlc_tune_alpha", nlc_loss.tune_alpha);
   non_negative("nlc_w_origin", nlc_loss.w_origin);
   non_negative("nlc_w_grad_origin", nlc_loss.w_grad_origin);
-  if (controller != "clf_bounded" && controller != "tanh_lqr" && controller != "lqr")
-    throw InputError("option controller = '" + controller + "': valid: clf_bounded, tanh_lqr, lqr");
+  FindInitialControllerKind(controller);  // InputError naming the valid ones
   non_negative("lambda1", loss.lambda1);
   non_negative("lambda2", loss.lambda2);
   non_negative("margin_b", loss.margin_b);

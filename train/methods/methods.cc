@@ -7,31 +7,53 @@
 
 namespace lyap {
 
+namespace {
+
+TrainResult RunSosClfTrainer(const Problem& problem, const TrainerOptions& options,
+                             const std::function<void(const EpochRecord&)>& progress,
+                             const std::atomic<bool>* cancel) {
+  return Trainer(options).Train(problem, progress, cancel);
+}
+
+TrainResult RunLqr(const Problem& problem, const TrainerOptions& options,
+                   const std::function<void(const EpochRecord&)>&, const std::atomic<bool>*) {
+  return CertifyLqrBaseline(problem, options, Mat::Identity(problem.n(), problem.n()),
+                            Mat::Identity(problem.m(), problem.m()));
+}
+
+}  // namespace
+
 const std::vector<MethodEntry>& Methods() {
   static const std::vector<MethodEntry> methods = {
-      {"ours", "SOS neural CLF + CLF-based bounded controller (the paper's method)", {}},
+      {"ours",
+       "SOS neural CLF + CLF-based bounded controller (the paper's method)",
+       {},
+       RunSosClfTrainer},
       {"ours-t",
        "SOS neural CLF + tanh-LQR controller u* + u_amp tanh(K ds)",
-       {{"controller", "tanh_lqr"}}},
+       {{"controller", "tanh_lqr"}},
+       RunSosClfTrainer},
       {"ours-l",
        "SOS neural CLF + clipped LQR controller clip(u* + K ds)",
-       {{"controller", "lqr"}}},
+       {{"controller", "lqr"}},
+       RunSosClfTrainer},
       {"lqr",
        "quadratic Riccati CLF (Q = I, R = I) + clipped LQR controller, certified, no training",
        {},
-       MethodEntry::Runner::kNone},
+       RunLqr,
+       /*trains=*/false},
       {"nlc",
        "neural Lyapunov control (Chang et al. 2019): tanh MLP V, trained (clipped) LQR controller",
        {{"controller", "lqr"}},
-       MethodEntry::Runner::kNlc},
+       TrainNlc},
       {"ulc",
        "unknown Lyapunov control (Zhou et al. 2022): as nlc with a trained tanh-LQR controller",
        {{"controller", "tanh_lqr"}},
-       MethodEntry::Runner::kNlc},
+       TrainNlc},
       {"lsnnc",
        "Lyapunov-stable neural network control (Dai et al. 2021): ReLU networks for V and u",
        {},
-       MethodEntry::Runner::kLsnnc},
+       TrainLsnnc},
   };
   return methods;
 }
@@ -63,22 +85,7 @@ TrainResult RunMethod(const Problem& problem, const MethodEntry& method,
                       const TrainerOptions& options,
                       const std::function<void(const EpochRecord&)>& progress,
                       const std::atomic<bool>* cancel) {
-  TrainResult result;
-  switch (method.runner) {
-    case MethodEntry::Runner::kSosClf:
-      result = Trainer(options).Train(problem, progress, cancel);
-      break;
-    case MethodEntry::Runner::kNlc:
-      result = TrainNlc(problem, options, progress, cancel);
-      break;
-    case MethodEntry::Runner::kLsnnc:
-      result = TrainLsnnc(problem, options, progress, cancel);
-      break;
-    case MethodEntry::Runner::kNone:
-      result = CertifyLqrBaseline(problem, options, Mat::Identity(problem.n(), problem.n()),
-                                  Mat::Identity(problem.m(), problem.m()));
-      break;
-  }
+  TrainResult result = method.run(problem, options, progress, cancel);
   result.model.method = method.name;
   result.model.overlooked_radius = options.overlooked_radius;
   return result;

@@ -3,6 +3,8 @@
 // with the CLF controller), its ablations with LQR-type controllers, and the baselines of the
 // paper's comparison. Each is a set of training-option overrides applied after the system's
 // defaults, plus the overlooked ball of the methods that leave one unchecked.
+#include <atomic>
+#include <functional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -12,16 +14,21 @@
 
 namespace lyap {
 
+// A method's loop: trains (or computes) a model and gives its dense-grid verdict.
+using MethodRunner = std::function<TrainResult(const Problem&, const TrainerOptions&,
+                                               const std::function<void(const EpochRecord&)>&,
+                                               const std::atomic<bool>*)>;
+
 struct MethodEntry {
   std::string name;
   std::string description;
   // Training options set by the method (before a config file and --set).
   std::vector<std::pair<std::string, std::string>> options;
-  // Which loop runs it: the SOS-CLF trainer (train/loop/trainer.h), the NLC/ULC or LSNNC
-  // learners in the baseline loop (train/loop/baseline_loop.h), or none (lqr: computed and
-  // certified).
-  enum class Runner { kSosClf, kNlc, kLsnnc, kNone };
-  Runner runner = Runner::kSosClf;
+  // Its loop: the SOS-CLF trainer (train/loop/trainer.h), the NLC/ULC or LSNNC learners in
+  // the baseline loop (train/loop/baseline_loop.h), or the LQR computation.
+  MethodRunner run;
+  // False for a method that learns nothing (lqr: computed and certified; no seed matters).
+  bool trains = true;
 };
 
 const std::vector<MethodEntry>& Methods();

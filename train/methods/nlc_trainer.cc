@@ -4,6 +4,7 @@
 #include "core/clf/network_clf.h"
 #include "core/math/riccati.h"
 #include "train/loop/baseline_loop.h"
+#include "train/loop/initial_controller.h"
 #include "train/losses/nlc_loss.h"
 
 namespace lyap {
@@ -13,16 +14,13 @@ TrainResult TrainNlc(const Problem& problem, const TrainerOptions& options,
                      const std::atomic<bool>* cancel) {
   options.Validate();
   const int n = problem.n(), m = problem.m();
-  if (options.controller != "lqr" && options.controller != "tanh_lqr")
+  const InitialControllerKind& kind = FindInitialControllerKind(options.controller);
+  if (!kind.make_gain)
     throw InputError(
-        "nlc/ulc train an LQR-type controller: option controller must be lqr or tanh_lqr");
-  const LqrDesign lqr = DesignLqr(problem, Mat::Identity(n, n), Mat::Identity(m, m));
-  std::unique_ptr<GainController> controller;
-  if (options.controller == "lqr")
-    controller = std::make_unique<LqrController>(lqr.K, problem.input_bounds, problem.u_star);
-  else
-    controller =
-        std::make_unique<TanhLqrController>(lqr.K, Vec(), problem.input_bounds, problem.u_star);
+        "nlc/ulc train an LQR-type controller: option controller must be lqr or "
+        "tanh_lqr, is " +
+        kind.name);
+  std::unique_ptr<GainController> controller = kind.make_gain(problem);
   NetworkClf clf(
       Mlp::Random(n, {options.nlc_hidden}, 1, Activation::kTanh, Activation::kTanh, options.seed));
   const NlcLoss loss(options.nlc_loss, problem);

@@ -5,11 +5,11 @@
 #include <fstream>
 #include <sstream>
 
-#include "verify/report/certificate_json.h"
 #include "core/base/error.h"
 #include "core/base/version.h"
 #include "core/io/atomic_file.h"
 #include "core/io/model_io.h"
+#include "verify/report/certificate_json.h"
 
 namespace lyap {
 
@@ -54,7 +54,7 @@ nlohmann::json SoundCertificateJson(const Model& model, const SoundCertificate& 
   return {
       {"lyap_version", LyapVersion()},
       {"verifier", "sound"},
-      {"verdict", c.verdict},
+      {"verdict", SoundVerdictName(c.verdict)},
       {"verified", c.proven},
       {"rho", JsonNumber(c.rho)},
       {"rho_wanted", JsonNumber(o.rho)},

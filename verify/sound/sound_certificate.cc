@@ -8,6 +8,20 @@
 
 namespace lyap {
 
+const char* SoundVerdictName(SoundVerdict verdict) {
+  switch (verdict) {
+    case SoundVerdict::kAsymptoticStability:
+      return "asymptotic stability";
+    case SoundVerdict::kUltimateBound:
+      return "ultimate bound";
+    case SoundVerdict::kNotProven:
+      return "not proven";
+    case SoundVerdict::kInvalid:
+      return "invalid";
+  }
+  return "?";
+}
+
 namespace {
 
 // A rigorous upper bound of V over C_R.
@@ -66,7 +80,7 @@ SoundCertificate CertifySound(const ClosedLoop& loop, const SoundCertificateOpti
   const bool decrease = out.decrease.proven && rho > floor;
   const double R = boxes.ball_radius;
   if (decrease && out.local.proven) {
-    out.verdict = "asymptotic stability";
+    out.verdict = SoundVerdict::kAsymptoticStability;
     out.proven = true;
     out.statement = StrCat(
         refuted, "Proven with outward-rounded interval arithmetic: V > ", FormatShort(rho),
@@ -79,7 +93,7 @@ SoundCertificate CertifySound(const ClosedLoop& loop, const SoundCertificateOpti
         " direction pieces); s* an equilibrium with u(s*) = u*. "
         "So {V <= rho} ∩ Omega is forward invariant and lies in the region of attraction of s*.");
   } else if (decrease) {
-    out.verdict = "ultimate bound";
+    out.verdict = SoundVerdict::kUltimateBound;
     out.statement =
         StrCat(refuted, "Proven with outward-rounded interval arithmetic: V > ", FormatShort(rho),
                " on the boundary of Omega and V' <= -", FormatShort(out.decrease.delta),
@@ -91,7 +105,7 @@ SoundCertificate CertifySound(const ClosedLoop& loop, const SoundCertificateOpti
                "} (V's bound over the cube) in finite time; "
                "not asymptotic stability.");
   } else {
-    out.verdict = "not proven";
+    out.verdict = SoundVerdict::kNotProven;
     out.statement =
         StrCat(refuted, "No level could be proven: ",
                out.decrease.box_limit_reached ? "the box limit was reached. "
@@ -118,9 +132,9 @@ CertificateReplay ReplayCertificate(const ClosedLoop& loop, double rho,
   out.boundary_holds = out.boundary.lower_bound > rho;
   out.local = ProveNearEquilibrium(loop, o.local);
   out.cube_covered = out.local.proven && out.local.radius >= boxes.ball_radius;
-  out.verdict = !out.boxes.valid || !out.boundary_holds ? "invalid"
-                : out.cube_covered                      ? "asymptotic stability"
-                                                        : "ultimate bound";
+  out.verdict = !out.boxes.valid || !out.boundary_holds ? SoundVerdict::kInvalid
+                : out.cube_covered                      ? SoundVerdict::kAsymptoticStability
+                                                        : SoundVerdict::kUltimateBound;
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;
 }

@@ -18,6 +18,16 @@
 
 namespace lyap {
 
+// What a sound certificate (or its replay) established; SoundVerdictName gives the words the
+// certificate files and the terminal use.
+enum class SoundVerdict {
+  kAsymptoticStability,  // "asymptotic stability"
+  kUltimateBound,        // "ultimate bound"
+  kNotProven,            // "not proven"
+  kInvalid,              // "invalid" (a replayed list that does not hold)
+};
+const char* SoundVerdictName(SoundVerdict verdict);
+
 struct SoundCertificateOptions {
   double rho = 0.0;  // wanted level; <= 0: as high as the boundary allows
   SoundVerifierOptions boxes;
@@ -27,9 +37,9 @@ struct SoundCertificateOptions {
 };
 
 struct SoundCertificate {
-  std::string verdict;         // "asymptotic stability", "ultimate bound", "not proven"
-  bool proven = false;         // verdict == "asymptotic stability"
-  double rho = 0.0;            // the level the statements are about
+  SoundVerdict verdict = SoundVerdict::kNotProven;  // never kInvalid
+  bool proven = false;                              // verdict == kAsymptoticStability
+  double rho = 0.0;                                 // the level the statements are about
   double v_max_on_ball = 0.0;  // rigorous upper bound of V over C_R (the ultimate bound)
   LocalCertificate local;
   BoundaryLevel boundary;
@@ -49,9 +59,9 @@ struct CertificateReplay {
   ReplaySummary boxes;
   BoundaryLevel boundary;
   LocalCertificate local;
-  bool boundary_holds = false;  // V > rho on the boundary
-  bool cube_covered = false;    // the local certificate covers the list's cube
-  std::string verdict;          // "asymptotic stability", "ultimate bound", "invalid"
+  bool boundary_holds = false;                    // V > rho on the boundary
+  bool cube_covered = false;                      // the local certificate covers the list's cube
+  SoundVerdict verdict = SoundVerdict::kInvalid;  // never kNotProven
   double seconds = 0.0;
 };
 CertificateReplay ReplayCertificate(const ClosedLoop& loop, double rho,
