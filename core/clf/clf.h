@@ -4,6 +4,7 @@
 #include <memory>
 #include <string>
 
+#include "core/base/error.h"
 #include "core/base/types.h"
 #include "core/math/autodiff.h"
 #include "core/math/interval_jet.h"
@@ -15,6 +16,15 @@ class ClfWorkspace {
  public:
   virtual ~ClfWorkspace() = default;
 };
+
+// A CLF's own workspace type, checked (once per block, not per point): a workspace made by
+// another CLF is an internal error, not undefined behaviour.
+template <typename W>
+W& WorkspaceAs(ClfWorkspace& ws) {
+  W* typed = dynamic_cast<W*>(&ws);
+  LYAP_DEMAND(typed != nullptr);  // the workspace comes from this CLF's CreateWorkspace
+  return *typed;
+}
 
 class Clf {
  public:

@@ -38,7 +38,7 @@ std::unique_ptr<ClfWorkspace> NetworkClf::CreateWorkspace(int max_block) const {
 
 void NetworkClf::Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V, Eigen::Ref<Mat> grad_V,
                           ClfWorkspace& ws_base) const {
-  auto& ws = static_cast<Workspace&>(ws_base);
+  auto& ws = WorkspaceAs<Workspace>(ws_base);
   const int n = state_dim(), B = static_cast<int>(S.cols());
   phi_.Forward(S, ws.net);
   const auto out = phi_.output(ws.net);
@@ -88,7 +88,7 @@ void NetworkClf::EvaluateBox(const Interval* s, Interval& V, Interval* grad_V) c
 void NetworkClf::Backward(const Eigen::Ref<const Vec>& V_bar,
                           const Eigen::Ref<const Mat>& grad_V_bar, ClfWorkspace& ws_base,
                           Eigen::Ref<Vec> grad) const {
-  auto& ws = static_cast<Workspace&>(ws_base);
+  auto& ws = WorkspaceAs<Workspace>(ws_base);
   const int n = state_dim(), B = ws.net.block;
   auto A_bar = ws.A_bar.leftCols((n + 1) * B);
   A_bar.leftCols(B) = V_bar.transpose();

@@ -46,7 +46,7 @@ std::unique_ptr<ClfWorkspace> SosClf::CreateWorkspace(int max_block) const {
 
 void SosClf::Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V, Eigen::Ref<Mat> grad_V,
                       ClfWorkspace& ws_base) const {
-  auto& ws = static_cast<Workspace&>(ws_base);
+  auto& ws = WorkspaceAs<Workspace>(ws_base);
   const int n = state_dim(), B = static_cast<int>(S.cols());
   phi_.Forward(S, ws.net);
   const auto out = phi_.output(ws.net);
@@ -69,7 +69,12 @@ void SosClf::Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V, Eigen::
 template <typename T, typename Star>
 void SosClf::EvaluateAt(const T* s, const Star* phi_star, T& V, T* grad_V) const {
   const int n = state_dim(), l = phi_.output_dim();
-  std::vector<T> phi(l), J(l * n);
+  struct Phi;
+  struct Jacobian;
+  std::vector<T>& phi = ThreadScratch<T, Phi>();
+  std::vector<T>& J = ThreadScratch<T, Jacobian>();
+  phi.resize(l);
+  J.resize(l * n);
   phi_.PointForward(s, phi.data(), J.data());
   V = ConstantLike(s[0], 0.0);
   for (int j = 0; j < n; ++j) grad_V[j] = ConstantLike(s[0], 0.0);
@@ -107,7 +112,7 @@ bool SosClf::EvaluateBoxJet(const IntervalJet* s, IntervalJet& V, IntervalJet* g
 void SosClf::Backward(const Eigen::Ref<const Vec>& V_bar, const Eigen::Ref<const Mat>& grad_V_bar,
                       ClfWorkspace& ws_base, Eigen::Ref<Vec> grad,
                       Eigen::Ref<Vec> phi_star_bar) const {
-  auto& ws = static_cast<Workspace&>(ws_base);
+  auto& ws = WorkspaceAs<Workspace>(ws_base);
   const int n = state_dim(), B = ws.net.block;
   const auto out = phi_.output(ws.net);
   const auto d = ws.d.leftCols(B);

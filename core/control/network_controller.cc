@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "core/base/error.h"
+#include "core/base/thread_scratch.h"
 
 namespace lyap {
 
@@ -90,7 +91,12 @@ void NetworkController::ComputeAD(const ADScalar* ds, const ADScalar&, const ADS
 
 bool NetworkController::ComputeBox(const IntervalJet* ds, IntervalJet* u_tilde) const {
   const int n = psi_.input_dim(), m = input_dim();
-  std::vector<IntervalJet> s(n), J(m * n);
+  struct State;
+  struct Jacobian;
+  std::vector<IntervalJet>& s = ThreadScratch<IntervalJet, State>();
+  std::vector<IntervalJet>& J = ThreadScratch<IntervalJet, Jacobian>();
+  s.resize(n);
+  J.resize(m * n);
   for (int j = 0; j < n; ++j) s[j] = ds[j] + s_star_[j];
   psi_.PointForward(s.data(), u_tilde, J.data());
   for (int k = 0; k < m; ++k) u_tilde[k] = Clip(u_tilde[k] - psi_star_box_[k], lo_[k], hi_[k]);

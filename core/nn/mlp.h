@@ -11,6 +11,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "core/base/thread_scratch.h"
+
 #include "core/base/types.h"
 #include "core/math/autodiff.h"
 #include "core/nn/activation.h"
@@ -79,7 +81,16 @@ void Mlp::PointForward(const T* x, T* phi, T* J) const {
   const int n = input_dim();
   // Values and tangents of the current layer: h (w), t (w x n, column-major).
   const T zero = ConstantLike(x[0], 0.0);
-  std::vector<T> h(x, x + n), t(n * n, zero), h_next, t_next;
+  struct H;
+  struct Tangent;
+  struct HNext;
+  struct TangentNext;
+  std::vector<T>& h = ThreadScratch<T, H>();
+  std::vector<T>& t = ThreadScratch<T, Tangent>();
+  std::vector<T>& h_next = ThreadScratch<T, HNext>();
+  std::vector<T>& t_next = ThreadScratch<T, TangentNext>();
+  h.assign(x, x + n);
+  t.assign(n * n, zero);
   for (int j = 0; j < n; ++j) t[j + j * n] = ConstantLike(x[0], 1.0);
   for (const DenseLayer& L : layers_) {
     const int w = static_cast<int>(L.W.rows()), in = static_cast<int>(L.W.cols());

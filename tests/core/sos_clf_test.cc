@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include "core/base/error.h"
+#include "core/clf/network_clf.h"
 #include "core/clf/quadratic_clf.h"
 #include "core/clf/sos_clf.h"
 #include "tests/test_utilities.h"
@@ -92,6 +93,28 @@ TEST(QuadraticClfTest, GradientAndValue) {
   Mat asym = P;
   asym(0, 1) = 3.0;
   EXPECT_THROW(QuadraticClf(asym, Vec::Zero(2)), InputError);
+}
+
+}  // namespace
+}  // namespace lyap
+
+namespace lyap {
+namespace {
+
+// A workspace is checked against the CLF that uses it: another CLF's is an internal error.
+TEST(SosClfTest, ForeignWorkspaceIsRefused) {
+  SosClfOptions o;
+  o.hidden = {4};
+  o.output_dim = 2;
+  const SosClf sos = SosClf::Random(o, Vec::Zero(2), 1);
+  const NetworkClf net(Mlp::Random(2, {4}, 1, Activation::kTanh, Activation::kTanh, 2));
+  auto foreign = net.CreateWorkspace(4);
+  const Mat S = Mat::Zero(2, 4);
+  Vec V(4);
+  Mat G(2, 4);
+  EXPECT_THROW(sos.Evaluate(S, V, G, *foreign), std::logic_error);
+  auto own = sos.CreateWorkspace(4);
+  EXPECT_NO_THROW(sos.Evaluate(S, V, G, *own));
 }
 
 }  // namespace
