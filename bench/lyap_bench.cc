@@ -120,9 +120,10 @@ int main(int argc, char** argv) {
 
   std::ostringstream md;
   md << "# Benchmarks\n\n"
-     << "Written by `build/lyap_bench` (bench/lyap_bench.cc); rerun it to refresh. Timings are "
-        "wall "
-        "clock on a shared VM that varies by about ±20 % between runs.\n\n"
+     << "Written by `lyap_bench` (bench/lyap_bench.cc), built with `cmake --preset native` "
+        "(`-march=native`; the default build is portable and somewhat slower); rerun it to "
+        "refresh. Timings are wall clock on a shared VM that varies by about ±20 % between "
+        "runs.\n\n"
      << "- machine: " << CpuModel() << ", " << omp_get_max_threads() << " OpenMP threads\n"
      << "- build: lyap " << LyapVersion() << " (" << LyapGitRevision() << "), g++ " << __VERSION__
      << ", " << LYAP_BUILD_DESCRIPTION << "\n"

@@ -25,7 +25,8 @@ lyap_library(lyap_report report/certificate_json.cc report/certified_region.cc
   report/sound_files.cc report/simulation_files.cc)
 target_link_libraries(lyap_report PUBLIC lyap_check lyap_search lyap_sound lyap_simulate)
 
-# verify: every verifier, and a saved model verified as `lyap verify` does it.
-lyap_library(lyap_verify verify_model.cc)
+# verify: every verifier, and a saved model verified and simulated as `lyap verify` and
+# `lyap simulate` do it.
+lyap_library(lyap_verify verify_model.cc simulate_model.cc)
 target_link_libraries(lyap_verify PUBLIC lyap_check lyap_search lyap_sound lyap_simulate
   lyap_report)

@@ -1,0 +1,97 @@
+#include "verify/simulate_model.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+
+#include "core/base/error.h"
+#include "core/base/version.h"
+#include "core/io/atomic_file.h"
+#include "verify/grid/initial_states.h"
+#include "verify/report/certificate_json.h"
+
+namespace lyap {
+
+namespace {
+
+bool Certifies(const CertifiedRegion& region) { return region.verified && region.rho > 0; }
+
+std::string Printf(const char* format, auto... args) {
+  char buffer[512];
+  std::snprintf(buffer, sizeof buffer, format, args...);
+  return buffer;
+}
+
+}  // namespace
+
+Mat SimulationStarts(const Model& model, const std::string& from, int count, uint64_t seed,
+                     const CertifiedRegion& region) {
+  const Problem& p = model.problem;
+  if (from == "roa") {
+    if (!Certifies(region))
+      throw InputError(
+          "the certificate certifies no region (verified: false or rho = 0); use --from box, a "
+          "file, or --rho");
+    return SampleSublevelSet(*model.clf, p.domain, region.rho, count, seed);
+  }
+  if (from == "box") return SampleBox(p.domain, count, seed);
+  return ReadStatesFile(from, p.n());
+}
+
+ModelSimulation SimulateModel(const Model& model, const Mat& starts,
+                              const SimulatorOptions& options, const CertifiedRegion& region,
+                              const std::string& starts_description, nlohmann::json context) {
+  const Problem& p = model.problem;
+  const Simulator simulator(options);
+  const bool certified = Certifies(region);
+  ModelSimulation out;
+  const auto clock = std::chrono::steady_clock::now();
+  out.trajectories = simulator.SimulateMany(model.closed_loop(), starts);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - clock).count();
+  out.start_V.resize(static_cast<long>(out.trajectories.size()));
+  for (size_t j = 0; j < out.trajectories.size(); ++j)
+    out.start_V[static_cast<long>(j)] = out.trajectories[j].samples.front().V;
+  out.report = Summarise(out.trajectories, out.start_V, certified ? region.rho : 0.0, seconds);
+  const SimulationReport& r = out.report;
+
+  if (!context.is_object()) context = nlohmann::json::object();
+  context["lyap_version"] = LyapVersion();
+  context["rho"] = certified ? JsonNumber(region.rho) : nlohmann::json(nullptr);
+  context["rho_source"] = region.description;
+  context["system"] = {{"name", p.system->name()}, {"parameters", p.system->parameters()}};
+  out.json = SimulationJson(out.trajectories, out.start_V, r, simulator.options(), context);
+
+  out.text = Printf(
+      "%d trajectories (%s): %d converged (%.1f %%) to |s - s*| < %g within %g s; V decreasing "
+      "along %d\n",
+      r.total, starts_description.c_str(), r.converged, 100.0 * r.converged / std::max(r.total, 1),
+      options.convergence_radius, options.time_limit, r.v_decreasing);
+  if (certified)
+    out.text += Printf("  %d started inside {V <= %g}, %d of them converged\n", r.started_in_roa,
+                       region.rho, r.converged_in_roa);
+  if (r.median_time_to_converge >= 0)
+    out.text +=
+        Printf("  time to converge: median %.3g s, max %.3g s; max |u| %.4g; %.3f s in all\n",
+               r.median_time_to_converge, r.max_time_to_converge, r.max_abs_u, seconds);
+  for (int j : r.contradictions) {
+    const Trajectory& t = out.trajectories[j];
+    out.contradictions.push_back(StrCat(
+        "CONTRADICTION: trajectory ", j, " starts inside the certified ROA (V = ", out.start_V[j],
+        " <= ", region.rho, ") and ",
+        t.converged() ? StrCat("V rose by ", t.max_v_increase, " along it")
+                      : StrCat("did not converge (", ToString(t.outcome), " at t = ", t.end_time,
+                               ", |s - s*| = ", t.final_distance, ")"),
+        ": the certificate (", region.description, ") is contradicted"));
+  }
+  return out;
+}
+
+void WriteSimulationOutputs(const Model& model, const ModelSimulation& simulation,
+                            const std::filesystem::path& dir) {
+  WriteFileAtomically(dir / "trajectories.csv",
+                      TrajectoriesCsv(model.problem, simulation.trajectories));
+  WriteFileAtomically(dir / "simulation.json", simulation.json.dump(2) + "\n");
+}
+
+}  // namespace lyap

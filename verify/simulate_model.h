@@ -1,0 +1,44 @@
+#pragma once
+// A saved model's closed loop simulated as `lyap simulate` does it, as library functions:
+// the initial states (uniform in the certified ROA, in the domain, or given), the CVODE
+// trajectories, their summary against the certified level (a start inside that does not
+// converge, or along which V rises, contradicts the certificate), the files and the lines
+// the command prints.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "core/model/model.h"
+#include "verify/report/certified_region.h"
+#include "verify/report/simulation_files.h"
+#include "verify/simulate/simulator.h"
+
+namespace lyap {
+
+// `from`: "roa" (uniform in {V <= region.rho}; InputError when the region certifies nothing),
+// "box" (uniform in the domain) or the path of a file of states (ReadStatesFile).
+Mat SimulationStarts(const Model& model, const std::string& from, int count, uint64_t seed,
+                     const CertifiedRegion& region);
+
+struct ModelSimulation {
+  std::vector<Trajectory> trajectories;
+  Vec start_V;
+  SimulationReport report;
+  nlohmann::json json;  // simulation.json
+  std::string text;     // the summary lines
+  // One line per trajectory that contradicts the certificate (empty: none).
+  std::vector<std::string> contradictions;
+};
+
+// `context` goes into simulation.json's "context" beside the region's level and source.
+ModelSimulation SimulateModel(const Model& model, const Mat& starts,
+                              const SimulatorOptions& options, const CertifiedRegion& region,
+                              const std::string& starts_description, nlohmann::json context = {});
+
+// trajectories.csv and simulation.json into `dir`, each atomically.
+void WriteSimulationOutputs(const Model& model, const ModelSimulation& simulation,
+                            const std::filesystem::path& dir);
+
+}  // namespace lyap
