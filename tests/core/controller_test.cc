@@ -137,3 +137,145 @@ TEST(LqrControllersTest, StayInsideBoundsAndVanishAtEquilibrium) {
 
 }  // namespace
 }  // namespace lyap
+
+// Two inputs (m = 2): the CLF controller, its bounds, its equilibrium input and its exact
+// partials, on boxes that are not symmetric about u*.
+namespace lyap {
+namespace {
+
+struct TwoInputs {
+  Box bounds{Vec(2), Vec(2)};
+  Vec u_star{Vec(2)};
+  ClfControllerOptions options;
+  TwoInputs() {
+    bounds.lo << -1.0, 0.0;
+    bounds.hi << 1.0, 4.0;
+    u_star << 0.25, 2.4;  // hover-like: not the middle of the box
+    options.q1 = Vec(2);
+    options.q1 << 0.3, 0.5;
+    options.q2 = Vec(2);
+    options.q2 << 100.0, 1000.0;
+  }
+};
+
+TEST(ClfBoundedControllerTest, TwoInputsStayInsideBoundsAndKeepUStar) {
+  const TwoInputs k;
+  const ClfBoundedController u(k.options, k.bounds, k.u_star);
+  ASSERT_EQ(u.input_dim(), 2);
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> N(0.0, 1.0);
+  int unclipped_cases = 0;
+  for (int trial = 0; trial < 20000; ++trial) {
+    const double a = std::pow(10.0, 3 * N(rng)) * (N(rng) > 0 ? 1 : -1);
+    double c[2];
+    for (double& ci : c) ci = std::pow(10.0, 3 * N(rng)) * (N(rng) > 0 ? 1 : -1);
+    if (trial % 5 == 0) c[trial % 2] = 0.0;  // one channel without authority
+    double ut[2];
+    u.Compute(nullptr, a, c, ut, nullptr);
+    for (int i = 0; i < 2; ++i) {
+      EXPECT_GE(ut[i] + k.u_star[i], k.bounds.lo[i]) << a << " " << c[0] << " " << c[1];
+      EXPECT_LE(ut[i] + k.u_star[i], k.bounds.hi[i]) << a << " " << c[0] << " " << c[1];
+    }
+    // Where no channel clips, the drift is cancelled up to the regulariser (u1 = -a c /
+    // (|c|^2 + eps)): V' = a eps / (|c|^2 + eps) - sum q1_i c_i tanh(q2_i c_i).
+    const double c2 = c[0] * c[0] + c[1] * c[1];
+    const double eps = k.options.epsilon;
+    bool unclipped = true;
+    for (int i = 0; i < 2 && unclipped; ++i) {
+      const double u1 = -a * c[i] / (c2 + eps);
+      unclipped = u1 > k.bounds.lo[i] - k.u_star[i] + k.options.q1[i] &&
+                  u1 < k.bounds.hi[i] - k.u_star[i] - k.options.q1[i];
+    }
+    if (unclipped) {
+      ++unclipped_cases;
+      const double expected = a * eps / (c2 + eps) -
+                              k.options.q1[0] * c[0] * std::tanh(k.options.q2[0] * c[0]) -
+                              k.options.q1[1] * c[1] * std::tanh(k.options.q2[1] * c[1]);
+      EXPECT_NEAR(a + c[0] * ut[0] + c[1] * ut[1], expected,
+                  1e-12 * (1 + std::abs(a) + std::abs(expected)))
+          << a << " " << c[0] << " " << c[1];
+    }
+  }
+  EXPECT_GT(unclipped_cases, 1000);  // the cancellation was exercised
+  // grad V(s*) = 0 gives a = 0 and c = 0: u(s*) = u* exactly.
+  const double zero_c[2] = {0.0, 0.0};
+  double ut[2];
+  u.Compute(nullptr, 0.0, zero_c, ut, nullptr);
+  EXPECT_EQ(ut[0], 0.0);
+  EXPECT_EQ(ut[1], 0.0);
+}
+
+TEST(ClfBoundedControllerTest, TwoInputPartialsMatchFiniteDifferences) {
+  const TwoInputs k;
+  const ClfBoundedController u(k.options, k.bounds, k.u_star);
+  auto U = [&](double a, double c0, double c1, int i) {
+    const double c[2] = {c0, c1};
+    double ut[2];
+    u.Compute(nullptr, a, c, ut, nullptr);
+    return ut[i];
+  };
+  // Unclipped, one channel clipped, both clipped.
+  for (auto [a, c0, c1] : {std::tuple{0.05, 0.5, -0.7}, {0.6, 0.2, 0.9}, {8.0, 0.3, 0.4}}) {
+    const double c[2] = {c0, c1};
+    double ut[2];
+    ControlPartials d;
+    u.Compute(nullptr, a, c, ut, &d);
+    const double h = 1e-7;
+    for (int i = 0; i < 2; ++i) {
+      EXPECT_NEAR(d.du_da[i], (U(a + h, c0, c1, i) - U(a - h, c0, c1, i)) / (2 * h), 1e-5);
+      EXPECT_NEAR(d.du_dc(i, 0), (U(a, c0 + h, c1, i) - U(a, c0 - h, c1, i)) / (2 * h),
+                  1e-4 * (1 + std::abs(d.du_dc(i, 0))));
+      EXPECT_NEAR(d.du_dc(i, 1), (U(a, c0, c1 + h, i) - U(a, c0, c1 - h, i)) / (2 * h),
+                  1e-4 * (1 + std::abs(d.du_dc(i, 1))));
+    }
+  }
+}
+
+// A 4-state, 2-input closed loop (two double integrators, coupled in the inputs): with the
+// SOS CLF, V' of the closed loop is the derivative of V along s' = f + g u (central
+// differences), and s* stays an equilibrium of the implemented loop.
+TEST(ClosedLoopTest, FourStatesTwoInputs) {
+  Mat A = Mat::Zero(4, 4), B = Mat::Zero(4, 2);
+  A(0, 2) = 1.0;
+  A(1, 3) = 1.0;
+  B(2, 0) = 1.0;
+  B(3, 1) = 1.0;
+  B(2, 1) = 0.3;
+  const Problem p = Problem::Default(std::make_shared<testing::LinearSystem>(A, B, 1.0, 2.0));
+  ClfControllerOptions o;
+  o.q1 = Vec::Constant(2, 0.5);
+  o.q2 = Vec::Constant(2, 100.0);
+  const ClfBoundedController u(o, p.input_bounds, p.u_star);
+  SosClfOptions net;
+  net.hidden = {8, 8};
+  net.output_dim = 4;
+  const SosClf clf = SosClf::Random(net, p.s_star, 3);
+  const ClosedLoop loop(p, clf, u);
+  std::mt19937_64 rng(4);
+  for (int trial = 0; trial < 50; ++trial) {
+    const Vec s = RandomPoint(p.domain, rng);
+    Vec grad;
+    testing::EvaluateV(clf, s, &grad);
+    PointTerms pt;
+    loop.EvaluatePoint(s.data(), grad.data(), pt);
+    const Vec s_dot = pt.f_tilde + pt.g * pt.u_tilde.head(2);
+    const double h = 1e-6;
+    const double fd =
+        (testing::EvaluateV(clf, s + h * s_dot) - testing::EvaluateV(clf, s - h * s_dot)) / (2 * h);
+    EXPECT_NEAR(pt.V_dot, fd, 1e-5 * (1 + std::abs(fd)));
+    for (int i = 0; i < 2; ++i) {
+      EXPECT_GE(pt.u_tilde[i] + p.u_star[i], p.input_bounds.lo[i]);
+      EXPECT_LE(pt.u_tilde[i] + p.u_star[i], p.input_bounds.hi[i]);
+    }
+  }
+  Vec grad;
+  testing::EvaluateV(clf, p.s_star, &grad);
+  PointTerms at_star;
+  loop.EvaluatePoint(p.s_star.data(), grad.data(), at_star);
+  EXPECT_EQ(at_star.u_tilde[0], 0.0);
+  EXPECT_EQ(at_star.u_tilde[1], 0.0);
+  EXPECT_EQ((at_star.f_tilde + at_star.g * at_star.u_tilde.head(2)).norm(), 0.0);
+}
+
+}  // namespace
+}  // namespace lyap
