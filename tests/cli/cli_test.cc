@@ -429,3 +429,28 @@ TEST_F(CliTest, InterruptLeavesPreviousResults) {
 }
 
 }  // namespace
+
+namespace {
+
+// Thread counts far beyond the cores are refused up front, naming the option, never a crash
+// inside the OpenMP runtime.
+TEST_F(CliTest, ThreadCountsAreBounded) {
+  const std::string model = Path("lqr") + "/model.json";
+  ExpectError(RunLyap("train --system pendulum --set threads=100000 --out " + Path("t")),
+              "threads = 100000");
+  ASSERT_EQ(RunLyap("train --system pendulum --method lqr --set verify_spacing=0.05 "
+                    "--set random_points=0 --quiet --no-sound --out " +
+                    Path("lqr"))
+                .code,
+            0);
+  ExpectError(RunLyap("verify " + model + " --spacing 0.05 --threads 100000"), "threads = 100000");
+  ExpectError(RunLyap("verify " + model + " --verifier sound --threads 100000"),
+              "threads = 100000");
+  ExpectError(
+      RunLyap("simulate " + model + " --from box --n 2 --threads 100000 --out " + Path("sim")),
+      "threads = 100000");
+  EXPECT_FALSE(fs::exists(Path("sim")));
+  EXPECT_EQ(RunLyap("verify " + model + " --spacing 0.05 --random-points 0 --threads 2").code, 0);
+}
+
+}  // namespace

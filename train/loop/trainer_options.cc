@@ -5,6 +5,7 @@
 #include <type_traits>
 
 #include "core/base/error.h"
+#include "core/base/threads.h"
 #include "train/loop/initial_controller.h"
 
 namespace lyap {
@@ -223,9 +224,10 @@ void TrainerOptions::Validate() const {
       find_shaping_epochs < 0)
     throw InputError(
         "options max_epochs, grow_epochs >= 0, patience >= 1, dense_confirmations >= 0");
-  if (max_train_counterexamples < 0 || batch_size < 0 || threads < 0 || random_points < 0)
+  ValidateThreads(threads, "option threads");
+  if (max_train_counterexamples < 0 || batch_size < 0 || random_points < 0)
     throw InputError(
-        "options max_train_counterexamples, batch_size, threads, random_points must be >= 0");
+        "options max_train_counterexamples, batch_size, random_points must be >= 0");
 }
 
 }  // namespace lyap

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "core/base/error.h"
+#include "core/base/threads.h"
 
 namespace lyap {
 
@@ -45,7 +46,7 @@ LossTerms ClfLoss::Evaluate(const SosClf& clf, const Controller& controller, con
   const int P = clf.num_parameters(), l = clf.phi().output_dim();
   const double inv_N = 1.0 / static_cast<double>(N);
   std::vector<BlockResult> results(num_blocks);
-  const int threads = options_.threads > 0 ? options_.threads : omp_get_max_threads();
+  const int threads = ResolveThreads(options_.threads);
 
 #pragma omp parallel num_threads(threads)
   {

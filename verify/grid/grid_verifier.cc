@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "core/base/error.h"
+#include "core/base/threads.h"
 #include "core/math/random_points.h"
 #include "verify/grid/contour_area.h"
 
@@ -25,7 +26,7 @@ void GridVerifierOptions::Validate() const {
     throw InputError("grid verifier: rho_relative_margin must be in [0, 1)");
   if (!(equilibrium_tolerance >= 0.0))
     throw InputError("grid verifier: equilibrium_tolerance must be >= 0");
-  if (threads < 0) throw InputError("grid verifier: threads must be >= 0");
+  ValidateThreads(threads, "grid verifier");
   if (random_points < 0) throw InputError("grid verifier: random_points must be >= 0");
 }
 
@@ -89,7 +90,7 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
   const int64_t num_blocks = (total + B - 1) / B;
   std::vector<double> V_all(grid.size());  // for the area: grid points only
   std::vector<BlockStats> stats(num_blocks);
-  const int threads = options_.threads > 0 ? options_.threads : omp_get_max_threads();
+  const int threads = ResolveThreads(options_.threads);
   const double ball2 = options_.overlooked_radius * options_.overlooked_radius;
   const double v_star = loop.VAtEquilibrium();
 

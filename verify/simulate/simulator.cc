@@ -12,6 +12,7 @@
 #include <memory>
 
 #include "core/base/error.h"
+#include "core/base/threads.h"
 
 namespace lyap {
 
@@ -28,7 +29,7 @@ void SimulatorOptions::Validate() const {
   positive("v_increase_tolerance", v_increase_tolerance);
   if (max_steps < 1)
     throw InputError(StrCat("simulator: max_steps = ", max_steps, " must be >= 1"));
-  if (threads < 0) throw InputError(StrCat("simulator: threads = ", threads, " must be >= 0"));
+  ValidateThreads(threads, "simulator");
 }
 
 std::string ToString(TrajectoryOutcome outcome) {
@@ -350,7 +351,7 @@ std::vector<Trajectory> Simulator::SimulateMany(const ClosedLoop& loop, const Ma
   }
   std::vector<Trajectory> out(starts.cols());
   std::string error;
-  const int threads = options_.threads > 0 ? options_.threads : omp_get_max_threads();
+  const int threads = ResolveThreads(options_.threads);
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
   for (long j = 0; j < starts.cols(); ++j) {
     try {

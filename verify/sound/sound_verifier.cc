@@ -8,6 +8,7 @@
 #include <limits>
 
 #include "core/base/error.h"
+#include "core/base/threads.h"
 #include "verify/sound/structured_sup.h"
 
 namespace lyap {
@@ -18,8 +19,9 @@ void SoundVerifierOptions::Validate() const {
   if (!std::isfinite(min_half_width) || !(min_half_width > 0.0))
     throw InputError(
         StrCat("sound verifier: min_half_width = ", min_half_width, " must be positive"));
-  if (initial_cells < 1 || initial_cells > 4096 || max_boxes < 1 || threads < 0)
-    throw InputError("sound verifier: initial_cells in [1, 4096], max_boxes >= 1, threads >= 0");
+  if (initial_cells < 1 || initial_cells > 4096 || max_boxes < 1)
+    throw InputError("sound verifier: initial_cells in [1, 4096], max_boxes >= 1");
+  ValidateThreads(threads, "sound verifier");
 }
 
 namespace {
@@ -156,7 +158,7 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho,
   const int64_t cells = static_cast<int64_t>(std::pow(o.initial_cells, n));
   for (int64_t index = 0; index < cells; ++index)
     level.push_back(InitialCell(p, o.initial_cells, index));
-  const int threads = o.threads > 0 ? o.threads : omp_get_max_threads();
+  const int threads = ResolveThreads(o.threads);
   double max_bound = -std::numeric_limits<double>::infinity();
   std::vector<ClosedLoop::Workspace> ws = Workspaces(loop, threads);
   while (!level.empty()) {
@@ -270,7 +272,7 @@ ReplaySummary ReplayProof(const ClosedLoop& loop, double rho, const SoundVerifie
     }
   }
   std::vector<char> ok(leaves.size(), 0);
-  const int threads = o.threads > 0 ? o.threads : omp_get_max_threads();
+  const int threads = ResolveThreads(o.threads);
   std::vector<ClosedLoop::Workspace> ws = Workspaces(loop, threads);
 #pragma omp parallel for schedule(dynamic, 64) num_threads(threads)
   for (size_t i = 0; i < leaves.size(); ++i) {
