@@ -6,10 +6,12 @@
 
 #include "core/clf/quadratic_clf.h"
 #include "core/clf/sos_clf.h"
+#include "core/control/controller.h"
 #include "core/math/riccati.h"
 #include "core/model/model.h"
 #include "core/systems/problem.h"
 #include "core/systems/system.h"
+#include "core/systems/system_registry.h"
 
 namespace lyap::testing {
 
@@ -76,6 +78,35 @@ inline Vec RandomPoint(const Box& box, std::mt19937_64& rng) {
   for (int i = 0; i < box.dim(); ++i)
     s[i] = std::uniform_real_distribution<double>(box.lo[i], box.hi[i])(rng);
   return s;
+}
+
+// `count` uniform points of a box (columns), reproducible from the seed.
+inline Mat RandomPoints(const Box& box, int count, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  Mat S(box.dim(), count);
+  for (int c = 0; c < count; ++c) S.col(c) = RandomPoint(box, rng);
+  return S;
+}
+
+// A built-in system at its defaults with a random SOS CLF (tanh, the given widths) and the
+// paper's CLF controller (q1 = 2, q2 = 1000 on every input).
+struct SosClfCase {
+  Problem problem;
+  SosClf clf;
+  ClfBoundedController controller;
+};
+inline SosClfCase MakeSosClfCase(const std::string& system, uint64_t seed, std::vector<int> hidden,
+                                 int output_dim) {
+  Problem p = Problem::Default(SystemRegistry::WithBuiltins().Create(system, {}));
+  SosClfOptions o;
+  o.hidden = std::move(hidden);
+  o.output_dim = output_dim;
+  ClfControllerOptions c;
+  c.q1 = Vec::Constant(p.m(), 2.0);
+  c.q2 = Vec::Constant(p.m(), 1000.0);
+  SosClf clf = SosClf::Random(o, p.s_star, seed);
+  ClfBoundedController u(c, p.input_bounds, p.u_star);
+  return {std::move(p), std::move(clf), std::move(u)};
 }
 
 // V and grad V of a CLF at one point.

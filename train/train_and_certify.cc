@@ -71,11 +71,14 @@ TrainAndCertifyResult TrainAndCertify(const Problem& problem, const MethodEntry&
     so.boxes.max_boxes = certify.sound_max_boxes;
     so.level_rounds = certify.sound_level_rounds;
     so.boxes.threads = static_cast<int>(options.threads);
+    so.boxes.cancel = cancel;
     try {
       out.sound = CertifySound(t.model.closed_loop(), so);
     } catch (const InputError& e) {
       out.sound_not_applicable = e.what();
     }
+    // The boundary and local parts are not interruptible: a cancel during them ends here.
+    if (cancel && cancel->load()) throw Cancelled();
   }
   return out;
 }

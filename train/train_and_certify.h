@@ -43,8 +43,8 @@ struct TrainAndCertifyResult {
 // The training summary that certificate.json carries in "training".
 nlohmann::json TrainingSummaryJson(const TrainResult& result);
 
-// `options` is validated first (InputError). `progress` and `cancel` as in Trainer::Train
-// (throws Cancelled when cancelled).
+// `options` is validated first (InputError). `progress` and `cancel` as in Trainer::Train;
+// `cancel` also stops the sound check (throws Cancelled when cancelled).
 TrainAndCertifyResult TrainAndCertify(
     const Problem& problem, const MethodEntry& method, const TrainerOptions& options,
     const TrainAndCertifyOptions& certify = {},

@@ -16,10 +16,13 @@ namespace {
 
 bool Certifies(const CertifiedRegion& region) { return region.verified && region.rho > 0; }
 
+// printf into a string of whatever length (a file of starts can have a long path).
 std::string Printf(const char* format, auto... args) {
-  char buffer[512];
-  std::snprintf(buffer, sizeof buffer, format, args...);
-  return buffer;
+  const int length = std::snprintf(nullptr, 0, format, args...);
+  std::string text(static_cast<size_t>(std::max(length, 0)) + 1, '\0');
+  std::snprintf(text.data(), text.size(), format, args...);
+  text.pop_back();
+  return text;
 }
 
 }  // namespace
@@ -30,8 +33,8 @@ Mat SimulationStarts(const Model& model, const std::string& from, int count, uin
   if (from == "roa") {
     if (!Certifies(region))
       throw InputError(
-          "the certificate certifies no region (verified: false or rho = 0); use --from box, a "
-          "file, or --rho");
+          "the certificate certifies no region (verified: false or rho = 0); start from the "
+          "box (--from box), a file of states, or a given level (--rho)");
     return SampleSublevelSet(*model.clf, p.domain, region.rho, count, seed);
   }
   if (from == "box") return SampleBox(p.domain, count, seed);

@@ -64,6 +64,7 @@ ModelVerification VerifyModel(const Model& model, const VerifyModelOptions& opti
   CertificateContext ctx;
   ctx.method = model.method;
   ctx.settings = options.settings;
+  ctx.settings["verifier"] = GridOrSolverName(options.verifier);
   ctx.verifier_options = options.grid;
   ModelVerification out;
   out.verified = true;

@@ -23,7 +23,7 @@ struct VerifyModelOptions {
   GridOrSolver verifier = GridOrSolver::kGrid;
   GridVerifierOptions grid;    // spacing, threads, random points, overlooked radius
   IpoptVerifierOptions ipopt;  // starts, printing
-  // Recorded in the certificate's "settings" (e.g. the model file and the verifier).
+  // Recorded in the certificate's "settings" (e.g. the model file), with "verifier" added.
   nlohmann::json settings = nlohmann::json::object();
 };
 

@@ -27,6 +27,7 @@ int RunPlot(const SystemRegistry& registry, const PlotArgs& args) {
                             out.empty() ? "." : out));
   return 0;
 }
+
 void AddPlot(CLI::App& app, PlotArgs& args) {
   CLI::App* pl = app.add_subcommand("plot", "Write the figures of a trained model (figure_*.png)");
   pl->add_option("dir", args.dir, "A training output directory (or its model.json)")

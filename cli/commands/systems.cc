@@ -11,7 +11,6 @@ void AddSystems(CLI::App& app) {
   app.add_subcommand("systems", "List the built-in systems, their parameters and settings");
 }
 
-
 int RunSystems(const SystemRegistry& registry) {
   for (const SystemEntry& e : registry.entries()) {
     auto system = registry.Create(e.name, {});

@@ -98,7 +98,7 @@ int RunVerify(const SystemRegistry& registry, const VerifyArgs& args) {
   if (args.verifier == "sound" || !args.replay.empty()) return RunSoundVerify(model, args);
   VerifyModelOptions options;
   options.verifier = ParseGridOrSolver(args.verifier);
-  options.settings = {{"model", args.model}, {"verifier", args.verifier}};
+  options.settings = {{"model", args.model}};
   GridVerifierOptions& grid = options.grid;
   if (args.spacing > 0) {
     grid.spacing = args.spacing;

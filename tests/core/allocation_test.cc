@@ -1,11 +1,12 @@
 // The hot paths allocate nothing per point (docs/design.md): the grid verifier's block, the
-// training loss, the sound prover's box enclosures. Counted with a replaced global operator
-// new, enabled only inside the measured calls.
+// training loss, the sound prover's box enclosures. Counted by interposing malloc, calloc and
+// realloc (glibc's own __libc_* do the work): operator new and Eigen's aligned_malloc both
+// end there, so a std::vector and an Eigen temporary are both seen. Counting is enabled only
+// inside the measured calls.
 #include <gtest/gtest.h>
 
 #include <atomic>
-#include <cstdlib>
-#include <new>
+#include <cstddef>
 
 #include "core/clf/sos_clf.h"
 #include "core/control/closed_loop.h"
@@ -16,35 +17,33 @@
 namespace {
 std::atomic<bool> g_counting{false};
 std::atomic<long> g_allocations{0};
+void Count() {
+  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
+}
 }  // namespace
 
-void* operator new(std::size_t size) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
+extern "C" {
+void* __libc_malloc(std::size_t size);
+void* __libc_calloc(std::size_t count, std::size_t size);
+void* __libc_realloc(void* p, std::size_t size);
+void* malloc(std::size_t size) {
+  Count();
+  return __libc_malloc(size);
 }
-void* operator new[](std::size_t size) { return operator new(size); }
-void* operator new(std::size_t size, std::align_val_t align) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
-  const std::size_t a = static_cast<std::size_t>(align);
-  if (void* p = std::aligned_alloc(a, (size + a - 1) / a * a)) return p;
-  throw std::bad_alloc();
+void* calloc(std::size_t count, std::size_t size) {
+  Count();
+  return __libc_calloc(count, size);
 }
-void* operator new[](std::size_t size, std::align_val_t align) { return operator new(size, align); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+void* realloc(void* p, std::size_t size) {
+  Count();
+  return __libc_realloc(p, size);
+}
+}
 
 namespace lyap {
 namespace {
 
-// Heap allocations (operator new; Eigen's aligned_malloc goes through malloc directly and is
-// counted by its own hook below) made by f.
+// Heap allocations made by f (every thread's).
 template <typename F>
 long Allocations(F&& f) {
   g_allocations = 0;
@@ -54,31 +53,11 @@ long Allocations(F&& f) {
   return g_allocations.load();
 }
 
-struct Case {
-  Problem problem;
-  SosClf clf;
-  ClfBoundedController controller;
-};
+using Case = testing::SosClfCase;
 
-Case Make(const std::string& system) {
-  Problem p = Problem::Default(SystemRegistry::WithBuiltins().Create(system, {}));
-  SosClfOptions o;
-  o.hidden = {16, 16};
-  o.output_dim = 8;
-  ClfControllerOptions c;
-  c.q1 = Vec::Constant(1, 2.0);
-  c.q2 = Vec::Constant(1, 1000.0);
-  SosClf clf = SosClf::Random(o, p.s_star, 5);
-  ClfBoundedController u(c, p.input_bounds, p.u_star);
-  return {std::move(p), std::move(clf), std::move(u)};
-}
+Case Make(const std::string& system) { return testing::MakeSosClfCase(system, 5, {16, 16}, 8); }
 
-Mat Points(const Box& box, int count) {
-  std::mt19937_64 rng(1);
-  Mat S(box.dim(), count);
-  for (int c = 0; c < count; ++c) S.col(c) = testing::RandomPoint(box, rng);
-  return S;
-}
+Mat Points(const Box& box, int count) { return testing::RandomPoints(box, count, 1); }
 
 TEST(AllocationTest, GridBlockAllocatesNothing) {
   const Case k = Make("pendulum");

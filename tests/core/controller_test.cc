@@ -214,9 +214,17 @@ TEST(ClfBoundedControllerTest, TwoInputPartialsMatchFiniteDifferences) {
     u.Compute(nullptr, a, c, ut, nullptr);
     return ut[i];
   };
-  // Unclipped, one channel clipped, both clipped.
-  for (auto [a, c0, c1] : {std::tuple{0.05, 0.5, -0.7}, {0.6, 0.2, 0.9}, {8.0, 0.3, 0.4}}) {
+  // Unclipped, one channel clipped, both clipped (the count of clipped channels is checked).
+  for (auto [a, c0, c1, clipped] :
+       {std::tuple{0.05, 0.5, -0.7, 0}, {1.5, 0.1, -1.0, 1}, {8.0, 0.3, 0.4, 2}}) {
     const double c[2] = {c0, c1};
+    int clipped_channels = 0;
+    for (int i = 0; i < 2; ++i) {
+      const double u1 = -a * c[i] / (c0 * c0 + c1 * c1 + k.options.epsilon);
+      clipped_channels += u1 <= k.bounds.lo[i] - k.u_star[i] + k.options.q1[i] ||
+                          u1 >= k.bounds.hi[i] - k.u_star[i] - k.options.q1[i];
+    }
+    EXPECT_EQ(clipped_channels, clipped) << a << " " << c0 << " " << c1;
     double ut[2];
     ControlPartials d;
     u.Compute(nullptr, a, c, ut, &d);

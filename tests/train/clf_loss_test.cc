@@ -8,30 +8,11 @@
 namespace lyap {
 namespace {
 
-struct LossCase {
-  Problem problem;
-  SosClf clf;
-  ClfBoundedController controller;
-};
+using testing::RandomPoints;
+using LossCase = testing::SosClfCase;
 
 LossCase Make(const std::string& system, uint64_t seed) {
-  Problem p = Problem::Default(SystemRegistry::WithBuiltins().Create(system, {}));
-  SosClfOptions o;
-  o.hidden = {12, 10};
-  o.output_dim = 6;
-  ClfControllerOptions c;
-  c.q1 = Vec::Constant(1, 2.0);
-  c.q2 = Vec::Constant(1, 1000.0);
-  SosClf clf = SosClf::Random(o, p.s_star, seed);
-  ClfBoundedController u(c, p.input_bounds, p.u_star);
-  return {std::move(p), std::move(clf), std::move(u)};
-}
-
-Mat RandomPoints(const Box& box, int count, uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  Mat S(box.dim(), count);
-  for (int c = 0; c < count; ++c) S.col(c) = testing::RandomPoint(box, rng);
-  return S;
+  return testing::MakeSosClfCase(system, seed, {12, 10}, 6);
 }
 
 // V' = grad V . s' equals the derivative of V along the closed-loop velocity.

@@ -31,6 +31,7 @@ TEST(TrainAndCertifyTest, CertifiesProvesAndWritesTheOutputs) {
   EXPECT_EQ(r.certificate.at("rho").get<double>(), r.training.certificate.rho);
   EXPECT_EQ(r.certificate.at("training").at("certified"), true);
   ASSERT_TRUE(r.sound.has_value()) << r.sound_not_applicable;
+  EXPECT_EQ(r.sound->verdict, SoundVerdict::kAsymptoticStability) << r.sound->statement;
   // The sound level never exceeds the grid's claim it was asked to prove.
   EXPECT_LE(r.sound->rho, r.training.certificate.rho);
   EXPECT_NE(TrainingReportText(r).find("sound verifier: "), std::string::npos);

@@ -36,6 +36,11 @@ TEST(SoundVerifierTest, ProvesTheRiccatiClfOfThePendulum) {
   EXPECT_GT(s.outside_leaves, 0);
   EXPECT_EQ(s.counterexamples, 0);
   EXPECT_THROW(ProveDecrease(loop, 0.0, o), InputError);
+  // A raised cancel flag stops the proof (SIGINT during `lyap train`'s quick check).
+  const std::atomic<bool> cancelled{true};
+  SoundVerifierOptions stopped = o;
+  stopped.cancel = &cancelled;
+  EXPECT_THROW(ProveDecrease(loop, 2.0, stopped), Cancelled);
   // The replayed leaves show the same; a leaf dropped or a verdict changed is caught.
   EXPECT_TRUE(ReplayProof(loop, 2.0, o, s.leaves).valid);
   std::vector<ProofLeaf> missing = s.leaves;

@@ -49,13 +49,17 @@ const std::vector<InitialControllerKind>& InitialControllerKinds() {
   return kinds;
 }
 
+std::string InitialControllerNames(bool gain_laws_only) {
+  std::string names;
+  for (const InitialControllerKind& k : InitialControllerKinds())
+    if (!gain_laws_only || k.make_gain) names += (names.empty() ? "" : ", ") + k.name;
+  return names;
+}
+
 const InitialControllerKind& FindInitialControllerKind(const std::string& name) {
-  std::string valid;
-  for (const InitialControllerKind& k : InitialControllerKinds()) {
+  for (const InitialControllerKind& k : InitialControllerKinds())
     if (k.name == name) return k;
-    valid += (valid.empty() ? "" : ", ") + k.name;
-  }
-  throw InputError("option controller = '" + name + "': valid: " + valid);
+  throw InputError("option controller = '" + name + "': valid: " + InitialControllerNames());
 }
 
 }  // namespace lyap

@@ -28,5 +28,8 @@ struct InitialControllerKind {
 const std::vector<InitialControllerKind>& InitialControllerKinds();
 // Throws InputError naming the valid names.
 const InitialControllerKind& FindInitialControllerKind(const std::string& name);
+// "clf_bounded, tanh_lqr, lqr": the names, for messages and help (gain laws only: the ones
+// NLC/ULC can learn).
+std::string InitialControllerNames(bool gain_laws_only = false);
 
 }  // namespace lyap

@@ -89,7 +89,8 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
       Real("q2", "gain q2 inside the controller's tanh term", LYAP_FIELD(q2)),
       Real("epsilon", "regulariser of u1's denominator", LYAP_FIELD(epsilon)),
       {"controller",
-       "controller trained with the CLF: clf_bounded, tanh_lqr (ours-t) or lqr (ours-l)",
+       "controller trained with the CLF: " + InitialControllerNames() +
+           " (train/loop/initial_controller.h; ours-t: tanh_lqr, ours-l: lqr)",
        [](TrainerOptions& o, const std::string& t) {
          o.controller = FindInitialControllerKind(t).name;
        },
@@ -226,8 +227,7 @@ void TrainerOptions::Validate() const {
         "options max_epochs, grow_epochs >= 0, patience >= 1, dense_confirmations >= 0");
   ValidateThreads(threads, "option threads");
   if (max_train_counterexamples < 0 || batch_size < 0 || random_points < 0)
-    throw InputError(
-        "options max_train_counterexamples, batch_size, random_points must be >= 0");
+    throw InputError("options max_train_counterexamples, batch_size, random_points must be >= 0");
 }
 
 }  // namespace lyap

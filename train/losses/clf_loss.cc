@@ -25,11 +25,11 @@ ClfLoss::ClfLoss(ClfLossOptions options, const Problem& problem)
 
 namespace {
 
+// One block's sums; its gradient parts are columns of one matrix per call (no allocation
+// per block), reduced in block order so the result does not depend on the thread count.
 struct BlockResult {
   double lyapunov = 0.0, clip = 0.0, shape = 0.0;
   int64_t above = 0;
-  Vec gradient;
-  Vec phi_star_bar;
 };
 
 }  // namespace
@@ -46,6 +46,8 @@ LossTerms ClfLoss::Evaluate(const SosClf& clf, const Controller& controller, con
   const int P = clf.num_parameters(), l = clf.phi().output_dim();
   const double inv_N = 1.0 / static_cast<double>(N);
   std::vector<BlockResult> results(num_blocks);
+  Mat block_gradient(gradient ? P : 0, gradient ? num_blocks : 0);
+  Mat block_phi_star_bar(gradient ? l : 0, gradient ? num_blocks : 0);
   const int threads = ResolveThreads(options_.threads);
 
 #pragma omp parallel num_threads(threads)
@@ -121,10 +123,10 @@ LossTerms ClfLoss::Evaluate(const SosClf& clf, const Controller& controller, con
         }
       }
       if (gradient) {
-        r.gradient.setZero(P);
-        r.phi_star_bar.setZero(l);
-        clf.Backward(V_bar.head(count), grad_V_bar.leftCols(count), *ws, r.gradient,
-                     r.phi_star_bar);
+        block_gradient.col(blk).setZero();
+        block_phi_star_bar.col(blk).setZero();
+        clf.Backward(V_bar.head(count), grad_V_bar.leftCols(count), *ws, block_gradient.col(blk),
+                     block_phi_star_bar.col(blk));
       }
     }
   }
@@ -133,14 +135,15 @@ LossTerms ClfLoss::Evaluate(const SosClf& clf, const Controller& controller, con
   int64_t above = 0;
   Vec phi_star_bar = Vec::Zero(l);
   if (gradient) gradient->setZero(P);
-  for (const BlockResult& r : results) {
+  for (long blk = 0; blk < num_blocks; ++blk) {
+    const BlockResult& r = results[blk];
     terms.lyapunov += r.lyapunov;
     terms.clip += r.clip;
     terms.shape += r.shape;
     above += r.above;
     if (gradient) {
-      *gradient += r.gradient;
-      phi_star_bar += r.phi_star_bar;
+      *gradient += block_gradient.col(blk);
+      phi_star_bar += block_phi_star_bar.col(blk);
     }
   }
   if (gradient) clf.BackwardThroughPhiStar(phi_star_bar, *gradient);

@@ -16,10 +16,8 @@ TrainResult TrainNlc(const Problem& problem, const TrainerOptions& options,
   const int n = problem.n(), m = problem.m();
   const InitialControllerKind& kind = FindInitialControllerKind(options.controller);
   if (!kind.make_gain)
-    throw InputError(
-        "nlc/ulc train an LQR-type controller: option controller must be lqr or "
-        "tanh_lqr, is " +
-        kind.name);
+    throw InputError("nlc/ulc train an LQR-type controller: option controller must be one of " +
+                     InitialControllerNames(/*gain_laws_only=*/true) + ", is " + kind.name);
   std::unique_ptr<GainController> controller = kind.make_gain(problem);
   NetworkClf clf(
       Mlp::Random(n, {options.nlc_hidden}, 1, Activation::kTanh, Activation::kTanh, options.seed));

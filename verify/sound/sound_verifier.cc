@@ -162,6 +162,7 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho,
   double max_bound = -std::numeric_limits<double>::infinity();
   std::vector<ClosedLoop::Workspace> ws = Workspaces(loop, threads);
   while (!level.empty()) {
+    if (o.cancel && o.cancel->load(std::memory_order_relaxed)) throw Cancelled();
     if (out.boxes + static_cast<int64_t>(level.size()) > o.max_boxes) {
       out.box_limit_reached = true;
       break;

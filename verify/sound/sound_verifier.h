@@ -15,6 +15,7 @@
 // (ReplayProof): each leaf's verdict recomputed, and the leaves checked to tile Omega.
 // rho on the boundary and the part inside C_R are proven elsewhere (verify/sound/boundary_level.h,
 // verify/sound/local_certificate.h); verify/sound/sound_certificate.h puts the three together.
+#include <atomic>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -32,7 +33,10 @@ struct SoundVerifierOptions {
   int64_t max_boxes = 2'000'000;
   bool mean_value = true;  // intersect with the mean-value form (false: natural only)
   int threads = 0;         // OpenMP threads, 0 = all
-  void Validate() const;   // throws InputError
+  // When it becomes true the proof stops before its next level of boxes and throws
+  // lyap::Cancelled (SIGINT during `lyap train`'s quick check).
+  const std::atomic<bool>* cancel = nullptr;
+  void Validate() const;  // throws InputError
 };
 
 struct FailedBox {
