@@ -248,7 +248,7 @@ int main(int argc, char** argv) {
     if (!r.result.certified) continue;
     const Model& model = r.result.model;
     const Mat starts =
-        SampleSublevelSet(*model.clf, model.problem.domain, r.result.certificate.rho, 100, 1);
+        SampleSublevelSet(*model.clf, model.problem.domain, model.problem.s_star, r.result.certificate.rho, 100, 1);
     const auto t0 = std::chrono::steady_clock::now();
     const auto trajectories = Simulator().SimulateMany(model.closed_loop(), starts);
     const double secs =

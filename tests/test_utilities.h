@@ -62,6 +62,18 @@ inline Model LinearLqrModel() {
   return Model(p, std::make_unique<QuadraticClf>(lqr.P, p.s_star),
                std::make_unique<LqrController>(lqr.K, p.input_bounds, p.u_star));
 }
+// Two decoupled double integrators, s = (x_1, x_2, v_1, v_2), x' = v, v' = u, on [-1, 1]^4
+// with |u_i| <= 1000 (never reached), their LQR gain (Q = I, R = I) and Riccati CLF: V' < 0
+// everywhere, and the largest level inside the box is min_i 1 / (P^-1)_ii.
+inline Model DoubleIntegratorPairLqrModel() {
+  Mat A = Mat::Zero(4, 4), B = Mat::Zero(4, 2);
+  A(0, 2) = A(1, 3) = 1.0;
+  B(2, 0) = B(3, 1) = 1.0;
+  Problem p = Problem::Default(std::make_shared<LinearSystem>(A, B, 1.0, 1e3));
+  const LqrDesign lqr = DesignLqr(p, Mat::Identity(4, 4), Mat::Identity(2, 2));
+  return Model(p, std::make_unique<QuadraticClf>(lqr.P, p.s_star),
+               std::make_unique<LqrController>(lqr.K, p.input_bounds, p.u_star));
+}
 inline const Mat& RiccatiP(const Model& m) { return static_cast<const QuadraticClf&>(*m.clf).P(); }
 
 // Central difference of a scalar function along e_j, step h.
@@ -144,23 +156,41 @@ class PlanarTestSystem : public ControlAffineSystemT<Derived> {
   double box_;
 };
 
-// s' = -s + beta exp(-|s - c|^2 / w^2) s + B u: V = |s|^2 decreases everywhere except in a
-// narrow bump of width w around c, where beta > 1 makes V' > 0: a planted violation that
-// a coarse grid can miss.
-class BumpSystem final : public PlanarTestSystem<BumpSystem> {
+// s' = -s + beta exp(-|s - c|^2 / w^2) s + e_n u in n = c.size() dimensions on [-1, 1]^n,
+// |u| <= 1: V = |s|^2 decreases everywhere except in a narrow bump of width w around c, where
+// beta > 1 makes V' > 0: a planted violation that a coarse grid can miss.
+class BumpSystem final : public ControlAffineSystemT<BumpSystem> {
  public:
   BumpSystem(Vec center, double width, double beta)
-      : PlanarTestSystem(1.0), c_(std::move(center)), w_(width), beta_(beta) {}
+      : c_(std::move(center)), w_(width), beta_(beta) {}
   std::string name() const override { return "bump"; }
+  int state_dim() const override { return static_cast<int>(c_.size()); }
+  int input_dim() const override { return 1; }
+  std::vector<std::string> state_names() const override {
+    std::vector<std::string> names;
+    for (int i = 0; i < state_dim(); ++i) names.push_back("x" + std::to_string(i));
+    return names;
+  }
+  ParameterValues parameters() const override { return {}; }
+  Vec equilibrium_state() const override { return Vec::Zero(state_dim()); }
+  Vec equilibrium_input() const override { return Vec::Zero(1); }
+  Box default_domain() const override {
+    return {Vec::Constant(state_dim(), -1.0), Vec::Constant(state_dim(), 1.0)};
+  }
+  Box default_input_bounds() const override {
+    return {Vec::Constant(1, -1.0), Vec::Constant(1, 1.0)};
+  }
   template <typename T>
   void Dynamics(const T* s, T* f, T* g) const {
     using std::exp;
-    const T r2 = (s[0] - c_[0]) * (s[0] - c_[0]) + (s[1] - c_[1]) * (s[1] - c_[1]);
+    const int n = state_dim();
+    T r2 = T(0.0);
+    for (int i = 0; i < n; ++i) r2 += (s[i] - c_[i]) * (s[i] - c_[i]);
     const T bump = beta_ * exp(-r2 / (w_ * w_));
-    f[0] = -s[0] + bump * s[0];
-    f[1] = -s[1] + bump * s[1];
-    g[0] = T(0.0);
-    g[1] = T(1.0);
+    for (int i = 0; i < n; ++i) {
+      f[i] = -s[i] + bump * s[i];
+      g[i] = T(i == n - 1 ? 1.0 : 0.0);
+    }
   }
 
  private:

@@ -52,20 +52,36 @@ TrainAndCertifyResult TrainAndCertify(const Problem& problem, const MethodEntry&
                                       const std::atomic<bool>* cancel) {
   options.Validate();
   TrainAndCertifyResult out;
-  out.training = RunMethod(problem, method, options, progress, cancel);
+  const bool sampled = !UsesGrids(options, problem.n());
+  TrainerOptions run_options = options;
+  if (sampled)
+    run_options.refute = [&](const Model& model, const GridVerificationSummary& d) {
+      return RefuteRegion(model, d.rho_outside_ball, certify.refute).points;
+    };
+  out.training = RunMethod(problem, method, run_options, progress, cancel);
   const TrainResult& t = out.training;
 
   CertificateContext ctx;
   ctx.method = method.name;
-  ctx.verifier_options.spacing = options.verify_spacing;
-  ctx.verifier_options.random_points = options.random_points;
+  ctx.verifier_options = CheckOptions(options, problem.n(), CheckLevel::kDense);
   ctx.seed = options.seed;
   ctx.settings = SettingsJson(method, options);
   ctx.train_seconds = t.train_seconds;
   ctx.training = TrainingSummaryJson(t);
   out.certificate = CertificateJson(t.model, t.certificate, ctx);
+  if (sampled && t.certificate.rho_outside_ball > 0.0) {
+    out.refutation = RefuteRegion(t.model, t.certificate.rho_outside_ball, certify.refute);
+    out.certificate["refutation"] = RefutationJson(*out.refutation, certify.refute);
+    if (out.refutation->refuted()) {
+      out.certificate["verified"] = false;
+      out.certificate["domain_verified"] = false;
+    }
+  }
 
-  if (certify.sound && t.certified) {
+  if (certify.sound && t.certified && problem.n() > 2) {
+    out.sound_not_applicable =
+        "the quick check inside train covers 2 states; run lyap verify --verifier sound";
+  } else if (certify.sound && t.certified) {
     SoundCertificateOptions& so = out.sound_options;
     so.rho = t.certificate.rho;
     so.boxes.max_boxes = certify.sound_max_boxes;
@@ -99,6 +115,13 @@ std::string TrainingReportText(const TrainAndCertifyResult& r) {
   text +=
       StrCat("  training: ", t.epochs, " epochs, ", t.stop_reason,
              t.certified ? StrCat(", certified model from epoch ", t.certified_epoch) : "", "\n");
+  if (r.refutation) {
+    text += r.refutation->BriefReport();
+    text += r.refutation->refuted()
+                ? "  REFUTED: the certified set holds true counterexamples; not verified\n"
+                : "  no counterexample found by the sampled check, the solver or the simulations: "
+                  "evidence, not a proof\n";
+  }
   if (r.sound) {
     const SoundCertificate& sc = *r.sound;
     text += StrCat("  sound verifier: ", SoundVerdictName(sc.verdict),

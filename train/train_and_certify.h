@@ -1,7 +1,9 @@
 #pragma once
 // The main job as a library function: train a method on a problem, certify the result on the
 // dense grid (the trainer's final verdict) and, for a certified model, prove the certified
-// level with the sound verifier (a bounded quick check). `lyap train` and the benchmark both
+// level with the sound verifier (a bounded quick check). Beyond two states, where the check is
+// sampled, every model the trainer accepts must also survive the solver's search and
+// simulations from inside its set (RefuteRegion), and the verdict says it is not a proof. `lyap train` and the benchmark both
 // call it; WriteTrainingOutputs writes what `lyap train` leaves in its output directory.
 //
 // This is the one place that joins training to the solver-backed verifiers: lyap_train itself
@@ -16,6 +18,7 @@
 
 #include "train/loop/trainer.h"
 #include "train/methods/methods.h"
+#include "verify/refute_region.h"
 #include "verify/sound/sound_certificate.h"
 
 namespace lyap {
@@ -27,6 +30,9 @@ struct TrainAndCertifyOptions {
   // (`lyap verify --verifier sound` goes further).
   int64_t sound_max_boxes = 500'000;
   int sound_level_rounds = 2;
+  // With the sampled check (n > 2; TrainerOptions::sampling), the solver search and the
+  // simulations that must fail to refute each accepted model and the returned one.
+  RefuteRegionOptions refute;
 };
 
 struct TrainAndCertifyResult {
@@ -34,6 +40,8 @@ struct TrainAndCertifyResult {
   nlohmann::json certificate;  // certificate.json (docs/model-format.md)
   // The sound check's outcome, when it ran (sound on and the model certified).
   std::optional<SoundCertificate> sound;
+  // With the sampled check: the attempts to refute the returned model's {V <= rho}.
+  std::optional<RegionRefutation> refutation;
   SoundCertificateOptions sound_options;
   // Why the sound check did not run although asked for (e.g. a controller it cannot bound);
   // empty otherwise.

@@ -27,6 +27,6 @@ target_link_libraries(lyap_report PUBLIC lyap_check lyap_search lyap_sound lyap_
 
 # verify: every verifier, and a saved model verified and simulated as `lyap verify` and
 # `lyap simulate` do it.
-lyap_library(lyap_verify verify_model.cc simulate_model.cc)
+lyap_library(lyap_verify verify_model.cc simulate_model.cc refute_region.cc)
 target_link_libraries(lyap_verify PUBLIC lyap_check lyap_search lyap_sound lyap_simulate
   lyap_report)

@@ -35,7 +35,7 @@ Mat SimulationStarts(const Model& model, const std::string& from, int count, uin
       throw InputError(
           "the certificate certifies no region (verified: false or rho = 0); start from the "
           "box (--from box), a file of states, or a given level (--rho)");
-    return SampleSublevelSet(*model.clf, p.domain, region.rho, count, seed);
+    return SampleSublevelSet(*model.clf, p.domain, p.s_star, region.rho, count, seed);
   }
   if (from == "box") return SampleBox(p.domain, count, seed);
   return ReadStatesFile(from, p.n());

@@ -77,6 +77,21 @@ ModelVerification VerifyModel(const Model& model, const VerifyModelOptions& opti
     cert = CertificateJson(model, grid, ctx);
     text << CertificateText(model, grid, 0.0);
     out.verified = grid.verified;
+    if (grid.verifier == "sampled" && options.verifier == GridOrSolver::kGrid &&
+        grid.rho_outside_ball > 0.0) {
+      const RegionRefutation r = RefuteRegion(model, grid.rho_outside_ball, options.refute);
+      cert["refutation"] = RefutationJson(r, options.refute);
+      text << r.BriefReport();
+      if (r.refuted()) {
+        text << "  REFUTED: the sampled set holds true counterexamples; not verified\n";
+        cert["verified"] = false;
+        cert["domain_verified"] = false;
+        out.verified = false;
+      } else {
+        text << "  no counterexample found by the sampled check, the solver or the simulations: "
+                "evidence, not a proof\n";
+      }
+    }
   }
   if (use_ipopt) {
     const IpoptVerifierOptions& solver_options = options.ipopt;

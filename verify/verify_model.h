@@ -10,6 +10,7 @@
 
 #include "core/model/model.h"
 #include "verify/grid/grid_verifier.h"
+#include "verify/refute_region.h"
 #include "verify/search/ipopt_verifier.h"
 
 namespace lyap {
@@ -20,8 +21,11 @@ GridOrSolver ParseGridOrSolver(const std::string& name);
 const char* GridOrSolverName(GridOrSolver verifier);
 
 struct VerifyModelOptions {
+  // kGrid with grid.spacing = 0 is the sampled check (n > 2), always followed by the
+  // attempts to refute its set (RefuteRegion: the solver inside {V <= rho} and simulations).
   GridOrSolver verifier = GridOrSolver::kGrid;
   GridVerifierOptions grid;    // spacing, threads, random points, overlooked radius
+  RefuteRegionOptions refute;  // after the sampled check
   IpoptVerifierOptions ipopt;  // starts, printing
   // Recorded in the certificate's "settings" (e.g. the model file), with "verifier" added.
   nlohmann::json settings = nlohmann::json::object();

@@ -74,6 +74,7 @@ struct VerifyArgs {
   double spacing = 0.0;
   double overlooked_radius = -1.0;  // < 0: the model's own
   int64_t random_points = 250000;
+  int64_t points = 10'000'000;  // the sampled check's, beyond 2 states
   int starts = 64;
   int threads = 0;
   bool ipopt_print = false;

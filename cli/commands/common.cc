@@ -91,7 +91,7 @@ std::vector<Trajectory> FigureTrajectories(const Model& model, const CertifiedRe
                                            int count) {
   const Problem& p = model.problem;
   const Mat starts = region.verified && region.rho > 0
-                         ? SampleSublevelSet(*model.clf, p.domain, region.rho, count, 1)
+                         ? SampleSublevelSet(*model.clf, p.domain, p.s_star, region.rho, count, 1)
                          : SampleBox(p.domain, count, 1);
   return Simulator().SimulateMany(model.closed_loop(), starts);
 }

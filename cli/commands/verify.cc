@@ -100,15 +100,24 @@ int RunVerify(const SystemRegistry& registry, const VerifyArgs& args) {
   options.verifier = ParseGridOrSolver(args.verifier);
   options.settings = {{"model", args.model}};
   GridVerifierOptions& grid = options.grid;
+  grid.random_points = args.random_points;
   if (args.spacing > 0) {
     grid.spacing = args.spacing;
+  } else if (model.problem.n() > 2) {
+    // No grid is dense beyond 2 states: the sampled check (grid_verifier.h), then the
+    // solver and simulations try to refute it.
+    grid.spacing = 0.0;
+    grid.random_points = args.points;
+    grid.boundary_points = std::max<int64_t>(args.points / 10, 1);
+    grid.focus_points = std::max<int64_t>(args.points / 10, 1);
+    grid.random_seed = 1;
   } else {
     // The system's dense spacing when it has one (its paper setting), else the default.
     for (const auto& [k, v] : registry.Find(model.problem.system->name()).training_defaults)
       if (k == "verify_spacing") grid.spacing = v;
   }
   grid.threads = args.threads;
-  grid.random_points = args.random_points;
+  options.refute.simulator.threads = args.threads;
   grid.overlooked_radius =
       args.overlooked_radius >= 0 ? args.overlooked_radius : model.overlooked_radius;
   options.ipopt.grid_starts = (args.starts + 1) / 2;
@@ -132,6 +141,10 @@ void AddVerify(CLI::App& app, VerifyArgs& args) {
   v->add_option("--random-points", args.random_points,
                 "Uniform random points checked besides the grid (default 250000)")
       ->check(CLI::NonNegativeNumber);
+  v->add_option("--points", args.points,
+                "Beyond 2 states, without --spacing: uniform points of the sampled check "
+                "(default 1e7; a tenth as many on the faces and around the set)")
+      ->check(CLI::Range(int64_t(10), int64_t(1) << 27));
   v->add_option("--threads", args.threads, "OpenMP threads (0 = all)")
       ->check(CLI::NonNegativeNumber);
   v->add_option("--verifier", args.verifier,

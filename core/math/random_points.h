@@ -1,6 +1,8 @@
 #pragma once
-// Reproducible uniform points of a box, each drawn from its own index (splitmix64), so any
-// thread can produce any point and a run's points do not depend on the thread count.
+// Reproducible points of a box, each computed from its own index, so any thread can produce
+// any point and a run's points do not depend on the thread count: independent uniform points
+// (splitmix64; for estimates with confidence intervals) in the box or on its faces, and the
+// Halton sequence (quasi-random: evenly spread, for training sets and solver starts).
 #include <cstdint>
 
 #include "core/math/box.h"
@@ -20,6 +22,43 @@ inline void UniformPointInBox(const Box& box, uint64_t seed, int64_t index, doub
   for (int i = 0; i < box.dim(); ++i) {
     const double u = static_cast<double>(SplitMix64(state) >> 11) * 0x1.0p-53;
     s[i] = box.lo[i] + u * (box.hi[i] - box.lo[i]);
+  }
+}
+
+// Point `index` of the stream `seed`, uniform on the boundary of `box`: a face is drawn with
+// probability proportional to its (n-1)-volume, then a point uniform on it.
+inline void UniformPointOnBoxBoundary(const Box& box, uint64_t seed, int64_t index, double* s) {
+  UniformPointInBox(box, seed, index, s);
+  const int n = box.dim();
+  uint64_t state = ~seed ^ (0xd1b54a32d192ed03ull * static_cast<uint64_t>(index + 1));
+  const double u = static_cast<double>(SplitMix64(state) >> 11) * 0x1.0p-53;
+  // Face (i, side) has area prod_{j != i} w_j, i.e. V / w_i: pick i with weight 1 / w_i.
+  double total = 0.0;
+  for (int i = 0; i < n; ++i) total += 1.0 / (box.hi[i] - box.lo[i]);
+  double acc = 0.0;
+  int face = n - 1;
+  for (int i = 0; i < n; ++i) {
+    acc += 1.0 / (box.hi[i] - box.lo[i]) / total;
+    if (u < acc) {
+      face = i;
+      break;
+    }
+  }
+  const bool upper = (SplitMix64(state) >> 63) != 0;
+  s[face] = upper ? box.hi[face] : box.lo[face];
+}
+
+// Point `index` (0, 1, ...) of the Halton sequence (bases 2, 3, 5, ...), scaled to `box`.
+inline void HaltonPointInBox(const Box& box, int64_t index, double* s) {
+  static constexpr int kPrimes[16] = {2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53};
+  static_assert(sizeof(kPrimes) / sizeof(kPrimes[0]) == kMaxStateDim);
+  for (int i = 0; i < box.dim(); ++i) {
+    double f = 1.0, r = 0.0;
+    for (int64_t k = index + 1; k > 0; k /= kPrimes[i]) {
+      f /= kPrimes[i];
+      r += f * static_cast<double>(k % kPrimes[i]);
+    }
+    s[i] = box.lo[i] + r * (box.hi[i] - box.lo[i]);
   }
 }
 

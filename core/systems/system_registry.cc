@@ -3,8 +3,11 @@
 #include <cmath>
 
 #include "core/base/error.h"
+#include "core/systems/cartpole.h"
+#include "core/systems/hcw.h"
 #include "core/systems/path_following.h"
 #include "core/systems/pendulum.h"
+#include "core/systems/quadrotor2d.h"
 
 namespace lyap {
 
@@ -12,6 +15,9 @@ SystemRegistry SystemRegistry::WithBuiltins() {
   SystemRegistry registry;
   registry.Add(InvertedPendulum::Entry());
   registry.Add(PathFollowing::Entry());
+  registry.Add(Hcw::Entry());
+  registry.Add(Quadrotor2d::Entry());
+  registry.Add(CartPole::Entry());
   return registry;
 }
 

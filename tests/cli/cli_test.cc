@@ -84,7 +84,7 @@ TEST_F(CliTest, HelpOnEverySubcommand) {
 
 TEST_F(CliTest, BadTrainInputs) {
   const std::string out = " --out " + Path("out");
-  ExpectError(RunLyap("train --system cartpole" + out), "unknown system 'cartpole'");
+  ExpectError(RunLyap("train --system acrobot" + out), "unknown system 'acrobot'");
   ExpectError(RunLyap("train --system pendulum --param mass=2" + out), "unknown parameter 'mass'");
   ExpectError(RunLyap("train --system pendulum --param m=nan" + out), "not finite");
   ExpectError(RunLyap("train --system pendulum --param m=heavy" + out), "not a number");

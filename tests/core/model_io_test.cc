@@ -78,7 +78,7 @@ TEST(ModelIoTest, BadModelsGiveClearErrors) {
   expect_error("", "not valid JSON");
   expect_error("[1, 2]", "must be a JSON object");
   expect_error(edited([](json& j) { j.erase("clf"); }), "missing field 'clf'");
-  expect_error(edited([](json& j) { j["system"]["name"] = "cartpole"; }), "unknown system");
+  expect_error(edited([](json& j) { j["system"]["name"] = "acrobot"; }), "unknown system");
   expect_error(edited([](json& j) { j["system"]["parameters"]["mass"] = 1; }), "unknown parameter");
   expect_error(edited([](json& j) { j["system"]["parameters"]["m"] = "heavy"; }),
                "must be a number");

@@ -1,9 +1,13 @@
 #include <gtest/gtest.h>
 
 #include "core/base/error.h"
+#include "core/math/interval.h"
+#include "core/systems/cartpole.h"
+#include "core/systems/hcw.h"
 #include "core/systems/path_following.h"
 #include "core/systems/pendulum.h"
 #include "core/systems/problem.h"
+#include "core/systems/quadrotor2d.h"
 #include "core/systems/system_registry.h"
 #include "tests/test_utilities.h"
 
@@ -42,11 +46,93 @@ void ExpectJacobiansMatch(const ControlAffineSystem& system, const Vec& s) {
 TEST(SystemTest, JacobiansMatchFiniteDifferences) {
   const SystemRegistry registry = SystemRegistry::WithBuiltins();
   std::mt19937_64 rng(1);
-  for (const std::string name : {"pendulum", "path_following"}) {
-    auto system = registry.Create(name, {});
+  for (const SystemEntry& entry : registry.entries()) {
+    auto system = registry.Create(entry.name, {});
     ExpectJacobiansMatch(*system, system->equilibrium_state());
     for (int trial = 0; trial < 20; ++trial)
       ExpectJacobiansMatch(*system, RandomPoint(system->default_domain(), rng));
+  }
+}
+
+// s* is an equilibrium with u* (to rounding), inside Omega and the input box, for every
+// built-in; and the interval extension encloses the point values on random small boxes.
+TEST(SystemTest, EveryBuiltinHasItsEquilibriumAndEnclosesItsValues) {
+  const SystemRegistry registry = SystemRegistry::WithBuiltins();
+  std::mt19937_64 rng(3);
+  for (const SystemEntry& entry : registry.entries()) {
+    SCOPED_TRACE(entry.name);
+    const Problem p = Problem::Default(registry.Create(entry.name, {}));
+    const int n = p.n(), m = p.m();
+    EXPECT_TRUE(p.domain.Contains(p.s_star));
+    EXPECT_TRUE(p.input_bounds.Contains(p.u_star));
+    Vec f(n);
+    Mat g(n, m);
+    p.system->Evaluate(p.s_star.data(), f.data(), g.data());
+    EXPECT_LT((f + g * p.u_star).cwiseAbs().maxCoeff(), 1e-12);
+    for (int trial = 0; trial < 20; ++trial) {
+      const Vec center = RandomPoint(p.domain, rng);
+      const Vec width = 0.05 * (p.domain.hi - p.domain.lo);
+      std::vector<Interval> box(n), fi(n), gi(n * m);
+      for (int i = 0; i < n; ++i) box[i] = Interval(center[i] - width[i], center[i] + width[i]);
+      p.system->EvaluateInterval(box.data(), fi.data(), gi.data());
+      for (int k = 0; k < 5; ++k) {
+        Vec s(n);
+        for (int i = 0; i < n; ++i)
+          s[i] = center[i] + width[i] * std::uniform_real_distribution<double>(-1, 1)(rng);
+        p.system->Evaluate(s.data(), f.data(), g.data());
+        for (int i = 0; i < n; ++i) EXPECT_TRUE(fi[i].contains(f[i])) << i;
+        for (int i = 0; i < n * m; ++i) EXPECT_TRUE(gi[i].contains(g.data()[i])) << i;
+      }
+    }
+  }
+}
+
+TEST(SystemTest, HcwAsPrintedInThePaperAndTextbookOnRequest) {
+  const double n = 1.1127e-3, s[4] = {0.3, -0.2, 0.5, -0.7};
+  double f[4], g[8];
+  Hcw({{"n", n}, {"textbook", 0.0}}).Evaluate(s, f, g);
+  EXPECT_DOUBLE_EQ(f[0], 0.5);
+  EXPECT_DOUBLE_EQ(f[1], -0.7);
+  EXPECT_NEAR(f[2], 3 * n * n * 0.3 + 2 * n * -0.7, 1e-18);
+  EXPECT_NEAR(f[3], -2 * n * -0.7, 1e-18);
+  const double g_expected[8] = {0, 0, 1, 0, 0, 0, 0, 1};
+  for (int k = 0; k < 8; ++k) EXPECT_EQ(g[k], g_expected[k]);
+  Hcw({{"n", n}, {"textbook", 1.0}}).Evaluate(s, f, g);
+  EXPECT_NEAR(f[3], -2 * n * 0.5, 1e-18);
+}
+
+TEST(SystemTest, QuadrotorHoversAtHalfItsWeightPerRotor) {
+  const Quadrotor2d q({{"m", 0.486}, {"l", 0.25}, {"I", 0.00383}, {"g", 9.81}});
+  EXPECT_NEAR(q.equilibrium_input()[0], 0.486 * 9.81 / 2, 1e-15);
+  const double s[6] = {0.1, -0.2, 0.25, 0.3, -0.4, 0.2}, u[2] = {2.0, 3.0};
+  double f[6], g[12];
+  q.Evaluate(s, f, g);
+  const double acc[6] = {0.3, -0.4, 0.2, -std::sin(0.25) * 5.0 / 0.486,
+                         std::cos(0.25) * 5.0 / 0.486 - 9.81, 0.25 * (2.0 - 3.0) / 0.00383};
+  for (int i = 0; i < 6; ++i) EXPECT_NEAR(f[i] + g[i] * u[0] + g[6 + i] * u[1], acc[i], 1e-12);
+}
+
+// The control-affine split against the cart-pole equations as usually written (Florian 2007,
+// frictionless): theta'' from the force, then x'' from theta''.
+TEST(SystemTest, CartPoleMatchesTheUnsplitEquations) {
+  const double M = 1.0, mp = 0.1, l = 0.5, grav = 9.8;
+  const CartPole cp({{"M", M}, {"m_p", mp}, {"l", l}, {"g", grav}});
+  std::mt19937_64 rng(5);
+  for (int trial = 0; trial < 20; ++trial) {
+    const Vec s = RandomPoint(cp.default_domain(), rng);
+    const double u = std::uniform_real_distribution<double>(-10, 10)(rng);
+    const double th = s[1], w = s[3], total = M + mp;
+    const double theta_acc =
+        (grav * std::sin(th) + std::cos(th) * (-u - mp * l * w * w * std::sin(th)) / total) /
+        (l * (4.0 / 3.0 - mp * std::cos(th) * std::cos(th) / total));
+    const double x_acc =
+        (u + mp * l * (w * w * std::sin(th) - theta_acc * std::cos(th))) / total;
+    double f[4], g[4];
+    cp.Evaluate(s.data(), f, g);
+    EXPECT_NEAR(f[2] + g[2] * u, x_acc, 1e-12);
+    EXPECT_NEAR(f[3] + g[3] * u, theta_acc, 1e-12);
+    EXPECT_EQ(f[0], s[2]);
+    EXPECT_EQ(f[1], s[3]);
   }
 }
 
@@ -74,13 +160,13 @@ TEST(SystemTest, PathFollowingEquilibriumNeedsUStarEqualToV) {
 
 TEST(SystemTest, RegistryRejectsBadNamesAndValues) {
   const SystemRegistry registry = SystemRegistry::WithBuiltins();
-  EXPECT_THROW(registry.Create("cartpole", {}), InputError);
+  EXPECT_THROW(registry.Create("acrobot", {}), InputError);
   EXPECT_THROW(registry.Create("pendulum", {{"mass", 1.0}}), InputError);
   EXPECT_THROW(registry.Create("pendulum", {{"m", std::nan("")}}), InputError);
   EXPECT_THROW(registry.Create("pendulum", {{"m", INFINITY}}), InputError);
   EXPECT_THROW(registry.Create("pendulum", {{"m", -1.0}}), InputError);
   try {
-    registry.Create("cartpole", {});
+    registry.Create("acrobot", {});
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("pendulum"), std::string::npos) << e.what();
   }

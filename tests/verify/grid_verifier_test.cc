@@ -85,6 +85,72 @@ TEST(GridVerifierTest, OverlookedBallFlagsACertificateThatHoldsOnlyOutsideIt) {
   EXPECT_THROW(GridVerifier{o}, InputError);
 }
 
+GridVerificationSummary SampledCheck(const ClosedLoop& loop, int64_t random, int64_t boundary,
+                                     int64_t focus) {
+  GridVerifierOptions o;
+  o.spacing = 0.0;
+  o.random_points = random;
+  o.boundary_points = boundary;
+  o.focus_points = focus;
+  return GridVerifier(o).Verify(loop);
+}
+
+// A known answer in 4-D: two double integrators with their Riccati CLF. The sampled check's
+// level is the boundary minimum min_i 1/(P^-1)_ii seen from above, and its volume interval
+// holds the ellipsoid's volume pi^2/2 rho^2 / sqrt(det P).
+TEST(GridVerifierTest, SampledCheckFindsTheKnownLevelIn4D) {
+  const Model c = testing::DoubleIntegratorPairLqrModel();
+  const ClosedLoop loop = c.closed_loop();
+  const GridVerificationSummary s = SampledCheck(loop, 400000, 200000, 100000);
+  EXPECT_EQ(s.verifier, "sampled");
+  EXPECT_TRUE(s.verified) << s.BriefReport();
+  EXPECT_TRUE(s.domain_verified);
+  EXPECT_LT(s.max_vdot, 0.0);
+  EXPECT_EQ(s.points_checked, 0);
+  EXPECT_EQ(s.focus_points_checked, 100000);
+  const Mat& P = testing::RiccatiP(c);
+  const Vec inverse_diagonal = P.inverse().diagonal();
+  const double rho_exact = 1.0 / inverse_diagonal.maxCoeff();
+  EXPECT_GE(s.rho, rho_exact * (1 - 1e-5));
+  EXPECT_LT(s.rho, rho_exact * 1.03);
+  const double pi = 3.14159265358979;
+  const double volume = pi * pi / 2 * s.rho * s.rho / std::sqrt(P.determinant());
+  EXPECT_LE(s.roa_volume_ci_lo, volume);
+  EXPECT_GE(s.roa_volume_ci_hi, volume);
+  EXPECT_EQ(s.roa_area, s.roa_volume_sampled);
+  // The focus box holds the ellipsoid: its half-widths are sqrt(rho (P^-1)_ii).
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_LE(s.focus_box.hi[i], 1.0);
+    EXPECT_GE(s.focus_box.hi[i], std::sqrt(rho_exact * inverse_diagonal[i]) * 0.99) << i;
+  }
+}
+
+// A planted violation in 4-D: V = |s|^2 rises in a bump of radius ~0.1 around c (|c|^2 =
+// 0.2025). The sampled check finds it and stops rho below it; a coarse grid misses it.
+TEST(GridVerifierTest, SampledCheckRefutesAPlantedViolationIn4D) {
+  const Vec c = (Vec(4) << 0.3, -0.2, 0.25, 0.1).finished();
+  const Problem p = Problem::Default(std::make_shared<testing::BumpSystem>(c, 0.1, 3.0));
+  const QuadraticClf clf(Mat::Identity(4, 4), p.s_star);
+  const LqrController zero(Mat::Zero(1, 4), p.input_bounds, p.u_star);
+  const ClosedLoop loop(p, clf, zero);
+  const GridVerificationSummary coarse = VerifyOnGrid(loop, 0.5);
+  EXPECT_TRUE(coarse.domain_verified);  // 5^4 grid points, none in the bump
+  EXPECT_NEAR(coarse.rho, 1.0, 1e-5);
+  const GridVerificationSummary s = SampledCheck(loop, 1000000, 100000, 200000);
+  EXPECT_FALSE(s.domain_verified);
+  EXPECT_GT(s.vdot_violations, 0);
+  EXPECT_TRUE(s.verified);  // the ROA stops short of the bump
+  EXPECT_LT(s.rho, c.squaredNorm());
+  EXPECT_GT(s.rho, 0.09);
+  for (long i = 0; i < s.counterexamples.cols(); ++i)
+    EXPECT_LT((s.counterexamples.col(i) - c).norm(), 0.15);
+  // Without a grid the boundary points are required.
+  GridVerifierOptions o;
+  o.spacing = 0.0;
+  o.random_points = 1000;
+  EXPECT_THROW(GridVerifier{o}, InputError);
+}
+
 TEST(GridVerifierTest, FindsPlantedViolation) {
   // The bump at (0.62, 0.37) of width 0.05: V = |s|^2 increases there.
   const Problem p = Problem::Default(

@@ -20,16 +20,12 @@ TrainResult RunBaselineLoop(const Problem& problem, const TrainerOptions& option
   auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
   const int n = problem.n();
 
-  GridVerifierOptions check_options;
-  check_options.spacing = options.check_spacing;
-  check_options.threads = options.threads;
+  GridVerifierOptions check_options = CheckOptions(options, n, CheckLevel::kLoop);
   check_options.cancel = cancel;
-  check_options.random_points = 0;
-  check_options.overlooked_radius = options.overlooked_radius;
   check_options.max_counterexamples = options.max_train_counterexamples;
-  GridVerifierOptions dense_options = check_options;
-  dense_options.spacing = options.verify_spacing;
-  dense_options.random_points = options.random_points;
+  GridVerifierOptions dense_options = CheckOptions(options, n, CheckLevel::kDense);
+  dense_options.cancel = cancel;
+  dense_options.max_counterexamples = options.max_train_counterexamples;
 
   Mat train_set =
       SampleBox(problem.domain, static_cast<int>(options.baseline_samples), options.seed);
@@ -58,7 +54,11 @@ TrainResult RunBaselineLoop(const Problem& problem, const TrainerOptions& option
       rec.check_area = s.roa_area_outside_ball;
       if (s.domain_verified_outside_ball) {
         const GridVerificationSummary d = GridVerifier(dense_options).Verify(current.closed_loop());
-        if (d.domain_verified_outside_ball) {
+        const Mat refuting = d.domain_verified_outside_ball && options.refute
+                                 ? options.refute(current, d)
+                                 : Mat(n, 0);
+        result.refuted_models += refuting.cols() > 0;
+        if (d.domain_verified_outside_ball && refuting.cols() == 0) {
           result.certified = true;
           result.certificate = d;
           result.certified_epoch = epoch;

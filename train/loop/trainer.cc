@@ -31,13 +31,6 @@ Model Trainer::InitialModel(const Problem& problem) const {
 
 namespace {
 
-Mat GridPoints(const Box& box, double spacing) {
-  const Grid grid(box, spacing, int64_t(1) << 26);
-  Mat points(box.dim(), grid.size());
-  for (int64_t i = 0; i < grid.size(); ++i) grid.Point(i, points.col(i).data());
-  return points;
-}
-
 struct Candidate {
   double check_area;
   int epoch;
@@ -63,6 +56,7 @@ TrainResult Trainer::Train(const Problem& problem,
   const auto start = Clock::now();
   auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
 
+  TrainResult result;
   Model model = InitialModel(problem);
   auto& clf = static_cast<SosClf&>(*model.clf);
   const ClosedLoop loop = model.closed_loop();
@@ -73,20 +67,16 @@ TrainResult Trainer::Train(const Problem& problem,
   unshaped_options.shaping = false;
   const ClfLoss unshaped_loss(unshaped_options, model.problem);
 
-  GridVerifierOptions check_options;
-  check_options.spacing = options_.check_spacing;
-  check_options.threads = options_.threads;
+  GridVerifierOptions check_options = CheckOptions(options_, problem.n(), CheckLevel::kLoop);
   check_options.cancel = cancel;
   check_options.max_counterexamples = options_.max_train_counterexamples;
-  check_options.random_points = 0;
-  check_options.overlooked_radius = options_.overlooked_radius;
   const GridVerifier check(check_options);
-  GridVerifierOptions dense_options = check_options;
-  dense_options.spacing = options_.verify_spacing;
-  dense_options.random_points = options_.random_points;
+  GridVerifierOptions dense_options = CheckOptions(options_, problem.n(), CheckLevel::kDense);
+  dense_options.cancel = cancel;
+  dense_options.max_counterexamples = options_.max_train_counterexamples;
   const GridVerifier dense(dense_options);
 
-  const Mat learn_grid = GridPoints(problem.domain, options_.learn_spacing);
+  const Mat learn_grid = TrainingPoints(options_, problem.domain);
   Mat counterexamples(problem.n(), 0);
   Mat train_set = learn_grid;
   auto set_counterexamples = [&](const Mat& cex) {
@@ -96,11 +86,18 @@ TrainResult Trainer::Train(const Problem& problem,
     train_set << learn_grid, counterexamples;
   };
 
+  // States that refute a dense-checked model (options_.refute), counted in the result.
+  auto refutations = [&](const GridVerificationSummary& d) {
+    if (!options_.refute) return Mat(problem.n(), 0);
+    Mat points = options_.refute(model, d);
+    result.refuted_models += points.cols() > 0;
+    return points;
+  };
+
   Vec theta = clf.parameters();
   Adam adam(AdamOptions{options_.lr}, static_cast<int>(theta.size()));
   std::mt19937_64 rng(options_.seed ^ 0x9e3779b97f4a7c15ull);
 
-  TrainResult result;
   // Models whose check-grid ROA beat the best so far, in order (so the last is the best).
   std::vector<Candidate> candidates;
   // The phase-1 model that met the paper's criterion on the dense grid, if any.
@@ -135,7 +132,10 @@ TrainResult Trainer::Train(const Problem& problem,
       if (!growing && s.domain_verified) {
         // The paper's stop rule, confirmed on the dense grid; then phase 2 starts.
         const GridVerificationSummary d = dense.Verify(loop);
-        if (ClaimOf(d).domain_verified) {
+        const Mat refuting = ClaimOf(d).domain_verified ? refutations(d) : Mat(problem.n(), 0);
+        if (refuting.cols() > 0) {
+          set_counterexamples(refuting);
+        } else if (ClaimOf(d).domain_verified) {
           found = Candidate{s.area, epoch, clf.parameters()};
           found_summary = d;
           grow_best_area = s.area;
@@ -217,7 +217,8 @@ TrainResult Trainer::Train(const Problem& problem,
     if (found && it->epoch == found->epoch) break;  // already confirmed
     clf.set_parameters(it->theta);
     const GridVerificationSummary d = dense.Verify(loop);
-    if (ClaimOf(d).verified && (!found || ClaimOf(d).area > ClaimOf(found_summary).area)) {
+    if (ClaimOf(d).verified && (!found || ClaimOf(d).area > ClaimOf(found_summary).area) &&
+        refutations(d).cols() == 0) {
       result.certified = true;
       result.certificate = d;
       result.certified_epoch = it->epoch;

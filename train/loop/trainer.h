@@ -54,6 +54,7 @@ struct TrainResult {
   GridVerificationSummary certificate;  // dense-grid verdict of `model`
   int epochs = 0;                       // Adam epochs run
   int certified_epoch = -1;             // epoch of the returned model
+  int refuted_models = 0;  // dense-checked models that TrainerOptions::refute turned down
   std::string stop_reason;
   double train_seconds = 0.0;   // everything except the final dense verdict
   double verify_seconds = 0.0;  // the final dense verdict

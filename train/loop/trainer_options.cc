@@ -5,6 +5,8 @@
 #include <type_traits>
 
 #include "core/base/error.h"
+#include "core/math/random_points.h"
+#include "verify/grid/grid.h"
 #include "core/base/threads.h"
 #include "train/loop/initial_controller.h"
 
@@ -137,6 +139,19 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
            LYAP_FIELD(verify_spacing)),
       Integer("random_points", "uniform random points checked with the dense grid",
               LYAP_FIELD(random_points)),
+      {"sampling", "training and check sets: grid, points (Halton + sampled check), auto",
+       [](TrainerOptions& o, const std::string& t) {
+         if (t != "grid" && t != "points" && t != "auto")
+           throw InputError("option sampling = '" + t + "' must be grid, points or auto");
+         o.sampling = t;
+       },
+       [](const TrainerOptions& o) { return o.sampling; }},
+      Integer("learn_points", "Halton training points (sampling = points)",
+              LYAP_FIELD(learn_points)),
+      Integer("check_points", "uniform points of a check in the loop (sampling = points)",
+              LYAP_FIELD(check_points)),
+      Integer("verify_points", "uniform points of the certifying check (sampling = points)",
+              LYAP_FIELD(verify_points)),
       Real("lr", "Adam learning rate, phase 1", LYAP_FIELD(lr)),
       Integer("verify_every", "epochs between checks, phase 1", LYAP_FIELD(verify_every)),
       Integer("max_epochs", "epoch cap of phase 1", LYAP_FIELD(max_epochs)),
@@ -228,6 +243,56 @@ void TrainerOptions::Validate() const {
   ValidateThreads(threads, "option threads");
   if (max_train_counterexamples < 0 || batch_size < 0 || random_points < 0)
     throw InputError("options max_train_counterexamples, batch_size, random_points must be >= 0");
+  if (sampling != "grid" && sampling != "points" && sampling != "auto")
+    throw InputError("option sampling = '" + sampling + "' must be grid, points or auto");
+  // Memory: the training set is n doubles a point, a check 8 bytes a point.
+  constexpr int64_t kMaxPoints = int64_t(1) << 27;
+  for (const auto& [name, value] : {std::pair<const char*, int64_t>{"learn_points", learn_points},
+                                    {"check_points", check_points},
+                                    {"verify_points", verify_points},
+                                    {"random_points", random_points}})
+    if (value < (std::string(name) == "random_points" ? 0 : 10) || value > kMaxPoints)
+      throw InputError(StrCat("option ", name, " = ", value, " must be in [",
+                              std::string(name) == "random_points" ? 0 : 10, ", ", kMaxPoints,
+                              "]"));
+}
+
+bool UsesGrids(const TrainerOptions& options, int state_dim) {
+  return options.sampling == "grid" || (options.sampling == "auto" && state_dim <= 2);
+}
+
+Mat TrainingPoints(const TrainerOptions& options, const Box& domain) {
+  if (UsesGrids(options, domain.dim())) {
+    const Grid grid(domain, options.learn_spacing, int64_t(1) << 26);
+    Mat points(domain.dim(), grid.size());
+    for (int64_t i = 0; i < grid.size(); ++i) grid.Point(i, points.col(i).data());
+    return points;
+  }
+  Mat points(domain.dim(), options.learn_points);
+  for (int64_t i = 0; i < options.learn_points; ++i)
+    HaltonPointInBox(domain, i, points.col(i).data());
+  return points;
+}
+
+GridVerifierOptions CheckOptions(const TrainerOptions& options, int state_dim, CheckLevel level) {
+  GridVerifierOptions o;
+  o.threads = options.threads;
+  o.overlooked_radius = options.overlooked_radius;
+  const bool dense = level == CheckLevel::kDense;
+  if (UsesGrids(options, state_dim)) {
+    o.spacing = dense ? options.verify_spacing : options.check_spacing;
+    o.random_points = dense ? options.random_points : 0;
+  } else {
+    const int64_t points = dense ? options.verify_points : options.check_points;
+    o.spacing = 0.0;
+    o.random_points = points;
+    o.boundary_points = std::max<int64_t>(points / 10, 1);
+    o.focus_points = std::max<int64_t>(points / 10, 1);
+    // A different stream from the loop's checks, so the certificate is not judged on the
+    // points the model was selected on.
+    o.random_seed = dense ? 1 : 2;
+  }
+  return o;
 }
 
 }  // namespace lyap

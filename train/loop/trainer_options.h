@@ -9,9 +9,12 @@
 #include <vector>
 
 #include "core/clf/sos_clf.h"
+#include "core/math/box.h"
+#include "core/model/model.h"
 #include "train/losses/clf_loss.h"
 #include "train/losses/lsnnc_loss.h"
 #include "train/losses/nlc_loss.h"
+#include "verify/grid/grid_verifier.h"
 
 namespace lyap {
 
@@ -57,6 +60,15 @@ struct TrainerOptions {
   double verify_spacing = 0.002;
   // Uniform random points checked with the dense grid (GridVerifierOptions::random_points).
   int64_t random_points = 250000;
+  // Grids or points: "grid" uses the three grids above; "points" trains on learn_points
+  // Halton points and checks with the sampled check (no grid: check_points uniform points in
+  // the loop, verify_points to certify, each with a tenth as many on the faces of Omega and
+  // in the box around {V <= rho}); "auto" uses grids up to 2 states and points beyond, where
+  // no grid is dense (a 4-D grid at the 2-D spacing would hold 10^13 points).
+  std::string sampling = "auto";
+  int64_t learn_points = 1 << 15;
+  int64_t check_points = 1 << 18;
+  int64_t verify_points = 10'000'000;
 
   // Phase 1 (find a certificate, paper's Algorithm 1): Adam at lr, verify every
   // verify_every epochs, counterexamples replace the previous ones in the training set.
@@ -88,9 +100,26 @@ struct TrainerOptions {
   int threads = 0;  // OpenMP threads, 0 = all
   bool quiet = false;
 
+  // A second opinion on a model that passed the dense check, before it is accepted: returns
+  // the states that refute its certificate (none: accepted); they join the training set and
+  // the model is not returned. TrainAndCertify sets it for the sampled check (the solver and
+  // simulations from inside {V <= rho}: verify/refute_region.h); empty: the dense check alone.
+  // Not a config option.
+  std::function<Mat(const Model&, const GridVerificationSummary&)> refute;
+
   // Throws InputError naming the field, its value and the rule.
   void Validate() const;
 };
+
+// The training and check sets of a run, from its options and the state dimension, for every
+// trainer (the SOS loop, the baselines' loop and the LQR baseline) and the certificate.
+bool UsesGrids(const TrainerOptions& options, int state_dim);
+// The sparse training grid (learn_spacing) or learn_points Halton points of `domain`.
+Mat TrainingPoints(const TrainerOptions& options, const Box& domain);
+// The check inside the loop (check_spacing or check_points; no random points with a grid)
+// or the dense one that certifies (verify_spacing + random_points, or verify_points).
+enum class CheckLevel { kLoop, kDense };
+GridVerifierOptions CheckOptions(const TrainerOptions& options, int state_dim, CheckLevel level);
 
 // One row per option: its config name, a sentence, and how to read and write it as text.
 struct TrainerOptionInfo {

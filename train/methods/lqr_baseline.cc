@@ -16,11 +16,7 @@ TrainResult CertifyLqrBaseline(const Problem& problem, const TrainerOptions& opt
   result.model =
       Model(problem, std::make_unique<QuadraticClf>(lqr.P, problem.s_star),
             std::make_unique<LqrController>(lqr.K, problem.input_bounds, problem.u_star));
-  GridVerifierOptions g;
-  g.spacing = options.verify_spacing;
-  g.random_points = options.random_points;
-  g.overlooked_radius = options.overlooked_radius;
-  g.threads = options.threads;
+  const GridVerifierOptions g = CheckOptions(options, problem.n(), CheckLevel::kDense);
   result.certificate = GridVerifier(g).Verify(result.model.closed_loop());
   result.certified = result.certificate.verified_outside_ball;
   result.certified_epoch = result.certified ? 0 : -1;

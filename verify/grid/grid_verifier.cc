@@ -5,17 +5,20 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include "core/base/error.h"
 #include "core/base/threads.h"
 #include "core/math/random_points.h"
 #include "verify/grid/contour_area.h"
+#include "verify/grid/initial_states.h"
 
 namespace lyap {
 
 void GridVerifierOptions::Validate() const {
-  if (!std::isfinite(spacing) || !(spacing > 0.0))
-    throw InputError(StrCat("grid verifier: spacing = ", spacing, " must be positive"));
+  if (!std::isfinite(spacing) || !(spacing >= 0.0))
+    throw InputError(
+        StrCat("grid verifier: spacing = ", spacing, " must be positive (or 0: no grid)"));
   if (!std::isfinite(overlooked_radius) || overlooked_radius < 0.0)
     throw InputError(
         StrCat("grid verifier: overlooked_radius = ", overlooked_radius, " must be >= 0"));
@@ -27,7 +30,16 @@ void GridVerifierOptions::Validate() const {
   if (!(equilibrium_tolerance >= 0.0))
     throw InputError("grid verifier: equilibrium_tolerance must be >= 0");
   ValidateThreads(threads, "grid verifier");
-  if (random_points < 0) throw InputError("grid verifier: random_points must be >= 0");
+  if (random_points < 0 || boundary_points < 0 || focus_points < 0)
+    throw InputError("grid verifier: random_points, boundary_points, focus_points must be >= 0");
+  if (random_points > max_random_points - boundary_points - focus_points)
+    throw InputError(StrCat("grid verifier: ", random_points, " + ", boundary_points, " + ",
+                            focus_points, " random, boundary and focus points exceed the limit of ",
+                            max_random_points));
+  if (spacing == 0.0 && (random_points == 0 || boundary_points == 0))
+    throw InputError(
+        "grid verifier: without a grid (spacing = 0) random_points and boundary_points must be "
+        "positive");
 }
 
 GridVerifier::GridVerifier(GridVerifierOptions options) : options_(std::move(options)) {
@@ -36,8 +48,7 @@ GridVerifier::GridVerifier(GridVerifierOptions options) : options_(std::move(opt
 
 namespace {
 
-// Per-block partial results, merged in block order so the summary does not depend on the
-// number of threads.
+// Per-block partial results.
 struct BlockStats {
   int64_t vdot_violations = 0, v_violations = 0, violations = 0;
   std::vector<double> random_V;  // V at this block's random points (for the sampled volume)
@@ -49,76 +60,93 @@ struct BlockStats {
   bool equilibrium = false;
 };
 
-// Point `index` of the check set: grid points first, then the random points, each drawn
-// from its own index (splitmix64), so any thread can produce any point reproducibly.
+// The check set, point by point: grid points first, then the uniform points in Omega, on its
+// faces and in the focus box, each drawn from its own index (splitmix64), so any thread can
+// produce any point reproducibly.
 class CheckPoints {
  public:
-  CheckPoints(const Grid& grid, int64_t random_points, uint64_t seed)
-      : grid_(grid), random_(random_points), seed_(seed) {}
-  int64_t size() const { return grid_.size() + random_; }
-  bool is_grid(int64_t index) const { return index < grid_.size(); }
-  // Points first .. first+count-1 into S's columns; on_boundary for grid points on a face.
+  CheckPoints(const Grid* grid, const Box& domain, const GridVerifierOptions& o)
+      : grid_(grid),
+        domain_(domain),
+        grid_size_(grid ? grid->size() : 0),
+        random_end_(grid_size_ + o.random_points),
+        boundary_end_(random_end_ + o.boundary_points),
+        size_(boundary_end_ + o.focus_points),
+        seed_(o.random_seed) {}
+  int64_t grid_size() const { return grid_size_; }
+  int64_t first_pass_size() const { return boundary_end_; }  // all but the focus points
+  int64_t size() const { return size_; }
+  bool is_grid(int64_t index) const { return index < grid_size_; }
+  bool is_random(int64_t index) const { return index >= grid_size_ && index < random_end_; }
+  void set_focus_box(const Box& box) { focus_ = box; }
+  // Points first .. first+count-1 into S's columns, and whether each lies on a face.
   void Fill(int64_t first, int count, Mat& S, uint8_t* on_boundary) const {
-    const int grid_count = static_cast<int>(std::clamp<int64_t>(grid_.size() - first, 0, count));
-    if (grid_count > 0) grid_.Points(first, grid_count, S.data(), on_boundary);
+    const int grid_count = static_cast<int>(std::clamp<int64_t>(grid_size_ - first, 0, count));
+    if (grid_count > 0) grid_->Points(first, grid_count, S.data(), on_boundary);
     for (int c = grid_count; c < count; ++c) {
       Point(first + c, S.col(c).data());
-      on_boundary[c] = false;
+      on_boundary[c] = first + c >= random_end_ && first + c < boundary_end_;
     }
   }
   void Point(int64_t index, double* s) const {
-    if (is_grid(index)) return grid_.Point(index, s);
-    UniformPointInBox(grid_.box(), seed_, index, s);
+    if (is_grid(index)) return grid_->Point(index, s);
+    if (index < random_end_) return UniformPointInBox(domain_, seed_, index, s);
+    if (index < boundary_end_) return UniformPointOnBoxBoundary(domain_, seed_, index, s);
+    UniformPointInBox(focus_, seed_ ^ 0x5f0c05ull, index, s);
   }
 
  private:
-  const Grid& grid_;
-  int64_t random_;
+  const Grid* grid_;
+  const Box& domain_;
+  int64_t grid_size_, random_end_, boundary_end_, size_;
   uint64_t seed_;
+  Box focus_;
 };
 
-}  // namespace
+// The check of points first .. end-1 of the set, one BlockStats per block, and V at the grid
+// points into V_grid.
+struct PassContext {
+  const ClosedLoop& loop;
+  const CheckPoints& points;
+  const GridVerifierOptions& options;
+  int threads;
+  double v_star, ball2;
+};
 
-GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
-  const auto start = std::chrono::steady_clock::now();
-  const Problem& problem = loop.problem();
-  const Grid grid(problem.domain, options_.spacing, options_.max_points);
-  const int n = grid.dim();
-  const int B = options_.block_size;
-  const CheckPoints points(grid, options_.random_points, options_.random_seed);
-  const int64_t total = points.size();
-  const int64_t num_blocks = (total + B - 1) / B;
-  std::vector<double> V_all(grid.size());  // for the area: grid points only
+std::vector<BlockStats> CheckRange(const PassContext& ctx, int64_t begin, int64_t end,
+                                   std::vector<double>& V_grid) {
+  const Problem& problem = ctx.loop.problem();
+  const int n = problem.n();
+  const int B = ctx.options.block_size;
+  const int64_t num_blocks = (end - begin + B - 1) / B;
   std::vector<BlockStats> stats(num_blocks);
-  const int threads = ResolveThreads(options_.threads);
-  const double ball2 = options_.overlooked_radius * options_.overlooked_radius;
-  const double v_star = loop.VAtEquilibrium();
-
-#pragma omp parallel num_threads(threads)
+  const CheckPoints& points = ctx.points;
+#pragma omp parallel num_threads(ctx.threads)
   {
-    ClosedLoop::Workspace ws = loop.CreateWorkspace(B);
+    ClosedLoop::Workspace ws = ctx.loop.CreateWorkspace(B);
     Mat S(n, B);
     Vec V(B), V_dot(B);
     std::vector<uint8_t> boundary_flags(B);
     uint8_t* on_boundary = boundary_flags.data();
 #pragma omp for schedule(dynamic, 16)
     for (int64_t blk = 0; blk < num_blocks; ++blk) {
-      if (options_.cancel && options_.cancel->load(std::memory_order_relaxed)) continue;
-      const int64_t first = blk * B;
-      const int count = static_cast<int>(std::min<int64_t>(B, total - first));
+      if (ctx.options.cancel && ctx.options.cancel->load(std::memory_order_relaxed)) continue;
+      const int64_t first = begin + blk * B;
+      const int count = static_cast<int>(std::min<int64_t>(B, end - first));
       points.Fill(first, count, S, on_boundary);
-      loop.EvaluateBlock(S.leftCols(count), V.head(count), V_dot.head(count), ws);
+      ctx.loop.EvaluateBlock(S.leftCols(count), V.head(count), V_dot.head(count), ws);
       BlockStats& st = stats[blk];
       for (int c = 0; c < count; ++c) {
         const int64_t idx = first + c;
         const bool on_grid = points.is_grid(idx);
         if (on_grid)
-          V_all[idx] = V[c];
-        else
+          V_grid[idx] = V[c];
+        else if (points.is_random(idx))
           st.random_V.push_back(V[c]);
-        if ((S.col(c) - problem.s_star).cwiseAbs().maxCoeff() <= options_.equilibrium_tolerance) {
+        if ((S.col(c) - problem.s_star).cwiseAbs().maxCoeff() <=
+            ctx.options.equilibrium_tolerance) {
           st.equilibrium |= on_grid;
-          if (on_grid) V_all[idx] = 0.0;  // V(s*) = 0 by construction; s* is not checked
+          if (on_grid) V_grid[idx] = 0.0;  // V(s*) = 0 by construction; s* is not checked
           continue;
         }
         // NaN counts as the worst value: V' = +inf, V = -inf.
@@ -126,7 +154,7 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
         const double vd = std::isnan(V_dot[c]) ? inf : V_dot[c];
         const double v = std::isnan(V[c]) ? -inf : V[c];
         const bool bad_vdot = !(vd < 0.0);
-        const bool bad_v = !(v > v_star);
+        const bool bad_v = !(v > ctx.v_star);
         if (st.argmax_vdot < 0 || vd > st.max_vdot) st.max_vdot = vd, st.argmax_vdot = idx;
         if (st.argmin_v < 0 || v < st.min_v) st.min_v = v, st.argmin_v = idx;
         if (on_boundary[c] && (st.argmin_v_boundary < 0 || v < st.min_v_boundary))
@@ -137,7 +165,7 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
           st.v_violations += bad_v;
           st.min_v_violation = std::min(st.min_v_violation, v);
           st.violating.push_back(idx);
-          if (ball2 > 0.0 && (S.col(c) - problem.s_star).squaredNorm() < ball2)
+          if (ctx.ball2 > 0.0 && (S.col(c) - problem.s_star).squaredNorm() < ctx.ball2)
             ++st.ball_violations;
           else
             st.min_v_violation_outside = std::min(st.min_v_violation_outside, v);
@@ -145,45 +173,119 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
       }
     }
   }
+  if (ctx.options.cancel && ctx.options.cancel->load()) throw Cancelled();
+  return stats;
+}
 
-  if (options_.cancel && options_.cancel->load()) throw Cancelled();
-
+// The blocks' results joined in block order (so the summary does not depend on the number
+// of threads), with the indices of the extreme points.
+struct Totals {
   GridVerificationSummary out;
-  out.spacing = grid.spacing();
-  out.points_per_dim = grid.points_per_dim();
-  out.threads = threads;
-  int64_t argmax = -1, argmin = -1, argmin_b = -1, total_violations = 0;
+  int64_t argmax = -1, argmin = -1, argmin_b = -1;
   double min_v_violation_outside = 1e300;
+};
+
+Totals Merge(const std::vector<BlockStats>& stats) {
+  Totals t;
+  GridVerificationSummary& out = t.out;
   for (const BlockStats& st : stats) {
     out.equilibrium_on_grid |= st.equilibrium;
     out.violations += st.violations;
     out.vdot_violations += st.vdot_violations;
     out.v_violations += st.v_violations;
-    if (st.argmax_vdot >= 0 && (argmax < 0 || st.max_vdot > out.max_vdot))
-      out.max_vdot = st.max_vdot, argmax = st.argmax_vdot;
-    if (st.argmin_v >= 0 && (argmin < 0 || st.min_v < out.min_v))
-      out.min_v = st.min_v, argmin = st.argmin_v;
-    if (st.argmin_v_boundary >= 0 && (argmin_b < 0 || st.min_v_boundary < out.min_v_boundary))
-      out.min_v_boundary = st.min_v_boundary, argmin_b = st.argmin_v_boundary;
+    if (st.argmax_vdot >= 0 && (t.argmax < 0 || st.max_vdot > out.max_vdot))
+      out.max_vdot = st.max_vdot, t.argmax = st.argmax_vdot;
+    if (st.argmin_v >= 0 && (t.argmin < 0 || st.min_v < out.min_v))
+      out.min_v = st.min_v, t.argmin = st.argmin_v;
+    if (st.argmin_v_boundary >= 0 && (t.argmin_b < 0 || st.min_v_boundary < out.min_v_boundary))
+      out.min_v_boundary = st.min_v_boundary, t.argmin_b = st.argmin_v_boundary;
     out.min_v_violation = std::fmin(out.min_v_violation, st.min_v_violation);
     out.ball_violations += st.ball_violations;
-    min_v_violation_outside = std::fmin(min_v_violation_outside, st.min_v_violation_outside);
+    t.min_v_violation_outside = std::fmin(t.min_v_violation_outside, st.min_v_violation_outside);
   }
+  return t;
+}
+
+// rho below `cap` (the smallest V on the faces or at a violating point) by the relative
+// margin, so those points lie strictly outside {V <= rho}; 0 when no level above V(s*) fits
+// ({V <= rho} must hold s*).
+double LevelBelow(double cap, double v_star, double margin) {
+  if (!std::isfinite(cap) || !(cap > v_star)) return 0.0;
+  return std::max(v_star, cap - std::abs(cap) * margin);
+}
+
+// The share p of n_total uniform points inside, as a volume of Omega with its 95 % Wilson score
+// interval.
+void SampledVolume(int64_t inside, int64_t n_total, double volume, GridVerificationSummary& out) {
+  const double N = static_cast<double>(n_total), p = inside / N, z = 1.96;
+  const double center = (p + z * z / (2 * N)) / (1 + z * z / N);
+  const double half = z * std::sqrt(p * (1 - p) / N + z * z / (4 * N * N)) / (1 + z * z / N);
+  out.roa_volume_sampled = p * volume;
+  out.roa_volume_ci_lo = std::max(0.0, center - half) * volume;
+  out.roa_volume_ci_hi = std::min(1.0, center + half) * volume;
+}
+
+}  // namespace
+
+GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
+  const auto start = std::chrono::steady_clock::now();
+  const Problem& problem = loop.problem();
+  const int n = problem.n();
+  const bool sampled = options_.spacing == 0.0;
+  std::optional<Grid> grid;
+  if (!sampled) grid.emplace(problem.domain, options_.spacing, options_.max_points);
+  CheckPoints points(grid ? &*grid : nullptr, problem.domain, options_);
+  std::vector<double> V_grid(points.grid_size());  // for the area: grid points only
+  const double v_star = loop.VAtEquilibrium();
+  const double margin = options_.rho_relative_margin;
+  const PassContext ctx{loop, points, options_, ResolveThreads(options_.threads), v_star,
+                        options_.overlooked_radius * options_.overlooked_radius};
+
+  std::vector<BlockStats> stats = CheckRange(ctx, 0, points.first_pass_size(), V_grid);
+  GridVerificationSummary out;
+  if (options_.focus_points > 0) {
+    // Where the first pass puts {V <= rho}, look again, more densely.
+    const Totals first = Merge(stats);
+    const double rho = LevelBelow(
+        std::fmin(first.out.min_v_boundary, first.out.min_v_violation), v_star, margin);
+    out.focus_box = rho > 0.0 ? SublevelBoundingBox(loop.clf(), problem.domain, rho,
+                                                    problem.s_star, options_.random_seed)
+                              : problem.domain;
+    points.set_focus_box(out.focus_box);
+    std::vector<BlockStats> focus = CheckRange(ctx, points.first_pass_size(), points.size(), V_grid);
+    stats.insert(stats.end(), std::make_move_iterator(focus.begin()),
+                 std::make_move_iterator(focus.end()));
+    out.focus_points_checked = options_.focus_points;
+  }
+
+  Totals totals = Merge(stats);
+  const Box focus_box = out.focus_box;
+  const int64_t focus_checked = out.focus_points_checked;
+  out = totals.out;
+  out.focus_box = focus_box;
+  out.focus_points_checked = focus_checked;
+  out.verifier = sampled ? "sampled" : "grid";
+  if (grid) {
+    out.spacing = grid->spacing();
+    out.points_per_dim = grid->points_per_dim();
+  }
+  out.threads = ctx.threads;
   out.overlooked_radius = options_.overlooked_radius;
   out.v_star = v_star;
-  out.points_checked = grid.size() - (out.equilibrium_on_grid ? 1 : 0);
+  out.points_checked = points.grid_size() - (out.equilibrium_on_grid ? 1 : 0);
   out.random_points_checked = options_.random_points;
+  out.boundary_points_checked = options_.boundary_points;
   auto point = [&](int64_t idx) {
     Vec s(n);
     if (idx >= 0) points.Point(idx, s.data());
     return s;
   };
-  out.argmax_vdot = point(argmax);
-  out.argmin_v = point(argmin);
-  out.argmin_v_boundary = point(argmin_b);
+  out.argmax_vdot = point(totals.argmax);
+  out.argmin_v = point(totals.argmin);
+  out.argmin_v_boundary = point(totals.argmin_b);
 
-  // Counterexamples: all, or an even subsample, in grid order.
-  total_violations = out.violations;
+  // Counterexamples: all, or an even subsample, in check-set order.
+  const int64_t total_violations = out.violations;
   const int64_t keep = std::min(total_violations, options_.max_counterexamples);
   out.counterexamples.resize(n, keep);
   if (keep > 0) {
@@ -199,67 +301,78 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
       }
   }
 
-  // rho: below the smallest V on the faces and at any violating point (outside the ball
-  // only, for the overlooked-ball claim).
-  // A level must exceed V(s*), or {V <= rho} does not even hold s*.
-  auto level = [&](double cap) {
-    if (!std::isfinite(cap) || !(cap > v_star)) return 0.0;
-    return std::max(v_star, cap - std::abs(cap) * options_.rho_relative_margin);
-  };
-  auto count_inside = [&](double rho) {
+  // The ROA's size: grid points inside (times the cell volume), or without a grid the share
+  // of the uniform points inside.
+  auto grid_points_inside = [&](double rho) {
     int64_t inside = 0;
     if (rho > 0.0) {
-#pragma omp parallel for reduction(+ : inside) num_threads(threads)
-      for (int64_t i = 0; i < grid.size(); ++i) inside += V_all[i] <= rho;
+#pragma omp parallel for reduction(+ : inside) num_threads(ctx.threads)
+      for (int64_t i = 0; i < points.grid_size(); ++i) inside += V_grid[i] <= rho;
     }
     return inside;
   };
-  out.rho = level(std::fmin(out.min_v_boundary, out.min_v_violation));
-  out.roa_points = count_inside(out.rho);
-  out.roa_area = out.roa_points * grid.cell_volume();
-  const int64_t trivial = out.equilibrium_on_grid ? 1 : 0;  // {V <= rho} must hold more than s*
+  auto random_points_inside = [&](double rho) {
+    int64_t inside = 0;
+    for (const BlockStats& st : stats)
+      for (double v : st.random_V) inside += v <= rho && rho > 0.0;
+    return inside;
+  };
+  const double volume = problem.domain.Volume();
+  const double cell_volume = grid ? grid->cell_volume() : 0.0;
+  // {V <= rho} must hold more than s*: a grid point besides it, or without a grid a uniform
+  // point.
+  const int64_t trivial = out.equilibrium_on_grid ? 1 : 0;
+  auto claim_holds = [&](double rho) {
+    if (!(rho > v_star)) return false;
+    return grid ? grid_points_inside(rho) > trivial : random_points_inside(rho) > 0;
+  };
+  auto size_of = [&](double rho) {
+    if (grid) return grid_points_inside(rho) * cell_volume;
+    return static_cast<double>(random_points_inside(rho)) / options_.random_points * volume;
+  };
+
+  out.rho = LevelBelow(std::fmin(out.min_v_boundary, out.min_v_violation), v_star, margin);
+  out.roa_points = grid ? grid_points_inside(out.rho) : 0;
+  out.roa_area = size_of(out.rho);
   if (out.ball_violations == 0) {
     out.rho_outside_ball = out.rho;
     out.roa_area_outside_ball = out.roa_area;
-    out.verified_outside_ball = out.rho > v_star && out.roa_points > trivial;
+    out.verified_outside_ball = claim_holds(out.rho);
   } else {
-    out.rho_outside_ball = level(std::fmin(out.min_v_boundary, min_v_violation_outside));
-    const int64_t inside = count_inside(out.rho_outside_ball);
-    out.roa_area_outside_ball = inside * grid.cell_volume();
-    out.verified_outside_ball = out.rho_outside_ball > v_star && inside > trivial;
+    out.rho_outside_ball = LevelBelow(
+        std::fmin(out.min_v_boundary, totals.min_v_violation_outside), v_star, margin);
+    out.roa_area_outside_ball = size_of(out.rho_outside_ball);
+    out.verified_outside_ball = claim_holds(out.rho_outside_ball);
   }
   out.domain_verified_outside_ball =
       out.verified_outside_ball && out.violations == out.ball_violations;
-  if (options_.random_points > 0) {
-    int64_t inside = 0;
-    for (const BlockStats& st : stats)
-      for (double v : st.random_V) inside += v <= out.rho && out.rho > 0.0;
-    // Wilson score interval, z = 1.96.
-    const double N = static_cast<double>(options_.random_points), p = inside / N, z = 1.96;
-    const double center = (p + z * z / (2 * N)) / (1 + z * z / N);
-    const double half = z * std::sqrt(p * (1 - p) / N + z * z / (4 * N * N)) / (1 + z * z / N);
-    const double volume = problem.domain.Volume();
-    out.roa_volume_sampled = p * volume;
-    out.roa_volume_ci_lo = std::max(0.0, center - half) * volume;
-    out.roa_volume_ci_hi = std::min(1.0, center + half) * volume;
-  }
-  if (n == 2)
-    out.roa_area_contour = out.rho > 0.0 ? SublevelAreaByContour(grid, V_all, out.rho) : 0.0;
-  out.roa_fraction = out.roa_area / problem.domain.Volume();
-  out.verified = out.rho > v_star && out.roa_points > trivial;
+  if (options_.random_points > 0)
+    SampledVolume(random_points_inside(out.rho), options_.random_points, volume, out);
+  if (grid && n == 2)
+    out.roa_area_contour = out.rho > 0.0 ? SublevelAreaByContour(*grid, V_grid, out.rho) : 0.0;
+  out.roa_fraction = out.roa_area / volume;
+  out.verified = claim_holds(out.rho);
   out.domain_verified = out.verified && out.violations == 0;
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;
 }
 
 std::string GridVerificationSummary::BriefReport() const {
+  const bool sampled = verifier == "sampled";
+  // A sampled check finds no violation; it does not verify (docs/verification.md).
+  const char* verdict = !verified       ? "NOT verified"
+                        : sampled       ? (domain_verified ? "no violation at the sampled points"
+                                                           : "no violation at the sampled points "
+                                                             "inside the ROA")
+                        : domain_verified ? "VERIFIED on the grid (ROA and domain)"
+                                          : "ROA VERIFIED on the grid";
   return StrCat(
-      verified
-          ? (domain_verified ? "VERIFIED on the grid (ROA and domain)" : "ROA VERIFIED on the grid")
-          : "NOT verified",
-      ": ", points_checked, " grid points + ", random_points_checked, " random points, ",
-      violations, " violations, max V' = ", max_vdot, ", min V = ", min_v, ", rho = ", rho,
-      ", ROA area = ", roa_area, " (", 100.0 * roa_fraction, "% of the domain), ", seconds, " s");
+      verdict,
+      ": ", points_checked, " grid points + ", random_points_checked, " random + ",
+      boundary_points_checked, " boundary + ", focus_points_checked, " focus points, ", violations,
+      " violations, max V' = ", max_vdot, ", min V = ", min_v, ", rho = ", rho,
+      sampled || spacing.size() != 2 ? ", ROA volume = " : ", ROA area = ", roa_area, " (",
+      100.0 * roa_fraction, "% of the domain), ", seconds, " s");
 }
 
 }  // namespace lyap

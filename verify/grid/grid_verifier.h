@@ -1,14 +1,16 @@
 #pragma once
 // The dense-grid verifier of the paper (docs/verification.md): V and V' at every point of a regular
 // grid over Omega except s*, then the largest sublevel level rho whose set fits Omega and holds no
-// violating grid point.
+// violating grid point. Without a grid (spacing = 0) the same check runs on random points only:
+// the sampled check, for dimensions where no grid is dense (n > 2).
 //
-// What "verified" means here: at every grid point s != s* (and at `random_points` extra
-// uniform points) inside {V <= rho}, V(s) > 0 and V'(s) < 0, for the controller exactly as
-// implemented, in double precision; "domain_verified" asks the same of all of Omega. It proves
-// NOTHING between those points and nothing about the limit s -> s*: a violation narrower than the
-// spacing can be missed (docs/verification.md). The sound verifier closes that gap; this one is the
-// paper's comparable check.
+// What "verified" means here: at every checked point s != s* (grid points, `random_points`
+// uniform points in Omega, `focus_points` uniform points around {V <= rho}) inside
+// {V <= rho}, V(s) > 0 and V'(s) < 0, for the controller exactly as implemented, in double
+// precision; "domain_verified" asks the same of all of Omega. It proves NOTHING between those
+// points and nothing about the limit s -> s*: a violation narrower than the spacing can be
+// missed (docs/verification.md). The sound verifier closes that gap; this one is the paper's
+// comparable check.
 #include <atomic>
 #include <cstdint>
 #include <string>
@@ -22,7 +24,8 @@ namespace lyap {
 struct GridVerifierOptions {
   // Grid spacing in every dimension (the grid includes both faces; the actual spacing,
   // reported, may be a little smaller so that it divides the box). Paper: 0.002 IP,
-  // 0.001 PF.
+  // 0.001 PF. 0: no grid, the sampled check (random_points and boundary_points must then be
+  // positive).
   double spacing = 0.002;
   // Points evaluated together per thread: large enough for efficient GEMMs, small enough
   // to stay in cache (128 was fastest on this machine: docs/benchmarks.md).
@@ -40,6 +43,13 @@ struct GridVerifierOptions {
   // evidence between the grid points at a few per cent of the grid's cost.
   int64_t random_points = 250000;
   uint64_t random_seed = 0;
+  // Uniform points on the faces of Omega, for the smallest V on the boundary (rho's cap)
+  // where the grid's faces are missing or coarse.
+  int64_t boundary_points = 0;
+  // Uniform points in the estimated bounding box of {V <= rho} (SublevelBoundingBox, after
+  // the first pass), where the claim lives when the set is a small part of Omega; a violation
+  // among them lowers rho like any other. Not counted in the volume.
+  int64_t focus_points = 0;
   // The overlooked ball of NLC, ULC and LSNNC-style certificates: violations at points with
   // |s - s*| < overlooked_radius (Euclidean) are not held against the *_outside_ball claim,
   // which is what those methods certify; the plain verdict (verified, rho, ...) always checks
@@ -47,6 +57,8 @@ struct GridVerifierOptions {
   double overlooked_radius = 0.0;
   // Refuse grids larger than this (memory: 8 bytes a point for the area count).
   int64_t max_points = int64_t(1) << 28;
+  // Refuse more random, boundary and focus points than this in all (memory: 8 bytes each).
+  int64_t max_random_points = int64_t(1) << 28;
   // OpenMP threads; 0 = all.
   int threads = 0;
   // When non-null and raised, Verify stops within a block per thread and throws
@@ -57,11 +69,14 @@ struct GridVerifierOptions {
 };
 
 struct GridVerificationSummary {
-  std::string verifier = "grid";
-  Vec spacing;  // actual spacing per dimension
+  std::string verifier = "grid";  // "grid", or "sampled" without a grid
+  Vec spacing;                    // actual spacing per dimension (empty: no grid)
   Eigen::VectorXi points_per_dim;
-  int64_t points_checked = 0;         // grid points other than s*
-  int64_t random_points_checked = 0;  // extra uniform points (see GridVerifierOptions)
+  int64_t points_checked = 0;           // grid points other than s*
+  int64_t random_points_checked = 0;    // uniform points in Omega (see GridVerifierOptions)
+  int64_t boundary_points_checked = 0;  // uniform points on the faces of Omega
+  int64_t focus_points_checked = 0;     // uniform points in focus_box
+  Box focus_box;                        // estimated bounding box of {V <= first-pass rho}
   bool equilibrium_on_grid = false;   // s* was a grid point (and skipped)
 
   int64_t violations = 0;  // points with V' >= 0 or V <= 0 (or non-finite)
@@ -83,7 +98,8 @@ struct GridVerificationSummary {
 
   double rho = 0.0;                // certified level (0 when none)
   int64_t roa_points = 0;          // grid points with V <= rho
-  double roa_area = 0.0;           // roa_points x cell volume (area in 2-D)
+  // roa_points x cell volume (area in 2-D); without a grid, roa_volume_sampled.
+  double roa_area = 0.0;
   double roa_area_contour = -1.0;  // 2-D only: marching squares + shoelace; -1 otherwise
   // From the random points (any dimension): share with V <= rho times vol(Omega), with a
   // 95 % Wilson confidence interval; -1 when there are no random points.

@@ -13,11 +13,64 @@ Mat SampleBox(const Box& box, int count, uint64_t seed) {
   return S;
 }
 
-Mat SampleSublevelSet(const Clf& clf, const Box& box, double rho, int count, uint64_t seed,
-                      int64_t max_draws) {
+namespace {
+
+void RequireLevel(double rho) {
   if (!std::isfinite(rho) || !(rho > 0.0))
     throw InputError(
         StrCat("cannot sample {V <= rho} for rho = ", rho, ": there is no certified region"));
+}
+
+}  // namespace
+
+Box SublevelBoundingBox(const Clf& clf, const Box& box, double rho, const Vec& center,
+                        uint64_t seed, int samples) {
+  RequireLevel(rho);
+  constexpr int kBlock = 1024, kMinInside = 64, kMaxRounds = 80;
+  const int n = box.dim();
+  auto ws = clf.CreateWorkspace(kBlock);
+  Mat block(n, kBlock), grad(n, kBlock);
+  Vec V(kBlock);
+  Box search = box;
+  for (int round = 0; round < kMaxRounds; ++round) {
+    Vec lo = Vec::Constant(n, 1e300), hi = Vec::Constant(n, -1e300);
+    int inside = 0;
+    for (int first = 0; first < samples; first += kBlock) {
+      const int count = std::min(kBlock, samples - first);
+      for (int c = 0; c < count; ++c)
+        UniformPointInBox(search, seed + round, first + c, block.col(c).data());
+      clf.Evaluate(block.leftCols(count), V.head(count), grad.leftCols(count), *ws);
+      for (int c = 0; c < count; ++c)
+        if (V[c] <= rho) {
+          ++inside;
+          lo = lo.cwiseMin(block.col(c));
+          hi = hi.cwiseMax(block.col(c));
+        }
+    }
+    const Vec spacing = (search.hi - search.lo) * std::pow(double(samples), -1.0 / n);
+    if (inside < kMinInside) {
+      // Too few points inside: look closer to the centre.
+      search.lo = center + 0.5 * (search.lo - center);
+      search.hi = center + 0.5 * (search.hi - center);
+      continue;
+    }
+    const Box found{(lo - 2 * spacing).cwiseMax(box.lo), (hi + 2 * spacing).cwiseMin(box.hi)};
+    bool reaches_side = false;
+    for (int i = 0; i < n; ++i) {
+      reaches_side |= found.lo[i] <= search.lo[i] && search.lo[i] > box.lo[i];
+      reaches_side |= found.hi[i] >= search.hi[i] && search.hi[i] < box.hi[i];
+    }
+    if (!reaches_side) return found;
+    search.lo = (center + 2.0 * (search.lo - center)).cwiseMax(box.lo);
+    search.hi = (center + 2.0 * (search.hi - center)).cwiseMin(box.hi);
+  }
+  return box;  // no stable estimate: the whole box, which holds the set by definition
+}
+
+Mat SampleSublevelSet(const Clf& clf, const Box& box, const Vec& center, double rho, int count,
+                      uint64_t seed,
+                      int64_t max_draws) {
+  RequireLevel(rho);
   constexpr int kBlock = 1024;
   const int n = box.dim();
   auto ws = clf.CreateWorkspace(kBlock);
@@ -25,11 +78,21 @@ Mat SampleSublevelSet(const Clf& clf, const Box& box, double rho, int count, uin
   Vec V(kBlock);
   Mat S(n, count);
   int found = 0;
-  for (int64_t first = 0; found < count && first < max_draws; first += kBlock) {
-    for (int c = 0; c < kBlock; ++c) UniformPointInBox(box, seed, first + c, block.col(c).data());
-    clf.Evaluate(block, V, grad, *ws);
-    for (int c = 0; c < kBlock && found < count; ++c)
-      if (V[c] <= rho) S.col(found++) = block.col(c);
+  // Draws from `from` until `count` are found or `draws` are spent.
+  auto draw = [&](const Box& from, int64_t draws) {
+    for (int64_t first = 0; found < count && first < draws; first += kBlock) {
+      for (int c = 0; c < kBlock; ++c)
+        UniformPointInBox(from, seed, first + c, block.col(c).data());
+      clf.Evaluate(block, V, grad, *ws);
+      for (int c = 0; c < kBlock && found < count; ++c)
+        if (V[c] <= rho && box.Contains(block.col(c))) S.col(found++) = block.col(c);
+    }
+  };
+  const int64_t trial = std::min<int64_t>(max_draws, 1000 * int64_t(count) + kBlock);
+  draw(box, trial);
+  if (found < count) {
+    found = 0;  // start over in the smaller box, so the sample stays uniform in the set
+    draw(SublevelBoundingBox(clf, box, rho, center, seed), max_draws);
   }
   if (found < count)
     throw InputError(StrCat("found only ", found, " of ", count, " states with V <= ", rho, " in ",

@@ -35,18 +35,28 @@ json Point(const Vec& v) {
 }
 
 std::string Statement(const GridVerificationSummary& s) {
+  const bool sampled = s.verifier == "sampled";
   return StrCat(
       "Checked V(s) > V(s*) (V(s*) = 0 for lyap's SOS CLF) and dV/dt(s) < 0, in double precision "
-      "and for the controller exactly as "
-      "implemented, at every point of a regular grid over the domain (spacing ",
-      s.spacing.maxCoeff(), ", ", s.points_checked, " points, s* excluded) and at ",
-      s.random_points_checked,
-      " uniformly random points of the domain. A grid check is not a proof between grid "
-      "points: a violation narrower than the spacing, or arbitrarily close to s*, can be missed. "
-      "rho is the largest level below min V on the domain's boundary grid points and at every "
-      "violating point; the ROA {V <= rho} is certified on these points only. verified: the ROA "
-      "claim holds on them; domain_verified: no violation anywhere in the domain either (the "
-      "paper's success criterion).",
+      "and for the controller exactly as implemented, ",
+      sampled ? std::string("without a grid")
+              : StrCat("at every point of a regular grid over the domain (spacing ",
+                       s.spacing.maxCoeff(), ", ", s.points_checked, " points, s* excluded)"),
+      " at ", s.random_points_checked, " uniformly random points of the domain, ",
+      s.boundary_points_checked, " on its faces and ", s.focus_points_checked,
+      " in the estimated bounding box of {V <= rho}. ",
+      sampled ? "A sampled check is not a proof between its points"
+              : "A grid check is not a proof between grid points",
+      ": a violation narrower than their spacing, or arbitrarily close to s*, can be missed",
+      sampled ? " (in n dimensions the points are far apart: see the solver's and the simulation's "
+                "sections where present, and the sound certificate for a proof)"
+              : "",
+      ". rho is the largest level below min V on the domain's boundary points and at every "
+      "violating point; the ROA {V <= rho} is certified on these points only",
+      sampled ? "; its volume is the share of the uniform points inside it (95 % Wilson interval)"
+              : "",
+      ". verified: the ROA claim holds on them; domain_verified: no violation anywhere in the "
+      "domain either (the paper's success criterion).",
       s.overlooked_radius > 0
           ? StrCat(" The method leaves the ball |s - s*| < ", s.overlooked_radius,
                    " unchecked: "
@@ -85,6 +95,10 @@ json CertificateJson(const Model& model, const GridVerificationSummary& s,
   c["region"] = {{"lo", ToJson(p.domain.lo)}, {"hi", ToJson(p.domain.hi)}};
   c["points_checked"] = s.points_checked;
   c["random_points_checked"] = s.random_points_checked;
+  c["boundary_points_checked"] = s.boundary_points_checked;
+  c["focus_points_checked"] = s.focus_points_checked;
+  if (s.focus_points_checked > 0)
+    c["focus_box"] = {{"lo", ToJson(s.focus_box.lo)}, {"hi", ToJson(s.focus_box.hi)}};
   c["random_seed"] = ctx.verifier_options.random_seed;
   c["equilibrium_excluded"] = s.equilibrium_on_grid;
   c["violations"] = s.violations;
@@ -240,9 +254,16 @@ std::string CertificateText(const Model& model, const GridVerificationSummary& s
   for (const auto& [k, v] : p.system->parameters())
     params += (params.empty() ? "" : ", ") + k + "=" + StrCat(v);
   std::string out = StrCat("system:      ", p.system->name(), " (", params, ")\n");
-  out += StrCat("certificate: ROA ", s.verified ? "VERIFIED" : "NOT VERIFIED",
-                " by the dense grid (spacing ", s.spacing.maxCoeff(), ", ", s.points_checked,
-                " points + ", s.random_points_checked, " random points)\n");
+  if (s.verifier == "sampled")
+    out += StrCat("certificate: ROA ",
+                  s.verified ? "NOT REFUTED (no violation found; not a proof)" : "NOT VERIFIED",
+                  " by the sampled check (", s.random_points_checked, " random + ",
+                  s.boundary_points_checked, " boundary + ", s.focus_points_checked,
+                  " focus points, no grid)\n");
+  else
+    out += StrCat("certificate: ROA ", s.verified ? "VERIFIED" : "NOT VERIFIED",
+                  " by the dense grid (spacing ", s.spacing.maxCoeff(), ", ", s.points_checked,
+                  " points + ", s.random_points_checked, " random points)\n");
   out += s.violations == 0
              ? std::string(
                    "  domain: no violation anywhere in it (the paper's success criterion is met)\n")
@@ -261,14 +282,26 @@ std::string CertificateText(const Model& model, const GridVerificationSummary& s
             : "\n");
   out += StrCat("  max dV/dt = ", FormatShort(s.max_vdot), ", min V = ", FormatShort(s.min_v),
                 " (s != s*)\n");
-  out += StrCat("  rho = ", FormatShort(s.rho), ", ROA area = ", FormatShort(s.roa_area), " (",
-                FormatShort(100.0 * s.roa_fraction), " % of the domain)\n");
+  if (p.n() == 2) {
+    out += StrCat("  rho = ", FormatShort(s.rho), ", ROA area = ", FormatShort(s.roa_area), " (",
+                  FormatShort(100.0 * s.roa_fraction), " % of the domain)\n");
+  } else {
+    const double domain = p.domain.Volume();
+    out += StrCat("  rho = ", FormatShort(s.rho), ", ROA volume = ", FormatShort(s.roa_area), " (",
+                  FormatShort(100.0 * s.roa_fraction), " % of the domain");
+    if (s.roa_volume_sampled >= 0)
+      out += StrCat("; sampled: ", FormatShort(100.0 * s.roa_volume_sampled / domain),
+                    " %, 95 % interval [", FormatShort(100.0 * s.roa_volume_ci_lo / domain), ", ",
+                    FormatShort(100.0 * s.roa_volume_ci_hi / domain), "] %");
+    out += ")\n";
+  }
   if (train_seconds > 0)
     out += StrCat("  train ", FormatShort(train_seconds), " s, ");
   else
     out += "  ";
   out += StrCat("verify ", FormatShort(s.seconds), " s\n");
-  out += "  note: a grid check is not a proof between grid points\n";
+  out += s.verifier == "sampled" ? "  note: a sampled check is not a proof between its points\n"
+                                 : "  note: a grid check is not a proof between grid points\n";
   return out;
 }
 

@@ -6,9 +6,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <optional>
 
 #include "core/base/error.h"
+#include "core/math/random_points.h"
 #include "verify/grid/grid.h"
+#include "verify/grid/initial_states.h"
 #include "verify/search/internal/closed_loop_nlp.h"
 
 namespace lyap {
@@ -18,6 +21,8 @@ void IpoptVerifierOptions::Validate() const {
     throw InputError("ipopt verifier: grid_starts and random_starts must be >= 0, not both 0");
   if (!std::isfinite(seed_spacing) || seed_spacing < 0.0)
     throw InputError("ipopt verifier: seed_spacing must be >= 0");
+  if (seed_points < 1 || seed_points > int64_t(1) << 26)
+    throw InputError(StrCat("ipopt verifier: seed_points = ", seed_points, " must be in [1, 2^26]"));
   if (neighbourhood_cells < 1) throw InputError("ipopt verifier: neighbourhood_cells must be >= 1");
   if (!std::isfinite(exclusion_radius) || exclusion_radius < 0.0)
     throw InputError("ipopt verifier: exclusion_radius must be >= 0");
@@ -30,22 +35,6 @@ IpoptVerifier::IpoptVerifier(IpoptVerifierOptions options) : options_(std::move(
 }
 
 namespace {
-
-// Point `index` of the Halton sequence in the box (bases 2, 3, 5, ...).
-Vec HaltonPoint(int64_t index, const Box& box) {
-  static const int kPrimes[kMaxStateDim] = {2,  3,  5,  7,  11, 13, 17, 19,
-                                            23, 29, 31, 37, 41, 43, 47, 53};
-  Vec s(box.dim());
-  for (int i = 0; i < box.dim(); ++i) {
-    double f = 1.0, r = 0.0;
-    for (int64_t k = index + 1; k > 0; k /= kPrimes[i]) {
-      f /= kPrimes[i];
-      r += f * static_cast<double>(k % kPrimes[i]);
-    }
-    s[i] = box.lo[i] + r * (box.hi[i] - box.lo[i]);
-  }
-  return s;
-}
 
 std::string StatusName(Ipopt::ApplicationReturnStatus status) {
   switch (status) {
@@ -87,20 +76,40 @@ IpoptVerificationSummary IpoptVerifier::Verify(const ClosedLoop& loop, double rh
   IpoptVerificationSummary out;
   out.rho = rho;
 
-  // Seed grid: the largest V' and the smallest V among admissible points.
+  // Seeds: the largest V' and the smallest V among admissible points of a grid, or where a
+  // grid would be too large, of uniform points.
   const double spacing = options_.seed_spacing > 0 ? options_.seed_spacing
                                                    : (region.hi - region.lo).maxCoeff() / 100.0;
-  const Grid grid(region, spacing, int64_t(1) << 24);
-  out.seed_points = grid.size();
+  double grid_size = 1.0;
+  for (int i = 0; i < n; ++i) grid_size *= std::floor((region.hi[i] - region.lo[i]) / spacing) + 2;
+  std::optional<Grid> grid;
+  Box seed_box = region;
+  Vec reach;  // half-width of each solve's box
+  if (grid_size <= static_cast<double>(options_.seed_points)) {
+    grid.emplace(region, spacing, options_.seed_points);
+    out.seed_points = grid->size();
+    reach = Vec::Constant(n, options_.neighbourhood_cells * spacing);
+  } else {
+    if (rho > 0.0)
+      seed_box = SublevelBoundingBox(loop.clf(), region, rho, problem.s_star, /*seed=*/7);
+    out.seed_points = options_.seed_points;
+    reach = options_.neighbourhood_cells * (seed_box.hi - seed_box.lo) *
+            std::pow(static_cast<double>(options_.seed_points), -1.0 / n);
+  }
   std::vector<Seed> by_vdot, by_rate, by_v;
   {
     const int B = 256;
     ClosedLoop::Workspace ws = loop.CreateWorkspace(B);
     Mat S(n, B);
     Vec V(B), V_dot(B);
-    for (int64_t first = 0; first < grid.size(); first += B) {
-      const int count = static_cast<int>(std::min<int64_t>(B, grid.size() - first));
-      for (int c = 0; c < count; ++c) grid.Point(first + c, S.col(c).data());
+    for (int64_t first = 0; first < out.seed_points; first += B) {
+      const int count = static_cast<int>(std::min<int64_t>(B, out.seed_points - first));
+      for (int c = 0; c < count; ++c) {
+        if (grid)
+          grid->Point(first + c, S.col(c).data());
+        else
+          UniformPointInBox(seed_box, 11, first + c, S.col(c).data());
+      }
       loop.EvaluateBlock(S.leftCols(count), V.head(count), V_dot.head(count), ws);
       for (int c = 0; c < count; ++c) {
         if ((S.col(c) - problem.s_star).norm() < options_.exclusion_radius) continue;
@@ -140,9 +149,8 @@ IpoptVerificationSummary IpoptVerifier::Verify(const ClosedLoop& loop, double rh
   auto solve = [&](internal::NlpObjective objective, const Vec& start) {
     Vec lo = region.lo, hi = region.hi;
     if (options_.local_boxes) {
-      const double reach = options_.neighbourhood_cells * spacing;
-      lo = lo.array().max(start.array() - reach).matrix();
-      hi = hi.array().min(start.array() + reach).matrix();
+      lo = lo.cwiseMax(start - reach);
+      hi = hi.cwiseMin(start + reach);
     }
     const auto t0 = Clock::now();
     auto* raw =
@@ -183,7 +191,8 @@ IpoptVerificationSummary IpoptVerifier::Verify(const ClosedLoop& loop, double rh
   for (int64_t k = 0; static_cast<int>(random.size()) < options_.random_starts &&
                       k < 100 * options_.random_starts + 100;
        ++k) {
-    const Vec s = HaltonPoint(k, region);
+    Vec s(n);
+    HaltonPointInBox(seed_box, k, s.data());
     if ((s - problem.s_star).norm() < options_.exclusion_radius) continue;
     if (rho > 0.0) {
       Vec g(n);

@@ -29,6 +29,11 @@ struct IpoptVerifierOptions {
   int random_starts = 32;
   // Spacing of the seed grid; 0 = 1/100 of the region's largest side.
   double seed_spacing = 0.0;
+  // When that grid would hold more than seed_points points (n > 2 at the default spacing),
+  // the seeds are seed_points uniform points instead: of Omega, or with rho > 0 of the
+  // estimated bounding box of {V <= rho} (SublevelBoundingBox), with the neighbourhood's "cell"
+  // that box's side over seed_points^(1/n).
+  int64_t seed_points = int64_t(1) << 17;
   // Bound each solve to its start's neighbourhood (start +- neighbourhood_cells seed cells,
   // within the region) rather than the whole region.
   bool local_boxes = true;

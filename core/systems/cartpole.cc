@@ -1,0 +1,22 @@
+#include "core/systems/cartpole.h"
+
+namespace lyap {
+
+SystemEntry CartPole::Entry() {
+  SystemEntry e;
+  e.name = "cartpole";
+  e.description =
+      "cart-pole (Barto et al. 1983, Florian 2007), s = (x, theta, x', theta'), |theta| <= 0.5, "
+      "the rest <= 1, |u| <= 10";
+  e.parameters = {
+      {"M", 1.0, 1e-6, 1e6, "cart mass [kg]", {}},
+      {"m_p", 0.1, 1e-6, 1e6, "pole mass [kg]", {}},
+      {"l", 0.5, 1e-6, 1e6, "pole half-length [m]", {}},
+      {"g", 9.8, 0.0, 1e6, "gravity [m/s^2]", {}},
+  };
+  e.training_defaults = {{"q1", 1.0}, {"margin_b", 0.02}, {"lr", 0.01}};
+  e.make = [](const ParameterValues& p) { return std::make_unique<CartPole>(p); };
+  return e;
+}
+
+}  // namespace lyap

@@ -1,0 +1,23 @@
+#include "core/systems/quadrotor2d.h"
+
+namespace lyap {
+
+SystemEntry Quadrotor2d::Entry() {
+  SystemEntry e;
+  e.name = "quadrotor2d";
+  e.description =
+      "planar quadrotor, s = (x, y, theta, v_x, v_y, w), |theta| <= 0.3, the rest <= 0.5, "
+      "0 <= u_i <= m g, hover u* = m g / 2";
+  e.parameters = {
+      {"m", 0.486, 1e-6, 1e6, "mass [kg]", {}},
+      {"l", 0.25, 1e-6, 1e6, "rotor arm [m]", {}},
+      {"I", 0.00383, 1e-9, 1e6, "moment of inertia [kg m^2]", {}},
+      {"g", 9.81, 0.0, 1e6, "gravity [m/s^2]", {}},
+  };
+  // |u_i - u*| <= m g / 2 = 2.38 at the defaults: q1 leaves room for the cancellation.
+  e.training_defaults = {{"q1", 0.5}, {"margin_b", 0.02}, {"lr", 0.01}};
+  e.make = [](const ParameterValues& p) { return std::make_unique<Quadrotor2d>(p); };
+  return e;
+}
+
+}  // namespace lyap

@@ -1,0 +1,78 @@
+#include "verify/refute_region.h"
+
+#include <chrono>
+#include <vector>
+
+#include "core/base/error.h"
+#include "core/io/json_reader.h"
+#include "verify/grid/initial_states.h"
+#include "verify/report/certificate_json.h"
+
+namespace lyap {
+
+RegionRefutation RefuteRegion(const Model& model, double rho, const RefuteRegionOptions& options) {
+  if (!std::isfinite(rho) || !(rho > 0.0))
+    throw InputError(StrCat("no region to refute: rho = ", rho));
+  const ClosedLoop loop = model.closed_loop();
+  const Problem& p = model.problem;
+  RegionRefutation out;
+  out.rho = rho;
+  std::vector<Vec> points;
+
+  out.solver = IpoptVerifier(options.solver).Verify(loop, rho);
+  for (const LocalOptimum& opt : out.solver.optima)
+    if (opt.violates) points.push_back(opt.location);
+
+  if (options.simulations > 0) {
+    const Mat starts =
+        SampleSublevelSet(*model.clf, p.domain, p.s_star, rho, options.simulations, options.seed);
+    const auto clock = std::chrono::steady_clock::now();
+    const std::vector<Trajectory> trajectories =
+        Simulator(options.simulator).SimulateMany(loop, starts);
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - clock).count();
+    Vec start_V(static_cast<long>(trajectories.size()));
+    for (size_t j = 0; j < trajectories.size(); ++j)
+      start_V[static_cast<long>(j)] = trajectories[j].samples.front().V;
+    out.simulation = Summarise(trajectories, start_V, rho, seconds);
+    for (int j : out.simulation.contradictions) points.push_back(starts.col(j));
+  }
+
+  out.points.resize(p.n(), static_cast<long>(points.size()));
+  for (size_t j = 0; j < points.size(); ++j) out.points.col(static_cast<long>(j)) = points[j];
+  return out;
+}
+
+nlohmann::json RefutationJson(const RegionRefutation& r, const RefuteRegionOptions& options) {
+  nlohmann::json points = nlohmann::json::array();
+  for (long j = 0; j < r.points.cols(); ++j) points.push_back(ToJson(Vec(r.points.col(j))));
+  return {{"rho", JsonNumber(r.rho)},
+          {"refuted", r.refuted()},
+          {"statement",
+           "Attempts to refute {V <= rho}: Ipopt local searches for V' >= 0 or V <= V(s*) "
+           "inside it, and closed-loop simulations (CVODE) from uniform starts inside it. A "
+           "violating optimum or a contradicting trajectory is a true counterexample; finding "
+           "none is evidence, not a proof."},
+          {"ipopt", IpoptSectionJson(r.solver, options.solver)},
+          {"simulation",
+           {{"starts", r.simulation.total},
+            {"converged", r.simulation.converged},
+            {"v_decreasing", r.simulation.v_decreasing},
+            {"contradictions", r.simulation.contradictions.size()},
+            {"time_limit", options.simulator.time_limit},
+            {"convergence_radius", options.simulator.convergence_radius},
+            {"seconds", r.simulation.seconds}}},
+          {"refuting_states", points}};
+}
+
+std::string RegionRefutation::BriefReport() const {
+  std::string text = StrCat("  ipopt inside {V <= ", rho, "}: ", solver.BriefReport(), "\n");
+  if (simulation.total > 0)
+    text += StrCat("  simulation from inside: ", simulation.total, " starts, ",
+                   simulation.converged_in_roa, " converged, V decreasing along ",
+                   simulation.v_decreasing, ", ", simulation.contradictions.size(),
+                   " contradict the certificate, ", simulation.seconds, " s\n");
+  return text;
+}
+
+}  // namespace lyap

@@ -1,0 +1,43 @@
+#pragma once
+// Independent attempts to refute a sampled certificate {V <= rho} (docs/verification.md), for
+// dimensions where no grid is dense: the Ipopt multistart maximising V' and minimising V inside
+// the set, and closed-loop simulations from uniform starts inside it (a start that does not
+// converge, or along which V rises, contradicts the certificate). Finding nothing is evidence,
+// not a proof; what is found is a true counterexample (a state, with its V' or trajectory).
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "core/model/model.h"
+#include "verify/report/simulation_files.h"
+#include "verify/search/ipopt_verifier.h"
+#include "verify/simulate/simulator.h"
+
+namespace lyap {
+
+struct RefuteRegionOptions {
+  IpoptVerifierOptions solver;  // its starts come from uniform points around {V <= rho}
+  int simulations = 100;        // starts uniform in {V <= rho}; 0 = no simulation
+  SimulatorOptions simulator;
+  uint64_t seed = 1;
+};
+
+struct RegionRefutation {
+  double rho = 0.0;
+  IpoptVerificationSummary solver;
+  SimulationReport simulation;
+  // The states that refute the certificate: solver optima that violate (inside the set) and
+  // the starts of contradicting trajectories (columns; none: not refuted).
+  Mat points;
+  bool refuted() const { return points.cols() > 0; }
+  std::string BriefReport() const;  // one line per check
+};
+
+// InputError if rho is not positive (there is no set to refute).
+RegionRefutation RefuteRegion(const Model& model, double rho, const RefuteRegionOptions& options);
+
+// The certificate's "refutation" section: the solver's search, the simulations' summary and
+// the refuting states, with a statement of what they show.
+nlohmann::json RefutationJson(const RegionRefutation& r, const RefuteRegionOptions& options);
+
+}  // namespace lyap
