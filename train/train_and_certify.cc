@@ -42,6 +42,7 @@ nlohmann::json TrainingSummaryJson(const TrainResult& t) {
   return {{"certified", t.certified},
           {"epochs", t.epochs},
           {"certified_epoch", t.certified_epoch},
+          {"refuted_models", t.refuted_models},
           {"stop_reason", t.stop_reason}};
 }
 
@@ -54,9 +55,19 @@ TrainAndCertifyResult TrainAndCertify(const Problem& problem, const MethodEntry&
   TrainAndCertifyResult out;
   const bool sampled = !UsesGrids(options, problem.n());
   TrainerOptions run_options = options;
+  RefuteRegionOptions gate = certify.refute;
+  gate.simulations = certify.gate_simulations;
+  // A lighter search than the final one: the gate runs at every accepted model.
+  gate.solver.grid_starts = std::min(gate.solver.grid_starts, 16);
+  gate.solver.random_starts = std::min(gate.solver.random_starts, 8);
+  gate.simulator.threads = options.threads;
   if (sampled)
-    run_options.refute = [&](const Model& model, const GridVerificationSummary& d) {
-      return RefuteRegion(model, d.rho_outside_ball, certify.refute).points;
+    run_options.accept = [&](const Model& model, const GridVerificationSummary& d,
+                             Mat* refuting) {
+      RegionRefutation r = RefuteRegion(model, d.rho_outside_ball, gate);
+      const bool survived = r.survived();  // before the points move out
+      *refuting = std::move(r.points);
+      return survived;
     };
   out.training = RunMethod(problem, method, run_options, progress, cancel);
   const TrainResult& t = out.training;
@@ -69,12 +80,16 @@ TrainAndCertifyResult TrainAndCertify(const Problem& problem, const MethodEntry&
   ctx.train_seconds = t.train_seconds;
   ctx.training = TrainingSummaryJson(t);
   out.certificate = CertificateJson(t.model, t.certificate, ctx);
+  out.verified = t.certificate.verified;
   if (sampled && t.certificate.rho_outside_ball > 0.0) {
-    out.refutation = RefuteRegion(t.model, t.certificate.rho_outside_ball, certify.refute);
-    out.certificate["refutation"] = RefutationJson(*out.refutation, certify.refute);
-    if (out.refutation->refuted()) {
+    RefuteRegionOptions final_check = certify.refute;
+    final_check.simulator.threads = options.threads;
+    out.refutation = RefuteRegion(t.model, t.certificate.rho_outside_ball, final_check);
+    out.certificate["refutation"] = RefutationJson(*out.refutation, final_check);
+    if (!out.refutation->survived()) {
       out.certificate["verified"] = false;
       out.certificate["domain_verified"] = false;
+      out.verified = false;
     }
   }
 
@@ -114,13 +129,19 @@ std::string TrainingReportText(const TrainAndCertifyResult& r) {
   std::string text = CertificateText(t.model, t.certificate, t.train_seconds);
   text +=
       StrCat("  training: ", t.epochs, " epochs, ", t.stop_reason,
-             t.certified ? StrCat(", certified model from epoch ", t.certified_epoch) : "", "\n");
+             t.certified ? StrCat(", certified model from epoch ", t.certified_epoch) : "",
+             t.refuted_models > 0
+                 ? StrCat("; ", t.refuted_models, " models passed the dense check but were refuted")
+                 : "",
+             "\n");
   if (r.refutation) {
     text += r.refutation->BriefReport();
     text += r.refutation->refuted()
                 ? "  REFUTED: the certified set holds true counterexamples; not verified\n"
-                : "  no counterexample found by the sampled check, the solver or the simulations: "
-                  "evidence, not a proof\n";
+                : !r.refutation->incomplete.empty()
+                      ? "  NOT verified: the simulations could not run\n"
+                      : "  no counterexample found by the sampled check, the solver or the "
+                        "simulations: evidence, not a proof\n";
   }
   if (r.sound) {
     const SoundCertificate& sc = *r.sound;

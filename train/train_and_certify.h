@@ -31,12 +31,16 @@ struct TrainAndCertifyOptions {
   int64_t sound_max_boxes = 500'000;
   int sound_level_rounds = 2;
   // With the sampled check (n > 2; TrainerOptions::sampling), the solver search and the
-  // simulations that must fail to refute each accepted model and the returned one.
+  // simulations that must fail to refute the returned model, and with gate_simulations
+  // simulations instead, each model the trainer accepts.
   RefuteRegionOptions refute;
+  int gate_simulations = 20;
 };
 
 struct TrainAndCertifyResult {
   TrainResult training;
+  // The certificate's claim: the trainer's dense check passed and nothing refuted it.
+  bool verified = false;
   nlohmann::json certificate;  // certificate.json (docs/model-format.md)
   // The sound check's outcome, when it ran (sound on and the model certified).
   std::optional<SoundCertificate> sound;

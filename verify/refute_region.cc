@@ -23,9 +23,16 @@ RegionRefutation RefuteRegion(const Model& model, double rho, const RefuteRegion
   for (const LocalOptimum& opt : out.solver.optima)
     if (opt.violates) points.push_back(opt.location);
 
+  Mat starts;
   if (options.simulations > 0) {
-    const Mat starts =
-        SampleSublevelSet(*model.clf, p.domain, p.s_star, rho, options.simulations, options.seed);
+    try {
+      starts = SampleSublevelSet(*model.clf, p.domain, p.s_star, rho, options.simulations,
+                                 options.seed, options.max_draws);
+    } catch (const InputError& e) {
+      out.incomplete = StrCat("no simulation: ", e.what());
+    }
+  }
+  if (starts.cols() > 0) {
     const auto clock = std::chrono::steady_clock::now();
     const std::vector<Trajectory> trajectories =
         Simulator(options.simulator).SimulateMany(loop, starts);
@@ -48,6 +55,7 @@ nlohmann::json RefutationJson(const RegionRefutation& r, const RefuteRegionOptio
   for (long j = 0; j < r.points.cols(); ++j) points.push_back(ToJson(Vec(r.points.col(j))));
   return {{"rho", JsonNumber(r.rho)},
           {"refuted", r.refuted()},
+          {"incomplete", r.incomplete},
           {"statement",
            "Attempts to refute {V <= rho}: Ipopt local searches for V' >= 0 or V <= V(s*) "
            "inside it, and closed-loop simulations (CVODE) from uniform starts inside it. A "
@@ -67,6 +75,7 @@ nlohmann::json RefutationJson(const RegionRefutation& r, const RefuteRegionOptio
 
 std::string RegionRefutation::BriefReport() const {
   std::string text = StrCat("  ipopt inside {V <= ", rho, "}: ", solver.BriefReport(), "\n");
+  if (!incomplete.empty()) text += StrCat("  ", incomplete, "\n");
   if (simulation.total > 0)
     text += StrCat("  simulation from inside: ", simulation.total, " starts, ",
                    simulation.converged_in_roa, " converged, V decreasing along ",

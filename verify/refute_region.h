@@ -18,6 +18,7 @@ namespace lyap {
 struct RefuteRegionOptions {
   IpoptVerifierOptions solver;  // its starts come from uniform points around {V <= rho}
   int simulations = 100;        // starts uniform in {V <= rho}; 0 = no simulation
+  int64_t max_draws = 10'000'000;  // draws to find them (SampleSublevelSet)
   SimulatorOptions simulator;
   uint64_t seed = 1;
 };
@@ -29,7 +30,12 @@ struct RegionRefutation {
   // The states that refute the certificate: solver optima that violate (inside the set) and
   // the starts of contradicting trajectories (columns; none: not refuted).
   Mat points;
+  // Why the simulations could not run (no `simulations` starts found in max_draws draws: the
+  // set is too thin to sample), empty when they ran.
+  std::string incomplete;
   bool refuted() const { return points.cols() > 0; }
+  // Nothing refuted it and every attempt ran: the model may be accepted.
+  bool survived() const { return !refuted() && incomplete.empty(); }
   std::string BriefReport() const;  // one line per check
 };
 

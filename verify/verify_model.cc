@@ -82,8 +82,9 @@ ModelVerification VerifyModel(const Model& model, const VerifyModelOptions& opti
       const RegionRefutation r = RefuteRegion(model, grid.rho_outside_ball, options.refute);
       cert["refutation"] = RefutationJson(r, options.refute);
       text << r.BriefReport();
-      if (r.refuted()) {
-        text << "  REFUTED: the sampled set holds true counterexamples; not verified\n";
+      if (!r.survived()) {
+        text << (r.refuted() ? "  REFUTED: the sampled set holds true counterexamples; not verified\n"
+                             : "  NOT verified: the simulations could not run\n");
         cert["verified"] = false;
         cert["domain_verified"] = false;
         out.verified = false;

@@ -99,7 +99,7 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
             << (result.sound ? ", sound_certificate.json" : "") << "\n";
   if (!figures.empty()) PrintFigures(figures);
   // Exit 0 only for what is really shown: the whole domain, overlooked ball included.
-  return result.training.certificate.verified ? 0 : kExitNotCertified;
+  return result.verified ? 0 : kExitNotCertified;
 }
 
 void AddTrain(CLI::App& app, TrainArgs& args) {

@@ -40,6 +40,48 @@ TEST(TrainerTest, ShortTrainingEndsCertified) {
   }
 }
 
+// Beyond two states the trainer learns on Halton points and checks without a grid; a second
+// opinion (TrainerOptions::accept) that refuses every model leaves nothing certified, and
+// its counterexamples join the training set.
+TEST(TrainerTest, SampledTrainingIn4DAndTheSecondOpinionGate) {
+  const SystemRegistry registry = SystemRegistry::WithBuiltins();
+  const Problem p = Problem::Default(registry.Create("hcw", {}));
+  TrainerOptions o = Coarse(registry.Find("hcw"));
+  o.learn_points = 4096;
+  o.check_points = 20000;
+  o.verify_points = 100000;
+  o.max_epochs = 40;
+  o.grow_epochs = 10;
+  o.max_seconds = 60;
+  EXPECT_FALSE(UsesGrids(o, 4));
+  EXPECT_TRUE(UsesGrids(o, 2));
+  EXPECT_EQ(TrainingPoints(o, p.domain).cols(), 4096);
+  const GridVerifierOptions dense = CheckOptions(o, 4, CheckLevel::kDense);
+  EXPECT_EQ(dense.spacing, 0.0);
+  EXPECT_EQ(dense.random_points, 100000);
+  EXPECT_GT(dense.boundary_points, 0);
+  const TrainResult r = Trainer(o).Train(p);
+  ASSERT_TRUE(r.certified) << r.stop_reason;
+  EXPECT_EQ(r.certificate.verifier, "sampled");
+  EXPECT_TRUE(r.certificate.verified);
+  EXPECT_GT(r.certificate.roa_fraction, 0.0);
+  EXPECT_EQ(r.refuted_models, 0);
+
+  int asked = 0;
+  o.accept = [&](const Model& model, const GridVerificationSummary& d, Mat* refuting) {
+    ++asked;
+    EXPECT_GT(d.rho, 0.0);
+    EXPECT_EQ(model.problem.n(), 4);
+    *refuting = Mat::Zero(4, 3);  // "counterexamples" at s*; the trainer must not crash on them
+    refuting->row(0).setConstant(0.5);
+    return false;
+  };
+  const TrainResult refused = Trainer(o).Train(p);
+  EXPECT_FALSE(refused.certified);
+  EXPECT_GT(asked, 0);
+  EXPECT_EQ(refused.refuted_models, asked);
+}
+
 TEST(TrainerTest, DeterministicForASeed) {
   const SystemRegistry registry = SystemRegistry::WithBuiltins();
   const Problem p = Problem::Default(registry.Create("pendulum", {{"m", 1.2}}));

@@ -54,11 +54,11 @@ TrainResult RunBaselineLoop(const Problem& problem, const TrainerOptions& option
       rec.check_area = s.roa_area_outside_ball;
       if (s.domain_verified_outside_ball) {
         const GridVerificationSummary d = GridVerifier(dense_options).Verify(current.closed_loop());
-        const Mat refuting = d.domain_verified_outside_ball && options.refute
-                                 ? options.refute(current, d)
-                                 : Mat(n, 0);
-        result.refuted_models += refuting.cols() > 0;
-        if (d.domain_verified_outside_ball && refuting.cols() == 0) {
+        Mat refuting(n, 0);
+        const bool accepted = d.domain_verified_outside_ball &&
+                              (!options.accept || options.accept(current, d, &refuting));
+        result.refuted_models += d.domain_verified_outside_ball && !accepted;
+        if (accepted) {
           result.certified = true;
           result.certificate = d;
           result.certified_epoch = epoch;

@@ -86,12 +86,13 @@ TrainResult Trainer::Train(const Problem& problem,
     train_set << learn_grid, counterexamples;
   };
 
-  // States that refute a dense-checked model (options_.refute), counted in the result.
-  auto refutations = [&](const GridVerificationSummary& d) {
-    if (!options_.refute) return Mat(problem.n(), 0);
-    Mat points = options_.refute(model, d);
-    result.refuted_models += points.cols() > 0;
-    return points;
+  // The second opinion on a dense-checked model (options_.accept); refusals are counted.
+  Mat refuting(problem.n(), 0);
+  auto accepted = [&](const GridVerificationSummary& d) {
+    refuting.resize(problem.n(), 0);
+    if (!options_.accept || options_.accept(model, d, &refuting)) return true;
+    ++result.refuted_models;
+    return false;
   };
 
   Vec theta = clf.parameters();
@@ -132,8 +133,7 @@ TrainResult Trainer::Train(const Problem& problem,
       if (!growing && s.domain_verified) {
         // The paper's stop rule, confirmed on the dense grid; then phase 2 starts.
         const GridVerificationSummary d = dense.Verify(loop);
-        const Mat refuting = ClaimOf(d).domain_verified ? refutations(d) : Mat(problem.n(), 0);
-        if (refuting.cols() > 0) {
+        if (ClaimOf(d).domain_verified && !accepted(d)) {
           set_counterexamples(refuting);
         } else if (ClaimOf(d).domain_verified) {
           found = Candidate{s.area, epoch, clf.parameters()};
@@ -218,7 +218,7 @@ TrainResult Trainer::Train(const Problem& problem,
     clf.set_parameters(it->theta);
     const GridVerificationSummary d = dense.Verify(loop);
     if (ClaimOf(d).verified && (!found || ClaimOf(d).area > ClaimOf(found_summary).area) &&
-        refutations(d).cols() == 0) {
+        accepted(d)) {
       result.certified = true;
       result.certificate = d;
       result.certified_epoch = it->epoch;

@@ -104,6 +104,13 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
       Real("margin_b", "training margin b of the Lyapunov risk", LYAP_FIELD(loss.margin_b)),
       Real("eta1", "weight of the shaping term", LYAP_FIELD(loss.eta1)),
       Real("eta2", "scale of V in the shaping term", LYAP_FIELD(loss.eta2)),
+      {"shape_target", "what the shaping term fits V to: box, lqr, auto (box up to 2 states)",
+       [](TrainerOptions& o, const std::string& t) {
+         if (t != "auto" && t != "box" && t != "lqr")
+           throw InputError("option shape_target = '" + t + "' must be auto, box or lqr");
+         o.loss.shape_target = t;
+       },
+       [](const TrainerOptions& o) { return o.loss.shape_target; }},
       {"shaping", "add the geometric shaping term (true/false)",
        [](TrainerOptions& o, const std::string& t) { o.loss.shaping = ParseBool("shaping", t); },
        [](const TrainerOptions& o) { return std::string(o.loss.shaping ? "true" : "false"); }},

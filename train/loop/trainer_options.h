@@ -101,11 +101,11 @@ struct TrainerOptions {
   bool quiet = false;
 
   // A second opinion on a model that passed the dense check, before it is accepted: returns
-  // the states that refute its certificate (none: accepted); they join the training set and
-  // the model is not returned. TrainAndCertify sets it for the sampled check (the solver and
-  // simulations from inside {V <= rho}: verify/refute_region.h); empty: the dense check alone.
-  // Not a config option.
-  std::function<Mat(const Model&, const GridVerificationSummary&)> refute;
+  // true to accept it; otherwise the model is not returned and the states in *refuting (true
+  // counterexamples, possibly none) join the training set. TrainAndCertify sets it for the
+  // sampled check (the solver and simulations from inside {V <= rho}:
+  // verify/refute_region.h); empty: the dense check alone. Not a config option.
+  std::function<bool(const Model&, const GridVerificationSummary&, Mat* refuting)> accept;
 
   // Throws InputError naming the field, its value and the rule.
   void Validate() const;

@@ -6,6 +6,7 @@
 
 #include "core/base/error.h"
 #include "core/base/threads.h"
+#include "core/math/riccati.h"
 
 namespace lyap {
 
@@ -20,7 +21,22 @@ ClipLoss ClipLossFromString(const std::string& name) {
 ClfLoss::ClfLoss(ClfLossOptions options, const Problem& problem)
     : options_(options), problem_(problem) {
   const Vec half = 0.5 * (problem.domain.hi - problem.domain.lo);
-  H_diag_ = half.maxCoeff() * half.cwiseInverse();
+  const std::string& target = options_.shape_target;
+  if (target != "auto" && target != "box" && target != "lqr")
+    throw InputError("unknown shape_target '" + target + "'; valid: auto, box, lqr");
+  const bool lqr = target == "lqr" || (target == "auto" && problem.n() > 2);
+  if (!lqr) {
+    H_ = (half.maxCoeff() * half.cwiseInverse()).asDiagonal();
+    return;
+  }
+  const int n = problem.n();
+  const Mat P = DesignLqr(problem, Mat::Identity(n, n), Mat::Identity(problem.m(), problem.m())).P;
+  // The box target's smallest value on the faces is (max half-width)^2; the quadratic's on the
+  // face ds_i = half_i is half_i^2 / (P^-1)_ii.
+  const Vec inverse_diagonal = P.inverse().diagonal();
+  const double face_min = (half.array().square() / inverse_diagonal.array()).minCoeff();
+  const Mat scaled = P * (half.maxCoeff() * half.maxCoeff() / face_min);
+  H_ = Eigen::LLT<Mat>(scaled).matrixU();
 }
 
 namespace {
@@ -110,9 +126,13 @@ LossTerms ClfLoss::Evaluate(const SosClf& clf, const Controller& controller, con
         // Shaping.
         double dL_dV = 0.0;
         if (options_.shaping) {
-          const double h =
-              (H_diag_.array() * (S.col(c) - problem_.s_star).array()).matrix().squaredNorm() -
-              options_.eta2 * V[c];
+          double target = 0.0;  // ||H ds||^2, H upper triangular (no temporaries)
+          for (int i = 0; i < n; ++i) {
+            double row = 0.0;
+            for (int j = i; j < n; ++j) row += H_(i, j) * (S(j, c) - problem_.s_star[j]);
+            target += row * row;
+          }
+          const double h = target - options_.eta2 * V[c];
           r.shape += options_.eta1 * h * h;
           dL_dV = -2.0 * options_.eta1 * options_.eta2 * h;
         }

@@ -26,6 +26,12 @@ struct ClfLossOptions {
   bool shaping = true;    // add the geometric shaping term
   double eta1 = 1.0;      // shaping weight
   double eta2 = 1.0;      // shaping scale of V against ||H (s - s*)||^2
+  // What ||H (s - s*)||^2 is: "box" (the paper's, H = I on a square Omega, diagonal to fit
+  // Omega's sides otherwise) or "lqr" (ds^T P ds with P the Riccati matrix of the
+  // linearisation at s*, Q = I, R = I, scaled to the box target's minimum on the faces of
+  // Omega): a true CLF near s*, where |ds|^2 is none for mechanical systems (V' = 0 wherever
+  // the velocities vanish). "auto": box up to 2 states, lqr beyond.
+  std::string shape_target = "auto";
   ClipLoss clip_loss = ClipLoss::kSurrogate;
   int block_size = 512;  // points per block in the batched evaluation
   int threads = 0;       // OpenMP threads, 0 = all
@@ -51,8 +57,8 @@ struct LossTerms {
 
 class ClfLoss {
  public:
-  // H = diag(max half-width / half-width_i): level sets of ||H (s - s*)||^2 fit Omega's
-  // shape (H = I on a square Omega, as in the paper).
+  // Sets H from options.shape_target (above). InputError for an unknown target, or "lqr" on
+  // a linearisation that LQR cannot stabilise.
   ClfLoss(ClfLossOptions options, const Problem& problem);
 
   // Loss over the columns of `points` and, when gradient is non-null, its gradient with
@@ -63,7 +69,7 @@ class ClfLoss {
  private:
   ClfLossOptions options_;
   const Problem& problem_;
-  Vec H_diag_;
+  Mat H_;  // ||H (s - s*)||^2 is the shaping target
 };
 
 }  // namespace lyap

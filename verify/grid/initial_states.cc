@@ -26,7 +26,7 @@ void RequireLevel(double rho) {
 Box SublevelBoundingBox(const Clf& clf, const Box& box, double rho, const Vec& center,
                         uint64_t seed, int samples) {
   RequireLevel(rho);
-  constexpr int kBlock = 1024, kMinInside = 64, kMaxRounds = 80;
+  constexpr int kBlock = 1024, kMinInside = 64, kMaxRounds = 40;
   const int n = box.dim();
   auto ws = clf.CreateWorkspace(kBlock);
   Mat block(n, kBlock), grad(n, kBlock);

@@ -19,7 +19,7 @@ Mat SampleBox(const Box& box, int count, uint64_t seed);
 // widened by two sample spacings, within `box`. Sampled, not proven: a part of the set thinner
 // than the spacing can stick out of it. Throws InputError if rho is not positive and finite.
 Box SublevelBoundingBox(const Clf& clf, const Box& box, double rho, const Vec& center,
-                        uint64_t seed, int samples = 1 << 16);
+                        uint64_t seed, int samples = 1 << 14);
 
 // `count` points uniform in {s in box : V(s) <= rho}; `center` (s*) lies in the set. Throws InputError if rho is not
 // positive and finite, or if fewer than `count` are found in `max_draws` draws. The draws are
