@@ -57,6 +57,7 @@ TrainAndCertifyResult TrainAndCertify(const Problem& problem, const MethodEntry&
   TrainerOptions run_options = options;
   RefuteRegionOptions gate = certify.refute;
   gate.simulations = certify.gate_simulations;
+  gate.simulator.max_wall_seconds = std::min(gate.simulator.max_wall_seconds, 1.0);
   // A lighter search than the final one: the gate runs at every accepted model.
   gate.solver.grid_starts = std::min(gate.solver.grid_starts, 16);
   gate.solver.random_starts = std::min(gate.solver.random_starts, 8);

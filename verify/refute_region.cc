@@ -43,6 +43,10 @@ RegionRefutation RefuteRegion(const Model& model, double rho, const RefuteRegion
       start_V[static_cast<long>(j)] = trajectories[j].samples.front().V;
     out.simulation = Summarise(trajectories, start_V, rho, seconds);
     for (int j : out.simulation.contradictions) points.push_back(starts.col(j));
+    if (out.simulation.unfinished > 0)
+      out.incomplete = StrCat(out.simulation.unfinished, " of ", starts.cols(),
+                              " simulations did not finish within ",
+                              options.simulator.max_wall_seconds, " s of computing each");
   }
 
   out.points.resize(p.n(), static_cast<long>(points.size()));

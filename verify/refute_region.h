@@ -19,7 +19,14 @@ struct RefuteRegionOptions {
   IpoptVerifierOptions solver;  // its starts come from uniform points around {V <= rho}
   int simulations = 100;        // starts uniform in {V <= rho}; 0 = no simulation
   int64_t max_draws = 10'000'000;  // draws to find them (SampleSublevelSet)
-  SimulatorOptions simulator;
+  // Each trajectory gets 2 s of computing and 20000 solver steps per output sample at most
+  // (an unfinished one leaves the refutation incomplete, so the certificate unverified).
+  SimulatorOptions simulator = [] {
+    SimulatorOptions o;
+    o.max_wall_seconds = 2.0;
+    o.max_steps = 20000;
+    return o;
+  }();
   uint64_t seed = 1;
 };
 
@@ -31,7 +38,7 @@ struct RegionRefutation {
   // the starts of contradicting trajectories (columns; none: not refuted).
   Mat points;
   // Why the simulations could not run (no `simulations` starts found in max_draws draws: the
-  // set is too thin to sample), empty when they ran.
+  // set is too thin to sample) or finish, empty when they all did.
   std::string incomplete;
   bool refuted() const { return points.cols() > 0; }
   // Nothing refuted it and every attempt ran: the model may be accepted.

@@ -61,6 +61,7 @@ struct TrainArgs {
   bool quiet = false;
   bool plot = false;
   bool sound = true;
+  int simulations = 100;  // beyond 2 states: simulations that try to refute the result
   FigureArgs figures;
 };
 void AddTrain(CLI::App& app, TrainArgs& args);
@@ -75,6 +76,7 @@ struct VerifyArgs {
   double overlooked_radius = -1.0;  // < 0: the model's own
   int64_t random_points = 250000;
   int64_t points = 10'000'000;  // the sampled check's, beyond 2 states
+  int simulations = 100;        // and the simulations that try to refute it
   int starts = 64;
   int threads = 0;
   bool ipopt_print = false;

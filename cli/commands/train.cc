@@ -73,6 +73,8 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
   std::signal(SIGTERM, OnSignal);
   TrainAndCertifyOptions certify;
   certify.sound = args.sound;
+  certify.refute.simulations = args.simulations;
+  certify.gate_simulations = std::min(certify.gate_simulations, args.simulations);
   TrainAndCertifyResult result;
   try {
     result = TrainAndCertify(problem, method, options, certify, progress, &g_cancel);
@@ -120,6 +122,10 @@ void AddTrain(CLI::App& app, TrainArgs& args) {
   t->add_flag(
       "--sound,!--no-sound", args.sound,
       "Prove the certified level with the sound verifier too (sound_certificate.json; default on)");
+  t->add_option("--simulations", args.simulations,
+                "Beyond 2 states: simulations from inside the certified set that try to refute "
+                "it (default 100; the trainer's gate runs at most 20)")
+      ->check(CLI::Range(1, 100000));
   AddFigureOptions(t, args.figures, true);
 }
 

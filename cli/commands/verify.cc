@@ -118,6 +118,9 @@ int RunVerify(const SystemRegistry& registry, const VerifyArgs& args) {
   }
   grid.threads = args.threads;
   options.refute.simulator.threads = args.threads;
+  options.refute.simulations = args.simulations;
+  options.refute.solver.grid_starts = (args.starts + 1) / 2;
+  options.refute.solver.random_starts = args.starts / 2;
   grid.overlooked_radius =
       args.overlooked_radius >= 0 ? args.overlooked_radius : model.overlooked_radius;
   options.ipopt.grid_starts = (args.starts + 1) / 2;
@@ -145,6 +148,10 @@ void AddVerify(CLI::App& app, VerifyArgs& args) {
                 "Beyond 2 states, without --spacing: uniform points of the sampled check "
                 "(default 1e7; a tenth as many on the faces and around the set)")
       ->check(CLI::Range(int64_t(10), int64_t(1) << 27));
+  v->add_option("--simulations", args.simulations,
+                "Beyond 2 states: simulations from inside the sampled set that try to refute it "
+                "(default 100)")
+      ->check(CLI::Range(1, 100000));
   v->add_option("--threads", args.threads, "OpenMP threads (0 = all)")
       ->check(CLI::NonNegativeNumber);
   v->add_option("--verifier", args.verifier,

@@ -82,6 +82,50 @@ TEST_F(CliTest, HelpOnEverySubcommand) {
       << sys.output;
 }
 
+// Beyond two states (HCW: 4 states, 2 inputs; the quadrotor: 6 and 2), short runs through the
+// whole CLI: the certificate is the sampled check plus its refutation, never a grid's
+// "VERIFIED", and its exit code agrees with it; verify, simulate and plot accept the model.
+TEST_F(CliTest, HigherDimensionalSystemsTrainVerifySimulateAndPlot) {
+  const char* kShortPoints =
+      " --set learn_points=2048 --set check_points=20000 --set verify_points=100000"
+      " --set hidden=16,16 --set output_dim=8 --set max_epochs=40 --set grow_epochs=10"
+      " --set max_seconds=20 --simulations 8 --quiet";
+  for (const std::string system : {"hcw", "quadrotor2d"}) {
+    SCOPED_TRACE(system);
+    const std::string dir = Path(system);
+    const Result r = RunLyap("train --system " + system + " --out " + dir + kShortPoints);
+    ASSERT_TRUE(r.code == 0 || r.code == 3) << r.output;
+    EXPECT_EQ(r.output.find("VERIFIED"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("ROA volume"), std::string::npos) << r.output;
+    EXPECT_EQ(r.output.find("ROA area"), std::string::npos) << r.output;
+    std::ifstream in(dir + "/certificate.json");
+    const nlohmann::json cert = nlohmann::json::parse(in);
+    EXPECT_EQ(cert["verifier"], "sampled");
+    EXPECT_EQ(cert["points_checked"], 0);
+    EXPECT_EQ(cert["random_points_checked"], 100000);
+    EXPECT_EQ(cert["verified"].get<bool>(), r.code == 0) << r.output;
+    if (cert["rho"].get<double>() > 0) {
+      ASSERT_TRUE(cert.contains("refutation")) << r.output;
+      const bool incomplete = !cert["refutation"]["incomplete"].get<std::string>().empty();
+      EXPECT_TRUE(cert["refutation"]["simulation"]["starts"].get<int>() > 0 || incomplete);
+      EXPECT_TRUE(!incomplete || !cert["verified"].get<bool>());
+      EXPECT_EQ(cert["refutation"]["refuted"].get<bool>(),
+                !cert["refutation"]["refuting_states"].empty());
+    }
+    const Result v =
+        RunLyap("verify " + dir + "/model.json --points 50000 --starts 8 --simulations 8");
+    EXPECT_TRUE(v.code == 0 || v.code == 3) << v.output;
+    EXPECT_NE(v.output.find("sampled check"), std::string::npos) << v.output;
+    const Result sim = RunLyap("simulate " + dir + "/model.json --from box --n 4 --out " + dir +
+                               "/sim");
+    EXPECT_TRUE(sim.code == 0 || sim.code == 3) << sim.output;
+    EXPECT_TRUE(fs::exists(dir + "/sim/trajectories.csv")) << sim.output;
+    const Result plot = RunLyap("plot " + dir + "/model.json --out " + dir + "/fig");
+    EXPECT_EQ(plot.code, 0) << plot.output;
+    EXPECT_TRUE(fs::exists(dir + "/fig/figure_v.png")) << plot.output;
+  }
+}
+
 TEST_F(CliTest, BadTrainInputs) {
   const std::string out = " --out " + Path("out");
   ExpectError(RunLyap("train --system acrobot" + out), "unknown system 'acrobot'");

@@ -68,7 +68,12 @@ SimulationReport Summarise(const std::vector<Trajectory>& trajectories, const Ve
     r.started_in_roa += inside;
     r.converged_in_roa += inside && t.converged();
     r.v_decreasing += t.v_decreasing;
-    if (inside && (!t.converged() || !t.v_decreasing)) r.contradictions.push_back(j);
+    // A trajectory stopped by the wall clock is unfinished: not converging yet is no
+    // contradiction, V rising on the way is.
+    const bool unfinished = t.outcome == TrajectoryOutcome::kWallClockLimit;
+    r.unfinished += unfinished;
+    if (inside && ((!t.converged() && !unfinished) || !t.v_decreasing))
+      r.contradictions.push_back(j);
     if (t.converged()) times.push_back(t.time_to_converge);
     r.max_abs_u = std::max(r.max_abs_u, t.max_abs_u);
   }
@@ -123,6 +128,7 @@ nlohmann::json SimulationJson(const std::vector<Trajectory>& trajectories, const
       {"converged_in_roa", r.converged_in_roa},
       {"v_decreasing", r.v_decreasing},
       {"contradictions", r.contradictions},
+      {"unfinished", r.unfinished},
       {"median_time_to_converge",
        r.median_time_to_converge >= 0 ? json(r.median_time_to_converge) : json(nullptr)},
       {"max_time_to_converge",

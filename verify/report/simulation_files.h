@@ -29,6 +29,7 @@ struct SimulationReport {
   int started_in_roa = 0;
   int converged_in_roa = 0;
   int v_decreasing = 0;
+  int unfinished = 0;  // stopped by SimulatorOptions::max_wall_seconds
   std::vector<int> contradictions;  // indices of trajectories that contradict the certificate
   double median_time_to_converge = -1.0;
   double max_time_to_converge = -1.0;

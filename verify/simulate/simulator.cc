@@ -8,6 +8,7 @@
 #include <sunmatrix/sunmatrix_dense.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <memory>
 
@@ -27,6 +28,7 @@ void SimulatorOptions::Validate() const {
   positive("convergence_radius", convergence_radius);
   positive("output_interval", output_interval);
   positive("v_increase_tolerance", v_increase_tolerance);
+  positive("max_wall_seconds", max_wall_seconds);
   if (max_steps < 1)
     throw InputError(StrCat("simulator: max_steps = ", max_steps, " must be >= 1"));
   ValidateThreads(threads, "simulator");
@@ -42,6 +44,8 @@ std::string ToString(TrajectoryOutcome outcome) {
       return "time_limit";
     case TrajectoryOutcome::kSolverFailure:
       return "solver_failure";
+    case TrajectoryOutcome::kWallClockLimit:
+      return "wall_clock_limit";
   }
   return "unknown";
 }
@@ -291,7 +295,16 @@ Trajectory Simulator::Simulate(const ClosedLoop& loop, const Vec& s0) const {
     CVodeGetNumRhsEvals(cv.memory, &rhs);
     return std::pair<long, long>(steps, rhs);
   };
+  const auto wall_start = std::chrono::steady_clock::now();
+  auto wall_seconds = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  };
   while (true) {
+    if (wall_seconds() > options_.max_wall_seconds) {
+      outcome = TrajectoryOutcome::kWallClockLimit;
+      traj.message = StrCat("stopped after ", options_.max_wall_seconds, " s of computing");
+      break;
+    }
     const double t_out = std::min(next_output * options_.output_interval, options_.time_limit);
     const int flag = CVode(cv.memory, t_out, cv.y, &t, CV_NORMAL);
     if (flag < 0) {

@@ -42,6 +42,10 @@ struct SimulatorOptions {
   // V counts as decreasing while V(t_k+1) <= V(t_k) + tol * max(V(s0), 1e-12) at the samples:
   // room for the integrator's error (relative_tolerance) and nothing more.
   double v_increase_tolerance = 1e-6;
+  // Stop and report "wall_clock_limit" once a trajectory has taken this many seconds of
+  // computing (checked at every output sample): a stiff or chattering closed loop cannot hold
+  // a run up for ever. Such a trajectory is unfinished, not a counterexample.
+  double max_wall_seconds = 60.0;
   // OpenMP threads for SimulateMany (0 = all).
   int threads = 0;
 
@@ -49,7 +53,13 @@ struct SimulatorOptions {
   void Validate() const;
 };
 
-enum class TrajectoryOutcome { kConverged, kLeftDomain, kTimeLimit, kSolverFailure };
+enum class TrajectoryOutcome {
+  kConverged,
+  kLeftDomain,
+  kTimeLimit,
+  kSolverFailure,
+  kWallClockLimit
+};
 std::string ToString(TrajectoryOutcome outcome);
 
 struct TrajectorySample {
