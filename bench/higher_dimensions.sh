@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# The systems beyond two states, as `lyap train` runs them with their defaults: ours and the
+# LQR baseline on the same domain, one line per run with the certificate's verdict, sampled
+# volume (share of Omega, 95 % interval), the refutation's outcome and the wall time.
+# Usage: bench/higher_dimensions.sh [BUILD_DIR] [SYSTEMS...]   (default: build, hcw cartpole
+# quadrotor2d). Writes runs under a temporary directory; prints a Markdown table.
+set -euo pipefail
+build=${1:-build}
+shift || true
+systems=("$@")
+[ ${#systems[@]} -gt 0 ] || systems=(hcw cartpole quadrotor2d)
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+echo "| system | method | verified | ROA % of Omega [95 %] | refuted | simulations converged | wall s |"
+echo "|---|---|---|---|---|---|---|"
+for system in "${systems[@]}"; do
+  for method in ours lqr; do
+    out="$work/$system-$method"
+    start=$(date +%s.%N)
+    "$build/lyap" train --system "$system" --method "$method" --out "$out" --quiet >/dev/null 2>&1 || true
+    end=$(date +%s.%N)
+    python3 - "$out/certificate.json" "$system" "$method" "$start" "$end" <<'PY'
+import json, sys
+c = json.load(open(sys.argv[1]))
+volume = 1.0
+for lo, hi in zip(c["region"]["lo"], c["region"]["hi"]):
+    volume *= hi - lo
+lo, hi = c.get("roa_volume_ci95", [0, 0])
+r = c.get("refutation", {})
+sim = r.get("simulation", {})
+print(f"| {sys.argv[2]} | {sys.argv[3]} | {c['verified']} | {100 * c['roa_fraction']:.3g} "
+      f"[{100 * lo / volume:.3g}, {100 * hi / volume:.3g}] | {r.get('refuted', '-')} | "
+      f"{sim.get('converged', '-')} / {sim.get('starts', '-')} | {float(sys.argv[5]) - float(sys.argv[4]):.0f} |")
+PY
+  done
+done
