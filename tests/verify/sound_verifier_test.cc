@@ -5,11 +5,14 @@
 
 #include <gtest/gtest.h>
 
+#include <random>
+
 #include "core/base/error.h"
 #include "core/math/riccati.h"
 #include "core/systems/system_registry.h"
 #include "tests/test_utilities.h"
 #include "verify/sound/sound_certificate.h"
+#include "verify/sound/structured_sup.h"
 
 namespace lyap {
 namespace {
@@ -61,6 +64,77 @@ TEST(SoundVerifierTest, ProvesTheRiccatiClfOfThePendulum) {
   const SoundVerificationSummary l = ProveDecrease(ClosedLoop(p, clf, lqr_u), 0.5, o);
   EXPECT_TRUE(l.proven) << l.failed.size() << " failed";
   EXPECT_EQ(l.vdot_bound, "interval enclosure of V'");
+}
+
+// The m-input bound of V' (verify/sound/structured_sup.h) encloses the law as implemented at
+// random points of random boxes [a] x [c_1] x [c_2], boxes across c_i = 0 and a = 0 included,
+// on an asymmetric input box with u* != 0.
+TEST(SoundVerifierTest, TwoInputBoundEnclosesTheLaw) {
+  ClfControllerOptions o;
+  o.q1 = (Vec(2) << 0.5, 0.3).finished();
+  o.q2 = (Vec(2) << 1000.0, 50.0).finished();
+  const Box bounds{(Vec(2) << -1.0, -2.0).finished(), (Vec(2) << 1.0, 1.5).finished()};
+  const ClfBoundedController u(o, bounds, (Vec(2) << 0.1, -0.2).finished());
+  std::mt19937_64 rng(17);
+  std::uniform_real_distribution<double> centre(-1.0, 1.0), unit(0.0, 1.0);
+  int negative_bounds = 0, negative_samples = 0;
+  for (int box = 0; box < 3000; ++box) {
+    const double scale = std::pow(10.0, -4.0 * unit(rng));  // widths from 1 down to 1e-4
+    Interval a, c[2];
+    const double a_mid = centre(rng) * scale;
+    a = Interval(a_mid - scale * unit(rng), a_mid + scale * unit(rng));
+    for (Interval& ci : c) {
+      const double mid = centre(rng) * scale;
+      ci = Interval(mid - scale * unit(rng), mid + scale * unit(rng));
+    }
+    const double bound = ClfVdotUpperBound(a, c, u);
+    negative_bounds += bound < 0.0;
+    double worst = -1e300;
+    for (int k = 0; k < 50; ++k) {
+      const double ap = a.lo + (a.hi - a.lo) * unit(rng);
+      const double cp[2] = {c[0].lo + (c[0].hi - c[0].lo) * unit(rng),
+                            c[1].lo + (c[1].hi - c[1].lo) * unit(rng)};
+      double u_tilde[2];
+      u.Compute(nullptr, ap, cp, u_tilde, nullptr);
+      const double vdot = ap + cp[0] * u_tilde[0] + cp[1] * u_tilde[1];
+      worst = std::max(worst, vdot);
+      ASSERT_LE(vdot, bound) << "a in [" << a.lo << ", " << a.hi << "], c0 in [" << c[0].lo
+                             << ", " << c[0].hi << "], c1 in [" << c[1].lo << ", " << c[1].hi
+                             << "]";
+    }
+    negative_samples += worst < 0.0;
+  }
+  // Not a vacuous bound: it decides half the boxes whose samples all decrease (863 of 1730
+  // with this seed; the rest are boxes across c_i = 0, where the shared D is bounded loosely
+  // and the prover splits).
+  EXPECT_GT(negative_bounds, 0.4 * negative_samples) << negative_bounds << " of "
+                                                     << negative_samples;
+  // a < 0 everywhere: Sontag's condition makes V' negative whatever c is.
+  const Interval wide_c[2] = {Interval(-1.0, 1.0), Interval(-1.0, 1.0)};
+  EXPECT_LT(ClfVdotUpperBound(Interval(-2.0, -1.0), wide_c, u), 0.0);
+}
+
+// Two inputs through the prover: a 2-state, 2-input linear system with its Riccati CLF and the
+// CLF controller: V' < 0 outside a small ball is proven on a level inside the box.
+TEST(SoundVerifierTest, ProvesATwoInputClfController) {
+  Mat A(2, 2), B = Mat::Identity(2, 2);
+  A << 0.0, 1.0, 2.0, -1.0;
+  const Problem p = Problem::Default(std::make_shared<testing::LinearSystem>(A, B, 1.0, 5.0));
+  const LqrDesign lqr = DesignLqr(p, Mat::Identity(2, 2), Mat::Identity(2, 2));
+  const QuadraticClf clf(lqr.P, p.s_star);
+  ClfControllerOptions co;
+  co.q1 = Vec::Constant(2, 0.5);
+  co.q2 = Vec::Constant(2, 100.0);
+  const ClfBoundedController u(co, p.input_bounds, p.u_star);
+  const ClosedLoop loop(p, clf, u);
+  SoundVerifierOptions o;
+  o.ball_radius = 0.01;
+  const double rho = 0.5 / lqr.P.inverse().diagonal().maxCoeff();  // well inside the box
+  const SoundVerificationSummary s = ProveDecrease(loop, rho, o);
+  EXPECT_TRUE(s.proven) << s.failed.size() << " failed, " << s.boxes << " boxes";
+  EXPECT_EQ(s.counterexamples, 0);
+  EXPECT_NE(s.vdot_bound.find("m inputs"), std::string::npos) << s.vdot_bound;
+  EXPECT_TRUE(ReplayProof(loop, rho, o, s.leaves).valid);
 }
 
 // V = |s|^2 rises in a bump of width 0.05 at (0.62, 0.37) (tests/test_utilities.h), which

@@ -41,7 +41,7 @@ void CheckProblem(const ClosedLoop& loop, double rho) {
     throw InputError(StrCat("the sound verifier handles at most ", kMaxProverDim, " states"));
   IntervalJet ds[kMaxStateDim], u[kMaxInputDim];
   for (int j = 0; j < loop.problem().n(); ++j) ds[j] = IntervalJet(0.0);
-  if (!StructuredLaw(loop.controller()) && !loop.controller().ComputeBox(ds, u))
+  if (!ClfLaw(loop.controller()) && !loop.controller().ComputeBox(ds, u))
     throw InputError(StrCat("the sound verifier has no bound of V' for the '",
                             loop.controller().kind(), "' controller with ", loop.problem().m(),
                             " inputs"));
@@ -113,7 +113,7 @@ Decision DecideBox(const ClosedLoop& loop, const ClfBoundedController* structure
   ClosedLoop::BoxTerms t;
   loop.EncloseBox(box, t, o.mean_value);
   if (t.V.lo > rho) return {ProofLeaf::Verdict::kOutside, t.V.lo, false};
-  const double bound = structured ? ClfVdotUpperBound(t.a, t.c[0], *structured) : t.vdot.hi;
+  const double bound = structured ? ClfVdotUpperBound(t.a, t.c, *structured) : t.vdot.hi;
   if (bound < 0.0) return {ProofLeaf::Verdict::kProven, bound, false};
   // Undecided. A centre inside {V <= rho} with V' > 0 there is a true counterexample: no
   // splitting can prove the box, so it fails now.
@@ -144,14 +144,15 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho,
   o.Validate();
   CheckProblem(loop, rho);
   const auto start = std::chrono::steady_clock::now();
-  const ClfBoundedController* structured = StructuredLaw(loop.controller());
+  const ClfBoundedController* structured = ClfLaw(loop.controller());
   const Problem& p = loop.problem();
   const int n = p.n();
   SoundVerificationSummary out;
   out.rho = rho;
   out.ball_radius = o.ball_radius;
-  out.vdot_bound = structured ? "structured supremum over [a] x [b] (CLF controller)"
-                              : "interval enclosure of V'";
+  out.vdot_bound = !structured ? "interval enclosure of V'"
+                   : p.m() == 1 ? "structured supremum over [a] x [b] (CLF controller)"
+                                : "structured upper bound over [a] x [c] (CLF controller, m inputs)";
   out.smallest_half_width = std::numeric_limits<double>::infinity();
 
   std::vector<Cell> level;
@@ -240,7 +241,7 @@ ReplaySummary ReplayProof(const ClosedLoop& loop, double rho, const SoundVerifie
   CheckProblem(loop, rho);
   const Problem& p = loop.problem();
   const int n = p.n();
-  const ClfBoundedController* structured = StructuredLaw(loop.controller());
+  const ClfBoundedController* structured = ClfLaw(loop.controller());
   ReplaySummary out;
   out.leaves = static_cast<int64_t>(leaves.size());
   const int64_t cells = static_cast<int64_t>(std::pow(o.initial_cells, n));

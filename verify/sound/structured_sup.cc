@@ -63,4 +63,31 @@ double ClfVdotUpperBound(const Interval& a, const Interval& b, const ClfBoundedC
   return (Interval(std::max(unclipped.hi, clipped.hi)) - damping).hi;
 }
 
+double ClfVdotUpperBound(const Interval& a, const Interval* c, const ClfBoundedController& u) {
+  const int m = u.input_dim();
+  if (m == 1) return ClfVdotUpperBound(a, c[0], u);
+  const double eps = u.epsilon();
+  Interval D_max(eps);
+  double damping = 0.0;  // a lower bound of sum_i q1_i |c_i| tanh(q2_i |c_i|)
+  double beta[kMaxInputDim];
+  for (int i = 0; i < m; ++i) {
+    const double B = std::max(std::abs(c[i].lo), std::abs(c[i].hi));
+    beta[i] = c[i].contains(0.0) ? 0.0 : std::min(std::abs(c[i].lo), std::abs(c[i].hi));
+    D_max = D_max + Square(Interval(B));
+    const Interval b(beta[i]);
+    damping += (u.q1()[i] * b * tanh(u.q2()[i] * b)).lo;
+  }
+  const Interval D(D_max.hi);
+  if (a.hi < 0.0) return (Interval(a.hi) * eps / D - Interval(damping)).hi;
+  Interval bound = Interval(a.hi) - Interval(damping);
+  for (int i = 0; i < m; ++i) {
+    if (beta[i] == 0.0) continue;
+    const double C = c[i].lo > 0.0 ? -u.u1_lo()[i] : u.u1_hi()[i];
+    const Interval b(beta[i]);
+    const double removed = std::min((Interval(a.hi) * Square(b) / D).lo, (b * C).lo);
+    bound = bound - Interval(std::max(removed, 0.0));
+  }
+  return bound.hi;
+}
+
 }  // namespace lyap

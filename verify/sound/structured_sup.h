@@ -21,10 +21,28 @@ namespace lyap {
 double ClfVdotUpperBound(const Interval& a, const Interval& b,
                          const ClfBoundedController& controller);
 
-// The law as the CLF controller with one input (the structured bound applies), else null.
+// m inputs: an upper bound of V' = a + sum_i c_i (clip(-a c_i / D, L_i, H_i) - q1_i tanh(q2_i
+// c_i)), D = |c|^2 + eps, over [a] x [c_1] x ... x [c_m], rigorous (outward rounding); the
+// one-input bound above when m = 1. For a < 0 every term of the cancellation is at most
+// |a| c_i^2 / D, so V' <= a eps / D - damping < 0. For a >= 0, V' is increasing in a (the
+// unclipped part removes at most |c|^2/D < 1 of it), and at a = a_hi each clipped or unclipped
+// cancellation c_i u1_i = -min(a c_i^2 / D, |c_i| C_i) (C_i = |L_i| for c_i > 0, H_i for
+// c_i < 0) removes at least min(a_hi beta_i^2 / D_max, beta_i C_i), beta_i the smallest |c_i|
+// in the box, D_max the largest D; the damping at least q1_i beta_i tanh(q2_i beta_i). Not the
+// exact supremum (the components share D), so boxes near c = 0 split more than with one input.
+double ClfVdotUpperBound(const Interval& a, const Interval* c, const ClfBoundedController& u);
+
+// The law as the CLF controller with one input (the exact structured bound and the local
+// sector test apply), else null.
 inline const ClfBoundedController* StructuredLaw(const Controller& controller) {
   const auto* u = dynamic_cast<const ClfBoundedController*>(&controller);
   return u && u->input_dim() == 1 ? u : nullptr;
+}
+
+// The law as the CLF controller with any number of inputs (the bound above applies), else
+// null.
+inline const ClfBoundedController* ClfLaw(const Controller& controller) {
+  return dynamic_cast<const ClfBoundedController*>(&controller);
 }
 
 }  // namespace lyap
