@@ -49,12 +49,18 @@ BoundaryLevel ProveBoundaryLevel(const ClosedLoop& loop, double rho_wanted,
   };
   std::priority_queue<FaceBox> open;
   double settled = inf;  // the smallest bound of the boxes no longer refined
+  // The first cut of every face may take at most a quarter of the box budget: 16^(n-1) cells
+  // a face would be 10^6 in 6-D, before any refinement.
+  int per_side = o.initial_cells;
+  while (per_side > 1 &&
+         2.0 * n * std::pow(per_side, n - 1) > 0.25 * static_cast<double>(o.max_boxes))
+    --per_side;
   for (int face = 0; face < 2 * n; ++face) {
     const int fixed = face / 2;
-    const int64_t cells = static_cast<int64_t>(std::pow(o.initial_cells, n - 1));
+    const int64_t cells = static_cast<int64_t>(std::pow(per_side, n - 1));
     for (int64_t index = 0; index < cells; ++index) {
       FaceBox b{StateBuffer(n), StateBuffer(n), 0.0};
-      p.domain.Cell(o.initial_cells, index, b.lo.data(), b.hi.data(), fixed);
+      p.domain.Cell(per_side, index, b.lo.data(), b.hi.data(), fixed);
       b.lo[fixed] = b.hi[fixed] = face % 2 == 0 ? p.domain.lo[fixed] : p.domain.hi[fixed];
       evaluate(b);
       open.push(b);

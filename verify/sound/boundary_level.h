@@ -15,7 +15,9 @@ struct BoundaryLevelOptions {
   // point value found (or above the wanted level): the bound is then min V (1 - gap) or better.
   double relative_gap = 1e-7;
   int64_t max_boxes = 2'000'000;
-  int initial_cells = 16;  // per face dimension
+  // Per face dimension, fewer where 2n faces of initial_cells^(n-1) cells would exceed a
+  // quarter of max_boxes (n > 3).
+  int initial_cells = 16;
 };
 
 struct BoundaryLevel {
