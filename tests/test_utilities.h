@@ -15,28 +15,43 @@
 
 namespace lyap::testing {
 
-// s' = A s + B u: the linear system whose quadratic CLFs are known exactly.
-class LinearSystem final : public ControlAffineSystemT<LinearSystem> {
+// A test system with n states x0, x1, ... and m inputs, s* = 0, u* = 0,
+// Omega = [-box, box]^n, |u_i| <= u_bound: Derived adds name() and Dynamics.
+template <typename Derived>
+class CubeTestSystem : public ControlAffineSystemT<Derived> {
  public:
-  LinearSystem(Mat A, Mat B, double box = 1.0, double u_bound = 100.0)
-      : A_(std::move(A)), B_(std::move(B)), box_(box), u_bound_(u_bound) {}
-  std::string name() const override { return "linear"; }
-  int state_dim() const override { return static_cast<int>(A_.rows()); }
-  int input_dim() const override { return static_cast<int>(B_.cols()); }
+  CubeTestSystem(int n, int m, double box, double u_bound)
+      : n_(n), m_(m), box_(box), u_bound_(u_bound) {}
+  int state_dim() const override { return n_; }
+  int input_dim() const override { return m_; }
   std::vector<std::string> state_names() const override {
     std::vector<std::string> names;
-    for (int i = 0; i < state_dim(); ++i) names.push_back("x" + std::to_string(i));
+    for (int i = 0; i < n_; ++i) names.push_back("x" + std::to_string(i));
     return names;
   }
   ParameterValues parameters() const override { return {}; }
-  Vec equilibrium_state() const override { return Vec::Zero(state_dim()); }
-  Vec equilibrium_input() const override { return Vec::Zero(input_dim()); }
+  Vec equilibrium_state() const override { return Vec::Zero(n_); }
+  Vec equilibrium_input() const override { return Vec::Zero(m_); }
   Box default_domain() const override {
-    return {Vec::Constant(state_dim(), -box_), Vec::Constant(state_dim(), box_)};
+    return {Vec::Constant(n_, -box_), Vec::Constant(n_, box_)};
   }
   Box default_input_bounds() const override {
-    return {Vec::Constant(input_dim(), -u_bound_), Vec::Constant(input_dim(), u_bound_)};
+    return {Vec::Constant(m_, -u_bound_), Vec::Constant(m_, u_bound_)};
   }
+
+ private:
+  int n_, m_;
+  double box_, u_bound_;
+};
+
+// s' = A s + B u: the linear system whose quadratic CLFs are known exactly.
+class LinearSystem final : public CubeTestSystem<LinearSystem> {
+ public:
+  LinearSystem(Mat A, Mat B, double box = 1.0, double u_bound = 100.0)
+      : CubeTestSystem(static_cast<int>(A.rows()), static_cast<int>(B.cols()), box, u_bound),
+        A_(std::move(A)),
+        B_(std::move(B)) {}
+  std::string name() const override { return "linear"; }
   template <typename T>
   void Dynamics(const T* s, T* f, T* g) const {
     for (int i = 0; i < state_dim(); ++i) {
@@ -48,7 +63,6 @@ class LinearSystem final : public ControlAffineSystemT<LinearSystem> {
 
  private:
   Mat A_, B_;
-  double box_, u_bound_;
 };
 
 // The unstable linear system s' = [0 1; 2 -1] s + [0; 1] u on [-1, 1]^2 with its LQR gain
@@ -135,51 +149,17 @@ inline double EvaluateV(const Clf& clf, const Vec& s, Vec* grad = nullptr) {
 
 namespace lyap::testing {
 
-// A planar test system with one input, s* = 0, u* = 0, Omega = [-box, box]^2, |u| <= 1:
-// Derived adds name() and Dynamics.
-template <typename Derived>
-class PlanarTestSystem : public ControlAffineSystemT<Derived> {
- public:
-  explicit PlanarTestSystem(double box) : box_(box) {}
-  int state_dim() const override { return 2; }
-  int input_dim() const override { return 1; }
-  std::vector<std::string> state_names() const override { return {"x", "y"}; }
-  ParameterValues parameters() const override { return {}; }
-  Vec equilibrium_state() const override { return Vec::Zero(2); }
-  Vec equilibrium_input() const override { return Vec::Zero(1); }
-  Box default_domain() const override { return {Vec::Constant(2, -box_), Vec::Constant(2, box_)}; }
-  Box default_input_bounds() const override {
-    return {Vec::Constant(1, -1.0), Vec::Constant(1, 1.0)};
-  }
-
- private:
-  double box_;
-};
-
 // s' = -s + beta exp(-|s - c|^2 / w^2) s + e_n u in n = c.size() dimensions on [-1, 1]^n,
 // |u| <= 1: V = |s|^2 decreases everywhere except in a narrow bump of width w around c, where
 // beta > 1 makes V' > 0: a planted violation that a coarse grid can miss.
-class BumpSystem final : public ControlAffineSystemT<BumpSystem> {
+class BumpSystem final : public CubeTestSystem<BumpSystem> {
  public:
   BumpSystem(Vec center, double width, double beta)
-      : c_(std::move(center)), w_(width), beta_(beta) {}
+      : CubeTestSystem(static_cast<int>(center.size()), 1, 1.0, 1.0),
+        c_(std::move(center)),
+        w_(width),
+        beta_(beta) {}
   std::string name() const override { return "bump"; }
-  int state_dim() const override { return static_cast<int>(c_.size()); }
-  int input_dim() const override { return 1; }
-  std::vector<std::string> state_names() const override {
-    std::vector<std::string> names;
-    for (int i = 0; i < state_dim(); ++i) names.push_back("x" + std::to_string(i));
-    return names;
-  }
-  ParameterValues parameters() const override { return {}; }
-  Vec equilibrium_state() const override { return Vec::Zero(state_dim()); }
-  Vec equilibrium_input() const override { return Vec::Zero(1); }
-  Box default_domain() const override {
-    return {Vec::Constant(state_dim(), -1.0), Vec::Constant(state_dim(), 1.0)};
-  }
-  Box default_input_bounds() const override {
-    return {Vec::Constant(1, -1.0), Vec::Constant(1, 1.0)};
-  }
   template <typename T>
   void Dynamics(const T* s, T* f, T* g) const {
     using std::exp;
@@ -205,9 +185,9 @@ namespace lyap::testing {
 // Parrilo's example (a classic example of SOS programming): x' = -x + y, y' = 0.1 x - 2 y - x^2 -
 // 0.1 x^3, autonomous (g = 0). With V = x^2 + y^2 the largest level on which V' < 0 is gamma
 // = 2.66673^2.
-class ParriloSystem final : public PlanarTestSystem<ParriloSystem> {
+class ParriloSystem final : public CubeTestSystem<ParriloSystem> {
  public:
-  ParriloSystem() : PlanarTestSystem(4.0) {}
+  ParriloSystem() : CubeTestSystem(2, 1, 4.0, 1.0) {}
   std::string name() const override { return "parrilo"; }
   template <typename T>
   void Dynamics(const T* s, T* f, T* g) const {

@@ -86,12 +86,8 @@ TrainAndCertifyResult TrainAndCertify(const Problem& problem, const MethodEntry&
     RefuteRegionOptions final_check = certify.refute;
     final_check.simulator.threads = options.threads;
     out.refutation = RefuteRegion(t.model, t.certificate.rho_outside_ball, final_check);
-    out.certificate["refutation"] = RefutationJson(*out.refutation, final_check);
-    if (!out.refutation->survived()) {
-      out.certificate["verified"] = false;
-      out.certificate["domain_verified"] = false;
-      out.verified = false;
-    }
+    out.refutation_text = RecordRefutation(*out.refutation, final_check, out.certificate);
+    out.verified = out.verified && out.refutation->survived();
   }
 
   if (certify.sound && t.certified && problem.n() > 2) {
@@ -135,15 +131,7 @@ std::string TrainingReportText(const TrainAndCertifyResult& r) {
                  ? StrCat("; ", t.refuted_models, " models passed the dense check but were refuted")
                  : "",
              "\n");
-  if (r.refutation) {
-    text += r.refutation->BriefReport();
-    text += r.refutation->refuted()
-                ? "  REFUTED: the certified set holds true counterexamples; not verified\n"
-                : !r.refutation->incomplete.empty()
-                      ? "  NOT verified: the simulations could not run\n"
-                      : "  no counterexample found by the sampled check, the solver or the "
-                        "simulations: evidence, not a proof\n";
-  }
+  text += r.refutation_text;
   if (r.sound) {
     const SoundCertificate& sc = *r.sound;
     text += StrCat("  sound verifier: ", SoundVerdictName(sc.verdict),

@@ -46,6 +46,7 @@ struct TrainAndCertifyResult {
   std::optional<SoundCertificate> sound;
   // With the sampled check: the attempts to refute the returned model's {V <= rho}.
   std::optional<RegionRefutation> refutation;
+  std::string refutation_text;  // its terminal lines (RecordRefutation)
   SoundCertificateOptions sound_options;
   // Why the sound check did not run although asked for (e.g. a controller it cannot bound);
   // empty otherwise.

@@ -77,6 +77,20 @@ nlohmann::json RefutationJson(const RegionRefutation& r, const RefuteRegionOptio
           {"refuting_states", points}};
 }
 
+std::string RecordRefutation(const RegionRefutation& r, const RefuteRegionOptions& options,
+                             nlohmann::json& certificate) {
+  certificate["refutation"] = RefutationJson(r, options);
+  if (!r.survived()) {
+    certificate["verified"] = false;
+    certificate["domain_verified"] = false;
+  }
+  return r.BriefReport() +
+         (r.refuted()              ? "  REFUTED: the set holds true counterexamples; not verified\n"
+          : !r.incomplete.empty() ? "  NOT verified: the simulations could not run or finish\n"
+                                  : "  no counterexample found by the sampled check, the solver "
+                                    "or the simulations: evidence, not a proof\n");
+}
+
 std::string RegionRefutation::BriefReport() const {
   std::string text = StrCat("  ipopt inside {V <= ", rho, "}: ", solver.BriefReport(), "\n");
   if (!incomplete.empty()) text += StrCat("  ", incomplete, "\n");

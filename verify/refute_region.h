@@ -53,4 +53,9 @@ RegionRefutation RefuteRegion(const Model& model, double rho, const RefuteRegion
 // the refuting states, with a statement of what they show.
 nlohmann::json RefutationJson(const RegionRefutation& r, const RefuteRegionOptions& options);
 
+// Adds that section to `certificate`, withdraws its claim ("verified", "domain_verified")
+// unless the region survived, and returns the terminal lines: each check, then the verdict.
+std::string RecordRefutation(const RegionRefutation& r, const RefuteRegionOptions& options,
+                             nlohmann::json& certificate);
+
 }  // namespace lyap

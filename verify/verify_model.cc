@@ -80,18 +80,8 @@ ModelVerification VerifyModel(const Model& model, const VerifyModelOptions& opti
     if (grid.verifier == "sampled" && options.verifier == GridOrSolver::kGrid &&
         grid.rho_outside_ball > 0.0) {
       const RegionRefutation r = RefuteRegion(model, grid.rho_outside_ball, options.refute);
-      cert["refutation"] = RefutationJson(r, options.refute);
-      text << r.BriefReport();
-      if (!r.survived()) {
-        text << (r.refuted() ? "  REFUTED: the sampled set holds true counterexamples; not verified\n"
-                             : "  NOT verified: the simulations could not run\n");
-        cert["verified"] = false;
-        cert["domain_verified"] = false;
-        out.verified = false;
-      } else {
-        text << "  no counterexample found by the sampled check, the solver or the simulations: "
-                "evidence, not a proof\n";
-      }
+      text << RecordRefutation(r, options.refute, cert);
+      out.verified = out.verified && r.survived();
     }
   }
   if (use_ipopt) {

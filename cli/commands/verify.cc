@@ -106,11 +106,7 @@ int RunVerify(const SystemRegistry& registry, const VerifyArgs& args) {
   } else if (model.problem.n() > 2) {
     // No grid is dense beyond 2 states: the sampled check (grid_verifier.h), then the
     // solver and simulations try to refute it.
-    grid.spacing = 0.0;
-    grid.random_points = args.points;
-    grid.boundary_points = std::max<int64_t>(args.points / 10, 1);
-    grid.focus_points = std::max<int64_t>(args.points / 10, 1);
-    grid.random_seed = 1;
+    UseSampledCheck(grid, args.points, /*seed=*/1);
   } else {
     // The system's dense spacing when it has one (its paper setting), else the default.
     for (const auto& [k, v] : registry.Find(model.problem.system->name()).training_defaults)
@@ -119,13 +115,12 @@ int RunVerify(const SystemRegistry& registry, const VerifyArgs& args) {
   grid.threads = args.threads;
   options.refute.simulator.threads = args.threads;
   options.refute.simulations = args.simulations;
-  options.refute.solver.grid_starts = (args.starts + 1) / 2;
-  options.refute.solver.random_starts = args.starts / 2;
   grid.overlooked_radius =
       args.overlooked_radius >= 0 ? args.overlooked_radius : model.overlooked_radius;
   options.ipopt.grid_starts = (args.starts + 1) / 2;
   options.ipopt.random_starts = args.starts / 2;
   options.ipopt.print = args.ipopt_print;
+  options.refute.solver = options.ipopt;
   const ModelVerification result = VerifyModel(model, options);
   std::cout << result.report;
   if (!args.out.empty()) {

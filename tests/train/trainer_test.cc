@@ -72,7 +72,7 @@ TEST(TrainerTest, SampledTrainingIn4DAndTheSecondOpinionGate) {
     ++asked;
     EXPECT_GT(d.rho, 0.0);
     EXPECT_EQ(model.problem.n(), 4);
-    *refuting = Mat::Zero(4, 3);  // "counterexamples" at s*; the trainer must not crash on them
+    *refuting = Mat::Zero(4, 3);  // three "counterexamples" at (0.5, 0, 0, 0): they join S
     refuting->row(0).setConstant(0.5);
     return false;
   };

@@ -175,19 +175,10 @@ TEST(SoundVerifierTest, ParriloLevelProvenBelowAndRefutedAbove) {
 
 // x' = -x + x^3 (autonomous: g = 0, no controller), V = x^2: V' = -2 x^2 (1 - x^2) < 0
 // exactly on 0 < x^2 < 1, so {x^2 <= rho} is certified for rho < 1 and refuted above.
-class CubicSystem final : public ControlAffineSystemT<CubicSystem> {
+class CubicSystem final : public testing::CubeTestSystem<CubicSystem> {
  public:
+  CubicSystem() : CubeTestSystem(1, 1, 1.5, 1.0) {}
   std::string name() const override { return "cubic"; }
-  int state_dim() const override { return 1; }
-  int input_dim() const override { return 1; }
-  std::vector<std::string> state_names() const override { return {"x"}; }
-  ParameterValues parameters() const override { return {}; }
-  Vec equilibrium_state() const override { return Vec::Zero(1); }
-  Vec equilibrium_input() const override { return Vec::Zero(1); }
-  Box default_domain() const override { return {Vec::Constant(1, -1.5), Vec::Constant(1, 1.5)}; }
-  Box default_input_bounds() const override {
-    return {Vec::Constant(1, -1.0), Vec::Constant(1, 1.0)};
-  }
   template <typename T>
   void Dynamics(const T* s, T* f, T* g) const {
     f[0] = -s[0] + s[0] * s[0] * s[0];

@@ -5,10 +5,10 @@
 #include <type_traits>
 
 #include "core/base/error.h"
-#include "core/math/random_points.h"
-#include "verify/grid/grid.h"
 #include "core/base/threads.h"
+#include "core/math/random_points.h"
 #include "train/loop/initial_controller.h"
+#include "verify/grid/grid.h"
 
 namespace lyap {
 
@@ -106,8 +106,7 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
       Real("eta2", "scale of V in the shaping term", LYAP_FIELD(loss.eta2)),
       {"shape_target", "what the shaping term fits V to: box, lqr, auto (box up to 2 states)",
        [](TrainerOptions& o, const std::string& t) {
-         if (t != "auto" && t != "box" && t != "lqr")
-           throw InputError("option shape_target = '" + t + "' must be auto, box or lqr");
+         ValidateShapeTarget(t);
          o.loss.shape_target = t;
        },
        [](const TrainerOptions& o) { return o.loss.shape_target; }},
@@ -148,8 +147,7 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
               LYAP_FIELD(random_points)),
       {"sampling", "training and check sets: grid, points (Halton + sampled check), auto",
        [](TrainerOptions& o, const std::string& t) {
-         if (t != "grid" && t != "points" && t != "auto")
-           throw InputError("option sampling = '" + t + "' must be grid, points or auto");
+         ValidateSampling(t);
          o.sampling = t;
        },
        [](const TrainerOptions& o) { return o.sampling; }},
@@ -250,18 +248,24 @@ void TrainerOptions::Validate() const {
   ValidateThreads(threads, "option threads");
   if (max_train_counterexamples < 0 || batch_size < 0 || random_points < 0)
     throw InputError("options max_train_counterexamples, batch_size, random_points must be >= 0");
-  if (sampling != "grid" && sampling != "points" && sampling != "auto")
-    throw InputError("option sampling = '" + sampling + "' must be grid, points or auto");
+  ValidateSampling(sampling);
+  ValidateShapeTarget(loss.shape_target);
   // Memory: the training set is n doubles a point, a check 8 bytes a point.
   constexpr int64_t kMaxPoints = int64_t(1) << 27;
-  for (const auto& [name, value] : {std::pair<const char*, int64_t>{"learn_points", learn_points},
-                                    {"check_points", check_points},
-                                    {"verify_points", verify_points},
-                                    {"random_points", random_points}})
-    if (value < (std::string(name) == "random_points" ? 0 : 10) || value > kMaxPoints)
-      throw InputError(StrCat("option ", name, " = ", value, " must be in [",
-                              std::string(name) == "random_points" ? 0 : 10, ", ", kMaxPoints,
-                              "]"));
+  auto in_range = [&](const char* name, int64_t value, int64_t least) {
+    if (value < least || value > kMaxPoints)
+      throw InputError(
+          StrCat("option ", name, " = ", value, " must be in [", least, ", ", kMaxPoints, "]"));
+  };
+  in_range("learn_points", learn_points, 10);
+  in_range("check_points", check_points, 10);
+  in_range("verify_points", verify_points, 10);
+  in_range("random_points", random_points, 0);
+}
+
+void ValidateSampling(const std::string& sampling) {
+  if (sampling != "grid" && sampling != "points" && sampling != "auto")
+    throw InputError("option sampling = '" + sampling + "' must be grid, points or auto");
 }
 
 bool UsesGrids(const TrainerOptions& options, int state_dim) {
@@ -290,14 +294,9 @@ GridVerifierOptions CheckOptions(const TrainerOptions& options, int state_dim, C
     o.spacing = dense ? options.verify_spacing : options.check_spacing;
     o.random_points = dense ? options.random_points : 0;
   } else {
-    const int64_t points = dense ? options.verify_points : options.check_points;
-    o.spacing = 0.0;
-    o.random_points = points;
-    o.boundary_points = std::max<int64_t>(points / 10, 1);
-    o.focus_points = std::max<int64_t>(points / 10, 1);
     // A different stream from the loop's checks, so the certificate is not judged on the
     // points the model was selected on.
-    o.random_seed = dense ? 1 : 2;
+    UseSampledCheck(o, dense ? options.verify_points : options.check_points, dense ? 1 : 2);
   }
   return o;
 }

@@ -114,6 +114,8 @@ struct TrainerOptions {
 // The training and check sets of a run, from its options and the state dimension, for every
 // trainer (the SOS loop, the baselines' loop and the LQR baseline) and the certificate.
 bool UsesGrids(const TrainerOptions& options, int state_dim);
+// Throws InputError unless `sampling` is "grid", "points" or "auto".
+void ValidateSampling(const std::string& sampling);
 // The sparse training grid (learn_spacing) or learn_points Halton points of `domain`.
 Mat TrainingPoints(const TrainerOptions& options, const Box& domain);
 // The check inside the loop (check_spacing or check_points; no random points with a grid)

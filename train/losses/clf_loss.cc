@@ -18,12 +18,16 @@ ClipLoss ClipLossFromString(const std::string& name) {
   throw InputError("unknown clip loss '" + name + "'; valid: surrogate, paper");
 }
 
+void ValidateShapeTarget(const std::string& target) {
+  if (target != "auto" && target != "box" && target != "lqr")
+    throw InputError("unknown shape_target '" + target + "'; valid: auto, box, lqr");
+}
+
 ClfLoss::ClfLoss(ClfLossOptions options, const Problem& problem)
     : options_(options), problem_(problem) {
   const Vec half = 0.5 * (problem.domain.hi - problem.domain.lo);
   const std::string& target = options_.shape_target;
-  if (target != "auto" && target != "box" && target != "lqr")
-    throw InputError("unknown shape_target '" + target + "'; valid: auto, box, lqr");
+  ValidateShapeTarget(target);
   const bool lqr = target == "lqr" || (target == "auto" && problem.n() > 2);
   if (!lqr) {
     H_ = (half.maxCoeff() * half.cwiseInverse()).asDiagonal();

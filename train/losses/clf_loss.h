@@ -15,6 +15,9 @@
 
 namespace lyap {
 
+// Throws InputError unless `target` is a valid ClfLossOptions::shape_target.
+void ValidateShapeTarget(const std::string& target);
+
 enum class ClipLoss { kSurrogate, kPaper };
 std::string ToString(ClipLoss c);
 ClipLoss ClipLossFromString(const std::string& name);  // throws InputError

@@ -1,10 +1,26 @@
 #include "verify/grid/grid.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/base/error.h"
 
 namespace lyap {
+
+namespace {
+
+// Points along one side of width `width`: both ends and at most `spacing` apart.
+double PointsAlong(double width, double spacing) {
+  return std::max(1.0, std::ceil(width / spacing - 1e-9)) + 1;
+}
+
+}  // namespace
+
+double Grid::PointCount(const Box& box, double spacing) {
+  double count = 1.0;
+  for (int i = 0; i < box.dim(); ++i) count *= PointsAlong(box.hi[i] - box.lo[i], spacing);
+  return count;
+}
 
 Grid::Grid(const Box& box, double spacing, int64_t max_points) : box_(box) {
   if (!std::isfinite(spacing) || !(spacing > 0.0))
@@ -14,10 +30,10 @@ Grid::Grid(const Box& box, double spacing, int64_t max_points) : box_(box) {
   h_.resize(n);
   size_ = 1;
   for (int i = 0; i < n; ++i) {
-    const double cells = std::ceil((box.hi[i] - box.lo[i]) / spacing - 1e-9);
-    if (cells + 1 > static_cast<double>(max_points) || cells + 1 > 2e9)
+    const double points = PointsAlong(box.hi[i] - box.lo[i], spacing);
+    if (points > static_cast<double>(max_points) || points > 2e9)
       throw InputError(StrCat("grid spacing ", spacing, " gives too many points"));
-    count_[i] = static_cast<int>(std::max(1.0, cells)) + 1;
+    count_[i] = static_cast<int>(points);
     h_[i] = (box.hi[i] - box.lo[i]) / (count_[i] - 1);
     if (static_cast<double>(size_) * count_[i] > static_cast<double>(max_points))
       throw InputError(StrCat("a grid of spacing ", spacing, " over the domain has more than ",

@@ -14,6 +14,10 @@ class Grid {
   // max_points.
   Grid(const Box& box, double spacing, int64_t max_points);
 
+  // The number of points such a grid would have (as a double: it can exceed any integer
+  // type), without building it. Spacing must be positive.
+  static double PointCount(const Box& box, double spacing);
+
   int dim() const { return box_.dim(); }
   const Box& box() const { return box_; }
   int64_t size() const { return size_; }

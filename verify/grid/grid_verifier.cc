@@ -42,6 +42,14 @@ void GridVerifierOptions::Validate() const {
         "positive");
 }
 
+void UseSampledCheck(GridVerifierOptions& options, int64_t points, uint64_t seed) {
+  options.spacing = 0.0;
+  options.random_points = points;
+  options.boundary_points = std::max<int64_t>(points / 10, 1);
+  options.focus_points = std::max<int64_t>(points / 10, 1);
+  options.random_seed = seed;
+}
+
 GridVerifier::GridVerifier(GridVerifierOptions options) : options_(std::move(options)) {
   options_.Validate();
 }
@@ -242,28 +250,25 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
                         options_.overlooked_radius * options_.overlooked_radius};
 
   std::vector<BlockStats> stats = CheckRange(ctx, 0, points.first_pass_size(), V_grid);
-  GridVerificationSummary out;
+  Box focus_box;
   if (options_.focus_points > 0) {
     // Where the first pass puts {V <= rho}, look again, more densely.
     const Totals first = Merge(stats);
     const double rho = LevelBelow(
         std::fmin(first.out.min_v_boundary, first.out.min_v_violation), v_star, margin);
-    out.focus_box = rho > 0.0 ? SublevelBoundingBox(loop.clf(), problem.domain, rho,
-                                                    problem.s_star, options_.random_seed)
-                              : problem.domain;
-    points.set_focus_box(out.focus_box);
+    focus_box = rho > 0.0 ? SublevelBoundingBox(loop.clf(), problem.domain, rho, problem.s_star,
+                                                options_.random_seed)
+                          : problem.domain;
+    points.set_focus_box(focus_box);
     std::vector<BlockStats> focus = CheckRange(ctx, points.first_pass_size(), points.size(), V_grid);
     stats.insert(stats.end(), std::make_move_iterator(focus.begin()),
                  std::make_move_iterator(focus.end()));
-    out.focus_points_checked = options_.focus_points;
   }
 
-  Totals totals = Merge(stats);
-  const Box focus_box = out.focus_box;
-  const int64_t focus_checked = out.focus_points_checked;
-  out = totals.out;
+  const Totals totals = Merge(stats);
+  GridVerificationSummary out = totals.out;
   out.focus_box = focus_box;
-  out.focus_points_checked = focus_checked;
+  out.focus_points_checked = options_.focus_points;
   out.verifier = sampled ? "sampled" : "grid";
   if (grid) {
     out.spacing = grid->spacing();
@@ -301,57 +306,55 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
       }
   }
 
-  // The ROA's size: grid points inside (times the cell volume), or without a grid the share
-  // of the uniform points inside.
-  auto grid_points_inside = [&](double rho) {
-    int64_t inside = 0;
-    if (rho > 0.0) {
-#pragma omp parallel for reduction(+ : inside) num_threads(ctx.threads)
-      for (int64_t i = 0; i < points.grid_size(); ++i) inside += V_grid[i] <= rho;
-    }
-    return inside;
-  };
-  auto random_points_inside = [&](double rho) {
-    int64_t inside = 0;
-    for (const BlockStats& st : stats)
-      for (double v : st.random_V) inside += v <= rho && rho > 0.0;
-    return inside;
+  // What a level certifies, from one count of the points inside {V <= rho}: its size (grid
+  // points times the cell volume, or without a grid the share of the uniform points) and
+  // whether it holds more than s* (a grid point besides it, or a uniform point).
+  struct Level {
+    int64_t grid_inside = 0, random_inside = 0;
+    bool holds = false;
+    double size = 0.0;
   };
   const double volume = problem.domain.Volume();
-  const double cell_volume = grid ? grid->cell_volume() : 0.0;
-  // {V <= rho} must hold more than s*: a grid point besides it, or without a grid a uniform
-  // point.
-  const int64_t trivial = out.equilibrium_on_grid ? 1 : 0;
-  auto claim_holds = [&](double rho) {
-    if (!(rho > v_star)) return false;
-    return grid ? grid_points_inside(rho) > trivial : random_points_inside(rho) > 0;
-  };
-  auto size_of = [&](double rho) {
-    if (grid) return grid_points_inside(rho) * cell_volume;
-    return static_cast<double>(random_points_inside(rho)) / options_.random_points * volume;
+  auto level_at = [&](double rho) {
+    Level l;
+    if (rho > 0.0) {
+      int64_t inside = 0;
+#pragma omp parallel for reduction(+ : inside) num_threads(ctx.threads)
+      for (int64_t i = 0; i < points.grid_size(); ++i) inside += V_grid[i] <= rho;
+      l.grid_inside = inside;
+      for (const BlockStats& st : stats)
+        for (double v : st.random_V) l.random_inside += v <= rho;
+    }
+    const int64_t trivial = out.equilibrium_on_grid ? 1 : 0;
+    l.holds = rho > v_star && (grid ? l.grid_inside > trivial : l.random_inside > 0);
+    l.size = grid ? l.grid_inside * grid->cell_volume()
+                  : static_cast<double>(l.random_inside) / options_.random_points * volume;
+    return l;
   };
 
   out.rho = LevelBelow(std::fmin(out.min_v_boundary, out.min_v_violation), v_star, margin);
-  out.roa_points = grid ? grid_points_inside(out.rho) : 0;
-  out.roa_area = size_of(out.rho);
+  const Level whole = level_at(out.rho);
+  out.roa_points = whole.grid_inside;
+  out.roa_area = whole.size;
+  out.verified = whole.holds;
   if (out.ball_violations == 0) {
     out.rho_outside_ball = out.rho;
     out.roa_area_outside_ball = out.roa_area;
-    out.verified_outside_ball = claim_holds(out.rho);
+    out.verified_outside_ball = out.verified;
   } else {
     out.rho_outside_ball = LevelBelow(
         std::fmin(out.min_v_boundary, totals.min_v_violation_outside), v_star, margin);
-    out.roa_area_outside_ball = size_of(out.rho_outside_ball);
-    out.verified_outside_ball = claim_holds(out.rho_outside_ball);
+    const Level outside = level_at(out.rho_outside_ball);
+    out.roa_area_outside_ball = outside.size;
+    out.verified_outside_ball = outside.holds;
   }
   out.domain_verified_outside_ball =
       out.verified_outside_ball && out.violations == out.ball_violations;
   if (options_.random_points > 0)
-    SampledVolume(random_points_inside(out.rho), options_.random_points, volume, out);
+    SampledVolume(whole.random_inside, options_.random_points, volume, out);
   if (grid && n == 2)
     out.roa_area_contour = out.rho > 0.0 ? SublevelAreaByContour(*grid, V_grid, out.rho) : 0.0;
   out.roa_fraction = out.roa_area / volume;
-  out.verified = claim_holds(out.rho);
   out.domain_verified = out.verified && out.violations == 0;
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;

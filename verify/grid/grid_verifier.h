@@ -68,6 +68,10 @@ struct GridVerifierOptions {
   void Validate() const;  // throws InputError naming the bad field
 };
 
+// The sampled check (no grid) on `points` uniform points of Omega, with a tenth as many on its
+// faces and in the focus box, from the stream `seed`: what lyap uses beyond 2 states.
+void UseSampledCheck(GridVerifierOptions& options, int64_t points, uint64_t seed);
+
 struct GridVerificationSummary {
   std::string verifier = "grid";  // "grid", or "sampled" without a grid
   Vec spacing;                    // actual spacing per dimension (empty: no grid)

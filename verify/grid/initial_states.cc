@@ -21,32 +21,41 @@ void RequireLevel(double rho) {
         StrCat("cannot sample {V <= rho} for rho = ", rho, ": there is no certified region"));
 }
 
+// Draws points first .. first+draws-1 of the stream `seed`, uniform in `from`, and calls
+// inside(s) for each with V(s) <= rho, in order, until it returns false.
+template <typename Inside>
+void DrawInside(const Clf& clf, const Box& from, double rho, uint64_t seed, int64_t draws,
+                Inside&& inside) {
+  constexpr int kBlock = 1024;
+  auto ws = clf.CreateWorkspace(kBlock);
+  Mat block(from.dim(), kBlock), grad(from.dim(), kBlock);
+  Vec V(kBlock);
+  for (int64_t first = 0; first < draws; first += kBlock) {
+    const int count = static_cast<int>(std::min<int64_t>(kBlock, draws - first));
+    for (int c = 0; c < count; ++c) UniformPointInBox(from, seed, first + c, block.col(c).data());
+    clf.Evaluate(block.leftCols(count), V.head(count), grad.leftCols(count), *ws);
+    for (int c = 0; c < count; ++c)
+      if (V[c] <= rho && !inside(block.col(c))) return;
+  }
+}
+
 }  // namespace
 
 Box SublevelBoundingBox(const Clf& clf, const Box& box, double rho, const Vec& center,
                         uint64_t seed, int samples) {
   RequireLevel(rho);
-  constexpr int kBlock = 1024, kMinInside = 64, kMaxRounds = 40;
+  constexpr int kMinInside = 64, kMaxRounds = 40;
   const int n = box.dim();
-  auto ws = clf.CreateWorkspace(kBlock);
-  Mat block(n, kBlock), grad(n, kBlock);
-  Vec V(kBlock);
   Box search = box;
   for (int round = 0; round < kMaxRounds; ++round) {
     Vec lo = Vec::Constant(n, 1e300), hi = Vec::Constant(n, -1e300);
     int inside = 0;
-    for (int first = 0; first < samples; first += kBlock) {
-      const int count = std::min(kBlock, samples - first);
-      for (int c = 0; c < count; ++c)
-        UniformPointInBox(search, seed + round, first + c, block.col(c).data());
-      clf.Evaluate(block.leftCols(count), V.head(count), grad.leftCols(count), *ws);
-      for (int c = 0; c < count; ++c)
-        if (V[c] <= rho) {
-          ++inside;
-          lo = lo.cwiseMin(block.col(c));
-          hi = hi.cwiseMax(block.col(c));
-        }
-    }
+    DrawInside(clf, search, rho, seed + round, samples, [&](const auto& s) {
+      ++inside;
+      lo = lo.cwiseMin(s);
+      hi = hi.cwiseMax(s);
+      return true;
+    });
     const Vec spacing = (search.hi - search.lo) * std::pow(double(samples), -1.0 / n);
     if (inside < kMinInside) {
       // Too few points inside: look closer to the centre.
@@ -71,26 +80,19 @@ Mat SampleSublevelSet(const Clf& clf, const Box& box, const Vec& center, double 
                       uint64_t seed,
                       int64_t max_draws) {
   RequireLevel(rho);
-  constexpr int kBlock = 1024;
-  const int n = box.dim();
-  auto ws = clf.CreateWorkspace(kBlock);
-  Mat block(n, kBlock), grad(n, kBlock);
-  Vec V(kBlock);
-  Mat S(n, count);
+  Mat S(box.dim(), count);
   int found = 0;
   // Draws from `from` until `count` are found or `draws` are spent.
   auto draw = [&](const Box& from, int64_t draws) {
-    for (int64_t first = 0; found < count && first < draws; first += kBlock) {
-      for (int c = 0; c < kBlock; ++c)
-        UniformPointInBox(from, seed, first + c, block.col(c).data());
-      clf.Evaluate(block, V, grad, *ws);
-      for (int c = 0; c < kBlock && found < count; ++c)
-        if (V[c] <= rho && box.Contains(block.col(c))) S.col(found++) = block.col(c);
-    }
+    if (found < count)
+      DrawInside(clf, from, rho, seed, draws, [&](const auto& s) {
+        S.col(found++) = s;
+        return found < count;
+      });
   };
-  const int64_t trial = std::min<int64_t>(max_draws, 1000 * int64_t(count) + kBlock);
+  const int64_t trial = std::min<int64_t>(max_draws, 1000 * int64_t(count) + 1024);
   draw(box, trial);
-  if (found < count) {
+  if (found < count && max_draws > 0) {
     found = 0;  // start over in the smaller box, so the sample stays uniform in the set
     draw(SublevelBoundingBox(clf, box, rho, center, seed), max_draws);
   }

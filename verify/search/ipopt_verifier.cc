@@ -80,12 +80,10 @@ IpoptVerificationSummary IpoptVerifier::Verify(const ClosedLoop& loop, double rh
   // grid would be too large, of uniform points.
   const double spacing = options_.seed_spacing > 0 ? options_.seed_spacing
                                                    : (region.hi - region.lo).maxCoeff() / 100.0;
-  double grid_size = 1.0;
-  for (int i = 0; i < n; ++i) grid_size *= std::floor((region.hi[i] - region.lo[i]) / spacing) + 2;
   std::optional<Grid> grid;
   Box seed_box = region;
   Vec reach;  // half-width of each solve's box
-  if (grid_size <= static_cast<double>(options_.seed_points)) {
+  if (Grid::PointCount(region, spacing) <= static_cast<double>(options_.seed_points)) {
     grid.emplace(region, spacing, options_.seed_points);
     out.seed_points = grid->size();
     reach = Vec::Constant(n, options_.neighbourhood_cells * spacing);
