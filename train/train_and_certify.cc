@@ -12,11 +12,13 @@ namespace {
 
 std::string HistoryCsv(const TrainResult& r) {
   std::string csv =
-      "epoch,phase,loss,loss_lyapunov,loss_clip,loss_shape,fraction_above_margin,train_points,"
+      "epoch,phase,loss,loss_lyapunov,loss_clip,loss_shape,loss_roa,soft_area,"
+      "fraction_above_margin,train_points,"
       "checked,check_violations,check_rho,check_area,best_area,elapsed_s\n";
   for (const EpochRecord& e : r.history)
     csv += StrCat(e.epoch, ",", TrainingPhaseName(e.phase), ",", e.loss.total, ",", e.loss.lyapunov,
-                  ",", e.loss.clip, ",", e.loss.shape, ",", e.loss.fraction_above_margin, ",",
+                  ",", e.loss.clip, ",", e.loss.shape, ",", e.loss.roa, ",", e.loss.soft_area, ",",
+                  e.loss.fraction_above_margin, ",",
                   e.train_points, ",", e.checked ? 1 : 0, ",", e.check_violations, ",", e.check_rho,
                   ",", e.check_area, ",", e.best_area, ",", e.elapsed, "\n");
   return csv;

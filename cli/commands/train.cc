@@ -57,10 +57,10 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
       return;
     }
     std::fprintf(stderr,
-                 "[%7.1fs] epoch %4d %-4s loss %.4g (lya %.3g clip %.3g shape %.3g) points %lld | "
+                 "[%7.1fs] epoch %4d %-4s loss %.4g (lya %.3g clip %.3g shape %.3g roa %.3g) points %lld | "
                  "check: %lld violations, rho %.4g, area %.4g | best %.4g\n",
                  e.elapsed, e.epoch, TrainingPhaseName(e.phase), e.loss.total, e.loss.lyapunov,
-                 e.loss.clip, e.loss.shape, static_cast<long long>(e.train_points),
+                 e.loss.clip, e.loss.shape, e.loss.roa, static_cast<long long>(e.train_points),
                  static_cast<long long>(e.check_violations), e.check_rho, e.check_area,
                  e.best_area);
   };

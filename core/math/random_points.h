@@ -48,17 +48,52 @@ inline void UniformPointOnBoxBoundary(const Box& box, uint64_t seed, int64_t ind
   s[face] = upper ? box.hi[face] : box.lo[face];
 }
 
-// Point `index` (0, 1, ...) of the Halton sequence (bases 2, 3, 5, ...), scaled to `box`.
-inline void HaltonPointInBox(const Box& box, int64_t index, double* s) {
+// Coordinate of Halton point `index` (0, 1, ...) in dimension `dim` (bases 2, 3, 5, ...), in [0, 1).
+inline double HaltonCoordinate(int64_t index, int dim) {
   static constexpr int kPrimes[16] = {2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53};
   static_assert(sizeof(kPrimes) / sizeof(kPrimes[0]) == kMaxStateDim);
-  for (int i = 0; i < box.dim(); ++i) {
-    double f = 1.0, r = 0.0;
-    for (int64_t k = index + 1; k > 0; k /= kPrimes[i]) {
-      f /= kPrimes[i];
-      r += f * static_cast<double>(k % kPrimes[i]);
+  const int base = kPrimes[dim];
+  double f = 1.0, r = 0.0;
+  for (int64_t k = index + 1; k > 0; k /= base) {
+    f /= base;
+    r += f * static_cast<double>(k % base);
+  }
+  return r;
+}
+
+// Point `index` (0, 1, ...) of the Halton sequence, scaled to `box`.
+inline void HaltonPointInBox(const Box& box, int64_t index, double* s) {
+  for (int i = 0; i < box.dim(); ++i)
+    s[i] = box.lo[i] + HaltonCoordinate(index, i) * (box.hi[i] - box.lo[i]);
+}
+
+// Point `index` of `count` points spread evenly over the faces of `box`: face (i, side) gets a
+// share of the indices proportional to its (n-1)-volume (V / w_i), and its points are the
+// Halton sequence of the other n-1 coordinates (in 2-D: van der Corput points on each edge).
+// Deterministic, no seed: for loss terms that need a fixed sample of the boundary.
+inline void HaltonPointOnBoxBoundary(const Box& box, int64_t count, int64_t index, double* s) {
+  const int n = box.dim();
+  double total = 0.0;
+  for (int i = 0; i < n; ++i) total += 2.0 / (box.hi[i] - box.lo[i]);
+  // Faces 0..2n-1 = (i, lower), (i, upper), ...; face f owns [first_f, first_{f+1}).
+  double acc = 0.0;
+  int face = 2 * n - 1;
+  int64_t first = 0, next = 0;
+  for (int f = 0; f < 2 * n; ++f) {
+    acc += 1.0 / (box.hi[f / 2] - box.lo[f / 2]) / total;
+    next = f == 2 * n - 1 ? count : static_cast<int64_t>(acc * static_cast<double>(count));
+    if (index < next) {
+      face = f;
+      break;
     }
-    s[i] = box.lo[i] + r * (box.hi[i] - box.lo[i]);
+    first = next;
+  }
+  // The face's own coordinates are the Halton sequence of the other n-1 dimensions.
+  for (int i = 0, j = 0; i < n; ++i) {
+    if (i == face / 2)
+      s[i] = face % 2 ? box.hi[i] : box.lo[i];
+    else
+      s[i] = box.lo[i] + HaltonCoordinate(index - first, j++) * (box.hi[i] - box.lo[i]);
   }
 }
 

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include "core/control/closed_loop.h"
+#include "core/math/random_points.h"
 #include "core/systems/system_registry.h"
 #include "tests/test_utilities.h"
 #include "train/losses/clf_loss.h"
@@ -37,13 +38,21 @@ TEST(ClfLossTest, VdotMatchesDirectionalDerivative) {
 }
 
 // d(loss)/d(theta) against central differences, for both clip terms, with shaping, on random
-// points and on s* and the domain's corners (saturated input there).
+// points and on s* and the domain's corners (saturated input there); with the soft-area
+// objective once per system (its level depends on theta through V on the faces).
 TEST(ClfLossTest, GradientMatchesFiniteDifferences) {
   for (const std::string system : {"pendulum", "path_following"}) {
-    for (ClipLoss clip : {ClipLoss::kSurrogate, ClipLoss::kPaper}) {
+    for (int variant = 0; variant < 3; ++variant) {
+      const ClipLoss clip = variant == 1 ? ClipLoss::kPaper : ClipLoss::kSurrogate;
       LossCase s = Make(system, 5);
       ClfLossOptions o;
       o.clip_loss = clip;
+      if (variant == 2) {
+        o.roa_objective = "soft_area";
+        o.roa_weight = 3.0;
+        o.roa_temperature = 0.5;  // wide enough that most points have a sizeable slope
+        o.roa_face_points = 700;  // two blocks of 512
+      }
       o.block_size = 16;  // several blocks
       o.margin_b = 5.0;   // most points inside the active part of the risk
       const ClfLoss loss(o, s.problem);
@@ -55,6 +64,11 @@ TEST(ClfLossTest, GradientMatchesFiniteDifferences) {
       const LossTerms terms = loss.Evaluate(s.clf, s.controller, S, &grad);
       EXPECT_GT(terms.lyapunov, 0.0);
       EXPECT_GT(terms.shape, 0.0);
+      if (variant == 2) {
+        EXPECT_GT(terms.soft_area, 0.01);
+        EXPECT_LT(terms.soft_area, 0.99);
+        EXPECT_NEAR(terms.roa, 3.0 * (1.0 - terms.soft_area), 1e-12);
+      }
       const Vec theta = s.clf.parameters();
       std::mt19937_64 rng(1);
       // Directional derivatives along random directions and along single coordinates.
@@ -74,10 +88,52 @@ TEST(ClfLossTest, GradientMatchesFiniteDifferences) {
                            loss.Evaluate(minus, s.controller, S, nullptr).total) /
                           (2 * h);
         EXPECT_NEAR(grad.dot(dir), fd, 2e-5 * (1 + std::abs(fd)))
-            << system << " " << ToString(clip) << " trial " << trial;
+            << system << " variant " << variant << " trial " << trial;
       }
     }
   }
+}
+
+// The soft-area term is scale-free (V -> alpha V changes neither it nor its share) and its
+// share is that of the points below a level at most min V on the faces.
+TEST(ClfLossTest, SoftAreaIsScaleFreeAndBelowTheFaceMinimum) {
+  LossCase s = Make("pendulum", 4);
+  ClfLossOptions o;
+  o.shaping = false;
+  o.lambda1 = o.lambda2 = 0.0;
+  o.roa_objective = "soft_area";
+  o.roa_temperature = 1e-4;  // nearly a step: the share is that of {V < rho_soft}
+  const ClfLoss loss(o, s.problem);
+  const Mat S = RandomPoints(s.problem.domain, 4000, 3);
+  const LossTerms terms = loss.Evaluate(s.clf, s.controller, S, nullptr);
+  EXPECT_DOUBLE_EQ(terms.total, terms.roa);
+  // min V on a fine sample of the faces bounds the share from above.
+  const Box& box = s.problem.domain;
+  double face_min = std::numeric_limits<double>::infinity();
+  for (int j = 0; j < 20000; ++j) {
+    Vec f(2);
+    HaltonPointOnBoxBoundary(box, 20000, j, f.data());
+    EXPECT_TRUE(f[0] == box.lo[0] || f[0] == box.hi[0] || f[1] == box.lo[1] || f[1] == box.hi[1]);
+    face_min = std::min(face_min, testing::EvaluateV(s.clf, f));
+  }
+  double below = 0.0;
+  for (int c = 0; c < S.cols(); ++c) below += testing::EvaluateV(s.clf, S.col(c)) < face_min;
+  EXPECT_GT(terms.soft_area, 0.0);
+  EXPECT_LE(terms.soft_area, below / S.cols() + 1e-3);
+  // alpha V: scale the last layer of phi by sqrt(alpha) and k by alpha.
+  const double alpha = 7.0;
+  // (identity output layer: phi's last W and b times sqrt(alpha) scale phi - phi* by it).
+  std::vector<DenseLayer> layers = s.clf.phi().layers();
+  ASSERT_EQ(layers.back().activation, Activation::kIdentity);
+  layers.back().W *= std::sqrt(alpha);
+  layers.back().b *= std::sqrt(alpha);
+  const SosClf scaled_clf(Mlp(layers), alpha * s.clf.k(), s.problem.s_star);
+  for (int c = 0; c < 20; ++c)
+    ASSERT_NEAR(testing::EvaluateV(scaled_clf, S.col(c)),
+                alpha * testing::EvaluateV(s.clf, S.col(c)),
+                1e-9 * (1 + testing::EvaluateV(scaled_clf, S.col(c))));
+  const LossTerms scaled_terms = loss.Evaluate(scaled_clf, s.controller, S, nullptr);
+  EXPECT_NEAR(scaled_terms.soft_area, terms.soft_area, 1e-12);
 }
 
 TEST(ClfLossTest, DeterministicAcrossThreadCounts) {

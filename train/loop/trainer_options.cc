@@ -113,6 +113,23 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
       {"shaping", "add the geometric shaping term (true/false)",
        [](TrainerOptions& o, const std::string& t) { o.loss.shaping = ParseBool("shaping", t); },
        [](const TrainerOptions& o) { return std::string(o.loss.shaping ? "true" : "false"); }},
+      {"roa_objective",
+       "ROA objective added to the loss: none or soft_area (the soft share of the points "
+       "below a soft minimum of V on the faces of the domain)",
+       [](TrainerOptions& o, const std::string& t) {
+         ClfLossOptions loss = o.loss;
+         loss.roa_objective = t;
+         ValidateRoaObjective(loss);
+         o.loss.roa_objective = t;
+       },
+       [](const TrainerOptions& o) { return o.loss.roa_objective; }},
+      Real("roa_weight", "soft_area: weight of (1 - soft area share)", LYAP_FIELD(loss.roa_weight)),
+      Real("roa_temperature", "soft_area: sigmoid width in units of the soft level",
+           LYAP_FIELD(loss.roa_temperature)),
+      Real("roa_softmin_power", "soft_area: power p of the soft minimum of V on the faces",
+           LYAP_FIELD(loss.roa_softmin_power)),
+      Integer("roa_face_points", "soft_area: points on the faces of the domain",
+              LYAP_FIELD(loss.roa_face_points)),
       {"clip_loss", "clip term: surrogate (default) or paper",
        [](TrainerOptions& o, const std::string& t) { o.loss.clip_loss = ClipLossFromString(t); },
        [](const TrainerOptions& o) { return ToString(o.loss.clip_loss); }},
@@ -250,6 +267,7 @@ void TrainerOptions::Validate() const {
     throw InputError("options max_train_counterexamples, batch_size, random_points must be >= 0");
   ValidateSampling(sampling);
   ValidateShapeTarget(loss.shape_target);
+  ValidateRoaObjective(loss);
   // Memory: the training set is n doubles a point, a check 8 bytes a point.
   constexpr int64_t kMaxPoints = int64_t(1) << 27;
   auto in_range = [&](const char* name, int64_t value, int64_t least) {

@@ -6,6 +6,7 @@
 
 #include "core/base/error.h"
 #include "core/base/threads.h"
+#include "core/math/random_points.h"
 #include "core/math/riccati.h"
 
 namespace lyap {
@@ -23,8 +24,29 @@ void ValidateShapeTarget(const std::string& target) {
     throw InputError("unknown shape_target '" + target + "'; valid: auto, box, lqr");
 }
 
+void ValidateRoaObjective(const ClfLossOptions& o) {
+  if (o.roa_objective != "none" && o.roa_objective != "soft_area")
+    throw InputError("unknown roa_objective '" + o.roa_objective + "'; valid: none, soft_area");
+  if (o.roa_objective == "soft_area" &&
+      (!(o.roa_temperature > 0.0) || !std::isfinite(o.roa_temperature) ||
+       !(o.roa_softmin_power >= 1.0) || !std::isfinite(o.roa_softmin_power) ||
+       o.roa_face_points < 1 || o.roa_face_points > (1 << 22) || !(o.roa_weight >= 0.0) ||
+       !std::isfinite(o.roa_weight)))
+    throw InputError(StrCat("roa_objective = soft_area needs roa_temperature > 0 (is ",
+                            o.roa_temperature, "), roa_softmin_power >= 1 (is ",
+                            o.roa_softmin_power, "), roa_face_points in [1, 2^22] (is ",
+                            o.roa_face_points, ") and roa_weight >= 0 (is ", o.roa_weight, ")"));
+}
+
 ClfLoss::ClfLoss(ClfLossOptions options, const Problem& problem)
     : options_(options), problem_(problem) {
+  ValidateRoaObjective(options_);
+  if (options_.roa_objective == "soft_area") {
+    face_points_.resize(problem.n(), options_.roa_face_points);
+    for (int j = 0; j < options_.roa_face_points; ++j)
+      HaltonPointOnBoxBoundary(problem.domain, options_.roa_face_points, j,
+                               face_points_.col(j).data());
+  }
   const Vec half = 0.5 * (problem.domain.hi - problem.domain.lo);
   const std::string& target = options_.shape_target;
   ValidateShapeTarget(target);
@@ -49,10 +71,55 @@ namespace {
 // per block), reduced in block order so the result does not depend on the thread count.
 struct BlockResult {
   double lyapunov = 0.0, clip = 0.0, shape = 0.0;
+  double area = 0.0, rho_bar = 0.0;  // sum of sigmoids, sum of d(loss)/d(rho_soft)
   int64_t above = 0;
 };
 
 }  // namespace
+
+// Serial over the face points (a few thousand, against the loss's 10^5): the sums are then
+// in a fixed order whatever the thread count.
+double ClfLoss::SoftLevel(const SosClf& clf, Vec* drho_dV) const {
+  const int F = static_cast<int>(face_points_.cols()), n = problem_.n();
+  const int B = options_.block_size;
+  auto ws = clf.CreateWorkspace(B);
+  Vec V(F);
+  Mat grad_V(n, B);
+  for (int first = 0; first < F; first += B) {
+    const int count = std::min(B, F - first);
+    clf.Evaluate(face_points_.middleCols(first, count), V.segment(first, count),
+                 grad_V.leftCols(count), *ws);
+  }
+  const double v_min = V.minCoeff();
+  if (!(v_min > 0.0) || !std::isfinite(v_min)) return 0.0;  // no level: the term is off
+  // rho = v_min (sum_j (v_min / V_j)^p)^(-1/p): every ratio <= 1, no overflow.
+  const double p = options_.roa_softmin_power;
+  double sum = 0.0;
+  for (int j = 0; j < F; ++j) sum += std::pow(v_min / V[j], p);
+  const double rho = v_min * std::pow(sum, -1.0 / p);
+  if (drho_dV) {
+    drho_dV->resize(F);
+    for (int j = 0; j < F; ++j) (*drho_dV)[j] = std::pow(rho / V[j], p + 1.0);
+  }
+  return rho;
+}
+
+void ClfLoss::BackwardThroughSoftLevel(const SosClf& clf, const Vec& drho_dV, double rho_bar,
+                                       Vec& gradient, Vec& phi_star_bar) const {
+  const int F = static_cast<int>(face_points_.cols()), n = problem_.n();
+  const int B = options_.block_size;
+  auto ws = clf.CreateWorkspace(B);
+  Vec V(B);
+  Mat grad_V(n, B);
+  const Mat grad_V_bar = Mat::Zero(n, B);
+  for (int first = 0; first < F; first += B) {
+    const int count = std::min(B, F - first);
+    clf.Evaluate(face_points_.middleCols(first, count), V.head(count), grad_V.leftCols(count),
+                 *ws);
+    clf.Backward(rho_bar * drho_dV.segment(first, count), grad_V_bar.leftCols(count), *ws,
+                 gradient, phi_star_bar);
+  }
+}
 
 LossTerms ClfLoss::Evaluate(const SosClf& clf, const Controller& controller, const Mat& points,
                             Vec* gradient) const {
@@ -69,6 +136,10 @@ LossTerms ClfLoss::Evaluate(const SosClf& clf, const Controller& controller, con
   Mat block_gradient(gradient ? P : 0, gradient ? num_blocks : 0);
   Mat block_phi_star_bar(gradient ? l : 0, gradient ? num_blocks : 0);
   const int threads = ResolveThreads(options_.threads);
+  // The soft-area objective's level; rho = 0 (V vanishes on a face) switches it off.
+  Vec drho_dV;
+  const double rho = face_points_.cols() ? SoftLevel(clf, gradient ? &drho_dV : nullptr) : 0.0;
+  const double tau = options_.roa_temperature, w = options_.roa_weight;
 
 #pragma omp parallel num_threads(threads)
   {
@@ -140,6 +211,14 @@ LossTerms ClfLoss::Evaluate(const SosClf& clf, const Controller& controller, con
           r.shape += options_.eta1 * h * h;
           dL_dV = -2.0 * options_.eta1 * options_.eta2 * h;
         }
+        // Soft area: sigma(z), z = (1 - V / rho) / tau.
+        if (rho > 0.0) {
+          const double sig = 1.0 / (1.0 + std::exp(-(1.0 - V[c] / rho) / tau));
+          const double dsig = sig * (1.0 - sig);
+          r.area += sig;
+          dL_dV += w * dsig / (tau * rho);
+          r.rho_bar -= w * dsig * V[c] / (tau * rho * rho);
+        }
         if (gradient) {
           V_bar[c] = dL_dV * inv_N;
           // a = grad V . f_tilde, c = g^T grad V.
@@ -158,23 +237,32 @@ LossTerms ClfLoss::Evaluate(const SosClf& clf, const Controller& controller, con
   LossTerms terms;
   int64_t above = 0;
   Vec phi_star_bar = Vec::Zero(l);
+  double area = 0.0, rho_bar = 0.0;
   if (gradient) gradient->setZero(P);
   for (long blk = 0; blk < num_blocks; ++blk) {
     const BlockResult& r = results[blk];
     terms.lyapunov += r.lyapunov;
     terms.clip += r.clip;
     terms.shape += r.shape;
+    area += r.area;
+    rho_bar += r.rho_bar;
     above += r.above;
     if (gradient) {
       *gradient += block_gradient.col(blk);
       phi_star_bar += block_phi_star_bar.col(blk);
     }
   }
+  if (gradient && rho > 0.0)
+    BackwardThroughSoftLevel(clf, drho_dV, rho_bar * inv_N, *gradient, phi_star_bar);
   if (gradient) clf.BackwardThroughPhiStar(phi_star_bar, *gradient);
   terms.lyapunov *= inv_N;
   terms.clip *= inv_N;
   terms.shape *= inv_N;
-  terms.total = terms.lyapunov + terms.clip + terms.shape;
+  if (rho > 0.0) {
+    terms.soft_area = area * inv_N;
+    terms.roa = w * (1.0 - terms.soft_area);
+  }
+  terms.total = terms.lyapunov + terms.clip + terms.shape + terms.roa;
   terms.fraction_above_margin = above * inv_N;
   return terms;
 }

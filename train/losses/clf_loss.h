@@ -2,7 +2,12 @@
 // The training loss of docs/training.md with its exact gradient with respect to every parameter of
 // the SOS CLF's network (reverse mode through V, grad V and the controller):
 //   L = lambda1 mean(max(V' + b, 0)^2) + lambda2 mean(clip term)
-//       + [shaping] eta1 mean((||H (s - s*)||^2 - eta2 V)^2).
+//       + [shaping] eta1 mean((||H (s - s*)||^2 - eta2 V)^2)
+//       + [soft_area] roa_weight (1 - mean sigmoid((1 - V / rho_soft) / roa_temperature)),
+// rho_soft = (sum_j V(f_j)^-p)^(-1/p) a soft minimum of V over fixed points f_j on the faces
+// of Omega: the soft share of the points inside the largest sublevel set that fits Omega.
+// It is scale-free (V -> alpha V leaves it unchanged), so unlike shaping it rewards only the
+// shape of the level sets, which the Lyapunov risk ties to the dynamics.
 // The clip term is the paper's ||u1 - clip(u1)|| ("paper") or, by default, the bounded
 // surrogate max(a + min over the clip box of c . u1_bar, 0) ("surrogate"): how much drift
 // the clipped cancellation cannot remove. Near g^T grad V = 0 the paper's term has huge,
@@ -36,24 +41,40 @@ struct ClfLossOptions {
   // the velocities vanish). "auto": box up to 2 states, lqr beyond.
   std::string shape_target = "auto";
   ClipLoss clip_loss = ClipLoss::kSurrogate;
+  // The ROA objective (above): "none" or "soft_area". roa_temperature is the sigmoid's width
+  // in units of rho_soft; roa_softmin_power p sets how closely rho_soft follows the minimum
+  // (rho_soft <= min_j V(f_j), within a factor count^(1/p)); roa_face_points is the number of
+  // face points f_j (spread by HaltonPointOnBoxBoundary).
+  std::string roa_objective = "none";
+  double roa_weight = 1.0;
+  double roa_temperature = 0.05;
+  double roa_softmin_power = 20.0;
+  int roa_face_points = 2048;
   int block_size = 512;  // points per block in the batched evaluation
   int threads = 0;       // OpenMP threads, 0 = all
 };
+
+// Throws InputError unless roa_objective is "none" or "soft_area" and, for soft_area,
+// roa_temperature > 0, roa_softmin_power >= 1, roa_face_points >= 1, roa_weight finite >= 0.
+void ValidateRoaObjective(const ClfLossOptions& options);
 
 struct LossTerms {
   double total = 0.0;
   double lyapunov = 0.0;               // lambda1 mean(max(V' + b, 0)^2)
   double clip = 0.0;                   // lambda2 mean(clip term)
   double shape = 0.0;                  // eta1 mean(...)^2, 0 without shaping
+  double roa = 0.0;                    // roa_weight (1 - soft_area), 0 without the objective
+  double soft_area = 0.0;              // mean sigmoid(...): the soft share inside rho_soft
   double fraction_above_margin = 0.0;  // share of points with V' + b > 0
 
   LossTerms& operator+=(const LossTerms& o) {
-    total += o.total, lyapunov += o.lyapunov, clip += o.clip, shape += o.shape;
-    fraction_above_margin += o.fraction_above_margin;
+    total += o.total, lyapunov += o.lyapunov, clip += o.clip, shape += o.shape, roa += o.roa;
+    soft_area += o.soft_area, fraction_above_margin += o.fraction_above_margin;
     return *this;
   }
   LossTerms& operator/=(double k) {
-    total /= k, lyapunov /= k, clip /= k, shape /= k, fraction_above_margin /= k;
+    total /= k, lyapunov /= k, clip /= k, shape /= k, roa /= k, soft_area /= k;
+    fraction_above_margin /= k;
     return *this;
   }
 };
@@ -70,9 +91,16 @@ class ClfLoss {
                      Vec* gradient) const;
 
  private:
+  // rho_soft and, when gradient is non-null, d(rho_soft)/d(V(f_j)) for every face point.
+  double SoftLevel(const SosClf& clf, Vec* drho_dV) const;
+  // Adds rho_bar d(rho_soft)/d(theta) to gradient and the phi* part to phi_star_bar.
+  void BackwardThroughSoftLevel(const SosClf& clf, const Vec& drho_dV, double rho_bar,
+                                Vec& gradient, Vec& phi_star_bar) const;
+
   ClfLossOptions options_;
   const Problem& problem_;
-  Mat H_;  // ||H (s - s*)||^2 is the shaping target
+  Mat H_;           // ||H (s - s*)||^2 is the shaping target
+  Mat face_points_;  // f_j of the soft-area objective (empty without it)
 };
 
 }  // namespace lyap
