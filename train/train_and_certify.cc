@@ -45,6 +45,7 @@ nlohmann::json TrainingSummaryJson(const TrainResult& t) {
           {"epochs", t.epochs},
           {"certified_epoch", t.certified_epoch},
           {"refuted_models", t.refuted_models},
+          {"unproven_models", t.unproven_models},
           {"stop_reason", t.stop_reason}};
 }
 
@@ -72,6 +73,48 @@ TrainAndCertifyResult TrainAndCertify(const Problem& problem, const MethodEntry&
       *refuting = std::move(r.points);
       return survived;
     };
+  // On a grid the sound verifier has the final say on the model the trainer returns: it must
+  // prove the dense grid's level or one at most kLevelShortfall below it (the grid's minimum
+  // of V on the faces is an upper bound of the true one), else the trainer tries its
+  // next-best model. Below the grid's level the verdict is redone at the proven level, so the
+  // area reported is the proven region's. The proof of the returned model is the one reported.
+  constexpr double kLevelShortfall = 0.01;
+  auto sound_options = [&](double rho) {
+    SoundCertificateOptions so;
+    so.rho = rho;
+    so.boxes.max_boxes = certify.sound_max_boxes;
+    so.level_rounds = certify.sound_level_rounds;
+    so.boxes.threads = static_cast<int>(options.threads);
+    so.boxes.cancel = cancel;
+    return so;
+  };
+  std::optional<SoundCertificate> returned_proof;
+  double grid_rho_of_returned = 0.0;
+  if (!sampled && certify.sound)
+    run_options.prove = [&](const Model& model, GridVerificationSummary& d) {
+      SoundCertificateOptions so = sound_options(d.rho);
+      so.level_rounds = 0;
+      so.boxes.max_boxes = std::min(so.boxes.max_boxes, certify.prove_max_boxes);
+      SoundCertificate sc;
+      try {
+        sc = CertifySound(model.closed_loop(), so);
+      } catch (const InputError& e) {
+        out.sound_not_applicable = e.what();  // e.g. a controller it cannot bound: grid only
+        return true;
+      }
+      if (cancel && cancel->load()) throw Cancelled();
+      if (!sc.proven || sc.rho < (1.0 - kLevelShortfall) * d.rho) return false;
+      grid_rho_of_returned = d.rho;
+      if (sc.rho < d.rho) {
+        GridVerifierOptions at_proven = CheckOptions(options, problem.n(), CheckLevel::kDense);
+        at_proven.cancel = cancel;
+        at_proven.max_rho = sc.rho;
+        d = GridVerifier(at_proven).Verify(model.closed_loop());
+      }
+      returned_proof = std::move(sc);
+      out.sound_options = so;
+      return true;
+    };
   out.training = RunMethod(problem, method, run_options, progress, cancel);
   const TrainResult& t = out.training;
 
@@ -84,6 +127,23 @@ TrainAndCertifyResult TrainAndCertify(const Problem& problem, const MethodEntry&
   ctx.training = TrainingSummaryJson(t);
   out.certificate = CertificateJson(t.model, t.certificate, ctx);
   out.verified = t.certificate.verified;
+  if (returned_proof && t.certified) {
+    out.certificate["level"] = {
+        {"source", "sound verifier"},
+        {"grid_rho", grid_rho_of_returned},
+        {"proven_rho", returned_proof->rho},
+        {"note", "the grid's certified level lowered to the level the sound verifier proved "
+                 "(when they differ), so the area is the proven region's"}};
+  } else if (!t.certified && t.unproven_models > 0) {
+    // Every model the grid passed was refused by the proof: its claim is withdrawn.
+    out.verified = false;
+    out.certificate["verified"] = false;
+    out.certificate["domain_verified"] = false;
+    out.certificate["withdrawn"] = StrCat(
+        "the dense grid passed ", t.unproven_models,
+        " models, but the sound verifier proved none of their levels (quick check, at most ",
+        certify.prove_max_boxes, " boxes)");
+  }
   if (sampled && t.certificate.rho_outside_ball > 0.0) {
     RefuteRegionOptions final_check = certify.refute;
     final_check.simulator.threads = options.threads;
@@ -95,15 +155,13 @@ TrainAndCertifyResult TrainAndCertify(const Problem& problem, const MethodEntry&
   if (certify.sound && t.certified && problem.n() > 2) {
     out.sound_not_applicable =
         "the quick check inside train covers 2 states; run lyap verify --verifier sound";
-  } else if (certify.sound && t.certified) {
-    SoundCertificateOptions& so = out.sound_options;
-    so.rho = t.certificate.rho;
-    so.boxes.max_boxes = certify.sound_max_boxes;
-    so.level_rounds = certify.sound_level_rounds;
-    so.boxes.threads = static_cast<int>(options.threads);
-    so.boxes.cancel = cancel;
+  } else if (certify.sound && t.certified && returned_proof) {
+    out.sound = std::move(returned_proof);
+  } else if (certify.sound && t.certified && out.sound_not_applicable.empty()) {
+    // A method whose loop has no final proof (the baselines, LQR): prove its level now.
+    out.sound_options = sound_options(t.certificate.rho);
     try {
-      out.sound = CertifySound(t.model.closed_loop(), so);
+      out.sound = CertifySound(t.model.closed_loop(), out.sound_options);
     } catch (const InputError& e) {
       out.sound_not_applicable = e.what();
     }
@@ -132,8 +190,15 @@ std::string TrainingReportText(const TrainAndCertifyResult& r) {
              t.refuted_models > 0
                  ? StrCat("; ", t.refuted_models, " models passed the dense check but were refuted")
                  : "",
+             t.unproven_models > 0
+                 ? StrCat("; ", t.unproven_models,
+                          " models passed the dense check but the sound verifier did not prove "
+                          "their level")
+                 : "",
              "\n");
   text += r.refutation_text;
+  if (r.certificate.contains("withdrawn"))
+    text += StrCat("  NOT certified: ", r.certificate["withdrawn"].get<std::string>(), "\n");
   if (r.sound) {
     const SoundCertificate& sc = *r.sound;
     text += StrCat("  sound verifier: ", SoundVerdictName(sc.verdict),

@@ -1,7 +1,7 @@
 #pragma once
 // The main job as a library function: train a method on a problem, certify the result on the
-// dense grid (the trainer's final verdict) and, for a certified model, prove the certified
-// level with the sound verifier (a bounded quick check). Beyond two states, where the check is
+// dense grid and prove its level with the sound verifier (bounded), which for the SOS trainer
+// on a grid decides which model is returned (the best whose level it proves). Beyond two states, where the check is
 // sampled, every model the trainer accepts must also survive the solver's search and
 // simulations from inside its set (RefuteRegion), and the verdict says it is not a proof. `lyap train` and the benchmark both
 // call it; WriteTrainingOutputs writes what `lyap train` leaves in its output directory.
@@ -24,12 +24,17 @@
 namespace lyap {
 
 struct TrainAndCertifyOptions {
-  // Prove the grid's certified level with the sound verifier after training.
+  // Prove the grid's certified level with the sound verifier. On a grid (up to 2 states) it
+  // is the SOS trainer's final check (TrainerOptions::prove): a model is returned as
+  // certified only when its dense-grid level is proven; for the baselines it runs after.
   bool sound = true;
-  // The quick check's bounds: a failing proof stops at this many boxes and level rounds
-  // (`lyap verify --verifier sound` goes further).
+  // The proof's bounds: a failing proof stops at this many boxes and, after training, level
+  // rounds (`lyap verify --verifier sound` goes further).
   int64_t sound_max_boxes = 500'000;
   int sound_level_rounds = 2;
+  // The trainer's final check proves each model it would return with at most this many
+  // boxes and no level rounds: a refused model costs at most this much before the next.
+  int64_t prove_max_boxes = 200'000;
   // With the sampled check (n > 2; TrainerOptions::sampling), the solver search and the
   // simulations that must fail to refute the returned model, and with gate_simulations
   // simulations instead, each model the trainer accepts.

@@ -173,10 +173,15 @@ TEST_F(CliTest, TrainVerifyAndNeverClobber) {
   EXPECT_NE(cert["statement"].get<std::string>().find("not a proof between grid points"),
             std::string::npos);
   EXPECT_TRUE(fs::exists(Path("run/history.csv")));
-  // The quick sound check of the certified level, beside the grid's certificate.
+  // The sound proof of the certified level: the certificate's level is the proven one, at
+  // most the grid's own (recorded beside it).
   const auto quick = nlohmann::json::parse(Read(Path("run/sound_certificate.json")));
   EXPECT_EQ(quick["verifier"], "sound");
-  EXPECT_LE(quick["rho"].get<double>(), cert["rho"].get<double>());
+  EXPECT_EQ(quick["verdict"], "asymptotic stability");
+  EXPECT_EQ(quick["rho"].get<double>(), cert["rho"].get<double>());
+  ASSERT_TRUE(cert.contains("level")) << cert.dump(2);
+  EXPECT_EQ(cert["level"]["proven_rho"], cert["rho"]);
+  EXPECT_LE(cert["rho"].get<double>(), cert["level"]["grid_rho"].get<double>());
   EXPECT_NE(r.output.find("sound verifier: "), std::string::npos) << r.output;
   const std::string model = Read(Path("run/model.json"));
 
@@ -185,7 +190,7 @@ TEST_F(CliTest, TrainVerifyAndNeverClobber) {
       RunLyap("verify " + Path("run/model.json") + " --spacing 0.02 --out " + Path("cert.json"));
   EXPECT_EQ(v.code, 0) << v.output;
   const auto again = nlohmann::json::parse(Read(Path("cert.json")));
-  EXPECT_EQ(again["rho"], cert["rho"]);
+  EXPECT_EQ(again["rho"], cert["level"]["grid_rho"]);  // the grid's own level, not capped
   EXPECT_EQ(again["points_checked"], cert["points_checked"]);
 
   // The sound verifier on the trained model: a complete certificate, its box list replayed,

@@ -48,7 +48,7 @@ TEST(ClfLossTest, GradientMatchesFiniteDifferences) {
       ClfLossOptions o;
       o.clip_loss = clip;
       if (variant == 2) {
-        o.roa_objective = "soft_area";
+        o.soft_area = true;
         o.roa_weight = 3.0;
         o.roa_temperature = 0.5;  // wide enough that most points have a sizeable slope
         o.roa_face_points = 700;  // two blocks of 512
@@ -101,7 +101,7 @@ TEST(ClfLossTest, SoftAreaIsScaleFreeAndBelowTheFaceMinimum) {
   ClfLossOptions o;
   o.shaping = false;
   o.lambda1 = o.lambda2 = 0.0;
-  o.roa_objective = "soft_area";
+  o.soft_area = true;
   o.roa_temperature = 1e-4;  // nearly a step: the share is that of {V < rho_soft}
   const ClfLoss loss(o, s.problem);
   const Mat S = RandomPoints(s.problem.domain, 4000, 3);

@@ -56,6 +56,35 @@ TEST(TrainAndCertifyTest, CertifiesProvesAndWritesTheOutputs) {
   EXPECT_EQ(TrainingReportText(plain).find("sound verifier"), std::string::npos);
 }
 
+// The SOS trainer on a grid returns only a model whose dense-grid level the sound verifier
+// proves, and the proof reported is that model's, at that level.
+TEST(TrainAndCertifyTest, TheReturnedModelsLevelIsSoundlyProven) {
+  const SystemRegistry registry = SystemRegistry::WithBuiltins();
+  const Problem problem = Problem::Default(registry.Create("path_following", {}));
+  const MethodEntry& ours = FindMethod("ours");
+  TrainerOptions options = MethodTrainerOptions(registry.Find("path_following"), ours);
+  options.network.hidden = {16, 16};
+  options.network.output_dim = 8;
+  options.learn_spacing = 0.02;
+  options.check_spacing = 0.01;
+  options.verify_spacing = 0.005;
+  options.random_points = 1000;
+  options.grow_epochs = 40;
+  const TrainAndCertifyResult r = TrainAndCertify(problem, ours, options);
+  ASSERT_TRUE(r.training.certified) << r.training.stop_reason;
+  ASSERT_TRUE(r.verified);
+  ASSERT_TRUE(r.sound.has_value()) << r.sound_not_applicable;
+  EXPECT_EQ(r.sound->verdict, SoundVerdict::kAsymptoticStability) << r.sound->statement;
+  EXPECT_EQ(r.sound->rho, r.training.certificate.rho);
+  EXPECT_EQ(r.sound_options.rho, r.training.certificate.rho);
+  // The proof holds for the returned model: replayed from scratch it is proven again.
+  SoundCertificateOptions again = r.sound_options;
+  again.boxes.cancel = nullptr;
+  const SoundCertificate replay = CertifySound(r.training.model.closed_loop(), again);
+  EXPECT_TRUE(replay.proven) << replay.statement;
+  EXPECT_EQ(replay.rho, r.sound->rho);
+}
+
 TEST(TrainAndCertifyTest, BadOptionsFailBeforeTraining) {
   const SystemRegistry registry = SystemRegistry::WithBuiltins();
   const Problem problem = Problem::Default(registry.Create("pendulum", {}));

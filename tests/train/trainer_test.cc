@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "core/base/error.h"
 #include "core/systems/system_registry.h"
 #include "train/loop/trainer.h"
@@ -80,6 +82,49 @@ TEST(TrainerTest, SampledTrainingIn4DAndTheSecondOpinionGate) {
   EXPECT_FALSE(refused.certified);
   EXPECT_GT(asked, 0);
   EXPECT_EQ(refused.refuted_models, asked);
+}
+
+// The final check (TrainerOptions::prove): a model it refuses is never returned as
+// certified; refusing all but the phase-1 model returns that one; refusing every model
+// leaves nothing certified, whatever the grid says.
+TEST(TrainerTest, AModelTheFinalCheckRefusesIsNeverReturnedAsCertified) {
+  const SystemRegistry registry = SystemRegistry::WithBuiltins();
+  const Problem p = Problem::Default(registry.Create("pendulum", {}));
+  TrainerOptions o = Coarse(registry.Find("pendulum"));
+  const TrainResult free_run = Trainer(o).Train(p);
+  ASSERT_TRUE(free_run.certified);
+  int first_epoch = -1;
+  for (const EpochRecord& e : free_run.history)
+    if (e.phase == TrainingPhase::kGrow) {
+      first_epoch = e.epoch - 1;  // phase 2 starts after the phase-1 model's check
+      break;
+    }
+  ASSERT_GE(first_epoch, 0);
+  ASSERT_GT(free_run.certified_epoch, first_epoch) << "the run must have grown the ROA";
+
+  std::vector<double> asked_rho;
+  o.prove = [&](const Model&, GridVerificationSummary& d) {
+    asked_rho.push_back(d.rho);
+    return false;
+  };
+  const TrainResult none = Trainer(o).Train(p);
+  EXPECT_FALSE(none.certified);
+  EXPECT_TRUE(none.certificate.verified);  // the grid passed: the refusal is what counts
+  EXPECT_EQ(none.unproven_models, static_cast<int>(asked_rho.size()));
+  EXPECT_GE(none.unproven_models, 2);  // a grown candidate, then the phase-1 model
+
+  // Runs are deterministic: the same models are asked in the same order, the phase-1 model
+  // last. Accepting only that one returns it.
+  size_t call = 0;
+  o.prove = [&](const Model&, GridVerificationSummary&) {
+    return ++call == asked_rho.size();
+  };
+  const TrainResult fallback = Trainer(o).Train(p);
+  EXPECT_TRUE(fallback.certified);
+  EXPECT_EQ(fallback.certificate.rho, asked_rho.back());
+  EXPECT_EQ(fallback.certified_epoch, first_epoch);
+  EXPECT_EQ(fallback.unproven_models, none.unproven_models - 1);
+  EXPECT_LT(fallback.certificate.roa_area, free_run.certificate.roa_area);
 }
 
 TEST(TrainerTest, DeterministicForASeed) {

@@ -60,12 +60,21 @@ TrainResult Trainer::Train(const Problem& problem,
   Model model = InitialModel(problem);
   auto& clf = static_cast<SosClf&>(*model.clf);
   const ClosedLoop loop = model.closed_loop();
+  // Phase 1: the paper's loss (shaping as configured, paused after find_shaping_epochs);
+  // phase 2: the ROA objective.
   ClfLossOptions loss_options = options_.loss;
   loss_options.threads = options_.threads;
-  const ClfLoss loss(loss_options, model.problem);
+  loss_options.soft_area = false;
+  const ClfLoss find_loss(loss_options, model.problem);
   ClfLossOptions unshaped_options = loss_options;
   unshaped_options.shaping = false;
   const ClfLoss unshaped_loss(unshaped_options, model.problem);
+  ClfLossOptions grow_options = loss_options;
+  if (options_.roa_objective == "soft_area") {
+    grow_options.shaping = false;
+    grow_options.soft_area = true;
+  }
+  const ClfLoss grow_loss(grow_options, model.problem);
 
   GridVerifierOptions check_options = CheckOptions(options_, problem.n(), CheckLevel::kLoop);
   check_options.cancel = cancel;
@@ -173,7 +182,7 @@ TrainResult Trainer::Train(const Problem& problem,
 
     // One epoch of Adam.
     const bool pause_shaping = !growing && epoch >= options_.find_shaping_epochs;
-    const ClfLoss& epoch_loss = pause_shaping ? unshaped_loss : loss;
+    const ClfLoss& epoch_loss = growing ? grow_loss : pause_shaping ? unshaped_loss : find_loss;
     Vec gradient;
     if (options_.batch_size == 0 || options_.batch_size >= train_set.cols()) {
       rec.loss = epoch_loss.Evaluate(clf, *model.controller, train_set, &gradient);
@@ -210,15 +219,21 @@ TrainResult Trainer::Train(const Problem& problem,
   result.epochs = epoch;
 
   // Confirm the best candidates on the dense grid, best first; the first whose dense ROA
-  // beats the phase-1 model's (if any) is returned, else the phase-1 model.
+  // beats the phase-1 model's (if any) and that `prove` accepts is returned, else the phase-1
+  // model if `prove` accepts it.
+  auto proven = [&](GridVerificationSummary& d) {
+    if (!options_.prove || options_.prove(model, d)) return true;
+    ++result.unproven_models;
+    return false;
+  };
   int tried = 0;
   for (auto it = candidates.rbegin();
        it != candidates.rend() && tried < options_.dense_confirmations; ++it, ++tried) {
     if (found && it->epoch == found->epoch) break;  // already confirmed
     clf.set_parameters(it->theta);
-    const GridVerificationSummary d = dense.Verify(loop);
+    GridVerificationSummary d = dense.Verify(loop);
     if (ClaimOf(d).verified && (!found || ClaimOf(d).area > ClaimOf(found_summary).area) &&
-        accepted(d)) {
+        accepted(d) && proven(d)) {
       result.certified = true;
       result.certificate = d;
       result.certified_epoch = it->epoch;
@@ -227,11 +242,13 @@ TrainResult Trainer::Train(const Problem& problem,
   }
   if (!result.certified && found) {
     clf.set_parameters(found->theta);
-    result.certified = true;
+    if (proven(found_summary)) {
+      result.certified = true;
+      result.certified_epoch = found->epoch;
+    }
     result.certificate = found_summary;
-    result.certified_epoch = found->epoch;
   }
-  if (!result.certified) {
+  if (!result.certified && !found) {
     // No ROA passed the dense grid: report the last model's verdict.
     clf.set_parameters(theta);
     result.certificate = dense.Verify(loop);

@@ -13,10 +13,11 @@
 //            checks without a better ROA, or grow_epochs epochs.
 //   In both phases a check whose certified ROA beats the best so far by min_improvement
 //   makes the model a candidate. At the end the best candidates are confirmed on the dense
-//   grid, best first; the first that passes with a larger ROA than the phase-1 model is
-//   returned, else the phase-1 model. A returned model has always passed the dense grid
-//   (its ROA, and for the phase-1 model the whole domain); certificate.domain_verified says
-//   whether the paper's whole-domain criterion holds for it.
+//   grid, best first; the first that passes with a larger ROA than the phase-1 model (and
+//   that TrainerOptions::prove accepts, when set) is returned, else the phase-1 model (if
+//   prove accepts it). A returned certified model has always passed the dense grid (its ROA,
+//   and for the phase-1 model the whole domain); certificate.domain_verified says whether
+//   the paper's whole-domain criterion holds for it.
 #include <atomic>
 #include <functional>
 #include <optional>
@@ -49,12 +50,13 @@ struct EpochRecord {
 };
 
 struct TrainResult {
-  bool certified = false;               // `model` passed the dense grid
+  bool certified = false;  // `model` passed the dense grid (and TrainerOptions::prove)
   Model model;                          // the certified model, or the last one if none
   GridVerificationSummary certificate;  // dense-grid verdict of `model`
   int epochs = 0;                       // Adam epochs run
   int certified_epoch = -1;             // epoch of the returned model
-  int refuted_models = 0;  // dense-checked models that TrainerOptions::refute turned down
+  int refuted_models = 0;   // dense-checked models that TrainerOptions::accept turned down
+  int unproven_models = 0;  // models about to be returned that TrainerOptions::prove refused
   std::string stop_reason;
   double train_seconds = 0.0;   // everything except the final dense verdict
   double verify_seconds = 0.0;  // the final dense verdict

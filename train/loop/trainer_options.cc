@@ -114,15 +114,13 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
        [](TrainerOptions& o, const std::string& t) { o.loss.shaping = ParseBool("shaping", t); },
        [](const TrainerOptions& o) { return std::string(o.loss.shaping ? "true" : "false"); }},
       {"roa_objective",
-       "ROA objective added to the loss: none or soft_area (the soft share of the points "
-       "below a soft minimum of V on the faces of the domain)",
+       "what ROA growth (phase 2) optimises: soft_area (the soft share of the points below a "
+       "soft minimum of V on the faces of the domain) or shaping (the shaping term)",
        [](TrainerOptions& o, const std::string& t) {
-         ClfLossOptions loss = o.loss;
-         loss.roa_objective = t;
-         ValidateRoaObjective(loss);
-         o.loss.roa_objective = t;
+         ValidateRoaObjective(t);
+         o.roa_objective = t;
        },
-       [](const TrainerOptions& o) { return o.loss.roa_objective; }},
+       [](const TrainerOptions& o) { return o.roa_objective; }},
       Real("roa_weight", "soft_area: weight of (1 - soft area share)", LYAP_FIELD(loss.roa_weight)),
       Real("roa_temperature", "soft_area: sigmoid width in units of the soft level",
            LYAP_FIELD(loss.roa_temperature)),
@@ -267,7 +265,8 @@ void TrainerOptions::Validate() const {
     throw InputError("options max_train_counterexamples, batch_size, random_points must be >= 0");
   ValidateSampling(sampling);
   ValidateShapeTarget(loss.shape_target);
-  ValidateRoaObjective(loss);
+  ValidateRoaObjective(roa_objective);
+  ValidateSoftArea(loss);
   // Memory: the training set is n doubles a point, a check 8 bytes a point.
   constexpr int64_t kMaxPoints = int64_t(1) << 27;
   auto in_range = [&](const char* name, int64_t value, int64_t least) {
@@ -279,6 +278,11 @@ void TrainerOptions::Validate() const {
   in_range("check_points", check_points, 10);
   in_range("verify_points", verify_points, 10);
   in_range("random_points", random_points, 0);
+}
+
+void ValidateRoaObjective(const std::string& objective) {
+  if (objective != "soft_area" && objective != "shaping")
+    throw InputError("option roa_objective = '" + objective + "' must be soft_area or shaping");
 }
 
 void ValidateSampling(const std::string& sampling) {

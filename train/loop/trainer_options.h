@@ -38,6 +38,11 @@ struct TrainerOptions {
 
   // Loss weights (paper's table), shaping on by default.
   ClfLossOptions loss;
+  // What phase 2 (ROA growth) optimises besides the Lyapunov risk and the clip term:
+  // "soft_area" (the soft-area objective of train/losses/clf_loss.h, without shaping) or
+  // "shaping" (the shaping term when shaping is on, else nothing). Phase 1 is the paper's
+  // Algorithm 1 either way (shaping as `loss.shaping` says).
+  std::string roa_objective = "soft_area";
 
   // The baselines' loop (train/loop/baseline_loop.h): baseline_samples uniform training points
   // (NLC: 500) plus the counterexamples found, Adam at `lr`, a check every
@@ -83,7 +88,7 @@ struct TrainerOptions {
   // Phase 2 (grow the ROA): from the phase-1 model, keep training at grow_lr, check every
   // grow_verify_every epochs; stop after `patience` checks in which the ROA did not beat
   // phase 2's best by min_improvement (relative), or after grow_epochs epochs.
-  double grow_lr = 1e-3;
+  double grow_lr = 3e-3;
   int grow_verify_every = 5;
   int grow_epochs = 300;
   int patience = 8;
@@ -106,6 +111,12 @@ struct TrainerOptions {
   // sampled check (the solver and simulations from inside {V <= rho}:
   // verify/refute_region.h); empty: the dense check alone. Not a config option.
   std::function<bool(const Model&, const GridVerificationSummary&, Mat* refuting)> accept;
+  // The final say on a model about to be returned, given its dense verdict (after `accept`):
+  // false and the trainer tries its next-best model, and returns none certified when every
+  // one is refused; true, possibly with the verdict replaced by one at a lower level (the
+  // level it proved). TrainAndCertify sets it to the sound verifier for the SOS trainer on a
+  // grid (train/train_and_certify.h); empty: no final check. Not a config option.
+  std::function<bool(const Model&, GridVerificationSummary& verdict)> prove;
 
   // Throws InputError naming the field, its value and the rule.
   void Validate() const;
@@ -116,6 +127,8 @@ struct TrainerOptions {
 bool UsesGrids(const TrainerOptions& options, int state_dim);
 // Throws InputError unless `sampling` is "grid", "points" or "auto".
 void ValidateSampling(const std::string& sampling);
+// Throws InputError unless `objective` is "soft_area" or "shaping".
+void ValidateRoaObjective(const std::string& objective);
 // The sparse training grid (learn_spacing) or learn_points Halton points of `domain`.
 Mat TrainingPoints(const TrainerOptions& options, const Box& domain);
 // The check inside the loop (check_spacing or check_points; no random points with a grid)

@@ -24,15 +24,12 @@ void ValidateShapeTarget(const std::string& target) {
     throw InputError("unknown shape_target '" + target + "'; valid: auto, box, lqr");
 }
 
-void ValidateRoaObjective(const ClfLossOptions& o) {
-  if (o.roa_objective != "none" && o.roa_objective != "soft_area")
-    throw InputError("unknown roa_objective '" + o.roa_objective + "'; valid: none, soft_area");
-  if (o.roa_objective == "soft_area" &&
-      (!(o.roa_temperature > 0.0) || !std::isfinite(o.roa_temperature) ||
-       !(o.roa_softmin_power >= 1.0) || !std::isfinite(o.roa_softmin_power) ||
-       o.roa_face_points < 1 || o.roa_face_points > (1 << 22) || !(o.roa_weight >= 0.0) ||
-       !std::isfinite(o.roa_weight)))
-    throw InputError(StrCat("roa_objective = soft_area needs roa_temperature > 0 (is ",
+void ValidateSoftArea(const ClfLossOptions& o) {
+  if (!(o.roa_temperature > 0.0) || !std::isfinite(o.roa_temperature) ||
+      !(o.roa_softmin_power >= 1.0) || !std::isfinite(o.roa_softmin_power) ||
+      o.roa_face_points < 1 || o.roa_face_points > (1 << 22) || !(o.roa_weight >= 0.0) ||
+      !std::isfinite(o.roa_weight))
+    throw InputError(StrCat("the soft-area objective needs roa_temperature > 0 (is ",
                             o.roa_temperature, "), roa_softmin_power >= 1 (is ",
                             o.roa_softmin_power, "), roa_face_points in [1, 2^22] (is ",
                             o.roa_face_points, ") and roa_weight >= 0 (is ", o.roa_weight, ")"));
@@ -40,8 +37,8 @@ void ValidateRoaObjective(const ClfLossOptions& o) {
 
 ClfLoss::ClfLoss(ClfLossOptions options, const Problem& problem)
     : options_(options), problem_(problem) {
-  ValidateRoaObjective(options_);
-  if (options_.roa_objective == "soft_area") {
+  ValidateSoftArea(options_);
+  if (options_.soft_area) {
     face_points_.resize(problem.n(), options_.roa_face_points);
     for (int j = 0; j < options_.roa_face_points; ++j)
       HaltonPointOnBoxBoundary(problem.domain, options_.roa_face_points, j,

@@ -41,22 +41,22 @@ struct ClfLossOptions {
   // the velocities vanish). "auto": box up to 2 states, lqr beyond.
   std::string shape_target = "auto";
   ClipLoss clip_loss = ClipLoss::kSurrogate;
-  // The ROA objective (above): "none" or "soft_area". roa_temperature is the sigmoid's width
-  // in units of rho_soft; roa_softmin_power p sets how closely rho_soft follows the minimum
+  // Add the soft-area ROA objective (above). roa_temperature is the sigmoid's width in units
+  // of rho_soft; roa_softmin_power p sets how closely rho_soft follows the minimum
   // (rho_soft <= min_j V(f_j), within a factor count^(1/p)); roa_face_points is the number of
   // face points f_j (spread by HaltonPointOnBoxBoundary).
-  std::string roa_objective = "none";
+  bool soft_area = false;
   double roa_weight = 1.0;
   double roa_temperature = 0.05;
-  double roa_softmin_power = 20.0;
+  double roa_softmin_power = 100.0;
   int roa_face_points = 2048;
   int block_size = 512;  // points per block in the batched evaluation
   int threads = 0;       // OpenMP threads, 0 = all
 };
 
-// Throws InputError unless roa_objective is "none" or "soft_area" and, for soft_area,
-// roa_temperature > 0, roa_softmin_power >= 1, roa_face_points >= 1, roa_weight finite >= 0.
-void ValidateRoaObjective(const ClfLossOptions& options);
+// Throws InputError unless roa_temperature > 0, roa_softmin_power >= 1, roa_face_points in
+// [1, 2^22] and roa_weight >= 0, all finite.
+void ValidateSoftArea(const ClfLossOptions& options);
 
 struct LossTerms {
   double total = 0.0;

@@ -27,6 +27,7 @@ void GridVerifierOptions::Validate() const {
   if (max_counterexamples < 0) throw InputError("grid verifier: max_counterexamples must be >= 0");
   if (!(rho_relative_margin >= 0.0 && rho_relative_margin < 1.0))
     throw InputError("grid verifier: rho_relative_margin must be in [0, 1)");
+  if (!(max_rho > 0.0)) throw InputError("grid verifier: max_rho must be > 0");
   if (!(equilibrium_tolerance >= 0.0))
     throw InputError("grid verifier: equilibrium_tolerance must be >= 0");
   ValidateThreads(threads, "grid verifier");
@@ -332,7 +333,9 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
     return l;
   };
 
-  out.rho = LevelBelow(std::fmin(out.min_v_boundary, out.min_v_violation), v_star, margin);
+  out.rho = std::fmin(
+      LevelBelow(std::fmin(out.min_v_boundary, out.min_v_violation), v_star, margin),
+      options_.max_rho);
   const Level whole = level_at(out.rho);
   out.roa_points = whole.grid_inside;
   out.roa_area = whole.size;
@@ -342,8 +345,9 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
     out.roa_area_outside_ball = out.roa_area;
     out.verified_outside_ball = out.verified;
   } else {
-    out.rho_outside_ball = LevelBelow(
-        std::fmin(out.min_v_boundary, totals.min_v_violation_outside), v_star, margin);
+    out.rho_outside_ball = std::fmin(
+        LevelBelow(std::fmin(out.min_v_boundary, totals.min_v_violation_outside), v_star, margin),
+        options_.max_rho);
     const Level outside = level_at(out.rho_outside_ball);
     out.roa_area_outside_ball = outside.size;
     out.verified_outside_ball = outside.holds;

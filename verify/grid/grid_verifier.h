@@ -13,6 +13,7 @@
 // comparable check.
 #include <atomic>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -36,6 +37,9 @@ struct GridVerifierOptions {
   // rho is taken this fraction below the smallest V on the boundary or at a violating
   // point, so that those points lie strictly outside {V <= rho}.
   double rho_relative_margin = 1e-6;
+  // The certified levels (rho, rho_outside_ball) are at most this: a level proven elsewhere
+  // (the sound verifier's), so that the area reported is the proven region's.
+  double max_rho = std::numeric_limits<double>::infinity();
   // Grid points within this distance (max norm) of s* are the equilibrium and skipped.
   double equilibrium_tolerance = 1e-12;
   // Extra check points drawn uniformly in Omega (reproducibly, from random_seed), treated
