@@ -75,8 +75,8 @@ TrainAndCertifyResult TrainAndCertify(const Problem& problem, const MethodEntry&
     };
   // On a grid the sound verifier has the final say on the model the trainer returns: it must
   // prove the dense grid's level or one at most kLevelShortfall below it (the grid's minimum
-  // of V on the faces is an upper bound of the true one), else the trainer tries its
-  // next-best model. Below the grid's level the verdict is redone at the proven level, so the
+  // of V on the faces is an upper bound of the true one, and a violation between grid points
+  // lowers the level in the proof's level rounds), else the trainer tries its next-best model. Below the grid's level the verdict is redone at the proven level, so the
   // area reported is the proven region's. The proof of the returned model is the one reported.
   constexpr double kLevelShortfall = 0.01;
   auto sound_options = [&](double rho) {
@@ -93,7 +93,6 @@ TrainAndCertifyResult TrainAndCertify(const Problem& problem, const MethodEntry&
   if (!sampled && certify.sound)
     run_options.prove = [&](const Model& model, GridVerificationSummary& d) {
       SoundCertificateOptions so = sound_options(d.rho);
-      so.level_rounds = 0;
       so.boxes.max_boxes = std::min(so.boxes.max_boxes, certify.prove_max_boxes);
       SoundCertificate sc;
       try {

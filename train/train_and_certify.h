@@ -33,7 +33,7 @@ struct TrainAndCertifyOptions {
   int64_t sound_max_boxes = 500'000;
   int sound_level_rounds = 2;
   // The trainer's final check proves each model it would return with at most this many
-  // boxes and no level rounds: a refused model costs at most this much before the next.
+  // boxes (and sound_level_rounds): a refused model costs at most this much before the next.
   int64_t prove_max_boxes = 200'000;
   // With the sampled check (n > 2; TrainerOptions::sampling), the solver search and the
   // simulations that must fail to refute the returned model, and with gate_simulations
