@@ -35,12 +35,15 @@ struct Interval {
 inline constexpr int kLibmUlps = 8;
 
 // Outward steps without nextafter (a libm call, most of the prover's time when it was used):
-// for a double x computed to nearest, x + (2k)(|x| 2^-52 + 2^-1074) rounded to nearest is at
+// for a double x computed to nearest, x + (2k)(|x| 2^-52 + 2^-1022) rounded to nearest is at
 // least k ulps above x (the scaling by 2^-52 is exact above the subnormals, where the
-// 2^-1074 term covers the spacing; rounding is monotone), so it bounds a result that lies
-// within k ulps of x. Twice the needed step: slack for a step that crosses a binade.
+// 2^-1022 term exceeds the spacing 2^-1074; rounding is monotone), so it bounds a result
+// that lies within k ulps of x. Twice the needed step: slack for a step that crosses a
+// binade. The floor is the smallest normal double, not the smallest subnormal: a subnormal
+// operand costs this CPU a microcode assist on every step (measured: one network enclosure
+// 1.85 ms with 2^-1074, 0.15 ms without), and a larger step is still outward.
 inline double OutwardStep(double x, int ulps) {
-  return (2.0 * ulps) * (std::abs(x) * 0x1p-52 + 0x1p-1074);
+  return (2.0 * ulps) * (std::abs(x) * 0x1p-52 + 0x1p-1022);
 }
 // An overflowed bound (+-inf) on the inner side moves to the largest finite double.
 inline double Down(double x, int ulps = 1) {

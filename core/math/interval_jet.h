@@ -68,8 +68,13 @@ inline IntervalJet operator*(const IntervalJet& a, const IntervalJet& b) {
     r.d[j] = j >= a.n ? a.v * b.d[j] : j >= b.n ? b.v * a.d[j] : a.v * b.d[j] + b.v * a.d[j];
   return r;
 }
+// A point times a jet: the point-times-interval product (two products, not four) per entry;
+// the network's layers are made of these.
 inline IntervalJet operator*(double w, const IntervalJet& x) {
-  return ChainRule(w * x.v, Interval(w), x);
+  IntervalJet r(w * x.v);
+  r.n = JetDims(x.n, 0);
+  for (int j = 0; j < r.n; ++j) r.d[j] = w * x.d[j];
+  return r;
 }
 inline IntervalJet operator*(const IntervalJet& x, double w) { return w * x; }
 inline IntervalJet operator/(const IntervalJet& a, const IntervalJet& b) {
