@@ -113,6 +113,7 @@ TrainResult Trainer::Train(const Problem& problem,
   // The phase-1 model that met the paper's criterion on the dense grid, if any.
   std::optional<Candidate> found;
   GridVerificationSummary found_summary;
+  bool found_confirmed = true;  // found_summary is its dense verdict (else not yet run)
   double best_check_area = 0.0;  // over all checks: decides candidates
   double grow_best_area = 0.0;   // over phase 2 only: decides the plateau
   int stale = 0, grow_epoch = 0;
@@ -139,7 +140,15 @@ TrainResult Trainer::Train(const Problem& problem,
         best_check_area = s.area;
         candidates.push_back({s.area, epoch, clf.parameters()});
       }
-      if (!growing && s.domain_verified) {
+      if (!growing && s.domain_verified && options_.prove) {
+        // The final check decides what is returned, so the phase-1 model's dense confirmation
+        // waits until it is needed: when no grown candidate is returned (below).
+        found = Candidate{s.area, epoch, clf.parameters()};
+        found_confirmed = false;
+        grow_best_area = s.area;
+        growing = true;
+        adam = Adam(AdamOptions{options_.grow_lr}, static_cast<int>(theta.size()));
+      } else if (!growing && s.domain_verified) {
         // The paper's stop rule, confirmed on the dense grid; then phase 2 starts.
         const GridVerificationSummary d = dense.Verify(loop);
         if (ClaimOf(d).domain_verified && !accepted(d)) {
@@ -229,11 +238,13 @@ TrainResult Trainer::Train(const Problem& problem,
   int tried = 0;
   for (auto it = candidates.rbegin();
        it != candidates.rend() && tried < options_.dense_confirmations; ++it, ++tried) {
-    if (found && it->epoch == found->epoch) break;  // already confirmed
+    if (found && it->epoch == found->epoch) break;  // the phase-1 model: tried last
     clf.set_parameters(it->theta);
     GridVerificationSummary d = dense.Verify(loop);
-    if (ClaimOf(d).verified && (!found || ClaimOf(d).area > ClaimOf(found_summary).area) &&
-        accepted(d) && proven(d)) {
+    const double found_area =
+        !found ? 0.0 : found_confirmed ? ClaimOf(found_summary).area : found->check_area;
+    if (ClaimOf(d).verified && (!found || ClaimOf(d).area > found_area) && accepted(d) &&
+        proven(d)) {
       result.certified = true;
       result.certificate = d;
       result.certified_epoch = it->epoch;
@@ -242,7 +253,12 @@ TrainResult Trainer::Train(const Problem& problem,
   }
   if (!result.certified && found) {
     clf.set_parameters(found->theta);
-    if (proven(found_summary)) {
+    bool confirmed = true;
+    if (!found_confirmed) {
+      found_summary = dense.Verify(loop);
+      confirmed = ClaimOf(found_summary).domain_verified && accepted(found_summary);
+    }
+    if (confirmed && proven(found_summary)) {
       result.certified = true;
       result.certified_epoch = found->epoch;
     }

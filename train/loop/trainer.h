@@ -12,7 +12,10 @@
 //   phase 2  Adam at grow_lr; checks every grow_verify_every epochs; stop after `patience`
 //            checks without a better ROA, or grow_epochs epochs.
 //   In both phases a check whose certified ROA beats the best so far by min_improvement
-//   makes the model a candidate. At the end the best candidates are confirmed on the dense
+//   makes the model a candidate. With TrainerOptions::prove set, phase 2 starts on the check
+//   grid's verdict and the phase-1 model is confirmed on the dense grid only if it is the
+//   fallback (below), since nothing is returned that the final check has not seen.
+//   At the end the best candidates are confirmed on the dense
 //   grid, best first; the first that passes with a larger ROA than the phase-1 model (and
 //   that TrainerOptions::prove accepts, when set) is returned, else the phase-1 model (if
 //   prove accepts it). A returned certified model has always passed the dense grid (its ROA,
