@@ -85,6 +85,38 @@ TEST(TrainAndCertifyTest, TheReturnedModelsLevelIsSoundlyProven) {
   EXPECT_EQ(replay.rho, r.sound->rho);
 }
 
+// The soft-area objective certifies, and proves, a larger ROA than the shaping growth on the
+// same short, seeded run, on both built-in 2-D systems.
+TEST(TrainAndCertifyTest, SoftAreaProvesALargerRegionThanShaping) {
+  const SystemRegistry registry = SystemRegistry::WithBuiltins();
+  const MethodEntry& ours = FindMethod("ours");
+  for (const std::string name : {"pendulum", "path_following"}) {
+    const Problem problem = Problem::Default(registry.Create(name, {}));
+    TrainerOptions options = MethodTrainerOptions(registry.Find(name), ours);
+    options.network.hidden = {16, 16};
+    options.network.output_dim = 8;
+    // 4x coarser dense grid; at 10x it passes grown models whose level the proof refutes.
+    options.verify_spacing *= 4;
+    options.random_points = 10000;
+    options.grow_epochs = 100;
+    double area[2] = {0.0, 0.0};
+    for (int shaping = 0; shaping < 2; ++shaping) {
+      TrainerOptions o = options;
+      if (shaping) {
+        o.roa_objective = "shaping";
+        o.grow_lr = 1e-3;
+      }
+      const TrainAndCertifyResult r = TrainAndCertify(problem, ours, o);
+      ASSERT_TRUE(r.verified) << name << " " << o.roa_objective << ": " << r.training.stop_reason;
+      ASSERT_TRUE(r.sound.has_value() && r.sound->proven) << name << " " << o.roa_objective;
+      EXPECT_EQ(r.sound->rho, r.training.certificate.rho);
+      area[shaping] = r.training.certificate.roa_area;
+    }
+    EXPECT_GT(area[0], 1.1 * area[1]) << name << ": soft area " << area[0] << ", shaping "
+                                      << area[1];
+  }
+}
+
 TEST(TrainAndCertifyTest, BadOptionsFailBeforeTraining) {
   const SystemRegistry registry = SystemRegistry::WithBuiltins();
   const Problem problem = Problem::Default(registry.Create("pendulum", {}));
