@@ -70,7 +70,7 @@ TrainResult Trainer::Train(const Problem& problem,
   unshaped_options.shaping = false;
   const ClfLoss unshaped_loss(unshaped_options, model.problem);
   ClfLossOptions grow_options = loss_options;
-  if (options_.roa_objective == "soft_area") {
+  if (GrowsSoftArea(options_, problem.n())) {
     grow_options.shaping = false;
     grow_options.soft_area = true;
   }

@@ -115,7 +115,8 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
        [](const TrainerOptions& o) { return std::string(o.loss.shaping ? "true" : "false"); }},
       {"roa_objective",
        "what ROA growth (phase 2) optimises: soft_area (the soft share of the points below a "
-       "soft minimum of V on the faces of the domain) or shaping (the shaping term)",
+       "soft minimum of V on the faces of the domain), shaping (the shaping term) or auto "
+       "(soft_area up to 2 states, shaping beyond)",
        [](TrainerOptions& o, const std::string& t) {
          ValidateRoaObjective(t);
          o.roa_objective = t;
@@ -281,8 +282,14 @@ void TrainerOptions::Validate() const {
 }
 
 void ValidateRoaObjective(const std::string& objective) {
-  if (objective != "soft_area" && objective != "shaping")
-    throw InputError("option roa_objective = '" + objective + "' must be soft_area or shaping");
+  if (objective != "auto" && objective != "soft_area" && objective != "shaping")
+    throw InputError("option roa_objective = '" + objective +
+                     "' must be auto, soft_area or shaping");
+}
+
+bool GrowsSoftArea(const TrainerOptions& options, int state_dim) {
+  return options.roa_objective == "soft_area" ||
+         (options.roa_objective == "auto" && state_dim <= 2);
 }
 
 void ValidateSampling(const std::string& sampling) {

@@ -39,10 +39,11 @@ struct TrainerOptions {
   // Loss weights (paper's table), shaping on by default.
   ClfLossOptions loss;
   // What phase 2 (ROA growth) optimises besides the Lyapunov risk and the clip term:
-  // "soft_area" (the soft-area objective of train/losses/clf_loss.h, without shaping) or
-  // "shaping" (the shaping term when shaping is on, else nothing). Phase 1 is the paper's
-  // Algorithm 1 either way (shaping as `loss.shaping` says).
-  std::string roa_objective = "soft_area";
+  // "soft_area" (the soft-area objective of train/losses/clf_loss.h, without shaping),
+  // "shaping" (the shaping term when shaping is on, else nothing) or "auto": soft_area up to
+  // 2 states, shaping beyond (hcw: 0.77 % of Omega with soft_area, 17.8 % with shaping;
+  // docs/training.md). Phase 1 is the paper's Algorithm 1 either way.
+  std::string roa_objective = "auto";
 
   // The baselines' loop (train/loop/baseline_loop.h): baseline_samples uniform training points
   // (NLC: 500) plus the counterexamples found, Adam at `lr`, a check every
@@ -127,8 +128,10 @@ struct TrainerOptions {
 bool UsesGrids(const TrainerOptions& options, int state_dim);
 // Throws InputError unless `sampling` is "grid", "points" or "auto".
 void ValidateSampling(const std::string& sampling);
-// Throws InputError unless `objective` is "soft_area" or "shaping".
+// Throws InputError unless `objective` is "auto", "soft_area" or "shaping".
 void ValidateRoaObjective(const std::string& objective);
+// Whether phase 2 optimises the soft area (roa_objective, "auto" resolved for state_dim).
+bool GrowsSoftArea(const TrainerOptions& options, int state_dim);
 // The sparse training grid (learn_spacing) or learn_points Halton points of `domain`.
 Mat TrainingPoints(const TrainerOptions& options, const Box& domain);
 // The check inside the loop (check_spacing or check_points; no random points with a grid)
