@@ -75,7 +75,16 @@ int RunSoundVerify(const Model& model, const VerifyArgs& args) {
     std::cout << "  failed box centre (" << d.failed[i].centre.transpose()
               << "): V' = " << d.failed[i].vdot_centre
               << (d.failed[i].counterexample ? "  COUNTEREXAMPLE" : "  (looseness)") << "\n";
+  // A level below the one asked for is said, and fails an explicit --rho.
+  const bool lowered = options.rho > 0.0 && cert.rho < options.rho;
+  const bool explicit_level = args.rho > 0.0;
+  if (lowered)
+    std::cout << "  " << (explicit_level ? "NOT proven at the requested level: " : "note: ")
+              << "the level proven, rho = " << FormatShort(cert.rho)
+              << ", is below the wanted rho = " << FormatShort(options.rho)
+              << " (V on the boundary of Omega, or the failed boxes, lowered it)\n";
   nlohmann::json json = SoundCertificateJson(model, cert, options);
+  if (options.rho > 0.0) json["wanted_rho"] = options.rho;
   if (!args.boxes.empty() && !d.leaves.empty()) {
     ProofBoxesHeader header{ModelHash(model), model.problem.system->name(), cert.rho,
                             options.boxes};
@@ -90,7 +99,7 @@ int RunSoundVerify(const Model& model, const VerifyArgs& args) {
     WriteFileAtomically(args.out, json.dump(2) + "\n");
     std::cout << "wrote " << args.out << "\n";
   }
-  return cert.proven ? 0 : kExitNotCertified;
+  return cert.proven && !(lowered && explicit_level) ? 0 : kExitNotCertified;
 }
 
 int RunVerify(const SystemRegistry& registry, const VerifyArgs& args) {

@@ -283,12 +283,23 @@ TEST_F(CliTest, HandWrittenModels) {
   EXPECT_EQ(both["ipopt"]["violation_found"], false);
   EXPECT_TRUE(both["comparison"].contains("solver_violations_missed_by_grid"));
   EXPECT_LT(both["ipopt"]["max_vdot"].get<double>(), 0.0);
-  // The sound verifier with the LQR law (generic interval bound of V'): proven at rho = 2.
-  r = RunLyap("verify " + Path("lqr.json") + " --verifier sound --rho 2 --out " +
+  // The sound verifier with the LQR law (generic interval bound of V'): proven at rho = 0.04
+  // (V on the boundary allows about 0.0425).
+  r = RunLyap("verify " + Path("lqr.json") + " --verifier sound --rho 0.04 --out " +
               Path("sound.json"));
   EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(nlohmann::json::parse(Read(Path("sound.json")))["rho"], 0.04);
   EXPECT_EQ(nlohmann::json::parse(Read(Path("sound.json")))["decrease"]["vdot_bound"],
             "interval enclosure of V'");
+  EXPECT_EQ(nlohmann::json::parse(Read(Path("sound.json")))["wanted_rho"], 0.04);
+  // A level far above what V on the boundary allows is lowered, said, and fails --rho.
+  r = RunLyap("verify " + Path("lqr.json") + " --verifier sound --rho 1e308 --out " +
+              Path("sound_high.json"));
+  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("NOT proven at the requested level"), std::string::npos) << r.output;
+  const auto high = nlohmann::json::parse(Read(Path("sound_high.json")));
+  EXPECT_LT(high["rho"].get<double>(), 1e308);
+  EXPECT_EQ(high["wanted_rho"], 1e308);
   WriteFile("bad.json", R"({"system": {"name": "pendulum"},
     "clf": {"kind": "quadratic", "P": [[1.0, 0.0], [0.0, 1.0]]},
     "controller": {"kind": "lqr", "K": [[0.0, 0.0]]}})");
