@@ -188,6 +188,21 @@ void AddVerify(CLI::App& app, VerifyArgs& args) {
        "Also state the verdict with the ball |s - s*| < R unchecked, as NLC-style methods do "
        "(default: the model's own, 0 for lyap's method)")
       ->check(CLI::NonNegativeNumber);
+  // An option the chosen verifier would ignore is refused, not dropped.
+  v->callback([v, &args] {
+    const bool sound = args.verifier == "sound" || !args.replay.empty();
+    for (const char* name :
+         {"--rho", "--boxes", "--ball-radius", "--min-half-width", "--max-boxes"})
+      if (!sound && v->count(name) > 0)
+        throw CLI::ValidationError(name, StrCat("applies only to --verifier sound, not to --verifier ",
+                                                args.verifier));
+    for (const char* name : {"--spacing", "--random-points", "--points", "--simulations",
+                             "--starts", "--ipopt-print", "--overlooked-radius"})
+      if (sound && v->count(name) > 0)
+        throw CLI::ValidationError(name, "does not apply to --verifier sound or --replay");
+    if (v->count("--out") > 0 && args.out.empty())
+      throw CLI::ValidationError("--out", "needs a file name");
+  });
 }
 
 }  // namespace lyap::cli

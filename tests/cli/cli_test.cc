@@ -513,4 +513,20 @@ TEST_F(CliTest, ThreadCountsAreBounded) {
   EXPECT_EQ(RunLyap("verify " + model + " --spacing 0.05 --random-points 0 --threads 2").code, 0);
 }
 
+// Options the chosen verifier would ignore are refused, naming the option; so is an empty --out.
+TEST_F(CliTest, OptionsAVerifierIgnoresAreRefused) {
+  ASSERT_EQ(RunLyap("train --system pendulum --method lqr --set verify_spacing=0.05 "
+                    "--set random_points=0 --quiet --no-sound --out " +
+                    Path("lqr"))
+                .code,
+            0);
+  const std::string model = Path("lqr") + "/model.json";
+  ExpectError(RunLyap("verify " + model + " --verifier grid --rho 5"), "--rho");
+  ExpectError(RunLyap("verify " + model + " --max-boxes 100"), "applies only to --verifier sound");
+  ExpectError(RunLyap("verify " + model + " --verifier sound --spacing 0.1"),
+              "does not apply to --verifier sound");
+  ExpectError(RunLyap("verify " + model + " --spacing 0.05 --out ''"), "needs a file name");
+  EXPECT_EQ(RunLyap("verify " + model + " --verifier sound --rho 0.01 --max-boxes 100000").code, 0);
+}
+
 }  // namespace
