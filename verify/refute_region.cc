@@ -47,6 +47,11 @@ RegionRefutation RefuteRegion(const Model& model, double rho, const RefuteRegion
       out.incomplete = StrCat(out.simulation.unfinished, " of ", starts.cols(),
                               " simulations did not finish within ",
                               options.simulator.max_wall_seconds, " s of computing each");
+    else if (!out.simulation.inconclusive.empty())
+      out.incomplete = StrCat(out.simulation.inconclusive.size(), " of ", starts.cols(),
+                              " simulations neither converged within ",
+                              options.simulator.time_limit,
+                              " s nor contradicted the set (time limit or integrator failure)");
   }
 
   out.points.resize(p.n(), static_cast<long>(points.size()));

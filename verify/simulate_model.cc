@@ -82,10 +82,24 @@ ModelSimulation SimulateModel(const Model& model, const Mat& starts,
     out.contradictions.push_back(StrCat(
         "CONTRADICTION: trajectory ", j, " starts inside the certified ROA (V = ", out.start_V[j],
         " <= ", region.rho, ") and ",
-        t.converged() ? StrCat("V rose by ", t.max_v_increase, " along it")
-                      : StrCat("did not converge (", ToString(t.outcome), " at t = ", t.end_time,
-                               ", |s - s*| = ", t.final_distance, ")"),
+        t.outcome == TrajectoryOutcome::kLeftDomain
+            ? StrCat("left the domain at t = ", t.end_time)
+            : StrCat("V rose by ", t.max_v_increase, " along it"),
         ": the certificate (", region.description, ") is contradicted"));
+  }
+  if (!r.inconclusive.empty()) {
+    int limit = 0, failed = 0, wall = 0;
+    for (int j : r.inconclusive) {
+      const TrajectoryOutcome o = out.trajectories[j].outcome;
+      limit += o == TrajectoryOutcome::kTimeLimit;
+      failed += o == TrajectoryOutcome::kSolverFailure;
+      wall += o == TrajectoryOutcome::kWallClockLimit;
+    }
+    out.inconclusive = StrCat(
+        "INCONCLUSIVE: ", r.inconclusive.size(),
+        " trajectories from inside the certified ROA neither converged nor contradict it (",
+        limit, " reached the time limit of ", options.time_limit, " s with V decreasing, ",
+        failed, " integrator failures, ", wall, " stopped by the wall clock)");
   }
   return out;
 }

@@ -30,6 +30,7 @@ struct ModelSimulation {
   std::string text;     // the summary lines
   // One line per trajectory that contradicts the certificate (empty: none).
   std::vector<std::string> contradictions;
+  std::string inconclusive;  // what stopped the inconclusive trajectories; empty when none
 };
 
 // `context` goes into simulation.json's "context" beside the region's level and source.

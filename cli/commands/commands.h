@@ -22,6 +22,7 @@ namespace lyap::cli {
 constexpr int kExitFailure = 1;
 constexpr int kExitUsage = 2;
 constexpr int kExitNotCertified = 3;
+constexpr int kExitInconclusive = 4;  // simulate: nothing contradicted, not everything converged
 constexpr int kExitInterrupted = 130;
 
 // Set by SIGINT/SIGTERM during `lyap train`: the trainer stops at the next epoch and the

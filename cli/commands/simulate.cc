@@ -50,7 +50,9 @@ int RunSimulate(const SystemRegistry& registry, const SimulateArgs& args) {
   std::cout << simulation.text << "wrote " << args.out << "/trajectories.csv, simulation.json\n";
   if (!figures.empty()) PrintFigures(figures);
   for (const std::string& line : simulation.contradictions) std::cerr << "lyap: " << line << "\n";
-  return simulation.contradictions.empty() ? 0 : kExitNotCertified;
+  if (!simulation.inconclusive.empty()) std::cerr << "lyap: " << simulation.inconclusive << "\n";
+  if (!simulation.contradictions.empty()) return kExitNotCertified;
+  return simulation.inconclusive.empty() ? 0 : kExitInconclusive;
 }
 
 void AddSimulate(CLI::App& app, SimulateArgs& args) {

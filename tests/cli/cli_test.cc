@@ -118,7 +118,7 @@ TEST_F(CliTest, HigherDimensionalSystemsTrainVerifySimulateAndPlot) {
     EXPECT_NE(v.output.find("sampled check"), std::string::npos) << v.output;
     const Result sim = RunLyap("simulate " + dir + "/model.json --from box --n 4 --out " + dir +
                                "/sim");
-    EXPECT_TRUE(sim.code == 0 || sim.code == 3) << sim.output;
+    EXPECT_TRUE(sim.code == 0 || sim.code == 3 || sim.code == 4) << sim.output;
     EXPECT_TRUE(fs::exists(dir + "/sim/trajectories.csv")) << sim.output;
     const Result plot = RunLyap("plot " + dir + "/model.json --out " + dir + "/fig");
     EXPECT_EQ(plot.code, 0) << plot.output;
@@ -328,6 +328,17 @@ TEST_F(CliTest, SimulateAndPlot) {
   EXPECT_EQ(sim["summary"]["started_in_roa"], 12);
   EXPECT_EQ(sim["summary"]["converged_in_roa"], 12);
   EXPECT_TRUE(sim["summary"]["contradictions"].empty());
+  EXPECT_TRUE(sim["summary"]["inconclusive"].empty());
+  // Too short a time limit to converge: inconclusive (exit 4), not a contradiction.
+  const Result short_run = RunLyap("simulate " + Path("run/model.json") +
+                                   " --n 3 --time-limit 0.01 --out " + Path("sim_short"));
+  EXPECT_EQ(short_run.code, 4) << short_run.output;
+  EXPECT_NE(short_run.output.find("INCONCLUSIVE: 3 trajectories"), std::string::npos)
+      << short_run.output;
+  EXPECT_EQ(short_run.output.find("CONTRADICTION"), std::string::npos) << short_run.output;
+  const auto short_sim = nlohmann::json::parse(Read(Path("sim_short/simulation.json")));
+  EXPECT_TRUE(short_sim["summary"]["contradictions"].empty());
+  EXPECT_EQ(short_sim["summary"]["inconclusive"].size(), 3u);
   for (const auto& tr : sim["trajectories"]) {
     EXPECT_EQ(tr["outcome"], "converged");
     EXPECT_EQ(tr["v_decreasing"], true);

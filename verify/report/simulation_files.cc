@@ -68,12 +68,19 @@ SimulationReport Summarise(const std::vector<Trajectory>& trajectories, const Ve
     r.started_in_roa += inside;
     r.converged_in_roa += inside && t.converged();
     r.v_decreasing += t.v_decreasing;
-    // A trajectory stopped by the wall clock is unfinished: not converging yet is no
-    // contradiction, V rising on the way is.
+    // Evidence against the certificate from a start inside it: the trajectory leaves Omega, or
+    // V rises along it (not judged on a failed integration, whose samples prove nothing).
+    // Not converging by the time limit, an integrator failure or the wall clock is no
+    // evidence either way: inconclusive.
     const bool unfinished = t.outcome == TrajectoryOutcome::kWallClockLimit;
+    const bool failed = t.outcome == TrajectoryOutcome::kSolverFailure;
     r.unfinished += unfinished;
-    if (inside && ((!t.converged() && !unfinished) || !t.v_decreasing))
+    const bool contradicts =
+        inside && (t.outcome == TrajectoryOutcome::kLeftDomain || (!t.v_decreasing && !failed));
+    if (contradicts)
       r.contradictions.push_back(j);
+    else if (inside && !t.converged())
+      r.inconclusive.push_back(j);
     if (t.converged()) times.push_back(t.time_to_converge);
     r.max_abs_u = std::max(r.max_abs_u, t.max_abs_u);
   }
@@ -128,6 +135,7 @@ nlohmann::json SimulationJson(const std::vector<Trajectory>& trajectories, const
       {"converged_in_roa", r.converged_in_roa},
       {"v_decreasing", r.v_decreasing},
       {"contradictions", r.contradictions},
+      {"inconclusive", r.inconclusive},
       {"unfinished", r.unfinished},
       {"median_time_to_converge",
        r.median_time_to_converge >= 0 ? json(r.median_time_to_converge) : json(nullptr)},

@@ -21,8 +21,8 @@ Mat ReadStatesFile(const std::filesystem::path& path, int n);
 std::string TrajectoriesCsv(const Problem& problem, const std::vector<Trajectory>& trajectories);
 
 // What the simulation established. rho > 0: the certified level the starts are compared
-// with (inside: V(s0) <= rho); a trajectory that starts inside and does not converge
-// contradicts the certificate.
+// with (inside: V(s0) <= rho); a trajectory that starts inside and leaves Omega, or along
+// which V rises, contradicts the certificate; one that only fails to converge is inconclusive.
 struct SimulationReport {
   int total = 0;
   int converged = 0;
@@ -31,6 +31,9 @@ struct SimulationReport {
   int v_decreasing = 0;
   int unfinished = 0;  // stopped by SimulatorOptions::max_wall_seconds
   std::vector<int> contradictions;  // indices of trajectories that contradict the certificate
+  // Started inside, did not converge, contradict nothing: the time limit, an integrator
+  // failure or the wall clock stopped them.
+  std::vector<int> inconclusive;
   double median_time_to_converge = -1.0;
   double max_time_to_converge = -1.0;
   double max_abs_u = 0.0;
