@@ -121,14 +121,16 @@ struct SosClfCase {
   SosClf clf;
   ClfBoundedController controller;
 };
+// q1: the CLF controller's margin inside the input bounds (the paper's 2; less where the
+// bounds are tighter, e.g. hcw's |u_i| <= 1).
 inline SosClfCase MakeSosClfCase(const std::string& system, uint64_t seed, std::vector<int> hidden,
-                                 int output_dim) {
+                                 int output_dim, double q1 = 2.0) {
   Problem p = Problem::Default(SystemRegistry::WithBuiltins().Create(system, {}));
   SosClfOptions o;
   o.hidden = std::move(hidden);
   o.output_dim = output_dim;
   ClfControllerOptions c;
-  c.q1 = Vec::Constant(p.m(), 2.0);
+  c.q1 = Vec::Constant(p.m(), q1);
   c.q2 = Vec::Constant(p.m(), 1000.0);
   SosClf clf = SosClf::Random(o, p.s_star, seed);
   ClfBoundedController u(c, p.input_bounds, p.u_star);

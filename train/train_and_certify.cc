@@ -18,9 +18,9 @@ std::string HistoryCsv(const TrainResult& r) {
   for (const EpochRecord& e : r.history)
     csv += StrCat(e.epoch, ",", TrainingPhaseName(e.phase), ",", e.loss.total, ",", e.loss.lyapunov,
                   ",", e.loss.clip, ",", e.loss.shape, ",", e.loss.roa, ",", e.loss.soft_area, ",",
-                  e.loss.fraction_above_margin, ",",
-                  e.train_points, ",", e.checked ? 1 : 0, ",", e.check_violations, ",", e.check_rho,
-                  ",", e.check_area, ",", e.best_area, ",", e.elapsed, "\n");
+                  e.loss.fraction_above_margin, ",", e.train_points, ",", e.checked ? 1 : 0, ",",
+                  e.check_violations, ",", e.check_rho, ",", e.check_area, ",", e.best_area, ",",
+                  e.elapsed, "\n");
   return csv;
 }
 
@@ -66,8 +66,7 @@ TrainAndCertifyResult TrainAndCertify(const Problem& problem, const MethodEntry&
   gate.solver.random_starts = std::min(gate.solver.random_starts, 8);
   gate.simulator.threads = options.threads;
   if (sampled)
-    run_options.accept = [&](const Model& model, const GridVerificationSummary& d,
-                             Mat* refuting) {
+    run_options.accept = [&](const Model& model, const GridVerificationSummary& d, Mat* refuting) {
       RegionRefutation r = RefuteRegion(model, d.rho_outside_ball, gate);
       const bool survived = r.survived();  // before the points move out
       *refuting = std::move(r.points);
@@ -76,8 +75,9 @@ TrainAndCertifyResult TrainAndCertify(const Problem& problem, const MethodEntry&
   // On a grid the sound verifier has the final say on the model the trainer returns: it must
   // prove the dense grid's level or one at most kLevelShortfall below it (the grid's minimum
   // of V on the faces is an upper bound of the true one, and a violation between grid points
-  // lowers the level in the proof's level rounds), else the trainer tries its next-best model. Below the grid's level the verdict is redone at the proven level, so the
-  // area reported is the proven region's. The proof of the returned model is the one reported.
+  // lowers the level in the proof's level rounds), else the trainer tries its next-best model.
+  // Below the grid's level the verdict is redone at the proven level, so the area reported is the
+  // proven region's. The proof of the returned model is the one reported.
   constexpr double kLevelShortfall = 0.01;
   auto sound_options = [&](double rho) {
     SoundCertificateOptions so;
@@ -131,17 +131,18 @@ TrainAndCertifyResult TrainAndCertify(const Problem& problem, const MethodEntry&
         {"source", "sound verifier"},
         {"grid_rho", grid_rho_of_returned},
         {"proven_rho", returned_proof->rho},
-        {"note", "the grid's certified level lowered to the level the sound verifier proved "
-                 "(when they differ), so the area is the proven region's"}};
+        {"note",
+         "the grid's certified level lowered to the level the sound verifier proved "
+         "(when they differ), so the area is the proven region's"}};
   } else if (!t.certified && t.unproven_models > 0) {
     // Every model the grid passed was refused by the proof: its claim is withdrawn.
     out.verified = false;
     out.certificate["verified"] = false;
     out.certificate["domain_verified"] = false;
-    out.certificate["withdrawn"] = StrCat(
-        "the dense grid passed ", t.unproven_models,
-        " models, but the sound verifier proved none of their levels (quick check, at most ",
-        certify.prove_max_boxes, " boxes)");
+    out.certificate["withdrawn"] =
+        StrCat("the dense grid passed ", t.unproven_models,
+               " models, but the sound verifier proved none of their levels (quick check, at most ",
+               certify.prove_max_boxes, " boxes)");
   }
   if (sampled && t.certificate.rho_outside_ball > 0.0) {
     RefuteRegionOptions final_check = certify.refute;
@@ -183,18 +184,17 @@ void WriteTrainingOutputs(const TrainAndCertifyResult& r, const std::filesystem:
 std::string TrainingReportText(const TrainAndCertifyResult& r) {
   const TrainResult& t = r.training;
   std::string text = CertificateText(t.model, t.certificate, t.train_seconds);
-  text +=
-      StrCat("  training: ", t.epochs, " epochs, ", t.stop_reason,
-             t.certified ? StrCat(", certified model from epoch ", t.certified_epoch) : "",
-             t.refuted_models > 0
-                 ? StrCat("; ", t.refuted_models, " models passed the dense check but were refuted")
-                 : "",
-             t.unproven_models > 0
-                 ? StrCat("; ", t.unproven_models,
-                          " models passed the dense check but the sound verifier did not prove "
-                          "their level")
-                 : "",
-             "\n");
+  text += StrCat("  training: ", t.epochs, " epochs, ", t.stop_reason,
+                 t.certified ? StrCat(", certified model from epoch ", t.certified_epoch) : "",
+                 t.refuted_models > 0 ? StrCat("; ", t.refuted_models,
+                                               " models passed the dense check but were refuted")
+                                      : "",
+                 t.unproven_models > 0
+                     ? StrCat("; ", t.unproven_models,
+                              " models passed the dense check but the sound verifier did not prove "
+                              "their level")
+                     : "",
+                 "\n");
   text += r.refutation_text;
   if (r.certificate.contains("withdrawn"))
     text += StrCat("  NOT certified: ", r.certificate["withdrawn"].get<std::string>(), "\n");

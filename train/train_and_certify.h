@@ -1,10 +1,11 @@
 #pragma once
 // The main job as a library function: train a method on a problem, certify the result on the
 // dense grid and prove its level with the sound verifier (bounded), which for the SOS trainer
-// on a grid decides which model is returned (the best whose level it proves). Beyond two states, where the check is
-// sampled, every model the trainer accepts must also survive the solver's search and
-// simulations from inside its set (RefuteRegion), and the verdict says it is not a proof. `lyap train` and the benchmark both
-// call it; WriteTrainingOutputs writes what `lyap train` leaves in its output directory.
+// on a grid decides which model is returned (the best whose level it proves). Beyond two
+// states, where the check is sampled, every model the trainer accepts must also survive the
+// solver's search and simulations from inside its set (RefuteRegion), and the verdict says it
+// is not a proof. `lyap train` and the benchmark both call it; WriteTrainingOutputs writes
+// what `lyap train` leaves in its output directory.
 //
 // This is the one place that joins training to the solver-backed verifiers: lyap_train itself
 // links only the grid check (docs/design.md), lyap_pipeline links both.

@@ -48,10 +48,10 @@ RegionRefutation RefuteRegion(const Model& model, double rho, const RefuteRegion
                               " simulations did not finish within ",
                               options.simulator.max_wall_seconds, " s of computing each");
     else if (!out.simulation.inconclusive.empty())
-      out.incomplete = StrCat(out.simulation.inconclusive.size(), " of ", starts.cols(),
-                              " simulations neither converged within ",
-                              options.simulator.time_limit,
-                              " s nor contradicted the set (time limit or integrator failure)");
+      out.incomplete =
+          StrCat(out.simulation.inconclusive.size(), " of ", starts.cols(),
+                 " simulations neither converged within ", options.simulator.time_limit,
+                 " s nor contradicted the set (time limit or integrator failure)");
   }
 
   out.points.resize(p.n(), static_cast<long>(points.size()));
@@ -90,7 +90,7 @@ std::string RecordRefutation(const RegionRefutation& r, const RefuteRegionOption
     certificate["domain_verified"] = false;
   }
   return r.BriefReport() +
-         (r.refuted()              ? "  REFUTED: the set holds true counterexamples; not verified\n"
+         (r.refuted()             ? "  REFUTED: the set holds true counterexamples; not verified\n"
           : !r.incomplete.empty() ? "  NOT verified: the simulations could not run or finish\n"
                                   : "  no counterexample found by the sampled check, the solver "
                                     "or the simulations: evidence, not a proof\n");

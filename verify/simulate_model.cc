@@ -95,11 +95,11 @@ ModelSimulation SimulateModel(const Model& model, const Mat& starts,
       failed += o == TrajectoryOutcome::kSolverFailure;
       wall += o == TrajectoryOutcome::kWallClockLimit;
     }
-    out.inconclusive = StrCat(
-        "INCONCLUSIVE: ", r.inconclusive.size(),
-        " trajectories from inside the certified ROA neither converged nor contradict it (",
-        limit, " reached the time limit of ", options.time_limit, " s with V decreasing, ",
-        failed, " integrator failures, ", wall, " stopped by the wall clock)");
+    out.inconclusive =
+        StrCat("INCONCLUSIVE: ", r.inconclusive.size(),
+               " trajectories from inside the certified ROA neither converged nor contradict it (",
+               limit, " reached the time limit of ", options.time_limit, " s with V decreasing, ",
+               failed, " integrator failures, ", wall, " stopped by the wall clock)");
   }
   return out;
 }

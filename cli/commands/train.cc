@@ -56,13 +56,13 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
           static_cast<long long>(e.check_violations), e.check_rho, e.check_area, e.best_area);
       return;
     }
-    std::fprintf(stderr,
-                 "[%7.1fs] epoch %4d %-4s loss %.4g (lya %.3g clip %.3g shape %.3g roa %.3g) points %lld | "
-                 "check: %lld violations, rho %.4g, area %.4g | best %.4g\n",
-                 e.elapsed, e.epoch, TrainingPhaseName(e.phase), e.loss.total, e.loss.lyapunov,
-                 e.loss.clip, e.loss.shape, e.loss.roa, static_cast<long long>(e.train_points),
-                 static_cast<long long>(e.check_violations), e.check_rho, e.check_area,
-                 e.best_area);
+    std::fprintf(
+        stderr,
+        "[%7.1fs] epoch %4d %-4s loss %.4g (lya %.3g clip %.3g shape %.3g roa %.3g) points %lld | "
+        "check: %lld violations, rho %.4g, area %.4g | best %.4g\n",
+        e.elapsed, e.epoch, TrainingPhaseName(e.phase), e.loss.total, e.loss.lyapunov, e.loss.clip,
+        e.loss.shape, e.loss.roa, static_cast<long long>(e.train_points),
+        static_cast<long long>(e.check_violations), e.check_rho, e.check_area, e.best_area);
   };
   if (!options.quiet)
     std::fprintf(stderr, "lyap train: %s, method %s, seed %llu, shaping %s, %lld threads\n",

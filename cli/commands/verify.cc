@@ -194,8 +194,8 @@ void AddVerify(CLI::App& app, VerifyArgs& args) {
     for (const char* name :
          {"--rho", "--boxes", "--ball-radius", "--min-half-width", "--max-boxes"})
       if (!sound && v->count(name) > 0)
-        throw CLI::ValidationError(name, StrCat("applies only to --verifier sound, not to --verifier ",
-                                                args.verifier));
+        throw CLI::ValidationError(
+            name, StrCat("applies only to --verifier sound, not to --verifier ", args.verifier));
     for (const char* name : {"--spacing", "--random-points", "--points", "--simulations",
                              "--starts", "--ipopt-print", "--overlooked-radius"})
       if (sound && v->count(name) > 0)

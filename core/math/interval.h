@@ -40,8 +40,9 @@ inline constexpr int kLibmUlps = 8;
 // 2^-1022 term exceeds the spacing 2^-1074; rounding is monotone), so it bounds a result
 // that lies within k ulps of x. Twice the needed step: slack for a step that crosses a
 // binade. The floor is the smallest normal double, not the smallest subnormal: a subnormal
-// operand costs this CPU a microcode assist on every step (measured: one network enclosure
-// 1.85 ms with 2^-1074, 0.15 ms without), and a larger step is still outward.
+// operand costs this CPU a microcode assist on every step (measured: one enclosure of a
+// 2-32-32-16 network with its jets, 1.26 ms with 2^-1074, 0.11 ms without), and a larger
+// step is still outward.
 inline double OutwardStep(double x, int ulps) {
   return (2.0 * ulps) * (std::abs(x) * 0x1p-52 + 0x1p-1022);
 }

@@ -14,9 +14,9 @@ SystemEntry Hcw::Entry() {
   };
   // |u_i| <= 1: q1 must leave room for the clipped cancellation inside the bounds
   // (docs/systems.md); the rest as for the paper's systems.
-  e.training_defaults = {{"q1", 0.5}, {"margin_b", 0.02}, {"lr", 0.01}, {"find_shaping_epochs", 300},
-                         {"grow_lr", 0.001},
-                         {"k", 0.1}, {"batch_size", 4096}};
+  e.training_defaults = {
+      {"q1", 0.5},        {"margin_b", 0.02}, {"lr", 0.01},        {"find_shaping_epochs", 300},
+      {"grow_lr", 0.001}, {"k", 0.1},         {"batch_size", 4096}};
   e.make = [](const ParameterValues& p) { return std::make_unique<Hcw>(p); };
   return e;
 }

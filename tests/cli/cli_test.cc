@@ -116,8 +116,8 @@ TEST_F(CliTest, HigherDimensionalSystemsTrainVerifySimulateAndPlot) {
         RunLyap("verify " + dir + "/model.json --points 50000 --starts 8 --simulations 8");
     EXPECT_TRUE(v.code == 0 || v.code == 3) << v.output;
     EXPECT_NE(v.output.find("sampled check"), std::string::npos) << v.output;
-    const Result sim = RunLyap("simulate " + dir + "/model.json --from box --n 4 --out " + dir +
-                               "/sim");
+    const Result sim =
+        RunLyap("simulate " + dir + "/model.json --from box --n 4 --out " + dir + "/sim");
     EXPECT_TRUE(sim.code == 0 || sim.code == 3 || sim.code == 4) << sim.output;
     EXPECT_TRUE(fs::exists(dir + "/sim/trajectories.csv")) << sim.output;
     const Result plot = RunLyap("plot " + dir + "/model.json --out " + dir + "/fig");

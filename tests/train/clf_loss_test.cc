@@ -13,7 +13,7 @@ using testing::RandomPoints;
 using LossCase = testing::SosClfCase;
 
 LossCase Make(const std::string& system, uint64_t seed) {
-  return testing::MakeSosClfCase(system, seed, {12, 10}, 6);
+  return testing::MakeSosClfCase(system, seed, {12, 10}, 6, system == "hcw" ? 0.5 : 2.0);
 }
 
 // V' = grad V . s' equals the derivative of V along the closed-loop velocity.
@@ -39,9 +39,10 @@ TEST(ClfLossTest, VdotMatchesDirectionalDerivative) {
 
 // d(loss)/d(theta) against central differences, for both clip terms, with shaping, on random
 // points and on s* and the domain's corners (saturated input there); with the soft-area
-// objective once per system (its level depends on theta through V on the faces).
+// objective once per system (its level depends on theta through V on the faces); hcw has 4
+// states and 2 inputs.
 TEST(ClfLossTest, GradientMatchesFiniteDifferences) {
-  for (const std::string system : {"pendulum", "path_following"}) {
+  for (const std::string system : {"pendulum", "path_following", "hcw"}) {
     for (int variant = 0; variant < 3; ++variant) {
       const ClipLoss clip = variant == 1 ? ClipLoss::kPaper : ClipLoss::kSurrogate;
       LossCase s = Make(system, 5);

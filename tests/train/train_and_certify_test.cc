@@ -112,8 +112,8 @@ TEST(TrainAndCertifyTest, SoftAreaProvesALargerRegionThanShaping) {
       EXPECT_EQ(r.sound->rho, r.training.certificate.rho);
       area[shaping] = r.training.certificate.roa_area;
     }
-    EXPECT_GT(area[0], 1.1 * area[1]) << name << ": soft area " << area[0] << ", shaping "
-                                      << area[1];
+    EXPECT_GT(area[0], 1.1 * area[1])
+        << name << ": soft area " << area[0] << ", shaping " << area[1];
   }
 }
 

@@ -116,9 +116,7 @@ TEST(TrainerTest, AModelTheFinalCheckRefusesIsNeverReturnedAsCertified) {
   // Runs are deterministic: the same models are asked in the same order, the phase-1 model
   // last. Accepting only that one returns it.
   size_t call = 0;
-  o.prove = [&](const Model&, GridVerificationSummary&) {
-    return ++call == asked_rho.size();
-  };
+  o.prove = [&](const Model&, GridVerificationSummary&) { return ++call == asked_rho.size(); };
   const TrainResult fallback = Trainer(o).Train(p);
   EXPECT_TRUE(fallback.certified);
   EXPECT_EQ(fallback.certificate.rho, asked_rho.back());

@@ -112,8 +112,8 @@ TrainResult Trainer::Train(const Problem& problem,
   std::vector<Candidate> candidates;
   // The phase-1 model that met the paper's criterion on the dense grid, if any.
   std::optional<Candidate> found;
-  GridVerificationSummary found_summary;
-  bool found_confirmed = true;  // found_summary is its dense verdict (else not yet run)
+  // Its dense verdict, once run (at once without `prove`, else when it is the fallback).
+  std::optional<GridVerificationSummary> found_summary;
   double best_check_area = 0.0;  // over all checks: decides candidates
   double grow_best_area = 0.0;   // over phase 2 only: decides the plateau
   int stale = 0, grow_epoch = 0;
@@ -140,27 +140,22 @@ TrainResult Trainer::Train(const Problem& problem,
         best_check_area = s.area;
         candidates.push_back({s.area, epoch, clf.parameters()});
       }
-      if (!growing && s.domain_verified && options_.prove) {
-        // The final check decides what is returned, so the phase-1 model's dense confirmation
-        // waits until it is needed: when no grown candidate is returned (below).
-        found = Candidate{s.area, epoch, clf.parameters()};
-        found_confirmed = false;
-        grow_best_area = s.area;
-        growing = true;
-        adam = Adam(AdamOptions{options_.grow_lr}, static_cast<int>(theta.size()));
-      } else if (!growing && s.domain_verified) {
-        // The paper's stop rule, confirmed on the dense grid; then phase 2 starts.
-        const GridVerificationSummary d = dense.Verify(loop);
-        if (ClaimOf(d).domain_verified && !accepted(d)) {
+      if (!growing && s.domain_verified) {
+        // The paper's stop rule, confirmed on the dense grid; then phase 2 starts. When
+        // `prove` decides what is returned, the confirmation waits until the phase-1 model is
+        // needed as the fallback (below).
+        std::optional<GridVerificationSummary> d;
+        if (!options_.prove) d = dense.Verify(loop);
+        if (d && ClaimOf(*d).domain_verified && !accepted(*d)) {
           set_counterexamples(refuting);
-        } else if (ClaimOf(d).domain_verified) {
+        } else if (!d || ClaimOf(*d).domain_verified) {
           found = Candidate{s.area, epoch, clf.parameters()};
           found_summary = d;
           grow_best_area = s.area;
           growing = true;
           adam = Adam(AdamOptions{options_.grow_lr}, static_cast<int>(theta.size()));
         } else {
-          set_counterexamples(d.counterexamples);
+          set_counterexamples(d->counterexamples);
         }
       } else if (growing) {
         const bool grew = s.verified && s.area > grow_best_area * (1.0 + options_.min_improvement);
@@ -241,8 +236,9 @@ TrainResult Trainer::Train(const Problem& problem,
     if (found && it->epoch == found->epoch) break;  // the phase-1 model: tried last
     clf.set_parameters(it->theta);
     GridVerificationSummary d = dense.Verify(loop);
-    const double found_area =
-        !found ? 0.0 : found_confirmed ? ClaimOf(found_summary).area : found->check_area;
+    const double found_area = !found          ? 0.0
+                              : found_summary ? ClaimOf(*found_summary).area
+                                              : found->check_area;
     if (ClaimOf(d).verified && (!found || ClaimOf(d).area > found_area) && accepted(d) &&
         proven(d)) {
       result.certified = true;
@@ -254,15 +250,15 @@ TrainResult Trainer::Train(const Problem& problem,
   if (!result.certified && found) {
     clf.set_parameters(found->theta);
     bool confirmed = true;
-    if (!found_confirmed) {
+    if (!found_summary) {
       found_summary = dense.Verify(loop);
-      confirmed = ClaimOf(found_summary).domain_verified && accepted(found_summary);
+      confirmed = ClaimOf(*found_summary).domain_verified && accepted(*found_summary);
     }
-    if (confirmed && proven(found_summary)) {
+    if (confirmed && proven(*found_summary)) {
       result.certified = true;
       result.certified_epoch = found->epoch;
     }
-    result.certificate = found_summary;
+    result.certificate = *found_summary;
   }
   if (!result.certified && !found) {
     // No ROA passed the dense grid: report the last model's verdict.

@@ -53,7 +53,7 @@ struct EpochRecord {
 };
 
 struct TrainResult {
-  bool certified = false;  // `model` passed the dense grid (and TrainerOptions::prove)
+  bool certified = false;               // `model` passed the dense grid (and TrainerOptions::prove)
   Model model;                          // the certified model, or the last one if none
   GridVerificationSummary certificate;  // dense-grid verdict of `model`
   int epochs = 0;                       // Adam epochs run

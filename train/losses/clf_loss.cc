@@ -75,46 +75,43 @@ struct BlockResult {
 }  // namespace
 
 // Serial over the face points (a few thousand, against the loss's 10^5): the sums are then
-// in a fixed order whatever the thread count.
-double ClfLoss::SoftLevel(const SosClf& clf, Vec* drho_dV) const {
+// in a fixed order whatever the thread count. Each block keeps its workspace, so the backward
+// pass does not evaluate the face points again.
+ClfLoss::SoftLevelPass ClfLoss::SoftLevel(const SosClf& clf, bool with_gradient) const {
   const int F = static_cast<int>(face_points_.cols()), n = problem_.n();
   const int B = options_.block_size;
-  auto ws = clf.CreateWorkspace(B);
+  SoftLevelPass out;
   Vec V(F);
   Mat grad_V(n, B);
   for (int first = 0; first < F; first += B) {
     const int count = std::min(B, F - first);
+    out.blocks.push_back(clf.CreateWorkspace(count));
     clf.Evaluate(face_points_.middleCols(first, count), V.segment(first, count),
-                 grad_V.leftCols(count), *ws);
+                 grad_V.leftCols(count), *out.blocks.back());
   }
   const double v_min = V.minCoeff();
-  if (!(v_min > 0.0) || !std::isfinite(v_min)) return 0.0;  // no level: the term is off
+  if (!(v_min > 0.0) || !std::isfinite(v_min)) return out;  // no level: the term is off
   // rho = v_min (sum_j (v_min / V_j)^p)^(-1/p): every ratio <= 1, no overflow.
   const double p = options_.roa_softmin_power;
   double sum = 0.0;
   for (int j = 0; j < F; ++j) sum += std::pow(v_min / V[j], p);
-  const double rho = v_min * std::pow(sum, -1.0 / p);
-  if (drho_dV) {
-    drho_dV->resize(F);
-    for (int j = 0; j < F; ++j) (*drho_dV)[j] = std::pow(rho / V[j], p + 1.0);
+  out.rho = v_min * std::pow(sum, -1.0 / p);
+  if (with_gradient) {
+    out.drho_dV.resize(F);
+    for (int j = 0; j < F; ++j) out.drho_dV[j] = std::pow(out.rho / V[j], p + 1.0);
   }
-  return rho;
+  return out;
 }
 
-void ClfLoss::BackwardThroughSoftLevel(const SosClf& clf, const Vec& drho_dV, double rho_bar,
-                                       Vec& gradient, Vec& phi_star_bar) const {
+void ClfLoss::BackwardThroughSoftLevel(const SosClf& clf, const SoftLevelPass& level,
+                                       double rho_bar, Vec& gradient, Vec& phi_star_bar) const {
   const int F = static_cast<int>(face_points_.cols()), n = problem_.n();
   const int B = options_.block_size;
-  auto ws = clf.CreateWorkspace(B);
-  Vec V(B);
-  Mat grad_V(n, B);
   const Mat grad_V_bar = Mat::Zero(n, B);
-  for (int first = 0; first < F; first += B) {
+  for (int first = 0, b = 0; first < F; first += B, ++b) {
     const int count = std::min(B, F - first);
-    clf.Evaluate(face_points_.middleCols(first, count), V.head(count), grad_V.leftCols(count),
-                 *ws);
-    clf.Backward(rho_bar * drho_dV.segment(first, count), grad_V_bar.leftCols(count), *ws,
-                 gradient, phi_star_bar);
+    clf.Backward(rho_bar * level.drho_dV.segment(first, count), grad_V_bar.leftCols(count),
+                 *level.blocks[b], gradient, phi_star_bar);
   }
 }
 
@@ -133,9 +130,10 @@ LossTerms ClfLoss::Evaluate(const SosClf& clf, const Controller& controller, con
   Mat block_gradient(gradient ? P : 0, gradient ? num_blocks : 0);
   Mat block_phi_star_bar(gradient ? l : 0, gradient ? num_blocks : 0);
   const int threads = ResolveThreads(options_.threads);
-  // The soft-area objective's level; rho = 0 (V vanishes on a face) switches it off.
-  Vec drho_dV;
-  const double rho = face_points_.cols() ? SoftLevel(clf, gradient ? &drho_dV : nullptr) : 0.0;
+  // The soft-area objective's level; rho = 0 switches it off.
+  const SoftLevelPass level =
+      face_points_.cols() ? SoftLevel(clf, gradient != nullptr) : SoftLevelPass{};
+  const double rho = level.rho;
   const double tau = options_.roa_temperature, w = options_.roa_weight;
 
 #pragma omp parallel num_threads(threads)
@@ -250,7 +248,7 @@ LossTerms ClfLoss::Evaluate(const SosClf& clf, const Controller& controller, con
     }
   }
   if (gradient && rho > 0.0)
-    BackwardThroughSoftLevel(clf, drho_dV, rho_bar * inv_N, *gradient, phi_star_bar);
+    BackwardThroughSoftLevel(clf, level, rho_bar * inv_N, *gradient, phi_star_bar);
   if (gradient) clf.BackwardThroughPhiStar(phi_star_bar, *gradient);
   terms.lyapunov *= inv_N;
   terms.clip *= inv_N;

@@ -13,7 +13,9 @@
 // the clipped cancellation cannot remove. Near g^T grad V = 0 the paper's term has huge,
 // erratic gradients that take over Adam; the surrogate penalises only clipping that costs
 // V' (docs/training.md, the clipping term).
+#include <memory>
 #include <string>
+#include <vector>
 
 #include "core/clf/sos_clf.h"
 #include "core/control/closed_loop.h"
@@ -91,15 +93,20 @@ class ClfLoss {
                      Vec* gradient) const;
 
  private:
-  // rho_soft and, when gradient is non-null, d(rho_soft)/d(V(f_j)) for every face point.
-  double SoftLevel(const SosClf& clf, Vec* drho_dV) const;
+  // The soft-area objective's level over the face points, with what its backward pass needs.
+  struct SoftLevelPass {
+    double rho = 0.0;  // rho_soft; 0 switches the term off (V vanishes on a face)
+    Vec drho_dV;       // d(rho_soft)/d(V(f_j)), with a gradient only
+    std::vector<std::unique_ptr<ClfWorkspace>> blocks;  // each face block's forward pass
+  };
+  SoftLevelPass SoftLevel(const SosClf& clf, bool with_gradient) const;
   // Adds rho_bar d(rho_soft)/d(theta) to gradient and the phi* part to phi_star_bar.
-  void BackwardThroughSoftLevel(const SosClf& clf, const Vec& drho_dV, double rho_bar,
+  void BackwardThroughSoftLevel(const SosClf& clf, const SoftLevelPass& level, double rho_bar,
                                 Vec& gradient, Vec& phi_star_bar) const;
 
   ClfLossOptions options_;
   const Problem& problem_;
-  Mat H_;           // ||H (s - s*)||^2 is the shaping target
+  Mat H_;            // ||H (s - s*)||^2 is the shaping target
   Mat face_points_;  // f_j of the soft-area objective (empty without it)
 };
 

@@ -247,21 +247,23 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
   std::vector<double> V_grid(points.grid_size());  // for the area: grid points only
   const double v_star = loop.VAtEquilibrium();
   const double margin = options_.rho_relative_margin;
-  const PassContext ctx{loop, points, options_, ResolveThreads(options_.threads), v_star,
-                        options_.overlooked_radius * options_.overlooked_radius};
+  const PassContext ctx{loop,     points,
+                        options_, ResolveThreads(options_.threads),
+                        v_star,   options_.overlooked_radius * options_.overlooked_radius};
 
   std::vector<BlockStats> stats = CheckRange(ctx, 0, points.first_pass_size(), V_grid);
   Box focus_box;
   if (options_.focus_points > 0) {
     // Where the first pass puts {V <= rho}, look again, more densely.
     const Totals first = Merge(stats);
-    const double rho = LevelBelow(
-        std::fmin(first.out.min_v_boundary, first.out.min_v_violation), v_star, margin);
+    const double rho =
+        LevelBelow(std::fmin(first.out.min_v_boundary, first.out.min_v_violation), v_star, margin);
     focus_box = rho > 0.0 ? SublevelBoundingBox(loop.clf(), problem.domain, rho, problem.s_star,
                                                 options_.random_seed)
                           : problem.domain;
     points.set_focus_box(focus_box);
-    std::vector<BlockStats> focus = CheckRange(ctx, points.first_pass_size(), points.size(), V_grid);
+    std::vector<BlockStats> focus =
+        CheckRange(ctx, points.first_pass_size(), points.size(), V_grid);
     stats.insert(stats.end(), std::make_move_iterator(focus.begin()),
                  std::make_move_iterator(focus.end()));
   }
@@ -333,9 +335,12 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
     return l;
   };
 
-  out.rho = std::fmin(
-      LevelBelow(std::fmin(out.min_v_boundary, out.min_v_violation), v_star, margin),
-      options_.max_rho);
+  // The level below the boundary's and the violations' smallest V, at most max_rho.
+  auto certified_level = [&](double min_v_violation) {
+    return std::fmin(LevelBelow(std::fmin(out.min_v_boundary, min_v_violation), v_star, margin),
+                     options_.max_rho);
+  };
+  out.rho = certified_level(out.min_v_violation);
   const Level whole = level_at(out.rho);
   out.roa_points = whole.grid_inside;
   out.roa_area = whole.size;
@@ -345,9 +350,7 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
     out.roa_area_outside_ball = out.roa_area;
     out.verified_outside_ball = out.verified;
   } else {
-    out.rho_outside_ball = std::fmin(
-        LevelBelow(std::fmin(out.min_v_boundary, totals.min_v_violation_outside), v_star, margin),
-        options_.max_rho);
+    out.rho_outside_ball = certified_level(totals.min_v_violation_outside);
     const Level outside = level_at(out.rho_outside_ball);
     out.roa_area_outside_ball = outside.size;
     out.verified_outside_ball = outside.holds;
@@ -367,19 +370,18 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
 std::string GridVerificationSummary::BriefReport() const {
   const bool sampled = verifier == "sampled";
   // A sampled check finds no violation; it does not verify (docs/verification.md).
-  const char* verdict = !verified       ? "NOT verified"
-                        : sampled       ? (domain_verified ? "no violation at the sampled points"
-                                                           : "no violation at the sampled points "
-                                                             "inside the ROA")
+  const char* verdict = !verified         ? "NOT verified"
+                        : sampled         ? (domain_verified ? "no violation at the sampled points"
+                                                             : "no violation at the sampled points "
+                                                               "inside the ROA")
                         : domain_verified ? "VERIFIED on the grid (ROA and domain)"
                                           : "ROA VERIFIED on the grid";
-  return StrCat(
-      verdict,
-      ": ", points_checked, " grid points + ", random_points_checked, " random + ",
-      boundary_points_checked, " boundary + ", focus_points_checked, " focus points, ", violations,
-      " violations, max V' = ", max_vdot, ", min V = ", min_v, ", rho = ", rho,
-      sampled || spacing.size() != 2 ? ", ROA volume = " : ", ROA area = ", roa_area, " (",
-      100.0 * roa_fraction, "% of the domain), ", seconds, " s");
+  return StrCat(verdict, ": ", points_checked, " grid points + ", random_points_checked,
+                " random + ", boundary_points_checked, " boundary + ", focus_points_checked,
+                " focus points, ", violations, " violations, max V' = ", max_vdot,
+                ", min V = ", min_v, ", rho = ", rho,
+                sampled || spacing.size() != 2 ? ", ROA volume = " : ", ROA area = ", roa_area,
+                " (", 100.0 * roa_fraction, "% of the domain), ", seconds, " s");
 }
 
 }  // namespace lyap

@@ -85,7 +85,7 @@ struct GridVerificationSummary {
   int64_t boundary_points_checked = 0;  // uniform points on the faces of Omega
   int64_t focus_points_checked = 0;     // uniform points in focus_box
   Box focus_box;                        // estimated bounding box of {V <= first-pass rho}
-  bool equilibrium_on_grid = false;   // s* was a grid point (and skipped)
+  bool equilibrium_on_grid = false;     // s* was a grid point (and skipped)
 
   int64_t violations = 0;  // points with V' >= 0 or V <= 0 (or non-finite)
   int64_t vdot_violations = 0;
@@ -104,8 +104,8 @@ struct GridVerificationSummary {
   // rho > V(s*). 0 for the SOS and quadratic CLFs.
   double v_star = 0.0;  // violating points inside the overlooked ball
 
-  double rho = 0.0;                // certified level (0 when none)
-  int64_t roa_points = 0;          // grid points with V <= rho
+  double rho = 0.0;        // certified level (0 when none)
+  int64_t roa_points = 0;  // grid points with V <= rho
   // roa_points x cell volume (area in 2-D); without a grid, roa_volume_sampled.
   double roa_area = 0.0;
   double roa_area_contour = -1.0;  // 2-D only: marching squares + shoelace; -1 otherwise

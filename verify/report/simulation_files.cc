@@ -4,9 +4,9 @@
 #include <fstream>
 #include <sstream>
 
-#include "verify/report/certificate_json.h"
 #include "core/base/error.h"
 #include "core/io/model_io.h"
+#include "verify/report/certificate_json.h"
 
 namespace lyap {
 

@@ -29,7 +29,7 @@ struct SimulationReport {
   int started_in_roa = 0;
   int converged_in_roa = 0;
   int v_decreasing = 0;
-  int unfinished = 0;  // stopped by SimulatorOptions::max_wall_seconds
+  int unfinished = 0;               // stopped by SimulatorOptions::max_wall_seconds
   std::vector<int> contradictions;  // indices of trajectories that contradict the certificate
   // Started inside, did not converge, contradict nothing: the time limit, an integrator
   // failure or the wall clock stopped them.
