@@ -91,7 +91,8 @@ TrainAndCertifyResult TrainAndCertify(const Problem& problem, const MethodEntry&
   std::optional<SoundCertificate> returned_proof;
   double grid_rho_of_returned = 0.0;
   if (!sampled && certify.sound)
-    run_options.prove = [&](const Model& model, GridVerificationSummary& d) {
+    run_options.prove = [&](const Model& model, GridVerificationSummary& d,
+                            const TrainerOptions::LowerLevel& lower) {
       SoundCertificateOptions so = sound_options(d.rho);
       so.boxes.max_boxes = std::min(so.boxes.max_boxes, certify.prove_max_boxes);
       SoundCertificate sc;
@@ -104,12 +105,7 @@ TrainAndCertifyResult TrainAndCertify(const Problem& problem, const MethodEntry&
       if (cancel && cancel->load()) throw Cancelled();
       if (!sc.proven || sc.rho < (1.0 - kLevelShortfall) * d.rho) return false;
       grid_rho_of_returned = d.rho;
-      if (sc.rho < d.rho) {
-        GridVerifierOptions at_proven = CheckOptions(options, problem.n(), CheckLevel::kDense);
-        at_proven.cancel = cancel;
-        at_proven.max_rho = sc.rho;
-        d = GridVerifier(at_proven).Verify(model.closed_loop());
-      }
+      if (sc.rho < d.rho) lower(sc.rho, d);
       returned_proof = std::move(sc);
       out.sound_options = so;
       return true;

@@ -7,6 +7,12 @@ namespace lyap {
 using Vec = Eigen::VectorXd;
 using Mat = Eigen::MatrixXd;
 using Array = Eigen::ArrayXXd;
+// Single precision, for the training passes only (core/nn/mlp.h).
+using VecF = Eigen::VectorXf;
+using MatF = Eigen::MatrixXf;
+// The precision of a network's block passes: double everywhere a verdict depends on them,
+// float where only training does (core/nn/mlp.h).
+enum class BlockPrecision { kDouble, kFloat };
 
 // Upper bounds on state and input dimension for stack-allocated per-point buffers, so the
 // hot loops never touch the heap.

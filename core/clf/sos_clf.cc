@@ -35,21 +35,40 @@ void SosClf::set_parameters(const Vec& theta) {
   phi_.PointForward(star.data(), phi_star_box_.data(), J.data());
 }
 
-std::unique_ptr<ClfWorkspace> SosClf::CreateWorkspace(int max_block) const {
+std::unique_ptr<ClfWorkspace> SosClf::CreateWorkspace(int max_block,
+                                                      BlockPrecision precision) const {
   auto ws = std::make_unique<Workspace>();
-  ws->net = phi_.CreateWorkspace(max_block);
+  ws->precision = precision;
+  const int stack = (state_dim() + 1) * max_block;
+  if (precision == BlockPrecision::kFloat) {
+    ws->net_f = phi_.CreateWorkspace<float>(max_block);
+    ws->out_f.resize(phi_.output_dim(), stack);
+    ws->A_bar_f.resize(phi_.output_dim(), stack);
+  } else {
+    ws->net = phi_.CreateWorkspace(max_block);
+  }
   ws->d.resize(phi_.output_dim(), max_block);
   ws->sigma.resize(max_block);
-  ws->A_bar.resize(phi_.output_dim(), (state_dim() + 1) * max_block);
+  ws->A_bar.resize(phi_.output_dim(), stack);
   return ws;
+}
+
+Eigen::Ref<const Mat> SosClf::NetworkOutput(Workspace& ws) const {
+  if (ws.precision == BlockPrecision::kDouble) return phi_.output(ws.net);
+  const auto out = phi_.output(ws.net_f);
+  ws.out_f.leftCols(out.cols()) = out.cast<double>();
+  return ws.out_f.leftCols(out.cols());
 }
 
 void SosClf::Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V, Eigen::Ref<Mat> grad_V,
                       ClfWorkspace& ws_base) const {
   auto& ws = WorkspaceAs<Workspace>(ws_base);
   const int n = state_dim(), B = static_cast<int>(S.cols());
-  phi_.Forward(S, ws.net);
-  const auto out = phi_.output(ws.net);
+  if (ws.precision == BlockPrecision::kFloat)
+    phi_.Forward(S, ws.net_f);
+  else
+    phi_.Forward(S, ws.net);
+  const Eigen::Ref<const Mat> out = NetworkOutput(ws);
   auto d = ws.d.leftCols(B);
   d = out.leftCols(B).colwise() - phi_star_;
   V = d.colwise().squaredNorm().transpose();
@@ -113,8 +132,11 @@ void SosClf::Backward(const Eigen::Ref<const Vec>& V_bar, const Eigen::Ref<const
                       ClfWorkspace& ws_base, Eigen::Ref<Vec> grad,
                       Eigen::Ref<Vec> phi_star_bar) const {
   auto& ws = WorkspaceAs<Workspace>(ws_base);
-  const int n = state_dim(), B = ws.net.block;
-  const auto out = phi_.output(ws.net);
+  const bool in_float = ws.precision == BlockPrecision::kFloat;
+  const int n = state_dim(), B = in_float ? ws.net_f.block : ws.net.block;
+  // Evaluate left the double output stack in ws.out_f (float) or the network's workspace.
+  const Eigen::Ref<const Mat> out =
+      in_float ? Eigen::Ref<const Mat>(ws.out_f.leftCols((n + 1) * B)) : phi_.output(ws.net);
   const auto d = ws.d.leftCols(B);
   auto A_bar = ws.A_bar.leftCols((n + 1) * B);
   // V = d.d  -> d_bar = 2 V_bar d;  grad_V_j = 2 J_j . d -> J_j_bar = 2 g_bar_j d,
@@ -127,7 +149,13 @@ void SosClf::Backward(const Eigen::Ref<const Vec>& V_bar, const Eigen::Ref<const
     A_bar.middleCols((j + 1) * B, B) = 2.0 * (d.array().rowwise() * gj).matrix();
   }
   phi_star_bar -= d_bar.rowwise().sum();
-  phi_.Backward(A_bar, ws.net, grad);
+  if (in_float) {
+    auto A_bar_f = ws.A_bar_f.leftCols((n + 1) * B);
+    A_bar_f = A_bar.cast<float>();
+    phi_.Backward<float>(A_bar_f, ws.net_f, grad);
+  } else {
+    phi_.Backward<double>(A_bar, ws.net, grad);
+  }
 }
 
 void SosClf::BackwardThroughPhiStar(const Eigen::Ref<const Vec>& phi_star_bar,
@@ -137,7 +165,7 @@ void SosClf::BackwardThroughPhiStar(const Eigen::Ref<const Vec>& phi_star_bar,
   phi_.Forward(s_star_, ws);
   Mat A_bar = Mat::Zero(phi_.output_dim(), n + 1);
   A_bar.col(0) = phi_star_bar;
-  phi_.Backward(A_bar, ws, grad);
+  phi_.Backward<double>(A_bar, ws, grad);
 }
 
 }  // namespace lyap

@@ -40,12 +40,21 @@ class SosClf final : public Clf {
   void set_parameters(const Vec& theta);
 
   struct Workspace final : ClfWorkspace {
-    Mlp::Workspace net;
-    Mat d;      // phi - phi*, l x B
-    Vec sigma;  // sum_i (s_i - s*_i), B
-    Mat A_bar;  // adjoint of the network output stack
+    BlockPrecision precision = BlockPrecision::kDouble;
+    Mlp::Workspace net;                // kDouble
+    Mlp::BlockWorkspace<float> net_f;  // kFloat
+    Mat out_f;                         // kFloat: the network's output stack in double
+    MatF A_bar_f;                      // kFloat: A_bar in float
+    Mat d;                             // phi - phi*, l x B
+    Vec sigma;                         // sum_i (s_i - s*_i), B
+    Mat A_bar;                         // adjoint of the network output stack
   };
-  std::unique_ptr<ClfWorkspace> CreateWorkspace(int max_block) const override;
+  std::unique_ptr<ClfWorkspace> CreateWorkspace(int max_block) const override {
+    return CreateWorkspace(max_block, BlockPrecision::kDouble);
+  }
+  // kFloat runs the network's passes in float (training only: V, grad V and the gradient
+  // then carry float rounding, ~1e-7 relative); the rest of Evaluate and Backward is double.
+  std::unique_ptr<ClfWorkspace> CreateWorkspace(int max_block, BlockPrecision precision) const;
   void Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V, Eigen::Ref<Mat> grad_V,
                 ClfWorkspace& ws) const override;
   std::unique_ptr<Clf> Clone() const override { return std::make_unique<SosClf>(*this); }
@@ -70,6 +79,9 @@ class SosClf final : public Clf {
   Vec s_star_;
   Vec phi_star_;
   std::vector<Interval> phi_star_box_;  // phi(s*) enclosed (the exact value the weights define)
+
+  // The network's output stack of the last Forward, in double.
+  Eigen::Ref<const Mat> NetworkOutput(Workspace& ws) const;
 
   template <typename T, typename Star>
   void EvaluateAt(const T* s, const Star* phi_star, T& V, T* grad_V) const;

@@ -1,5 +1,7 @@
 #include "core/nn/activation.h"
 
+#include <type_traits>
+
 #include "core/base/error.h"
 
 namespace lyap {
@@ -25,18 +27,26 @@ Activation ActivationFromString(const std::string& name) {
   throw InputError("unknown activation '" + name + "'; valid: tanh, relu, softplus, identity");
 }
 
-void ApplyActivation(Activation a, const Eigen::Ref<const Mat>& z, Eigen::Ref<Mat> y) {
+namespace {
+
+template <typename M>
+void ApplyActivationT(Activation a, const Eigen::Ref<const M>& z, Eigen::Ref<M> y) {
+  using S = typename M::Scalar;
   auto Z = z.array();
   switch (a) {
     case Activation::kTanh:
-      y.array() = 1.0 - 2.0 / ((2.0 * Z).exp() + 1.0);
+      // Eigen's float tanh is vectorised (a rational approximation, a few ulp).
+      if constexpr (std::is_same_v<S, float>)
+        y.array() = Z.tanh();
+      else
+        y.array() = S(1) - S(2) / ((S(2) * Z).exp() + S(1));
       break;
     case Activation::kRelu:
-      y.array() = Z.max(0.0);
+      y.array() = Z.max(S(0));
       break;
     // log(1 + e^z) = max(z,0) + log1p(e^-|z|), stable for large |z|.
     case Activation::kSoftplus:
-      y.array() = Z.max(0.0) + (-Z.abs()).exp().log1p();
+      y.array() = Z.max(S(0)) + (-Z.abs()).exp().log1p();
       break;
     case Activation::kIdentity:
       y = z;
@@ -44,18 +54,20 @@ void ApplyActivation(Activation a, const Eigen::Ref<const Mat>& z, Eigen::Ref<Ma
   }
 }
 
-void ApplyActivation(Activation a, const Eigen::Ref<const Mat>& z, Eigen::Ref<Mat> y,
-                     Eigen::Ref<Mat> d1) {
-  ApplyActivation(a, z, y);
+template <typename M>
+void ApplyActivationT(Activation a, const Eigen::Ref<const M>& z, Eigen::Ref<M> y,
+                      Eigen::Ref<M> d1) {
+  using S = typename M::Scalar;
+  ApplyActivationT<M>(a, z, y);
   switch (a) {
     case Activation::kTanh:
-      d1.array() = 1.0 - y.array().square();
+      d1.array() = S(1) - y.array().square();
       break;
     case Activation::kRelu:
-      d1.array() = (z.array() > 0.0).cast<double>();
+      d1.array() = (z.array() > S(0)).template cast<S>();
       break;
     case Activation::kSoftplus:
-      d1.array() = 1.0 / (1.0 + (-z.array()).exp());
+      d1.array() = S(1) / (S(1) + (-z.array()).exp());
       break;
     case Activation::kIdentity:
       d1.setOnes();
@@ -63,21 +75,49 @@ void ApplyActivation(Activation a, const Eigen::Ref<const Mat>& z, Eigen::Ref<Ma
   }
 }
 
-void ActivationSecondDerivative(Activation a, const Eigen::Ref<const Mat>& /*z*/,
-                                const Eigen::Ref<const Mat>& y, const Eigen::Ref<const Mat>& d1,
-                                Eigen::Ref<Mat> d2) {
+template <typename M>
+void ActivationSecondDerivativeT(Activation a, const Eigen::Ref<const M>& y,
+                                 const Eigen::Ref<const M>& d1, Eigen::Ref<M> d2) {
+  using S = typename M::Scalar;
   switch (a) {
     case Activation::kTanh:
-      d2.array() = -2.0 * y.array() * d1.array();
+      d2.array() = S(-2) * y.array() * d1.array();
       break;
     case Activation::kSoftplus:
-      d2.array() = d1.array() * (1.0 - d1.array());
+      d2.array() = d1.array() * (S(1) - d1.array());
       break;
     case Activation::kRelu:
     case Activation::kIdentity:
       d2.setZero();
       break;
   }
+}
+
+}  // namespace
+
+void ApplyActivation(Activation a, const Eigen::Ref<const Mat>& z, Eigen::Ref<Mat> y) {
+  ApplyActivationT<Mat>(a, z, y);
+}
+void ApplyActivation(Activation a, const Eigen::Ref<const MatF>& z, Eigen::Ref<MatF> y) {
+  ApplyActivationT<MatF>(a, z, y);
+}
+void ApplyActivation(Activation a, const Eigen::Ref<const Mat>& z, Eigen::Ref<Mat> y,
+                     Eigen::Ref<Mat> d1) {
+  ApplyActivationT<Mat>(a, z, y, d1);
+}
+void ApplyActivation(Activation a, const Eigen::Ref<const MatF>& z, Eigen::Ref<MatF> y,
+                     Eigen::Ref<MatF> d1) {
+  ApplyActivationT<MatF>(a, z, y, d1);
+}
+void ActivationSecondDerivative(Activation a, const Eigen::Ref<const Mat>& /*z*/,
+                                const Eigen::Ref<const Mat>& y, const Eigen::Ref<const Mat>& d1,
+                                Eigen::Ref<Mat> d2) {
+  ActivationSecondDerivativeT<Mat>(a, y, d1, d2);
+}
+void ActivationSecondDerivative(Activation a, const Eigen::Ref<const MatF>& /*z*/,
+                                const Eigen::Ref<const MatF>& y, const Eigen::Ref<const MatF>& d1,
+                                Eigen::Ref<MatF> d2) {
+  ActivationSecondDerivativeT<MatF>(a, y, d1, d2);
 }
 
 }  // namespace lyap

@@ -14,17 +14,24 @@ std::string ToString(Activation a);
 // Throws InputError listing the valid names.
 Activation ActivationFromString(const std::string& name);
 
-// y = sigma(z) and d1 = sigma'(z), elementwise; all blocks of equal shape.
+// y = sigma(z) and d1 = sigma'(z), elementwise; all blocks of equal shape; in double or
+// float (the training passes, core/nn/mlp.h).
 // tanh is evaluated as 1 - 2/(exp(2z)+1): Eigen's double tanh is scalar, its exp is
-// vectorised (docs/design.md, dependencies); absolute error ~1e-16.
+// vectorised (docs/design.md, dependencies); absolute error ~1e-16 in double.
 void ApplyActivation(Activation a, const Eigen::Ref<const Mat>& z, Eigen::Ref<Mat> y,
                      Eigen::Ref<Mat> d1);
+void ApplyActivation(Activation a, const Eigen::Ref<const MatF>& z, Eigen::Ref<MatF> y,
+                     Eigen::Ref<MatF> d1);
 // d2 = sigma''(z) from z, y = sigma(z) and d1 = sigma'(z) (only training needs it).
 void ActivationSecondDerivative(Activation a, const Eigen::Ref<const Mat>& z,
                                 const Eigen::Ref<const Mat>& y, const Eigen::Ref<const Mat>& d1,
                                 Eigen::Ref<Mat> d2);
+void ActivationSecondDerivative(Activation a, const Eigen::Ref<const MatF>& z,
+                                const Eigen::Ref<const MatF>& y, const Eigen::Ref<const MatF>& d1,
+                                Eigen::Ref<MatF> d2);
 // y = sigma(z) only.
 void ApplyActivation(Activation a, const Eigen::Ref<const Mat>& z, Eigen::Ref<Mat> y);
+void ApplyActivation(Activation a, const Eigen::Ref<const MatF>& z, Eigen::Ref<MatF> y);
 
 // sigma(z) and sigma'(z) at one value, for double or ADScalar (per-point evaluation, e.g.
 // the solver verifier's exact gradients). Same formulas as the block versions.

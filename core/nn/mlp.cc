@@ -7,6 +7,14 @@
 
 namespace lyap {
 
+std::string ToString(BlockPrecision p) { return p == BlockPrecision::kFloat ? "float32" : "float64"; }
+
+BlockPrecision BlockPrecisionFromString(const std::string& name) {
+  if (name == "float32") return BlockPrecision::kFloat;
+  if (name == "float64") return BlockPrecision::kDouble;
+  throw InputError("unknown precision '" + name + "'; valid: float32, float64");
+}
+
 Mlp::Mlp(std::vector<DenseLayer> layers) : layers_(std::move(layers)) {
   if (layers_.empty()) throw InputError("a network needs at least one layer");
   for (size_t l = 0; l < layers_.size(); ++l) {
@@ -79,9 +87,10 @@ void Mlp::set_parameters(const Vec& theta) {
   }
 }
 
-Mlp::Workspace Mlp::CreateWorkspace(int max_block) const {
+template <typename Scalar>
+Mlp::BlockWorkspace<Scalar> Mlp::CreateWorkspace(int max_block) const {
   const int n = input_dim(), S = (n + 1) * max_block;
-  Workspace ws;
+  BlockWorkspace<Scalar> ws;
   ws.A.resize(layers_.size() + 1);
   ws.P.resize(layers_.size() + 1);
   ws.D1.resize(layers_.size() + 1);
@@ -96,29 +105,45 @@ Mlp::Workspace Mlp::CreateWorkspace(int max_block) const {
   }
   ws.A_bar.resize(max_width(), S);
   ws.P_bar.resize(max_width(), S);
+  if constexpr (!std::is_same_v<Scalar, double>) {
+    for (const DenseLayer& L : layers_) {
+      ws.W.emplace_back(L.W.rows(), L.W.cols());
+      ws.b.emplace_back(L.b.size());
+    }
+    ws.grad.resize(num_parameters());
+  }
   return ws;
 }
 
-void Mlp::Forward(const Eigen::Ref<const Mat>& X, Workspace& ws) const {
+template <typename Scalar>
+void Mlp::Forward(const Eigen::Ref<const Mat>& X, BlockWorkspace<Scalar>& ws) const {
   const int n = input_dim(), B = static_cast<int>(X.cols());
   LYAP_DEMAND(X.rows() == n && (n + 1) * B <= ws.A[0].cols());
   ws.block = B;
   const int S = (n + 1) * B;
-  ws.A[0].leftCols(B) = X;
+  ws.A[0].leftCols(B) = X.template cast<Scalar>();
+  if constexpr (!std::is_same_v<Scalar, double>) {
+    for (size_t l = 0; l < layers_.size(); ++l) {
+      ws.W[l] = layers_[l].W.template cast<Scalar>();
+      ws.b[l] = layers_[l].b.template cast<Scalar>();
+    }
+  }
   for (size_t l = 1; l <= layers_.size(); ++l) {
     const DenseLayer& L = layers_[l - 1];
+    const auto& W = WeightsOf(ws, l - 1);
+    const auto& b = BiasOf(ws, l - 1);
     auto P = ws.P[l].leftCols(S);
     // Start from the bias (value columns) and zero (tangents) and accumulate the product:
     // Eigen's "=" product would clear P first anyway.
-    P.leftCols(B).colwise() = L.b;
+    P.leftCols(B).colwise() = b;
     if (l == 1) {
       // The input tangents are unit vectors: W_1 E_j is column j of W_1, so only the value
       // columns need a product.
-      P.leftCols(B).noalias() += L.W * X;
-      for (int j = 0; j < n; ++j) P.middleCols((j + 1) * B, B).colwise() = L.W.col(j);
+      P.leftCols(B).noalias() += W * ws.A[0].leftCols(B);
+      for (int j = 0; j < n; ++j) P.middleCols((j + 1) * B, B).colwise() = W.col(j);
     } else {
       P.rightCols(n * B).setZero();
-      P.noalias() += L.W * ws.A[l - 1].leftCols(S);
+      P.noalias() += W * ws.A[l - 1].leftCols(S);
     }
     if (L.activation == Activation::kIdentity) {
       std::swap(ws.A[l], ws.P[l]);  // A_l = P_l; same shapes, so swapping costs nothing
@@ -131,16 +156,28 @@ void Mlp::Forward(const Eigen::Ref<const Mat>& X, Workspace& ws) const {
   }
 }
 
-void Mlp::Backward(const Eigen::Ref<const Mat>& A_bar_out, Workspace& ws,
-                   Eigen::Ref<Vec> grad) const {
+template <typename Scalar>
+void Mlp::Backward(
+    const std::type_identity_t<Eigen::Ref<const typename BlockWorkspace<Scalar>::MatS>>& A_bar_out,
+    BlockWorkspace<Scalar>& ws, Eigen::Ref<Vec> grad) const {
   const int n = input_dim(), B = ws.block, S = (n + 1) * B;
   LYAP_DEMAND(grad.size() == num_parameters() && A_bar_out.cols() == S);
-  Mat& A_bar = ws.A_bar;
-  Mat& P_bar = ws.P_bar;
+  constexpr bool kDouble = std::is_same_v<Scalar, double>;
+  // In double the gradient accumulates in `grad` itself, else in ws.grad first.
+  Scalar* grad_data = nullptr;
+  if constexpr (kDouble) {
+    grad_data = grad.data();
+  } else {
+    ws.grad.setZero();
+    grad_data = ws.grad.data();
+  }
+  auto& A_bar = ws.A_bar;
+  auto& P_bar = ws.P_bar;
   const int L_count = static_cast<int>(layers_.size());
   A_bar.topLeftCorner(output_dim(), S) = A_bar_out;
   for (int l = L_count; l >= 1; --l) {
     const DenseLayer& L = layers_[l - 1];
+    const auto& W = WeightsOf(ws, l - 1);
     const int w = static_cast<int>(L.W.rows()), in = static_cast<int>(L.W.cols());
     auto Ab = A_bar.topLeftCorner(w, S);
     auto Pb = P_bar.topLeftCorner(w, S);
@@ -158,16 +195,28 @@ void Mlp::Backward(const Eigen::Ref<const Mat>& A_bar_out, Workspace& ws,
         Pb.middleCols(j * B, B).array() = D1 * Ab.middleCols(j * B, B).array();
       }
     }
-    Eigen::Map<Mat> W_bar(grad.data() + offsets_[l - 1], w, in);
+    using MatS = typename BlockWorkspace<Scalar>::MatS;
+    using VecS = typename BlockWorkspace<Scalar>::VecS;
+    Eigen::Map<MatS> W_bar(grad_data + offsets_[l - 1], w, in);
     if (l == 1) {
       W_bar.noalias() += Pb.leftCols(B) * ws.A[0].leftCols(B).transpose();
       for (int j = 0; j < n; ++j) W_bar.col(j) += Pb.middleCols((j + 1) * B, B).rowwise().sum();
     } else {
       W_bar.noalias() += Pb * ws.A[l - 1].leftCols(S).transpose();
     }
-    grad.segment(offsets_[l - 1] + w * in, w) += Pb.leftCols(B).rowwise().sum();
-    if (l > 1) A_bar.topLeftCorner(in, S).noalias() = L.W.transpose() * Pb;
+    Eigen::Map<VecS>(grad_data + offsets_[l - 1] + w * in, w) += Pb.leftCols(B).rowwise().sum();
+    if (l > 1) A_bar.topLeftCorner(in, S).noalias() = W.transpose() * Pb;
   }
+  if constexpr (!kDouble) grad += ws.grad.template cast<double>();
 }
+
+template Mlp::BlockWorkspace<double> Mlp::CreateWorkspace<double>(int) const;
+template Mlp::BlockWorkspace<float> Mlp::CreateWorkspace<float>(int) const;
+template void Mlp::Forward<double>(const Eigen::Ref<const Mat>&, BlockWorkspace<double>&) const;
+template void Mlp::Forward<float>(const Eigen::Ref<const Mat>&, BlockWorkspace<float>&) const;
+template void Mlp::Backward<double>(const Eigen::Ref<const Mat>&, BlockWorkspace<double>&,
+                                    Eigen::Ref<Vec>) const;
+template void Mlp::Backward<float>(const Eigen::Ref<const MatF>&, BlockWorkspace<float>&,
+                                   Eigen::Ref<Vec>) const;
 
 }  // namespace lyap

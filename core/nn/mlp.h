@@ -9,6 +9,8 @@
 // So A_L = [phi | d phi/ds_1 | ... | d phi/ds_n]: one GEMM per layer serves value and
 // Jacobian, and the backward pass mirrors it with sigma'' for the tangent terms.
 #include <cstdint>
+#include <string>
+#include <type_traits>
 #include <vector>
 
 #include "core/base/thread_scratch.h"
@@ -18,6 +20,10 @@
 #include "core/nn/activation.h"
 
 namespace lyap {
+
+// "float64" / "float32" (config files); FromString throws InputError for anything else.
+std::string ToString(BlockPrecision p);
+BlockPrecision BlockPrecisionFromString(const std::string& name);
 
 struct DenseLayer {
   Mat W;  // out x in
@@ -45,25 +51,43 @@ class Mlp {
   Vec parameters() const;
   void set_parameters(const Vec& theta);
 
-  // Buffers for blocks of up to max_block points; one per thread.
-  struct Workspace {
-    int block = 0;            // points in the current block
-    std::vector<Mat> A;       // A_0..A_L, each dim x (n+1)*max_block (A_0: values only)
-    std::vector<Mat> P;       // P_1..P_L (index 0 unused)
-    std::vector<Mat> D1, D2;  // sigma' (Forward), sigma'' (Backward), width x max_block
-    Mat A_bar, P_bar;         // backward scratch, max_width x (n+1)*max_block
+  // Buffers for blocks of up to max_block points; one per thread. Scalar is the precision
+  // of the block passes: double, or float where speed matters more than the last digits
+  // (training: the double GEMM runs at about a third of the float one on this machine,
+  // docs/training.md); parameters and gradients stay double either way.
+  template <typename Scalar>
+  struct BlockWorkspace {
+    using MatS = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+    using VecS = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>;
+    int block = 0;             // points in the current block
+    std::vector<MatS> A;       // A_0..A_L, each dim x (n+1)*max_block (A_0: values only)
+    std::vector<MatS> P;       // P_1..P_L (index 0 unused)
+    std::vector<MatS> D1, D2;  // sigma' (Forward), sigma'' (Backward), width x max_block
+    MatS A_bar, P_bar;         // backward scratch, max_width x (n+1)*max_block
+    // Below double only: the weights in Scalar (copied at each Forward, so a workspace never
+    // sees stale weights) and the gradient of one Backward before it is added in double.
+    std::vector<MatS> W;
+    std::vector<VecS> b;
+    VecS grad;
   };
-  Workspace CreateWorkspace(int max_block) const;
+  using Workspace = BlockWorkspace<double>;
+  template <typename Scalar = double>
+  BlockWorkspace<Scalar> CreateWorkspace(int max_block) const;
 
   // Forward pass on X (n x B, B <= max_block). Afterwards output(ws) is l x (n+1)B:
   // columns [0, B) hold phi, columns [jB, (j+1)B) hold d phi / d s_j (j = 1..n).
-  void Forward(const Eigen::Ref<const Mat>& X, Workspace& ws) const;
-  Mat::ColsBlockXpr output(Workspace& ws) const {
+  template <typename Scalar>
+  void Forward(const Eigen::Ref<const Mat>& X, BlockWorkspace<Scalar>& ws) const;
+  template <typename Scalar>
+  auto output(BlockWorkspace<Scalar>& ws) const {
     return ws.A.back().leftCols((input_dim() + 1) * ws.block);
   }
   // Given the adjoint of output(ws)'s first (n+1)B columns, adds d(loss)/d(theta) to grad
   // (flat layout). Uses the buffers Forward filled; A_bar_out may alias ws.A_bar.
-  void Backward(const Eigen::Ref<const Mat>& A_bar_out, Workspace& ws, Eigen::Ref<Vec> grad) const;
+  template <typename Scalar>
+  void Backward(const std::type_identity_t<
+                    Eigen::Ref<const typename BlockWorkspace<Scalar>::MatS>>& A_bar_out,
+                BlockWorkspace<Scalar>& ws, Eigen::Ref<Vec> grad) const;
 
   // One point, any scalar type: phi (l entries) and J = d phi / dx (l x n, column-major),
   // by the same forward-tangent recursion as Forward. With T = ADScalar the derivatives of
@@ -72,6 +96,23 @@ class Mlp {
   void PointForward(const T* x, T* phi, T* J) const;
 
  private:
+  // A layer's weights and bias in the workspace's precision: the network's own in double,
+  // the copies Forward made otherwise.
+  template <typename Scalar>
+  const auto& WeightsOf(const BlockWorkspace<Scalar>& ws, size_t l) const {
+    if constexpr (std::is_same_v<Scalar, double>)
+      return layers_[l].W;
+    else
+      return ws.W[l];
+  }
+  template <typename Scalar>
+  const auto& BiasOf(const BlockWorkspace<Scalar>& ws, size_t l) const {
+    if constexpr (std::is_same_v<Scalar, double>)
+      return layers_[l].b;
+    else
+      return ws.b[l];
+  }
+
   std::vector<DenseLayer> layers_;
   std::vector<int> offsets_;  // start of each layer's parameters in the flat vector
 };

@@ -15,11 +15,11 @@ SystemEntry PathFollowing::Entry() {
       {"kappa", 1.0, -1e6, 1e6, "path curvature [1/m]", {0.8, 1.0, 1.2}},
       {"v", 1.0, 1e-6, 1e6, "forward speed [m/s]", {1.0, 1.5, 2.0}},
   };
-  // The paper's PF settings except the training and check grids, twice as coarse as its
+  // The paper's PF settings except the training and check grids, four times as coarse as its
   // delta_learn = 0.005 (docs/training.md).
-  e.training_defaults = {{"learn_spacing", 0.01},
+  e.training_defaults = {{"learn_spacing", 0.02},
                          {"verify_spacing", 0.001},
-                         {"check_spacing", 0.004},
+                         {"check_spacing", 0.008},
                          {"k", 6},
                          {"q1", 2},
                          {"q2", 1000},

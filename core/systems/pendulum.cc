@@ -12,12 +12,12 @@ SystemEntry InvertedPendulum::Entry() {
       {"g", 9.81, 0.0, 1e6, "gravity [m/s^2]", {}},
       {"D", 0.1, 0.0, 1e6, "damping [N m s]", {}},
   };
-  // The paper's IP settings except the training and check grids, twice as coarse as its
-  // delta_learn = 0.02 (as well certified, half the time: docs/training.md); the growth-phase
-  // values are ours.
-  e.training_defaults = {{"learn_spacing", 0.04},
+  // The paper's IP settings except the training and check grids, four times as coarse as its
+  // delta_learn = 0.02 (as well certified, a fraction of the time: docs/training.md); the
+  // growth-phase values are ours.
+  e.training_defaults = {{"learn_spacing", 0.08},
                          {"verify_spacing", 0.002},
-                         {"check_spacing", 0.02},
+                         {"check_spacing", 0.04},
                          {"k", 6},
                          {"q1", 2},
                          {"q2", 1000},

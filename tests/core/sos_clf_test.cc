@@ -73,6 +73,42 @@ TEST(SosClfTest, BlockEvaluationEqualsPointwise) {
   }
 }
 
+// The float passes (training only) agree with double to float rounding, in V, grad V and the
+// parameter gradient of a loss through both, for 2 and 4 states.
+TEST(SosClfTest, FloatPassesAgreeWithDoubleToFloatRounding) {
+  for (int n : {2, 4}) {
+    const SosClf clf = MakeClf(6, 1.0, n);
+    std::mt19937_64 rng(4);
+    const int B = 45;
+    Mat S(n, B);
+    for (int c = 0; c < B; ++c)
+      S.col(c) = testing::RandomPoint({Vec::Constant(n, -3), Vec::Constant(n, 3)}, rng);
+    Vec V_bar = Vec::LinSpaced(B, -1.0, 2.0);
+    const Mat grad_V_bar = Mat::Random(n, B);
+    struct Pass {
+      Vec V, gradient, phi_star_bar;
+      Mat G;
+    };
+    auto run = [&](BlockPrecision precision) {
+      auto ws = clf.CreateWorkspace(64, precision);
+      Pass p{Vec(B), Vec::Zero(clf.num_parameters()), Vec::Zero(clf.phi().output_dim()),
+             Mat(n, B)};
+      clf.Evaluate(S, p.V, p.G, *ws);
+      clf.Backward(V_bar, grad_V_bar, *ws, p.gradient, p.phi_star_bar);
+      return p;
+    };
+    const Pass d = run(BlockPrecision::kDouble), f = run(BlockPrecision::kFloat);
+    // The float pass really is float: it differs, but only by rounding.
+    EXPECT_GT((f.V - d.V).cwiseAbs().maxCoeff(), 0.0);
+    for (int c = 0; c < B; ++c) {
+      EXPECT_NEAR(f.V[c], d.V[c], 1e-5 * (1.0 + d.V[c])) << "n " << n << " point " << c;
+      EXPECT_NEAR((f.G.col(c) - d.G.col(c)).norm(), 0.0, 1e-5 * (1.0 + d.G.col(c).norm()));
+    }
+    EXPECT_LT((f.gradient - d.gradient).norm(), 1e-5 * d.gradient.norm()) << "n " << n;
+    EXPECT_LT((f.phi_star_bar - d.phi_star_bar).norm(), 1e-5 * d.phi_star_bar.norm());
+  }
+}
+
 TEST(SosClfTest, RejectsBadParameters) {
   SosClf clf = MakeClf(1);
   Vec theta = clf.parameters();

@@ -47,6 +47,7 @@ TEST(ClfLossTest, GradientMatchesFiniteDifferences) {
       const ClipLoss clip = variant == 1 ? ClipLoss::kPaper : ClipLoss::kSurrogate;
       LossCase s = Make(system, 5);
       ClfLossOptions o;
+      o.precision = BlockPrecision::kDouble;  // central differences need double
       o.clip_loss = clip;
       if (variant == 2) {
         o.soft_area = true;
@@ -100,6 +101,7 @@ TEST(ClfLossTest, GradientMatchesFiniteDifferences) {
 TEST(ClfLossTest, SoftAreaIsScaleFreeAndBelowTheFaceMinimum) {
   LossCase s = Make("pendulum", 4);
   ClfLossOptions o;
+  o.precision = BlockPrecision::kDouble;  // scale-free to double rounding
   o.shaping = false;
   o.lambda1 = o.lambda2 = 0.0;
   o.soft_area = true;
@@ -137,17 +139,42 @@ TEST(ClfLossTest, SoftAreaIsScaleFreeAndBelowTheFaceMinimum) {
   EXPECT_NEAR(scaled_terms.soft_area, terms.soft_area, 1e-12);
 }
 
+// The training default (float network passes) gives the double loss and gradient to float
+// rounding, with every term on, for 1 and 2 inputs.
+TEST(ClfLossTest, FloatPassesGiveTheDoubleLossToFloatRounding) {
+  for (const std::string system : {"pendulum", "path_following", "hcw"}) {
+    LossCase s = Make(system, 6);
+    ClfLossOptions o;
+    ASSERT_EQ(o.precision, BlockPrecision::kFloat);  // the default
+    o.soft_area = true;
+    o.roa_temperature = 0.5;
+    o.margin_b = 5.0;
+    const Mat S = RandomPoints(s.problem.domain, 2000, 5);
+    Vec g_float, g_double;
+    const LossTerms f = ClfLoss(o, s.problem).Evaluate(s.clf, s.controller, S, &g_float);
+    o.precision = BlockPrecision::kDouble;
+    const LossTerms d = ClfLoss(o, s.problem).Evaluate(s.clf, s.controller, S, &g_double);
+    EXPECT_NE(f.total, d.total) << system;  // float really ran
+    EXPECT_NEAR(f.total, d.total, 1e-5 * d.total) << system;
+    EXPECT_NEAR(f.soft_area, d.soft_area, 1e-5) << system;
+    EXPECT_LT((g_float - g_double).norm(), 1e-4 * g_double.norm()) << system;
+  }
+}
+
 TEST(ClfLossTest, DeterministicAcrossThreadCounts) {
   LossCase s = Make("pendulum", 8);
   const Mat S = RandomPoints(s.problem.domain, 3000, 4);
-  ClfLossOptions o;
-  o.threads = 1;
-  Vec g1, g2;
-  const double l1 = ClfLoss(o, s.problem).Evaluate(s.clf, s.controller, S, &g1).total;
-  o.threads = 2;
-  const double l2 = ClfLoss(o, s.problem).Evaluate(s.clf, s.controller, S, &g2).total;
-  EXPECT_EQ(l1, l2);
-  EXPECT_EQ((g1 - g2).norm(), 0.0);
+  for (BlockPrecision precision : {BlockPrecision::kFloat, BlockPrecision::kDouble}) {
+    ClfLossOptions o;
+    o.precision = precision;
+    o.threads = 1;
+    Vec g1, g2;
+    const double l1 = ClfLoss(o, s.problem).Evaluate(s.clf, s.controller, S, &g1).total;
+    o.threads = 2;
+    const double l2 = ClfLoss(o, s.problem).Evaluate(s.clf, s.controller, S, &g2).total;
+    EXPECT_EQ(l1, l2);
+    EXPECT_EQ((g1 - g2).norm(), 0.0);
+  }
 }
 
 }  // namespace

@@ -15,8 +15,8 @@ TrainerOptions Coarse(const SystemEntry& entry) {
   for (const auto& [k, v] : entry.training_defaults) SetTrainerOption(o, k, std::to_string(v));
   o.network.hidden = {16, 16};
   o.network.output_dim = 8;
-  o.learn_spacing *= 5;
-  o.check_spacing *= 5;
+  o.learn_spacing *= 2.5;
+  o.check_spacing *= 2.5;
   o.verify_spacing *= 10;
   o.grow_epochs = 30;
   return o;
@@ -103,7 +103,7 @@ TEST(TrainerTest, AModelTheFinalCheckRefusesIsNeverReturnedAsCertified) {
   ASSERT_GT(free_run.certified_epoch, first_epoch) << "the run must have grown the ROA";
 
   std::vector<double> asked_rho;
-  o.prove = [&](const Model&, GridVerificationSummary& d) {
+  o.prove = [&](const Model&, GridVerificationSummary& d, const TrainerOptions::LowerLevel&) {
     asked_rho.push_back(d.rho);
     return false;
   };
@@ -116,7 +116,9 @@ TEST(TrainerTest, AModelTheFinalCheckRefusesIsNeverReturnedAsCertified) {
   // Runs are deterministic: the same models are asked in the same order, the phase-1 model
   // last. Accepting only that one returns it.
   size_t call = 0;
-  o.prove = [&](const Model&, GridVerificationSummary&) { return ++call == asked_rho.size(); };
+  o.prove = [&](const Model&, GridVerificationSummary&, const TrainerOptions::LowerLevel&) {
+    return ++call == asked_rho.size();
+  };
   const TrainResult fallback = Trainer(o).Train(p);
   EXPECT_TRUE(fallback.certified);
   EXPECT_EQ(fallback.certificate.rho, asked_rho.back());

@@ -85,6 +85,42 @@ TEST(GridVerifierTest, OverlookedBallFlagsACertificateThatHoldsOnlyOutsideIt) {
   EXPECT_THROW(GridVerifier{o}, InputError);
 }
 
+// A verdict lowered from its kept data equals a fresh verification capped at that level,
+// on a grid with random points and on the sampled check; a cap above the level changes
+// nothing.
+TEST(GridVerifierTest, LoweringALevelEqualsVerifyingWithTheCap) {
+  const Model c = testing::LinearLqrModel();
+  const ClosedLoop loop = c.closed_loop();
+  for (bool sampled : {false, true}) {
+    GridVerifierOptions o;
+    if (sampled)
+      UseSampledCheck(o, 20000, 3);
+    else
+      o.spacing = 0.01, o.random_points = 5000;
+    GridLevelData data;
+    const GridVerificationSummary full = GridVerifier(o).Verify(loop, &data);
+    ASSERT_TRUE(full.verified);
+    for (double cap : {0.5 * full.rho, 0.999 * full.rho, 2.0 * full.rho}) {
+      GridVerificationSummary lowered = full;
+      GridVerifier(o).LowerLevel(data, cap, lowered);
+      GridVerifierOptions capped = o;
+      capped.max_rho = cap;
+      const GridVerificationSummary fresh = GridVerifier(capped).Verify(loop);
+      EXPECT_EQ(lowered.rho, fresh.rho) << sampled << " " << cap;
+      EXPECT_EQ(lowered.roa_area, fresh.roa_area);
+      EXPECT_EQ(lowered.roa_points, fresh.roa_points);
+      EXPECT_EQ(lowered.roa_area_contour, fresh.roa_area_contour);
+      EXPECT_EQ(lowered.roa_volume_sampled, fresh.roa_volume_sampled);
+      EXPECT_EQ(lowered.rho_outside_ball, fresh.rho_outside_ball);
+      EXPECT_EQ(lowered.verified, fresh.verified);
+      EXPECT_EQ(lowered.domain_verified, fresh.domain_verified);
+      EXPECT_EQ(lowered.violations, full.violations);
+      if (cap > full.rho) EXPECT_EQ(lowered.rho, full.rho);
+      else EXPECT_LT(lowered.roa_area, full.roa_area);
+    }
+  }
+}
+
 GridVerificationSummary SampledCheck(const ClosedLoop& loop, int64_t random, int64_t boundary,
                                      int64_t focus) {
   GridVerifierOptions o;

@@ -225,8 +225,13 @@ TrainResult Trainer::Train(const Problem& problem,
   // Confirm the best candidates on the dense grid, best first; the first whose dense ROA
   // beats the phase-1 model's (if any) and that `prove` accepts is returned, else the phase-1
   // model if `prove` accepts it.
+  // The dense verdicts below keep their level data, so `prove` can lower a level for free.
+  GridLevelData level_data;
+  const TrainerOptions::LowerLevel lower = [&](double max_rho, GridVerificationSummary& d) {
+    dense.LowerLevel(level_data, max_rho, d);
+  };
   auto proven = [&](GridVerificationSummary& d) {
-    if (!options_.prove || options_.prove(model, d)) return true;
+    if (!options_.prove || options_.prove(model, d, lower)) return true;
     ++result.unproven_models;
     return false;
   };
@@ -235,7 +240,7 @@ TrainResult Trainer::Train(const Problem& problem,
        it != candidates.rend() && tried < options_.dense_confirmations; ++it, ++tried) {
     if (found && it->epoch == found->epoch) break;  // the phase-1 model: tried last
     clf.set_parameters(it->theta);
-    GridVerificationSummary d = dense.Verify(loop);
+    GridVerificationSummary d = dense.Verify(loop, &level_data);
     const double found_area = !found          ? 0.0
                               : found_summary ? ClaimOf(*found_summary).area
                                               : found->check_area;
@@ -251,7 +256,7 @@ TrainResult Trainer::Train(const Problem& problem,
     clf.set_parameters(found->theta);
     bool confirmed = true;
     if (!found_summary) {
-      found_summary = dense.Verify(loop);
+      found_summary = dense.Verify(loop, &level_data);
       confirmed = ClaimOf(*found_summary).domain_verified && accepted(*found_summary);
     }
     if (confirmed && proven(*found_summary)) {

@@ -129,6 +129,13 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
            LYAP_FIELD(loss.roa_softmin_power)),
       Integer("roa_face_points", "soft_area: points on the faces of the domain",
               LYAP_FIELD(loss.roa_face_points)),
+      {"train_precision",
+       "precision of the network passes in the training loss: float32 (default) or float64 "
+       "(checks and certificates are always double)",
+       [](TrainerOptions& o, const std::string& t) {
+         o.loss.precision = BlockPrecisionFromString(t);
+       },
+       [](const TrainerOptions& o) { return ToString(o.loss.precision); }},
       {"clip_loss", "clip term: surrogate (default) or paper",
        [](TrainerOptions& o, const std::string& t) { o.loss.clip_loss = ClipLossFromString(t); },
        [](const TrainerOptions& o) { return ToString(o.loss.clip_loss); }},

@@ -114,10 +114,13 @@ struct TrainerOptions {
   std::function<bool(const Model&, const GridVerificationSummary&, Mat* refuting)> accept;
   // The final say on a model about to be returned, given its dense verdict (after `accept`):
   // false and the trainer tries its next-best model, and returns none certified when every
-  // one is refused; true, possibly with the verdict replaced by one at a lower level (the
-  // level it proved). TrainAndCertify sets it to the sound verifier for the SOS trainer on a
-  // grid (train/train_and_certify.h); empty: no final check. Not a config option.
-  std::function<bool(const Model&, GridVerificationSummary& verdict)> prove;
+  // one is refused; true, possibly after `lower` restated the verdict at a lower level (the
+  // level it proved; no second pass over the points). TrainAndCertify sets it to the sound
+  // verifier for the SOS trainer on a grid (train/train_and_certify.h); empty: no final
+  // check. Not a config option.
+  using LowerLevel = std::function<void(double max_rho, GridVerificationSummary& verdict)>;
+  std::function<bool(const Model&, GridVerificationSummary& verdict, const LowerLevel& lower)>
+      prove;
 
   // Throws InputError naming the field, its value and the rule.
   void Validate() const;

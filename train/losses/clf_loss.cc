@@ -85,7 +85,7 @@ ClfLoss::SoftLevelPass ClfLoss::SoftLevel(const SosClf& clf, bool with_gradient)
   Mat grad_V(n, B);
   for (int first = 0; first < F; first += B) {
     const int count = std::min(B, F - first);
-    out.blocks.push_back(clf.CreateWorkspace(count));
+    out.blocks.push_back(clf.CreateWorkspace(count, options_.precision));
     clf.Evaluate(face_points_.middleCols(first, count), V.segment(first, count),
                  grad_V.leftCols(count), *out.blocks.back());
   }
@@ -138,7 +138,7 @@ LossTerms ClfLoss::Evaluate(const SosClf& clf, const Controller& controller, con
 
 #pragma omp parallel num_threads(threads)
   {
-    auto ws = clf.CreateWorkspace(B);
+    auto ws = clf.CreateWorkspace(B, options_.precision);
     Vec V(B), V_bar(B);
     Mat grad_V(n, B), grad_V_bar(n, B);
     PointTerms pt;

@@ -52,6 +52,10 @@ struct ClfLossOptions {
   double roa_temperature = 0.05;
   double roa_softmin_power = 100.0;
   int roa_face_points = 2048;
+  // The precision of the network passes (forward with tangents, backward): float by
+  // default, about twice as fast here (docs/training.md); the controller, V' and the loss
+  // terms are double either way, and so is everything that checks or certifies a model.
+  BlockPrecision precision = BlockPrecision::kFloat;
   int block_size = 512;  // points per block in the batched evaluation
   int threads = 0;       // OpenMP threads, 0 = all
 };

@@ -236,7 +236,7 @@ void SampledVolume(int64_t inside, int64_t n_total, double volume, GridVerificat
 
 }  // namespace
 
-GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
+GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop, GridLevelData* kept) const {
   const auto start = std::chrono::steady_clock::now();
   const Problem& problem = loop.problem();
   const int n = problem.n();
@@ -309,6 +309,28 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
       }
   }
 
+  GridLevelData local;
+  GridLevelData& data = kept ? *kept : local;
+  data.grid = std::move(grid);
+  data.V_grid = std::move(V_grid);
+  data.random_V.clear();
+  for (const BlockStats& st : stats)
+    data.random_V.insert(data.random_V.end(), st.random_V.begin(), st.random_V.end());
+  data.min_v_violation_outside = totals.min_v_violation_outside;
+  data.volume = problem.domain.Volume();
+  data.state_dim = n;
+  StateLevels(data, options_.max_rho, out);
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return out;
+}
+
+void GridVerifier::StateLevels(const GridLevelData& data, double max_rho,
+                               GridVerificationSummary& out) const {
+  const int threads = ResolveThreads(options_.threads);
+  const std::optional<Grid>& grid = data.grid;
+  const std::vector<double>& V_grid = data.V_grid;
+  const int64_t grid_size = static_cast<int64_t>(V_grid.size());
+  const double v_star = out.v_star, margin = options_.rho_relative_margin;
   // What a level certifies, from one count of the points inside {V <= rho}: its size (grid
   // points times the cell volume, or without a grid the share of the uniform points) and
   // whether it holds more than s* (a grid point besides it, or a uniform point).
@@ -317,28 +339,26 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
     bool holds = false;
     double size = 0.0;
   };
-  const double volume = problem.domain.Volume();
   auto level_at = [&](double rho) {
     Level l;
     if (rho > 0.0) {
       int64_t inside = 0;
-#pragma omp parallel for reduction(+ : inside) num_threads(ctx.threads)
-      for (int64_t i = 0; i < points.grid_size(); ++i) inside += V_grid[i] <= rho;
+#pragma omp parallel for reduction(+ : inside) num_threads(threads)
+      for (int64_t i = 0; i < grid_size; ++i) inside += V_grid[i] <= rho;
       l.grid_inside = inside;
-      for (const BlockStats& st : stats)
-        for (double v : st.random_V) l.random_inside += v <= rho;
+      for (double v : data.random_V) l.random_inside += v <= rho;
     }
     const int64_t trivial = out.equilibrium_on_grid ? 1 : 0;
     l.holds = rho > v_star && (grid ? l.grid_inside > trivial : l.random_inside > 0);
     l.size = grid ? l.grid_inside * grid->cell_volume()
-                  : static_cast<double>(l.random_inside) / options_.random_points * volume;
+                  : static_cast<double>(l.random_inside) / options_.random_points * data.volume;
     return l;
   };
 
   // The level below the boundary's and the violations' smallest V, at most max_rho.
   auto certified_level = [&](double min_v_violation) {
     return std::fmin(LevelBelow(std::fmin(out.min_v_boundary, min_v_violation), v_star, margin),
-                     options_.max_rho);
+                     max_rho);
   };
   out.rho = certified_level(out.min_v_violation);
   const Level whole = level_at(out.rho);
@@ -350,7 +370,7 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
     out.roa_area_outside_ball = out.roa_area;
     out.verified_outside_ball = out.verified;
   } else {
-    out.rho_outside_ball = certified_level(totals.min_v_violation_outside);
+    out.rho_outside_ball = certified_level(data.min_v_violation_outside);
     const Level outside = level_at(out.rho_outside_ball);
     out.roa_area_outside_ball = outside.size;
     out.verified_outside_ball = outside.holds;
@@ -358,13 +378,17 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop) const {
   out.domain_verified_outside_ball =
       out.verified_outside_ball && out.violations == out.ball_violations;
   if (options_.random_points > 0)
-    SampledVolume(whole.random_inside, options_.random_points, volume, out);
-  if (grid && n == 2)
+    SampledVolume(whole.random_inside, options_.random_points, data.volume, out);
+  if (grid && data.state_dim == 2)
     out.roa_area_contour = out.rho > 0.0 ? SublevelAreaByContour(*grid, V_grid, out.rho) : 0.0;
-  out.roa_fraction = out.roa_area / volume;
+  out.roa_fraction = out.roa_area / data.volume;
   out.domain_verified = out.verified && out.violations == 0;
-  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  return out;
+}
+
+void GridVerifier::LowerLevel(const GridLevelData& data, double max_rho,
+                              GridVerificationSummary& summary) const {
+  if (!(max_rho > 0.0)) throw InputError("grid verifier: a lowered level must be > 0");
+  StateLevels(data, std::fmin(max_rho, options_.max_rho), summary);
 }
 
 std::string GridVerificationSummary::BriefReport() const {

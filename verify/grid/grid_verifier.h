@@ -14,6 +14,7 @@
 #include <atomic>
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -133,13 +134,33 @@ struct GridVerificationSummary {
   std::string BriefReport() const;
 };
 
+// What a verdict's levels are computed from, kept by Verify on request so that the verdict
+// can be restated at a lower level without evaluating the points again (the trainer caps
+// it at the level the sound verifier proved): V at every grid point and random point.
+struct GridLevelData {
+  std::optional<Grid> grid;
+  std::vector<double> V_grid;    // grid points, in grid order
+  std::vector<double> random_V;  // the random points
+  double min_v_violation_outside = 1e300;  // outside the overlooked ball
+  double volume = 0.0;                     // of Omega
+  int state_dim = 0;
+};
+
 class GridVerifier {
  public:
   explicit GridVerifier(GridVerifierOptions options);
-  GridVerificationSummary Verify(const ClosedLoop& loop) const;
+  // With `kept`, also what LowerLevel needs (8 bytes a point).
+  GridVerificationSummary Verify(const ClosedLoop& loop, GridLevelData* kept = nullptr) const;
+  // Restates `summary` (from Verify with `data`) with its certified levels at most max_rho:
+  // rho, the areas, the volumes and the claims, as Verify with options().max_rho = max_rho
+  // would have; the violations and worst values are unchanged.
+  void LowerLevel(const GridLevelData& data, double max_rho, GridVerificationSummary& summary) const;
   const GridVerifierOptions& options() const { return options_; }
 
  private:
+  // Sets the level-dependent fields of `out` from `data` and out's point statistics.
+  void StateLevels(const GridLevelData& data, double max_rho, GridVerificationSummary& out) const;
+
   GridVerifierOptions options_;
 };
 
