@@ -8,7 +8,7 @@ lyap_library(lyap_core
   clf/sos_clf.cc clf/quadratic_clf.cc clf/network_clf.cc
   control/controller.cc control/network_controller.cc control/closed_loop.cc
   model/model.cc
-  io/json_reader.cc io/component_formats.cc io/model_io.cc io/atomic_file.cc)
+  io/json_reader.cc io/component_formats.cc io/model_io.cc io/atomic_file.cc io/text_file.cc)
 target_link_libraries(lyap_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)
 set_source_files_properties(base/version.cc PROPERTIES COMPILE_DEFINITIONS
   "LYAP_VERSION=\"${PROJECT_VERSION}\";LYAP_GIT_REVISION=\"${LYAP_GIT_REVISION}\"")

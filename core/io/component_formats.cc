@@ -31,6 +31,7 @@ std::vector<ClfFormat>& MutableClfFormats() {
          return json{{"k", sos.k()}, {"layers", LayersToJson(sos.phi())}};
        },
        [](const JsonReader& r, const Problem& p) -> std::unique_ptr<Clf> {
+         r.only({"kind", "k", "layers"});
          const double k = r.at("k").number();
          return std::make_unique<SosClf>(ReadLayers(r.at("layers"), p.n()), k, p.s_star);
        }},
@@ -42,13 +43,14 @@ std::vector<ClfFormat>& MutableClfFormats() {
                      {"l1_weight", net.l1_weight()}};
        },
        [](const JsonReader& r, const Problem& p) -> std::unique_ptr<Clf> {
+         r.only({"kind", "layers", "subtract_at_equilibrium", "l1_weight"});
          const JsonReader layers = r.at("layers");
          Mlp phi = ReadLayers(layers, p.n());
          if (phi.output_dim() != 1)
            layers.fail(StrCat("must end in one output, ends in ", phi.output_dim()));
-         const bool subtract =
-             r.has("subtract_at_equilibrium") && r.at("subtract_at_equilibrium").boolean();
-         const double lambda = r.has("l1_weight") ? r.at("l1_weight").number() : 0.0;
+         // Both change V, so neither has a default.
+         const bool subtract = r.at("subtract_at_equilibrium").boolean();
+         const double lambda = r.at("l1_weight").number();
          if (lambda < 0.0) r.at("l1_weight").fail("must be >= 0");
          return std::make_unique<NetworkClf>(std::move(phi), subtract, lambda, p.s_star);
        }},
@@ -57,6 +59,7 @@ std::vector<ClfFormat>& MutableClfFormats() {
          return json{{"P", ToJson(As<QuadraticClf>(clf).P())}};
        },
        [](const JsonReader& r, const Problem& p) -> std::unique_ptr<Clf> {
+         r.only({"kind", "P"});
          return std::make_unique<QuadraticClf>(r.at("P").matrix(p.n(), p.n()), p.s_star);
        }},
   };
@@ -71,6 +74,7 @@ std::vector<ControllerFormat>& MutableControllerFormats() {
          return json{{"q1", ToJson(u.q1())}, {"q2", ToJson(u.q2())}, {"epsilon", u.epsilon()}};
        },
        [](const JsonReader& r, const Problem& p) -> std::unique_ptr<Controller> {
+         r.only({"kind", "q1", "q2", "epsilon"});
          ClfControllerOptions o;
          o.q1 = r.at("q1").vector(p.m());
          o.q2 = r.at("q2").vector(p.m());
@@ -82,6 +86,7 @@ std::vector<ControllerFormat>& MutableControllerFormats() {
          return json{{"K", ToJson(As<LqrController>(c).K())}};
        },
        [](const JsonReader& r, const Problem& p) -> std::unique_ptr<Controller> {
+         r.only({"kind", "K"});
          return std::make_unique<LqrController>(r.at("K").matrix(p.m(), p.n()), p.input_bounds,
                                                 p.u_star);
        }},
@@ -91,6 +96,7 @@ std::vector<ControllerFormat>& MutableControllerFormats() {
          return json{{"K", ToJson(t.K())}, {"u_amp", ToJson(t.u_amp())}};
        },
        [](const JsonReader& r, const Problem& p) -> std::unique_ptr<Controller> {
+         r.only({"kind", "K", "u_amp"});
          return std::make_unique<TanhLqrController>(
              r.at("K").matrix(p.m(), p.n()), r.has("u_amp") ? r.at("u_amp").vector(p.m()) : Vec(),
              p.input_bounds, p.u_star);
@@ -100,6 +106,7 @@ std::vector<ControllerFormat>& MutableControllerFormats() {
          return json{{"layers", LayersToJson(As<NetworkController>(c).psi())}};
        },
        [](const JsonReader& r, const Problem& p) -> std::unique_ptr<Controller> {
+         r.only({"kind", "layers"});
          return std::make_unique<NetworkController>(ReadLayers(r.at("layers"), p.n()),
                                                     p.input_bounds, p.s_star, p.u_star);
        }},

@@ -3,6 +3,7 @@
 // of vectors, matrices, boxes and MLP layers (docs/model-format.md) shared by model.json and
 // the component formats (core/io/component_formats.h).
 #include <cmath>
+#include <initializer_list>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -60,6 +61,9 @@ class JsonReader {
     return M;
   }
   const nlohmann::json& raw() const { return j_; }
+  // Refuses (InputError) any key of this object outside `known`: a misspelt field must not
+  // fall back to a default silently.
+  void only(std::initializer_list<const char*> known) const;
   [[noreturn]] void fail(const std::string& why) const {
     throw InputError(StrCat("field '", path_, "' ", why));
   }
@@ -69,6 +73,10 @@ class JsonReader {
   const nlohmann::json& j_;
   std::string path_;
 };
+
+// Parses `text` as JSON, refusing duplicate keys (the last would otherwise win silently) and
+// saying where malformed text breaks; `source` names the file in messages.
+nlohmann::json ParseJson(const std::string& text, const std::string& source);
 
 nlohmann::json ToJson(const Vec& v);
 nlohmann::json ToJson(const Mat& M);  // rows of numbers

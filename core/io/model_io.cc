@@ -1,6 +1,8 @@
 #include "core/io/model_io.h"
 
+#include <cinttypes>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 
@@ -8,6 +10,7 @@
 #include "core/io/atomic_file.h"
 #include "core/io/component_formats.h"
 #include "core/io/json_reader.h"
+#include "core/io/text_file.h"
 
 namespace lyap {
 
@@ -42,12 +45,15 @@ json ModelToJson(const Model& model) {
 Model ModelFromJson(const json& j, const SystemRegistry& registry) {
   const JsonReader root(j, "");
   if (!j.is_object()) root.fail("(the document) must be a JSON object");
+  root.only({"format", "format_version", "method", "overlooked_radius", "system", "clf",
+             "controller"});
   if (root.has("format") && root.at("format").string() != "lyap-model")
     root.at("format").fail("must be \"lyap-model\"");
   if (root.has("format_version") && root.at("format_version").number() != kModelFormatVersion)
     root.at("format_version").fail(StrCat("must be ", kModelFormatVersion));
 
   const JsonReader sys = root.at("system");
+  sys.only({"name", "parameters", "state_names", "domain", "input_bounds", "s_star", "u_star"});
   ParameterValues params;
   if (sys.has("parameters")) {
     const JsonReader pr = sys.at("parameters");
@@ -90,12 +96,7 @@ Model ModelFromJson(const json& j, const SystemRegistry& registry) {
 
 Model ParseModel(const std::string& text, const SystemRegistry& registry,
                  const std::string& source) {
-  json j;
-  try {
-    j = json::parse(text);
-  } catch (const json::parse_error& e) {
-    throw InputError(source + ": not valid JSON (truncated or malformed): " + e.what());
-  }
+  const json j = ParseJson(text, source);
   try {
     return ModelFromJson(j, registry);
   } catch (const InputError& e) {
@@ -104,11 +105,20 @@ Model ParseModel(const std::string& text, const SystemRegistry& registry,
 }
 
 Model LoadModel(const std::filesystem::path& path, const SystemRegistry& registry) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError("cannot read model file '" + path.string() + "'");
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  return ParseModel(buffer.str(), registry, path.string());
+  return ParseModel(ReadTextFile(path, kMaxModelFileBytes, "model file"), registry,
+                    path.string());
+}
+
+std::string ModelHash(const Model& model) {
+  const std::string text = ModelToJson(model).dump();
+  uint64_t h = 14695981039346656037ull;
+  for (unsigned char c : text) {
+    h ^= c;
+    h *= 1099511628211ull;
+  }
+  char buffer[17];
+  std::snprintf(buffer, sizeof buffer, "%016" PRIx64, h);
+  return buffer;
 }
 
 void SaveModel(const Model& model, const std::filesystem::path& path) {

@@ -23,4 +23,11 @@ Model ParseModel(const std::string& text, const SystemRegistry& registry,
 Model LoadModel(const std::filesystem::path& path, const SystemRegistry& registry);
 void SaveModel(const Model& model, const std::filesystem::path& path);  // atomic
 
+// FNV-1a (64 bit) of the model's canonical JSON (weights, system, parameters, controller), 16
+// hex digits: what every certificate and box list records to say which model it is about.
+// An identity check, not a cryptographic signature.
+std::string ModelHash(const Model& model);
+inline constexpr const char* kModelHashMethod =
+    "FNV-1a 64 of the model's canonical JSON (weights, system, controller)";
+
 }  // namespace lyap

@@ -237,6 +237,33 @@ TEST_F(CliTest, TrainVerifyAndNeverClobber) {
     "controller": {"kind": "lqr", "K": [[-19.671, -6.2523]]}})");
   ExpectError(RunLyap("verify " + Path("lqr.json") + " --replay " + Path("proof.boxes")),
               "another model");
+  // A header promising more leaves than the file can hold is refused before allocating them.
+  WriteFile("huge.boxes", header +
+                              "ball_radius 1e-4\ninitial_cells 1\nmean_value 1\nmin_half_width "
+                              "1e-7\nleaves 100000000\n0 - B 0\n");
+  ExpectError(RunLyap("verify " + Path("run/model.json") + " --replay " + Path("huge.boxes")),
+              "more than a file of");
+  // A certificate is bound to its model: other weights beside it (or named) are refused,
+  // with both hashes.
+  fs::create_directories(Path("edited"));
+  nlohmann::json edited = nlohmann::json::parse(model);
+  auto& bias = edited["clf"]["layers"][0]["bias"][0];
+  bias = bias.get<double>() + 1e-3;
+  WriteFile("edited/model.json", edited.dump());
+  fs::copy_file(Path("run/certificate.json"), Path("edited/certificate.json"));
+  const std::string sim = " --n 2 --out " + Path("sim");
+  for (const std::string& command :
+       {"simulate " + Path("edited/model.json") + sim, "plot " + Path("edited"),
+        "simulate " + Path("edited/model.json") + sim + " --certificate " +
+            Path("run/certificate.json")}) {
+    const Result stale = RunLyap(command);
+    EXPECT_EQ(stale.code, 1) << command << "\n" << stale.output;
+    EXPECT_NE(stale.output.find("is about another model (its model_hash is " +
+                                cert["model_hash"].get<std::string>()),
+              std::string::npos)
+        << command << "\n" << stale.output;
+  }
+  EXPECT_FALSE(fs::exists(Path("sim")));
 
   // A failed run leaves the good directory as it was.
   ExpectError(RunLyap("train --system pendulum --param m=0 --out " + Path("run")), "outside");

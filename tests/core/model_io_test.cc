@@ -4,6 +4,7 @@
 #include "core/clf/quadratic_clf.h"
 #include "core/io/component_formats.h"
 #include "core/io/model_io.h"
+#include "core/io/text_file.h"
 #include "core/math/riccati.h"
 #include "tests/test_utilities.h"
 #include "train/loop/initial_controller.h"
@@ -105,8 +106,91 @@ TEST(ModelIoTest, BadModelsGiveClearErrors) {
                "not an equilibrium");
 }
 
+// Strict reading: duplicate and unknown keys are errors naming them, fields that change V have
+// no default, and a malformed file says where it breaks.
+TEST(ModelIoTest, StrictReadingRefusesDuplicatesUnknownKeysAndMissingActivations) {
+  const json good = ModelToJson(SosModel("pendulum"));
+  std::string text = good.dump();
+  auto expect_error = [&](const std::string& doc, const std::string& needle) {
+    try {
+      ParseModel(doc, Registry(), "model.json");
+      ADD_FAILURE() << "accepted a bad model; expected an error mentioning '" << needle << "'";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    }
+  };
+  // "k": 6 then "k": 0: the last would win silently in a lenient reader.
+  const size_t k_at = text.find("\"k\":");
+  ASSERT_NE(k_at, std::string::npos);
+  expect_error(text.substr(0, k_at) + "\"k\":0," + text.substr(k_at),
+               "duplicate key 'k' in 'clf'");
+  expect_error("{\"format\": \"lyap-model\", \"format\": \"lyap-model\"}",
+               "duplicate key 'format' in the top level");
+  // The same key in two different objects is fine (the layers all have "bias").
+  EXPECT_NO_THROW(ParseModel(text, Registry(), "model.json"));
+  auto edited = [&](const std::function<void(json&)>& edit) {
+    json j = good;
+    edit(j);
+    return j.dump();
+  };
+  expect_error(edited([](json& j) { j["clf"]["kk"] = 6; }), "unknown field 'clf.kk'");
+  expect_error(edited([](json& j) { j["notes"] = "mine"; }), "unknown field 'notes'");
+  expect_error(edited([](json& j) { j["system"]["domian"] = j["system"]["domain"]; }),
+               "unknown field 'system.domian'");
+  expect_error(edited([](json& j) { j["system"]["domain"]["mid"] = json::array({0, 0}); }),
+               "unknown field 'system.domain.mid'");
+  expect_error(edited([](json& j) { j["clf"]["layers"][2]["act"] = "tanh"; }),
+               "unknown field 'clf.layers[2].act'");
+  expect_error(edited([](json& j) { j["controller"]["gain"] = 1; }),
+               "unknown field 'controller.gain'");
+  expect_error(edited([](json& j) { j["clf"]["layers"][2].erase("activation"); }),
+               "missing field 'clf.layers[2].activation'");
+  // A NaN written by a non-JSON writer: where it is and why.
+  const size_t bias_at = text.find("\"bias\":[") + 8;
+  expect_error(text.substr(0, bias_at) + "NaN," + text.substr(bias_at), "line 1, column");
+  expect_error(text.substr(0, bias_at) + "NaN," + text.substr(bias_at), "no NaN or Infinity");
+  expect_error(text.substr(0, text.size() - 3), "truncated");
+}
+
+// A network CLF's fields change V, so none of them has a default.
+TEST(ModelIoTest, NetworkClfFieldsAreRequired) {
+  const Problem p = Problem::Default(Registry().Create("pendulum", {}));
+  json j = ModelToJson(SosModel("pendulum"));
+  json layers = j["clf"]["layers"];
+  layers.back()["weights"] = json::array({layers.back()["weights"][0]});
+  layers.back()["bias"] = json::array({0.0});
+  j["clf"] = {{"kind", "mlp"}, {"layers", layers}, {"subtract_at_equilibrium", true},
+              {"l1_weight", 0.1}};
+  EXPECT_NO_THROW(ParseModel(j.dump(), Registry(), "m.json"));
+  for (const char* field : {"subtract_at_equilibrium", "l1_weight"}) {
+    json broken = j;
+    broken["clf"].erase(field);
+    try {
+      ParseModel(broken.dump(), Registry(), "m.json");
+      ADD_FAILURE() << "accepted an mlp CLF without " << field;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(StrCat("missing field 'clf.", field, "'")),
+                std::string::npos)
+          << e.what();
+    }
+  }
+}
+
 TEST(ModelIoTest, MissingFile) {
   EXPECT_THROW(LoadModel("/nonexistent/model.json", Registry()), InputError);
+  // A directory, and a file with no end (read in bounded chunks, refused past the cap).
+  try {
+    LoadModel("/tmp", Registry());
+    ADD_FAILURE() << "read a directory";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("is a directory"), std::string::npos) << e.what();
+  }
+  try {
+    ReadTextFile("/dev/zero", 1 << 20, "model file");
+    ADD_FAILURE() << "read /dev/zero";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("larger than 1 MiB"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

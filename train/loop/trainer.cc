@@ -70,6 +70,7 @@ TrainResult Trainer::Train(const Problem& problem,
   unshaped_options.shaping = false;
   const ClfLoss unshaped_loss(unshaped_options, model.problem);
   ClfLossOptions grow_options = loss_options;
+  grow_options.lambda1 *= options_.grow_risk_factor;
   if (GrowsSoftArea(options_, problem.n())) {
     grow_options.shaping = false;
     grow_options.soft_area = true;

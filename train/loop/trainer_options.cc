@@ -186,6 +186,8 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
       Integer("find_shaping_epochs", "phase-1 epochs with shaping before it is paused",
               LYAP_FIELD(find_shaping_epochs)),
       Real("grow_lr", "Adam learning rate, phase 2 (ROA growth)", LYAP_FIELD(grow_lr)),
+      Real("grow_risk_factor", "phase 2's Lyapunov-risk weight in units of lambda1",
+           LYAP_FIELD(grow_risk_factor)),
       Integer("grow_verify_every", "epochs between checks, phase 2", LYAP_FIELD(grow_verify_every)),
       Integer("grow_epochs", "epoch cap of phase 2", LYAP_FIELD(grow_epochs)),
       Integer("patience", "phase-2 checks without improvement before stopping",
@@ -261,6 +263,7 @@ void TrainerOptions::Validate() const {
   positive("lr", lr);
   positive("grow_lr", grow_lr);
   positive("max_seconds", max_seconds);
+  positive("grow_risk_factor", grow_risk_factor);
   non_negative("min_improvement", min_improvement);
   if (verify_every < 1 || grow_verify_every < 1)
     throw InputError("options verify_every and grow_verify_every must be >= 1");

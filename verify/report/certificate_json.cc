@@ -75,6 +75,8 @@ json CertificateJson(const Model& model, const GridVerificationSummary& s,
   c["lyap_version"] = LyapVersion();
   c["git_revision"] = LyapGitRevision();
   c["created"] = Now();
+  c["model_hash"] = ModelHash(model);
+  c["model_hash_method"] = kModelHashMethod;
   c["method"] = ctx.method;
   c["verified"] = s.verified;
   c["domain_verified"] = s.domain_verified;

@@ -4,6 +4,9 @@
 #include <fstream>
 
 #include "core/base/error.h"
+#include "core/io/json_reader.h"
+#include "core/io/model_io.h"
+#include "core/io/text_file.h"
 
 namespace lyap {
 
@@ -45,19 +48,20 @@ std::optional<nlohmann::json> LoadCertificate(const std::filesystem::path& expli
     path = model_path.parent_path() / "certificate.json";
     if (!std::filesystem::exists(path)) return std::nullopt;
   }
-  std::ifstream f(path);
-  if (!f) throw InputError("cannot read the certificate '" + path.string() + "'");
-  nlohmann::json c;
-  try {
-    c = nlohmann::json::parse(f);
-    const auto& system = c.at("system");
-    if (system.at("name").get<std::string>() != model.problem.system->name() ||
-        system.at("parameters") != nlohmann::json(model.problem.system->parameters()))
-      throw InputError("the certificate '" + path.string() +
-                       "' is about another system or other parameters than the model");
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError("certificate '" + path.string() + "': " + e.what());
-  }
+  const nlohmann::json c =
+      ParseJson(ReadTextFile(path, kMaxCertificateFileBytes, "certificate"), path.string());
+  // Bound to its model by the model's hash: a certificate of other weights, domain or
+  // controller must not lend its level to this model.
+  const std::string hash = ModelHash(model);
+  if (!c.is_object() || !c.contains("model_hash") || !c["model_hash"].is_string())
+    throw InputError("the certificate '" + path.string() +
+                     "' records no model hash, so it cannot be matched to the model (written "
+                     "by an older lyap?); certify the model again: lyap verify MODEL --out FILE");
+  if (c["model_hash"].get<std::string>() != hash)
+    throw InputError("the certificate '" + path.string() + "' is about another model (its model_hash is " +
+                     c["model_hash"].get<std::string>() + ", this model's is " + hash +
+                     "); pass the model's own certificate, or certify it again: lyap verify "
+                     "MODEL --out FILE");
   return c;
 }
 

@@ -1,7 +1,10 @@
 #include "verify/report/sound_files.h"
 
+#include <algorithm>
 #include <cinttypes>
+#include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -12,18 +15,6 @@
 #include "verify/report/certificate_json.h"
 
 namespace lyap {
-
-std::string ModelHash(const Model& model) {
-  const std::string text = ModelToJson(model).dump();
-  uint64_t h = 14695981039346656037ull;
-  for (unsigned char c : text) {
-    h ^= c;
-    h *= 1099511628211ull;
-  }
-  char buffer[17];
-  std::snprintf(buffer, sizeof buffer, "%016" PRIx64, h);
-  return buffer;
-}
 
 nlohmann::json SoundCertificateJson(const Model& model, const SoundCertificate& c,
                                     const SoundCertificateOptions& o) {
@@ -60,8 +51,7 @@ nlohmann::json SoundCertificateJson(const Model& model, const SoundCertificate& 
       {"rho_wanted", JsonNumber(o.rho)},
       {"statement", c.statement},
       {"model_hash", ModelHash(model)},
-      {"model_hash_method",
-       "FNV-1a 64 of the model's canonical JSON (weights, system, controller)"},
+      {"model_hash_method", kModelHashMethod},
       {"arithmetic",
        "IEEE double, round to nearest, every bound widened outward (2 ulps for + - * /, exact "
        "results kept exact via "
@@ -190,8 +180,17 @@ std::vector<ProofLeaf> ReadProofBoxes(const std::filesystem::path& path, ProofBo
   h.options.min_half_width = number_of(field("min_half_width"));
   const double count = number_of(field("leaves"));
   if (count < 0 || count > 1e9 || count != std::floor(count)) fail("bad leaf count");
-  std::vector<ProofLeaf> leaves(static_cast<size_t>(count));
-  for (ProofLeaf& leaf : leaves) {
+  // Every leaf line takes at least 8 bytes ("0 - P 0\n"): a count the file cannot hold is
+  // refused before anything is allocated for it.
+  std::error_code ec;
+  const auto bytes = std::filesystem::file_size(path, ec);
+  if (!ec && count > static_cast<double>(bytes) / 8.0)
+    fail(StrCat("the header promises ", static_cast<int64_t>(count), " leaves, more than a file of ",
+                bytes, " bytes can hold"));
+  std::vector<ProofLeaf> leaves;
+  leaves.reserve(static_cast<size_t>(std::min(count, 1e6)));
+  for (int64_t i = 0; i < static_cast<int64_t>(count); ++i) {
+    ProofLeaf& leaf = leaves.emplace_back();
     std::istringstream s = next();
     std::string cell, hex, verdict, bound, extra;
     if (!(s >> cell >> hex >> verdict >> bound) || (s >> extra))

@@ -13,10 +13,6 @@
 
 namespace lyap {
 
-// FNV-1a (64 bit) of the model's canonical JSON (weights, system, parameters, controller):
-// an identity check of what was certified, not a cryptographic signature.
-std::string ModelHash(const Model& model);
-
 nlohmann::json SoundCertificateJson(const Model& model, const SoundCertificate& cert,
                                     const SoundCertificateOptions& options);
 
