@@ -83,6 +83,7 @@ TrainAndCertifyResult TrainAndCertify(const Problem& problem, const MethodEntry&
     SoundCertificateOptions so;
     so.rho = rho;
     so.boxes.max_boxes = certify.sound_max_boxes;
+    so.boxes.max_seconds = certify.sound_max_seconds;
     so.level_rounds = certify.sound_level_rounds;
     so.boxes.threads = static_cast<int>(options.threads);
     so.boxes.cancel = cancel;
@@ -198,7 +199,9 @@ std::string TrainingReportText(const TrainAndCertifyResult& r) {
     const SoundCertificate& sc = *r.sound;
     text += StrCat("  sound verifier: ", SoundVerdictName(sc.verdict),
                    " on {V <= ", FormatShort(sc.rho), "}",
-                   sc.decrease.box_limit_reached ? " (box limit of this quick check reached)" : "",
+                   sc.decrease.box_limit_reached    ? " (box limit of this quick check reached)"
+                   : sc.decrease.time_limit_reached ? " (time limit of this quick check reached)"
+                                                    : "",
                    ", ", FormatShort(sc.seconds), " s; sound_certificate.json\n");
   } else if (!r.sound_not_applicable.empty()) {
     text += StrCat("  sound verifier: not applicable (", r.sound_not_applicable, ")\n");

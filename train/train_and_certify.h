@@ -36,6 +36,9 @@ struct TrainAndCertifyOptions {
   // The trainer's final check proves each model it would return with at most this many
   // boxes (and sound_level_rounds): a refused model costs at most this much before the next.
   int64_t prove_max_boxes = 200'000;
+  // And at most this many seconds per proof (a model whose enclosures are slow, e.g. huge
+  // weights, cannot hold training up for long).
+  double sound_max_seconds = 120.0;
   // With the sampled check (n > 2; TrainerOptions::sampling), the solver search and the
   // simulations that must fail to refute the returned model, and with gate_simulations
   // simulations instead, each model the trainer accepts.

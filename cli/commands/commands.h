@@ -72,7 +72,11 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args);
 struct VerifyArgs {
   std::string model, out, verifier = "grid", boxes, replay;
   double rho = 0.0;
-  SoundCertificateOptions sound;
+  SoundCertificateOptions sound = [] {
+    SoundCertificateOptions o;
+    o.boxes.max_seconds = 600.0;  // the CLI's default limit (the library's is none)
+    return o;
+  }();
   double spacing = 0.0;
   double overlooked_radius = -1.0;  // < 0: the model's own
   int64_t random_points = 250000;

@@ -1,4 +1,5 @@
 // lyap verify: the grid, Ipopt and sound verifiers on a saved model.
+#include <chrono>
 #include <iostream>
 
 #include "cli/commands/commands.h"
@@ -29,6 +30,16 @@ int RunSoundVerify(const Model& model, const VerifyArgs& args) {
     }
   }
   options.boxes.threads = args.threads;
+  // Progress on stderr, at most every 2 s, so a long proof is never silent.
+  auto last_report = std::chrono::steady_clock::now();
+  options.boxes.progress = [&last_report](const SoundProgress& p) {
+    const auto now = std::chrono::steady_clock::now();
+    if (std::chrono::duration<double>(now - last_report).count() < 2.0) return;
+    last_report = now;
+    std::cerr << "sound verifier: depth " << p.depth << ", " << p.boxes << " boxes ("
+              << p.level_boxes << " at this depth), " << p.failed << " failed, "
+              << FormatShort(p.seconds) << " s\n";
+  };
   if (!args.replay.empty()) {
     ProofBoxesHeader header;
     const std::vector<ProofLeaf> leaves = ReadProofBoxes(args.replay, header);
@@ -179,6 +190,9 @@ void AddVerify(CLI::App& app, VerifyArgs& args) {
   v->add_option("--max-boxes", args.sound.boxes.max_boxes,
                 "sound: boxes evaluated at most (default 2e6)")
       ->check(CLI::PositiveNumber);
+  v->add_option("--max-seconds", args.sound.boxes.max_seconds,
+                "sound: wall-clock limit of the proof, seconds (default 600; then not proven)")
+      ->check(CLI::PositiveNumber);
   v->add_option("--starts", args.starts,
                 "Ipopt starts per search (half from the grid, half Halton; default 64)")
       ->check(CLI::PositiveNumber);
@@ -192,7 +206,7 @@ void AddVerify(CLI::App& app, VerifyArgs& args) {
   v->callback([v, &args] {
     const bool sound = args.verifier == "sound" || !args.replay.empty();
     for (const char* name :
-         {"--rho", "--boxes", "--ball-radius", "--min-half-width", "--max-boxes"})
+         {"--rho", "--boxes", "--ball-radius", "--min-half-width", "--max-boxes", "--max-seconds"})
       if (!sound && v->count(name) > 0)
         throw CLI::ValidationError(
             name, StrCat("applies only to --verifier sound, not to --verifier ", args.verifier));

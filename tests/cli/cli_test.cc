@@ -209,6 +209,11 @@ TEST_F(CliTest, TrainVerifyAndNeverClobber) {
     EXPECT_TRUE(sj.contains(key)) << key;
   EXPECT_EQ(RunLyap("verify " + Path("run/model.json") + " --replay " + Path("proof.boxes")).code,
             0);
+  // The proof's wall-clock limit: unproven, and the statement says why.
+  const Result hurried =
+      RunLyap("verify " + Path("run/model.json") + " --verifier sound --max-seconds 1e-9");
+  EXPECT_EQ(hurried.code, 3) << hurried.output;
+  EXPECT_NE(hurried.output.find("time limit"), std::string::npos) << hurried.output;
   std::string boxes = Read(Path("proof.boxes"));
   const size_t outside = boxes.find(" O ", boxes.find("\nleaves "));
   ASSERT_NE(outside, std::string::npos);

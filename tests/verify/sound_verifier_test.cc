@@ -44,6 +44,27 @@ TEST(SoundVerifierTest, ProvesTheRiccatiClfOfThePendulum) {
   SoundVerifierOptions stopped = o;
   stopped.cancel = &cancelled;
   EXPECT_THROW(ProveDecrease(loop, 2.0, stopped), Cancelled);
+  // Progress comes after every depth; a time limit stops the proof, unproven, and says so.
+  std::vector<SoundProgress> reports;
+  SoundVerifierOptions watched = o;
+  watched.progress = [&](const SoundProgress& r) { reports.push_back(r); };
+  const SoundVerificationSummary w = ProveDecrease(loop, 2.0, watched);
+  ASSERT_FALSE(reports.empty());
+  EXPECT_EQ(reports.back().boxes, w.boxes);
+  for (size_t i = 0; i < reports.size(); ++i) EXPECT_EQ(reports[i].depth, static_cast<int>(i));
+  SoundVerifierOptions hurried = o;
+  hurried.max_seconds = 1e-9;
+  const SoundVerificationSummary t = ProveDecrease(loop, 2.0, hurried);
+  EXPECT_TRUE(t.time_limit_reached);
+  EXPECT_FALSE(t.proven);
+  SoundCertificateOptions co;
+  co.rho = 2.0;
+  co.boxes = hurried;
+  const SoundCertificate c = CertifySound(loop, co);
+  EXPECT_FALSE(c.proven);
+  EXPECT_NE(c.statement.find("time limit"), std::string::npos) << c.statement;
+  hurried.max_seconds = std::nan("");
+  EXPECT_THROW(ProveDecrease(loop, 2.0, hurried), InputError);
   // The replayed leaves show the same; a leaf dropped or a verdict changed is caught.
   EXPECT_TRUE(ReplayProof(loop, 2.0, o, s.leaves).valid);
   std::vector<ProofLeaf> missing = s.leaves;

@@ -54,8 +54,13 @@ SoundCertificate CertifySound(const ClosedLoop& loop, const SoundCertificateOpti
   const double floor = out.local.proven ? loop.VAtEquilibrium() : out.v_max_on_ball;
   if (rho > floor) {
     for (out.rounds = 1;; ++out.rounds) {
+      // The rounds share the time limit.
+      const double spent =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      boxes.max_seconds = std::max(o.boxes.max_seconds - spent, 1e-9);
       out.decrease = ProveDecrease(loop, rho, boxes);
-      if (out.decrease.proven || out.decrease.box_limit_reached || out.rounds > o.level_rounds)
+      if (out.decrease.proven || out.decrease.box_limit_reached ||
+          out.decrease.time_limit_reached || out.rounds > o.level_rounds)
         break;
       // Exclude every failed box: the next level lies below V on all of them.
       double lowest = std::numeric_limits<double>::infinity();
@@ -109,6 +114,9 @@ SoundCertificate CertifySound(const ClosedLoop& loop, const SoundCertificateOpti
     out.statement =
         StrCat(refuted, "No level could be proven: ",
                out.decrease.box_limit_reached ? "the box limit was reached. "
+               : out.decrease.time_limit_reached
+                   ? StrCat("the time limit of ", FormatShort(o.boxes.max_seconds),
+                            " s was reached. ")
                : rho > floor
                    ? StrCat(out.decrease.failed.size(), " boxes failed at rho = ", FormatShort(rho),
                             " (", out.decrease.counterexamples,

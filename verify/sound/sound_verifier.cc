@@ -3,6 +3,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -21,6 +22,8 @@ void SoundVerifierOptions::Validate() const {
         StrCat("sound verifier: min_half_width = ", min_half_width, " must be positive"));
   if (initial_cells < 1 || initial_cells > 4096 || max_boxes < 1)
     throw InputError("sound verifier: initial_cells in [1, 4096], max_boxes >= 1");
+  if (!(max_seconds > 0.0))
+    throw InputError(StrCat("sound verifier: max_seconds = ", max_seconds, " must be positive"));
   ValidateThreads(threads, "sound verifier");
 }
 
@@ -162,7 +165,11 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho,
   const int threads = ResolveThreads(o.threads);
   double max_bound = -std::numeric_limits<double>::infinity();
   std::vector<ClosedLoop::Workspace> ws = Workspaces(loop, threads);
-  while (!level.empty()) {
+  auto elapsed = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  };
+  std::atomic<bool> out_of_time{false};
+  for (int depth = 0; !level.empty(); ++depth) {
     if (o.cancel && o.cancel->load(std::memory_order_relaxed)) throw Cancelled();
     if (out.boxes + static_cast<int64_t>(level.size()) > o.max_boxes) {
       out.box_limit_reached = true;
@@ -171,8 +178,18 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho,
     out.boxes += static_cast<int64_t>(level.size());
     std::vector<Decision> decision(level.size());
 #pragma omp parallel for schedule(dynamic, 64) num_threads(threads)
-    for (size_t i = 0; i < level.size(); ++i)
+    for (size_t i = 0; i < level.size(); ++i) {
+      if (out_of_time.load(std::memory_order_relaxed)) continue;
+      if (i % 64 == 0 && elapsed() > o.max_seconds) {
+        out_of_time.store(true);
+        continue;
+      }
       decision[i] = DecideBox(loop, structured, level[i], rho, o, ws[omp_get_thread_num()]);
+    }
+    if (out_of_time.load()) {
+      out.time_limit_reached = true;
+      break;
+    }
     std::vector<Cell> next;
     for (size_t i = 0; i < level.size(); ++i) {
       const Decision& d = decision[i];
@@ -205,9 +222,12 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho,
         }
       }
     }
+    if (o.progress)
+      o.progress({depth, static_cast<int64_t>(level.size()), out.boxes,
+                  static_cast<int64_t>(out.failed.size()), elapsed()});
     level.swap(next);
   }
-  out.proven = !out.box_limit_reached && out.failed.empty();
+  out.proven = !out.box_limit_reached && !out.time_limit_reached && out.failed.empty();
   out.delta = out.proven_leaves > 0 ? -max_bound : 0.0;
   if (out.proven_leaves == 0) out.smallest_half_width = 0.0;
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -17,12 +17,22 @@
 // verify/sound/local_certificate.h); verify/sound/sound_certificate.h puts the three together.
 #include <atomic>
 #include <cstdint>
+#include <functional>
+#include <limits>
 #include <string>
 #include <vector>
 
 #include "core/control/closed_loop.h"
 
 namespace lyap {
+
+struct SoundProgress {
+  int depth = 0;            // bisection depth of the level just evaluated
+  int64_t level_boxes = 0;  // boxes in it
+  int64_t boxes = 0;        // evaluated so far
+  int64_t failed = 0;       // failed leaves so far
+  double seconds = 0.0;     // since the proof started
+};
 
 struct SoundVerifierOptions {
   double ball_radius = 1e-4;     // R: boxes inside the cube C_R are left to the local certificate
@@ -33,6 +43,11 @@ struct SoundVerifierOptions {
   int64_t max_boxes = 2'000'000;
   bool mean_value = true;  // intersect with the mean-value form (false: natural only)
   int threads = 0;         // OpenMP threads, 0 = all
+  // Wall-clock limit of one proof, seconds: beyond it the run stops within 64 boxes per
+  // thread, unproven (time_limit_reached). CertifySound shares it among its level rounds.
+  double max_seconds = std::numeric_limits<double>::infinity();
+  // Called after each level of boxes (a level holds every box of one bisection depth).
+  std::function<void(const SoundProgress&)> progress;
   // When it becomes true the proof stops before its next level of boxes and throws
   // lyap::Cancelled (SIGINT during `lyap train`'s quick check).
   const std::atomic<bool>* cancel = nullptr;
@@ -69,6 +84,7 @@ struct SoundVerificationSummary {
   std::vector<FailedBox> failed;
   int64_t counterexamples = 0;  // failed boxes that are true counterexamples
   bool box_limit_reached = false;
+  bool time_limit_reached = false;  // max_seconds ran out first
   std::vector<ProofLeaf> leaves;
   double seconds = 0.0;
 };
