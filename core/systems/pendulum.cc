@@ -27,8 +27,7 @@ SystemEntry InvertedPendulum::Entry() {
                          {"eta1", 1},
                          {"eta2", 1},
                          {"lr", 0.01},
-                         {"verify_every", 1},
-                         {"grow_risk_factor", 3}};
+                         {"verify_every", 1}};
   e.overlooked_radius = {{"nlc", 0.2}, {"ulc", 0.2}};
   e.make = [](const ParameterValues& p) { return std::make_unique<InvertedPendulum>(p); };
   return e;

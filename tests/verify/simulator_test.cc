@@ -82,6 +82,14 @@ TEST(SimulatorTest, TimeLimitAndBadStarts) {
   EXPECT_THROW(Simulator().Simulate(model.closed_loop(), Vec2(std::nan(""), 0.0)), InputError);
   o.relative_tolerance = -1.0;
   EXPECT_THROW(Simulator{o}, InputError);
+  // Too loose to tell V rising from integration error (`--rtol 1`), or below double.
+  for (double rtol : {1.0, 1e-2, 1e-16}) {
+    o.relative_tolerance = rtol;
+    EXPECT_THROW(Simulator{o}, InputError) << rtol;
+  }
+  o.relative_tolerance = 1e-6;
+  o.absolute_tolerance = 0.1;
+  EXPECT_THROW(Simulator{o}, InputError);
 }
 
 // The hybrid integration (side laws, Filippov sliding on c = 0) against a fine explicit

@@ -91,9 +91,8 @@ struct TrainerOptions {
   // phase 2's best by min_improvement (relative), or after grow_epochs epochs.
   double grow_lr = 3e-3;
   // Phase 2's Lyapunov-risk weight is lambda1 times this; phase 1 keeps the paper's weight.
-  // The pendulum's defaults use 3: against the ROA objective's pull its risk at lambda1 = 1
-  // can leave a few counterexamples that growth oscillates around and stalls on; on path
-  // following 3 stalls growth instead (docs/training.md).
+  // 3 rescued pendulum runs whose growth stalled on a few counterexamples but stalled as many
+  // others, so the default is 1 (docs/training.md).
   double grow_risk_factor = 1.0;
   int grow_verify_every = 5;
   int grow_epochs = 300;
