@@ -32,6 +32,8 @@ struct FigureOptions {
 
 // Writes the four figures into `dir` (each atomically) and returns their paths. Throws
 // InputError when gnuplot is missing or fails (its messages are included).
+// The names WriteFigures writes, as a pattern (core/io/atomic_file.h).
+inline constexpr const char* kFigureNames = "figure_*.png";
 std::vector<std::filesystem::path> WriteFigures(const Model& model, const CertifiedRegion& region,
                                                 const std::vector<Trajectory>& trajectories,
                                                 const FigureOptions& options,

@@ -14,6 +14,7 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -76,6 +77,9 @@ TrainAndCertifyResult TrainAndCertify(
 // Writes model.json, certificate.json, history.csv and (when the sound check ran)
 // sound_certificate.json into `dir`, each atomically.
 void WriteTrainingOutputs(const TrainAndCertifyResult& result, const std::filesystem::path& dir);
+// Their names (what a retraining into the same directory replaces; core/io/atomic_file.h).
+inline const std::vector<std::string> kTrainingOutputNames = {
+    "model.json", "certificate.json", "history.csv", "sound_certificate.json"};
 
 // The terminal summary `lyap train` prints: the certificate, the training and the sound check.
 std::string TrainingReportText(const TrainAndCertifyResult& result);

@@ -41,5 +41,7 @@ ModelSimulation SimulateModel(const Model& model, const Mat& starts,
 // trajectories.csv and simulation.json into `dir`, each atomically.
 void WriteSimulationOutputs(const Model& model, const ModelSimulation& simulation,
                             const std::filesystem::path& dir);
+inline const std::vector<std::string> kSimulationOutputNames = {"trajectories.csv",
+                                                                "simulation.json"};
 
 }  // namespace lyap

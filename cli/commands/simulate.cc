@@ -2,6 +2,8 @@
 #include <iostream>
 
 #include "cli/commands/commands.h"
+#include "cli/figures.h"
+#include "verify/simulate_model.h"
 #include "core/base/error.h"
 #include "core/io/atomic_file.h"
 #include "core/io/model_io.h"
@@ -31,7 +33,9 @@ int RunSimulate(const SystemRegistry& registry, const SimulateArgs& args) {
         "box");
   const Mat starts =
       SimulationStarts(model, args.from, args.count, static_cast<uint64_t>(args.seed), region);
-  AtomicDirectory out(args.out, "simulation.json");
+  std::vector<std::string> outputs = kSimulationOutputNames;
+  outputs.push_back(kFigureNames);
+  AtomicDirectory out(args.out, "simulation.json", outputs);
 
   const std::string description = args.from == "roa"   ? "uniform in the certified ROA"
                                   : args.from == "box" ? "uniform in the domain"

@@ -5,6 +5,7 @@
 
 #include "cli/commands/commands.h"
 #include "cli/config_file.h"
+#include "cli/figures.h"
 #include "core/base/error.h"
 #include "core/io/atomic_file.h"
 #include "train/train_and_certify.h"
@@ -44,7 +45,10 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
   const FigureOptions figure_options =
       args.plot ? ParseFigureArgs(args.figures, problem) : FigureOptions{};
 
-  AtomicDirectory out(args.out, "model.json");  // checked before the long run, committed after it
+  // Checked before the long run, committed after it.
+  std::vector<std::string> outputs = kTrainingOutputNames;
+  outputs.push_back(kFigureNames);
+  AtomicDirectory out(args.out, "model.json", outputs);
 
   auto progress = [&](const EpochRecord& e) {
     if (options.quiet || !e.checked) return;

@@ -1,6 +1,13 @@
 #include "core/io/atomic_file.h"
 
+#include <fcntl.h>
+#include <stdio.h>
+#include <sys/file.h>
 #include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <stdexcept>
 
 #include <fstream>
 
@@ -39,9 +46,60 @@ void WriteFileAtomically(const fs::path& path, const std::string& content) {
   }
 }
 
-AtomicDirectory::AtomicDirectory(fs::path target, const std::string& marker)
-    : target_(std::move(target)) {
+namespace {
+
+bool NameMatches(const std::string& name, const std::string& pattern) {
+  const size_t star = pattern.find('*');
+  if (star == std::string::npos) return name == pattern;
+  const std::string head = pattern.substr(0, star), tail = pattern.substr(star + 1);
+  return name.size() >= head.size() + tail.size() && name.compare(0, head.size(), head) == 0 &&
+         name.compare(name.size() - tail.size(), tail.size(), tail) == 0;
+}
+
+// Moves the entries of `from` that are not lyap outputs into `to`, unless `to` has one of
+// that name already.
+template <typename IsOutput>
+void MoveUserEntries(const fs::path& from, const fs::path& to, IsOutput is_output) {
+  std::error_code ec;
+  if (!fs::is_directory(from, ec)) return;
+  for (const fs::directory_entry& e : fs::directory_iterator(from, ec)) {
+    const std::string name = e.path().filename().string();
+    if (is_output(name) || fs::exists(to / name)) continue;
+    fs::rename(e.path(), to / name, ec);
+    if (ec)
+      throw InputError("cannot carry '" + e.path().string() + "' over into '" + to.string() +
+                       "': " + ec.message() + "; nothing was replaced");
+  }
+}
+
+}  // namespace
+
+AtomicDirectory::AtomicDirectory(fs::path target, const std::string& marker,
+                                 std::vector<std::string> outputs)
+    : target_(std::move(target)), outputs_(std::move(outputs)) {
   if (target_.empty()) throw InputError("the output directory name is empty");
+  if (!IsOutput(marker)) throw std::logic_error("the marker must be one of the outputs");
+  const fs::path absolute = fs::absolute(target_).lexically_normal();
+  const fs::path parent = absolute.parent_path();
+  const std::string name = absolute.filename().string();
+  if (name.empty() || name == "." || name == "..")
+    throw InputError("the output directory '" + target_.string() + "' has no name of its own");
+  std::error_code ec;
+  fs::create_directories(parent, ec);  // like mkdir -p for the parents
+  if (!fs::is_directory(parent))
+    throw InputError("cannot create '" + target_.string() + "': cannot create directory '" +
+                     parent.string() + "'");
+  const fs::path lock = parent / ("." + name + ".lyap-lock");
+  lock_fd_ = ::open(lock.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (lock_fd_ < 0)
+    throw InputError("cannot create the lock file '" + lock.string() + "': " + std::strerror(errno));
+  if (::flock(lock_fd_, LOCK_EX | LOCK_NB) != 0) {
+    ::close(lock_fd_);
+    lock_fd_ = -1;
+    throw InputError("another lyap run is writing '" + target_.string() +
+                     "' (it holds " + lock.string() + "); wait for it or choose another --out");
+  }
+  RecoverStrays();
   if (fs::exists(target_)) {
     if (!fs::is_directory(target_))
       throw InputError("output '" + target_.string() + "' exists and is not a directory");
@@ -49,40 +107,82 @@ AtomicDirectory::AtomicDirectory(fs::path target, const std::string& marker)
       throw InputError("output directory '" + target_.string() + "' is not empty and is not a " +
                        "lyap output of this kind (no " + marker + "); refusing to replace it");
   }
-  const fs::path parent = fs::absolute(target_).parent_path();
-  std::error_code ec;
-  fs::create_directories(parent, ec);  // like mkdir -p for the parents
-  if (!fs::is_directory(parent))
-    throw InputError("cannot create '" + target_.string() + "': cannot create directory '" +
-                     parent.string() + "'");
-  staging_ = fs::absolute(target_).string() + PidSuffix();
+  staging_ = absolute.string() + PidSuffix();
   fs::remove_all(staging_, ec);
   if (!fs::create_directory(staging_, ec) || ec)
     throw InputError("cannot create '" + staging_.string() + "': " + ec.message());
 }
 
 AtomicDirectory::~AtomicDirectory() {
-  if (!committed_) {
-    std::error_code ec;
-    fs::remove_all(staging_, ec);
+  std::error_code ec;
+  if (!committed_) fs::remove_all(staging_, ec);
+  if (lock_fd_ >= 0) ::close(lock_fd_);  // releases the lock; the file stays for the next run
+}
+
+bool AtomicDirectory::IsOutput(const std::string& name) const {
+  for (const std::string& pattern : outputs_)
+    if (NameMatches(name, pattern)) return true;
+  return false;
+}
+
+void AtomicDirectory::RecoverStrays() {
+  const fs::path absolute = fs::absolute(target_).lexically_normal();
+  const std::string name = absolute.filename().string();
+  std::error_code ec;
+  auto is_output = [this](const std::string& n) { return IsOutput(n); };
+  for (const fs::directory_entry& e : fs::directory_iterator(absolute.parent_path(), ec)) {
+    const std::string stray = e.path().filename().string();
+    const bool staged = stray.rfind(name + ".tmp-", 0) == 0;
+    const bool moved_aside = stray.rfind(name + ".old.tmp-", 0) == 0;
+    if ((!staged && !moved_aside) || !e.is_directory()) continue;
+    // We hold the lock, so whoever left it is gone. A result moved aside by an older lyap
+    // while the target is missing is the last complete one: put it back.
+    if (moved_aside && !fs::exists(absolute)) {
+      fs::rename(e.path(), absolute, ec);
+      if (!ec) continue;
+    }
+    if (fs::exists(absolute)) MoveUserEntries(e.path(), absolute, is_output);
+    fs::remove_all(e.path(), ec);
   }
 }
 
 void AtomicDirectory::Commit() {
-  const fs::path old = fs::absolute(target_).string() + ".old" + PidSuffix();
   std::error_code ec;
   const bool had_old = fs::exists(target_);
-  if (had_old) {
-    fs::rename(target_, old, ec);
-    if (ec) throw InputError("cannot move '" + target_.string() + "' aside: " + ec.message());
+  if (!had_old) {
+    fs::rename(staging_, target_, ec);
+    if (ec)
+      throw InputError("cannot move the results into '" + target_.string() + "': " +
+                       ec.message());
+    committed_ = true;
+    return;
   }
-  fs::rename(staging_, target_, ec);
-  if (ec) {
-    if (had_old) fs::rename(old, target_, ec);
-    throw InputError("cannot move the results into '" + target_.string() + "'");
+  // The user's files go into the new result first; a failure before the swap puts them back
+  // and leaves the target as it was (the lock keeps others out meanwhile).
+  const auto is_output = [this](const std::string& n) { return IsOutput(n); };
+  auto put_back = [&] {
+    try {
+      MoveUserEntries(staging_, target_, is_output);
+    } catch (const InputError&) {
+      committed_ = true;  // keep the staging directory: it holds some of the user's files
+      throw InputError("could not put the files back from '" + staging_.string() + "' into '" +
+                       target_.string() + "'; move them by hand");
+    }
+  };
+  try {
+    MoveUserEntries(target_, staging_, is_output);
+  } catch (const InputError&) {
+    put_back();
+    throw;
+  }
+  if (::renameat2(AT_FDCWD, staging_.c_str(), AT_FDCWD, target_.c_str(), RENAME_EXCHANGE) != 0) {
+    const std::string why = std::strerror(errno);
+    put_back();
+    throw InputError("cannot swap the results into '" + target_.string() + "': " + why +
+                     "; the previous result is as it was");
   }
   committed_ = true;
-  if (had_old) fs::remove_all(old, ec);
+  fs::remove_all(staging_, ec);  // now the previous result
 }
 
 }  // namespace lyap

@@ -3,6 +3,7 @@
 // a directory of outputs is assembled beside its target and swapped in on Commit().
 #include <filesystem>
 #include <string>
+#include <vector>
 
 namespace lyap {
 
@@ -10,13 +11,21 @@ namespace lyap {
 // directory is missing or not writable.
 void WriteFileAtomically(const std::filesystem::path& path, const std::string& content);
 
+// A directory of outputs: written into a staging directory beside the target and swapped in
+// whole by Commit(), so the target is at every moment either the previous result or the new
+// one. Only lyap's own files of this kind (`outputs`) are replaced; anything else in the
+// target (the user's notes, a simulation written into it) is carried into the new one. A
+// lock file beside the target (".NAME.lyap-lock") keeps a second writer out, and the strays
+// of a killed run (NAME.tmp-PID, NAME.old.tmp-PID) are recovered or removed.
 class AtomicDirectory {
  public:
   // Refuses (InputError) a target that exists and is not a directory, or that is a
   // non-empty directory without `marker`, the file every output of this kind holds
-  // (model.json for a training run): it would be replaced. Missing parent directories are
-  // created.
-  AtomicDirectory(std::filesystem::path target, const std::string& marker);
+  // (model.json for a training run), and a target another lyap process is writing.
+  // `outputs`: the names of lyap's files of this kind, exact or with one '*'
+  // ("figure_*.png"); the marker must be one of them. Missing parent directories are created.
+  AtomicDirectory(std::filesystem::path target, const std::string& marker,
+                  std::vector<std::string> outputs);
   // Removes the staging directory unless committed: a failed run leaves the target as it was.
   ~AtomicDirectory();
   AtomicDirectory(const AtomicDirectory&) = delete;
@@ -24,12 +33,19 @@ class AtomicDirectory {
 
   // Where to write the files before Commit().
   const std::filesystem::path& staging() const { return staging_; }
-  // Replaces the target by the staged directory (the previous one is removed afterwards).
+  // Carries the user's files over, then swaps the staged directory in (renameat2 with
+  // RENAME_EXCHANGE when a target exists: no moment without one) and removes the old one.
   void Commit();
 
  private:
+  bool IsOutput(const std::string& name) const;
+  // Under the lock: strays of runs that died are removed, the user's files in them put back.
+  void RecoverStrays();
+
   std::filesystem::path target_;
   std::filesystem::path staging_;
+  std::vector<std::string> outputs_;
+  int lock_fd_ = -1;
   bool committed_ = false;
 };
 
