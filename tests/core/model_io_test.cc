@@ -58,49 +58,52 @@ TEST(ModelIoTest, RoundTripIsBitExact) {
   ExpectSameClosedLoop(tanh_model, ParseModel(ModelToJson(tanh_model).dump(), Registry(), "test"));
 }
 
+// Parsing `doc` fails with an InputError whose message contains `needle`.
+void ExpectModelError(const std::string& doc, const std::string& needle) {
+  try {
+    ParseModel(doc, Registry(), "model.json");
+    ADD_FAILURE() << "accepted a bad model; expected an error mentioning '" << needle << "'";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+  }
+}
+
+std::string Edited(json j, const std::function<void(json&)>& edit) {
+  edit(j);
+  return j.dump();
+}
+
 // Each broken document gives an InputError whose message names the problem.
 TEST(ModelIoTest, BadModelsGiveClearErrors) {
   const json good = ModelToJson(SosModel("pendulum"));
   const std::string text = good.dump();
-  auto expect_error = [&](const std::string& doc, const std::string& needle) {
-    try {
-      ParseModel(doc, Registry(), "model.json");
-      ADD_FAILURE() << "accepted a bad model; expected an error mentioning '" << needle << "'";
-    } catch (const InputError& e) {
-      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
-    }
-  };
-  auto edited = [&](const std::function<void(json&)>& edit) {
-    json j = good;
-    edit(j);
-    return j.dump();
-  };
-  expect_error(text.substr(0, text.size() / 2), "not valid JSON");
-  expect_error("", "not valid JSON");
-  expect_error("[1, 2]", "must be a JSON object");
-  expect_error(edited([](json& j) { j.erase("clf"); }), "missing field 'clf'");
-  expect_error(edited([](json& j) { j["system"]["name"] = "acrobot"; }), "unknown system");
-  expect_error(edited([](json& j) { j["system"]["parameters"]["mass"] = 1; }), "unknown parameter");
-  expect_error(edited([](json& j) { j["system"]["parameters"]["m"] = "heavy"; }),
+  auto edited = [&](const std::function<void(json&)>& edit) { return Edited(good, edit); };
+  ExpectModelError(text.substr(0, text.size() / 2), "not valid JSON");
+  ExpectModelError("", "not valid JSON");
+  ExpectModelError("[1, 2]", "must be a JSON object");
+  ExpectModelError(edited([](json& j) { j.erase("clf"); }), "missing field 'clf'");
+  ExpectModelError(edited([](json& j) { j["system"]["name"] = "acrobot"; }), "unknown system");
+  ExpectModelError(edited([](json& j) { j["system"]["parameters"]["mass"] = 1; }), "unknown parameter");
+  ExpectModelError(edited([](json& j) { j["system"]["parameters"]["m"] = "heavy"; }),
                "must be a number");
-  expect_error(edited([](json& j) { j["clf"]["layers"][0]["weights"][0][0] = nullptr; }),
+  ExpectModelError(edited([](json& j) { j["clf"]["layers"][0]["weights"][0][0] = nullptr; }),
                "clf.layers[0].weights[0][0]");  // NaN is written as null
-  expect_error(edited([](json& j) { j["clf"]["layers"][1]["bias"].push_back(0.5); }), "layers[1]");
-  expect_error(edited([](json& j) { j["clf"]["layers"][0]["activation"] = "swish"; }),
+  ExpectModelError(edited([](json& j) { j["clf"]["layers"][1]["bias"].push_back(0.5); }), "layers[1]");
+  ExpectModelError(edited([](json& j) { j["clf"]["layers"][0]["activation"] = "swish"; }),
                "unknown activation");
-  expect_error(edited([](json& j) { j["clf"]["k"] = -1; }), "k = -1");
-  expect_error(edited([](json& j) { j["clf"]["kind"] = "icnn"; }), "clf.kind");
-  expect_error(edited([](json& j) {
+  ExpectModelError(edited([](json& j) { j["clf"]["k"] = -1; }), "k = -1");
+  ExpectModelError(edited([](json& j) { j["clf"]["kind"] = "icnn"; }), "clf.kind");
+  ExpectModelError(edited([](json& j) {
                  j["controller"]["q1"] = json::array({2, 2});
                }),
                "controller.q1");
-  expect_error(edited([](json& j) {
+  ExpectModelError(edited([](json& j) {
                  j["system"]["domain"]["lo"] = json::array({1, -4});
                }),
                "does not contain the equilibrium");
-  expect_error(edited([](json& j) { j["system"]["input_bounds"]["lo"] = json::array({1}); }),
+  ExpectModelError(edited([](json& j) { j["system"]["input_bounds"]["lo"] = json::array({1}); }),
                "exclude the equilibrium input");
-  expect_error(edited([](json& j) {
+  ExpectModelError(edited([](json& j) {
                  j["system"]["s_star"] = json::array({1, 0});
                }),
                "not an equilibrium");
@@ -111,45 +114,33 @@ TEST(ModelIoTest, BadModelsGiveClearErrors) {
 TEST(ModelIoTest, StrictReadingRefusesDuplicatesUnknownKeysAndMissingActivations) {
   const json good = ModelToJson(SosModel("pendulum"));
   std::string text = good.dump();
-  auto expect_error = [&](const std::string& doc, const std::string& needle) {
-    try {
-      ParseModel(doc, Registry(), "model.json");
-      ADD_FAILURE() << "accepted a bad model; expected an error mentioning '" << needle << "'";
-    } catch (const InputError& e) {
-      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
-    }
-  };
   // "k": 6 then "k": 0: the last would win silently in a lenient reader.
   const size_t k_at = text.find("\"k\":");
   ASSERT_NE(k_at, std::string::npos);
-  expect_error(text.substr(0, k_at) + "\"k\":0," + text.substr(k_at),
+  ExpectModelError(text.substr(0, k_at) + "\"k\":0," + text.substr(k_at),
                "duplicate key 'k' in 'clf'");
-  expect_error("{\"format\": \"lyap-model\", \"format\": \"lyap-model\"}",
+  ExpectModelError("{\"format\": \"lyap-model\", \"format\": \"lyap-model\"}",
                "duplicate key 'format' in the top level");
   // The same key in two different objects is fine (the layers all have "bias").
   EXPECT_NO_THROW(ParseModel(text, Registry(), "model.json"));
-  auto edited = [&](const std::function<void(json&)>& edit) {
-    json j = good;
-    edit(j);
-    return j.dump();
-  };
-  expect_error(edited([](json& j) { j["clf"]["kk"] = 6; }), "unknown field 'clf.kk'");
-  expect_error(edited([](json& j) { j["notes"] = "mine"; }), "unknown field 'notes'");
-  expect_error(edited([](json& j) { j["system"]["domian"] = j["system"]["domain"]; }),
+  auto edited = [&](const std::function<void(json&)>& edit) { return Edited(good, edit); };
+  ExpectModelError(edited([](json& j) { j["clf"]["kk"] = 6; }), "unknown field 'clf.kk'");
+  ExpectModelError(edited([](json& j) { j["notes"] = "mine"; }), "unknown field 'notes'");
+  ExpectModelError(edited([](json& j) { j["system"]["domian"] = j["system"]["domain"]; }),
                "unknown field 'system.domian'");
-  expect_error(edited([](json& j) { j["system"]["domain"]["mid"] = json::array({0, 0}); }),
+  ExpectModelError(edited([](json& j) { j["system"]["domain"]["mid"] = json::array({0, 0}); }),
                "unknown field 'system.domain.mid'");
-  expect_error(edited([](json& j) { j["clf"]["layers"][2]["act"] = "tanh"; }),
+  ExpectModelError(edited([](json& j) { j["clf"]["layers"][2]["act"] = "tanh"; }),
                "unknown field 'clf.layers[2].act'");
-  expect_error(edited([](json& j) { j["controller"]["gain"] = 1; }),
+  ExpectModelError(edited([](json& j) { j["controller"]["gain"] = 1; }),
                "unknown field 'controller.gain'");
-  expect_error(edited([](json& j) { j["clf"]["layers"][2].erase("activation"); }),
+  ExpectModelError(edited([](json& j) { j["clf"]["layers"][2].erase("activation"); }),
                "missing field 'clf.layers[2].activation'");
   // A NaN written by a non-JSON writer: where it is and why.
   const size_t bias_at = text.find("\"bias\":[") + 8;
-  expect_error(text.substr(0, bias_at) + "NaN," + text.substr(bias_at), "line 1, column");
-  expect_error(text.substr(0, bias_at) + "NaN," + text.substr(bias_at), "no NaN or Infinity");
-  expect_error(text.substr(0, text.size() - 3), "truncated");
+  ExpectModelError(text.substr(0, bias_at) + "NaN," + text.substr(bias_at), "line 1, column");
+  ExpectModelError(text.substr(0, bias_at) + "NaN," + text.substr(bias_at), "no NaN or Infinity");
+  ExpectModelError(text.substr(0, text.size() - 3), "truncated");
 }
 
 // A network CLF's fields change V, so none of them has a default.
