@@ -26,10 +26,15 @@ void WriteFileAtomically(const fs::path& path, const std::string& content) {
   if (!fs::is_directory(parent))
     throw InputError("cannot write '" + path.string() + "': directory '" + parent.string() +
                      "' does not exist");
+  if (fs::is_directory(path))
+    throw InputError("cannot write '" + path.string() +
+                     "': it is a directory; give a file name (e.g. " +
+                     (path / "certificate.json").string() + ")");
   const fs::path tmp = path.string() + PidSuffix();
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw InputError("cannot write '" + tmp.string() + "'");
+    if (!out)
+      throw InputError("cannot write '" + tmp.string() + "': " + std::strerror(errno));
     out << content;
     out.flush();
     if (!out) {
@@ -41,8 +46,9 @@ void WriteFileAtomically(const fs::path& path, const std::string& content) {
   std::error_code ec;
   fs::rename(tmp, path, ec);
   if (ec) {
+    const std::string why = ec.message();  // before remove() reuses ec
     fs::remove(tmp, ec);
-    throw InputError("cannot rename into '" + path.string() + "': " + ec.message());
+    throw InputError("cannot rename into '" + path.string() + "': " + why);
   }
 }
 

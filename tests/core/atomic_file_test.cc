@@ -117,5 +117,24 @@ TEST_F(AtomicDirectoryTest, StraysOfKilledRunsAreRecovered) {
   EXPECT_FALSE(fs::exists(Path("run.tmp-999998")));
 }
 
+// A single file: written whole or not at all, and a directory in its place is named.
+TEST_F(AtomicDirectoryTest, AFileIsWrittenWholeAndADirectoryIsNoFile) {
+  WriteFileAtomically(Path("cert.json"), "{}");
+  EXPECT_EQ(Read(Path("cert.json")), "{}");
+  fs::create_directories(Path("dir"));
+  try {
+    WriteFileAtomically(Path("dir"), "{}");
+    ADD_FAILURE() << "wrote over a directory";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("it is a directory"), std::string::npos) << e.what();
+  }
+  try {
+    WriteFileAtomically(Path("missing/cert.json"), "{}");
+    ADD_FAILURE() << "wrote into a missing directory";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("does not exist"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace lyap
