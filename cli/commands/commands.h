@@ -36,6 +36,12 @@ extern "C" void OnSignal(int);
 std::pair<std::string, std::string> SplitAssignment(const std::string& text, const char* flag);
 std::string Join(const std::vector<double>& v);
 std::vector<std::string> SplitList(const std::string& text);
+// Option checks that name the rule and refuse NaN, infinities and hex (CLI11's
+// PositiveNumber prints the whole range of a double and lets NaN through).
+CLI::Validator Positive();     // a finite number > 0
+CLI::Validator NonNegative();  // a finite number >= 0
+// A whole number in [lo, hi] (seeds: [0, 2^53], exact in a double and in the certificate).
+CLI::Validator WholeIn(int64_t lo, int64_t hi);
 
 // --slice X,Y (state names or indices), --at s1,...,sn, --size WxH, --resolution N.
 struct FigureArgs {

@@ -1,6 +1,7 @@
 // Helpers shared by the `lyap` subcommands (cli/commands/commands.h).
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <iostream>
 #include <sstream>
 
@@ -18,6 +19,36 @@ std::pair<std::string, std::string> SplitAssignment(const std::string& text, con
   if (eq == std::string::npos || eq == 0)
     throw InputError(StrCat(flag, " '", text, "' must have the form name=value"));
   return {text.substr(0, eq), text.substr(eq + 1)};
+}
+
+namespace {
+
+CLI::Validator NumberCheck(const std::string& rule, const std::function<bool(double)>& ok) {
+  return CLI::Validator(
+      [rule, ok](std::string& text) -> std::string {
+        try {
+          const double v = ParseFiniteNumber("value", text);
+          if (!ok(v)) return StrCat("value ", text, " must be ", rule);
+        } catch (const InputError& e) {
+          return StrCat(e.what(), "; it must be ", rule);
+        }
+        return "";
+      },
+      rule);
+}
+
+}  // namespace
+
+CLI::Validator Positive() {
+  return NumberCheck("a finite number > 0", [](double v) { return v > 0.0; });
+}
+CLI::Validator NonNegative() {
+  return NumberCheck("a finite number >= 0", [](double v) { return v >= 0.0; });
+}
+CLI::Validator WholeIn(int64_t lo, int64_t hi) {
+  return NumberCheck(StrCat("a whole number in [", lo, ", ", hi, "]"), [lo, hi](double v) {
+    return v == std::floor(v) && v >= static_cast<double>(lo) && v <= static_cast<double>(hi);
+  });
 }
 
 std::string Join(const std::vector<double>& v) {

@@ -69,28 +69,28 @@ void AddSimulate(CLI::App& app, SimulateArgs& args) {
                   "roa (uniform in the certified ROA, default), box (uniform in the domain), or a "
                   "file of states");
   sim->add_option("--seed", args.seed, "Seed of the sampled initial states (default 1)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(WholeIn(0, int64_t(1) << 53));
   sim->add_option("--certificate", args.certificate,
                   "certificate.json with the ROA (default: the one beside the model)")
       ->check(CLI::ExistingFile);
   sim->add_option("--rho", args.rho, "Use {V <= RHO} as the region instead of the certificate's")
-      ->check(CLI::PositiveNumber);
+      ->check(Positive());
   sim->add_option("--time-limit", args.options.time_limit, "Seconds simulated at most (default 30)")
-      ->check(CLI::PositiveNumber);
+      ->check(Positive());
   sim->add_option("--radius", args.options.convergence_radius,
                   "Converged when |s - s*| < RADIUS (default 1e-3)")
-      ->check(CLI::PositiveNumber);
+      ->check(Positive());
   sim->add_option("--rtol", args.options.relative_tolerance,
                   "CVODE relative tolerance (default 1e-8)")
-      ->check(CLI::PositiveNumber);
+      ->check(Positive());
   sim->add_option("--atol", args.options.absolute_tolerance,
                   "CVODE absolute tolerance (default 1e-10)")
-      ->check(CLI::PositiveNumber);
+      ->check(Positive());
   sim->add_option("--output-interval", args.options.output_interval,
                   "Seconds between samples (default 0.01)")
-      ->check(CLI::PositiveNumber);
+      ->check(Positive());
   sim->add_option("--threads", args.options.threads, "OpenMP threads (0 = all)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(NonNegative());
   sim->add_option("--out", args.out, "Output directory (trajectories.csv, simulation.json)");
   sim->add_flag("--plot", args.plot,
                 "Also write the figures (figure_*.png) into DIR, with these trajectories");

@@ -154,11 +154,11 @@ void AddVerify(CLI::App& app, VerifyArgs& args) {
   CLI::App* v = app.add_subcommand("verify", "Re-verify a saved model on a dense grid");
   v->add_option("model", args.model, "model.json")->required()->check(CLI::ExistingFile);
   v->add_option("--spacing", args.spacing, "Grid spacing (default: the system's dense spacing)")
-      ->check(CLI::PositiveNumber);
+      ->check(Positive());
   v->add_option("--out", args.out, "Write the certificate JSON here");
   v->add_option("--random-points", args.random_points,
                 "Uniform random points checked besides the grid (default 250000)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(NonNegative());
   v->add_option("--points", args.points,
                 "Beyond 2 states, without --spacing: uniform points of the sampled check "
                 "(default 1e7; a tenth as many on the faces and around the set)")
@@ -168,14 +168,14 @@ void AddVerify(CLI::App& app, VerifyArgs& args) {
                 "(default 100)")
       ->check(CLI::Range(1, 100000));
   v->add_option("--threads", args.threads, "OpenMP threads (0 = all)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(NonNegative());
   v->add_option("--verifier", args.verifier,
                 "grid (default), ipopt, both (with a comparison), or sound (interval proof, "
                 "docs/verification.md)")
       ->check(CLI::IsMember({"grid", "ipopt", "both", "sound"}));
   v->add_option("--rho", args.rho,
                 "sound: the level to prove (default: as high as V on the boundary allows)")
-      ->check(CLI::PositiveNumber);
+      ->check(Positive());
   v->add_option("--boxes", args.boxes, "sound: write the proof's box list here (for --replay)");
   v->add_option("--replay", args.replay,
                 "Re-check a box list written by --boxes against this model")
@@ -183,25 +183,25 @@ void AddVerify(CLI::App& app, VerifyArgs& args) {
   v->add_option(
        "--ball-radius", args.sound.boxes.ball_radius,
        "sound: the cube around s* left out when the local certificate fails (default 1e-4)")
-      ->check(CLI::PositiveNumber);
+      ->check(Positive());
   v->add_option("--min-half-width", args.sound.boxes.min_half_width,
                 "sound: smallest box half-width (default 1e-7)")
-      ->check(CLI::PositiveNumber);
+      ->check(Positive());
   v->add_option("--max-boxes", args.sound.boxes.max_boxes,
                 "sound: boxes evaluated at most (default 2e6)")
-      ->check(CLI::PositiveNumber);
+      ->check(Positive());
   v->add_option("--max-seconds", args.sound.boxes.max_seconds,
                 "sound: wall-clock limit of the proof, seconds (default 600; then not proven)")
-      ->check(CLI::PositiveNumber);
+      ->check(Positive());
   v->add_option("--starts", args.starts,
                 "Ipopt starts per search (half from the grid, half Halton; default 64)")
-      ->check(CLI::PositiveNumber);
+      ->check(Positive());
   v->add_flag("--ipopt-print", args.ipopt_print, "Show Ipopt's own output (silenced by default)");
   v->add_option(
        "--overlooked-radius", args.overlooked_radius,
        "Also state the verdict with the ball |s - s*| < R unchecked, as NLC-style methods do "
        "(default: the model's own, 0 for lyap's method)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(NonNegative());
   // An option the chosen verifier would ignore is refused, not dropped.
   v->callback([v, &args] {
     const bool sound = args.verifier == "sound" || !args.replay.empty();

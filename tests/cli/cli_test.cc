@@ -132,6 +132,15 @@ TEST_F(CliTest, BadTrainInputs) {
   ExpectError(RunLyap("train --system pendulum --param mass=2" + out), "unknown parameter 'mass'");
   ExpectError(RunLyap("train --system pendulum --param m=nan" + out), "not finite");
   ExpectError(RunLyap("train --system pendulum --param m=heavy" + out), "not a number");
+  // Strict numbers: no hex, no silent underflow, no wrap-around, no NaN through a check.
+  ExpectError(RunLyap("train --system pendulum --param m=0x10" + out), "hexadecimal is refused");
+  ExpectError(RunLyap("train --system path_following --param kappa=1e-400" + out),
+              "outside the range of a double");
+  ExpectError(RunLyap("train --system pendulum --set seed=-1" + out), "seed = -1 is outside");
+  ExpectError(RunLyap("train --system pendulum --set hidden=1e12" + out), "width 1e12");
+  EXPECT_EQ(RunLyap("train --system pendulum --seed 99999999999999999999" + out).code, 2);
+  const Result nan_spacing = RunLyap("train --system pendulum --set verify_spacing=nan" + out);
+  EXPECT_EQ(nan_spacing.code, 1) << nan_spacing.output;
   ExpectError(RunLyap("train --system pendulum --param m=-1" + out), "outside");
   ExpectError(RunLyap("train --system pendulum"), "needs --out");
   ExpectError(RunLyap("train --out " + Path("x")), "needs --system");

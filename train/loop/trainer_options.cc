@@ -1,6 +1,7 @@
 #include "train/loop/trainer_options.h"
 
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <type_traits>
 
@@ -35,7 +36,12 @@ std::vector<int> ParseIntList(const std::string& name, const std::string& text) 
   std::vector<int> out;
   std::stringstream in(text);
   std::string item;
-  while (std::getline(in, item, ',')) out.push_back(static_cast<int>(ParseInt(name, item)));
+  while (std::getline(in, item, ',')) {
+    const int64_t v = ParseInt(name, item);
+    if (v < 1 || v > std::numeric_limits<int>::max())
+      throw InputError(StrCat("option ", name, " = ", text, ": width ", item, " must be >= 1"));
+    out.push_back(static_cast<int>(v));
+  }
   if (out.empty()) throw InputError(StrCat("option ", name, " needs at least one width"));
   return out;
 }
@@ -58,7 +64,15 @@ TrainerOptionInfo Integer(std::string name, std::string doc, Access field) {
       name, doc,
       [field, name](TrainerOptions& o, const std::string& t) {
         using T = std::remove_reference_t<decltype(field(o))>;
-        field(o) = static_cast<T>(ParseInt(name, t));
+        const int64_t v = ParseInt(name, t);
+        // No wrap-around: seed = -1 is not 2^64 - 1, and an int option takes no 1e12.
+        if (v < static_cast<int64_t>(std::numeric_limits<T>::min()) ||
+            static_cast<uint64_t>(std::max<int64_t>(v, 0)) >
+                static_cast<uint64_t>(std::numeric_limits<T>::max()))
+          throw InputError(StrCat("option ", name, " = ", t, " is outside [",
+                                  std::numeric_limits<T>::min(), ", ",
+                                  std::numeric_limits<T>::max(), "]"));
+        field(o) = static_cast<T>(v);
       },
       [field](const TrainerOptions& o) { return StrCat(field(const_cast<TrainerOptions&>(o))); }};
 }
