@@ -201,6 +201,11 @@ TEST_F(CliTest, TrainVerifyAndNeverClobber) {
   const auto again = nlohmann::json::parse(Read(Path("cert.json")));
   EXPECT_EQ(again["rho"], cert["level"]["grid_rho"]);  // the grid's own level, not capped
   EXPECT_EQ(again["points_checked"], cert["points_checked"]);
+  // A grid so coarse that only its corners are checked certifies nothing and says so.
+  const Result corners = RunLyap("verify " + Path("run/model.json") +
+                                 " --spacing 100 --random-points 0");
+  EXPECT_EQ(corners.code, 3) << corners.output;
+  EXPECT_EQ(corners.output.find("success criterion is met"), std::string::npos) << corners.output;
 
   // The sound verifier on the trained model: a complete certificate, its box list replayed,
   // and a tampered or foreign list refused.

@@ -266,9 +266,12 @@ std::string CertificateText(const Model& model, const GridVerificationSummary& s
     out += StrCat("certificate: ROA ", s.verified ? "VERIFIED" : "NOT VERIFIED",
                   " by the dense grid (spacing ", s.spacing.maxCoeff(), ", ", s.points_checked,
                   " points + ", s.random_points_checked, " random points)\n");
-  out += s.violations == 0
+  out += s.violations == 0 && s.domain_verified
              ? std::string(
                    "  domain: no violation anywhere in it (the paper's success criterion is met)\n")
+         : s.violations == 0
+             ? std::string("  domain: no violation at the checked points, but no ROA holds a "
+                           "checked point besides s*, so the paper's criterion is not met\n")
              : StrCat("  domain: ", s.violations, " violating points",
                       s.verified ? ", all outside the ROA" : "",
                       " (the paper's whole-domain criterion is not met)\n");
