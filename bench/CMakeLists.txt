@@ -7,3 +7,7 @@ if(LYAP_NATIVE)
 endif()
 target_compile_definitions(lyap_bench PRIVATE LYAP_BUILD_DESCRIPTION="${LYAP_BUILD_DESCRIPTION}")
 set_target_properties(lyap_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+
+add_executable(gemm_ceiling gemm_ceiling.cc)
+target_link_libraries(gemm_ceiling PRIVATE lyap_abi Eigen3::Eigen OpenMP::OpenMP_CXX lyap_warnings)
+set_target_properties(gemm_ceiling PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

@@ -76,8 +76,9 @@ TrainAndCertifyResult TrainAndCertify(const Problem& problem, const MethodEntry&
   // prove the dense grid's level or one at most kLevelShortfall below it (the grid's minimum
   // of V on the faces is an upper bound of the true one, and a violation between grid points
   // lowers the level in the proof's level rounds), else the trainer tries its next-best model.
-  // Below the grid's level the verdict is redone at the proven level, so the area reported is the
-  // proven region's. The proof of the returned model is the one reported.
+  // Below the grid's level the verdict is restated at the proven level (from the dense pass's
+  // kept values), so the area reported is the proven region's. The proof of the returned model is
+  // the one reported.
   constexpr double kLevelShortfall = 0.01;
   auto sound_options = [&](double rho) {
     SoundCertificateOptions so;

@@ -3,7 +3,6 @@
 
 #include "cli/commands/commands.h"
 #include "cli/figures.h"
-#include "verify/simulate_model.h"
 #include "core/base/error.h"
 #include "core/io/atomic_file.h"
 #include "core/io/model_io.h"

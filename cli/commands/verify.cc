@@ -167,8 +167,7 @@ void AddVerify(CLI::App& app, VerifyArgs& args) {
                 "Beyond 2 states: simulations from inside the sampled set that try to refute it "
                 "(default 100)")
       ->check(CLI::Range(1, 100000));
-  v->add_option("--threads", args.threads, "OpenMP threads (0 = all)")
-      ->check(NonNegative());
+  v->add_option("--threads", args.threads, "OpenMP threads (0 = all)")->check(NonNegative());
   v->add_option("--verifier", args.verifier,
                 "grid (default), ipopt, both (with a comparison), or sound (interval proof, "
                 "docs/verification.md)")

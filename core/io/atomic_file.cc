@@ -7,9 +7,8 @@
 
 #include <cerrno>
 #include <cstring>
-#include <stdexcept>
-
 #include <fstream>
+#include <stdexcept>
 
 #include "core/base/error.h"
 
@@ -33,8 +32,7 @@ void WriteFileAtomically(const fs::path& path, const std::string& content) {
   const fs::path tmp = path.string() + PidSuffix();
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out)
-      throw InputError("cannot write '" + tmp.string() + "': " + std::strerror(errno));
+    if (!out) throw InputError("cannot write '" + tmp.string() + "': " + std::strerror(errno));
     out << content;
     out.flush();
     if (!out) {
@@ -62,20 +60,12 @@ bool NameMatches(const std::string& name, const std::string& pattern) {
          name.compare(name.size() - tail.size(), tail.size(), tail) == 0;
 }
 
-// Moves the entries of `from` that are not lyap outputs into `to`, unless `to` has one of
-// that name already.
-template <typename IsOutput>
-void MoveUserEntries(const fs::path& from, const fs::path& to, IsOutput is_output) {
-  std::error_code ec;
-  if (!fs::is_directory(from, ec)) return;
-  for (const fs::directory_entry& e : fs::directory_iterator(from, ec)) {
-    const std::string name = e.path().filename().string();
-    if (is_output(name) || fs::exists(to / name)) continue;
-    fs::rename(e.path(), to / name, ec);
-    if (ec)
-      throw InputError("cannot carry '" + e.path().string() + "' over into '" + to.string() +
-                       "': " + ec.message() + "; nothing was replaced");
-  }
+// A stray of this target: NAME + infix + a process id, nothing else (so that the strays of a
+// target named, say, NAME.old are not taken for NAME's).
+bool IsStrayOf(const std::string& entry, const std::string& name, const std::string& infix) {
+  const std::string head = name + infix;
+  return entry.size() > head.size() && entry.compare(0, head.size(), head) == 0 &&
+         entry.find_first_not_of("0123456789", head.size()) == std::string::npos;
 }
 
 }  // namespace
@@ -98,14 +88,15 @@ AtomicDirectory::AtomicDirectory(fs::path target, const std::string& marker,
   const fs::path lock = parent / ("." + name + ".lyap-lock");
   lock_fd_ = ::open(lock.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
   if (lock_fd_ < 0)
-    throw InputError("cannot create the lock file '" + lock.string() + "': " + std::strerror(errno));
+    throw InputError("cannot create the lock file '" + lock.string() +
+                     "': " + std::strerror(errno));
   if (::flock(lock_fd_, LOCK_EX | LOCK_NB) != 0) {
     ::close(lock_fd_);
     lock_fd_ = -1;
-    throw InputError("another lyap run is writing '" + target_.string() +
-                     "' (it holds " + lock.string() + "); wait for it or choose another --out");
+    throw InputError("another lyap run is writing '" + target_.string() + "' (it holds " +
+                     lock.string() + "); wait for it or choose another --out");
   }
-  RecoverStrays();
+  RecoverStrays(absolute);
   if (fs::exists(target_)) {
     if (!fs::is_directory(target_))
       throw InputError("output '" + target_.string() + "' exists and is not a directory");
@@ -125,30 +116,40 @@ AtomicDirectory::~AtomicDirectory() {
   if (lock_fd_ >= 0) ::close(lock_fd_);  // releases the lock; the file stays for the next run
 }
 
+void AtomicDirectory::MoveUserEntries(const fs::path& from, const fs::path& to) const {
+  std::error_code ec;
+  if (!fs::is_directory(from, ec)) return;
+  for (const fs::directory_entry& e : fs::directory_iterator(from, ec)) {
+    const std::string name = e.path().filename().string();
+    if (IsOutput(name) || fs::exists(to / name)) continue;
+    fs::rename(e.path(), to / name, ec);
+    if (ec)
+      throw InputError("cannot carry '" + e.path().string() + "' over into '" + to.string() +
+                       "': " + ec.message() + "; nothing was replaced");
+  }
+}
+
 bool AtomicDirectory::IsOutput(const std::string& name) const {
   for (const std::string& pattern : outputs_)
     if (NameMatches(name, pattern)) return true;
   return false;
 }
 
-void AtomicDirectory::RecoverStrays() {
-  const fs::path absolute = fs::absolute(target_).lexically_normal();
+void AtomicDirectory::RecoverStrays(const fs::path& absolute) {
   const std::string name = absolute.filename().string();
   std::error_code ec;
-  auto is_output = [this](const std::string& n) { return IsOutput(n); };
   for (const fs::directory_entry& e : fs::directory_iterator(absolute.parent_path(), ec)) {
-    const std::string stray = e.path().filename().string();
-    const bool staged = stray.rfind(name + ".tmp-", 0) == 0;
-    const bool moved_aside = stray.rfind(name + ".old.tmp-", 0) == 0;
-    if ((!staged && !moved_aside) || !e.is_directory()) continue;
-    // We hold the lock, so whoever left it is gone. A result moved aside by an older lyap
-    // while the target is missing is the last complete one: put it back.
-    if (moved_aside && !fs::exists(absolute)) {
+    if (!e.is_directory()) continue;
+    const std::string entry = e.path().filename().string();
+    // We hold the lock, so whoever left a staging directory is gone: the user's files in it
+    // go back into the target, the rest is an unfinished result.
+    if (IsStrayOf(entry, name, ".tmp-")) {
+      if (fs::exists(absolute)) MoveUserEntries(e.path(), absolute);
+      fs::remove_all(e.path(), ec);
+    } else if (IsStrayOf(entry, name, ".old.tmp-") && !fs::exists(absolute)) {
+      // A result an older lyap moved aside before it was killed: the last complete one.
       fs::rename(e.path(), absolute, ec);
-      if (!ec) continue;
     }
-    if (fs::exists(absolute)) MoveUserEntries(e.path(), absolute, is_output);
-    fs::remove_all(e.path(), ec);
   }
 }
 
@@ -158,17 +159,15 @@ void AtomicDirectory::Commit() {
   if (!had_old) {
     fs::rename(staging_, target_, ec);
     if (ec)
-      throw InputError("cannot move the results into '" + target_.string() + "': " +
-                       ec.message());
+      throw InputError("cannot move the results into '" + target_.string() + "': " + ec.message());
     committed_ = true;
     return;
   }
   // The user's files go into the new result first; a failure before the swap puts them back
   // and leaves the target as it was (the lock keeps others out meanwhile).
-  const auto is_output = [this](const std::string& n) { return IsOutput(n); };
   auto put_back = [&] {
     try {
-      MoveUserEntries(staging_, target_, is_output);
+      MoveUserEntries(staging_, target_);
     } catch (const InputError&) {
       committed_ = true;  // keep the staging directory: it holds some of the user's files
       throw InputError("could not put the files back from '" + staging_.string() + "' into '" +
@@ -176,7 +175,7 @@ void AtomicDirectory::Commit() {
     }
   };
   try {
-    MoveUserEntries(target_, staging_, is_output);
+    MoveUserEntries(target_, staging_);
   } catch (const InputError&) {
     put_back();
     throw;

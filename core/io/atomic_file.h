@@ -39,8 +39,11 @@ class AtomicDirectory {
 
  private:
   bool IsOutput(const std::string& name) const;
+  // Moves the entries of `from` that are not lyap outputs into `to`, unless `to` has one of
+  // that name already.
+  void MoveUserEntries(const std::filesystem::path& from, const std::filesystem::path& to) const;
   // Under the lock: strays of runs that died are removed, the user's files in them put back.
-  void RecoverStrays();
+  void RecoverStrays(const std::filesystem::path& absolute_target);
 
   std::filesystem::path target_;
   std::filesystem::path staging_;

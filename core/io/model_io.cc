@@ -45,8 +45,8 @@ json ModelToJson(const Model& model) {
 Model ModelFromJson(const json& j, const SystemRegistry& registry) {
   const JsonReader root(j, "");
   if (!j.is_object()) root.fail("(the document) must be a JSON object");
-  root.only({"format", "format_version", "method", "overlooked_radius", "system", "clf",
-             "controller"});
+  root.only(
+      {"format", "format_version", "method", "overlooked_radius", "system", "clf", "controller"});
   if (root.has("format") && root.at("format").string() != "lyap-model")
     root.at("format").fail("must be \"lyap-model\"");
   if (root.has("format_version") && root.at("format_version").number() != kModelFormatVersion)
@@ -105,8 +105,7 @@ Model ParseModel(const std::string& text, const SystemRegistry& registry,
 }
 
 Model LoadModel(const std::filesystem::path& path, const SystemRegistry& registry) {
-  return ParseModel(ReadTextFile(path, kMaxModelFileBytes, "model file"), registry,
-                    path.string());
+  return ParseModel(ReadTextFile(path, kMaxModelFileBytes, "model file"), registry, path.string());
 }
 
 std::string ModelHash(const Model& model) {

@@ -48,8 +48,8 @@ inline void UniformPointOnBoxBoundary(const Box& box, uint64_t seed, int64_t ind
   s[face] = upper ? box.hi[face] : box.lo[face];
 }
 
-// Coordinate of Halton point `index` (0, 1, ...) in dimension `dim` (bases 2, 3, 5, ...), in [0,
-// 1).
+// Coordinate of Halton point `index` (0, 1, ...) in dimension `dim` (bases 2, 3, 5, ...),
+// in [0, 1).
 inline double HaltonCoordinate(int64_t index, int dim) {
   static constexpr int kPrimes[16] = {2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53};
   static_assert(sizeof(kPrimes) / sizeof(kPrimes[0]) == kMaxStateDim);

@@ -7,7 +7,9 @@
 
 namespace lyap {
 
-std::string ToString(BlockPrecision p) { return p == BlockPrecision::kFloat ? "float32" : "float64"; }
+std::string ToString(BlockPrecision p) {
+  return p == BlockPrecision::kFloat ? "float32" : "float64";
+}
 
 BlockPrecision BlockPrecisionFromString(const std::string& name) {
   if (name == "float32") return BlockPrecision::kFloat;
@@ -130,8 +132,7 @@ void Mlp::Forward(const Eigen::Ref<const Mat>& X, BlockWorkspace<Scalar>& ws) co
   }
   for (size_t l = 1; l <= layers_.size(); ++l) {
     const DenseLayer& L = layers_[l - 1];
-    const auto& W = WeightsOf(ws, l - 1);
-    const auto& b = BiasOf(ws, l - 1);
+    const auto [W, b] = LayerOf(ws, l - 1);
     auto P = ws.P[l].leftCols(S);
     // Start from the bias (value columns) and zero (tangents) and accumulate the product:
     // Eigen's "=" product would clear P first anyway.
@@ -177,7 +178,7 @@ void Mlp::Backward(
   A_bar.topLeftCorner(output_dim(), S) = A_bar_out;
   for (int l = L_count; l >= 1; --l) {
     const DenseLayer& L = layers_[l - 1];
-    const auto& W = WeightsOf(ws, l - 1);
+    const auto& W = LayerOf(ws, l - 1).first;
     const int w = static_cast<int>(L.W.rows()), in = static_cast<int>(L.W.cols());
     auto Ab = A_bar.topLeftCorner(w, S);
     auto Pb = P_bar.topLeftCorner(w, S);

@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <string>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "core/base/thread_scratch.h"
@@ -53,7 +54,7 @@ class Mlp {
 
   // Buffers for blocks of up to max_block points; one per thread. Scalar is the precision
   // of the block passes: double, or float where speed matters more than the last digits
-  // (training: the double GEMM runs at about a third of the float one on this machine,
+  // (training: the double GEMM runs at about half the float one on this machine,
   // docs/training.md); parameters and gradients stay double either way.
   template <typename Scalar>
   struct BlockWorkspace {
@@ -85,8 +86,8 @@ class Mlp {
   // Given the adjoint of output(ws)'s first (n+1)B columns, adds d(loss)/d(theta) to grad
   // (flat layout). Uses the buffers Forward filled; A_bar_out may alias ws.A_bar.
   template <typename Scalar>
-  void Backward(const std::type_identity_t<
-                    Eigen::Ref<const typename BlockWorkspace<Scalar>::MatS>>& A_bar_out,
+  void Backward(const std::type_identity_t<Eigen::Ref<const typename BlockWorkspace<Scalar>::MatS>>&
+                    A_bar_out,
                 BlockWorkspace<Scalar>& ws, Eigen::Ref<Vec> grad) const;
 
   // One point, any scalar type: phi (l entries) and J = d phi / dx (l x n, column-major),
@@ -99,18 +100,14 @@ class Mlp {
   // A layer's weights and bias in the workspace's precision: the network's own in double,
   // the copies Forward made otherwise.
   template <typename Scalar>
-  const auto& WeightsOf(const BlockWorkspace<Scalar>& ws, size_t l) const {
-    if constexpr (std::is_same_v<Scalar, double>)
-      return layers_[l].W;
-    else
-      return ws.W[l];
-  }
+  using LayerRefs = std::pair<const typename BlockWorkspace<Scalar>::MatS&,
+                              const typename BlockWorkspace<Scalar>::VecS&>;
   template <typename Scalar>
-  const auto& BiasOf(const BlockWorkspace<Scalar>& ws, size_t l) const {
+  LayerRefs<Scalar> LayerOf(const BlockWorkspace<Scalar>& ws, size_t l) const {
     if constexpr (std::is_same_v<Scalar, double>)
-      return layers_[l].b;
+      return {layers_[l].W, layers_[l].b};
     else
-      return ws.b[l];
+      return {ws.W[l], ws.b[l]};
   }
 
   std::vector<DenseLayer> layers_;

@@ -12,6 +12,8 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "tests/scratch_directory.h"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -32,28 +34,9 @@ Result RunLyap(const std::string& args, const char* binary = LYAP_BINARY) {
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
 }
 
-std::string Read(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-class CliTest : public ::testing::Test {
+class CliTest : public lyap::testing::ScratchDirectoryTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("lyap_cli_test_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
-  void WriteFile(const std::string& name, const std::string& text) const {
-    std::ofstream(dir_ / name) << text;
-  }
-  fs::path dir_;
+  std::string Path(const std::string& name) const { return Scratch(name).string(); }
 };
 
 // Fast settings for runs inside the test suite.
@@ -202,8 +185,8 @@ TEST_F(CliTest, TrainVerifyAndNeverClobber) {
   EXPECT_EQ(again["rho"], cert["level"]["grid_rho"]);  // the grid's own level, not capped
   EXPECT_EQ(again["points_checked"], cert["points_checked"]);
   // A grid so coarse that only its corners are checked certifies nothing and says so.
-  const Result corners = RunLyap("verify " + Path("run/model.json") +
-                                 " --spacing 100 --random-points 0");
+  const Result corners =
+      RunLyap("verify " + Path("run/model.json") + " --spacing 100 --random-points 0");
   EXPECT_EQ(corners.code, 3) << corners.output;
   EXPECT_EQ(corners.output.find("success criterion is met"), std::string::npos) << corners.output;
 
@@ -280,7 +263,8 @@ TEST_F(CliTest, TrainVerifyAndNeverClobber) {
     EXPECT_NE(stale.output.find("is about another model (its model_hash is " +
                                 cert["model_hash"].get<std::string>()),
               std::string::npos)
-        << command << "\n" << stale.output;
+        << command << "\n"
+        << stale.output;
   }
   EXPECT_FALSE(fs::exists(Path("sim")));
 

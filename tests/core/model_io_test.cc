@@ -83,30 +83,32 @@ TEST(ModelIoTest, BadModelsGiveClearErrors) {
   ExpectModelError("[1, 2]", "must be a JSON object");
   ExpectModelError(edited([](json& j) { j.erase("clf"); }), "missing field 'clf'");
   ExpectModelError(edited([](json& j) { j["system"]["name"] = "acrobot"; }), "unknown system");
-  ExpectModelError(edited([](json& j) { j["system"]["parameters"]["mass"] = 1; }), "unknown parameter");
+  ExpectModelError(edited([](json& j) { j["system"]["parameters"]["mass"] = 1; }),
+                   "unknown parameter");
   ExpectModelError(edited([](json& j) { j["system"]["parameters"]["m"] = "heavy"; }),
-               "must be a number");
+                   "must be a number");
   ExpectModelError(edited([](json& j) { j["clf"]["layers"][0]["weights"][0][0] = nullptr; }),
-               "clf.layers[0].weights[0][0]");  // NaN is written as null
-  ExpectModelError(edited([](json& j) { j["clf"]["layers"][1]["bias"].push_back(0.5); }), "layers[1]");
+                   "clf.layers[0].weights[0][0]");  // NaN is written as null
+  ExpectModelError(edited([](json& j) { j["clf"]["layers"][1]["bias"].push_back(0.5); }),
+                   "layers[1]");
   ExpectModelError(edited([](json& j) { j["clf"]["layers"][0]["activation"] = "swish"; }),
-               "unknown activation");
+                   "unknown activation");
   ExpectModelError(edited([](json& j) { j["clf"]["k"] = -1; }), "k = -1");
   ExpectModelError(edited([](json& j) { j["clf"]["kind"] = "icnn"; }), "clf.kind");
   ExpectModelError(edited([](json& j) {
-                 j["controller"]["q1"] = json::array({2, 2});
-               }),
-               "controller.q1");
+                     j["controller"]["q1"] = json::array({2, 2});
+                   }),
+                   "controller.q1");
   ExpectModelError(edited([](json& j) {
-                 j["system"]["domain"]["lo"] = json::array({1, -4});
-               }),
-               "does not contain the equilibrium");
+                     j["system"]["domain"]["lo"] = json::array({1, -4});
+                   }),
+                   "does not contain the equilibrium");
   ExpectModelError(edited([](json& j) { j["system"]["input_bounds"]["lo"] = json::array({1}); }),
-               "exclude the equilibrium input");
+                   "exclude the equilibrium input");
   ExpectModelError(edited([](json& j) {
-                 j["system"]["s_star"] = json::array({1, 0});
-               }),
-               "not an equilibrium");
+                     j["system"]["s_star"] = json::array({1, 0});
+                   }),
+                   "not an equilibrium");
 }
 
 // Strict reading: duplicate and unknown keys are errors naming them, fields that change V have
@@ -118,24 +120,26 @@ TEST(ModelIoTest, StrictReadingRefusesDuplicatesUnknownKeysAndMissingActivations
   const size_t k_at = text.find("\"k\":");
   ASSERT_NE(k_at, std::string::npos);
   ExpectModelError(text.substr(0, k_at) + "\"k\":0," + text.substr(k_at),
-               "duplicate key 'k' in 'clf'");
+                   "duplicate key 'k' in 'clf'");
   ExpectModelError("{\"format\": \"lyap-model\", \"format\": \"lyap-model\"}",
-               "duplicate key 'format' in the top level");
+                   "duplicate key 'format' in the top level");
   // The same key in two different objects is fine (the layers all have "bias").
   EXPECT_NO_THROW(ParseModel(text, Registry(), "model.json"));
   auto edited = [&](const std::function<void(json&)>& edit) { return Edited(good, edit); };
   ExpectModelError(edited([](json& j) { j["clf"]["kk"] = 6; }), "unknown field 'clf.kk'");
   ExpectModelError(edited([](json& j) { j["notes"] = "mine"; }), "unknown field 'notes'");
   ExpectModelError(edited([](json& j) { j["system"]["domian"] = j["system"]["domain"]; }),
-               "unknown field 'system.domian'");
-  ExpectModelError(edited([](json& j) { j["system"]["domain"]["mid"] = json::array({0, 0}); }),
-               "unknown field 'system.domain.mid'");
+                   "unknown field 'system.domian'");
+  ExpectModelError(edited([](json& j) {
+                     j["system"]["domain"]["mid"] = json::array({0, 0});
+                   }),
+                   "unknown field 'system.domain.mid'");
   ExpectModelError(edited([](json& j) { j["clf"]["layers"][2]["act"] = "tanh"; }),
-               "unknown field 'clf.layers[2].act'");
+                   "unknown field 'clf.layers[2].act'");
   ExpectModelError(edited([](json& j) { j["controller"]["gain"] = 1; }),
-               "unknown field 'controller.gain'");
+                   "unknown field 'controller.gain'");
   ExpectModelError(edited([](json& j) { j["clf"]["layers"][2].erase("activation"); }),
-               "missing field 'clf.layers[2].activation'");
+                   "missing field 'clf.layers[2].activation'");
   // A NaN written by a non-JSON writer: where it is and why.
   const size_t bias_at = text.find("\"bias\":[") + 8;
   ExpectModelError(text.substr(0, bias_at) + "NaN," + text.substr(bias_at), "line 1, column");
@@ -150,8 +154,8 @@ TEST(ModelIoTest, NetworkClfFieldsAreRequired) {
   json layers = j["clf"]["layers"];
   layers.back()["weights"] = json::array({layers.back()["weights"][0]});
   layers.back()["bias"] = json::array({0.0});
-  j["clf"] = {{"kind", "mlp"}, {"layers", layers}, {"subtract_at_equilibrium", true},
-              {"l1_weight", 0.1}};
+  j["clf"] = {
+      {"kind", "mlp"}, {"layers", layers}, {"subtract_at_equilibrium", true}, {"l1_weight", 0.1}};
   EXPECT_NO_THROW(ParseModel(j.dump(), Registry(), "m.json"));
   for (const char* field : {"subtract_at_equilibrium", "l1_weight"}) {
     json broken = j;

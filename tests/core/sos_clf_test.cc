@@ -91,8 +91,7 @@ TEST(SosClfTest, FloatPassesAgreeWithDoubleToFloatRounding) {
     };
     auto run = [&](BlockPrecision precision) {
       auto ws = clf.CreateWorkspace(64, precision);
-      Pass p{Vec(B), Vec::Zero(clf.num_parameters()), Vec::Zero(clf.phi().output_dim()),
-             Mat(n, B)};
+      Pass p{Vec(B), Vec::Zero(clf.num_parameters()), Vec::Zero(clf.phi().output_dim()), Mat(n, B)};
       clf.Evaluate(S, p.V, p.G, *ws);
       clf.Backward(V_bar, grad_V_bar, *ws, p.gradient, p.phi_star_bar);
       return p;

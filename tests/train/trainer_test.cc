@@ -96,7 +96,7 @@ TEST(TrainerTest, AModelTheFinalCheckRefusesIsNeverReturnedAsCertified) {
   int first_epoch = -1;
   for (const EpochRecord& e : free_run.history)
     if (e.phase == TrainingPhase::kGrow) {
-      first_epoch = e.epoch - 1;  // phase 2 starts after the phase-1 model's check
+      first_epoch = e.epoch;  // the phase-1 model's check starts phase 2
       break;
     }
   ASSERT_GE(first_epoch, 0);
@@ -140,6 +140,37 @@ TEST(TrainerTest, DeterministicForASeed) {
   o.seed = 11;
   const TrainResult c = Trainer(o).Train(p);
   EXPECT_GT((static_cast<const SosClf&>(*c.model.clf).parameters() - ca.parameters()).norm(), 0.0);
+}
+
+// grow_risk_factor weighs phase 2's Lyapunov risk and nothing else: the two runs agree up to
+// phase 2, whose first step (on the same phase-1 model) sees the risk times the factor.
+TEST(TrainerTest, GrowRiskFactorScalesOnlyPhaseTwosRisk) {
+  const SystemRegistry registry = SystemRegistry::WithBuiltins();
+  const Problem p = Problem::Default(registry.Create("pendulum", {}));
+  TrainerOptions o = Coarse(registry.Find("pendulum"));
+  o.grow_epochs = 1;
+  o.loss.margin_b = 5.0;  // a risk that is not zero on the phase-1 model
+  const TrainResult one = Trainer(o).Train(p);
+  o.grow_risk_factor = 3.0;
+  const TrainResult three = Trainer(o).Train(p);
+  auto first_grow_step = [](const TrainResult& r) {
+    for (const EpochRecord& e : r.history)
+      if (e.phase == TrainingPhase::kGrow && e.stepped) return e.loss;
+    return LossTerms{};
+  };
+  const LossTerms a = first_grow_step(one), b = first_grow_step(three);
+  ASSERT_GT(a.lyapunov, 0.0);
+  EXPECT_NEAR(b.lyapunov, 3.0 * a.lyapunov, 1e-12 * b.lyapunov);
+  EXPECT_EQ(b.clip, a.clip);
+  EXPECT_EQ(b.roa, a.roa);
+  ASSERT_EQ(one.history.size(), three.history.size());
+  for (size_t i = 0; i < one.history.size(); ++i) {
+    if (one.history[i].phase == TrainingPhase::kFind && one.history[i].stepped) {
+      EXPECT_EQ(one.history[i].loss.lyapunov, three.history[i].loss.lyapunov) << "phase 1, " << i;
+    }
+  }
+  o.grow_risk_factor = 0.0;
+  EXPECT_THROW(Trainer{o}, InputError);
 }
 
 // Minibatches: several Adam steps per epoch, loss terms averaged over the batches.

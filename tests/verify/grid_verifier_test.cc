@@ -115,8 +115,10 @@ TEST(GridVerifierTest, LoweringALevelEqualsVerifyingWithTheCap) {
       EXPECT_EQ(lowered.verified, fresh.verified);
       EXPECT_EQ(lowered.domain_verified, fresh.domain_verified);
       EXPECT_EQ(lowered.violations, full.violations);
-      if (cap > full.rho) EXPECT_EQ(lowered.rho, full.rho);
-      else EXPECT_LT(lowered.roa_area, full.roa_area);
+      if (cap > full.rho)
+        EXPECT_EQ(lowered.rho, full.rho);
+      else
+        EXPECT_LT(lowered.roa_area, full.roa_area);
     }
   }
 }

@@ -144,7 +144,8 @@ TEST(SimulatorTest, CertifiedRegionConvergesWithVDecreasing) {
   const Model model = PendulumClfModel();
   const ClosedLoop loop = model.closed_loop();
   // A small level of the Riccati CLF, where the CLF controller is certainly stabilising.
-  const Mat starts = SampleSublevelSet(*model.clf, model.problem.domain, model.problem.s_star, 2.0, 8, 3);
+  const Mat starts =
+      SampleSublevelSet(*model.clf, model.problem.domain, model.problem.s_star, 2.0, 8, 3);
   SimulatorOptions o;
   o.threads = 2;
   const auto many = Simulator(o).SimulateMany(loop, starts);
@@ -163,16 +164,22 @@ TEST(SimulatorTest, CertifiedRegionConvergesWithVDecreasing) {
 
 TEST(SimulatorTest, InitialStatesLieInTheSublevelSet) {
   const Model model = LinearLqrModel();
-  const Mat S = SampleSublevelSet(*model.clf, model.problem.domain, model.problem.s_star, 0.5, 200, 7);
+  const Mat S =
+      SampleSublevelSet(*model.clf, model.problem.domain, model.problem.s_star, 0.5, 200, 7);
   for (long j = 0; j < S.cols(); ++j) {
     EXPECT_LE(testing::EvaluateV(*model.clf, S.col(j)), 0.5);
     EXPECT_TRUE(model.problem.domain.Contains(S.col(j)));
   }
-  EXPECT_EQ(S, SampleSublevelSet(*model.clf, model.problem.domain, model.problem.s_star, 0.5, 200, 7));  // by seed
-  EXPECT_NE(S, SampleSublevelSet(*model.clf, model.problem.domain, model.problem.s_star, 0.5, 200, 8));
-  EXPECT_THROW(SampleSublevelSet(*model.clf, model.problem.domain, model.problem.s_star, 0.0, 10, 1), InputError);
-  EXPECT_THROW(SampleSublevelSet(*model.clf, model.problem.domain, model.problem.s_star, 0.5, 10, 1, 0),
-               InputError);
+  EXPECT_EQ(S, SampleSublevelSet(*model.clf, model.problem.domain, model.problem.s_star, 0.5, 200,
+                                 7));  // by seed
+  EXPECT_NE(S,
+            SampleSublevelSet(*model.clf, model.problem.domain, model.problem.s_star, 0.5, 200, 8));
+  EXPECT_THROW(
+      SampleSublevelSet(*model.clf, model.problem.domain, model.problem.s_star, 0.0, 10, 1),
+      InputError);
+  EXPECT_THROW(
+      SampleSublevelSet(*model.clf, model.problem.domain, model.problem.s_star, 0.5, 10, 1, 0),
+      InputError);
 }
 
 // A set that is a tiny part of the box (1e-8 of its area) is still sampled, from its

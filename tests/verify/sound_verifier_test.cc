@@ -119,17 +119,16 @@ TEST(SoundVerifierTest, TwoInputBoundEnclosesTheLaw) {
       u.Compute(nullptr, ap, cp, u_tilde, nullptr);
       const double vdot = ap + cp[0] * u_tilde[0] + cp[1] * u_tilde[1];
       worst = std::max(worst, vdot);
-      ASSERT_LE(vdot, bound) << "a in [" << a.lo << ", " << a.hi << "], c0 in [" << c[0].lo
-                             << ", " << c[0].hi << "], c1 in [" << c[1].lo << ", " << c[1].hi
-                             << "]";
+      ASSERT_LE(vdot, bound) << "a in [" << a.lo << ", " << a.hi << "], c0 in [" << c[0].lo << ", "
+                             << c[0].hi << "], c1 in [" << c[1].lo << ", " << c[1].hi << "]";
     }
     negative_samples += worst < 0.0;
   }
   // Not a vacuous bound: it decides half the boxes whose samples all decrease (863 of 1730
   // with this seed; the rest are boxes across c_i = 0, where the shared D is bounded loosely
   // and the prover splits).
-  EXPECT_GT(negative_bounds, 0.4 * negative_samples) << negative_bounds << " of "
-                                                     << negative_samples;
+  EXPECT_GT(negative_bounds, 0.4 * negative_samples)
+      << negative_bounds << " of " << negative_samples;
   // a < 0 everywhere: Sontag's condition makes V' negative whatever c is.
   const Interval wide_c[2] = {Interval(-1.0, 1.0), Interval(-1.0, 1.0)};
   EXPECT_LT(ClfVdotUpperBound(Interval(-2.0, -1.0), wide_c, u), 0.0);

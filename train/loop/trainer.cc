@@ -125,7 +125,6 @@ TrainResult Trainer::Train(const Problem& problem,
     if (cancel && cancel->load()) throw Cancelled();
     EpochRecord rec;
     rec.epoch = epoch;
-    rec.phase = growing ? TrainingPhase::kGrow : TrainingPhase::kFind;
     const int every = growing ? options_.grow_verify_every : options_.verify_every;
     if ((growing ? grow_epoch : epoch) % every == 0) {
       const GridVerificationSummary summary = check.Verify(loop);
@@ -166,6 +165,8 @@ TrainResult Trainer::Train(const Problem& problem,
     }
     rec.best_area = best_check_area;
     rec.train_points = train_set.cols();
+    // The phase of this epoch's step: the check above may have just started phase 2.
+    rec.phase = growing ? TrainingPhase::kGrow : TrainingPhase::kFind;
 
     // Stop rules, checked before the step so the last check describes the final model.
     std::string stop;

@@ -139,8 +139,8 @@ struct GridVerificationSummary {
 // it at the level the sound verifier proved): V at every grid point and random point.
 struct GridLevelData {
   std::optional<Grid> grid;
-  std::vector<double> V_grid;    // grid points, in grid order
-  std::vector<double> random_V;  // the random points
+  std::vector<double> V_grid;              // grid points, in grid order
+  std::vector<double> random_V;            // the random points
   double min_v_violation_outside = 1e300;  // outside the overlooked ball
   double volume = 0.0;                     // of Omega
   int state_dim = 0;
@@ -154,7 +154,8 @@ class GridVerifier {
   // Restates `summary` (from Verify with `data`) with its certified levels at most max_rho:
   // rho, the areas, the volumes and the claims, as Verify with options().max_rho = max_rho
   // would have; the violations and worst values are unchanged.
-  void LowerLevel(const GridLevelData& data, double max_rho, GridVerificationSummary& summary) const;
+  void LowerLevel(const GridLevelData& data, double max_rho,
+                  GridVerificationSummary& summary) const;
   const GridVerifierOptions& options() const { return options_; }
 
  private:

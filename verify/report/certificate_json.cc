@@ -270,8 +270,9 @@ std::string CertificateText(const Model& model, const GridVerificationSummary& s
              ? std::string(
                    "  domain: no violation anywhere in it (the paper's success criterion is met)\n")
          : s.violations == 0
-             ? std::string("  domain: no violation at the checked points, but no ROA holds a "
-                           "checked point besides s*, so the paper's criterion is not met\n")
+             ? std::string(
+                   "  domain: no violation at the checked points, but no ROA holds a "
+                   "checked point besides s*, so the paper's criterion is not met\n")
              : StrCat("  domain: ", s.violations, " violating points",
                       s.verified ? ", all outside the ROA" : "",
                       " (the paper's whole-domain criterion is not met)\n");

@@ -58,7 +58,8 @@ std::optional<nlohmann::json> LoadCertificate(const std::filesystem::path& expli
                      "' records no model hash, so it cannot be matched to the model (written "
                      "by an older lyap?); certify the model again: lyap verify MODEL --out FILE");
   if (c["model_hash"].get<std::string>() != hash)
-    throw InputError("the certificate '" + path.string() + "' is about another model (its model_hash is " +
+    throw InputError("the certificate '" + path.string() +
+                     "' is about another model (its model_hash is " +
                      c["model_hash"].get<std::string>() + ", this model's is " + hash +
                      "); pass the model's own certificate, or certify it again: lyap verify "
                      "MODEL --out FILE");

@@ -187,8 +187,8 @@ std::vector<ProofLeaf> ReadProofBoxes(const std::filesystem::path& path, ProofBo
   std::error_code ec;
   const auto bytes = std::filesystem::file_size(path, ec);
   if (!ec && count > static_cast<double>(bytes) / 8.0)
-    fail(StrCat("the header promises ", static_cast<int64_t>(count), " leaves, more than a file of ",
-                bytes, " bytes can hold"));
+    fail(StrCat("the header promises ", static_cast<int64_t>(count),
+                " leaves, more than a file of ", bytes, " bytes can hold"));
   std::vector<ProofLeaf> leaves;
   leaves.reserve(static_cast<size_t>(std::min(count, 1e6)));
   for (int64_t i = 0; i < static_cast<int64_t>(count); ++i) {

@@ -32,11 +32,11 @@ void SimulatorOptions::Validate() const {
   // Looser tolerances make the integrator's error large enough to pass for V rising (a
   // contradiction) or to hide it; tighter ones than double can hold stall CVODE.
   if (relative_tolerance < 1e-14 || relative_tolerance > 1e-3 || absolute_tolerance > 1e-3)
-    throw InputError(StrCat("simulator: relative_tolerance = ", relative_tolerance,
-                            " must be in [1e-14, 1e-3] and absolute_tolerance = ",
-                            absolute_tolerance,
-                            " at most 1e-3: a looser integration cannot tell V rising from "
-                            "integration error"));
+    throw InputError(
+        StrCat("simulator: relative_tolerance = ", relative_tolerance,
+               " must be in [1e-14, 1e-3] and absolute_tolerance = ", absolute_tolerance,
+               " at most 1e-3: a looser integration cannot tell V rising from "
+               "integration error"));
   if (max_steps < 1)
     throw InputError(StrCat("simulator: max_steps = ", max_steps, " must be >= 1"));
   ValidateThreads(threads, "simulator");

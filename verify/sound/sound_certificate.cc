@@ -111,19 +111,18 @@ SoundCertificate CertifySound(const ClosedLoop& loop, const SoundCertificateOpti
                "not asymptotic stability.");
   } else {
     out.verdict = SoundVerdict::kNotProven;
-    out.statement =
-        StrCat(refuted, "No level could be proven: ",
-               out.decrease.box_limit_reached ? "the box limit was reached. "
-               : out.decrease.time_limit_reached
-                   ? StrCat("the time limit of ", FormatShort(o.boxes.max_seconds),
-                            " s was reached. ")
-               : rho > floor
-                   ? StrCat(out.decrease.failed.size(), " boxes failed at rho = ", FormatShort(rho),
-                            " (", out.decrease.counterexamples,
-                            " with V' >= 0 at their centre: true counterexamples). ")
-                   : StrCat("the provable level does not exceed V's bound ",
-                            FormatShort(out.v_max_on_ball), " over the cube around s*. "),
-               out.local.proven ? "" : StrCat("Near s*: ", out.local.reason, "."));
+    out.statement = StrCat(
+        refuted, "No level could be proven: ",
+        out.decrease.box_limit_reached ? "the box limit was reached. "
+        : out.decrease.time_limit_reached
+            ? StrCat("the time limit of ", FormatShort(o.boxes.max_seconds), " s was reached. ")
+        : rho > floor
+            ? StrCat(out.decrease.failed.size(), " boxes failed at rho = ", FormatShort(rho), " (",
+                     out.decrease.counterexamples,
+                     " with V' >= 0 at their centre: true counterexamples). ")
+            : StrCat("the provable level does not exceed V's bound ",
+                     FormatShort(out.v_max_on_ball), " over the cube around s*. "),
+        out.local.proven ? "" : StrCat("Near s*: ", out.local.reason, "."));
   }
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;

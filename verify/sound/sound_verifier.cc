@@ -154,8 +154,9 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho,
   out.rho = rho;
   out.ball_radius = o.ball_radius;
   out.vdot_bound = !structured ? "interval enclosure of V'"
-                   : p.m() == 1 ? "structured supremum over [a] x [b] (CLF controller)"
-                                : "structured upper bound over [a] x [c] (CLF controller, m inputs)";
+                   : p.m() == 1
+                       ? "structured supremum over [a] x [b] (CLF controller)"
+                       : "structured upper bound over [a] x [c] (CLF controller, m inputs)";
   out.smallest_half_width = std::numeric_limits<double>::infinity();
 
   std::vector<Cell> level;
