@@ -100,6 +100,7 @@ int RunSoundVerify(const Model& model, const VerifyArgs& args) {
     ProofBoxesHeader header{ModelHash(model), model.problem.system->name(), cert.rho,
                             options.boxes};
     header.options.ball_radius = d.ball_radius;
+    header.options.initial_cells = d.initial_cells;
     WriteProofBoxes(args.boxes, header, d.leaves);
     json["boxes_file"] = args.boxes;
     std::cout << "wrote " << args.boxes << " (" << d.leaves.size()

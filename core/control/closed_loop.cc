@@ -194,6 +194,12 @@ void ClosedLoop::EncloseBox(const Interval* box, BoxTerms& out, bool mean_value)
   for (int k = 0; k < n * m; ++k) out.g[k] = MeanValue(g[k].v, at.g[k], g[k], offset);
   out.a = MeanValue(a.v, at.a, a, offset);
   for (int k = 0; k < m; ++k) out.c[k] = MeanValue(c[k].v, at.c[k], c[k], offset);
+  out.has_slopes = true;
+  for (int j = 0; j < n; ++j) {
+    out.a_slope[j] = a.Derivative(j);
+    out.vdot_slope[j] = generic ? vdot.Derivative(j) : Interval(-inf, inf);
+    for (int k = 0; k < m; ++k) out.c_slope[k][j] = c[k].Derivative(j);
+  }
   out.vdot = generic ? MeanValue(vdot.v, at.vdot, vdot, offset) : Interval(-inf, inf);
 }
 

@@ -78,6 +78,13 @@ class ClosedLoop {
     // V' = a + c . u_tilde for controllers with Controller::ComputeBox (mean-value form too);
     // the whole line for the CLF controller, whose V' the structured bound decides.
     Interval vdot;
+    // With the mean-value form: enclosures of da/ds_j, dc_k/ds_j (and dV'/ds_j with
+    // ComputeBox) over the box, which tell the sound verifier what dimension to split;
+    // has_slopes is false without the mean-value form.
+    bool has_slopes = false;
+    Interval a_slope[kMaxStateDim];
+    Interval c_slope[kMaxInputDim][kMaxStateDim];
+    Interval vdot_slope[kMaxStateDim];
   };
   void EncloseBox(const Interval* box, BoxTerms& out, bool mean_value = true) const;
 

@@ -32,6 +32,31 @@ struct DenseLayer {
   Activation activation = Activation::kTanh;
 };
 
+// The affine part of a layer in PointForward: z = W h + b (w entries) and dz = W t (w x n,
+// column-major, t is in x n). Scalars and AD types sum in order; intervals and interval jets
+// (core/nn/interval_layer.cc) enclose both products at once with two matrix products
+// (core/math/interval_product.h).
+template <typename T>
+void AffineLayer(const DenseLayer& L, int n, const T* h, const T* t, T* z, T* dz) {
+  const int w = static_cast<int>(L.W.rows()), in = static_cast<int>(L.W.cols());
+  for (int i = 0; i < w; ++i) {
+    T zi = ConstantLike(h[0], L.b[i]);
+    for (int k = 0; k < in; ++k) zi += L.W(i, k) * h[k];
+    z[i] = zi;
+    for (int j = 0; j < n; ++j) {
+      T d = ConstantLike(h[0], 0.0);
+      for (int k = 0; k < in; ++k) d += L.W(i, k) * t[k + j * in];
+      dz[i + j * w] = d;
+    }
+  }
+}
+struct Interval;
+struct IntervalJet;
+void AffineLayer(const DenseLayer& L, int n, const Interval* h, const Interval* t, Interval* z,
+                 Interval* dz);
+void AffineLayer(const DenseLayer& L, int n, const IntervalJet* h, const IntervalJet* t,
+                 IntervalJet* z, IntervalJet* dz);
+
 class Mlp {
  public:
   Mlp() = default;
@@ -123,27 +148,28 @@ void Mlp::PointForward(const T* x, T* phi, T* J) const {
   struct Tangent;
   struct HNext;
   struct TangentNext;
+  struct Z;
+  struct DZ;
   std::vector<T>& h = ThreadScratch<T, H>();
   std::vector<T>& t = ThreadScratch<T, Tangent>();
   std::vector<T>& h_next = ThreadScratch<T, HNext>();
   std::vector<T>& t_next = ThreadScratch<T, TangentNext>();
+  std::vector<T>& z = ThreadScratch<T, Z>();
+  std::vector<T>& dz = ThreadScratch<T, DZ>();
   h.assign(x, x + n);
   t.assign(n * n, zero);
   for (int j = 0; j < n; ++j) t[j + j * n] = ConstantLike(x[0], 1.0);
   for (const DenseLayer& L : layers_) {
-    const int w = static_cast<int>(L.W.rows()), in = static_cast<int>(L.W.cols());
+    const int w = static_cast<int>(L.W.rows());
     h_next.assign(w, zero);
     t_next.assign(w * n, zero);
+    z.assign(w, zero);
+    dz.assign(w * n, zero);
+    AffineLayer(L, n, h.data(), t.data(), z.data(), dz.data());
     for (int i = 0; i < w; ++i) {
-      T z = ConstantLike(x[0], L.b[i]);
-      for (int k = 0; k < in; ++k) z += L.W(i, k) * h[k];
       T slope = zero;
-      ActivationAt(L.activation, z, h_next[i], slope);
-      for (int j = 0; j < n; ++j) {
-        T dz = zero;
-        for (int k = 0; k < in; ++k) dz += L.W(i, k) * t[k + j * in];
-        t_next[i + j * w] = slope * dz;
-      }
+      ActivationAt(L.activation, z[i], h_next[i], slope);
+      for (int j = 0; j < n; ++j) t_next[i + j * w] = slope * dz[i + j * w];
     }
     h.swap(h_next);
     t.swap(t_next);

@@ -9,6 +9,8 @@
 #include "core/clf/network_clf.h"
 #include "core/clf/sos_clf.h"
 #include "core/control/closed_loop.h"
+#include "core/math/interval_product.h"
+#include "core/nn/mlp.h"
 #include "core/systems/system_registry.h"
 #include "tests/test_utilities.h"
 #include "verify/sound/structured_sup.h"
@@ -179,6 +181,79 @@ TEST(IntervalTest, BoxEnclosuresHoldThePointValues) {
   }
   EXPECT_EQ(boxes, 2 * 4 * 4 * 30);
   EXPECT_LT(width_mean_value, 0.5 * width_natural);
+}
+
+// The enclosed product W X (midpoint-radius, two GEMMs) holds W x for points x of X, computed
+// in long double, including a cancellation whose double result is wrong; it is about as
+// tight as one outward-rounded scalar operation after another (the template AffineLayer), and
+// a non-finite entry gives the whole line.
+TEST(IntervalTest, EnclosedMatrixProductHoldsThePointProducts) {
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  int checked = 0;
+  double width_product = 0.0, width_scalar = 0.0;
+  for (int trial = 0; trial < 200; ++trial) {
+    const int rows = 1 + static_cast<int>(rng() % 20), K = 1 + static_cast<int>(rng() % 40),
+              columns = 1 + static_cast<int>(rng() % 5);
+    const double scale = std::pow(10.0, static_cast<int>(rng() % 13) - 6);
+    Mat W(rows, K);
+    for (long i = 0; i < W.size(); ++i) W.data()[i] = unit(rng) * scale;
+    std::vector<Interval> x(K * columns), z(rows * columns);
+    for (Interval& v : x) {
+      const double c = unit(rng) * std::pow(10.0, static_cast<int>(rng() % 9) - 4),
+                   r = rng() % 4 == 0 ? 0.0 : std::abs(unit(rng)) * std::abs(c);
+      v = Interval(c - r, c + r);
+    }
+    EnclosePointTimesInterval(W, x.data(), columns, z.data());
+    for (int sample = 0; sample < 10; ++sample)
+      for (int j = 0; j < columns; ++j) {
+        std::vector<double> point(K);
+        for (int k = 0; k < K; ++k) {
+          const Interval& v = x[k + j * K];
+          point[k] = sample == 0   ? v.lo
+                     : sample == 1 ? v.hi
+                                   : v.lo + (v.hi - v.lo) * 0.5 * (1 + unit(rng));
+          point[k] = std::clamp(point[k], v.lo, v.hi);
+        }
+        for (int i = 0; i < rows; ++i) {
+          long double exact = 0.0L, magnitude = 0.0L;
+          for (int k = 0; k < K; ++k) {
+            exact += static_cast<long double>(W(i, k)) * point[k];
+            magnitude += std::abs(static_cast<long double>(W(i, k)) * point[k]);
+          }
+          const long double slack = 4.0L * K * 0x1p-64L * magnitude;  // the long double's own
+          const Interval& e = z[i + j * rows];
+          EXPECT_TRUE(e.lo - slack <= exact && exact <= e.hi + slack)
+              << "trial " << trial << " row " << i << ": [" << e.lo << ", " << e.hi << "] vs "
+              << static_cast<double>(exact);
+          ++checked;
+        }
+      }
+    // Against the scalar interval arithmetic of the same layer (one column: h, no tangents).
+    DenseLayer layer{W, Vec::Zero(rows), Activation::kIdentity};
+    std::vector<Interval> z_scalar(rows), unused;
+    AffineLayer<Interval>(layer, 0, x.data(), nullptr, z_scalar.data(), unused.data());
+    for (int i = 0; i < rows; ++i) {
+      width_product += z[i].width();
+      width_scalar += z_scalar[i].width();
+    }
+  }
+  EXPECT_GT(checked, 10000);
+  EXPECT_LT(width_product, 1.01 * width_scalar);
+  // 1e16 - 1e16 + 1 = 1 exactly; in double, left to right, the 1 survives by luck only when
+  // the order is right: the enclosure must hold 1 whatever the GEMM's order.
+  const Mat W = (Mat(1, 3) << 1.0, -1.0, 1.0).finished();
+  Interval x[3] = {Interval(1e16), Interval(1e16), Interval(1.0)}, z;
+  EnclosePointTimesInterval(W, x, 1, &z);
+  EXPECT_TRUE(z.lo <= 1.0 && 1.0 <= z.hi) << z.lo << " " << z.hi;
+  Interval y[3] = {Interval(1e16 + 2.0), Interval(1e16), Interval(-1.0)};
+  EnclosePointTimesInterval(W, y, 1, &z);
+  EXPECT_TRUE(z.lo <= 1.0 && 1.0 <= z.hi) << z.lo << " " << z.hi;
+  // A non-finite entry: the whole line.
+  const double inf = std::numeric_limits<double>::infinity();
+  Interval bad[3] = {Interval(0.0, inf), Interval(1.0), Interval(1.0)};
+  EnclosePointTimesInterval(W, bad, 1, &z);
+  EXPECT_TRUE(z.lo == -inf && z.hi == inf);
 }
 
 // Jets over a box enclose the derivatives at its points: the SOS CLF's Hessian (the

@@ -176,6 +176,78 @@ TEST(SoundVerifierTest, PlantedViolationComesBackAsFailedBoxes) {
     EXPECT_LT((f.centre - (Vec(2) << 0.62, 0.37).finished()).norm(), 0.2);
 }
 
+// Four states, two inputs: the double-integrator pair with its Riccati CLF and the CLF
+// controller (|u_i| <= 1, so the bounds bind). The whole certificate holds: the two-input
+// sector test covers a cube around s*, the boundary level is the known min_i 1 / (P^-1)_ii
+// (V = s^T P s on the box's faces), V' < 0 is proven below it with halvings of one dimension
+// at a time, and the proof replays. A list whose siblings halve different dimensions does
+// not tile and is refused.
+TEST(SoundCertificateTest, FourStateTwoInputClfControllerCertified) {
+  Mat A = Mat::Zero(4, 4), B = Mat::Zero(4, 2);
+  A(0, 2) = A(1, 3) = 1.0;
+  B(2, 0) = B(3, 1) = 1.0;
+  const Problem p = Problem::Default(std::make_shared<testing::LinearSystem>(A, B, 1.0, 1.0));
+  const LqrDesign lqr = DesignLqr(p, Mat::Identity(4, 4), Mat::Identity(2, 2));
+  const QuadraticClf clf(lqr.P, p.s_star);
+  ClfControllerOptions co;
+  co.q1 = Vec::Constant(2, 0.3);
+  co.q2 = Vec::Constant(2, 100.0);
+  const ClfBoundedController u(co, p.input_bounds, p.u_star);
+  const ClosedLoop loop(p, clf, u);
+  SoundCertificateOptions o;
+  o.rho = 0.3 / lqr.P.inverse().diagonal().maxCoeff();
+  const SoundCertificate c = CertifySound(loop, o);
+  EXPECT_TRUE(c.local.proven) << c.local.reason;
+  EXPECT_GT(c.local.radius, 0.0);
+  EXPECT_NE(c.local.method.find("structured"), std::string::npos);
+  EXPECT_EQ(c.verdict, SoundVerdict::kAsymptoticStability) << c.statement;
+  EXPECT_EQ(c.rho, o.rho);
+  EXPECT_EQ(c.decrease.initial_cells, 4);  // 4^4 = 256 cells in 4-D
+  // The boundary bound: min V on the faces of [-1, 1]^4 is min_i 1 / (P^-1)_ii.
+  const double exact = 1.0 / lqr.P.inverse().diagonal().maxCoeff();
+  SoundCertificateOptions full;
+  full.boundary.relative_gap = 1e-6;
+  const BoundaryLevel b = ProveBoundaryLevel(loop, 0.0, full.boundary);
+  EXPECT_LE(b.lower_bound, exact);
+  EXPECT_GT(b.lower_bound, exact * (1.0 - 1e-5));
+  // The thread count does not change the bound.
+  BoundaryLevelOptions one = full.boundary;
+  one.threads = 1;
+  EXPECT_EQ(ProveBoundaryLevel(loop, 0.0, one).lower_bound, b.lower_bound);
+  // Replay, and a forged list: the first leaf's sibling halves another dimension.
+  SoundVerifierOptions boxes = o.boxes;
+  boxes.ball_radius = c.decrease.ball_radius;
+  boxes.initial_cells = c.decrease.initial_cells;
+  EXPECT_TRUE(ReplayProof(loop, c.rho, boxes, c.decrease.leaves).valid);
+  std::vector<ProofLeaf> forged = c.decrease.leaves;
+  for (ProofLeaf& leaf : forged)
+    if (!leaf.path.empty() && leaf.path.back() % 2 == 1) {
+      leaf.path.back() = static_cast<char>((leaf.path.back() + 2) % 8);
+      break;
+    }
+  const ReplaySummary r = ReplayProof(loop, c.rho, boxes, forged);
+  EXPECT_FALSE(r.valid);
+  EXPECT_NE(r.problem.find("tile"), std::string::npos) << r.problem;
+}
+
+// A planted violation in four states (a bump of width 0.1 around (0.5, -0.3, 0.4, 0.2),
+// 1e-4 of the volume) comes back as failed boxes with true counterexamples next to it.
+TEST(SoundVerifierTest, PlantedViolationFoundInFourStates) {
+  const Vec centre = (Vec(4) << 0.5, -0.3, 0.4, 0.2).finished();
+  const Problem p = Problem::Default(std::make_shared<testing::BumpSystem>(centre, 0.1, 3.0));
+  const QuadraticClf clf(Mat::Identity(4, 4), p.s_star);
+  const ClfBoundedController u = ClfController(p, 0.2);
+  const ClosedLoop loop(p, clf, u);
+  SoundVerifierOptions o;
+  o.ball_radius = 0.05;
+  o.min_half_width = 1e-3;
+  const SoundVerificationSummary s = ProveDecrease(loop, 0.99, o);
+  EXPECT_FALSE(s.proven);
+  ASSERT_FALSE(s.failed.empty());
+  EXPECT_GT(s.counterexamples, 0);
+  for (const FailedBox& f : s.failed) EXPECT_LT((f.centre - centre).norm(), 0.4);
+}
+
 // Parrilo's example (autonomous, g = 0, so b = 0 and the test is a_hi < 0): V = x^2 + y^2
 // decreases on {V <= gamma}, gamma = 2.66673^2, and not beyond.
 TEST(SoundVerifierTest, ParriloLevelProvenBelowAndRefutedAbove) {

@@ -69,7 +69,8 @@ nlohmann::json SoundCertificateJson(const Model& model, const SoundCertificate& 
         {"argmin", ToJson(c.boundary.argmin)},
         {"boxes", c.boundary.boxes},
         {"relative_gap", o.boundary.relative_gap},
-        {"box_limit_reached", c.boundary.box_limit_reached}}},
+        {"box_limit_reached", c.boundary.box_limit_reached},
+        {"time_limit_reached", c.boundary.time_limit_reached}}},
       {"decrease",
        {{"cube_half_width", JsonNumber(d.ball_radius)},
         {"vdot_bound", d.vdot_bound},
@@ -83,7 +84,7 @@ nlohmann::json SoundCertificateJson(const Model& model, const SoundCertificate& 
         {"counterexamples", d.counterexamples},
         {"failed", failed},
         {"min_half_width", o.boxes.min_half_width},
-        {"initial_cells", o.boxes.initial_cells},
+        {"initial_cells", d.initial_cells},
         {"mean_value_form", o.boxes.mean_value},
         {"box_limit_reached", d.box_limit_reached},
         {"time_limit_reached", d.time_limit_reached},
@@ -96,6 +97,8 @@ nlohmann::json SoundCertificateJson(const Model& model, const SoundCertificate& 
 }
 
 namespace {
+
+constexpr const char* kProofBoxesFormat = "# lyap sound proof boxes v2";
 
 char VerdictLetter(ProofLeaf::Verdict v) {
   switch (v) {
@@ -116,8 +119,9 @@ char VerdictLetter(ProofLeaf::Verdict v) {
 void WriteProofBoxes(const std::filesystem::path& path, const ProofBoxesHeader& h,
                      const std::vector<ProofLeaf>& leaves) {
   std::string text =
-      "# lyap sound proof boxes v1: cell, path (hex byte per split, - for none), verdict "
-      "(P proven, O outside {V <= rho}, B inside the cube), bound\n";
+      std::string(kProofBoxesFormat) +
+      ": cell, path (hex byte per halving: 2 j lower, 2 j + 1 upper half of dimension j; - for "
+      "none), verdict (P proven, O outside {V <= rho}, B inside the cube), bound\n";
   char line[512];
   std::snprintf(
       line, sizeof line,
@@ -148,6 +152,12 @@ std::vector<ProofLeaf> ReadProofBoxes(const std::filesystem::path& path, ProofBo
   auto fail = [&](const std::string& why) {
     throw InputError(StrCat(path.string(), ":", number, ": ", why));
   };
+  // The first line names the format: v1 lists (2^n children per split) read differently.
+  if (!std::getline(in, line) || line.rfind(kProofBoxesFormat, 0) != 0)
+    throw InputError(StrCat(path.string(), ":1: not a box list of this lyap (expected '",
+                            kProofBoxesFormat,
+                            "'; a list of an older format must be proven again)"));
+  ++number;
   auto next = [&]() {
     do {
       if (!std::getline(in, line)) fail("unexpected end of file");

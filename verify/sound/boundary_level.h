@@ -3,8 +3,10 @@
 // the boundary of Omega by branch and bound on its faces (each an (n-1)-dimensional box),
 // with the same outward-rounded enclosures of V as the box prover (natural intersected with
 // the mean-value form). Then V > rho on the boundary for every rho below that bound, so
-// {V <= rho} ∩ Omega cannot be left through the boundary.
+// {V <= rho} ∩ Omega cannot be left through the boundary. Boxes of smallest bound are refined
+// first, in batches evaluated on all threads; the result does not depend on the thread count.
 #include <cstdint>
+#include <limits>
 
 #include "core/control/closed_loop.h"
 
@@ -18,6 +20,10 @@ struct BoundaryLevelOptions {
   // Per face dimension, fewer where 2n faces of initial_cells^(n-1) cells would exceed a
   // quarter of max_boxes (n > 3).
   int initial_cells = 16;
+  int threads = 0;  // OpenMP threads, 0 = all
+  // Wall-clock limit, seconds: beyond it the refinement stops and the bound is the smallest
+  // over the boxes still open (rigorous, only lower).
+  double max_seconds = std::numeric_limits<double>::infinity();
 };
 
 struct BoundaryLevel {
@@ -27,6 +33,7 @@ struct BoundaryLevel {
   double rho = 0.0;          // the level proven: the largest double below lower_bound and <= wanted
   int64_t boxes = 0;
   bool box_limit_reached = false;
+  bool time_limit_reached = false;
 };
 
 // rho_wanted <= 0: no cap (the whole gap to min V is closed). Throws InputError on a bad option.

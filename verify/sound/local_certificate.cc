@@ -94,7 +94,7 @@ LocalCertificate ProveNearEquilibrium(const ClosedLoop& loop, const LocalCertifi
         StrCat("the sector test needs the Hessian enclosure, available for n <= ", kJetMaxDim);
     return out;
   }
-  const ClfBoundedController* structured = StructuredLaw(loop.controller());
+  const ClfBoundedController* structured = ClfLaw(loop.controller());
   out.method = structured ? "sector test, structured (CLF controller)" : "sector test, interval V'";
   for (double R : o.radii) {
     // C_R, inside Omega.
@@ -149,15 +149,18 @@ LocalCertificate ProveNearEquilibrium(const ClosedLoop& loop, const LocalCertifi
         }
         return vdot.hi < 0.0;
       }
-      if (alpha.hi < 0.0) return true;
-      const Interval& b = beta[0];
-      if (b.contains(0.0)) return false;
-      const double beta_min = b.lo > 0.0 ? b.lo : -b.hi;
-      const double C = b.lo > 0.0 ? -structured->u1_lo()[0] : structured->u1_hi()[0];
-      const double q1 = structured->q1()[0], q2 = structured->q2()[0];
-      const Interval bm(beta_min);
-      const double damping = (q1 * bm * tanh(Interval(q2) * Interval(R) * bm) / Interval(R)).lo;
-      return alpha.hi < damping && (Interval(R) * alpha.hi).hi < (bm * C).lo;
+      // V' <= a - sum_k q1_k |c_k| tanh(q2_k |c_k|) where a >= 0 (each cancellation c_k u1_k
+      // is <= 0 there) and V' < 0 where a < 0 (Sontag's case), for any number of inputs. With
+      // c_k = t beta_k, the damping over t^2 is at least q1_k beta_min tanh(q2_k R beta_min) / R
+      // (tanh(x t) / t falls with t): V' / t^2 <= alpha_hi - that sum < 0 proves the piece.
+      Interval damping(0.0);
+      for (int k = 0; k < m; ++k) {
+        if (beta[k].contains(0.0)) continue;
+        const Interval bm(beta[k].lo > 0.0 ? beta[k].lo : -beta[k].hi);
+        const Interval r(R);
+        damping += structured->q1()[k] * bm * tanh(Interval(structured->q2()[k]) * r * bm) / r;
+      }
+      return alpha.hi < damping.lo;
     };
     std::vector<Piece> work;
     for (int face = 0; face < 2 * n; ++face) {

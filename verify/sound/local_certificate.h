@@ -7,10 +7,10 @@
 // the mean-value theorem on C_R gives grad V(s) = H ds and f_tilde(s) = A ds with H in
 // [Hess V](C_R) and A in [D f_tilde](C_R). Write ds = t d, d on the surface of the unit cube,
 // t in (0, R]: then a = t^2 alpha, alpha in ([H] d) . ([A] d), and c = t beta, beta in
-// [g]^T [H] d. For the CLF controller (one input) a piece [d] of the surface is proven for
-// every t at once when (docs/verification.md, sound verification)
-//   alpha_hi < 0,  or  0 not in [beta], alpha_hi < q1 beta_min tanh(q2 R beta_min) / R and
-//                      R alpha_hi < beta_min C;
+// [g]^T [H] d. For the CLF controller (any number of inputs) a piece [d] of the surface is
+// proven for every t at once when (docs/verification.md, sound verification)
+//   alpha_hi < sum over the k with 0 not in [beta_k] of q1_k beta_k,min tanh(q2_k R beta_k,min) / R
+// (the damping; with alpha_hi < 0 the sum may be empty);
 // for a law with Controller::ComputeBox, u_tilde(s) = U ds with U in [D u_tilde](C_R) and
 // V' = t^2 (alpha + beta . [U] d) must be < 0. V - V(s*) = t^2 d^T H~ d / 2 > 0 needs
 // d^T [H] d > 0 on each piece. Pieces are bisected adaptively; radii are tried largest first.

@@ -34,6 +34,17 @@ double MaxOfVOnCube(const ClosedLoop& loop, double R) {
   return t.V.hi;
 }
 
+// The boundary level runs on the decrease proof's threads, within its time limit.
+BoundaryLevelOptions BoundaryOptions(const SoundCertificateOptions& o,
+                                     std::chrono::steady_clock::time_point start) {
+  BoundaryLevelOptions b = o.boundary;
+  b.threads = o.boxes.threads;
+  const double spent =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  b.max_seconds = std::min(b.max_seconds, std::max(o.boxes.max_seconds - spent, 1e-9));
+  return b;
+}
+
 }  // namespace
 
 SoundCertificate CertifySound(const ClosedLoop& loop, const SoundCertificateOptions& o) {
@@ -47,7 +58,7 @@ SoundCertificate CertifySound(const ClosedLoop& loop, const SoundCertificateOpti
   SoundVerifierOptions boxes = o.boxes;
   if (out.local.proven) boxes.ball_radius = out.local.radius;
   out.v_max_on_ball = MaxOfVOnCube(loop, boxes.ball_radius);
-  out.boundary = ProveBoundaryLevel(loop, o.rho, o.boundary);
+  out.boundary = ProveBoundaryLevel(loop, o.rho, BoundaryOptions(o, start));
   double rho = out.boundary.rho;
   std::string refuted;
   // Levels must exceed V over the cube unless the cube itself is proven (then V(s*) suffices).
@@ -82,6 +93,10 @@ SoundCertificate CertifySound(const ClosedLoop& loop, const SoundCertificateOpti
     }
   }
   out.rho = rho;
+  if (out.boundary.time_limit_reached || out.boundary.box_limit_reached)
+    refuted += StrCat("The boundary bound stopped at its ",
+                      out.boundary.time_limit_reached ? "time" : "box",
+                      " limit: rho is below what V on the boundary allows. ");
   const bool decrease = out.decrease.proven && rho > floor;
   const double R = boxes.ball_radius;
   if (decrease && out.local.proven) {
@@ -135,7 +150,7 @@ CertificateReplay ReplayCertificate(const ClosedLoop& loop, double rho,
   const auto start = std::chrono::steady_clock::now();
   CertificateReplay out;
   out.boxes = ReplayProof(loop, rho, boxes, leaves);
-  out.boundary = ProveBoundaryLevel(loop, rho, o.boundary);
+  out.boundary = ProveBoundaryLevel(loop, rho, BoundaryOptions(o, start));
   out.boundary_holds = out.boundary.lower_bound > rho;
   out.local = ProveNearEquilibrium(loop, o.local);
   out.cube_covered = out.local.proven && out.local.radius >= boxes.ball_radius;

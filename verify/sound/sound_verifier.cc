@@ -20,16 +20,23 @@ void SoundVerifierOptions::Validate() const {
   if (!std::isfinite(min_half_width) || !(min_half_width > 0.0))
     throw InputError(
         StrCat("sound verifier: min_half_width = ", min_half_width, " must be positive"));
-  if (initial_cells < 1 || initial_cells > 4096 || max_boxes < 1)
-    throw InputError("sound verifier: initial_cells in [1, 4096], max_boxes >= 1");
+  if (initial_cells < 0 || initial_cells > 4096 || max_boxes < 1)
+    throw InputError("sound verifier: initial_cells in [0, 4096], max_boxes >= 1");
   if (!(max_seconds > 0.0))
     throw InputError(StrCat("sound verifier: max_seconds = ", max_seconds, " must be positive"));
   ValidateThreads(threads, "sound verifier");
 }
 
+int InitialCells(const SoundVerifierOptions& o, int n) {
+  if (o.initial_cells > 0) return o.initial_cells;
+  int k = 16;
+  while (k > 1 && std::pow(k, n) > 256.0) --k;
+  return k;
+}
+
 namespace {
 
-constexpr int kMaxProverDim = 8;  // a child index fits a byte
+constexpr int kMaxProverDim = 8;
 
 struct Cell {
   StateBuffer lo, hi;
@@ -56,17 +63,57 @@ Cell InitialCell(const Problem& p, int cells, int64_t index) {
   return c;
 }
 
-Cell Child(const Cell& parent, int child) {
+// The half of `parent` on `side` (0 lower, 1 upper) of dimension `dim`; its path byte is
+// 2 dim + side.
+Cell Child(const Cell& parent, int dim, int side) {
   Cell c = parent;
-  for (int j = 0; j < parent.lo.size(); ++j) {
-    const double mid = 0.5 * (parent.lo[j] + parent.hi[j]);
-    if (child >> j & 1)
-      c.lo[j] = mid;
-    else
-      c.hi[j] = mid;
-  }
-  c.path.push_back(static_cast<char>(child));
+  const double mid = 0.5 * (parent.lo[dim] + parent.hi[dim]);
+  (side ? c.lo : c.hi)[dim] = mid;
+  c.path.push_back(static_cast<char>(2 * dim + side));
   return c;
+}
+
+double Magnitude(const Interval& x) { return std::max(std::abs(x.lo), std::abs(x.hi)); }
+
+// The dimension to split an undecided box in: the one whose width times the slope of V'
+// (and, where V straddles rho, of V) is largest, each measure relative to its largest over
+// the dimensions ("smear"). The CLF controller's V' = a + c . u_tilde weighs dc_k/ds_j by
+// the reach of u_tilde_k. Without slopes, the widest side relative to Omega's. Only sides
+// wider than 2 min_half_width qualify; -1 when none does.
+int SplitDimension(const ClosedLoop& loop, const ClfBoundedController* structured,
+                   const ClosedLoop::BoxTerms& t, const Cell& c, double rho,
+                   double min_half_width) {
+  const Problem& p = loop.problem();
+  const int n = p.n(), m = p.m();
+  double vdot_smear[kMaxStateDim], v_smear[kMaxStateDim], vdot_max = 0.0, v_max = 0.0;
+  const bool straddles = t.V.hi > rho;
+  for (int j = 0; j < n; ++j) {
+    const double w = c.hi[j] - c.lo[j];
+    double slope = 0.0;
+    if (!t.has_slopes) {
+      slope = 1.0 / (p.domain.hi[j] - p.domain.lo[j]);
+    } else if (structured) {
+      slope = Magnitude(t.a_slope[j]);
+      for (int k = 0; k < m; ++k)
+        slope += Magnitude(t.c_slope[k][j]) *
+                 (std::max(-structured->u1_lo()[k], structured->u1_hi()[k]) + structured->q1()[k]);
+    } else {
+      slope = Magnitude(t.vdot_slope[j]);
+    }
+    vdot_smear[j] = std::isfinite(slope) ? w * slope : w;
+    v_smear[j] = straddles && t.has_slopes ? w * Magnitude(t.grad_V[j]) : 0.0;
+    vdot_max = std::max(vdot_max, vdot_smear[j]);
+    v_max = std::max(v_max, v_smear[j]);
+  }
+  int best = -1;
+  double best_score = -1.0;
+  for (int j = 0; j < n; ++j) {
+    if (!(0.5 * (c.hi[j] - c.lo[j]) > min_half_width)) continue;
+    const double score = (vdot_max > 0.0 ? vdot_smear[j] / vdot_max : 0.0) +
+                         (v_max > 0.0 ? v_smear[j] / v_max : 0.0);
+    if (score > best_score) best = j, best_score = score;
+  }
+  return best;
 }
 
 // The implemented loop (in double) at the box's centre: V' there, and whether that is a true
@@ -94,7 +141,7 @@ std::vector<ClosedLoop::Workspace> Workspaces(const ClosedLoop& loop, int thread
 struct Decision {
   ProofLeaf::Verdict verdict;
   double bound;
-  bool split;  // undecided and still wider than min_half_width
+  int split_dim;  // undecided and still splittable: the dimension to halve; else -1
 };
 
 // What one box shows: the one decision the prover and the replay share.
@@ -104,25 +151,23 @@ Decision DecideBox(const ClosedLoop& loop, const ClfBoundedController* structure
   const int n = p.n();
   Interval box[kMaxStateDim];
   bool in_ball = true;
-  double half = 0.0;
   for (int j = 0; j < n; ++j) {
     box[j] = Interval(c.lo[j], c.hi[j]);
     // Inside C_R: both ends within R of s*, with the subtraction rounded outward.
     const Interval d = box[j] - p.s_star[j];
     in_ball = in_ball && d.lo >= -o.ball_radius && d.hi <= o.ball_radius;
-    half = std::max(half, 0.5 * (c.hi[j] - c.lo[j]));
   }
-  if (in_ball) return {ProofLeaf::Verdict::kBall, 0.0, false};
+  if (in_ball) return {ProofLeaf::Verdict::kBall, 0.0, -1};
   ClosedLoop::BoxTerms t;
   loop.EncloseBox(box, t, o.mean_value);
-  if (t.V.lo > rho) return {ProofLeaf::Verdict::kOutside, t.V.lo, false};
+  if (t.V.lo > rho) return {ProofLeaf::Verdict::kOutside, t.V.lo, -1};
   const double bound = structured ? ClfVdotUpperBound(t.a, t.c, *structured) : t.vdot.hi;
-  if (bound < 0.0) return {ProofLeaf::Verdict::kProven, bound, false};
+  if (bound < 0.0) return {ProofLeaf::Verdict::kProven, bound, -1};
   // Undecided. A centre inside {V <= rho} with V' > 0 there is a true counterexample: no
   // splitting can prove the box, so it fails now.
-  const bool splittable = half > o.min_half_width;
-  return {ProofLeaf::Verdict::kFailed, t.V.lo,
-          splittable && !(CheckCentre(loop, c, rho, ws).counterexample)};
+  const int dim = SplitDimension(loop, structured, t, c, rho, o.min_half_width);
+  const bool counterexample = dim >= 0 && CheckCentre(loop, c, rho, ws).counterexample;
+  return {ProofLeaf::Verdict::kFailed, t.V.lo, counterexample ? -1 : dim};
 }
 
 }  // namespace
@@ -131,16 +176,14 @@ namespace {
 
 Cell CellOfLeaf(const Problem& p, int initial_cells, const ProofLeaf& leaf) {
   Cell c = InitialCell(p, initial_cells, leaf.cell);
-  for (char child : leaf.path) c = Child(c, static_cast<unsigned char>(child));
+  for (char step : leaf.path) {
+    const int byte = static_cast<unsigned char>(step);
+    c = Child(c, byte / 2, byte % 2);
+  }
   return c;
 }
 
 }  // namespace
-
-void LeafBox(const Problem& p, int initial_cells, const ProofLeaf& leaf, double* lo, double* hi) {
-  const Cell c = CellOfLeaf(p, initial_cells, leaf);
-  for (int j = 0; j < p.n(); ++j) lo[j] = c.lo[j], hi[j] = c.hi[j];
-}
 
 SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho,
                                        const SoundVerifierOptions& o) {
@@ -160,9 +203,10 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho,
   out.smallest_half_width = std::numeric_limits<double>::infinity();
 
   std::vector<Cell> level;
-  const int64_t cells = static_cast<int64_t>(std::pow(o.initial_cells, n));
-  for (int64_t index = 0; index < cells; ++index)
-    level.push_back(InitialCell(p, o.initial_cells, index));
+  const int per_side = InitialCells(o, n);
+  out.initial_cells = per_side;
+  const int64_t cells = static_cast<int64_t>(std::pow(per_side, n));
+  for (int64_t index = 0; index < cells; ++index) level.push_back(InitialCell(p, per_side, index));
   const int threads = ResolveThreads(o.threads);
   double max_bound = -std::numeric_limits<double>::infinity();
   std::vector<ClosedLoop::Workspace> ws = Workspaces(loop, threads);
@@ -194,8 +238,9 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho,
     std::vector<Cell> next;
     for (size_t i = 0; i < level.size(); ++i) {
       const Decision& d = decision[i];
-      if (d.split) {
-        for (int child = 0; child < (1 << n); ++child) next.push_back(Child(level[i], child));
+      if (d.split_dim >= 0) {
+        next.push_back(Child(level[i], d.split_dim, 0));
+        next.push_back(Child(level[i], d.split_dim, 1));
         continue;
       }
       out.leaves.push_back({level[i].cell, level[i].path, d.verdict, d.bound});
@@ -238,17 +283,20 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho,
 namespace {
 
 // The paths of one cell's leaves, sorted, tile the cell iff they form a complete prefix-free
-// code over 2^n children: checked recursively on the range [begin, end) sharing `depth` chars.
+// binary code in which every node halves one dimension: checked recursively on the range
+// [begin, end) sharing `depth` bytes, whose next bytes must all be 2 d and 2 d + 1 for one d.
 bool Tiles(const std::vector<const std::string*>& paths, size_t begin, size_t end, size_t depth,
-           int children) {
+           int n) {
   if (end - begin == 1 && paths[begin]->size() == depth) return true;
+  for (size_t i = begin; i < end; ++i)
+    if (paths[i]->size() <= depth) return false;  // a leaf with descendants, or repeated
+  const int dim = static_cast<unsigned char>((*paths[begin])[depth]) / 2;
+  if (dim >= n) return false;
   size_t i = begin;
-  for (int child = 0; child < children; ++child) {
+  for (int side = 0; side < 2; ++side) {
     size_t j = i;
-    while (j < end && paths[j]->size() > depth &&
-           static_cast<unsigned char>((*paths[j])[depth]) == child)
-      ++j;
-    if (j == i || !Tiles(paths, i, j, depth + 1, children)) return false;
+    while (j < end && static_cast<unsigned char>((*paths[j])[depth]) == 2 * dim + side) ++j;
+    if (j == i || !Tiles(paths, i, j, depth + 1, n)) return false;
     i = j;
   }
   return i == end;
@@ -265,17 +313,18 @@ ReplaySummary ReplayProof(const ClosedLoop& loop, double rho, const SoundVerifie
   const ClfBoundedController* structured = ClfLaw(loop.controller());
   ReplaySummary out;
   out.leaves = static_cast<int64_t>(leaves.size());
-  const int64_t cells = static_cast<int64_t>(std::pow(o.initial_cells, n));
+  const int per_side = InitialCells(o, n);
+  const int64_t cells = static_cast<int64_t>(std::pow(per_side, n));
   std::vector<std::vector<const std::string*>> by_cell(cells);
   for (const ProofLeaf& leaf : leaves) {
     if (leaf.cell < 0 || leaf.cell >= cells) {
       out.problem = StrCat("a leaf names cell ", leaf.cell, " of ", cells);
       return out;
     }
-    for (char child : leaf.path)
-      if (static_cast<unsigned char>(child) >= (1u << n)) {
-        out.problem = StrCat("a leaf of cell ", leaf.cell, " names child ",
-                             static_cast<int>(static_cast<unsigned char>(child)));
+    for (char step : leaf.path)
+      if (static_cast<unsigned char>(step) >= 2 * n) {
+        out.problem = StrCat("a leaf of cell ", leaf.cell, " splits dimension ",
+                             static_cast<unsigned char>(step) / 2, " of ", n);
         return out;
       }
     by_cell[leaf.cell].push_back(&leaf.path);
@@ -288,7 +337,7 @@ ReplaySummary ReplayProof(const ClosedLoop& loop, double rho, const SoundVerifie
             return static_cast<unsigned char>(x) < static_cast<unsigned char>(y);
           });
     });
-    if (paths.empty() || !Tiles(paths, 0, paths.size(), 0, 1 << n)) {
+    if (paths.empty() || !Tiles(paths, 0, paths.size(), 0, n)) {
       out.problem =
           StrCat("the leaves of cell ", c, " do not tile it (a box missing, repeated or nested)");
       return out;
@@ -299,8 +348,8 @@ ReplaySummary ReplayProof(const ClosedLoop& loop, double rho, const SoundVerifie
   std::vector<ClosedLoop::Workspace> ws = Workspaces(loop, threads);
 #pragma omp parallel for schedule(dynamic, 64) num_threads(threads)
   for (size_t i = 0; i < leaves.size(); ++i) {
-    const Decision d = DecideBox(loop, structured, CellOfLeaf(p, o.initial_cells, leaves[i]), rho,
-                                 o, ws[omp_get_thread_num()]);
+    const Decision d = DecideBox(loop, structured, CellOfLeaf(p, per_side, leaves[i]), rho, o,
+                                 ws[omp_get_thread_num()]);
     ok[i] = leaves[i].verdict != ProofLeaf::Verdict::kFailed && d.verdict == leaves[i].verdict;
   }
   for (size_t i = 0; i < leaves.size(); ++i) {

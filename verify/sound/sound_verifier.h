@@ -6,12 +6,14 @@
 // V' (verify/sound/structured_sup.h); other controllers use the enclosure of V' itself.
 //
 // Adaptive bisection from a grid of cells: a box is dropped when V > rho on all of it or it
-// lies inside C_R, proven when the supremum of V' over it is < 0, and split into 2^n children
-// otherwise, down to min_half_width; a box still undecided there is reported as failed with
-// V' at its centre, so a true counterexample (V'(centre) >= 0 inside {V <= rho}) is told from
-// looseness. An undecided box whose centre is already such a counterexample fails at once.
+// lies inside C_R, proven when the supremum of V' over it is < 0, and halved otherwise in the
+// one dimension where its width times the slope of V' (and of V, where V straddles rho) is
+// largest, down to min_half_width: two children per split in any dimension, not 2^n. A box
+// still undecided there is reported as failed with V' at its centre, so a true counterexample
+// (V'(centre) >= 0 inside {V <= rho}) is told from looseness. An undecided box whose centre
+// is already such a counterexample fails at once.
 //
-// Every leaf is recorded by its cell and its path of children, so the proof can be replayed
+// Every leaf is recorded by its cell and its path of halvings, so the proof can be replayed
 // (ReplayProof): each leaf's verdict recomputed, and the leaves checked to tile Omega.
 // rho on the boundary and the part inside C_R are proven elsewhere (verify/sound/boundary_level.h,
 // verify/sound/local_certificate.h); verify/sound/sound_certificate.h puts the three together.
@@ -37,7 +39,9 @@ struct SoundProgress {
 struct SoundVerifierOptions {
   double ball_radius = 1e-4;     // R: boxes inside the cube C_R are left to the local certificate
   double min_half_width = 1e-7;  // boxes are not split below this half-width
-  int initial_cells = 16;        // per dimension
+  // Initial cells per dimension; 0: the largest k <= 16 with k^n <= 256 (16 in 2-D, 4 in 4-D,
+  // 2 in 6-D), since the halving rule refines only where it must.
+  int initial_cells = 0;
   // Evaluated boxes; beyond it the run stops, unproven. 2e6 bounds a failing 2-D run to a
   // minute or two on 2 cores and ~0.6 GB (the 2-D certificates take ~1e4).
   int64_t max_boxes = 2'000'000;
@@ -62,8 +66,9 @@ struct FailedBox {
   bool counterexample;  // V'(centre) >= 0 with the centre inside {V <= rho}: a true counterexample
 };
 
-// A leaf of the bisection: initial cell, children taken (one byte each, bit j = upper half in
-// dimension j), what was shown on it, and the bound that showed it.
+// A leaf of the bisection: initial cell, halvings taken (one byte each: 2 j for the lower
+// half of dimension j, 2 j + 1 for the upper), what was shown on it, and the bound that
+// showed it.
 struct ProofLeaf {
   enum class Verdict : uint8_t { kProven, kOutside, kBall, kFailed };
   int64_t cell = 0;
@@ -86,18 +91,18 @@ struct SoundVerificationSummary {
   bool box_limit_reached = false;
   bool time_limit_reached = false;  // max_seconds ran out first
   std::vector<ProofLeaf> leaves;
+  int initial_cells = 0;  // per dimension, as resolved from the options
   double seconds = 0.0;
 };
+
+// The initial cells per dimension the options give in n dimensions.
+int InitialCells(const SoundVerifierOptions& options, int n);
 
 // Throws InputError when rho is not positive and finite, the state has more than 8
 // dimensions, or the controller has neither the structured bound (the CLF controller, one
 // input) nor Controller::ComputeBox.
 SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho,
                                        const SoundVerifierOptions& options);
-
-// The box of a leaf (lo, hi: n entries), by the same splitting as the prover.
-void LeafBox(const Problem& problem, int initial_cells, const ProofLeaf& leaf, double* lo,
-             double* hi);
 
 struct ReplaySummary {
   bool valid = false;
