@@ -11,8 +11,8 @@ systems=("$@")
 [ ${#systems[@]} -gt 0 ] || systems=(hcw cartpole quadrotor2d)
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
-echo "| system | method | verified | ROA % of Omega [95 %] | refuted | simulations converged | wall s |"
-echo "|---|---|---|---|---|---|---|"
+echo "| system | method | verified | sound verdict (rho) | ROA % of Omega [95 %] | refuted | simulations converged | wall s |"
+echo "|---|---|---|---|---|---|---|---|"
 for system in "${systems[@]}"; do
   for method in ours lqr; do
     out="$work/$system-$method"
@@ -20,15 +20,20 @@ for system in "${systems[@]}"; do
     "$build/lyap" train --system "$system" --method "$method" --out "$out" --quiet >/dev/null 2>&1 || true
     end=$(date +%s.%N)
     python3 - "$out/certificate.json" "$system" "$method" "$start" "$end" <<'PY'
-import json, sys
+import json, os, sys
 c = json.load(open(sys.argv[1]))
+sound_file = os.path.join(os.path.dirname(sys.argv[1]), "sound_certificate.json")
+sound = "-"
+if os.path.exists(sound_file):
+    sc = json.load(open(sound_file))
+    sound = f"{sc['verdict']} ({sc['rho']:.6g})"
 volume = 1.0
 for lo, hi in zip(c["region"]["lo"], c["region"]["hi"]):
     volume *= hi - lo
 lo, hi = c.get("roa_volume_ci95", [0, 0])
 r = c.get("refutation", {})
 sim = r.get("simulation", {})
-print(f"| {sys.argv[2]} | {sys.argv[3]} | {c['verified']} | {100 * c['roa_fraction']:.3g} "
+print(f"| {sys.argv[2]} | {sys.argv[3]} | {c['verified']} | {sound} | {100 * c['roa_fraction']:.3g} "
       f"[{100 * lo / volume:.3g}, {100 * hi / volume:.3g}] | {r.get('refuted', '-')} | "
       f"{sim.get('converged', '-')} / {sim.get('starts', '-')} | {float(sys.argv[5]) - float(sys.argv[4]):.0f} |")
 PY

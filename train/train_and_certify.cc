@@ -3,6 +3,7 @@
 #include "core/base/error.h"
 #include "core/io/atomic_file.h"
 #include "core/io/model_io.h"
+#include "core/math/interval_jet.h"
 #include "verify/report/certificate_json.h"
 #include "verify/report/sound_files.h"
 
@@ -92,11 +93,21 @@ TrainAndCertifyResult TrainAndCertify(const Problem& problem, const MethodEntry&
   };
   std::optional<SoundCertificate> returned_proof;
   double grid_rho_of_returned = 0.0;
-  if (!sampled && certify.sound)
+  // Beyond two states the sampled check and the refutation decide what is returned; the
+  // proof is tried once, on the first model they accept (up to kJetMaxDim states, where the
+  // mean-value form and the sector test exist), and a proof that merely runs out of boxes or
+  // time leaves that evidence as it is. Only true counterexamples refuse the model.
+  bool sampled_proof_tried = false;
+  if (sampled && certify.sound && problem.n() > kJetMaxDim)
+    out.sound_not_applicable = StrCat("the quick check inside train covers up to ", kJetMaxDim,
+                                      " states; run lyap verify --verifier sound");
+  if (certify.sound && (!sampled || problem.n() <= kJetMaxDim))
     run_options.prove = [&](const Model& model, GridVerificationSummary& d,
                             const TrainerOptions::LowerLevel& lower) {
-      SoundCertificateOptions so = sound_options(d.rho);
-      so.boxes.max_boxes = std::min(so.boxes.max_boxes, certify.prove_max_boxes);
+      if (sampled && sampled_proof_tried) return true;
+      SoundCertificateOptions so = sound_options(sampled ? d.rho_outside_ball : d.rho);
+      so.boxes.max_boxes = sampled ? certify.sampled_prove_max_boxes
+                                   : std::min(so.boxes.max_boxes, certify.prove_max_boxes);
       SoundCertificate sc;
       try {
         sc = CertifySound(model.closed_loop(), so);
@@ -105,9 +116,16 @@ TrainAndCertifyResult TrainAndCertify(const Problem& problem, const MethodEntry&
         return true;
       }
       if (cancel && cancel->load()) throw Cancelled();
-      if (!sc.proven || sc.rho < (1.0 - kLevelShortfall) * d.rho) return false;
-      grid_rho_of_returned = d.rho;
-      if (sc.rho < d.rho) lower(sc.rho, d);
+      if (sampled) {
+        sampled_proof_tried = true;
+        if (sc.decrease.counterexamples > 0) return false;
+      } else if (!sc.proven || sc.rho < (1.0 - kLevelShortfall) * d.rho) {
+        return false;
+      }
+      if (sc.proven && sc.rho >= (1.0 - kLevelShortfall) * so.rho) {
+        grid_rho_of_returned = so.rho;
+        if (sc.rho < so.rho) lower(sc.rho, d);
+      }
       returned_proof = std::move(sc);
       out.sound_options = so;
       return true;
@@ -124,7 +142,7 @@ TrainAndCertifyResult TrainAndCertify(const Problem& problem, const MethodEntry&
   ctx.training = TrainingSummaryJson(t);
   out.certificate = CertificateJson(t.model, t.certificate, ctx);
   out.verified = t.certificate.verified;
-  if (returned_proof && t.certified) {
+  if (returned_proof && t.certified && grid_rho_of_returned > 0.0) {
     out.certificate["level"] = {
         {"source", "sound verifier"},
         {"grid_rho", grid_rho_of_returned},
@@ -150,14 +168,13 @@ TrainAndCertifyResult TrainAndCertify(const Problem& problem, const MethodEntry&
     out.verified = out.verified && out.refutation->survived();
   }
 
-  if (certify.sound && t.certified && problem.n() > 2) {
-    out.sound_not_applicable =
-        "the quick check inside train covers 2 states; run lyap verify --verifier sound";
-  } else if (certify.sound && t.certified && returned_proof) {
+  if (certify.sound && t.certified && returned_proof) {
     out.sound = std::move(returned_proof);
-  } else if (certify.sound && t.certified && out.sound_not_applicable.empty()) {
+  } else if (certify.sound && t.certified && out.sound_not_applicable.empty() &&
+             !sampled_proof_tried && (!sampled || out.verified)) {
     // A method whose loop has no final proof (the baselines, LQR): prove its level now.
-    out.sound_options = sound_options(t.certificate.rho);
+    out.sound_options = sound_options(sampled ? t.certificate.rho_outside_ball : t.certificate.rho);
+    if (sampled) out.sound_options.boxes.max_boxes = certify.sampled_prove_max_boxes;
     try {
       out.sound = CertifySound(t.model.closed_loop(), out.sound_options);
     } catch (const InputError& e) {
@@ -204,6 +221,13 @@ std::string TrainingReportText(const TrainAndCertifyResult& r) {
                    : sc.decrease.time_limit_reached ? " (time limit of this quick check reached)"
                                                     : "",
                    ", ", FormatShort(sc.seconds), " s; sound_certificate.json\n");
+    if (sc.proven && t.model.problem.n() > 2)
+      text += StrCat("  so {V <= ", FormatShort(sc.rho),
+                     "} ∩ Omega is PROVEN (interval arithmetic) to be forward invariant and to lie "
+                     "in the region of attraction",
+                     t.certificate.rho_outside_ball <= sc.rho
+                         ? "; its volume is the sampled estimate above\n"
+                         : " (a smaller set than the sampled level above)\n");
   } else if (!r.sound_not_applicable.empty()) {
     text += StrCat("  sound verifier: not applicable (", r.sound_not_applicable, ")\n");
   }

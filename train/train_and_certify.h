@@ -29,6 +29,9 @@ struct TrainAndCertifyOptions {
   // Prove the grid's certified level with the sound verifier. On a grid (up to 2 states) it
   // is the SOS trainer's final check (TrainerOptions::prove): a model is returned as
   // certified only when its dense-grid level is proven; for the baselines it runs after.
+  // With the sampled check (3 to 4 states) the SOS trainer's first accepted model is proven
+  // once: a proof lowers the level to the one proven, true counterexamples refuse the model,
+  // and a proof that stops at its limits leaves the sampled evidence as it was.
   bool sound = true;
   // The proof's bounds: a failing proof stops at this many boxes and, after training, level
   // rounds (`lyap verify --verifier sound` goes further).
@@ -37,6 +40,9 @@ struct TrainAndCertifyOptions {
   // The trainer's final check proves each model it would return with at most this many
   // boxes (and sound_level_rounds): a refused model costs at most this much before the next.
   int64_t prove_max_boxes = 200'000;
+  // Beyond two states (the sampled check) the proof is tried once, on the first model the
+  // refutation accepts, with at most this many boxes (the 4-D hcw model takes 1.7 million).
+  int64_t sampled_prove_max_boxes = 4'000'000;
   // And at most this many seconds per proof (a model whose enclosures are slow, e.g. huge
   // weights, cannot hold training up for long).
   double sound_max_seconds = 120.0;

@@ -68,7 +68,8 @@ struct TrainArgs {
   bool quiet = false;
   bool plot = false;
   bool sound = true;
-  int simulations = 100;  // beyond 2 states: simulations that try to refute the result
+  double sound_max_seconds = 120.0;  // wall-clock limit of the sound check inside train
+  int simulations = 100;             // beyond 2 states: simulations that try to refute the result
   FigureArgs figures;
 };
 void AddTrain(CLI::App& app, TrainArgs& args);

@@ -77,6 +77,7 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
   std::signal(SIGTERM, OnSignal);
   TrainAndCertifyOptions certify;
   certify.sound = args.sound;
+  certify.sound_max_seconds = args.sound_max_seconds;
   certify.refute.simulations = args.simulations;
   certify.gate_simulations = std::min(certify.gate_simulations, args.simulations);
   TrainAndCertifyResult result;
@@ -127,6 +128,9 @@ void AddTrain(CLI::App& app, TrainArgs& args) {
   t->add_flag(
       "--sound,!--no-sound", args.sound,
       "Prove the certified level with the sound verifier too (sound_certificate.json; default on)");
+  t->add_option("--sound-max-seconds", args.sound_max_seconds,
+                "Wall-clock limit of that sound check, seconds (default 120; then not proven)")
+      ->check(Positive());
   t->add_option("--simulations", args.simulations,
                 "Beyond 2 states: simulations from inside the certified set that try to refute "
                 "it (default 100; the trainer's gate runs at most 20)")

@@ -143,6 +143,7 @@ inline Interval operator/(const Interval& a, const Interval& b) {
     const double inf = std::numeric_limits<double>::infinity();
     return {-inf, inf};
   }
+  if (a.lo == 0.0 && a.hi == 0.0) return Interval(0.0);  // 0 / b = 0 exactly (b excludes 0)
   if (a.lo == a.hi && b.lo == b.hi) return {DivDown(a.lo, b.lo), DivUp(a.lo, b.lo)};
   const double p[4] = {a.lo / b.lo, a.lo / b.hi, a.hi / b.lo, a.hi / b.hi};
   return Outward(std::min(std::min(p[0], p[1]), std::min(p[2], p[3])),

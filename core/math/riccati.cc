@@ -1,6 +1,9 @@
 #include "core/math/riccati.h"
 
 #include <cmath>
+#include <limits>
+#include <numbers>
+#include <random>
 
 #include "core/base/error.h"
 
@@ -84,6 +87,73 @@ LqrDesign DesignLqr(const Problem& problem, const Mat& Q, const Mat& R) {
   design.P = SolveContinuousRiccati(lin.A, lin.B, Q, R);
   design.K = -R.llt().solve(lin.B.transpose() * design.P);
   return design;
+}
+
+double SublevelVolumeFraction(const Mat& P, const Problem& problem) {
+  const int n = problem.n();
+  const Vec inverse_diagonal = P.inverse().diagonal();
+  double rho = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < n; ++i) {
+    const double d = std::min(problem.s_star[i] - problem.domain.lo[i],
+                              problem.domain.hi[i] - problem.s_star[i]);
+    rho = std::min(rho, d * d / inverse_diagonal[i]);
+  }
+  // Volume of {x^T P x <= rho}: pi^(n/2) / Gamma(n/2 + 1) rho^(n/2) / sqrt(det P).
+  const double log_volume = 0.5 * n * std::log(std::numbers::pi) - std::lgamma(0.5 * n + 1.0) +
+                            0.5 * n * std::log(rho) - 0.5 * std::log(P.determinant());
+  double log_omega = 0.0;
+  for (int i = 0; i < n; ++i) log_omega += std::log(problem.domain.hi[i] - problem.domain.lo[i]);
+  return std::exp(log_volume - log_omega);
+}
+
+VolumeLqrDesign DesignLqrForVolume(const Problem& problem) {
+  const int n = problem.n(), m = problem.m();
+  const Linearization lin = Linearize(problem);
+  // log10 of q_1 .. q_n, then of r.
+  Vec w = Vec::Zero(n + 1);
+  auto share = [&](const Vec& weights) {
+    if ((weights.array().abs() > 4.0).any()) return -1.0;
+    try {
+      const Vec q = weights.head(n).unaryExpr([](double x) { return std::pow(10.0, x); });
+      const Mat P = SolveContinuousRiccati(lin.A, lin.B, q.asDiagonal().toDenseMatrix(),
+                                           std::pow(10.0, weights[n]) * Mat::Identity(m, m));
+      const double f = SublevelVolumeFraction(P, problem);
+      return std::isfinite(f) ? f : -1.0;
+    } catch (const InputError&) {
+      return -1.0;
+    }
+  };
+  // Moves of one step in every subset of the weights (random signs in {-1, 0, 1} per weight,
+  // reproducible): the share couples the weights through the smallest face level, so moving
+  // one weight alone stalls where moving several together still gains (hcw: the velocity
+  // weights up together).
+  double best = share(w);
+  std::mt19937_64 rng(1);
+  for (double step : {1.0, 0.5, 0.25, 0.125}) {
+    for (int failures = 0; failures < 40 * (n + 1);) {
+      Vec trial = w;
+      bool moved = false;
+      for (int i = 0; i <= n; ++i) {
+        const int sign = static_cast<int>(rng() % 3) - 1;
+        trial[i] += sign * step;
+        moved = moved || sign != 0;
+      }
+      const double f = moved ? share(trial) : -1.0;
+      if (f > best * (1.0 + 1e-9)) {
+        best = f;
+        w = trial;
+        failures = 0;
+      } else {
+        ++failures;
+      }
+    }
+  }
+  VolumeLqrDesign out;
+  out.q = w.head(n).unaryExpr([](double x) { return std::pow(10.0, x); });
+  out.r = std::pow(10.0, w[n]);
+  out.lqr = DesignLqr(problem, out.q.asDiagonal().toDenseMatrix(), out.r * Mat::Identity(m, m));
+  out.volume_fraction = SublevelVolumeFraction(out.lqr.P, problem);
+  return out;
 }
 
 }  // namespace lyap

@@ -26,4 +26,21 @@ struct LqrDesign {
 };
 LqrDesign DesignLqr(const Problem& problem, const Mat& Q, const Mat& R);
 
+// The largest level set {ds^T P ds <= rho} inside Omega (rho = the smallest d^2 / (P^-1)_ii
+// over the faces ds_i = d) as a share of Omega's volume.
+double SublevelVolumeFraction(const Mat& P, const Problem& problem);
+
+// A Riccati quadratic chosen for that share: Q = diag(q), R = r I, searched on log10 of the
+// weights from Q = I, R = I by random steps of 1, 1/2, 1/4, 1/8 in several weights at once
+// (reproducible; weights kept in [1e-4, 1e4]). Q = I, R = I fits s* well but can give a thin
+// ellipsoid: on hcw's [-1, 1]^4 it takes 20.6 % of Omega, the chosen weights 28 %. Whether V' < 0
+// holds on it with bounded inputs is not part of the search.
+struct VolumeLqrDesign {
+  LqrDesign lqr;
+  Vec q;
+  double r = 1.0;
+  double volume_fraction = 0.0;
+};
+VolumeLqrDesign DesignLqrForVolume(const Problem& problem);
+
 }  // namespace lyap

@@ -72,7 +72,7 @@ TEST_F(CliTest, HigherDimensionalSystemsTrainVerifySimulateAndPlot) {
   const char* kShortPoints =
       " --set learn_points=2048 --set check_points=20000 --set verify_points=100000"
       " --set hidden=16,16 --set output_dim=8 --set max_epochs=40 --set grow_epochs=10"
-      " --set max_seconds=20 --simulations 8 --quiet";
+      " --set max_seconds=20 --simulations 8 --sound-max-seconds 20 --quiet";
   for (const std::string system : {"hcw", "quadrotor2d"}) {
     SCOPED_TRACE(system);
     const std::string dir = Path(system);
@@ -81,6 +81,13 @@ TEST_F(CliTest, HigherDimensionalSystemsTrainVerifySimulateAndPlot) {
     EXPECT_EQ(r.output.find("VERIFIED"), std::string::npos) << r.output;
     EXPECT_NE(r.output.find("ROA volume"), std::string::npos) << r.output;
     EXPECT_EQ(r.output.find("ROA area"), std::string::npos) << r.output;
+    // The sound check runs inside train up to 4 states (on the first model the refutation
+    // accepts, so only when one was accepted), and says why not beyond.
+    if (system == "quadrotor2d") {
+      EXPECT_NE(r.output.find("covers up to 4 states"), std::string::npos) << r.output;
+    } else if (r.code == 0) {
+      EXPECT_NE(r.output.find("sound verifier: "), std::string::npos) << r.output;
+    }
     std::ifstream in(dir + "/certificate.json");
     const nlohmann::json cert = nlohmann::json::parse(in);
     EXPECT_EQ(cert["verifier"], "sampled");

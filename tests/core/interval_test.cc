@@ -68,6 +68,9 @@ TEST(IntervalTest, PointArithmeticKeepsExactResultsExact) {
   EXPECT_EQ((Interval(3.0) * Interval(0.5)).width(), 0.0);
   EXPECT_EQ((Interval(1.0) + Interval(2.0)).width(), 0.0);
   EXPECT_EQ((Interval(6.0) / Interval(3.0)).width(), 0.0);
+  // 0 over a wide interval that excludes 0 is exactly 0 (a cart-pole f(s*) has this form).
+  EXPECT_EQ((Interval(0.0) / Interval(1.5, 2.5)).lo, 0.0);
+  EXPECT_EQ((Interval(0.0) / Interval(-2.5, -1.5)).hi, 0.0);
   EXPECT_EQ((Interval(-1.0) * 1.0 + Interval(1.0)).hi, 0.0);
   EXPECT_EQ(sin(Interval(0.0)).width(), 0.0);
   EXPECT_EQ(cos(Interval(0.0)).lo, 1.0);

@@ -55,3 +55,34 @@ TEST(RiccatiTest, NlcPendulumGain) {
 
 }  // namespace
 }  // namespace lyap
+
+namespace lyap {
+namespace {
+
+// The share of Omega that {ds^T P ds <= rho} takes, against a uniform sample of Omega, and
+// the volume design on hcw: at least the Q = I, R = I share (20.6 %), here about 28 %, and
+// the designed P solves its own Riccati equation.
+TEST(RiccatiTest, VolumeDesignEnlargesTheLargestLevelSetInsideOmega) {
+  const Problem p = Problem::Default(SystemRegistry::WithBuiltins().Create("hcw", {}));
+  const int n = p.n();
+  const Mat P_unit = DesignLqr(p, Mat::Identity(n, n), Mat::Identity(2, 2)).P;
+  const VolumeLqrDesign design = DesignLqrForVolume(p);
+  const double unit = SublevelVolumeFraction(P_unit, p);
+  EXPECT_NEAR(unit, 0.2056, 2e-3);
+  EXPECT_GT(design.volume_fraction, 0.27);
+  const Linearization lin = Linearize(p);
+  EXPECT_LT(RiccatiResidual(lin.A, lin.B, design.q.asDiagonal().toDenseMatrix(),
+                            design.r * Mat::Identity(2, 2), design.lqr.P),
+            1e-8 * (1.0 + design.lqr.P.norm()));
+  // The formula against a sample: the share of uniform points with V <= rho.
+  const Vec inverse_diagonal = design.lqr.P.inverse().diagonal();
+  const double rho = inverse_diagonal.cwiseInverse().minCoeff();  // Omega = [-1, 1]^4
+  const Mat S = testing::RandomPoints(p.domain, 200000, 7);
+  int inside = 0;
+  for (int k = 0; k < S.cols(); ++k) inside += S.col(k).dot(design.lqr.P * S.col(k)) <= rho;
+  const double share = inside / 200000.0;
+  EXPECT_NEAR(share, design.volume_fraction, 4.0 * std::sqrt(share * (1 - share) / 200000.0));
+}
+
+}  // namespace
+}  // namespace lyap

@@ -118,7 +118,9 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
       Real("margin_b", "training margin b of the Lyapunov risk", LYAP_FIELD(loss.margin_b)),
       Real("eta1", "weight of the shaping term", LYAP_FIELD(loss.eta1)),
       Real("eta2", "scale of V in the shaping term", LYAP_FIELD(loss.eta2)),
-      {"shape_target", "what the shaping term fits V to: box, lqr, auto (box up to 2 states)",
+      {"shape_target",
+       "what the shaping term fits V to: box, lqr, lqr_volume, auto (box up to 2 states, lqr "
+       "beyond)",
        [](TrainerOptions& o, const std::string& t) {
          ValidateShapeTarget(t);
          o.loss.shape_target = t;

@@ -20,8 +20,8 @@ ClipLoss ClipLossFromString(const std::string& name) {
 }
 
 void ValidateShapeTarget(const std::string& target) {
-  if (target != "auto" && target != "box" && target != "lqr")
-    throw InputError("unknown shape_target '" + target + "'; valid: auto, box, lqr");
+  if (target != "auto" && target != "box" && target != "lqr" && target != "lqr_volume")
+    throw InputError("unknown shape_target '" + target + "'; valid: auto, box, lqr, lqr_volume");
 }
 
 void ValidateSoftArea(const ClfLossOptions& o) {
@@ -47,13 +47,15 @@ ClfLoss::ClfLoss(ClfLossOptions options, const Problem& problem)
   const Vec half = 0.5 * (problem.domain.hi - problem.domain.lo);
   const std::string& target = options_.shape_target;
   ValidateShapeTarget(target);
-  const bool lqr = target == "lqr" || (target == "auto" && problem.n() > 2);
-  if (!lqr) {
+  const bool volume = target == "lqr_volume";
+  if (target == "box" || (target == "auto" && problem.n() <= 2)) {
     H_ = (half.maxCoeff() * half.cwiseInverse()).asDiagonal();
     return;
   }
   const int n = problem.n();
-  const Mat P = DesignLqr(problem, Mat::Identity(n, n), Mat::Identity(problem.m(), problem.m())).P;
+  const Mat P =
+      volume ? DesignLqrForVolume(problem).lqr.P
+             : DesignLqr(problem, Mat::Identity(n, n), Mat::Identity(problem.m(), problem.m())).P;
   // The box target's smallest value on the faces is (max half-width)^2; the quadratic's on the
   // face ds_i = half_i is half_i^2 / (P^-1)_ii.
   const Vec inverse_diagonal = P.inverse().diagonal();

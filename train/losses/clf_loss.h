@@ -40,7 +40,10 @@ struct ClfLossOptions {
   // Omega's sides otherwise) or "lqr" (ds^T P ds with P the Riccati matrix of the
   // linearisation at s*, Q = I, R = I, scaled to the box target's minimum on the faces of
   // Omega): a true CLF near s*, where |ds|^2 is none for mechanical systems (V' = 0 wherever
-  // the velocities vanish). "auto": box up to 2 states, lqr beyond.
+  // the velocities vanish), or "lqr_volume" (the same with the weights of
+  // DesignLqrForVolume, core/math/riccati.h: the Riccati quadratic whose largest level set
+  // inside Omega is largest; on hcw the SOS CLF trained towards it was refuted, docs/
+  // training.md). "auto": box up to 2 states, lqr beyond.
   std::string shape_target = "auto";
   ClipLoss clip_loss = ClipLoss::kSurrogate;
   // Add the soft-area ROA objective (above). roa_temperature is the sigmoid's width in units

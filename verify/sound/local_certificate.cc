@@ -141,11 +141,18 @@ LocalCertificate ProveNearEquilibrium(const ClosedLoop& loop, const LocalCertifi
         for (int i = 0; i < n; ++i) beta[k] += g[i + k * n].v * Hd[i];
       }
       if (!structured) {
-        Interval vdot = alpha;
-        for (int k = 0; k < m; ++k) {
-          Interval Ud(0.0);
-          for (int j = 0; j < n; ++j) Ud += u[k].Derivative(j) * piece.d[j];
-          vdot += beta[k] * Ud;
+        // V' / t^2 = (H d) . ((A + g U) d): the closed-loop matrix first, so that the large
+        // terms of A d and g U d that cancel (a gain that stabilises a fast unstable mode)
+        // cancel inside one interval instead of widening two.
+        Interval vdot(0.0);
+        for (int i = 0; i < n; ++i) {
+          Interval Md(0.0);
+          for (int j = 0; j < n; ++j) {
+            Interval M = f[i].d[j];
+            for (int k = 0; k < m; ++k) M += g[i + k * n].v * u[k].Derivative(j);
+            Md += M * piece.d[j];
+          }
+          vdot += Hd[i] * Md;
         }
         return vdot.hi < 0.0;
       }
