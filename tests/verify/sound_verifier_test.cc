@@ -230,6 +230,23 @@ TEST(SoundCertificateTest, FourStateTwoInputClfControllerCertified) {
   EXPECT_NE(r.problem.find("tile"), std::string::npos) << r.problem;
 }
 
+// The local certificate of a law with ComputeBox in four states: the LQR law of the
+// double-integrator pair with its Riccati CLF is proven on the largest cube tried by the
+// quadratic-form test (no direction pieces), and with the gain zeroed (V' = 2 x . v + ...
+// indefinite) it is not.
+TEST(SoundCertificateTest, QuadraticFormTestProvesTheLqrCube) {
+  const Model good = testing::DoubleIntegratorPairLqrModel();
+  const LocalCertificate c = ProveNearEquilibrium(good.closed_loop());
+  EXPECT_TRUE(c.proven) << c.reason;
+  EXPECT_EQ(c.radius, 0.1);
+  EXPECT_EQ(c.pieces, 0);
+  EXPECT_NE(c.method.find("quadratic-form"), std::string::npos) << c.method;
+  const LqrController zero(Mat::Zero(2, 4), good.problem.input_bounds, good.problem.u_star);
+  const ClosedLoop broken(good.problem, *good.clf, zero);
+  const LocalCertificate b = ProveNearEquilibrium(broken);
+  EXPECT_FALSE(b.proven);
+}
+
 // A planted violation in four states (a bump of width 0.1 around (0.5, -0.3, 0.4, 0.2),
 // 1e-4 of the volume) comes back as failed boxes with true counterexamples next to it.
 TEST(SoundVerifierTest, PlantedViolationFoundInFourStates) {

@@ -77,6 +77,56 @@ struct Piece {
   Interval d[kMaxStateDim];
 };
 
+// An n x n interval matrix (row i, column j).
+struct IntervalMatrix {
+  Interval e[kMaxStateDim][kMaxStateDim];
+};
+
+// sign = +1: d^T S d > 0 for every d != 0 and every matrix S in [S]; -1: < 0. The symmetric
+// part of [S] is taken to the eigenbasis T of its midpoint (floating point: any T will do),
+// T^T [Sym S] T enclosed, and Gershgorin's discs of that interval matrix must lie on the
+// wanted side of 0. Then T is nonsingular (a singular one would leave an eigenvalue 0) and
+// the form has the sign for all d.
+bool FormIsDefinite(const IntervalMatrix& S, int n, int sign) {
+  IntervalMatrix sym;
+  Mat centre(n, n);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      sym.e[i][j] = Interval(0.5) * (S.e[i][j] + S.e[j][i]);
+      centre(i, j) = sym.e[i][j].mid();
+    }
+  if (!centre.allFinite()) return false;
+  const Mat T = Eigen::SelfAdjointEigenSolver<Mat>(centre).eigenvectors();
+  for (int a = 0; a < n; ++a) {
+    Interval diagonal(0.0);
+    Interval off(0.0);  // sum of |entries| off the diagonal, rounded outward
+    for (int b = 0; b < n; ++b) {
+      Interval entry(0.0);
+      for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j) entry += Interval(T(i, a)) * sym.e[i][j] * Interval(T(j, b));
+      if (b == a)
+        diagonal = entry;
+      else
+        off += Interval(std::max(std::abs(entry.lo), std::abs(entry.hi)));
+    }
+    const bool ok = sign > 0 ? (diagonal - Interval(off.hi)).lo > 0.0
+                             : (diagonal + Interval(off.hi)).hi < 0.0;
+    if (!ok) return false;
+  }
+  return true;
+}
+
+// [H]^T [M]: V' / t^2 = (H d) . (M d) = d^T H^T M d on the cube.
+IntervalMatrix ClosedLoopForm(const IntervalMatrix& H, const IntervalMatrix& M, int n) {
+  IntervalMatrix N;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      N.e[i][j] = Interval(0.0);
+      for (int l = 0; l < n; ++l) N.e[i][j] += H.e[l][i] * M.e[l][j];
+    }
+  return N;
+}
+
 }  // namespace
 
 LocalCertificate ProveNearEquilibrium(const ClosedLoop& loop, const LocalCertificateOptions& o) {
@@ -118,6 +168,24 @@ LocalCertificate ProveNearEquilibrium(const ClosedLoop& loop, const LocalCertifi
     if (!structured && !loop.controller().ComputeBox(ds, u)) {
       out.reason = StrCat("no enclosure of the '", loop.controller().kind(), "' law");
       return out;
+    }
+    // A law with ComputeBox: first all directions at once, as quadratic forms.
+    if (!structured) {
+      IntervalMatrix H, M;
+      for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j) {
+          H.e[i][j] = grad_V[i].d[j];
+          M.e[i][j] = f[i].d[j];
+          for (int k = 0; k < m; ++k) M.e[i][j] += g[i + k * n].v * u[k].Derivative(j);
+        }
+      if (FormIsDefinite(H, n, +1) && FormIsDefinite(ClosedLoopForm(H, M, n), n, -1)) {
+        out.proven = true;
+        out.radius = R;
+        out.pieces = 0;
+        out.method = "quadratic-form test (interval matrices, Gershgorin in the eigenbasis)";
+        out.reason.clear();
+        return out;
+      }
     }
     // The piece test: alpha, beta (and the generic V') over directions [d].
     auto proves = [&](const Piece& piece) {
