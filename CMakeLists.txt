@@ -12,6 +12,7 @@ endif()
 # built it. docs/benchmarks.md says how to build native for timings.
 option(LYAP_NATIVE "Tune for this CPU (-march=native)" OFF)
 option(LYAP_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
+option(LYAP_FUZZ "Build the libFuzzer harnesses of the readers (clang; tests/fuzz)" OFF)
 option(LYAP_WERROR "Treat warnings as errors (the ci preset)" OFF)
 option(LYAP_BUILD_TESTS "Build the GoogleTest suite" ${PROJECT_IS_TOP_LEVEL})
 option(LYAP_BUILD_BENCH "Build the benchmark executable" ${PROJECT_IS_TOP_LEVEL})
@@ -56,13 +57,23 @@ if(LYAP_SANITIZE)
   target_compile_options(lyap_abi INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
   target_link_options(lyap_abi INTERFACE -fsanitize=address,undefined)
 endif()
+if(LYAP_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "LYAP_FUZZ needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  # Every library instrumented for coverage and checked by the sanitizers; the harnesses
+  # link libFuzzer's main (tests/fuzz/CMakeLists.txt).
+  target_compile_options(lyap_abi INTERFACE -fsanitize=fuzzer-no-link,address,undefined
+    -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  target_link_options(lyap_abi INTERFACE -fsanitize=address,undefined)
+endif()
 
 # lyap's own warnings: for lyap's targets only, never passed on to a user's project.
 add_library(lyap_warnings INTERFACE)
 # gcc 12 false positives: -Wrestrict inside std::string concatenation, -Wstringop-overread in
 # Eigen's SSE stores into a column block (portable builds).
-target_compile_options(lyap_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-maybe-uninitialized
-  -Wno-restrict -Wno-stringop-overread)
+target_compile_options(lyap_warnings INTERFACE -Wall -Wextra -Wpedantic
+  $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized -Wno-restrict -Wno-stringop-overread>)
 if(LYAP_WERROR)
   target_compile_options(lyap_warnings INTERFACE -Werror)
 endif()
@@ -88,6 +99,9 @@ add_subdirectory(core)
 add_subdirectory(verify)
 add_subdirectory(train)
 add_subdirectory(cli)
+if(LYAP_FUZZ)
+  add_subdirectory(tests/fuzz)
+endif()
 
 if(LYAP_BUILD_EXAMPLES)
   # The worked example of docs/adding-a-system.md: a user's own system in its own front end,

@@ -3,6 +3,7 @@
 #include <toml++/toml.h>
 
 #include "core/base/error.h"
+#include "core/io/text_file.h"
 
 namespace lyap {
 
@@ -52,9 +53,14 @@ std::string AsText(const toml::node& node, const std::string& key) {
 }  // namespace
 
 RunConfig LoadRunConfig(const std::filesystem::path& path) {
+  return ParseRunConfig(ReadTextFile(path, kMaxConfigFileBytes, "config"), path.string());
+}
+
+RunConfig ParseRunConfig(const std::string& text, const std::string& name) {
+  const std::filesystem::path path(name);  // for the messages below
   toml::table root;
   try {
-    root = toml::parse_file(path.string());
+    root = toml::parse(text, name);
   } catch (const toml::parse_error& e) {
     throw InputError(StrCat("config '", path.string(), "': ", e.description(), " at line ",
                             e.source().begin.line, ", column ", e.source().begin.column));

@@ -26,5 +26,7 @@ struct RunConfig {
 // Throws InputError with the file, line and column of a syntax error, or the key of a
 // value of the wrong type, or an unknown table or key.
 RunConfig LoadRunConfig(const std::filesystem::path& path);
+// The same from the text of a config file named `name` in messages.
+RunConfig ParseRunConfig(const std::string& text, const std::string& name);
 
 }  // namespace lyap

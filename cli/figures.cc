@@ -141,6 +141,9 @@ std::vector<fs::path> WriteFigures(const Model& model, const CertifiedRegion& re
   const Problem& p = model.problem;
   const int n = p.n(), ix = options.slice_x, iy = options.slice_y;
   options.Validate(n);
+  if (fs::exists(dir) && !fs::is_directory(dir))
+    throw InputError("--out '" + dir.string() +
+                     "' is a file: the figures go into a directory (figure_*.png); name one");
   if (!fs::is_directory(dir))
     throw InputError("figure directory '" + dir.string() + "' does not exist");
   const ScratchDirectory scratch;

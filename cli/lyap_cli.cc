@@ -1,6 +1,7 @@
 #include "cli/lyap_cli.h"
 
 #include <iostream>
+#include <new>
 
 #include <CLI/CLI.hpp>
 
@@ -46,6 +47,10 @@ int RunLyapCli(const SystemRegistry& registry, int argc, char** argv) {
     if (app.got_subcommand("plot")) return RunPlot(registry, plot);
   } catch (const InputError& e) {
     std::cerr << "lyap: error: " << e.what() << "\n";
+    return kExitFailure;
+  } catch (const std::bad_alloc&) {
+    std::cerr << "lyap: error: out of memory; use fewer points (a coarser --spacing, fewer "
+                 "--points, --n or random_points) or fewer threads\n";
     return kExitFailure;
   } catch (const std::exception& e) {
     std::cerr << "lyap: failed: " << e.what() << "\n";

@@ -76,6 +76,12 @@ json ParseJson(const std::string& text, const std::string& source) {
                             truncated ? " (the text ends early: a truncated file?)"
                                       : " (malformed there; note that JSON has no NaN or "
                                         "Infinity, every number must be finite)"));
+  } catch (const json::out_of_range& e) {
+    // A number too large for a double (1e400): the parser names it.
+    throw InputError(StrCat(source, ": a number is outside the range of a double (", e.what(),
+                            "); every number must be finite"));
+  } catch (const json::exception& e) {
+    throw InputError(StrCat(source, ": not valid JSON (", e.what(), ")"));
   }
 }
 

@@ -11,6 +11,7 @@ namespace lyap {
 inline constexpr int64_t kMaxModelFileBytes = int64_t(256) << 20;
 inline constexpr int64_t kMaxCertificateFileBytes = int64_t(256) << 20;
 inline constexpr int64_t kMaxBoxListFileBytes = int64_t(4) << 30;
+inline constexpr int64_t kMaxConfigFileBytes = int64_t(16) << 20;
 
 // The contents of `path`. Throws InputError naming `what` and the path when it cannot be
 // opened, is a directory, or holds more than max_bytes.

@@ -238,6 +238,8 @@ TEST_F(CliTest, TrainVerifyAndNeverClobber) {
   EXPECT_EQ(cube.code, 3) << cube.output;
   EXPECT_NE(cube.output.find("verdict: ultimate bound"), std::string::npos) << cube.output;
   WriteFile("short.boxes", boxes.substr(0, boxes.size() / 2));
+  ExpectError(RunLyap("verify " + Path("run/model.json") + " --replay " + Path("run")),
+              "directory");
   ExpectError(RunLyap("verify " + Path("run/model.json") + " --replay " + Path("short.boxes")),
               "short.boxes:");
   WriteFile("lqr.json",
@@ -252,6 +254,14 @@ TEST_F(CliTest, TrainVerifyAndNeverClobber) {
                               "1e-7\nleaves 100000000\n0 - B 0\n");
   ExpectError(RunLyap("verify " + Path("run/model.json") + " --replay " + Path("huge.boxes")),
               "more than a file of");
+  // A count that does not fit an int is refused before it is converted (found by
+  // tests/fuzz/fuzz_box_list: the conversion was undefined behaviour).
+  WriteFile("cells.boxes",
+            header +
+                "ball_radius 1e-4\ninitial_cells 1e300\nmean_value 1\nmin_half_width "
+                "1e-7\nleaves 1\n0 - B 0\n");
+  ExpectError(RunLyap("verify " + Path("run/model.json") + " --replay " + Path("cells.boxes")),
+              "bad initial_cells");
   // A certificate is bound to its model: other weights beside it (or named) are refused,
   // with both hashes.
   fs::create_directories(Path("edited"));
@@ -399,6 +409,9 @@ TEST_F(CliTest, SimulateAndPlot) {
   ExpectError(RunLyap("simulate " + Path("run/model.json") + " --n 2 --out " + Path("run")),
               "refusing");
   EXPECT_EQ(Read(Path("run/model.json")), model);
+  // Figures go into a directory: a file named by --out is refused as such.
+  WriteFile("a_file", "x");
+  ExpectError(RunLyap("plot " + Path("run/model.json") + " --out " + Path("a_file")), "is a file");
   WriteFile("short.csv", "0.1\n");
   ExpectError(RunLyap("simulate " + Path("run/model.json") + " --from " + Path("short.csv") +
                       " --out " + Path("s2")),

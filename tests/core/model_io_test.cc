@@ -80,6 +80,9 @@ TEST(ModelIoTest, BadModelsGiveClearErrors) {
   auto edited = [&](const std::function<void(json&)>& edit) { return Edited(good, edit); };
   ExpectModelError(text.substr(0, text.size() / 2), "not valid JSON");
   ExpectModelError("", "not valid JSON");
+  // A number beyond a double's range (found by tests/fuzz/fuzz_model: it escaped as the
+  // parser's own exception) is an InputError that says so.
+  ExpectModelError(R"({"clf": {"k": 1e400}})", "outside the range of a double");
   ExpectModelError("[1, 2]", "must be a JSON object");
   ExpectModelError(edited([](json& j) { j.erase("clf"); }), "missing field 'clf'");
   ExpectModelError(edited([](json& j) { j["system"]["name"] = "acrobot"; }), "unknown system");

@@ -145,17 +145,25 @@ void WriteProofBoxes(const std::filesystem::path& path, const ProofBoxesHeader& 
 }
 
 std::vector<ProofLeaf> ReadProofBoxes(const std::filesystem::path& path, ProofBoxesHeader& h) {
+  if (std::filesystem::is_directory(path))
+    throw InputError(StrCat("the box list ", path.string(), " is a directory"));
   std::ifstream in(path);
   if (!in) throw InputError(StrCat("cannot read the box list ", path.string()));
+  std::error_code ec;
+  const auto bytes = std::filesystem::file_size(path, ec);
+  return ParseProofBoxes(in, path.string(), ec ? 0 : static_cast<int64_t>(bytes), h);
+}
+
+std::vector<ProofLeaf> ParseProofBoxes(std::istream& in, const std::string& name, int64_t bytes,
+                                       ProofBoxesHeader& h) {
   std::string line;
   int number = 0;
   auto fail = [&](const std::string& why) {
-    throw InputError(StrCat(path.string(), ":", number, ": ", why));
+    throw InputError(StrCat(name, ":", number, ": ", why));
   };
   // The first line names the format: v1 lists (2^n children per split) read differently.
   if (!std::getline(in, line) || line.rfind(kProofBoxesFormat, 0) != 0)
-    throw InputError(StrCat(path.string(), ":1: not a box list of this lyap (expected '",
-                            kProofBoxesFormat,
+    throw InputError(StrCat(name, ":1: not a box list of this lyap (expected '", kProofBoxesFormat,
                             "'; a list of an older format must be proven again)"));
   ++number;
   auto next = [&]() {
@@ -183,20 +191,26 @@ std::vector<ProofLeaf> ReadProofBoxes(const std::filesystem::path& path, ProofBo
       fail(StrCat("'", text, "' is not a finite number"));
     return x;
   };
+  // A whole number in [lo, hi] (converted only once it is known to fit).
+  auto integer_of = [&](const std::string& text, double lo, double hi, const char* what) {
+    const double x = number_of(text);
+    if (x < lo || x > hi || x != std::floor(x))
+      fail(StrCat("bad ", what, " '", text, "' (a whole number in [", lo, ", ", hi, "])"));
+    return static_cast<int64_t>(x);
+  };
   h.model_hash = field("model_hash");
   h.system = field("system");
   h.rho = number_of(field("rho"));
   h.options.ball_radius = number_of(field("ball_radius"));
-  h.options.initial_cells = static_cast<int>(number_of(field("initial_cells")));
+  h.options.initial_cells =
+      static_cast<int>(integer_of(field("initial_cells"), 0, 4096, "initial_cells"));
   h.options.mean_value = number_of(field("mean_value")) != 0.0;
   h.options.min_half_width = number_of(field("min_half_width"));
   const double count = number_of(field("leaves"));
   if (count < 0 || count > 1e9 || count != std::floor(count)) fail("bad leaf count");
   // Every leaf line takes at least 8 bytes ("0 - P 0\n"): a count the file cannot hold is
   // refused before anything is allocated for it.
-  std::error_code ec;
-  const auto bytes = std::filesystem::file_size(path, ec);
-  if (!ec && count > static_cast<double>(bytes) / 8.0)
+  if (bytes > 0 && count > static_cast<double>(bytes) / 8.0)
     fail(StrCat("the header promises ", static_cast<int64_t>(count),
                 " leaves, more than a file of ", bytes, " bytes can hold"));
   std::vector<ProofLeaf> leaves;
@@ -207,9 +221,7 @@ std::vector<ProofLeaf> ReadProofBoxes(const std::filesystem::path& path, ProofBo
     std::string cell, hex, verdict, bound, extra;
     if (!(s >> cell >> hex >> verdict >> bound) || (s >> extra))
       fail("expected 'CELL PATH VERDICT BOUND'");
-    const double c = number_of(cell);
-    if (c < 0 || c != std::floor(c)) fail("bad cell index");
-    leaf.cell = static_cast<int64_t>(c);
+    leaf.cell = integer_of(cell, 0, 0x1p62, "cell index");
     if (hex != "-") {
       if (hex.size() % 2 != 0 || hex.find_first_not_of("0123456789abcdef") != std::string::npos)
         fail("bad path");

@@ -3,6 +3,7 @@
 // proof be replayed (`lyap verify --replay BOXES`), with the model's hash so a list is never
 // replayed against other weights.
 #include <filesystem>
+#include <istream>
 #include <string>
 #include <vector>
 
@@ -27,5 +28,9 @@ void WriteProofBoxes(const std::filesystem::path& path, const ProofBoxesHeader& 
                      const std::vector<ProofLeaf>& leaves);
 // Throws InputError with the line number on a malformed file.
 std::vector<ProofLeaf> ReadProofBoxes(const std::filesystem::path& path, ProofBoxesHeader& header);
+// The same from a stream named `name` in messages; `bytes` (its size, 0 when unknown) bounds
+// the leaf count a header may promise.
+std::vector<ProofLeaf> ParseProofBoxes(std::istream& in, const std::string& name, int64_t bytes,
+                                       ProofBoxesHeader& header);
 
 }  // namespace lyap

@@ -109,8 +109,8 @@ bool FormIsDefinite(const IntervalMatrix& S, int n, int sign) {
       else
         off += Interval(std::max(std::abs(entry.lo), std::abs(entry.hi)));
     }
-    const bool ok = sign > 0 ? (diagonal - Interval(off.hi)).lo > 0.0
-                             : (diagonal + Interval(off.hi)).hi < 0.0;
+    const bool ok =
+        sign > 0 ? (diagonal - Interval(off.hi)).lo > 0.0 : (diagonal + Interval(off.hi)).hi < 0.0;
     if (!ok) return false;
   }
   return true;

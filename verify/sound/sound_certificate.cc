@@ -92,7 +92,7 @@ SoundCertificate CertifySound(const ClosedLoop& loop, const SoundCertificateOpti
       rho = next;
     }
   }
-  out.rho = rho;
+  out.rho = std::max(rho, 0.0);  // no level at all reads as 0, not as -1e-323
   if (out.boundary.time_limit_reached || out.boundary.box_limit_reached)
     refuted += StrCat("The boundary bound stopped at its ",
                       out.boundary.time_limit_reached ? "time" : "box",
