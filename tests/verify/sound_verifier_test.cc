@@ -157,12 +157,13 @@ TEST(SoundVerifierTest, ProvesATwoInputClfController) {
   EXPECT_TRUE(ReplayProof(loop, rho, o, s.leaves).valid);
 }
 
-// V = |s|^2 rises in a bump of width 0.05 at (0.62, 0.37) (tests/test_utilities.h), which
-// the controller cannot cancel within its bounds: failed boxes there, centres violating.
-TEST(SoundVerifierTest, PlantedViolationComesBackAsFailedBoxes) {
-  const Problem p = Problem::Default(
-      std::make_shared<testing::BumpSystem>((Vec(2) << 0.62, 0.37).finished(), 0.05, 3.0));
-  const QuadraticClf clf(Mat::Identity(2, 2), p.s_star);
+// V = |s|^2 rises in a bump of the given width around `centre` (tests/test_utilities.h),
+// which the controller cannot cancel within its bounds: the proof fails there, with true
+// counterexamples (violating centres), every failed box within `near` of the bump.
+void ExpectPlantedBumpRefuted(const Vec& centre, double width, double near) {
+  const int n = static_cast<int>(centre.size());
+  const Problem p = Problem::Default(std::make_shared<testing::BumpSystem>(centre, width, 3.0));
+  const QuadraticClf clf(Mat::Identity(n, n), p.s_star);
   const ClfBoundedController u = ClfController(p, 0.2);
   const ClosedLoop loop(p, clf, u);
   SoundVerifierOptions o;
@@ -172,8 +173,12 @@ TEST(SoundVerifierTest, PlantedViolationComesBackAsFailedBoxes) {
   EXPECT_FALSE(s.proven);
   ASSERT_FALSE(s.failed.empty());
   EXPECT_GT(s.counterexamples, 0);
-  for (const FailedBox& f : s.failed)
-    EXPECT_LT((f.centre - (Vec(2) << 0.62, 0.37).finished()).norm(), 0.2);
+  for (const FailedBox& f : s.failed) EXPECT_LT((f.centre - centre).norm(), near);
+}
+
+// Two states: a bump of width 0.05 at (0.62, 0.37).
+TEST(SoundVerifierTest, PlantedViolationComesBackAsFailedBoxes) {
+  ExpectPlantedBumpRefuted((Vec(2) << 0.62, 0.37).finished(), 0.05, 0.2);
 }
 
 // Four states, two inputs: the double-integrator pair with its Riccati CLF and the CLF
@@ -247,22 +252,9 @@ TEST(SoundCertificateTest, QuadraticFormTestProvesTheLqrCube) {
   EXPECT_FALSE(b.proven);
 }
 
-// A planted violation in four states (a bump of width 0.1 around (0.5, -0.3, 0.4, 0.2),
-// 1e-4 of the volume) comes back as failed boxes with true counterexamples next to it.
+// Four states: a bump of width 0.1 around (0.5, -0.3, 0.4, 0.2), 1e-4 of the volume.
 TEST(SoundVerifierTest, PlantedViolationFoundInFourStates) {
-  const Vec centre = (Vec(4) << 0.5, -0.3, 0.4, 0.2).finished();
-  const Problem p = Problem::Default(std::make_shared<testing::BumpSystem>(centre, 0.1, 3.0));
-  const QuadraticClf clf(Mat::Identity(4, 4), p.s_star);
-  const ClfBoundedController u = ClfController(p, 0.2);
-  const ClosedLoop loop(p, clf, u);
-  SoundVerifierOptions o;
-  o.ball_radius = 0.05;
-  o.min_half_width = 1e-3;
-  const SoundVerificationSummary s = ProveDecrease(loop, 0.99, o);
-  EXPECT_FALSE(s.proven);
-  ASSERT_FALSE(s.failed.empty());
-  EXPECT_GT(s.counterexamples, 0);
-  for (const FailedBox& f : s.failed) EXPECT_LT((f.centre - centre).norm(), 0.4);
+  ExpectPlantedBumpRefuted((Vec(4) << 0.5, -0.3, 0.4, 0.2).finished(), 0.1, 0.4);
 }
 
 // Parrilo's example (autonomous, g = 0, so b = 0 and the test is a_hi < 0): V = x^2 + y^2
