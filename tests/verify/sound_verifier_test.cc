@@ -17,6 +17,27 @@
 namespace lyap {
 namespace {
 
+// s' = A s + B u on [-1, 1]^n, |u_i| <= u_bound, with its Riccati CLF (Q = I, R = I) and
+// the CLF controller (q1 on every input, q2 = 100).
+struct RiccatiClfCase {
+  RiccatiClfCase(const Mat& A, const Mat& B, double u_bound, double q1)
+      : p(Problem::Default(std::make_shared<testing::LinearSystem>(A, B, 1.0, u_bound))),
+        lqr(DesignLqr(p, Mat::Identity(A.rows(), A.rows()), Mat::Identity(B.cols(), B.cols()))),
+        clf(lqr.P, p.s_star),
+        u(Options(q1, static_cast<int>(B.cols())), p.input_bounds, p.u_star) {}
+  static ClfControllerOptions Options(double q1, int m) {
+    ClfControllerOptions o;
+    o.q1 = Vec::Constant(m, q1);
+    o.q2 = Vec::Constant(m, 100.0);
+    return o;
+  }
+  ClosedLoop loop() const { return ClosedLoop(p, clf, u); }
+  Problem p;
+  LqrDesign lqr;
+  QuadraticClf clf;
+  ClfBoundedController u;
+};
+
 ClfBoundedController ClfController(const Problem& p, double q1) {
   ClfControllerOptions o;
   o.q1 = Vec::Constant(1, q1);
@@ -137,16 +158,11 @@ TEST(SoundVerifierTest, TwoInputBoundEnclosesTheLaw) {
 // Two inputs through the prover: a 2-state, 2-input linear system with its Riccati CLF and the
 // CLF controller: V' < 0 outside a small ball is proven on a level inside the box.
 TEST(SoundVerifierTest, ProvesATwoInputClfController) {
-  Mat A(2, 2), B = Mat::Identity(2, 2);
+  Mat A(2, 2);
   A << 0.0, 1.0, 2.0, -1.0;
-  const Problem p = Problem::Default(std::make_shared<testing::LinearSystem>(A, B, 1.0, 5.0));
-  const LqrDesign lqr = DesignLqr(p, Mat::Identity(2, 2), Mat::Identity(2, 2));
-  const QuadraticClf clf(lqr.P, p.s_star);
-  ClfControllerOptions co;
-  co.q1 = Vec::Constant(2, 0.5);
-  co.q2 = Vec::Constant(2, 100.0);
-  const ClfBoundedController u(co, p.input_bounds, p.u_star);
-  const ClosedLoop loop(p, clf, u);
+  const RiccatiClfCase k(A, Mat::Identity(2, 2), 5.0, 0.5);
+  const LqrDesign& lqr = k.lqr;
+  const ClosedLoop loop = k.loop();
   SoundVerifierOptions o;
   o.ball_radius = 0.01;
   const double rho = 0.5 / lqr.P.inverse().diagonal().maxCoeff();  // well inside the box
@@ -191,14 +207,9 @@ TEST(SoundCertificateTest, FourStateTwoInputClfControllerCertified) {
   Mat A = Mat::Zero(4, 4), B = Mat::Zero(4, 2);
   A(0, 2) = A(1, 3) = 1.0;
   B(2, 0) = B(3, 1) = 1.0;
-  const Problem p = Problem::Default(std::make_shared<testing::LinearSystem>(A, B, 1.0, 1.0));
-  const LqrDesign lqr = DesignLqr(p, Mat::Identity(4, 4), Mat::Identity(2, 2));
-  const QuadraticClf clf(lqr.P, p.s_star);
-  ClfControllerOptions co;
-  co.q1 = Vec::Constant(2, 0.3);
-  co.q2 = Vec::Constant(2, 100.0);
-  const ClfBoundedController u(co, p.input_bounds, p.u_star);
-  const ClosedLoop loop(p, clf, u);
+  const RiccatiClfCase k(A, B, 1.0, 0.3);
+  const LqrDesign& lqr = k.lqr;
+  const ClosedLoop loop = k.loop();
   SoundCertificateOptions o;
   o.rho = 0.3 / lqr.P.inverse().diagonal().maxCoeff();
   const SoundCertificate c = CertifySound(loop, o);
