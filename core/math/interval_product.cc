@@ -30,7 +30,7 @@ void EnclosePointTimesInterval(const Mat& W, const Interval* x, int columns, Int
   // Scratch that only grows: the layers of one network differ in size, and the prover calls
   // this for every box.
   thread_local std::vector<double> storage;
-  const size_t need = static_cast<size_t>(2 * K * columns + 2 * rows * columns + rows * K);
+  const size_t need = static_cast<size_t>(2 * K * columns + 3 * rows * columns + rows * K);
   if (storage.size() < need) storage.resize(need);
   double* next = storage.data();
   auto take = [&](long r, long c) {
@@ -39,8 +39,38 @@ void EnclosePointTimesInterval(const Mat& W, const Interval* x, int columns, Int
     return map;
   };
   Eigen::Map<Mat> M = take(K, columns), T = take(K, columns), C = take(rows, columns),
-                  S = take(rows, columns), abs_W = take(rows, K);
+                  S = take(rows, columns), R = take(rows, columns), abs_W = take(rows, K);
   const double g = 2.0 * static_cast<double>(K + 1) * 0x1p-53;
+  abs_W = W.cwiseAbs();
+  const double max_W = abs_W.size() > 0 ? abs_W.maxCoeff() : 0.0;
+  const double F = 1.0 + 4.0 * static_cast<double>(K + 4) * 0x1p-53;
+  const double mu = 4.0 * static_cast<double>(K + 2) * (1.0 + max_W) * 0x1p-1022;
+  // The ends of X as strided views of the Interval array; the same steps as the scalar
+  // Up, SumUp and SumDown of core/math/interval.h (for finite values), a column at a time.
+  static_assert(sizeof(Interval) == 2 * sizeof(double));
+  using Strided = Eigen::Stride<Eigen::Dynamic, 2>;
+  const Eigen::Map<const Mat, 0, Strided> lo(&x[0].lo, K, columns, Strided(2 * K, 2)),
+      hi(&x[0].hi, K, columns, Strided(2 * K, 2));
+  auto up = [](const auto& v) { return v + 2.0 * (v.abs() * 0x1p-52 + 0x1p-1022); };
+  auto sum_up = [](const auto& v) { return v + 0x1p-51 * v.abs(); };
+  if (lo.allFinite() && hi.allFinite()) {
+    M = 0.5 * lo + 0.5 * hi;
+    const auto r = up((hi - M).cwiseMax(M - lo).array());
+    T = (r + g * M.array().abs()).matrix();
+    C.noalias() = W * M;
+    S.noalias() = abs_W * T;
+    R = sum_up(up(S.array() * F) + mu).matrix();
+    if (C.allFinite() && R.allFinite()) {
+      Eigen::Map<Mat, 0, Strided> out_lo(&z[0].lo, rows, columns, Strided(2 * rows, 2)),
+          out_hi(&z[0].hi, rows, columns, Strided(2 * rows, 2));
+      const auto below = C.array() - R.array();
+      const auto above = C.array() + R.array();
+      out_lo = (below - 0x1p-51 * below.abs()).matrix();
+      out_hi = sum_up(above).matrix();
+      return;
+    }
+  }
+  // Non-finite entries or results: entry by entry, the whole line where they reach.
   thread_local std::vector<char> column_finite;
   column_finite.assign(columns, 1);
   for (int j = 0; j < columns; ++j)
@@ -56,22 +86,18 @@ void EnclosePointTimesInterval(const Mat& W, const Interval* x, int columns, Int
       M(k, j) = m;
       T(k, j) = r + g * std::abs(m);
     }
-  abs_W = W.cwiseAbs();
-  const double max_W = abs_W.size() > 0 ? abs_W.maxCoeff() : 0.0;
-  const double F = 1.0 + 4.0 * static_cast<double>(K + 4) * 0x1p-53;
-  const double mu = 4.0 * static_cast<double>(K + 2) * (1.0 + max_W) * 0x1p-1022;
   C.noalias() = W * M;
   S.noalias() = abs_W * T;
   for (int j = 0; j < columns; ++j)
     for (long i = 0; i < rows; ++i) {
       Interval& out = z[i + j * rows];
       const double c = C(i, j);
-      const double R = SumUp(Up(S(i, j) * F) + mu);
-      if (!column_finite[j] || !std::isfinite(c) || !std::isfinite(R)) {
+      const double radius = SumUp(Up(S(i, j) * F) + mu);
+      if (!column_finite[j] || !std::isfinite(c) || !std::isfinite(radius)) {
         out = Interval(-inf, inf);
         continue;
       }
-      out = Interval(SumDown(c - R), SumUp(c + R));
+      out = Interval(SumDown(c - radius), SumUp(c + radius));
     }
 }
 
