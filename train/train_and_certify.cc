@@ -81,10 +81,12 @@ TrainAndCertifyResult TrainAndCertify(const Problem& problem, const MethodEntry&
   // kept values), so the area reported is the proven region's. The proof of the returned model is
   // the one reported.
   constexpr double kLevelShortfall = 0.01;
-  auto sound_options = [&](double rho) {
+  // The level a verdict certifies (beyond two states the sampled check's, outside its ball)
+  // and the proof's options for it.
+  auto sound_options = [&](const GridVerificationSummary& verdict) {
     SoundCertificateOptions so;
-    so.rho = rho;
-    so.boxes.max_boxes = certify.sound_max_boxes;
+    so.rho = sampled ? verdict.rho_outside_ball : verdict.rho;
+    so.boxes.max_boxes = sampled ? certify.sampled_prove_max_boxes : certify.sound_max_boxes;
     so.boxes.max_seconds = certify.sound_max_seconds;
     so.level_rounds = certify.sound_level_rounds;
     so.boxes.threads = static_cast<int>(options.threads);
@@ -105,9 +107,8 @@ TrainAndCertifyResult TrainAndCertify(const Problem& problem, const MethodEntry&
     run_options.prove = [&](const Model& model, GridVerificationSummary& d,
                             const TrainerOptions::LowerLevel& lower) {
       if (sampled && sampled_proof_tried) return true;
-      SoundCertificateOptions so = sound_options(sampled ? d.rho_outside_ball : d.rho);
-      so.boxes.max_boxes = sampled ? certify.sampled_prove_max_boxes
-                                   : std::min(so.boxes.max_boxes, certify.prove_max_boxes);
+      SoundCertificateOptions so = sound_options(d);
+      if (!sampled) so.boxes.max_boxes = std::min(so.boxes.max_boxes, certify.prove_max_boxes);
       SoundCertificate sc;
       try {
         sc = CertifySound(model.closed_loop(), so);
@@ -173,8 +174,7 @@ TrainAndCertifyResult TrainAndCertify(const Problem& problem, const MethodEntry&
   } else if (certify.sound && t.certified && out.sound_not_applicable.empty() &&
              !sampled_proof_tried && (!sampled || out.verified)) {
     // A method whose loop has no final proof (the baselines, LQR): prove its level now.
-    out.sound_options = sound_options(sampled ? t.certificate.rho_outside_ball : t.certificate.rho);
-    if (sampled) out.sound_options.boxes.max_boxes = certify.sampled_prove_max_boxes;
+    out.sound_options = sound_options(t.certificate);
     try {
       out.sound = CertifySound(t.model.closed_loop(), out.sound_options);
     } catch (const InputError& e) {

@@ -25,6 +25,7 @@ struct Interval {
   Interval(double l, double h) : lo(l), hi(h) {}
   double mid() const { return 0.5 * (lo + hi); }
   double rad() const { return 0.5 * (hi - lo); }
+  double mag() const { return std::max(std::abs(lo), std::abs(hi)); }  // the largest |x|
   double width() const { return hi - lo; }
   bool contains(double x) const { return lo <= x && x <= hi; }
   Interval& operator+=(const Interval& o);
@@ -43,8 +44,12 @@ inline constexpr int kLibmUlps = 8;
 // operand costs this CPU a microcode assist on every step (measured: one enclosure of a
 // 2-32-32-16 network with its jets, 1.26 ms with 2^-1074, 0.11 ms without), and a larger
 // step is still outward.
-inline double OutwardStep(double x, int ulps) {
-  return (2.0 * ulps) * (std::abs(x) * 0x1p-52 + 0x1p-1022);
+// A template so that the enclosed matrix products (core/math/interval_product.cc) take the
+// same step on whole Eigen arrays of finite values.
+template <typename T>
+auto OutwardStep(const T& x, int ulps) {
+  using std::abs;
+  return (2.0 * ulps) * (abs(x) * 0x1p-52 + 0x1p-1022);
 }
 // An overflowed bound (+-inf) on the inner side moves to the largest finite double.
 inline double Down(double x, int ulps = 1) {
@@ -66,13 +71,18 @@ inline Interval Outward(double lo, double hi, int ulps = 1) {
 //   points is also exact when its TwoSum error term is 0;
 // - a product or quotient is exact when its error term fma(x, y, -p) (or fma(q, b, -a)) is 0
 //   and it is far from the underflow range; otherwise it moves outward (Up, Down).
+template <typename T>
+auto SumStep(const T& x) {  // a double or an Eigen array of finite values, as OutwardStep
+  using std::abs;
+  return 0x1p-51 * abs(x);
+}
 inline double SumDown(double x) {
   return x == std::numeric_limits<double>::infinity() ? std::numeric_limits<double>::max()
-                                                      : x - 0x1p-51 * std::abs(x);
+                                                      : x - SumStep(x);
 }
 inline double SumUp(double x) {
   return x == -std::numeric_limits<double>::infinity() ? -std::numeric_limits<double>::max()
-                                                       : x + 0x1p-51 * std::abs(x);
+                                                       : x + SumStep(x);
 }
 inline constexpr double kExactFloor = 0x1p-960;  // above it an fma error term of 0 means exact
 inline bool ExactProduct(double x, double y, double p) {

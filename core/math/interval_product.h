@@ -1,7 +1,6 @@
 #pragma once
 // A rigorous enclosure of W X for a point matrix W and an interval matrix X through two
-// ordinary matrix products, in midpoint-radius form (the technique of S. M. Rump, "Fast and
-// parallel interval arithmetic", BIT 39, 1999, with its error bounds derived again in
+// ordinary matrix products, in midpoint-radius form (the error bounds are derived in
 // core/math/interval_product.cc): the sound verifier spends most of its time pushing interval
 // vectors and their jets through a network's layers, and a product that a GEMM does runs
 // an order of magnitude faster than one outward-rounded scalar operation after another.

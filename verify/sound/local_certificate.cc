@@ -33,15 +33,18 @@ void SecondOrderTerms(const ClosedLoop& loop, LocalCertificate& out) {
       out.jacobian(i, j) = Derivative(f[i], j);
     }
   }
-  const ClfBoundedController* u = StructuredLaw(loop.controller());
+  const ClfBoundedController* u = ClfLaw(loop.controller());
   if (!u) return;
-  const Vec Hg = out.hessian * G.col(0);
+  const Mat HG = out.hessian * G;
   const Mat HA = out.hessian * out.jacobian;
-  if (n == 2 && Hg.norm() > 0.0) {
-    const Vec d0 = Vec((Vec(2) << -Hg[1], Hg[0]).finished()).normalized();
+  if (n == 2 && m == 1 && HG.norm() > 0.0) {
+    const Vec d0 = Vec((Vec(2) << -HG(1, 0), HG(0, 0)).finished()).normalized();
     out.sontag_null_direction = d0.dot(HA * d0);
   }
-  const Mat form = 0.5 * (HA + HA.transpose()) - u->q1()[0] * u->q2()[0] * Hg * Hg.transpose();
+  // Near s*, V' ~ ds^T (Sym(H A) - sum_k q1_k q2_k (H g_k)(H g_k)^T) ds where eps is negligible.
+  Mat form = 0.5 * (HA + HA.transpose());
+  for (int k = 0; k < m; ++k)
+    form -= u->q1()[k] * u->q2()[k] * HG.col(k) * HG.col(k).transpose();
   out.eps_form_max_eigenvalue = Eigen::SelfAdjointEigenSolver<Mat>(form).eigenvalues().maxCoeff();
   out.has_second_order = true;
 }
@@ -107,7 +110,7 @@ bool FormIsDefinite(const IntervalMatrix& S, int n, int sign) {
       if (b == a)
         diagonal = entry;
       else
-        off += Interval(std::max(std::abs(entry.lo), std::abs(entry.hi)));
+        off += Interval(entry.mag());
     }
     const bool ok =
         sign > 0 ? (diagonal - Interval(off.hi)).lo > 0.0 : (diagonal + Interval(off.hi)).hi < 0.0;

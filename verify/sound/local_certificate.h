@@ -12,8 +12,10 @@
 //   alpha_hi < sum over the k with 0 not in [beta_k] of q1_k beta_k,min tanh(q2_k R beta_k,min) / R
 // (the damping; with alpha_hi < 0 the sum may be empty);
 // for a law with Controller::ComputeBox, u_tilde(s) = U ds with U in [D u_tilde](C_R) and
-// V' = t^2 (alpha + beta . [U] d) must be < 0. V - V(s*) = t^2 d^T H~ d / 2 > 0 needs
-// d^T [H] d > 0 on each piece. Pieces are bisected adaptively; radii are tried largest first.
+// V' = t^2 (H d) . (M d), M = A + g U the closed-loop matrix, must be < 0: first for all d at
+// once as an interval quadratic form (Gershgorin's discs in the eigenbasis of its midpoint),
+// then piece by piece. V - V(s*) = t^2 d^T H~ d / 2 > 0 needs d^T [H] d > 0 likewise. Pieces
+// are bisected adaptively; radii are tried largest first.
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -39,9 +41,10 @@ struct LocalCertificate {
   std::string method;   // "sector test, structured (CLF controller)" or "sector test, interval V'"
   std::string reason;   // why not proven
   // Floating-point diagnostics at s* (not part of the proof): Hess V(s*), D f_tilde(s*), and
-  // the second-order (quadratic Sontag) condition for one input: d0^T H A d0 < 0 along the
-  // null direction d0 of (H g)^T (2-D), and the largest eigenvalue of
-  // Sym(H A) - q1 q2 (H g)(H g)^T (negative: the eps-regime form is negative definite).
+  // for the CLF controller the second-order (quadratic Sontag) condition: d0^T H A d0 < 0
+  // along the null direction d0 of (H g)^T (2-D, one input), and the largest eigenvalue of
+  // Sym(H A) - sum_k q1_k q2_k (H g_k)(H g_k)^T (negative: the eps-regime form is negative
+  // definite).
   Mat hessian, jacobian;
   double sontag_null_direction = 0.0;
   double eps_form_max_eigenvalue = 0.0;

@@ -73,8 +73,6 @@ Cell Child(const Cell& parent, int dim, int side) {
   return c;
 }
 
-double Magnitude(const Interval& x) { return std::max(std::abs(x.lo), std::abs(x.hi)); }
-
 // The dimension to split an undecided box in: the one whose width times the slope of V'
 // (and, where V straddles rho, of V) is largest, each measure relative to its largest over
 // the dimensions ("smear"). The CLF controller's V' = a + c . u_tilde weighs dc_k/ds_j by
@@ -93,15 +91,15 @@ int SplitDimension(const ClosedLoop& loop, const ClfBoundedController* structure
     if (!t.has_slopes) {
       slope = 1.0 / (p.domain.hi[j] - p.domain.lo[j]);
     } else if (structured) {
-      slope = Magnitude(t.a_slope[j]);
+      slope = t.a_slope[j].mag();
       for (int k = 0; k < m; ++k)
-        slope += Magnitude(t.c_slope[k][j]) *
+        slope += t.c_slope[k][j].mag() *
                  (std::max(-structured->u1_lo()[k], structured->u1_hi()[k]) + structured->q1()[k]);
     } else {
-      slope = Magnitude(t.vdot_slope[j]);
+      slope = t.vdot_slope[j].mag();
     }
     vdot_smear[j] = std::isfinite(slope) ? w * slope : w;
-    v_smear[j] = straddles && t.has_slopes ? w * Magnitude(t.grad_V[j]) : 0.0;
+    v_smear[j] = straddles && t.has_slopes ? w * t.grad_V[j].mag() : 0.0;
     vdot_max = std::max(vdot_max, vdot_smear[j]);
     v_max = std::max(v_max, v_smear[j]);
   }

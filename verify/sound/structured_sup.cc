@@ -17,7 +17,7 @@ namespace {
 // is a eps/(beta^2 + eps) < 0 (Sontag's condition), further out the damping's real margin.
 double NegativeDriftBound(double a_hi, const Interval& b, const ClfBoundedController& u) {
   const double eps = u.epsilon(), q1 = u.q1()[0], q2 = u.q2()[0];
-  const double B = std::max(std::abs(b.lo), std::abs(b.hi));
+  const double B = b.mag();
   const double beta_lo = b.contains(0.0) ? 0.0 : std::min(std::abs(b.lo), std::abs(b.hi));
   const double C = b.lo >= 0.0   ? u.u1_hi()[0]
                    : b.hi <= 0.0 ? -u.u1_lo()[0]
@@ -71,7 +71,7 @@ double ClfVdotUpperBound(const Interval& a, const Interval* c, const ClfBoundedC
   double damping = 0.0;  // a lower bound of sum_i q1_i |c_i| tanh(q2_i |c_i|)
   double beta[kMaxInputDim];
   for (int i = 0; i < m; ++i) {
-    const double B = std::max(std::abs(c[i].lo), std::abs(c[i].hi));
+    const double B = c[i].mag();
     beta[i] = c[i].contains(0.0) ? 0.0 : std::min(std::abs(c[i].lo), std::abs(c[i].hi));
     D_max = D_max + Square(Interval(B));
     const Interval b(beta[i]);

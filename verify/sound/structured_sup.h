@@ -32,15 +32,8 @@ double ClfVdotUpperBound(const Interval& a, const Interval& b,
 // exact supremum (the components share D), so boxes near c = 0 split more than with one input.
 double ClfVdotUpperBound(const Interval& a, const Interval* c, const ClfBoundedController& u);
 
-// The law as the CLF controller with one input (the exact structured bound and the local
-// sector test apply), else null.
-inline const ClfBoundedController* StructuredLaw(const Controller& controller) {
-  const auto* u = dynamic_cast<const ClfBoundedController*>(&controller);
-  return u && u->input_dim() == 1 ? u : nullptr;
-}
-
-// The law as the CLF controller with any number of inputs (the bound above applies), else
-// null.
+// The law as the CLF controller (any number of inputs: the bounds above and the local sector
+// test apply), else null.
 inline const ClfBoundedController* ClfLaw(const Controller& controller) {
   return dynamic_cast<const ClfBoundedController*>(&controller);
 }
