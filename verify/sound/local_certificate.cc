@@ -43,8 +43,7 @@ void SecondOrderTerms(const ClosedLoop& loop, LocalCertificate& out) {
   }
   // Near s*, V' ~ ds^T (Sym(H A) - sum_k q1_k q2_k (H g_k)(H g_k)^T) ds where eps is negligible.
   Mat form = 0.5 * (HA + HA.transpose());
-  for (int k = 0; k < m; ++k)
-    form -= u->q1()[k] * u->q2()[k] * HG.col(k) * HG.col(k).transpose();
+  for (int k = 0; k < m; ++k) form -= u->q1()[k] * u->q2()[k] * HG.col(k) * HG.col(k).transpose();
   out.eps_form_max_eigenvalue = Eigen::SelfAdjointEigenSolver<Mat>(form).eigenvalues().maxCoeff();
   out.has_second_order = true;
 }
