@@ -16,6 +16,7 @@ option(LYAP_FUZZ "Build the libFuzzer harnesses of the readers (clang; tests/fuz
 option(LYAP_WERROR "Treat warnings as errors (the ci preset)" OFF)
 option(LYAP_BUILD_TESTS "Build the GoogleTest suite" ${PROJECT_IS_TOP_LEVEL})
 option(LYAP_BUILD_BENCH "Build the benchmark executable" ${PROJECT_IS_TOP_LEVEL})
+option(LYAP_MPI "Build lyap_bench with MPI when OpenMPI is found (mpirun -n N lyap_bench run)" ON)
 option(LYAP_BUILD_EXAMPLES "Build docs/examples (the Duffing front end)" ${PROJECT_IS_TOP_LEVEL})
 
 # lyap's dependencies, all from Debian's packages (.ci/install-deps). The same lines are run

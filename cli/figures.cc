@@ -1,14 +1,12 @@
 #include "cli/figures.h"
 
-#include <sys/wait.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <fstream>
 #include <sstream>
 
+#include "cli/gnuplot.h"
 #include "core/base/error.h"
 #include "core/io/atomic_file.h"
 
@@ -32,39 +30,6 @@ void FigureOptions::Validate(int n) const {
 }
 
 namespace {
-
-// A private scratch directory for gnuplot's data and script, removed afterwards.
-class ScratchDirectory {
- public:
-  ScratchDirectory() {
-    std::string pattern = (fs::temp_directory_path() / "lyap-plot-XXXXXX").string();
-    if (!mkdtemp(pattern.data()))
-      throw InputError("cannot create a temporary directory for the figures");
-    path_ = pattern;
-  }
-  ~ScratchDirectory() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
-
-// A gnuplot double-quoted string (where \n is a line break).
-std::string Quote(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') out += '\\';
-    if (c == '\n') {
-      out += "\\n";
-      continue;
-    }
-    out += c;
-  }
-  return out + "\"";
-}
 
 std::string Num(double x) { return StrCat(x); }
 
@@ -121,18 +86,6 @@ double Quantile(const Mat& values, double q) {
   return v[k];
 }
 
-std::string RunGnuplot(const fs::path& script, const fs::path& errors) {
-  const std::string command = "gnuplot '" + script.string() + "' 2> '" + errors.string() + "'";
-  const int status = std::system(command.c_str());
-  if (status != -1 && WIFEXITED(status) && WEXITSTATUS(status) == 0) return "";
-  std::ifstream f(errors);
-  std::stringstream text;
-  text << f.rdbuf();
-  if (status != -1 && WIFEXITED(status) && WEXITSTATUS(status) == 127)
-    return "gnuplot is not installed (Debian: apt-get install gnuplot-nox)";
-  return "gnuplot failed: " + text.str();
-}
-
 }  // namespace
 
 std::vector<fs::path> WriteFigures(const Model& model, const CertifiedRegion& region,
@@ -148,7 +101,7 @@ std::vector<fs::path> WriteFigures(const Model& model, const CertifiedRegion& re
     throw InputError("figure directory '" + dir.string() + "' does not exist");
   const ScratchDirectory scratch;
   const fs::path& tmp = scratch.path();
-  auto file = [&](const char* name) { return Quote((tmp / name).string()); };
+  auto file = [&](const char* name) { return GnuplotQuote((tmp / name).string()); };
 
   // ---- data ----
   const SliceMaps maps = EvaluateSlice(model, options);
@@ -222,7 +175,7 @@ std::vector<fs::path> WriteFigures(const Model& model, const CertifiedRegion& re
      << " font 'Sans,10'\n";
   gp << "set xrange [" << Num(p.domain.lo[ix]) << ":" << Num(p.domain.hi[ix]) << "]\n";
   gp << "set yrange [" << Num(p.domain.lo[iy]) << ":" << Num(p.domain.hi[iy]) << "]\n";
-  gp << "set xlabel " << Quote(xname) << "\nset ylabel " << Quote(yname) << "\n";
+  gp << "set xlabel " << GnuplotQuote(xname) << "\nset ylabel " << GnuplotQuote(yname) << "\n";
   // Contour lines come from gnuplot's own contouring, tabulated first and drawn on 2-D plots.
   gp << "set contour base\nunset surface\nset view map\n";
   const double rho = region.verified ? region.rho : 0.0;
@@ -256,7 +209,7 @@ std::vector<fs::path> WriteFigures(const Model& model, const CertifiedRegion& re
   gp << "set palette defined (0 '#440154', 1 '#3b528b', 2 '#21918c', 3 '#5ec962', 4 '#fde725')\n";
   gp << "set logscale cb\nset cbrange [" << Num(v_floor) << ":" << Num(v_max)
      << "]\nset cblabel 'V (log scale)'\n";
-  gp << "set title " << Quote(StrCat("V: ", head, slice, "\n", what)) << "\n";
+  gp << "set title " << GnuplotQuote(StrCat("V: ", head, slice, "\n", what)) << "\n";
   gp << "plot " << file("v.dat") << " nonuniform matrix with image notitle, "
      << file("v_levels.dat")
      << " using 1:2 with lines lw 1 lc rgb '#dddddd' title 'level sets of V'" << roa_line << "\n";
@@ -266,20 +219,21 @@ std::vector<fs::path> WriteFigures(const Model& model, const CertifiedRegion& re
   gp << "set output " << file("figure_vdot.png") << "\n";
   gp << "set palette defined (-1 '#2166ac', 0 '#f7f7f7', 1 '#b2182b')\n";
   gp << "set cbrange [" << Num(-q) << ":" << Num(q) << "]\nset cblabel "
-     << Quote(StrCat("dV/dt (colour clipped to +-", FormatShort(q), ")")) << "\n";
+     << GnuplotQuote(StrCat("dV/dt (colour clipped to +-", FormatShort(q), ")")) << "\n";
   const std::string sign_note =
       nonnegative == 0
           ? StrCat("dV/dt < 0 at all ", maps.V.size(), " map points but s*")
           : StrCat("dV/dt >= 0 at ", nonnegative, " of ", maps.V.size(), " map points (outlined)");
-  gp << "set title " << Quote(StrCat("dV/dt: ", head, slice, "\n", sign_note, "\n", what)) << "\n";
+  gp << "set title " << GnuplotQuote(StrCat("dV/dt: ", head, slice, "\n", sign_note, "\n", what))
+     << "\n";
   gp << "plot " << file("vdot.dat") << " nonuniform matrix with image notitle" << roa_line;
   if (nonnegative > 0)
     gp << ", " << file("vdot_zero.dat")
        << " using 1:2 with lines lw 2 lc rgb 'black' title 'dV/dt = 0 (outline of dV/dt >= 0)'";
   if (counterexamples_on_slice > 0)
     gp << ", " << file("cex.dat") << " using 1:2 with points pt 2 ps 1.2 lc rgb '#ff7f0e' title "
-       << Quote(StrCat("counterexamples (", counterexamples_on_slice,
-                       n > 2 ? " near the slice" : "", " of the certificate's sample)"));
+       << GnuplotQuote(StrCat("counterexamples (", counterexamples_on_slice,
+                              n > 2 ? " near the slice" : "", " of the certificate's sample)"));
   gp << "\n";
 
   // (c) trajectories over the ROA
@@ -287,8 +241,8 @@ std::vector<fs::path> WriteFigures(const Model& model, const CertifiedRegion& re
       StrCat(trajectories.size(), " closed-loop trajectories (CVODE BDF), ",
              trajectories.size() - failed, " converged", n > 2 ? ", projected" : "");
   gp << "set output " << file("figure_trajectories.png") << "\nunset colorbox\n";
-  gp << "set title " << Quote(StrCat("Trajectories: ", head, slice, "\n", traj_what, "\n", what))
-     << "\n";
+  gp << "set title "
+     << GnuplotQuote(StrCat("Trajectories: ", head, slice, "\n", traj_what, "\n", what)) << "\n";
   gp << "plot " << file("v_levels.dat")
      << " using 1:2 with lines lw 1 lc rgb '#bbbbbb' title 'level sets of V'" << roa_line << ", "
      << file("traj_ok.dat") << " using 1:2 with lines lw 1 lc rgb '#1f77b4' title 'converged', ";
@@ -302,7 +256,8 @@ std::vector<fs::path> WriteFigures(const Model& model, const CertifiedRegion& re
   gp << "set output " << file("figure_v_of_t.png") << "\nset size noratio\nunset object 1\n";
   gp << "set autoscale xy\nset logscale y\nset format y '%.0e'\nset xlabel 't (s)'\nset ylabel "
         "'V(s(t)) (log scale)'\n";
-  gp << "set title " << Quote(StrCat("V along the trajectories: ", head, "\n", traj_what)) << "\n";
+  gp << "set title " << GnuplotQuote(StrCat("V along the trajectories: ", head, "\n", traj_what))
+     << "\n";
   gp << "plot " << file("traj_ok.dat")
      << " using 3:4 with lines lw 1 lc rgb '#1f77b4' title 'converged'";
   if (failed > 0)
@@ -317,17 +272,9 @@ std::vector<fs::path> WriteFigures(const Model& model, const CertifiedRegion& re
   const std::string error = RunGnuplot(tmp / "figures.gp", tmp / "gnuplot.err");
   if (!error.empty()) throw InputError(error);
 
-  std::vector<fs::path> written;
-  for (const char* name :
-       {"figure_v.png", "figure_vdot.png", "figure_trajectories.png", "figure_v_of_t.png"}) {
-    std::ifstream f(tmp / name, std::ios::binary);
-    if (!f) throw InputError(StrCat("gnuplot wrote no ", name));
-    std::stringstream bytes;
-    bytes << f.rdbuf();
-    WriteFileAtomically(dir / name, bytes.str());
-    written.push_back(dir / name);
-  }
-  return written;
+  return CopyGnuplotOutputs(
+      tmp, {"figure_v.png", "figure_vdot.png", "figure_trajectories.png", "figure_v_of_t.png"},
+      dir);
 }
 
 }  // namespace lyap

@@ -46,6 +46,12 @@ add_dependencies(cli_test lyap lyap_with_duffing)
 find_package(PNG REQUIRED)  # reads the figures back (libpng-dev)
 lyap_test(cli/figures_test LIBS lyap_cli PNG::PNG)
 
+if(TARGET lyap_bench)
+  lyap_test(bench/bench_test SLOW LIBS lyap_bench_lib)
+  target_compile_definitions(bench_test PRIVATE LYAP_BENCH_BINARY="$<TARGET_FILE:lyap_bench>")
+  add_dependencies(bench_test lyap_bench)
+endif()
+
 # lyap from a user's project: installed (find_package) and as a subproject.
 foreach(mode install subproject)
   add_test(NAME Package.${mode}

@@ -45,6 +45,7 @@ nlohmann::json TrainingSummaryJson(const TrainResult& t) {
   return {{"certified", t.certified},
           {"epochs", t.epochs},
           {"certified_epoch", t.certified_epoch},
+          {"paper_criterion_epoch", t.paper_criterion_epoch},
           {"refuted_models", t.refuted_models},
           {"unproven_models", t.unproven_models},
           {"stop_reason", t.stop_reason}};

@@ -12,26 +12,17 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "tests/run_command.h"
 #include "tests/scratch_directory.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 
-struct Result {
-  int code;
-  std::string output;  // stdout and stderr
-};
+using Result = lyap::testing::CommandResult;
 
 Result RunLyap(const std::string& args, const char* binary = LYAP_BINARY) {
-  const std::string cmd = std::string(binary) + " " + args + " 2>&1";
-  FILE* pipe = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf;
-  size_t got;
-  while ((got = fread(buf.data(), 1, buf.size(), pipe)) > 0) out.append(buf.data(), got);
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+  return lyap::testing::RunCommand(std::string(binary) + " " + args);
 }
 
 class CliTest : public lyap::testing::ScratchDirectoryTest {

@@ -62,6 +62,7 @@ TrainResult RunBaselineLoop(const Problem& problem, const TrainerOptions& option
           result.certified = true;
           result.certificate = d;
           result.certified_epoch = epoch;
+          result.paper_criterion_epoch = epoch;
           result.stop_reason = "valid outside the overlooked ball (NLC's stop rule)";
         }
       }

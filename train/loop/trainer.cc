@@ -150,6 +150,7 @@ TrainResult Trainer::Train(const Problem& problem,
           set_counterexamples(refuting);
         } else if (!d || ClaimOf(*d).domain_verified) {
           found = Candidate{s.area, epoch, clf.parameters()};
+          result.paper_criterion_epoch = epoch;
           found_summary = d;
           grow_best_area = s.area;
           growing = true;

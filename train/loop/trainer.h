@@ -58,6 +58,9 @@ struct TrainResult {
   GridVerificationSummary certificate;  // dense-grid verdict of `model`
   int epochs = 0;                       // Adam epochs run
   int certified_epoch = -1;             // epoch of the returned model
+  // First epoch whose check met the method's own stop rule (the paper's success criterion:
+  // no violation on the check anywhere in the domain outside the overlooked ball), -1 if none.
+  int paper_criterion_epoch = -1;
   int refuted_models = 0;   // dense-checked models that TrainerOptions::accept turned down
   int unproven_models = 0;  // models about to be returned that TrainerOptions::prove refused
   std::string stop_reason;

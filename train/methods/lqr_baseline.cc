@@ -20,6 +20,7 @@ TrainResult CertifyLqrBaseline(const Problem& problem, const TrainerOptions& opt
   result.certificate = GridVerifier(g).Verify(result.model.closed_loop());
   result.certified = result.certificate.verified_outside_ball;
   result.certified_epoch = result.certified ? 0 : -1;
+  result.paper_criterion_epoch = result.certificate.domain_verified_outside_ball ? 0 : -1;
   result.stop_reason = "no training (Riccati solution)";
   result.verify_seconds = result.certificate.seconds;
   result.train_seconds =

@@ -29,6 +29,9 @@ struct MethodEntry {
   MethodRunner run;
   // False for a method that learns nothing (lqr: computed and certified; no seed matters).
   bool trains = true;
+  // Whether its loss has the geometric shaping term (`shaping` on/off changes anything): the
+  // SOS-CLF methods do; lyap's nlc, ulc and lsnnc losses have none, and lqr trains nothing.
+  bool has_shaping_term = true;
 };
 
 const std::vector<MethodEntry>& Methods();
