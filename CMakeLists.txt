@@ -9,7 +9,7 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 # Portable by default: a binary built with -march=native runs only on CPUs like the one that
-# built it. docs/benchmarks.md says how to build native for timings.
+# built it. docs/timings.md says how to build native for timings.
 option(LYAP_NATIVE "Tune for this CPU (-march=native)" OFF)
 option(LYAP_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(LYAP_FUZZ "Build the libFuzzer harnesses of the readers (clang; tests/fuzz)" OFF)

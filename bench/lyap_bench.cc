@@ -4,7 +4,7 @@
 //   mpirun -n N lyap_bench run SUITE --results FILE ...   (built with MPI)
 //   lyap_bench merge --out FILE RESULTS...
 //   lyap_bench report RESULTS... [--out FILE] [--figures DIR]
-//   lyap_bench timings [--seeds ...] [--out docs/benchmarks.md]
+//   lyap_bench timings [--seeds ...] [--out docs/timings.md]
 #include <csignal>
 #include <iostream>
 #include <sstream>
@@ -161,7 +161,7 @@ int Main(int argc, char** argv) {
   p->add_option("--figures", figures, "Directory for the Fig. 5 PNGs (eta1 suite)");
 
   TimingsOptions timings;
-  CLI::App* t = app.add_subcommand("timings", "Time the default cases (docs/benchmarks.md)");
+  CLI::App* t = app.add_subcommand("timings", "Time the default cases (docs/timings.md)");
   t->add_option("--seeds", timings.seeds, "Seeds of ours")->delimiter(',');
   t->add_option("--systems", timings.systems, "Systems")->delimiter(',');
   t->add_option("--grid-repeats", timings.grid_repeats, "Repeats of each timed check")

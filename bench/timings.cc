@@ -84,7 +84,7 @@ int RunTimings(const TimingsOptions& options) {
   }
 
   std::ostringstream md;
-  md << "# Benchmarks\n\n"
+  md << "# Timings\n\n"
      << "Written by `lyap_bench timings` (bench/timings.cc), built with `cmake --preset native` "
         "(`-march=native`; the default build is portable and somewhat slower); rerun it to "
         "refresh. Timings are wall clock on a shared VM that varies by about ±20 % between "

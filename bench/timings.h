@@ -15,7 +15,7 @@ struct TimingsOptions {
   int grid_repeats = 5;  // repeats of each timed verification
   std::vector<std::string> method_seeds = {"10", "11", "12"};
   std::vector<std::string> methods = {"ours-t", "ours-l", "lqr", "nlc", "ulc", "lsnnc"};
-  std::string out = "docs/benchmarks.md";
+  std::string out = "docs/timings.md";
 };
 
 // Returns the exit status (1 when the report cannot be written).

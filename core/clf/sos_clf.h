@@ -11,7 +11,7 @@ namespace lyap {
 
 struct SosClfOptions {
   // Hidden layer widths of phi. 2 x 32 is ample for the 2-D systems and keeps one dense IP
-  // grid verdict (16 M points) to a few seconds in double precision (docs/benchmarks.md).
+  // grid verdict (16 M points) to a few seconds in double precision (docs/timings.md).
   std::vector<int> hidden = {32, 32};
   // Output dimension l of phi.
   int output_dim = 16;

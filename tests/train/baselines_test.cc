@@ -5,12 +5,16 @@
 
 #include "core/base/error.h"
 #include "core/clf/network_clf.h"
+#include "core/clf/quadratic_clf.h"
+#include "core/control/closed_loop.h"
 #include "core/io/model_io.h"
 #include "core/math/riccati.h"
 #include "core/systems/system_registry.h"
 #include "tests/test_utilities.h"
 #include "train/losses/lsnnc_loss.h"
+#include "train/loop/baseline_loop.h"
 #include "train/losses/nlc_loss.h"
+#include "train/methods/methods.h"
 #include "train/methods/lsnnc.h"
 #include "train/methods/nlc_trainer.h"
 
@@ -214,6 +218,128 @@ TEST(BaselinesTest, ShortTrainingRunsToAVerdictWithTheBall) {
   EXPECT_EQ(l.model.controller->kind(), "network");
   EXPECT_EQ(l.certificate.overlooked_radius, 0.0);
   EXPECT_EQ(l.certified, l.certificate.domain_verified);
+}
+
+// The originals' risks with their own weights (train/methods/methods.cc), the expected values
+// written here from each formula: NLC's pendulum and path-following codes and ULC's
+// path-following code (which has no relu(-V) term).
+TEST(BaselinesTest, LossIsEachOriginalsFormulaOnFixedPoints) {
+  const SystemRegistry registry = SystemRegistry::WithBuiltins();
+  struct Case {
+    std::string method, system;
+    std::function<double(double v, double v_dot, double r)> per_point;
+    double w_origin;
+  } cases[] = {
+      {"nlc", "pendulum",
+       [](double v, double vd, double r) {
+         return std::max(-v, 0.0) + 1.5 * std::max(vd + 0.5, 0.0) + 2.2 * std::pow(r - 6 * v, 2);
+       },
+       1.0},
+      {"nlc", "path_following",
+       [](double v, double vd, double r) {
+         return std::max(-v, 0.0) + 2.0 * std::max(vd + 0.8, 0.0) + 1.5 * std::pow(r - v, 2);
+       },
+       1.2},
+      {"ulc", "path_following",
+       [](double v, double vd, double r) {
+         return 1.2 * std::max(vd + 0.2, 0.0) + 0.5 * std::pow(r - v, 2);
+       },
+       1.2},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.method + " on " + c.system);
+    const Problem p = Problem::Default(registry.Create(c.system, {}));
+    const TrainerOptions o = MethodTrainerOptions(registry.Find(c.system), FindMethod(c.method));
+    EXPECT_EQ(o.baseline_attempts, 2);
+    EXPECT_EQ(o.baseline_counterexamples_per_check, 10);
+    const NetworkClf clf = RandomNetwork(21);
+    const LqrDesign lqr = DesignLqr(p, Mat::Identity(2, 2), Mat::Identity(1, 1));
+    std::unique_ptr<GainController> u;
+    if (o.controller == "lqr")
+      u = std::make_unique<LqrController>(lqr.K, p.input_bounds, p.u_star);
+    else
+      u = std::make_unique<TanhLqrController>(lqr.K, Vec(), p.input_bounds, p.u_star);
+    Mat points(2, 5);
+    points << -1.0, 0.3, 0.05, 0.7, -0.2,  //
+        0.5, -0.4, 0.1, 0.2, -0.6;
+    points *= 0.5;
+    const ClosedLoop loop(p, clf, *u);
+    auto ws = loop.CreateWorkspace(5);
+    Vec V(5), V_dot(5);
+    loop.EvaluateBlock(points, V, V_dot, ws);
+    double expected = 0.0;
+    for (int j = 0; j < 5; ++j)
+      expected += c.per_point(V[j], V_dot[j], (points.col(j) - p.s_star).norm()) / 5.0;
+    const double v_star = testing::EvaluateV(clf, p.s_star);
+    expected += c.w_origin * v_star * v_star;  // no |grad V(s*)| term in either original
+    const NlcLossTerms t = NlcLoss(o.nlc_loss, p).Evaluate(clf, *u, points, nullptr);
+    EXPECT_NEAR(t.total, expected, 1e-9 * (1.0 + std::abs(expected)));
+  }
+  // ULC's pendulum: margin 0.2 and 3000 iterations.
+  const TrainerOptions ulc = MethodTrainerOptions(registry.Find("pendulum"), FindMethod("ulc"));
+  EXPECT_EQ(ulc.nlc_loss.vdot_margin, 0.2);
+  EXPECT_EQ(ulc.baseline_max_epochs, 3000);
+}
+
+// NLC's loop: counterexamples keep arriving after the cap (the oldest leave), and a second
+// attempt restarts from the same initialisation with them kept.
+TEST(BaselinesTest, LoopKeepsReplacingCounterexamplesAndRetriesFromTheSameStart) {
+  const Problem p = Pendulum();
+  TrainerOptions o;
+  o.controller = "lqr";
+  o.baseline_samples = 20;
+  o.baseline_counterexamples_per_check = 5;
+  o.max_train_counterexamples = 12;
+  o.baseline_verify_every = 2;
+  o.baseline_max_epochs = 16;
+  o.baseline_attempts = 2;
+  o.check_spacing = 0.4;
+  o.verify_spacing = 0.2;
+  o.random_points = 0;
+  o.lr = 0.3;
+  o.quiet = true;
+  const Vec theta0 = (Vec(1) << 1.0).finished();
+  Vec theta = theta0;
+  std::vector<Mat> seen;       // the training set of every loss call
+  std::vector<Vec> restarts;   // every set_parameters argument
+  BaselineLearner learner;
+  learner.parameters = [&] { return theta; };
+  learner.set_parameters = [&](const Vec& t) {
+    theta = t;
+    restarts.push_back(t);
+  };
+  learner.loss = [&](const Mat& points, Vec* gradient) {
+    seen.push_back(points);
+    *gradient = Vec::Ones(1);
+    return BaselineLossTerms{};
+  };
+  // No feedback: the upright pendulum falls, so every check finds counterexamples; V's shape
+  // follows theta, so they move as it trains.
+  learner.model = [&] {
+    Mat P = Mat::Identity(2, 2);
+    P(1, 1) = 1.0 + theta[0] * theta[0];
+    return Model(p, std::make_unique<QuadraticClf>(P, p.s_star),
+                 std::make_unique<LqrController>(Mat::Zero(1, 2), p.input_bounds, p.u_star));
+  };
+  const TrainResult r = RunBaselineLoop(p, o, learner, nullptr, nullptr);
+  EXPECT_FALSE(r.certified);
+  EXPECT_NE(r.stop_reason.find("each of 2 attempts"), std::string::npos) << r.stop_reason;
+  ASSERT_EQ(seen.size(), 32u);  // 16 steps per attempt
+  size_t full = seen.size();
+  for (size_t i = 0; i < seen.size(); ++i) {
+    EXPECT_LE(seen[i].cols(), 20 + 12);
+    EXPECT_EQ(seen[i].leftCols(20), seen[0].leftCols(20));  // the uniform samples stay
+    if (seen[i].cols() == 32 && full == seen.size()) full = i;
+  }
+  ASSERT_LT(full, 10u) << "the cap was never reached";
+  bool replaced = false;
+  for (size_t i = full + 1; i < seen.size(); ++i)
+    replaced = replaced || seen[i].rightCols(12) != seen[full].rightCols(12);
+  EXPECT_TRUE(replaced) << "the set froze at the cap";
+  // The second attempt's first call: theta back at theta0, counterexamples still there.
+  ASSERT_GE(restarts.size(), 17u);
+  EXPECT_EQ(restarts[16], theta0);
+  EXPECT_EQ(seen[16].cols(), 32);
 }
 
 }  // namespace

@@ -30,8 +30,8 @@ TrainResult RunBaselineLoop(const Problem& problem, const TrainerOptions& option
   Mat train_set =
       SampleBox(problem.domain, static_cast<int>(options.baseline_samples), options.seed);
   const int64_t samples = train_set.cols();
-  Vec theta = learner.parameters();
-  Adam adam(AdamOptions{options.lr}, static_cast<int>(theta.size()));
+  const Vec theta0 = learner.parameters();
+  Vec theta = theta0;
 
   TrainResult result;
   auto model = [&] {
@@ -39,72 +39,94 @@ TrainResult RunBaselineLoop(const Problem& problem, const TrainerOptions& option
     out.overlooked_radius = options.overlooked_radius;
     return out;
   };
-  int epoch = 0;
-  for (;; ++epoch) {
-    if (cancel && cancel->load()) throw Cancelled();
-    EpochRecord rec;
-    rec.epoch = epoch;
-    rec.phase = TrainingPhase::kFind;
-    if (epoch % options.baseline_verify_every == 0) {
-      const Model current = model();
-      const GridVerificationSummary s = GridVerifier(check_options).Verify(current.closed_loop());
-      rec.checked = true;
-      rec.check_violations = s.violations - s.ball_violations;
-      rec.check_rho = s.rho_outside_ball;
-      rec.check_area = s.roa_area_outside_ball;
-      if (s.domain_verified_outside_ball) {
-        const GridVerificationSummary d = GridVerifier(dense_options).Verify(current.closed_loop());
-        Mat refuting(n, 0);
-        const bool accepted = d.domain_verified_outside_ball &&
-                              (!options.accept || options.accept(current, d, &refuting));
-        result.refuted_models += d.domain_verified_outside_ball && !accepted;
-        if (accepted) {
-          result.certified = true;
-          result.certificate = d;
-          result.certified_epoch = epoch;
-          result.paper_criterion_epoch = epoch;
-          result.stop_reason = "valid outside the overlooked ball (NLC's stop rule)";
+  // NLC keeps its counterexamples: they join the training points, the oldest leaving past the
+  // cap, so the set never freezes.
+  auto add_counterexamples = [&](const Mat& found) {
+    const Mat cex = TrainingCounterexamples(found, problem.s_star, options.overlooked_radius,
+                                            options.baseline_counterexamples_per_check);
+    train_set.conservativeResize(n, train_set.cols() + cex.cols());
+    train_set.rightCols(cex.cols()) = cex;
+    const int64_t excess = train_set.cols() - samples - options.max_train_counterexamples;
+    if (excess > 0) {
+      const int64_t keep = train_set.cols() - samples - excess;
+      train_set.middleCols(samples, keep) = train_set.rightCols(keep).eval();
+      train_set.conservativeResize(n, samples + keep);
+    }
+  };
+  int epoch = 0;  // over all attempts, as history.csv numbers them
+  for (int attempt = 0; attempt < options.baseline_attempts && result.stop_reason.empty();
+       ++attempt) {
+    if (attempt > 0) {  // the same initialisation, the counterexamples kept
+      theta = theta0;
+      learner.set_parameters(theta);
+    }
+    Adam adam(AdamOptions{options.lr}, static_cast<int>(theta.size()));
+    for (int local = 0;; ++local, ++epoch) {
+      if (cancel && cancel->load()) throw Cancelled();
+      EpochRecord rec;
+      rec.epoch = epoch;
+      rec.phase = TrainingPhase::kFind;
+      if (local % options.baseline_verify_every == 0) {
+        const Model current = model();
+        const GridVerificationSummary s =
+            GridVerifier(check_options).Verify(current.closed_loop());
+        rec.checked = true;
+        rec.check_violations = s.violations - s.ball_violations;
+        rec.check_rho = s.rho_outside_ball;
+        rec.check_area = s.roa_area_outside_ball;
+        if (s.domain_verified_outside_ball) {
+          const GridVerificationSummary d =
+              GridVerifier(dense_options).Verify(current.closed_loop());
+          Mat refuting(n, 0);
+          const bool accepted = d.domain_verified_outside_ball &&
+                                (!options.accept || options.accept(current, d, &refuting));
+          result.refuted_models += d.domain_verified_outside_ball && !accepted;
+          if (accepted) {
+            result.certified = true;
+            result.certificate = d;
+            result.certified_epoch = epoch;
+            result.paper_criterion_epoch = epoch;
+            result.stop_reason = "valid outside the overlooked ball (NLC's stop rule)";
+          } else {
+            add_counterexamples(d.domain_verified_outside_ball ? refuting : d.counterexamples);
+          }
+        } else {
+          add_counterexamples(s.counterexamples);
         }
       }
-      if (!result.certified) {
-        // NLC keeps every counterexample: they join the training points (capped).
-        const int64_t room =
-            std::max<int64_t>(0, samples + options.max_train_counterexamples - train_set.cols());
-        const Mat cex =
-            TrainingCounterexamples(s.counterexamples, problem.s_star, options.overlooked_radius,
-                                    std::min<int64_t>(room, 1000));
-        train_set.conservativeResize(n, train_set.cols() + cex.cols());
-        train_set.rightCols(cex.cols()) = cex;
+      rec.train_points = train_set.cols();
+      std::string stop = result.stop_reason;
+      const bool last_attempt = attempt + 1 == options.baseline_attempts;
+      if (stop.empty() && local >= options.baseline_max_epochs && last_attempt)
+        stop = StrCat("baseline_max_epochs reached in each of ", options.baseline_attempts,
+                      options.baseline_attempts == 1 ? " attempt" : " attempts");
+      if (stop.empty() && elapsed() > options.max_seconds) stop = "max_seconds reached";
+      if (!stop.empty() || local >= options.baseline_max_epochs) {
+        result.stop_reason = stop;
+        rec.elapsed = elapsed();
+        result.history.push_back(rec);
+        if (progress) progress(rec);
+        if (stop.empty()) ++epoch;  // the next attempt's first epoch
+        break;
       }
-    }
-    rec.train_points = train_set.cols();
-    std::string stop = result.stop_reason;
-    if (stop.empty() && epoch >= options.baseline_max_epochs) stop = "baseline_max_epochs reached";
-    if (stop.empty() && elapsed() > options.max_seconds) stop = "max_seconds reached";
-    if (!stop.empty()) {
-      result.stop_reason = stop;
+      Vec gradient;
+      const BaselineLossTerms t = learner.loss(train_set, &gradient);
+      adam.Step(gradient, theta);
+      if (!theta.allFinite()) {
+        result.stop_reason = "training diverged (non-finite parameters)";
+        break;
+      }
+      learner.set_parameters(theta);
+      rec.loss.total = t.total;
+      rec.loss.lyapunov = t.risk;
+      rec.loss.shape = t.tune;
+      rec.loss.clip = t.origin;
+      rec.loss.fraction_above_margin = t.fraction_active;
+      rec.stepped = true;
       rec.elapsed = elapsed();
       result.history.push_back(rec);
       if (progress) progress(rec);
-      break;
     }
-    Vec gradient;
-    const BaselineLossTerms t = learner.loss(train_set, &gradient);
-    adam.Step(gradient, theta);
-    if (!theta.allFinite()) {
-      result.stop_reason = "training diverged (non-finite parameters)";
-      break;
-    }
-    learner.set_parameters(theta);
-    rec.loss.total = t.total;
-    rec.loss.lyapunov = t.risk;
-    rec.loss.shape = t.tune;
-    rec.loss.clip = t.origin;
-    rec.loss.fraction_above_margin = t.fraction_active;
-    rec.stepped = true;
-    rec.elapsed = elapsed();
-    result.history.push_back(rec);
-    if (progress) progress(rec);
   }
   result.epochs = epoch;
   result.model = model();

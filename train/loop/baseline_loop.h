@@ -1,9 +1,13 @@
 #pragma once
 // The training loop the baselines share (NLC, ULC, LSNNC; docs/methods.md): uniform samples
-// plus every counterexample found, Adam on the learner's flat parameters, and every
+// plus the counterexamples found, Adam on the learner's flat parameters, and every
 // baseline_verify_every epochs the check grid as the falsifier, with the method's overlooked
-// ball. It stops, like NLC, at the first model valid outside the ball on the whole domain
-// that the dense grid confirms, or at baseline_max_epochs / max_seconds. No ROA growth.
+// ball. Each check adds baseline_counterexamples_per_check of its counterexamples (those of the
+// dense grid when it refutes a passing check), the oldest dropped past the cap. It stops, like
+// NLC, at the first model valid outside the ball on the whole domain that the dense grid
+// confirms; an attempt that reaches baseline_max_epochs is followed, up to baseline_attempts,
+// by one from the same initialisation with the counterexamples kept; max_seconds ends it all.
+// No ROA growth.
 #include <atomic>
 #include <functional>
 

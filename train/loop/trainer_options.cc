@@ -160,6 +160,13 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
       Integer("baseline_max_epochs", "nlc/ulc/lsnnc: epoch cap", LYAP_FIELD(baseline_max_epochs)),
       Integer("baseline_verify_every", "nlc/ulc/lsnnc: epochs between checks",
               LYAP_FIELD(baseline_verify_every)),
+      Integer("baseline_counterexamples_per_check",
+              "nlc/ulc/lsnnc: counterexamples a check adds (the oldest go past the cap)",
+              LYAP_FIELD(baseline_counterexamples_per_check)),
+      Integer("baseline_attempts",
+              "nlc/ulc/lsnnc: attempts, each from the same initialisation, keeping the "
+              "counterexamples",
+              LYAP_FIELD(baseline_attempts)),
       Integer("nlc_hidden", "nlc/ulc: hidden tanh units of V", LYAP_FIELD(nlc_hidden)),
       Integer("lsnnc_width",
               "lsnnc: width of the two hidden ReLU layers of V and of the controller",
@@ -169,6 +176,7 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
            LYAP_FIELD(lsnnc.decay)),
       Real("lsnnc_positivity", "lsnnc: margin in the V >= positivity |s - s*|_1 condition",
            LYAP_FIELD(lsnnc.positivity)),
+      Real("nlc_w_positive", "nlc/ulc: weight of relu(-V)", LYAP_FIELD(nlc_loss.w_positive)),
       Real("nlc_w_vdot", "nlc/ulc: weight of relu(V' + margin)", LYAP_FIELD(nlc_loss.w_vdot)),
       Real("nlc_vdot_margin", "nlc/ulc: margin of the V' term", LYAP_FIELD(nlc_loss.vdot_margin)),
       Real("nlc_w_tune", "nlc/ulc: weight of the tuning term", LYAP_FIELD(nlc_loss.w_tune)),
@@ -252,15 +260,18 @@ void TrainerOptions::Validate() const {
   positive("epsilon", epsilon);
   non_negative("overlooked_radius", overlooked_radius);
   if (nlc_hidden < 1 || nlc_hidden > 4096 || baseline_samples < 1 || baseline_max_epochs < 0 ||
-      baseline_verify_every < 1)
+      baseline_verify_every < 1 || baseline_counterexamples_per_check < 1 ||
+      baseline_attempts < 1 || baseline_attempts > 100)
     throw InputError(
         "options nlc_hidden in [1, 4096], baseline_samples >= 1, baseline_max_epochs >= 0, "
-        "baseline_verify_every >= 1");
+        "baseline_verify_every >= 1, baseline_counterexamples_per_check >= 1, "
+        "baseline_attempts in [1, 100]");
   if (lsnnc.width < 1 || lsnnc.width > 256)
     throw InputError("option lsnnc_width must be in [1, 256]");
   non_negative("lsnnc_lambda", lsnnc.lambda);
   non_negative("lsnnc_decay", lsnnc.decay);
   non_negative("lsnnc_positivity", lsnnc.positivity);
+  non_negative("nlc_w_positive", nlc_loss.w_positive);
   non_negative("nlc_w_vdot", nlc_loss.w_vdot);
   non_negative("nlc_vdot_margin", nlc_loss.vdot_margin);
   non_negative("nlc_w_tune", nlc_loss.w_tune);

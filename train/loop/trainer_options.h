@@ -51,6 +51,13 @@ struct TrainerOptions {
   int64_t baseline_samples = 500;
   int baseline_max_epochs = 2000;
   int baseline_verify_every = 10;
+  // Counterexamples one check adds to the baselines' training set (an even subsample of what
+  // it found; NLC adds 10 points per falsifier answer). Past max_train_counterexamples the
+  // oldest are dropped, so the set keeps changing instead of freezing.
+  int64_t baseline_counterexamples_per_check = 1000;
+  // Attempts of the baselines' loop, each of at most baseline_max_epochs: an attempt after the
+  // first restarts from the same initialisation and keeps the counterexamples found (NLC: 2).
+  int baseline_attempts = 1;
   // NLC and ULC (train/methods/nlc_trainer.h): V = phi(s), one hidden tanh layer of nlc_hidden
   // units and a tanh output (NLC: 6), and their loss weights.
   int nlc_hidden = 6;

@@ -39,11 +39,11 @@ NlcLossTerms NlcLoss::Evaluate(const NetworkClf& clf, const GainController& cont
       const double v = V[j], v_dot = pt.V_dot, r = ds.norm();
       const double excess = v_dot + o.vdot_margin;
       const double misfit = r - o.tune_alpha * v;
-      terms.risk += std::max(-v, 0.0) + o.w_vdot * std::max(excess, 0.0);
+      terms.risk += o.w_positive * std::max(-v, 0.0) + o.w_vdot * std::max(excess, 0.0);
       terms.tune += o.w_tune * misfit * misfit;
       active += excess > 0.0;
       if (!gradient) continue;
-      V_bar[j] = ((v < 0.0 ? -1.0 : 0.0) - 2.0 * o.w_tune * o.tune_alpha * misfit) / N;
+      V_bar[j] = ((v < 0.0 ? -o.w_positive : 0.0) - 2.0 * o.w_tune * o.tune_alpha * misfit) / N;
       const double w = excess > 0.0 ? o.w_vdot / N : 0.0;
       grad_V_bar.col(j) = w * F;
       // d loss / d u_tilde = w c, through the law's slope at z = (K ds)_k.

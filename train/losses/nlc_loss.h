@@ -1,7 +1,7 @@
 #pragma once
 // The multi-term Lyapunov risk of NLC (Chang et al. 2019, its inverted-pendulum code) and
 // ULC, for a network CLF V = phi(s) and an LQR-type controller whose gain K is trained too:
-//   mean( relu(-V) + w_vdot relu(V' + vdot_margin) + w_tune (|s - s*| - alpha V)^2 )
+//   mean( w_positive relu(-V) + w_vdot relu(V' + vdot_margin) + w_tune (|s - s*| - alpha V)^2 )
 //   + w_origin V(s*)^2 + w_grad_origin |grad V(s*)|,
 // with its exact gradient with respect to phi's weights and K (reverse mode; no finite
 // differences).
@@ -12,6 +12,7 @@
 namespace lyap {
 
 struct NlcLossOptions {
+  double w_positive = 1.0;  // NLC: relu(-V); ULC's path following has no such term
   double w_vdot = 1.5;  // NLC: 1.5 relu(L_V + 0.5)
   double vdot_margin = 0.5;
   double w_tune = 2.2;  // NLC's circle-tuning term 2.2 (|x| - 6 V)^2
@@ -22,7 +23,7 @@ struct NlcLossOptions {
 
 struct NlcLossTerms {
   double total = 0.0;
-  double risk = 0.0;                  // mean(relu(-V) + w_vdot relu(V' + margin))
+  double risk = 0.0;                  // mean(w_positive relu(-V) + w_vdot relu(V' + margin))
   double tune = 0.0;                  // mean(w_tune (...)^2)
   double origin = 0.0;                // w_origin V(s*)^2 + w_grad_origin |grad V(s*)|
   double fraction_vdot_active = 0.0;  // share of points with V' + margin > 0

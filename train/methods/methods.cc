@@ -21,6 +21,35 @@ TrainResult RunLqr(const Problem& problem, const TrainerOptions& options,
                             Mat::Identity(problem.m(), problem.m()));
 }
 
+using Settings = std::vector<std::pair<std::string, std::string>>;
+using PerSystem = std::vector<std::pair<std::string, Settings>>;
+
+Settings Join(Settings a, const Settings& b) {
+  a.insert(a.end(), b.begin(), b.end());
+  return a;
+}
+
+// NLC's loop (its code: 500 uniform samples, Adam at 0.01, a falsifier call every 10
+// iterations adding 10 points per counterexample, 2000 iterations, a second attempt from the
+// same initialisation); ULC's code keeps NLC's loop.
+Settings NlcLoop(const Settings& extra) {
+  return Join({{"baseline_samples", "500"},
+               {"lr", "0.01"},
+               {"baseline_verify_every", "10"},
+               {"baseline_counterexamples_per_check", "10"},
+               {"baseline_max_epochs", "2000"},
+               {"baseline_attempts", "2"}},
+              extra);
+}
+
+// relu(-V) + w_vdot relu(V' + margin) + w_tune (|s - s*| - alpha V)^2 + w_origin V(s*)^2: the
+// weights of the method's code for one system; neither original has a |grad V(s*)| term.
+Settings NlcRisk(const char* w_vdot, const char* margin, const char* w_tune, const char* alpha,
+                 const char* w_origin) {
+  return {{"nlc_w_vdot", w_vdot},    {"nlc_vdot_margin", margin}, {"nlc_w_tune", w_tune},
+          {"nlc_tune_alpha", alpha}, {"nlc_w_origin", w_origin},  {"nlc_w_grad_origin", "0"}};
+}
+
 }  // namespace
 
 const std::vector<MethodEntry>& Methods() {
@@ -45,16 +74,22 @@ const std::vector<MethodEntry>& Methods() {
        /*has_shaping_term=*/false},
       {"nlc",
        "neural Lyapunov control (Chang et al. 2019): tanh MLP V, trained (clipped) LQR controller",
-       {{"controller", "lqr"}},
+       NlcLoop(Settings{{"controller", "lqr"}}),
        TrainNlc,
        /*trains=*/true,
-       /*has_shaping_term=*/false},
+       /*has_shaping_term=*/false,
+       PerSystem{{"pendulum", NlcRisk("1.5", "0.5", "2.2", "6", "1")},
+        {"path_following", NlcRisk("2", "0.8", "1.5", "1", "1.2")}}},
       {"ulc",
        "unknown Lyapunov control (Zhou et al. 2022): as nlc with a trained tanh-LQR controller",
-       {{"controller", "tanh_lqr"}},
+       NlcLoop(Settings{{"controller", "tanh_lqr"}}),
        TrainNlc,
        /*trains=*/true,
-       /*has_shaping_term=*/false},
+       /*has_shaping_term=*/false,
+       PerSystem{{"pendulum", Join(NlcRisk("1.5", "0.2", "2.2", "6", "1"),
+                                   Settings{{"baseline_max_epochs", "3000"}})},
+        {"path_following",
+         Join(NlcRisk("1.2", "0.2", "0.5", "1", "1.2"), Settings{{"nlc_w_positive", "0"}})}}},
       {"lsnnc",
        "Lyapunov-stable neural network control (Dai et al. 2021): ReLU networks for V and u",
        {},
@@ -84,6 +119,9 @@ TrainerOptions MethodTrainerOptions(const SystemEntry& system, const MethodEntry
   TrainerOptions options;
   for (const auto& [k, v] : system.training_defaults) SetTrainerOption(options, k, StrCat(v));
   for (const auto& [k, v] : method.options) SetTrainerOption(options, k, v);
+  for (const auto& [name, settings] : method.system_options)
+    if (name == system.name)
+      for (const auto& [k, v] : settings) SetTrainerOption(options, k, v);
   options.overlooked_radius = OverlookedRadius(system, method.name);
   return options;
 }

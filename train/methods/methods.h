@@ -32,6 +32,10 @@ struct MethodEntry {
   // Whether its loss has the geometric shaping term (`shaping` on/off changes anything): the
   // SOS-CLF methods do; lyap's nlc, ulc and lsnnc losses have none, and lqr trains nothing.
   bool has_shaping_term = true;
+  // And per system, after `options`: the settings of the method's original code for that
+  // system where it has one (docs/methods.md gives the source of every number).
+  std::vector<std::pair<std::string, std::vector<std::pair<std::string, std::string>>>>
+      system_options = {};
 };
 
 const std::vector<MethodEntry>& Methods();
@@ -41,8 +45,8 @@ const MethodEntry& FindMethod(const std::string& name);
 // The overlooked radius the method uses on this system (the paper's r0 for it; 0 = none).
 double OverlookedRadius(const SystemEntry& system, const std::string& method);
 
-// lyap's defaults, then the system's training defaults, then the method's options and its
-// overlooked radius (a config file and flags come after, in the front end).
+// lyap's defaults, then the system's training defaults, then the method's options, its
+// options for that system and its overlooked radius (a config file and flags come after, in the front end).
 TrainerOptions MethodTrainerOptions(const SystemEntry& system, const MethodEntry& method);
 
 // Runs the method's loop; the returned model records the method and its ball.

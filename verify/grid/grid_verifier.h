@@ -30,7 +30,7 @@ struct GridVerifierOptions {
   // positive).
   double spacing = 0.002;
   // Points evaluated together per thread: large enough for efficient GEMMs, small enough
-  // to stay in cache (128 was fastest on this machine: docs/benchmarks.md).
+  // to stay in cache (128 was fastest on this machine: docs/timings.md).
   int block_size = 128;
   // At most this many counterexamples are returned (an even subsample when there are more);
   // the count is always exact.
