@@ -27,7 +27,7 @@ std::string Fixed(double x, int digits) {
 }
 
 struct Stats {
-  int64_t cases = 0, success = 0, proven = 0, whole = 0;
+  int64_t cases = 0, success = 0, proven = 0, whole = 0, domain = 0;
   std::vector<double> areas, proven_areas, seconds_success, seconds_all;
 };
 
@@ -65,6 +65,7 @@ void Add(Stats& s, const json& record) {
     s.proven_areas.push_back(o.at("proven_area").get<double>());
   }
   s.whole += o.at("roa_verified").get<bool>();
+  s.domain += o.value("domain_verified", false);
 }
 
 std::string OverrideOf(const BenchCase& c, const std::string& name) {
@@ -197,14 +198,18 @@ Report WriteReport(const std::vector<ResultRecord>& records, const ReportOptions
      << "lyap revision(s): " << joined(revisions) << ". Machine(s): " << joined(machines)
      << ". Threads per case: " << joined(threads) << ".\n\n"
      << "**success** is the paper's criterion for each method: training met the method's own "
-        "stop rule (no violation at any checked point of the whole domain, outside the "
-        "overlooked ball for the methods that leave one unchecked) and the returned model's "
-        "ROA claim held on the dense grid; for ours the sound verifier also proved its level, "
-        "since lyap returns only a proven model. lqr trains nothing: its success is the claim "
-        "alone. **area**: the claimed ROA's area (outside the ball), mean ± std over the "
+        "stop rule (ours, ours-t, ours-l, lsnnc: no violation at any checked point of the "
+        "whole domain, outside the overlooked ball where the method leaves one; nlc, ulc: "
+        "V >= 0 and V' <= 0 on the disc between the ball and the largest disc inside the "
+        "domain, as their code checks), confirmed on the dense grid for the returned model; "
+        "for ours, whose loop goes on to grow the ROA, the returned model's ROA claim held on "
+        "the dense grid and the sound verifier proved its level (lyap returns only a proven "
+        "model). lqr trains nothing: its success is its ROA claim on the dense grid. **area**: the "
+        "claimed ROA's area (outside the ball), mean ± std over the "
         "successes. **proven**: the sound verifier proved asymptotic stability on the claimed "
         "{V <= rho} (within 1 % of rho); **proven area** over those. **whole**: the ROA "
-        "verified on the dense grid with the ball checked too. A grid check is not a proof "
+        "verified on the dense grid with the ball checked too; **domain**: no violation "
+        "anywhere in the box, ball included (lyap's strict criterion). A grid check is not a proof "
         "between grid points; the proven column is. The paper's columns are its Tables II and "
         "III (its cases, its hardware).\n";
 
@@ -215,8 +220,8 @@ Report WriteReport(const std::vector<ResultRecord>& records, const ReportOptions
       system = key.system;
       md << "\n### " << system
          << "\n\n| method | shaping | settings | cases | success | paper | "
-            "area | paper | proven | proven area | whole |\n|---|---|---|---|---|---|---|---|---|"
-            "---|---|\n";
+            "area | paper | proven | proven area | whole | domain |\n|---|---|---|---|---|---|---|"
+            "---|---|---|---|---|\n";
     }
     const auto paper =
         key.settings.empty() ? PaperFiguresFor(key.system, key.method, key.shaping) : std::nullopt;
@@ -224,7 +229,8 @@ Report WriteReport(const std::vector<ResultRecord>& records, const ReportOptions
        << (key.settings.empty() ? "paper's" : key.settings) << " | " << s.cases << " | "
        << Percent(s.success, s.cases) << " | " << PaperSuccess(paper) << " | "
        << MeanStd(s.areas, 3) << " | " << PaperArea(paper) << " | " << Percent(s.proven, s.cases)
-       << " | " << MeanStd(s.proven_areas, 3) << " | " << Percent(s.whole, s.cases) << " |\n";
+       << " | " << MeanStd(s.proven_areas, 3) << " | " << Percent(s.whole, s.cases) << " | "
+       << Percent(s.domain, s.cases) << " |\n";
   }
 
   md << "\n## Table II: seconds per case (successful / all)\n\n"

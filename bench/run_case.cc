@@ -55,26 +55,31 @@ json OutcomeJson(const TrainAndCertifyResult& r, bool trains, double proven_area
   } else if (!r.sound_not_applicable.empty()) {
     sound = "not applicable: " + r.sound_not_applicable;
   }
-  return {{"success", (paper_criterion || !trains) && t.certified},
-          {"paper_criterion", paper_criterion},
-          {"certified", t.certified},
-          {"claim_verified", c.verified_outside_ball},
-          {"roa_verified", c.verified},
-          {"domain_verified", c.domain_verified},
-          {"domain_verified_outside_ball", c.domain_verified_outside_ball},
-          {"sound", sound},
-          {"sound_proven", sound_proven},
-          {"rho", c.rho},
-          {"rho_outside_ball", c.rho_outside_ball},
-          {"proven_rho", proven_rho},
-          {"claim_area", c.roa_area_outside_ball},
-          {"roa_area", c.roa_area},
-          {"proven_area", proven_area},
-          {"domain_area", r.certificate.value("domain_area", 0.0)},
-          {"epochs", t.epochs},
-          {"certified_epoch", t.certified_epoch},
-          {"paper_criterion_epoch", t.paper_criterion_epoch},
-          {"stop_reason", t.stop_reason}};
+  return {
+      {"success", (paper_criterion || !trains) && t.certified},
+      {"paper_criterion", paper_criterion},
+      {"certified", t.certified},
+      {"claim_verified", c.verified_outside_ball},
+      {"roa_verified", c.verified},
+      {"domain_verified", c.domain_verified},
+      {"domain_verified_outside_ball", c.domain_verified_outside_ball},
+      // The method's own criterion on the dense grid: NLC's disc where the method checks
+      // one, else the whole domain outside the ball.
+      {"own_criterion", c.disc_outer_radius > 0 ? "disc" : "domain"},
+      {"own_verified", c.disc_outer_radius > 0 ? c.disc_verified : c.domain_verified_outside_ball},
+      {"sound", sound},
+      {"sound_proven", sound_proven},
+      {"rho", c.rho},
+      {"rho_outside_ball", c.rho_outside_ball},
+      {"proven_rho", proven_rho},
+      {"claim_area", c.roa_area_outside_ball},
+      {"roa_area", c.roa_area},
+      {"proven_area", proven_area},
+      {"domain_area", r.certificate.value("domain_area", 0.0)},
+      {"epochs", t.epochs},
+      {"certified_epoch", t.certified_epoch},
+      {"paper_criterion_epoch", t.paper_criterion_epoch},
+      {"stop_reason", t.stop_reason}};
 }
 
 }  // namespace

@@ -199,7 +199,7 @@ TEST_F(BenchTest, ReportStatesTheFilesNumbers) {
   const std::string md = WriteReport(records, {}).markdown;
   // ours, shaping on, the paper's settings: 2 of 3 succeed, areas 40 and 50, one proven.
   EXPECT_NE(md.find("| ours | on | paper's | 3 | 66.67 % | 98.67 % | 45.000 ± 5.000 | 31.32 ± "
-                    "3.47 | 33.33 % | 40.000 ± 0.000 | 66.67 % |"),
+                    "3.47 | 33.33 % | 40.000 ± 0.000 | 66.67 % | 0.00 % |"),
             std::string::npos)
       << md;
   // Table II: seconds over the successes (2, 3) and over all (2, 3, 4).

@@ -11,11 +11,11 @@
 #include "core/math/riccati.h"
 #include "core/systems/system_registry.h"
 #include "tests/test_utilities.h"
-#include "train/losses/lsnnc_loss.h"
 #include "train/loop/baseline_loop.h"
+#include "train/losses/lsnnc_loss.h"
 #include "train/losses/nlc_loss.h"
-#include "train/methods/methods.h"
 #include "train/methods/lsnnc.h"
+#include "train/methods/methods.h"
 #include "train/methods/nlc_trainer.h"
 
 namespace lyap {
@@ -210,6 +210,15 @@ TEST(BaselinesTest, ShortTrainingRunsToAVerdictWithTheBall) {
   // The gain moved from the LQR gain: K is trained.
   const LqrDesign lqr = DesignLqr(Pendulum(), Mat::Identity(2, 2), Mat::Identity(1, 1));
   EXPECT_GT((static_cast<const GainController&>(*r.model.controller).K() - lqr.K).norm(), 1e-6);
+  // NLC's own stop rule: the disc up to the largest one inside the domain ([-4, 4]^2: 4).
+  o.baseline_criterion = "disc";
+  const TrainResult own = TrainNlc(Pendulum(), o);
+  EXPECT_EQ(own.certificate.disc_outer_radius, 4.0);
+  EXPECT_GT(own.certificate.disc_points, 0);
+  EXPECT_EQ(own.certified, own.certificate.disc_verified);
+  o.baseline_criterion = "box";
+  EXPECT_THROW(TrainNlc(Pendulum(), o), InputError);
+  o.baseline_criterion = "domain";
   o.controller = "clf_bounded";
   EXPECT_THROW(TrainNlc(Pendulum(), o), InputError);
 
@@ -300,8 +309,8 @@ TEST(BaselinesTest, LoopKeepsReplacingCounterexamplesAndRetriesFromTheSameStart)
   o.quiet = true;
   const Vec theta0 = (Vec(1) << 1.0).finished();
   Vec theta = theta0;
-  std::vector<Mat> seen;       // the training set of every loss call
-  std::vector<Vec> restarts;   // every set_parameters argument
+  std::vector<Mat> seen;      // the training set of every loss call
+  std::vector<Vec> restarts;  // every set_parameters argument
   BaselineLearner learner;
   learner.parameters = [&] { return theta; };
   learner.set_parameters = [&](const Vec& t) {

@@ -49,6 +49,64 @@ TEST(GridVerifierTest, CertifiesKnownGoodQuadraticClf) {
   EXPECT_NEAR(s.roa_fraction, s.roa_area / 4.0, 1e-12);
 }
 
+// s' = (|s|^2 - R^2)(|s|^2 - r0^2) s on [-1, 1]^2: V = |s|^2 decreases exactly on the annulus
+// r0 < |s| < R, and rises inside the ball and in the box's corners.
+class AnnulusSystem final : public testing::CubeTestSystem<AnnulusSystem> {
+ public:
+  AnnulusSystem(double r0, double R) : CubeTestSystem(2, 1, 1.0, 1.0), r0_(r0), R_(R) {}
+  std::string name() const override { return "annulus"; }
+  template <typename T>
+  void Dynamics(const T* s, T* f, T* g) const {
+    const T r2 = s[0] * s[0] + s[1] * s[1];
+    const T k = (r2 - R_ * R_) * (r2 - r0_ * r0_);
+    f[0] = k * s[0];
+    f[1] = k * s[1];
+    g[0] = T(0.0);
+    g[1] = T(1.0);
+  }
+
+ private:
+  double r0_, R_;
+};
+
+// NLC's own criterion (V >= 0, V' <= 0 on r0 <= |s| <= R) accepts a CLF valid only on that
+// disc; lyap's (the whole box outside the ball) rejects it, and a larger disc fails with
+// counterexamples inside it.
+TEST(GridVerifierTest, DiscCriterionAcceptsACertificateValidOnlyOnItsDisc) {
+  const Problem p = Problem::Default(std::make_shared<AnnulusSystem>(0.2, 0.9));
+  const QuadraticClf clf(Mat::Identity(2, 2), p.s_star);
+  const LqrController zero(Mat::Zero(1, 2), p.input_bounds, p.u_star);
+  const ClosedLoop loop(p, clf, zero);
+  GridVerifierOptions o;
+  o.spacing = 0.01;
+  o.random_points = 0;
+  o.overlooked_radius = 0.2;
+  o.disc_outer_radius = 0.85;
+  const GridVerificationSummary s = GridVerifier(o).Verify(loop);
+  EXPECT_TRUE(s.disc_verified);
+  EXPECT_EQ(s.disc_violations, 0);
+  EXPECT_GT(s.disc_points, 10000);
+  EXPECT_FALSE(s.domain_verified_outside_ball);  // the corners
+  EXPECT_GT(s.violations - s.ball_violations, 0);
+
+  o.disc_outer_radius = 1.0;
+  const GridVerificationSummary wide = GridVerifier(o).Verify(loop);
+  EXPECT_FALSE(wide.disc_verified);
+  ASSERT_GT(wide.disc_counterexamples.cols(), 0);
+  EXPECT_EQ(wide.disc_counterexamples.cols(), wide.disc_violations);
+  for (long j = 0; j < wide.disc_counterexamples.cols(); ++j) {
+    const double r = wide.disc_counterexamples.col(j).norm();
+    EXPECT_GE(r, 0.9 - 1e-9);
+    EXPECT_LE(r, 1.0 + 1e-12);
+  }
+  o.disc_outer_radius = 0.1;  // inside the ball
+  EXPECT_THROW(GridVerifier{o}, InputError);
+  o.disc_outer_radius = 0.0;  // off: nothing stated
+  const GridVerificationSummary off = GridVerifier(o).Verify(loop);
+  EXPECT_FALSE(off.disc_verified);
+  EXPECT_EQ(off.disc_points, 0);
+}
+
 // A "fake" certificate in the sense of the paper's Fig. 4: V = |s|^2 rises in a bump of
 // width 0.05 at s* itself, so it is a Lyapunov function only outside a ball. NLC-style
 // verification with an overlooked ball of radius 0.1 passes; the whole domain does not.

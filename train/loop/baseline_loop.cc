@@ -26,6 +26,16 @@ TrainResult RunBaselineLoop(const Problem& problem, const TrainerOptions& option
   GridVerifierOptions dense_options = CheckOptions(options, n, CheckLevel::kDense);
   dense_options.cancel = cancel;
   dense_options.max_counterexamples = options.max_train_counterexamples;
+  // The stop rule: the method's own criterion on the disc, or lyap's on the whole domain.
+  const bool disc = options.baseline_criterion == "disc";
+  check_options.disc_outer_radius = dense_options.disc_outer_radius =
+      DiscOuterRadius(options, problem);
+  auto met = [&](const GridVerificationSummary& s) {
+    return disc ? s.disc_verified : s.domain_verified_outside_ball;
+  };
+  auto refuting_points = [&](const GridVerificationSummary& s) -> const Mat& {
+    return disc ? s.disc_counterexamples : s.counterexamples;
+  };
 
   Mat train_set =
       SampleBox(problem.domain, static_cast<int>(options.baseline_samples), options.seed);
@@ -68,30 +78,31 @@ TrainResult RunBaselineLoop(const Problem& problem, const TrainerOptions& option
       rec.phase = TrainingPhase::kFind;
       if (local % options.baseline_verify_every == 0) {
         const Model current = model();
-        const GridVerificationSummary s =
-            GridVerifier(check_options).Verify(current.closed_loop());
+        const GridVerificationSummary s = GridVerifier(check_options).Verify(current.closed_loop());
         rec.checked = true;
         rec.check_violations = s.violations - s.ball_violations;
         rec.check_rho = s.rho_outside_ball;
         rec.check_area = s.roa_area_outside_ball;
-        if (s.domain_verified_outside_ball) {
+        if (met(s)) {
           const GridVerificationSummary d =
               GridVerifier(dense_options).Verify(current.closed_loop());
           Mat refuting(n, 0);
-          const bool accepted = d.domain_verified_outside_ball &&
-                                (!options.accept || options.accept(current, d, &refuting));
-          result.refuted_models += d.domain_verified_outside_ball && !accepted;
+          const bool accepted =
+              met(d) && (!options.accept || options.accept(current, d, &refuting));
+          result.refuted_models += met(d) && !accepted;
           if (accepted) {
             result.certified = true;
             result.certificate = d;
             result.certified_epoch = epoch;
             result.paper_criterion_epoch = epoch;
-            result.stop_reason = "valid outside the overlooked ball (NLC's stop rule)";
+            result.stop_reason =
+                disc ? "the method's own criterion met on its disc (NLC's stop rule)"
+                     : "valid outside the overlooked ball (NLC's stop rule)";
           } else {
-            add_counterexamples(d.domain_verified_outside_ball ? refuting : d.counterexamples);
+            add_counterexamples(met(d) ? refuting : refuting_points(d));
           }
         } else {
-          add_counterexamples(s.counterexamples);
+          add_counterexamples(refuting_points(s));
         }
       }
       rec.train_points = train_set.cols();

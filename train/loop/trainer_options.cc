@@ -1,5 +1,6 @@
 #include "train/loop/trainer_options.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -163,6 +164,11 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
       Integer("baseline_counterexamples_per_check",
               "nlc/ulc/lsnnc: counterexamples a check adds (the oldest go past the cap)",
               LYAP_FIELD(baseline_counterexamples_per_check)),
+      {"baseline_criterion", "nlc/ulc/lsnnc: stop rule, domain (lyap's) or disc (NLC's code)",
+       [](TrainerOptions& o, const std::string& t) { o.baseline_criterion = t; },
+       [](const TrainerOptions& o) { return o.baseline_criterion; }},
+      Real("disc_outer_radius", "disc criterion: outer radius, 0 = the largest disc in the domain",
+           LYAP_FIELD(disc_outer_radius)),
       Integer("baseline_attempts",
               "nlc/ulc/lsnnc: attempts, each from the same initialisation, keeping the "
               "counterexamples",
@@ -272,6 +278,9 @@ void TrainerOptions::Validate() const {
   non_negative("lsnnc_decay", lsnnc.decay);
   non_negative("lsnnc_positivity", lsnnc.positivity);
   non_negative("nlc_w_positive", nlc_loss.w_positive);
+  non_negative("disc_outer_radius", disc_outer_radius);
+  if (baseline_criterion != "domain" && baseline_criterion != "disc")
+    throw InputError("option baseline_criterion must be domain or disc, is " + baseline_criterion);
   non_negative("nlc_w_vdot", nlc_loss.w_vdot);
   non_negative("nlc_vdot_margin", nlc_loss.vdot_margin);
   non_negative("nlc_w_tune", nlc_loss.w_tune);
@@ -365,6 +374,13 @@ GridVerifierOptions CheckOptions(const TrainerOptions& options, int state_dim, C
     UseSampledCheck(o, dense ? options.verify_points : options.check_points, dense ? 1 : 2);
   }
   return o;
+}
+
+double DiscOuterRadius(const TrainerOptions& options, const Problem& problem) {
+  if (options.baseline_criterion != "disc") return 0.0;
+  if (options.disc_outer_radius > 0.0) return options.disc_outer_radius;
+  return std::min((problem.s_star - problem.domain.lo).minCoeff(),
+                  (problem.domain.hi - problem.s_star).minCoeff());
 }
 
 }  // namespace lyap

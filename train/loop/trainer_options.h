@@ -58,6 +58,13 @@ struct TrainerOptions {
   // Attempts of the baselines' loop, each of at most baseline_max_epochs: an attempt after the
   // first restarts from the same initialisation and keeps the counterexamples found (NLC: 2).
   int baseline_attempts = 1;
+  // What the baselines' loop stops on: "domain" (lyap's: no violation anywhere in the box
+  // outside the ball, V > V(s*), V' < 0) or "disc" (NLC's and ULC's code: V >= 0, V' <= 0 on
+  // overlooked_radius <= |s - s*| <= disc_outer_radius; GridVerifierOptions). The certificate
+  // states both either way.
+  std::string baseline_criterion = "domain";
+  // The disc's outer radius; 0: the largest disc about s* inside the domain.
+  double disc_outer_radius = 0.0;
   // NLC and ULC (train/methods/nlc_trainer.h): V = phi(s), one hidden tanh layer of nlc_hidden
   // units and a tanh output (NLC: 6), and their loss weights.
   int nlc_hidden = 6;
@@ -152,6 +159,10 @@ Mat TrainingPoints(const TrainerOptions& options, const Box& domain);
 // or the dense one that certifies (verify_spacing + random_points, or verify_points).
 enum class CheckLevel { kLoop, kDense };
 GridVerifierOptions CheckOptions(const TrainerOptions& options, int state_dim, CheckLevel level);
+// The disc criterion's outer radius for `problem` (TrainerOptions::disc_outer_radius, 0
+// resolved to the largest disc about s* inside the domain), or 0 unless
+// baseline_criterion = "disc".
+double DiscOuterRadius(const TrainerOptions& options, const Problem& problem);
 
 // One row per option: its config name, a sentence, and how to read and write it as text.
 struct TrainerOptionInfo {

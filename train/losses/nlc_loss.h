@@ -13,7 +13,7 @@ namespace lyap {
 
 struct NlcLossOptions {
   double w_positive = 1.0;  // NLC: relu(-V); ULC's path following has no such term
-  double w_vdot = 1.5;  // NLC: 1.5 relu(L_V + 0.5)
+  double w_vdot = 1.5;      // NLC: 1.5 relu(L_V + 0.5)
   double vdot_margin = 0.5;
   double w_tune = 2.2;  // NLC's circle-tuning term 2.2 (|x| - 6 V)^2
   double tune_alpha = 6.0;

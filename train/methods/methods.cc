@@ -31,14 +31,16 @@ Settings Join(Settings a, const Settings& b) {
 
 // NLC's loop (its code: 500 uniform samples, Adam at 0.01, a falsifier call every 10
 // iterations adding 10 points per counterexample, 2000 iterations, a second attempt from the
-// same initialisation); ULC's code keeps NLC's loop.
+// same initialisation, stopping when V >= 0 and V' <= 0 hold on its disc); ULC's code keeps
+// NLC's loop.
 Settings NlcLoop(const Settings& extra) {
   return Join({{"baseline_samples", "500"},
                {"lr", "0.01"},
                {"baseline_verify_every", "10"},
                {"baseline_counterexamples_per_check", "10"},
                {"baseline_max_epochs", "2000"},
-               {"baseline_attempts", "2"}},
+               {"baseline_attempts", "2"},
+               {"baseline_criterion", "disc"}},
               extra);
 }
 
@@ -74,22 +76,20 @@ const std::vector<MethodEntry>& Methods() {
        /*has_shaping_term=*/false},
       {"nlc",
        "neural Lyapunov control (Chang et al. 2019): tanh MLP V, trained (clipped) LQR controller",
-       NlcLoop(Settings{{"controller", "lqr"}}),
-       TrainNlc,
+       NlcLoop(Settings{{"controller", "lqr"}}), TrainNlc,
        /*trains=*/true,
        /*has_shaping_term=*/false,
        PerSystem{{"pendulum", NlcRisk("1.5", "0.5", "2.2", "6", "1")},
-        {"path_following", NlcRisk("2", "0.8", "1.5", "1", "1.2")}}},
+                 {"path_following", NlcRisk("2", "0.8", "1.5", "1", "1.2")}}},
       {"ulc",
        "unknown Lyapunov control (Zhou et al. 2022): as nlc with a trained tanh-LQR controller",
-       NlcLoop(Settings{{"controller", "tanh_lqr"}}),
-       TrainNlc,
+       NlcLoop(Settings{{"controller", "tanh_lqr"}}), TrainNlc,
        /*trains=*/true,
        /*has_shaping_term=*/false,
        PerSystem{{"pendulum", Join(NlcRisk("1.5", "0.2", "2.2", "6", "1"),
                                    Settings{{"baseline_max_epochs", "3000"}})},
-        {"path_following",
-         Join(NlcRisk("1.2", "0.2", "0.5", "1", "1.2"), Settings{{"nlc_w_positive", "0"}})}}},
+                 {"path_following", Join(NlcRisk("1.2", "0.2", "0.5", "1", "1.2"),
+                                         Settings{{"nlc_w_positive", "0"}})}}},
       {"lsnnc",
        "Lyapunov-stable neural network control (Dai et al. 2021): ReLU networks for V and u",
        {},

@@ -46,7 +46,8 @@ const MethodEntry& FindMethod(const std::string& name);
 double OverlookedRadius(const SystemEntry& system, const std::string& method);
 
 // lyap's defaults, then the system's training defaults, then the method's options, its
-// options for that system and its overlooked radius (a config file and flags come after, in the front end).
+// options for that system and its overlooked radius (a config file and flags come after, in the
+// front end).
 TrainerOptions MethodTrainerOptions(const SystemEntry& system, const MethodEntry& method);
 
 // Runs the method's loop; the returned model records the method and its ball.

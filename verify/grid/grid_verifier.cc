@@ -22,6 +22,11 @@ void GridVerifierOptions::Validate() const {
   if (!std::isfinite(overlooked_radius) || overlooked_radius < 0.0)
     throw InputError(
         StrCat("grid verifier: overlooked_radius = ", overlooked_radius, " must be >= 0"));
+  if (!std::isfinite(disc_outer_radius) || disc_outer_radius < 0.0 ||
+      (disc_outer_radius > 0.0 && disc_outer_radius < overlooked_radius))
+    throw InputError(StrCat(
+        "grid verifier: disc_outer_radius = ", disc_outer_radius,
+        " must be 0 (no disc criterion) or at least overlooked_radius = ", overlooked_radius));
   if (block_size < 1 || block_size > 1 << 16)
     throw InputError(StrCat("grid verifier: block_size = ", block_size, " must be in [1, 65536]"));
   if (max_counterexamples < 0) throw InputError("grid verifier: max_counterexamples must be >= 0");
@@ -63,6 +68,8 @@ struct BlockStats {
   std::vector<double> random_V;  // V at this block's random points (for the sampled volume)
   double max_vdot = -1e300, min_v = 1e300, min_v_boundary = 1e300, min_v_violation = 1e300;
   int64_t ball_violations = 0;
+  int64_t disc_points = 0;
+  std::vector<int64_t> disc_violating;     // the disc criterion's violations
   double min_v_violation_outside = 1e300;  // at violating points outside the overlooked ball
   int64_t argmax_vdot = -1, argmin_v = -1, argmin_v_boundary = -1;
   std::vector<int64_t> violating;
@@ -120,6 +127,7 @@ struct PassContext {
   const GridVerifierOptions& options;
   int threads;
   double v_star, ball2;
+  double disc2;  // disc_outer_radius^2, 0: no disc criterion
 };
 
 std::vector<BlockStats> CheckRange(const PassContext& ctx, int64_t begin, int64_t end,
@@ -162,6 +170,13 @@ std::vector<BlockStats> CheckRange(const PassContext& ctx, int64_t begin, int64_
         const double inf = std::numeric_limits<double>::infinity();
         const double vd = std::isnan(V_dot[c]) ? inf : V_dot[c];
         const double v = std::isnan(V[c]) ? -inf : V[c];
+        if (ctx.disc2 > 0.0) {
+          const double r2 = (S.col(c) - problem.s_star).squaredNorm();
+          if (r2 >= ctx.ball2 && r2 <= ctx.disc2) {
+            ++st.disc_points;
+            if (!(v >= 0.0) || !(vd <= 0.0)) st.disc_violating.push_back(idx);
+          }
+        }
         const bool bad_vdot = !(vd < 0.0);
         const bool bad_v = !(v > ctx.v_star);
         if (st.argmax_vdot < 0 || vd > st.max_vdot) st.max_vdot = vd, st.argmax_vdot = idx;
@@ -210,6 +225,8 @@ Totals Merge(const std::vector<BlockStats>& stats) {
       out.min_v_boundary = st.min_v_boundary, t.argmin_b = st.argmin_v_boundary;
     out.min_v_violation = std::fmin(out.min_v_violation, st.min_v_violation);
     out.ball_violations += st.ball_violations;
+    out.disc_points += st.disc_points;
+    out.disc_violations += static_cast<int64_t>(st.disc_violating.size());
     t.min_v_violation_outside = std::fmin(t.min_v_violation_outside, st.min_v_violation_outside);
   }
   return t;
@@ -247,9 +264,13 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop, GridLevelDa
   std::vector<double> V_grid(points.grid_size());  // for the area: grid points only
   const double v_star = loop.VAtEquilibrium();
   const double margin = options_.rho_relative_margin;
-  const PassContext ctx{loop,     points,
-                        options_, ResolveThreads(options_.threads),
-                        v_star,   options_.overlooked_radius * options_.overlooked_radius};
+  const PassContext ctx{loop,
+                        points,
+                        options_,
+                        ResolveThreads(options_.threads),
+                        v_star,
+                        options_.overlooked_radius * options_.overlooked_radius,
+                        options_.disc_outer_radius * options_.disc_outer_radius};
 
   std::vector<BlockStats> stats = CheckRange(ctx, 0, points.first_pass_size(), V_grid);
   Box focus_box;
@@ -293,21 +314,28 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop, GridLevelDa
   out.argmin_v_boundary = point(totals.argmin_b);
 
   // Counterexamples: all, or an even subsample, in check-set order.
-  const int64_t total_violations = out.violations;
-  const int64_t keep = std::min(total_violations, options_.max_counterexamples);
-  out.counterexamples.resize(n, keep);
-  if (keep > 0) {
+  auto subsample = [&](int64_t total, const auto& indices_of) {
+    const int64_t keep = std::min(total, options_.max_counterexamples);
+    Mat out_points(n, keep);
     int64_t seen = 0, kept = 0;
     for (const BlockStats& st : stats)
-      for (int64_t idx : st.violating) {
+      for (int64_t idx : indices_of(st)) {
         // Keep violation number `seen` if it is the next of `keep` evenly spaced ones.
-        if (kept < keep && seen * keep / total_violations >= kept) {
-          points.Point(idx, out.counterexamples.col(kept).data());
+        if (kept < keep && seen * keep / total >= kept) {
+          points.Point(idx, out_points.col(kept).data());
           ++kept;
         }
         ++seen;
       }
-  }
+    return out_points;
+  };
+  out.counterexamples = subsample(
+      out.violations, [](const BlockStats& st) -> const auto& { return st.violating; });
+  out.disc_outer_radius = options_.disc_outer_radius;
+  out.disc_verified =
+      options_.disc_outer_radius > 0.0 && out.disc_points > 0 && out.disc_violations == 0;
+  out.disc_counterexamples = subsample(
+      out.disc_violations, [](const BlockStats& st) -> const auto& { return st.disc_violating; });
 
   GridLevelData local;
   GridLevelData& data = kept ? *kept : local;

@@ -60,6 +60,11 @@ struct GridVerifierOptions {
   // which is what those methods certify; the plain verdict (verified, rho, ...) always checks
   // the whole domain, ball included. 0: no ball (lyap's own method).
   double overlooked_radius = 0.0;
+  // NLC's and ULC's own criterion (their code's check): on the points with
+  // overlooked_radius <= |s - s*| <= disc_outer_radius (Euclidean), V >= 0 and V' <= 0 (V
+  // itself, not V - V(s*); not strict). Stated beside lyap's verdicts (disc_*), which it does
+  // not change. 0: not checked.
+  double disc_outer_radius = 0.0;
   // Refuse grids larger than this (memory: 8 bytes a point for the area count).
   int64_t max_points = int64_t(1) << 28;
   // Refuse more random, boundary and focus points than this in all (memory: 8 bytes each).
@@ -127,6 +132,13 @@ struct GridVerificationSummary {
   double roa_area_outside_ball = 0.0;
   bool verified_outside_ball = false;
   bool domain_verified_outside_ball = false;
+  // The disc criterion (GridVerifierOptions::disc_outer_radius > 0): the checked points in the
+  // annulus, those that violate it, the verdict (points checked, none violating) and up to
+  // max_counterexamples of the violations (an even subsample), for a loop that trains on it.
+  double disc_outer_radius = 0.0;
+  int64_t disc_points = 0, disc_violations = 0;
+  bool disc_verified = false;
+  Mat disc_counterexamples;
 
   double seconds = 0.0;
   int threads = 0;

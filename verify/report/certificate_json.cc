@@ -87,6 +87,16 @@ json CertificateJson(const Model& model, const GridVerificationSummary& s,
   c["rho_outside_ball"] = JsonNumber(s.rho_outside_ball);
   c["roa_area_outside_ball"] = JsonNumber(s.roa_area_outside_ball);
   c["holds_only_outside_ball"] = s.verified_outside_ball && !s.verified;
+  if (s.disc_outer_radius > 0) {
+    // The method's own criterion (NLC's and ULC's code), beside lyap's verdicts above.
+    c["own_criterion"] = {{"region", StrCat(FormatShort(s.overlooked_radius), " <= |s - s*| <= ",
+                                            FormatShort(s.disc_outer_radius), " (Euclidean)")},
+                          {"conditions", "V >= 0 and dV/dt <= 0"},
+                          {"disc_outer_radius", s.disc_outer_radius},
+                          {"points_checked", s.disc_points},
+                          {"violations", s.disc_violations},
+                          {"verified", s.disc_verified}};
+  }
   c["verifier"] = s.verifier;
   c["statement"] = Statement(s);
   c["spacing"] = ctx.verifier_options.spacing;
@@ -286,6 +296,14 @@ std::string CertificateText(const Model& model, const GridVerificationSummary& s
         s.verified_outside_ball && !s.verified
             ? "\n  WARNING: the certificate holds only outside the ball (a \"fake\" CLF near s*)\n"
             : "\n");
+  if (s.disc_outer_radius > 0)
+    out += StrCat(
+        "  the method's own criterion (V >= 0, dV/dt <= 0 on ", FormatShort(s.overlooked_radius),
+        " <= |s - s*| <= ", FormatShort(s.disc_outer_radius), "): ",
+        s.disc_verified
+            ? "met"
+            : StrCat("NOT met (", s.disc_violations, " of ", s.disc_points, " points violate)"),
+        "; lyap's verdict is the one above\n");
   out += StrCat("  max dV/dt = ", FormatShort(s.max_vdot), ", min V = ", FormatShort(s.min_v),
                 " (s != s*)\n");
   if (p.n() == 2) {
