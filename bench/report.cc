@@ -116,7 +116,8 @@ std::string PaperSuccess(const std::optional<PaperFigures>& p) {
 void Fig5(const std::map<std::string, std::map<double, Stats>>& eta, const ReportOptions& options,
           std::ostringstream& md, Report& report) {
   if (eta.empty()) return;
-  md << "\n## Fig. 5: ROA area and success against eta1 (ours, shaping)\n\n";
+  md << "\n## Fig. 5: ROA area and success against eta1 (ours, shaping)\n\nThe records with "
+        "an eta1 override (the eta1 suite: shaping in both phases, roa_objective = shaping).\n\n";
   std::vector<std::string> pngs;
   const ScratchDirectory scratch;
   std::ostringstream gp;
@@ -175,7 +176,7 @@ Report WriteReport(const std::vector<ResultRecord>& records, const ReportOptions
     if (r.json.contains("threads")) threads.insert(StrCat(r.json["threads"].get<int>()));
     if (r.json.at("status") == "error") errors.push_back(&r);
     const std::string eta1 = OverrideOf(c, "eta1");
-    if (!eta1.empty() && c.method == "ours" && c.shaping && c.overrides.size() == 1) {
+    if (!eta1.empty() && c.method == "ours" && c.shaping) {
       Add(eta[c.system][ParseFiniteNumber("eta1", eta1)], r.json);
       continue;
     }

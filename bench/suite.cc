@@ -134,7 +134,8 @@ std::vector<BenchCase> SuiteCases(const std::string& suite, const SystemRegistry
   } else if (suite == "eta1") {
     for (const char* eta1 : {"0.1", "0.5", "1", "2", "3", "5", "7", "9"})
       for (const auto& [system, params] : grid)
-        AddSeeded(out, {system, params, 0, "ours", true, {{"eta1", eta1}}});
+        AddSeeded(
+            out, {system, params, 0, "ours", true, {{"eta1", eta1}, {"roa_objective", "shaping"}}});
   } else if (suite == "smoke") {
     out = SmokeCases();
   } else {

@@ -38,7 +38,9 @@ std::string CaseLabel(const BenchCase& c);
 //               {ours, ours-t, ours-l, nlc, ulc} x shaping on/off (off only for a method
 //               without a shaping term), lsnnc without shaping, lqr once per parameter case.
 //   paper-ours  ours with shaping over the same 240 cases.
-//   eta1        Fig. 5: ours with shaping, eta1 in {0.1, 0.5, 1, 2, 3, 5, 7, 9}, the same cases.
+//   eta1        Fig. 5: the paper's method (ours, shaping in both phases: roa_objective =
+//               shaping), eta1 in {0.1, 0.5, 1, 2, 3, 5, 7, 9}, the same cases. (lyap's default
+//               grows the ROA with the soft-area objective, on which eta1 has no effect.)
 //   smoke       a few short cases (coarse grids, capped epochs) for the tests.
 const std::vector<std::string>& SuiteNames();
 // Throws InputError naming the suites for an unknown name.
