@@ -20,6 +20,21 @@ GridVerificationSummary VerifyOnGrid(const ClosedLoop& loop, double spacing, int
   return GridVerifier(o).Verify(loop);
 }
 
+// V = |s|^2 without feedback on `system`'s box, on a 0.01 grid with no random points, the
+// overlooked ball and the disc criterion as given.
+GridVerificationSummary VerifyUnitQuadratic(std::shared_ptr<const ControlAffineSystem> system,
+                                            double overlooked_radius, double disc_outer_radius) {
+  const Problem p = Problem::Default(std::move(system));
+  const QuadraticClf clf(Mat::Identity(2, 2), p.s_star);
+  const LqrController zero(Mat::Zero(1, 2), p.input_bounds, p.u_star);
+  GridVerifierOptions o;
+  o.spacing = 0.01;
+  o.random_points = 0;
+  o.overlooked_radius = overlooked_radius;
+  o.disc_outer_radius = disc_outer_radius;
+  return GridVerifier(o).Verify(ClosedLoop(p, clf, zero));
+}
+
 TEST(GridVerifierTest, CertifiesKnownGoodQuadraticClf) {
   const Model c = testing::LinearLqrModel();
   const ClosedLoop loop = c.closed_loop();
@@ -73,24 +88,15 @@ class AnnulusSystem final : public testing::CubeTestSystem<AnnulusSystem> {
 // disc; lyap's (the whole box outside the ball) rejects it, and a larger disc fails with
 // counterexamples inside it.
 TEST(GridVerifierTest, DiscCriterionAcceptsACertificateValidOnlyOnItsDisc) {
-  const Problem p = Problem::Default(std::make_shared<AnnulusSystem>(0.2, 0.9));
-  const QuadraticClf clf(Mat::Identity(2, 2), p.s_star);
-  const LqrController zero(Mat::Zero(1, 2), p.input_bounds, p.u_star);
-  const ClosedLoop loop(p, clf, zero);
-  GridVerifierOptions o;
-  o.spacing = 0.01;
-  o.random_points = 0;
-  o.overlooked_radius = 0.2;
-  o.disc_outer_radius = 0.85;
-  const GridVerificationSummary s = GridVerifier(o).Verify(loop);
+  const auto annulus = std::make_shared<AnnulusSystem>(0.2, 0.9);
+  const GridVerificationSummary s = VerifyUnitQuadratic(annulus, 0.2, 0.85);
   EXPECT_TRUE(s.disc_verified);
   EXPECT_EQ(s.disc_violations, 0);
   EXPECT_GT(s.disc_points, 10000);
   EXPECT_FALSE(s.domain_verified_outside_ball);  // the corners
   EXPECT_GT(s.violations - s.ball_violations, 0);
 
-  o.disc_outer_radius = 1.0;
-  const GridVerificationSummary wide = GridVerifier(o).Verify(loop);
+  const GridVerificationSummary wide = VerifyUnitQuadratic(annulus, 0.2, 1.0);
   EXPECT_FALSE(wide.disc_verified);
   ASSERT_GT(wide.disc_counterexamples.cols(), 0);
   EXPECT_EQ(wide.disc_counterexamples.cols(), wide.disc_violations);
@@ -99,10 +105,8 @@ TEST(GridVerifierTest, DiscCriterionAcceptsACertificateValidOnlyOnItsDisc) {
     EXPECT_GE(r, 0.9 - 1e-9);
     EXPECT_LE(r, 1.0 + 1e-12);
   }
-  o.disc_outer_radius = 0.1;  // inside the ball
-  EXPECT_THROW(GridVerifier{o}, InputError);
-  o.disc_outer_radius = 0.0;  // off: nothing stated
-  const GridVerificationSummary off = GridVerifier(o).Verify(loop);
+  EXPECT_THROW(VerifyUnitQuadratic(annulus, 0.2, 0.1), InputError);            // inside the ball
+  const GridVerificationSummary off = VerifyUnitQuadratic(annulus, 0.2, 0.0);  // not stated
   EXPECT_FALSE(off.disc_verified);
   EXPECT_EQ(off.disc_points, 0);
 }
@@ -111,16 +115,8 @@ TEST(GridVerifierTest, DiscCriterionAcceptsACertificateValidOnlyOnItsDisc) {
 // width 0.05 at s* itself, so it is a Lyapunov function only outside a ball. NLC-style
 // verification with an overlooked ball of radius 0.1 passes; the whole domain does not.
 TEST(GridVerifierTest, OverlookedBallFlagsACertificateThatHoldsOnlyOutsideIt) {
-  const Problem p =
-      Problem::Default(std::make_shared<testing::BumpSystem>(Vec::Zero(2), 0.05, 2.0));
-  const QuadraticClf clf(Mat::Identity(2, 2), p.s_star);
-  const LqrController zero(Mat::Zero(1, 2), p.input_bounds, p.u_star);
-  const ClosedLoop loop(p, clf, zero);
-  GridVerifierOptions o;
-  o.spacing = 0.01;
-  o.random_points = 0;
-  o.overlooked_radius = 0.1;
-  const GridVerificationSummary ball = GridVerifier(o).Verify(loop);
+  const auto bump = std::make_shared<testing::BumpSystem>(Vec::Zero(2), 0.05, 2.0);
+  const GridVerificationSummary ball = VerifyUnitQuadratic(bump, 0.1, 0.0);
   // V' > 0 exactly where |s| < 0.05 sqrt(ln 2) = 0.0416: all inside the ball.
   EXPECT_GT(ball.ball_violations, 0);
   EXPECT_EQ(ball.ball_violations, ball.violations);
@@ -132,15 +128,13 @@ TEST(GridVerifierTest, OverlookedBallFlagsACertificateThatHoldsOnlyOutsideIt) {
   EXPECT_FALSE(ball.domain_verified);
   EXPECT_LT(ball.rho, 0.0416 * 0.0416);
   // Without a ball the plain verdict is the same and the outside-ball claim coincides with it.
-  o.overlooked_radius = 0.0;
-  const GridVerificationSummary plain = GridVerifier(o).Verify(loop);
+  const GridVerificationSummary plain = VerifyUnitQuadratic(bump, 0.0, 0.0);
   EXPECT_EQ(plain.ball_violations, 0);
   EXPECT_EQ(plain.rho, ball.rho);
   EXPECT_EQ(plain.violations, ball.violations);
   EXPECT_EQ(plain.verified_outside_ball, plain.verified);
   EXPECT_EQ(plain.rho_outside_ball, plain.rho);
-  o.overlooked_radius = -1.0;
-  EXPECT_THROW(GridVerifier{o}, InputError);
+  EXPECT_THROW(VerifyUnitQuadratic(bump, -1.0, 0.0), InputError);
 }
 
 // A verdict lowered from its kept data equals a fresh verification capped at that level,
