@@ -1,5 +1,7 @@
 #include "core/control/controller.h"
 
+#include <limits>
+
 #include <cmath>
 
 #include "core/base/error.h"
@@ -140,10 +142,13 @@ void GainController::set_K(const Mat& K) {
   K_ = K;
 }
 
-LqrController::LqrController(Mat K, const Box& input_bounds, const Vec& u_star)
+LqrController::LqrController(Mat K, const Box& input_bounds, const Vec& u_star, bool clipped)
     : GainController(std::move(K), input_bounds.dim()),
-      lo_(input_bounds.lo - u_star),
-      hi_(input_bounds.hi - u_star) {}
+      lo_(clipped ? Vec(input_bounds.lo - u_star)
+                  : Vec::Constant(input_bounds.dim(), -std::numeric_limits<double>::infinity())),
+      hi_(clipped ? Vec(input_bounds.hi - u_star)
+                  : Vec::Constant(input_bounds.dim(), std::numeric_limits<double>::infinity())),
+      clipped_(clipped) {}
 
 void LqrController::Shape(int i, double z, double& u, double& slope) const {
   u = Clip(z, lo_[i], hi_[i]);

@@ -27,6 +27,9 @@ class Controller {
   virtual ~Controller() = default;
   virtual std::string kind() const = 0;
   virtual int input_dim() const = 0;
+  // Whether u stays inside the problem's input bounds everywhere (every law here but NLC's
+  // unclipped u* + K ds); a certificate states it.
+  virtual bool respects_input_bounds() const { return true; }
   // u_tilde = u - u* at ds = s - s*, given a and c (m entries). Writes m entries; fills
   // `partials` when non-null. Must not allocate.
   virtual void Compute(const double* ds, double a, const double* c, double* u_tilde,
@@ -138,8 +141,11 @@ class GainController : public Controller {
 // u = clip(u* + K (s - s*), u_min, u_max): the LQR law (ours-l, LQR baseline, NLC).
 class LqrController final : public GainController {
  public:
-  LqrController(Mat K, const Box& input_bounds, const Vec& u_star);
-  std::string kind() const override { return "lqr"; }
+  // clipped = false: u = u* + K (s - s*) as NLC's code has it, ignoring the input bounds (kind
+  // "lqr_unbounded"); a certificate for it says so (verify/report/certificate_json.h).
+  LqrController(Mat K, const Box& input_bounds, const Vec& u_star, bool clipped = true);
+  std::string kind() const override { return clipped_ ? "lqr" : "lqr_unbounded"; }
+  bool respects_input_bounds() const override { return clipped_; }
   void Compute(const double* ds, double a, const double* c, double* u_tilde,
                ControlPartials* partials) const override;
   void ComputeAD(const ADScalar* ds, const ADScalar& a, const ADScalar* c,
@@ -151,7 +157,8 @@ class LqrController final : public GainController {
   void Shape(int i, double z, double& u, double& slope) const override;
 
  private:
-  Vec lo_, hi_;
+  Vec lo_, hi_;  // +-infinity when not clipped
+  bool clipped_;
 };
 
 // The paper's ours-t law:

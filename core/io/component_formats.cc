@@ -90,6 +90,15 @@ std::vector<ControllerFormat>& MutableControllerFormats() {
          return std::make_unique<LqrController>(r.at("K").matrix(p.m(), p.n()), p.input_bounds,
                                                 p.u_star);
        }},
+      {"lqr_unbounded",
+       [](const Controller& c) {
+         return json{{"K", ToJson(As<LqrController>(c).K())}};
+       },
+       [](const JsonReader& r, const Problem& p) -> std::unique_ptr<Controller> {
+         r.only({"kind", "K"});
+         return std::make_unique<LqrController>(r.at("K").matrix(p.m(), p.n()), p.input_bounds,
+                                                p.u_star, /*clipped=*/false);
+       }},
       {"tanh_lqr",
        [](const Controller& c) {
          const auto& t = As<TanhLqrController>(c);

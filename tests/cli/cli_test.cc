@@ -439,7 +439,7 @@ TEST_F(CliTest, MethodsRecordThemselves) {
                         Case{"path_following", "ours-l", "sos", "lqr", 0.1},
                         Case{"pendulum", "lqr", "quadratic", "lqr", 0.0},
                         Case{"path_following", "ours", "sos", "clf_bounded", 0.0},
-                        Case{"path_following", "nlc", "mlp", "lqr", 0.1},
+                        Case{"path_following", "nlc", "mlp", "lqr_unbounded", 0.1},
                         Case{"pendulum", "ulc", "mlp", "tanh_lqr", 0.2},
                         Case{"path_following", "lsnnc", "mlp", "network", 0.0}}) {
     const std::string dir = Path(std::string(c.system) + "_" + c.method);
@@ -451,6 +451,11 @@ TEST_F(CliTest, MethodsRecordThemselves) {
     EXPECT_EQ(cert["method"], c.method);
     EXPECT_EQ(cert["clf"], c.clf);
     EXPECT_EQ(cert["controller"], c.controller);
+    // Only NLC's law leaves the input bounds, and its certificate says so.
+    EXPECT_EQ(cert["controller_respects_input_bounds"].get<bool>(),
+              std::string(c.controller) != "lqr_unbounded");
+    const bool nlc_style = std::string(c.method) == "nlc" || std::string(c.method) == "ulc";
+    EXPECT_EQ(cert.contains("own_criterion"), nlc_style) << c.method;  // NLC's disc check
     EXPECT_EQ(cert["overlooked_radius"].get<double>(), c.radius) << c.method;
     for (const char* key : {"verified_outside_ball", "rho_outside_ball", "ball_violations",
                             "holds_only_outside_ball"})

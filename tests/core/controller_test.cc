@@ -3,6 +3,8 @@
 #include "core/base/error.h"
 #include "core/control/closed_loop.h"
 #include "core/control/controller.h"
+#include "core/math/autodiff.h"
+#include "core/math/interval_jet.h"
 #include "core/systems/system_registry.h"
 #include "tests/test_utilities.h"
 
@@ -133,6 +135,39 @@ TEST(LqrControllersTest, StayInsideBoundsAndVanishAtEquilibrium) {
   tanh_lqr.Compute(zero.data(), 0.0, nullptr, &ut, nullptr);
   EXPECT_EQ(ut, 0.0);
   EXPECT_THROW(TanhLqrController(K, Vec::Constant(1, 4.0), p.input_bounds, p.u_star), InputError);
+}
+
+// NLC's unclipped law: u* + K ds beyond the bounds, its slope 1 everywhere, its AD path and its
+// interval enclosure agree, and it says it does not respect the bounds.
+TEST(LqrControllersTest, UnboundedLawLeavesTheBoundsAndSaysSo) {
+  const Problem p = MakeProblem("pendulum", {});
+  Mat K(1, 2);
+  K << -30.0, -12.0;
+  const LqrController clipped(K, p.input_bounds, p.u_star);
+  const LqrController free(K, p.input_bounds, p.u_star, /*clipped=*/false);
+  EXPECT_EQ(clipped.kind(), "lqr");
+  EXPECT_EQ(free.kind(), "lqr_unbounded");
+  EXPECT_TRUE(clipped.respects_input_bounds());
+  EXPECT_FALSE(free.respects_input_bounds());
+  const Vec ds = (Vec(2) << 3.0, -2.0).finished();  // K ds = -66, beyond |u| <= 20
+  double u_clipped, u_free;
+  clipped.Compute(ds.data(), 0.0, nullptr, &u_clipped, nullptr);
+  free.Compute(ds.data(), 0.0, nullptr, &u_free, nullptr);
+  EXPECT_EQ(u_clipped, -20.0);
+  EXPECT_EQ(u_free, -66.0);
+  double u, slope;
+  free.Shape(0, -66.0, u, slope);
+  EXPECT_EQ(u, -66.0);
+  EXPECT_EQ(slope, 1.0);
+  ADScalar ds_ad[2] = {ADScalar(3.0), ADScalar(-2.0)}, u_ad;
+  free.ComputeAD(ds_ad, ADScalar(0.0), nullptr, &u_ad);
+  EXPECT_EQ(u_ad.value(), -66.0);
+  IntervalJet ds_box[2] = {IntervalJet(Interval(2.9, 3.1)), IntervalJet(Interval(-2.1, -1.9))};
+  IntervalJet u_box;
+  ASSERT_TRUE(free.ComputeBox(ds_box, &u_box));
+  EXPECT_LE(u_box.v.lo, -66.0);
+  EXPECT_GE(u_box.v.hi, -66.0);
+  EXPECT_LT(u_box.v.lo, -20.0);  // not clipped
 }
 
 }  // namespace

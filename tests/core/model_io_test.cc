@@ -203,7 +203,8 @@ namespace {
 // JSON form).
 TEST(ComponentFormatsTest, RegistryNamesKindsAndTakesNewOnes) {
   EXPECT_EQ(ClfKindNames(), "\"sos\", \"mlp\" or \"quadratic\"");
-  EXPECT_EQ(ControllerKindNames(), "\"clf_bounded\", \"lqr\", \"tanh_lqr\" or \"network\"");
+  EXPECT_EQ(ControllerKindNames(),
+            "\"clf_bounded\", \"lqr\", \"lqr_unbounded\", \"tanh_lqr\" or \"network\"");
   EXPECT_THROW(RegisterClfFormat(ClfFormats().front()), InputError);  // name taken
   EXPECT_THROW(RegisterControllerFormat({"half_made", nullptr, nullptr}), InputError);
 

@@ -45,6 +45,13 @@ const std::vector<InitialControllerKind>& InitialControllerKinds() {
                [](const Problem& p) {
                  return std::make_unique<LqrController>(IdentityLqr(p).K, p.input_bounds, p.u_star);
                }),
+      GainKind("lqr_unbounded",
+               "u* + K ds, K from LQR (Q = I, R = I), not clipped: ignores the input bounds "
+               "(NLC's law)",
+               [](const Problem& p) {
+                 return std::make_unique<LqrController>(IdentityLqr(p).K, p.input_bounds, p.u_star,
+                                                        /*clipped=*/false);
+               }),
   };
   return kinds;
 }

@@ -75,8 +75,9 @@ const std::vector<MethodEntry>& Methods() {
        /*trains=*/false,
        /*has_shaping_term=*/false},
       {"nlc",
-       "neural Lyapunov control (Chang et al. 2019): tanh MLP V, trained (clipped) LQR controller",
-       NlcLoop(Settings{{"controller", "lqr"}}), TrainNlc,
+       "neural Lyapunov control (Chang et al. 2019): tanh MLP V, trained LQR controller "
+       "u* + K ds, unclipped as in its code (controller=lqr: the clipped variant)",
+       NlcLoop(Settings{{"controller", "lqr_unbounded"}}), TrainNlc,
        /*trains=*/true,
        /*has_shaping_term=*/false,
        PerSystem{{"pendulum", NlcRisk("1.5", "0.5", "2.2", "6", "1")},

@@ -159,6 +159,11 @@ json CertificateJson(const Model& model, const GridVerificationSummary& s,
       {"input_bounds", {{"lo", ToJson(p.input_bounds.lo)}, {"hi", ToJson(p.input_bounds.hi)}}}};
   c["clf"] = model.clf->kind();
   c["controller"] = model.controller->kind();
+  c["controller_respects_input_bounds"] = model.controller->respects_input_bounds();
+  if (!model.controller->respects_input_bounds())
+    c["statement"] = c["statement"].get<std::string>() +
+                     " The controller is not clipped to the input bounds (NLC's u* + K ds): "
+                     "everything above is for that unbounded law, not for the bounded problem.";
   if (!ctx.training.is_null()) c["training"] = ctx.training;
   return c;
 }
@@ -266,6 +271,10 @@ std::string CertificateText(const Model& model, const GridVerificationSummary& s
   for (const auto& [k, v] : p.system->parameters())
     params += (params.empty() ? "" : ", ") + k + "=" + StrCat(v);
   std::string out = StrCat("system:      ", p.system->name(), " (", params, ")\n");
+  if (!model.controller->respects_input_bounds())
+    out += StrCat("controller:  ", model.controller->kind(),
+                  " is not clipped: it leaves the input bounds, and the verdict is for that "
+                  "unbounded law\n");
   if (s.verifier == "sampled")
     out += StrCat("certificate: ROA ",
                   s.verified ? "NOT REFUTED (no violation found; not a proof)" : "NOT VERIFIED",
