@@ -43,15 +43,34 @@ Mat SimulationStarts(const Model& model, const std::string& from, int count, uin
 
 ModelSimulation SimulateModel(const Model& model, const Mat& starts,
                               const SimulatorOptions& options, const CertifiedRegion& region,
-                              const std::string& starts_description, nlohmann::json context) {
+                              const std::string& starts_description, nlohmann::json context,
+                              const SimulationStream& stream) {
   const Problem& p = model.problem;
   const Simulator simulator(options);
   const bool certified = Certifies(region);
   ModelSimulation out;
   const auto clock = std::chrono::steady_clock::now();
-  out.trajectories = simulator.SimulateMany(model.closed_loop(), starts);
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - clock).count();
+  auto elapsed = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - clock).count();
+  };
+  Simulator::CheckStarts(p, starts);  // all of them before the first chunk
+  const ClosedLoop loop = model.closed_loop();
+  const int64_t total = starts.cols(), chunk = std::max<int64_t>(1, stream.chunk_size);
+  out.trajectories.reserve(static_cast<size_t>(total));
+  for (int64_t first = 0; first < total; first += chunk) {
+    std::vector<Trajectory> part =
+        simulator.SimulateMany(loop, starts.middleCols(first, std::min(chunk, total - first)));
+    if (stream.chunk_done) stream.chunk_done(first, part);
+    for (size_t j = 0; j < part.size(); ++j) {
+      Trajectory& t = part[j];
+      if (first + static_cast<int64_t>(j) >= stream.keep_samples && t.samples.size() > 2)
+        t.samples.erase(t.samples.begin() + 1, t.samples.end() - 1);
+      out.trajectories.push_back(std::move(t));
+    }
+    if (stream.progress)
+      stream.progress(static_cast<int64_t>(out.trajectories.size()), total, elapsed());
+  }
+  const double seconds = elapsed();
   out.start_V.resize(static_cast<long>(out.trajectories.size()));
   for (size_t j = 0; j < out.trajectories.size(); ++j)
     out.start_V[static_cast<long>(j)] = out.trajectories[j].samples.front().V;
@@ -104,11 +123,19 @@ ModelSimulation SimulateModel(const Model& model, const Mat& starts,
   return out;
 }
 
-void WriteSimulationOutputs(const Model& model, const ModelSimulation& simulation,
-                            const std::filesystem::path& dir) {
-  WriteFileAtomically(dir / "trajectories.csv",
-                      TrajectoriesCsv(model.problem, simulation.trajectories));
-  WriteFileAtomically(dir / "simulation.json", simulation.json.dump(2) + "\n");
+ModelSimulation SimulateModelInto(const Model& model, const Mat& starts,
+                                  const SimulatorOptions& options, const CertifiedRegion& region,
+                                  const std::string& starts_description, nlohmann::json context,
+                                  const std::filesystem::path& dir, SimulationStream stream) {
+  TrajectoriesCsvWriter csv(dir / "trajectories.csv", model.problem);
+  stream.chunk_done = [&](int64_t first, const std::vector<Trajectory>& chunk) {
+    for (size_t j = 0; j < chunk.size(); ++j) csv.Append(first + static_cast<int64_t>(j), chunk[j]);
+  };
+  ModelSimulation out =
+      SimulateModel(model, starts, options, region, starts_description, std::move(context), stream);
+  csv.Commit();
+  WriteFileAtomically(dir / "simulation.json", out.json.dump(2) + "\n");
+  return out;
 }
 
 }  // namespace lyap

@@ -4,7 +4,9 @@
 // trajectories, their summary against the certified level (a start inside that does not
 // converge, or along which V rises, contradicts the certificate), the files and the lines
 // the command prints.
+#include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -33,14 +35,29 @@ struct ModelSimulation {
   std::string inconclusive;  // what stopped the inconclusive trajectories; empty when none
 };
 
+// How a large run goes: in chunks of chunk_size trajectories (in parallel within a chunk),
+// each handed to `chunk_done` in order as it finishes (trajectories.csv is written from
+// there), then `progress`; past the first keep_samples trajectories only a trajectory's first
+// and last sample stay in memory.
+struct SimulationStream {
+  int64_t chunk_size = 1024;
+  int64_t keep_samples = 1000;
+  std::function<void(int64_t first, const std::vector<Trajectory>& chunk)> chunk_done;
+  std::function<void(int64_t done, int64_t total, double seconds)> progress;
+};
+
 // `context` goes into simulation.json's "context" beside the region's level and source.
 ModelSimulation SimulateModel(const Model& model, const Mat& starts,
                               const SimulatorOptions& options, const CertifiedRegion& region,
-                              const std::string& starts_description, nlohmann::json context = {});
+                              const std::string& starts_description, nlohmann::json context = {},
+                              const SimulationStream& stream = {});
 
-// trajectories.csv and simulation.json into `dir`, each atomically.
-void WriteSimulationOutputs(const Model& model, const ModelSimulation& simulation,
-                            const std::filesystem::path& dir);
+// Simulates as above into `dir`: trajectories.csv streamed chunk by chunk (a temporary file
+// renamed at the end) and simulation.json written atomically.
+ModelSimulation SimulateModelInto(const Model& model, const Mat& starts,
+                                  const SimulatorOptions& options, const CertifiedRegion& region,
+                                  const std::string& starts_description, nlohmann::json context,
+                                  const std::filesystem::path& dir, SimulationStream stream = {});
 inline const std::vector<std::string> kSimulationOutputNames = {"trajectories.csv",
                                                                 "simulation.json"};
 

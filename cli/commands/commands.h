@@ -103,7 +103,7 @@ struct SimulateArgs {
   int64_t seed = 1;
   double rho = 0.0;
   SimulatorOptions options;
-  bool plot = false;
+  bool plot = false, quiet = false;
   FigureArgs figures;
 };
 void AddSimulate(CLI::App& app, SimulateArgs& args);

@@ -1,4 +1,5 @@
 // lyap simulate: CVODE trajectories of a saved model's closed loop.
+#include <cstdio>
 #include <iostream>
 
 #include "cli/commands/commands.h"
@@ -9,6 +10,9 @@
 #include "verify/simulate_model.h"
 
 namespace lyap::cli {
+
+// Trajectories drawn in the figures, and so kept in memory with all their samples.
+constexpr long kFigureTrajectories = 1000;
 
 int RunSimulate(const SystemRegistry& registry, const SimulateArgs& args) {
   if (args.out.empty()) throw InputError("lyap simulate needs --out DIR");
@@ -39,15 +43,27 @@ int RunSimulate(const SystemRegistry& registry, const SimulateArgs& args) {
   const std::string description = args.from == "roa"   ? "uniform in the certified ROA"
                                   : args.from == "box" ? "uniform in the domain"
                                                        : args.from;
-  const ModelSimulation simulation =
-      SimulateModel(model, starts, args.options, region, description,
-                    {{"model", args.model}, {"from", args.from}, {"seed", args.seed}});
-  WriteSimulationOutputs(model, simulation, out.staging());
+  SimulationStream stream;
+  stream.keep_samples = kFigureTrajectories;
+  if (!args.quiet && starts.cols() > stream.chunk_size)
+    stream.progress = [](int64_t done, int64_t total, double seconds) {
+      std::fprintf(stderr, "[%7.1fs] simulated %lld / %lld trajectories | about %.0f s left\n",
+                   seconds, static_cast<long long>(done), static_cast<long long>(total),
+                   seconds / static_cast<double>(done) * static_cast<double>(total - done));
+    };
+  const ModelSimulation simulation = SimulateModelInto(
+      model, starts, args.options, region, description,
+      {{"model", args.model}, {"from", args.from}, {"seed", args.seed}}, out.staging(), stream);
   std::vector<std::filesystem::path> figures;
-  if (args.plot)
-    for (const auto& f :
-         WriteFigures(model, region, simulation.trajectories, figure_options, out.staging()))
+  if (args.plot) {
+    // The first kFigureTrajectories, whose samples were kept (all of them are in the CSV).
+    const std::vector<Trajectory> drawn(
+        simulation.trajectories.begin(),
+        simulation.trajectories.begin() +
+            std::min<long>(kFigureTrajectories, static_cast<long>(simulation.trajectories.size())));
+    for (const auto& f : WriteFigures(model, region, drawn, figure_options, out.staging()))
       figures.push_back(std::filesystem::path(args.out) / f.filename());
+  }
   out.Commit();
 
   std::cout << simulation.text << "wrote " << args.out << "/trajectories.csv, simulation.json\n";
@@ -67,6 +83,7 @@ void AddSimulate(CLI::App& app, SimulateArgs& args) {
   sim->add_option("--from", args.from,
                   "roa (uniform in the certified ROA, default), box (uniform in the domain), or a "
                   "file of states");
+  sim->add_flag("--quiet,-q", args.quiet, "No progress lines (a run of more than 1024)");
   sim->add_option("--seed", args.seed, "Seed of the sampled initial states (default 1)")
       ->check(WholeIn(0, int64_t(1) << 53));
   sim->add_option("--certificate", args.certificate,

@@ -6,11 +6,16 @@
 
 #include <unsupported/Eigen/MatrixFunctions>
 
+#include <unistd.h>
+
+#include <fstream>
+
 #include "core/base/error.h"
 #include "core/control/controller.h"
 #include "core/systems/system_registry.h"
 #include "tests/test_utilities.h"
 #include "verify/grid/initial_states.h"
+#include "verify/simulate_model.h"
 
 namespace lyap {
 namespace {
@@ -228,6 +233,53 @@ TEST(SimulatorTest, VectorFieldJacobianMatchesFiniteDifferences) {
     }
   }
   EXPECT_GT(checked, 200);  // nearly all of the 240 columns
+}
+
+// A large run in chunks: each chunk reaches the sink in order, progress after each, and past
+// keep_samples only the first and last sample stay in memory while trajectories.csv holds all.
+TEST(SimulatorTest, LargeRunsStreamInChunksAndKeepLittle) {
+  const Model model = testing::LinearLqrModel();
+  const Mat starts = SampleBox(Box(Vec::Constant(2, -0.5), Vec::Constant(2, 0.5)), 7, 3);
+  SimulationStream stream;
+  stream.chunk_size = 3;
+  stream.keep_samples = 2;
+  std::vector<int64_t> firsts, done;
+  std::vector<int64_t> counts(7, -1);
+  stream.chunk_done = [&](int64_t first, const std::vector<Trajectory>& chunk) {
+    firsts.push_back(first);
+    for (size_t j = 0; j < chunk.size(); ++j)
+      counts[static_cast<size_t>(first) + j] = static_cast<int64_t>(chunk[j].samples.size());
+  };
+  stream.progress = [&](int64_t d, int64_t total, double) {
+    EXPECT_EQ(total, 7);
+    done.push_back(d);
+  };
+  CertifiedRegion region;
+  const ModelSimulation sim = SimulateModel(model, starts, {}, region, "box", {}, stream);
+  EXPECT_EQ(firsts, (std::vector<int64_t>{0, 3, 6}));
+  EXPECT_EQ(done, (std::vector<int64_t>{3, 6, 7}));
+  ASSERT_EQ(sim.trajectories.size(), 7u);
+  for (size_t j = 0; j < 7; ++j) {
+    const Trajectory& t = sim.trajectories[j];
+    EXPECT_EQ(t.sample_count, counts[j]);  // the sink saw every sample
+    EXPECT_GT(t.sample_count, 2);
+    EXPECT_EQ(static_cast<int64_t>(t.samples.size()), j < 2 ? t.sample_count : 2) << j;
+  }
+  // Into a directory: one CSV row per recorded sample, and no temporary file left.
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / StrCat("lyap_stream_", ::getpid());
+  std::filesystem::create_directories(dir);
+  const ModelSimulation into = SimulateModelInto(model, starts, {}, region, "box", {}, dir, stream);
+  std::ifstream csv(dir / "trajectories.csv");
+  std::string line;
+  std::vector<int64_t> rows(7, 0);
+  std::getline(csv, line);  // header
+  while (std::getline(csv, line)) ++rows[std::stoul(line.substr(0, line.find(',')))];
+  for (size_t j = 0; j < 7; ++j) EXPECT_EQ(rows[j], into.trajectories[j].sample_count);
+  int files = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) files += !!entry.exists();
+  EXPECT_EQ(files, 2);  // trajectories.csv and simulation.json
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

@@ -1,5 +1,7 @@
 #include "verify/report/simulation_files.h"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <fstream>
 #include <sstream>
@@ -40,19 +42,49 @@ Mat ReadStatesFile(const std::filesystem::path& path, int n) {
   return S;
 }
 
-std::string TrajectoriesCsv(const Problem& problem, const std::vector<Trajectory>& trajectories) {
-  std::string csv = "trajectory,t";
-  for (const auto& name : problem.system->state_names()) csv += "," + name;
-  for (int k = 0; k < problem.m(); ++k) csv += StrCat(",u", k);
-  csv += ",V,V_dot\n";
-  for (size_t j = 0; j < trajectories.size(); ++j)
-    for (const TrajectorySample& s : trajectories[j].samples) {
-      csv += StrCat(j, ",", s.t);
-      for (double x : s.s) csv += StrCat(",", x);
-      for (double u : s.u) csv += StrCat(",", u);
-      csv += StrCat(",", s.V, ",", s.V_dot, "\n");
-    }
-  return csv;
+TrajectoriesCsvWriter::TrajectoriesCsvWriter(std::filesystem::path path, const Problem& problem)
+    : path_(std::move(path)) {
+  temp_ = path_;
+  temp_ += StrCat(".tmp-", ::getpid());
+  file_ = std::fopen(temp_.c_str(), "w");
+  if (!file_) throw InputError("cannot write " + temp_.string());
+  buffer_ = "trajectory,t";
+  for (const auto& name : problem.system->state_names()) buffer_ += "," + name;
+  for (int k = 0; k < problem.m(); ++k) buffer_ += StrCat(",u", k);
+  buffer_ += ",V,V_dot\n";
+}
+
+TrajectoriesCsvWriter::~TrajectoriesCsvWriter() {
+  if (!file_) return;
+  std::fclose(file_);
+  std::error_code ec;
+  std::filesystem::remove(temp_, ec);
+}
+
+void TrajectoriesCsvWriter::Append(int64_t index, const Trajectory& trajectory) {
+  for (const TrajectorySample& s : trajectory.samples) {
+    buffer_ += StrCat(index, ",", s.t);
+    for (double x : s.s) buffer_ += StrCat(",", x);
+    for (double u : s.u) buffer_ += StrCat(",", u);
+    buffer_ += StrCat(",", s.V, ",", s.V_dot, "\n");
+  }
+  if (buffer_.size() < (size_t(1) << 20)) return;
+  if (std::fwrite(buffer_.data(), 1, buffer_.size(), file_) != buffer_.size())
+    throw InputError("cannot write " + temp_.string() + " (disk full?)");
+  buffer_.clear();
+}
+
+void TrajectoriesCsvWriter::Commit() {
+  const bool written = std::fwrite(buffer_.data(), 1, buffer_.size(), file_) == buffer_.size();
+  const bool closed = std::fclose(file_) == 0;
+  file_ = nullptr;
+  std::error_code ec;
+  if (!written || !closed) {
+    std::filesystem::remove(temp_, ec);
+    throw InputError("cannot write " + temp_.string() + " (disk full?)");
+  }
+  std::filesystem::rename(temp_, path_, ec);
+  if (ec) throw InputError("cannot rename " + temp_.string() + " to " + path_.string());
 }
 
 SimulationReport Summarise(const std::vector<Trajectory>& trajectories, const Vec& start_V,
@@ -112,7 +144,7 @@ nlohmann::json SimulationJson(const std::vector<Trajectory>& trajectories, const
                     {"max_abs_u", JsonNumber(t.max_abs_u)},
                     {"steps", t.steps},
                     {"rhs_evaluations", t.rhs_evaluations},
-                    {"samples", t.samples.size()},
+                    {"samples", t.sample_count},
                     {"message", t.message}});
   }
   json out = context;

@@ -1,6 +1,7 @@
 #pragma once
 // The files of `lyap simulate`: initial states read from a file, the trajectories as CSV and
 // simulation.json (options, per-trajectory verdicts, summary; docs/cli.md lists the fields).
+#include <cstdio>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -17,8 +18,25 @@ namespace lyap {
 // line on a wrong count or a non-finite number, or when the file holds no state.
 Mat ReadStatesFile(const std::filesystem::path& path, int n);
 
-// One row per sample: trajectory, t, the states (by name), the inputs u0.., V, V_dot.
-std::string TrajectoriesCsv(const Problem& problem, const std::vector<Trajectory>& trajectories);
+// trajectories.csv, written as a simulation goes: one row per sample (trajectory, t, the states
+// by name, the inputs u0.., V, V_dot), each trajectory appended as it is done, into a temporary
+// file renamed to `path` by Commit (a writer destroyed before that removes it, so a failed run
+// leaves no half file).
+class TrajectoriesCsvWriter {
+ public:
+  TrajectoriesCsvWriter(std::filesystem::path path, const Problem& problem);  // InputError
+  ~TrajectoriesCsvWriter();
+  TrajectoriesCsvWriter(const TrajectoriesCsvWriter&) = delete;
+  TrajectoriesCsvWriter& operator=(const TrajectoriesCsvWriter&) = delete;
+  // The samples of trajectory number `index`; InputError when the file cannot be written.
+  void Append(int64_t index, const Trajectory& trajectory);
+  void Commit();
+
+ private:
+  std::filesystem::path path_, temp_;
+  std::FILE* file_ = nullptr;
+  std::string buffer_;
+};
 
 // What the simulation established. rho > 0: the certified level the starts are compared
 // with (inside: V(s0) <= rho); a trajectory that starts inside and leaves Omega, or along

@@ -253,6 +253,7 @@ Trajectory Simulator::Simulate(const ClosedLoop& loop, const Vec& s0) const {
     }
     traj.max_abs_u = std::max(traj.max_abs_u, sample.u.cwiseAbs().maxCoeff());
     traj.samples.push_back(sample);
+    ++traj.sample_count;
   };
   auto finish = [&](double t, TrajectoryOutcome outcome) {
     traj.outcome = outcome;
@@ -360,8 +361,7 @@ Trajectory Simulator::Simulate(const ClosedLoop& loop, const Vec& s0) const {
   return finish(t, outcome);
 }
 
-std::vector<Trajectory> Simulator::SimulateMany(const ClosedLoop& loop, const Mat& starts) const {
-  const Problem& p = loop.problem();
+void Simulator::CheckStarts(const Problem& p, const Mat& starts) {
   if (starts.rows() != p.n())
     throw InputError(
         StrCat("initial states have ", starts.rows(), " rows, the system ", p.n(), " states"));
@@ -370,6 +370,10 @@ std::vector<Trajectory> Simulator::SimulateMany(const ClosedLoop& loop, const Ma
       throw InputError(StrCat("initial state ", j + 1, " (", starts.col(j).transpose(),
                               ") is not a finite point of the domain"));
   }
+}
+
+std::vector<Trajectory> Simulator::SimulateMany(const ClosedLoop& loop, const Mat& starts) const {
+  CheckStarts(loop.problem(), starts);
   std::vector<Trajectory> out(starts.cols());
   std::string error;
   const int threads = ResolveThreads(options_.threads);

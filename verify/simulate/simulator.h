@@ -73,6 +73,9 @@ struct TrajectorySample {
 struct Trajectory {
   Vec start;
   std::vector<TrajectorySample> samples;  // start, every output_interval, end
+  // Samples recorded; `samples` may hold only the first and last of them (SimulateModel
+  // trims the trajectories of a large run, whose samples went to trajectories.csv).
+  int64_t sample_count = 0;
   TrajectoryOutcome outcome = TrajectoryOutcome::kSolverFailure;
   bool converged() const { return outcome == TrajectoryOutcome::kConverged; }
   double end_time = 0.0;
@@ -100,6 +103,9 @@ class Simulator {
   // One trajectory per column of `starts` (n x N), in parallel; the results do not depend on
   // the thread count.
   std::vector<Trajectory> SimulateMany(const ClosedLoop& loop, const Mat& starts) const;
+  // Throws InputError, naming the first bad column (from 1), unless `starts` has n rows of
+  // finite points of the domain.
+  static void CheckStarts(const Problem& problem, const Mat& starts);
 
  private:
   SimulatorOptions options_;
