@@ -1,4 +1,5 @@
 // lyap simulate: CVODE trajectories of a saved model's closed loop.
+#include <csignal>
 #include <cstdio>
 #include <iostream>
 
@@ -16,6 +17,10 @@ constexpr long kFigureTrajectories = 1000;
 
 int RunSimulate(const SystemRegistry& registry, const SimulateArgs& args) {
   if (args.out.empty()) throw InputError("lyap simulate needs --out DIR");
+  // From the start: a Ctrl-C while the starts are sampled is seen at the first trajectory.
+  g_cancel.store(false);
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
   const Model model = LoadModel(args.model, registry);
   [[maybe_unused]] const Simulator validated(args.options);  // bad options fail first
   const FigureOptions figure_options =
@@ -51,9 +56,19 @@ int RunSimulate(const SystemRegistry& registry, const SimulateArgs& args) {
                    seconds, static_cast<long long>(done), static_cast<long long>(total),
                    seconds / static_cast<double>(done) * static_cast<double>(total - done));
     };
-  const ModelSimulation simulation = SimulateModelInto(
-      model, starts, args.options, region, description,
-      {{"model", args.model}, {"from", args.from}, {"seed", args.seed}}, out.staging(), stream);
+  SimulatorOptions options = args.options;
+  options.cancel = &g_cancel;
+  ModelSimulation simulation;
+  try {
+    simulation = SimulateModelInto(
+        model, starts, options, region, description,
+        {{"model", args.model}, {"from", args.from}, {"seed", args.seed}}, out.staging(), stream);
+  } catch (const Cancelled&) {
+    std::cerr << "lyap: interrupted; " << args.out << " left as it was\n";
+    return kExitInterrupted;
+  }
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
   std::vector<std::filesystem::path> figures;
   if (args.plot) {
     // The first kFigureTrajectories, whose samples were kept (all of them are in the CSV).

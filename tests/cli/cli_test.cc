@@ -522,7 +522,8 @@ TEST_F(CliTest, UserSystemExtensionPoint) {
 
 namespace {
 
-// Ctrl-C during training: exit 130, and the previous results stay as they were.
+// Ctrl-C during training and during a simulation: exit 130, and the previous results stay as
+// they were.
 TEST_F(CliTest, InterruptLeavesPreviousResults) {
   ASSERT_EQ(
       RunLyap("train --system path_following" + std::string(kCoarse) + " --out " + Path("run"))
@@ -542,6 +543,25 @@ TEST_F(CliTest, InterruptLeavesPreviousResults) {
   EXPECT_NE(Read(Path("log")).find("interrupted"), std::string::npos) << Read(Path("log"));
   EXPECT_EQ(Read(Path("run/model.json")), model);
   for (const auto& entry : fs::directory_iterator(dir_))
+    EXPECT_EQ(entry.path().string().find(".tmp-"), std::string::npos) << entry.path();
+
+  // Ctrl-C during a long simulation: it stops within a trajectory or so, the previous
+  // simulation stays as it was, and no partial trajectories.csv is left.
+  ASSERT_EQ(RunLyap("simulate " + Path("run/model.json") + " --n 8 --out " + Path("sim")).code, 0);
+  const std::string simulation = Read(Path("sim/simulation.json"));
+  const std::string sim_cmd = std::string(LYAP_BINARY) + " simulate " + Path("run/model.json") +
+                              " --n 1000000 --out " + Path("sim") + " > " + Path("simlog") +
+                              " 2>&1 & echo $!";
+  pipe = popen(sim_cmd.c_str(), "r");
+  ASSERT_EQ(fscanf(pipe, "%d", &pid), 1);
+  pclose(pipe);
+  ::usleep(1500 * 1000);
+  ::kill(pid, SIGINT);
+  for (int i = 0; i < 300 && ::kill(pid, 0) == 0; ++i) ::usleep(100 * 1000);  // up to 30 s
+  EXPECT_NE(::kill(pid, 0), 0) << "lyap simulate did not stop after SIGINT";
+  EXPECT_NE(Read(Path("simlog")).find("interrupted"), std::string::npos) << Read(Path("simlog"));
+  EXPECT_EQ(Read(Path("sim/simulation.json")), simulation);
+  for (const auto& entry : fs::recursive_directory_iterator(dir_))
     EXPECT_EQ(entry.path().string().find(".tmp-"), std::string::npos) << entry.path();
 }
 

@@ -379,6 +379,7 @@ std::vector<Trajectory> Simulator::SimulateMany(const ClosedLoop& loop, const Ma
   const int threads = ResolveThreads(options_.threads);
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
   for (long j = 0; j < starts.cols(); ++j) {
+    if (options_.cancel && options_.cancel->load(std::memory_order_relaxed)) continue;
     try {
       out[j] = Simulate(loop, starts.col(j));
     } catch (const std::exception& e) {
@@ -386,6 +387,7 @@ std::vector<Trajectory> Simulator::SimulateMany(const ClosedLoop& loop, const Ma
       if (error.empty()) error = e.what();
     }
   }
+  if (options_.cancel && options_.cancel->load()) throw Cancelled();
   if (!error.empty()) throw std::runtime_error(error);
   return out;
 }

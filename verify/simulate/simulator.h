@@ -16,6 +16,7 @@
 // width, ~eps/|a|, goes to 0); it leaves the surface when one side's field turns away.
 // Every restart is counted; too many (chattering) and too many steps are reported as a solver
 // failure, never a hang. Other controllers are continuous and integrated as they are.
+#include <atomic>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -48,6 +49,9 @@ struct SimulatorOptions {
   double max_wall_seconds = 60.0;
   // OpenMP threads for SimulateMany (0 = all).
   int threads = 0;
+  // When non-null and raised, SimulateMany starts no further trajectory and throws
+  // lyap::Cancelled once those in flight end (SIGINT in `lyap simulate`).
+  const std::atomic<bool>* cancel = nullptr;
 
   // Throws InputError on a non-positive or non-finite setting.
   void Validate() const;
