@@ -36,17 +36,20 @@ json ModelToJson(const Model& model) {
   clf["kind"] = clf_format->kind;
   json controller = controller_format->write(*model.controller);
   controller["kind"] = controller_format->kind;
-  return {{"format", "lyap-model"},  {"format_version", kModelFormatVersion},
-          {"method", model.method},  {"overlooked_radius", model.overlooked_radius},
-          {"system", system},        {"clf", clf},
-          {"controller", controller}};
+  json out = {{"format", "lyap-model"},  {"format_version", kModelFormatVersion},
+              {"method", model.method},  {"overlooked_radius", model.overlooked_radius},
+              {"system", system},        {"clf", clf},
+              {"controller", controller}};
+  // Only for a method with a disc criterion, so other models (and their hashes) are unchanged.
+  if (model.disc_outer_radius > 0.0) out["disc_outer_radius"] = model.disc_outer_radius;
+  return out;
 }
 
 Model ModelFromJson(const json& j, const SystemRegistry& registry) {
   const JsonReader root(j, "");
   if (!j.is_object()) root.fail("(the document) must be a JSON object");
-  root.only(
-      {"format", "format_version", "method", "overlooked_radius", "system", "clf", "controller"});
+  root.only({"format", "format_version", "method", "overlooked_radius", "disc_outer_radius",
+             "system", "clf", "controller"});
   if (root.has("format") && root.at("format").string() != "lyap-model")
     root.at("format").fail("must be \"lyap-model\"");
   if (root.has("format_version") && root.at("format_version").number() != kModelFormatVersion)
@@ -90,6 +93,11 @@ Model ModelFromJson(const json& j, const SystemRegistry& registry) {
   if (root.has("overlooked_radius")) {
     model.overlooked_radius = root.at("overlooked_radius").number();
     if (model.overlooked_radius < 0.0) root.at("overlooked_radius").fail("must be >= 0");
+  }
+  if (root.has("disc_outer_radius")) {
+    model.disc_outer_radius = root.at("disc_outer_radius").number();
+    if (!(model.disc_outer_radius >= model.overlooked_radius))
+      root.at("disc_outer_radius").fail("must be at least overlooked_radius");
   }
   return model;
 }

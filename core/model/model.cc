@@ -7,7 +7,8 @@ Model::Model(const Model& other)
       clf(other.clf ? other.clf->Clone() : nullptr),
       controller(other.controller ? other.controller->Clone() : nullptr),
       method(other.method),
-      overlooked_radius(other.overlooked_radius) {}
+      overlooked_radius(other.overlooked_radius),
+      disc_outer_radius(other.disc_outer_radius) {}
 
 Model& Model::operator=(const Model& other) {
   if (this != &other) *this = Model(other);

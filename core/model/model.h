@@ -18,6 +18,9 @@ struct Model {
   // hand-written one) and the ball around s* that method leaves unchecked (0: none).
   std::string method = "unknown";
   double overlooked_radius = 0.0;
+  // The outer radius of the disc the method's own criterion checks (NLC's and ULC's code:
+  // overlooked_radius <= |s - s*| <= disc_outer_radius); 0: the method has no such criterion.
+  double disc_outer_radius = 0.0;
 
   Model() = default;
   Model(Problem p, std::unique_ptr<Clf> v, std::unique_ptr<Controller> u)

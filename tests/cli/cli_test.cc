@@ -464,6 +464,13 @@ TEST_F(CliTest, MethodsRecordThemselves) {
     const auto model = nlohmann::json::parse(Read(dir + "/model.json"));
     EXPECT_EQ(model["method"], c.method);
     EXPECT_EQ(model["overlooked_radius"].get<double>(), c.radius);
+    EXPECT_EQ(model.contains("disc_outer_radius"), nlc_style) << c.method;
+    if (nlc_style) {  // lyap verify states the method's own criterion too
+      const Result v = RunLyap("verify " + dir + "/model.json --out " + dir + "/again.json");
+      EXPECT_NE(v.output.find("the method's own criterion"), std::string::npos) << v.output;
+      const auto again = nlohmann::json::parse(Read(dir + "/again.json"));
+      EXPECT_EQ(again["own_criterion"]["disc_outer_radius"], model["disc_outer_radius"]);
+    }
   }
   ExpectError(RunLyap("train --system pendulum --method magic --out " + Path("x")),
               "unknown method 'magic'");

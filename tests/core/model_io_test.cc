@@ -99,6 +99,18 @@ TEST(ModelIoTest, BadModelsGiveClearErrors) {
   ExpectModelError(edited([](json& j) { j["clf"]["k"] = -1; }), "k = -1");
   ExpectModelError(edited([](json& j) { j["clf"]["kind"] = "icnn"; }), "clf.kind");
   ExpectModelError(edited([](json& j) {
+                     j["overlooked_radius"] = 0.2;
+                     j["disc_outer_radius"] = 0.1;
+                   }),
+                   "disc_outer_radius");
+  {  // a disc radius round-trips; none is written for a model without one
+    Model m = SosModel("pendulum");
+    EXPECT_FALSE(ModelToJson(m).contains("disc_outer_radius"));
+    m.overlooked_radius = 0.2;
+    m.disc_outer_radius = 4.0;
+    EXPECT_EQ(ModelFromJson(ModelToJson(m), Registry()).disc_outer_radius, 4.0);
+  }
+  ExpectModelError(edited([](json& j) {
                      j["controller"]["q1"] = json::array({2, 2});
                    }),
                    "controller.q1");

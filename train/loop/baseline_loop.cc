@@ -47,6 +47,7 @@ TrainResult RunBaselineLoop(const Problem& problem, const TrainerOptions& option
   auto model = [&] {
     Model out = learner.model();
     out.overlooked_radius = options.overlooked_radius;
+    out.disc_outer_radius = check_options.disc_outer_radius;
     return out;
   };
   // NLC keeps its counterexamples: they join the training points, the oldest leaving past the
