@@ -66,6 +66,19 @@ std::vector<ClfFormat>& MutableClfFormats() {
   return formats;
 }
 
+// The LQR law's form, clipped to the input bounds or not (NLC's): field K.
+ControllerFormat LqrFormat(const char* kind, bool clipped) {
+  return {kind,
+          [](const Controller& c) {
+            return json{{"K", ToJson(As<LqrController>(c).K())}};
+          },
+          [clipped](const JsonReader& r, const Problem& p) -> std::unique_ptr<Controller> {
+            r.only({"kind", "K"});
+            return std::make_unique<LqrController>(r.at("K").matrix(p.m(), p.n()), p.input_bounds,
+                                                   p.u_star, clipped);
+          }};
+}
+
 std::vector<ControllerFormat>& MutableControllerFormats() {
   static std::vector<ControllerFormat> formats = {
       {"clf_bounded",
@@ -81,24 +94,8 @@ std::vector<ControllerFormat>& MutableControllerFormats() {
          if (r.has("epsilon")) o.epsilon = r.at("epsilon").number();
          return std::make_unique<ClfBoundedController>(o, p.input_bounds, p.u_star);
        }},
-      {"lqr",
-       [](const Controller& c) {
-         return json{{"K", ToJson(As<LqrController>(c).K())}};
-       },
-       [](const JsonReader& r, const Problem& p) -> std::unique_ptr<Controller> {
-         r.only({"kind", "K"});
-         return std::make_unique<LqrController>(r.at("K").matrix(p.m(), p.n()), p.input_bounds,
-                                                p.u_star);
-       }},
-      {"lqr_unbounded",
-       [](const Controller& c) {
-         return json{{"K", ToJson(As<LqrController>(c).K())}};
-       },
-       [](const JsonReader& r, const Problem& p) -> std::unique_ptr<Controller> {
-         r.only({"kind", "K"});
-         return std::make_unique<LqrController>(r.at("K").matrix(p.m(), p.n()), p.input_bounds,
-                                                p.u_star, /*clipped=*/false);
-       }},
+      LqrFormat("lqr", /*clipped=*/true),
+      LqrFormat("lqr_unbounded", /*clipped=*/false),
       {"tanh_lqr",
        [](const Controller& c) {
          const auto& t = As<TanhLqrController>(c);

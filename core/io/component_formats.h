@@ -31,8 +31,8 @@ struct ControllerFormat {
   std::function<std::unique_ptr<Controller>(const JsonReader&, const Problem&)> read;
 };
 
-// The registered kinds, built-ins first (sos, mlp, quadratic; clf_bounded, lqr, tanh_lqr,
-// network).
+// The registered kinds, built-ins first (sos, mlp, quadratic; clf_bounded, lqr,
+// lqr_unbounded, tanh_lqr, network).
 const std::vector<ClfFormat>& ClfFormats();
 const std::vector<ControllerFormat>& ControllerFormats();
 // Adds a kind; throws InputError when the name is taken. Not thread-safe: register at start-up.

@@ -529,6 +529,24 @@ TEST_F(CliTest, UserSystemExtensionPoint) {
 
 namespace {
 
+// Starts `lyap ARGS` in the background with its output in `log`, sends SIGINT after 1.5 s and
+// waits up to `wait_seconds` for it to end: true if it did (a survivor is killed, so no stray
+// run outlives the test).
+bool InterruptedInTime(const std::string& args, const std::string& log, int wait_seconds) {
+  const std::string cmd = std::string(LYAP_BINARY) + " " + args + " > " + log + " 2>&1 & echo $!";
+  FILE* pipe = popen(cmd.c_str(), "r");
+  int pid = 0;
+  const bool started = fscanf(pipe, "%d", &pid) == 1;
+  pclose(pipe);
+  if (!started) return false;
+  ::usleep(1500 * 1000);
+  ::kill(pid, SIGINT);
+  for (int i = 0; i < 10 * wait_seconds && ::kill(pid, 0) == 0; ++i) ::usleep(100 * 1000);
+  const bool stopped = ::kill(pid, 0) != 0;
+  if (!stopped) ::kill(pid, SIGKILL);
+  return stopped;
+}
+
 // Ctrl-C during training and during a simulation: exit 130, and the previous results stay as
 // they were.
 TEST_F(CliTest, InterruptLeavesPreviousResults) {
@@ -537,16 +555,9 @@ TEST_F(CliTest, InterruptLeavesPreviousResults) {
           .code,
       0);
   const std::string model = Read(Path("run/model.json"));
-  const std::string cmd = std::string(LYAP_BINARY) + " train --system pendulum --quiet --out " +
-                          Path("run") + " > " + Path("log") + " 2>&1 & echo $!";
-  FILE* pipe = popen(cmd.c_str(), "r");
-  int pid = 0;
-  ASSERT_EQ(fscanf(pipe, "%d", &pid), 1);
-  pclose(pipe);
-  ::usleep(1500 * 1000);
-  ::kill(pid, SIGINT);
-  for (int i = 0; i < 1200 && ::kill(pid, 0) == 0; ++i) ::usleep(100 * 1000);  // up to 120 s
-  EXPECT_NE(::kill(pid, 0), 0) << "lyap did not stop after SIGINT";
+  EXPECT_TRUE(
+      InterruptedInTime("train --system pendulum --quiet --out " + Path("run"), Path("log"), 120))
+      << "lyap did not stop after SIGINT";
   EXPECT_NE(Read(Path("log")).find("interrupted"), std::string::npos) << Read(Path("log"));
   EXPECT_EQ(Read(Path("run/model.json")), model);
   for (const auto& entry : fs::directory_iterator(dir_))
@@ -556,16 +567,10 @@ TEST_F(CliTest, InterruptLeavesPreviousResults) {
   // simulation stays as it was, and no partial trajectories.csv is left.
   ASSERT_EQ(RunLyap("simulate " + Path("run/model.json") + " --n 8 --out " + Path("sim")).code, 0);
   const std::string simulation = Read(Path("sim/simulation.json"));
-  const std::string sim_cmd = std::string(LYAP_BINARY) + " simulate " + Path("run/model.json") +
-                              " --n 1000000 --out " + Path("sim") + " > " + Path("simlog") +
-                              " 2>&1 & echo $!";
-  pipe = popen(sim_cmd.c_str(), "r");
-  ASSERT_EQ(fscanf(pipe, "%d", &pid), 1);
-  pclose(pipe);
-  ::usleep(1500 * 1000);
-  ::kill(pid, SIGINT);
-  for (int i = 0; i < 300 && ::kill(pid, 0) == 0; ++i) ::usleep(100 * 1000);  // up to 30 s
-  EXPECT_NE(::kill(pid, 0), 0) << "lyap simulate did not stop after SIGINT";
+  EXPECT_TRUE(
+      InterruptedInTime("simulate " + Path("run/model.json") + " --n 1000000 --out " + Path("sim"),
+                        Path("simlog"), 30))
+      << "lyap simulate did not stop after SIGINT";
   EXPECT_NE(Read(Path("simlog")).find("interrupted"), std::string::npos) << Read(Path("simlog"));
   EXPECT_EQ(Read(Path("sim/simulation.json")), simulation);
   for (const auto& entry : fs::recursive_directory_iterator(dir_))
