@@ -31,18 +31,23 @@ struct Stats {
   std::vector<double> areas, proven_areas, seconds_success, seconds_all;
 };
 
-std::string MeanStd(const std::vector<double>& v, int digits) {
-  if (v.empty()) return "-";
-  double mean = 0.0, var = 0.0;
-  for (double x : v) mean += x / static_cast<double>(v.size());
-  for (double x : v) var += (x - mean) * (x - mean) / static_cast<double>(v.size());
-  return Fixed(mean, digits) + " ± " + Fixed(std::sqrt(var), digits);
-}
-
 double Mean(const std::vector<double>& v) {
   double s = 0.0;
   for (double x : v) s += x;
   return v.empty() ? 0.0 : s / static_cast<double>(v.size());
+}
+
+// The population standard deviation (the tables' ± and the figure's error bars).
+double StandardDeviation(const std::vector<double>& v) {
+  const double mean = Mean(v);
+  double var = 0.0;
+  for (double x : v) var += (x - mean) * (x - mean);
+  return v.empty() ? 0.0 : std::sqrt(var / static_cast<double>(v.size()));
+}
+
+std::string MeanStd(const std::vector<double>& v, int digits) {
+  if (v.empty()) return "-";
+  return Fixed(Mean(v), digits) + " ± " + Fixed(StandardDeviation(v), digits);
 }
 
 std::string Percent(int64_t k, int64_t n) {
@@ -132,9 +137,7 @@ void Fig5(const std::map<std::string, std::map<double, Stats>>& eta, const Repor
     for (const auto& [value, s] : by_eta) {
       md << "| " << value << " | " << s.cases << " | " << Percent(s.success, s.cases) << " | "
          << MeanStd(s.areas, 3) << " | " << Percent(s.proven, s.cases) << " |\n";
-      double mean = Mean(s.areas), var = 0.0;
-      for (double x : s.areas) var += (x - mean) * (x - mean) / static_cast<double>(s.areas.size());
-      f << value << ' ' << mean << ' ' << std::sqrt(var) << ' '
+      f << value << ' ' << Mean(s.areas) << ' ' << StandardDeviation(s.areas) << ' '
         << 100.0 * static_cast<double>(s.success) / static_cast<double>(s.cases) << '\n';
     }
     const std::string png = "fig5_" + system + ".png";

@@ -138,8 +138,9 @@ int RunVerify(const SystemRegistry& registry, const VerifyArgs& args) {
   options.refute.simulations = args.simulations;
   grid.overlooked_radius =
       args.overlooked_radius >= 0 ? args.overlooked_radius : model.overlooked_radius;
-  // The method's own disc criterion, stated beside lyap's verdicts (when it fits the ball).
-  if (model.disc_outer_radius >= grid.overlooked_radius)
+  // The method's own disc criterion, stated beside lyap's verdicts (when the model has one and
+  // it reaches beyond the ball checked).
+  if (model.disc_outer_radius > 0.0 && model.disc_outer_radius >= grid.overlooked_radius)
     grid.disc_outer_radius = model.disc_outer_radius;
   options.ipopt.grid_starts = (args.starts + 1) / 2;
   options.ipopt.random_starts = args.starts / 2;

@@ -168,6 +168,22 @@ TEST(LqrControllersTest, UnboundedLawLeavesTheBoundsAndSaysSo) {
   EXPECT_LE(u_box.v.lo, -66.0);
   EXPECT_GE(u_box.v.hi, -66.0);
   EXPECT_LT(u_box.v.lo, -20.0);  // not clipped
+
+  // Two inputs: each component leaves its own bound, none is clipped.
+  const Box bounds2(Vec::Constant(2, -1.0), Vec::Constant(2, 1.0));
+  const Vec u_star2 = (Vec(2) << 0.25, -0.5).finished();
+  Mat K2(2, 2);
+  K2 << 3.0, 0.0, 0.0, -4.0;
+  const LqrController free2(K2, bounds2, u_star2, /*clipped=*/false);
+  const LqrController clipped2(K2, bounds2, u_star2);
+  double u2[2], c2[2];
+  free2.Compute(ds.data(), 0.0, nullptr, u2, nullptr);
+  clipped2.Compute(ds.data(), 0.0, nullptr, c2, nullptr);
+  EXPECT_EQ(u2[0], 9.0);  // u - u* = K ds = (9, 8)
+  EXPECT_EQ(u2[1], 8.0);
+  EXPECT_EQ(c2[0], 1.0 - 0.25);  // clipped at u_max - u*
+  EXPECT_EQ(c2[1], 1.0 + 0.5);
+  EXPECT_FALSE(free2.respects_input_bounds());
 }
 
 }  // namespace

@@ -170,8 +170,10 @@ std::vector<BlockStats> CheckRange(const PassContext& ctx, int64_t begin, int64_
         const double inf = std::numeric_limits<double>::infinity();
         const double vd = std::isnan(V_dot[c]) ? inf : V_dot[c];
         const double v = std::isnan(V[c]) ? -inf : V[c];
+        // |s - s*|^2 for the ball and the disc, computed once (only when either is asked).
+        const double r2 =
+            ctx.ball2 > 0.0 || ctx.disc2 > 0.0 ? (S.col(c) - problem.s_star).squaredNorm() : 0.0;
         if (ctx.disc2 > 0.0) {
-          const double r2 = (S.col(c) - problem.s_star).squaredNorm();
           if (r2 >= ctx.ball2 && r2 <= ctx.disc2) {
             ++st.disc_points;
             if (!(v >= 0.0) || !(vd <= 0.0)) st.disc_violating.push_back(idx);
@@ -189,7 +191,7 @@ std::vector<BlockStats> CheckRange(const PassContext& ctx, int64_t begin, int64_
           st.v_violations += bad_v;
           st.min_v_violation = std::min(st.min_v_violation, v);
           st.violating.push_back(idx);
-          if (ctx.ball2 > 0.0 && (S.col(c) - problem.s_star).squaredNorm() < ctx.ball2)
+          if (ctx.ball2 > 0.0 && r2 < ctx.ball2)
             ++st.ball_violations;
           else
             st.min_v_violation_outside = std::min(st.min_v_violation_outside, v);
