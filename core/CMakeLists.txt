@@ -1,6 +1,6 @@
 # core: systems, networks, CLFs, controllers, the closed loop, arithmetic, model I/O.
 lyap_library(lyap_core
-  base/error.cc base/threads.cc base/version.cc
+  base/error.cc base/memory.cc base/threads.cc base/version.cc
   math/box.cc math/riccati.cc math/interval_product.cc
   systems/system_registry.cc systems/pendulum.cc systems/path_following.cc systems/problem.cc
   systems/hcw.cc systems/quadrotor2d.cc systems/cartpole.cc

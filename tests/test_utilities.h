@@ -1,6 +1,7 @@
 #pragma once
 // Shared test systems and helpers (Drake's test_utilities/).
 #include <cmath>
+#include <cstdlib>
 #include <functional>
 #include <random>
 
@@ -14,6 +15,15 @@
 #include "core/systems/system_registry.h"
 
 namespace lyap::testing {
+
+// Sets LYAP_MEMORY_LIMIT (core/base/memory.h) for the scope, then unsets it.
+class ScopedMemoryLimit {
+ public:
+  explicit ScopedMemoryLimit(const char* bytes) { ::setenv("LYAP_MEMORY_LIMIT", bytes, 1); }
+  ~ScopedMemoryLimit() { ::unsetenv("LYAP_MEMORY_LIMIT"); }
+  ScopedMemoryLimit(const ScopedMemoryLimit&) = delete;
+  ScopedMemoryLimit& operator=(const ScopedMemoryLimit&) = delete;
+};
 
 // A test system with n states x0, x1, ... and m inputs, s* = 0, u* = 0,
 // Omega = [-box, box]^n, |u_i| <= u_bound: Derived adds name() and Dynamics.

@@ -187,14 +187,22 @@ TrainAndCertifyResult TrainAndCertify(const Problem& problem, const MethodEntry&
   return out;
 }
 
-void WriteTrainingOutputs(const TrainAndCertifyResult& r, const std::filesystem::path& dir) {
-  SaveModel(r.training.model, dir / "model.json");
-  WriteFileAtomically(dir / "certificate.json", r.certificate.dump(2) + "\n");
-  WriteFileAtomically(dir / "history.csv", HistoryCsv(r.training));
+std::vector<std::pair<std::string, std::string>> TrainingOutputFiles(
+    const TrainAndCertifyResult& r) {
+  std::vector<std::pair<std::string, std::string>> files = {
+      {"model.json", ModelToJson(r.training.model).dump(1) + "\n"},
+      {"certificate.json", r.certificate.dump(2) + "\n"},
+      {"history.csv", HistoryCsv(r.training)}};
   if (r.sound)
-    WriteFileAtomically(
-        dir / "sound_certificate.json",
+    files.emplace_back(
+        "sound_certificate.json",
         SoundCertificateJson(r.training.model, *r.sound, r.sound_options).dump(2) + "\n");
+  return files;
+}
+
+void WriteTrainingOutputs(const TrainAndCertifyResult& r, const std::filesystem::path& dir) {
+  for (const auto& [name, contents] : TrainingOutputFiles(r))
+    WriteFileAtomically(dir / name, contents);
 }
 
 std::string TrainingReportText(const TrainAndCertifyResult& r) {

@@ -14,6 +14,7 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -80,8 +81,11 @@ TrainAndCertifyResult TrainAndCertify(
     const std::function<void(const EpochRecord&)>& progress = nullptr,
     const std::atomic<bool>* cancel = nullptr);
 
-// Writes model.json, certificate.json, history.csv and (when the sound check ran)
-// sound_certificate.json into `dir`, each atomically.
+// model.json, certificate.json, history.csv and (when the sound check ran)
+// sound_certificate.json: names and contents.
+std::vector<std::pair<std::string, std::string>> TrainingOutputFiles(
+    const TrainAndCertifyResult& result);
+// Writes TrainingOutputFiles into `dir`, each atomically.
 void WriteTrainingOutputs(const TrainAndCertifyResult& result, const std::filesystem::path& dir);
 // Their names (what a retraining into the same directory replaces; core/io/atomic_file.h).
 inline const std::vector<std::string> kTrainingOutputNames = {

@@ -2,9 +2,11 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 
 #include "core/base/error.h"
+#include "core/base/memory.h"
 #include "core/base/version.h"
 #include "core/io/atomic_file.h"
 #include "verify/grid/initial_states.h"
@@ -23,6 +25,21 @@ std::string Printf(const char* format, auto... args) {
   std::snprintf(text.data(), text.size(), format, args...);
   text.pop_back();
   return text;
+}
+
+// What a run holds at its peak: the starts, a chunk of trajectories with every sample (a
+// sample every output_interval up to the time limit, at most), the first keep_samples with
+// every sample, and two samples of each of the others.
+void RequireSimulationMemory(const Problem& p, const SimulatorOptions& options, int64_t total,
+                             int64_t chunk, int64_t keep_samples) {
+  const double sample_bytes = static_cast<double>(sizeof(TrajectorySample));
+  const double samples = std::floor(options.time_limit / options.output_interval) + 2.0;
+  const double full =
+      static_cast<double>(std::min(total, chunk + std::max<int64_t>(keep_samples, 0)));
+  const double bytes = 8.0 * p.n() * static_cast<double>(total) + full * samples * sample_bytes +
+                       static_cast<double>(total) * (sizeof(Trajectory) + 2.0 * sample_bytes);
+  RequireMemory(bytes, StrCat("simulating ", total, " trajectories of up to ", samples, " samples"),
+                "give fewer starts (--n), a shorter --time-limit or a longer --output-interval");
 }
 
 }  // namespace
@@ -56,10 +73,24 @@ ModelSimulation SimulateModel(const Model& model, const Mat& starts,
   Simulator::CheckStarts(p, starts);  // all of them before the first chunk
   const ClosedLoop loop = model.closed_loop();
   const int64_t total = starts.cols(), chunk = std::max<int64_t>(1, stream.chunk_size);
+  RequireSimulationMemory(p, options, total, chunk, stream.keep_samples);
   out.trajectories.reserve(static_cast<size_t>(total));
+  SimulationBatch batch;
+  batch.deadline = clock + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                               std::chrono::duration<double>(options.max_run_seconds));
+  int64_t done = 0;
+  double last_report = 0.0;
+  batch.trajectory_done = [&] {
+    ++done;
+    if (stream.progress && elapsed() - last_report >= stream.progress_interval) {
+      last_report = elapsed();
+      stream.progress(done, total, last_report);
+    }
+  };
   for (int64_t first = 0; first < total; first += chunk) {
-    std::vector<Trajectory> part =
-        simulator.SimulateMany(loop, starts.middleCols(first, std::min(chunk, total - first)));
+    if (std::chrono::steady_clock::now() >= batch.deadline) break;
+    std::vector<Trajectory> part = simulator.SimulateMany(
+        loop, starts.middleCols(first, std::min(chunk, total - first)), batch);
     if (stream.chunk_done) stream.chunk_done(first, part);
     for (size_t j = 0; j < part.size(); ++j) {
       Trajectory& t = part[j];
@@ -67,9 +98,8 @@ ModelSimulation SimulateModel(const Model& model, const Mat& starts,
         t.samples.erase(t.samples.begin() + 1, t.samples.end() - 1);
       out.trajectories.push_back(std::move(t));
     }
-    if (stream.progress)
-      stream.progress(static_cast<int64_t>(out.trajectories.size()), total, elapsed());
   }
+  out.not_simulated = total - static_cast<int64_t>(out.trajectories.size());
   const double seconds = elapsed();
   out.start_V.resize(static_cast<long>(out.trajectories.size()));
   for (size_t j = 0; j < out.trajectories.size(); ++j)
@@ -83,6 +113,8 @@ ModelSimulation SimulateModel(const Model& model, const Mat& starts,
   context["rho_source"] = region.description;
   context["system"] = {{"name", p.system->name()}, {"parameters", p.system->parameters()}};
   out.json = SimulationJson(out.trajectories, out.start_V, r, simulator.options(), context);
+  out.json["requested"] = total;
+  out.json["not_simulated"] = out.not_simulated;
 
   out.text = Printf(
       "%d trajectories (%s): %d converged (%.1f %%) to |s - s*| < %g within %g s; V decreasing "
@@ -106,6 +138,12 @@ ModelSimulation SimulateModel(const Model& model, const Mat& starts,
             : StrCat("V rose by ", t.max_v_increase, " along it"),
         ": the certificate (", region.description, ") is contradicted"));
   }
+  if (out.not_simulated > 0)
+    out.inconclusive = StrCat("STOPPED: the run's time limit of ", options.max_run_seconds,
+                              " s was reached after ", out.trajectories.size(), " of ", total,
+                              " trajectories; the other ", out.not_simulated,
+                              " were not simulated (--max-seconds raises the limit)");
+  const bool run_limit = std::chrono::steady_clock::now() >= batch.deadline;
   if (!r.inconclusive.empty()) {
     int limit = 0, failed = 0, wall = 0;
     for (int j : r.inconclusive) {
@@ -114,11 +152,15 @@ ModelSimulation SimulateModel(const Model& model, const Mat& starts,
       failed += o == TrajectoryOutcome::kSolverFailure;
       wall += o == TrajectoryOutcome::kWallClockLimit;
     }
-    out.inconclusive =
-        StrCat("INCONCLUSIVE: ", r.inconclusive.size(),
+    out.inconclusive +=
+        StrCat(out.inconclusive.empty() ? "" : "\n", "INCONCLUSIVE: ", r.inconclusive.size(),
                " trajectories from inside the certified ROA neither converged nor contradict it (",
                limit, " reached the time limit of ", options.time_limit, " s with V decreasing, ",
-               failed, " integrator failures, ", wall, " stopped by the wall clock)");
+               failed, " integrator failures, ", wall, " stopped by the wall clock",
+               run_limit ? StrCat(", the run's limit of ", options.max_run_seconds,
+                                  " s (--max-seconds) included")
+                         : "",
+               ")");
   }
   return out;
 }

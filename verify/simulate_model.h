@@ -32,18 +32,24 @@ struct ModelSimulation {
   std::string text;     // the summary lines
   // One line per trajectory that contradicts the certificate (empty: none).
   std::vector<std::string> contradictions;
-  std::string inconclusive;  // what stopped the inconclusive trajectories; empty when none
+  // What stopped the inconclusive trajectories, and the run's time limit if it left starts
+  // unsimulated; empty when neither.
+  std::string inconclusive;
+  int64_t not_simulated = 0;  // starts left when the run's time limit was reached
 };
 
 // How a large run goes: in chunks of chunk_size trajectories (in parallel within a chunk),
 // each handed to `chunk_done` in order as it finishes (trajectories.csv is written from
-// there), then `progress`; past the first keep_samples trajectories only a trajectory's first
-// and last sample stay in memory.
+// there); past the first keep_samples trajectories only a trajectory's first and last sample
+// stay in memory. `progress` is called about every progress_interval seconds (never for a run
+// shorter than that), after a trajectory ends. The run stops at SimulatorOptions::
+// max_run_seconds, and the memory it needs is checked first (InputError).
 struct SimulationStream {
   int64_t chunk_size = 1024;
   int64_t keep_samples = 1000;
   std::function<void(int64_t first, const std::vector<Trajectory>& chunk)> chunk_done;
   std::function<void(int64_t done, int64_t total, double seconds)> progress;
+  double progress_interval = 2.0;
 };
 
 // `context` goes into simulation.json's "context" beside the region's level and source.

@@ -35,6 +35,8 @@ extern "C" void OnSignal(int);
 // "name=value" split at the first '='; InputError naming `flag` otherwise.
 std::pair<std::string, std::string> SplitAssignment(const std::string& text, const char* flag);
 std::string Join(const std::vector<double>& v);
+// A progress line on stderr: "[  12.0s] <what> 12.3 M / 268 M points | about 40 s left".
+void PrintPointProgress(const char* what, int64_t done, int64_t total, double seconds);
 std::vector<std::string> SplitList(const std::string& text);
 // Option checks that name the rule and refuse NaN, infinities and hex (CLI11's
 // PositiveNumber prints the whole range of a double and lets NaN through).
@@ -92,6 +94,7 @@ struct VerifyArgs {
   int starts = 64;
   int threads = 0;
   bool ipopt_print = false;
+  bool quiet = false;  // no progress lines
 };
 void AddVerify(CLI::App& app, VerifyArgs& args);
 int RunVerify(const SystemRegistry& registry, const VerifyArgs& args);

@@ -1,6 +1,7 @@
 // Helpers shared by the `lyap` subcommands (cli/commands/commands.h).
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <functional>
 #include <iostream>
 #include <sstream>
@@ -49,6 +50,13 @@ CLI::Validator WholeIn(int64_t lo, int64_t hi) {
   return NumberCheck(StrCat("a whole number in [", lo, ", ", hi, "]"), [lo, hi](double v) {
     return v == std::floor(v) && v >= static_cast<double>(lo) && v <= static_cast<double>(hi);
   });
+}
+
+void PrintPointProgress(const char* what, int64_t done, int64_t total, double seconds) {
+  const double left =
+      done > 0 ? seconds / static_cast<double>(done) * static_cast<double>(total - done) : 0.0;
+  std::fprintf(stderr, "[%7.1fs] %s %.4g M / %.4g M points | about %.0f s left\n", seconds, what,
+               static_cast<double>(done) * 1e-6, static_cast<double>(total) * 1e-6, left);
 }
 
 std::string Join(const std::vector<double>& v) {

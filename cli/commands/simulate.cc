@@ -50,7 +50,7 @@ int RunSimulate(const SystemRegistry& registry, const SimulateArgs& args) {
                                                        : args.from;
   SimulationStream stream;
   stream.keep_samples = kFigureTrajectories;
-  if (!args.quiet && starts.cols() > stream.chunk_size)
+  if (!args.quiet)
     stream.progress = [](int64_t done, int64_t total, double seconds) {
       std::fprintf(stderr, "[%7.1fs] simulated %lld / %lld trajectories | about %.0f s left\n",
                    seconds, static_cast<long long>(done), static_cast<long long>(total),
@@ -98,7 +98,11 @@ void AddSimulate(CLI::App& app, SimulateArgs& args) {
   sim->add_option("--from", args.from,
                   "roa (uniform in the certified ROA, default), box (uniform in the domain), or a "
                   "file of states");
-  sim->add_flag("--quiet,-q", args.quiet, "No progress lines (a run of more than 1024)");
+  sim->add_flag("--quiet,-q", args.quiet, "No progress lines (one every 2 s otherwise)");
+  sim->add_option("--max-seconds", args.options.max_run_seconds,
+                  "Wall-clock limit of the whole run, seconds (default 600; the starts not "
+                  "simulated by then are reported, exit 4)")
+      ->check(Positive());
   sim->add_option("--seed", args.seed, "Seed of the sampled initial states (default 1)")
       ->check(WholeIn(0, int64_t(1) << 53));
   sim->add_option("--certificate", args.certificate,

@@ -41,6 +41,10 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
   if (args.seed >= 0) options.seed = static_cast<uint64_t>(args.seed);
   if (!args.shaping.empty()) SetTrainerOption(options, "shaping", args.shaping);
   options.quiet = args.quiet;
+  if (!args.quiet)
+    options.dense_check_progress = [](int64_t done, int64_t total, double seconds) {
+      PrintPointProgress("dense check:", done, total, seconds);
+    };
   options.Validate();  // bad options fail here, before the output directory is touched
   const FigureOptions figure_options =
       args.plot ? ParseFigureArgs(args.figures, problem) : FigureOptions{};
@@ -81,25 +85,41 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
   certify.refute.simulations = args.simulations;
   certify.gate_simulations = std::min(certify.gate_simulations, args.simulations);
   TrainAndCertifyResult result;
+  std::vector<std::filesystem::path> figures;
   try {
     result = TrainAndCertify(problem, method, options, certify, progress, &g_cancel);
+    // Ctrl-C stays caught until the commit, so the staging directory is removed and the
+    // target left as it was; a failure to write keeps the finished result somewhere else.
+    try {
+      WriteTrainingOutputs(result, out.staging());
+      if (args.plot) {
+        const CertifiedRegion region = CertifiedRegionFromJson(result.certificate);
+        for (const auto& f : WriteFigures(
+                 result.training.model, region,
+                 FigureTrajectories(result.training.model, region, args.figures.trajectories),
+                 figure_options, out.staging()))
+          figures.push_back(std::filesystem::path(args.out) / f.filename());
+      }
+      if (g_cancel.load()) throw Cancelled();
+      out.Commit();
+    } catch (const Cancelled&) {
+      throw;
+    } catch (const std::exception& e) {
+      if (g_cancel.load()) throw Cancelled();  // e.g. gnuplot killed by the same Ctrl-C
+      const std::filesystem::path kept = WriteRescueCopy(TrainingOutputFiles(result));
+      throw std::runtime_error(
+          kept.empty() ? StrCat(e.what(), "; the trained model could not be kept anywhere else")
+                       : StrCat(e.what(),
+                                "; the trained model, its certificate and history are "
+                                "kept in ",
+                                kept.string(), " (copy them from there)"));
+    }
   } catch (const Cancelled&) {
     std::cerr << "lyap: interrupted; " << args.out << " left as it was\n";
     return kExitInterrupted;
   }
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
-  WriteTrainingOutputs(result, out.staging());
-  const Model& model = result.training.model;
-  std::vector<std::filesystem::path> figures;
-  if (args.plot) {
-    const CertifiedRegion region = CertifiedRegionFromJson(result.certificate);
-    for (const auto& f :
-         WriteFigures(model, region, FigureTrajectories(model, region, args.figures.trajectories),
-                      figure_options, out.staging()))
-      figures.push_back(std::filesystem::path(args.out) / f.filename());
-  }
-  out.Commit();
 
   std::cout << TrainingReportText(result) << "wrote " << args.out
             << "/model.json, certificate.json, history.csv"

@@ -32,14 +32,21 @@ int RunSoundVerify(const Model& model, const VerifyArgs& args) {
   options.boxes.threads = args.threads;
   // Progress on stderr, at most every 2 s, so a long proof is never silent.
   auto last_report = std::chrono::steady_clock::now();
-  options.boxes.progress = [&last_report](const SoundProgress& p) {
-    const auto now = std::chrono::steady_clock::now();
-    if (std::chrono::duration<double>(now - last_report).count() < 2.0) return;
-    last_report = now;
-    std::cerr << "sound verifier: depth " << p.depth << ", " << p.boxes << " boxes ("
-              << p.level_boxes << " at this depth), " << p.failed << " failed, "
-              << FormatShort(p.seconds) << " s\n";
-  };
+  if (!args.quiet)
+    options.boxes.progress = [&last_report](const SoundProgress& p) {
+      const auto now = std::chrono::steady_clock::now();
+      if (std::chrono::duration<double>(now - last_report).count() < 2.0) return;
+      last_report = now;
+      if (p.phase == SoundProgress::Phase::kBoundary) {
+        std::cerr << "sound verifier: boundary level, " << p.boxes
+                  << " face boxes, V >= " << FormatShort(p.boundary_bound) << " so far, "
+                  << FormatShort(p.seconds) << " s\n";
+        return;
+      }
+      std::cerr << "sound verifier: depth " << p.depth << ", " << p.boxes << " boxes ("
+                << p.level_boxes << " at this depth), " << p.failed << " failed, "
+                << FormatShort(p.seconds) << " s\n";
+    };
   if (!args.replay.empty()) {
     ProofBoxesHeader header;
     const std::vector<ProofLeaf> leaves = ReadProofBoxes(args.replay, header);
@@ -134,6 +141,10 @@ int RunVerify(const SystemRegistry& registry, const VerifyArgs& args) {
       if (k == "verify_spacing") grid.spacing = v;
   }
   grid.threads = args.threads;
+  if (!args.quiet)
+    grid.progress = [](int64_t done, int64_t total, double seconds) {
+      PrintPointProgress("grid check:", done, total, seconds);
+    };
   options.refute.simulator.threads = args.threads;
   options.refute.simulations = args.simulations;
   grid.overlooked_radius =
@@ -173,6 +184,7 @@ void AddVerify(CLI::App& app, VerifyArgs& args) {
                 "(default 100)")
       ->check(CLI::Range(1, 100000));
   v->add_option("--threads", args.threads, "OpenMP threads (0 = all)")->check(NonNegative());
+  v->add_flag("--quiet,-q", args.quiet, "No progress lines (one every 2 s otherwise)");
   v->add_option("--verifier", args.verifier,
                 "grid (default), ipopt, both (with a comparison), or sound (interval proof, "
                 "docs/verification.md)")

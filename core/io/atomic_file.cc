@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <stdexcept>
@@ -48,6 +49,33 @@ void WriteFileAtomically(const fs::path& path, const std::string& content) {
     fs::remove(tmp, ec);
     throw InputError("cannot rename into '" + path.string() + "': " + why);
   }
+}
+
+fs::path WriteRescueCopy(const std::vector<std::pair<std::string, std::string>>& files) {
+  std::vector<fs::path> places;
+  if (const char* dir = std::getenv("TMPDIR"); dir && *dir) places.emplace_back(dir);
+  places.emplace_back("/tmp");
+  places.emplace_back("/dev/shm");
+  if (const char* home = std::getenv("HOME"); home && *home) places.emplace_back(home);
+  for (const fs::path& place : places) {
+    std::error_code ec;
+    if (!fs::is_directory(place, ec)) continue;
+    for (int k = 0; k < 100; ++k) {
+      const fs::path dir = place / StrCat("lyap-rescued-", ::getpid(), "-", k);
+      if (!fs::create_directory(dir, ec)) {
+        if (ec) break;  // not writable here: the next place
+        continue;       // exists: the next name
+      }
+      try {
+        for (const auto& [name, contents] : files) WriteFileAtomically(dir / name, contents);
+        return dir;
+      } catch (const std::exception&) {
+        fs::remove_all(dir, ec);
+        break;
+      }
+    }
+  }
+  return {};
 }
 
 namespace {

@@ -3,6 +3,7 @@
 // a directory of outputs is assembled beside its target and swapped in on Commit().
 #include <filesystem>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace lyap {
@@ -10,6 +11,13 @@ namespace lyap {
 // Writes `content` to `path` via `path.tmp-<pid>` and rename(2). Throws InputError if the
 // directory is missing or not writable.
 void WriteFileAtomically(const std::filesystem::path& path, const std::string& content);
+
+// For a finished result whose output directory could not be written (a full disk, a lost
+// mount): writes `files` (name, contents) into a new directory lyap-rescued-PID-K under the
+// first of $TMPDIR, /tmp, /dev/shm and $HOME that takes all of them (a full disk often spares
+// a tmpfs), and returns it; an empty path when none does. Never throws.
+std::filesystem::path WriteRescueCopy(
+    const std::vector<std::pair<std::string, std::string>>& files);
 
 // A directory of outputs: written into a staging directory beside the target and swapped in
 // whole by Commit(), so the target is at every moment either the previous result or the new

@@ -602,6 +602,70 @@ TEST_F(CliTest, ThreadCountsAreBounded) {
   EXPECT_EQ(RunLyap("verify " + model + " --spacing 0.05 --random-points 0 --threads 2").code, 0);
 }
 
+// Work that would not fit the memory is refused before it starts, naming the estimate and the
+// fix (LYAP_MEMORY_LIMIT stands in for a small machine); a simulation past its time limit
+// keeps what it ran and says it was stopped (inconclusive, exit 4).
+TEST_F(CliTest, MemoryEstimatesAndTimeLimitsComeFirst) {
+  ASSERT_EQ(RunLyap("train --system pendulum --method lqr --set verify_spacing=0.05 "
+                    "--set random_points=0 --quiet --no-sound --out " +
+                    Path("lqr"))
+                .code,
+            0);
+  const std::string model = Path("lqr") + "/model.json";
+  const std::string small = "LYAP_MEMORY_LIMIT=2e6 ";
+  ExpectError(
+      lyap::testing::RunCommand(small + LYAP_BINARY " verify " + model + " --spacing 0.002"),
+      "needs about");
+  ExpectError(
+      lyap::testing::RunCommand(small + LYAP_BINARY " verify " + model + " --spacing 0.002"),
+      "more than the 2 MB of memory available; choose a larger grid spacing");
+  // Training refuses before its first epoch, not after it.
+  const Result train =
+      lyap::testing::RunCommand(small + LYAP_BINARY " train --system pendulum --out " + Path("t"));
+  ExpectError(train, "needs about");
+  EXPECT_EQ(train.output.find("epoch"), std::string::npos) << train.output;
+  EXPECT_FALSE(fs::exists(Path("t")));
+  ExpectError(lyap::testing::RunCommand(small + LYAP_BINARY " simulate " + model +
+                                        " --from box --n 1000 --output-interval 0.0001 --out " +
+                                        Path("sim")),
+              "give fewer starts (--n), a shorter --time-limit or a longer --output-interval");
+  const Result stopped = RunLyap("simulate " + model +
+                                 " --from box --n 3000 --max-seconds 0.001 "
+                                 "--out " +
+                                 Path("sim"));
+  EXPECT_EQ(stopped.code, 4) << stopped.output;
+  EXPECT_NE(stopped.output.find("STOPPED: the run's time limit of 0.001 s"), std::string::npos)
+      << stopped.output;
+  EXPECT_EQ(stopped.output.find("CONTRADICTION"), std::string::npos) << stopped.output;
+  EXPECT_NE(Read(Scratch("sim/simulation.json")).find("\"not_simulated\""), std::string::npos);
+}
+
+// A full disk (a 4 kB tmpfs in a private mount namespace) cannot take the finished training:
+// the run fails, says where the model was kept, and that copy is the trained model.
+TEST_F(CliTest, AFullDiskKeepsTheTrainedModelElsewhere) {
+  if (lyap::testing::RunCommand("unshare -rm true").code != 0)
+    GTEST_SKIP() << "no mount namespace here (unshare -rm failed); the full-disk case is untested";
+  fs::create_directories(Path("disk"));
+  const Result r = lyap::testing::RunCommand(
+      "unshare -rm sh -c 'mount -t tmpfs -o size=4k tmpfs " + Path("disk") +
+      " && " LYAP_BINARY
+      " train --system pendulum --method lqr --set verify_spacing=0.05 --set random_points=0 "
+      "--quiet --no-sound --out " +
+      Path("disk") + "/run'");
+  if (r.output.find("mount:") != std::string::npos)
+    GTEST_SKIP() << "tmpfs cannot be mounted here: " << r.output;
+  EXPECT_EQ(r.code, 1) << r.output;
+  const std::string marker = "are kept in ";
+  const size_t at = r.output.find(marker);
+  ASSERT_NE(at, std::string::npos) << r.output;
+  const std::string kept =
+      r.output.substr(at + marker.size(), r.output.find(" (copy", at) - at - marker.size());
+  EXPECT_EQ(RunLyap("verify " + kept + "/model.json --spacing 0.05 --random-points 0").code, 0)
+      << kept;
+  EXPECT_TRUE(fs::exists(kept + "/certificate.json"));
+  fs::remove_all(kept);
+}
+
 // Options the chosen verifier would ignore are refused, naming the option; so is an empty --out.
 TEST_F(CliTest, OptionsAVerifierIgnoresAreRefused) {
   ASSERT_EQ(RunLyap("train --system pendulum --method lqr --set verify_spacing=0.05 "

@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cstdlib>
+
 #include "core/base/error.h"
 #include "tests/scratch_directory.h"
 
@@ -126,6 +128,30 @@ TEST_F(AtomicDirectoryTest, AFileIsWrittenWholeAndADirectoryIsNoFile) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("does not exist"), std::string::npos) << e.what();
   }
+}
+
+// A finished result that its own directory could not take goes to the first place that
+// takes it ($TMPDIR first), under a name of its own.
+TEST_F(AtomicDirectoryTest, ARescueCopyGoesWhereThereIsRoom) {
+  const char* old_tmpdir = std::getenv("TMPDIR");
+  const std::string saved = old_tmpdir ? old_tmpdir : "";
+  fs::create_directories(Scratch("tmp"));
+  ::setenv("TMPDIR", Scratch("tmp").c_str(), 1);
+  const fs::path kept = WriteRescueCopy({{"model.json", "{\"k\": 6}"}, {"history.csv", "a\n"}});
+  // A second copy takes the next name rather than overwriting the first.
+  const fs::path second = WriteRescueCopy({{"model.json", "two"}});
+  if (old_tmpdir)
+    ::setenv("TMPDIR", saved.c_str(), 1);
+  else
+    ::unsetenv("TMPDIR");
+  ASSERT_FALSE(kept.empty());
+  EXPECT_EQ(kept.parent_path(), Scratch("tmp"));
+  EXPECT_EQ(kept.filename().string().rfind("lyap-rescued-", 0), 0u) << kept;
+  EXPECT_EQ(Read(kept / "model.json"), "{\"k\": 6}");
+  EXPECT_EQ(Read(kept / "history.csv"), "a\n");
+  EXPECT_EQ(second.parent_path(), Scratch("tmp"));
+  EXPECT_NE(second, kept);
+  EXPECT_EQ(Read(second / "model.json"), "two");
 }
 
 }  // namespace

@@ -322,6 +322,43 @@ namespace lyap {
 namespace {
 
 // The contour area of an ellipse x^2/a^2 + y^2/b^2 <= 1 is pi a b to 1e-3 (relative).
+// A check that does not fit the memory is refused before any point is checked; the progress
+// callback sees the points counted up to the total.
+TEST(GridVerifierTest, RefusesChecksThatDoNotFitAndReportsProgress) {
+  const Model model = testing::LinearLqrModel();
+  const ClosedLoop loop = model.closed_loop();
+  GridVerifierOptions o;
+  o.spacing = 0.002;  // 1001^2 points, 8 MB of V values
+  o.random_points = 0;
+  {
+    testing::ScopedMemoryLimit limit("1e6");
+    try {
+      GridVerifier(o).Verify(loop);
+      ADD_FAILURE() << "an 8 MB check ran in 1 MB";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("the check of 1002001 points needs about "),
+                std::string::npos)
+          << e.what();
+    }
+    EXPECT_THROW(GridVerifier(o).RequireMemory(model.problem.domain), InputError);
+  }
+  std::vector<int64_t> checked;
+  o.progress_interval = 1e-12;
+  o.threads = 2;
+  o.progress = [&](int64_t done, int64_t total, double seconds) {
+    EXPECT_EQ(total, 1002001);
+    EXPECT_GE(seconds, 0.0);
+    checked.push_back(done);
+  };
+  const GridVerificationSummary s = GridVerifier(o).Verify(loop);
+  EXPECT_TRUE(s.verified);
+  ASSERT_FALSE(checked.empty());
+  for (size_t i = 1; i < checked.size(); ++i) EXPECT_GT(checked[i], checked[i - 1]);
+  EXPECT_LT(checked.back(), 1002001);
+  o.progress_interval = 0.0;
+  EXPECT_THROW(GridVerifier{o}, InputError);
+}
+
 TEST(ContourAreaTest, EllipseArea) {
   const double a = 1.7, b = 0.9;
   const Grid grid({Vec::Constant(2, -2.0), Vec::Constant(2, 2.0)}, 0.01, 1 << 24);

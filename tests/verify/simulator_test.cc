@@ -8,9 +8,11 @@
 
 #include <unistd.h>
 
+#include <chrono>
 #include <fstream>
 
 #include "core/base/error.h"
+#include "core/clf/quadratic_clf.h"
 #include "core/control/controller.h"
 #include "core/systems/system_registry.h"
 #include "tests/test_utilities.h"
@@ -187,6 +189,61 @@ TEST(SimulatorTest, InitialStatesLieInTheSublevelSet) {
       InputError);
 }
 
+// A run past its time limit keeps what it simulated and names the rest as not simulated: an
+// inconclusive run, never a contradiction.
+TEST(SimulatorTest, RunTimeLimitReportsTheStartsNotSimulated) {
+  const Model model = testing::LinearLqrModel();
+  const Mat starts = SampleBox(Box(Vec::Constant(2, -0.5), Vec::Constant(2, 0.5)), 7, 3);
+  SimulatorOptions o;
+  o.max_run_seconds = 1e-9;
+  SimulationStream stream;
+  stream.chunk_size = 3;
+  const ModelSimulation sim = SimulateModel(model, starts, o, {}, "box", {}, stream);
+  EXPECT_EQ(sim.not_simulated, 7);
+  EXPECT_TRUE(sim.trajectories.empty());
+  EXPECT_TRUE(sim.contradictions.empty());
+  EXPECT_NE(sim.inconclusive.find("STOPPED: the run's time limit"), std::string::npos)
+      << sim.inconclusive;
+  EXPECT_EQ(sim.json["not_simulated"], 7);
+  EXPECT_EQ(sim.json["requested"], 7);
+  // A trajectory already past the deadline stops at once, as a wall-clock stop.
+  SimulationBatch late;
+  late.deadline = std::chrono::steady_clock::now();
+  const auto stopped = Simulator().SimulateMany(model.closed_loop(), starts.leftCols(2), late);
+  for (const Trajectory& t : stopped) {
+    EXPECT_EQ(t.outcome, TrajectoryOutcome::kWallClockLimit);
+    EXPECT_EQ(t.message, "stopped at the run's time limit");
+  }
+  o.max_run_seconds = 0.0;
+  EXPECT_THROW(Simulator{o}, InputError);
+}
+
+// An empty or hopelessly thin set is refused quickly: V(s*) above the level at once, and a
+// set the draws do not find after 2^20 of them, not after the whole budget.
+TEST(SimulatorTest, SublevelSamplingGivesUpOnSetsItCannotFind) {
+  const Model model = testing::LinearLqrModel();
+  const Problem& p = model.problem;
+  const QuadraticClf unit(Mat::Identity(2, 2), p.s_star);
+  try {  // the centre given has V = 1.62 > 0.5
+    SampleSublevelSet(unit, p.domain, Vec::Constant(2, 0.9), 0.5, 10, 1);
+    ADD_FAILURE() << "an empty set was sampled";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("is empty"), std::string::npos) << e.what();
+  }
+  // V = 1e300 |s|^2: {V <= 1} has radius 1e-150, far below any box the search can shrink to.
+  const QuadraticClf steep(1e300 * Mat::Identity(2, 2), p.s_star);
+  const auto start = std::chrono::steady_clock::now();
+  try {
+    SampleSublevelSet(steep, p.domain, p.s_star, 1.0, 100, 1);
+    ADD_FAILURE() << "a set of radius 1e-150 was sampled";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("at that rate more than 100000000"), std::string::npos)
+        << e.what();
+  }
+  // Far fewer than the 1e8 draws of the budget (seconds, not minutes).
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 60.0);
+}
+
 // A set that is a tiny part of the box (1e-8 of its area) is still sampled, from its
 // estimated bounding box, and the estimate holds the whole set.
 TEST(SimulatorTest, TinySublevelSetsAreSampledFromTheirBoundingBox) {
@@ -243,6 +300,7 @@ TEST(SimulatorTest, LargeRunsStreamInChunksAndKeepLittle) {
   SimulationStream stream;
   stream.chunk_size = 3;
   stream.keep_samples = 2;
+  stream.progress_interval = 0.0;  // a progress call after every trajectory
   std::vector<int64_t> firsts, done;
   std::vector<int64_t> counts(7, -1);
   stream.chunk_done = [&](int64_t first, const std::vector<Trajectory>& chunk) {
@@ -257,8 +315,9 @@ TEST(SimulatorTest, LargeRunsStreamInChunksAndKeepLittle) {
   CertifiedRegion region;
   const ModelSimulation sim = SimulateModel(model, starts, {}, region, "box", {}, stream);
   EXPECT_EQ(firsts, (std::vector<int64_t>{0, 3, 6}));
-  EXPECT_EQ(done, (std::vector<int64_t>{3, 6, 7}));
+  EXPECT_EQ(done, (std::vector<int64_t>{1, 2, 3, 4, 5, 6, 7}));
   ASSERT_EQ(sim.trajectories.size(), 7u);
+  EXPECT_EQ(sim.not_simulated, 0);
   for (size_t j = 0; j < 7; ++j) {
     const Trajectory& t = sim.trajectories[j];
     EXPECT_EQ(t.sample_count, counts[j]);  // the sink saw every sample

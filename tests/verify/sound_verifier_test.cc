@@ -250,6 +250,32 @@ TEST(SoundCertificateTest, FourStateTwoInputClfControllerCertified) {
 // double-integrator pair with its Riccati CLF is proven on the largest cube tried by the
 // quadratic-form test (no direction pieces), and with the gain zeroed (V' = 2 x . v + ...
 // indefinite) it is not.
+// The boundary level reports its refinement batch by batch, with bounds that only rise, and
+// stops when its cancel flag is raised; the sound certificate passes both through.
+TEST(SoundCertificateTest, BoundaryLevelReportsProgressAndStopsOnCancel) {
+  const RiccatiClfCase c(Mat::Identity(2, 2) * -1.0, Mat::Identity(2, 2), 1.0, 0.5);
+  BoundaryLevelOptions o;
+  o.relative_gap = 1e-12;
+  std::vector<std::pair<int64_t, double>> seen;
+  o.progress = [&](int64_t boxes, double bound, double seconds) {
+    EXPECT_GE(seconds, 0.0);
+    seen.emplace_back(boxes, bound);
+  };
+  const BoundaryLevel b = ProveBoundaryLevel(c.loop(), 0.0, o);
+  ASSERT_GE(seen.size(), 2u);
+  for (size_t i = 1; i < seen.size(); ++i) {
+    EXPECT_GT(seen[i].first, seen[i - 1].first);
+    EXPECT_GE(seen[i].second, seen[i - 1].second);
+  }
+  EXPECT_LE(seen.back().second, b.lower_bound);
+  std::atomic<bool> cancel{true};
+  o.cancel = &cancel;
+  EXPECT_THROW(ProveBoundaryLevel(c.loop(), 0.0, o), Cancelled);
+  SoundCertificateOptions certify;
+  certify.boxes.cancel = &cancel;
+  EXPECT_THROW(CertifySound(c.loop(), certify), Cancelled);
+}
+
 TEST(SoundCertificateTest, QuadraticFormTestProvesTheLqrCube) {
   const Model good = testing::DoubleIntegratorPairLqrModel();
   const LocalCertificate c = ProveNearEquilibrium(good.closed_loop());

@@ -26,6 +26,8 @@ TrainResult RunBaselineLoop(const Problem& problem, const TrainerOptions& option
   GridVerifierOptions dense_options = CheckOptions(options, n, CheckLevel::kDense);
   dense_options.cancel = cancel;
   dense_options.max_counterexamples = options.max_train_counterexamples;
+  GridVerifier(check_options).RequireMemory(problem.domain);  // before the epochs
+  GridVerifier(dense_options).RequireMemory(problem.domain);
   // The stop rule: the method's own criterion on the disc, or lyap's on the whole domain.
   const bool disc = options.baseline_criterion == "disc";
   check_options.disc_outer_radius = dense_options.disc_outer_radius =

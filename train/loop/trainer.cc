@@ -85,6 +85,8 @@ TrainResult Trainer::Train(const Problem& problem,
   dense_options.cancel = cancel;
   dense_options.max_counterexamples = options_.max_train_counterexamples;
   const GridVerifier dense(dense_options);
+  check.RequireMemory(problem.domain);  // before the epochs, not after them
+  dense.RequireMemory(problem.domain);
 
   const Mat learn_grid = TrainingPoints(options_, problem.domain);
   Mat counterexamples(problem.n(), 0);

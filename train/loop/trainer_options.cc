@@ -7,6 +7,7 @@
 #include <type_traits>
 
 #include "core/base/error.h"
+#include "core/base/memory.h"
 #include "core/base/threads.h"
 #include "core/math/random_points.h"
 #include "train/loop/initial_controller.h"
@@ -347,13 +348,27 @@ bool UsesGrids(const TrainerOptions& options, int state_dim) {
   return options.sampling == "grid" || (options.sampling == "auto" && state_dim <= 2);
 }
 
+namespace {
+
+// The set itself, a copy for the counterexamples joined to it, and the loss's per-point values
+// and weights: about (2 n + 4) doubles a point.
+void RequireTrainingSetMemory(int64_t points, int n) {
+  RequireMemory(8.0 * (2.0 * n + 4.0) * static_cast<double>(points),
+                StrCat("the training set of ", points, " points"),
+                "choose a larger learn_spacing or fewer learn_points");
+}
+
+}  // namespace
+
 Mat TrainingPoints(const TrainerOptions& options, const Box& domain) {
   if (UsesGrids(options, domain.dim())) {
     const Grid grid(domain, options.learn_spacing, int64_t(1) << 26);
+    RequireTrainingSetMemory(grid.size(), domain.dim());
     Mat points(domain.dim(), grid.size());
     for (int64_t i = 0; i < grid.size(); ++i) grid.Point(i, points.col(i).data());
     return points;
   }
+  RequireTrainingSetMemory(options.learn_points, domain.dim());
   Mat points(domain.dim(), options.learn_points);
   for (int64_t i = 0; i < options.learn_points; ++i)
     HaltonPointInBox(domain, i, points.col(i).data());
@@ -365,6 +380,7 @@ GridVerifierOptions CheckOptions(const TrainerOptions& options, int state_dim, C
   o.threads = options.threads;
   o.overlooked_radius = options.overlooked_radius;
   const bool dense = level == CheckLevel::kDense;
+  if (dense) o.progress = options.dense_check_progress;
   if (UsesGrids(options, state_dim)) {
     o.spacing = dense ? options.verify_spacing : options.check_spacing;
     o.random_points = dense ? options.random_points : 0;

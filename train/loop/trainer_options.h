@@ -139,6 +139,9 @@ struct TrainerOptions {
   using LowerLevel = std::function<void(double max_rho, GridVerificationSummary& verdict)>;
   std::function<bool(const Model&, GridVerificationSummary& verdict, const LowerLevel& lower)>
       prove;
+  // Progress of the dense checks (GridVerifierOptions::progress), which can take minutes at a
+  // fine verify_spacing. Not a config option.
+  std::function<void(int64_t checked, int64_t total, double seconds)> dense_check_progress;
 
   // Throws InputError naming the field, its value and the rule.
   void Validate() const;

@@ -2,12 +2,14 @@
 
 #include <omp.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <optional>
 
 #include "core/base/error.h"
+#include "core/base/memory.h"
 #include "core/base/threads.h"
 #include "core/math/random_points.h"
 #include "verify/grid/contour_area.h"
@@ -16,6 +18,9 @@
 namespace lyap {
 
 void GridVerifierOptions::Validate() const {
+  if (!std::isfinite(progress_interval) || !(progress_interval > 0.0))
+    throw InputError(
+        StrCat("grid verifier: progress_interval = ", progress_interval, " must be positive"));
   if (!std::isfinite(spacing) || !(spacing >= 0.0))
     throw InputError(
         StrCat("grid verifier: spacing = ", spacing, " must be positive (or 0: no grid)"));
@@ -127,8 +132,14 @@ struct PassContext {
   const GridVerifierOptions& options;
   int threads;
   double v_star, ball2;
-  double disc2;  // disc_outer_radius^2, 0: no disc criterion
+  double disc2;                                 // disc_outer_radius^2, 0: no disc criterion
+  std::chrono::steady_clock::time_point start;  // of Verify, for the progress lines
 };
+
+// Seconds since `start`.
+double SecondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
 
 std::vector<BlockStats> CheckRange(const PassContext& ctx, int64_t begin, int64_t end,
                                    std::vector<double>& V_grid) {
@@ -138,6 +149,8 @@ std::vector<BlockStats> CheckRange(const PassContext& ctx, int64_t begin, int64_
   const int64_t num_blocks = (end - begin + B - 1) / B;
   std::vector<BlockStats> stats(num_blocks);
   const CheckPoints& points = ctx.points;
+  std::atomic<int64_t> checked{begin};
+  double last_report = SecondsSince(ctx.start);
 #pragma omp parallel num_threads(ctx.threads)
   {
     ClosedLoop::Workspace ws = ctx.loop.CreateWorkspace(B);
@@ -150,6 +163,15 @@ std::vector<BlockStats> CheckRange(const PassContext& ctx, int64_t begin, int64_
       if (ctx.options.cancel && ctx.options.cancel->load(std::memory_order_relaxed)) continue;
       const int64_t first = begin + blk * B;
       const int count = static_cast<int>(std::min<int64_t>(B, end - first));
+      if (ctx.options.progress) {
+        const int64_t done = checked.fetch_add(count, std::memory_order_relaxed);
+        // One thread reports, so the callback needs no lock.
+        if (omp_get_thread_num() == 0 &&
+            SecondsSince(ctx.start) - last_report >= ctx.options.progress_interval) {
+          last_report = SecondsSince(ctx.start);
+          ctx.options.progress(done, points.size(), last_report);
+        }
+      }
       points.Fill(first, count, S, on_boundary);
       ctx.loop.EvaluateBlock(S.leftCols(count), V.head(count), V_dot.head(count), ws);
       BlockStats& st = stats[blk];
@@ -255,6 +277,20 @@ void SampledVolume(int64_t inside, int64_t n_total, double volume, GridVerificat
 
 }  // namespace
 
+void GridVerifier::RequireMemory(const Box& domain) const {
+  const int64_t grid_points =
+      options_.spacing == 0.0 ? 0 : Grid(domain, options_.spacing, options_.max_points).size();
+  const int64_t points =
+      grid_points + options_.random_points + options_.boundary_points + options_.focus_points;
+  // What is held for the whole check: V at every grid point (the area), V at the random points
+  // (the volume) and one partial result per block; the violation lists come on top.
+  const double blocks = static_cast<double>(points) / options_.block_size + 1.0;
+  lyap::RequireMemory(8.0 * static_cast<double>(grid_points + options_.random_points) +
+                          static_cast<double>(sizeof(BlockStats)) * blocks,
+                      StrCat("the check of ", points, " points"),
+                      "choose a larger grid spacing or fewer random points");
+}
+
 GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop, GridLevelData* kept) const {
   const auto start = std::chrono::steady_clock::now();
   const Problem& problem = loop.problem();
@@ -263,6 +299,7 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop, GridLevelDa
   std::optional<Grid> grid;
   if (!sampled) grid.emplace(problem.domain, options_.spacing, options_.max_points);
   CheckPoints points(grid ? &*grid : nullptr, problem.domain, options_);
+  RequireMemory(problem.domain);
   std::vector<double> V_grid(points.grid_size());  // for the area: grid points only
   const double v_star = loop.VAtEquilibrium();
   const double margin = options_.rho_relative_margin;
@@ -272,7 +309,8 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop, GridLevelDa
                         ResolveThreads(options_.threads),
                         v_star,
                         options_.overlooked_radius * options_.overlooked_radius,
-                        options_.disc_outer_radius * options_.disc_outer_radius};
+                        options_.disc_outer_radius * options_.disc_outer_radius,
+                        start};
 
   std::vector<BlockStats> stats = CheckRange(ctx, 0, points.first_pass_size(), V_grid);
   Box focus_box;

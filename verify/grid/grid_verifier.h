@@ -13,6 +13,7 @@
 // comparable check.
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <optional>
 #include <string>
@@ -74,6 +75,10 @@ struct GridVerifierOptions {
   // When non-null and raised, Verify stops within a block per thread and throws
   // lyap::Cancelled.
   const std::atomic<bool>* cancel = nullptr;
+  // When set, called from one thread about every progress_interval seconds while the points
+  // are checked (never for a check shorter than that): points checked, points in all, seconds.
+  std::function<void(int64_t checked, int64_t total, double seconds)> progress;
+  double progress_interval = 2.0;
 
   void Validate() const;  // throws InputError naming the bad field
 };
@@ -163,6 +168,10 @@ class GridVerifier {
   explicit GridVerifier(GridVerifierOptions options);
   // With `kept`, also what LowerLevel needs (8 bytes a point).
   GridVerificationSummary Verify(const ClosedLoop& loop, GridLevelData* kept = nullptr) const;
+  // Throws InputError when a check of `domain` would need more memory than this process has
+  // available (core/base/memory.h), as Verify does before it starts: for a caller about to
+  // spend minutes before its first check.
+  void RequireMemory(const Box& domain) const;
   // Restates `summary` (from Verify with `data`) with its certified levels at most max_rho:
   // rho, the areas, the volumes and the claims, as Verify with options().max_rho = max_rho
   // would have; the violations and worst values are unchanged.

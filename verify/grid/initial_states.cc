@@ -21,17 +21,17 @@ void RequireLevel(double rho) {
         StrCat("cannot sample {V <= rho} for rho = ", rho, ": there is no certified region"));
 }
 
-// Draws points first .. first+draws-1 of the stream `seed`, uniform in `from`, and calls
+// Draws points begin .. begin+draws-1 of the stream `seed`, uniform in `from`, and calls
 // inside(s) for each with V(s) <= rho, in order, until it returns false.
 template <typename Inside>
-void DrawInside(const Clf& clf, const Box& from, double rho, uint64_t seed, int64_t draws,
-                Inside&& inside) {
+void DrawInside(const Clf& clf, const Box& from, double rho, uint64_t seed, int64_t begin,
+                int64_t draws, Inside&& inside) {
   constexpr int kBlock = 1024;
   auto ws = clf.CreateWorkspace(kBlock);
   Mat block(from.dim(), kBlock), grad(from.dim(), kBlock);
   Vec V(kBlock);
-  for (int64_t first = 0; first < draws; first += kBlock) {
-    const int count = static_cast<int>(std::min<int64_t>(kBlock, draws - first));
+  for (int64_t first = begin; first < begin + draws; first += kBlock) {
+    const int count = static_cast<int>(std::min<int64_t>(kBlock, begin + draws - first));
     for (int c = 0; c < count; ++c) UniformPointInBox(from, seed, first + c, block.col(c).data());
     clf.Evaluate(block.leftCols(count), V.head(count), grad.leftCols(count), *ws);
     for (int c = 0; c < count; ++c)
@@ -50,7 +50,7 @@ Box SublevelBoundingBox(const Clf& clf, const Box& box, double rho, const Vec& c
   for (int round = 0; round < kMaxRounds; ++round) {
     Vec lo = Vec::Constant(n, 1e300), hi = Vec::Constant(n, -1e300);
     int inside = 0;
-    DrawInside(clf, search, rho, seed + round, samples, [&](const auto& s) {
+    DrawInside(clf, search, rho, seed + round, 0, samples, [&](const auto& s) {
       ++inside;
       lo = lo.cwiseMin(s);
       hi = hi.cwiseMax(s);
@@ -77,28 +77,52 @@ Box SublevelBoundingBox(const Clf& clf, const Box& box, double rho, const Vec& c
 }
 
 Mat SampleSublevelSet(const Clf& clf, const Box& box, const Vec& center, double rho, int count,
-                      uint64_t seed,
-                      int64_t max_draws) {
+                      uint64_t seed, int64_t max_draws) {
   RequireLevel(rho);
+  {
+    auto ws = clf.CreateWorkspace(1);
+    Mat grad(box.dim(), 1);
+    Vec V_center(1);
+    clf.Evaluate(center, V_center, grad, *ws);
+    if (!(V_center[0] <= rho))
+      throw InputError(StrCat("{V <= ", rho, "} is empty: V(s*) = ", V_center[0],
+                              " is above that level, so no start can be drawn from it"));
+  }
   Mat S(box.dim(), count);
   int found = 0;
-  // Draws from `from` until `count` are found or `draws` are spent.
+  bool hopeless = false;
+  int64_t drawn = 0;
+  // Draws from `from` until `count` are found or `draws` are spent, or, after 2^20 draws,
+  // until the rate so far says `draws` cannot suffice: even at the upper end of its range,
+  // (found + 3) / drawn (the 95 % bound for a rare event), count / rate exceeds `draws`.
   auto draw = [&](const Box& from, int64_t draws) {
-    if (found < count)
-      DrawInside(clf, from, rho, seed, draws, [&](const auto& s) {
+    drawn = 0;
+    while (found < count && drawn < draws && !hopeless) {
+      const int64_t segment = std::min(draws - drawn, std::max<int64_t>(int64_t(1) << 20, drawn));
+      DrawInside(clf, from, rho, seed, drawn, segment, [&](const auto& s) {
         S.col(found++) = s;
         return found < count;
       });
+      drawn += segment;
+      hopeless = found < count && drawn >= (int64_t(1) << 20) &&
+                 static_cast<double>(count) * static_cast<double>(drawn) / (found + 3.0) >
+                     static_cast<double>(draws);
+    }
   };
   const int64_t trial = std::min<int64_t>(max_draws, 1000 * int64_t(count) + 1024);
   draw(box, trial);
   if (found < count && max_draws > 0) {
     found = 0;  // start over in the smaller box, so the sample stays uniform in the set
+    hopeless = false;
     draw(SublevelBoundingBox(clf, box, rho, center, seed), max_draws);
   }
   if (found < count)
-    throw InputError(StrCat("found only ", found, " of ", count, " states with V <= ", rho, " in ",
-                            max_draws, " uniform draws over the domain"));
+    throw InputError(StrCat(
+        "found only ", found, " of ", count, " states with V <= ", rho, " in ", drawn,
+        " uniform draws",
+        hopeless ? StrCat(" (at that rate more than ", max_draws, " would be needed)") : "",
+        "; the set is too small a part of the domain to sample: give a larger level or fewer "
+        "starts"));
   return S;
 }
 

@@ -29,6 +29,7 @@ void SimulatorOptions::Validate() const {
   positive("output_interval", output_interval);
   positive("v_increase_tolerance", v_increase_tolerance);
   positive("max_wall_seconds", max_wall_seconds);
+  positive("max_run_seconds", max_run_seconds);
   // Looser tolerances make the integrator's error large enough to pass for V rising (a
   // contradiction) or to hide it; tighter ones than double can hold stall CVODE.
   if (relative_tolerance < 1e-14 || relative_tolerance > 1e-3 || absolute_tolerance > 1e-3)
@@ -215,6 +216,11 @@ Simulator::Simulator(SimulatorOptions options) : options_(std::move(options)) {
 }
 
 Trajectory Simulator::Simulate(const ClosedLoop& loop, const Vec& s0) const {
+  return Simulate(loop, s0, std::chrono::steady_clock::time_point::max());
+}
+
+Trajectory Simulator::Simulate(const ClosedLoop& loop, const Vec& s0,
+                               std::chrono::steady_clock::time_point deadline) const {
   const Problem& p = loop.problem();
   const int n = p.n(), m = p.m();
   if (s0.size() != n)
@@ -314,6 +320,11 @@ Trajectory Simulator::Simulate(const ClosedLoop& loop, const Vec& s0) const {
       traj.message = StrCat("stopped after ", options_.max_wall_seconds, " s of computing");
       break;
     }
+    if (std::chrono::steady_clock::now() >= deadline) {
+      outcome = TrajectoryOutcome::kWallClockLimit;
+      traj.message = "stopped at the run's time limit";
+      break;
+    }
     const double t_out = std::min(next_output * options_.output_interval, options_.time_limit);
     const int flag = CVode(cv.memory, t_out, cv.y, &t, CV_NORMAL);
     if (flag < 0) {
@@ -372,7 +383,8 @@ void Simulator::CheckStarts(const Problem& p, const Mat& starts) {
   }
 }
 
-std::vector<Trajectory> Simulator::SimulateMany(const ClosedLoop& loop, const Mat& starts) const {
+std::vector<Trajectory> Simulator::SimulateMany(const ClosedLoop& loop, const Mat& starts,
+                                                const SimulationBatch& batch) const {
   CheckStarts(loop.problem(), starts);
   std::vector<Trajectory> out(starts.cols());
   std::string error;
@@ -381,7 +393,11 @@ std::vector<Trajectory> Simulator::SimulateMany(const ClosedLoop& loop, const Ma
   for (long j = 0; j < starts.cols(); ++j) {
     if (options_.cancel && options_.cancel->load(std::memory_order_relaxed)) continue;
     try {
-      out[j] = Simulate(loop, starts.col(j));
+      out[j] = Simulate(loop, starts.col(j), batch.deadline);
+      if (batch.trajectory_done) {
+#pragma omp critical(lyap_simulate_done)
+        batch.trajectory_done();
+      }
     } catch (const std::exception& e) {
 #pragma omp critical(lyap_simulate_error)
       if (error.empty()) error = e.what();

@@ -17,7 +17,9 @@
 // Every restart is counted; too many (chattering) and too many steps are reported as a solver
 // failure, never a hang. Other controllers are continuous and integrated as they are.
 #include <atomic>
+#include <chrono>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -47,6 +49,10 @@ struct SimulatorOptions {
   // computing (checked at every output sample): a stiff or chattering closed loop cannot hold
   // a run up for ever. Such a trajectory is unfinished, not a counterexample.
   double max_wall_seconds = 60.0;
+  // Stop a whole run (SimulateModel, over all its chunks) once it has taken this many seconds
+  // of wall clock: the trajectories in flight end as "wall_clock_limit" and no more are
+  // started. What was simulated is reported, and the rest is named as not simulated.
+  double max_run_seconds = 600.0;
   // OpenMP threads for SimulateMany (0 = all).
   int threads = 0;
   // When non-null and raised, SimulateMany starts no further trajectory and throws
@@ -95,6 +101,14 @@ struct Trajectory {
   std::string message;          // CVODE's error for a solver failure
 };
 
+// How a batch of trajectories is run: a wall-clock deadline for all of them (trajectories
+// in flight then end as "wall_clock_limit") and a callback after each one (from the thread
+// that ran it, one call at a time).
+struct SimulationBatch {
+  std::chrono::steady_clock::time_point deadline = std::chrono::steady_clock::time_point::max();
+  std::function<void()> trajectory_done;
+};
+
 class Simulator {
  public:
   explicit Simulator(SimulatorOptions options = {});
@@ -106,12 +120,16 @@ class Simulator {
   Trajectory Simulate(const ClosedLoop& loop, const Vec& s0) const;
   // One trajectory per column of `starts` (n x N), in parallel; the results do not depend on
   // the thread count.
-  std::vector<Trajectory> SimulateMany(const ClosedLoop& loop, const Mat& starts) const;
+  std::vector<Trajectory> SimulateMany(const ClosedLoop& loop, const Mat& starts,
+                                       const SimulationBatch& batch = {}) const;
   // Throws InputError, naming the first bad column (from 1), unless `starts` has n rows of
   // finite points of the domain.
   static void CheckStarts(const Problem& problem, const Mat& starts);
 
  private:
+  Trajectory Simulate(const ClosedLoop& loop, const Vec& s0,
+                      std::chrono::steady_clock::time_point deadline) const;
+
   SimulatorOptions options_;
 };
 

@@ -124,9 +124,11 @@ BoundaryLevel ProveBoundaryLevel(const ClosedLoop& loop, double rho_wanted,
     }
     if (batch.empty()) break;
     evaluate_all(batch);
-    if (std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() >
-        o.max_seconds)
-      out.time_limit_reached = stopped = true;
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (o.cancel && o.cancel->load()) throw Cancelled();
+    if (o.progress) o.progress(out.boxes, std::min(settled, open.top().v_lo), seconds);
+    if (seconds > o.max_seconds) out.time_limit_reached = stopped = true;
   }
   // The boxes left open bound V from below too: stopping early lowers the level, never the
   // rigour.

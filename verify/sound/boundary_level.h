@@ -5,7 +5,9 @@
 // the mean-value form). Then V > rho on the boundary for every rho below that bound, so
 // {V <= rho} ∩ Omega cannot be left through the boundary. Boxes of smallest bound are refined
 // first, in batches evaluated on all threads; the result does not depend on the thread count.
+#include <atomic>
 #include <cstdint>
+#include <functional>
 #include <limits>
 
 #include "core/control/closed_loop.h"
@@ -24,6 +26,10 @@ struct BoundaryLevelOptions {
   // Wall-clock limit, seconds: beyond it the refinement stops and the bound is the smallest
   // over the boxes still open (rigorous, only lower).
   double max_seconds = std::numeric_limits<double>::infinity();
+  // Called after every batch (boxes evaluated so far, the lower bound so far, seconds).
+  std::function<void(int64_t boxes, double lower_bound, double seconds)> progress;
+  // When non-null and raised, the refinement stops after the batch and throws lyap::Cancelled.
+  const std::atomic<bool>* cancel = nullptr;
 };
 
 struct BoundaryLevel {

@@ -42,6 +42,16 @@ BoundaryLevelOptions BoundaryOptions(const SoundCertificateOptions& o,
   const double spent =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   b.max_seconds = std::min(b.max_seconds, std::max(o.boxes.max_seconds - spent, 1e-9));
+  b.cancel = o.boxes.cancel;
+  if (o.boxes.progress)
+    b.progress = [progress = o.boxes.progress, spent](int64_t boxes, double bound, double seconds) {
+      SoundProgress p;
+      p.phase = SoundProgress::Phase::kBoundary;
+      p.boxes = boxes;
+      p.boundary_bound = bound;
+      p.seconds = spent + seconds;
+      progress(p);
+    };
   return b;
 }
 

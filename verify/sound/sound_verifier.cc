@@ -267,8 +267,11 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho,
       }
     }
     if (o.progress)
-      o.progress({depth, static_cast<int64_t>(level.size()), out.boxes,
-                  static_cast<int64_t>(out.failed.size()), elapsed()});
+      o.progress({.depth = depth,
+                  .level_boxes = static_cast<int64_t>(level.size()),
+                  .boxes = out.boxes,
+                  .failed = static_cast<int64_t>(out.failed.size()),
+                  .seconds = elapsed()});
     level.swap(next);
   }
   out.proven = !out.box_limit_reached && !out.time_limit_reached && out.failed.empty();

@@ -29,11 +29,15 @@
 namespace lyap {
 
 struct SoundProgress {
-  int depth = 0;            // bisection depth of the level just evaluated
-  int64_t level_boxes = 0;  // boxes in it
-  int64_t boxes = 0;        // evaluated so far
-  int64_t failed = 0;       // failed leaves so far
-  double seconds = 0.0;     // since the proof started
+  // The decrease proof's box levels, or the boundary level's refinement (boxes and
+  // boundary_bound only).
+  enum class Phase { kDecrease, kBoundary } phase = Phase::kDecrease;
+  double boundary_bound = 0.0;  // kBoundary: the lower bound of V on the boundary so far
+  int depth = 0;                // bisection depth of the level just evaluated
+  int64_t level_boxes = 0;      // boxes in it
+  int64_t boxes = 0;            // evaluated so far
+  int64_t failed = 0;           // failed leaves so far
+  double seconds = 0.0;         // since the proof started
 };
 
 struct SoundVerifierOptions {
