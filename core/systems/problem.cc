@@ -57,8 +57,9 @@ void Problem::Validate() const {
   if (!xdot.allFinite() || xdot.norm() > 1e-9 * (1.0 + f.norm()))
     throw InputError(StrCat("s* = ", Format(s_star), " with u* = ", Format(u_star),
                             " is not an equilibrium: f + g u* = ", Format(xdot)));
-  // Sample Omega on a grid of up to 21 points a side (and at most ~2e5 points in all).
-  const int per_side = std::max(2, std::min(21, static_cast<int>(std::pow(2e5, 1.0 / n))));
+  // Sample Omega on a grid of up to 21 points a side and at most ~2e4 points in all (a model
+  // is read often: by every command and, under instrumentation, by the fuzzer).
+  const int per_side = std::max(2, std::min(21, static_cast<int>(std::pow(2e4, 1.0 / n))));
   long total = 1;
   for (int i = 0; i < n; ++i) total *= per_side;
   Vec s(n);

@@ -107,8 +107,12 @@ TEST(SystemTest, QuadrotorHoversAtHalfItsWeightPerRotor) {
   const double s[6] = {0.1, -0.2, 0.25, 0.3, -0.4, 0.2}, u[2] = {2.0, 3.0};
   double f[6], g[12];
   q.Evaluate(s, f, g);
-  const double acc[6] = {0.3, -0.4, 0.2, -std::sin(0.25) * 5.0 / 0.486,
-                         std::cos(0.25) * 5.0 / 0.486 - 9.81, 0.25 * (2.0 - 3.0) / 0.00383};
+  const double acc[6] = {0.3,
+                         -0.4,
+                         0.2,
+                         -std::sin(0.25) * 5.0 / 0.486,
+                         std::cos(0.25) * 5.0 / 0.486 - 9.81,
+                         0.25 * (2.0 - 3.0) / 0.00383};
   for (int i = 0; i < 6; ++i) EXPECT_NEAR(f[i] + g[i] * u[0] + g[6 + i] * u[1], acc[i], 1e-12);
 }
 
@@ -125,8 +129,7 @@ TEST(SystemTest, CartPoleMatchesTheUnsplitEquations) {
     const double theta_acc =
         (grav * std::sin(th) + std::cos(th) * (-u - mp * l * w * w * std::sin(th)) / total) /
         (l * (4.0 / 3.0 - mp * std::cos(th) * std::cos(th) / total));
-    const double x_acc =
-        (u + mp * l * (w * w * std::sin(th) - theta_acc * std::cos(th))) / total;
+    const double x_acc = (u + mp * l * (w * w * std::sin(th) - theta_acc * std::cos(th))) / total;
     double f[4], g[4];
     cp.Evaluate(s.data(), f, g);
     EXPECT_NEAR(f[2] + g[2] * u, x_acc, 1e-12);
@@ -194,6 +197,28 @@ TEST(SystemTest, ProblemValidationNamesTheProblem) {
   // kappa = 1.3: d_e = 1/kappa lies inside the default domain, where the model is singular.
   EXPECT_THROW(Problem::Default(registry.Create("path_following", {{"kappa", 1.3}})), InputError);
   EXPECT_NO_THROW(Problem::Default(registry.Create("path_following", {{"kappa", 1.2}})));
+}
+
+// s' = (1 / (x0 - 0.6), 0, 0, 0): a pole inside [-1, 1]^4 that the sample of Omega reaches.
+class PoleSystem final : public testing::CubeTestSystem<PoleSystem> {
+ public:
+  PoleSystem() : CubeTestSystem(4, 2, 1.0, 1.0) {}
+  std::string name() const override { return "pole"; }
+  template <typename T>
+  void Dynamics(const T* s, T* f, T* g) const {
+    f[0] = s[0] * s[0] / (s[0] - 0.6);  // 0 at s* = 0
+    for (int i = 1; i < 4; ++i) f[i] = T(0.0);
+    for (int i = 0; i < 8; ++i) g[i] = T(i % 5 == 0 ? 1.0 : 0.0);
+  }
+};
+
+TEST(SystemTest, DynamicsThatAreNotFiniteInsideTheDomainAreRefused) {
+  try {
+    Problem::Default(std::make_shared<PoleSystem>());
+    ADD_FAILURE() << "a pole at x0 = 0.6 inside the domain was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("are not finite at s = "), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace
