@@ -29,7 +29,8 @@ std::string Printf(const char* format, auto... args) {
 
 // What a run holds at its peak: the starts, a chunk of trajectories with every sample (a
 // sample every output_interval up to the time limit, at most), the first keep_samples with
-// every sample, and two samples of each of the others.
+// every sample, two samples of each of the others, and simulation.json's entry for each
+// (about 3 kB as a JSON tree and its text).
 void RequireSimulationMemory(const Problem& p, const SimulatorOptions& options, int64_t total,
                              int64_t chunk, int64_t keep_samples) {
   const double sample_bytes = static_cast<double>(sizeof(TrajectorySample));
@@ -37,7 +38,7 @@ void RequireSimulationMemory(const Problem& p, const SimulatorOptions& options, 
   const double full =
       static_cast<double>(std::min(total, chunk + std::max<int64_t>(keep_samples, 0)));
   const double bytes = 8.0 * p.n() * static_cast<double>(total) + full * samples * sample_bytes +
-                       static_cast<double>(total) * (sizeof(Trajectory) + 2.0 * sample_bytes);
+                       static_cast<double>(total) * (sizeof(Trajectory) + 2.0 * sample_bytes + 3e3);
   RequireMemory(bytes, StrCat("simulating ", total, " trajectories of up to ", samples, " samples"),
                 "give fewer starts (--n), a shorter --time-limit or a longer --output-interval");
 }
@@ -94,8 +95,9 @@ ModelSimulation SimulateModel(const Model& model, const Mat& starts,
     if (stream.chunk_done) stream.chunk_done(first, part);
     for (size_t j = 0; j < part.size(); ++j) {
       Trajectory& t = part[j];
+      // A new vector of two: erase would keep the capacity of every sample.
       if (first + static_cast<int64_t>(j) >= stream.keep_samples && t.samples.size() > 2)
-        t.samples.erase(t.samples.begin() + 1, t.samples.end() - 1);
+        t.samples = std::vector<TrajectorySample>{t.samples.front(), t.samples.back()};
       out.trajectories.push_back(std::move(t));
     }
   }

@@ -132,7 +132,11 @@ std::vector<Trajectory> FigureTrajectories(const Model& model, const CertifiedRe
   const Mat starts = region.verified && region.rho > 0
                          ? SampleSublevelSet(*model.clf, p.domain, p.s_star, region.rho, count, 1)
                          : SampleBox(p.domain, count, 1);
-  return Simulator().SimulateMany(model.closed_loop(), starts);
+  // Illustrations, not evidence: a stiff or extreme model gets a minute, not ten.
+  SimulatorOptions options;
+  options.max_wall_seconds = 20.0;
+  options.max_run_seconds = 60.0;
+  return Simulator(options).SimulateMany(model.closed_loop(), starts);
 }
 
 void PrintFigures(const std::vector<std::filesystem::path>& paths) {

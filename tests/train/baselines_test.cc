@@ -198,7 +198,7 @@ TEST(BaselinesTest, ShortTrainingRunsToAVerdictWithTheBall) {
   o.check_spacing = 0.1;
   o.verify_spacing = 0.05;
   o.random_points = 1000;
-  o.baseline_max_epochs = 30;
+  o.baseline.max_epochs = 30;
   o.quiet = true;
   const TrainResult r = TrainNlc(Pendulum(), o);
   EXPECT_EQ(r.model.clf->kind(), "mlp");
@@ -211,14 +211,14 @@ TEST(BaselinesTest, ShortTrainingRunsToAVerdictWithTheBall) {
   const LqrDesign lqr = DesignLqr(Pendulum(), Mat::Identity(2, 2), Mat::Identity(1, 1));
   EXPECT_GT((static_cast<const GainController&>(*r.model.controller).K() - lqr.K).norm(), 1e-6);
   // NLC's own stop rule: the disc up to the largest one inside the domain ([-4, 4]^2: 4).
-  o.baseline_criterion = "disc";
+  o.baseline.criterion = "disc";
   const TrainResult own = TrainNlc(Pendulum(), o);
   EXPECT_EQ(own.certificate.disc_outer_radius, 4.0);
   EXPECT_GT(own.certificate.disc_points, 0);
   EXPECT_EQ(own.certified, own.certificate.disc_verified);
-  o.baseline_criterion = "box";
+  o.baseline.criterion = "box";
   EXPECT_THROW(TrainNlc(Pendulum(), o), InputError);
-  o.baseline_criterion = "domain";
+  o.baseline.criterion = "domain";
   o.controller = "clf_bounded";
   EXPECT_THROW(TrainNlc(Pendulum(), o), InputError);
 
@@ -259,8 +259,8 @@ TEST(BaselinesTest, LossIsEachOriginalsFormulaOnFixedPoints) {
     SCOPED_TRACE(c.method + " on " + c.system);
     const Problem p = Problem::Default(registry.Create(c.system, {}));
     const TrainerOptions o = MethodTrainerOptions(registry.Find(c.system), FindMethod(c.method));
-    EXPECT_EQ(o.baseline_attempts, 2);
-    EXPECT_EQ(o.baseline_counterexamples_per_check, 10);
+    EXPECT_EQ(o.baseline.attempts, 2);
+    EXPECT_EQ(o.baseline.counterexamples_per_check, 10);
     const NetworkClf clf = RandomNetwork(21);
     const LqrDesign lqr = DesignLqr(p, Mat::Identity(2, 2), Mat::Identity(1, 1));
     std::unique_ptr<GainController> u;
@@ -281,13 +281,13 @@ TEST(BaselinesTest, LossIsEachOriginalsFormulaOnFixedPoints) {
       expected += c.per_point(V[j], V_dot[j], (points.col(j) - p.s_star).norm()) / 5.0;
     const double v_star = testing::EvaluateV(clf, p.s_star);
     expected += c.w_origin * v_star * v_star;  // no |grad V(s*)| term in either original
-    const NlcLossTerms t = NlcLoss(o.nlc_loss, p).Evaluate(clf, *u, points, nullptr);
+    const NlcLossTerms t = NlcLoss(o.nlc.loss, p).Evaluate(clf, *u, points, nullptr);
     EXPECT_NEAR(t.total, expected, 1e-9 * (1.0 + std::abs(expected)));
   }
   // ULC's pendulum: margin 0.2 and 3000 iterations.
   const TrainerOptions ulc = MethodTrainerOptions(registry.Find("pendulum"), FindMethod("ulc"));
-  EXPECT_EQ(ulc.nlc_loss.vdot_margin, 0.2);
-  EXPECT_EQ(ulc.baseline_max_epochs, 3000);
+  EXPECT_EQ(ulc.nlc.loss.vdot_margin, 0.2);
+  EXPECT_EQ(ulc.baseline.max_epochs, 3000);
 }
 
 // NLC's loop: counterexamples keep arriving after the cap (the oldest leave), and a second
@@ -296,12 +296,12 @@ TEST(BaselinesTest, LoopKeepsReplacingCounterexamplesAndRetriesFromTheSameStart)
   const Problem p = Pendulum();
   TrainerOptions o;
   o.controller = "lqr";
-  o.baseline_samples = 20;
-  o.baseline_counterexamples_per_check = 5;
+  o.baseline.samples = 20;
+  o.baseline.counterexamples_per_check = 5;
   o.max_train_counterexamples = 12;
-  o.baseline_verify_every = 2;
-  o.baseline_max_epochs = 16;
-  o.baseline_attempts = 2;
+  o.baseline.verify_every = 2;
+  o.baseline.max_epochs = 16;
+  o.baseline.attempts = 2;
   o.check_spacing = 0.4;
   o.verify_spacing = 0.2;
   o.random_points = 0;

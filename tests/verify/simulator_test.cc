@@ -323,6 +323,9 @@ TEST(SimulatorTest, LargeRunsStreamInChunksAndKeepLittle) {
     EXPECT_EQ(t.sample_count, counts[j]);  // the sink saw every sample
     EXPECT_GT(t.sample_count, 2);
     EXPECT_EQ(static_cast<int64_t>(t.samples.size()), j < 2 ? t.sample_count : 2) << j;
+    if (j >= 2) {
+      EXPECT_EQ(t.samples.capacity(), 2u) << j;  // the memory is given back
+    }
   }
   // Into a directory: one CSV row per recorded sample, and no temporary file left.
   const std::filesystem::path dir =

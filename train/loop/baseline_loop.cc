@@ -29,7 +29,7 @@ TrainResult RunBaselineLoop(const Problem& problem, const TrainerOptions& option
   GridVerifier(check_options).RequireMemory(problem.domain);  // before the epochs
   GridVerifier(dense_options).RequireMemory(problem.domain);
   // The stop rule: the method's own criterion on the disc, or lyap's on the whole domain.
-  const bool disc = options.baseline_criterion == "disc";
+  const bool disc = options.baseline.criterion == "disc";
   check_options.disc_outer_radius = dense_options.disc_outer_radius =
       DiscOuterRadius(options, problem);
   auto met = [&](const GridVerificationSummary& s) {
@@ -40,7 +40,7 @@ TrainResult RunBaselineLoop(const Problem& problem, const TrainerOptions& option
   };
 
   Mat train_set =
-      SampleBox(problem.domain, static_cast<int>(options.baseline_samples), options.seed);
+      SampleBox(problem.domain, static_cast<int>(options.baseline.samples), options.seed);
   const int64_t samples = train_set.cols();
   const Vec theta0 = learner.parameters();
   Vec theta = theta0;
@@ -56,7 +56,7 @@ TrainResult RunBaselineLoop(const Problem& problem, const TrainerOptions& option
   // cap, so the set never freezes.
   auto add_counterexamples = [&](const Mat& found) {
     const Mat cex = TrainingCounterexamples(found, problem.s_star, options.overlooked_radius,
-                                            options.baseline_counterexamples_per_check);
+                                            options.baseline.counterexamples_per_check);
     train_set.conservativeResize(n, train_set.cols() + cex.cols());
     train_set.rightCols(cex.cols()) = cex;
     const int64_t excess = train_set.cols() - samples - options.max_train_counterexamples;
@@ -67,7 +67,7 @@ TrainResult RunBaselineLoop(const Problem& problem, const TrainerOptions& option
     }
   };
   int epoch = 0;  // over all attempts, as history.csv numbers them
-  for (int attempt = 0; attempt < options.baseline_attempts && result.stop_reason.empty();
+  for (int attempt = 0; attempt < options.baseline.attempts && result.stop_reason.empty();
        ++attempt) {
     if (attempt > 0) {  // the same initialisation, the counterexamples kept
       theta = theta0;
@@ -79,7 +79,7 @@ TrainResult RunBaselineLoop(const Problem& problem, const TrainerOptions& option
       EpochRecord rec;
       rec.epoch = epoch;
       rec.phase = TrainingPhase::kFind;
-      if (local % options.baseline_verify_every == 0) {
+      if (local % options.baseline.verify_every == 0) {
         const Model current = model();
         const GridVerificationSummary s = GridVerifier(check_options).Verify(current.closed_loop());
         rec.checked = true;
@@ -110,12 +110,12 @@ TrainResult RunBaselineLoop(const Problem& problem, const TrainerOptions& option
       }
       rec.train_points = train_set.cols();
       std::string stop = result.stop_reason;
-      const bool last_attempt = attempt + 1 == options.baseline_attempts;
-      if (stop.empty() && local >= options.baseline_max_epochs && last_attempt)
-        stop = StrCat("baseline_max_epochs reached in each of ", options.baseline_attempts,
-                      options.baseline_attempts == 1 ? " attempt" : " attempts");
+      const bool last_attempt = attempt + 1 == options.baseline.attempts;
+      if (stop.empty() && local >= options.baseline.max_epochs && last_attempt)
+        stop = StrCat("baseline_max_epochs reached in each of ", options.baseline.attempts,
+                      options.baseline.attempts == 1 ? " attempt" : " attempts");
       if (stop.empty() && elapsed() > options.max_seconds) stop = "max_seconds reached";
-      if (!stop.empty() || local >= options.baseline_max_epochs) {
+      if (!stop.empty() || local >= options.baseline.max_epochs) {
         result.stop_reason = stop;
         rec.elapsed = elapsed();
         result.history.push_back(rec);

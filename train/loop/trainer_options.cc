@@ -158,23 +158,23 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
        [](TrainerOptions& o, const std::string& t) { o.loss.clip_loss = ClipLossFromString(t); },
        [](const TrainerOptions& o) { return ToString(o.loss.clip_loss); }},
       Integer("baseline_samples", "nlc/ulc/lsnnc: uniform training points",
-              LYAP_FIELD(baseline_samples)),
-      Integer("baseline_max_epochs", "nlc/ulc/lsnnc: epoch cap", LYAP_FIELD(baseline_max_epochs)),
+              LYAP_FIELD(baseline.samples)),
+      Integer("baseline_max_epochs", "nlc/ulc/lsnnc: epoch cap", LYAP_FIELD(baseline.max_epochs)),
       Integer("baseline_verify_every", "nlc/ulc/lsnnc: epochs between checks",
-              LYAP_FIELD(baseline_verify_every)),
+              LYAP_FIELD(baseline.verify_every)),
       Integer("baseline_counterexamples_per_check",
               "nlc/ulc/lsnnc: counterexamples a check adds (the oldest go past the cap)",
-              LYAP_FIELD(baseline_counterexamples_per_check)),
+              LYAP_FIELD(baseline.counterexamples_per_check)),
       {"baseline_criterion", "nlc/ulc/lsnnc: stop rule, domain (lyap's) or disc (NLC's code)",
-       [](TrainerOptions& o, const std::string& t) { o.baseline_criterion = t; },
-       [](const TrainerOptions& o) { return o.baseline_criterion; }},
+       [](TrainerOptions& o, const std::string& t) { o.baseline.criterion = t; },
+       [](const TrainerOptions& o) { return o.baseline.criterion; }},
       Real("disc_outer_radius", "disc criterion: outer radius, 0 = the largest disc in the domain",
-           LYAP_FIELD(disc_outer_radius)),
+           LYAP_FIELD(baseline.disc_outer_radius)),
       Integer("baseline_attempts",
               "nlc/ulc/lsnnc: attempts, each from the same initialisation, keeping the "
               "counterexamples",
-              LYAP_FIELD(baseline_attempts)),
-      Integer("nlc_hidden", "nlc/ulc: hidden tanh units of V", LYAP_FIELD(nlc_hidden)),
+              LYAP_FIELD(baseline.attempts)),
+      Integer("nlc_hidden", "nlc/ulc: hidden tanh units of V", LYAP_FIELD(nlc.hidden)),
       Integer("lsnnc_width",
               "lsnnc: width of the two hidden ReLU layers of V and of the controller",
               LYAP_FIELD(lsnnc.width)),
@@ -183,15 +183,15 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
            LYAP_FIELD(lsnnc.decay)),
       Real("lsnnc_positivity", "lsnnc: margin in the V >= positivity |s - s*|_1 condition",
            LYAP_FIELD(lsnnc.positivity)),
-      Real("nlc_w_positive", "nlc/ulc: weight of relu(-V)", LYAP_FIELD(nlc_loss.w_positive)),
-      Real("nlc_w_vdot", "nlc/ulc: weight of relu(V' + margin)", LYAP_FIELD(nlc_loss.w_vdot)),
-      Real("nlc_vdot_margin", "nlc/ulc: margin of the V' term", LYAP_FIELD(nlc_loss.vdot_margin)),
-      Real("nlc_w_tune", "nlc/ulc: weight of the tuning term", LYAP_FIELD(nlc_loss.w_tune)),
+      Real("nlc_w_positive", "nlc/ulc: weight of relu(-V)", LYAP_FIELD(nlc.loss.w_positive)),
+      Real("nlc_w_vdot", "nlc/ulc: weight of relu(V' + margin)", LYAP_FIELD(nlc.loss.w_vdot)),
+      Real("nlc_vdot_margin", "nlc/ulc: margin of the V' term", LYAP_FIELD(nlc.loss.vdot_margin)),
+      Real("nlc_w_tune", "nlc/ulc: weight of the tuning term", LYAP_FIELD(nlc.loss.w_tune)),
       Real("nlc_tune_alpha", "nlc/ulc: alpha of the tuning term (|s - s*| - alpha V)^2",
-           LYAP_FIELD(nlc_loss.tune_alpha)),
-      Real("nlc_w_origin", "nlc/ulc: weight of V(s*)^2", LYAP_FIELD(nlc_loss.w_origin)),
+           LYAP_FIELD(nlc.loss.tune_alpha)),
+      Real("nlc_w_origin", "nlc/ulc: weight of V(s*)^2", LYAP_FIELD(nlc.loss.w_origin)),
       Real("nlc_w_grad_origin", "nlc/ulc: weight of |grad V(s*)|",
-           LYAP_FIELD(nlc_loss.w_grad_origin)),
+           LYAP_FIELD(nlc.loss.w_grad_origin)),
       Real("learn_spacing", "spacing of the sparse training grid", LYAP_FIELD(learn_spacing)),
       Real("check_spacing", "spacing of the grid verified inside the loop",
            LYAP_FIELD(check_spacing)),
@@ -266,9 +266,9 @@ void TrainerOptions::Validate() const {
   positive("q2", q2);
   positive("epsilon", epsilon);
   non_negative("overlooked_radius", overlooked_radius);
-  if (nlc_hidden < 1 || nlc_hidden > 4096 || baseline_samples < 1 || baseline_max_epochs < 0 ||
-      baseline_verify_every < 1 || baseline_counterexamples_per_check < 1 ||
-      baseline_attempts < 1 || baseline_attempts > 100)
+  if (nlc.hidden < 1 || nlc.hidden > 4096 || baseline.samples < 1 || baseline.max_epochs < 0 ||
+      baseline.verify_every < 1 || baseline.counterexamples_per_check < 1 ||
+      baseline.attempts < 1 || baseline.attempts > 100)
     throw InputError(
         "options nlc_hidden in [1, 4096], baseline_samples >= 1, baseline_max_epochs >= 0, "
         "baseline_verify_every >= 1, baseline_counterexamples_per_check >= 1, "
@@ -278,16 +278,16 @@ void TrainerOptions::Validate() const {
   non_negative("lsnnc_lambda", lsnnc.lambda);
   non_negative("lsnnc_decay", lsnnc.decay);
   non_negative("lsnnc_positivity", lsnnc.positivity);
-  non_negative("nlc_w_positive", nlc_loss.w_positive);
-  non_negative("disc_outer_radius", disc_outer_radius);
-  if (baseline_criterion != "domain" && baseline_criterion != "disc")
-    throw InputError("option baseline_criterion must be domain or disc, is " + baseline_criterion);
-  non_negative("nlc_w_vdot", nlc_loss.w_vdot);
-  non_negative("nlc_vdot_margin", nlc_loss.vdot_margin);
-  non_negative("nlc_w_tune", nlc_loss.w_tune);
-  non_negative("nlc_tune_alpha", nlc_loss.tune_alpha);
-  non_negative("nlc_w_origin", nlc_loss.w_origin);
-  non_negative("nlc_w_grad_origin", nlc_loss.w_grad_origin);
+  non_negative("nlc_w_positive", nlc.loss.w_positive);
+  non_negative("disc_outer_radius", baseline.disc_outer_radius);
+  if (baseline.criterion != "domain" && baseline.criterion != "disc")
+    throw InputError("option baseline_criterion must be domain or disc, is " + baseline.criterion);
+  non_negative("nlc_w_vdot", nlc.loss.w_vdot);
+  non_negative("nlc_vdot_margin", nlc.loss.vdot_margin);
+  non_negative("nlc_w_tune", nlc.loss.w_tune);
+  non_negative("nlc_tune_alpha", nlc.loss.tune_alpha);
+  non_negative("nlc_w_origin", nlc.loss.w_origin);
+  non_negative("nlc_w_grad_origin", nlc.loss.w_grad_origin);
   FindInitialControllerKind(controller);  // InputError naming the valid ones
   non_negative("lambda1", loss.lambda1);
   non_negative("lambda2", loss.lambda2);
@@ -393,8 +393,8 @@ GridVerifierOptions CheckOptions(const TrainerOptions& options, int state_dim, C
 }
 
 double DiscOuterRadius(const TrainerOptions& options, const Problem& problem) {
-  if (options.baseline_criterion != "disc") return 0.0;
-  if (options.disc_outer_radius > 0.0) return options.disc_outer_radius;
+  if (options.baseline.criterion != "disc") return 0.0;
+  if (options.baseline.disc_outer_radius > 0.0) return options.baseline.disc_outer_radius;
   return std::min((problem.s_star - problem.domain.lo).minCoeff(),
                   (problem.domain.hi - problem.s_star).minCoeff());
 }

@@ -11,6 +11,7 @@
 #include "core/clf/sos_clf.h"
 #include "core/math/box.h"
 #include "core/model/model.h"
+#include "train/loop/baseline_loop_options.h"
 #include "train/losses/clf_loss.h"
 #include "train/losses/lsnnc_loss.h"
 #include "train/losses/nlc_loss.h"
@@ -45,31 +46,9 @@ struct TrainerOptions {
   // docs/training.md). Phase 1 is the paper's Algorithm 1 either way.
   std::string roa_objective = "auto";
 
-  // The baselines' loop (train/loop/baseline_loop.h): baseline_samples uniform training points
-  // (NLC: 500) plus the counterexamples found, Adam at `lr`, a check every
-  // baseline_verify_every epochs, at most baseline_max_epochs epochs (NLC: 2000 iterations).
-  int64_t baseline_samples = 500;
-  int baseline_max_epochs = 2000;
-  int baseline_verify_every = 10;
-  // Counterexamples one check adds to the baselines' training set (an even subsample of what
-  // it found; NLC adds 10 points per falsifier answer). Past max_train_counterexamples the
-  // oldest are dropped, so the set keeps changing instead of freezing.
-  int64_t baseline_counterexamples_per_check = 1000;
-  // Attempts of the baselines' loop, each of at most baseline_max_epochs: an attempt after the
-  // first restarts from the same initialisation and keeps the counterexamples found (NLC: 2).
-  int baseline_attempts = 1;
-  // What the baselines' loop stops on: "domain" (lyap's: no violation anywhere in the box
-  // outside the ball, V > V(s*), V' < 0) or "disc" (NLC's and ULC's code: V >= 0, V' <= 0 on
-  // overlooked_radius <= |s - s*| <= disc_outer_radius; GridVerifierOptions). The certificate
-  // states both either way.
-  std::string baseline_criterion = "domain";
-  // The disc's outer radius; 0: the largest disc about s* inside the domain.
-  double disc_outer_radius = 0.0;
-  // NLC and ULC (train/methods/nlc_trainer.h): V = phi(s), one hidden tanh layer of nlc_hidden
-  // units and a tanh output (NLC: 6), and their loss weights.
-  int nlc_hidden = 6;
-  NlcLossOptions nlc_loss;
-  // LSNNC (train/methods/lsnnc.h): ReLU networks for V and the controller, and its loss.
+  // The baselines' loop (NLC, ULC, LSNNC) and the methods' own networks and losses.
+  BaselineLoopOptions baseline;
+  NlcOptions nlc;
   LsnncOptions lsnnc;
 
   // Grids. learn_spacing: the sparse training grid (paper: delta_learn). check_spacing: the
@@ -162,9 +141,9 @@ Mat TrainingPoints(const TrainerOptions& options, const Box& domain);
 // or the dense one that certifies (verify_spacing + random_points, or verify_points).
 enum class CheckLevel { kLoop, kDense };
 GridVerifierOptions CheckOptions(const TrainerOptions& options, int state_dim, CheckLevel level);
-// The disc criterion's outer radius for `problem` (TrainerOptions::disc_outer_radius, 0
-// resolved to the largest disc about s* inside the domain), or 0 unless
-// baseline_criterion = "disc".
+// The disc criterion's outer radius for `problem` (BaselineLoopOptions::disc_outer_radius, 0
+// resolved to the largest disc about s* inside the domain), or 0 unless the baselines'
+// criterion is "disc".
 double DiscOuterRadius(const TrainerOptions& options, const Problem& problem);
 
 // One row per option: its config name, a sentence, and how to read and write it as text.

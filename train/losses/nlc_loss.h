@@ -21,6 +21,13 @@ struct NlcLossOptions {
   double w_grad_origin = 1.0;  // |grad V(0)| (ULC's)
 };
 
+// NLC's and ULC's CLF V = phi(s): one hidden tanh layer of `hidden` units and a tanh output
+// (NLC: 6), trained with `loss`.
+struct NlcOptions {
+  int hidden = 6;
+  NlcLossOptions loss;
+};
+
 struct NlcLossTerms {
   double total = 0.0;
   double risk = 0.0;                  // mean(w_positive relu(-V) + w_vdot relu(V' + margin))

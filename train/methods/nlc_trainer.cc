@@ -20,8 +20,8 @@ TrainResult TrainNlc(const Problem& problem, const TrainerOptions& options,
                      InitialControllerNames(/*gain_laws_only=*/true) + ", is " + kind.name);
   std::unique_ptr<GainController> controller = kind.make_gain(problem);
   NetworkClf clf(
-      Mlp::Random(n, {options.nlc_hidden}, 1, Activation::kTanh, Activation::kTanh, options.seed));
-  const NlcLoss loss(options.nlc_loss, problem);
+      Mlp::Random(n, {options.nlc.hidden}, 1, Activation::kTanh, Activation::kTanh, options.seed));
+  const NlcLoss loss(options.nlc.loss, problem);
   const int P = clf.num_parameters();
 
   BaselineLearner learner;

@@ -389,11 +389,16 @@ std::vector<Trajectory> Simulator::SimulateMany(const ClosedLoop& loop, const Ma
   std::vector<Trajectory> out(starts.cols());
   std::string error;
   const int threads = ResolveThreads(options_.threads);
+  // The batch's deadline, and never more than max_run_seconds from now.
+  const auto deadline =
+      std::min(batch.deadline, std::chrono::steady_clock::now() +
+                                   std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                       std::chrono::duration<double>(options_.max_run_seconds)));
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
   for (long j = 0; j < starts.cols(); ++j) {
     if (options_.cancel && options_.cancel->load(std::memory_order_relaxed)) continue;
     try {
-      out[j] = Simulate(loop, starts.col(j), batch.deadline);
+      out[j] = Simulate(loop, starts.col(j), deadline);
       if (batch.trajectory_done) {
 #pragma omp critical(lyap_simulate_done)
         batch.trajectory_done();

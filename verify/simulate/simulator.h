@@ -118,8 +118,8 @@ class Simulator {
   // the domain. V and V' in the samples are along the field integrated (in sliding, the
   // Filippov field, where V' = a).
   Trajectory Simulate(const ClosedLoop& loop, const Vec& s0) const;
-  // One trajectory per column of `starts` (n x N), in parallel; the results do not depend on
-  // the thread count.
+  // One trajectory per column of `starts` (n x N), in parallel, within max_run_seconds of the
+  // call (and the batch's deadline); the results do not depend on the thread count.
   std::vector<Trajectory> SimulateMany(const ClosedLoop& loop, const Mat& starts,
                                        const SimulationBatch& batch = {}) const;
   // Throws InputError, naming the first bad column (from 1), unless `starts` has n rows of
