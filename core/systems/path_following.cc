@@ -32,7 +32,6 @@ SystemEntry PathFollowing::Entry() {
                          {"verify_every", 2}};
   // The LQR-type controllers do not stabilise path following right up to s* (the paper, so
   // its ours-t and ours-l runs leave a ball too).
-  e.overlooked_radius = {{"nlc", 0.1}, {"ulc", 0.1}, {"ours-t", 0.1}, {"ours-l", 0.1}};
   e.make = [](const ParameterValues& p) { return std::make_unique<PathFollowing>(p); };
   return e;
 }

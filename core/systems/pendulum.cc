@@ -28,7 +28,6 @@ SystemEntry InvertedPendulum::Entry() {
                          {"eta2", 1},
                          {"lr", 0.01},
                          {"verify_every", 1}};
-  e.overlooked_radius = {{"nlc", 0.2}, {"ulc", 0.2}};
   e.make = [](const ParameterValues& p) { return std::make_unique<InvertedPendulum>(p); };
   return e;
 }

@@ -26,10 +26,6 @@ struct SystemEntry {
   // Per-system training defaults (the paper's Table of settings), keyed by the trainer's
   // option names (train/loop/trainer_options.h); applied before a config file and flags.
   std::vector<std::pair<std::string, double>> training_defaults;
-  // The ball around s* that a method's verification leaves unchecked on this system, by
-  // method name (the paper's r0: 0.2 for NLC and ULC on the pendulum; 0.1 for NLC, ULC,
-  // ours-t and ours-l on path following). Methods not listed leave none.
-  std::vector<std::pair<std::string, double>> overlooked_radius;
   // Builds the system from a complete, validated set of parameters.
   std::function<std::unique_ptr<ControlAffineSystem>(const ParameterValues&)> make;
 };

@@ -288,6 +288,20 @@ TEST(BaselinesTest, LossIsEachOriginalsFormulaOnFixedPoints) {
   const TrainerOptions ulc = MethodTrainerOptions(registry.Find("pendulum"), FindMethod("ulc"));
   EXPECT_EQ(ulc.nlc.loss.vdot_margin, 0.2);
   EXPECT_EQ(ulc.baseline.max_epochs, 3000);
+  // The balls each method leaves unchecked, from the method table (the paper's r0).
+  const struct {
+    const char* method;
+    const char* system;
+    double radius;
+  } balls[] = {{"nlc", "pendulum", 0.2},          {"ulc", "pendulum", 0.2},
+               {"ours", "pendulum", 0.0},         {"nlc", "path_following", 0.1},
+               {"ours-t", "path_following", 0.1}, {"ours-l", "path_following", 0.1},
+               {"ours", "path_following", 0.0},   {"ours-t", "pendulum", 0.0},
+               {"lsnnc", "pendulum", 0.0}};
+  for (const auto& b : balls)
+    EXPECT_EQ(MethodTrainerOptions(registry.Find(b.system), FindMethod(b.method)).overlooked_radius,
+              b.radius)
+        << b.method << " on " << b.system;
 }
 
 // NLC's loop: counterexamples keep arriving after the cap (the oldest leave), and a second

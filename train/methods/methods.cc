@@ -52,6 +52,11 @@ Settings NlcRisk(const char* w_vdot, const char* margin, const char* w_tune, con
           {"nlc_tune_alpha", alpha}, {"nlc_w_origin", w_origin},  {"nlc_w_grad_origin", "0"}};
 }
 
+// The ball around s* the method's verification leaves unchecked on a system (the paper's r0:
+// 0.2 for NLC and ULC on the pendulum; 0.1 for NLC, ULC, ours-t and ours-l on path
+// following). Methods and systems not listed leave none.
+Settings Ball(const char* radius) { return {{"overlooked_radius", radius}}; }
+
 }  // namespace
 
 const std::vector<MethodEntry>& Methods() {
@@ -63,11 +68,17 @@ const std::vector<MethodEntry>& Methods() {
       {"ours-t",
        "SOS neural CLF + tanh-LQR controller u* + u_amp tanh(K ds)",
        {{"controller", "tanh_lqr"}},
-       RunSosClfTrainer},
+       RunSosClfTrainer,
+       /*trains=*/true,
+       /*has_shaping_term=*/true,
+       PerSystem{{"path_following", Ball("0.1")}}},
       {"ours-l",
        "SOS neural CLF + clipped LQR controller clip(u* + K ds)",
        {{"controller", "lqr"}},
-       RunSosClfTrainer},
+       RunSosClfTrainer,
+       /*trains=*/true,
+       /*has_shaping_term=*/true,
+       PerSystem{{"path_following", Ball("0.1")}}},
       {"lqr",
        "quadratic Riccati CLF (Q = I, R = I) + clipped LQR controller, certified, no training",
        {},
@@ -80,17 +91,18 @@ const std::vector<MethodEntry>& Methods() {
        NlcLoop(Settings{{"controller", "lqr_unbounded"}}), TrainNlc,
        /*trains=*/true,
        /*has_shaping_term=*/false,
-       PerSystem{{"pendulum", NlcRisk("1.5", "0.5", "2.2", "6", "1")},
-                 {"path_following", NlcRisk("2", "0.8", "1.5", "1", "1.2")}}},
+       PerSystem{{"pendulum", Join(NlcRisk("1.5", "0.5", "2.2", "6", "1"), Ball("0.2"))},
+                 {"path_following", Join(NlcRisk("2", "0.8", "1.5", "1", "1.2"), Ball("0.1"))}}},
       {"ulc",
        "unknown Lyapunov control (Zhou et al. 2022): as nlc with a trained tanh-LQR controller",
        NlcLoop(Settings{{"controller", "tanh_lqr"}}), TrainNlc,
        /*trains=*/true,
        /*has_shaping_term=*/false,
-       PerSystem{{"pendulum", Join(NlcRisk("1.5", "0.2", "2.2", "6", "1"),
-                                   Settings{{"baseline_max_epochs", "3000"}})},
-                 {"path_following", Join(NlcRisk("1.2", "0.2", "0.5", "1", "1.2"),
-                                         Settings{{"nlc_w_positive", "0"}})}}},
+       PerSystem{
+           {"pendulum", Join(Join(NlcRisk("1.5", "0.2", "2.2", "6", "1"), Ball("0.2")),
+                             Settings{{"baseline_max_epochs", "3000"}})},
+           {"path_following", Join(Join(NlcRisk("1.2", "0.2", "0.5", "1", "1.2"), Ball("0.1")),
+                                   Settings{{"nlc_w_positive", "0"}})}}},
       {"lsnnc",
        "Lyapunov-stable neural network control (Dai et al. 2021): ReLU networks for V and u",
        {},
@@ -110,12 +122,6 @@ const MethodEntry& FindMethod(const std::string& name) {
   throw InputError("unknown method '" + name + "'; known: " + known);
 }
 
-double OverlookedRadius(const SystemEntry& system, const std::string& method) {
-  for (const auto& [name, radius] : system.overlooked_radius)
-    if (name == method) return radius;
-  return 0.0;
-}
-
 TrainerOptions MethodTrainerOptions(const SystemEntry& system, const MethodEntry& method) {
   TrainerOptions options;
   for (const auto& [k, v] : system.training_defaults) SetTrainerOption(options, k, StrCat(v));
@@ -123,7 +129,6 @@ TrainerOptions MethodTrainerOptions(const SystemEntry& system, const MethodEntry
   for (const auto& [name, settings] : method.system_options)
     if (name == system.name)
       for (const auto& [k, v] : settings) SetTrainerOption(options, k, v);
-  options.overlooked_radius = OverlookedRadius(system, method.name);
   return options;
 }
 

@@ -42,12 +42,8 @@ const std::vector<MethodEntry>& Methods();
 // Throws InputError naming the known methods.
 const MethodEntry& FindMethod(const std::string& name);
 
-// The overlooked radius the method uses on this system (the paper's r0 for it; 0 = none).
-double OverlookedRadius(const SystemEntry& system, const std::string& method);
-
-// lyap's defaults, then the system's training defaults, then the method's options, its
-// options for that system and its overlooked radius (a config file and flags come after, in the
-// front end).
+// lyap's defaults, then the system's training defaults, then the method's options and its
+// options for that system (a config file and flags come after, in the front end).
 TrainerOptions MethodTrainerOptions(const SystemEntry& system, const MethodEntry& method);
 
 // Runs the method's loop; the returned model records the method and its ball.
