@@ -34,7 +34,7 @@ audit() {
   end=$(date +%s.%N)
   secs=$(printf '%.1f' "$(echo "$end - $start" | bc)")
   local last verdict
-  last=$(cat out.txt err.txt | grep -v '^\s*$' | tail -n 1 | cut -c1-160)
+  last=$(cat out.txt err.txt | grep -v -e '^\s*$' -e '^Run with --help' | tail -n 1 | cut -c1-160)
   if [ $rc -eq 137 ]; then
     if grep -q -E 'sound verifier:|\[ *[0-9.]+s\]' err.txt; then verdict=capped; else verdict='SILENT>120s'; fi
   elif [ $rc -ge 128 ] && [ $rc -ne 130 ] || grep -q -E 'terminate called|Segmentation|Aborted' err.txt; then
@@ -121,7 +121,7 @@ for t in 0.5 2 4 6; do
 done
 for t in 3 5 6.5; do
   rm -rf intr && cp -r ip intr
-  "$LYAP" train --system pendulum --quiet --plot --seed 12 --out intr >intr.txt 2>&1 &
+  "$LYAP" train --system pendulum --quiet --plot --seed 12 --out intr >sigint.log 2>&1 &
   pid=$!
   sleep "$t"
   kill -INT $pid 2>/dev/null
@@ -133,7 +133,7 @@ for t in 3 5 6.5; do
     if [ $rc -eq 130 ] && cmp -s ip/model.json intr/model.json; then state=kept; fi
     if [ $rc -eq 0 ] && "$LYAP" verify intr/model.json --quiet >/dev/null 2>&1; then state=kept; fi
   fi
-  row "SIGINT at ${t} s of train --plot" "$rc" - "$([ $rc -eq 130 ] && echo stopped || echo ran)" "$(tail -n 1 intr.txt)"
+  row "SIGINT at ${t} s of train --plot" "$rc" - "$([ $rc -eq 130 ] && echo stopped || echo ran)" "$(tail -n 1 sigint.log)"
   row "intr/ as before (or the new result), no strays" - - "$state" ""
 done
 if unshare -rm true 2>/dev/null; then

@@ -49,7 +49,10 @@ int RunSimulate(const SystemRegistry& registry, const SimulateArgs& args) {
                                   : args.from == "box" ? "uniform in the domain"
                                                        : args.from;
   SimulationStream stream;
-  stream.keep_samples = kFigureTrajectories;
+  // Every sample goes to trajectories.csv as a chunk ends; only the figures need samples kept
+  // in memory (a trajectory of 3001 samples holds about 0.7 MB).
+  stream.keep_samples = args.plot ? kFigureTrajectories : 0;
+  stream.chunk_size = 256;
   if (!args.quiet)
     stream.progress = [](int64_t done, int64_t total, double seconds) {
       std::fprintf(stderr, "[%7.1fs] simulated %lld / %lld trajectories | about %.0f s left\n",
