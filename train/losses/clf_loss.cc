@@ -117,6 +117,45 @@ void ClfLoss::BackwardThroughSoftLevel(const SosClf& clf, const SoftLevelPass& l
   }
 }
 
+void ClfLoss::AddClipTerm(const ClfBoundedController& controller, const PointTerms& pt,
+                          double& clip, double& dL_da, InputBuffer& dL_dc, InputBuffer& u1) const {
+  const int m = problem_.m();
+  const Vec& lo = controller.u1_lo();
+  const Vec& hi = controller.u1_hi();
+  if (options_.clip_loss == ClipLoss::kSurrogate) {
+    double e = pt.a;
+    for (int i = 0; i < m; ++i) e += pt.c[i] > 0.0 ? pt.c[i] * lo[i] : pt.c[i] * hi[i];
+    if (e <= 0.0) return;
+    clip += options_.lambda2 * e;
+    dL_da += options_.lambda2;
+    for (int i = 0; i < m; ++i) dL_dc[i] += options_.lambda2 * (pt.c[i] > 0.0 ? lo[i] : hi[i]);
+    return;
+  }
+  controller.CancellationTerm(pt.a, pt.c.data(), u1.data());
+  const InputBuffer excess_u = u1 - u1.cwiseMax(lo).cwiseMin(hi);
+  const double e = excess_u.norm();
+  if (e <= 0.0) return;
+  clip += options_.lambda2 * e;
+  const double D = pt.c.squaredNorm() + controller.epsilon();
+  const InputBuffer w = options_.lambda2 * excess_u / e;
+  // u1 = -a c / D.
+  dL_da += -w.dot(pt.c) / D;
+  dL_dc += -pt.a * (w / D - 2.0 * pt.c * (w.dot(pt.c)) / (D * D));
+}
+
+double ClfLoss::AddShapingTerm(const double* s, double V, double& shape) const {
+  const int n = problem_.n();
+  double target = 0.0;  // ||H ds||^2, H upper triangular (no temporaries)
+  for (int i = 0; i < n; ++i) {
+    double row = 0.0;
+    for (int j = i; j < n; ++j) row += H_(i, j) * (s[j] - problem_.s_star[j]);
+    target += row * row;
+  }
+  const double h = target - options_.eta2 * V;
+  shape += options_.eta1 * h * h;
+  return -2.0 * options_.eta1 * options_.eta2 * h;
+}
+
 LossTerms ClfLoss::Evaluate(const SosClf& clf, const Controller& controller, const Mat& points,
                             Vec* gradient) const {
   const int n = problem_.n(), m = problem_.m();
@@ -168,46 +207,8 @@ LossTerms ClfLoss::Evaluate(const SosClf& clf, const Controller& controller, con
           dL_da += dL_dVdot * (1.0 + pt.c.dot(partials.du_da));
           dL_dc += dL_dVdot * (pt.u_tilde + partials.du_dc.transpose() * pt.c);
         }
-        // Clip term (CLF controller only).
-        if (clf_controller) {
-          const Vec& lo = clf_controller->u1_lo();
-          const Vec& hi = clf_controller->u1_hi();
-          if (options_.clip_loss == ClipLoss::kSurrogate) {
-            double e = pt.a;
-            for (int i = 0; i < m; ++i) e += pt.c[i] > 0.0 ? pt.c[i] * lo[i] : pt.c[i] * hi[i];
-            if (e > 0.0) {
-              r.clip += options_.lambda2 * e;
-              dL_da += options_.lambda2;
-              for (int i = 0; i < m; ++i)
-                dL_dc[i] += options_.lambda2 * (pt.c[i] > 0.0 ? lo[i] : hi[i]);
-            }
-          } else {
-            clf_controller->CancellationTerm(pt.a, pt.c.data(), u1.data());
-            const InputBuffer excess_u = u1 - u1.cwiseMax(lo).cwiseMin(hi);
-            const double e = excess_u.norm();
-            if (e > 0.0) {
-              r.clip += options_.lambda2 * e;
-              const double D = pt.c.squaredNorm() + clf_controller->epsilon();
-              const InputBuffer w = options_.lambda2 * excess_u / e;
-              // u1 = -a c / D.
-              dL_da += -w.dot(pt.c) / D;
-              dL_dc += -pt.a * (w / D - 2.0 * pt.c * (w.dot(pt.c)) / (D * D));
-            }
-          }
-        }
-        // Shaping.
-        double dL_dV = 0.0;
-        if (options_.shaping) {
-          double target = 0.0;  // ||H ds||^2, H upper triangular (no temporaries)
-          for (int i = 0; i < n; ++i) {
-            double row = 0.0;
-            for (int j = i; j < n; ++j) row += H_(i, j) * (S(j, c) - problem_.s_star[j]);
-            target += row * row;
-          }
-          const double h = target - options_.eta2 * V[c];
-          r.shape += options_.eta1 * h * h;
-          dL_dV = -2.0 * options_.eta1 * options_.eta2 * h;
-        }
+        if (clf_controller) AddClipTerm(*clf_controller, pt, r.clip, dL_da, dL_dc, u1);
+        double dL_dV = options_.shaping ? AddShapingTerm(S.col(c).data(), V[c], r.shape) : 0.0;
         // Soft area: sigma(z), z = (1 - V / rho) / tau.
         if (rho > 0.0) {
           const double sig = 1.0 / (1.0 + std::exp(-(1.0 - V[c] / rho) / tau));

@@ -110,6 +110,13 @@ class ClfLoss {
   // Adds rho_bar d(rho_soft)/d(theta) to gradient and the phi* part to phi_star_bar.
   void BackwardThroughSoftLevel(const SosClf& clf, const SoftLevelPass& level, double rho_bar,
                                 Vec& gradient, Vec& phi_star_bar) const;
+  // One point's clip term of the CLF controller (u1 outside its bounds), added to `clip`, and
+  // its derivatives with respect to a and c added to dL_da and dL_dc; u1 is scratch.
+  void AddClipTerm(const ClfBoundedController& controller, const PointTerms& pt, double& clip,
+                   double& dL_da, InputBuffer& dL_dc, InputBuffer& u1) const;
+  // One point's shaping term (||H ds||^2 - eta2 V)^2, added to `shape`; returns its
+  // derivative with respect to V.
+  double AddShapingTerm(const double* s, double V, double& shape) const;
 
   ClfLossOptions options_;
   const Problem& problem_;

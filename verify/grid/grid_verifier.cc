@@ -67,6 +67,8 @@ GridVerifier::GridVerifier(GridVerifierOptions options) : options_(std::move(opt
 
 namespace {
 
+struct PassContext;
+
 // Per-block partial results.
 struct BlockStats {
   int64_t vdot_violations = 0, v_violations = 0, violations = 0;
@@ -79,6 +81,11 @@ struct BlockStats {
   int64_t argmax_vdot = -1, argmin_v = -1, argmin_v_boundary = -1;
   std::vector<int64_t> violating;
   bool equilibrium = false;
+
+  // Counts point `idx` (not s*) with its V, V' and |s - s*|^2 (0 when neither the ball nor the
+  // disc is asked): NaN counts as the worst value, V' = +inf, V = -inf.
+  void Tally(const PassContext& ctx, int64_t idx, bool on_boundary, double V_raw, double V_dot_raw,
+             double r2);
 };
 
 // The check set, point by point: grid points first, then the uniform points in Omega, on its
@@ -136,6 +143,33 @@ struct PassContext {
   std::chrono::steady_clock::time_point start;  // of Verify, for the progress lines
 };
 
+void BlockStats::Tally(const PassContext& ctx, int64_t idx, bool on_boundary, double V_raw,
+                       double V_dot_raw, double r2) {
+  const double inf = std::numeric_limits<double>::infinity();
+  const double vd = std::isnan(V_dot_raw) ? inf : V_dot_raw;
+  const double v = std::isnan(V_raw) ? -inf : V_raw;
+  if (ctx.disc2 > 0.0 && r2 >= ctx.ball2 && r2 <= ctx.disc2) {
+    ++disc_points;
+    if (!(v >= 0.0) || !(vd <= 0.0)) disc_violating.push_back(idx);
+  }
+  if (argmax_vdot < 0 || vd > max_vdot) max_vdot = vd, argmax_vdot = idx;
+  if (argmin_v < 0 || v < min_v) min_v = v, argmin_v = idx;
+  if (on_boundary && (argmin_v_boundary < 0 || v < min_v_boundary))
+    min_v_boundary = v, argmin_v_boundary = idx;
+  const bool bad_vdot = !(vd < 0.0);
+  const bool bad_v = !(v > ctx.v_star);
+  if (!bad_vdot && !bad_v) return;
+  ++violations;
+  vdot_violations += bad_vdot;
+  v_violations += bad_v;
+  min_v_violation = std::min(min_v_violation, v);
+  violating.push_back(idx);
+  if (ctx.ball2 > 0.0 && r2 < ctx.ball2)
+    ++ball_violations;
+  else
+    min_v_violation_outside = std::min(min_v_violation_outside, v);
+}
+
 // Seconds since `start`.
 double SecondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -188,36 +222,10 @@ std::vector<BlockStats> CheckRange(const PassContext& ctx, int64_t begin, int64_
           if (on_grid) V_grid[idx] = 0.0;  // V(s*) = 0 by construction; s* is not checked
           continue;
         }
-        // NaN counts as the worst value: V' = +inf, V = -inf.
-        const double inf = std::numeric_limits<double>::infinity();
-        const double vd = std::isnan(V_dot[c]) ? inf : V_dot[c];
-        const double v = std::isnan(V[c]) ? -inf : V[c];
         // |s - s*|^2 for the ball and the disc, computed once (only when either is asked).
         const double r2 =
             ctx.ball2 > 0.0 || ctx.disc2 > 0.0 ? (S.col(c) - problem.s_star).squaredNorm() : 0.0;
-        if (ctx.disc2 > 0.0) {
-          if (r2 >= ctx.ball2 && r2 <= ctx.disc2) {
-            ++st.disc_points;
-            if (!(v >= 0.0) || !(vd <= 0.0)) st.disc_violating.push_back(idx);
-          }
-        }
-        const bool bad_vdot = !(vd < 0.0);
-        const bool bad_v = !(v > ctx.v_star);
-        if (st.argmax_vdot < 0 || vd > st.max_vdot) st.max_vdot = vd, st.argmax_vdot = idx;
-        if (st.argmin_v < 0 || v < st.min_v) st.min_v = v, st.argmin_v = idx;
-        if (on_boundary[c] && (st.argmin_v_boundary < 0 || v < st.min_v_boundary))
-          st.min_v_boundary = v, st.argmin_v_boundary = idx;
-        if (bad_vdot || bad_v) {
-          ++st.violations;
-          st.vdot_violations += bad_vdot;
-          st.v_violations += bad_v;
-          st.min_v_violation = std::min(st.min_v_violation, v);
-          st.violating.push_back(idx);
-          if (ctx.ball2 > 0.0 && r2 < ctx.ball2)
-            ++st.ball_violations;
-          else
-            st.min_v_violation_outside = std::min(st.min_v_violation_outside, v);
-        }
+        st.Tally(ctx, idx, on_boundary[c] != 0, V[c], V_dot[c], r2);
       }
     }
   }
