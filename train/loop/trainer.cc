@@ -47,6 +47,269 @@ Claim ClaimOf(const GridVerificationSummary& s) {
   return {s.verified_outside_ball, s.domain_verified_outside_ball, s.roa_area_outside_ball};
 }
 
+// Why training stops before this epoch's step ("" to go on).
+std::string StopReason(const TrainerOptions& o, bool growing, int stale, int grow_epoch, int epoch,
+                       double seconds) {
+  if (growing && stale >= o.patience) return "ROA plateau";
+  if (growing && grow_epoch >= o.grow_epochs) return "grow_epochs reached";
+  if (!growing && epoch >= o.max_epochs)
+    return "max_epochs reached before the paper's criterion was met";
+  if (seconds > o.max_seconds) return "max_seconds reached";
+  return "";
+}
+
+// One epoch of Adam on `train_set`: one full-batch step, or one step per shuffled minibatch
+// of batch_size points (0: full batch); the mean of the minibatches' terms.
+LossTerms StepEpoch(const ClfLoss& loss, SosClf& clf, const Controller& controller,
+                    const Mat& train_set, int64_t batch_size, Adam& adam, Vec& theta,
+                    std::mt19937_64& rng) {
+  Vec gradient;
+  if (batch_size == 0 || batch_size >= train_set.cols()) {
+    const LossTerms terms = loss.Evaluate(clf, controller, train_set, &gradient);
+    adam.Step(gradient, theta);
+    clf.set_parameters(theta);
+    return terms;
+  }
+  std::vector<int64_t> order(train_set.cols());
+  std::iota(order.begin(), order.end(), 0);
+  std::shuffle(order.begin(), order.end(), rng);
+  LossTerms sum;
+  int batches = 0;
+  Mat batch;
+  for (int64_t first = 0; first < train_set.cols(); first += batch_size) {
+    const int64_t count = std::min<int64_t>(batch_size, train_set.cols() - first);
+    batch.resize(train_set.rows(), count);
+    for (int64_t i = 0; i < count; ++i) batch.col(i) = train_set.col(order[first + i]);
+    sum += loss.Evaluate(clf, controller, batch, &gradient);
+    adam.Step(gradient, theta);
+    clf.set_parameters(theta);
+    ++batches;
+  }
+  return sum /= batches;
+}
+
+// The three losses of a run: phase 1 (the paper's, shaping as configured), phase 1 with
+// shaping paused (after find_shaping_epochs), and phase 2 (the ROA objective).
+struct PhaseLosses {
+  PhaseLosses(const TrainerOptions& o, const Problem& problem)
+      : find(Find(o), problem), unshaped(Unshaped(o), problem), grow(Grow(o, problem), problem) {}
+  static ClfLossOptions Find(const TrainerOptions& o) {
+    ClfLossOptions l = o.loss;
+    l.threads = o.threads;
+    l.soft_area = false;
+    return l;
+  }
+  static ClfLossOptions Unshaped(const TrainerOptions& o) {
+    ClfLossOptions l = Find(o);
+    l.shaping = false;
+    return l;
+  }
+  static ClfLossOptions Grow(const TrainerOptions& o, const Problem& problem) {
+    ClfLossOptions l = Find(o);
+    l.lambda1 *= o.grow_risk_factor;
+    if (GrowsSoftArea(o, problem.n())) {
+      l.shaping = false;
+      l.soft_area = true;
+    }
+    return l;
+  }
+  ClfLoss find, unshaped, grow;
+};
+
+GridVerifierOptions LoopCheckOptions(const TrainerOptions& o, int n, CheckLevel level,
+                                     const std::atomic<bool>* cancel) {
+  GridVerifierOptions g = CheckOptions(o, n, level);
+  g.cancel = cancel;
+  g.max_counterexamples = o.max_train_counterexamples;
+  return g;
+}
+
+// One run of the SOS trainer: the model, its training set, the checks and what they decided
+// so far (the candidates, the phase-1 model, the plateau), and the final choice.
+class SosTrainingRun {
+ public:
+  SosTrainingRun(const TrainerOptions& o, Model model, const std::atomic<bool>* cancel)
+      : o_(o),
+        model_(std::move(model)),
+        clf_(static_cast<SosClf&>(*model_.clf)),
+        loop_(model_.closed_loop()),
+        n_(model_.problem.n()),
+        check_(LoopCheckOptions(o, n_, CheckLevel::kLoop, cancel)),
+        dense_(LoopCheckOptions(o, n_, CheckLevel::kDense, cancel)),
+        learn_set_(TrainingPoints(o, model_.problem.domain)),
+        train_set_(learn_set_),
+        refuting_(n_, 0),
+        theta_(clf_.parameters()),
+        adam_(AdamOptions{o.lr}, static_cast<int>(theta_.size())),
+        rng_(o.seed ^ 0x9e3779b97f4a7c15ull) {}
+
+  // The memory of the checks, before the first epoch (InputError).
+  void RequireMemory() const {
+    check_.RequireMemory(model_.problem.domain);
+    dense_.RequireMemory(model_.problem.domain);
+  }
+
+  // The loop's check at `epoch`, when one is due: candidates, the training set, phase 2's
+  // start (the paper's stop rule, confirmed on the dense grid) and the plateau count.
+  void CheckIfDue(int epoch, EpochRecord& rec) {
+    const int every = growing_ ? o_.grow_verify_every : o_.verify_every;
+    if ((growing_ ? grow_epoch_ : epoch) % every != 0) return;
+    const GridVerificationSummary summary = check_.Verify(loop_);
+    const Claim s = ClaimOf(summary);
+    rec.checked = true;
+    rec.check_violations = summary.violations - summary.ball_violations;
+    rec.check_rho = summary.rho_outside_ball;
+    rec.check_area = s.area;
+    SetCounterexamples(summary.counterexamples);
+    if (s.verified && s.area > best_check_area_ * (1.0 + o_.min_improvement)) {
+      best_check_area_ = s.area;
+      candidates_.push_back({s.area, epoch, clf_.parameters()});
+    }
+    if (!growing_ && s.domain_verified) {
+      MaybeStartGrowing(s.area, epoch);
+    } else if (growing_) {
+      const bool grew = s.verified && s.area > grow_best_area_ * (1.0 + o_.min_improvement);
+      if (grew) grow_best_area_ = s.area;
+      stale_ = grew ? 0 : stale_ + 1;
+    }
+  }
+
+  // One epoch of Adam with the loss of the current phase; false when training diverged.
+  bool Step(int epoch, EpochRecord& rec) {
+    const bool pause_shaping = !growing_ && epoch >= o_.find_shaping_epochs;
+    const ClfLoss& loss = growing_ ? losses_.grow : pause_shaping ? losses_.unshaped : losses_.find;
+    rec.loss =
+        StepEpoch(loss, clf_, *model_.controller, train_set_, o_.batch_size, adam_, theta_, rng_);
+    if (!theta_.allFinite()) return false;
+    if (growing_) ++grow_epoch_;
+    return true;
+  }
+
+  // Confirms the best candidates on the dense grid, best first: the first whose dense ROA
+  // beats the phase-1 model's (if any) and that `prove` accepts is returned, else the
+  // phase-1 model if `prove` accepts it, else the last model's verdict, not certified.
+  void Choose() {
+    int tried = 0;
+    for (auto it = candidates_.rbegin(); it != candidates_.rend() && tried < o_.dense_confirmations;
+         ++it, ++tried) {
+      if (found_ && it->epoch == found_->epoch) break;  // the phase-1 model: tried last
+      if (TryCandidate(*it)) return;
+    }
+    if (found_) {
+      clf_.set_parameters(found_->theta);
+      bool confirmed = true;
+      if (!found_summary_) {
+        found_summary_ = dense_.Verify(loop_, &level_data_);
+        confirmed = ClaimOf(*found_summary_).domain_verified && Accepted(*found_summary_);
+      }
+      if (confirmed && Proven(*found_summary_)) {
+        result_.certified = true;
+        result_.certified_epoch = found_->epoch;
+      }
+      result_.certificate = *found_summary_;
+      return;
+    }
+    // No ROA passed the dense grid: report the last model's verdict.
+    clf_.set_parameters(theta_);
+    result_.certificate = dense_.Verify(loop_);
+  }
+
+  bool growing() const { return growing_; }
+  int stale() const { return stale_; }
+  int grow_epoch() const { return grow_epoch_; }
+  double best_check_area() const { return best_check_area_; }
+  int64_t train_points() const { return train_set_.cols(); }
+  TrainResult& result() { return result_; }
+  const Model& model() const { return model_; }
+
+ private:
+  void SetCounterexamples(const Mat& cex) {
+    const Mat kept = TrainingCounterexamples(cex, model_.problem.s_star, o_.overlooked_radius,
+                                             o_.max_train_counterexamples);
+    train_set_.resize(n_, learn_set_.cols() + kept.cols());
+    train_set_ << learn_set_, kept;
+  }
+
+  // The second opinion on a dense-checked model (TrainerOptions::accept); refusals counted.
+  bool Accepted(const GridVerificationSummary& d) {
+    refuting_.resize(n_, 0);
+    if (!o_.accept || o_.accept(model_, d, &refuting_)) return true;
+    ++result_.refuted_models;
+    return false;
+  }
+
+  // The final say (TrainerOptions::prove), which may lower the level from the kept data.
+  bool Proven(GridVerificationSummary& d) {
+    const TrainerOptions::LowerLevel lower = [this](double max_rho, GridVerificationSummary& v) {
+      dense_.LowerLevel(level_data_, max_rho, v);
+    };
+    if (!o_.prove || o_.prove(model_, d, lower)) return true;
+    ++result_.unproven_models;
+    return false;
+  }
+
+  // The paper's stop rule met on the check: confirmed on the dense grid (at once without
+  // `prove`; with it, only when the phase-1 model is needed as the fallback), then phase 2.
+  void MaybeStartGrowing(double check_area, int epoch) {
+    std::optional<GridVerificationSummary> d;
+    if (!o_.prove) d = dense_.Verify(loop_);
+    if (d && ClaimOf(*d).domain_verified && !Accepted(*d)) {
+      SetCounterexamples(refuting_);
+      return;
+    }
+    if (d && !ClaimOf(*d).domain_verified) {
+      SetCounterexamples(d->counterexamples);
+      return;
+    }
+    found_ = Candidate{check_area, epoch, clf_.parameters()};
+    result_.paper_criterion_epoch = epoch;
+    found_summary_ = d;
+    grow_best_area_ = check_area;
+    growing_ = true;
+    adam_ = Adam(AdamOptions{o_.grow_lr}, static_cast<int>(theta_.size()));
+  }
+
+  bool TryCandidate(const Candidate& c) {
+    clf_.set_parameters(c.theta);
+    GridVerificationSummary d = dense_.Verify(loop_, &level_data_);
+    const double found_area = !found_          ? 0.0
+                              : found_summary_ ? ClaimOf(*found_summary_).area
+                                               : found_->check_area;
+    if (!ClaimOf(d).verified || (found_ && !(ClaimOf(d).area > found_area)) || !Accepted(d) ||
+        !Proven(d))
+      return false;
+    result_.certified = true;
+    result_.certificate = d;
+    result_.certified_epoch = c.epoch;
+    return true;
+  }
+
+  const TrainerOptions& o_;
+  Model model_;
+  SosClf& clf_;
+  const ClosedLoop loop_;
+  const int n_;
+  const PhaseLosses losses_{o_, model_.problem};
+  const GridVerifier check_, dense_;
+  const Mat learn_set_;
+  Mat train_set_;
+  Mat refuting_;  // states that refuted the last model `accept` turned down
+  Vec theta_;
+  Adam adam_;
+  std::mt19937_64 rng_;
+  GridLevelData level_data_;  // of the dense verdicts of Choose, for `prove`'s lower level
+  TrainResult result_;
+  // Models whose check-grid ROA beat the best so far, in order (so the last is the best).
+  std::vector<Candidate> candidates_;
+  // The phase-1 model that met the paper's criterion, and its dense verdict once run.
+  std::optional<Candidate> found_;
+  std::optional<GridVerificationSummary> found_summary_;
+  double best_check_area_ = 0.0;  // over all checks: decides candidates
+  double grow_best_area_ = 0.0;   // over phase 2 only: decides the plateau
+  int stale_ = 0, grow_epoch_ = 0;
+  bool growing_ = false;
+};
+
 }  // namespace
 
 TrainResult Trainer::Train(const Problem& problem,
@@ -55,230 +318,43 @@ TrainResult Trainer::Train(const Problem& problem,
   using Clock = std::chrono::steady_clock;
   const auto start = Clock::now();
   auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
-
-  TrainResult result;
-  Model model = InitialModel(problem);
-  auto& clf = static_cast<SosClf&>(*model.clf);
-  const ClosedLoop loop = model.closed_loop();
-  // Phase 1: the paper's loss (shaping as configured, paused after find_shaping_epochs);
-  // phase 2: the ROA objective.
-  ClfLossOptions loss_options = options_.loss;
-  loss_options.threads = options_.threads;
-  loss_options.soft_area = false;
-  const ClfLoss find_loss(loss_options, model.problem);
-  ClfLossOptions unshaped_options = loss_options;
-  unshaped_options.shaping = false;
-  const ClfLoss unshaped_loss(unshaped_options, model.problem);
-  ClfLossOptions grow_options = loss_options;
-  grow_options.lambda1 *= options_.grow_risk_factor;
-  if (GrowsSoftArea(options_, problem.n())) {
-    grow_options.shaping = false;
-    grow_options.soft_area = true;
-  }
-  const ClfLoss grow_loss(grow_options, model.problem);
-
-  GridVerifierOptions check_options = CheckOptions(options_, problem.n(), CheckLevel::kLoop);
-  check_options.cancel = cancel;
-  check_options.max_counterexamples = options_.max_train_counterexamples;
-  const GridVerifier check(check_options);
-  GridVerifierOptions dense_options = CheckOptions(options_, problem.n(), CheckLevel::kDense);
-  dense_options.cancel = cancel;
-  dense_options.max_counterexamples = options_.max_train_counterexamples;
-  const GridVerifier dense(dense_options);
-  check.RequireMemory(problem.domain);  // before the epochs, not after them
-  dense.RequireMemory(problem.domain);
-
-  const Mat learn_grid = TrainingPoints(options_, problem.domain);
-  Mat counterexamples(problem.n(), 0);
-  Mat train_set = learn_grid;
-  auto set_counterexamples = [&](const Mat& cex) {
-    counterexamples = TrainingCounterexamples(cex, problem.s_star, options_.overlooked_radius,
-                                              options_.max_train_counterexamples);
-    train_set.resize(problem.n(), learn_grid.cols() + counterexamples.cols());
-    train_set << learn_grid, counterexamples;
-  };
-
-  // The second opinion on a dense-checked model (options_.accept); refusals are counted.
-  Mat refuting(problem.n(), 0);
-  auto accepted = [&](const GridVerificationSummary& d) {
-    refuting.resize(problem.n(), 0);
-    if (!options_.accept || options_.accept(model, d, &refuting)) return true;
-    ++result.refuted_models;
-    return false;
-  };
-
-  Vec theta = clf.parameters();
-  Adam adam(AdamOptions{options_.lr}, static_cast<int>(theta.size()));
-  std::mt19937_64 rng(options_.seed ^ 0x9e3779b97f4a7c15ull);
-
-  // Models whose check-grid ROA beat the best so far, in order (so the last is the best).
-  std::vector<Candidate> candidates;
-  // The phase-1 model that met the paper's criterion on the dense grid, if any.
-  std::optional<Candidate> found;
-  // Its dense verdict, once run (at once without `prove`, else when it is the fallback).
-  std::optional<GridVerificationSummary> found_summary;
-  double best_check_area = 0.0;  // over all checks: decides candidates
-  double grow_best_area = 0.0;   // over phase 2 only: decides the plateau
-  int stale = 0, grow_epoch = 0;
-  bool growing = false;
-
+  SosTrainingRun run(options_, InitialModel(problem), cancel);
+  run.RequireMemory();  // before the epochs, not after them
+  TrainResult& result = run.result();
   int epoch = 0;
   for (;; ++epoch) {
     if (cancel && cancel->load()) throw Cancelled();
     EpochRecord rec;
     rec.epoch = epoch;
-    const int every = growing ? options_.grow_verify_every : options_.verify_every;
-    if ((growing ? grow_epoch : epoch) % every == 0) {
-      const GridVerificationSummary summary = check.Verify(loop);
-      const Claim s = ClaimOf(summary);
-      rec.checked = true;
-      rec.check_violations = summary.violations - summary.ball_violations;
-      rec.check_rho = summary.rho_outside_ball;
-      rec.check_area = s.area;
-      set_counterexamples(summary.counterexamples);
-      const bool improved =
-          s.verified && s.area > best_check_area * (1.0 + options_.min_improvement);
-      if (improved) {
-        best_check_area = s.area;
-        candidates.push_back({s.area, epoch, clf.parameters()});
-      }
-      if (!growing && s.domain_verified) {
-        // The paper's stop rule, confirmed on the dense grid; then phase 2 starts. When
-        // `prove` decides what is returned, the confirmation waits until the phase-1 model is
-        // needed as the fallback (below).
-        std::optional<GridVerificationSummary> d;
-        if (!options_.prove) d = dense.Verify(loop);
-        if (d && ClaimOf(*d).domain_verified && !accepted(*d)) {
-          set_counterexamples(refuting);
-        } else if (!d || ClaimOf(*d).domain_verified) {
-          found = Candidate{s.area, epoch, clf.parameters()};
-          result.paper_criterion_epoch = epoch;
-          found_summary = d;
-          grow_best_area = s.area;
-          growing = true;
-          adam = Adam(AdamOptions{options_.grow_lr}, static_cast<int>(theta.size()));
-        } else {
-          set_counterexamples(d->counterexamples);
-        }
-      } else if (growing) {
-        const bool grew = s.verified && s.area > grow_best_area * (1.0 + options_.min_improvement);
-        if (grew) grow_best_area = s.area;
-        stale = grew ? 0 : stale + 1;
-      }
-    }
-    rec.best_area = best_check_area;
-    rec.train_points = train_set.cols();
+    run.CheckIfDue(epoch, rec);
+    rec.best_area = run.best_check_area();
+    rec.train_points = run.train_points();
     // The phase of this epoch's step: the check above may have just started phase 2.
-    rec.phase = growing ? TrainingPhase::kGrow : TrainingPhase::kFind;
-
+    rec.phase = run.growing() ? TrainingPhase::kGrow : TrainingPhase::kFind;
     // Stop rules, checked before the step so the last check describes the final model.
-    std::string stop;
-    if (growing && stale >= options_.patience)
-      stop = "ROA plateau";
-    else if (growing && grow_epoch >= options_.grow_epochs)
-      stop = "grow_epochs reached";
-    else if (!growing && epoch >= options_.max_epochs)
-      stop = "max_epochs reached before the paper's criterion was met";
-    else if (elapsed() > options_.max_seconds)
-      stop = "max_seconds reached";
-    if (!stop.empty()) {
-      result.stop_reason = stop;
+    result.stop_reason =
+        StopReason(options_, run.growing(), run.stale(), run.grow_epoch(), epoch, elapsed());
+    if (!result.stop_reason.empty()) {
       rec.elapsed = elapsed();
       result.history.push_back(rec);
       if (progress) progress(rec);
       break;
     }
-
-    // One epoch of Adam.
-    const bool pause_shaping = !growing && epoch >= options_.find_shaping_epochs;
-    const ClfLoss& epoch_loss = growing ? grow_loss : pause_shaping ? unshaped_loss : find_loss;
-    Vec gradient;
-    if (options_.batch_size == 0 || options_.batch_size >= train_set.cols()) {
-      rec.loss = epoch_loss.Evaluate(clf, *model.controller, train_set, &gradient);
-      adam.Step(gradient, theta);
-      clf.set_parameters(theta);
-    } else {
-      std::vector<int64_t> order(train_set.cols());
-      std::iota(order.begin(), order.end(), 0);
-      std::shuffle(order.begin(), order.end(), rng);
-      LossTerms sum;
-      int batches = 0;
-      Mat batch;
-      for (int64_t first = 0; first < train_set.cols(); first += options_.batch_size) {
-        const int64_t count = std::min<int64_t>(options_.batch_size, train_set.cols() - first);
-        batch.resize(problem.n(), count);
-        for (int64_t i = 0; i < count; ++i) batch.col(i) = train_set.col(order[first + i]);
-        sum += epoch_loss.Evaluate(clf, *model.controller, batch, &gradient);
-        adam.Step(gradient, theta);
-        clf.set_parameters(theta);
-        ++batches;
-      }
-      rec.loss = sum /= batches;
-    }
-    if (!theta.allFinite()) {
+    if (!run.Step(epoch, rec)) {
       result.stop_reason = "training diverged (non-finite parameters)";
       break;
     }
-    if (growing) ++grow_epoch;
     rec.stepped = true;
     rec.elapsed = elapsed();
     result.history.push_back(rec);
     if (progress) progress(rec);
   }
   result.epochs = epoch;
-
-  // Confirm the best candidates on the dense grid, best first; the first whose dense ROA
-  // beats the phase-1 model's (if any) and that `prove` accepts is returned, else the phase-1
-  // model if `prove` accepts it.
-  // The dense verdicts below keep their level data, so `prove` can lower a level for free.
-  GridLevelData level_data;
-  const TrainerOptions::LowerLevel lower = [&](double max_rho, GridVerificationSummary& d) {
-    dense.LowerLevel(level_data, max_rho, d);
-  };
-  auto proven = [&](GridVerificationSummary& d) {
-    if (!options_.prove || options_.prove(model, d, lower)) return true;
-    ++result.unproven_models;
-    return false;
-  };
-  int tried = 0;
-  for (auto it = candidates.rbegin();
-       it != candidates.rend() && tried < options_.dense_confirmations; ++it, ++tried) {
-    if (found && it->epoch == found->epoch) break;  // the phase-1 model: tried last
-    clf.set_parameters(it->theta);
-    GridVerificationSummary d = dense.Verify(loop, &level_data);
-    const double found_area = !found          ? 0.0
-                              : found_summary ? ClaimOf(*found_summary).area
-                                              : found->check_area;
-    if (ClaimOf(d).verified && (!found || ClaimOf(d).area > found_area) && accepted(d) &&
-        proven(d)) {
-      result.certified = true;
-      result.certificate = d;
-      result.certified_epoch = it->epoch;
-      break;
-    }
-  }
-  if (!result.certified && found) {
-    clf.set_parameters(found->theta);
-    bool confirmed = true;
-    if (!found_summary) {
-      found_summary = dense.Verify(loop, &level_data);
-      confirmed = ClaimOf(*found_summary).domain_verified && accepted(*found_summary);
-    }
-    if (confirmed && proven(*found_summary)) {
-      result.certified = true;
-      result.certified_epoch = found->epoch;
-    }
-    result.certificate = *found_summary;
-  }
-  if (!result.certified && !found) {
-    // No ROA passed the dense grid: report the last model's verdict.
-    clf.set_parameters(theta);
-    result.certificate = dense.Verify(loop);
-  }
+  run.Choose();
   result.verify_seconds = result.certificate.seconds;
   result.train_seconds = elapsed() - result.verify_seconds;
-  result.model = model;
-  return result;
+  result.model = run.model();
+  return std::move(result);
 }
 
 }  // namespace lyap
