@@ -131,6 +131,126 @@ IntervalMatrix ClosedLoopForm(const IntervalMatrix& H, const IntervalMatrix& M, 
 
 }  // namespace
 
+namespace {
+
+// The enclosures over the cube C_R = s* + [-R, R]^n of V, grad V (with their Jacobians: the
+// Hessian of V), f + g u* and g (with the Jacobian of f) and, for a law with ComputeBox, u.
+struct CubeJets {
+  IntervalJet x[kMaxStateDim], ds[kMaxStateDim], V, grad_V[kMaxStateDim], f[kMaxStateDim],
+      g[kMaxStateDim * kMaxInputDim], u[kMaxInputDim];
+};
+
+// The cube C_R for `loop`; false (and nothing else) when it does not lie inside Omega.
+bool CubeInsideDomain(const Problem& p, double R, CubeJets& j) {
+  bool inside = true;
+  for (int i = 0; i < p.n(); ++i) {
+    const Interval side = Interval(p.s_star[i]) + Interval(-R, R);
+    inside = inside && side.lo >= p.domain.lo[i] && side.hi <= p.domain.hi[i];
+    j.x[i] = IntervalJet::Variable(side, p.n(), i);
+    j.ds[i] = j.x[i] - p.s_star[i];
+  }
+  return inside;
+}
+
+// The closed-loop Jacobian entry M_ij = df_i/ds_j + sum_k g_ik du_k/ds_j over the cube.
+Interval ClosedLoopEntry(const CubeJets& j, int n, int m, int row, int col) {
+  Interval M = j.f[row].d[col];
+  for (int k = 0; k < m; ++k) M += j.g[row + k * n].v * j.u[k].Derivative(col);
+  return M;
+}
+
+// A law with ComputeBox, all directions at once: H positive definite and the closed-loop
+// form H M + M^T H negative definite on the cube.
+bool QuadraticFormsProve(const CubeJets& j, int n, int m) {
+  IntervalMatrix H, M;
+  for (int r = 0; r < n; ++r)
+    for (int c = 0; c < n; ++c) {
+      H.e[r][c] = j.grad_V[r].d[c];
+      M.e[r][c] = ClosedLoopEntry(j, n, m, r, c);
+    }
+  return FormIsDefinite(H, n, +1) && FormIsDefinite(ClosedLoopForm(H, M, n), n, -1);
+}
+
+// The piece test over the directions [d]: d^T H d > 0, and V' / t^2 < 0 along s* + t d for
+// 0 < t <= R, by alpha, beta for the CLF controller (`structured`) or the closed-loop matrix.
+bool PieceProves(const CubeJets& j, const Piece& piece, int n, int m, double R,
+                 const ClfBoundedController* structured) {
+  Interval Hd[kMaxStateDim], Ad[kMaxStateDim], alpha(0.0), definite(0.0);
+  for (int i = 0; i < n; ++i) {
+    Hd[i] = Interval(0.0);
+    Ad[i] = Interval(0.0);
+    for (int c = 0; c < n; ++c) {
+      Hd[i] += j.grad_V[i].d[c] * piece.d[c];
+      Ad[i] += j.f[i].d[c] * piece.d[c];
+    }
+  }
+  for (int i = 0; i < n; ++i) {
+    alpha += Hd[i] * Ad[i];
+    definite += piece.d[i] * Hd[i];
+  }
+  if (!(definite.lo > 0.0)) return false;
+  if (!structured) {
+    // V' / t^2 = (H d) . ((A + g U) d): the closed-loop matrix first, so that the large
+    // terms of A d and g U d that cancel (a gain that stabilises a fast unstable mode)
+    // cancel inside one interval instead of widening two.
+    Interval vdot(0.0);
+    for (int i = 0; i < n; ++i) {
+      Interval Md(0.0);
+      for (int c = 0; c < n; ++c) Md += ClosedLoopEntry(j, n, m, i, c) * piece.d[c];
+      vdot += Hd[i] * Md;
+    }
+    return vdot.hi < 0.0;
+  }
+  // V' <= a - sum_k q1_k |c_k| tanh(q2_k |c_k|) where a >= 0 (each cancellation c_k u1_k
+  // is <= 0 there) and V' < 0 where a < 0 (Sontag's case), for any number of inputs. With
+  // c_k = t beta_k, the damping over t^2 is at least q1_k beta_min tanh(q2_k R beta_min) / R
+  // (tanh(x t) / t falls with t): V' / t^2 <= alpha_hi - that sum < 0 proves the piece.
+  Interval damping(0.0);
+  for (int k = 0; k < m; ++k) {
+    Interval beta(0.0);
+    for (int i = 0; i < n; ++i) beta += j.g[i + k * n].v * Hd[i];
+    if (beta.contains(0.0)) continue;
+    const Interval bm(beta.lo > 0.0 ? beta.lo : -beta.hi);
+    const Interval r(R);
+    damping += structured->q1()[k] * bm * tanh(Interval(structured->q2()[k]) * r * bm) / r;
+  }
+  return alpha.hi < damping.lo;
+}
+
+// Covers the directions (the 2n faces of [-1, 1]^n) by pieces that PieceProves, halving the
+// widest side of a piece that fails; false past max_pieces or below min_piece_width.
+bool DirectionsProven(const CubeJets& j, int n, int m, double R,
+                      const ClfBoundedController* structured, const LocalCertificateOptions& o,
+                      int64_t& pieces) {
+  std::vector<Piece> work;
+  for (int face = 0; face < 2 * n; ++face) {
+    Piece piece;
+    for (int c = 0; c < n; ++c) piece.d[c] = Interval(-1.0, 1.0);
+    piece.d[face / 2] = Interval(face % 2 == 0 ? -1.0 : 1.0);
+    work.push_back(piece);
+  }
+  pieces = 0;
+  while (!work.empty()) {
+    const Piece piece = work.back();
+    work.pop_back();
+    if (++pieces > o.max_pieces) return false;
+    if (PieceProves(j, piece, n, m, R, structured)) continue;
+    int widest = 0;
+    for (int c = 1; c < n; ++c)
+      if (piece.d[c].width() > piece.d[widest].width()) widest = c;
+    if (piece.d[widest].width() <= o.min_piece_width) return false;
+    const double mid = piece.d[widest].mid();
+    Piece lo = piece, hi = piece;
+    lo.d[widest].hi = mid;
+    hi.d[widest].lo = mid;
+    work.push_back(lo);
+    work.push_back(hi);
+  }
+  return true;
+}
+
+}  // namespace
+
 LocalCertificate ProveNearEquilibrium(const ClosedLoop& loop, const LocalCertificateOptions& o) {
   const Problem& p = loop.problem();
   const int n = p.n(), m = p.m();
@@ -149,128 +269,30 @@ LocalCertificate ProveNearEquilibrium(const ClosedLoop& loop, const LocalCertifi
   const ClfBoundedController* structured = ClfLaw(loop.controller());
   out.method = structured ? "sector test, structured (CLF controller)" : "sector test, interval V'";
   for (double R : o.radii) {
-    // C_R, inside Omega.
-    IntervalJet x[kMaxStateDim], ds[kMaxStateDim], V, grad_V[kMaxStateDim], f[kMaxStateDim],
-        g[kMaxStateDim * kMaxInputDim], u[kMaxInputDim];
-    bool inside = true;
-    for (int j = 0; j < n; ++j) {
-      const Interval side = Interval(p.s_star[j]) + Interval(-R, R);
-      inside = inside && side.lo >= p.domain.lo[j] && side.hi <= p.domain.hi[j];
-      x[j] = IntervalJet::Variable(side, n, j);
-      ds[j] = x[j] - p.s_star[j];
-    }
-    if (!inside) continue;
-    if (!loop.clf().EvaluateBoxJet(x, V, grad_V)) {
+    CubeJets j;
+    if (!CubeInsideDomain(p, R, j)) continue;
+    if (!loop.clf().EvaluateBoxJet(j.x, j.V, j.grad_V)) {
       out.reason = "V is not twice differentiable (no Hessian enclosure)";
       return out;
     }
-    p.system->EvaluateIntervalJet(x, f, g);
+    p.system->EvaluateIntervalJet(j.x, j.f, j.g);
     for (int i = 0; i < n; ++i)
-      for (int k = 0; k < m; ++k) f[i] += g[i + k * n] * p.u_star[k];
-    if (!structured && !loop.controller().ComputeBox(ds, u)) {
+      for (int k = 0; k < m; ++k) j.f[i] += j.g[i + k * n] * p.u_star[k];
+    if (!structured && !loop.controller().ComputeBox(j.ds, j.u)) {
       out.reason = StrCat("no enclosure of the '", loop.controller().kind(), "' law");
       return out;
     }
     // A law with ComputeBox: first all directions at once, as quadratic forms.
-    if (!structured) {
-      IntervalMatrix H, M;
-      for (int i = 0; i < n; ++i)
-        for (int j = 0; j < n; ++j) {
-          H.e[i][j] = grad_V[i].d[j];
-          M.e[i][j] = f[i].d[j];
-          for (int k = 0; k < m; ++k) M.e[i][j] += g[i + k * n].v * u[k].Derivative(j);
-        }
-      if (FormIsDefinite(H, n, +1) && FormIsDefinite(ClosedLoopForm(H, M, n), n, -1)) {
-        out.proven = true;
-        out.radius = R;
-        out.pieces = 0;
-        out.method = "quadratic-form test (interval matrices, Gershgorin in the eigenbasis)";
-        out.reason.clear();
-        return out;
-      }
-    }
-    // The piece test: alpha, beta (and the generic V') over directions [d].
-    auto proves = [&](const Piece& piece) {
-      Interval Hd[kMaxStateDim], Ad[kMaxStateDim], alpha(0.0), definite(0.0);
-      for (int i = 0; i < n; ++i) {
-        Hd[i] = Interval(0.0);
-        Ad[i] = Interval(0.0);
-        for (int j = 0; j < n; ++j) {
-          Hd[i] += grad_V[i].d[j] * piece.d[j];
-          Ad[i] += f[i].d[j] * piece.d[j];
-        }
-      }
-      for (int i = 0; i < n; ++i) {
-        alpha += Hd[i] * Ad[i];
-        definite += piece.d[i] * Hd[i];
-      }
-      if (!(definite.lo > 0.0)) return false;
-      Interval beta[kMaxInputDim];
-      for (int k = 0; k < m; ++k) {
-        beta[k] = Interval(0.0);
-        for (int i = 0; i < n; ++i) beta[k] += g[i + k * n].v * Hd[i];
-      }
-      if (!structured) {
-        // V' / t^2 = (H d) . ((A + g U) d): the closed-loop matrix first, so that the large
-        // terms of A d and g U d that cancel (a gain that stabilises a fast unstable mode)
-        // cancel inside one interval instead of widening two.
-        Interval vdot(0.0);
-        for (int i = 0; i < n; ++i) {
-          Interval Md(0.0);
-          for (int j = 0; j < n; ++j) {
-            Interval M = f[i].d[j];
-            for (int k = 0; k < m; ++k) M += g[i + k * n].v * u[k].Derivative(j);
-            Md += M * piece.d[j];
-          }
-          vdot += Hd[i] * Md;
-        }
-        return vdot.hi < 0.0;
-      }
-      // V' <= a - sum_k q1_k |c_k| tanh(q2_k |c_k|) where a >= 0 (each cancellation c_k u1_k
-      // is <= 0 there) and V' < 0 where a < 0 (Sontag's case), for any number of inputs. With
-      // c_k = t beta_k, the damping over t^2 is at least q1_k beta_min tanh(q2_k R beta_min) / R
-      // (tanh(x t) / t falls with t): V' / t^2 <= alpha_hi - that sum < 0 proves the piece.
-      Interval damping(0.0);
-      for (int k = 0; k < m; ++k) {
-        if (beta[k].contains(0.0)) continue;
-        const Interval bm(beta[k].lo > 0.0 ? beta[k].lo : -beta[k].hi);
-        const Interval r(R);
-        damping += structured->q1()[k] * bm * tanh(Interval(structured->q2()[k]) * r * bm) / r;
-      }
-      return alpha.hi < damping.lo;
-    };
-    std::vector<Piece> work;
-    for (int face = 0; face < 2 * n; ++face) {
-      Piece piece;
-      for (int j = 0; j < n; ++j) piece.d[j] = Interval(-1.0, 1.0);
-      piece.d[face / 2] = Interval(face % 2 == 0 ? -1.0 : 1.0);
-      work.push_back(piece);
+    if (!structured && QuadraticFormsProve(j, n, m)) {
+      out.proven = true;
+      out.radius = R;
+      out.pieces = 0;
+      out.method = "quadratic-form test (interval matrices, Gershgorin in the eigenbasis)";
+      out.reason.clear();
+      return out;
     }
     int64_t pieces = 0;
-    bool ok = true;
-    while (!work.empty() && ok) {
-      const Piece piece = work.back();
-      work.pop_back();
-      if (++pieces > o.max_pieces) {
-        ok = false;
-        break;
-      }
-      if (proves(piece)) continue;
-      int widest = 0;
-      for (int j = 1; j < n; ++j)
-        if (piece.d[j].width() > piece.d[widest].width()) widest = j;
-      if (piece.d[widest].width() <= o.min_piece_width) {
-        ok = false;
-        break;
-      }
-      const double mid = piece.d[widest].mid();
-      Piece lo = piece, hi = piece;
-      lo.d[widest].hi = mid;
-      hi.d[widest].lo = mid;
-      work.push_back(lo);
-      work.push_back(hi);
-    }
-    if (ok) {
+    if (DirectionsProven(j, n, m, R, structured, o, pieces)) {
       out.proven = true;
       out.radius = R;
       out.pieces = pieces;
