@@ -77,9 +77,9 @@ void NetworkController::Compute(const double* ds, double, const double*, double*
 void NetworkController::ComputeAD(const ADScalar* ds, const ADScalar&, const ADScalar*,
                                   ADScalar* u_tilde) const {
   const int n = psi_.input_dim(), m = input_dim();
-  std::vector<ADScalar> s(n), J(m * n);
+  ADScalar s[kMaxStateDim], J[kMaxStateDim * kMaxInputDim];
   for (int j = 0; j < n; ++j) s[j] = ds[j] + s_star_[j];
-  psi_.PointForward(s.data(), u_tilde, J.data());
+  psi_.PointForward(s, u_tilde, J);
   for (int k = 0; k < m; ++k) {
     u_tilde[k] -= psi_star_[k];
     if (u_tilde[k].value() < lo_[k])

@@ -67,9 +67,6 @@ class ControlAffineSystemT : public ControlAffineSystem {
 
   void EvaluateAD(const ADScalar* s, ADScalar* f, ADScalar* g) const final {
     derived().template Dynamics<ADScalar>(s, f, g);
-    const int n = this->state_dim(), m = this->input_dim();
-    for (int i = 0; i < n; ++i) Cohere(f[i], n);
-    for (int k = 0; k < n * m; ++k) Cohere(g[k], n);
   }
 
   void EvaluateInterval(const Interval* s, Interval* f, Interval* g) const final {

@@ -1,5 +1,6 @@
 // The hot paths allocate nothing per point (docs/design.md): the grid verifier's block, the
-// training loss, the sound prover's box enclosures. Counted by interposing malloc, calloc and
+// training loss, the sound prover's box enclosures, and the per-point AD of the solver
+// verifier's callbacks and the integrator's Jacobian. Counted by interposing malloc, calloc and
 // realloc (glibc's own __libc_* do the work): operator new and Eigen's aligned_malloc both
 // end there, so a std::vector and an Eigen temporary are both seen. Counting is enabled only
 // inside the measured calls.
@@ -103,6 +104,33 @@ TEST(AllocationTest, BoxEnclosureAllocatesNothing) {
               }),
               0)
         << system;
+  }
+}
+
+// The Ipopt callbacks (V' and its exact gradient, V and its gradient) and CVODE's field and
+// Jacobian run per point in AD scalars with their derivatives on the stack.
+TEST(AllocationTest, PointAutomaticDifferentiationAllocatesNothing) {
+  for (const std::string system : {"pendulum", "path_following"}) {
+    const Case k = Make(system);
+    const ClosedLoop loop(k.problem, k.clf, k.controller);
+    const int n = k.problem.n();
+    const Mat S = Points(k.problem.domain, 20);
+    double grad[kMaxStateDim], jacobian[kMaxStateDim * kMaxStateDim];
+    loop.VdotWithGradient(S.col(0).data(), grad);  // warm-up (thread-local buffers)
+    loop.VWithGradient(S.col(0).data(), grad);
+    loop.VectorFieldJacobian(S.col(0).data(), jacobian);
+    double sum = 0.0;
+    EXPECT_EQ(Allocations([&] {
+                for (int j = 0; j < S.cols(); ++j) {
+                  sum += loop.VdotWithGradient(S.col(j).data(), grad);
+                  sum += loop.VWithGradient(S.col(j).data(), grad);
+                  loop.VectorFieldJacobian(S.col(j).data(), jacobian);
+                  sum += jacobian[n * n - 1];
+                }
+              }),
+              0)
+        << system;
+    EXPECT_TRUE(std::isfinite(sum));
   }
 }
 
