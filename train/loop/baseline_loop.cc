@@ -10,6 +10,148 @@
 
 namespace lyap {
 
+namespace {
+
+// The baselines' training set: the uniform samples, then the counterexamples in the order
+// found; past the cap the oldest leave, so the set keeps changing (NLC keeps its own).
+class BaselineTrainingSet {
+ public:
+  BaselineTrainingSet(const Problem& problem, const TrainerOptions& o)
+      : problem_(problem),
+        o_(o),
+        points_(SampleBox(problem.domain, static_cast<int>(o.baseline.samples), o.seed)),
+        samples_(points_.cols()) {}
+  const Mat& points() const { return points_; }
+  void Add(const Mat& found) {
+    const int n = problem_.n();
+    const Mat cex = TrainingCounterexamples(found, problem_.s_star, o_.overlooked_radius,
+                                            o_.baseline.counterexamples_per_check);
+    points_.conservativeResize(n, points_.cols() + cex.cols());
+    points_.rightCols(cex.cols()) = cex;
+    const int64_t excess = points_.cols() - samples_ - o_.max_train_counterexamples;
+    if (excess > 0) {
+      const int64_t keep = points_.cols() - samples_ - excess;
+      points_.middleCols(samples_, keep) = points_.rightCols(keep).eval();
+      points_.conservativeResize(n, samples_ + keep);
+    }
+  }
+
+ private:
+  const Problem& problem_;
+  const TrainerOptions& o_;
+  Mat points_;
+  const int64_t samples_;
+};
+
+GridVerifierOptions BaselineCheckOptions(const TrainerOptions& o, const Problem& problem,
+                                         CheckLevel level, const std::atomic<bool>* cancel) {
+  GridVerifierOptions g = CheckOptions(o, problem.n(), level);
+  g.cancel = cancel;
+  g.max_counterexamples = o.max_train_counterexamples;
+  g.disc_outer_radius = DiscOuterRadius(o, problem);
+  return g;
+}
+
+// One run of the baselines' loop: the learner, its training set, the checks and the stop rule
+// (the method's own criterion on the disc, or lyap's on the whole domain).
+class BaselineRun {
+ public:
+  BaselineRun(const Problem& problem, const TrainerOptions& o, const BaselineLearner& learner,
+              const std::atomic<bool>* cancel)
+      : o_(o),
+        learner_(learner),
+        disc_(o.baseline.criterion == "disc"),
+        check_(BaselineCheckOptions(o, problem, CheckLevel::kLoop, cancel)),
+        dense_(BaselineCheckOptions(o, problem, CheckLevel::kDense, cancel)),
+        set_(problem, o),
+        n_(problem.n()) {
+    check_.RequireMemory(problem.domain);  // before the epochs
+    dense_.RequireMemory(problem.domain);
+  }
+
+  Model CurrentModel() const {
+    Model out = learner_.model();
+    out.overlooked_radius = o_.overlooked_radius;
+    out.disc_outer_radius = check_.options().disc_outer_radius;
+    return out;
+  }
+
+  // The check at `epoch`: a model that meets the stop rule on the check and on the dense
+  // grid (and that TrainerOptions::accept takes) is the result; otherwise its
+  // counterexamples join the training set.
+  void Check(int epoch, EpochRecord& rec, TrainResult& result) {
+    const Model current = CurrentModel();
+    const GridVerificationSummary s = check_.Verify(current.closed_loop());
+    rec.checked = true;
+    rec.check_violations = s.violations - s.ball_violations;
+    rec.check_rho = s.rho_outside_ball;
+    rec.check_area = s.roa_area_outside_ball;
+    if (!Met(s)) {
+      set_.Add(Refuting(s));
+      return;
+    }
+    const GridVerificationSummary d = dense_.Verify(current.closed_loop());
+    Mat refuting(n_, 0);
+    const bool accepted = Met(d) && (!o_.accept || o_.accept(current, d, &refuting));
+    result.refuted_models += Met(d) && !accepted;
+    if (!accepted) {
+      set_.Add(Met(d) ? refuting : Refuting(d));
+      return;
+    }
+    result.certified = true;
+    result.certificate = d;
+    result.certified_epoch = epoch;
+    result.paper_criterion_epoch = epoch;
+    result.stop_reason = disc_ ? "the method's own criterion met on its disc (NLC's stop rule)"
+                               : "valid outside the overlooked ball (NLC's stop rule)";
+  }
+
+  // One Adam step on the training set; false when the parameters are no longer finite.
+  bool Step(Adam& adam, Vec& theta, EpochRecord& rec) {
+    Vec gradient;
+    const BaselineLossTerms t = learner_.loss(set_.points(), &gradient);
+    adam.Step(gradient, theta);
+    if (!theta.allFinite()) return false;
+    learner_.set_parameters(theta);
+    rec.loss.total = t.total;
+    rec.loss.lyapunov = t.risk;
+    rec.loss.shape = t.tune;
+    rec.loss.clip = t.origin;
+    rec.loss.fraction_above_margin = t.fraction_active;
+    return true;
+  }
+
+  int64_t train_points() const { return set_.points().cols(); }
+  const GridVerifier& dense() const { return dense_; }
+
+ private:
+  bool Met(const GridVerificationSummary& s) const {
+    return disc_ ? s.disc_verified : s.domain_verified_outside_ball;
+  }
+  const Mat& Refuting(const GridVerificationSummary& s) const {
+    return disc_ ? s.disc_counterexamples : s.counterexamples;
+  }
+
+  const TrainerOptions& o_;
+  const BaselineLearner& learner_;
+  const bool disc_;
+  const GridVerifier check_, dense_;
+  BaselineTrainingSet set_;
+  const int n_;
+};
+
+// Why an attempt stops at its `local` epoch ("" to go on; the last attempt's epoch cap and
+// the wall clock end the run, an earlier attempt's cap only the attempt).
+std::string BaselineStop(const TrainerOptions& o, int local, bool last_attempt, double seconds) {
+  if (local >= o.baseline.max_epochs && last_attempt)
+    return StrCat("baseline_max_epochs reached in each of ", o.baseline.attempts,
+                  o.baseline.attempts == 1 ? " attempt" : " attempts");
+  if (seconds > o.max_seconds) return "max_seconds reached";
+  return "";
+}
+
+}  // namespace
+
 TrainResult RunBaselineLoop(const Problem& problem, const TrainerOptions& options,
                             const BaselineLearner& learner,
                             const std::function<void(const EpochRecord&)>& progress,
@@ -18,53 +160,14 @@ TrainResult RunBaselineLoop(const Problem& problem, const TrainerOptions& option
   using Clock = std::chrono::steady_clock;
   const auto start = Clock::now();
   auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
-  const int n = problem.n();
-
-  GridVerifierOptions check_options = CheckOptions(options, n, CheckLevel::kLoop);
-  check_options.cancel = cancel;
-  check_options.max_counterexamples = options.max_train_counterexamples;
-  GridVerifierOptions dense_options = CheckOptions(options, n, CheckLevel::kDense);
-  dense_options.cancel = cancel;
-  dense_options.max_counterexamples = options.max_train_counterexamples;
-  GridVerifier(check_options).RequireMemory(problem.domain);  // before the epochs
-  GridVerifier(dense_options).RequireMemory(problem.domain);
-  // The stop rule: the method's own criterion on the disc, or lyap's on the whole domain.
-  const bool disc = options.baseline.criterion == "disc";
-  check_options.disc_outer_radius = dense_options.disc_outer_radius =
-      DiscOuterRadius(options, problem);
-  auto met = [&](const GridVerificationSummary& s) {
-    return disc ? s.disc_verified : s.domain_verified_outside_ball;
-  };
-  auto refuting_points = [&](const GridVerificationSummary& s) -> const Mat& {
-    return disc ? s.disc_counterexamples : s.counterexamples;
-  };
-
-  Mat train_set =
-      SampleBox(problem.domain, static_cast<int>(options.baseline.samples), options.seed);
-  const int64_t samples = train_set.cols();
+  BaselineRun run(problem, options, learner, cancel);
   const Vec theta0 = learner.parameters();
   Vec theta = theta0;
-
   TrainResult result;
-  auto model = [&] {
-    Model out = learner.model();
-    out.overlooked_radius = options.overlooked_radius;
-    out.disc_outer_radius = check_options.disc_outer_radius;
-    return out;
-  };
-  // NLC keeps its counterexamples: they join the training points, the oldest leaving past the
-  // cap, so the set never freezes.
-  auto add_counterexamples = [&](const Mat& found) {
-    const Mat cex = TrainingCounterexamples(found, problem.s_star, options.overlooked_radius,
-                                            options.baseline.counterexamples_per_check);
-    train_set.conservativeResize(n, train_set.cols() + cex.cols());
-    train_set.rightCols(cex.cols()) = cex;
-    const int64_t excess = train_set.cols() - samples - options.max_train_counterexamples;
-    if (excess > 0) {
-      const int64_t keep = train_set.cols() - samples - excess;
-      train_set.middleCols(samples, keep) = train_set.rightCols(keep).eval();
-      train_set.conservativeResize(n, samples + keep);
-    }
+  auto record = [&](EpochRecord& rec) {
+    rec.elapsed = elapsed();
+    result.history.push_back(rec);
+    if (progress) progress(rec);
   };
   int epoch = 0;  // over all attempts, as history.csv numbers them
   for (int attempt = 0; attempt < options.baseline.attempts && result.stop_reason.empty();
@@ -79,73 +182,27 @@ TrainResult RunBaselineLoop(const Problem& problem, const TrainerOptions& option
       EpochRecord rec;
       rec.epoch = epoch;
       rec.phase = TrainingPhase::kFind;
-      if (local % options.baseline.verify_every == 0) {
-        const Model current = model();
-        const GridVerificationSummary s = GridVerifier(check_options).Verify(current.closed_loop());
-        rec.checked = true;
-        rec.check_violations = s.violations - s.ball_violations;
-        rec.check_rho = s.rho_outside_ball;
-        rec.check_area = s.roa_area_outside_ball;
-        if (met(s)) {
-          const GridVerificationSummary d =
-              GridVerifier(dense_options).Verify(current.closed_loop());
-          Mat refuting(n, 0);
-          const bool accepted =
-              met(d) && (!options.accept || options.accept(current, d, &refuting));
-          result.refuted_models += met(d) && !accepted;
-          if (accepted) {
-            result.certified = true;
-            result.certificate = d;
-            result.certified_epoch = epoch;
-            result.paper_criterion_epoch = epoch;
-            result.stop_reason =
-                disc ? "the method's own criterion met on its disc (NLC's stop rule)"
-                     : "valid outside the overlooked ball (NLC's stop rule)";
-          } else {
-            add_counterexamples(met(d) ? refuting : refuting_points(d));
-          }
-        } else {
-          add_counterexamples(refuting_points(s));
-        }
-      }
-      rec.train_points = train_set.cols();
-      std::string stop = result.stop_reason;
-      const bool last_attempt = attempt + 1 == options.baseline.attempts;
-      if (stop.empty() && local >= options.baseline.max_epochs && last_attempt)
-        stop = StrCat("baseline_max_epochs reached in each of ", options.baseline.attempts,
-                      options.baseline.attempts == 1 ? " attempt" : " attempts");
-      if (stop.empty() && elapsed() > options.max_seconds) stop = "max_seconds reached";
-      if (!stop.empty() || local >= options.baseline.max_epochs) {
-        result.stop_reason = stop;
-        rec.elapsed = elapsed();
-        result.history.push_back(rec);
-        if (progress) progress(rec);
-        if (stop.empty()) ++epoch;  // the next attempt's first epoch
+      if (local % options.baseline.verify_every == 0) run.Check(epoch, rec, result);
+      rec.train_points = run.train_points();
+      if (result.stop_reason.empty())
+        result.stop_reason =
+            BaselineStop(options, local, attempt + 1 == options.baseline.attempts, elapsed());
+      if (!result.stop_reason.empty() || local >= options.baseline.max_epochs) {
+        record(rec);
+        if (result.stop_reason.empty()) ++epoch;  // the next attempt's first epoch
         break;
       }
-      Vec gradient;
-      const BaselineLossTerms t = learner.loss(train_set, &gradient);
-      adam.Step(gradient, theta);
-      if (!theta.allFinite()) {
+      if (!run.Step(adam, theta, rec)) {
         result.stop_reason = "training diverged (non-finite parameters)";
         break;
       }
-      learner.set_parameters(theta);
-      rec.loss.total = t.total;
-      rec.loss.lyapunov = t.risk;
-      rec.loss.shape = t.tune;
-      rec.loss.clip = t.origin;
-      rec.loss.fraction_above_margin = t.fraction_active;
       rec.stepped = true;
-      rec.elapsed = elapsed();
-      result.history.push_back(rec);
-      if (progress) progress(rec);
+      record(rec);
     }
   }
   result.epochs = epoch;
-  result.model = model();
-  if (!result.certified)
-    result.certificate = GridVerifier(dense_options).Verify(result.model.closed_loop());
+  result.model = run.CurrentModel();
+  if (!result.certified) result.certificate = run.dense().Verify(result.model.closed_loop());
   result.verify_seconds = result.certificate.seconds;
   result.train_seconds = elapsed() - result.verify_seconds;
   return result;
