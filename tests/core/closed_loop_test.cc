@@ -20,8 +20,8 @@ std::vector<Case> Cases() {
   std::vector<Case> cases;
   for (const std::string system : {"pendulum", "path_following"}) {
     TrainerOptions o;
-    o.network.hidden = {12, 10};
-    o.network.output_dim = 6;
+    o.sos.network.hidden = {12, 10};
+    o.sos.network.output_dim = 6;
     const Problem p = Problem::Default(registry.Create(system, {}));
     cases.push_back({system + "/sos+clf", Trainer(o).InitialModel(p)});
     const LqrDesign lqr = DesignLqr(p, Mat::Identity(2, 2), Mat::Identity(1, 1));

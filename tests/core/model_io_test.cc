@@ -22,8 +22,8 @@ const SystemRegistry& Registry() {
 
 Model SosModel(const std::string& system, const ParameterValues& params = {}) {
   TrainerOptions o;
-  o.network.hidden = {8, 8};
-  o.network.output_dim = 4;
+  o.sos.network.hidden = {8, 8};
+  o.sos.network.output_dim = 4;
   return Trainer(o).InitialModel(Problem::Default(Registry().Create(system, params)));
 }
 

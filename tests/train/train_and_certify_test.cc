@@ -63,13 +63,13 @@ TEST(TrainAndCertifyTest, TheReturnedModelsLevelIsSoundlyProven) {
   const Problem problem = Problem::Default(registry.Create("path_following", {}));
   const MethodEntry& ours = FindMethod("ours");
   TrainerOptions options = MethodTrainerOptions(registry.Find("path_following"), ours);
-  options.network.hidden = {16, 16};
-  options.network.output_dim = 8;
+  options.sos.network.hidden = {16, 16};
+  options.sos.network.output_dim = 8;
   options.learn_spacing = 0.02;
   options.check_spacing = 0.01;
   options.verify_spacing = 0.005;
   options.random_points = 1000;
-  options.grow_epochs = 40;
+  options.sos.grow_epochs = 40;
   const TrainAndCertifyResult r = TrainAndCertify(problem, ours, options);
   ASSERT_TRUE(r.training.certified) << r.training.stop_reason;
   ASSERT_TRUE(r.verified);
@@ -93,22 +93,23 @@ TEST(TrainAndCertifyTest, SoftAreaProvesALargerRegionThanShaping) {
   for (const std::string name : {"pendulum", "path_following"}) {
     const Problem problem = Problem::Default(registry.Create(name, {}));
     TrainerOptions options = MethodTrainerOptions(registry.Find(name), ours);
-    options.network.hidden = {16, 16};
-    options.network.output_dim = 8;
+    options.sos.network.hidden = {16, 16};
+    options.sos.network.output_dim = 8;
     // 4x coarser dense grid; at 10x it passes grown models whose level the proof refutes.
     options.verify_spacing *= 4;
     options.random_points = 10000;
-    options.grow_epochs = 100;
+    options.sos.grow_epochs = 100;
     double area[2] = {0.0, 0.0};
     for (int shaping = 0; shaping < 2; ++shaping) {
       TrainerOptions o = options;
       if (shaping) {
-        o.roa_objective = "shaping";
-        o.grow_lr = 1e-3;
+        o.sos.roa_objective = "shaping";
+        o.sos.grow_lr = 1e-3;
       }
       const TrainAndCertifyResult r = TrainAndCertify(problem, ours, o);
-      ASSERT_TRUE(r.verified) << name << " " << o.roa_objective << ": " << r.training.stop_reason;
-      ASSERT_TRUE(r.sound.has_value() && r.sound->proven) << name << " " << o.roa_objective;
+      ASSERT_TRUE(r.verified) << name << " " << o.sos.roa_objective << ": "
+                              << r.training.stop_reason;
+      ASSERT_TRUE(r.sound.has_value() && r.sound->proven) << name << " " << o.sos.roa_objective;
       EXPECT_EQ(r.sound->rho, r.training.certificate.rho);
       area[shaping] = r.training.certificate.roa_area;
     }

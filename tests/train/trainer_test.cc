@@ -13,12 +13,12 @@ namespace {
 TrainerOptions Coarse(const SystemEntry& entry) {
   TrainerOptions o;
   for (const auto& [k, v] : entry.training_defaults) SetTrainerOption(o, k, std::to_string(v));
-  o.network.hidden = {16, 16};
-  o.network.output_dim = 8;
+  o.sos.network.hidden = {16, 16};
+  o.sos.network.output_dim = 8;
   o.learn_spacing *= 2.5;
   o.check_spacing *= 2.5;
   o.verify_spacing *= 10;
-  o.grow_epochs = 30;
+  o.sos.grow_epochs = 30;
   return o;
 }
 
@@ -52,8 +52,8 @@ TEST(TrainerTest, SampledTrainingIn4DAndTheSecondOpinionGate) {
   o.learn_points = 4096;
   o.check_points = 20000;
   o.verify_points = 100000;
-  o.max_epochs = 40;
-  o.grow_epochs = 10;
+  o.sos.max_epochs = 40;
+  o.sos.grow_epochs = 10;
   o.max_seconds = 60;
   EXPECT_FALSE(UsesGrids(o, 4));
   EXPECT_TRUE(UsesGrids(o, 2));
@@ -131,7 +131,7 @@ TEST(TrainerTest, DeterministicForASeed) {
   const SystemRegistry registry = SystemRegistry::WithBuiltins();
   const Problem p = Problem::Default(registry.Create("pendulum", {{"m", 1.2}}));
   TrainerOptions o = Coarse(registry.Find("pendulum"));
-  o.grow_epochs = 10;
+  o.sos.grow_epochs = 10;
   const TrainResult a = Trainer(o).Train(p), b = Trainer(o).Train(p);
   const auto& ca = static_cast<const SosClf&>(*a.model.clf);
   const auto& cb = static_cast<const SosClf&>(*b.model.clf);
@@ -148,10 +148,10 @@ TEST(TrainerTest, GrowRiskFactorScalesOnlyPhaseTwosRisk) {
   const SystemRegistry registry = SystemRegistry::WithBuiltins();
   const Problem p = Problem::Default(registry.Create("pendulum", {}));
   TrainerOptions o = Coarse(registry.Find("pendulum"));
-  o.grow_epochs = 1;
-  o.loss.margin_b = 5.0;  // a risk that is not zero on the phase-1 model
+  o.sos.grow_epochs = 1;
+  o.sos.loss.margin_b = 5.0;  // a risk that is not zero on the phase-1 model
   const TrainResult one = Trainer(o).Train(p);
-  o.grow_risk_factor = 3.0;
+  o.sos.grow_risk_factor = 3.0;
   const TrainResult three = Trainer(o).Train(p);
   auto first_grow_step = [](const TrainResult& r) {
     for (const EpochRecord& e : r.history)
@@ -169,7 +169,7 @@ TEST(TrainerTest, GrowRiskFactorScalesOnlyPhaseTwosRisk) {
       EXPECT_EQ(one.history[i].loss.lyapunov, three.history[i].loss.lyapunov) << "phase 1, " << i;
     }
   }
-  o.grow_risk_factor = 0.0;
+  o.sos.grow_risk_factor = 0.0;
   EXPECT_THROW(Trainer{o}, InputError);
 }
 
@@ -178,8 +178,8 @@ TEST(TrainerTest, MinibatchesTrainAndAreDeterministic) {
   const SystemRegistry registry = SystemRegistry::WithBuiltins();
   const Problem p = Problem::Default(registry.Create("path_following", {}));
   TrainerOptions o = Coarse(registry.Find("path_following"));
-  o.batch_size = 1000;
-  o.grow_epochs = 10;
+  o.sos.batch_size = 1000;
+  o.sos.grow_epochs = 10;
   const TrainResult a = Trainer(o).Train(p), b = Trainer(o).Train(p);
   EXPECT_TRUE(a.certified) << a.stop_reason;
   ASSERT_FALSE(a.history.empty());
@@ -201,7 +201,7 @@ TEST(TrainerTest, OptionsAreValidated) {
   EXPECT_THROW(Trainer{o}, InputError);
   SetTrainerOption(o, "lr", "0.01");
   SetTrainerOption(o, "hidden", "8,4,2");
-  EXPECT_EQ(o.network.hidden, (std::vector<int>{8, 4, 2}));
+  EXPECT_EQ(o.sos.network.hidden, (std::vector<int>{8, 4, 2}));
   EXPECT_NO_THROW(Trainer{o});
 }
 

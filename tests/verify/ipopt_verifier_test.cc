@@ -68,8 +68,8 @@ TEST(IpoptVerifierTest, FindsViolationBetweenGridPoints) {
 TEST(IpoptVerifierTest, ReportsConsistentOptimaOnNeuralClf) {
   const Problem p = Problem::Default(SystemRegistry::WithBuiltins().Create("pendulum", {}));
   TrainerOptions t;
-  t.network.hidden = {16, 16};
-  t.network.output_dim = 8;
+  t.sos.network.hidden = {16, 16};
+  t.sos.network.output_dim = 8;
   const Model model = Trainer(t).InitialModel(p);
   const ClosedLoop loop = model.closed_loop();
   IpoptVerifierOptions o;

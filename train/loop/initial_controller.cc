@@ -31,9 +31,9 @@ const std::vector<InitialControllerKind>& InitialControllerKinds() {
        {},
        [](const Problem& p, const TrainerOptions& o) -> std::unique_ptr<Controller> {
          ClfControllerOptions c;
-         c.q1 = Vec::Constant(p.m(), o.q1);
-         c.q2 = Vec::Constant(p.m(), o.q2);
-         c.epsilon = o.epsilon;
+         c.q1 = Vec::Constant(p.m(), o.sos.q1);
+         c.q2 = Vec::Constant(p.m(), o.sos.q2);
+         c.epsilon = o.sos.epsilon;
          return std::make_unique<ClfBoundedController>(c, p.input_bounds, p.u_star);
        }},
       GainKind("tanh_lqr", "u* + u_amp tanh(K ds), K from LQR (Q = I, R = I)",

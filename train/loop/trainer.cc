@@ -25,7 +25,7 @@ Model Trainer::InitialModel(const Problem& problem) const {
       FindInitialControllerKind(options_.controller).make(problem, options_);
   return Model(
       problem,
-      std::make_unique<SosClf>(SosClf::Random(options_.network, problem.s_star, options_.seed)),
+      std::make_unique<SosClf>(SosClf::Random(options_.sos.network, problem.s_star, options_.seed)),
       std::move(controller));
 }
 
@@ -50,9 +50,9 @@ Claim ClaimOf(const GridVerificationSummary& s) {
 // Why training stops before this epoch's step ("" to go on).
 std::string StopReason(const TrainerOptions& o, bool growing, int stale, int grow_epoch, int epoch,
                        double seconds) {
-  if (growing && stale >= o.patience) return "ROA plateau";
-  if (growing && grow_epoch >= o.grow_epochs) return "grow_epochs reached";
-  if (!growing && epoch >= o.max_epochs)
+  if (growing && stale >= o.sos.patience) return "ROA plateau";
+  if (growing && grow_epoch >= o.sos.grow_epochs) return "grow_epochs reached";
+  if (!growing && epoch >= o.sos.max_epochs)
     return "max_epochs reached before the paper's criterion was met";
   if (seconds > o.max_seconds) return "max_seconds reached";
   return "";
@@ -94,7 +94,7 @@ struct PhaseLosses {
   PhaseLosses(const TrainerOptions& o, const Problem& problem)
       : find(Find(o), problem), unshaped(Unshaped(o), problem), grow(Grow(o, problem), problem) {}
   static ClfLossOptions Find(const TrainerOptions& o) {
-    ClfLossOptions l = o.loss;
+    ClfLossOptions l = o.sos.loss;
     l.threads = o.threads;
     l.soft_area = false;
     return l;
@@ -106,7 +106,7 @@ struct PhaseLosses {
   }
   static ClfLossOptions Grow(const TrainerOptions& o, const Problem& problem) {
     ClfLossOptions l = Find(o);
-    l.lambda1 *= o.grow_risk_factor;
+    l.lambda1 *= o.sos.grow_risk_factor;
     if (GrowsSoftArea(o, problem.n())) {
       l.shaping = false;
       l.soft_area = true;
@@ -152,7 +152,7 @@ class SosTrainingRun {
   // The loop's check at `epoch`, when one is due: candidates, the training set, phase 2's
   // start (the paper's stop rule, confirmed on the dense grid) and the plateau count.
   void CheckIfDue(int epoch, EpochRecord& rec) {
-    const int every = growing_ ? o_.grow_verify_every : o_.verify_every;
+    const int every = growing_ ? o_.sos.grow_verify_every : o_.sos.verify_every;
     if ((growing_ ? grow_epoch_ : epoch) % every != 0) return;
     const GridVerificationSummary summary = check_.Verify(loop_);
     const Claim s = ClaimOf(summary);
@@ -161,14 +161,14 @@ class SosTrainingRun {
     rec.check_rho = summary.rho_outside_ball;
     rec.check_area = s.area;
     SetCounterexamples(summary.counterexamples);
-    if (s.verified && s.area > best_check_area_ * (1.0 + o_.min_improvement)) {
+    if (s.verified && s.area > best_check_area_ * (1.0 + o_.sos.min_improvement)) {
       best_check_area_ = s.area;
       candidates_.push_back({s.area, epoch, clf_.parameters()});
     }
     if (!growing_ && s.domain_verified) {
       MaybeStartGrowing(s.area, epoch);
     } else if (growing_) {
-      const bool grew = s.verified && s.area > grow_best_area_ * (1.0 + o_.min_improvement);
+      const bool grew = s.verified && s.area > grow_best_area_ * (1.0 + o_.sos.min_improvement);
       if (grew) grow_best_area_ = s.area;
       stale_ = grew ? 0 : stale_ + 1;
     }
@@ -176,10 +176,10 @@ class SosTrainingRun {
 
   // One epoch of Adam with the loss of the current phase; false when training diverged.
   bool Step(int epoch, EpochRecord& rec) {
-    const bool pause_shaping = !growing_ && epoch >= o_.find_shaping_epochs;
+    const bool pause_shaping = !growing_ && epoch >= o_.sos.find_shaping_epochs;
     const ClfLoss& loss = growing_ ? losses_.grow : pause_shaping ? losses_.unshaped : losses_.find;
-    rec.loss =
-        StepEpoch(loss, clf_, *model_.controller, train_set_, o_.batch_size, adam_, theta_, rng_);
+    rec.loss = StepEpoch(loss, clf_, *model_.controller, train_set_, o_.sos.batch_size, adam_,
+                         theta_, rng_);
     if (!theta_.allFinite()) return false;
     if (growing_) ++grow_epoch_;
     return true;
@@ -190,8 +190,8 @@ class SosTrainingRun {
   // phase-1 model if `prove` accepts it, else the last model's verdict, not certified.
   void Choose() {
     int tried = 0;
-    for (auto it = candidates_.rbegin(); it != candidates_.rend() && tried < o_.dense_confirmations;
-         ++it, ++tried) {
+    for (auto it = candidates_.rbegin();
+         it != candidates_.rend() && tried < o_.sos.dense_confirmations; ++it, ++tried) {
       if (found_ && it->epoch == found_->epoch) break;  // the phase-1 model: tried last
       if (TryCandidate(*it)) return;
     }
@@ -266,7 +266,7 @@ class SosTrainingRun {
     found_summary_ = d;
     grow_best_area_ = check_area;
     growing_ = true;
-    adam_ = Adam(AdamOptions{o_.grow_lr}, static_cast<int>(theta_.size()));
+    adam_ = Adam(AdamOptions{o_.sos.grow_lr}, static_cast<int>(theta_.size()));
   }
 
   bool TryCandidate(const Candidate& c) {

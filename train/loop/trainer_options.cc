@@ -89,23 +89,23 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
       Integer("seed", "random seed of the network initialisation", LYAP_FIELD(seed)),
       {"hidden", "hidden layer widths of phi, comma-separated",
        [](TrainerOptions& o, const std::string& t) {
-         o.network.hidden = ParseIntList("hidden", t);
+         o.sos.network.hidden = ParseIntList("hidden", t);
        },
        [](const TrainerOptions& o) {
          std::string s;
-         for (int w : o.network.hidden) s += (s.empty() ? "" : ",") + std::to_string(w);
+         for (int w : o.sos.network.hidden) s += (s.empty() ? "" : ",") + std::to_string(w);
          return s;
        }},
-      Integer("output_dim", "output dimension l of phi", LYAP_FIELD(network.output_dim)),
+      Integer("output_dim", "output dimension l of phi", LYAP_FIELD(sos.network.output_dim)),
       {"activation", "hidden activation of phi (tanh, softplus, relu, identity)",
        [](TrainerOptions& o, const std::string& t) {
-         o.network.hidden_activation = ActivationFromString(t);
+         o.sos.network.hidden_activation = ActivationFromString(t);
        },
-       [](const TrainerOptions& o) { return ToString(o.network.hidden_activation); }},
-      Real("k", "weight k of the log term of V", LYAP_FIELD(network.k)),
-      Real("q1", "amplitude q1 of the controller's tanh term and clip margin", LYAP_FIELD(q1)),
-      Real("q2", "gain q2 inside the controller's tanh term", LYAP_FIELD(q2)),
-      Real("epsilon", "regulariser of u1's denominator", LYAP_FIELD(epsilon)),
+       [](const TrainerOptions& o) { return ToString(o.sos.network.hidden_activation); }},
+      Real("k", "weight k of the log term of V", LYAP_FIELD(sos.network.k)),
+      Real("q1", "amplitude q1 of the controller's tanh term and clip margin", LYAP_FIELD(sos.q1)),
+      Real("q2", "gain q2 inside the controller's tanh term", LYAP_FIELD(sos.q2)),
+      Real("epsilon", "regulariser of u1's denominator", LYAP_FIELD(sos.epsilon)),
       {"controller",
        "controller trained with the CLF: " + InitialControllerNames() +
            " (train/loop/initial_controller.h; ours-t: tanh_lqr, ours-l: lqr)",
@@ -115,48 +115,53 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
        [](const TrainerOptions& o) { return o.controller; }},
       Real("overlooked_radius", "ball around s* left unchecked by the verification (0 = none)",
            LYAP_FIELD(overlooked_radius)),
-      Real("lambda1", "weight of the Lyapunov risk", LYAP_FIELD(loss.lambda1)),
-      Real("lambda2", "weight of the clip term", LYAP_FIELD(loss.lambda2)),
-      Real("margin_b", "training margin b of the Lyapunov risk", LYAP_FIELD(loss.margin_b)),
-      Real("eta1", "weight of the shaping term", LYAP_FIELD(loss.eta1)),
-      Real("eta2", "scale of V in the shaping term", LYAP_FIELD(loss.eta2)),
+      Real("lambda1", "weight of the Lyapunov risk", LYAP_FIELD(sos.loss.lambda1)),
+      Real("lambda2", "weight of the clip term", LYAP_FIELD(sos.loss.lambda2)),
+      Real("margin_b", "training margin b of the Lyapunov risk", LYAP_FIELD(sos.loss.margin_b)),
+      Real("eta1", "weight of the shaping term", LYAP_FIELD(sos.loss.eta1)),
+      Real("eta2", "scale of V in the shaping term", LYAP_FIELD(sos.loss.eta2)),
       {"shape_target",
        "what the shaping term fits V to: box, lqr, lqr_volume, auto (box up to 2 states, lqr "
        "beyond)",
        [](TrainerOptions& o, const std::string& t) {
          ValidateShapeTarget(t);
-         o.loss.shape_target = t;
+         o.sos.loss.shape_target = t;
        },
-       [](const TrainerOptions& o) { return o.loss.shape_target; }},
+       [](const TrainerOptions& o) { return o.sos.loss.shape_target; }},
       {"shaping", "add the geometric shaping term (true/false)",
-       [](TrainerOptions& o, const std::string& t) { o.loss.shaping = ParseBool("shaping", t); },
-       [](const TrainerOptions& o) { return std::string(o.loss.shaping ? "true" : "false"); }},
+       [](TrainerOptions& o, const std::string& t) {
+         o.sos.loss.shaping = ParseBool("shaping", t);
+       },
+       [](const TrainerOptions& o) { return std::string(o.sos.loss.shaping ? "true" : "false"); }},
       {"roa_objective",
        "what ROA growth (phase 2) optimises: soft_area (the soft share of the points below a "
        "soft minimum of V on the faces of the domain), shaping (the shaping term) or auto "
        "(soft_area up to 2 states, shaping beyond)",
        [](TrainerOptions& o, const std::string& t) {
          ValidateRoaObjective(t);
-         o.roa_objective = t;
+         o.sos.roa_objective = t;
        },
-       [](const TrainerOptions& o) { return o.roa_objective; }},
-      Real("roa_weight", "soft_area: weight of (1 - soft area share)", LYAP_FIELD(loss.roa_weight)),
+       [](const TrainerOptions& o) { return o.sos.roa_objective; }},
+      Real("roa_weight", "soft_area: weight of (1 - soft area share)",
+           LYAP_FIELD(sos.loss.roa_weight)),
       Real("roa_temperature", "soft_area: sigmoid width in units of the soft level",
-           LYAP_FIELD(loss.roa_temperature)),
+           LYAP_FIELD(sos.loss.roa_temperature)),
       Real("roa_softmin_power", "soft_area: power p of the soft minimum of V on the faces",
-           LYAP_FIELD(loss.roa_softmin_power)),
+           LYAP_FIELD(sos.loss.roa_softmin_power)),
       Integer("roa_face_points", "soft_area: points on the faces of the domain",
-              LYAP_FIELD(loss.roa_face_points)),
+              LYAP_FIELD(sos.loss.roa_face_points)),
       {"train_precision",
        "precision of the network passes in the training loss: float32 (default) or float64 "
        "(checks and certificates are always double)",
        [](TrainerOptions& o, const std::string& t) {
-         o.loss.precision = BlockPrecisionFromString(t);
+         o.sos.loss.precision = BlockPrecisionFromString(t);
        },
-       [](const TrainerOptions& o) { return ToString(o.loss.precision); }},
+       [](const TrainerOptions& o) { return ToString(o.sos.loss.precision); }},
       {"clip_loss", "clip term: surrogate (default) or paper",
-       [](TrainerOptions& o, const std::string& t) { o.loss.clip_loss = ClipLossFromString(t); },
-       [](const TrainerOptions& o) { return ToString(o.loss.clip_loss); }},
+       [](TrainerOptions& o, const std::string& t) {
+         o.sos.loss.clip_loss = ClipLossFromString(t);
+       },
+       [](const TrainerOptions& o) { return ToString(o.sos.loss.clip_loss); }},
       Integer("baseline_samples", "nlc/ulc/lsnnc: uniform training points",
               LYAP_FIELD(baseline.samples)),
       Integer("baseline_max_epochs", "nlc/ulc/lsnnc: epoch cap", LYAP_FIELD(baseline.max_epochs)),
@@ -212,24 +217,25 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
       Integer("verify_points", "uniform points of the certifying check (sampling = points)",
               LYAP_FIELD(verify_points)),
       Real("lr", "Adam learning rate, phase 1", LYAP_FIELD(lr)),
-      Integer("verify_every", "epochs between checks, phase 1", LYAP_FIELD(verify_every)),
-      Integer("max_epochs", "epoch cap of phase 1", LYAP_FIELD(max_epochs)),
+      Integer("verify_every", "epochs between checks, phase 1", LYAP_FIELD(sos.verify_every)),
+      Integer("max_epochs", "epoch cap of phase 1", LYAP_FIELD(sos.max_epochs)),
       Integer("find_shaping_epochs", "phase-1 epochs with shaping before it is paused",
-              LYAP_FIELD(find_shaping_epochs)),
-      Real("grow_lr", "Adam learning rate, phase 2 (ROA growth)", LYAP_FIELD(grow_lr)),
+              LYAP_FIELD(sos.find_shaping_epochs)),
+      Real("grow_lr", "Adam learning rate, phase 2 (ROA growth)", LYAP_FIELD(sos.grow_lr)),
       Real("grow_risk_factor", "phase 2's Lyapunov-risk weight in units of lambda1",
-           LYAP_FIELD(grow_risk_factor)),
-      Integer("grow_verify_every", "epochs between checks, phase 2", LYAP_FIELD(grow_verify_every)),
-      Integer("grow_epochs", "epoch cap of phase 2", LYAP_FIELD(grow_epochs)),
+           LYAP_FIELD(sos.grow_risk_factor)),
+      Integer("grow_verify_every", "epochs between checks, phase 2",
+              LYAP_FIELD(sos.grow_verify_every)),
+      Integer("grow_epochs", "epoch cap of phase 2", LYAP_FIELD(sos.grow_epochs)),
       Integer("patience", "phase-2 checks without improvement before stopping",
-              LYAP_FIELD(patience)),
+              LYAP_FIELD(sos.patience)),
       Real("min_improvement", "relative ROA gain that counts as an improvement",
-           LYAP_FIELD(min_improvement)),
+           LYAP_FIELD(sos.min_improvement)),
       Integer("dense_confirmations", "phase-2 candidates re-checked on the dense grid",
-              LYAP_FIELD(dense_confirmations)),
+              LYAP_FIELD(sos.dense_confirmations)),
       Integer("max_train_counterexamples", "cap on counterexamples in the training set",
               LYAP_FIELD(max_train_counterexamples)),
-      Integer("batch_size", "minibatch size, 0 = full batch", LYAP_FIELD(batch_size)),
+      Integer("batch_size", "minibatch size, 0 = full batch", LYAP_FIELD(sos.batch_size)),
       Real("max_seconds", "wall-clock cap of the run, seconds", LYAP_FIELD(max_seconds)),
       Integer("threads", "OpenMP threads, 0 = all", LYAP_FIELD(threads)),
   };
@@ -256,15 +262,16 @@ void TrainerOptions::Validate() const {
     if (!std::isfinite(v) || v < 0.0)
       throw InputError(StrCat("option ", name, " = ", v, " must be >= 0"));
   };
-  for (int w : network.hidden)
+  for (int w : sos.network.hidden)
     if (w < 1 || w > 4096)
       throw InputError(StrCat("option hidden: width ", w, " must be in [1, 4096]"));
-  if (network.output_dim < 1 || network.output_dim > 4096)
-    throw InputError(StrCat("option output_dim = ", network.output_dim, " must be in [1, 4096]"));
-  non_negative("k", network.k);
-  positive("q1", q1);
-  positive("q2", q2);
-  positive("epsilon", epsilon);
+  if (sos.network.output_dim < 1 || sos.network.output_dim > 4096)
+    throw InputError(
+        StrCat("option output_dim = ", sos.network.output_dim, " must be in [1, 4096]"));
+  non_negative("k", sos.network.k);
+  positive("q1", sos.q1);
+  positive("q2", sos.q2);
+  positive("epsilon", sos.epsilon);
   non_negative("overlooked_radius", overlooked_radius);
   if (nlc.hidden < 1 || nlc.hidden > 4096 || baseline.samples < 1 || baseline.max_epochs < 0 ||
       baseline.verify_every < 1 || baseline.counterexamples_per_check < 1 ||
@@ -289,32 +296,32 @@ void TrainerOptions::Validate() const {
   non_negative("nlc_w_origin", nlc.loss.w_origin);
   non_negative("nlc_w_grad_origin", nlc.loss.w_grad_origin);
   FindInitialControllerKind(controller);  // InputError naming the valid ones
-  non_negative("lambda1", loss.lambda1);
-  non_negative("lambda2", loss.lambda2);
-  non_negative("margin_b", loss.margin_b);
-  non_negative("eta1", loss.eta1);
-  non_negative("eta2", loss.eta2);
+  non_negative("lambda1", sos.loss.lambda1);
+  non_negative("lambda2", sos.loss.lambda2);
+  non_negative("margin_b", sos.loss.margin_b);
+  non_negative("eta1", sos.loss.eta1);
+  non_negative("eta2", sos.loss.eta2);
   positive("learn_spacing", learn_spacing);
   positive("check_spacing", check_spacing);
   positive("verify_spacing", verify_spacing);
   positive("lr", lr);
-  positive("grow_lr", grow_lr);
+  positive("grow_lr", sos.grow_lr);
   positive("max_seconds", max_seconds);
-  positive("grow_risk_factor", grow_risk_factor);
-  non_negative("min_improvement", min_improvement);
-  if (verify_every < 1 || grow_verify_every < 1)
+  positive("grow_risk_factor", sos.grow_risk_factor);
+  non_negative("min_improvement", sos.min_improvement);
+  if (sos.verify_every < 1 || sos.grow_verify_every < 1)
     throw InputError("options verify_every and grow_verify_every must be >= 1");
-  if (max_epochs < 0 || grow_epochs < 0 || patience < 1 || dense_confirmations < 0 ||
-      find_shaping_epochs < 0)
+  if (sos.max_epochs < 0 || sos.grow_epochs < 0 || sos.patience < 1 ||
+      sos.dense_confirmations < 0 || sos.find_shaping_epochs < 0)
     throw InputError(
         "options max_epochs, grow_epochs >= 0, patience >= 1, dense_confirmations >= 0");
   ValidateThreads(threads, "option threads");
-  if (max_train_counterexamples < 0 || batch_size < 0 || random_points < 0)
+  if (max_train_counterexamples < 0 || sos.batch_size < 0 || random_points < 0)
     throw InputError("options max_train_counterexamples, batch_size, random_points must be >= 0");
   ValidateSampling(sampling);
-  ValidateShapeTarget(loss.shape_target);
-  ValidateRoaObjective(roa_objective);
-  ValidateSoftArea(loss);
+  ValidateShapeTarget(sos.loss.shape_target);
+  ValidateRoaObjective(sos.roa_objective);
+  ValidateSoftArea(sos.loss);
   // Memory: the training set is n doubles a point, a check 8 bytes a point.
   constexpr int64_t kMaxPoints = int64_t(1) << 27;
   auto in_range = [&](const char* name, int64_t value, int64_t least) {
@@ -335,8 +342,8 @@ void ValidateRoaObjective(const std::string& objective) {
 }
 
 bool GrowsSoftArea(const TrainerOptions& options, int state_dim) {
-  return options.roa_objective == "soft_area" ||
-         (options.roa_objective == "auto" && state_dim <= 2);
+  return options.sos.roa_objective == "soft_area" ||
+         (options.sos.roa_objective == "auto" && state_dim <= 2);
 }
 
 void ValidateSampling(const std::string& sampling) {

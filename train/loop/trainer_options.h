@@ -12,6 +12,7 @@
 #include "core/math/box.h"
 #include "core/model/model.h"
 #include "train/loop/baseline_loop_options.h"
+#include "train/loop/sos_trainer_options.h"
 #include "train/losses/clf_loss.h"
 #include "train/losses/lsnnc_loss.h"
 #include "train/losses/nlc_loss.h"
@@ -22,12 +23,6 @@ namespace lyap {
 struct TrainerOptions {
   uint64_t seed = 10;  // network initialisation; the run is deterministic given the seed
 
-  // The SOS CLF (docs/training.md); widths and k as in SosClfOptions.
-  SosClfOptions network;
-  // The CLF controller (paper: q1 = 2, q2 = 1000), one value used for every input.
-  double q1 = 2.0;
-  double q2 = 1000.0;
-  double epsilon = 1e-12;  // u1's regulariser, see ClfControllerOptions
   // The controller trained with the SOS CLF: "clf_bounded" (the paper's, lyap's default),
   // "tanh_lqr" (ours-t: u* + u_amp tanh(K ds)) or "lqr" (ours-l: clip(u* + K ds)); K is the
   // LQR gain of the linearisation at s* with Q = I, R = I (core/math/riccati.h).
@@ -37,15 +32,8 @@ struct TrainerOptions {
   // claim outside the ball; the certificate reports the whole domain beside it.
   double overlooked_radius = 0.0;
 
-  // Loss weights (paper's table), shaping on by default.
-  ClfLossOptions loss;
-  // What phase 2 (ROA growth) optimises besides the Lyapunov risk and the clip term:
-  // "soft_area" (the soft-area objective of train/losses/clf_loss.h, without shaping),
-  // "shaping" (the shaping term when shaping is on, else nothing) or "auto": soft_area up to
-  // 2 states, shaping beyond (hcw: 0.77 % of Omega with soft_area, 17.8 % with shaping;
-  // docs/training.md). Phase 1 is the paper's Algorithm 1 either way.
-  std::string roa_objective = "auto";
-
+  // lyap's own trainer (the paper's method: ours, ours-t, ours-l).
+  SosTrainerOptions sos;
   // The baselines' loop (NLC, ULC, LSNNC) and the methods' own networks and losses.
   BaselineLoopOptions baseline;
   NlcOptions nlc;
@@ -69,35 +57,11 @@ struct TrainerOptions {
   int64_t check_points = 1 << 18;
   int64_t verify_points = 10'000'000;
 
-  // Phase 1 (find a certificate, paper's Algorithm 1): Adam at lr, verify every
-  // verify_every epochs, counterexamples replace the previous ones in the training set.
+  // Adam's learning rate (phase 1 of the SOS trainer, and the baselines' loop).
   double lr = 1e-2;
-  int verify_every = 1;
-  int max_epochs = 300;
-  // Phase 1 keeps the shaping term (when on) for at most this many epochs; if no certificate
-  // has been found by then it is switched off until the first one (a V shaped like
-  // ||s - s*||^2 can fight V' < 0 on the whole domain, e.g. a heavy pendulum near its input
-  // limit), and phase 2 switches it back on to grow the ROA.
-  int find_shaping_epochs = 30;
-  // Phase 2 (grow the ROA): from the phase-1 model, keep training at grow_lr, check every
-  // grow_verify_every epochs; stop after `patience` checks in which the ROA did not beat
-  // phase 2's best by min_improvement (relative), or after grow_epochs epochs.
-  double grow_lr = 3e-3;
-  // Phase 2's Lyapunov-risk weight is lambda1 times this; phase 1 keeps the paper's weight.
-  // 3 rescued pendulum runs whose growth stalled on a few counterexamples but stalled as many
-  // others, so the default is 1 (docs/training.md).
-  double grow_risk_factor = 1.0;
-  int grow_verify_every = 5;
-  int grow_epochs = 300;
-  int patience = 8;
-  double min_improvement = 0.005;
-  // The best few phase-2 candidates are re-checked on the dense grid at the end, best first.
-  int dense_confirmations = 3;
 
   // At most this many counterexamples join the training set (an even subsample).
   int64_t max_train_counterexamples = 20000;
-  // Minibatch size; 0 = the whole training set (one Adam step per epoch, as the paper).
-  int64_t batch_size = 0;
   // Wall-clock cap for the whole run, seconds.
   double max_seconds = 600.0;
   int threads = 0;  // OpenMP threads, 0 = all
