@@ -122,6 +122,9 @@ int RunSoundVerify(const Model& model, const VerifyArgs& args) {
 }
 
 int RunVerify(const SystemRegistry& registry, const VerifyArgs& args) {
+  // Outputs that cannot be written are refused before the work, not after it.
+  if (!args.out.empty()) RequireWritableFilePath(args.out);
+  if (!args.boxes.empty()) RequireWritableFilePath(args.boxes);
   const Model model = LoadModel(args.model, registry);
   if (args.verifier == "sound" || !args.replay.empty()) return RunSoundVerify(model, args);
   VerifyModelOptions options;

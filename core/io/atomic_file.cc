@@ -21,7 +21,7 @@ namespace {
 std::string PidSuffix() { return ".tmp-" + std::to_string(::getpid()); }
 }  // namespace
 
-void WriteFileAtomically(const fs::path& path, const std::string& content) {
+void RequireWritableFilePath(const fs::path& path) {
   const fs::path parent = path.has_parent_path() ? path.parent_path() : fs::path(".");
   if (!fs::is_directory(parent))
     throw InputError("cannot write '" + path.string() + "': directory '" + parent.string() +
@@ -30,6 +30,10 @@ void WriteFileAtomically(const fs::path& path, const std::string& content) {
     throw InputError("cannot write '" + path.string() +
                      "': it is a directory; give a file name (e.g. " +
                      (path / "certificate.json").string() + ")");
+}
+
+void WriteFileAtomically(const fs::path& path, const std::string& content) {
+  RequireWritableFilePath(path);
   const fs::path tmp = path.string() + PidSuffix();
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);

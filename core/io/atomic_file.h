@@ -8,6 +8,10 @@
 
 namespace lyap {
 
+// Throws InputError unless `path` can name a file to write: its directory exists and it is
+// not a directory itself. For a command to check its outputs before its work.
+void RequireWritableFilePath(const std::filesystem::path& path);
+
 // Writes `content` to `path` via `path.tmp-<pid>` and rename(2). Throws InputError if the
 // directory is missing or not writable.
 void WriteFileAtomically(const std::filesystem::path& path, const std::string& content);

@@ -638,6 +638,13 @@ TEST_F(CliTest, MemoryEstimatesAndTimeLimitsComeFirst) {
       << stopped.output;
   EXPECT_EQ(stopped.output.find("CONTRADICTION"), std::string::npos) << stopped.output;
   EXPECT_NE(Read(Scratch("sim/simulation.json")).find("\"not_simulated\""), std::string::npos);
+  // An output that cannot be written is refused before the check (no grid line printed).
+  fs::create_directories(Path("adir"));
+  const Result dir = RunLyap("verify " + model + " --spacing 0.05 --out " + Path("adir"));
+  ExpectError(dir, "it is a directory; give a file name");
+  EXPECT_EQ(dir.output.find("grid"), std::string::npos) << dir.output;
+  ExpectError(RunLyap("verify " + model + " --verifier sound --boxes " + Path("none/b.txt")),
+              "does not exist");
 }
 
 // A full disk (a 4 kB tmpfs in a private mount namespace) cannot take the finished training:
