@@ -28,6 +28,15 @@ Result RunLyap(const std::string& args, const char* binary = LYAP_BINARY) {
 class CliTest : public lyap::testing::ScratchDirectoryTest {
  protected:
   std::string Path(const std::string& name) const { return Scratch(name).string(); }
+  // The LQR baseline on the pendulum at a coarse grid, into lqr/ (a model in a second); the
+  // exit code.
+  int TrainLqrModel() const {
+    return RunLyap(
+               "train --system pendulum --method lqr --set verify_spacing=0.05 "
+               "--set random_points=0 --quiet --no-sound --out " +
+               Path("lqr"))
+        .code;
+  }
 };
 
 // Fast settings for runs inside the test suite.
@@ -587,11 +596,7 @@ TEST_F(CliTest, ThreadCountsAreBounded) {
   const std::string model = Path("lqr") + "/model.json";
   ExpectError(RunLyap("train --system pendulum --set threads=100000 --out " + Path("t")),
               "threads = 100000");
-  ASSERT_EQ(RunLyap("train --system pendulum --method lqr --set verify_spacing=0.05 "
-                    "--set random_points=0 --quiet --no-sound --out " +
-                    Path("lqr"))
-                .code,
-            0);
+  ASSERT_EQ(TrainLqrModel(), 0);
   ExpectError(RunLyap("verify " + model + " --spacing 0.05 --threads 100000"), "threads = 100000");
   ExpectError(RunLyap("verify " + model + " --verifier sound --threads 100000"),
               "threads = 100000");
@@ -606,11 +611,7 @@ TEST_F(CliTest, ThreadCountsAreBounded) {
 // fix (LYAP_MEMORY_LIMIT stands in for a small machine); a simulation past its time limit
 // keeps what it ran and says it was stopped (inconclusive, exit 4).
 TEST_F(CliTest, MemoryEstimatesAndTimeLimitsComeFirst) {
-  ASSERT_EQ(RunLyap("train --system pendulum --method lqr --set verify_spacing=0.05 "
-                    "--set random_points=0 --quiet --no-sound --out " +
-                    Path("lqr"))
-                .code,
-            0);
+  ASSERT_EQ(TrainLqrModel(), 0);
   const std::string model = Path("lqr") + "/model.json";
   const std::string small = "LYAP_MEMORY_LIMIT=2e6 ";
   ExpectError(
@@ -675,11 +676,7 @@ TEST_F(CliTest, AFullDiskKeepsTheTrainedModelElsewhere) {
 
 // Options the chosen verifier would ignore are refused, naming the option; so is an empty --out.
 TEST_F(CliTest, OptionsAVerifierIgnoresAreRefused) {
-  ASSERT_EQ(RunLyap("train --system pendulum --method lqr --set verify_spacing=0.05 "
-                    "--set random_points=0 --quiet --no-sound --out " +
-                    Path("lqr"))
-                .code,
-            0);
+  ASSERT_EQ(TrainLqrModel(), 0);
   const std::string model = Path("lqr") + "/model.json";
   ExpectError(RunLyap("verify " + model + " --verifier grid --rho 5"), "--rho");
   ExpectError(RunLyap("verify " + model + " --max-boxes 100"), "applies only to --verifier sound");
