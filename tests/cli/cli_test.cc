@@ -541,19 +541,60 @@ namespace {
 // Starts `lyap ARGS` in the background with its output in `log`, sends SIGINT after 1.5 s and
 // waits up to `wait_seconds` for it to end: true if it did (a survivor is killed, so no stray
 // run outlives the test).
-bool InterruptedInTime(const std::string& args, const std::string& log, int wait_seconds) {
+// Starts `lyap ARGS` in the background with its output in `log`; its pid, or 0.
+int StartLyap(const std::string& args, const std::string& log) {
   const std::string cmd = std::string(LYAP_BINARY) + " " + args + " > " + log + " 2>&1 & echo $!";
   FILE* pipe = popen(cmd.c_str(), "r");
   int pid = 0;
   const bool started = fscanf(pipe, "%d", &pid) == 1;
   pclose(pipe);
-  if (!started) return false;
-  ::usleep(1500 * 1000);
-  ::kill(pid, SIGINT);
+  return started ? pid : 0;
+}
+
+// Sends `signal` to `pid` and waits up to `wait_seconds` for it to end: true if it did (a
+// survivor is killed, so no stray run outlives the test).
+bool StoppedInTime(int pid, int signal, int wait_seconds) {
+  ::kill(pid, signal);
   for (int i = 0; i < 10 * wait_seconds && ::kill(pid, 0) == 0; ++i) ::usleep(100 * 1000);
   const bool stopped = ::kill(pid, 0) != 0;
   if (!stopped) ::kill(pid, SIGKILL);
   return stopped;
+}
+
+bool InterruptedInTime(const std::string& args, const std::string& log, int wait_seconds) {
+  const int pid = StartLyap(args, log);
+  if (pid == 0) return false;
+  ::usleep(1500 * 1000);
+  return StoppedInTime(pid, SIGINT, wait_seconds);
+}
+
+// A second writer into a directory another run is writing is refused, naming the lock; the
+// user's files in a directory lyap writes stay, whatever lyap replaces.
+TEST_F(CliTest, ASecondWriterIsRefusedAndTheUsersFilesStay) {
+  const int pid = StartLyap("train --system pendulum --quiet --out " + Path("race"), Path("a.log"));
+  ASSERT_NE(pid, 0);
+  ::usleep(1500 * 1000);  // the first run holds the lock from its start to its commit
+  ExpectError(RunLyap("train --system pendulum --method lqr --quiet --out " + Path("race")),
+              "another lyap run is writing");
+  EXPECT_TRUE(StoppedInTime(pid, SIGINT, 120));
+  EXPECT_FALSE(fs::exists(Path("race/model.json")));  // interrupted: nothing written
+
+  ASSERT_EQ(TrainLqrModel(), 0);
+  WriteFile(Scratch("lqr/NOTES.md"), "mine");
+  fs::create_directories(Path("lqr/sim"));
+  WriteFile(Scratch("lqr/sim/a.csv"), "1");
+  WriteFile(Scratch("lqr/thesis.tex"), "x");
+  ASSERT_EQ(TrainLqrModel(), 0);  // retrained into the same directory
+  EXPECT_EQ(Read(Scratch("lqr/NOTES.md")), "mine");
+  EXPECT_EQ(Read(Scratch("lqr/sim/a.csv")), "1");
+  EXPECT_EQ(Read(Scratch("lqr/thesis.tex")), "x");
+  EXPECT_NE(Read(Scratch("lqr/model.json")).find("\"lqr\""), std::string::npos);
+  // A directory that is not a lyap output is refused whole, and left as it is.
+  fs::create_directories(Path("mine"));
+  WriteFile(Scratch("mine/thesis.tex"), "x");
+  ExpectError(RunLyap("train --system pendulum --method lqr --quiet --out " + Path("mine")),
+              "refusing to replace it");
+  EXPECT_EQ(Read(Scratch("mine/thesis.tex")), "x");
 }
 
 // Ctrl-C during training and during a simulation: exit 130, and the previous results stay as
