@@ -1,6 +1,8 @@
 // lyap verify: the grid, Ipopt and sound verifiers on a saved model.
 #include <chrono>
+#include <functional>
 #include <iostream>
+#include <memory>
 
 #include "cli/commands/commands.h"
 #include "core/base/error.h"
@@ -11,6 +13,72 @@
 
 namespace lyap::cli {
 
+namespace {
+
+// Prints the proof's progress on stderr, at most every 2 s.
+std::function<void(const SoundProgress&)> SoundProgressPrinter() {
+  auto last_report =
+      std::make_shared<std::chrono::steady_clock::time_point>(std::chrono::steady_clock::now());
+  return [last_report](const SoundProgress& p) {
+    const auto now = std::chrono::steady_clock::now();
+    if (std::chrono::duration<double>(now - *last_report).count() < 2.0) return;
+    *last_report = now;
+    if (p.phase == SoundProgress::Phase::kBoundary) {
+      std::cerr << "sound verifier: boundary level, " << p.boxes
+                << " face boxes, V >= " << FormatShort(p.boundary_bound) << " so far, "
+                << FormatShort(p.seconds) << " s\n";
+      return;
+    }
+    std::cerr << "sound verifier: depth " << p.depth << ", " << p.boxes << " boxes ("
+              << p.level_boxes << " at this depth), " << p.failed << " failed, "
+              << FormatShort(p.seconds) << " s\n";
+  };
+}
+
+// The level of a verified certificate beside the model (and a line saying so), else 0.
+double CertificateLevel(const Model& model, const VerifyArgs& args) {
+  const auto certificate = LoadCertificate("", args.model, model);
+  if (!certificate) return 0.0;
+  const CertifiedRegion region = CertifiedRegionFromJson(*certificate);
+  if (!region.verified || !(region.rho > 0.0)) return 0.0;
+  std::cout << "wanted level: rho = " << FormatShort(region.rho)
+            << " from the certificate beside the model (" << region.description << ")\n";
+  return region.rho;
+}
+
+// lyap verify --replay: the box list re-checked against the model.
+int RunReplay(const Model& model, const VerifyArgs& args, const SoundCertificateOptions& options) {
+  const ClosedLoop loop = model.closed_loop();
+  ProofBoxesHeader header;
+  const std::vector<ProofLeaf> leaves = ReadProofBoxes(args.replay, header);
+  if (header.model_hash != ModelHash(model))
+    throw InputError(StrCat(args.replay, " was written for another model (hash ", header.model_hash,
+                            ", this model's is ", ModelHash(model), ")"));
+  header.options.threads = args.threads;
+  const CertificateReplay r = ReplayCertificate(loop, header.rho, header.options, leaves, options);
+  std::cout << "replay of " << args.replay << ": " << r.boxes.leaves << " leaves, "
+            << r.boxes.rechecked << " re-checked, "
+            << (r.boxes.valid ? "every verdict holds and the leaves tile Omega"
+                              : "INVALID: " + r.boxes.problem)
+            << "\n"
+            << "  V > rho = " << FormatShort(header.rho)
+            << " on the boundary: " << (r.boundary_holds ? "proven again" : "NOT proven")
+            << " (lower bound " << FormatShort(r.boundary.lower_bound)
+            << ")\n  the cube |s - s*|_inf <= " << FormatShort(header.options.ball_radius)
+            << " left to the local certificate: "
+            << (r.cube_covered
+                    ? StrCat("proven again (up to ", FormatShort(r.local.radius), ")")
+                    : StrCat("NOT proven (",
+                             r.local.proven ? StrCat("only up to ", FormatShort(r.local.radius))
+                                            : r.local.reason,
+                             ")"))
+            << "\n  verdict: " << SoundVerdictName(r.verdict) << "; " << FormatShort(r.seconds)
+            << " s\n";
+  return r.verdict == SoundVerdict::kAsymptoticStability ? 0 : kExitNotCertified;
+}
+
+}  // namespace
+
 // lyap verify --verifier sound: the complete sound certificate, or the replay of a box list.
 int RunSoundVerify(const Model& model, const VerifyArgs& args) {
   const ClosedLoop loop = model.closed_loop();
@@ -18,64 +86,11 @@ int RunSoundVerify(const Model& model, const VerifyArgs& args) {
   options.rho = args.rho;
   // Without --rho, the claim of the certificate beside the model (the grid's level) is the
   // level wanted; without one, as high as the boundary allows.
-  if (!(options.rho > 0.0) && args.replay.empty()) {
-    const auto certificate = LoadCertificate("", args.model, model);
-    if (certificate) {
-      const CertifiedRegion region = CertifiedRegionFromJson(*certificate);
-      if (region.verified && region.rho > 0.0) {
-        options.rho = region.rho;
-        std::cout << "wanted level: rho = " << FormatShort(region.rho)
-                  << " from the certificate beside the model (" << region.description << ")\n";
-      }
-    }
-  }
+  if (!(options.rho > 0.0) && args.replay.empty()) options.rho = CertificateLevel(model, args);
   options.boxes.threads = args.threads;
   // Progress on stderr, at most every 2 s, so a long proof is never silent.
-  auto last_report = std::chrono::steady_clock::now();
-  if (!args.quiet)
-    options.boxes.progress = [&last_report](const SoundProgress& p) {
-      const auto now = std::chrono::steady_clock::now();
-      if (std::chrono::duration<double>(now - last_report).count() < 2.0) return;
-      last_report = now;
-      if (p.phase == SoundProgress::Phase::kBoundary) {
-        std::cerr << "sound verifier: boundary level, " << p.boxes
-                  << " face boxes, V >= " << FormatShort(p.boundary_bound) << " so far, "
-                  << FormatShort(p.seconds) << " s\n";
-        return;
-      }
-      std::cerr << "sound verifier: depth " << p.depth << ", " << p.boxes << " boxes ("
-                << p.level_boxes << " at this depth), " << p.failed << " failed, "
-                << FormatShort(p.seconds) << " s\n";
-    };
-  if (!args.replay.empty()) {
-    ProofBoxesHeader header;
-    const std::vector<ProofLeaf> leaves = ReadProofBoxes(args.replay, header);
-    if (header.model_hash != ModelHash(model))
-      throw InputError(StrCat(args.replay, " was written for another model (hash ",
-                              header.model_hash, ", this model's is ", ModelHash(model), ")"));
-    header.options.threads = args.threads;
-    const CertificateReplay r =
-        ReplayCertificate(loop, header.rho, header.options, leaves, options);
-    std::cout << "replay of " << args.replay << ": " << r.boxes.leaves << " leaves, "
-              << r.boxes.rechecked << " re-checked, "
-              << (r.boxes.valid ? "every verdict holds and the leaves tile Omega"
-                                : "INVALID: " + r.boxes.problem)
-              << "\n"
-              << "  V > rho = " << FormatShort(header.rho)
-              << " on the boundary: " << (r.boundary_holds ? "proven again" : "NOT proven")
-              << " (lower bound " << FormatShort(r.boundary.lower_bound)
-              << ")\n  the cube |s - s*|_inf <= " << FormatShort(header.options.ball_radius)
-              << " left to the local certificate: "
-              << (r.cube_covered
-                      ? StrCat("proven again (up to ", FormatShort(r.local.radius), ")")
-                      : StrCat("NOT proven (",
-                               r.local.proven ? StrCat("only up to ", FormatShort(r.local.radius))
-                                              : r.local.reason,
-                               ")"))
-              << "\n  verdict: " << SoundVerdictName(r.verdict) << "; " << FormatShort(r.seconds)
-              << " s\n";
-    return r.verdict == SoundVerdict::kAsymptoticStability ? 0 : kExitNotCertified;
-  }
+  if (!args.quiet) options.boxes.progress = SoundProgressPrinter();
+  if (!args.replay.empty()) return RunReplay(model, args, options);
   const SoundCertificate cert = CertifySound(loop, options);
   const SoundVerificationSummary& d = cert.decrease;
   std::cout << "lyap verify (sound): " << model.problem.system->name() << ", " << model.clf->kind()

@@ -209,6 +209,35 @@ int NextMode(const ClosedLoop& loop, const double* s, int mode, const int* found
   return -mode;  // a repelling surface: carry on to the other side
 }
 
+// CVODE's BDF integrator on `cb`'s field from s0, with the dense linear solver, the exact
+// Jacobian refreshed every step and the options' tolerances, time and step limits.
+void OpenCvode(CvodeSession& cv, Callbacks& cb, const Vec& s0, const SimulatorOptions& options_) {
+  const int n = static_cast<int>(s0.size());
+  Demand(SUNContext_Create(nullptr, &cv.context), "SUNContext_Create");
+  cv.y = N_VNew_Serial(n, cv.context);
+  if (!cv.y) throw std::runtime_error("CVODE: N_VNew_Serial failed");
+  Eigen::Map<Vec> y(N_VGetArrayPointer(cv.y), n);
+  y = s0;
+  cv.memory = CVodeCreate(CV_BDF, cv.context);
+  if (!cv.memory) throw std::runtime_error("CVODE: CVodeCreate failed");
+  Demand(CVodeSetErrHandlerFn(cv.memory, ErrorHandler, &cb), "CVodeSetErrHandlerFn");
+  Demand(CVodeInit(cv.memory, Rhs, 0.0, cv.y), "CVodeInit");
+  Demand(CVodeSStolerances(cv.memory, options_.relative_tolerance, options_.absolute_tolerance),
+         "CVodeSStolerances");
+  Demand(CVodeSetUserData(cv.memory, &cb), "CVodeSetUserData");
+  cv.J = SUNDenseMatrix(n, n, cv.context);
+  cv.solver = SUNLinSol_Dense(cv.y, cv.J, cv.context);
+  if (!cv.J || !cv.solver) throw std::runtime_error("CVODE: dense linear solver creation failed");
+  Demand(CVodeSetLinearSolver(cv.memory, cv.solver, cv.J), "CVodeSetLinearSolver");
+  // A fresh Jacobian every step: a stale one from the stiff band around c = 0 (gains of
+  // q1 q2) lets Newton's iteration accept wrong corrections once the state has left it.
+  Demand(CVodeSetJacEvalFrequency(cv.memory, 1), "CVodeSetJacEvalFrequency");
+  Demand(CVodeSetLSetupFrequency(cv.memory, 1), "CVodeSetLSetupFrequency");
+  Demand(CVodeSetNoInactiveRootWarn(cv.memory), "CVodeSetNoInactiveRootWarn");
+  Demand(CVodeSetStopTime(cv.memory, options_.time_limit), "CVodeSetStopTime");
+  Demand(CVodeSetMaxNumSteps(cv.memory, options_.max_steps), "CVodeSetMaxNumSteps");
+}
+
 }  // namespace
 
 Simulator::Simulator(SimulatorOptions options) : options_(std::move(options)) {
@@ -274,29 +303,8 @@ Trajectory Simulator::Simulate(const ClosedLoop& loop, const Vec& s0,
     return finish(0.0, TrajectoryOutcome::kConverged);
 
   CvodeSession cv;
-  Demand(SUNContext_Create(nullptr, &cv.context), "SUNContext_Create");
-  cv.y = N_VNew_Serial(n, cv.context);
-  if (!cv.y) throw std::runtime_error("CVODE: N_VNew_Serial failed");
+  OpenCvode(cv, cb, s0, options_);
   Eigen::Map<Vec> y(N_VGetArrayPointer(cv.y), n);
-  y = s0;
-  cv.memory = CVodeCreate(CV_BDF, cv.context);
-  if (!cv.memory) throw std::runtime_error("CVODE: CVodeCreate failed");
-  Demand(CVodeSetErrHandlerFn(cv.memory, ErrorHandler, &cb), "CVodeSetErrHandlerFn");
-  Demand(CVodeInit(cv.memory, Rhs, 0.0, cv.y), "CVodeInit");
-  Demand(CVodeSStolerances(cv.memory, options_.relative_tolerance, options_.absolute_tolerance),
-         "CVodeSStolerances");
-  Demand(CVodeSetUserData(cv.memory, &cb), "CVodeSetUserData");
-  cv.J = SUNDenseMatrix(n, n, cv.context);
-  cv.solver = SUNLinSol_Dense(cv.y, cv.J, cv.context);
-  if (!cv.J || !cv.solver) throw std::runtime_error("CVODE: dense linear solver creation failed");
-  Demand(CVodeSetLinearSolver(cv.memory, cv.solver, cv.J), "CVodeSetLinearSolver");
-  // A fresh Jacobian every step: a stale one from the stiff band around c = 0 (gains of
-  // q1 q2) lets Newton's iteration accept wrong corrections once the state has left it.
-  Demand(CVodeSetJacEvalFrequency(cv.memory, 1), "CVodeSetJacEvalFrequency");
-  Demand(CVodeSetLSetupFrequency(cv.memory, 1), "CVodeSetLSetupFrequency");
-  Demand(CVodeSetNoInactiveRootWarn(cv.memory), "CVodeSetNoInactiveRootWarn");
-  Demand(CVodeSetStopTime(cv.memory, options_.time_limit), "CVodeSetStopTime");
-  Demand(CVodeSetMaxNumSteps(cv.memory, options_.max_steps), "CVodeSetMaxNumSteps");
   ConfigureMode(cv.memory, cb, n);
 
   TrajectoryOutcome outcome = TrajectoryOutcome::kTimeLimit;
