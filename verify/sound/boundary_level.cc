@@ -23,6 +23,41 @@ struct FaceBox {
 
 }  // namespace
 
+namespace {
+
+// The first cut: every face of `domain` in per_side^(n-1) cells, per_side at most
+// initial_cells and small enough that the cut takes at most a quarter of the box budget
+// (16^(n-1) cells a face would be 10^6 in 6-D, before any refinement).
+std::vector<FaceBox> FirstCut(const Box& domain, int initial_cells, int64_t max_boxes) {
+  const int n = domain.dim();
+  int per_side = initial_cells;
+  while (per_side > 1 &&
+         2.0 * n * std::pow(per_side, n - 1) > 0.25 * static_cast<double>(max_boxes))
+    --per_side;
+  std::vector<FaceBox> cut;
+  for (int face = 0; face < 2 * n; ++face) {
+    const int fixed = face / 2;
+    const int64_t cells = static_cast<int64_t>(std::pow(per_side, n - 1));
+    for (int64_t index = 0; index < cells; ++index) {
+      FaceBox b{StateBuffer(n), StateBuffer(n), 0.0, 0.0};
+      domain.Cell(per_side, index, b.lo.data(), b.hi.data(), fixed);
+      b.lo[fixed] = b.hi[fixed] = face % 2 == 0 ? domain.lo[fixed] : domain.hi[fixed];
+      cut.push_back(std::move(b));
+    }
+  }
+  return cut;
+}
+
+// The dimension of b's widest side (the first of equals).
+int WidestSide(const FaceBox& b, int n) {
+  int widest = 0;
+  for (int j = 1; j < n; ++j)
+    if (b.hi[j] - b.lo[j] > b.hi[widest] - b.lo[widest]) widest = j;
+  return widest;
+}
+
+}  // namespace
+
 BoundaryLevel ProveBoundaryLevel(const ClosedLoop& loop, double rho_wanted,
                                  const BoundaryLevelOptions& o) {
   if (!(o.relative_gap > 0.0) || o.max_boxes < 1 || o.initial_cells < 1 || o.initial_cells > 4096 ||
@@ -71,23 +106,7 @@ BoundaryLevel ProveBoundaryLevel(const ClosedLoop& loop, double rho_wanted,
     batch.clear();
   };
   double settled = inf;  // the smallest bound of the boxes no longer refined
-  // The first cut of every face may take at most a quarter of the box budget: 16^(n-1) cells
-  // a face would be 10^6 in 6-D, before any refinement.
-  int per_side = o.initial_cells;
-  while (per_side > 1 &&
-         2.0 * n * std::pow(per_side, n - 1) > 0.25 * static_cast<double>(o.max_boxes))
-    --per_side;
-  std::vector<FaceBox> batch;
-  for (int face = 0; face < 2 * n; ++face) {
-    const int fixed = face / 2;
-    const int64_t cells = static_cast<int64_t>(std::pow(per_side, n - 1));
-    for (int64_t index = 0; index < cells; ++index) {
-      FaceBox b{StateBuffer(n), StateBuffer(n), 0.0, 0.0};
-      p.domain.Cell(per_side, index, b.lo.data(), b.hi.data(), fixed);
-      b.lo[fixed] = b.hi[fixed] = face % 2 == 0 ? p.domain.lo[fixed] : p.domain.hi[fixed];
-      batch.push_back(std::move(b));
-    }
-  }
+  std::vector<FaceBox> batch = FirstCut(p.domain, o.initial_cells, o.max_boxes);
   evaluate_all(batch);
   // Refine the boxes of smallest bound, kBatch at a time (two children each).
   constexpr size_t kBatch = 128;
@@ -106,9 +125,7 @@ BoundaryLevel ProveBoundaryLevel(const ClosedLoop& loop, double rho_wanted,
         out.box_limit_reached = stopped = true;
         break;
       }
-      int widest = 0;
-      for (int j = 1; j < n; ++j)
-        if (b.hi[j] - b.lo[j] > b.hi[widest] - b.lo[widest]) widest = j;
+      const int widest = WidestSide(b, n);
       const double mid = 0.5 * (b.lo[widest] + b.hi[widest]);
       if (!(mid > b.lo[widest] && mid < b.hi[widest])) {  // cannot be split further
         settled = std::min(settled, b.v_lo);
