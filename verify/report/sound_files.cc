@@ -154,77 +154,68 @@ std::vector<ProofLeaf> ReadProofBoxes(const std::filesystem::path& path, ProofBo
   return ParseProofBoxes(in, path.string(), ec ? 0 : static_cast<int64_t>(bytes), h);
 }
 
-std::vector<ProofLeaf> ParseProofBoxes(std::istream& in, const std::string& name, int64_t bytes,
-                                       ProofBoxesHeader& h) {
-  std::string line;
-  int number = 0;
-  auto fail = [&](const std::string& why) {
-    throw InputError(StrCat(name, ":", number, ": ", why));
-  };
+namespace {
+
+// The lines of a box list, with errors that name the file and the line.
+class BoxListReader {
+ public:
+  BoxListReader(std::istream& in, std::string name) : in_(in), name_(std::move(name)) {}
+
+  [[noreturn]] void Fail(const std::string& why) const {
+    throw InputError(StrCat(name_, ":", number_, ": ", why));
+  }
   // The first line names the format: v1 lists (2^n children per split) read differently.
-  if (!std::getline(in, line) || line.rfind(kProofBoxesFormat, 0) != 0)
-    throw InputError(StrCat(name, ":1: not a box list of this lyap (expected '", kProofBoxesFormat,
-                            "'; a list of an older format must be proven again)"));
-  ++number;
-  auto next = [&]() {
+  void ReadFormatLine() {
+    if (!std::getline(in_, line_) || line_.rfind(kProofBoxesFormat, 0) != 0)
+      throw InputError(StrCat(name_, ":1: not a box list of this lyap (expected '",
+                              kProofBoxesFormat,
+                              "'; a list of an older format must be proven again)"));
+    ++number_;
+  }
+  // The next line that is not a comment.
+  std::istringstream Next() {
     do {
-      if (!std::getline(in, line)) fail("unexpected end of file");
-      ++number;
-    } while (!line.empty() && line[0] == '#');
-    return std::istringstream(line);
-  };
-  auto field = [&](const char* key) {
-    std::istringstream s = next();
+      if (!std::getline(in_, line_)) Fail("unexpected end of file");
+      ++number_;
+    } while (!line_.empty() && line_[0] == '#');
+    return std::istringstream(line_);
+  }
+  // The value of a "KEY VALUE" line.
+  std::string Field(const char* key) {
+    std::istringstream s = Next();
     std::string k, value, extra;
-    if (!(s >> k >> value) || k != key || (s >> extra)) fail(StrCat("expected '", key, " VALUE'"));
+    if (!(s >> k >> value) || k != key || (s >> extra)) Fail(StrCat("expected '", key, " VALUE'"));
     return value;
-  };
-  auto number_of = [&](const std::string& text) {
+  }
+  double Number(const std::string& text) const {
     size_t used = 0;
     double x = 0.0;
     try {
       x = std::stod(text, &used);
     } catch (const std::exception&) {
-      fail(StrCat("'", text, "' is not a number"));
+      Fail(StrCat("'", text, "' is not a number"));
     }
     if (used != text.size() || !std::isfinite(x))
-      fail(StrCat("'", text, "' is not a finite number"));
+      Fail(StrCat("'", text, "' is not a finite number"));
     return x;
-  };
+  }
   // A whole number in [lo, hi] (converted only once it is known to fit).
-  auto integer_of = [&](const std::string& text, double lo, double hi, const char* what) {
-    const double x = number_of(text);
+  int64_t Integer(const std::string& text, double lo, double hi, const char* what) const {
+    const double x = Number(text);
     if (x < lo || x > hi || x != std::floor(x))
-      fail(StrCat("bad ", what, " '", text, "' (a whole number in [", lo, ", ", hi, "])"));
+      Fail(StrCat("bad ", what, " '", text, "' (a whole number in [", lo, ", ", hi, "])"));
     return static_cast<int64_t>(x);
-  };
-  h.model_hash = field("model_hash");
-  h.system = field("system");
-  h.rho = number_of(field("rho"));
-  h.options.ball_radius = number_of(field("ball_radius"));
-  h.options.initial_cells =
-      static_cast<int>(integer_of(field("initial_cells"), 0, 4096, "initial_cells"));
-  h.options.mean_value = number_of(field("mean_value")) != 0.0;
-  h.options.min_half_width = number_of(field("min_half_width"));
-  const double count = number_of(field("leaves"));
-  if (count < 0 || count > 1e9 || count != std::floor(count)) fail("bad leaf count");
-  // Every leaf line takes at least 8 bytes ("0 - P 0\n"): a count the file cannot hold is
-  // refused before anything is allocated for it.
-  if (bytes > 0 && count > static_cast<double>(bytes) / 8.0)
-    fail(StrCat("the header promises ", static_cast<int64_t>(count),
-                " leaves, more than a file of ", bytes, " bytes can hold"));
-  std::vector<ProofLeaf> leaves;
-  leaves.reserve(static_cast<size_t>(std::min(count, 1e6)));
-  for (int64_t i = 0; i < static_cast<int64_t>(count); ++i) {
-    ProofLeaf& leaf = leaves.emplace_back();
-    std::istringstream s = next();
+  }
+  // One "CELL PATH VERDICT BOUND" line.
+  void Leaf(ProofLeaf& leaf) {
+    std::istringstream s = Next();
     std::string cell, hex, verdict, bound, extra;
     if (!(s >> cell >> hex >> verdict >> bound) || (s >> extra))
-      fail("expected 'CELL PATH VERDICT BOUND'");
-    leaf.cell = integer_of(cell, 0, 0x1p62, "cell index");
+      Fail("expected 'CELL PATH VERDICT BOUND'");
+    leaf.cell = Integer(cell, 0, 0x1p62, "cell index");
     if (hex != "-") {
       if (hex.size() % 2 != 0 || hex.find_first_not_of("0123456789abcdef") != std::string::npos)
-        fail("bad path");
+        Fail("bad path");
       for (size_t i = 0; i < hex.size(); i += 2)
         leaf.path.push_back(static_cast<char>(std::stoi(hex.substr(i, 2), nullptr, 16)));
     }
@@ -235,9 +226,41 @@ std::vector<ProofLeaf> ParseProofBoxes(std::istream& in, const std::string& name
     else if (verdict == "B")
       leaf.verdict = ProofLeaf::Verdict::kBall;
     else
-      fail("verdict must be P, O or B");
-    leaf.bound = number_of(bound);
+      Fail("verdict must be P, O or B");
+    leaf.bound = Number(bound);
   }
+
+ private:
+  std::istream& in_;
+  const std::string name_;
+  std::string line_;
+  int number_ = 0;
+};
+
+}  // namespace
+
+std::vector<ProofLeaf> ParseProofBoxes(std::istream& in, const std::string& name, int64_t bytes,
+                                       ProofBoxesHeader& h) {
+  BoxListReader r(in, name);
+  r.ReadFormatLine();
+  h.model_hash = r.Field("model_hash");
+  h.system = r.Field("system");
+  h.rho = r.Number(r.Field("rho"));
+  h.options.ball_radius = r.Number(r.Field("ball_radius"));
+  h.options.initial_cells =
+      static_cast<int>(r.Integer(r.Field("initial_cells"), 0, 4096, "initial_cells"));
+  h.options.mean_value = r.Number(r.Field("mean_value")) != 0.0;
+  h.options.min_half_width = r.Number(r.Field("min_half_width"));
+  const double count = r.Number(r.Field("leaves"));
+  if (count < 0 || count > 1e9 || count != std::floor(count)) r.Fail("bad leaf count");
+  // Every leaf line takes at least 8 bytes ("0 - P 0\n"): a count the file cannot hold is
+  // refused before anything is allocated for it.
+  if (bytes > 0 && count > static_cast<double>(bytes) / 8.0)
+    r.Fail(StrCat("the header promises ", static_cast<int64_t>(count),
+                  " leaves, more than a file of ", bytes, " bytes can hold"));
+  std::vector<ProofLeaf> leaves;
+  leaves.reserve(static_cast<size_t>(std::min(count, 1e6)));
+  for (int64_t i = 0; i < static_cast<int64_t>(count); ++i) r.Leaf(leaves.emplace_back());
   return leaves;
 }
 
