@@ -51,140 +51,202 @@ nlohmann::json TrainingSummaryJson(const TrainResult& t) {
           {"stop_reason", t.stop_reason}};
 }
 
+namespace {
+
+// On a grid the sound verifier has the final say on the model the trainer returns: it must
+// prove the dense grid's level or one at most kLevelShortfall below it (the grid's minimum
+// of V on the faces is an upper bound of the true one, and a violation between grid points
+// lowers the level in the proof's level rounds), else the trainer tries its next-best model.
+// Below the grid's level the verdict is restated at the proven level (from the dense pass's
+// kept values), so the area reported is the proven region's. The proof of the returned model is
+// the one reported.
+constexpr double kLevelShortfall = 0.01;
+
+// One TrainAndCertify: the trainer's hooks (the refutation gate beyond two states, the sound
+// verifier's final say on a grid), then the certificate, the final refutation and the proof.
+class CertifiedTraining {
+ public:
+  CertifiedTraining(const Problem& problem, const TrainerOptions& options,
+                    const TrainAndCertifyOptions& certify, const std::atomic<bool>* cancel)
+      : problem_(problem),
+        options_(options),
+        certify_(certify),
+        cancel_(cancel),
+        sampled_(!UsesGrids(options, problem.n())),
+        gate_(GateOptions(certify, options)) {}
+
+  TrainAndCertifyResult Run(const MethodEntry& method,
+                            const std::function<void(const EpochRecord&)>& progress) {
+    TrainerOptions run_options = options_;
+    if (sampled_)
+      run_options.accept = [this](const Model& model, const GridVerificationSummary& d,
+                                  Mat* refuting) { return Accept(model, d, refuting); };
+    if (sampled_ && certify_.sound && problem_.n() > kJetMaxDim)
+      out_.sound_not_applicable = StrCat("the quick check inside train covers up to ", kJetMaxDim,
+                                         " states; run lyap verify --verifier sound");
+    if (certify_.sound && (!sampled_ || problem_.n() <= kJetMaxDim))
+      run_options.prove = [this](const Model& model, GridVerificationSummary& d,
+                                 const TrainerOptions::LowerLevel& lower) {
+        return Prove(model, d, lower);
+      };
+    out_.training = RunMethod(problem_, method, run_options, progress, cancel_);
+    WriteCertificate(method);
+    if (sampled_ && out_.training.certificate.rho_outside_ball > 0.0) RefuteFinalRegion();
+    AttachProof();
+    return std::move(out_);
+  }
+
+ private:
+  // A lighter search than the final one: the gate runs at every accepted model.
+  static RefuteRegionOptions GateOptions(const TrainAndCertifyOptions& certify,
+                                         const TrainerOptions& options) {
+    RefuteRegionOptions gate = certify.refute;
+    gate.simulations = certify.gate_simulations;
+    gate.simulator.max_wall_seconds = std::min(gate.simulator.max_wall_seconds, 1.0);
+    gate.solver.grid_starts = std::min(gate.solver.grid_starts, 16);
+    gate.solver.random_starts = std::min(gate.solver.random_starts, 8);
+    gate.simulator.threads = options.threads;
+    return gate;
+  }
+
+  // Beyond two states: the solver and simulations try to refute the sampled check's set.
+  bool Accept(const Model& model, const GridVerificationSummary& d, Mat* refuting) const {
+    RegionRefutation r = RefuteRegion(model, d.rho_outside_ball, gate_);
+    const bool survived = r.survived();  // before the points move out
+    *refuting = std::move(r.points);
+    return survived;
+  }
+
+  // The level a verdict certifies (beyond two states the sampled check's, outside its ball)
+  // and the proof's options for it.
+  SoundCertificateOptions SoundOptions(const GridVerificationSummary& verdict) const {
+    SoundCertificateOptions so;
+    so.rho = sampled_ ? verdict.rho_outside_ball : verdict.rho;
+    so.boxes.max_boxes = sampled_ ? certify_.sampled_prove_max_boxes : certify_.sound_max_boxes;
+    so.boxes.max_seconds = certify_.sound_max_seconds;
+    so.level_rounds = certify_.sound_level_rounds;
+    so.boxes.threads = static_cast<int>(options_.threads);
+    so.boxes.cancel = cancel_;
+    return so;
+  }
+
+  // The sound verifier's say on a model the trainer is about to return. Beyond two states the
+  // sampled check and the refutation decide; the proof is tried once, on the first model they
+  // accept (up to kJetMaxDim states, where the mean-value form and the sector test exist), and
+  // a proof that merely runs out of boxes or time leaves that evidence as it is: only true
+  // counterexamples refuse the model.
+  bool Prove(const Model& model, GridVerificationSummary& d,
+             const TrainerOptions::LowerLevel& lower) {
+    if (sampled_ && sampled_proof_tried_) return true;
+    SoundCertificateOptions so = SoundOptions(d);
+    if (!sampled_) so.boxes.max_boxes = std::min(so.boxes.max_boxes, certify_.prove_max_boxes);
+    SoundCertificate sc;
+    try {
+      sc = CertifySound(model.closed_loop(), so);
+    } catch (const InputError& e) {
+      out_.sound_not_applicable = e.what();  // e.g. a controller it cannot bound: grid only
+      return true;
+    }
+    if (cancel_ && cancel_->load()) throw Cancelled();
+    if (sampled_) {
+      sampled_proof_tried_ = true;
+      if (sc.decrease.counterexamples > 0) return false;
+    } else if (!sc.proven || sc.rho < (1.0 - kLevelShortfall) * d.rho) {
+      return false;
+    }
+    if (sc.proven && sc.rho >= (1.0 - kLevelShortfall) * so.rho) {
+      grid_rho_of_returned_ = so.rho;
+      if (sc.rho < so.rho) lower(sc.rho, d);
+    }
+    returned_proof_ = std::move(sc);
+    out_.sound_options = so;
+    return true;
+  }
+
+  // certificate.json, with the level the proof restated or the claim it withdrew.
+  void WriteCertificate(const MethodEntry& method) {
+    const TrainResult& t = out_.training;
+    CertificateContext ctx;
+    ctx.method = method.name;
+    ctx.verifier_options = CheckOptions(options_, problem_.n(), CheckLevel::kDense);
+    ctx.seed = options_.seed;
+    ctx.settings = SettingsJson(method, options_);
+    ctx.train_seconds = t.train_seconds;
+    ctx.training = TrainingSummaryJson(t);
+    out_.certificate = CertificateJson(t.model, t.certificate, ctx);
+    out_.verified = t.certificate.verified;
+    if (returned_proof_ && t.certified && grid_rho_of_returned_ > 0.0) {
+      out_.certificate["level"] = {
+          {"source", "sound verifier"},
+          {"grid_rho", grid_rho_of_returned_},
+          {"proven_rho", returned_proof_->rho},
+          {"note",
+           "the grid's certified level lowered to the level the sound verifier proved "
+           "(when they differ), so the area is the proven region's"}};
+    } else if (!t.certified && t.unproven_models > 0) {
+      // Every model the grid passed was refused by the proof: its claim is withdrawn.
+      out_.verified = false;
+      out_.certificate["verified"] = false;
+      out_.certificate["domain_verified"] = false;
+      out_.certificate["withdrawn"] = StrCat(
+          "the dense grid passed ", t.unproven_models,
+          " models, but the sound verifier proved none of their levels (quick check, at most ",
+          certify_.prove_max_boxes, " boxes)");
+    }
+  }
+
+  // Beyond two states: the full refutation of the returned model's set.
+  void RefuteFinalRegion() {
+    const TrainResult& t = out_.training;
+    RefuteRegionOptions final_check = certify_.refute;
+    final_check.simulator.threads = options_.threads;
+    out_.refutation = RefuteRegion(t.model, t.certificate.rho_outside_ball, final_check);
+    out_.refutation_text = RecordRefutation(*out_.refutation, final_check, out_.certificate);
+    out_.verified = out_.verified && out_.refutation->survived();
+  }
+
+  // The proof reported: the returned model's from the trainer's hook, or, for a method whose
+  // loop has no final proof (the baselines, LQR), one run now.
+  void AttachProof() {
+    const TrainResult& t = out_.training;
+    if (!certify_.sound || !t.certified) return;
+    if (returned_proof_) {
+      out_.sound = std::move(returned_proof_);
+      return;
+    }
+    if (!out_.sound_not_applicable.empty() || sampled_proof_tried_ || (sampled_ && !out_.verified))
+      return;
+    out_.sound_options = SoundOptions(t.certificate);
+    try {
+      out_.sound = CertifySound(t.model.closed_loop(), out_.sound_options);
+    } catch (const InputError& e) {
+      out_.sound_not_applicable = e.what();
+    }
+    // The boundary and local parts are not interruptible: a cancel during them ends here.
+    if (cancel_ && cancel_->load()) throw Cancelled();
+  }
+
+  const Problem& problem_;
+  const TrainerOptions& options_;
+  const TrainAndCertifyOptions& certify_;
+  const std::atomic<bool>* cancel_;
+  const bool sampled_;
+  const RefuteRegionOptions gate_;
+  TrainAndCertifyResult out_;
+  std::optional<SoundCertificate> returned_proof_;
+  double grid_rho_of_returned_ = 0.0;
+  bool sampled_proof_tried_ = false;
+};
+
+}  // namespace
+
 TrainAndCertifyResult TrainAndCertify(const Problem& problem, const MethodEntry& method,
                                       const TrainerOptions& options,
                                       const TrainAndCertifyOptions& certify,
                                       const std::function<void(const EpochRecord&)>& progress,
                                       const std::atomic<bool>* cancel) {
   options.Validate();
-  TrainAndCertifyResult out;
-  const bool sampled = !UsesGrids(options, problem.n());
-  TrainerOptions run_options = options;
-  RefuteRegionOptions gate = certify.refute;
-  gate.simulations = certify.gate_simulations;
-  gate.simulator.max_wall_seconds = std::min(gate.simulator.max_wall_seconds, 1.0);
-  // A lighter search than the final one: the gate runs at every accepted model.
-  gate.solver.grid_starts = std::min(gate.solver.grid_starts, 16);
-  gate.solver.random_starts = std::min(gate.solver.random_starts, 8);
-  gate.simulator.threads = options.threads;
-  if (sampled)
-    run_options.accept = [&](const Model& model, const GridVerificationSummary& d, Mat* refuting) {
-      RegionRefutation r = RefuteRegion(model, d.rho_outside_ball, gate);
-      const bool survived = r.survived();  // before the points move out
-      *refuting = std::move(r.points);
-      return survived;
-    };
-  // On a grid the sound verifier has the final say on the model the trainer returns: it must
-  // prove the dense grid's level or one at most kLevelShortfall below it (the grid's minimum
-  // of V on the faces is an upper bound of the true one, and a violation between grid points
-  // lowers the level in the proof's level rounds), else the trainer tries its next-best model.
-  // Below the grid's level the verdict is restated at the proven level (from the dense pass's
-  // kept values), so the area reported is the proven region's. The proof of the returned model is
-  // the one reported.
-  constexpr double kLevelShortfall = 0.01;
-  // The level a verdict certifies (beyond two states the sampled check's, outside its ball)
-  // and the proof's options for it.
-  auto sound_options = [&](const GridVerificationSummary& verdict) {
-    SoundCertificateOptions so;
-    so.rho = sampled ? verdict.rho_outside_ball : verdict.rho;
-    so.boxes.max_boxes = sampled ? certify.sampled_prove_max_boxes : certify.sound_max_boxes;
-    so.boxes.max_seconds = certify.sound_max_seconds;
-    so.level_rounds = certify.sound_level_rounds;
-    so.boxes.threads = static_cast<int>(options.threads);
-    so.boxes.cancel = cancel;
-    return so;
-  };
-  std::optional<SoundCertificate> returned_proof;
-  double grid_rho_of_returned = 0.0;
-  // Beyond two states the sampled check and the refutation decide what is returned; the
-  // proof is tried once, on the first model they accept (up to kJetMaxDim states, where the
-  // mean-value form and the sector test exist), and a proof that merely runs out of boxes or
-  // time leaves that evidence as it is. Only true counterexamples refuse the model.
-  bool sampled_proof_tried = false;
-  if (sampled && certify.sound && problem.n() > kJetMaxDim)
-    out.sound_not_applicable = StrCat("the quick check inside train covers up to ", kJetMaxDim,
-                                      " states; run lyap verify --verifier sound");
-  if (certify.sound && (!sampled || problem.n() <= kJetMaxDim))
-    run_options.prove = [&](const Model& model, GridVerificationSummary& d,
-                            const TrainerOptions::LowerLevel& lower) {
-      if (sampled && sampled_proof_tried) return true;
-      SoundCertificateOptions so = sound_options(d);
-      if (!sampled) so.boxes.max_boxes = std::min(so.boxes.max_boxes, certify.prove_max_boxes);
-      SoundCertificate sc;
-      try {
-        sc = CertifySound(model.closed_loop(), so);
-      } catch (const InputError& e) {
-        out.sound_not_applicable = e.what();  // e.g. a controller it cannot bound: grid only
-        return true;
-      }
-      if (cancel && cancel->load()) throw Cancelled();
-      if (sampled) {
-        sampled_proof_tried = true;
-        if (sc.decrease.counterexamples > 0) return false;
-      } else if (!sc.proven || sc.rho < (1.0 - kLevelShortfall) * d.rho) {
-        return false;
-      }
-      if (sc.proven && sc.rho >= (1.0 - kLevelShortfall) * so.rho) {
-        grid_rho_of_returned = so.rho;
-        if (sc.rho < so.rho) lower(sc.rho, d);
-      }
-      returned_proof = std::move(sc);
-      out.sound_options = so;
-      return true;
-    };
-  out.training = RunMethod(problem, method, run_options, progress, cancel);
-  const TrainResult& t = out.training;
-
-  CertificateContext ctx;
-  ctx.method = method.name;
-  ctx.verifier_options = CheckOptions(options, problem.n(), CheckLevel::kDense);
-  ctx.seed = options.seed;
-  ctx.settings = SettingsJson(method, options);
-  ctx.train_seconds = t.train_seconds;
-  ctx.training = TrainingSummaryJson(t);
-  out.certificate = CertificateJson(t.model, t.certificate, ctx);
-  out.verified = t.certificate.verified;
-  if (returned_proof && t.certified && grid_rho_of_returned > 0.0) {
-    out.certificate["level"] = {
-        {"source", "sound verifier"},
-        {"grid_rho", grid_rho_of_returned},
-        {"proven_rho", returned_proof->rho},
-        {"note",
-         "the grid's certified level lowered to the level the sound verifier proved "
-         "(when they differ), so the area is the proven region's"}};
-  } else if (!t.certified && t.unproven_models > 0) {
-    // Every model the grid passed was refused by the proof: its claim is withdrawn.
-    out.verified = false;
-    out.certificate["verified"] = false;
-    out.certificate["domain_verified"] = false;
-    out.certificate["withdrawn"] =
-        StrCat("the dense grid passed ", t.unproven_models,
-               " models, but the sound verifier proved none of their levels (quick check, at most ",
-               certify.prove_max_boxes, " boxes)");
-  }
-  if (sampled && t.certificate.rho_outside_ball > 0.0) {
-    RefuteRegionOptions final_check = certify.refute;
-    final_check.simulator.threads = options.threads;
-    out.refutation = RefuteRegion(t.model, t.certificate.rho_outside_ball, final_check);
-    out.refutation_text = RecordRefutation(*out.refutation, final_check, out.certificate);
-    out.verified = out.verified && out.refutation->survived();
-  }
-
-  if (certify.sound && t.certified && returned_proof) {
-    out.sound = std::move(returned_proof);
-  } else if (certify.sound && t.certified && out.sound_not_applicable.empty() &&
-             !sampled_proof_tried && (!sampled || out.verified)) {
-    // A method whose loop has no final proof (the baselines, LQR): prove its level now.
-    out.sound_options = sound_options(t.certificate);
-    try {
-      out.sound = CertifySound(t.model.closed_loop(), out.sound_options);
-    } catch (const InputError& e) {
-      out.sound_not_applicable = e.what();
-    }
-    // The boundary and local parts are not interruptible: a cancel during them ends here.
-    if (cancel && cancel->load()) throw Cancelled();
-  }
-  return out;
+  return CertifiedTraining(problem, options, certify, cancel).Run(method, progress);
 }
 
 std::vector<std::pair<std::string, std::string>> TrainingOutputFiles(
