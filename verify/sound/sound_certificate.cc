@@ -55,6 +55,65 @@ BoundaryLevelOptions BoundaryOptions(const SoundCertificateOptions& o,
   return b;
 }
 
+// The verdict and the statement that says what was proven (with `refuted`, the refutation
+// and limit notes, in front).
+void State(SoundCertificate& out, double rho, double floor, double R, const std::string& refuted,
+           double max_seconds) {
+  const bool decrease = out.decrease.proven && rho > floor;
+  if (decrease && out.local.proven) {
+    out.verdict = SoundVerdict::kAsymptoticStability;
+    out.proven = true;
+    out.statement = StrCat(
+        refuted, "Proven with outward-rounded interval arithmetic: V > ", FormatShort(rho),
+        " on the boundary of Omega; V' <= -", FormatShort(out.decrease.delta),
+        " on {V <= rho} outside the cube |s - s*|_inf <= ", FormatShort(R), " (",
+        out.decrease.proven_leaves, " proven boxes, ", out.decrease.vdot_bound,
+        "); V' < 0 and V > V(s*) on that cube "
+        "minus s* (",
+        out.local.method, ", ", out.local.pieces,
+        " direction pieces); s* an equilibrium with u(s*) = u*. "
+        "So {V <= rho} ∩ Omega is forward invariant and lies in the region of attraction of s*.");
+  } else if (decrease) {
+    out.verdict = SoundVerdict::kUltimateBound;
+    out.statement =
+        StrCat(refuted, "Proven with outward-rounded interval arithmetic: V > ", FormatShort(rho),
+               " on the boundary of Omega and V' <= -", FormatShort(out.decrease.delta),
+               " on {V <= rho} outside the cube |s - s*|_inf <= ", FormatShort(R),
+               ". The part near s* is NOT proven (", out.local.reason,
+               "), so only this holds: trajectories starting in {V <= rho} ∩ Omega "
+               "stay there and reach {V <= ",
+               FormatShort(out.v_max_on_ball),
+               "} (V's bound over the cube) in finite time; "
+               "not asymptotic stability.");
+  } else {
+    out.verdict = SoundVerdict::kNotProven;
+    out.statement =
+        StrCat(refuted, "No level could be proven: ",
+               out.decrease.box_limit_reached ? "the box limit was reached. "
+               : out.decrease.time_limit_reached
+                   ? StrCat("the time limit of ", FormatShort(max_seconds), " s was reached. ")
+               : rho > floor
+                   ? StrCat(out.decrease.failed.size(), " boxes failed at rho = ", FormatShort(rho),
+                            " (", out.decrease.counterexamples,
+                            " with V' >= 0 at their centre: true counterexamples). ")
+                   : StrCat("the provable level does not exceed V's bound ",
+                            FormatShort(out.v_max_on_ball), " over the cube around s*. "),
+               out.local.proven ? "" : StrCat("Near s*: ", out.local.reason, "."));
+  }
+}
+
+// "rho = X is refuted: V' = Y >= 0 at (...)." for the first true counterexample among the
+// failed boxes ("" when none is one).
+std::string RefutationText(const std::vector<FailedBox>& failed, double rho) {
+  for (const FailedBox& f : failed)
+    if (f.counterexample)
+      return StrCat("rho = ", FormatShort(rho), " is refuted: V' = ", FormatShort(f.vdot_centre),
+                    " >= 0 at (", FormatShort(f.centre[0]),
+                    f.centre.size() > 1 ? StrCat(", ", FormatShort(f.centre[1])) : "",
+                    f.centre.size() > 2 ? ", ..." : "", "). ");
+  return "";
+}
+
 }  // namespace
 
 SoundCertificate CertifySound(const ClosedLoop& loop, const SoundCertificateOptions& o) {
@@ -86,17 +145,8 @@ SoundCertificate CertifySound(const ClosedLoop& loop, const SoundCertificateOpti
       // Exclude every failed box: the next level lies below V on all of them.
       double lowest = std::numeric_limits<double>::infinity();
       for (const FailedBox& f : out.decrease.failed) lowest = std::min(lowest, f.v_lo);
-      if (out.decrease.counterexamples > 0 && refuted.empty()) {
-        for (const FailedBox& f : out.decrease.failed)
-          if (f.counterexample) {
-            refuted =
-                StrCat("rho = ", FormatShort(rho), " is refuted: V' = ", FormatShort(f.vdot_centre),
-                       " >= 0 at (", FormatShort(f.centre[0]),
-                       f.centre.size() > 1 ? StrCat(", ", FormatShort(f.centre[1])) : "",
-                       f.centre.size() > 2 ? ", ..." : "", "). ");
-            break;
-          }
-      }
+      if (out.decrease.counterexamples > 0 && refuted.empty())
+        refuted = RefutationText(out.decrease.failed, rho);
       const double next = std::nextafter(lowest, -std::numeric_limits<double>::infinity());
       if (!(next > floor) || !(next < rho)) break;
       rho = next;
@@ -107,48 +157,7 @@ SoundCertificate CertifySound(const ClosedLoop& loop, const SoundCertificateOpti
     refuted += StrCat("The boundary bound stopped at its ",
                       out.boundary.time_limit_reached ? "time" : "box",
                       " limit: rho is below what V on the boundary allows. ");
-  const bool decrease = out.decrease.proven && rho > floor;
-  const double R = boxes.ball_radius;
-  if (decrease && out.local.proven) {
-    out.verdict = SoundVerdict::kAsymptoticStability;
-    out.proven = true;
-    out.statement = StrCat(
-        refuted, "Proven with outward-rounded interval arithmetic: V > ", FormatShort(rho),
-        " on the boundary of Omega; V' <= -", FormatShort(out.decrease.delta),
-        " on {V <= rho} outside the cube |s - s*|_inf <= ", FormatShort(R), " (",
-        out.decrease.proven_leaves, " proven boxes, ", out.decrease.vdot_bound,
-        "); V' < 0 and V > V(s*) on that cube "
-        "minus s* (",
-        out.local.method, ", ", out.local.pieces,
-        " direction pieces); s* an equilibrium with u(s*) = u*. "
-        "So {V <= rho} ∩ Omega is forward invariant and lies in the region of attraction of s*.");
-  } else if (decrease) {
-    out.verdict = SoundVerdict::kUltimateBound;
-    out.statement =
-        StrCat(refuted, "Proven with outward-rounded interval arithmetic: V > ", FormatShort(rho),
-               " on the boundary of Omega and V' <= -", FormatShort(out.decrease.delta),
-               " on {V <= rho} outside the cube |s - s*|_inf <= ", FormatShort(R),
-               ". The part near s* is NOT proven (", out.local.reason,
-               "), so only this holds: trajectories starting in {V <= rho} ∩ Omega "
-               "stay there and reach {V <= ",
-               FormatShort(out.v_max_on_ball),
-               "} (V's bound over the cube) in finite time; "
-               "not asymptotic stability.");
-  } else {
-    out.verdict = SoundVerdict::kNotProven;
-    out.statement = StrCat(
-        refuted, "No level could be proven: ",
-        out.decrease.box_limit_reached ? "the box limit was reached. "
-        : out.decrease.time_limit_reached
-            ? StrCat("the time limit of ", FormatShort(o.boxes.max_seconds), " s was reached. ")
-        : rho > floor
-            ? StrCat(out.decrease.failed.size(), " boxes failed at rho = ", FormatShort(rho), " (",
-                     out.decrease.counterexamples,
-                     " with V' >= 0 at their centre: true counterexamples). ")
-            : StrCat("the provable level does not exceed V's bound ",
-                     FormatShort(out.v_max_on_ball), " over the cube around s*. "),
-        out.local.proven ? "" : StrCat("Near s*: ", out.local.reason, "."));
-  }
+  State(out, rho, floor, boxes.ball_radius, refuted, o.boxes.max_seconds);
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;
 }
