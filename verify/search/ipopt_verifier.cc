@@ -22,7 +22,8 @@ void IpoptVerifierOptions::Validate() const {
   if (!std::isfinite(seed_spacing) || seed_spacing < 0.0)
     throw InputError("ipopt verifier: seed_spacing must be >= 0");
   if (seed_points < 1 || seed_points > int64_t(1) << 26)
-    throw InputError(StrCat("ipopt verifier: seed_points = ", seed_points, " must be in [1, 2^26]"));
+    throw InputError(
+        StrCat("ipopt verifier: seed_points = ", seed_points, " must be in [1, 2^26]"));
   if (neighbourhood_cells < 1) throw InputError("ipopt verifier: neighbourhood_cells must be >= 1");
   if (!std::isfinite(exclusion_radius) || exclusion_radius < 0.0)
     throw InputError("ipopt verifier: exclusion_radius must be >= 0");
@@ -64,6 +65,112 @@ struct Seed {
   Vec s;
 };
 
+// Where the multistart seeds come from: a grid of the domain, or, where a grid would be too
+// large, uniform points of the box around {V <= rho}; and the half-width of each solve's box.
+struct SeedPlan {
+  std::optional<Grid> grid;
+  Box box;
+  Vec reach;
+  int64_t points = 0;
+};
+
+SeedPlan PlanSeeds(const ClosedLoop& loop, double rho, const IpoptVerifierOptions& o) {
+  const Problem& problem = loop.problem();
+  const Box& region = problem.domain;
+  const int n = problem.n();
+  const double spacing =
+      o.seed_spacing > 0 ? o.seed_spacing : (region.hi - region.lo).maxCoeff() / 100.0;
+  SeedPlan plan;
+  plan.box = region;
+  if (Grid::PointCount(region, spacing) <= static_cast<double>(o.seed_points)) {
+    plan.grid.emplace(region, spacing, o.seed_points);
+    plan.points = plan.grid->size();
+    plan.reach = Vec::Constant(n, o.neighbourhood_cells * spacing);
+    return plan;
+  }
+  if (rho > 0.0)
+    plan.box = SublevelBoundingBox(loop.clf(), region, rho, problem.s_star, /*seed=*/7);
+  plan.points = o.seed_points;
+  plan.reach = o.neighbourhood_cells * (plan.box.hi - plan.box.lo) *
+               std::pow(static_cast<double>(o.seed_points), -1.0 / n);
+  return plan;
+}
+
+// The admissible seeds (outside the exclusion ball, inside {V <= rho} when rho > 0) with
+// their scores: V', the decay rate V'/V, and how flat V is (-V / |s - s*|^2).
+struct ScoredSeeds {
+  std::vector<Seed> by_vdot, by_rate, by_v;
+};
+
+ScoredSeeds ScoreSeeds(const ClosedLoop& loop, double rho, const SeedPlan& plan,
+                       double exclusion_radius) {
+  const Problem& problem = loop.problem();
+  const int n = problem.n();
+  ScoredSeeds out;
+  const int B = 256;
+  ClosedLoop::Workspace ws = loop.CreateWorkspace(B);
+  Mat S(n, B);
+  Vec V(B), V_dot(B);
+  for (int64_t first = 0; first < plan.points; first += B) {
+    const int count = static_cast<int>(std::min<int64_t>(B, plan.points - first));
+    for (int c = 0; c < count; ++c) {
+      if (plan.grid)
+        plan.grid->Point(first + c, S.col(c).data());
+      else
+        UniformPointInBox(plan.box, 11, first + c, S.col(c).data());
+    }
+    loop.EvaluateBlock(S.leftCols(count), V.head(count), V_dot.head(count), ws);
+    for (int c = 0; c < count; ++c) {
+      if ((S.col(c) - problem.s_star).norm() < exclusion_radius) continue;
+      if (rho > 0.0 && !(V[c] <= rho)) continue;
+      // Scale-free scores: near s* V' and V vanish for every CLF, so raw values would
+      // pick only the points next to s*. V'/V is the local decay rate; V/|s - s*|^2
+      // how flat V is.
+      const double r2 = (S.col(c) - problem.s_star).squaredNorm();
+      out.by_vdot.push_back({V_dot[c], S.col(c)});
+      out.by_rate.push_back({V[c] > 0.0 ? V_dot[c] / V[c] : V_dot[c] > 0 ? 1e300 : 0.0, S.col(c)});
+      out.by_v.push_back({-V[c] / r2, S.col(c)});
+    }
+  }
+  return out;
+}
+
+// Quasi-random (Halton) starts in `box`, kept only where admissible.
+std::vector<Vec> RandomStarts(const ClosedLoop& loop, const Box& box, double rho,
+                              const IpoptVerifierOptions& o) {
+  const Problem& problem = loop.problem();
+  const int n = problem.n();
+  std::vector<Vec> random;
+  for (int64_t k = 0;
+       static_cast<int>(random.size()) < o.random_starts && k < 100 * o.random_starts + 100; ++k) {
+    Vec s(n);
+    HaltonPointInBox(box, k, s.data());
+    if ((s - problem.s_star).norm() < o.exclusion_radius) continue;
+    if (rho > 0.0) {
+      Vec g(n);
+      if (!(loop.VWithGradient(s.data(), g.data()) <= rho)) continue;
+    }
+    random.push_back(s);
+  }
+  return random;
+}
+
+// One solve's optimum into the summary: the worst V' or the smallest V so far, and whether it
+// violates V' < 0 or V > V(s*).
+void Record(LocalOptimum opt, bool max_vdot, double v_star, IpoptVerificationSummary& out) {
+  if (opt.feasible) {
+    if (max_vdot) {
+      opt.violates = !(opt.value < 0.0);
+      if (opt.value > out.max_vdot) out.max_vdot = opt.value, out.argmax_vdot = opt.location;
+    } else {
+      opt.violates = !(opt.value > v_star);
+      if (opt.value < out.min_v) out.min_v = opt.value, out.argmin_v = opt.location;
+    }
+  }
+  out.violation_found |= opt.violates;
+  out.optima.push_back(std::move(opt));
+}
+
 }  // namespace
 
 IpoptVerificationSummary IpoptVerifier::Verify(const ClosedLoop& loop, double rho) const {
@@ -72,56 +179,17 @@ IpoptVerificationSummary IpoptVerifier::Verify(const ClosedLoop& loop, double rh
   const Problem& problem = loop.problem();
   const double v_star = loop.VAtEquilibrium();  // V > V(s*) is the positivity condition
   const Box& region = problem.domain;
-  const int n = problem.n();
   IpoptVerificationSummary out;
   out.rho = rho;
 
-  // Seeds: the largest V' and the smallest V among admissible points of a grid, or where a
-  // grid would be too large, of uniform points.
-  const double spacing = options_.seed_spacing > 0 ? options_.seed_spacing
-                                                   : (region.hi - region.lo).maxCoeff() / 100.0;
-  std::optional<Grid> grid;
-  Box seed_box = region;
-  Vec reach;  // half-width of each solve's box
-  if (Grid::PointCount(region, spacing) <= static_cast<double>(options_.seed_points)) {
-    grid.emplace(region, spacing, options_.seed_points);
-    out.seed_points = grid->size();
-    reach = Vec::Constant(n, options_.neighbourhood_cells * spacing);
-  } else {
-    if (rho > 0.0)
-      seed_box = SublevelBoundingBox(loop.clf(), region, rho, problem.s_star, /*seed=*/7);
-    out.seed_points = options_.seed_points;
-    reach = options_.neighbourhood_cells * (seed_box.hi - seed_box.lo) *
-            std::pow(static_cast<double>(options_.seed_points), -1.0 / n);
-  }
-  std::vector<Seed> by_vdot, by_rate, by_v;
-  {
-    const int B = 256;
-    ClosedLoop::Workspace ws = loop.CreateWorkspace(B);
-    Mat S(n, B);
-    Vec V(B), V_dot(B);
-    for (int64_t first = 0; first < out.seed_points; first += B) {
-      const int count = static_cast<int>(std::min<int64_t>(B, out.seed_points - first));
-      for (int c = 0; c < count; ++c) {
-        if (grid)
-          grid->Point(first + c, S.col(c).data());
-        else
-          UniformPointInBox(seed_box, 11, first + c, S.col(c).data());
-      }
-      loop.EvaluateBlock(S.leftCols(count), V.head(count), V_dot.head(count), ws);
-      for (int c = 0; c < count; ++c) {
-        if ((S.col(c) - problem.s_star).norm() < options_.exclusion_radius) continue;
-        if (rho > 0.0 && !(V[c] <= rho)) continue;
-        // Scale-free scores: near s* V' and V vanish for every CLF, so raw values would
-        // pick only the points next to s*. V'/V is the local decay rate; V/|s - s*|^2
-        // how flat V is.
-        const double r2 = (S.col(c) - problem.s_star).squaredNorm();
-        by_vdot.push_back({V_dot[c], S.col(c)});
-        by_rate.push_back({V[c] > 0.0 ? V_dot[c] / V[c] : V_dot[c] > 0 ? 1e300 : 0.0, S.col(c)});
-        by_v.push_back({-V[c] / r2, S.col(c)});
-      }
-    }
-  }
+  const SeedPlan plan = PlanSeeds(loop, rho, options_);
+  out.seed_points = plan.points;
+  const Box& seed_box = plan.box;
+  const Vec& reach = plan.reach;
+  ScoredSeeds seeds = ScoreSeeds(loop, rho, plan, options_.exclusion_radius);
+  std::vector<Seed>& by_vdot = seeds.by_vdot;
+  std::vector<Seed>& by_rate = seeds.by_rate;
+  std::vector<Seed>& by_v = seeds.by_v;
   auto top = [&](std::vector<Seed>& seeds, int count) {
     const size_t k = std::min<size_t>(count, seeds.size());
     std::partial_sort(seeds.begin(), seeds.begin() + k, seeds.end(),
@@ -171,33 +239,10 @@ IpoptVerificationSummary IpoptVerifier::Verify(const ClosedLoop& loop, double rh
     out.failed_solves += !(ok_status && opt.feasible);
     out.evaluations += raw->evaluations();
     ++out.solves;
-    if (opt.feasible) {
-      if (objective == internal::NlpObjective::kMaxVdot) {
-        opt.violates = !(opt.value < 0.0);
-        if (opt.value > out.max_vdot) out.max_vdot = opt.value, out.argmax_vdot = opt.location;
-      } else {
-        opt.violates = !(opt.value > v_star);
-        if (opt.value < out.min_v) out.min_v = opt.value, out.argmin_v = opt.location;
-      }
-    }
-    out.violation_found |= opt.violates;
-    out.optima.push_back(std::move(opt));
+    Record(std::move(opt), objective == internal::NlpObjective::kMaxVdot, v_star, out);
   };
 
-  // Quasi-random starts, kept only where admissible.
-  std::vector<Vec> random;
-  for (int64_t k = 0; static_cast<int>(random.size()) < options_.random_starts &&
-                      k < 100 * options_.random_starts + 100;
-       ++k) {
-    Vec s(n);
-    HaltonPointInBox(seed_box, k, s.data());
-    if ((s - problem.s_star).norm() < options_.exclusion_radius) continue;
-    if (rho > 0.0) {
-      Vec g(n);
-      if (!(loop.VWithGradient(s.data(), g.data()) <= rho)) continue;
-    }
-    random.push_back(s);
-  }
+  const std::vector<Vec> random = RandomStarts(loop, seed_box, rho, options_);
   for (const Seed& seed : by_vdot) solve(internal::NlpObjective::kMaxVdot, seed.s);
   for (const Vec& s : random) solve(internal::NlpObjective::kMaxVdot, s);
   for (const Seed& seed : by_v) solve(internal::NlpObjective::kMinV, seed.s);
