@@ -48,64 +48,87 @@ double FaceV(const std::vector<double>& x, std::vector<double>& grad, void* data
 
 }  // namespace
 
+namespace {
+
+// The grid of the face s_fixed = value (face_points per side, at most ~2e5 points) with V at
+// each point, the starts of the face's local searches.
+std::vector<std::pair<double, Vec>> FaceSeeds(const ClosedLoop& loop, int fixed, double value,
+                                              int face_points) {
+  const Box& box = loop.problem().domain;
+  const int n = box.dim();
+  const int free_dims = n - 1;
+  const int per_side =
+      free_dims == 0
+          ? 1
+          : std::max(2, std::min(face_points, static_cast<int>(std::pow(2e5, 1.0 / free_dims))));
+  int64_t total = 1;
+  for (int d = 0; d < free_dims; ++d) total *= per_side;
+  std::vector<std::pair<double, Vec>> seeds;
+  Vec s(n), g(n);
+  for (int64_t idx = 0; idx < total; ++idx) {
+    int64_t rest = idx;
+    for (int i = 0; i < n; ++i) {
+      if (i == fixed) {
+        s[i] = value;
+        continue;
+      }
+      const int k = static_cast<int>(rest % per_side);
+      rest /= per_side;
+      s[i] = box.lo[i] + (box.hi[i] - box.lo[i]) * k / std::max(1, per_side - 1);
+    }
+    seeds.push_back({loop.VWithGradient(s.data(), g.data()), s});
+  }
+  return seeds;
+}
+
+// NLopt's SLSQP on the face s_fixed = value from `start`: the point it reached (clamped into
+// the face), with its evaluations added to `evaluations`.
+Vec LocalMinimumOnFace(const ClosedLoop& loop, int fixed, double value, const Vec& start,
+                       double start_V, const LevelSetOptions& options, int64_t& evaluations) {
+  const Box& box = loop.problem().domain;
+  const int n = box.dim();
+  FaceObjective face{&loop, fixed, value};
+  nlopt::opt opt(nlopt::LD_SLSQP, n - 1);
+  std::vector<double> lo, hi, x;
+  for (int d = 0; d < n; ++d)
+    if (d != fixed) lo.push_back(box.lo[d]), hi.push_back(box.hi[d]), x.push_back(start[d]);
+  opt.set_lower_bounds(lo);
+  opt.set_upper_bounds(hi);
+  opt.set_min_objective(FaceV, &face);
+  opt.set_xtol_rel(options.xtol_rel);
+  opt.set_maxeval(options.max_evaluations);
+  double f = start_V;
+  try {
+    opt.optimize(x, f);
+  } catch (const std::exception&) {
+    // roundoff_limited and friends: x holds the best point NLopt reached.
+  }
+  evaluations += face.evaluations;
+  for (size_t d = 0; d < x.size(); ++d) x[d] = std::clamp(x[d], lo[d], hi[d]);
+  return face.Full(x);
+}
+
+}  // namespace
+
 double MinimumOfVOnBoundary(const ClosedLoop& loop, const LevelSetOptions& options, Vec* argmin,
                             int64_t* evaluations) {
   const Box& box = loop.problem().domain;
   const int n = box.dim();
   double best = std::numeric_limits<double>::infinity();
-  Vec best_s(n);
+  Vec best_s(n), g(n);
   int64_t evals = 0;
   for (int fixed = 0; fixed < n; ++fixed) {
     for (double value : {box.lo[fixed], box.hi[fixed]}) {
-      // Candidate starts: the face's grid (face_points per side, at most ~2e5 points).
-      std::vector<std::pair<double, Vec>> seeds;
-      const int free_dims = n - 1;
-      const int per_side =
-          free_dims == 0 ? 1
-                         : std::max(2, std::min(options.face_points,
-                                                static_cast<int>(std::pow(2e5, 1.0 / free_dims))));
-      int64_t total = 1;
-      for (int d = 0; d < free_dims; ++d) total *= per_side;
-      Vec s(n), g(n);
-      for (int64_t idx = 0; idx < total; ++idx) {
-        int64_t rest = idx;
-        for (int i = 0; i < n; ++i) {
-          if (i == fixed) {
-            s[i] = value;
-            continue;
-          }
-          const int k = static_cast<int>(rest % per_side);
-          rest /= per_side;
-          s[i] = box.lo[i] + (box.hi[i] - box.lo[i]) * k / std::max(1, per_side - 1);
-        }
-        seeds.push_back({loop.VWithGradient(s.data(), g.data()), s});
-      }
+      std::vector<std::pair<double, Vec>> seeds =
+          FaceSeeds(loop, fixed, value, options.face_points);
       const size_t k = std::min<size_t>(options.starts_per_face, seeds.size());
       std::partial_sort(seeds.begin(), seeds.begin() + k, seeds.end(),
                         [](const auto& a, const auto& b) { return a.first < b.first; });
       for (size_t i = 0; i < k; ++i) {
         if (seeds[i].first < best) best = seeds[i].first, best_s = seeds[i].second;
-        if (free_dims == 0) continue;
-        FaceObjective face{&loop, fixed, value};
-        nlopt::opt opt(nlopt::LD_SLSQP, free_dims);
-        std::vector<double> lo, hi, x;
-        for (int d = 0; d < n; ++d)
-          if (d != fixed)
-            lo.push_back(box.lo[d]), hi.push_back(box.hi[d]), x.push_back(seeds[i].second[d]);
-        opt.set_lower_bounds(lo);
-        opt.set_upper_bounds(hi);
-        opt.set_min_objective(FaceV, &face);
-        opt.set_xtol_rel(options.xtol_rel);
-        opt.set_maxeval(options.max_evaluations);
-        double f = seeds[i].first;
-        try {
-          opt.optimize(x, f);
-        } catch (const std::exception&) {
-          // roundoff_limited and friends: x holds the best point NLopt reached.
-        }
-        evals += face.evaluations;
-        for (size_t d = 0; d < x.size(); ++d) x[d] = std::clamp(x[d], lo[d], hi[d]);
-        const Vec full = face.Full(x);
+        if (n == 1) continue;  // a face of a 1-D box is a point
+        const Vec full =
+            LocalMinimumOnFace(loop, fixed, value, seeds[i].second, seeds[i].first, options, evals);
         const double V = loop.VWithGradient(full.data(), g.data());
         if (V < best) best = V, best_s = full;
       }
