@@ -1,6 +1,7 @@
 #include "cli/figures.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -86,6 +87,59 @@ double Quantile(const Mat& values, double q) {
   return v[k];
 }
 
+// The certificate's counterexamples that lie on the slice (within 1 % of the domain's width
+// in every other state) into cex.dat; their count.
+int WriteSliceCounterexamples(const Model& model, const CertifiedRegion& region,
+                              const FigureOptions& options, const Vec& at, const fs::path& tmp) {
+  const Problem& p = model.problem;
+  const int n = p.n(), ix = options.slice_x, iy = options.slice_y;
+  std::ofstream f(tmp / "cex.dat");
+  int on_slice_count = 0;
+  for (const Vec& c : region.counterexamples) {
+    if (c.size() != n) continue;
+    bool on_slice = true;
+    for (int k = 0; k < n; ++k)
+      if (k != ix && k != iy && std::abs(c[k] - at[k]) > 0.01 * (p.domain.hi[k] - p.domain.lo[k]))
+        on_slice = false;
+    if (!on_slice) continue;
+    f << c[ix] << ' ' << c[iy] << '\n';
+    ++on_slice_count;
+  }
+  return on_slice_count;
+}
+
+// The trajectories' samples (converged and not, apart), starts and ends projected on the
+// slice; the count of those that did not converge.
+int WriteTrajectoryData(const std::vector<Trajectory>& trajectories, int n, int ix, int iy,
+                        const fs::path& tmp) {
+  std::ofstream ok(tmp / "traj_ok.dat"), bad(tmp / "traj_bad.dat"), starts(tmp / "starts.dat"),
+      ends(tmp / "ends.dat");
+  int failed = 0;
+  for (const Trajectory& t : trajectories) {
+    if (t.samples.empty() || t.start.size() != n) continue;
+    std::ofstream& f = t.converged() ? ok : bad;
+    failed += !t.converged();
+    for (const TrajectorySample& s : t.samples)
+      f << s.s[ix] << ' ' << s.s[iy] << ' ' << s.t << ' ' << std::max(s.V, 1e-300) << '\n';
+    f << "\n";
+    starts << t.start[ix] << ' ' << t.start[iy] << '\n';
+    ends << t.samples.back().s[ix] << ' ' << t.samples.back().s[iy] << '\n';
+  }
+  return failed;
+}
+
+// The level sets drawn on the V figure: around the certified level, else fractions of the
+// largest V on the map.
+std::string ContourLevels(double rho, double v_max) {
+  std::string levels;
+  const double base = rho > 0 ? rho : v_max;
+  static constexpr std::array<double, 4> kAroundRho = {1.0 / 16, 1.0 / 4, 4.0, 16.0};
+  static constexpr std::array<double, 4> kOfMax = {0.001, 0.01, 0.1, 0.5};
+  for (double f : rho > 0 ? kAroundRho : kOfMax)
+    levels += (levels.empty() ? "" : ",") + Num(f * base);
+  return levels;
+}
+
 }  // namespace
 
 std::vector<fs::path> WriteFigures(const Model& model, const CertifiedRegion& region,
@@ -111,45 +165,14 @@ std::vector<fs::path> WriteFigures(const Model& model, const CertifiedRegion& re
   WriteMatrix(tmp / "v_raw.dat", maps, maps.V);
   double q = Quantile(maps.V_dot.cwiseAbs(), 0.98);
   // Map points with dV/dt >= 0 other than s* (where dV/dt = 0 by construction).
-  int64_t nonnegative = 0;
-  for (long r = 0; r < maps.V_dot.rows(); ++r)
-    for (long c = 0; c < maps.V_dot.cols(); ++c)
-      if (maps.V_dot(r, c) >= 0.0 && maps.V(r, c) > 0.0) ++nonnegative;
+  const int64_t nonnegative = ((maps.V_dot.array() >= 0.0) && (maps.V.array() > 0.0)).count();
   if (!(q > 0.0) || !std::isfinite(q)) q = 1.0;
   WriteMatrix(tmp / "vdot.dat", maps, maps.V_dot.cwiseMax(-q).cwiseMin(q));
   WriteMatrix(tmp / "vdot_raw.dat", maps, maps.V_dot);
 
   const Vec at = options.slice_at.size() ? options.slice_at : p.s_star;
-  int counterexamples_on_slice = 0;
-  {
-    std::ofstream f(tmp / "cex.dat");
-    for (const Vec& c : region.counterexamples) {
-      if (c.size() != n) continue;
-      bool on_slice = true;
-      for (int k = 0; k < n; ++k)
-        if (k != ix && k != iy && std::abs(c[k] - at[k]) > 0.01 * (p.domain.hi[k] - p.domain.lo[k]))
-          on_slice = false;
-      if (on_slice) {
-        f << c[ix] << ' ' << c[iy] << '\n';
-        ++counterexamples_on_slice;
-      }
-    }
-  }
-  int failed = 0;
-  {
-    std::ofstream ok(tmp / "traj_ok.dat"), bad(tmp / "traj_bad.dat"), starts(tmp / "starts.dat"),
-        ends(tmp / "ends.dat");
-    for (const Trajectory& t : trajectories) {
-      if (t.samples.empty() || t.start.size() != n) continue;
-      std::ofstream& f = t.converged() ? ok : bad;
-      failed += !t.converged();
-      for (const TrajectorySample& s : t.samples)
-        f << s.s[ix] << ' ' << s.s[iy] << ' ' << s.t << ' ' << std::max(s.V, 1e-300) << '\n';
-      f << "\n";
-      starts << t.start[ix] << ' ' << t.start[iy] << '\n';
-      ends << t.samples.back().s[ix] << ' ' << t.samples.back().s[iy] << '\n';
-    }
-  }
+  const int counterexamples_on_slice = WriteSliceCounterexamples(model, region, options, at, tmp);
+  const int failed = WriteTrajectoryData(trajectories, n, ix, iy, tmp);
 
   // ---- titles ----
   const auto names = p.system->state_names();
@@ -179,13 +202,7 @@ std::vector<fs::path> WriteFigures(const Model& model, const CertifiedRegion& re
   // Contour lines come from gnuplot's own contouring, tabulated first and drawn on 2-D plots.
   gp << "set contour base\nunset surface\nset view map\n";
   const double rho = region.verified ? region.rho : 0.0;
-  std::string levels;
-  if (rho > 0) {
-    for (double f : {1.0 / 16, 1.0 / 4, 4.0, 16.0})
-      levels += (levels.empty() ? "" : ",") + Num(f * rho);
-  } else {
-    for (double f : {0.001, 0.01, 0.1, 0.5}) levels += (levels.empty() ? "" : ",") + Num(f * v_max);
-  }
+  const std::string levels = ContourLevels(rho, v_max);
   gp << "set cntrparam levels discrete " << levels << "\nset table " << file("v_levels.dat")
      << "\nsplot " << file("v_raw.dat") << " nonuniform matrix\nunset table\n";
   if (rho > 0)
