@@ -161,62 +161,43 @@ void Fig5(const std::map<std::string, std::map<double, Stats>>& eta, const Repor
   report.figures = CopyGnuplotOutputs(scratch.path(), pngs, options.figures_dir);
 }
 
-}  // namespace
-
-Report WriteReport(const std::vector<ResultRecord>& records, const ReportOptions& options) {
-  Report report;
+// The records grouped for the tables: by method and settings, by parameter case, by eta1
+// (Fig. 5), with the revisions, machines and thread counts they ran on and the errors.
+struct Grouped {
   std::map<GroupKey, Stats> groups;
   std::map<std::string, Stats> per_case;  // "system | parameters | method | shaping"
   std::map<std::string, std::map<double, Stats>> eta;
   std::set<std::string> revisions, machines, threads;
   std::vector<const ResultRecord*> errors;
+};
+
+Grouped GroupRecords(const std::vector<ResultRecord>& records) {
+  Grouped g;
   for (const ResultRecord& r : records) {
     const BenchCase& c = r.bench_case;
-    revisions.insert(r.json.value("git_revision", std::string("?")));
+    g.revisions.insert(r.json.value("git_revision", std::string("?")));
     if (r.json.contains("machine"))
-      machines.insert(StrCat(r.json["machine"].value("cpu", std::string("?")), ", ",
-                             r.json["machine"].value("cores", 0), " cores"));
-    if (r.json.contains("threads")) threads.insert(StrCat(r.json["threads"].get<int>()));
-    if (r.json.at("status") == "error") errors.push_back(&r);
+      g.machines.insert(StrCat(r.json["machine"].value("cpu", std::string("?")), ", ",
+                               r.json["machine"].value("cores", 0), " cores"));
+    if (r.json.contains("threads")) g.threads.insert(StrCat(r.json["threads"].get<int>()));
+    if (r.json.at("status") == "error") g.errors.push_back(&r);
     const std::string eta1 = OverrideOf(c, "eta1");
     if (!eta1.empty() && c.method == "ours" && c.shaping) {
-      Add(eta[c.system][ParseFiniteNumber("eta1", eta1)], r.json);
+      Add(g.eta[c.system][ParseFiniteNumber("eta1", eta1)], r.json);
       continue;
     }
-    Add(groups[{c.system, MethodOrder(c.method), c.method, c.shaping, Settings(c)}], r.json);
+    Add(g.groups[{c.system, MethodOrder(c.method), c.method, c.shaping, Settings(c)}], r.json);
     std::string params;
     for (const auto& [k, v] : c.parameters) params += StrCat(params.empty() ? "" : " ", k, "=", v);
-    Add(per_case[StrCat(c.system, " | ", params, " | ", c.method, " | ", c.shaping ? "on" : "off",
-                        " | ", Settings(c).empty() ? "paper's" : Settings(c))],
+    Add(g.per_case[StrCat(c.system, " | ", params, " | ", c.method, " | ", c.shaping ? "on" : "off",
+                          " | ", Settings(c).empty() ? "paper's" : Settings(c))],
         r.json);
   }
-  auto joined = [](const std::set<std::string>& s) {
-    std::string out;
-    for (const std::string& x : s) out += (out.empty() ? "" : "; ") + x;
-    return out.empty() ? std::string("-") : out;
-  };
-  std::ostringstream md;
-  md << "# lyap benchmark report\n\nWritten by `lyap_bench report` from";
-  for (const std::string& s : options.sources) md << " `" << s << "`";
-  md << ": " << records.size() << " cases, " << errors.size() << " ended in an error. "
-     << "lyap revision(s): " << joined(revisions) << ". Machine(s): " << joined(machines)
-     << ". Threads per case: " << joined(threads) << ".\n\n"
-     << "**success** is the paper's criterion for each method: training met the method's own "
-        "stop rule (ours, ours-t, ours-l, lsnnc: no violation at any checked point of the "
-        "whole domain, outside the overlooked ball where the method leaves one; nlc, ulc: "
-        "V >= 0 and V' <= 0 on the disc between the ball and the largest disc inside the "
-        "domain, as their code checks), confirmed on the dense grid for the returned model; "
-        "for ours, whose loop goes on to grow the ROA, the returned model's ROA claim held on "
-        "the dense grid and the sound verifier proved its level (lyap returns only a proven "
-        "model). lqr trains nothing: its success is its ROA claim on the dense grid. **area**: the "
-        "claimed ROA's area (outside the ball), mean ± std over the "
-        "successes. **proven**: the sound verifier proved asymptotic stability on the claimed "
-        "{V <= rho} (within 1 % of rho); **proven area** over those. **whole**: the ROA "
-        "verified on the dense grid with the ball checked too; **domain**: no violation "
-        "anywhere in the box, ball included (lyap's strict criterion). A grid check is not a proof "
-        "between grid points; the proven column is. The paper's columns are its Tables II and "
-        "III (its cases, its hardware).\n";
+  return g;
+}
 
+// Table III: success, area, proven and whole-domain columns beside the paper's, per system.
+void WriteTableIII(std::ostringstream& md, const std::map<GroupKey, Stats>& groups) {
   md << "\n## Table III: success rate and ROA area\n";
   std::string system;
   for (const auto& [key, s] : groups) {
@@ -236,6 +217,44 @@ Report WriteReport(const std::vector<ResultRecord>& records, const ReportOptions
        << " | " << MeanStd(s.proven_areas, 3) << " | " << Percent(s.whole, s.cases) << " | "
        << Percent(s.domain, s.cases) << " |\n";
   }
+}
+
+}  // namespace
+
+Report WriteReport(const std::vector<ResultRecord>& records, const ReportOptions& options) {
+  Report report;
+  const Grouped g = GroupRecords(records);
+  const auto& groups = g.groups;
+  const auto& per_case = g.per_case;
+  const auto& errors = g.errors;
+  auto joined = [](const std::set<std::string>& s) {
+    std::string out;
+    for (const std::string& x : s) out += (out.empty() ? "" : "; ") + x;
+    return out.empty() ? std::string("-") : out;
+  };
+  std::ostringstream md;
+  md << "# lyap benchmark report\n\nWritten by `lyap_bench report` from";
+  for (const std::string& s : options.sources) md << " `" << s << "`";
+  md << ": " << records.size() << " cases, " << errors.size() << " ended in an error. "
+     << "lyap revision(s): " << joined(g.revisions) << ". Machine(s): " << joined(g.machines)
+     << ". Threads per case: " << joined(g.threads) << ".\n\n"
+     << "**success** is the paper's criterion for each method: training met the method's own "
+        "stop rule (ours, ours-t, ours-l, lsnnc: no violation at any checked point of the "
+        "whole domain, outside the overlooked ball where the method leaves one; nlc, ulc: "
+        "V >= 0 and V' <= 0 on the disc between the ball and the largest disc inside the "
+        "domain, as their code checks), confirmed on the dense grid for the returned model; "
+        "for ours, whose loop goes on to grow the ROA, the returned model's ROA claim held on "
+        "the dense grid and the sound verifier proved its level (lyap returns only a proven "
+        "model). lqr trains nothing: its success is its ROA claim on the dense grid. **area**: the "
+        "claimed ROA's area (outside the ball), mean ± std over the "
+        "successes. **proven**: the sound verifier proved asymptotic stability on the claimed "
+        "{V <= rho} (within 1 % of rho); **proven area** over those. **whole**: the ROA "
+        "verified on the dense grid with the ball checked too; **domain**: no violation "
+        "anywhere in the box, ball included (lyap's strict criterion). A grid check is not a proof "
+        "between grid points; the proven column is. The paper's columns are its Tables II and "
+        "III (its cases, its hardware).\n";
+
+  WriteTableIII(md, groups);
 
   md << "\n## Table II: seconds per case (successful / all)\n\n"
      << "Wall clock per case, train + dense grid + sound proof, on the machine above; the "
@@ -261,7 +280,7 @@ Report WriteReport(const std::vector<ResultRecord>& records, const ReportOptions
        << MeanStd(s.areas, 3) << " | " << Percent(s.proven, s.cases) << " | "
        << MeanStd(s.proven_areas, 3) << " |\n";
 
-  Fig5(eta, options, md, report);
+  Fig5(g.eta, options, md, report);
 
   if (!errors.empty()) {
     md << "\n## Cases that ended in an error\n\n";
