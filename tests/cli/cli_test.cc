@@ -573,7 +573,9 @@ bool InterruptedInTime(const std::string& args, const std::string& log, int wait
 TEST_F(CliTest, ASecondWriterIsRefusedAndTheUsersFilesStay) {
   const int pid = StartLyap("train --system pendulum --quiet --out " + Path("race"), Path("a.log"));
   ASSERT_NE(pid, 0);
-  ::usleep(1500 * 1000);  // the first run holds the lock from its start to its commit
+  // The first run holds the lock from its start to its commit: wait until it has taken it.
+  for (int i = 0; i < 600 && !fs::exists(Path(".race.lyap-lock")); ++i) ::usleep(100 * 1000);
+  ASSERT_TRUE(fs::exists(Path(".race.lyap-lock")));
   ExpectError(RunLyap("train --system pendulum --method lqr --quiet --out " + Path("race")),
               "another lyap run is writing");
   EXPECT_TRUE(StoppedInTime(pid, SIGINT, 120));

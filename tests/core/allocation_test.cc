@@ -110,8 +110,9 @@ TEST(AllocationTest, BoxEnclosureAllocatesNothing) {
 // The Ipopt callbacks (V' and its exact gradient, V and its gradient) and CVODE's field and
 // Jacobian run per point in AD scalars with their derivatives on the stack.
 TEST(AllocationTest, PointAutomaticDifferentiationAllocatesNothing) {
-  for (const std::string system : {"pendulum", "path_following"}) {
-    const Case k = Make(system);
+  for (const std::string system : {"pendulum", "path_following", "hcw"}) {  // hcw: m = 2
+    // hcw's inputs are bounded by 1, so its gain q1 must stay below that.
+    const Case k = testing::MakeSosClfCase(system, 5, {16, 16}, 8, system == "hcw" ? 0.5 : 2.0);
     const ClosedLoop loop(k.problem, k.clf, k.controller);
     const int n = k.problem.n();
     const Mat S = Points(k.problem.domain, 20);

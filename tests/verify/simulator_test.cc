@@ -232,16 +232,17 @@ TEST(SimulatorTest, SublevelSamplingGivesUpOnSetsItCannotFind) {
   }
   // V = 1e300 |s|^2: {V <= 1} has radius 1e-150, far below any box the search can shrink to.
   const QuadraticClf steep(1e300 * Mat::Identity(2, 2), p.s_star);
-  const auto start = std::chrono::steady_clock::now();
   try {
     SampleSublevelSet(steep, p.domain, p.s_star, 1.0, 100, 1);
     ADD_FAILURE() << "a set of radius 1e-150 was sampled";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("at that rate more than 100000000"), std::string::npos)
-        << e.what();
+    const std::string what = e.what();
+    EXPECT_NE(what.find("at that rate more than 100000000"), std::string::npos) << what;
+    // It gave up after a few million draws, far short of the 1e8 of its budget.
+    const size_t at = what.find(" in ");
+    ASSERT_NE(at, std::string::npos) << what;
+    EXPECT_LT(std::stoll(what.substr(at + 4)), 10'000'000) << what;
   }
-  // Far fewer than the 1e8 draws of the budget (seconds, not minutes).
-  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 60.0);
 }
 
 // A set that is a tiny part of the box (1e-8 of its area) is still sampled, from its

@@ -45,9 +45,7 @@ class BaselineTrainingSet {
 
 GridVerifierOptions BaselineCheckOptions(const TrainerOptions& o, const Problem& problem,
                                          CheckLevel level, const std::atomic<bool>* cancel) {
-  GridVerifierOptions g = CheckOptions(o, problem.n(), level);
-  g.cancel = cancel;
-  g.max_counterexamples = o.max_train_counterexamples;
+  GridVerifierOptions g = TrainingCheckOptions(o, problem.n(), level, cancel);
   g.disc_outer_radius = DiscOuterRadius(o, problem);
   return g;
 }

@@ -116,14 +116,6 @@ struct PhaseLosses {
   ClfLoss find, unshaped, grow;
 };
 
-GridVerifierOptions LoopCheckOptions(const TrainerOptions& o, int n, CheckLevel level,
-                                     const std::atomic<bool>* cancel) {
-  GridVerifierOptions g = CheckOptions(o, n, level);
-  g.cancel = cancel;
-  g.max_counterexamples = o.max_train_counterexamples;
-  return g;
-}
-
 // One run of the SOS trainer: the model, its training set, the checks and what they decided
 // so far (the candidates, the phase-1 model, the plateau), and the final choice.
 class SosTrainingRun {
@@ -134,8 +126,8 @@ class SosTrainingRun {
         clf_(static_cast<SosClf&>(*model_.clf)),
         loop_(model_.closed_loop()),
         n_(model_.problem.n()),
-        check_(LoopCheckOptions(o, n_, CheckLevel::kLoop, cancel)),
-        dense_(LoopCheckOptions(o, n_, CheckLevel::kDense, cancel)),
+        check_(TrainingCheckOptions(o, n_, CheckLevel::kLoop, cancel)),
+        dense_(TrainingCheckOptions(o, n_, CheckLevel::kDense, cancel)),
         learn_set_(TrainingPoints(o, model_.problem.domain)),
         train_set_(learn_set_),
         refuting_(n_, 0),

@@ -399,6 +399,14 @@ GridVerifierOptions CheckOptions(const TrainerOptions& options, int state_dim, C
   return o;
 }
 
+GridVerifierOptions TrainingCheckOptions(const TrainerOptions& options, int state_dim,
+                                         CheckLevel level, const std::atomic<bool>* cancel) {
+  GridVerifierOptions o = CheckOptions(options, state_dim, level);
+  o.cancel = cancel;
+  o.max_counterexamples = options.max_train_counterexamples;
+  return o;
+}
+
 double DiscOuterRadius(const TrainerOptions& options, const Problem& problem) {
   if (options.baseline.criterion != "disc") return 0.0;
   if (options.baseline.disc_outer_radius > 0.0) return options.baseline.disc_outer_radius;

@@ -3,6 +3,7 @@
 // config name (the TOML key in a config file's [train] table, the key of a system's
 // training defaults, and the name in certificate.json's "settings"): one table,
 // TrainerOptionTable(), maps all three onto the struct.
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -105,6 +106,10 @@ Mat TrainingPoints(const TrainerOptions& options, const Box& domain);
 // or the dense one that certifies (verify_spacing + random_points, or verify_points).
 enum class CheckLevel { kLoop, kDense };
 GridVerifierOptions CheckOptions(const TrainerOptions& options, int state_dim, CheckLevel level);
+// CheckOptions as a training loop runs them: stopped by `cancel`, with at most
+// max_train_counterexamples counterexamples returned.
+GridVerifierOptions TrainingCheckOptions(const TrainerOptions& options, int state_dim,
+                                         CheckLevel level, const std::atomic<bool>* cancel);
 // The disc criterion's outer radius for `problem` (BaselineLoopOptions::disc_outer_radius, 0
 // resolved to the largest disc about s* inside the domain), or 0 unless the baselines'
 // criterion is "disc".
