@@ -30,7 +30,7 @@ struct TrainAndCertifyOptions {
   // Prove the grid's certified level with the sound verifier. On a grid (up to 2 states) it
   // is the SOS trainer's final check (TrainerOptions::prove): a model is returned as
   // certified only when its dense-grid level is proven; for the baselines it runs after.
-  // With the sampled check (3 to 4 states) the SOS trainer's first accepted model is proven
+  // With the sampled check (3 to 6 states) the SOS trainer's first accepted model is proven
   // once: a proof lowers the level to the one proven, true counterexamples refuse the model,
   // and a proof that stops at its limits leaves the sampled evidence as it was.
   bool sound = true;

@@ -14,7 +14,7 @@
 
 namespace lyap {
 
-inline constexpr int kJetMaxDim = 4;
+inline constexpr int kJetMaxDim = 6;
 
 struct IntervalJet {
   Interval v;

@@ -81,11 +81,9 @@ TEST_F(CliTest, HigherDimensionalSystemsTrainVerifySimulateAndPlot) {
     EXPECT_EQ(r.output.find("VERIFIED"), std::string::npos) << r.output;
     EXPECT_NE(r.output.find("ROA volume"), std::string::npos) << r.output;
     EXPECT_EQ(r.output.find("ROA area"), std::string::npos) << r.output;
-    // The sound check runs inside train up to 4 states (on the first model the refutation
-    // accepts, so only when one was accepted), and says why not beyond.
-    if (system == "quadrotor2d") {
-      EXPECT_NE(r.output.find("covers up to 4 states"), std::string::npos) << r.output;
-    } else if (r.code == 0) {
+    // The sound check runs inside train up to 6 states, on the first model the refutation
+    // accepts (so only when one was accepted).
+    if (r.code == 0) {
       EXPECT_NE(r.output.find("sound verifier: "), std::string::npos) << r.output;
     }
     std::ifstream in(dir + "/certificate.json");

@@ -246,6 +246,50 @@ TEST(SoundCertificateTest, FourStateTwoInputClfControllerCertified) {
   EXPECT_NE(r.problem.find("tile"), std::string::npos) << r.problem;
 }
 
+// Six states, two inputs (the mean-value form and the local test go up to kJetMaxDim = 6):
+// three damped oscillators (x_i, v_i), the first two driven by u_1 and u_2 and the third
+// through x_1, with their Riccati CLF and the CLF controller (|u_i| <= 1). The whole
+// certificate holds at half the known boundary level, the cube around s* by the structured
+// quadratic-form test, from 2^6 cells, and the proof replays.
+TEST(SoundCertificateTest, SixStateTwoInputClfControllerCertified) {
+  Mat A = -0.5 * Mat::Identity(6, 6), B = Mat::Zero(6, 2);
+  for (int i = 0; i < 3; ++i) {
+    A(i, 3 + i) = 1.0;
+    A(3 + i, i) = -1.0;
+  }
+  A(5, 0) = 1.0;
+  B(3, 0) = B(4, 1) = 1.0;
+  const RiccatiClfCase k(A, B, 1.0, 0.3);
+  const ClosedLoop loop = k.loop();
+  SoundCertificateOptions o;
+  o.rho = 0.5 / k.lqr.P.inverse().diagonal().maxCoeff();
+  const SoundCertificate c = CertifySound(loop, o);
+  EXPECT_TRUE(c.local.proven) << c.local.reason;
+  EXPECT_NE(c.local.method.find("structured"), std::string::npos) << c.local.method;
+  EXPECT_EQ(c.verdict, SoundVerdict::kAsymptoticStability) << c.statement;
+  EXPECT_EQ(c.rho, o.rho);
+  EXPECT_EQ(c.decrease.initial_cells, 2);  // 2^6 = 64 cells in 6-D
+  SoundVerifierOptions boxes = o.boxes;
+  boxes.ball_radius = c.decrease.ball_radius;
+  boxes.initial_cells = c.decrease.initial_cells;
+  EXPECT_TRUE(ReplayProof(loop, c.rho, boxes, c.decrease.leaves).valid);
+}
+
+// The structured quadratic-form test cannot be fooled by a V that is no CLF: for the
+// double-integrator pair, V = |s|^2 has a = 2 x . v and c = 2 v, so a > 0 = c on x . v > 0
+// near v = 0, where no input helps; the Riccati CLF of the same loop is proven on a cube.
+TEST(SoundCertificateTest, StructuredLocalTestRefusesANonClf) {
+  Mat A = Mat::Zero(4, 4), B = Mat::Zero(4, 2);
+  A(0, 2) = A(1, 3) = 1.0;
+  B(2, 0) = B(3, 1) = 1.0;
+  const RiccatiClfCase k(A, B, 1.0, 0.3);
+  const LocalCertificate good = ProveNearEquilibrium(k.loop());
+  EXPECT_TRUE(good.proven) << good.reason;
+  const QuadraticClf identity(Mat::Identity(4, 4), k.p.s_star);
+  const LocalCertificate bad = ProveNearEquilibrium(ClosedLoop(k.p, identity, k.u));
+  EXPECT_FALSE(bad.proven);
+}
+
 // The local certificate of a law with ComputeBox in four states: the LQR law of the
 // double-integrator pair with its Riccati CLF is proven on the largest cube tried by the
 // quadratic-form test (no direction pieces), and with the gain zeroed (V' = 2 x . v + ...
@@ -292,6 +336,11 @@ TEST(SoundCertificateTest, QuadraticFormTestProvesTheLqrCube) {
 // Four states: a bump of width 0.1 around (0.5, -0.3, 0.4, 0.2), 1e-4 of the volume.
 TEST(SoundVerifierTest, PlantedViolationFoundInFourStates) {
   ExpectPlantedBumpRefuted((Vec(4) << 0.5, -0.3, 0.4, 0.2).finished(), 0.1, 0.4);
+}
+
+// Six states: a bump of width 0.2 around (0.5, -0.3, 0.4, 0.2, -0.4, 0.3).
+TEST(SoundVerifierTest, PlantedViolationFoundInSixStates) {
+  ExpectPlantedBumpRefuted((Vec(6) << 0.5, -0.3, 0.4, 0.2, -0.4, 0.3).finished(), 0.2, 0.6);
 }
 
 // Parrilo's example (autonomous, g = 0, so b = 0 and the test is a_hi < 0): V = x^2 + y^2

@@ -171,6 +171,41 @@ bool QuadraticFormsProve(const CubeJets& j, int n, int m) {
   return FormIsDefinite(H, n, +1) && FormIsDefinite(ClosedLoopForm(H, M, n), n, -1);
 }
 
+// The CLF controller, all directions at once. V' <= a - D where a >= 0 and V' < 0 where a < 0
+// (D = sum_k q1_k |c_k| tanh(q2_k |c_k|), the damping; verify/sound/structured_sup.h), so
+// a - D < 0 on the cube minus s* proves it. Along s* + t d (0 < t <= R): a = t^2 d^T H^T A d
+// and c_k = t (H^T g_k) . d with H, A, g_k matrices of the cube's enclosures, and since
+// tanh(x) / x falls with x, D >= sum_k q1_k q2_k kappa_k c_k^2, kappa_k = tanh(q2_k C_k) /
+// (q2_k C_k) for C_k >= |c_k| on the cube. So (a - D) / t^2 <= d^T S d with
+// S = H^T A - sum_k q1_k q2_k kappa_k b_k b_k^T, b_k = H^T g_k: negative definite S (and
+// positive definite H, for V > V(s*)) proves the cube.
+bool StructuredFormProves(const CubeJets& j, int n, int m, const ClfBoundedController& u) {
+  IntervalMatrix H, A;
+  for (int r = 0; r < n; ++r)
+    for (int c = 0; c < n; ++c) {
+      H.e[r][c] = j.grad_V[r].d[c];
+      A.e[r][c] = j.f[r].d[c];
+    }
+  if (!FormIsDefinite(H, n, +1)) return false;
+  IntervalMatrix S = ClosedLoopForm(H, A, n);
+  for (int k = 0; k < m; ++k) {
+    Interval b[kMaxStateDim], c(0.0);
+    for (int col = 0; col < n; ++col) {
+      b[col] = Interval(0.0);
+      for (int i = 0; i < n; ++i) b[col] += H.e[i][col] * j.g[i + k * n].v;
+    }
+    for (int i = 0; i < n; ++i) c += j.g[i + k * n].v * j.grad_V[i].v;
+    const Interval q2(u.q2()[k]);
+    const Interval q2_c = q2 * Interval(c.mag());
+    const double kappa = q2_c.hi > 0.0 ? (tanh(q2_c) / q2_c).lo : 1.0;
+    if (!(kappa > 0.0)) return false;
+    const Interval weight = Interval(u.q1()[k]) * q2 * Interval(kappa);
+    for (int r = 0; r < n; ++r)
+      for (int col = 0; col < n; ++col) S.e[r][col] -= weight * b[r] * b[col];
+  }
+  return FormIsDefinite(S, n, -1);
+}
+
 // The piece test over the directions [d]: d^T H d > 0, and V' / t^2 < 0 along s* + t d for
 // 0 < t <= R, by alpha, beta for the CLF controller (`structured`) or the closed-loop matrix.
 bool PieceProves(const CubeJets& j, const Piece& piece, int n, int m, double R,
@@ -282,12 +317,13 @@ LocalCertificate ProveNearEquilibrium(const ClosedLoop& loop, const LocalCertifi
       out.reason = StrCat("no enclosure of the '", loop.controller().kind(), "' law");
       return out;
     }
-    // A law with ComputeBox: first all directions at once, as quadratic forms.
-    if (!structured && QuadraticFormsProve(j, n, m)) {
+    // First all directions at once, as quadratic forms.
+    if (structured ? StructuredFormProves(j, n, m, *structured) : QuadraticFormsProve(j, n, m)) {
       out.proven = true;
       out.radius = R;
       out.pieces = 0;
-      out.method = "quadratic-form test (interval matrices, Gershgorin in the eigenbasis)";
+      out.method = StrCat("quadratic-form test", structured ? ", structured (CLF controller)" : "",
+                          " (interval matrices, Gershgorin in the eigenbasis)");
       out.reason.clear();
       return out;
     }
