@@ -16,15 +16,19 @@
 namespace lyap {
 
 struct RefuteRegionOptions {
-  IpoptVerifierOptions solver;  // its starts come from uniform points around {V <= rho}
-  int simulations = 100;        // starts uniform in {V <= rho}; 0 = no simulation
+  IpoptVerifierOptions solver;     // its starts come from uniform points around {V <= rho}
+  int simulations = 100;           // starts uniform in {V <= rho}; 0 = no simulation
   int64_t max_draws = 10'000'000;  // draws to find them (SampleSublevelSet)
   // Each trajectory gets 2 s of computing and 20000 solver steps per output sample at most
-  // (an unfinished one leaves the refutation incomplete, so the certificate unverified).
+  // (an unfinished one leaves the refutation incomplete, so the certificate unverified), and
+  // 300 s of simulated time: a certificate claims convergence, not a rate, and a loop that
+  // decays slowly (hcw's at about 0.15/s: 40-90 s to reach |s - s*| < 1e-3) is no
+  // counterexample; trajectories stop when they converge, so fast loops pay nothing for it.
   SimulatorOptions simulator = [] {
     SimulatorOptions o;
     o.max_wall_seconds = 2.0;
     o.max_steps = 20000;
+    o.time_limit = 300.0;
     return o;
   }();
   uint64_t seed = 1;

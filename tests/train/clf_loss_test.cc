@@ -43,7 +43,7 @@ TEST(ClfLossTest, VdotMatchesDirectionalDerivative) {
 // states and 2 inputs.
 TEST(ClfLossTest, GradientMatchesFiniteDifferences) {
   for (const std::string system : {"pendulum", "path_following", "hcw"}) {
-    for (int variant = 0; variant < 3; ++variant) {
+    for (int variant = 0; variant < 4; ++variant) {
       const ClipLoss clip = variant == 1 ? ClipLoss::kPaper : ClipLoss::kSurrogate;
       LossCase s = Make(system, 5);
       ClfLossOptions o;
@@ -57,6 +57,10 @@ TEST(ClfLossTest, GradientMatchesFiniteDifferences) {
       }
       o.block_size = 16;  // several blocks
       o.margin_b = 5.0;   // most points inside the active part of the risk
+      if (variant == 3) {
+        o.decay_rate = 2.0;  // the risk is then max(V' + 2 V + b, 0)^2
+        o.margin_b = 0.5;
+      }
       const ClfLoss loss(o, s.problem);
       Mat S = RandomPoints(s.problem.domain, 60, 2);
       S.col(0) = s.problem.s_star;
@@ -65,6 +69,17 @@ TEST(ClfLossTest, GradientMatchesFiniteDifferences) {
       Vec grad;
       const LossTerms terms = loss.Evaluate(s.clf, s.controller, S, &grad);
       EXPECT_GT(terms.lyapunov, 0.0);
+      // The risk against its formula, point by point.
+      const ClosedLoop loop(s.problem, s.clf, s.controller);
+      double risk = 0.0;
+      for (int c = 0; c < S.cols(); ++c) {
+        Vec scratch(s.problem.n());
+        const double excess = loop.VdotWithGradient(S.col(c).data(), scratch.data()) +
+                              o.decay_rate * loop.VWithGradient(S.col(c).data(), scratch.data()) +
+                              o.margin_b;
+        risk += std::max(excess, 0.0) * std::max(excess, 0.0) / static_cast<double>(S.cols());
+      }
+      EXPECT_NEAR(terms.lyapunov, risk, 1e-9 * (1.0 + risk)) << system << " variant " << variant;
       EXPECT_GT(terms.shape, 0.0);
       if (variant == 2) {
         EXPECT_GT(terms.soft_area, 0.01);

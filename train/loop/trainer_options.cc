@@ -118,6 +118,10 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
       Real("lambda1", "weight of the Lyapunov risk", LYAP_FIELD(sos.loss.lambda1)),
       Real("lambda2", "weight of the clip term", LYAP_FIELD(sos.loss.lambda2)),
       Real("margin_b", "training margin b of the Lyapunov risk", LYAP_FIELD(sos.loss.margin_b)),
+      Real("decay_rate",
+           "decay rate alpha (1/s) of the Lyapunov risk: it pushes V' below -alpha V - b (0: the "
+           "paper's risk)",
+           LYAP_FIELD(sos.loss.decay_rate)),
       Real("eta1", "weight of the shaping term", LYAP_FIELD(sos.loss.eta1)),
       Real("eta2", "scale of V in the shaping term", LYAP_FIELD(sos.loss.eta2)),
       {"shape_target",
@@ -299,6 +303,7 @@ void TrainerOptions::Validate() const {
   non_negative("lambda1", sos.loss.lambda1);
   non_negative("lambda2", sos.loss.lambda2);
   non_negative("margin_b", sos.loss.margin_b);
+  non_negative("decay_rate", sos.loss.decay_rate);
   non_negative("eta1", sos.loss.eta1);
   non_negative("eta2", sos.loss.eta2);
   positive("learn_spacing", learn_spacing);

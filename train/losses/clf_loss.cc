@@ -196,7 +196,8 @@ LossTerms ClfLoss::Evaluate(const SosClf& clf, const Controller& controller, con
         loop.EvaluatePoint(S.col(c).data(), grad_V.col(c).data(), pt,
                            gradient ? &partials : nullptr);
         // Lyapunov risk.
-        const double excess = std::max(pt.V_dot + options_.margin_b, 0.0);
+        const double alpha = options_.decay_rate;
+        const double excess = std::max(pt.V_dot + alpha * V[c] + options_.margin_b, 0.0);
         r.lyapunov += options_.lambda1 * excess * excess;
         r.above += excess > 0.0;
         const double dL_dVdot = 2.0 * options_.lambda1 * excess;
@@ -209,6 +210,7 @@ LossTerms ClfLoss::Evaluate(const SosClf& clf, const Controller& controller, con
         }
         if (clf_controller) AddClipTerm(*clf_controller, pt, r.clip, dL_da, dL_dc, u1);
         double dL_dV = options_.shaping ? AddShapingTerm(S.col(c).data(), V[c], r.shape) : 0.0;
+        if (excess > 0.0) dL_dV += dL_dVdot * alpha;
         // Soft area: sigma(z), z = (1 - V / rho) / tau.
         if (rho > 0.0) {
           const double sig = 1.0 / (1.0 + std::exp(-(1.0 - V[c] / rho) / tau));

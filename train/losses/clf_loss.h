@@ -1,7 +1,7 @@
 #pragma once
 // The training loss of docs/training.md with its exact gradient with respect to every parameter of
 // the SOS CLF's network (reverse mode through V, grad V and the controller):
-//   L = lambda1 mean(max(V' + b, 0)^2) + lambda2 mean(clip term)
+//   L = lambda1 mean(max(V' + alpha V + b, 0)^2) + lambda2 mean(clip term)
 //       + [shaping] eta1 mean((||H (s - s*)||^2 - eta2 V)^2)
 //       + [soft_area] roa_weight (1 - mean sigmoid((1 - V / rho_soft) / roa_temperature)),
 // rho_soft = (sum_j V(f_j)^-p)^(-1/p) a soft minimum of V over fixed points f_j on the faces
@@ -33,9 +33,14 @@ struct ClfLossOptions {
   double lambda1 = 1.0;   // weight of the Lyapunov risk
   double lambda2 = 1.0;   // weight of the clip term
   double margin_b = 0.1;  // training margin b: the risk pushes V' below -b
-  bool shaping = true;    // add the geometric shaping term
-  double eta1 = 1.0;      // shaping weight
-  double eta2 = 1.0;      // shaping scale of V against ||H (s - s*)||^2
+  // Decay rate alpha (1/s) of the risk: it pushes V' below -alpha V - b, so V falls at least
+  // like exp(-alpha t) where it holds. 0 is the paper's risk. The certificate still asks for
+  // V' < 0 only: the rate shapes what is learnt, not what is checked. Unlike b it is
+  // scale-free (V -> c V scales V' and alpha V alike).
+  double decay_rate = 0.0;
+  bool shaping = true;  // add the geometric shaping term
+  double eta1 = 1.0;    // shaping weight
+  double eta2 = 1.0;    // shaping scale of V against ||H (s - s*)||^2
   // What ||H (s - s*)||^2 is: "box" (the paper's, H = I on a square Omega, diagonal to fit
   // Omega's sides otherwise) or "lqr" (ds^T P ds with P the Riccati matrix of the
   // linearisation at s*, Q = I, R = I, scaled to the box target's minimum on the faces of
@@ -69,12 +74,12 @@ void ValidateSoftArea(const ClfLossOptions& options);
 
 struct LossTerms {
   double total = 0.0;
-  double lyapunov = 0.0;               // lambda1 mean(max(V' + b, 0)^2)
+  double lyapunov = 0.0;               // lambda1 mean(max(V' + alpha V + b, 0)^2)
   double clip = 0.0;                   // lambda2 mean(clip term)
   double shape = 0.0;                  // eta1 mean(...)^2, 0 without shaping
   double roa = 0.0;                    // roa_weight (1 - soft_area), 0 without the objective
   double soft_area = 0.0;              // mean sigmoid(...): the soft share inside rho_soft
-  double fraction_above_margin = 0.0;  // share of points with V' + b > 0
+  double fraction_above_margin = 0.0;  // share of points with V' + alpha V + b > 0
 
   LossTerms& operator+=(const LossTerms& o) {
     total += o.total, lyapunov += o.lyapunov, clip += o.clip, shape += o.shape, roa += o.roa;
