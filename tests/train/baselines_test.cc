@@ -69,10 +69,13 @@ TEST(BaselinesTest, LossGradientMatchesFiniteDifferences) {
       u = std::make_unique<LqrController>(K, p.input_bounds, p.u_star);
     else
       u = std::make_unique<TanhLqrController>(K, Vec(), p.input_bounds, p.u_star);
-    const NlcLoss loss(NlcLossOptions{}, p);
+    NlcLossOptions options;
+    options.w_grad_samples = law == 1 ? 0.3 : 0.0;  // ULC's sample-gradient term, weighted up
+    const NlcLoss loss(options, p);
     Vec gradient;
     const NlcLossTerms t = loss.Evaluate(clf, *u, points, &gradient);
-    EXPECT_NEAR(t.total, t.risk + t.tune + t.origin, 1e-12);
+    EXPECT_NEAR(t.total, t.risk + t.tune + t.origin + t.grad_samples, 1e-12);
+    EXPECT_EQ(t.grad_samples > 0.0, law == 1);
     const int P = clf.num_parameters();
     ASSERT_EQ(gradient.size(), P + 2);
     Vec theta(P + 2);
@@ -238,6 +241,7 @@ TEST(BaselinesTest, LossIsEachOriginalsFormulaOnFixedPoints) {
     std::string method, system;
     std::function<double(double v, double v_dot, double r)> per_point;
     double w_origin;
+    double w_grad_samples = 0.0;  // times the Frobenius norm of the points' dV/ds
   } cases[] = {
       {"nlc", "pendulum",
        [](double v, double vd, double r) {
@@ -253,7 +257,7 @@ TEST(BaselinesTest, LossIsEachOriginalsFormulaOnFixedPoints) {
        [](double v, double vd, double r) {
          return 1.2 * std::max(vd + 0.2, 0.0) + 0.5 * std::pow(r - v, 2);
        },
-       1.2},
+       1.2, 1e-4},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.method + " on " + c.system);
@@ -281,6 +285,13 @@ TEST(BaselinesTest, LossIsEachOriginalsFormulaOnFixedPoints) {
       expected += c.per_point(V[j], V_dot[j], (points.col(j) - p.s_star).norm()) / 5.0;
     const double v_star = testing::EvaluateV(clf, p.s_star);
     expected += c.w_origin * v_star * v_star;  // no |grad V(s*)| term in either original
+    double squared_gradients = 0.0;
+    for (int j = 0; j < 5; ++j) {
+      Vec grad(2);
+      loop.VWithGradient(points.col(j).data(), grad.data());
+      squared_gradients += grad.squaredNorm();
+    }
+    expected += c.w_grad_samples * std::sqrt(squared_gradients);
     const NlcLossTerms t = NlcLoss(o.nlc.loss, p).Evaluate(clf, *u, points, nullptr);
     EXPECT_NEAR(t.total, expected, 1e-9 * (1.0 + std::abs(expected)));
   }

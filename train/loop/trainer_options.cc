@@ -201,6 +201,9 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
       Real("nlc_w_origin", "nlc/ulc: weight of V(s*)^2", LYAP_FIELD(nlc.loss.w_origin)),
       Real("nlc_w_grad_origin", "nlc/ulc: weight of |grad V(s*)|",
            LYAP_FIELD(nlc.loss.w_grad_origin)),
+      Real("nlc_w_grad_samples",
+           "nlc/ulc: weight of the norm of the samples' dV/ds (ULC's path following: 1e-4)",
+           LYAP_FIELD(nlc.loss.w_grad_samples)),
       Real("learn_spacing", "spacing of the sparse training grid", LYAP_FIELD(learn_spacing)),
       Real("check_spacing", "spacing of the grid verified inside the loop",
            LYAP_FIELD(check_spacing)),
@@ -299,6 +302,7 @@ void TrainerOptions::Validate() const {
   non_negative("nlc_tune_alpha", nlc.loss.tune_alpha);
   non_negative("nlc_w_origin", nlc.loss.w_origin);
   non_negative("nlc_w_grad_origin", nlc.loss.w_grad_origin);
+  non_negative("nlc_w_grad_samples", nlc.loss.w_grad_samples);
   FindInitialControllerKind(controller);  // InputError naming the valid ones
   non_negative("lambda1", sos.loss.lambda1);
   non_negative("lambda2", sos.loss.lambda2);

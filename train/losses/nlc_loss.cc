@@ -27,6 +27,17 @@ NlcLossTerms NlcLoss::Evaluate(const NetworkClf& clf, const GainController& cont
   StateBuffer ds(n), F(n);
   InputBuffer slope(m);
   const double N = static_cast<double>(points.cols());
+  // The samples' gradient norm G first: each point's adjoint of grad V needs it.
+  double G = 0.0;
+  if (o.w_grad_samples > 0.0) {
+    for (long first = 0; first < points.cols(); first += kBlock) {
+      const int B = static_cast<int>(std::min<long>(kBlock, points.cols() - first));
+      clf.Evaluate(points.middleCols(first, B), V.head(B), grad_V.leftCols(B), *ws);
+      G += grad_V.leftCols(B).squaredNorm();
+    }
+    G = std::sqrt(G);
+    terms.grad_samples = o.w_grad_samples * G;
+  }
   int64_t active = 0;
   for (long first = 0; first < points.cols(); first += kBlock) {
     const int B = static_cast<int>(std::min<long>(kBlock, points.cols() - first));
@@ -46,6 +57,7 @@ NlcLossTerms NlcLoss::Evaluate(const NetworkClf& clf, const GainController& cont
       V_bar[j] = ((v < 0.0 ? -o.w_positive : 0.0) - 2.0 * o.w_tune * o.tune_alpha * misfit) / N;
       const double w = excess > 0.0 ? o.w_vdot / N : 0.0;
       grad_V_bar.col(j) = w * F;
+      if (G > 0.0) grad_V_bar.col(j) += (o.w_grad_samples / G) * grad_V.col(j);
       // d loss / d u_tilde = w c, through the law's slope at z = (K ds)_k.
       for (int k = 0; k < m; ++k) {
         double u_k;
@@ -70,7 +82,7 @@ NlcLossTerms NlcLoss::Evaluate(const NetworkClf& clf, const GainController& cont
     clf.Backward(V_bar.head(1), grad_V_bar.leftCols(1), *ws, gradient->head(P));
     gradient->tail(m * n) = Eigen::Map<const Vec>(K_bar.data(), m * n);
   }
-  terms.total = terms.risk + terms.tune + terms.origin;
+  terms.total = terms.risk + terms.tune + terms.origin + terms.grad_samples;
   return terms;
 }
 

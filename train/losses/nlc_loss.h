@@ -2,7 +2,7 @@
 // The multi-term Lyapunov risk of NLC (Chang et al. 2019, its inverted-pendulum code) and
 // ULC, for a network CLF V = phi(s) and an LQR-type controller whose gain K is trained too:
 //   mean( w_positive relu(-V) + w_vdot relu(V' + vdot_margin) + w_tune (|s - s*| - alpha V)^2 )
-//   + w_origin V(s*)^2 + w_grad_origin |grad V(s*)|,
+//   + w_origin V(s*)^2 + w_grad_origin |grad V(s*)| + w_grad_samples ||[grad V(s_i)]_i||_F,
 // with its exact gradient with respect to phi's weights and K (reverse mode; no finite
 // differences).
 #include "core/clf/network_clf.h"
@@ -19,6 +19,9 @@ struct NlcLossOptions {
   double tune_alpha = 6.0;
   double w_origin = 1.0;       // NLC: V(0)^2
   double w_grad_origin = 1.0;  // |grad V(0)| (ULC's)
+  // ULC's path following: 1e-4 times the norm of the samples' dV/ds, the Frobenius norm of the
+  // n x N matrix of their gradients (not a mean, so it grows like sqrt(N)).
+  double w_grad_samples = 0.0;
 };
 
 // NLC's and ULC's CLF V = phi(s): one hidden tanh layer of `hidden` units and a tanh output
@@ -33,6 +36,7 @@ struct NlcLossTerms {
   double risk = 0.0;                  // mean(w_positive relu(-V) + w_vdot relu(V' + margin))
   double tune = 0.0;                  // mean(w_tune (...)^2)
   double origin = 0.0;                // w_origin V(s*)^2 + w_grad_origin |grad V(s*)|
+  double grad_samples = 0.0;          // w_grad_samples ||[grad V(s_i)]_i||_F
   double fraction_vdot_active = 0.0;  // share of points with V' + margin > 0
 };
 

@@ -36,7 +36,8 @@ TrainResult TrainNlc(const Problem& problem, const TrainerOptions& options,
   };
   learner.loss = [&](const Mat& points, Vec* gradient) {
     const NlcLossTerms t = loss.Evaluate(clf, *controller, points, gradient);
-    return BaselineLossTerms{t.total, t.risk, t.tune, t.origin, t.fraction_vdot_active};
+    return BaselineLossTerms{t.total, t.risk, t.tune, t.origin + t.grad_samples,
+                             t.fraction_vdot_active};
   };
   learner.model = [&] { return Model(problem, clf.Clone(), controller->Clone()); };
   return RunBaselineLoop(problem, options, learner, progress, cancel);
