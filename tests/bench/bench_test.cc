@@ -77,17 +77,21 @@ TEST_F(BenchTest, SuitesHaveThePapersCases) {
   EXPECT_EQ(per_system["path_following"], 90);
   EXPECT_EQ(keys.size(), 240u);
 
-  // 24 parameter cases x (3 SOS methods x 2 shaping + nlc + ulc + lsnnc) x 10 seeds + 24 lqr.
+  // 24 parameter cases x (3 SOS methods, nlc and ulc x 2 shaping + lsnnc) x 10 seeds + 24 lqr.
   const auto paper = SuiteCases("paper", Registry());
-  EXPECT_EQ(paper.size(), 24u * 90u + 24u);
+  EXPECT_EQ(paper.size(), 24u * 110u + 24u);
+  std::map<std::string, int> with_shaping;
   for (const BenchCase& c : paper) {
-    if (c.method == "lsnnc" || c.method == "lqr" || c.method == "nlc" || c.method == "ulc") {
+    with_shaping[c.method] += c.shaping;
+    if (c.method == "lsnnc" || c.method == "lqr") {
       EXPECT_FALSE(c.shaping) << CaseLabel(c);
     }
     if (c.method == "lqr") {
       EXPECT_EQ(c.seed, 10u);
     }
   }
+  for (const char* method : {"ours", "ours-t", "ours-l", "nlc", "ulc"})
+    EXPECT_EQ(with_shaping[method], 240) << method;  // and 240 without
   EXPECT_EQ(SuiteCases("eta1", Registry()).size(), 8u * 240u);
   EXPECT_THROW(SuiteCases("papers", Registry()), InputError);
 }

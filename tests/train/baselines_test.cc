@@ -213,6 +213,15 @@ TEST(BaselinesTest, ShortTrainingRunsToAVerdictWithTheBall) {
   // The gain moved from the LQR gain: K is trained.
   const LqrDesign lqr = DesignLqr(Pendulum(), Mat::Identity(2, 2), Mat::Identity(1, 1));
   EXPECT_GT((static_cast<const GainController&>(*r.model.controller).K() - lqr.K).norm(), 1e-6);
+  // Shaping is the circle-tuning term: on by default, gone with `shaping = false`.
+  ASSERT_FALSE(r.history.empty());
+  EXPECT_GT(r.history.front().loss.shape, 0.0);
+  TrainerOptions unshaped = o;
+  SetTrainerOption(unshaped, "shaping", "false");
+  EXPECT_FALSE(unshaped.nlc.shaping);
+  const TrainResult u = TrainNlc(Pendulum(), unshaped);
+  ASSERT_FALSE(u.history.empty());
+  for (const EpochRecord& e : u.history) EXPECT_EQ(e.loss.shape, 0.0);
   // NLC's own stop rule: the disc up to the largest one inside the domain ([-4, 4]^2: 4).
   o.baseline.criterion = "disc";
   const TrainResult own = TrainNlc(Pendulum(), o);

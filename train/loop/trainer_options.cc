@@ -132,9 +132,12 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
          o.sos.loss.shape_target = t;
        },
        [](const TrainerOptions& o) { return o.sos.loss.shape_target; }},
-      {"shaping", "add the geometric shaping term (true/false)",
+      {"shaping",
+       "add the geometric shaping term (true/false); for nlc/ulc their circle-tuning term "
+       "w_tune (|s - s*| - alpha V)^2, the originals' form of it",
        [](TrainerOptions& o, const std::string& t) {
          o.sos.loss.shaping = ParseBool("shaping", t);
+         o.nlc.shaping = o.sos.loss.shaping;
        },
        [](const TrainerOptions& o) { return std::string(o.sos.loss.shaping ? "true" : "false"); }},
       {"roa_objective",

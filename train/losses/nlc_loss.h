@@ -29,6 +29,10 @@ struct NlcLossOptions {
 struct NlcOptions {
   int hidden = 6;
   NlcLossOptions loss;
+  // The originals' shaping: their circle-tuning term. The seed paper's shaping rows for NLC and
+  // ULC are these methods with it, its no-shaping rows without it (w_tune = 0); on by default,
+  // as in both originals' code. Set with the shared option `shaping`.
+  bool shaping = true;
 };
 
 struct NlcLossTerms {

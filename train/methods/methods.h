@@ -29,8 +29,9 @@ struct MethodEntry {
   MethodRunner run;
   // False for a method that learns nothing (lqr: computed and certified; no seed matters).
   bool trains = true;
-  // Whether its loss has the geometric shaping term (`shaping` on/off changes anything): the
-  // SOS-CLF methods do; lyap's nlc, ulc and lsnnc losses have none, and lqr trains nothing.
+  // Whether its loss has a geometric shaping term (`shaping` on/off changes anything): the
+  // SOS-CLF methods do, nlc and ulc have their circle-tuning term (NlcOptions::shaping);
+  // lsnnc's loss has none, and lqr trains nothing.
   bool has_shaping_term = true;
   // And per system, after `options`: the settings of the method's original code for that
   // system where it has one (docs/methods.md gives the source of every number).

@@ -21,7 +21,9 @@ TrainResult TrainNlc(const Problem& problem, const TrainerOptions& options,
   std::unique_ptr<GainController> controller = kind.make_gain(problem);
   NetworkClf clf(
       Mlp::Random(n, {options.nlc.hidden}, 1, Activation::kTanh, Activation::kTanh, options.seed));
-  const NlcLoss loss(options.nlc.loss, problem);
+  NlcLossOptions loss_options = options.nlc.loss;
+  if (!options.nlc.shaping) loss_options.w_tune = 0.0;
+  const NlcLoss loss(loss_options, problem);
   const int P = clf.num_parameters();
 
   BaselineLearner learner;
