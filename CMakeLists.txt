@@ -39,12 +39,6 @@ endif()
 ]])
 cmake_language(EVAL CODE "${LYAP_FIND_DEPENDENCIES}")
 
-execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
-                OUTPUT_VARIABLE LYAP_GIT_REVISION OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT LYAP_GIT_REVISION)
-  set(LYAP_GIT_REVISION "unknown")
-endif()
-
 # Flags that must agree between lyap and whatever links it: EIGEN_DONT_PARALLELIZE and the -m
 # flags (mixing -m flags across translation units that pass fixed-size Eigen objects is an
 # alignment hazard, docs/design.md). Exported with the libraries.

@@ -10,5 +10,16 @@ lyap_library(lyap_core
   model/model.cc
   io/json_reader.cc io/component_formats.cc io/model_io.cc io/atomic_file.cc io/text_file.cc)
 target_link_libraries(lyap_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)
-set_source_files_properties(base/version.cc PROPERTIES COMPILE_DEFINITIONS
-  "LYAP_VERSION=\"${PROJECT_VERSION}\";LYAP_GIT_REVISION=\"${LYAP_GIT_REVISION}\"")
+# The revision is taken at build time, not configure time (cmake/git_revision.cmake), so an
+# incremental build reports the commit it was built from.
+set(LYAP_REVISION_HEADER ${CMAKE_CURRENT_BINARY_DIR}/generated/lyap_git_revision.h)
+add_custom_target(lyap_git_revision
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DOUTPUT=${LYAP_REVISION_HEADER}
+          -P ${PROJECT_SOURCE_DIR}/cmake/git_revision.cmake
+  BYPRODUCTS ${LYAP_REVISION_HEADER}
+  COMMENT "lyap revision")
+add_dependencies(lyap_core lyap_git_revision)
+set_source_files_properties(base/version.cc PROPERTIES
+  COMPILE_DEFINITIONS "LYAP_VERSION=\"${PROJECT_VERSION}\""
+  INCLUDE_DIRECTORIES ${CMAKE_CURRENT_BINARY_DIR}/generated
+  OBJECT_DEPENDS ${LYAP_REVISION_HEADER})

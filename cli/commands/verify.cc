@@ -1,5 +1,6 @@
 // lyap verify: the grid, Ipopt and sound verifiers on a saved model.
 #include <chrono>
+#include <cstdio>
 #include <functional>
 #include <iostream>
 #include <memory>
@@ -111,11 +112,21 @@ int RunSoundVerify(const Model& model, const VerifyArgs& args) {
   // A level below the one asked for is said, and fails an explicit --rho.
   const bool lowered = options.rho > 0.0 && cert.rho < options.rho;
   const bool explicit_level = args.rho > 0.0;
-  if (lowered)
+  if (lowered) {
+    // Enough digits to tell the two apart (a --rho copied from a 6-digit print is often a
+    // hair above the boundary level).
+    int digits = 6;
+    auto format = [&digits](double x) {
+      char buf[40];
+      std::snprintf(buf, sizeof buf, "%.*g", digits, x);
+      return std::string(buf);
+    };
+    while (digits < 17 && format(cert.rho) == format(options.rho)) ++digits;
     std::cout << "  " << (explicit_level ? "NOT proven at the requested level: " : "note: ")
-              << "the level proven, rho = " << FormatShort(cert.rho)
-              << ", is below the wanted rho = " << FormatShort(options.rho)
+              << "the level proven, rho = " << format(cert.rho)
+              << ", is below the wanted rho = " << format(options.rho)
               << " (V on the boundary of Omega, or the failed boxes, lowered it)\n";
+  }
   nlohmann::json json = SoundCertificateJson(model, cert, options);
   if (options.rho > 0.0) json["wanted_rho"] = options.rho;
   if (!args.boxes.empty() && !d.leaves.empty()) {

@@ -1,6 +1,7 @@
 #include "core/base/version.h"
 
-// Defined for this file only (core/CMakeLists.txt), so a new revision recompiles one file.
+// Written at build time (core/CMakeLists.txt), so a new revision recompiles one file.
+#include "lyap_git_revision.h"
 namespace lyap {
 
 const char* LyapVersion() { return LYAP_VERSION; }
