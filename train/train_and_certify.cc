@@ -175,7 +175,7 @@ class CertifiedTraining {
     ctx.training = TrainingSummaryJson(t);
     out_.certificate = CertificateJson(t.model, t.certificate, ctx);
     out_.verified = t.certificate.verified;
-    if (returned_proof_ && t.certified && grid_rho_of_returned_ > 0.0) {
+    if (returned_proof_ && grid_rho_of_returned_ > 0.0) {
       out_.certificate["level"] = {
           {"source", "sound verifier"},
           {"grid_rho", grid_rho_of_returned_},
@@ -209,11 +209,12 @@ class CertifiedTraining {
   // loop has no final proof (the baselines, LQR), one run now.
   void AttachProof() {
     const TrainResult& t = out_.training;
-    if (!certify_.sound || !t.certified) return;
-    if (returned_proof_) {
+    if (!certify_.sound) return;
+    if (returned_proof_) {  // the returned model's, certified or a proven fallback claim
       out_.sound = std::move(returned_proof_);
       return;
     }
+    if (!t.certified) return;
     if (!out_.sound_not_applicable.empty() || sampled_proof_tried_ || (sampled_ && !out_.verified))
       return;
     out_.sound_options = SoundOptions(t.certificate);

@@ -127,6 +127,35 @@ TEST(TrainerTest, AModelTheFinalCheckRefusesIsNeverReturnedAsCertified) {
   EXPECT_LT(fallback.certificate.roa_area, free_run.certificate.roa_area);
 }
 
+// A returned model the trainer did not certify (the paper's criterion never held: ours-t with
+// the paper's k = 6 on the pendulum, a few epochs) may still carry a grid ROA claim; the final
+// check is asked about it once, and a refusal is counted, so TrainAndCertify withdraws it.
+TEST(TrainerTest, AnUncertifiedModelsGridClaimGoesToTheFinalCheck) {
+  const SystemRegistry registry = SystemRegistry::WithBuiltins();
+  const Problem p = Problem::Default(registry.Create("pendulum", {}));
+  TrainerOptions o = Coarse(registry.Find("pendulum"));
+  SetTrainerOption(o, "controller", "tanh_lqr");
+  SetTrainerOption(o, "k", "6");
+  SetTrainerOption(o, "max_epochs", "30");
+  int asked = 0;
+  double last_rho = 0.0;
+  o.prove = [&](const Model&, GridVerificationSummary& d, const TrainerOptions::LowerLevel&) {
+    ++asked;
+    last_rho = d.rho;
+    return false;
+  };
+  const TrainResult r = Trainer(o).Train(p);
+  ASSERT_FALSE(r.certified);
+  ASSERT_TRUE(r.certificate.verified_outside_ball) << "the case needs a grid claim";
+  EXPECT_GE(asked, 1);
+  EXPECT_EQ(r.unproven_models, asked);  // each model asked once, the returned one last
+  EXPECT_EQ(last_rho, r.certificate.rho);
+  o.prove = [&](const Model&, GridVerificationSummary&, const TrainerOptions::LowerLevel&) {
+    return true;
+  };
+  EXPECT_EQ(Trainer(o).Train(p).unproven_models, 0);
+}
+
 TEST(TrainerTest, DeterministicForASeed) {
   const SystemRegistry registry = SystemRegistry::WithBuiltins();
   const Problem p = Problem::Default(registry.Create("pendulum", {{"m", 1.2}}));

@@ -199,11 +199,13 @@ class SosTrainingRun {
         result_.certified_epoch = found_->epoch;
       }
       result_.certificate = *found_summary_;
+      if (!confirmed) ProveUncertifiedClaim();  // a refused one is not asked twice
       return;
     }
     // No ROA passed the dense grid: report the last model's verdict.
     clf_.set_parameters(theta_);
     result_.certificate = dense_.Verify(loop_);
+    ProveUncertifiedClaim();
   }
 
   bool growing() const { return growing_; }
@@ -231,6 +233,15 @@ class SosTrainingRun {
   }
 
   // The final say (TrainerOptions::prove), which may lower the level from the kept data.
+  // A returned model the trainer did not certify (the paper's criterion failed on the dense
+  // grid) may still carry a grid ROA claim; on a grid it keeps it only if `prove` proves it,
+  // else it counts as unproven and the claim is withdrawn (train/train_and_certify.cc).
+  // Beyond two states the refutation of the returned set decides instead.
+  void ProveUncertifiedClaim() {
+    if (result_.certified || !ClaimOf(result_.certificate).verified || !UsesGrids(o_, n_)) return;
+    Proven(result_.certificate);
+  }
+
   bool Proven(GridVerificationSummary& d) {
     const TrainerOptions::LowerLevel lower = [this](double max_rho, GridVerificationSummary& v) {
       dense_.LowerLevel(level_data_, max_rho, v);

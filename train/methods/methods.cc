@@ -57,6 +57,14 @@ Settings NlcRisk(const char* w_vdot, const char* margin, const char* w_tune, con
 // following). Methods and systems not listed leave none.
 Settings Ball(const char* radius) { return {{"overlooked_radius", radius}}; }
 
+// ours-t and ours-l on the pendulum: k = 0.1 instead of the paper's 6 (lyap's choice; the
+// paper gives k for its own method only). The log term k log(1 + (sum ds)^2) is not trained
+// and near s* it dominates V (about 6 (theta + omega)^2), a form that is no Lyapunov function
+// of the loop a fixed LQR-type gain makes; the CLF controller adapts to any V, these laws
+// cannot. Measured (docs/methods.md): 0 of 3 seeds met the criterion with k = 6, 3 of 3 with
+// k = 0.1.
+Settings FixedGainLogTerm() { return {{"k", "0.1"}}; }
+
 }  // namespace
 
 const std::vector<MethodEntry>& Methods() {
@@ -71,14 +79,14 @@ const std::vector<MethodEntry>& Methods() {
        RunSosClfTrainer,
        /*trains=*/true,
        /*has_shaping_term=*/true,
-       PerSystem{{"path_following", Ball("0.1")}}},
+       PerSystem{{"pendulum", FixedGainLogTerm()}, {"path_following", Ball("0.1")}}},
       {"ours-l",
        "SOS neural CLF + clipped LQR controller clip(u* + K ds)",
        {{"controller", "lqr"}},
        RunSosClfTrainer,
        /*trains=*/true,
        /*has_shaping_term=*/true,
-       PerSystem{{"path_following", Ball("0.1")}}},
+       PerSystem{{"pendulum", FixedGainLogTerm()}, {"path_following", Ball("0.1")}}},
       {"lqr",
        "quadratic Riccati CLF (Q = I, R = I) + clipped LQR controller, certified, no training",
        {},
