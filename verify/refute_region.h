@@ -16,7 +16,16 @@
 namespace lyap {
 
 struct RefuteRegionOptions {
-  IpoptVerifierOptions solver;     // its starts come from uniform points around {V <= rho}
+  // Its starts come from uniform points around {V <= rho}: 128 + 128 per search, four times
+  // the grid verifier's, since no grid backs this search. On hcw's volume-weighted model
+  // (docs/systems.md) 64 per search found nothing and 256 a true violation, V' = +0.0036
+  // (31 s against 8 s).
+  IpoptVerifierOptions solver = [] {
+    IpoptVerifierOptions o;
+    o.grid_starts = 128;
+    o.random_starts = 128;
+    return o;
+  }();
   int simulations = 100;           // starts uniform in {V <= rho}; 0 = no simulation
   int64_t max_draws = 10'000'000;  // draws to find them (SampleSublevelSet)
   // Each trajectory gets 2 s of computing and 20000 solver steps per output sample at most

@@ -91,7 +91,7 @@ struct VerifyArgs {
   int64_t random_points = 250000;
   int64_t points = 10'000'000;  // the sampled check's, beyond 2 states
   int simulations = 100;        // and the simulations that try to refute it
-  int starts = 64;
+  int starts = 0;               // 0: each search's default (cli/commands/verify.cc)
   int threads = 0;
   bool ipopt_print = false;
   bool quiet = false;  // no progress lines

@@ -182,10 +182,16 @@ int RunVerify(const SystemRegistry& registry, const VerifyArgs& args) {
   // it reaches beyond the ball checked).
   if (model.disc_outer_radius > 0.0 && model.disc_outer_radius >= grid.overlooked_radius)
     grid.disc_outer_radius = model.disc_outer_radius;
-  options.ipopt.grid_starts = (args.starts + 1) / 2;
-  options.ipopt.random_starts = args.starts / 2;
+  // --starts 0 (the default): each search's own, 64 per search on a grid and 256 for the
+  // refutation beyond 2 states (verify/refute_region.h).
+  if (args.starts > 0) {
+    options.ipopt.grid_starts = (args.starts + 1) / 2;
+    options.ipopt.random_starts = args.starts / 2;
+    options.refute.solver.grid_starts = options.ipopt.grid_starts;
+    options.refute.solver.random_starts = options.ipopt.random_starts;
+  }
   options.ipopt.print = args.ipopt_print;
-  options.refute.solver = options.ipopt;
+  options.refute.solver.print = args.ipopt_print;
   const ModelVerification result = VerifyModel(model, options);
   std::cout << result.report;
   if (!args.out.empty()) {
@@ -239,7 +245,8 @@ void AddVerify(CLI::App& app, VerifyArgs& args) {
                 "sound: wall-clock limit of the proof, seconds (default 600; then not proven)")
       ->check(Positive());
   v->add_option("--starts", args.starts,
-                "Ipopt starts per search (half from the grid, half Halton; default 64)")
+                "Ipopt starts per search (half from the grid, half Halton; default 64 on a "
+                "grid, 256 for the refutation beyond 2 states)")
       ->check(Positive());
   v->add_flag("--ipopt-print", args.ipopt_print, "Show Ipopt's own output (silenced by default)");
   v->add_option(
