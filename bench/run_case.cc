@@ -114,7 +114,7 @@ json RunBenchCase(const SystemRegistry& registry, const BenchCase& c, const RunC
     const MethodEntry& method = FindMethod(c.method);
     TrainerOptions options = MethodTrainerOptions(entry, method);
     options.seed = c.seed;
-    options.sos.loss.shaping = c.shaping;
+    options.shaping = c.shaping;
     for (const auto& [k, v] : c.overrides) SetTrainerOption(options, k, v);
     options.threads = o.threads;
     options.quiet = true;

@@ -75,7 +75,7 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
   if (!options.quiet)
     std::fprintf(stderr, "lyap train: %s, method %s, seed %llu, shaping %s, %lld threads\n",
                  name.c_str(), method.name.c_str(), static_cast<unsigned long long>(options.seed),
-                 options.sos.loss.shaping ? "on" : "off", static_cast<long long>(options.threads));
+                 options.shaping ? "on" : "off", static_cast<long long>(options.threads));
   g_cancel.store(false);
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);

@@ -1,6 +1,5 @@
 // lyap verify: the grid, Ipopt and sound verifiers on a saved model.
 #include <chrono>
-#include <cstdio>
 #include <functional>
 #include <iostream>
 #include <memory>
@@ -113,15 +112,10 @@ int RunSoundVerify(const Model& model, const VerifyArgs& args) {
   const bool lowered = options.rho > 0.0 && cert.rho < options.rho;
   const bool explicit_level = args.rho > 0.0;
   if (lowered) {
-    // Enough digits to tell the two apart (a --rho copied from a 6-digit print is often a
-    // hair above the boundary level).
-    int digits = 6;
-    auto format = [&digits](double x) {
-      char buf[40];
-      std::snprintf(buf, sizeof buf, "%.*g", digits, x);
-      return std::string(buf);
-    };
-    while (digits < 17 && format(cert.rho) == format(options.rho)) ++digits;
+    // Full digits when six cannot tell the two apart (a --rho copied from a 6-digit print is
+    // often a hair above the boundary level).
+    const auto format =
+        FormatShort(cert.rho) == FormatShort(options.rho) ? FormatNumber : FormatShort;
     std::cout << "  " << (explicit_level ? "NOT proven at the requested level: " : "note: ")
               << "the level proven, rho = " << format(cert.rho)
               << ", is below the wanted rho = " << format(options.rho)

@@ -218,7 +218,7 @@ TEST(BaselinesTest, ShortTrainingRunsToAVerdictWithTheBall) {
   EXPECT_GT(r.history.front().loss.shape, 0.0);
   TrainerOptions unshaped = o;
   SetTrainerOption(unshaped, "shaping", "false");
-  EXPECT_FALSE(unshaped.nlc.shaping);
+  EXPECT_FALSE(unshaped.shaping);
   const TrainResult u = TrainNlc(Pendulum(), unshaped);
   ASSERT_FALSE(u.history.empty());
   for (const EpochRecord& e : u.history) EXPECT_EQ(e.loss.shape, 0.0);

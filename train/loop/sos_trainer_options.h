@@ -18,7 +18,8 @@ struct SosTrainerOptions {
   double q1 = 2.0;
   double q2 = 1000.0;
   double epsilon = 1e-12;  // u1's regulariser, see ClfControllerOptions
-  // Loss weights (paper's table), shaping on by default.
+  // Loss weights (paper's table). Its `shaping` is not read: TrainerOptions::shaping, shared
+  // with the other methods, decides it.
   ClfLossOptions loss;
   // What phase 2 (ROA growth) optimises besides the Lyapunov risk and the clip term:
   // "soft_area" (the soft-area objective of train/losses/clf_loss.h, without shaping),

@@ -95,6 +95,7 @@ struct PhaseLosses {
       : find(Find(o), problem), unshaped(Unshaped(o), problem), grow(Grow(o, problem), problem) {}
   static ClfLossOptions Find(const TrainerOptions& o) {
     ClfLossOptions l = o.sos.loss;
+    l.shaping = o.shaping;
     l.threads = o.threads;
     l.soft_area = false;
     return l;
@@ -204,7 +205,7 @@ class SosTrainingRun {
     }
     // No ROA passed the dense grid: report the last model's verdict.
     clf_.set_parameters(theta_);
-    result_.certificate = dense_.Verify(loop_);
+    result_.certificate = dense_.Verify(loop_, &level_data_);
     ProveUncertifiedClaim();
   }
 
@@ -232,16 +233,17 @@ class SosTrainingRun {
     return false;
   }
 
-  // The final say (TrainerOptions::prove), which may lower the level from the kept data.
   // A returned model the trainer did not certify (the paper's criterion failed on the dense
   // grid) may still carry a grid ROA claim; on a grid it keeps it only if `prove` proves it,
   // else it counts as unproven and the claim is withdrawn (train/train_and_certify.cc).
-  // Beyond two states the refutation of the returned set decides instead.
+  // Beyond two states the refutation of the returned set decides instead. The verdict must
+  // have been computed with level_data_ (so `prove` can lower its level).
   void ProveUncertifiedClaim() {
     if (result_.certified || !ClaimOf(result_.certificate).verified || !UsesGrids(o_, n_)) return;
     Proven(result_.certificate);
   }
 
+  // The final say (TrainerOptions::prove), which may lower the level from the kept data.
   bool Proven(GridVerificationSummary& d) {
     const TrainerOptions::LowerLevel lower = [this](double max_rho, GridVerificationSummary& v) {
       dense_.LowerLevel(level_data_, max_rho, v);

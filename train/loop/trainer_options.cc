@@ -135,11 +135,8 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
       {"shaping",
        "add the geometric shaping term (true/false); for nlc/ulc their circle-tuning term "
        "w_tune (|s - s*| - alpha V)^2, the originals' form of it",
-       [](TrainerOptions& o, const std::string& t) {
-         o.sos.loss.shaping = ParseBool("shaping", t);
-         o.nlc.shaping = o.sos.loss.shaping;
-       },
-       [](const TrainerOptions& o) { return std::string(o.sos.loss.shaping ? "true" : "false"); }},
+       [](TrainerOptions& o, const std::string& t) { o.shaping = ParseBool("shaping", t); },
+       [](const TrainerOptions& o) { return std::string(o.shaping ? "true" : "false"); }},
       {"roa_objective",
        "what ROA growth (phase 2) optimises: soft_area (the soft share of the points below a "
        "soft minimum of V on the faces of the domain), shaping (the shaping term) or auto "

@@ -32,6 +32,10 @@ struct TrainerOptions {
   // methods; GridVerifierOptions::overlooked_radius). 0: none. Training success is then the
   // claim outside the ball; the certificate reports the whole domain beside it.
   double overlooked_radius = 0.0;
+  // The shaping term, for every method that has one (MethodEntry::has_shaping_term): the
+  // SOS trainer's geometric shaping (its phase-1 loss; ClfLossOptions::shaping is set from
+  // this), NLC's and ULC's circle-tuning term (off: w_tune = 0). On by default.
+  bool shaping = true;
 
   // lyap's own trainer (the paper's method: ours, ours-t, ours-l).
   SosTrainerOptions sos;

@@ -28,11 +28,10 @@ struct NlcLossOptions {
 // (NLC: 6), trained with `loss`.
 struct NlcOptions {
   int hidden = 6;
+  // Its w_tune term is the originals' shaping: the seed paper's shaping rows for NLC and ULC
+  // are these methods with it, its no-shaping rows without it (TrainerOptions::shaping false
+  // sets w_tune = 0, train/methods/nlc_trainer.cc).
   NlcLossOptions loss;
-  // The originals' shaping: their circle-tuning term. The seed paper's shaping rows for NLC and
-  // ULC are these methods with it, its no-shaping rows without it (w_tune = 0); on by default,
-  // as in both originals' code. Set with the shared option `shaping`.
-  bool shaping = true;
 };
 
 struct NlcLossTerms {

@@ -30,7 +30,7 @@ struct MethodEntry {
   // False for a method that learns nothing (lqr: computed and certified; no seed matters).
   bool trains = true;
   // Whether its loss has a geometric shaping term (`shaping` on/off changes anything): the
-  // SOS-CLF methods do, nlc and ulc have their circle-tuning term (NlcOptions::shaping);
+  // SOS-CLF methods do, nlc and ulc have their circle-tuning term (TrainerOptions::shaping);
   // lsnnc's loss has none, and lqr trains nothing.
   bool has_shaping_term = true;
   // And per system, after `options`: the settings of the method's original code for that

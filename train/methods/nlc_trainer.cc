@@ -22,7 +22,7 @@ TrainResult TrainNlc(const Problem& problem, const TrainerOptions& options,
   NetworkClf clf(
       Mlp::Random(n, {options.nlc.hidden}, 1, Activation::kTanh, Activation::kTanh, options.seed));
   NlcLossOptions loss_options = options.nlc.loss;
-  if (!options.nlc.shaping) loss_options.w_tune = 0.0;
+  if (!options.shaping) loss_options.w_tune = 0.0;
   const NlcLoss loss(loss_options, problem);
   const int P = clf.num_parameters();
 

@@ -211,7 +211,7 @@ int NextMode(const ClosedLoop& loop, const double* s, int mode, const int* found
 
 // CVODE's BDF integrator on `cb`'s field from s0, with the dense linear solver, the exact
 // Jacobian refreshed every step and the options' tolerances, time and step limits.
-void OpenCvode(CvodeSession& cv, Callbacks& cb, const Vec& s0, const SimulatorOptions& options_) {
+void OpenCvode(CvodeSession& cv, Callbacks& cb, const Vec& s0, const SimulatorOptions& options) {
   const int n = static_cast<int>(s0.size());
   Demand(SUNContext_Create(nullptr, &cv.context), "SUNContext_Create");
   cv.y = N_VNew_Serial(n, cv.context);
@@ -222,7 +222,7 @@ void OpenCvode(CvodeSession& cv, Callbacks& cb, const Vec& s0, const SimulatorOp
   if (!cv.memory) throw std::runtime_error("CVODE: CVodeCreate failed");
   Demand(CVodeSetErrHandlerFn(cv.memory, ErrorHandler, &cb), "CVodeSetErrHandlerFn");
   Demand(CVodeInit(cv.memory, Rhs, 0.0, cv.y), "CVodeInit");
-  Demand(CVodeSStolerances(cv.memory, options_.relative_tolerance, options_.absolute_tolerance),
+  Demand(CVodeSStolerances(cv.memory, options.relative_tolerance, options.absolute_tolerance),
          "CVodeSStolerances");
   Demand(CVodeSetUserData(cv.memory, &cb), "CVodeSetUserData");
   cv.J = SUNDenseMatrix(n, n, cv.context);
@@ -234,8 +234,8 @@ void OpenCvode(CvodeSession& cv, Callbacks& cb, const Vec& s0, const SimulatorOp
   Demand(CVodeSetJacEvalFrequency(cv.memory, 1), "CVodeSetJacEvalFrequency");
   Demand(CVodeSetLSetupFrequency(cv.memory, 1), "CVodeSetLSetupFrequency");
   Demand(CVodeSetNoInactiveRootWarn(cv.memory), "CVodeSetNoInactiveRootWarn");
-  Demand(CVodeSetStopTime(cv.memory, options_.time_limit), "CVodeSetStopTime");
-  Demand(CVodeSetMaxNumSteps(cv.memory, options_.max_steps), "CVodeSetMaxNumSteps");
+  Demand(CVodeSetStopTime(cv.memory, options.time_limit), "CVodeSetStopTime");
+  Demand(CVodeSetMaxNumSteps(cv.memory, options.max_steps), "CVodeSetMaxNumSteps");
 }
 
 }  // namespace
