@@ -28,6 +28,10 @@ std::string Fixed(double x, int digits) {
 
 struct Stats {
   int64_t cases = 0, success = 0, proven = 0, whole = 0, domain = 0;
+  // Learned dynamics: the successes among those cases, and those whose claim also holds on
+  // the true system (its dense check at the claimed level).
+  int64_t learned_successes = 0, true_holds = 0;
+  bool learned = false;
   std::vector<double> areas, proven_areas, seconds_success, seconds_all;
 };
 
@@ -70,6 +74,16 @@ void Add(Stats& s, const json& record) {
     s.proven_areas.push_back(o.at("proven_area").get<double>());
   }
   s.whole += o.at("roa_verified").get<bool>();
+  if (o.contains("dynamics") && o.at("dynamics").at("kind") == "learned") {
+    s.learned = true;
+    if (o.at("success").get<bool>()) {
+      ++s.learned_successes;
+      // The success's own terms: the disc criterion for nlc/ulc, the ROA claim otherwise.
+      const bool disc = o.at("own_criterion") == "disc";
+      s.true_holds +=
+          o.at("dynamics").at(disc ? "true_own_verified" : "true_claim_holds").get<bool>();
+    }
+  }
   s.domain += o.value("domain_verified", false);
 }
 
@@ -205,8 +219,8 @@ void WriteTableIII(std::ostringstream& md, const std::map<GroupKey, Stats>& grou
       system = key.system;
       md << "\n### " << system
          << "\n\n| method | shaping | settings | cases | success | paper | "
-            "area | paper | proven | proven area | whole | domain |\n|---|---|---|---|---|---|---|"
-            "---|---|---|---|---|\n";
+            "area | paper | proven | proven area | whole | domain | true system |\n"
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     }
     const auto paper =
         key.settings.empty() ? PaperFiguresFor(key.system, key.method, key.shaping) : std::nullopt;
@@ -215,7 +229,9 @@ void WriteTableIII(std::ostringstream& md, const std::map<GroupKey, Stats>& grou
        << Percent(s.success, s.cases) << " | " << PaperSuccess(paper) << " | "
        << MeanStd(s.areas, 3) << " | " << PaperArea(paper) << " | " << Percent(s.proven, s.cases)
        << " | " << MeanStd(s.proven_areas, 3) << " | " << Percent(s.whole, s.cases) << " | "
-       << Percent(s.domain, s.cases) << " |\n";
+       << Percent(s.domain, s.cases) << " | "
+       << (s.learned ? StrCat(s.true_holds, " of ", s.learned_successes) : std::string("-"))
+       << " |\n";
   }
 }
 
@@ -250,7 +266,11 @@ Report WriteReport(const std::vector<ResultRecord>& records, const ReportOptions
         "successes. **proven**: the sound verifier proved asymptotic stability on the claimed "
         "{V <= rho} (within 1 % of rho); **proven area** over those. **whole**: the ROA "
         "verified on the dense grid with the ball checked too; **domain**: no violation "
-        "anywhere in the box, ball included (lyap's strict criterion). A grid check is not a proof "
+        "anywhere in the box, ball included (lyap's strict criterion). **true system**: for "
+        "methods trained on learned dynamics (ulc by default), how many of the successes "
+        "(claimed on the learned model) also hold on the true system's dense grid (the disc "
+        "criterion for nlc/ulc, the ROA claim at its level otherwise); '-' for methods trained on "
+        "the system itself. A grid check is not a proof "
         "between grid points; the proven column is. The paper's columns are its Tables II and "
         "III (its cases, its hardware).\n";
 

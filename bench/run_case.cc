@@ -55,7 +55,25 @@ json OutcomeJson(const TrainAndCertifyResult& r, bool trains, double proven_area
   } else if (!r.sound_not_applicable.empty()) {
     sound = "not applicable: " + r.sound_not_applicable;
   }
+  json dynamics = {{"kind", "true"}};
+  if (r.dynamics_fit && r.true_system) {
+    const json& tj = r.certificate.at("dynamics").at("true_system");
+    dynamics = {{"kind", "learned"},
+                {"fit_rms_error", r.dynamics_fit->test_rms_error},
+                {"fit_max_error", r.dynamics_fit->test_max_error},
+                {"fit_seconds", r.dynamics_fit->seconds},
+                {"true_claim_holds", tj.at("whole_claim_holds")},
+                // The method's own criterion on the true system, as own_verified below.
+                {"true_own_verified", r.true_system->disc_outer_radius > 0
+                                          ? r.true_system->disc_verified
+                                          : r.true_system->domain_verified_outside_ball},
+                {"true_rho", r.true_system->rho_outside_ball},
+                {"true_sound_proven",
+                 r.true_system_sound && r.true_system_sound->proven &&
+                     r.true_system_sound->rho >= 0.99 * r.true_system->rho_outside_ball}};
+  }
   return {
+      {"dynamics", dynamics},
       {"success", (paper_criterion || !trains) && t.certified},
       {"paper_criterion", paper_criterion},
       {"certified", t.certified},

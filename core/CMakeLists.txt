@@ -3,7 +3,7 @@ lyap_library(lyap_core
   base/error.cc base/memory.cc base/threads.cc base/version.cc
   math/box.cc math/riccati.cc math/interval_product.cc
   systems/system_registry.cc systems/pendulum.cc systems/path_following.cc systems/problem.cc
-  systems/hcw.cc systems/quadrotor2d.cc systems/cartpole.cc
+  systems/hcw.cc systems/quadrotor2d.cc systems/cartpole.cc systems/learned_system.cc
   nn/activation.cc nn/mlp.cc nn/interval_layer.cc
   clf/sos_clf.cc clf/quadratic_clf.cc clf/network_clf.cc
   control/controller.cc control/network_controller.cc control/closed_loop.cc

@@ -3,7 +3,8 @@
 lyap_library(lyap_train optim/adam.cc
   losses/clf_loss.cc losses/nlc_loss.cc losses/lsnnc_loss.cc
   loop/trainer_options.cc loop/initial_controller.cc loop/trainer.cc loop/counterexamples.cc loop/baseline_loop.cc
-  methods/methods.cc methods/lqr_baseline.cc methods/nlc_trainer.cc methods/lsnnc.cc)
+  methods/methods.cc methods/lqr_baseline.cc methods/nlc_trainer.cc methods/lsnnc.cc
+  dynamics/dynamics_fit.cc)
 target_link_libraries(lyap_train PUBLIC lyap_check)
 
 # pipeline: the main job as a library function (train, then certify with the grid and the sound

@@ -4,6 +4,8 @@
 #include "core/io/atomic_file.h"
 #include "core/io/model_io.h"
 #include "core/math/interval_jet.h"
+#include "core/math/random_points.h"
+#include "core/systems/learned_system.h"
 #include "verify/report/certificate_json.h"
 #include "verify/report/sound_files.h"
 
@@ -241,13 +243,121 @@ class CertifiedTraining {
 
 }  // namespace
 
+namespace {
+
+// The largest |grad V| over `samples` uniform points of Omega inside {V <= rho}: with the
+// fit's largest error e, |V'_true - V'_learned| <= |grad V| e wherever the error is at most e,
+// which the margin b is meant to cover. An estimate from samples, not a bound.
+double MaxGradientInLevelSet(const Model& model, double rho, int64_t samples, uint64_t seed) {
+  const Problem& p = model.problem;
+  const int n = p.n();
+  constexpr int kBlock = 256;
+  auto ws = model.clf->CreateWorkspace(kBlock);
+  Mat S(n, kBlock), grad(n, kBlock);
+  Vec V(kBlock);
+  double best = 0.0;
+  for (int64_t first = 0; first < samples; first += kBlock) {
+    const int B = static_cast<int>(std::min<int64_t>(kBlock, samples - first));
+    for (int c = 0; c < B; ++c) UniformPointInBox(p.domain, seed, first + c, S.col(c).data());
+    model.clf->Evaluate(S.leftCols(B), V.head(B), grad.leftCols(B), *ws);
+    for (int c = 0; c < B; ++c)
+      if (V[c] <= rho) best = std::max(best, grad.col(c).norm());
+  }
+  return best;
+}
+
+// The returned model (trained and certified on the learned dynamics) on the true system.
+void CheckOnTrueSystem(TrainAndCertifyResult& r, const MethodEntry& method,
+                       const TrainerOptions& options, const TrainAndCertifyOptions& certify,
+                       const std::atomic<bool>* cancel) {
+  const TrainResult& t = r.training;
+  Model on_true = t.model;
+  on_true.problem.system = TrueSystem(t.model.problem.system);
+  const double claimed = t.certificate.rho_outside_ball;
+  GridVerifierOptions check = CheckOptions(options, on_true.problem.n(), CheckLevel::kDense);
+  check.threads = static_cast<int>(options.threads);
+  check.cancel = cancel;
+  if (claimed > 0.0) check.max_rho = claimed;
+  r.true_system = GridVerifier(check).Verify(on_true.closed_loop());
+  const GridVerificationSummary& v = *r.true_system;
+  const double kept = v.rho_outside_ball;
+  const bool whole_claim = claimed > 0.0 && kept >= claimed * (1.0 - 1e-12);
+  if (certify.sound && kept > 0.0 && on_true.problem.n() <= kJetMaxDim) {
+    SoundCertificateOptions so;
+    so.rho = kept;
+    so.boxes.max_boxes = certify.sound_max_boxes;
+    so.boxes.max_seconds = certify.sound_max_seconds;
+    so.level_rounds = certify.sound_level_rounds;
+    so.boxes.threads = static_cast<int>(options.threads);
+    so.boxes.cancel = cancel;
+    try {
+      r.true_system_sound = CertifySound(on_true.closed_loop(), so);
+    } catch (const InputError& e) {
+      r.true_system_sound_not_applicable = e.what();
+    }
+    if (cancel && cancel->load()) throw Cancelled();
+  }
+  const DynamicsFitReport& fit = *r.dynamics_fit;
+  const double b = DecreaseMargin(method, options);
+  const double M =
+      claimed > 0.0 ? MaxGradientInLevelSet(t.model, claimed, 20000, options.seed) : 0.0;
+  nlohmann::json true_json = {
+      {"checked", v.verifier == "grid" ? "the dense grid (and its random points), capped at the "
+                                         "certified level"
+                                       : "the sampled check, capped at the certified level"},
+      {"claimed_rho", claimed},
+      {"rho", kept},
+      {"whole_claim_holds", whole_claim},
+      {"roa_area",
+       v.verifier == "grid" && v.roa_area_contour >= 0.0 ? v.roa_area_contour : v.roa_area},
+      {"roa_fraction", v.roa_fraction},
+      {"violations", v.violations},
+      {"max_vdot", v.max_vdot},
+      {"domain_verified", v.domain_verified_outside_ball}};
+  if (v.disc_outer_radius > 0.0) true_json["disc_verified"] = v.disc_verified;
+  if (r.true_system_sound)
+    true_json["sound"] = {{"verdict", SoundVerdictName(r.true_system_sound->verdict)},
+                          {"proven", r.true_system_sound->proven},
+                          {"rho", r.true_system_sound->rho},
+                          {"counterexamples", r.true_system_sound->decrease.counterexamples},
+                          {"seconds", r.true_system_sound->seconds}};
+  else if (!r.true_system_sound_not_applicable.empty())
+    true_json["sound"] = {{"not_applicable", r.true_system_sound_not_applicable}};
+  r.certificate["dynamics"] = {
+      {"kind", "learned"},
+      {"claim",
+       "verified, rho and the sound verdict above are about the learned model (model.json's "
+       "system.learned_dynamics); true_system is the same V and controller on the system itself"},
+      {"fit", ToJson(fit)},
+      {"margin_b", b},
+      {"max_grad_v_in_level_set", M},
+      {"grad_v_times_max_error", M * fit.test_max_error},
+      {"margin_note",
+       "max |grad V| over 20000 uniform points of {V <= rho} times the largest held-out error: "
+       "an estimate of how far V' may differ between the models, not a bound"},
+      {"true_system", true_json}};
+}
+
+}  // namespace
+
 TrainAndCertifyResult TrainAndCertify(const Problem& problem, const MethodEntry& method,
                                       const TrainerOptions& options,
                                       const TrainAndCertifyOptions& certify,
                                       const std::function<void(const EpochRecord&)>& progress,
                                       const std::atomic<bool>* cancel) {
   options.Validate();
-  return CertifiedTraining(problem, options, certify, cancel).Run(method, progress);
+  if (options.dynamics != "learned")
+    return CertifiedTraining(problem, options, certify, cancel).Run(method, progress);
+  LearnedDynamics fit =
+      FitDynamics(problem, options.dynamics_fit, options.seed, options.threads, cancel);
+  Problem learned = problem;
+  learned.system = fit.system;
+  learned.Validate();
+  TrainAndCertifyResult r =
+      CertifiedTraining(learned, options, certify, cancel).Run(method, progress);
+  r.dynamics_fit = fit.report;
+  CheckOnTrueSystem(r, method, options, certify, cancel);
+  return r;
 }
 
 std::vector<std::pair<std::string, std::string>> TrainingOutputFiles(
@@ -267,6 +377,42 @@ void WriteTrainingOutputs(const TrainAndCertifyResult& r, const std::filesystem:
   for (const auto& [name, contents] : TrainingOutputFiles(r))
     WriteFileAtomically(dir / name, contents);
 }
+
+namespace {
+
+// The learned-dynamics lines of the summary: the fit and the true system's verdict.
+std::string TrueSystemText(const TrainAndCertifyResult& r) {
+  const DynamicsFitReport& fit = *r.dynamics_fit;
+  const nlohmann::json& d = r.certificate["dynamics"];
+  std::string text = StrCat(
+      "  dynamics: LEARNED (the lines above are about the learned model): ", fit.samples,
+      " samples, ", fit.iterations, " Adam steps, ", FormatShort(fit.seconds),
+      " s; held-out error rms ", FormatShort(fit.test_rms_error), ", max ",
+      FormatShort(fit.test_max_error), "; margin b = ", FormatShort(d["margin_b"].get<double>()),
+      " against max |grad V| x max error = ",
+      FormatShort(d["grad_v_times_max_error"].get<double>()), " (an estimate)\n");
+  if (!r.true_system) return text;
+  const GridVerificationSummary& v = *r.true_system;
+  const nlohmann::json& tj = d["true_system"];
+  text += StrCat(
+      "  on the true system: ",
+      tj["whole_claim_holds"].get<bool>()
+          ? "the certified level holds on the " + v.verifier + " check"
+          : StrCat("the ", v.verifier, " check keeps rho = ", FormatShort(v.rho_outside_ball),
+                   " of the certified ", FormatShort(tj["claimed_rho"].get<double>())),
+      " (", v.violations, " violating points in Omega, max V' ", FormatShort(v.max_vdot), ")");
+  if (v.disc_outer_radius > 0.0)
+    text += StrCat("; the method's own criterion (its disc) ", v.disc_verified ? "met" : "NOT met",
+                   " there");
+  if (r.true_system_sound)
+    text += StrCat("; sound verifier: ", SoundVerdictName(r.true_system_sound->verdict),
+                   " on {V <= ", FormatShort(r.true_system_sound->rho), "}");
+  else if (!r.true_system_sound_not_applicable.empty())
+    text += StrCat("; sound verifier: not applicable (", r.true_system_sound_not_applicable, ")");
+  return text + "\n";
+}
+
+}  // namespace
 
 std::string TrainingReportText(const TrainAndCertifyResult& r) {
   const TrainResult& t = r.training;
@@ -303,6 +449,7 @@ std::string TrainingReportText(const TrainAndCertifyResult& r) {
   } else if (!r.sound_not_applicable.empty()) {
     text += StrCat("  sound verifier: not applicable (", r.sound_not_applicable, ")\n");
   }
+  if (r.dynamics_fit) text += TrueSystemText(r);
   return text;
 }
 

@@ -68,13 +68,24 @@ struct TrainAndCertifyResult {
   // Why the sound check did not run although asked for (e.g. a controller it cannot bound);
   // empty otherwise.
   std::string sound_not_applicable;
+
+  // With learned dynamics (TrainerOptions::dynamics = "learned") everything above is about
+  // the learned model (training.model's system); then the fit, and what holds for the same V
+  // and controller on the true system: the dense check capped at the certified level (its
+  // level is the part of the claim that holds there) and the sound verifier at that level.
+  std::optional<DynamicsFitReport> dynamics_fit;
+  std::optional<GridVerificationSummary> true_system;
+  std::optional<SoundCertificate> true_system_sound;
+  std::string true_system_sound_not_applicable;
 };
 
 // The training summary that certificate.json carries in "training".
 nlohmann::json TrainingSummaryJson(const TrainResult& result);
 
 // `options` is validated first (InputError). `progress` and `cancel` as in Trainer::Train;
-// `cancel` also stops the sound check (throws Cancelled when cancelled).
+// `cancel` also stops the sound check (throws Cancelled when cancelled). With learned
+// dynamics the model is fitted first (train/dynamics/dynamics_fit.h) and the method trains
+// and is certified on it; the true system's verdict follows.
 TrainAndCertifyResult TrainAndCertify(
     const Problem& problem, const MethodEntry& method, const TrainerOptions& options,
     const TrainAndCertifyOptions& certify = {},

@@ -57,6 +57,11 @@ FigureOptions ParseFigureArgs(const FigureArgs& args, const Problem& problem);
 std::vector<Trajectory> FigureTrajectories(const Model& model, const CertifiedRegion& region,
                                            int count);
 void PrintFigures(const std::vector<std::filesystem::path>& paths);
+// --dynamics model|true for a command that reads a model: a model trained on learned dynamics
+// (model.json's system.learned_dynamics) is used as saved, or with the system it was learned
+// from. SelectDynamics applies the choice (a model of the true system is unchanged).
+void AddModelDynamicsOption(CLI::App* app, std::string& which);
+Model SelectDynamics(Model model, const std::string& which);
 
 // ---- lyap systems ---------------------------------------------------------------------
 void AddSystems(CLI::App& app);
@@ -64,7 +69,7 @@ int RunSystems(const SystemRegistry& registry);
 
 // ---- lyap train -----------------------------------------------------------------------
 struct TrainArgs {
-  std::string system, config, out, shaping, method = "ours";
+  std::string system, config, out, shaping, dynamics, method = "ours";
   std::vector<std::string> params, sets;
   int64_t seed = -1;
   bool quiet = false;
@@ -79,7 +84,7 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args);
 
 // ---- lyap verify ----------------------------------------------------------------------
 struct VerifyArgs {
-  std::string model, out, verifier = "grid", boxes, replay;
+  std::string model, out, verifier = "grid", boxes, replay, dynamics = "model";
   double rho = 0.0;
   SoundCertificateOptions sound = [] {
     SoundCertificateOptions o;
@@ -101,7 +106,7 @@ int RunVerify(const SystemRegistry& registry, const VerifyArgs& args);
 
 // ---- lyap simulate --------------------------------------------------------------------
 struct SimulateArgs {
-  std::string model, out, from = "roa", certificate;
+  std::string model, out, from = "roa", certificate, dynamics = "model";
   int count = 100;
   int64_t seed = 1;
   double rho = 0.0;

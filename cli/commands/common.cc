@@ -7,7 +7,9 @@
 #include <sstream>
 
 #include "cli/commands/commands.h"
+
 #include "core/base/error.h"
+#include "core/systems/learned_system.h"
 #include "verify/grid/initial_states.h"
 
 namespace lyap::cli {
@@ -137,6 +139,18 @@ std::vector<Trajectory> FigureTrajectories(const Model& model, const CertifiedRe
   options.max_wall_seconds = 20.0;
   options.max_run_seconds = 60.0;
   return Simulator(options).SimulateMany(model.closed_loop(), starts);
+}
+
+void AddModelDynamicsOption(CLI::App* app, std::string& which) {
+  app->add_option("--dynamics", which,
+                  "For a model trained on learned dynamics: 'model' (as saved, the default) or "
+                  "'true' (the system it was learned from)")
+      ->check(CLI::IsMember({"model", "true"}));
+}
+
+Model SelectDynamics(Model model, const std::string& which) {
+  if (which == "true") model.problem.system = TrueSystem(model.problem.system);
+  return model;
 }
 
 void PrintFigures(const std::vector<std::filesystem::path>& paths) {

@@ -21,14 +21,15 @@ int RunSimulate(const SystemRegistry& registry, const SimulateArgs& args) {
   g_cancel.store(false);
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
-  const Model model = LoadModel(args.model, registry);
+  const Model saved = LoadModel(args.model, registry);
+  const Model model = SelectDynamics(saved, args.dynamics);
   [[maybe_unused]] const Simulator validated(args.options);  // bad options fail first
   const FigureOptions figure_options =
       args.plot ? ParseFigureArgs(args.figures, model.problem) : FigureOptions{};
 
   // The region the starts are compared with: --rho, else the certificate's certified level.
   CertifiedRegion region;
-  const auto certificate = LoadCertificate(args.certificate, args.model, model);
+  const auto certificate = LoadCertificate(args.certificate, args.model, saved);
   if (certificate) region = CertifiedRegionFromJson(*certificate);
   if (args.rho > 0) {
     region.verified = true;
@@ -111,6 +112,7 @@ void AddSimulate(CLI::App& app, SimulateArgs& args) {
   sim->add_option("--certificate", args.certificate,
                   "certificate.json with the ROA (default: the one beside the model)")
       ->check(CLI::ExistingFile);
+  AddModelDynamicsOption(sim, args.dynamics);
   sim->add_option("--rho", args.rho, "Use {V <= RHO} as the region instead of the certificate's")
       ->check(Positive());
   sim->add_option("--time-limit", args.options.time_limit, "Seconds simulated at most (default 30)")

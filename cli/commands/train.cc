@@ -40,6 +40,7 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
   }
   if (args.seed >= 0) options.seed = static_cast<uint64_t>(args.seed);
   if (!args.shaping.empty()) SetTrainerOption(options, "shaping", args.shaping);
+  if (!args.dynamics.empty()) SetTrainerOption(options, "dynamics", args.dynamics);
   options.quiet = args.quiet;
   if (!args.quiet)
     options.dense_check_progress = [](int64_t done, int64_t total, double seconds) {
@@ -73,9 +74,11 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
         static_cast<long long>(e.check_violations), e.check_rho, e.check_area, e.best_area);
   };
   if (!options.quiet)
-    std::fprintf(stderr, "lyap train: %s, method %s, seed %llu, shaping %s, %lld threads\n",
+    std::fprintf(stderr,
+                 "lyap train: %s, method %s, seed %llu, shaping %s, dynamics %s, %lld threads\n",
                  name.c_str(), method.name.c_str(), static_cast<unsigned long long>(options.seed),
-                 options.shaping ? "on" : "off", static_cast<long long>(options.threads));
+                 options.shaping ? "on" : "off", options.dynamics.c_str(),
+                 static_cast<long long>(options.threads));
   g_cancel.store(false);
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
@@ -139,6 +142,10 @@ void AddTrain(CLI::App& app, TrainArgs& args) {
       ->check(WholeIn(0, int64_t(1) << 53));
   t->add_option("--shaping", args.shaping, "Geometric shaping term on|off (default on)")
       ->check(CLI::IsMember({"on", "off", "true", "false"}));
+  t->add_option("--dynamics", args.dynamics,
+                "Train on the system ('true') or on MLPs fitted to samples of it ('learned'; "
+                "the true system's verdict is reported beside); default: the method's")
+      ->check(CLI::IsMember({"true", "learned"}));
   t->add_option("--config", args.config, "TOML config file ([system], [train])")
       ->check(CLI::ExistingFile);
   t->add_option("--set", args.sets, "Training option NAME=VALUE (repeatable; see `lyap systems`)");

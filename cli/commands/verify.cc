@@ -80,13 +80,14 @@ int RunReplay(const Model& model, const VerifyArgs& args, const SoundCertificate
 }  // namespace
 
 // lyap verify --verifier sound: the complete sound certificate, or the replay of a box list.
-int RunSoundVerify(const Model& model, const VerifyArgs& args) {
+int RunSoundVerify(const Model& saved, const VerifyArgs& args) {
+  const Model model = SelectDynamics(saved, args.dynamics);
   const ClosedLoop loop = model.closed_loop();
   SoundCertificateOptions options = args.sound;
   options.rho = args.rho;
   // Without --rho, the claim of the certificate beside the model (the grid's level) is the
   // level wanted; without one, as high as the boundary allows.
-  if (!(options.rho > 0.0) && args.replay.empty()) options.rho = CertificateLevel(model, args);
+  if (!(options.rho > 0.0) && args.replay.empty()) options.rho = CertificateLevel(saved, args);
   options.boxes.threads = args.threads;
   // Progress on stderr, at most every 2 s, so a long proof is never silent.
   if (!args.quiet) options.boxes.progress = SoundProgressPrinter();
@@ -145,11 +146,14 @@ int RunVerify(const SystemRegistry& registry, const VerifyArgs& args) {
   // Outputs that cannot be written are refused before the work, not after it.
   if (!args.out.empty()) RequireWritableFilePath(args.out);
   if (!args.boxes.empty()) RequireWritableFilePath(args.boxes);
-  const Model model = LoadModel(args.model, registry);
-  if (args.verifier == "sound" || !args.replay.empty()) return RunSoundVerify(model, args);
+  const Model saved = LoadModel(args.model, registry);
+  if (args.verifier == "sound" || !args.replay.empty()) return RunSoundVerify(saved, args);
+  const Model model = SelectDynamics(saved, args.dynamics);
   VerifyModelOptions options;
   options.verifier = ParseGridOrSolver(args.verifier);
   options.settings = {{"model", args.model}};
+  if (args.dynamics == "true")
+    options.settings["dynamics"] = "true (the system the model was learned from)";
   GridVerifierOptions& grid = options.grid;
   grid.random_points = args.random_points;
   if (args.spacing > 0) {
@@ -212,6 +216,7 @@ void AddVerify(CLI::App& app, VerifyArgs& args) {
                 "Beyond 2 states: simulations from inside the sampled set that try to refute it "
                 "(default 100)")
       ->check(CLI::Range(1, 100000));
+  AddModelDynamicsOption(v, args.dynamics);
   v->add_option("--threads", args.threads, "OpenMP threads (0 = all)")->check(NonNegative());
   v->add_flag("--quiet,-q", args.quiet, "No progress lines (one every 2 s otherwise)");
   v->add_option("--verifier", args.verifier,

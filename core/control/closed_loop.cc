@@ -19,12 +19,19 @@ ClosedLoop::ClosedLoop(const Problem& problem, const Clf& clf, const Controller&
 
 void ClosedLoop::EvaluatePoint(const double* s, const double* grad_V, PointTerms& out,
                                ControlPartials* partials, int side) const {
+  double f[kMaxStateDim], g[kMaxStateDim * kMaxInputDim];
+  problem_.system->Evaluate(s, f, g);
+  EvaluatePointWithDynamics(s, f, g, grad_V, out, partials, side);
+}
+
+void ClosedLoop::EvaluatePointWithDynamics(const double* s, const double* f, const double* g,
+                                           const double* grad_V, PointTerms& out,
+                                           ControlPartials* partials, int side) const {
   const int n = problem_.n(), m = problem_.m();
-  out.f_tilde.resize(n);
-  out.g.resize(n, m);
   out.c.resize(m);
   out.u_tilde.resize(m);
-  problem_.system->Evaluate(s, out.f_tilde.data(), out.g.data());
+  out.g = Eigen::Map<const Mat>(g, n, m);
+  out.f_tilde = Eigen::Map<const Vec>(f, n);
   out.f_tilde.noalias() += out.g * problem_.u_star;
   const Eigen::Map<const Vec> gV(grad_V, n);
   out.a = gV.dot(out.f_tilde);
@@ -222,7 +229,23 @@ ClosedLoop::Workspace ClosedLoop::CreateWorkspace(int max_block) const {
   ws.clf = clf_.CreateWorkspace(max_block);
   ws.V.resize(max_block);
   ws.grad_V.resize(problem_.n(), max_block);
+  ws.dynamics = CreateDynamicsWorkspace(max_block);
   return ws;
+}
+
+ClosedLoop::DynamicsWorkspace ClosedLoop::CreateDynamicsWorkspace(int max_block) const {
+  DynamicsWorkspace ws;
+  ws.system = problem_.system->CreateBlockWorkspace(max_block);
+  ws.F.resize(problem_.n(), max_block);
+  ws.G.resize(problem_.n() * problem_.m(), max_block);
+  return ws;
+}
+
+void ClosedLoop::EvaluateDynamicsBlock(const Eigen::Ref<const Mat>& S,
+                                       DynamicsWorkspace& ws) const {
+  LYAP_DEMAND(S.cols() <= ws.F.cols());
+  problem_.system->EvaluateBlock(S, ws.F.leftCols(S.cols()), ws.G.leftCols(S.cols()),
+                                 ws.system.get());
 }
 
 void ClosedLoop::EvaluateBlock(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V,
@@ -230,8 +253,10 @@ void ClosedLoop::EvaluateBlock(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V
   const long B = S.cols();
   auto grad_V = ws.grad_V.leftCols(B);
   clf_.Evaluate(S, V, grad_V, *ws.clf);
+  EvaluateDynamicsBlock(S, ws.dynamics);
   for (long c = 0; c < B; ++c) {
-    EvaluatePoint(S.col(c).data(), grad_V.col(c).data(), ws.point);
+    EvaluatePointWithDynamics(S.col(c).data(), ws.dynamics.F.col(c).data(),
+                              ws.dynamics.G.col(c).data(), grad_V.col(c).data(), ws.point);
     V_dot[c] = ws.point.V_dot;
   }
 }

@@ -35,6 +35,11 @@ class ClosedLoop {
   // side = +-1: with the controller's side law (Controller::ComputeOnSide; no partials).
   void EvaluatePoint(const double* s, const double* grad_V, PointTerms& out,
                      ControlPartials* partials = nullptr, int side = 0) const;
+  // The same with f and g given (f: n entries, g: n x m column-major), as
+  // ControlAffineSystem::EvaluateBlock gives them for a block.
+  void EvaluatePointWithDynamics(const double* s, const double* f, const double* g,
+                                 const double* grad_V, PointTerms& out,
+                                 ControlPartials* partials = nullptr, int side = 0) const;
 
   // V'(s) and its exact gradient d V'/ds (n entries), by forward-mode automatic
   // differentiation through V's Hessian, f, g and the controller (whose clip and
@@ -88,11 +93,22 @@ class ClosedLoop {
   };
   void EncloseBox(const Interval* box, BoxTerms& out, bool mean_value = true) const;
 
+  // The system's batched evaluation of a block: f (n x B) and g (n*m x B).
+  struct DynamicsWorkspace {
+    std::unique_ptr<SystemBlockWorkspace> system;
+    Mat F, G;
+  };
+  DynamicsWorkspace CreateDynamicsWorkspace(int max_block) const;
+  // f and g at the columns of S into ws.F and ws.G (ControlAffineSystem::EvaluateBlock); then
+  // EvaluatePointWithDynamics per column.
+  void EvaluateDynamicsBlock(const Eigen::Ref<const Mat>& S, DynamicsWorkspace& ws) const;
+
   struct Workspace {
     std::unique_ptr<ClfWorkspace> clf;
     Vec V;
     Mat grad_V;
     PointTerms point;
+    DynamicsWorkspace dynamics;
   };
   Workspace CreateWorkspace(int max_block) const;
   // V and V' at the columns of S (n x B); grad V stays in ws.grad_V.

@@ -11,6 +11,7 @@
 #include "core/io/component_formats.h"
 #include "core/io/json_reader.h"
 #include "core/io/text_file.h"
+#include "core/systems/learned_system.h"
 
 namespace lyap {
 
@@ -25,6 +26,10 @@ json ModelToJson(const Model& model) {
                  {"input_bounds", BoxToJson(p.input_bounds)},
                  {"s_star", ToJson(p.s_star)},
                  {"u_star", ToJson(p.u_star)}};
+  // A learned model of the named system (docs/model-format.md): its two networks.
+  if (const auto* learned = dynamic_cast<const LearnedSystem*>(p.system.get()))
+    system["learned_dynamics"] = {{"drift_matrix", LayersToJson(learned->drift_matrix())},
+                                  {"input_matrix", LayersToJson(learned->input_matrix())}};
   const ClfFormat* clf_format = FindClfFormat(model.clf->kind());
   const ControllerFormat* controller_format = FindControllerFormat(model.controller->kind());
   if (!clf_format)
@@ -56,7 +61,8 @@ Model ModelFromJson(const json& j, const SystemRegistry& registry) {
     root.at("format_version").fail(StrCat("must be ", kModelFormatVersion));
 
   const JsonReader sys = root.at("system");
-  sys.only({"name", "parameters", "state_names", "domain", "input_bounds", "s_star", "u_star"});
+  sys.only({"name", "parameters", "state_names", "domain", "input_bounds", "s_star", "u_star",
+            "learned_dynamics"});
   ParameterValues params;
   if (sys.has("parameters")) {
     const JsonReader pr = sys.at("parameters");
@@ -73,6 +79,17 @@ Model ModelFromJson(const json& j, const SystemRegistry& registry) {
   problem.s_star = sys.has("s_star") ? sys.at("s_star").vector(n) : system->equilibrium_state();
   problem.u_star = sys.has("u_star") ? sys.at("u_star").vector(m) : system->equilibrium_input();
   problem.system = system;
+  if (sys.has("learned_dynamics")) {
+    const JsonReader learned = sys.at("learned_dynamics");
+    learned.only({"drift_matrix", "input_matrix"});
+    try {
+      problem.system = std::make_shared<LearnedSystem>(
+          system, ReadLayers(learned.at("drift_matrix"), n),
+          ReadLayers(learned.at("input_matrix"), n), problem.s_star, problem.u_star);
+    } catch (const InputError& e) {
+      learned.fail(e.what());
+    }
+  }
   problem.Validate();
 
   Model model;

@@ -118,10 +118,12 @@ Mlp::BlockWorkspace<Scalar> Mlp::CreateWorkspace(int max_block) const {
 }
 
 template <typename Scalar>
-void Mlp::Forward(const Eigen::Ref<const Mat>& X, BlockWorkspace<Scalar>& ws) const {
-  const int n = input_dim(), B = static_cast<int>(X.cols());
-  LYAP_DEMAND(X.rows() == n && (n + 1) * B <= ws.A[0].cols());
+void Mlp::Forward(const Eigen::Ref<const Mat>& X, BlockWorkspace<Scalar>& ws,
+                  bool with_jacobian) const {
+  const int n = with_jacobian ? input_dim() : 0, B = static_cast<int>(X.cols());
+  LYAP_DEMAND(X.rows() == input_dim() && (input_dim() + 1) * B <= ws.A[0].cols());
   ws.block = B;
+  ws.tangents = n;
   const int S = (n + 1) * B;
   ws.A[0].leftCols(B) = X.template cast<Scalar>();
   if constexpr (!std::is_same_v<Scalar, double>) {
@@ -161,7 +163,7 @@ template <typename Scalar>
 void Mlp::Backward(
     const std::type_identity_t<Eigen::Ref<const typename BlockWorkspace<Scalar>::MatS>>& A_bar_out,
     BlockWorkspace<Scalar>& ws, Eigen::Ref<Vec> grad) const {
-  const int n = input_dim(), B = ws.block, S = (n + 1) * B;
+  const int n = ws.tangents, B = ws.block, S = (n + 1) * B;
   LYAP_DEMAND(grad.size() == num_parameters() && A_bar_out.cols() == S);
   constexpr bool kDouble = std::is_same_v<Scalar, double>;
   // In double the gradient accumulates in `grad` itself, else in ws.grad first.
@@ -184,6 +186,8 @@ void Mlp::Backward(
     auto Pb = P_bar.topLeftCorner(w, S);
     if (L.activation == Activation::kIdentity) {
       Pb = Ab;
+    } else if (n == 0) {
+      Pb.array() = ws.D1[l].leftCols(B).array() * Ab.array();
     } else {
       ActivationSecondDerivative(L.activation, ws.P[l].leftCols(B), ws.A[l].leftCols(B),
                                  ws.D1[l].leftCols(B), ws.D2[l].leftCols(B));
@@ -213,8 +217,9 @@ void Mlp::Backward(
 
 template Mlp::BlockWorkspace<double> Mlp::CreateWorkspace<double>(int) const;
 template Mlp::BlockWorkspace<float> Mlp::CreateWorkspace<float>(int) const;
-template void Mlp::Forward<double>(const Eigen::Ref<const Mat>&, BlockWorkspace<double>&) const;
-template void Mlp::Forward<float>(const Eigen::Ref<const Mat>&, BlockWorkspace<float>&) const;
+template void Mlp::Forward<double>(const Eigen::Ref<const Mat>&, BlockWorkspace<double>&,
+                                   bool) const;
+template void Mlp::Forward<float>(const Eigen::Ref<const Mat>&, BlockWorkspace<float>&, bool) const;
 template void Mlp::Backward<double>(const Eigen::Ref<const Mat>&, BlockWorkspace<double>&,
                                     Eigen::Ref<Vec>) const;
 template void Mlp::Backward<float>(const Eigen::Ref<const MatF>&, BlockWorkspace<float>&,

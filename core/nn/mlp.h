@@ -86,6 +86,7 @@ class Mlp {
     using MatS = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
     using VecS = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>;
     int block = 0;             // points in the current block
+    int tangents = 0;          // input tangents carried with it: n, or 0 (values only)
     std::vector<MatS> A;       // A_0..A_L, each dim x (n+1)*max_block (A_0: values only)
     std::vector<MatS> P;       // P_1..P_L (index 0 unused)
     std::vector<MatS> D1, D2;  // sigma' (Forward), sigma'' (Backward), width x max_block
@@ -101,15 +102,18 @@ class Mlp {
   BlockWorkspace<Scalar> CreateWorkspace(int max_block) const;
 
   // Forward pass on X (n x B, B <= max_block). Afterwards output(ws) is l x (n+1)B:
-  // columns [0, B) hold phi, columns [jB, (j+1)B) hold d phi / d s_j (j = 1..n).
+  // columns [0, B) hold phi, columns [jB, (j+1)B) hold d phi / d s_j (j = 1..n). With
+  // `with_jacobian` false only phi is computed and output(ws) is l x B (a regression such as
+  // the learned dynamics needs no input derivatives: (n+1) times less work).
   template <typename Scalar>
-  void Forward(const Eigen::Ref<const Mat>& X, BlockWorkspace<Scalar>& ws) const;
+  void Forward(const Eigen::Ref<const Mat>& X, BlockWorkspace<Scalar>& ws,
+               bool with_jacobian = true) const;
   template <typename Scalar>
   auto output(BlockWorkspace<Scalar>& ws) const {
-    return ws.A.back().leftCols((input_dim() + 1) * ws.block);
+    return ws.A.back().leftCols((ws.tangents + 1) * ws.block);
   }
-  // Given the adjoint of output(ws)'s first (n+1)B columns, adds d(loss)/d(theta) to grad
-  // (flat layout). Uses the buffers Forward filled; A_bar_out may alias ws.A_bar.
+  // Given the adjoint of output(ws)'s columns, adds d(loss)/d(theta) to grad (flat layout).
+  // Uses the buffers Forward filled; A_bar_out may alias ws.A_bar.
   template <typename Scalar>
   void Backward(const std::type_identity_t<Eigen::Ref<const typename BlockWorkspace<Scalar>::MatS>>&
                     A_bar_out,
@@ -120,6 +124,11 @@ class Mlp {
   // J give phi's second derivatives, exactly.
   template <typename T>
   void PointForward(const T* x, T* phi, T* J) const;
+  // phi alone (J = nullptr in the same recursion, no tangents carried).
+  template <typename T>
+  void PointValue(const T* x, T* phi) const {
+    PointForward(x, phi, static_cast<T*>(nullptr));
+  }
 
  private:
   // A layer's weights and bias in the workspace's precision: the network's own in double,
@@ -141,7 +150,7 @@ class Mlp {
 
 template <typename T>
 void Mlp::PointForward(const T* x, T* phi, T* J) const {
-  const int n = input_dim();
+  const int n = J == nullptr ? 0 : input_dim();  // tangents carried
   // Values and tangents of the current layer: h (w), t (w x n, column-major).
   const T zero = ConstantLike(x[0], 0.0);
   struct H;
@@ -156,7 +165,7 @@ void Mlp::PointForward(const T* x, T* phi, T* J) const {
   std::vector<T>& t_next = ThreadScratch<T, TangentNext>();
   std::vector<T>& z = ThreadScratch<T, Z>();
   std::vector<T>& dz = ThreadScratch<T, DZ>();
-  h.assign(x, x + n);
+  h.assign(x, x + input_dim());
   t.assign(n * n, zero);
   for (int j = 0; j < n; ++j) t[j + j * n] = ConstantLike(x[0], 1.0);
   for (const DenseLayer& L : layers_) {
@@ -176,7 +185,8 @@ void Mlp::PointForward(const T* x, T* phi, T* J) const {
   }
   const int l = output_dim();
   for (int i = 0; i < l; ++i) phi[i] = h[i];
-  for (int k = 0; k < l * n; ++k) J[k] = t[k];
+  if (J != nullptr)
+    for (int k = 0; k < l * n; ++k) J[k] = t[k];
 }
 
 }  // namespace lyap

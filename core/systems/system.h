@@ -5,6 +5,7 @@
 // member, Dynamics<T>(s, f, g); exact Jacobians then come from forward-mode automatic
 // differentiation of that same code (docs/adding-a-system.md).
 #include <map>
+#include <memory>
 #include <span>
 #include <string>
 #include <vector>
@@ -17,6 +18,12 @@
 namespace lyap {
 
 using ParameterValues = std::map<std::string, double>;
+
+// Scratch of a system's batched evaluation (ControlAffineSystem::EvaluateBlock), one per
+// thread; systems whose Dynamics are cheap per point need none.
+struct SystemBlockWorkspace {
+  virtual ~SystemBlockWorkspace() = default;
+};
 
 class ControlAffineSystem {
  public:
@@ -48,6 +55,30 @@ class ControlAffineSystem {
   virtual void EvaluateInterval(const Interval* s, Interval* f, Interval* g) const = 0;
   // The same over jets: their derivatives enclose Df and Dg over the box (mean-value form).
   virtual void EvaluateIntervalJet(const IntervalJet* s, IntervalJet* f, IntervalJet* g) const = 0;
+
+  // f and g at the columns of S (n x B): F is n x B, G is n*m x B (column c holds the g of
+  // point c, column-major). The default evaluates point by point; a model that batches well
+  // (the learned dynamics: two network passes per block) overrides it. `ws` comes from
+  // CreateBlockWorkspace(B or more) and may be null where that returns null.
+  virtual std::unique_ptr<SystemBlockWorkspace> CreateBlockWorkspace(int /*max_block*/) const {
+    return nullptr;
+  }
+  virtual void EvaluateBlock(const Eigen::Ref<const Mat>& S, Eigen::Ref<Mat> F, Eigen::Ref<Mat> G,
+                             SystemBlockWorkspace* /*ws*/) const {
+    for (long c = 0; c < S.cols(); ++c) Evaluate(S.col(c).data(), F.col(c).data(), G.col(c).data());
+  }
+
+  // Encloses f(s) + g(s) u over the box s, for a fixed input u (m entries): the drift the
+  // closed loop has where the controller gives u*. The default sums the enclosures of f and g;
+  // a model written about its equilibrium overrides it so that the sum is [0, 0] at s*
+  // (core/systems/learned_system.h), which the sound verifier's equilibrium test asks for.
+  virtual void EncloseDriftWithInput(const Interval* s, const double* u, Interval* out) const {
+    const int n = state_dim(), m = input_dim();
+    Interval g[kMaxStateDim * kMaxInputDim];
+    EvaluateInterval(s, out, g);
+    for (int i = 0; i < n; ++i)
+      for (int k = 0; k < m; ++k) out[i] += g[i + k * n] * u[k];
+  }
 
   // Empty when the model is well defined on all of `domain`; otherwise why it is not (e.g. a
   // singularity inside). Problem::Validate calls it; override when the model has one.

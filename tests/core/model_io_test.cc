@@ -6,6 +6,7 @@
 #include "core/io/model_io.h"
 #include "core/io/text_file.h"
 #include "core/math/riccati.h"
+#include "core/systems/learned_system.h"
 #include "tests/test_utilities.h"
 #include "train/loop/initial_controller.h"
 #include "train/loop/trainer.h"
@@ -124,6 +125,35 @@ TEST(ModelIoTest, BadModelsGiveClearErrors) {
                      j["system"]["s_star"] = json::array({1, 0});
                    }),
                    "not an equilibrium");
+}
+
+// A model of learned dynamics round-trips its networks; bad networks are named.
+TEST(ModelIoTest, LearnedDynamicsRoundTripAndBadNetworksAreNamed) {
+  Model m = SosModel("path_following");
+  const int n = 2, m_in = 1;
+  m.problem.system = std::make_shared<LearnedSystem>(
+      m.problem.system, Mlp::Random(n, {5}, n * n, Activation::kTanh, Activation::kIdentity, 1),
+      Mlp::Random(n, {5}, n * m_in, Activation::kTanh, Activation::kIdentity, 2), m.problem.s_star,
+      m.problem.u_star);
+  const json j = ModelToJson(m);
+  ASSERT_TRUE(j["system"].contains("learned_dynamics"));
+  const Model back = ModelFromJson(j, Registry());
+  EXPECT_EQ(ModelToJson(back).dump(), j.dump());
+  ASSERT_NE(dynamic_cast<const LearnedSystem*>(back.problem.system.get()), nullptr);
+  // The true system is the named one; a model without learned dynamics is its own.
+  EXPECT_EQ(TrueSystem(back.problem.system)->name(), "path_following");
+  EXPECT_EQ(dynamic_cast<const LearnedSystem*>(TrueSystem(back.problem.system).get()), nullptr);
+  auto edited = [&](const std::function<void(json&)>& edit) { return Edited(j, edit); };
+  // G must give n x m outputs, A n x n.
+  ExpectModelError(edited([](json& x) {
+                     json& out = x["system"]["learned_dynamics"]["input_matrix"][1];
+                     out["weights"].push_back(out["weights"][0]);
+                     out["bias"].push_back(0.0);
+                   }),
+                   "learned input network");
+  ExpectModelError(edited([](json& x) { x["system"]["learned_dynamics"].erase("drift_matrix"); }),
+                   "drift_matrix");
+  ExpectModelError(edited([](json& x) { x["system"]["learned_dynamics"]["extra"] = 1; }), "extra");
 }
 
 // Strict reading: duplicate and unknown keys are errors naming them, fields that change V have

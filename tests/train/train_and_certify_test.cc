@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include "core/io/model_io.h"
+#include "core/systems/learned_system.h"
 #include "core/systems/system_registry.h"
 #include "train/train_and_certify.h"
 
@@ -118,12 +119,85 @@ TEST(TrainAndCertifyTest, SoftAreaProvesALargerRegionThanShaping) {
   }
 }
 
+// Learned dynamics: the method trains and is certified on the fitted model, and the same V
+// and controller are checked on the true system; the reported true-system verdict is what an
+// independent check of the true system gives.
+TEST(TrainAndCertifyTest, LearnedDynamicsCertifiesOnTheModelAndReportsTheTrueSystem) {
+  const SystemRegistry registry = SystemRegistry::WithBuiltins();
+  const Problem problem = Problem::Default(registry.Create("path_following", {}));
+  const MethodEntry& ours = FindMethod("ours");
+  TrainerOptions options = MethodTrainerOptions(registry.Find("path_following"), ours);
+  SetTrainerOption(options, "dynamics", "learned");
+  options.dynamics_fit.hidden = {64};
+  options.dynamics_fit.samples = 2048;
+  options.dynamics_fit.iterations = 400;
+  options.dynamics_fit.fine_iterations = 200;
+  options.sos.network.hidden = {16, 16};
+  options.sos.network.output_dim = 8;
+  options.verify_spacing = 0.005;
+  options.random_points = 1000;
+  options.sos.grow_epochs = 40;
+  const TrainAndCertifyResult r = TrainAndCertify(problem, ours, options);
+  ASSERT_TRUE(r.dynamics_fit.has_value());
+  EXPECT_LT(r.dynamics_fit->test_rms_error, 0.2);
+  EXPECT_EQ(r.dynamics_fit->iterations, 600);
+  // Trained and certified on the learned model.
+  ASSERT_NE(dynamic_cast<const LearnedSystem*>(r.training.model.problem.system.get()), nullptr);
+  ASSERT_TRUE(r.training.certified) << r.training.stop_reason;
+  ASSERT_TRUE(r.verified);
+  ASSERT_TRUE(r.sound.has_value() && r.sound->proven);
+  const nlohmann::json& d = r.certificate.at("dynamics");
+  EXPECT_EQ(d.at("kind"), "learned");
+  EXPECT_EQ(d.at("margin_b").get<double>(), options.sos.loss.margin_b);
+  EXPECT_GT(d.at("max_grad_v_in_level_set").get<double>(), 0.0);
+  // The true system's verdict, capped at the certified level, as an independent check of
+  // the true system gives it.
+  ASSERT_TRUE(r.true_system.has_value());
+  const double claimed = r.training.certificate.rho_outside_ball;
+  EXPECT_EQ(d.at("true_system").at("claimed_rho").get<double>(), claimed);
+  EXPECT_LE(r.true_system->rho_outside_ball, claimed);
+  Model on_true = r.training.model;
+  on_true.problem.system = problem.system;
+  GridVerifierOptions check = CheckOptions(options, 2, CheckLevel::kDense);
+  check.max_rho = claimed;
+  const GridVerificationSummary independent = GridVerifier(check).Verify(on_true.closed_loop());
+  EXPECT_EQ(independent.rho_outside_ball, r.true_system->rho_outside_ball);
+  EXPECT_EQ(independent.violations, r.true_system->violations);
+  EXPECT_EQ(d.at("true_system").at("whole_claim_holds").get<bool>(),
+            independent.rho_outside_ball >= claimed * (1 - 1e-12));
+  if (r.true_system_sound) {
+    EXPECT_LE(r.true_system_sound->rho, r.true_system->rho_outside_ball);
+  }
+  const std::string text = TrainingReportText(r);
+  EXPECT_NE(text.find("dynamics: LEARNED"), std::string::npos) << text;
+  EXPECT_NE(text.find("on the true system: "), std::string::npos) << text;
+  // model.json keeps the learned model: read back, it evaluates as the one certified.
+  const Model back = ModelFromJson(ModelToJson(r.training.model), registry);
+  const auto* learned = dynamic_cast<const LearnedSystem*>(back.problem.system.get());
+  ASSERT_NE(learned, nullptr);
+  const double s[2] = {0.3, -0.4};
+  double f1[2], g1[2], f2[2], g2[2];
+  r.training.model.problem.system->Evaluate(s, f1, g1);
+  back.problem.system->Evaluate(s, f2, g2);
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_EQ(f1[i], f2[i]);
+    EXPECT_EQ(g1[i], g2[i]);
+  }
+  EXPECT_EQ(ModelHash(back), ModelHash(r.training.model));
+  EXPECT_EQ(TrueSystem(back.problem.system)->name(), "path_following");
+}
+
 TEST(TrainAndCertifyTest, BadOptionsFailBeforeTraining) {
   const SystemRegistry registry = SystemRegistry::WithBuiltins();
   const Problem problem = Problem::Default(registry.Create("pendulum", {}));
   TrainerOptions options;
   options.verify_spacing = -1.0;
   EXPECT_THROW(TrainAndCertify(problem, FindMethod("ours"), options), InputError);
+  TrainerOptions learned;
+  EXPECT_THROW(SetTrainerOption(learned, "dynamics", "guessed"), InputError);
+  learned.dynamics = "learned";
+  learned.dynamics_fit.samples = 2;
+  EXPECT_THROW(TrainAndCertify(problem, FindMethod("ours"), learned), InputError);
 }
 
 }  // namespace

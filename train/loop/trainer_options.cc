@@ -50,6 +50,12 @@ std::vector<int> ParseIntList(const std::string& name, const std::string& text) 
 
 std::string Text(double v) { return StrCat(v); }
 
+std::string IntListText(const std::vector<int>& widths) {
+  std::string s;
+  for (int w : widths) s += (s.empty() ? "" : ",") + std::to_string(w);
+  return s;
+}
+
 // Options are reached through an accessor returning a reference to the field, so nested
 // fields (loss.*, network.*) work like top-level ones.
 template <typename Access>
@@ -91,11 +97,7 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
        [](TrainerOptions& o, const std::string& t) {
          o.sos.network.hidden = ParseIntList("hidden", t);
        },
-       [](const TrainerOptions& o) {
-         std::string s;
-         for (int w : o.sos.network.hidden) s += (s.empty() ? "" : ",") + std::to_string(w);
-         return s;
-       }},
+       [](const TrainerOptions& o) { return IntListText(o.sos.network.hidden); }},
       Integer("output_dim", "output dimension l of phi", LYAP_FIELD(sos.network.output_dim)),
       {"activation", "hidden activation of phi (tanh, softplus, relu, identity)",
        [](TrainerOptions& o, const std::string& t) {
@@ -211,6 +213,33 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
            LYAP_FIELD(verify_spacing)),
       Integer("random_points", "uniform random points checked with the dense grid",
               LYAP_FIELD(random_points)),
+      {"dynamics", "dynamics trained on: true (the system) or learned (fitted MLPs)",
+       [](TrainerOptions& o, const std::string& t) {
+         if (t != "true" && t != "learned")
+           throw InputError("option dynamics must be true or learned, is '" + t + "'");
+         o.dynamics = t;
+       },
+       [](const TrainerOptions& o) { return o.dynamics; }},
+      {"dynamics_hidden", "learned dynamics: hidden widths of each network, comma-separated",
+       [](TrainerOptions& o, const std::string& t) {
+         o.dynamics_fit.hidden = ParseIntList("dynamics_hidden", t);
+       },
+       [](const TrainerOptions& o) { return IntListText(o.dynamics_fit.hidden); }},
+      Integer("dynamics_samples", "learned dynamics: training samples (Halton)",
+              LYAP_FIELD(dynamics_fit.samples)),
+      Integer("dynamics_test_samples", "learned dynamics: held-out samples for the errors",
+              LYAP_FIELD(dynamics_fit.test_samples)),
+      Integer("dynamics_iterations", "learned dynamics: Adam steps at dynamics_lr",
+              LYAP_FIELD(dynamics_fit.iterations)),
+      Real("dynamics_lr", "learned dynamics: Adam learning rate", LYAP_FIELD(dynamics_fit.lr)),
+      Integer("dynamics_fine_iterations", "learned dynamics: further steps at dynamics_fine_lr",
+              LYAP_FIELD(dynamics_fit.fine_iterations)),
+      Real("dynamics_fine_lr", "learned dynamics: learning rate of the further steps",
+           LYAP_FIELD(dynamics_fit.fine_lr)),
+      Real("dynamics_margin", "learned dynamics: sample box widening, share of half-widths",
+           LYAP_FIELD(dynamics_fit.margin)),
+      Real("dynamics_noise", "learned dynamics: std of noise added to the measured s'",
+           LYAP_FIELD(dynamics_fit.noise)),
       {"sampling", "training and check sets: grid, points (Halton + sampled check), auto",
        [](TrainerOptions& o, const std::string& t) {
          ValidateSampling(t);
@@ -328,6 +357,9 @@ void TrainerOptions::Validate() const {
   if (max_train_counterexamples < 0 || sos.batch_size < 0 || random_points < 0)
     throw InputError("options max_train_counterexamples, batch_size, random_points must be >= 0");
   ValidateSampling(sampling);
+  if (dynamics != "true" && dynamics != "learned")
+    throw InputError("option dynamics must be true or learned, is '" + dynamics + "'");
+  dynamics_fit.Validate();
   ValidateShapeTarget(sos.loss.shape_target);
   ValidateRoaObjective(sos.roa_objective);
   ValidateSoftArea(sos.loss);

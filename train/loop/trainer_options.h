@@ -12,6 +12,7 @@
 #include "core/clf/sos_clf.h"
 #include "core/math/box.h"
 #include "core/model/model.h"
+#include "train/dynamics/dynamics_fit.h"
 #include "train/loop/baseline_loop_options.h"
 #include "train/loop/sos_trainer_options.h"
 #include "train/losses/clf_loss.h"
@@ -36,6 +37,13 @@ struct TrainerOptions {
   // SOS trainer's geometric shaping (its phase-1 loss; ClfLossOptions::shaping is set from
   // this), NLC's and ULC's circle-tuning term (off: w_tune = 0). On by default.
   bool shaping = true;
+
+  // The dynamics training uses: "true" (the problem's system) or "learned" (two MLPs fitted
+  // to sampled transitions of it first, train/dynamics/dynamics_fit.h; the certificate is then
+  // about the learned model, and the true system's verdict is reported beside it). ULC's
+  // default, as in its code; available to every method.
+  std::string dynamics = "true";
+  DynamicsFitOptions dynamics_fit;
 
   // lyap's own trainer (the paper's method: ours, ours-t, ours-l).
   SosTrainerOptions sos;

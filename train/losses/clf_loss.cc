@@ -185,16 +185,18 @@ LossTerms ClfLoss::Evaluate(const SosClf& clf, const Controller& controller, con
     PointTerms pt;
     ControlPartials partials;
     InputBuffer u1(m), dL_dc(m);
+    ClosedLoop::DynamicsWorkspace dyn = loop.CreateDynamicsWorkspace(B);
 #pragma omp for schedule(dynamic, 1)
     for (long blk = 0; blk < num_blocks; ++blk) {
       const long first = blk * B;
       const int count = static_cast<int>(std::min<long>(B, N - first));
       const auto S = points.middleCols(first, count);
       clf.Evaluate(S, V.head(count), grad_V.leftCols(count), *ws);
+      loop.EvaluateDynamicsBlock(S, dyn);
       BlockResult& r = results[blk];
       for (int c = 0; c < count; ++c) {
-        loop.EvaluatePoint(S.col(c).data(), grad_V.col(c).data(), pt,
-                           gradient ? &partials : nullptr);
+        loop.EvaluatePointWithDynamics(S.col(c).data(), dyn.F.col(c).data(), dyn.G.col(c).data(),
+                                       grad_V.col(c).data(), pt, gradient ? &partials : nullptr);
         // Lyapunov risk.
         const double alpha = options_.decay_rate;
         const double excess = std::max(pt.V_dot + alpha * V[c] + options_.margin_b, 0.0);

@@ -29,6 +29,7 @@ LsnncLossTerms LsnncLoss::Evaluate(const NetworkClf& clf, const NetworkControlle
   PointTerms pt;
   StateBuffer ds(n), F(n);
   InputBuffer unclipped(m);
+  ClosedLoop::DynamicsWorkspace dyn = loop.CreateDynamicsWorkspace(kBlock);
   bool inside[kMaxInputDim];
   const double N = static_cast<double>(points.cols());
   int64_t active = 0;
@@ -36,9 +37,11 @@ LsnncLossTerms LsnncLoss::Evaluate(const NetworkClf& clf, const NetworkControlle
     const int B = static_cast<int>(std::min<long>(kBlock, points.cols() - first));
     const auto S = points.middleCols(first, B);
     clf.Evaluate(S, V.head(B), grad_V.leftCols(B), *ws);
+    loop.EvaluateDynamicsBlock(S, dyn);
     psi_bar.leftCols((n + 1) * B).setZero();
     for (int j = 0; j < B; ++j) {
-      loop.EvaluatePoint(S.col(j).data(), grad_V.col(j).data(), pt);
+      loop.EvaluatePointWithDynamics(S.col(j).data(), dyn.F.col(j).data(), dyn.G.col(j).data(),
+                                     grad_V.col(j).data(), pt);
       ds = S.col(j) - problem_.s_star;
       F = pt.f_tilde + pt.g * pt.u_tilde;  // f + g u
       const double v = V[j], v_dot = pt.V_dot;

@@ -26,6 +26,7 @@ NlcLossTerms NlcLoss::Evaluate(const NetworkClf& clf, const GainController& cont
   PointTerms pt;
   StateBuffer ds(n), F(n);
   InputBuffer slope(m);
+  ClosedLoop::DynamicsWorkspace dyn = loop.CreateDynamicsWorkspace(kBlock);
   const double N = static_cast<double>(points.cols());
   // The samples' gradient norm G first: each point's adjoint of grad V needs it.
   double G = 0.0;
@@ -43,8 +44,10 @@ NlcLossTerms NlcLoss::Evaluate(const NetworkClf& clf, const GainController& cont
     const int B = static_cast<int>(std::min<long>(kBlock, points.cols() - first));
     const auto S = points.middleCols(first, B);
     clf.Evaluate(S, V.head(B), grad_V.leftCols(B), *ws);
+    loop.EvaluateDynamicsBlock(S, dyn);
     for (int j = 0; j < B; ++j) {
-      loop.EvaluatePoint(S.col(j).data(), grad_V.col(j).data(), pt);
+      loop.EvaluatePointWithDynamics(S.col(j).data(), dyn.F.col(j).data(), dyn.G.col(j).data(),
+                                     grad_V.col(j).data(), pt);
       ds = S.col(j) - problem_.s_star;
       F = pt.f_tilde + pt.g * pt.u_tilde;  // f + g u
       const double v = V[j], v_dot = pt.V_dot, r = ds.norm();

@@ -65,6 +65,10 @@ Settings Ball(const char* radius) { return {{"overlooked_radius", radius}}; }
 // k = 0.1.
 Settings FixedGainLogTerm() { return {{"k", "0.1"}}; }
 
+double NlcMargin(const TrainerOptions& o) { return o.nlc.loss.vdot_margin; }
+// LSNNC asks V' <= -decay V: no constant margin.
+double NoMargin(const TrainerOptions&) { return 0.0; }
+
 }  // namespace
 
 const std::vector<MethodEntry>& Methods() {
@@ -100,25 +104,34 @@ const std::vector<MethodEntry>& Methods() {
        /*trains=*/true,
        /*has_shaping_term=*/true,
        PerSystem{{"pendulum", Join(NlcRisk("1.5", "0.5", "2.2", "6", "1"), Ball("0.2"))},
-                 {"path_following", Join(NlcRisk("2", "0.8", "1.5", "1", "1.2"), Ball("0.1"))}}},
+                 {"path_following", Join(NlcRisk("2", "0.8", "1.5", "1", "1.2"), Ball("0.1"))}},
+       NlcMargin},
       {"ulc",
-       "unknown Lyapunov control (Zhou et al. 2022): as nlc with a trained tanh-LQR controller",
-       NlcLoop(Settings{{"controller", "tanh_lqr"}}), TrainNlc,
+       "unknown Lyapunov control (Zhou et al. 2022): as nlc with a trained tanh-LQR controller, "
+       "on dynamics learned from samples (dynamics=true: on the system itself)",
+       NlcLoop(Settings{{"controller", "tanh_lqr"}, {"dynamics", "learned"}}), TrainNlc,
        /*trains=*/true,
        /*has_shaping_term=*/true,
        PerSystem{{"pendulum", Join(Join(NlcRisk("1.5", "0.2", "2.2", "6", "1"), Ball("0.2")),
                                    Settings{{"baseline_max_epochs", "3000"}})},
                  {"path_following",
                   Join(Join(NlcRisk("1.2", "0.2", "0.5", "1", "1.2"), Ball("0.1")),
-                       Settings{{"nlc_w_positive", "0"}, {"nlc_w_grad_samples", "1e-4"}})}}},
+                       Settings{{"nlc_w_positive", "0"}, {"nlc_w_grad_samples", "1e-4"}})}},
+       NlcMargin},
       {"lsnnc",
        "Lyapunov-stable neural network control (Dai et al. 2021): ReLU networks for V and u",
        {},
        TrainLsnnc,
        /*trains=*/true,
-       /*has_shaping_term=*/false},
+       /*has_shaping_term=*/false,
+       {},
+       NoMargin},
   };
   return methods;
+}
+
+double DecreaseMargin(const MethodEntry& method, const TrainerOptions& options) {
+  return method.decrease_margin ? method.decrease_margin(options) : options.sos.loss.margin_b;
 }
 
 const MethodEntry& FindMethod(const std::string& name) {

@@ -37,7 +37,12 @@ struct MethodEntry {
   // system where it has one (docs/methods.md gives the source of every number).
   std::vector<std::pair<std::string, std::vector<std::pair<std::string, std::string>>>>
       system_options = {};
+  // The b of the decrease its loss asks for (V' < -b), which is what must absorb a learned
+  // model's error (TrainerOptions::dynamics); empty: the SOS loss's margin_b.
+  std::function<double(const TrainerOptions&)> decrease_margin = nullptr;
 };
+// MethodEntry::decrease_margin resolved.
+double DecreaseMargin(const MethodEntry& method, const TrainerOptions& options);
 
 const std::vector<MethodEntry>& Methods();
 // Throws InputError naming the known methods.

@@ -53,16 +53,15 @@ void SecondOrderTerms(const ClosedLoop& loop, LocalCertificate& out) {
 // (core/control/controller.h).
 bool CheckEquilibrium(const ClosedLoop& loop, std::string& note) {
   const Problem& p = loop.problem();
-  const int n = p.n(), m = p.m();
+  const int n = p.n();
   if (!loop.clf().GradientVanishesAtEquilibrium()) {
     note = StrCat("grad V(s*) = 0 is not known for the '", loop.clf().kind(), "' CLF");
     return false;
   }
-  Interval s[kMaxStateDim], f[kMaxStateDim], g[kMaxStateDim * kMaxInputDim];
+  Interval s[kMaxStateDim], f[kMaxStateDim];
   for (int j = 0; j < n; ++j) s[j] = Interval(p.s_star[j]);
-  p.system->EvaluateInterval(s, f, g);
+  p.system->EncloseDriftWithInput(s, p.u_star.data(), f);
   for (int i = 0; i < n; ++i) {
-    for (int k = 0; k < m; ++k) f[i] += g[i + k * n] * p.u_star[k];
     if (!(f[i].lo == 0.0 && f[i].hi == 0.0)) {
       note = StrCat("f(s*) + g(s*) u* is not shown to be 0: component ", i, " encloses [", f[i].lo,
                     ", ", f[i].hi, "]; s* may not be an equilibrium of the closed loop");
