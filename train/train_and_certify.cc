@@ -245,10 +245,12 @@ class CertifiedTraining {
 
 namespace {
 
-// The largest |grad V| over `samples` uniform points of Omega inside {V <= rho}: with the
-// fit's largest error e, |V'_true - V'_learned| <= |grad V| e wherever the error is at most e,
-// which the margin b is meant to cover. An estimate from samples, not a bound.
-double MaxGradientInLevelSet(const Model& model, double rho, int64_t samples, uint64_t seed) {
+// The largest |grad V| over `samples` uniform points of Omega in the region a claim covers
+// (`inside`): with the fit's largest error e, |V'_true - V'_learned| <= |grad V| e wherever
+// the error is at most e, which the margin b is meant to cover. An estimate from samples, not
+// a bound.
+double MaxGradientIn(const Model& model, const std::function<bool(const Vec& s, double V)>& inside,
+                     int64_t samples, uint64_t seed) {
   const Problem& p = model.problem;
   const int n = p.n();
   constexpr int kBlock = 256;
@@ -261,7 +263,7 @@ double MaxGradientInLevelSet(const Model& model, double rho, int64_t samples, ui
     for (int c = 0; c < B; ++c) UniformPointInBox(p.domain, seed, first + c, S.col(c).data());
     model.clf->Evaluate(S.leftCols(B), V.head(B), grad.leftCols(B), *ws);
     for (int c = 0; c < B; ++c)
-      if (V[c] <= rho) best = std::max(best, grad.col(c).norm());
+      if (inside(S.col(c), V[c])) best = std::max(best, grad.col(c).norm());
   }
   return best;
 }
@@ -277,6 +279,9 @@ void CheckOnTrueSystem(TrainAndCertifyResult& r, const MethodEntry& method,
   GridVerifierOptions check = CheckOptions(options, on_true.problem.n(), CheckLevel::kDense);
   check.threads = static_cast<int>(options.threads);
   check.cancel = cancel;
+  // The claim's own terms: its ball and, for nlc/ulc, their disc.
+  check.overlooked_radius = t.certificate.overlooked_radius;
+  check.disc_outer_radius = t.certificate.disc_outer_radius;
   if (claimed > 0.0) check.max_rho = claimed;
   r.true_system = GridVerifier(check).Verify(on_true.closed_loop());
   const GridVerificationSummary& v = *r.true_system;
@@ -299,8 +304,22 @@ void CheckOnTrueSystem(TrainAndCertifyResult& r, const MethodEntry& method,
   }
   const DynamicsFitReport& fit = *r.dynamics_fit;
   const double b = DecreaseMargin(method, options);
-  const double M =
-      claimed > 0.0 ? MaxGradientInLevelSet(t.model, claimed, 20000, options.seed) : 0.0;
+  // The region the claim covers: {V <= rho}, or the disc of a method whose own criterion
+  // is checked there (nlc, ulc) when it claims no level.
+  const Vec& s_star = t.model.problem.s_star;
+  const double r_in = t.certificate.overlooked_radius, r_out = t.certificate.disc_outer_radius;
+  std::string region = "{V <= rho}";
+  std::function<bool(const Vec&, double)> inside = [claimed](const Vec&, double V) {
+    return V <= claimed;
+  };
+  if (!(claimed > 0.0) && r_out > 0.0) {
+    region = "the method's disc";
+    inside = [&](const Vec& x, double) {
+      const double r = (x - s_star).norm();
+      return r >= r_in && r <= r_out;
+    };
+  }
+  const double M = MaxGradientIn(t.model, inside, 20000, options.seed);
   nlohmann::json true_json = {
       {"checked", v.verifier == "grid" ? "the dense grid (and its random points), capped at the "
                                          "certified level"
@@ -330,11 +349,13 @@ void CheckOnTrueSystem(TrainAndCertifyResult& r, const MethodEntry& method,
        "system.learned_dynamics); true_system is the same V and controller on the system itself"},
       {"fit", ToJson(fit)},
       {"margin_b", b},
-      {"max_grad_v_in_level_set", M},
+      {"max_grad_v", M},
+      {"max_grad_v_region", region},
       {"grad_v_times_max_error", M * fit.test_max_error},
       {"margin_note",
-       "max |grad V| over 20000 uniform points of {V <= rho} times the largest held-out error: "
-       "an estimate of how far V' may differ between the models, not a bound"},
+       "max |grad V| over 20000 uniform points of Omega in max_grad_v_region times the largest "
+       "held-out error: an estimate of how far V' may differ between the models there, not a "
+       "bound"},
       {"true_system", true_json}};
 }
 

@@ -149,7 +149,8 @@ TEST(TrainAndCertifyTest, LearnedDynamicsCertifiesOnTheModelAndReportsTheTrueSys
   const nlohmann::json& d = r.certificate.at("dynamics");
   EXPECT_EQ(d.at("kind"), "learned");
   EXPECT_EQ(d.at("margin_b").get<double>(), options.sos.loss.margin_b);
-  EXPECT_GT(d.at("max_grad_v_in_level_set").get<double>(), 0.0);
+  EXPECT_GT(d.at("max_grad_v").get<double>(), 0.0);
+  EXPECT_EQ(d.at("max_grad_v_region"), "{V <= rho}");
   // The true system's verdict, capped at the certified level, as an independent check of
   // the true system gives it.
   ASSERT_TRUE(r.true_system.has_value());
@@ -185,6 +186,35 @@ TEST(TrainAndCertifyTest, LearnedDynamicsCertifiesOnTheModelAndReportsTheTrueSys
   }
   EXPECT_EQ(ModelHash(back), ModelHash(r.training.model));
   EXPECT_EQ(TrueSystem(back.problem.system)->name(), "path_following");
+}
+
+// ULC as its code runs it: on learned dynamics by default; a short run meets its own criterion
+// (the disc) on the learned model, and the same criterion is stated for the true system.
+TEST(TrainAndCertifyTest, UlcTrainsOnLearnedDynamicsAndStatesTheTrueSystemsCriterion) {
+  const SystemRegistry registry = SystemRegistry::WithBuiltins();
+  const Problem problem = Problem::Default(registry.Create("path_following", {}));
+  const MethodEntry& ulc = FindMethod("ulc");
+  TrainerOptions options = MethodTrainerOptions(registry.Find("path_following"), ulc);
+  ASSERT_EQ(options.dynamics, "learned");
+  options.dynamics_fit.hidden = {64};
+  options.dynamics_fit.samples = 2048;
+  options.dynamics_fit.iterations = 400;
+  options.dynamics_fit.fine_iterations = 200;
+  options.verify_spacing = 0.005;
+  TrainAndCertifyOptions certify;
+  certify.sound = false;
+  const TrainAndCertifyResult r = TrainAndCertify(problem, ulc, options, certify);
+  ASSERT_TRUE(r.dynamics_fit && r.true_system);
+  EXPECT_TRUE(r.training.certificate.disc_verified) << r.training.stop_reason;
+  EXPECT_GT(r.true_system->disc_outer_radius, 0.0);
+  const nlohmann::json& d = r.certificate.at("dynamics");
+  EXPECT_EQ(d.at("margin_b").get<double>(), options.nlc.loss.vdot_margin);
+  EXPECT_EQ(d.at("true_system").at("disc_verified").get<bool>(), r.true_system->disc_verified);
+  if (!(r.training.certificate.rho_outside_ball > 0.0)) {
+    EXPECT_EQ(d.at("max_grad_v_region"), "the method's disc");
+  }
+  EXPECT_GT(d.at("max_grad_v").get<double>(), 0.0);
+  EXPECT_NE(TrainingReportText(r).find("the method's own criterion (its disc)"), std::string::npos);
 }
 
 TEST(TrainAndCertifyTest, BadOptionsFailBeforeTraining) {
