@@ -501,6 +501,40 @@ TEST_F(CliTest, MethodsRecordThemselves) {
   EXPECT_EQ(cert["holds_only_outside_ball"], false);
 }
 
+// --dynamics learned end to end: trained and certified on the fitted model, the true system's
+// verdict beside it; verify and simulate use the saved model or, with --dynamics true, the
+// system it was learned from.
+TEST_F(CliTest, LearnedDynamicsThroughTheCommandLine) {
+  const std::string dir = Path("learned");
+  const Result r =
+      RunLyap(std::string("train --system path_following --dynamics learned") + kCoarse +
+              " --set dynamics_hidden=32 --set dynamics_samples=1024 --set dynamics_iterations=300"
+              " --set dynamics_fine_iterations=100 --out " +
+              dir);
+  ASSERT_TRUE(r.code == 0 || r.code == 3) << r.output;
+  EXPECT_NE(r.output.find("dynamics: LEARNED"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("on the true system: "), std::string::npos) << r.output;
+  const auto model = nlohmann::json::parse(Read(dir + "/model.json"));
+  EXPECT_TRUE(model["system"].contains("learned_dynamics"));
+  const auto cert = nlohmann::json::parse(Read(dir + "/certificate.json"));
+  EXPECT_EQ(cert["dynamics"]["kind"], "learned");
+  EXPECT_EQ(cert["settings"]["dynamics"], "learned");
+  EXPECT_TRUE(cert["dynamics"]["true_system"].contains("rho"));
+  for (const char* dynamics : {"model", "true"}) {
+    const Result v = RunLyap("verify " + dir + "/model.json --dynamics " + dynamics + " --out " +
+                             Path(std::string("v_") + dynamics + ".json"));
+    EXPECT_TRUE(v.code == 0 || v.code == 3) << dynamics << "\n" << v.output;
+    const Result s = RunLyap("simulate " + dir + "/model.json --dynamics " + dynamics +
+                             " --n 5 --quiet --out " + Path(std::string("sim_") + dynamics));
+    EXPECT_TRUE(s.code == 0 || s.code == 3 || s.code == 4) << dynamics << "\n" << s.output;
+  }
+  const auto on_true = nlohmann::json::parse(Read(Path("v_true.json")));
+  EXPECT_EQ(on_true["settings"]["dynamics"], "true (the system the model was learned from)");
+  ExpectError(RunLyap("train --system pendulum --dynamics guessed --out " + Path("x")),
+              "--dynamics");
+  ExpectError(RunLyap("verify " + dir + "/model.json --dynamics learned"), "--dynamics");
+}
+
 // A trajectory that starts in the claimed region and does not converge contradicts it, loudly.
 TEST_F(CliTest, SimulationContradictsAFalseRegion) {
   WriteFile("bad.json", R"({"system": {"name": "pendulum"},
