@@ -265,6 +265,18 @@ inline void ActivationAt(Activation a, const Interval& z, Interval& y, Interval&
       y = {std::max(z.lo, 0.0), std::max(z.hi, 0.0)};
       slope = z.lo > 0.0 ? Interval(1.0) : z.hi < 0.0 ? Interval(0.0) : Interval(0.0, 1.0);
       return;
+    case Activation::kLeakyRelu: {
+      // Monotone: the ends map to the ends; kLeakySlope z is rounded outward.
+      auto leaky = [](double t, bool up) {
+        if (t >= 0.0) return t;
+        return up ? Up(kLeakySlope * t) : Down(kLeakySlope * t);
+      };
+      y = {leaky(z.lo, false), leaky(z.hi, true)};
+      slope = z.lo > 0.0   ? Interval(1.0)
+              : z.hi < 0.0 ? Interval(kLeakySlope)
+                           : Interval(kLeakySlope, 1.0);
+      return;
+    }
     case Activation::kSoftplus:
       y = Monotone(z, [](double t) {
         return t > 0.0 ? t + std::log1p(std::exp(-t)) : std::log1p(std::exp(t));

@@ -146,7 +146,8 @@ inline void ActivationAt(Activation a, const IntervalJet& z, IntervalJet& y, Int
     case Activation::kTanh:
       slope = ChainRule(sv, -2.0 * yv * sv, z);  // sigma'' = -2 tanh tanh'
       return;
-    case Activation::kRelu: {
+    case Activation::kRelu:
+    case Activation::kLeakyRelu: {
       const bool smooth = z.v.lo > 0.0 || z.v.hi < 0.0;
       const double inf = std::numeric_limits<double>::infinity();
       slope = ChainRule(sv, smooth ? Interval(0.0) : Interval(-inf, inf), z);

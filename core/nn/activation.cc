@@ -12,6 +12,8 @@ std::string ToString(Activation a) {
       return "tanh";
     case Activation::kRelu:
       return "relu";
+    case Activation::kLeakyRelu:
+      return "leaky_relu";
     case Activation::kSoftplus:
       return "softplus";
     case Activation::kIdentity:
@@ -21,10 +23,11 @@ std::string ToString(Activation a) {
 }
 
 Activation ActivationFromString(const std::string& name) {
-  for (Activation a :
-       {Activation::kTanh, Activation::kRelu, Activation::kSoftplus, Activation::kIdentity})
+  for (Activation a : {Activation::kTanh, Activation::kRelu, Activation::kLeakyRelu,
+                       Activation::kSoftplus, Activation::kIdentity})
     if (ToString(a) == name) return a;
-  throw InputError("unknown activation '" + name + "'; valid: tanh, relu, softplus, identity");
+  throw InputError("unknown activation '" + name +
+                   "'; valid: tanh, relu, leaky_relu, softplus, identity");
 }
 
 namespace {
@@ -43,6 +46,9 @@ void ApplyActivationT(Activation a, const Eigen::Ref<const M>& z, Eigen::Ref<M> 
       break;
     case Activation::kRelu:
       y.array() = Z.max(S(0));
+      break;
+    case Activation::kLeakyRelu:
+      y.array() = Z.max(S(kLeakySlope) * Z);
       break;
     // log(1 + e^z) = max(z,0) + log1p(e^-|z|), stable for large |z|.
     case Activation::kSoftplus:
@@ -66,6 +72,10 @@ void ApplyActivationT(Activation a, const Eigen::Ref<const M>& z, Eigen::Ref<M> 
     case Activation::kRelu:
       d1.array() = (z.array() > S(0)).template cast<S>();
       break;
+    case Activation::kLeakyRelu:
+      // 1 above 0, kLeakySlope below: slope + (1 - slope) [z > 0].
+      d1.array() = S(kLeakySlope) + S(1.0 - kLeakySlope) * (z.array() > S(0)).template cast<S>();
+      break;
     case Activation::kSoftplus:
       d1.array() = S(1) / (S(1) + (-z.array()).exp());
       break;
@@ -87,6 +97,7 @@ void ActivationSecondDerivativeT(Activation a, const Eigen::Ref<const M>& y,
       d2.array() = d1.array() * (S(1) - d1.array());
       break;
     case Activation::kRelu:
+    case Activation::kLeakyRelu:
     case Activation::kIdentity:
       d2.setZero();
       break;

@@ -8,7 +8,11 @@
 
 namespace lyap {
 
-enum class Activation { kTanh, kRelu, kSoftplus, kIdentity };
+enum class Activation { kTanh, kRelu, kLeakyRelu, kSoftplus, kIdentity };
+
+// The negative-side slope of kLeakyRelu, sigma(z) = max(z, kLeakySlope z): 0.1, the value of
+// LSNNC's Lyapunov networks (docs/methods.md).
+inline constexpr double kLeakySlope = 0.1;
 
 std::string ToString(Activation a);
 // Throws InputError listing the valid names.
@@ -48,6 +52,10 @@ void ActivationAt(Activation a, const T& z, T& y, T& slope) {
     case Activation::kRelu:
       y = ValueOf(z) > 0.0 ? z : ConstantLike(z, 0.0);
       slope = ConstantLike(z, ValueOf(z) > 0.0 ? 1.0 : 0.0);
+      return;
+    case Activation::kLeakyRelu:
+      y = ValueOf(z) > 0.0 ? z : kLeakySlope * z;
+      slope = ConstantLike(z, ValueOf(z) > 0.0 ? 1.0 : kLeakySlope);
       return;
     case Activation::kSoftplus:
       y = (ValueOf(z) > 0.0 ? z : ConstantLike(z, 0.0)) + log(1.0 + exp(-abs(z)));

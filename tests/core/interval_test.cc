@@ -104,7 +104,7 @@ TEST(IntervalTest, PointArithmeticKeepsExactResultsExact) {
 
 // V, grad V, a = grad V . f_tilde and c = g^T grad V over random boxes of several sizes hold
 // the point values at points of the box, for the SOS CLF on both built-in systems, the
-// quadratic CLF and the network CLFs (tanh and ReLU with the l1 term).
+// quadratic CLF and the network CLFs (tanh, and ReLU and leaky ReLU with the l1 term).
 TEST(IntervalTest, BoxEnclosuresHoldThePointValues) {
   const SystemRegistry registry = SystemRegistry::WithBuiltins();
   std::mt19937_64 rng(2);
@@ -123,6 +123,9 @@ TEST(IntervalTest, BoxEnclosuresHoldThePointValues) {
         Mlp::Random(2, {6}, 1, Activation::kTanh, Activation::kTanh, 4)));
     clfs.push_back(std::make_unique<NetworkClf>(
         Mlp::Random(2, {8, 8}, 1, Activation::kRelu, Activation::kIdentity, 5), true, 0.1,
+        p.s_star));
+    clfs.push_back(std::make_unique<NetworkClf>(
+        Mlp::Random(2, {8, 8, 6}, 1, Activation::kLeakyRelu, Activation::kIdentity, 6), true, 0.8,
         p.s_star));
     const LqrController zero(Mat::Zero(1, 2), p.input_bounds, p.u_star);
     for (const auto& clf : clfs) {
@@ -182,7 +185,7 @@ TEST(IntervalTest, BoxEnclosuresHoldThePointValues) {
       }
     }
   }
-  EXPECT_EQ(boxes, 2 * 4 * 4 * 30);
+  EXPECT_EQ(boxes, 2 * 5 * 4 * 30);  // systems x CLFs x box sizes x trials
   EXPECT_LT(width_mean_value, 0.5 * width_natural);
 }
 

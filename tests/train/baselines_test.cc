@@ -105,7 +105,7 @@ TEST(BaselinesTest, LsnncLossGradientMatchesFiniteDifferences) {
   std::mt19937_64 rng(9);
   Mat points(2, 50);
   for (int c = 0; c < points.cols(); ++c) points.col(c) = testing::RandomPoint(p.domain, rng);
-  for (const Activation act : {Activation::kSoftplus, Activation::kRelu}) {
+  for (const Activation act : {Activation::kSoftplus, Activation::kRelu, Activation::kLeakyRelu}) {
     NetworkClf clf(Mlp::Random(2, {8, 8}, 1, act, Activation::kIdentity, 3), true, 0.1, p.s_star);
     NetworkController u(Mlp::Random(2, {8}, 1, act, Activation::kIdentity, 4), p.input_bounds,
                         p.s_star, p.u_star);

@@ -186,6 +186,14 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
               "counterexamples",
               LYAP_FIELD(baseline.attempts)),
       Integer("nlc_hidden", "nlc/ulc: hidden tanh units of V", LYAP_FIELD(nlc.hidden)),
+      {"lsnnc_activation", "lsnnc: activation of V and the controller, relu or leaky_relu",
+       [](TrainerOptions& o, const std::string& t) {
+         const Activation a = ActivationFromString(t);
+         if (a != Activation::kRelu && a != Activation::kLeakyRelu)
+           throw InputError("option lsnnc_activation must be relu or leaky_relu, is '" + t + "'");
+         o.lsnnc.activation = a;
+       },
+       [](const TrainerOptions& o) { return ToString(o.lsnnc.activation); }},
       Integer("lsnnc_width",
               "lsnnc: width of the two hidden ReLU layers of V and of the controller",
               LYAP_FIELD(lsnnc.width)),

@@ -7,12 +7,15 @@
 // V, grad V and the unclipped inputs).
 #include "core/clf/network_clf.h"
 #include "core/control/network_controller.h"
+#include "core/nn/activation.h"
 #include "core/systems/problem.h"
 
 namespace lyap {
 
 struct LsnncOptions {
-  int width = 16;            // two hidden ReLU layers of this width, for V and for the controller
+  int width = 16;  // two hidden ReLU layers of this width, for V and for the controller
+  // Their activation: relu, or leaky_relu (slope 0.1 below 0, LSNNC's code).
+  Activation activation = Activation::kRelu;
   double lambda = 0.1;       // weight of |s - s*|_1 in V (R = I)
   double decay = 0.01;       // V' <= -decay V
   double positivity = 0.01;  // V >= positivity |s - s*|_1

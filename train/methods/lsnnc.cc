@@ -12,10 +12,11 @@ TrainResult TrainLsnnc(const Problem& problem, const TrainerOptions& options,
                        const std::atomic<bool>* cancel) {
   options.Validate();
   const int n = problem.n(), m = problem.m(), w = options.lsnnc.width;
-  NetworkClf clf(Mlp::Random(n, {w, w}, 1, Activation::kRelu, Activation::kIdentity, options.seed),
-                 /*subtract_at_equilibrium=*/true, options.lsnnc.lambda, problem.s_star);
+  NetworkClf clf(
+      Mlp::Random(n, {w, w}, 1, options.lsnnc.activation, Activation::kIdentity, options.seed),
+      /*subtract_at_equilibrium=*/true, options.lsnnc.lambda, problem.s_star);
   NetworkController controller(
-      Mlp::Random(n, {w, w}, m, Activation::kRelu, Activation::kIdentity, options.seed + 1),
+      Mlp::Random(n, {w, w}, m, options.lsnnc.activation, Activation::kIdentity, options.seed + 1),
       problem.input_bounds, problem.s_star, problem.u_star);
   const LsnncLoss loss(options.lsnnc, problem);
   const int P = clf.num_parameters(), Q = controller.num_parameters();
