@@ -30,6 +30,12 @@ std::string UtcNow() {
   return buf;
 }
 
+// The method's own criterion on a dense check: NLC's disc where the method checks one, else
+// the whole domain outside the ball.
+bool OwnVerified(const GridVerificationSummary& c) {
+  return c.disc_outer_radius > 0 ? c.disc_verified : c.domain_verified_outside_ball;
+}
+
 // What was established, in the terms of the report (docs/benchmarks.md): the paper's success
 // is its stop rule met in training and the returned model's claim holding on the dense grid;
 // a method that trains nothing (lqr) has no stop rule, so its claim alone decides. A proof
@@ -63,41 +69,36 @@ json OutcomeJson(const TrainAndCertifyResult& r, bool trains, double proven_area
                 {"fit_max_error", r.dynamics_fit->test_max_error},
                 {"fit_seconds", r.dynamics_fit->seconds},
                 {"true_claim_holds", tj.at("whole_claim_holds")},
-                // The method's own criterion on the true system, as own_verified below.
-                {"true_own_verified", r.true_system->disc_outer_radius > 0
-                                          ? r.true_system->disc_verified
-                                          : r.true_system->domain_verified_outside_ball},
+                {"true_own_verified", OwnVerified(*r.true_system)},
                 {"true_rho", r.true_system->rho_outside_ball},
                 {"true_sound_proven",
                  r.true_system_sound && r.true_system_sound->proven &&
                      r.true_system_sound->rho >= 0.99 * r.true_system->rho_outside_ball}};
   }
-  return {
-      {"dynamics", dynamics},
-      {"success", (paper_criterion || !trains) && t.certified},
-      {"paper_criterion", paper_criterion},
-      {"certified", t.certified},
-      {"claim_verified", c.verified_outside_ball},
-      {"roa_verified", c.verified},
-      {"domain_verified", c.domain_verified},
-      {"domain_verified_outside_ball", c.domain_verified_outside_ball},
-      // The method's own criterion on the dense grid: NLC's disc where the method checks
-      // one, else the whole domain outside the ball.
-      {"own_criterion", c.disc_outer_radius > 0 ? "disc" : "domain"},
-      {"own_verified", c.disc_outer_radius > 0 ? c.disc_verified : c.domain_verified_outside_ball},
-      {"sound", sound},
-      {"sound_proven", sound_proven},
-      {"rho", c.rho},
-      {"rho_outside_ball", c.rho_outside_ball},
-      {"proven_rho", proven_rho},
-      {"claim_area", c.roa_area_outside_ball},
-      {"roa_area", c.roa_area},
-      {"proven_area", proven_area},
-      {"domain_area", r.certificate.value("domain_area", 0.0)},
-      {"epochs", t.epochs},
-      {"certified_epoch", t.certified_epoch},
-      {"paper_criterion_epoch", t.paper_criterion_epoch},
-      {"stop_reason", t.stop_reason}};
+  return {{"dynamics", dynamics},
+          {"success", (paper_criterion || !trains) && t.certified},
+          {"paper_criterion", paper_criterion},
+          {"certified", t.certified},
+          {"claim_verified", c.verified_outside_ball},
+          {"roa_verified", c.verified},
+          {"domain_verified", c.domain_verified},
+          {"domain_verified_outside_ball", c.domain_verified_outside_ball},
+          // The method's own criterion on the dense grid (OwnVerified).
+          {"own_criterion", c.disc_outer_radius > 0 ? "disc" : "domain"},
+          {"own_verified", OwnVerified(c)},
+          {"sound", sound},
+          {"sound_proven", sound_proven},
+          {"rho", c.rho},
+          {"rho_outside_ball", c.rho_outside_ball},
+          {"proven_rho", proven_rho},
+          {"claim_area", c.roa_area_outside_ball},
+          {"roa_area", c.roa_area},
+          {"proven_area", proven_area},
+          {"domain_area", r.certificate.value("domain_area", 0.0)},
+          {"epochs", t.epochs},
+          {"certified_epoch", t.certified_epoch},
+          {"paper_criterion_epoch", t.paper_criterion_epoch},
+          {"stop_reason", t.stop_reason}};
 }
 
 }  // namespace

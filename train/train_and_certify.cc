@@ -64,6 +64,21 @@ namespace {
 // the one reported.
 constexpr double kLevelShortfall = 0.01;
 
+// The sound verifier's options for a proof of {V <= rho} with at most max_boxes boxes, within
+// the certify options' time and level-round limits, on the run's threads.
+SoundCertificateOptions ProofOptions(const TrainAndCertifyOptions& certify,
+                                     const TrainerOptions& options, double rho, int64_t max_boxes,
+                                     const std::atomic<bool>* cancel) {
+  SoundCertificateOptions so;
+  so.rho = rho;
+  so.boxes.max_boxes = max_boxes;
+  so.boxes.max_seconds = certify.sound_max_seconds;
+  so.level_rounds = certify.sound_level_rounds;
+  so.boxes.threads = static_cast<int>(options.threads);
+  so.boxes.cancel = cancel;
+  return so;
+}
+
 // One TrainAndCertify: the trainer's hooks (the refutation gate beyond two states, the sound
 // verifier's final say on a grid), then the certificate, the final refutation and the proof.
 class CertifiedTraining {
@@ -122,14 +137,9 @@ class CertifiedTraining {
   // The level a verdict certifies (beyond two states the sampled check's, outside its ball)
   // and the proof's options for it.
   SoundCertificateOptions SoundOptions(const GridVerificationSummary& verdict) const {
-    SoundCertificateOptions so;
-    so.rho = sampled_ ? verdict.rho_outside_ball : verdict.rho;
-    so.boxes.max_boxes = sampled_ ? certify_.sampled_prove_max_boxes : certify_.sound_max_boxes;
-    so.boxes.max_seconds = certify_.sound_max_seconds;
-    so.level_rounds = certify_.sound_level_rounds;
-    so.boxes.threads = static_cast<int>(options_.threads);
-    so.boxes.cancel = cancel_;
-    return so;
+    return ProofOptions(certify_, options_, sampled_ ? verdict.rho_outside_ball : verdict.rho,
+                        sampled_ ? certify_.sampled_prove_max_boxes : certify_.sound_max_boxes,
+                        cancel_);
   }
 
   // The sound verifier's say on a model the trainer is about to return. Beyond two states the
@@ -288,15 +298,10 @@ void CheckOnTrueSystem(TrainAndCertifyResult& r, const MethodEntry& method,
   const double kept = v.rho_outside_ball;
   const bool whole_claim = claimed > 0.0 && kept >= claimed * (1.0 - 1e-12);
   if (certify.sound && kept > 0.0 && on_true.problem.n() <= kJetMaxDim) {
-    SoundCertificateOptions so;
-    so.rho = kept;
-    so.boxes.max_boxes = certify.sound_max_boxes;
-    so.boxes.max_seconds = certify.sound_max_seconds;
-    so.level_rounds = certify.sound_level_rounds;
-    so.boxes.threads = static_cast<int>(options.threads);
-    so.boxes.cancel = cancel;
     try {
-      r.true_system_sound = CertifySound(on_true.closed_loop(), so);
+      r.true_system_sound =
+          CertifySound(on_true.closed_loop(),
+                       ProofOptions(certify, options, kept, certify.sound_max_boxes, cancel));
     } catch (const InputError& e) {
       r.true_system_sound_not_applicable = e.what();
     }
@@ -327,8 +332,7 @@ void CheckOnTrueSystem(TrainAndCertifyResult& r, const MethodEntry& method,
       {"claimed_rho", claimed},
       {"rho", kept},
       {"whole_claim_holds", whole_claim},
-      {"roa_area",
-       v.verifier == "grid" && v.roa_area_contour >= 0.0 ? v.roa_area_contour : v.roa_area},
+      {"roa_area", v.roa_area},  // as the certificate's own roa_area
       {"roa_fraction", v.roa_fraction},
       {"violations", v.violations},
       {"max_vdot", v.max_vdot},

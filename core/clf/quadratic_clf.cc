@@ -18,8 +18,10 @@ void QuadraticClf::Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V,
                             Eigen::Ref<Mat> grad_V, ClfWorkspace&) const {
   for (long c = 0; c < S.cols(); ++c) {
     const StateBuffer d = S.col(c) - s_star_;
-    grad_V.col(c) = 2.0 * P_ * d;
-    V[c] = 0.5 * d.dot(grad_V.col(c));
+    // Into the column itself, then scaled: "2.0 * P_ * d" would build a temporary per point.
+    grad_V.col(c).noalias() = P_ * d;
+    V[c] = d.dot(grad_V.col(c));
+    grad_V.col(c) *= 2.0;
   }
 }
 

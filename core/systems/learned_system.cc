@@ -42,17 +42,12 @@ void LearnedSystem::EvaluateBlock(const Eigen::Ref<const Mat>& S, Eigen::Ref<Mat
                                   Eigen::Ref<Mat> G, SystemBlockWorkspace* ws) const {
   auto* w = dynamic_cast<LearnedBlockWorkspace*>(ws);
   LYAP_DEMAND(w != nullptr);
-  const int n = state_dim(), m = input_dim();
-  const long B = S.cols();
   A_.Forward(S, w->A, /*with_jacobian=*/false);
   G_.Forward(S, w->G, /*with_jacobian=*/false);
   const auto A = A_.output(w->A);
   G = G_.output(w->G);
-  for (long c = 0; c < B; ++c) {
-    const Eigen::Map<const Mat> Ac(A.col(c).data(), n, n);
-    const Eigen::Map<const Mat> Gc(G.col(c).data(), n, m);
-    F.col(c).noalias() = Ac * (S.col(c) - s_star_) - Gc * u_star_;
-  }
+  for (long c = 0; c < S.cols(); ++c)
+    DriftFrom(S.col(c).data(), A.col(c).data(), G.col(c).data(), F.col(c).data());
 }
 
 void LearnedSystem::EncloseDriftWithInput(const Interval* s, const double* u, Interval* out) const {
@@ -79,7 +74,7 @@ void LearnedSystem::EncloseDriftWithInput(const Interval* s, const double* u, In
 std::shared_ptr<const ControlAffineSystem> TrueSystem(
     const std::shared_ptr<const ControlAffineSystem>& system) {
   const auto* learned = dynamic_cast<const LearnedSystem*>(system.get());
-  return learned ? learned->base_ptr() : system;
+  return learned ? learned->base() : system;
 }
 
 }  // namespace lyap

@@ -37,17 +37,24 @@ class LearnedSystem : public ControlAffineSystemT<LearnedSystem> {
   // f_hat + g_hat u* = A(s)(s - s*): enclosed as that product, so it is [0, 0] at s*.
   void EncloseDriftWithInput(const Interval* s, const double* u, Interval* out) const override;
 
-  const ControlAffineSystem& base() const { return *base_; }
-  std::shared_ptr<const ControlAffineSystem> base_ptr() const { return base_; }
+  std::shared_ptr<const ControlAffineSystem> base() const { return base_; }
   const Mlp& drift_matrix() const { return A_; }
   const Mlp& input_matrix() const { return G_; }
 
   template <typename T>
   void Dynamics(const T* s, T* f, T* g) const {
-    const int n = state_dim(), m = input_dim();
     T A[kMaxStateDim * kMaxStateDim];
     A_.PointValue(s, A);
     G_.PointValue(s, g);
+    DriftFrom(s, A, g, f);
+  }
+
+ private:
+  // f = A (s - s*) - g u* from the networks' outputs A (n x n) and g (n x m), column-major:
+  // the one formula of Dynamics and EvaluateBlock (no temporaries, so no allocation).
+  template <typename T>
+  void DriftFrom(const T* s, const T* A, const T* g, T* f) const {
+    const int n = state_dim(), m = input_dim();
     for (int i = 0; i < n; ++i) {
       T fi = ConstantLike(s[0], 0.0);
       for (int j = 0; j < n; ++j) fi = fi + A[i + j * n] * (s[j] - ConstantLike(s[0], s_star_[j]));
@@ -56,7 +63,6 @@ class LearnedSystem : public ControlAffineSystemT<LearnedSystem> {
     }
   }
 
- private:
   std::shared_ptr<const ControlAffineSystem> base_;
   Mlp A_, G_;
   Vec s_star_, u_star_;

@@ -9,8 +9,10 @@
 #include <atomic>
 #include <cstddef>
 
+#include "core/clf/quadratic_clf.h"
 #include "core/clf/sos_clf.h"
 #include "core/control/closed_loop.h"
+#include "core/systems/learned_system.h"
 #include "core/systems/system_registry.h"
 #include "tests/test_utilities.h"
 #include "train/losses/clf_loss.h"
@@ -71,6 +73,49 @@ TEST(AllocationTest, GridBlockAllocatesNothing) {
   EXPECT_EQ(Allocations([&] { loop.EvaluateBlock(S, V, V_dot, ws); }), 0);
   EXPECT_EQ(
       Allocations([&] { loop.EvaluateBlock(S.leftCols(17), V.head(17), V_dot.head(17), ws); }), 0);
+}
+
+// Allocations of one EvaluateBlock over the first `count` columns of S (after a warm-up).
+long BlockAllocations(const ClosedLoop& loop, const Mat& S, int count) {
+  ClosedLoop::Workspace ws = loop.CreateWorkspace(static_cast<int>(S.cols()));
+  Vec V(S.cols()), V_dot(S.cols());
+  loop.EvaluateBlock(S, V, V_dot, ws);
+  return Allocations(
+      [&] { loop.EvaluateBlock(S.leftCols(count), V.head(count), V_dot.head(count), ws); });
+}
+
+// The quadratic CLF (the LQR baseline's) with the LQR law.
+TEST(AllocationTest, QuadraticClfBlockAllocatesNothing) {
+  const Case k = Make("pendulum");
+  const QuadraticClf clf((Mat(2, 2) << 3.0, 1.0, 1.0, 2.0).finished(), k.problem.s_star);
+  const LqrController u(Mat::Constant(1, 2, -1.0), k.problem.input_bounds, k.problem.u_star);
+  const ClosedLoop loop(k.problem, clf, u);
+  EXPECT_EQ(BlockAllocations(loop, Points(k.problem.domain, 256), 256), 0);
+}
+
+// The same block on learned dynamics (two network passes per block, core/systems/
+// learned_system.h), with u* != 0 (path following) and with two inputs (hcw). With four
+// states the SOS CLF's block products allocate a fixed few buffers per call (the same without
+// learned dynamics: Eigen's product blocking for larger blocks), not one per point.
+TEST(AllocationTest, LearnedDynamicsBlockAllocatesPerCallNotPerPoint) {
+  for (const Case& k : {Make("path_following"), testing::MakeSosClfCase("hcw", 5, {16, 16}, 8,
+                                                                        /*q1=*/0.5)}) {
+    const int n = k.problem.n(), m = k.problem.m();
+    Problem p = k.problem;
+    p.system = std::make_shared<LearnedSystem>(
+        k.problem.system, Mlp::Random(n, {32}, n * n, Activation::kTanh, Activation::kIdentity, 1),
+        Mlp::Random(n, {32}, n * m, Activation::kTanh, Activation::kIdentity, 2), p.s_star,
+        p.u_star);
+    const ClosedLoop loop(p, k.clf, k.controller);
+    const ClosedLoop base(k.problem, k.clf, k.controller);
+    const Mat S = Points(p.domain, 256);
+    const long learned = BlockAllocations(loop, S, 256);
+    EXPECT_LE(learned, 4) << "m = " << m;  // a per-point allocation would give 256 or more
+    EXPECT_EQ(learned, BlockAllocations(base, S, 256)) << "m = " << m;  // nothing of its own
+    if (n == 2) {
+      EXPECT_EQ(learned, 0);
+    }
+  }
 }
 
 // The loss sets up its per-thread workspaces once per call; the count must not grow with the

@@ -64,10 +64,10 @@ Box Widened(const Box& box, double margin) {
 }
 
 // The system's s' = f(s) + g(s) u at every column.
-Mat Derivatives(const ControlAffineSystem& sys, const Mat& S, const Mat& U) {
+Mat Derivatives(const ControlAffineSystem& sys, const Mat& S, const Mat& U, int threads) {
   const int n = sys.state_dim(), m = sys.input_dim();
   Mat Sdot(n, S.cols());
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) num_threads(threads)
   for (long i = 0; i < S.cols(); ++i) {
     double f[kMaxStateDim], g[kMaxStateDim * kMaxInputDim];
     sys.Evaluate(S.col(i).data(), f, g);
@@ -106,6 +106,7 @@ double BlockLoss(const Mlp& A, const Mlp& G, const Vec& s_star, const Vec& u_sta
       for (int c = 0; c < B; ++c) {
         const long p = first + c;
         for (int i = 0; i < n; ++i) {
+          // s'_hat = f_hat + g_hat u = A (s - s*) + G (u - u*).
           double y = 0.0;
           for (int j = 0; j < n; ++j) y += double(outA(i + j * n, c)) * (S(j, p) - s_star[j]);
           for (int k = 0; k < m; ++k) y += double(outG(i + k * n, c)) * (U(k, p) - u_star[k]);
@@ -176,7 +177,7 @@ LearnedDynamics FitDynamics(const Problem& problem, const DynamicsFitOptions& op
     for (int j = 0; j < n; ++j) S(j, i) = x[j];
     for (int k = 0; k < m; ++k) U(k, i) = x[n + k];
   }
-  Mat Sdot = Derivatives(sys, S, U);
+  Mat Sdot = Derivatives(sys, S, U, ResolveThreads(threads));
   if (options.noise > 0.0) {
     std::mt19937_64 rng(seed ^ 0x5eed'd1a9ull);
     std::normal_distribution<double> N01(0.0, options.noise);

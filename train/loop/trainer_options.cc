@@ -99,7 +99,7 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
        },
        [](const TrainerOptions& o) { return IntListText(o.sos.network.hidden); }},
       Integer("output_dim", "output dimension l of phi", LYAP_FIELD(sos.network.output_dim)),
-      {"activation", "hidden activation of phi (tanh, softplus, relu, identity)",
+      {"activation", "hidden activation of phi (tanh, softplus, relu, leaky_relu, identity)",
        [](TrainerOptions& o, const std::string& t) {
          o.sos.network.hidden_activation = ActivationFromString(t);
        },
@@ -223,8 +223,7 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
               LYAP_FIELD(random_points)),
       {"dynamics", "dynamics trained on: true (the system) or learned (fitted MLPs)",
        [](TrainerOptions& o, const std::string& t) {
-         if (t != "true" && t != "learned")
-           throw InputError("option dynamics must be true or learned, is '" + t + "'");
+         ValidateDynamics(t);
          o.dynamics = t;
        },
        [](const TrainerOptions& o) { return o.dynamics; }},
@@ -365,8 +364,7 @@ void TrainerOptions::Validate() const {
   if (max_train_counterexamples < 0 || sos.batch_size < 0 || random_points < 0)
     throw InputError("options max_train_counterexamples, batch_size, random_points must be >= 0");
   ValidateSampling(sampling);
-  if (dynamics != "true" && dynamics != "learned")
-    throw InputError("option dynamics must be true or learned, is '" + dynamics + "'");
+  ValidateDynamics(dynamics);
   dynamics_fit.Validate();
   ValidateShapeTarget(sos.loss.shape_target);
   ValidateRoaObjective(sos.roa_objective);
@@ -393,6 +391,11 @@ void ValidateRoaObjective(const std::string& objective) {
 bool GrowsSoftArea(const TrainerOptions& options, int state_dim) {
   return options.sos.roa_objective == "soft_area" ||
          (options.sos.roa_objective == "auto" && state_dim <= 2);
+}
+
+void ValidateDynamics(const std::string& dynamics) {
+  if (dynamics != "true" && dynamics != "learned")
+    throw InputError("option dynamics must be true or learned, is '" + dynamics + "'");
 }
 
 void ValidateSampling(const std::string& sampling) {

@@ -108,6 +108,8 @@ struct TrainerOptions {
 bool UsesGrids(const TrainerOptions& options, int state_dim);
 // Throws InputError unless `sampling` is "grid", "points" or "auto".
 void ValidateSampling(const std::string& sampling);
+// Throws InputError unless `dynamics` is "true" or "learned".
+void ValidateDynamics(const std::string& dynamics);
 // Throws InputError unless `objective` is "auto", "soft_area" or "shaping".
 void ValidateRoaObjective(const std::string& objective);
 // Whether phase 2 optimises the soft area (roa_objective, "auto" resolved for state_dim).
