@@ -66,7 +66,8 @@ void Add(Stats& s, const json& record) {
   const json& o = record.at("outcome");
   if (o.at("success").get<bool>()) {
     ++s.success;
-    s.areas.push_back(o.at("claim_area").get<double>());
+    // The area in the method's own terms (older records: the claim's).
+    s.areas.push_back(o.value("own_area", o.at("claim_area").get<double>()));
     s.seconds_success.push_back(seconds);
   }
   if (o.at("sound_proven").get<bool>() && !o.at("proven_area").is_null()) {
@@ -78,10 +79,11 @@ void Add(Stats& s, const json& record) {
     s.learned = true;
     if (o.at("success").get<bool>()) {
       ++s.learned_successes;
-      // The success's own terms: the disc criterion for nlc/ulc, the ROA claim otherwise.
-      const bool disc = o.at("own_criterion") == "disc";
+      // The success's own terms: the disc criterion for nlc/ulc, the Euler step for lsnnc,
+      // the ROA claim otherwise.
+      const bool own = o.at("own_criterion") != "domain";
       s.true_holds +=
-          o.at("dynamics").at(disc ? "true_own_verified" : "true_claim_holds").get<bool>();
+          o.at("dynamics").at(own ? "true_own_verified" : "true_claim_holds").get<bool>();
     }
   }
   s.domain += o.value("domain_verified", false);

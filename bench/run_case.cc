@@ -30,10 +30,18 @@ std::string UtcNow() {
   return buf;
 }
 
-// The method's own criterion on a dense check: NLC's disc where the method checks one, else
-// the whole domain outside the ball.
+// The method's own criterion on a dense check: NLC's disc or LSNNC's Euler step where the
+// method checks one, else the whole domain outside the ball; and the ROA it certifies.
 bool OwnVerified(const GridVerificationSummary& c) {
-  return c.disc_outer_radius > 0 ? c.disc_verified : c.domain_verified_outside_ball;
+  return c.disc_outer_radius > 0 ? c.disc_verified
+         : c.step_dt > 0         ? c.step_domain_verified
+                                 : c.domain_verified_outside_ball;
+}
+std::string OwnCriterion(const GridVerificationSummary& c) {
+  return c.disc_outer_radius > 0 ? "disc" : c.step_dt > 0 ? "step" : "domain";
+}
+double OwnArea(const GridVerificationSummary& c) {
+  return c.step_dt > 0 ? c.step_roa_area : c.roa_area_outside_ball;
 }
 
 // What was established, in the terms of the report (docs/benchmarks.md): the paper's success
@@ -84,8 +92,9 @@ json OutcomeJson(const TrainAndCertifyResult& r, bool trains, double proven_area
           {"domain_verified", c.domain_verified},
           {"domain_verified_outside_ball", c.domain_verified_outside_ball},
           // The method's own criterion on the dense grid (OwnVerified).
-          {"own_criterion", c.disc_outer_radius > 0 ? "disc" : "domain"},
+          {"own_criterion", OwnCriterion(c)},
           {"own_verified", OwnVerified(c)},
+          {"own_area", OwnArea(c)},  // the ROA of the own criterion (success's area)
           {"sound", sound},
           {"sound_proven", sound_proven},
           {"rho", c.rho},

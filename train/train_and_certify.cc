@@ -292,6 +292,8 @@ void CheckOnTrueSystem(TrainAndCertifyResult& r, const MethodEntry& method,
   // The claim's own terms: its ball and, for nlc/ulc, their disc.
   check.overlooked_radius = t.certificate.overlooked_radius;
   check.disc_outer_radius = t.certificate.disc_outer_radius;
+  check.step_dt = t.certificate.step_dt;
+  check.step_rate = t.certificate.step_rate;
   if (claimed > 0.0) check.max_rho = claimed;
   r.true_system = GridVerifier(check).Verify(on_true.closed_loop());
   const GridVerificationSummary& v = *r.true_system;
@@ -338,6 +340,7 @@ void CheckOnTrueSystem(TrainAndCertifyResult& r, const MethodEntry& method,
       {"max_vdot", v.max_vdot},
       {"domain_verified", v.domain_verified_outside_ball}};
   if (v.disc_outer_radius > 0.0) true_json["disc_verified"] = v.disc_verified;
+  if (v.step_dt > 0.0) true_json["step_domain_verified"] = v.step_domain_verified;
   if (r.true_system_sound)
     true_json["sound"] = {{"verdict", SoundVerdictName(r.true_system_sound->verdict)},
                           {"proven", r.true_system_sound->proven},
@@ -429,6 +432,9 @@ std::string TrueSystemText(const TrainAndCertifyResult& r) {
   if (v.disc_outer_radius > 0.0)
     text += StrCat("; the method's own criterion (its disc) ", v.disc_verified ? "met" : "NOT met",
                    " there");
+  if (v.step_dt > 0.0)
+    text += StrCat("; the method's own criterion (its Euler step) ",
+                   v.step_domain_verified ? "met" : "NOT met", " there");
   if (r.true_system_sound)
     text += StrCat("; sound verifier: ", SoundVerdictName(r.true_system_sound->verdict),
                    " on {V <= ", FormatShort(r.true_system_sound->rho), "}");

@@ -229,7 +229,11 @@ ClosedLoop::Workspace ClosedLoop::CreateWorkspace(int max_block) const {
   ws.clf = clf_.CreateWorkspace(max_block);
   ws.V.resize(max_block);
   ws.grad_V.resize(problem_.n(), max_block);
+  ws.S_dot.resize(problem_.n(), max_block);
   ws.dynamics = CreateDynamicsWorkspace(max_block);
+  ws.step.clf = clf_.CreateWorkspace(max_block);
+  ws.step.S_next.resize(problem_.n(), max_block);
+  ws.step.grad_V_next.resize(problem_.n(), max_block);
   return ws;
 }
 
@@ -258,7 +262,16 @@ void ClosedLoop::EvaluateBlock(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V
     EvaluatePointWithDynamics(S.col(c).data(), ws.dynamics.F.col(c).data(),
                               ws.dynamics.G.col(c).data(), grad_V.col(c).data(), ws.point);
     V_dot[c] = ws.point.V_dot;
+    ws.S_dot.col(c).noalias() = ws.point.f_tilde + ws.point.g * ws.point.u_tilde;
   }
+}
+
+void ClosedLoop::EvaluateEulerStep(const Eigen::Ref<const Mat>& S, double dt,
+                                   Eigen::Ref<Vec> V_next, Workspace& ws) const {
+  const long B = S.cols();
+  auto S_next = ws.step.S_next.leftCols(B);
+  S_next = S + dt * ws.S_dot.leftCols(B);
+  clf_.Evaluate(S_next, V_next, ws.step.grad_V_next.leftCols(B), *ws.step.clf);
 }
 
 void ClosedLoop::VectorField(const double* s, double* s_dot, double* u, Workspace& ws,

@@ -103,17 +103,28 @@ class ClosedLoop {
   // EvaluatePointWithDynamics per column.
   void EvaluateDynamicsBlock(const Eigen::Ref<const Mat>& S, DynamicsWorkspace& ws) const;
 
+  // The explicit Euler step s+ = s + dt s' of a block and V, grad V there.
+  struct StepWorkspace {
+    std::unique_ptr<ClfWorkspace> clf;
+    Mat S_next, grad_V_next;
+  };
   struct Workspace {
     std::unique_ptr<ClfWorkspace> clf;
     Vec V;
     Mat grad_V;
+    Mat S_dot;  // s' = f + g u at the block's columns
     PointTerms point;
     DynamicsWorkspace dynamics;
+    StepWorkspace step;
   };
   Workspace CreateWorkspace(int max_block) const;
-  // V and V' at the columns of S (n x B); grad V stays in ws.grad_V.
+  // V and V' at the columns of S (n x B); grad V stays in ws.grad_V, s' in ws.S_dot.
   void EvaluateBlock(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V, Eigen::Ref<Vec> V_dot,
                      Workspace& ws) const;
+  // After EvaluateBlock on the same S: V at the Euler steps s + dt s' (the discrete-time
+  // decrease condition of LSNNC); s+ and grad V(s+) stay in ws.step.
+  void EvaluateEulerStep(const Eigen::Ref<const Mat>& S, double dt, Eigen::Ref<Vec> V_next,
+                         Workspace& ws) const;
   // s' (n entries) and u = u* + u_tilde (m entries) at one point; V and V' are returned in
   // ws.V[0] and ws.point.V_dot. Needs a workspace for blocks of at least 1. side as in
   // EvaluatePoint.

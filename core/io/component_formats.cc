@@ -38,12 +38,15 @@ std::vector<ClfFormat>& MutableClfFormats() {
       {"mlp",
        [](const Clf& clf) {
          const auto& net = As<NetworkClf>(clf);
-         return json{{"layers", LayersToJson(net.phi())},
-                     {"subtract_at_equilibrium", net.subtract_at_equilibrium()},
-                     {"l1_weight", net.l1_weight()}};
+         json out{{"layers", LayersToJson(net.phi())},
+                  {"subtract_at_equilibrium", net.subtract_at_equilibrium()},
+                  {"l1_weight", net.l1_weight()}};
+         // Only when R is not the identity, so other models (and their hashes) are unchanged.
+         if (net.l1_matrix().size() > 0) out["l1_matrix"] = ToJson(net.l1_matrix());
+         return out;
        },
        [](const JsonReader& r, const Problem& p) -> std::unique_ptr<Clf> {
-         r.only({"kind", "layers", "subtract_at_equilibrium", "l1_weight"});
+         r.only({"kind", "layers", "subtract_at_equilibrium", "l1_weight", "l1_matrix"});
          const JsonReader layers = r.at("layers");
          Mlp phi = ReadLayers(layers, p.n());
          if (phi.output_dim() != 1)
@@ -52,7 +55,8 @@ std::vector<ClfFormat>& MutableClfFormats() {
          const bool subtract = r.at("subtract_at_equilibrium").boolean();
          const double lambda = r.at("l1_weight").number();
          if (lambda < 0.0) r.at("l1_weight").fail("must be >= 0");
-         return std::make_unique<NetworkClf>(std::move(phi), subtract, lambda, p.s_star);
+         const Mat R = r.has("l1_matrix") ? r.at("l1_matrix").matrix(-1, p.n()) : Mat();
+         return std::make_unique<NetworkClf>(std::move(phi), subtract, lambda, p.s_star, R);
        }},
       {"quadratic",
        [](const Clf& clf) {

@@ -47,6 +47,8 @@ json ModelToJson(const Model& model) {
               {"controller", controller}};
   // Only for a method with a disc criterion, so other models (and their hashes) are unchanged.
   if (model.disc_outer_radius > 0.0) out["disc_outer_radius"] = model.disc_outer_radius;
+  // Likewise only for a method with a discrete-time criterion.
+  if (model.step_dt > 0.0) out["euler_step"] = {{"dt", model.step_dt}, {"rate", model.step_rate}};
   return out;
 }
 
@@ -54,7 +56,7 @@ Model ModelFromJson(const json& j, const SystemRegistry& registry) {
   const JsonReader root(j, "");
   if (!j.is_object()) root.fail("(the document) must be a JSON object");
   root.only({"format", "format_version", "method", "overlooked_radius", "disc_outer_radius",
-             "system", "clf", "controller"});
+             "euler_step", "system", "clf", "controller"});
   if (root.has("format") && root.at("format").string() != "lyap-model")
     root.at("format").fail("must be \"lyap-model\"");
   if (root.has("format_version") && root.at("format_version").number() != kModelFormatVersion)
@@ -115,6 +117,15 @@ Model ModelFromJson(const json& j, const SystemRegistry& registry) {
     model.disc_outer_radius = root.at("disc_outer_radius").number();
     if (!(model.disc_outer_radius >= model.overlooked_radius))
       root.at("disc_outer_radius").fail("must be at least overlooked_radius");
+  }
+  if (root.has("euler_step")) {
+    const JsonReader step = root.at("euler_step");
+    step.only({"dt", "rate"});
+    model.step_dt = step.at("dt").number();
+    model.step_rate = step.at("rate").number();
+    if (!(model.step_dt > 0.0)) step.at("dt").fail("must be > 0");
+    if (!(model.step_rate >= 0.0 && model.step_rate < 1.0))
+      step.at("rate").fail("must be in [0, 1)");
   }
   return model;
 }

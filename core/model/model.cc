@@ -8,7 +8,9 @@ Model::Model(const Model& other)
       controller(other.controller ? other.controller->Clone() : nullptr),
       method(other.method),
       overlooked_radius(other.overlooked_radius),
-      disc_outer_radius(other.disc_outer_radius) {}
+      disc_outer_radius(other.disc_outer_radius),
+      step_dt(other.step_dt),
+      step_rate(other.step_rate) {}
 
 Model& Model::operator=(const Model& other) {
   if (this != &other) *this = Model(other);

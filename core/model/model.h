@@ -21,6 +21,9 @@ struct Model {
   // The outer radius of the disc the method's own criterion checks (NLC's and ULC's code:
   // overlooked_radius <= |s - s*| <= disc_outer_radius); 0: the method has no such criterion.
   double disc_outer_radius = 0.0;
+  // The discrete-time decrease the method's own criterion checks (LSNNC's code): at every
+  // point of the domain, V(s + step_dt s') - V(s) < -step_rate V(s); step_dt = 0: none.
+  double step_dt = 0.0, step_rate = 0.0;
 
   Model() = default;
   Model(Problem p, std::unique_ptr<Clf> v, std::unique_ptr<Controller> u)

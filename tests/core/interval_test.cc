@@ -104,7 +104,8 @@ TEST(IntervalTest, PointArithmeticKeepsExactResultsExact) {
 
 // V, grad V, a = grad V . f_tilde and c = g^T grad V over random boxes of several sizes hold
 // the point values at points of the box, for the SOS CLF on both built-in systems, the
-// quadratic CLF and the network CLFs (tanh, and ReLU and leaky ReLU with the l1 term).
+// quadratic CLF and the network CLFs (tanh, and ReLU and leaky ReLU with the l1 term, with
+// R = I and a learned 4 x 2 R).
 TEST(IntervalTest, BoxEnclosuresHoldThePointValues) {
   const SystemRegistry registry = SystemRegistry::WithBuiltins();
   std::mt19937_64 rng(2);
@@ -127,6 +128,10 @@ TEST(IntervalTest, BoxEnclosuresHoldThePointValues) {
     clfs.push_back(std::make_unique<NetworkClf>(
         Mlp::Random(2, {8, 8, 6}, 1, Activation::kLeakyRelu, Activation::kIdentity, 6), true, 0.8,
         p.s_star));
+    // LSNNC as published: |R ds|_1 with a 4 x 2 R.
+    clfs.push_back(std::make_unique<NetworkClf>(
+        Mlp::Random(2, {8, 8, 6}, 1, Activation::kLeakyRelu, Activation::kIdentity, 7), true, 0.8,
+        p.s_star, (Mat(4, 2) << 1.0, 0.2, -0.1, 1.0, 0.9, 1.1, 1.0, -0.8).finished()));
     const LqrController zero(Mat::Zero(1, 2), p.input_bounds, p.u_star);
     for (const auto& clf : clfs) {
       const ClosedLoop loop(p, *clf, zero);
@@ -185,7 +190,7 @@ TEST(IntervalTest, BoxEnclosuresHoldThePointValues) {
       }
     }
   }
-  EXPECT_EQ(boxes, 2 * 5 * 4 * 30);  // systems x CLFs x box sizes x trials
+  EXPECT_EQ(boxes, 2 * 6 * 4 * 30);  // systems x CLFs x box sizes x trials
   EXPECT_LT(width_mean_value, 0.5 * width_natural);
 }
 

@@ -13,10 +13,12 @@
 #include "tests/test_utilities.h"
 #include "train/loop/baseline_loop.h"
 #include "train/losses/lsnnc_loss.h"
+#include "train/losses/lsnnc_pretraining.h"
 #include "train/losses/nlc_loss.h"
 #include "train/methods/lsnnc.h"
 #include "train/methods/methods.h"
 #include "train/methods/nlc_trainer.h"
+#include "verify/grid/initial_states.h"
 
 namespace lyap {
 namespace {
@@ -143,6 +145,222 @@ TEST(BaselinesTest, LsnncLossGradientMatchesFiniteDifferences) {
   }
 }
 
+// LSNNC's 4 x 2 R: the problem's two-state pendulum and a two-input linear system.
+Mat PublishedR() { return (Mat(4, 2) << 1.0, 0.2, -0.1, 1.0, 0.9, 1.1, 1.0, -0.8).finished(); }
+
+Problem TwoInputLinear() {
+  Mat A(2, 2);
+  A << 0.0, 1.0, 2.0, -1.0;
+  return Problem::Default(
+      std::make_shared<testing::LinearSystem>(A, Mat::Identity(2, 2), 1.0, 2.0));
+}
+
+// V = phi(s) - phi(s*) + lambda |R ds|_1 with a learned R: grad V against central differences,
+// the AD path, and R among the parameters.
+TEST(BaselinesTest, LearnedL1MatrixClfMatchesFiniteDifferencesAndItsAdPath) {
+  const Problem p = Pendulum();
+  NetworkClf clf(Mlp::Random(2, {8, 8, 6}, 1, Activation::kLeakyRelu, Activation::kIdentity, 3),
+                 true, 0.8, p.s_star, PublishedR());
+  EXPECT_EQ(clf.num_parameters(), clf.phi().num_parameters() + 8);
+  Vec theta = clf.parameters();
+  EXPECT_EQ(theta.tail(8), PublishedR().reshaped());
+  theta.tail(8) *= 2.0;
+  NetworkClf doubled = clf;
+  doubled.set_parameters(theta);
+  EXPECT_EQ(doubled.l1_matrix(), 2.0 * PublishedR());
+  std::mt19937_64 rng(4);
+  for (int trial = 0; trial < 20; ++trial) {
+    const Vec s = testing::RandomPoint(p.domain, rng);
+    Vec grad;
+    const double v = testing::EvaluateV(clf, s, &grad);
+    // The l1 term by hand: V - (phi(s) - phi(s*)) = 0.8 |R ds|_1.
+    const NetworkClf no_l1(clf.phi(), true, 0.0, p.s_star);
+    EXPECT_NEAR(v - testing::EvaluateV(no_l1, s), 0.8 * (PublishedR() * s).lpNorm<1>(), 1e-12);
+    for (int j = 0; j < 2; ++j) {
+      const double fd = testing::CentralDifference(
+          [&](const Vec& x) { return testing::EvaluateV(clf, x); }, s, j, 1e-7);
+      EXPECT_NEAR(grad[j], fd, 1e-5 * (1 + std::abs(fd)));  // piecewise linear: exact off kinks
+    }
+    ADScalar x[2] = {Independent(s[0], 2, 0), Independent(s[1], 2, 1)}, V, g[2];
+    clf.EvaluatePointAD(x, V, g);
+    EXPECT_NEAR(V.value(), v, 1e-12);
+    EXPECT_NEAR(g[0].value(), grad[0], 1e-12);
+    EXPECT_NEAR(V.derivative(1), grad[1], 1e-12);
+  }
+  EXPECT_THROW(NetworkClf(clf.phi(), true, 0.8, p.s_star, Mat::Ones(4, 3)), InputError);
+  Mat bad = PublishedR();
+  bad(2, 1) = std::nan("");
+  EXPECT_THROW(NetworkClf(clf.phi(), true, 0.8, p.s_star, bad), InputError);
+}
+
+// LSNNC's discrete-time loss, mean relu(V(s + dt s') - V(s) + decay V(s)) + mean relu(eps |R
+// ds|_1 - V), against central differences in every parameter (phi, R, psi), with one input
+// (the pendulum) and two (a linear system); smooth activations must agree exactly, leaky ReLU
+// on nearly every entry (its kinks can sit within a step of a sample).
+TEST(BaselinesTest, DiscreteTimeLsnncLossGradientMatchesFiniteDifferences) {
+  for (const Problem& p : {Pendulum(), TwoInputLinear()}) {
+    const int m = p.m();
+    std::mt19937_64 rng(5);
+    Mat points(2, 50);
+    for (int c = 0; c < points.cols(); ++c) points.col(c) = testing::RandomPoint(p.domain, rng);
+    for (const Activation act : {Activation::kSoftplus, Activation::kLeakyRelu}) {
+      SCOPED_TRACE(StrCat(m, " inputs, ", ToString(act)));
+      NetworkClf clf(Mlp::Random(2, {8, 6}, 1, act, Activation::kIdentity, 3), true, 0.8, p.s_star,
+                     PublishedR());
+      NetworkController u(Mlp::Random(2, {8}, m, act, Activation::kIdentity, 4), p.input_bounds,
+                          p.s_star, p.u_star);
+      LsnncOptions o;
+      o.dt = 0.05;
+      o.decay = 0.02;
+      o.positivity = 0.9;  // both hinges active somewhere
+      const LsnncLoss loss(o, p);
+      Vec gradient;
+      const LsnncLossTerms t = loss.Evaluate(clf, u, points, &gradient);
+      EXPECT_GT(t.fraction_active, 0.0);
+      EXPECT_LT(t.fraction_active, 1.0);
+      EXPECT_GT(t.positive, 0.0);
+      const int P = clf.num_parameters(), Q = u.num_parameters();
+      Vec theta(P + Q);
+      theta << clf.parameters(), u.parameters();
+      auto value = [&](const Vec& th) {
+        NetworkClf c = clf;
+        NetworkController v = u;
+        c.set_parameters(th.head(P));
+        v.set_parameters(th.tail(Q));
+        return loss.Evaluate(c, v, points, nullptr).total;
+      };
+      int close = 0, close_R = 0;
+      for (int i = 0; i < theta.size(); ++i) {
+        const double fd = testing::CentralDifference(value, theta, i, 1e-6);
+        const bool ok = std::abs(gradient[i] - fd) < 1e-5 * (1 + std::abs(fd));
+        close += ok;
+        close_R += ok && i >= P - 8 && i < P;
+      }
+      EXPECT_GT(gradient.segment(P - 8, 8).norm(), 0.0);  // R is trained
+      if (act == Activation::kSoftplus)
+        EXPECT_EQ(close, theta.size());
+      else
+        EXPECT_GE(close, 0.9 * theta.size());
+      EXPECT_GE(close_R, 7);
+    }
+  }
+}
+
+// The published settings, from the method table, and the loss they define on fixed points,
+// the expected value written from the formula with V, s' and |R ds|_1 computed here.
+TEST(BaselinesTest, PublishedLsnncLossIsItsFormulaOnFixedPoints) {
+  const SystemRegistry registry = SystemRegistry::WithBuiltins();
+  const TrainerOptions o = MethodTrainerOptions(registry.Find("pendulum"), FindMethod("lsnnc"));
+  EXPECT_EQ(o.lsnnc.hidden, (std::vector<int>{8, 8, 6}));
+  EXPECT_EQ(o.lsnnc.activation, Activation::kLeakyRelu);
+  EXPECT_EQ(o.lsnnc.lambda, 0.8);
+  EXPECT_TRUE(o.lsnnc.learn_l1_matrix);
+  EXPECT_EQ(o.lsnnc.l1_extra_rows, 2);  // R is 4 x 2
+  EXPECT_EQ(o.lsnnc.dt, 0.01);
+  EXPECT_EQ(o.lsnnc.decay, 0.001);
+  EXPECT_EQ(o.lsnnc.positivity, 0.5);
+  EXPECT_GT(o.lsnnc.pretrain_iterations, 0);
+  EXPECT_EQ(o.baseline.criterion, "step");
+  EXPECT_EQ(o.overlooked_radius, 0.0);
+  // lyap's continuous-time variant keeps the old settings.
+  const TrainerOptions ct = MethodTrainerOptions(registry.Find("pendulum"), FindMethod("lsnnc-ct"));
+  EXPECT_EQ(ct.lsnnc.dt, 0.0);
+  EXPECT_FALSE(ct.lsnnc.learn_l1_matrix);
+  EXPECT_EQ(ct.baseline.criterion, "domain");
+
+  const Problem p = Pendulum();
+  const NetworkClf clf(
+      Mlp::Random(2, o.lsnnc.hidden, 1, Activation::kLeakyRelu, Activation::kIdentity, 8), true,
+      0.8, p.s_star, PublishedR());
+  const NetworkController u(
+      Mlp::Random(2, {8, 8}, 1, Activation::kLeakyRelu, Activation::kIdentity, 9), p.input_bounds,
+      p.s_star, p.u_star);
+  Mat points(2, 5);
+  points << -1.0, 0.3, 0.05, 0.7, -0.2,  //
+      0.5, -0.4, 0.1, 0.2, -0.6;
+  points *= 3.0;
+  const ClosedLoop loop(p, clf, u);
+  auto ws = loop.CreateWorkspace(1);
+  double expected = 0.0;
+  for (int j = 0; j < 5; ++j) {
+    const Vec s = points.col(j);
+    StateBuffer s_dot(2);
+    double input;
+    loop.VectorField(s.data(), s_dot.data(), &input, ws);
+    const double v = testing::EvaluateV(clf, s);
+    const double v_next = testing::EvaluateV(clf, Vec(s + 0.01 * s_dot));
+    expected += std::max(v_next - v + 0.001 * v, 0.0) / 5.0;
+    expected += std::max(0.5 * (PublishedR() * (s - p.s_star)).lpNorm<1>() - v, 0.0) / 5.0;
+  }
+  const LsnncLossTerms t = LsnncLoss(o.lsnnc, p).Evaluate(clf, u, points, nullptr);
+  EXPECT_NEAR(t.total, expected, 1e-12 * (1.0 + expected));
+  EXPECT_GT(expected, 0.0);
+}
+
+// The two pre-training stages: exact gradients, and the cost-to-go as its sum along the
+// Euler steps (a linear system under its clipped LQR law, two inputs), NaN where a
+// trajectory leaves the domain.
+TEST(BaselinesTest, PretrainingLossesHaveExactGradientsAndTheCostToGoItsSum) {
+  const Problem p = TwoInputLinear();
+  std::mt19937_64 rng(6);
+  Mat points(2, 40);
+  for (int c = 0; c < points.cols(); ++c) points.col(c) = testing::RandomPoint(p.domain, rng);
+  NetworkController u(Mlp::Random(2, {8}, 2, Activation::kSoftplus, Activation::kIdentity, 4),
+                      p.input_bounds, p.s_star, p.u_star);
+  const Mat targets = Mat::Random(2, 40);
+  NetworkClf clf(Mlp::Random(2, {8}, 1, Activation::kSoftplus, Activation::kIdentity, 3), true, 0.8,
+                 p.s_star, PublishedR());
+  Vec J = Vec::Random(40).array() + 2.0;
+  J[3] = std::nan("");  // left out
+  Vec g_u, g_v;
+  ImitationLoss(u, p, points, targets, &g_u);
+  CostToGoLoss(clf, points, J, &g_v);
+  auto check = [](const auto& value, const Vec& theta, const Vec& gradient) {
+    for (int i = 0; i < theta.size(); ++i) {
+      const double fd = testing::CentralDifference(value, theta, i, 1e-6);
+      EXPECT_NEAR(gradient[i], fd, 1e-6 * (1 + std::abs(fd))) << i;
+    }
+  };
+  check(
+      [&](const Vec& th) {
+        NetworkController c = u;
+        c.set_parameters(th);
+        return ImitationLoss(c, p, points, targets, nullptr);
+      },
+      u.parameters(), g_u);
+  check(
+      [&](const Vec& th) {
+        NetworkClf c = clf;
+        c.set_parameters(th);
+        return CostToGoLoss(c, points, J, nullptr);
+      },
+      clf.parameters(), g_v);
+
+  const LqrDesign lqr = DesignLqr(p, Mat::Identity(2, 2), Mat::Identity(2, 2));
+  const LqrController law(lqr.K, p.input_bounds, p.u_star);
+  Mat starts(2, 2);
+  starts << 0.1, 0.99,  //
+      -0.2, 0.99;
+  const double dt = 0.05;
+  const Vec cost = CostToGo(p, clf, law, starts, dt, 3);
+  // By hand for the first start: s_{t+1} = s_t + dt (A s_t + clip(K s_t)), |u| <= 2.
+  Mat A(2, 2);
+  A << 0.0, 1.0, 2.0, -1.0;
+  Vec s = starts.col(0);
+  double expected = 0.0;
+  for (int t = 0; t < 3; ++t) {
+    const Vec input = (lqr.K * s).cwiseMax(-2.0).cwiseMin(2.0);
+    expected += dt * (s.squaredNorm() + input.squaredNorm());
+    s += dt * (A * s + input);
+  }
+  EXPECT_NEAR(cost[0], expected, 1e-12);
+  // Without feedback the unstable corner leaves [-1, 1]^2 at the first step.
+  const LqrController none(Mat::Zero(2, 2), p.input_bounds, p.u_star);
+  const Vec open = CostToGo(p, clf, none, starts, dt, 3);
+  EXPECT_TRUE(std::isfinite(open[0]));
+  EXPECT_TRUE(std::isnan(open[1]));
+}
+
 TEST(BaselinesTest, NetworkControllerMatchesItsAdPathAndStaysInBounds) {
   const Problem p = Pendulum();
   NetworkController u(Mlp::Random(2, {16, 16}, 1, Activation::kRelu, Activation::kIdentity, 5),
@@ -192,6 +410,28 @@ TEST(BaselinesTest, ModelJsonRoundTrip) {
   l.controller->Compute(s.data(), 0.0, nullptr, &u1, nullptr);
   l2.controller->Compute(s.data(), 0.0, nullptr, &u2, nullptr);
   EXPECT_EQ(u1, u2);
+  EXPECT_EQ(l2.step_dt, 0.0);
+
+  // As published: R and the discrete-time criterion's step survive too.
+  Model pub = l;
+  pub.clf = std::make_unique<NetworkClf>(
+      Mlp::Random(2, {8, 8, 6}, 1, Activation::kLeakyRelu, Activation::kIdentity, 3), true, 0.8,
+      p.s_star, PublishedR());
+  pub.step_dt = 0.01;
+  pub.step_rate = 0.001;
+  const std::string text = ModelToJson(pub).dump();
+  const Model pub2 = ParseModel(text, SystemRegistry::WithBuiltins(), "test");
+  EXPECT_EQ(static_cast<const NetworkClf&>(*pub2.clf).l1_matrix(), PublishedR());
+  EXPECT_EQ(testing::EvaluateV(*pub2.clf, s), testing::EvaluateV(*pub.clf, s));
+  EXPECT_EQ(pub2.step_dt, 0.01);
+  EXPECT_EQ(pub2.step_rate, 0.001);
+  for (const auto& [from, to] : std::vector<std::pair<std::string, std::string>>{
+           {"\"rate\":0.001", "\"rate\":1.5"}, {"\"dt\":0.01", "\"dt\":0"}}) {
+    std::string broken = text;
+    ASSERT_NE(broken.find(from), std::string::npos) << from;
+    broken.replace(broken.find(from), from.size(), to);
+    EXPECT_THROW(ParseModel(broken, SystemRegistry::WithBuiltins(), "test"), InputError) << to;
+  }
 }
 
 TEST(BaselinesTest, ShortTrainingRunsToAVerdictWithTheBall) {
@@ -239,6 +479,44 @@ TEST(BaselinesTest, ShortTrainingRunsToAVerdictWithTheBall) {
   EXPECT_EQ(l.model.controller->kind(), "network");
   EXPECT_EQ(l.certificate.overlooked_radius, 0.0);
   EXPECT_EQ(l.certified, l.certificate.domain_verified);
+  EXPECT_EQ(l.certificate.step_dt, 0.0);
+
+  // As published: its discrete-time stop rule, stated in the certificate and the model; R
+  // learned; the pre-training brings the controller near the LQR law it imitates.
+  const SystemRegistry registry = SystemRegistry::WithBuiltins();
+  TrainerOptions pub = MethodTrainerOptions(registry.Find("pendulum"), FindMethod("lsnnc"));
+  pub.check_spacing = 0.1;
+  pub.verify_spacing = 0.05;
+  pub.random_points = 1000;
+  pub.baseline.max_epochs = 20;
+  pub.lsnnc.pretrain_iterations = 300;
+  pub.lsnnc.pretrain_horizon = 100;
+  pub.quiet = true;
+  const TrainResult d = TrainLsnnc(Pendulum(), pub);
+  EXPECT_EQ(d.certificate.step_dt, 0.01);
+  EXPECT_EQ(d.certificate.step_rate, 0.001);
+  EXPECT_EQ(d.model.step_dt, 0.01);
+  EXPECT_EQ(d.certified, d.certificate.step_domain_verified);
+  const auto& v = static_cast<const NetworkClf&>(*d.model.clf);
+  ASSERT_EQ(v.l1_matrix().rows(), 4);
+  EXPECT_GT((v.l1_matrix() - (Mat(4, 2) << 1, 0, 0, 1, 1, 1, 1, -1).finished()).norm(), 1e-6);
+  const auto& net = static_cast<const NetworkController&>(*d.model.controller);
+  const Problem p = Pendulum();
+  const Mat samples = SampleBox(p.domain, 500, 1);
+  const LqrController demo(lqr.K, p.input_bounds, p.u_star);
+  Mat targets(1, 500);
+  for (int j = 0; j < 500; ++j) {
+    const Vec ds = samples.col(j) - p.s_star;
+    demo.Compute(ds.data(), 0.0, nullptr, targets.col(j).data(), nullptr);
+  }
+  NetworkController fresh(
+      Mlp::Random(2, {8, 8}, 1, Activation::kLeakyRelu, Activation::kIdentity, pub.seed + 1),
+      p.input_bounds, p.s_star, p.u_star);
+  EXPECT_LT(ImitationLoss(net, p, samples, targets, nullptr),
+            0.5 * ImitationLoss(fresh, p, samples, targets, nullptr));
+  pub.baseline.criterion = "step";
+  pub.lsnnc.dt = 0.0;
+  EXPECT_THROW(TrainLsnnc(Pendulum(), pub), InputError);  // a step criterion needs a step
 }
 
 // The originals' risks with their own weights (train/methods/methods.cc), the expected values

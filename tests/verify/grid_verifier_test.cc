@@ -111,6 +111,59 @@ TEST(GridVerifierTest, DiscCriterionAcceptsACertificateValidOnlyOnItsDisc) {
   EXPECT_EQ(off.disc_points, 0);
 }
 
+// LSNNC's discrete-time criterion, V(s + dt s') - V(s) < -rate V(s), on s' = A s with two
+// inputs left at zero and V = |s|^2, where it reads (I + dt A)^T (I + dt A) < (1 - rate) I.
+GridVerificationSummary VerifyEulerStep(const Mat& A, double dt, double rate) {
+  const Problem p =
+      Problem::Default(std::make_shared<testing::LinearSystem>(A, Mat::Identity(2, 2), 1.0, 10.0));
+  const QuadraticClf clf(Mat::Identity(2, 2), p.s_star);
+  const LqrController zero(Mat::Zero(2, 2), p.input_bounds, p.u_star);
+  GridVerifierOptions o;
+  o.spacing = 0.02;
+  o.random_points = 1000;
+  o.step_dt = dt;
+  o.step_rate = rate;
+  return GridVerifier(o).Verify(ClosedLoop(p, clf, zero));
+}
+
+TEST(GridVerifierTest, EulerStepCriterionHasItsKnownAnswer) {
+  // A = -I, dt = 0.1: |s+|^2 = 0.81 |s|^2, so the criterion holds exactly for rate < 0.19.
+  const Mat contracting = -Mat::Identity(2, 2);
+  const GridVerificationSummary holds = VerifyEulerStep(contracting, 0.1, 0.18);
+  EXPECT_TRUE(holds.step_domain_verified);
+  EXPECT_EQ(holds.step_violations, 0);
+  // -0.01 |s|^2: largest at the checked point nearest s*.
+  EXPECT_LT(holds.max_step_change, 0.0);
+  EXPECT_GT(holds.max_step_change, -0.01 * 0.02 * 0.02 * (1 + 1e-9));
+  EXPECT_NEAR(holds.step_rho, 1.0, 1e-5);  // the largest level inside [-1, 1]^2
+  EXPECT_NEAR(holds.step_roa_area, holds.roa_area, 1e-12);
+  const GridVerificationSummary fails = VerifyEulerStep(contracting, 0.1, 0.2);
+  EXPECT_FALSE(fails.step_domain_verified);
+  EXPECT_FALSE(fails.step_verified);
+  EXPECT_LT(fails.step_rho, 0.02 * 0.02);  // below the nearest violating point: holds only s*
+  EXPECT_EQ(fails.step_violations,
+            fails.points_checked + fails.random_points_checked + fails.boundary_points_checked);
+  ASSERT_GT(fails.step_counterexamples.cols(), 0);
+  EXPECT_TRUE(fails.domain_verified);  // lyap's continuous-time verdict is not changed
+
+  // A slow spiral: V' = -0.2 |s|^2 holds in continuous time, but an Euler step of 0.5 s
+  // grows |s|^2 by 0.95^2 + 0.25 = 1.1525; a step of 0.01 s shrinks it by 0.998101.
+  Mat spiral(2, 2);
+  spiral << -0.1, 1.0, -1.0, -0.1;
+  const GridVerificationSummary coarse = VerifyEulerStep(spiral, 0.5, 0.0);
+  EXPECT_TRUE(coarse.domain_verified);
+  EXPECT_FALSE(coarse.step_domain_verified);
+  EXPECT_NEAR(coarse.max_step_change, 0.1525 * 2.0, 1e-9);  // at the corners, |s|^2 = 2
+  EXPECT_TRUE(VerifyEulerStep(spiral, 0.01, 0.0018).step_domain_verified);
+  EXPECT_FALSE(VerifyEulerStep(spiral, 0.01, 0.002).step_domain_verified);
+  // Not asked: not checked.
+  const GridVerificationSummary off = VerifyEulerStep(spiral, 0.0, 0.0);
+  EXPECT_FALSE(off.step_domain_verified);
+  EXPECT_EQ(off.step_violations, 0);
+  EXPECT_THROW(VerifyEulerStep(spiral, -0.1, 0.0), InputError);
+  EXPECT_THROW(VerifyEulerStep(spiral, 0.1, 1.0), InputError);
+}
+
 // A "fake" certificate in the sense of the paper's Fig. 4: V = |s|^2 rises in a bump of
 // width 0.05 at s* itself, so it is a Lyapunov function only outside a ball. NLC-style
 // verification with an overlooked ball of radius 0.1 passes; the whole domain does not.

@@ -47,18 +47,23 @@ GridVerifierOptions BaselineCheckOptions(const TrainerOptions& o, const Problem&
                                          CheckLevel level, const std::atomic<bool>* cancel) {
   GridVerifierOptions g = TrainingCheckOptions(o, problem.n(), level, cancel);
   g.disc_outer_radius = DiscOuterRadius(o, problem);
+  if (o.baseline.criterion == "step") {
+    g.step_dt = o.lsnnc.dt;
+    g.step_rate = o.lsnnc.decay;
+  }
   return g;
 }
 
 // One run of the baselines' loop: the learner, its training set, the checks and the stop rule
-// (the method's own criterion on the disc, or lyap's on the whole domain).
+// (the method's own criterion on its disc or its discrete-time step, or lyap's on the whole
+// domain).
 class BaselineRun {
  public:
   BaselineRun(const Problem& problem, const TrainerOptions& o, const BaselineLearner& learner,
               const std::atomic<bool>* cancel)
       : o_(o),
         learner_(learner),
-        disc_(o.baseline.criterion == "disc"),
+        criterion_(o.baseline.criterion),
         check_(BaselineCheckOptions(o, problem, CheckLevel::kLoop, cancel)),
         dense_(BaselineCheckOptions(o, problem, CheckLevel::kDense, cancel)),
         set_(problem, o),
@@ -71,6 +76,8 @@ class BaselineRun {
     Model out = learner_.model();
     out.overlooked_radius = o_.overlooked_radius;
     out.disc_outer_radius = check_.options().disc_outer_radius;
+    out.step_dt = check_.options().step_dt;
+    out.step_rate = check_.options().step_rate;
     return out;
   }
 
@@ -81,9 +88,13 @@ class BaselineRun {
     const Model current = CurrentModel();
     const GridVerificationSummary s = check_.Verify(current.closed_loop());
     rec.checked = true;
-    rec.check_violations = s.violations - s.ball_violations;
-    rec.check_rho = s.rho_outside_ball;
-    rec.check_area = s.roa_area_outside_ball;
+    // The stop rule's own counts, so the progress shows what it waits for.
+    const bool step = criterion_ == "step";
+    rec.check_violations = criterion_ == "disc" ? s.disc_violations
+                           : step               ? s.step_violations
+                                                : s.violations - s.ball_violations;
+    rec.check_rho = step ? s.step_rho : s.rho_outside_ball;
+    rec.check_area = step ? s.step_roa_area : s.roa_area_outside_ball;
     if (!Met(s)) {
       set_.Add(Refuting(s));
       return;
@@ -100,7 +111,9 @@ class BaselineRun {
     result.certificate = d;
     result.certified_epoch = epoch;
     result.paper_criterion_epoch = epoch;
-    result.stop_reason = disc_ ? "the method's own criterion met on its disc (NLC's stop rule)"
+    result.stop_reason =
+        criterion_ == "disc"   ? "the method's own criterion met on its disc (NLC's stop rule)"
+        : criterion_ == "step" ? "the method's own discrete-time decrease met on the whole domain"
                                : "valid outside the overlooked ball (NLC's stop rule)";
   }
 
@@ -124,15 +137,19 @@ class BaselineRun {
 
  private:
   bool Met(const GridVerificationSummary& s) const {
-    return disc_ ? s.disc_verified : s.domain_verified_outside_ball;
+    return criterion_ == "disc"   ? s.disc_verified
+           : criterion_ == "step" ? s.step_domain_verified
+                                  : s.domain_verified_outside_ball;
   }
   const Mat& Refuting(const GridVerificationSummary& s) const {
-    return disc_ ? s.disc_counterexamples : s.counterexamples;
+    return criterion_ == "disc"   ? s.disc_counterexamples
+           : criterion_ == "step" ? s.step_counterexamples
+                                  : s.counterexamples;
   }
 
   const TrainerOptions& o_;
   const BaselineLearner& learner_;
-  const bool disc_;
+  const std::string criterion_;
   const GridVerifier check_, dense_;
   BaselineTrainingSet set_;
   const int n_;

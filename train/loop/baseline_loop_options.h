@@ -23,8 +23,9 @@ struct BaselineLoopOptions {
   int attempts = 1;
   // What the loop stops on: "domain" (lyap's: no violation anywhere in the box outside the
   // ball, V > V(s*), V' < 0) or "disc" (NLC's and ULC's code: V >= 0, V' <= 0 on
-  // overlooked_radius <= |s - s*| <= disc_outer_radius; GridVerifierOptions). The certificate
-  // states both either way.
+  // overlooked_radius <= |s - s*| <= disc_outer_radius; GridVerifierOptions) or "step"
+  // (LSNNC's code: V > 0 and V(s + dt s') - V(s) < -decay V(s) everywhere in the domain, dt and
+  // decay of LsnncOptions). The certificate states the method's own and lyap's either way.
   std::string criterion = "domain";
   // The disc's outer radius; 0: the largest disc about s* inside the domain.
   double disc_outer_radius = 0.0;

@@ -176,7 +176,9 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
       Integer("baseline_counterexamples_per_check",
               "nlc/ulc/lsnnc: counterexamples a check adds (the oldest go past the cap)",
               LYAP_FIELD(baseline.counterexamples_per_check)),
-      {"baseline_criterion", "nlc/ulc/lsnnc: stop rule, domain (lyap's) or disc (NLC's code)",
+      {"baseline_criterion",
+       "nlc/ulc/lsnnc: stop rule, domain (lyap's), disc (NLC's code) or step (LSNNC's "
+       "discrete-time decrease on the whole domain)",
        [](TrainerOptions& o, const std::string& t) { o.baseline.criterion = t; },
        [](const TrainerOptions& o) { return o.baseline.criterion; }},
       Real("disc_outer_radius", "disc criterion: outer radius, 0 = the largest disc in the domain",
@@ -194,14 +196,42 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
          o.lsnnc.activation = a;
        },
        [](const TrainerOptions& o) { return ToString(o.lsnnc.activation); }},
-      Integer("lsnnc_width",
-              "lsnnc: width of the two hidden ReLU layers of V and of the controller",
-              LYAP_FIELD(lsnnc.width)),
-      Real("lsnnc_lambda", "lsnnc: weight of |s - s*|_1 in V", LYAP_FIELD(lsnnc.lambda)),
-      Real("lsnnc_decay", "lsnnc: rate in the V' + decay V <= 0 condition",
+      {"lsnnc_hidden", "lsnnc: hidden layer widths of V's network phi, comma-separated",
+       [](TrainerOptions& o, const std::string& t) {
+         o.lsnnc.hidden = ParseIntList("lsnnc_hidden", t);
+       },
+       [](const TrainerOptions& o) { return IntListText(o.lsnnc.hidden); }},
+      {"lsnnc_controller_hidden",
+       "lsnnc: hidden layer widths of the controller's network psi, comma-separated",
+       [](TrainerOptions& o, const std::string& t) {
+         o.lsnnc.controller_hidden = ParseIntList("lsnnc_controller_hidden", t);
+       },
+       [](const TrainerOptions& o) { return IntListText(o.lsnnc.controller_hidden); }},
+      Real("lsnnc_lambda", "lsnnc: weight of |R (s - s*)|_1 in V", LYAP_FIELD(lsnnc.lambda)),
+      {"lsnnc_l1_matrix", "lsnnc: R in V's l1 term, identity (fixed) or learned",
+       [](TrainerOptions& o, const std::string& t) {
+         if (t != "identity" && t != "learned")
+           throw InputError("option lsnnc_l1_matrix must be identity or learned, is '" + t + "'");
+         o.lsnnc.learn_l1_matrix = t == "learned";
+       },
+       [](const TrainerOptions& o) {
+         return std::string(o.lsnnc.learn_l1_matrix ? "learned" : "identity");
+       }},
+      Integer("lsnnc_l1_extra_rows", "lsnnc: rows of a learned R below its identity part",
+              LYAP_FIELD(lsnnc.l1_extra_rows)),
+      Real("lsnnc_dt",
+           "lsnnc: Euler step of the discrete-time decrease V(s + dt s') - V(s) <= -decay V(s) "
+           "(0: continuous time, V' <= -decay V)",
+           LYAP_FIELD(lsnnc.dt)),
+      Real("lsnnc_decay", "lsnnc: rate of the decrease condition (per step when lsnnc_dt > 0)",
            LYAP_FIELD(lsnnc.decay)),
-      Real("lsnnc_positivity", "lsnnc: margin in the V >= positivity |s - s*|_1 condition",
+      Real("lsnnc_positivity", "lsnnc: margin in the V >= positivity |R (s - s*)|_1 condition",
            LYAP_FIELD(lsnnc.positivity)),
+      Integer("lsnnc_pretrain_iterations",
+              "lsnnc: Adam steps of each pre-training stage (LQR imitation, cost-to-go; 0: none)",
+              LYAP_FIELD(lsnnc.pretrain_iterations)),
+      Integer("lsnnc_pretrain_horizon", "lsnnc: Euler steps of the pre-training cost-to-go",
+              LYAP_FIELD(lsnnc.pretrain_horizon)),
       Real("nlc_w_positive", "nlc/ulc: weight of relu(-V)", LYAP_FIELD(nlc.loss.w_positive)),
       Real("nlc_w_vdot", "nlc/ulc: weight of relu(V' + margin)", LYAP_FIELD(nlc.loss.w_vdot)),
       Real("nlc_vdot_margin", "nlc/ulc: margin of the V' term", LYAP_FIELD(nlc.loss.vdot_margin)),
@@ -323,15 +353,31 @@ void TrainerOptions::Validate() const {
         "options nlc_hidden in [1, 4096], baseline_samples >= 1, baseline_max_epochs >= 0, "
         "baseline_verify_every >= 1, baseline_counterexamples_per_check >= 1, "
         "baseline_attempts in [1, 100]");
-  if (lsnnc.width < 1 || lsnnc.width > 256)
-    throw InputError("option lsnnc_width must be in [1, 256]");
+  for (const auto* widths : {&lsnnc.hidden, &lsnnc.controller_hidden})
+    for (int w : *widths)
+      if (w < 1 || w > 256)
+        throw InputError("options lsnnc_hidden, lsnnc_controller_hidden: widths in [1, 256]");
   non_negative("lsnnc_lambda", lsnnc.lambda);
   non_negative("lsnnc_decay", lsnnc.decay);
+  non_negative("lsnnc_dt", lsnnc.dt);
+  if (lsnnc.dt > 0.0 && !(lsnnc.decay < 1.0))
+    throw InputError("option lsnnc_decay must be < 1 in discrete time (lsnnc_dt > 0)");
+  if (lsnnc.l1_extra_rows < 0 || lsnnc.l1_extra_rows > 64 || lsnnc.pretrain_iterations < 0 ||
+      lsnnc.pretrain_horizon < 1 || lsnnc.pretrain_horizon > 100000)
+    throw InputError(
+        "options lsnnc_l1_extra_rows in [0, 64], lsnnc_pretrain_iterations >= 0, "
+        "lsnnc_pretrain_horizon in [1, 100000]");
+  if (lsnnc.l1_extra_rows > 0 && !lsnnc.learn_l1_matrix)
+    throw InputError("option lsnnc_l1_extra_rows needs lsnnc_l1_matrix = learned");
   non_negative("lsnnc_positivity", lsnnc.positivity);
   non_negative("nlc_w_positive", nlc.loss.w_positive);
   non_negative("disc_outer_radius", baseline.disc_outer_radius);
-  if (baseline.criterion != "domain" && baseline.criterion != "disc")
-    throw InputError("option baseline_criterion must be domain or disc, is " + baseline.criterion);
+  if (baseline.criterion != "domain" && baseline.criterion != "disc" &&
+      baseline.criterion != "step")
+    throw InputError("option baseline_criterion must be domain, disc or step, is " +
+                     baseline.criterion);
+  if (baseline.criterion == "step" && !(lsnnc.dt > 0.0))
+    throw InputError("option baseline_criterion = step needs the discrete-time step lsnnc_dt > 0");
   non_negative("nlc_w_vdot", nlc.loss.w_vdot);
   non_negative("nlc_vdot_margin", nlc.loss.vdot_margin);
   non_negative("nlc_w_tune", nlc.loss.w_tune);

@@ -1,10 +1,15 @@
 #pragma once
-// The LSNNC baseline's loss (after Dai et al. 2021, in continuous time): ReLU networks
-//   V(s) = phi(s) - phi(s*) + lambda |s - s*|_1,  u = clip(psi(s) - psi(s*) + u*, u_min, u_max),
-// trained on the hinge violations of the two conditions lyap then verifies,
-//   mean( relu(V' + decay V) + relu(positivity |s - s*|_1 - V) ),
-// with the exact gradient with respect to both networks' weights (reverse mode through
-// V, grad V and the unclipped inputs).
+// The LSNNC baseline's loss (Dai et al. 2021; docs/methods.md): (leaky) ReLU networks
+//   V(s) = phi(s) - phi(s*) + lambda |R (s - s*)|_1,  u = clip(psi(s) - psi(s*) + u*, u_min,
+//   u_max),
+// trained on the hinge violations of the two conditions the method verifies,
+//   mean( relu(decrease) + relu(positivity |R (s - s*)|_1 - V) ),
+// where decrease is, in discrete time (dt > 0, the original: the explicit Euler step
+// s+ = s + dt s'), V(s+) - V(s) + decay V(s), and in continuous time (dt = 0, lyap's variant
+// lsnnc-ct) V' + decay V. Exact gradients with respect to both networks' weights and R
+// (reverse mode through V, grad V and the unclipped inputs).
+#include <vector>
+
 #include "core/clf/network_clf.h"
 #include "core/control/network_controller.h"
 #include "core/nn/activation.h"
@@ -13,25 +18,39 @@
 namespace lyap {
 
 struct LsnncOptions {
-  int width = 16;  // two hidden ReLU layers of this width, for V and for the controller
-  // Their activation: relu, or leaky_relu (slope 0.1 below 0, LSNNC's code).
+  std::vector<int> hidden = {16, 16};             // phi's hidden layers (V)
+  std::vector<int> controller_hidden = {16, 16};  // psi's hidden layers (the controller)
+  // Their activation: relu, or leaky_relu (slope 0.1 below 0, the original's).
   Activation activation = Activation::kRelu;
-  double lambda = 0.1;       // weight of |s - s*|_1 in V (R = I)
-  double decay = 0.01;       // V' <= -decay V
-  double positivity = 0.01;  // V >= positivity |s - s*|_1
+  double lambda = 0.1;  // weight of |R (s - s*)|_1 in V
+  // R: fixed at I, or learned with the networks from [I; e_1 + e_2; e_1 - e_2; ...], with
+  // l1_extra_rows rows below I (the original: 4 x 2, two extra rows).
+  bool learn_l1_matrix = false;
+  int l1_extra_rows = 0;
+  // 0: continuous time, V' <= -decay V. > 0: the step of the discrete-time condition
+  // V(s + dt s') - V(s) <= -decay V(s), decay then per step.
+  double dt = 0.0;
+  double decay = 0.01;
+  double positivity = 0.01;  // V >= positivity |R (s - s*)|_1
+  // The original's two pre-training stages, Adam steps each (0: none): psi imitates the
+  // clipped LQR law (Q = I, R = I), then V regresses the cost-to-go of that controller
+  // (train/losses/lsnnc_pretraining.h).
+  int pretrain_iterations = 0;
+  // Euler steps of dt (0.01 s when dt = 0) over which the cost-to-go is summed.
+  int pretrain_horizon = 500;
 };
 
 struct LsnncLossTerms {
   double total = 0.0;
-  double decrease = 0.0;         // mean relu(V' + decay V)
-  double positive = 0.0;         // mean relu(positivity |ds|_1 - V)
-  double fraction_active = 0.0;  // share of points with V' + decay V > 0
+  double decrease = 0.0;         // mean relu(decrease)
+  double positive = 0.0;         // mean relu(positivity |R ds|_1 - V)
+  double fraction_active = 0.0;  // share of points with decrease > 0
 };
 
 class LsnncLoss {
  public:
   LsnncLoss(LsnncOptions options, const Problem& problem);
-  // gradient: d loss / d [V's parameters; the controller's parameters].
+  // gradient: d loss / d [V's parameters (phi, then R); the controller's parameters].
   LsnncLossTerms Evaluate(const NetworkClf& clf, const NetworkController& controller,
                           const Mat& points, Vec* gradient) const;
 
@@ -39,5 +58,8 @@ class LsnncLoss {
   LsnncOptions options_;
   const Problem& problem_;
 };
+
+// |R ds|_1 and, with sign non-null, sign(R ds) (R.rows() entries); R empty: R = I.
+double L1Norm(const Mat& R, const double* ds, int n, double* sign = nullptr);
 
 }  // namespace lyap

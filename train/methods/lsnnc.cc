@@ -1,24 +1,104 @@
 #include "train/methods/lsnnc.h"
 
+#include "core/base/error.h"
 #include "core/clf/network_clf.h"
 #include "core/control/network_controller.h"
+#include "core/math/riccati.h"
 #include "train/loop/baseline_loop.h"
 #include "train/losses/lsnnc_loss.h"
+#include "train/losses/lsnnc_pretraining.h"
+#include "train/optim/adam.h"
+#include "verify/grid/initial_states.h"
 
 namespace lyap {
+
+namespace {
+
+// R's start: I, then e_i + e_{i+1} and e_i - e_{i+1} in turn (cyclic), so that |R ds|_1 is a
+// norm from the start (4 x 2: the rows (1, 0), (0, 1), (1, 1), (1, -1)); empty: R = I, fixed.
+Mat InitialL1Matrix(const LsnncOptions& o, int n) {
+  if (!o.learn_l1_matrix) return Mat();
+  const int rows = n + o.l1_extra_rows;
+  Mat R = Mat::Zero(rows, n);
+  for (int i = 0; i < rows; ++i) {
+    if (i < n) {
+      R(i, i) = 1.0;
+      continue;
+    }
+    const int k = i - n, j = (k / 2) % n;
+    R(i, j) = 1.0;
+    R(i, (j + 1) % n) += k % 2 == 0 ? 1.0 : -1.0;
+  }
+  return R;
+}
+
+// Adam steps of `loss` (value and gradient of the parameters) from `theta`; the last finite
+// parameters if a step leaves them non-finite.
+template <typename Loss>
+Vec Minimise(const Loss& loss, Vec theta, int iterations, double lr) {
+  Adam adam(AdamOptions{lr}, static_cast<int>(theta.size()));
+  Vec gradient, last = theta;
+  for (int i = 0; i < iterations; ++i) {
+    loss(theta, &gradient);
+    adam.Step(gradient, theta);
+    if (!theta.allFinite()) return last;
+    last = theta;
+  }
+  return theta;
+}
+
+// The two pre-training stages (train/losses/lsnnc_pretraining.h) on the training samples.
+void Pretrain(const Problem& problem, const TrainerOptions& options, NetworkClf& clf,
+              NetworkController& controller) {
+  const LsnncOptions& o = options.lsnnc;
+  const Mat samples =
+      SampleBox(problem.domain, static_cast<int>(options.baseline.samples), options.seed);
+  const int n = problem.n(), m = problem.m();
+  // 1. The controller imitates clip(u* + K ds), K from LQR (Q = I, R = I).
+  const LqrController lqr(DesignLqr(problem, Mat::Identity(n, n), Mat::Identity(m, m)).K,
+                          problem.input_bounds, problem.u_star);
+  Mat targets(m, samples.cols());
+  StateBuffer ds(n);
+  InputBuffer u_tilde(m);
+  for (long j = 0; j < samples.cols(); ++j) {
+    ds = samples.col(j) - problem.s_star;
+    lqr.Compute(ds.data(), 0.0, nullptr, u_tilde.data(), nullptr);
+    targets.col(j) = problem.u_star + u_tilde;
+  }
+  controller.set_parameters(Minimise(
+      [&](const Vec& theta, Vec* g) {
+        NetworkController c = controller;
+        c.set_parameters(theta);
+        return ImitationLoss(c, problem, samples, targets, g);
+      },
+      controller.parameters(), o.pretrain_iterations, options.lr));
+  // 2. V regresses that controller's cost-to-go.
+  const double dt = o.dt > 0.0 ? o.dt : 0.01;
+  const Vec J = CostToGo(problem, clf, controller, samples, dt, o.pretrain_horizon);
+  clf.set_parameters(Minimise(
+      [&](const Vec& theta, Vec* g) {
+        NetworkClf v = clf;
+        v.set_parameters(theta);
+        return CostToGoLoss(v, samples, J, g);
+      },
+      clf.parameters(), o.pretrain_iterations, options.lr));
+}
+
+}  // namespace
 
 TrainResult TrainLsnnc(const Problem& problem, const TrainerOptions& options,
                        const std::function<void(const EpochRecord&)>& progress,
                        const std::atomic<bool>* cancel) {
   options.Validate();
-  const int n = problem.n(), m = problem.m(), w = options.lsnnc.width;
-  NetworkClf clf(
-      Mlp::Random(n, {w, w}, 1, options.lsnnc.activation, Activation::kIdentity, options.seed),
-      /*subtract_at_equilibrium=*/true, options.lsnnc.lambda, problem.s_star);
+  const LsnncOptions& o = options.lsnnc;
+  const int n = problem.n(), m = problem.m();
+  NetworkClf clf(Mlp::Random(n, o.hidden, 1, o.activation, Activation::kIdentity, options.seed),
+                 /*subtract_at_equilibrium=*/true, o.lambda, problem.s_star, InitialL1Matrix(o, n));
   NetworkController controller(
-      Mlp::Random(n, {w, w}, m, options.lsnnc.activation, Activation::kIdentity, options.seed + 1),
+      Mlp::Random(n, o.controller_hidden, m, o.activation, Activation::kIdentity, options.seed + 1),
       problem.input_bounds, problem.s_star, problem.u_star);
-  const LsnncLoss loss(options.lsnnc, problem);
+  if (o.pretrain_iterations > 0) Pretrain(problem, options, clf, controller);
+  const LsnncLoss loss(o, problem);
   const int P = clf.num_parameters(), Q = controller.num_parameters();
 
   BaselineLearner learner;

@@ -65,6 +65,24 @@ Settings Ball(const char* radius) { return {{"overlooked_radius", radius}}; }
 // k = 0.1.
 Settings FixedGainLogTerm() { return {{"k", "0.1"}}; }
 
+// LSNNC's published settings (docs/methods.md): V = phi(s) - phi(s*) + 0.8 |R ds|_1 with phi a
+// leaky ReLU 8-8-6 network and R 4 x 2 (at n = 2) learned, V >= 0.5 |R ds|_1, the decrease
+// V(s+) - V(s) <= -0.001 V(s) over the Euler step of 0.01 s, both networks pre-trained, and its
+// own stop rule on that step. The controller's 8-8 and the pre-training's 1000 steps are lyap's.
+Settings LsnncPublished() {
+  return {{"lsnnc_hidden", "8,8,6"},
+          {"lsnnc_controller_hidden", "8,8"},
+          {"lsnnc_activation", "leaky_relu"},
+          {"lsnnc_lambda", "0.8"},
+          {"lsnnc_l1_matrix", "learned"},
+          {"lsnnc_l1_extra_rows", "2"},
+          {"lsnnc_dt", "0.01"},
+          {"lsnnc_decay", "0.001"},
+          {"lsnnc_positivity", "0.5"},
+          {"lsnnc_pretrain_iterations", "1000"},
+          {"baseline_criterion", "step"}};
+}
+
 double NlcMargin(const TrainerOptions& o) { return o.nlc.loss.vdot_margin; }
 // LSNNC asks V' <= -decay V: no constant margin.
 double NoMargin(const TrainerOptions&) { return 0.0; }
@@ -119,7 +137,18 @@ const std::vector<MethodEntry>& Methods() {
                        Settings{{"nlc_w_positive", "0"}, {"nlc_w_grad_samples", "1e-4"}})}},
        NlcMargin},
       {"lsnnc",
-       "Lyapunov-stable neural network control (Dai et al. 2021): ReLU networks for V and u",
+       "Lyapunov-stable neural network control (Dai et al. 2021) as published: leaky ReLU "
+       "networks for V and u, V's learned l1 term, discrete-time decrease on the Euler step, "
+       "LQR and cost-to-go pre-training",
+       LsnncPublished(),
+       TrainLsnnc,
+       /*trains=*/true,
+       /*has_shaping_term=*/false,
+       {},
+       NoMargin},
+      {"lsnnc-ct",
+       "lyap's continuous-time variant of LSNNC: ReLU networks 16-16 for V and u, R = I, "
+       "V' <= -0.01 V, no pre-training",
        {},
        TrainLsnnc,
        /*trains=*/true,

@@ -27,6 +27,10 @@ void GridVerifierOptions::Validate() const {
   if (!std::isfinite(overlooked_radius) || overlooked_radius < 0.0)
     throw InputError(
         StrCat("grid verifier: overlooked_radius = ", overlooked_radius, " must be >= 0"));
+  if (!std::isfinite(step_dt) || step_dt < 0.0 || !std::isfinite(step_rate) || step_rate < 0.0 ||
+      step_rate >= 1.0)
+    throw InputError(StrCat("grid verifier: step_dt = ", step_dt,
+                            " must be >= 0 and step_rate = ", step_rate, " in [0, 1)"));
   if (!std::isfinite(disc_outer_radius) || disc_outer_radius < 0.0 ||
       (disc_outer_radius > 0.0 && disc_outer_radius < overlooked_radius))
     throw InputError(StrCat(
@@ -76,16 +80,19 @@ struct BlockStats {
   double max_vdot = -1e300, min_v = 1e300, min_v_boundary = 1e300, min_v_violation = 1e300;
   int64_t ball_violations = 0;
   int64_t disc_points = 0;
-  std::vector<int64_t> disc_violating;     // the disc criterion's violations
+  std::vector<int64_t> disc_violating;  // the disc criterion's violations
+  std::vector<int64_t> step_violating;  // the discrete-time criterion's
+  double max_step_change = -1e300, min_v_step_violation = 1e300;
   double min_v_violation_outside = 1e300;  // at violating points outside the overlooked ball
   int64_t argmax_vdot = -1, argmin_v = -1, argmin_v_boundary = -1;
   std::vector<int64_t> violating;
   bool equilibrium = false;
 
-  // Counts point `idx` (not s*) with its V, V' and |s - s*|^2 (0 when neither the ball nor the
-  // disc is asked): NaN counts as the worst value, V' = +inf, V = -inf.
+  // Counts point `idx` (not s*) with its V, V', V at its Euler step (when the discrete-time
+  // criterion is asked) and |s - s*|^2 (0 when neither the ball nor the disc is asked): NaN
+  // counts as the worst value, V' = +inf, V = -inf.
   void Tally(const PassContext& ctx, int64_t idx, bool on_boundary, double V_raw, double V_dot_raw,
-             double r2);
+             double V_next_raw, double r2);
 };
 
 // The check set, point by point: grid points first, then the uniform points in Omega, on its
@@ -144,10 +151,19 @@ struct PassContext {
 };
 
 void BlockStats::Tally(const PassContext& ctx, int64_t idx, bool on_boundary, double V_raw,
-                       double V_dot_raw, double r2) {
+                       double V_dot_raw, double V_next_raw, double r2) {
   const double inf = std::numeric_limits<double>::infinity();
   const double vd = std::isnan(V_dot_raw) ? inf : V_dot_raw;
   const double v = std::isnan(V_raw) ? -inf : V_raw;
+  if (ctx.options.step_dt > 0.0) {
+    const double change = V_next_raw - v + ctx.options.step_rate * (v - ctx.v_star);
+    const double ch = std::isnan(change) ? inf : change;
+    max_step_change = std::max(max_step_change, ch);
+    if ((!(ch < 0.0) || !(v > ctx.v_star)) && !(ctx.ball2 > 0.0 && r2 < ctx.ball2)) {
+      step_violating.push_back(idx);
+      min_v_step_violation = std::min(min_v_step_violation, v);
+    }
+  }
   if (ctx.disc2 > 0.0 && r2 >= ctx.ball2 && r2 <= ctx.disc2) {
     ++disc_points;
     if (!(v >= 0.0) || !(vd <= 0.0)) disc_violating.push_back(idx);
@@ -189,7 +205,7 @@ std::vector<BlockStats> CheckRange(const PassContext& ctx, int64_t begin, int64_
   {
     ClosedLoop::Workspace ws = ctx.loop.CreateWorkspace(B);
     Mat S(n, B);
-    Vec V(B), V_dot(B);
+    Vec V(B), V_dot(B), V_next = Vec::Zero(B);
     std::vector<uint8_t> boundary_flags(B);
     uint8_t* on_boundary = boundary_flags.data();
 #pragma omp for schedule(dynamic, 16)
@@ -208,6 +224,8 @@ std::vector<BlockStats> CheckRange(const PassContext& ctx, int64_t begin, int64_
       }
       points.Fill(first, count, S, on_boundary);
       ctx.loop.EvaluateBlock(S.leftCols(count), V.head(count), V_dot.head(count), ws);
+      if (ctx.options.step_dt > 0.0)
+        ctx.loop.EvaluateEulerStep(S.leftCols(count), ctx.options.step_dt, V_next.head(count), ws);
       BlockStats& st = stats[blk];
       for (int c = 0; c < count; ++c) {
         const int64_t idx = first + c;
@@ -225,7 +243,7 @@ std::vector<BlockStats> CheckRange(const PassContext& ctx, int64_t begin, int64_
         // |s - s*|^2 for the ball and the disc, computed once (only when either is asked).
         const double r2 =
             ctx.ball2 > 0.0 || ctx.disc2 > 0.0 ? (S.col(c) - problem.s_star).squaredNorm() : 0.0;
-        st.Tally(ctx, idx, on_boundary[c] != 0, V[c], V_dot[c], r2);
+        st.Tally(ctx, idx, on_boundary[c] != 0, V[c], V_dot[c], V_next[c], r2);
       }
     }
   }
@@ -239,6 +257,7 @@ struct Totals {
   GridVerificationSummary out;
   int64_t argmax = -1, argmin = -1, argmin_b = -1;
   double min_v_violation_outside = 1e300;
+  double min_v_step_violation = 1e300;
 };
 
 Totals Merge(const std::vector<BlockStats>& stats) {
@@ -259,6 +278,9 @@ Totals Merge(const std::vector<BlockStats>& stats) {
     out.ball_violations += st.ball_violations;
     out.disc_points += st.disc_points;
     out.disc_violations += static_cast<int64_t>(st.disc_violating.size());
+    out.step_violations += static_cast<int64_t>(st.step_violating.size());
+    out.max_step_change = std::fmax(out.max_step_change, st.max_step_change);
+    t.min_v_step_violation = std::fmin(t.min_v_step_violation, st.min_v_step_violation);
     t.min_v_violation_outside = std::fmin(t.min_v_violation_outside, st.min_v_violation_outside);
   }
   return t;
@@ -384,6 +406,10 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop, GridLevelDa
       options_.disc_outer_radius > 0.0 && out.disc_points > 0 && out.disc_violations == 0;
   out.disc_counterexamples = subsample(
       out.disc_violations, [](const BlockStats& st) -> const auto& { return st.disc_violating; });
+  out.step_dt = options_.step_dt;
+  out.step_rate = options_.step_rate;
+  out.step_counterexamples = subsample(
+      out.step_violations, [](const BlockStats& st) -> const auto& { return st.step_violating; });
 
   GridLevelData local;
   GridLevelData& data = kept ? *kept : local;
@@ -393,6 +419,7 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop, GridLevelDa
   for (const BlockStats& st : stats)
     data.random_V.insert(data.random_V.end(), st.random_V.begin(), st.random_V.end());
   data.min_v_violation_outside = totals.min_v_violation_outside;
+  data.min_v_step_violation = totals.min_v_step_violation;
   data.volume = problem.domain.Volume();
   data.state_dim = n;
   StateLevels(data, options_.max_rho, out);
@@ -459,6 +486,13 @@ void GridVerifier::StateLevels(const GridLevelData& data, double max_rho,
     out.roa_area_contour = out.rho > 0.0 ? SublevelAreaByContour(*grid, V_grid, out.rho) : 0.0;
   out.roa_fraction = out.roa_area / data.volume;
   out.domain_verified = out.verified && out.violations == 0;
+  if (options_.step_dt > 0.0) {
+    out.step_rho = certified_level(data.min_v_step_violation);
+    const Level step = level_at(out.step_rho);
+    out.step_roa_area = step.size;
+    out.step_verified = step.holds;
+    out.step_domain_verified = step.holds && out.step_violations == 0;
+  }
 }
 
 void GridVerifier::LowerLevel(const GridLevelData& data, double max_rho,

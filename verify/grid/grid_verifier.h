@@ -66,6 +66,13 @@ struct GridVerifierOptions {
   // itself, not V - V(s*); not strict). Stated beside lyap's verdicts (disc_*), which it does
   // not change. 0: not checked.
   double disc_outer_radius = 0.0;
+  // LSNNC's own criterion (discrete time): with step_dt > 0, at every checked point outside
+  // the overlooked ball, V > V(s*) and the explicit Euler step s+ = s + step_dt s' decreases V
+  // by the rate: V(s+) - V(s) < -step_rate (V(s) - V(s*)). Stated beside lyap's verdicts
+  // (step_*), which it does not change; it costs a second evaluation of V per point.
+  // 0: not checked.
+  double step_dt = 0.0;
+  double step_rate = 0.0;
   // Refuse grids larger than this (memory: 8 bytes a point for the area count).
   int64_t max_points = int64_t(1) << 28;
   // Refuse more random, boundary and focus points than this in all (memory: 8 bytes each).
@@ -144,6 +151,17 @@ struct GridVerificationSummary {
   int64_t disc_points = 0, disc_violations = 0;
   bool disc_verified = false;
   Mat disc_counterexamples;
+  // The discrete-time criterion (GridVerifierOptions::step_dt > 0): its violations outside
+  // the ball, the largest V(s+) - V(s) + rate (V(s) - V(s*)) over the checked points, the
+  // verdict on the whole domain (LSNNC's: no violating point), the largest sublevel level in
+  // Omega without a violating point and its size (as roa_area), and the violations.
+  double step_dt = 0.0, step_rate = 0.0;
+  int64_t step_violations = 0;
+  double max_step_change = -1e300;
+  bool step_domain_verified = false;
+  double step_rho = 0.0, step_roa_area = 0.0;
+  bool step_verified = false;  // step_rho > V(s*) and {V <= step_rho} holds checked points
+  Mat step_counterexamples;
 
   double seconds = 0.0;
   int threads = 0;
@@ -159,6 +177,7 @@ struct GridLevelData {
   std::vector<double> V_grid;              // grid points, in grid order
   std::vector<double> random_V;            // the random points
   double min_v_violation_outside = 1e300;  // outside the overlooked ball
+  double min_v_step_violation = 1e300;     // the discrete-time criterion's, outside the ball
   double volume = 0.0;                     // of Omega
   int state_dim = 0;
 };

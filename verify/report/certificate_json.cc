@@ -97,6 +97,24 @@ json CertificateJson(const Model& model, const GridVerificationSummary& s,
                           {"violations", s.disc_violations},
                           {"verified", s.disc_verified}};
   }
+  if (s.step_dt > 0) {
+    // The discrete-time criterion (LSNNC's code), beside lyap's continuous-time verdicts.
+    c["own_criterion"] = {
+        {"region", "the whole domain outside the overlooked ball; the ROA: {V <= rho} in it"},
+        {"conditions",
+         StrCat("V > V(s*) and V(s + dt s') - V(s) < -rate (V(s) - V(s*)), the explicit Euler "
+                "step of dt = ",
+                FormatShort(s.step_dt), " s, rate = ", FormatShort(s.step_rate),
+                " per step (discrete time; the continuous-time verdicts above are lyap's)")},
+        {"step_dt", s.step_dt},
+        {"step_rate", s.step_rate},
+        {"violations", s.step_violations},
+        {"max_step_change", JsonNumber(s.max_step_change)},
+        {"domain_verified", s.step_domain_verified},
+        {"verified", s.step_verified},
+        {"rho", JsonNumber(s.step_rho)},
+        {"roa_area", JsonNumber(s.step_roa_area)}};
+  }
   c["verifier"] = s.verifier;
   c["statement"] = Statement(s);
   c["spacing"] = ctx.verifier_options.spacing;
@@ -143,6 +161,12 @@ json CertificateJson(const Model& model, const GridVerificationSummary& s,
   for (long i = 0; i < std::min<long>(s.counterexamples.cols(), 200); ++i)
     cex.push_back(Point(s.counterexamples.col(i)));
   c["counterexamples_sample"] = cex;
+  if (s.step_dt > 0) {
+    json step_cex = json::array();
+    for (long i = 0; i < std::min<long>(s.step_counterexamples.cols(), 200); ++i)
+      step_cex.push_back(Point(s.step_counterexamples.col(i)));
+    c["own_criterion"]["counterexamples_sample"] = step_cex;
+  }
   c["train_seconds"] = ctx.train_seconds;
   c["verify_seconds"] = s.seconds;
   c["threads"] = s.threads;
@@ -313,6 +337,16 @@ std::string CertificateText(const Model& model, const GridVerificationSummary& s
             ? "met"
             : StrCat("NOT met (", s.disc_violations, " of ", s.disc_points, " points violate)"),
         "; lyap's verdict is the one above\n");
+  if (s.step_dt > 0)
+    out += StrCat("  the method's own criterion (V(s + ", FormatShort(s.step_dt), " s') - V(s) < -",
+                  FormatShort(s.step_rate), " V(s) on the whole domain, discrete time): ",
+                  s.step_domain_verified
+                      ? "met"
+                      : StrCat("NOT met (", s.step_violations, " violating points)"),
+                  s.step_verified ? StrCat("; its ROA: rho = ", FormatShort(s.step_rho), ", size ",
+                                           FormatShort(s.step_roa_area))
+                                  : "; no ROA",
+                  "; lyap's verdict is the one above\n");
   out += StrCat("  max dV/dt = ", FormatShort(s.max_vdot), ", min V = ", FormatShort(s.min_v),
                 " (s != s*)\n");
   if (p.n() == 2) {
