@@ -137,7 +137,7 @@ void AddTrain(CLI::App& app, TrainArgs& args) {
   t->add_option("--system", args.system, "System name (see `lyap systems`)");
   t->add_option("--param", args.params, "System parameter NAME=VALUE (repeatable)");
   t->add_option("--method", args.method,
-                "ours (default), ours-t, ours-l, lqr, nlc, ulc, lsnnc; docs/methods.md");
+                "ours (default), ours-t, ours-l, lqr, nlc, ulc, lsnnc, lsnnc-ct; docs/methods.md");
   t->add_option("--seed", args.seed, "Random seed (default 10)")
       ->check(WholeIn(0, int64_t(1) << 53));
   t->add_option("--shaping", args.shaping, "Geometric shaping term on|off (default on)")

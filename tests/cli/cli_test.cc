@@ -448,7 +448,8 @@ TEST_F(CliTest, MethodsRecordThemselves) {
                         Case{"path_following", "ours", "sos", "clf_bounded", 0.0},
                         Case{"path_following", "nlc", "mlp", "lqr_unbounded", 0.1},
                         Case{"pendulum", "ulc", "mlp", "tanh_lqr", 0.2},
-                        Case{"path_following", "lsnnc", "mlp", "network", 0.0}}) {
+                        Case{"path_following", "lsnnc", "mlp", "network", 0.0},
+                        Case{"pendulum", "lsnnc-ct", "mlp", "network", 0.0}}) {
     const std::string dir = Path(std::string(c.system) + "_" + c.method);
     const Result r =
         RunLyap(std::string("train --system ") + c.system + " --method " + c.method + kCoarse +
@@ -462,7 +463,9 @@ TEST_F(CliTest, MethodsRecordThemselves) {
     EXPECT_EQ(cert["controller_respects_input_bounds"].get<bool>(),
               std::string(c.controller) != "lqr_unbounded");
     const bool nlc_style = std::string(c.method) == "nlc" || std::string(c.method) == "ulc";
-    EXPECT_EQ(cert.contains("own_criterion"), nlc_style) << c.method;  // NLC's disc check
+    const bool discrete = std::string(c.method) == "lsnnc";  // its Euler-step criterion
+    // NLC's disc check, LSNNC's discrete-time decrease.
+    EXPECT_EQ(cert.contains("own_criterion"), nlc_style || discrete) << c.method;
     EXPECT_EQ(cert["overlooked_radius"].get<double>(), c.radius) << c.method;
     for (const char* key : {"verified_outside_ball", "rho_outside_ball", "ball_violations",
                             "holds_only_outside_ball"})
@@ -472,11 +475,15 @@ TEST_F(CliTest, MethodsRecordThemselves) {
     EXPECT_EQ(model["method"], c.method);
     EXPECT_EQ(model["overlooked_radius"].get<double>(), c.radius);
     EXPECT_EQ(model.contains("disc_outer_radius"), nlc_style) << c.method;
-    if (nlc_style) {  // lyap verify states the method's own criterion too
+    EXPECT_EQ(model.contains("euler_step"), discrete) << c.method;
+    if (nlc_style || discrete) {  // lyap verify states the method's own criterion too
       const Result v = RunLyap("verify " + dir + "/model.json --out " + dir + "/again.json");
       EXPECT_NE(v.output.find("the method's own criterion"), std::string::npos) << v.output;
       const auto again = nlohmann::json::parse(Read(dir + "/again.json"));
-      EXPECT_EQ(again["own_criterion"]["disc_outer_radius"], model["disc_outer_radius"]);
+      if (nlc_style)
+        EXPECT_EQ(again["own_criterion"]["disc_outer_radius"], model["disc_outer_radius"]);
+      else
+        EXPECT_EQ(again["own_criterion"]["step_dt"], model["euler_step"]["dt"]);
     }
   }
   ExpectError(RunLyap("train --system pendulum --method magic --out " + Path("x")),
