@@ -602,6 +602,44 @@ TEST(BaselinesTest, LossIsEachOriginalsFormulaOnFixedPoints) {
         << b.method << " on " << b.system;
 }
 
+// A violation the check grid cannot see and the dense grid can (a narrow bump on a dense grid
+// point, between check points): once the dense grid has refuted the model, the loop's checks
+// include that counterexample, so they stop passing (and calling the dense grid) while it
+// still violates.
+TEST(BaselinesTest, ChecksIncludeTheCounterexamplesFoundSoFar) {
+  const Vec center = (Vec(2) << 0.55, 0.35).finished();
+  const Problem p = Problem::Default(std::make_shared<testing::BumpSystem>(center, 0.004, 2.0));
+  TrainerOptions o;
+  o.baseline.samples = 20;
+  o.baseline.verify_every = 2;
+  o.baseline.max_epochs = 12;
+  o.check_spacing = 0.1;
+  o.verify_spacing = 0.05;
+  o.random_points = 0;
+  o.quiet = true;
+  Vec theta = Vec::Zero(1);
+  BaselineLearner learner;
+  learner.parameters = [&] { return theta; };
+  learner.set_parameters = [&](const Vec& t) { theta = t; };
+  learner.loss = [&](const Mat&, Vec* gradient) {
+    *gradient = Vec::Zero(1);
+    return BaselineLossTerms{};
+  };
+  learner.model = [&] {
+    return Model(p, std::make_unique<QuadraticClf>(Mat::Identity(2, 2), p.s_star),
+                 std::make_unique<LqrController>(Mat::Zero(1, 2), p.input_bounds, p.u_star));
+  };
+  const TrainResult r = RunBaselineLoop(p, o, learner, nullptr, nullptr);
+  EXPECT_FALSE(r.certified);
+  std::vector<int64_t> checks;
+  for (const EpochRecord& e : r.history)
+    if (e.checked) checks.push_back(e.check_violations);
+  ASSERT_GE(checks.size(), 3u);
+  EXPECT_EQ(checks[0], 0);  // the grid alone misses it; the dense grid refutes the model
+  for (size_t i = 1; i < checks.size(); ++i) EXPECT_GE(checks[i], 1) << "check " << i;
+  EXPECT_GT(r.history.back().train_points, 20);
+}
+
 // NLC's loop: counterexamples keep arriving after the cap (the oldest leave), and a second
 // attempt restarts from the same initialisation with them kept.
 TEST(BaselinesTest, LoopKeepsReplacingCounterexamplesAndRetriesFromTheSameStart) {

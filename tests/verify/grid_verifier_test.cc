@@ -164,6 +164,41 @@ TEST(GridVerifierTest, EulerStepCriterionHasItsKnownAnswer) {
   EXPECT_THROW(VerifyEulerStep(spiral, 0.1, 1.0), InputError);
 }
 
+// A violation narrower than the grid's spacing (a bump of width 0.004 centred between grid
+// points) is missed by the grid and found when its centre is given as an extra point: counted
+// among the violations and returned as a counterexample, lowering rho, not counted in the area.
+TEST(GridVerifierTest, GivenExtraPointsAreCheckedButNotCounted) {
+  const Vec center = (Vec(2) << 0.55, 0.35).finished();
+  const auto bump = std::make_shared<testing::BumpSystem>(center, 0.004, 2.0);
+  const Problem p = Problem::Default(bump);
+  const QuadraticClf clf(Mat::Identity(2, 2), p.s_star);
+  const LqrController zero(Mat::Zero(1, 2), p.input_bounds, p.u_star);
+  const ClosedLoop loop(p, clf, zero);
+  GridVerifierOptions o;
+  o.spacing = 0.1;
+  o.random_points = 0;
+  const GridVerificationSummary missed = GridVerifier(o).Verify(loop);
+  EXPECT_TRUE(missed.domain_verified);
+  EXPECT_EQ(missed.extra_points_checked, 0);
+  o.extra_points = Mat(2, 2);
+  o.extra_points << center[0], -0.5,  //
+      center[1], 0.5;
+  const GridVerificationSummary found = GridVerifier(o).Verify(loop);
+  EXPECT_EQ(found.extra_points_checked, 2);
+  EXPECT_EQ(found.violations, 1);
+  ASSERT_EQ(found.counterexamples.cols(), 1);
+  EXPECT_EQ(found.counterexamples.col(0), center);
+  EXPECT_LT(found.rho, center.squaredNorm());
+  EXPECT_LT(found.roa_area, missed.roa_area);
+  // At the same level the area is the grid's count alone.
+  GridVerifierOptions capped = o;
+  capped.extra_points = Mat();
+  capped.max_rho = found.rho;
+  EXPECT_EQ(GridVerifier(capped).Verify(loop).roa_area, found.roa_area);
+  o.extra_points = Mat::Zero(3, 1);
+  EXPECT_THROW(GridVerifier(o).Verify(loop), InputError);
+}
+
 // A "fake" certificate in the sense of the paper's Fig. 4: V = |s|^2 rises in a bump of
 // width 0.05 at s* itself, so it is a Lyapunov function only outside a ball. NLC-style
 // verification with an overlooked ball of radius 0.1 passes; the whole domain does not.

@@ -22,6 +22,7 @@ class BaselineTrainingSet {
         points_(SampleBox(problem.domain, static_cast<int>(o.baseline.samples), o.seed)),
         samples_(points_.cols()) {}
   const Mat& points() const { return points_; }
+  Mat counterexamples() const { return points_.rightCols(points_.cols() - samples_); }
   void Add(const Mat& found) {
     const int n = problem_.n();
     const Mat cex = TrainingCounterexamples(found, problem_.s_star, o_.overlooked_radius,
@@ -86,7 +87,11 @@ class BaselineRun {
   // counterexamples join the training set.
   void Check(int epoch, EpochRecord& rec, TrainResult& result) {
     const Model current = CurrentModel();
-    const GridVerificationSummary s = check_.Verify(current.closed_loop());
+    // The check sees the counterexamples found so far too, so that it does not pass (and
+    // call the dense grid) while points the dense grid refuted still violate.
+    GridVerifierOptions with_known = check_.options();
+    with_known.extra_points = set_.counterexamples();
+    const GridVerificationSummary s = GridVerifier(with_known).Verify(current.closed_loop());
     rec.checked = true;
     // The stop rule's own counts, so the progress shows what it waits for.
     const bool step = criterion_ == "step";

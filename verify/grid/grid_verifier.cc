@@ -106,10 +106,12 @@ class CheckPoints {
         grid_size_(grid ? grid->size() : 0),
         random_end_(grid_size_ + o.random_points),
         boundary_end_(random_end_ + o.boundary_points),
-        size_(boundary_end_ + o.focus_points),
-        seed_(o.random_seed) {}
+        extra_end_(boundary_end_ + o.extra_points.cols()),
+        size_(extra_end_ + o.focus_points),
+        seed_(o.random_seed),
+        extra_(o.extra_points) {}
   int64_t grid_size() const { return grid_size_; }
-  int64_t first_pass_size() const { return boundary_end_; }  // all but the focus points
+  int64_t first_pass_size() const { return extra_end_; }  // all but the focus points
   int64_t size() const { return size_; }
   bool is_grid(int64_t index) const { return index < grid_size_; }
   bool is_random(int64_t index) const { return index >= grid_size_ && index < random_end_; }
@@ -127,14 +129,20 @@ class CheckPoints {
     if (is_grid(index)) return grid_->Point(index, s);
     if (index < random_end_) return UniformPointInBox(domain_, seed_, index, s);
     if (index < boundary_end_) return UniformPointOnBoxBoundary(domain_, seed_, index, s);
+    if (index < extra_end_) {
+      const auto given = extra_.col(index - boundary_end_);
+      std::copy(given.data(), given.data() + given.size(), s);
+      return;
+    }
     UniformPointInBox(focus_, seed_ ^ 0x5f0c05ull, index, s);
   }
 
  private:
   const Grid* grid_;
   const Box& domain_;
-  int64_t grid_size_, random_end_, boundary_end_, size_;
+  int64_t grid_size_, random_end_, boundary_end_, extra_end_, size_;
   uint64_t seed_;
+  const Mat& extra_;
   Box focus_;
 };
 
@@ -326,6 +334,9 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop, GridLevelDa
   const Problem& problem = loop.problem();
   const int n = problem.n();
   const bool sampled = options_.spacing == 0.0;
+  if (options_.extra_points.cols() > 0 && options_.extra_points.rows() != n)
+    throw InputError(StrCat("grid verifier: extra_points have ", options_.extra_points.rows(),
+                            " rows, the system ", n, " states"));
   std::optional<Grid> grid;
   if (!sampled) grid.emplace(problem.domain, options_.spacing, options_.max_points);
   CheckPoints points(grid ? &*grid : nullptr, problem.domain, options_);
@@ -374,6 +385,7 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop, GridLevelDa
   out.points_checked = points.grid_size() - (out.equilibrium_on_grid ? 1 : 0);
   out.random_points_checked = options_.random_points;
   out.boundary_points_checked = options_.boundary_points;
+  out.extra_points_checked = options_.extra_points.cols();
   auto point = [&](int64_t idx) {
     Vec s(n);
     if (idx >= 0) points.Point(idx, s.data());
@@ -384,7 +396,9 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop, GridLevelDa
   out.argmin_v_boundary = point(totals.argmin_b);
 
   // Counterexamples: all, or an even subsample, in check-set order.
-  auto subsample = [&](int64_t total, const auto& indices_of) {
+  auto subsample = [&](const auto& indices_of) {
+    int64_t total = 0;
+    for (const BlockStats& st : stats) total += static_cast<int64_t>(indices_of(st).size());
     const int64_t keep = std::min(total, options_.max_counterexamples);
     Mat out_points(n, keep);
     int64_t seen = 0, kept = 0;
@@ -399,17 +413,16 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop, GridLevelDa
       }
     return out_points;
   };
-  out.counterexamples = subsample(
-      out.violations, [](const BlockStats& st) -> const auto& { return st.violating; });
+  out.counterexamples = subsample([](const BlockStats& st) -> const auto& { return st.violating; });
   out.disc_outer_radius = options_.disc_outer_radius;
   out.disc_verified =
       options_.disc_outer_radius > 0.0 && out.disc_points > 0 && out.disc_violations == 0;
-  out.disc_counterexamples = subsample(
-      out.disc_violations, [](const BlockStats& st) -> const auto& { return st.disc_violating; });
+  out.disc_counterexamples =
+      subsample([](const BlockStats& st) -> const auto& { return st.disc_violating; });
   out.step_dt = options_.step_dt;
   out.step_rate = options_.step_rate;
-  out.step_counterexamples = subsample(
-      out.step_violations, [](const BlockStats& st) -> const auto& { return st.step_violating; });
+  out.step_counterexamples =
+      subsample([](const BlockStats& st) -> const auto& { return st.step_violating; });
 
   GridLevelData local;
   GridLevelData& data = kept ? *kept : local;

@@ -56,6 +56,10 @@ struct GridVerifierOptions {
   // the first pass), where the claim lives when the set is a small part of Omega; a violation
   // among them lowers rho like any other. Not counted in the volume.
   int64_t focus_points = 0;
+  // Given points (n x k), checked like the random points (and returned among the
+  // counterexamples when they violate), not counted in the volume: a training loop's known
+  // counterexamples, so that a coarse check does not pass while they still violate.
+  Mat extra_points;
   // The overlooked ball of NLC, ULC and LSNNC-style certificates: violations at points with
   // |s - s*| < overlooked_radius (Euclidean) are not held against the *_outside_ball claim,
   // which is what those methods certify; the plain verdict (verified, rho, ...) always checks
@@ -102,6 +106,7 @@ struct GridVerificationSummary {
   int64_t random_points_checked = 0;    // uniform points in Omega (see GridVerifierOptions)
   int64_t boundary_points_checked = 0;  // uniform points on the faces of Omega
   int64_t focus_points_checked = 0;     // uniform points in focus_box
+  int64_t extra_points_checked = 0;     // GridVerifierOptions::extra_points
   Box focus_box;                        // estimated bounding box of {V <= first-pass rho}
   bool equilibrium_on_grid = false;     // s* was a grid point (and skipped)
 
@@ -115,7 +120,7 @@ struct GridVerificationSummary {
   double min_v_boundary = 1e300;  // over the grid points on the faces of Omega
   Vec argmin_v_boundary;
   double min_v_violation = 1e300;  // smallest V at a violating point
-  Mat counterexamples;             // n x k, k <= max_counterexamples (ball included)
+  Mat counterexamples;  // n x k, k <= max_counterexamples (ball and extra_points included)
   double overlooked_radius = 0.0;  // GridVerifierOptions::overlooked_radius
   int64_t ball_violations = 0;
   // V(s*): the conditions are V > V(s*) and V' < 0 (V - V(s*) is the Lyapunov function), and
