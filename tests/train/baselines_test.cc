@@ -3,6 +3,8 @@
 // training runs.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "core/base/error.h"
 #include "core/clf/network_clf.h"
 #include "core/clf/quadratic_clf.h"
@@ -99,6 +101,29 @@ TEST(BaselinesTest, LossGradientMatchesFiniteDifferences) {
   }
 }
 
+// Which entries of the LSNNC loss's gradient, d loss / d [V's parameters; the controller's],
+// agree with central differences (relative 1e-5).
+std::vector<bool> LsnncGradientAgreement(const LsnncLoss& loss, const NetworkClf& clf,
+                                         const NetworkController& u, const Mat& points,
+                                         const Vec& gradient) {
+  const int P = clf.num_parameters(), Q = u.num_parameters();
+  Vec theta(P + Q);
+  theta << clf.parameters(), u.parameters();
+  auto value = [&](const Vec& th) {
+    NetworkClf c = clf;
+    NetworkController v = u;
+    c.set_parameters(th.head(P));
+    v.set_parameters(th.tail(Q));
+    return loss.Evaluate(c, v, points, nullptr).total;
+  };
+  std::vector<bool> agree(theta.size());
+  for (int i = 0; i < theta.size(); ++i) {
+    const double fd = testing::CentralDifference(value, theta, i, 1e-6);
+    agree[i] = std::abs(gradient[i] - fd) < 1e-5 * (1 + std::abs(fd));
+  }
+  return agree;
+}
+
 // LSNNC's V = phi(s) - phi(s*) + lambda |ds|_1 and u = clip(psi(s) - psi(s*) + u*): the loss
 // gradient w.r.t. both networks, smooth activations (exact check) and ReLU (its kinks can
 // sit within a step of a sample, so nearly every entry must agree).
@@ -123,25 +148,12 @@ TEST(BaselinesTest, LsnncLossGradientMatchesFiniteDifferences) {
     Vec gradient;
     const LsnncLossTerms t = loss.Evaluate(clf, u, points, &gradient);
     EXPECT_GT(t.fraction_active, 0.0);
-    const int P = clf.num_parameters(), Q = u.num_parameters();
-    Vec theta(P + Q);
-    theta << clf.parameters(), u.parameters();
-    auto value = [&](const Vec& th) {
-      NetworkClf c = clf;
-      NetworkController v = u;
-      c.set_parameters(th.head(P));
-      v.set_parameters(th.tail(Q));
-      return loss.Evaluate(c, v, points, nullptr).total;
-    };
-    int close = 0;
-    for (int i = 0; i < theta.size(); ++i) {
-      const double fd = testing::CentralDifference(value, theta, i, 1e-6);
-      close += std::abs(gradient[i] - fd) < 1e-5 * (1 + std::abs(fd));
-    }
+    const std::vector<bool> agree = LsnncGradientAgreement(loss, clf, u, points, gradient);
+    const int close = static_cast<int>(std::count(agree.begin(), agree.end(), true));
     if (act == Activation::kSoftplus)
-      EXPECT_EQ(close, theta.size());
+      EXPECT_EQ(close, agree.size());
     else
-      EXPECT_GE(close, 0.9 * theta.size());
+      EXPECT_GE(close, 0.9 * agree.size());
   }
 }
 
@@ -219,28 +231,16 @@ TEST(BaselinesTest, DiscreteTimeLsnncLossGradientMatchesFiniteDifferences) {
       EXPECT_GT(t.fraction_active, 0.0);
       EXPECT_LT(t.fraction_active, 1.0);
       EXPECT_GT(t.positive, 0.0);
-      const int P = clf.num_parameters(), Q = u.num_parameters();
-      Vec theta(P + Q);
-      theta << clf.parameters(), u.parameters();
-      auto value = [&](const Vec& th) {
-        NetworkClf c = clf;
-        NetworkController v = u;
-        c.set_parameters(th.head(P));
-        v.set_parameters(th.tail(Q));
-        return loss.Evaluate(c, v, points, nullptr).total;
-      };
-      int close = 0, close_R = 0;
-      for (int i = 0; i < theta.size(); ++i) {
-        const double fd = testing::CentralDifference(value, theta, i, 1e-6);
-        const bool ok = std::abs(gradient[i] - fd) < 1e-5 * (1 + std::abs(fd));
-        close += ok;
-        close_R += ok && i >= P - 8 && i < P;
-      }
+      const int P = clf.num_parameters();
+      const std::vector<bool> agree = LsnncGradientAgreement(loss, clf, u, points, gradient);
+      const int close = static_cast<int>(std::count(agree.begin(), agree.end(), true));
+      const int close_R =
+          static_cast<int>(std::count(agree.begin() + P - 8, agree.begin() + P, true));
       EXPECT_GT(gradient.segment(P - 8, 8).norm(), 0.0);  // R is trained
       if (act == Activation::kSoftplus)
-        EXPECT_EQ(close, theta.size());
+        EXPECT_EQ(close, agree.size());
       else
-        EXPECT_GE(close, 0.9 * theta.size());
+        EXPECT_GE(close, 0.9 * agree.size());
       EXPECT_GE(close_R, 7);
     }
   }

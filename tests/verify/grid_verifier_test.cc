@@ -20,19 +20,25 @@ GridVerificationSummary VerifyOnGrid(const ClosedLoop& loop, double spacing, int
   return GridVerifier(o).Verify(loop);
 }
 
-// V = |s|^2 without feedback on `system`'s box, on a 0.01 grid with no random points, the
-// overlooked ball and the disc criterion as given.
+// V = |s|^2 without feedback (every input at u*) on `system`'s 2-D box, checked with `o`.
 GridVerificationSummary VerifyUnitQuadratic(std::shared_ptr<const ControlAffineSystem> system,
-                                            double overlooked_radius, double disc_outer_radius) {
+                                            const GridVerifierOptions& o) {
   const Problem p = Problem::Default(std::move(system));
   const QuadraticClf clf(Mat::Identity(2, 2), p.s_star);
-  const LqrController zero(Mat::Zero(1, 2), p.input_bounds, p.u_star);
+  const LqrController zero(Mat::Zero(p.m(), 2), p.input_bounds, p.u_star);
+  return GridVerifier(o).Verify(ClosedLoop(p, clf, zero));
+}
+
+// The same on a 0.01 grid with no random points, the overlooked ball and the disc criterion as
+// given.
+GridVerificationSummary VerifyUnitQuadratic(std::shared_ptr<const ControlAffineSystem> system,
+                                            double overlooked_radius, double disc_outer_radius) {
   GridVerifierOptions o;
   o.spacing = 0.01;
   o.random_points = 0;
   o.overlooked_radius = overlooked_radius;
   o.disc_outer_radius = disc_outer_radius;
-  return GridVerifier(o).Verify(ClosedLoop(p, clf, zero));
+  return VerifyUnitQuadratic(std::move(system), o);
 }
 
 TEST(GridVerifierTest, CertifiesKnownGoodQuadraticClf) {
@@ -114,16 +120,13 @@ TEST(GridVerifierTest, DiscCriterionAcceptsACertificateValidOnlyOnItsDisc) {
 // LSNNC's discrete-time criterion, V(s + dt s') - V(s) < -rate V(s), on s' = A s with two
 // inputs left at zero and V = |s|^2, where it reads (I + dt A)^T (I + dt A) < (1 - rate) I.
 GridVerificationSummary VerifyEulerStep(const Mat& A, double dt, double rate) {
-  const Problem p =
-      Problem::Default(std::make_shared<testing::LinearSystem>(A, Mat::Identity(2, 2), 1.0, 10.0));
-  const QuadraticClf clf(Mat::Identity(2, 2), p.s_star);
-  const LqrController zero(Mat::Zero(2, 2), p.input_bounds, p.u_star);
   GridVerifierOptions o;
   o.spacing = 0.02;
   o.random_points = 1000;
   o.step_dt = dt;
   o.step_rate = rate;
-  return GridVerifier(o).Verify(ClosedLoop(p, clf, zero));
+  return VerifyUnitQuadratic(
+      std::make_shared<testing::LinearSystem>(A, Mat::Identity(2, 2), 1.0, 10.0), o);
 }
 
 TEST(GridVerifierTest, EulerStepCriterionHasItsKnownAnswer) {
@@ -170,20 +173,16 @@ TEST(GridVerifierTest, EulerStepCriterionHasItsKnownAnswer) {
 TEST(GridVerifierTest, GivenExtraPointsAreCheckedButNotCounted) {
   const Vec center = (Vec(2) << 0.55, 0.35).finished();
   const auto bump = std::make_shared<testing::BumpSystem>(center, 0.004, 2.0);
-  const Problem p = Problem::Default(bump);
-  const QuadraticClf clf(Mat::Identity(2, 2), p.s_star);
-  const LqrController zero(Mat::Zero(1, 2), p.input_bounds, p.u_star);
-  const ClosedLoop loop(p, clf, zero);
   GridVerifierOptions o;
   o.spacing = 0.1;
   o.random_points = 0;
-  const GridVerificationSummary missed = GridVerifier(o).Verify(loop);
+  const GridVerificationSummary missed = VerifyUnitQuadratic(bump, o);
   EXPECT_TRUE(missed.domain_verified);
   EXPECT_EQ(missed.extra_points_checked, 0);
   o.extra_points = Mat(2, 2);
   o.extra_points << center[0], -0.5,  //
       center[1], 0.5;
-  const GridVerificationSummary found = GridVerifier(o).Verify(loop);
+  const GridVerificationSummary found = VerifyUnitQuadratic(bump, o);
   EXPECT_EQ(found.extra_points_checked, 2);
   EXPECT_EQ(found.violations, 1);
   ASSERT_EQ(found.counterexamples.cols(), 1);
@@ -194,9 +193,9 @@ TEST(GridVerifierTest, GivenExtraPointsAreCheckedButNotCounted) {
   GridVerifierOptions capped = o;
   capped.extra_points = Mat();
   capped.max_rho = found.rho;
-  EXPECT_EQ(GridVerifier(capped).Verify(loop).roa_area, found.roa_area);
+  EXPECT_EQ(VerifyUnitQuadratic(bump, capped).roa_area, found.roa_area);
   o.extra_points = Mat::Zero(3, 1);
-  EXPECT_THROW(GridVerifier(o).Verify(loop), InputError);
+  EXPECT_THROW(VerifyUnitQuadratic(bump, o), InputError);
 }
 
 // A "fake" certificate in the sense of the paper's Fig. 4: V = |s|^2 rises in a bump of

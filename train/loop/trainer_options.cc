@@ -85,6 +85,17 @@ TrainerOptionInfo Integer(std::string name, std::string doc, Access field) {
       [field](const TrainerOptions& o) { return StrCat(field(const_cast<TrainerOptions&>(o))); }};
 }
 
+// A list of layer widths, comma-separated.
+template <typename Access>
+TrainerOptionInfo Widths(std::string name, std::string doc, Access field) {
+  return {
+      name, doc,
+      [field, name](TrainerOptions& o, const std::string& t) { field(o) = ParseIntList(name, t); },
+      [field](const TrainerOptions& o) {
+        return IntListText(field(const_cast<TrainerOptions&>(o)));
+      }};
+}
+
 #define LYAP_FIELD(expr) \
   [](TrainerOptions & o) -> auto& { return o.expr; }
 
@@ -93,11 +104,8 @@ TrainerOptionInfo Integer(std::string name, std::string doc, Access field) {
 const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
   static const std::vector<TrainerOptionInfo> table = {
       Integer("seed", "random seed of the network initialisation", LYAP_FIELD(seed)),
-      {"hidden", "hidden layer widths of phi, comma-separated",
-       [](TrainerOptions& o, const std::string& t) {
-         o.sos.network.hidden = ParseIntList("hidden", t);
-       },
-       [](const TrainerOptions& o) { return IntListText(o.sos.network.hidden); }},
+      Widths("hidden", "hidden layer widths of phi, comma-separated",
+             LYAP_FIELD(sos.network.hidden)),
       Integer("output_dim", "output dimension l of phi", LYAP_FIELD(sos.network.output_dim)),
       {"activation", "hidden activation of phi (tanh, softplus, relu, leaky_relu, identity)",
        [](TrainerOptions& o, const std::string& t) {
@@ -196,17 +204,11 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
          o.lsnnc.activation = a;
        },
        [](const TrainerOptions& o) { return ToString(o.lsnnc.activation); }},
-      {"lsnnc_hidden", "lsnnc: hidden layer widths of V's network phi, comma-separated",
-       [](TrainerOptions& o, const std::string& t) {
-         o.lsnnc.hidden = ParseIntList("lsnnc_hidden", t);
-       },
-       [](const TrainerOptions& o) { return IntListText(o.lsnnc.hidden); }},
-      {"lsnnc_controller_hidden",
-       "lsnnc: hidden layer widths of the controller's network psi, comma-separated",
-       [](TrainerOptions& o, const std::string& t) {
-         o.lsnnc.controller_hidden = ParseIntList("lsnnc_controller_hidden", t);
-       },
-       [](const TrainerOptions& o) { return IntListText(o.lsnnc.controller_hidden); }},
+      Widths("lsnnc_hidden", "lsnnc: hidden layer widths of V's network phi, comma-separated",
+             LYAP_FIELD(lsnnc.hidden)),
+      Widths("lsnnc_controller_hidden",
+             "lsnnc: hidden layer widths of the controller's network psi, comma-separated",
+             LYAP_FIELD(lsnnc.controller_hidden)),
       Real("lsnnc_lambda", "lsnnc: weight of |R (s - s*)|_1 in V", LYAP_FIELD(lsnnc.lambda)),
       {"lsnnc_l1_matrix", "lsnnc: R in V's l1 term, identity (fixed) or learned",
        [](TrainerOptions& o, const std::string& t) {
@@ -257,11 +259,8 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
          o.dynamics = t;
        },
        [](const TrainerOptions& o) { return o.dynamics; }},
-      {"dynamics_hidden", "learned dynamics: hidden widths of each network, comma-separated",
-       [](TrainerOptions& o, const std::string& t) {
-         o.dynamics_fit.hidden = ParseIntList("dynamics_hidden", t);
-       },
-       [](const TrainerOptions& o) { return IntListText(o.dynamics_fit.hidden); }},
+      Widths("dynamics_hidden", "learned dynamics: hidden widths of each network, comma-separated",
+             LYAP_FIELD(dynamics_fit.hidden)),
       Integer("dynamics_samples", "learned dynamics: training samples (Halton)",
               LYAP_FIELD(dynamics_fit.samples)),
       Integer("dynamics_test_samples", "learned dynamics: held-out samples for the errors",
