@@ -180,9 +180,11 @@ int RunVerify(const SystemRegistry& registry, const VerifyArgs& args) {
   // it reaches beyond the ball checked).
   if (model.disc_outer_radius > 0.0 && model.disc_outer_radius >= grid.overlooked_radius)
     grid.disc_outer_radius = model.disc_outer_radius;
-  // Likewise the method's discrete-time criterion (LSNNC's).
+  // Likewise the method's discrete-time criterion (LSNNC's), on the grid and by the solver.
   grid.step_dt = model.step_dt;
   grid.step_rate = model.step_rate;
+  options.ipopt.step_dt = model.step_dt;
+  options.ipopt.step_rate = model.step_rate;
   // --starts 0 (the default): each search's own, 64 per search on a grid and 256 for the
   // refutation beyond 2 states (verify/refute_region.h).
   if (args.starts > 0) {

@@ -81,6 +81,30 @@ void ClosedLoop::EvaluateAD(const double* s, ADTerms& out, int side) const {
   for (int k = 0; k < m; ++k) out.V_dot += c[k] * out.u[k];
 }
 
+double ClosedLoop::EulerStepChangeWithGradient(const double* s, double dt, double rate,
+                                               double* gradient) const {
+  const int n = problem_.n(), m = problem_.m();
+  ADTerms t;
+  EvaluateAD(s, t);
+  double s_next[kMaxStateDim], J[kMaxStateDim * kMaxStateDim], grad_next[kMaxStateDim];
+  for (int i = 0; i < n; ++i) {
+    ADScalar s_dot = t.f[i];
+    for (int k = 0; k < m; ++k) s_dot += t.g[i + k * n] * t.u[k];
+    s_next[i] = s[i] + dt * s_dot.value();
+    for (int j = 0; j < n; ++j) J[i + j * n] = Derivative(s_dot, j);
+  }
+  const double V_next = VWithGradient(s_next, grad_next);
+  // d/ds_j [V(s + dt s'(s)) - (1 - rate) V(s)] = grad V(s+) . (e_j + dt ds'/ds_j) - (1 - rate)
+  // dV/ds_j.
+  for (int j = 0; j < n; ++j) {
+    double d = grad_next[j];
+    for (int i = 0; i < n; ++i) d += dt * grad_next[i] * J[i + j * n];
+    gradient[j] = d - (1.0 - rate) * Derivative(t.V, j);
+  }
+  const double V = t.V.value();
+  return V_next - V + rate * (V - VAtEquilibrium());
+}
+
 double ClosedLoop::VdotWithGradient(const double* s, double* gradient) const {
   ADTerms t;
   EvaluateAD(s, t);

@@ -47,6 +47,11 @@ class ClosedLoop {
   double VdotWithGradient(const double* s, double* gradient) const;
   // V(s) and grad V(s).
   double VWithGradient(const double* s, double* gradient) const;
+  // The discrete-time decrease of LSNNC's criterion, V(s + dt s') - V(s) + rate (V(s) - V(s*)),
+  // and its exact gradient in s (forward mode through s' and its Jacobian, V at both points).
+  // For the solver verifier.
+  double EulerStepChangeWithGradient(const double* s, double dt, double rate,
+                                     double* gradient) const;
   // V(s*): 0 for the SOS and quadratic CLFs by construction, anything for a plain network
   // (NLC). The Lyapunov conditions are checked for V - V(s*), which has the same V'.
   double VAtEquilibrium() const;

@@ -35,6 +35,57 @@ TEST(IpoptVerifierTest, KnownGoodClfHasNoViolation) {
   EXPECT_GE(s.max_vdot, GridVerifier(g).Verify(m.closed_loop()).max_vdot - 1e-12);
 }
 
+// LSNNC's discrete-time criterion by the solver, on s' = A s with two inputs at zero and
+// V = |s|^2, where V(s+) - V(s) + rate V(s) = s^T [(I + dt A)^T (I + dt A) - (1 - rate) I] s:
+// the step change's gradient against central differences; a slow spiral that an Euler step
+// of 0.5 s makes grow (largest at the corners, 0.1525 |s|^2 = 0.305) is refuted, and with a
+// step of 0.01 s it is not.
+TEST(IpoptVerifierTest, EulerStepSearchHasItsKnownAnswer) {
+  Mat A(2, 2);
+  A << -0.1, 1.0, -1.0, -0.1;
+  const Problem p =
+      Problem::Default(std::make_shared<testing::LinearSystem>(A, Mat::Identity(2, 2), 1.0, 10.0));
+  const QuadraticClf clf(Mat::Identity(2, 2), p.s_star);
+  const Mat K = (Mat(2, 2) << -0.3, 0.1, 0.2, -0.4).finished();
+  const LqrController law(K, p.input_bounds, p.u_star);
+  const ClosedLoop loop(p, clf, law);
+  std::mt19937_64 rng(3);
+  for (int trial = 0; trial < 10; ++trial) {
+    const Vec s = testing::RandomPoint(p.domain, rng);
+    Vec grad(2);
+    const double value = loop.EulerStepChangeWithGradient(s.data(), 0.5, 0.01, grad.data());
+    const Mat M = Mat::Identity(2, 2) + 0.5 * (A + K);
+    EXPECT_NEAR(value, s.dot((M.transpose() * M - 0.99 * Mat::Identity(2, 2)) * s), 1e-12);
+    for (int j = 0; j < 2; ++j) {
+      const double fd = testing::CentralDifference(
+          [&](const Vec& x) {
+            Vec g(2);
+            return loop.EulerStepChangeWithGradient(x.data(), 0.5, 0.01, g.data());
+          },
+          s, j, 1e-6);
+      EXPECT_NEAR(grad[j], fd, 1e-7);
+    }
+  }
+  const LqrController zero(Mat::Zero(2, 2), p.input_bounds, p.u_star);
+  const ClosedLoop open(p, clf, zero);
+  IpoptVerifierOptions o;
+  o.grid_starts = 8;
+  o.random_starts = 8;
+  o.step_dt = 0.5;
+  const IpoptVerificationSummary coarse = IpoptVerifier(o).Verify(open);
+  EXPECT_TRUE(coarse.step_violation_found) << coarse.BriefReport();
+  EXPECT_NEAR(coarse.max_step_change, 0.1525 * 2.0, 1e-6);
+  EXPECT_FALSE(coarse.violation_found);  // V' = -0.2 |s|^2: lyap's verdict is not changed
+  EXPECT_EQ(coarse.solves, 3 * 16);
+  o.step_dt = 0.01;
+  o.step_rate = 0.0018;
+  const IpoptVerificationSummary fine = IpoptVerifier(o).Verify(open);
+  EXPECT_FALSE(fine.step_violation_found) << fine.BriefReport();
+  EXPECT_LT(fine.max_step_change, 0.0);
+  o.step_rate = 1.0;
+  EXPECT_THROW(IpoptVerifier{o}, InputError);
+}
+
 // A violation of radius ~0.0105 between the points of a 0.02 grid: the grid misses it, the
 // solver started from the seed grid's least-decaying cell climbs into it.
 TEST(IpoptVerifierTest, FindsViolationBetweenGridPoints) {

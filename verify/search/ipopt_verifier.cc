@@ -27,6 +27,8 @@ void IpoptVerifierOptions::Validate() const {
   if (neighbourhood_cells < 1) throw InputError("ipopt verifier: neighbourhood_cells must be >= 1");
   if (!std::isfinite(exclusion_radius) || exclusion_radius < 0.0)
     throw InputError("ipopt verifier: exclusion_radius must be >= 0");
+  if (!std::isfinite(step_dt) || step_dt < 0.0 || !(step_rate >= 0.0 && step_rate < 1.0))
+    throw InputError("ipopt verifier: step_dt must be >= 0 and step_rate in [0, 1)");
   if (!(tolerance > 0.0) || max_iterations < 1)
     throw InputError("ipopt verifier: tolerance must be > 0 and max_iterations >= 1");
 }
@@ -99,18 +101,19 @@ SeedPlan PlanSeeds(const ClosedLoop& loop, double rho, const IpoptVerifierOption
 // The admissible seeds (outside the exclusion ball, inside {V <= rho} when rho > 0) with
 // their scores: V', the decay rate V'/V, and how flat V is (-V / |s - s*|^2).
 struct ScoredSeeds {
-  std::vector<Seed> by_vdot, by_rate, by_v;
+  std::vector<Seed> by_vdot, by_rate, by_v, by_step;
 };
 
 ScoredSeeds ScoreSeeds(const ClosedLoop& loop, double rho, const SeedPlan& plan,
-                       double exclusion_radius) {
+                       double exclusion_radius, double step_dt, double step_rate) {
   const Problem& problem = loop.problem();
   const int n = problem.n();
   ScoredSeeds out;
   const int B = 256;
   ClosedLoop::Workspace ws = loop.CreateWorkspace(B);
   Mat S(n, B);
-  Vec V(B), V_dot(B);
+  Vec V(B), V_dot(B), V_next(B);
+  const double v_star = loop.VAtEquilibrium();
   for (int64_t first = 0; first < plan.points; first += B) {
     const int count = static_cast<int>(std::min<int64_t>(B, plan.points - first));
     for (int c = 0; c < count; ++c) {
@@ -120,6 +123,7 @@ ScoredSeeds ScoreSeeds(const ClosedLoop& loop, double rho, const SeedPlan& plan,
         UniformPointInBox(plan.box, 11, first + c, S.col(c).data());
     }
     loop.EvaluateBlock(S.leftCols(count), V.head(count), V_dot.head(count), ws);
+    if (step_dt > 0.0) loop.EvaluateEulerStep(S.leftCols(count), step_dt, V_next.head(count), ws);
     for (int c = 0; c < count; ++c) {
       if ((S.col(c) - problem.s_star).norm() < exclusion_radius) continue;
       if (rho > 0.0 && !(V[c] <= rho)) continue;
@@ -130,6 +134,8 @@ ScoredSeeds ScoreSeeds(const ClosedLoop& loop, double rho, const SeedPlan& plan,
       out.by_vdot.push_back({V_dot[c], S.col(c)});
       out.by_rate.push_back({V[c] > 0.0 ? V_dot[c] / V[c] : V_dot[c] > 0 ? 1e300 : 0.0, S.col(c)});
       out.by_v.push_back({-V[c] / r2, S.col(c)});
+      if (step_dt > 0.0)
+        out.by_step.push_back({V_next[c] - V[c] + step_rate * (V[c] - v_star), S.col(c)});
     }
   }
   return out;
@@ -155,20 +161,41 @@ std::vector<Vec> RandomStarts(const ClosedLoop& loop, const Box& box, double rho
   return random;
 }
 
-// One solve's optimum into the summary: the worst V' or the smallest V so far, and whether it
-// violates V' < 0 or V > V(s*).
-void Record(LocalOptimum opt, bool max_vdot, double v_star, IpoptVerificationSummary& out) {
+// One solve's optimum into the summary: the worst V', the smallest V or the largest step
+// change so far, and whether it violates V' < 0, V > V(s*) or the step's decrease.
+void Record(LocalOptimum opt, internal::NlpObjective objective, double v_star,
+            IpoptVerificationSummary& out) {
+  using internal::NlpObjective;
   if (opt.feasible) {
-    if (max_vdot) {
+    if (objective == NlpObjective::kMaxVdot) {
       opt.violates = !(opt.value < 0.0);
       if (opt.value > out.max_vdot) out.max_vdot = opt.value, out.argmax_vdot = opt.location;
-    } else {
+    } else if (objective == NlpObjective::kMinV) {
       opt.violates = !(opt.value > v_star);
       if (opt.value < out.min_v) out.min_v = opt.value, out.argmin_v = opt.location;
+    } else {
+      opt.violates = !(opt.value < 0.0);
+      if (opt.value > out.max_step_change)
+        out.max_step_change = opt.value, out.argmax_step_change = opt.location;
     }
   }
-  out.violation_found |= opt.violates;
+  if (objective == internal::NlpObjective::kMaxStepChange)
+    out.step_violation_found |= opt.violates;
+  else
+    out.violation_found |= opt.violates;
   out.optima.push_back(std::move(opt));
+}
+
+const char* ObjectiveName(internal::NlpObjective objective) {
+  switch (objective) {
+    case internal::NlpObjective::kMaxVdot:
+      return "max_vdot";
+    case internal::NlpObjective::kMinV:
+      return "min_v";
+    case internal::NlpObjective::kMaxStepChange:
+      return "max_step_change";
+  }
+  return "";
 }
 
 }  // namespace
@@ -186,7 +213,8 @@ IpoptVerificationSummary IpoptVerifier::Verify(const ClosedLoop& loop, double rh
   out.seed_points = plan.points;
   const Box& seed_box = plan.box;
   const Vec& reach = plan.reach;
-  ScoredSeeds seeds = ScoreSeeds(loop, rho, plan, options_.exclusion_radius);
+  ScoredSeeds seeds =
+      ScoreSeeds(loop, rho, plan, options_.exclusion_radius, options_.step_dt, options_.step_rate);
   std::vector<Seed>& by_vdot = seeds.by_vdot;
   std::vector<Seed>& by_rate = seeds.by_rate;
   std::vector<Seed>& by_v = seeds.by_v;
@@ -202,6 +230,7 @@ IpoptVerificationSummary IpoptVerifier::Verify(const ClosedLoop& loop, double rh
   top(by_rate, options_.grid_starts / 2);
   by_vdot.insert(by_vdot.end(), by_rate.begin(), by_rate.end());
   top(by_v, options_.grid_starts);
+  top(seeds.by_step, options_.grid_starts);
 
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
   app->Options()->SetIntegerValue("print_level", options_.print ? 5 : 0);
@@ -220,11 +249,12 @@ IpoptVerificationSummary IpoptVerifier::Verify(const ClosedLoop& loop, double rh
     }
     const auto t0 = Clock::now();
     auto* raw =
-        new internal::ClosedLoopNlp(loop, objective, lo, hi, start, options_.exclusion_radius, rho);
+        new internal::ClosedLoopNlp(loop, objective, lo, hi, start, options_.exclusion_radius, rho,
+                                    {options_.step_dt, options_.step_rate});
     Ipopt::SmartPtr<Ipopt::TNLP> nlp = raw;
     const Ipopt::ApplicationReturnStatus status = app->OptimizeTNLP(nlp);
     LocalOptimum opt;
-    opt.objective = objective == internal::NlpObjective::kMaxVdot ? "max_vdot" : "min_v";
+    opt.objective = ObjectiveName(objective);
     opt.start = start;
     opt.location = raw->solution();
     opt.value = raw->value();
@@ -239,7 +269,7 @@ IpoptVerificationSummary IpoptVerifier::Verify(const ClosedLoop& loop, double rh
     out.failed_solves += !(ok_status && opt.feasible);
     out.evaluations += raw->evaluations();
     ++out.solves;
-    Record(std::move(opt), objective == internal::NlpObjective::kMaxVdot, v_star, out);
+    Record(std::move(opt), objective, v_star, out);
   };
 
   const std::vector<Vec> random = RandomStarts(loop, seed_box, rho, options_);
@@ -247,6 +277,10 @@ IpoptVerificationSummary IpoptVerifier::Verify(const ClosedLoop& loop, double rh
   for (const Vec& s : random) solve(internal::NlpObjective::kMaxVdot, s);
   for (const Seed& seed : by_v) solve(internal::NlpObjective::kMinV, seed.s);
   for (const Vec& s : random) solve(internal::NlpObjective::kMinV, s);
+  if (options_.step_dt > 0.0) {
+    for (const Seed& seed : seeds.by_step) solve(internal::NlpObjective::kMaxStepChange, seed.s);
+    for (const Vec& s : random) solve(internal::NlpObjective::kMaxStepChange, s);
+  }
 
   out.seconds = std::chrono::duration<double>(Clock::now() - start_time).count();
   return out;
@@ -255,7 +289,13 @@ IpoptVerificationSummary IpoptVerifier::Verify(const ClosedLoop& loop, double rh
 std::string IpoptVerificationSummary::BriefReport() const {
   return StrCat(violation_found ? "VIOLATION found" : "no violation found", " by ", solves,
                 " Ipopt solves (", failed_solves, " failed): max V' = ", max_vdot,
-                ", min V = ", min_v, ", ", evaluations, " evaluations, ", seconds, " s");
+                ", min V = ", min_v,
+                argmax_step_change.size() > 0
+                    ? StrCat(", max Euler-step change = ", max_step_change,
+                             step_violation_found ? " (the discrete-time criterion is VIOLATED)"
+                                                  : " (no discrete-time violation found)")
+                    : std::string(),
+                ", ", evaluations, " evaluations, ", seconds, " s");
 }
 
 }  // namespace lyap

@@ -40,6 +40,11 @@ struct IpoptVerifierOptions {
   int neighbourhood_cells = 2;
   // Solves stay outside this ball around s*.
   double exclusion_radius = 1e-3;
+  // With step_dt > 0 a third search, for LSNNC's discrete-time criterion: maxima of
+  // V(s + step_dt s') - V(s) + step_rate (V(s) - V(s*)), seeded from the grid's largest values
+  // (grid_starts of them) and the random starts. A maximum >= 0 violates it.
+  double step_dt = 0.0;
+  double step_rate = 0.0;
   double tolerance = 1e-8;   // Ipopt's tol
   int max_iterations = 100;  // Ipopt's max_iter per solve
   bool print = false;        // Ipopt's own output
@@ -48,15 +53,16 @@ struct IpoptVerifierOptions {
 };
 
 struct LocalOptimum {
-  std::string objective;  // "max_vdot" or "min_v"
+  std::string objective;  // "max_vdot", "min_v" or "max_step_change"
   Vec start;
   Vec location;
-  double value = 0.0;  // V' or V at location
+  double value = 0.0;  // the objective at location
   std::string status;  // Ipopt's return status
   int iterations = 0;
   double seconds = 0.0;
   bool feasible = false;  // location satisfies the region and exclusion constraints
-  bool violates = false;  // feasible and V' >= 0 (max_vdot) or V <= 0 (min_v)
+  // feasible and V' >= 0 (max_vdot), V <= V(s*) (min_v) or the step change >= 0
+  bool violates = false;
 };
 
 struct IpoptVerificationSummary {
@@ -67,6 +73,11 @@ struct IpoptVerificationSummary {
   Vec argmax_vdot;
   double min_v = 1e300;  // best feasible minimum of V
   Vec argmin_v;
+  // The discrete-time search (IpoptVerifierOptions::step_dt > 0): the largest step change
+  // found and whether it violates; violation_found stays lyap's continuous-time verdict.
+  double max_step_change = -1e300;
+  Vec argmax_step_change;
+  bool step_violation_found = false;
   int solves = 0;
   int failed_solves = 0;    // Ipopt ended with an error status or an infeasible point
   int64_t evaluations = 0;  // V' / V evaluations (with gradients) by all solves

@@ -6,7 +6,7 @@ using Ipopt::Index;
 using Ipopt::Number;
 
 ClosedLoopNlp::ClosedLoopNlp(const ClosedLoop& loop, NlpObjective objective, Vec lo, Vec hi,
-                             Vec start, double exclusion_radius, double rho)
+                             Vec start, double exclusion_radius, double rho, EulerStep step)
     : loop_(loop),
       objective_(objective),
       lo_(std::move(lo)),
@@ -14,7 +14,20 @@ ClosedLoopNlp::ClosedLoopNlp(const ClosedLoop& loop, NlpObjective objective, Vec
       start_(std::move(start)),
       r0_(exclusion_radius),
       rho_(rho),
+      step_(step),
       solution_(start_) {}
+
+double ClosedLoopNlp::Objective(const double* x, double* gradient) const {
+  switch (objective_) {
+    case NlpObjective::kMaxVdot:
+      return loop_.VdotWithGradient(x, gradient);
+    case NlpObjective::kMinV:
+      return loop_.VWithGradient(x, gradient);
+    case NlpObjective::kMaxStepChange:
+      return loop_.EulerStepChangeWithGradient(x, step_.dt, step_.rate, gradient);
+  }
+  return 0.0;
+}
 
 bool ClosedLoopNlp::get_nlp_info(Index& n, Index& m, Index& nnz_jac_g, Index& nnz_h_lag,
                                  IndexStyleEnum& index_style) {
@@ -44,19 +57,16 @@ bool ClosedLoopNlp::get_starting_point(Index n, bool, Number* x, bool, Number*, 
 bool ClosedLoopNlp::eval_f(Index n, const Number* x, bool, Number& obj_value) {
   Vec grad(n);
   ++evaluations_;
-  obj_value = objective_ == NlpObjective::kMaxVdot ? -loop_.VdotWithGradient(x, grad.data())
-                                                   : loop_.VWithGradient(x, grad.data());
+  const double value = Objective(x, grad.data());
+  obj_value = objective_ == NlpObjective::kMinV ? value : -value;  // Ipopt minimises
   return std::isfinite(obj_value);
 }
 
 bool ClosedLoopNlp::eval_grad_f(Index n, const Number* x, bool, Number* grad_f) {
   ++evaluations_;
-  if (objective_ == NlpObjective::kMaxVdot) {
-    loop_.VdotWithGradient(x, grad_f);
+  Objective(x, grad_f);
+  if (objective_ != NlpObjective::kMinV)
     for (Index i = 0; i < n; ++i) grad_f[i] = -grad_f[i];
-  } else {
-    loop_.VWithGradient(x, grad_f);
-  }
   return true;
 }
 
@@ -96,9 +106,7 @@ void ClosedLoopNlp::finalize_solution(Ipopt::SolverReturn, Index n, const Number
   // report the value at the projected point, which is the one checked.
   solution_ = Eigen::Map<const Vec>(x, n).cwiseMax(lo_).cwiseMin(hi_);
   Vec grad(n);
-  value_ = objective_ == NlpObjective::kMaxVdot
-               ? loop_.VdotWithGradient(solution_.data(), grad.data())
-               : loop_.VWithGradient(solution_.data(), grad.data());
+  value_ = Objective(solution_.data(), grad.data());
   const double r2 = (solution_ - loop_.problem().s_star).squaredNorm();
   bool ok = r2 >= r0_ * r0_ * (1.0 - 1e-3);  // Ipopt's constraint tolerance, relative
   if (m > 1) ok = ok && loop_.VWithGradient(solution_.data(), grad.data()) <= rho_ * (1.0 + 1e-4);

@@ -1,7 +1,7 @@
 #pragma once
 // Internal: the Ipopt TNLP behind IpoptVerifier (kept out of public headers; here so it can
 // be tested). One local problem over a box:
-//   maximise V'(s)  or  minimise V(s)
+//   maximise V'(s)  or  minimise V(s)  or  maximise V(s + dt s') - V(s) + rate (V(s) - V(s*))
 //   subject to  lo <= s <= hi,  ||s - s*||^2 >= r0^2,  [V(s) <= rho]
 // with exact first derivatives (ClosedLoop::VdotWithGradient) and Ipopt's limited-memory
 // Hessian approximation.
@@ -13,12 +13,17 @@
 
 namespace lyap::internal {
 
-enum class NlpObjective { kMaxVdot, kMinV };
+enum class NlpObjective { kMaxVdot, kMinV, kMaxStepChange };
+
+// The Euler step and rate of the kMaxStepChange objective (LSNNC's discrete-time criterion).
+struct EulerStep {
+  double dt = 0.0, rate = 0.0;
+};
 
 class ClosedLoopNlp final : public Ipopt::TNLP {
  public:
   ClosedLoopNlp(const ClosedLoop& loop, NlpObjective objective, Vec lo, Vec hi, Vec start,
-                double exclusion_radius, double rho);
+                double exclusion_radius, double rho, EulerStep step = {});
 
   bool get_nlp_info(Ipopt::Index& n, Ipopt::Index& m, Ipopt::Index& nnz_jac_g,
                     Ipopt::Index& nnz_h_lag, IndexStyleEnum& index_style) override;
@@ -42,7 +47,7 @@ class ClosedLoopNlp final : public Ipopt::TNLP {
                          Ipopt::Number obj_value, const Ipopt::IpoptData* ip_data,
                          Ipopt::IpoptCalculatedQuantities* ip_cq) override;
 
-  // After the solve: the point found and the objective there (V' or V, unnegated).
+  // After the solve: the point found and the objective there (unnegated).
   const Vec& solution() const { return solution_; }
   double value() const { return value_; }
   bool feasible() const { return feasible_; }
@@ -50,12 +55,15 @@ class ClosedLoopNlp final : public Ipopt::TNLP {
 
  private:
   int constraint_count() const { return rho_ > 0.0 ? 2 : 1; }
+  // The objective's value (as maximised or minimised: not negated) and gradient at x.
+  double Objective(const double* x, double* gradient) const;
   double inv_r0_squared() const { return r0_ > 0.0 ? 1.0 / (r0_ * r0_) : 1.0; }
 
   const ClosedLoop& loop_;
   NlpObjective objective_;
   Vec lo_, hi_, start_;
   double r0_, rho_;
+  EulerStep step_;
   Vec solution_;
   double value_ = 0.0;
   bool feasible_ = false;
