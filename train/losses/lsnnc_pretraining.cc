@@ -65,7 +65,8 @@ Vec CostToGo(const Problem& problem, const Clf& clf, const Controller& controlle
       loop.EvaluateBlock(S.leftCols(B), V.head(B), V_dot.head(B), ws);
       for (int j = 0; j < B; ++j) {
         if (std::isnan(cost[j])) continue;
-        // u - u* from s' = f + g u* + g (u - u*): the closed loop's own terms.
+        // The input u - u* of the step, as the closed loop computes it (EvaluateBlock keeps
+        // only s' per column).
         loop.EvaluatePointWithDynamics(S.col(j).data(), ws.dynamics.F.col(j).data(),
                                        ws.dynamics.G.col(j).data(), ws.grad_V.col(j).data(),
                                        ws.point);
