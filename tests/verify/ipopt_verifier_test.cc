@@ -77,6 +77,11 @@ TEST(IpoptVerifierTest, EulerStepSearchHasItsKnownAnswer) {
   EXPECT_NEAR(coarse.max_step_change, 0.1525 * 2.0, 1e-6);
   EXPECT_FALSE(coarse.violation_found);  // V' = -0.2 |s|^2: lyap's verdict is not changed
   EXPECT_EQ(coarse.solves, 3 * 16);
+  // Inside a small {V <= rho} the continuous-time searches stay there, and the step's search
+  // still covers the whole domain (its maximum is at the corners).
+  const IpoptVerificationSummary within = IpoptVerifier(o).Verify(open, 0.25);
+  EXPECT_NEAR(within.max_step_change, 0.1525 * 2.0, 1e-6);
+  EXPECT_LE(within.argmin_v.squaredNorm(), 0.25 * (1 + 1e-4));
   o.step_dt = 0.01;
   o.step_rate = 0.0018;
   const IpoptVerificationSummary fine = IpoptVerifier(o).Verify(open);

@@ -230,7 +230,6 @@ IpoptVerificationSummary IpoptVerifier::Verify(const ClosedLoop& loop, double rh
   top(by_rate, options_.grid_starts / 2);
   by_vdot.insert(by_vdot.end(), by_rate.begin(), by_rate.end());
   top(by_v, options_.grid_starts);
-  top(seeds.by_step, options_.grid_starts);
 
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
   app->Options()->SetIntegerValue("print_level", options_.print ? 5 : 0);
@@ -241,16 +240,19 @@ IpoptVerificationSummary IpoptVerifier::Verify(const ClosedLoop& loop, double rh
   if (app->Initialize() != Ipopt::Solve_Succeeded)
     throw std::runtime_error("ipopt verifier: Ipopt failed to initialise");
 
-  auto solve = [&](internal::NlpObjective objective, const Vec& start) {
+  // One local solve from `start`, within `half_width` of it, in {V <= level} (level 0: all of
+  // Omega).
+  auto solve = [&](internal::NlpObjective objective, const Vec& start, const Vec& half_width,
+                   double level) {
     Vec lo = region.lo, hi = region.hi;
     if (options_.local_boxes) {
-      lo = lo.cwiseMax(start - reach);
-      hi = hi.cwiseMin(start + reach);
+      lo = lo.cwiseMax(start - half_width);
+      hi = hi.cwiseMin(start + half_width);
     }
     const auto t0 = Clock::now();
     auto* raw =
-        new internal::ClosedLoopNlp(loop, objective, lo, hi, start, options_.exclusion_radius, rho,
-                                    {options_.step_dt, options_.step_rate});
+        new internal::ClosedLoopNlp(loop, objective, lo, hi, start, options_.exclusion_radius,
+                                    level, {options_.step_dt, options_.step_rate});
     Ipopt::SmartPtr<Ipopt::TNLP> nlp = raw;
     const Ipopt::ApplicationReturnStatus status = app->OptimizeTNLP(nlp);
     LocalOptimum opt;
@@ -273,13 +275,22 @@ IpoptVerificationSummary IpoptVerifier::Verify(const ClosedLoop& loop, double rh
   };
 
   const std::vector<Vec> random = RandomStarts(loop, seed_box, rho, options_);
-  for (const Seed& seed : by_vdot) solve(internal::NlpObjective::kMaxVdot, seed.s);
-  for (const Vec& s : random) solve(internal::NlpObjective::kMaxVdot, s);
-  for (const Seed& seed : by_v) solve(internal::NlpObjective::kMinV, seed.s);
-  for (const Vec& s : random) solve(internal::NlpObjective::kMinV, s);
+  for (const Seed& seed : by_vdot) solve(internal::NlpObjective::kMaxVdot, seed.s, reach, rho);
+  for (const Vec& s : random) solve(internal::NlpObjective::kMaxVdot, s, reach, rho);
+  for (const Seed& seed : by_v) solve(internal::NlpObjective::kMinV, seed.s, reach, rho);
+  for (const Vec& s : random) solve(internal::NlpObjective::kMinV, s, reach, rho);
   if (options_.step_dt > 0.0) {
-    for (const Seed& seed : seeds.by_step) solve(internal::NlpObjective::kMaxStepChange, seed.s);
-    for (const Vec& s : random) solve(internal::NlpObjective::kMaxStepChange, s);
+    // The discrete-time criterion is asked of the whole domain (LSNNC's MIP checks the box), so
+    // its search is not restricted to {V <= rho}: seeds, starts and solves over all of Omega.
+    const SeedPlan whole = rho > 0.0 ? PlanSeeds(loop, 0.0, options_) : plan;
+    ScoredSeeds all = rho > 0.0 ? ScoreSeeds(loop, 0.0, whole, options_.exclusion_radius,
+                                             options_.step_dt, options_.step_rate)
+                                : std::move(seeds);
+    top(all.by_step, options_.grid_starts);
+    for (const Seed& seed : all.by_step)
+      solve(internal::NlpObjective::kMaxStepChange, seed.s, whole.reach, 0.0);
+    for (const Vec& s : RandomStarts(loop, whole.box, 0.0, options_))
+      solve(internal::NlpObjective::kMaxStepChange, s, whole.reach, 0.0);
   }
 
   out.seconds = std::chrono::duration<double>(Clock::now() - start_time).count();

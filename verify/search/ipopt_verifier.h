@@ -42,7 +42,8 @@ struct IpoptVerifierOptions {
   double exclusion_radius = 1e-3;
   // With step_dt > 0 a third search, for LSNNC's discrete-time criterion: maxima of
   // V(s + step_dt s') - V(s) + step_rate (V(s) - V(s*)), seeded from the grid's largest values
-  // (grid_starts of them) and the random starts. A maximum >= 0 violates it.
+  // (grid_starts of them) and the random starts, over all of Omega whatever rho (the criterion
+  // is the whole domain's). A maximum >= 0 violates it.
   double step_dt = 0.0;
   double step_rate = 0.0;
   double tolerance = 1e-8;   // Ipopt's tol
