@@ -30,20 +30,6 @@ std::string UtcNow() {
   return buf;
 }
 
-// The method's own criterion on a dense check: NLC's disc or LSNNC's Euler step where the
-// method checks one, else the whole domain outside the ball; and the ROA it certifies.
-bool OwnVerified(const GridVerificationSummary& c) {
-  return c.disc_outer_radius > 0 ? c.disc_verified
-         : c.step_dt > 0         ? c.step_domain_verified
-                                 : c.domain_verified_outside_ball;
-}
-std::string OwnCriterion(const GridVerificationSummary& c) {
-  return c.disc_outer_radius > 0 ? "disc" : c.step_dt > 0 ? "step" : "domain";
-}
-double OwnArea(const GridVerificationSummary& c) {
-  return c.step_dt > 0 ? c.step_roa_area : c.roa_area_outside_ball;
-}
-
 // What was established, in the terms of the report (docs/benchmarks.md): the paper's success
 // is its stop rule met in training and the returned model's claim holding on the dense grid;
 // a method that trains nothing (lqr) has no stop rule, so its claim alone decides. A proof
@@ -77,7 +63,7 @@ json OutcomeJson(const TrainAndCertifyResult& r, bool trains, double proven_area
                 {"fit_max_error", r.dynamics_fit->test_max_error},
                 {"fit_seconds", r.dynamics_fit->seconds},
                 {"true_claim_holds", tj.at("whole_claim_holds")},
-                {"true_own_verified", OwnVerified(*r.true_system)},
+                {"true_own_verified", OwnCriterion(*r.true_system).met},
                 {"true_rho", r.true_system->rho_outside_ball},
                 {"true_sound_proven",
                  r.true_system_sound && r.true_system_sound->proven &&
@@ -91,10 +77,10 @@ json OutcomeJson(const TrainAndCertifyResult& r, bool trains, double proven_area
           {"roa_verified", c.verified},
           {"domain_verified", c.domain_verified},
           {"domain_verified_outside_ball", c.domain_verified_outside_ball},
-          // The method's own criterion on the dense grid (OwnVerified).
-          {"own_criterion", OwnCriterion(c)},
-          {"own_verified", OwnVerified(c)},
-          {"own_area", OwnArea(c)},  // the ROA of the own criterion (success's area)
+          // The method's own criterion on the dense grid (verify/grid/grid_verifier.h).
+          {"own_criterion", OwnCriterion(c).name},
+          {"own_verified", OwnCriterion(c).met},
+          {"own_area", OwnCriterion(c).area},  // the ROA of the own criterion (success's area)
           {"sound", sound},
           {"sound_proven", sound_proven},
           {"rho", c.rho},

@@ -429,12 +429,11 @@ std::string TrueSystemText(const TrainAndCertifyResult& r) {
           : StrCat("the ", v.verifier, " check keeps rho = ", FormatShort(v.rho_outside_ball),
                    " of the certified ", FormatShort(tj["claimed_rho"].get<double>())),
       " (", v.violations, " violating points in Omega, max V' ", FormatShort(v.max_vdot), ")");
-  if (v.disc_outer_radius > 0.0)
-    text += StrCat("; the method's own criterion (its disc) ", v.disc_verified ? "met" : "NOT met",
-                   " there");
-  if (v.step_dt > 0.0)
-    text += StrCat("; the method's own criterion (its Euler step) ",
-                   v.step_domain_verified ? "met" : "NOT met", " there");
+  const OwnCriterionVerdict own = OwnCriterion(v);
+  if (std::string(own.name) != "domain")
+    text += StrCat("; the method's own criterion (its ",
+                   std::string(own.name) == "disc" ? "disc" : "Euler step", ") ",
+                   own.met ? "met" : "NOT met", " there");
   if (r.true_system_sound)
     text += StrCat("; sound verifier: ", SoundVerdictName(r.true_system_sound->verdict),
                    " on {V <= ", FormatShort(r.true_system_sound->rho), "}");

@@ -53,7 +53,7 @@ std::unique_ptr<ClfWorkspace> NetworkClf::CreateWorkspace(int max_block) const {
   ws->net = phi_.CreateWorkspace(max_block);
   ws->A_bar.resize(1, (state_dim() + 1) * max_block);
   ws->ds.resize(R_.size() > 0 ? state_dim() : 0, max_block);
-  ws->sign.resize(R_.rows(), max_block);
+  ws->sign.resize(l1_rows(), max_block);
   return ws;
 }
 
@@ -67,27 +67,34 @@ void NetworkClf::Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V, Eig
   for (int j = 0; j < n; ++j) grad_V.row(j) = out.middleCols((j + 1) * B, B);
   if (subtract_) V.array() -= phi_star_;
   if (lambda_ == 0.0) return;
-  if (R_.size() == 0) {
-    for (int c = 0; c < B; ++c)
-      for (int j = 0; j < n; ++j) {
-        const double d = S(j, c) - s_star_[j];
-        V[c] += lambda_ * std::abs(d);
-        grad_V(j, c) += lambda_ * Sign(d);
-      }
-    return;
-  }
-  const int k = static_cast<int>(R_.rows());
+  const bool learned = R_.size() > 0;
   for (int c = 0; c < B; ++c) {
-    for (int j = 0; j < n; ++j) ws.ds(j, c) = S(j, c) - s_star_[j];
-    for (int i = 0; i < k; ++i) {
-      double r = 0.0;
-      for (int j = 0; j < n; ++j) r += R_(i, j) * ws.ds(j, c);
-      const double sign = Sign(r);
-      ws.sign(i, c) = sign;
-      V[c] += lambda_ * std::abs(r);
-      for (int j = 0; j < n; ++j) grad_V(j, c) += lambda_ * sign * R_(i, j);
+    double d[kMaxStateDim];
+    for (int j = 0; j < n; ++j) d[j] = S(j, c) - s_star_[j];
+    if (learned) ws.ds.col(c) = Eigen::Map<const Vec>(d, n);  // for R's gradient
+    double* sign = ws.sign.col(c).data();
+    V[c] += lambda_ * L1Norm(d, sign);
+    // grad |R ds|_1 = R^T sign(R ds) (sign(ds) for R = I).
+    for (int j = 0; j < n; ++j) {
+      double g = 0.0;
+      if (!learned) g = sign[j];
+      for (int i = 0; learned && i < R_.rows(); ++i) g += R_(i, j) * sign[i];
+      grad_V(j, c) += lambda_ * g;
     }
   }
+}
+
+double NetworkClf::L1Norm(const double* ds, double* sign) const {
+  const int n = state_dim();
+  double norm = 0.0;
+  for (int i = 0; i < l1_rows(); ++i) {
+    double r = 0.0;
+    if (R_.size() == 0) r = ds[i];
+    for (int j = 0; R_.size() > 0 && j < n; ++j) r += R_(i, j) * ds[j];
+    norm += std::abs(r);
+    sign[i] = Sign(r);
+  }
+  return norm;
 }
 
 void NetworkClf::EvaluatePointAD(const ADScalar* s, ADScalar& V, ADScalar* grad_V) const {

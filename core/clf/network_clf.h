@@ -20,6 +20,9 @@ class NetworkClf final : public Clf {
   double l1_weight() const { return lambda_; }
   // R of the l1 term; empty for R = I.
   const Mat& l1_matrix() const { return R_; }
+  int l1_rows() const { return R_.size() > 0 ? static_cast<int>(R_.rows()) : state_dim(); }
+  // |R ds|_1 and sign(R ds) (l1_rows() entries, 0 at 0), for ds = s - s*.
+  double L1Norm(const double* ds, double* sign) const;
   std::string kind() const override { return "mlp"; }
   int state_dim() const override { return phi_.input_dim(); }
   const Mlp& phi() const { return phi_; }

@@ -254,6 +254,7 @@ ClosedLoop::Workspace ClosedLoop::CreateWorkspace(int max_block) const {
   ws.V.resize(max_block);
   ws.grad_V.resize(problem_.n(), max_block);
   ws.S_dot.resize(problem_.n(), max_block);
+  ws.U_tilde.resize(problem_.m(), max_block);
   ws.dynamics = CreateDynamicsWorkspace(max_block);
   ws.step.clf = clf_.CreateWorkspace(max_block);
   ws.step.S_next.resize(problem_.n(), max_block);
@@ -287,6 +288,7 @@ void ClosedLoop::EvaluateBlock(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V
                               ws.dynamics.G.col(c).data(), grad_V.col(c).data(), ws.point);
     V_dot[c] = ws.point.V_dot;
     ws.S_dot.col(c).noalias() = ws.point.f_tilde + ws.point.g * ws.point.u_tilde;
+    ws.U_tilde.col(c) = ws.point.u_tilde;
   }
 }
 

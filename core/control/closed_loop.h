@@ -117,13 +117,15 @@ class ClosedLoop {
     std::unique_ptr<ClfWorkspace> clf;
     Vec V;
     Mat grad_V;
-    Mat S_dot;  // s' = f + g u at the block's columns
+    Mat S_dot;    // s' = f + g u at the block's columns
+    Mat U_tilde;  // u - u* there (m x B)
     PointTerms point;
     DynamicsWorkspace dynamics;
     StepWorkspace step;
   };
   Workspace CreateWorkspace(int max_block) const;
-  // V and V' at the columns of S (n x B); grad V stays in ws.grad_V, s' in ws.S_dot.
+  // V and V' at the columns of S (n x B); grad V stays in ws.grad_V, s' in ws.S_dot and u - u*
+  // in ws.U_tilde.
   void EvaluateBlock(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V, Eigen::Ref<Vec> V_dot,
                      Workspace& ws) const;
   // After EvaluateBlock on the same S: V at the Euler steps s + dt s' (the discrete-time

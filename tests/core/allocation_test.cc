@@ -9,9 +9,11 @@
 #include <atomic>
 #include <cstddef>
 
+#include "core/clf/network_clf.h"
 #include "core/clf/quadratic_clf.h"
 #include "core/clf/sos_clf.h"
 #include "core/control/closed_loop.h"
+#include "core/control/network_controller.h"
 #include "core/systems/learned_system.h"
 #include "core/systems/system_registry.h"
 #include "tests/test_utilities.h"
@@ -115,6 +117,38 @@ TEST(AllocationTest, LearnedDynamicsBlockAllocatesPerCallNotPerPoint) {
     if (n == 2) {
       EXPECT_EQ(learned, 0);
     }
+  }
+}
+
+// LSNNC's pair (a leaky ReLU V with a learned R, a network controller) on the grid verifier's
+// block with its Euler step (the discrete-time criterion), with one input (pendulum) and two
+// (hcw): nothing per point.
+TEST(AllocationTest, LsnncBlockAndEulerStepAllocateNothingPerPoint) {
+  const SystemRegistry registry = SystemRegistry::WithBuiltins();
+  for (const char* name : {"pendulum", "hcw"}) {
+    const Problem p = Problem::Default(registry.Create(name, {}));
+    const int n = p.n(), m = p.m();
+    Mat R = Mat::Zero(n + 2, n);
+    R.topRows(n).setIdentity();
+    R.bottomRows(2).setOnes();
+    const NetworkClf clf(
+        Mlp::Random(n, {8, 8, 6}, 1, Activation::kLeakyRelu, Activation::kIdentity, 3), true, 0.8,
+        p.s_star, R);
+    const NetworkController u(
+        Mlp::Random(n, {8, 8}, m, Activation::kLeakyRelu, Activation::kIdentity, 4), p.input_bounds,
+        p.s_star, p.u_star);
+    const ClosedLoop loop(p, clf, u);
+    const Mat S = Points(p.domain, 256);
+    ClosedLoop::Workspace ws = loop.CreateWorkspace(256);
+    Vec V(256), V_dot(256), V_next(256);
+    auto block = [&](int count) {
+      loop.EvaluateBlock(S.leftCols(count), V.head(count), V_dot.head(count), ws);
+      loop.EvaluateEulerStep(S.leftCols(count), 0.01, V_next.head(count), ws);
+    };
+    block(256);  // warm-up
+    const long few = Allocations([&] { block(16); }), all = Allocations([&] { block(256); });
+    EXPECT_EQ(few, all) << name << ": allocations grow with the number of points";
+    EXPECT_LE(all, 8) << name;
   }
 }
 

@@ -64,7 +64,6 @@ class BaselineRun {
               const std::atomic<bool>* cancel)
       : o_(o),
         learner_(learner),
-        criterion_(o.baseline.criterion),
         check_(BaselineCheckOptions(o, problem, CheckLevel::kLoop, cancel)),
         dense_(BaselineCheckOptions(o, problem, CheckLevel::kDense, cancel)),
         set_(problem, o),
@@ -91,35 +90,36 @@ class BaselineRun {
     // call the dense grid) while points the dense grid refuted still violate.
     GridVerifierOptions with_known = check_.options();
     with_known.extra_points = set_.counterexamples();
-    const GridVerificationSummary s = GridVerifier(with_known).Verify(current.closed_loop());
+    const GridVerificationSummary s =
+        GridVerifier(std::move(with_known)).Verify(current.closed_loop());
+    const OwnCriterionVerdict own = OwnCriterion(s);
     rec.checked = true;
     // The stop rule's own counts, so the progress shows what it waits for.
-    const bool step = criterion_ == "step";
-    rec.check_violations = criterion_ == "disc" ? s.disc_violations
-                           : step               ? s.step_violations
-                                                : s.violations - s.ball_violations;
-    rec.check_rho = step ? s.step_rho : s.rho_outside_ball;
-    rec.check_area = step ? s.step_roa_area : s.roa_area_outside_ball;
-    if (!Met(s)) {
-      set_.Add(Refuting(s));
+    rec.check_violations = own.violations;
+    rec.check_rho = own.rho;
+    rec.check_area = own.area;
+    if (!own.met) {
+      set_.Add(own.counterexamples);
       return;
     }
     const GridVerificationSummary d = dense_.Verify(current.closed_loop());
     Mat refuting(n_, 0);
-    const bool accepted = Met(d) && (!o_.accept || o_.accept(current, d, &refuting));
-    result.refuted_models += Met(d) && !accepted;
+    const OwnCriterionVerdict dense_own = OwnCriterion(d);
+    const bool accepted = dense_own.met && (!o_.accept || o_.accept(current, d, &refuting));
+    result.refuted_models += dense_own.met && !accepted;
     if (!accepted) {
-      set_.Add(Met(d) ? refuting : Refuting(d));
+      set_.Add(dense_own.met ? refuting : dense_own.counterexamples);
       return;
     }
     result.certified = true;
     result.certificate = d;
     result.certified_epoch = epoch;
     result.paper_criterion_epoch = epoch;
+    const std::string name = dense_own.name;
     result.stop_reason =
-        criterion_ == "disc"   ? "the method's own criterion met on its disc (NLC's stop rule)"
-        : criterion_ == "step" ? "the method's own discrete-time decrease met on the whole domain"
-                               : "valid outside the overlooked ball (NLC's stop rule)";
+        name == "disc"   ? "the method's own criterion met on its disc (NLC's stop rule)"
+        : name == "step" ? "the method's own discrete-time decrease met on the whole domain"
+                         : "valid outside the overlooked ball (NLC's stop rule)";
   }
 
   // One Adam step on the training set; false when the parameters are no longer finite.
@@ -141,20 +141,8 @@ class BaselineRun {
   const GridVerifier& dense() const { return dense_; }
 
  private:
-  bool Met(const GridVerificationSummary& s) const {
-    return criterion_ == "disc"   ? s.disc_verified
-           : criterion_ == "step" ? s.step_domain_verified
-                                  : s.domain_verified_outside_ball;
-  }
-  const Mat& Refuting(const GridVerificationSummary& s) const {
-    return criterion_ == "disc"   ? s.disc_counterexamples
-           : criterion_ == "step" ? s.step_counterexamples
-                                  : s.counterexamples;
-  }
-
   const TrainerOptions& o_;
   const BaselineLearner& learner_;
-  const std::string criterion_;
   const GridVerifier check_, dense_;
   BaselineTrainingSet set_;
   const int n_;

@@ -7,22 +7,6 @@
 
 namespace lyap {
 
-double L1Norm(const Mat& R, const double* ds, int n, double* sign) {
-  auto sgn = [](double x) { return x > 0.0 ? 1.0 : x < 0.0 ? -1.0 : 0.0; };
-  double norm = 0.0;
-  const long rows = R.size() == 0 ? n : R.rows();
-  for (long i = 0; i < rows; ++i) {
-    double r = 0.0;
-    if (R.size() == 0)
-      r = ds[i];
-    else
-      for (int j = 0; j < n; ++j) r += R(i, j) * ds[j];
-    norm += std::abs(r);
-    if (sign) sign[i] = sgn(r);
-  }
-  return norm;
-}
-
 LsnncLoss::LsnncLoss(LsnncOptions options, const Problem& problem)
     : options_(options), problem_(problem) {}
 
@@ -34,7 +18,7 @@ LsnncLossTerms LsnncLoss::Evaluate(const NetworkClf& clf, const NetworkControlle
   const bool discrete = options_.dt > 0.0;
   const double dt = options_.dt, decay = options_.decay, eps = options_.positivity;
   const Mat& R = clf.l1_matrix();
-  const int k_rows = R.size() == 0 ? n : static_cast<int>(R.rows());
+  const int k_rows = clf.l1_rows();
   const Mlp& psi = controller.psi();
   LsnncLossTerms terms;
   if (gradient) gradient->setZero(P + Q);
@@ -63,7 +47,7 @@ LsnncLossTerms LsnncLoss::Evaluate(const NetworkClf& clf, const NetworkControlle
       ds = S.col(j) - problem_.s_star;
       const double v = V[j];
       const double dec = discrete ? V_next[j] - v + decay * v : V_dot[j] + decay * v;
-      const double l1 = L1Norm(R, ds.data(), n, sign.data());
+      const double l1 = clf.L1Norm(ds.data(), sign.data());
       const double pos = eps * l1 - v;
       terms.decrease += std::max(dec, 0.0);
       terms.positive += std::max(pos, 0.0);

@@ -59,7 +59,4 @@ class LsnncLoss {
   const Problem& problem_;
 };
 
-// |R ds|_1 and, with sign non-null, sign(R ds) (R.rows() entries); R empty: R = I.
-double L1Norm(const Mat& R, const double* ds, int n, double* sign = nullptr);
-
 }  // namespace lyap

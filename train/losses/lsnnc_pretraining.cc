@@ -65,13 +65,8 @@ Vec CostToGo(const Problem& problem, const Clf& clf, const Controller& controlle
       loop.EvaluateBlock(S.leftCols(B), V.head(B), V_dot.head(B), ws);
       for (int j = 0; j < B; ++j) {
         if (std::isnan(cost[j])) continue;
-        // The input u - u* of the step, as the closed loop computes it (EvaluateBlock keeps
-        // only s' per column).
-        loop.EvaluatePointWithDynamics(S.col(j).data(), ws.dynamics.F.col(j).data(),
-                                       ws.dynamics.G.col(j).data(), ws.grad_V.col(j).data(),
-                                       ws.point);
         cost[j] +=
-            dt * ((S.col(j) - problem.s_star).squaredNorm() + ws.point.u_tilde.squaredNorm());
+            dt * ((S.col(j) - problem.s_star).squaredNorm() + ws.U_tilde.col(j).squaredNorm());
         S.col(j) += dt * ws.S_dot.col(j);
         const auto s = S.col(j).array();
         if (!S.col(j).allFinite() || (s < domain.lo.array()).any() || (s > domain.hi.array()).any())

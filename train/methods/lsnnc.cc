@@ -1,5 +1,7 @@
 #include "train/methods/lsnnc.h"
 
+#include <cmath>
+
 #include "core/base/error.h"
 #include "core/clf/network_clf.h"
 #include "core/control/network_controller.h"
@@ -32,17 +34,18 @@ Mat InitialL1Matrix(const LsnncOptions& o, int n) {
   return R;
 }
 
-// Adam steps of `loss` (value and gradient of the parameters) from `theta`; the last finite
-// parameters if a step leaves them non-finite.
+// Adam steps of `loss` (value and gradient of the parameters) from `theta`. Throws InputError
+// when the loss stops being finite, as the dynamics fit does (the learning rate is too high).
 template <typename Loss>
-Vec Minimise(const Loss& loss, Vec theta, int iterations, double lr) {
+Vec Minimise(const Loss& loss, Vec theta, int iterations, double lr, const char* stage) {
   Adam adam(AdamOptions{lr}, static_cast<int>(theta.size()));
-  Vec gradient, last = theta;
+  Vec gradient;
   for (int i = 0; i < iterations; ++i) {
-    loss(theta, &gradient);
+    const double value = loss(theta, &gradient);
+    if (!std::isfinite(value) || !gradient.allFinite())
+      throw InputError(StrCat("lsnnc pre-training (", stage, ") diverged at step ", i, " (loss ",
+                              value, "); lower lr"));
     adam.Step(gradient, theta);
-    if (!theta.allFinite()) return last;
-    last = theta;
   }
   return theta;
 }
@@ -71,7 +74,7 @@ void Pretrain(const Problem& problem, const TrainerOptions& options, NetworkClf&
         c.set_parameters(theta);
         return ImitationLoss(c, problem, samples, targets, g);
       },
-      controller.parameters(), o.pretrain_iterations, options.lr));
+      controller.parameters(), o.pretrain_iterations, options.lr, "LQR imitation"));
   // 2. V regresses that controller's cost-to-go.
   const double dt = o.dt > 0.0 ? o.dt : 0.01;
   const Vec J = CostToGo(problem, clf, controller, samples, dt, o.pretrain_horizon);
@@ -81,7 +84,7 @@ void Pretrain(const Problem& problem, const TrainerOptions& options, NetworkClf&
         v.set_parameters(theta);
         return CostToGoLoss(v, samples, J, g);
       },
-      clf.parameters(), o.pretrain_iterations, options.lr));
+      clf.parameters(), o.pretrain_iterations, options.lr, "cost-to-go"));
 }
 
 }  // namespace

@@ -514,6 +514,21 @@ void GridVerifier::LowerLevel(const GridLevelData& data, double max_rho,
   StateLevels(data, std::fmin(max_rho, options_.max_rho), summary);
 }
 
+OwnCriterionVerdict OwnCriterion(const GridVerificationSummary& s) {
+  if (s.disc_outer_radius > 0.0)
+    return {"disc",
+            s.disc_verified,
+            s.disc_violations,
+            s.rho_outside_ball,
+            s.roa_area_outside_ball,
+            s.disc_counterexamples};
+  if (s.step_dt > 0.0)
+    return {"step",     s.step_domain_verified, s.step_violations,
+            s.step_rho, s.step_roa_area,        s.step_counterexamples};
+  return {"domain",           s.domain_verified_outside_ball, s.violations - s.ball_violations,
+          s.rho_outside_ball, s.roa_area_outside_ball,        s.counterexamples};
+}
+
 std::string GridVerificationSummary::BriefReport() const {
   const bool sampled = verifier == "sampled";
   // A sampled check finds no violation; it does not verify (docs/verification.md).

@@ -174,6 +174,19 @@ struct GridVerificationSummary {
   std::string BriefReport() const;
 };
 
+// A verdict in the method's own terms: the criterion its options asked for, NLC's disc
+// (disc_outer_radius > 0), LSNNC's Euler step (step_dt > 0), else lyap's whole domain outside
+// the overlooked ball. The one rule behind the baselines' stop rule, their progress counts and
+// the benchmark's success.
+struct OwnCriterionVerdict {
+  const char* name;  // "disc", "step" or "domain"
+  bool met;
+  int64_t violations;
+  double rho, area;  // the level and size it certifies (for the disc: the claim's outside the ball)
+  const Mat& counterexamples;
+};
+OwnCriterionVerdict OwnCriterion(const GridVerificationSummary& s);
+
 // What a verdict's levels are computed from, kept by Verify on request so that the verdict
 // can be restated at a lower level without evaluating the points again (the trainer caps
 // it at the level the sound verifier proved): V at every grid point and random point.
