@@ -117,8 +117,7 @@ void WriteGridSection(std::ostringstream& md, const TimingsRun& timing) {
       const Model& model = timing.first_model.at(name);
       GridVerifierOptions o;
       o.random_points = random;
-      for (const auto& [k, v] : timing.registry.Find(name).training_defaults)
-        if (k == "verify_spacing") o.spacing = v;
+      o.spacing = timing.registry.Find(name).TrainingDefault("verify_spacing", o.spacing);
       std::vector<double> secs;
       int64_t points = 0;
       for (int i = 0; i < timing.options.grid_repeats; ++i) {
@@ -150,8 +149,7 @@ void WriteSolverSection(std::ostringstream& md, const TimingsRun& timing) {
     const Model& model = timing.first_model.at(name);
     const ClosedLoop loop = model.closed_loop();
     GridVerifierOptions g;
-    for (const auto& [k, v] : timing.registry.Find(name).training_defaults)
-      if (k == "verify_spacing") g.spacing = v;
+    g.spacing = timing.registry.Find(name).TrainingDefault("verify_spacing", g.spacing);
     const GridVerificationSummary grid = GridVerifier(g).Verify(loop);
     IpoptVerifierOptions o;
     o.grid_starts = 16;

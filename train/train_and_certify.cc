@@ -212,8 +212,20 @@ class CertifiedTraining {
     const TrainResult& t = out_.training;
     RefuteRegionOptions final_check = certify_.refute;
     final_check.simulator.threads = options_.threads;
+    // A level the sound verifier proved needs no search for counterexamples: the solver then
+    // runs the gate's few starts as a cross-check of the proof (a minute less on hcw), and the
+    // simulations still measure the coverage.
+    const bool proven = returned_proof_ && returned_proof_->proven &&
+                        returned_proof_->rho >= t.certificate.rho_outside_ball;
+    if (proven) final_check.solver = gate_.solver;
     out_.refutation = RefuteRegion(t.model, t.certificate.rho_outside_ball, final_check);
     out_.refutation_text = RecordRefutation(*out_.refutation, final_check, out_.certificate);
+    if (proven) {
+      out_.certificate["refutation"]["solver_note"] =
+          "a cross-check of the sound proof with the training gate's starts; the proof, not "
+          "the search, is the certificate";
+      out_.refutation_text += "  (the solver's few starts cross-check the sound proof of this level)\n";
+    }
     out_.verified = out_.verified && out_.refutation->survived();
   }
 

@@ -1,7 +1,9 @@
 #pragma once
 // The sum-of-squares neural CLF of docs/training.md:
-//   V(s) = ||phi(s) - phi(s*)||^2 + k log(1 + sigma^2),   sigma = sum_i (s_i - s*_i),
-//   grad V = 2 (d phi/ds)^T (phi(s) - phi(s*)) + 2 k sigma / (1 + sigma^2) * 1.
+//   V(s) = ||phi(s) - phi(s*)||^2 + k log(1 + sigma^2) [+ ds^T P ds],   sigma = sum_i ds_i,
+//   grad V = 2 (d phi/ds)^T (phi(s) - phi(s*)) + 2 k sigma / (1 + sigma^2) * 1 [+ 2 P ds],
+// ds = s - s*. The quadratic prior P (optional, symmetric positive semidefinite, fixed, not
+// trained) lets the network learn a correction to a known local CLF (docs/training.md).
 // V(s*) = 0 and V >= 0 by construction; V > 0 away from s* is NOT guaranteed (phi need not
 // be injective and the log term vanishes on sigma = 0), so verifiers check it.
 #include "core/clf/clf.h"
@@ -23,8 +25,9 @@ struct SosClfOptions {
 
 class SosClf final : public Clf {
  public:
-  // Throws InputError if k < 0 or not finite, or phi's input size differs from s*'s.
-  SosClf(Mlp phi, double k, Vec s_star);
+  // Throws InputError if k < 0 or not finite, phi's input size differs from s*'s, or `prior`
+  // is neither empty (no prior) nor a finite symmetric positive semidefinite n x n matrix.
+  SosClf(Mlp phi, double k, Vec s_star, Mat prior = Mat());
   static SosClf Random(const SosClfOptions& options, const Vec& s_star, uint64_t seed);
 
   std::string kind() const override { return "sos"; }
@@ -33,6 +36,7 @@ class SosClf final : public Clf {
   double k() const { return k_; }
   const Vec& s_star() const { return s_star_; }
   const Vec& phi_star() const { return phi_star_; }
+  const Mat& prior() const { return prior_; }  // empty: none
 
   int num_parameters() const { return phi_.num_parameters(); }
   Vec parameters() const { return phi_.parameters(); }
@@ -47,6 +51,7 @@ class SosClf final : public Clf {
     MatF A_bar_f;                      // kFloat: A_bar in float
     Mat d;                             // phi - phi*, l x B
     Vec sigma;                         // sum_i (s_i - s*_i), B
+    Mat ds, P_ds;                      // with a prior: s - s* and P (s - s*), n x B
     Mat A_bar;                         // adjoint of the network output stack
   };
   std::unique_ptr<ClfWorkspace> CreateWorkspace(int max_block) const override {
@@ -77,6 +82,7 @@ class SosClf final : public Clf {
   Mlp phi_;
   double k_;
   Vec s_star_;
+  Mat prior_;
   Vec phi_star_;
   std::vector<Interval> phi_star_box_;  // phi(s*) enclosed (the exact value the weights define)
 

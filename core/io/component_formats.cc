@@ -28,12 +28,16 @@ std::vector<ClfFormat>& MutableClfFormats() {
       {"sos",
        [](const Clf& clf) {
          const auto& sos = As<SosClf>(clf);
-         return json{{"k", sos.k()}, {"layers", LayersToJson(sos.phi())}};
+         json out{{"k", sos.k()}, {"layers", LayersToJson(sos.phi())}};
+         // Only with a prior, so other models (and their hashes) are unchanged.
+         if (sos.prior().size() > 0) out["prior"] = ToJson(sos.prior());
+         return out;
        },
        [](const JsonReader& r, const Problem& p) -> std::unique_ptr<Clf> {
-         r.only({"kind", "k", "layers"});
+         r.only({"kind", "k", "layers", "prior"});
          const double k = r.at("k").number();
-         return std::make_unique<SosClf>(ReadLayers(r.at("layers"), p.n()), k, p.s_star);
+         const Mat prior = r.has("prior") ? r.at("prior").matrix(p.n(), p.n()) : Mat();
+         return std::make_unique<SosClf>(ReadLayers(r.at("layers"), p.n()), k, p.s_star, prior);
        }},
       {"mlp",
        [](const Clf& clf) {

@@ -15,8 +15,8 @@ SystemEntry CartPole::Entry() {
       {"g", 9.8, 0.0, 1e6, "gravity [m/s^2]", {}},
   };
   e.training_defaults = {
-      {"q1", 1.0},        {"margin_b", 0.02}, {"lr", 0.01},        {"find_shaping_epochs", 300},
-      {"grow_lr", 0.001}, {"k", 0.1},         {"batch_size", 4096}};
+      {"q1", "1.0"},        {"margin_b", "0.02"}, {"lr", "0.01"},        {"find_shaping_epochs", "300"},
+      {"grow_lr", "0.001"}, {"k", "0.1"},         {"batch_size", "4096"}};
   e.make = [](const ParameterValues& p) { return std::make_unique<CartPole>(p); };
   return e;
 }

@@ -17,19 +17,19 @@ SystemEntry PathFollowing::Entry() {
   };
   // The paper's PF settings except the training and check grids, four times as coarse as its
   // delta_learn = 0.005 (docs/training.md).
-  e.training_defaults = {{"learn_spacing", 0.02},
-                         {"verify_spacing", 0.001},
-                         {"check_spacing", 0.008},
-                         {"k", 6},
-                         {"q1", 2},
-                         {"q2", 1000},
-                         {"lambda1", 1},
-                         {"lambda2", 1},
-                         {"margin_b", 0.1},
-                         {"eta1", 2},
-                         {"eta2", 0.2},
-                         {"lr", 0.01},
-                         {"verify_every", 2}};
+  e.training_defaults = {{"learn_spacing", "0.02"},
+                         {"verify_spacing", "0.001"},
+                         {"check_spacing", "0.008"},
+                         {"k", "6"},
+                         {"q1", "2"},
+                         {"q2", "1000"},
+                         {"lambda1", "1"},
+                         {"lambda2", "1"},
+                         {"margin_b", "0.1"},
+                         {"eta1", "2"},
+                         {"eta2", "0.2"},
+                         {"lr", "0.01"},
+                         {"verify_every", "2"}};
   // The LQR-type controllers do not stabilise path following right up to s* (the paper, so
   // its ours-t and ours-l runs leave a ball too).
   e.make = [](const ParameterValues& p) { return std::make_unique<PathFollowing>(p); };

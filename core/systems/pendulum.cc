@@ -15,19 +15,19 @@ SystemEntry InvertedPendulum::Entry() {
   // The paper's IP settings except the training and check grids, four times as coarse as its
   // delta_learn = 0.02 (as well certified, a fraction of the time: docs/training.md); the
   // growth-phase values are ours.
-  e.training_defaults = {{"learn_spacing", 0.08},
-                         {"verify_spacing", 0.002},
-                         {"check_spacing", 0.04},
-                         {"k", 6},
-                         {"q1", 2},
-                         {"q2", 1000},
-                         {"lambda1", 1},
-                         {"lambda2", 1},
-                         {"margin_b", 0.1},
-                         {"eta1", 1},
-                         {"eta2", 1},
-                         {"lr", 0.01},
-                         {"verify_every", 1}};
+  e.training_defaults = {{"learn_spacing", "0.08"},
+                         {"verify_spacing", "0.002"},
+                         {"check_spacing", "0.04"},
+                         {"k", "6"},
+                         {"q1", "2"},
+                         {"q2", "1000"},
+                         {"lambda1", "1"},
+                         {"lambda2", "1"},
+                         {"margin_b", "0.1"},
+                         {"eta1", "1"},
+                         {"eta2", "1"},
+                         {"lr", "0.01"},
+                         {"verify_every", "1"}};
   e.make = [](const ParameterValues& p) { return std::make_unique<InvertedPendulum>(p); };
   return e;
 }

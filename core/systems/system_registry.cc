@@ -11,6 +11,12 @@
 
 namespace lyap {
 
+double SystemEntry::TrainingDefault(const std::string& key, double fallback) const {
+  for (const auto& [k, v] : training_defaults)
+    if (k == key) return std::stod(v);  // the registry's own text, a number by construction
+  return fallback;
+}
+
 SystemRegistry SystemRegistry::WithBuiltins() {
   SystemRegistry registry;
   registry.Add(InvertedPendulum::Entry());

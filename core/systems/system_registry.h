@@ -24,8 +24,11 @@ struct SystemEntry {
   std::string description;
   std::vector<ParameterSpec> parameters;
   // Per-system training defaults (the paper's Table of settings), keyed by the trainer's
-  // option names (train/loop/trainer_options.h); applied before a config file and flags.
-  std::vector<std::pair<std::string, double>> training_defaults;
+  // option names (train/loop/trainer_options.h), as the text `--set NAME=VALUE` takes;
+  // applied before a config file and flags.
+  std::vector<std::pair<std::string, std::string>> training_defaults;
+  // The training default `name` as a number, or `fallback` when the system sets none.
+  double TrainingDefault(const std::string& name, double fallback) const;
   // Builds the system from a complete, validated set of parameters.
   std::function<std::unique_ptr<ControlAffineSystem>(const ParameterValues&)> make;
 };

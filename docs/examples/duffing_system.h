@@ -46,7 +46,7 @@ class Duffing final : public lyap::ControlAffineSystemT<Duffing> {
                     {"beta", 1.0, 0.0, 100.0, "cubic stiffness", {}},
                     {"delta", 0.3, 0.0, 100.0, "damping", {}}};
     e.training_defaults = {
-        {"learn_spacing", 0.01}, {"check_spacing", 0.005}, {"verify_spacing", 0.001}};
+        {"learn_spacing", "0.01"}, {"check_spacing", "0.005"}, {"verify_spacing", "0.001"}};
     e.make = [](const lyap::ParameterValues& p) { return std::make_unique<Duffing>(p); };
     return e;
   }

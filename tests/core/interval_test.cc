@@ -132,6 +132,9 @@ TEST(IntervalTest, BoxEnclosuresHoldThePointValues) {
     clfs.push_back(std::make_unique<NetworkClf>(
         Mlp::Random(2, {8, 8, 6}, 1, Activation::kLeakyRelu, Activation::kIdentity, 7), true, 0.8,
         p.s_star, (Mat(4, 2) << 1.0, 0.2, -0.1, 1.0, 0.9, 1.1, 1.0, -0.8).finished()));
+    // The SOS CLF with a quadratic prior.
+    clfs.push_back(std::make_unique<SosClf>(SosClf::Random(o, p.s_star, 8).phi(), 0.5, p.s_star,
+                                            (Mat(2, 2) << 2.0, -0.7, -0.7, 1.5).finished()));
     const LqrController zero(Mat::Zero(1, 2), p.input_bounds, p.u_star);
     for (const auto& clf : clfs) {
       const ClosedLoop loop(p, *clf, zero);
@@ -190,7 +193,7 @@ TEST(IntervalTest, BoxEnclosuresHoldThePointValues) {
       }
     }
   }
-  EXPECT_EQ(boxes, 2 * 6 * 4 * 30);  // systems x CLFs x box sizes x trials
+  EXPECT_EQ(boxes, 2 * 7 * 4 * 30);  // systems x CLFs x box sizes x trials
   EXPECT_LT(width_mean_value, 0.5 * width_natural);
 }
 

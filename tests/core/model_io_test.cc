@@ -2,6 +2,7 @@
 
 #include "core/base/error.h"
 #include "core/clf/quadratic_clf.h"
+#include "core/clf/sos_clf.h"
 #include "core/io/component_formats.h"
 #include "core/io/model_io.h"
 #include "core/io/text_file.h"
@@ -10,6 +11,7 @@
 #include "tests/test_utilities.h"
 #include "train/loop/initial_controller.h"
 #include "train/loop/trainer.h"
+#include "train/losses/clf_loss.h"
 
 namespace lyap {
 namespace {
@@ -60,6 +62,41 @@ TEST(ModelIoTest, RoundTripIsBitExact) {
 }
 
 // Parsing `doc` fails with an InputError whose message contains `needle`.
+void ExpectModelError(const std::string& doc, const std::string& needle);
+
+std::string Edited(json j, const std::function<void(json&)>& edit) {
+  edit(j);
+  return j.dump();
+}
+
+// The SOS CLF's quadratic prior (hcw's default V starts from it) is stored as clf.prior and
+// read back bit-exactly; a model without one has no such field (its hash is unchanged); a
+// prior that is not symmetric positive semidefinite is refused.
+TEST(ModelIoTest, QuadraticPriorRoundTrips) {
+  TrainerOptions o;
+  o.sos.network.hidden = {8, 8};
+  o.sos.network.output_dim = 4;
+  o.sos.loss.shape_target = "lqr";
+  o.sos.prior_weight = 2.0;
+  o.sos.loss.eta2 = 0.5;
+  o.sos.q1 = 0.5;  // inside hcw's |u_i| <= 1
+  const Problem p = Problem::Default(Registry().Create("hcw", {}));
+  const Model model = Trainer(o).InitialModel(p);
+  const auto& clf = dynamic_cast<const SosClf&>(*model.clf);
+  const Mat H = ShapeTargetFactor("lqr", p);
+  EXPECT_LT((clf.prior() - 4.0 * H.transpose() * H).norm(), 1e-12 * clf.prior().norm());
+  const json doc = ModelToJson(model);
+  ASSERT_TRUE(doc["clf"].contains("prior"));
+  ExpectSameClosedLoop(model, ParseModel(doc.dump(), Registry(), "test"));
+  EXPECT_FALSE(ModelToJson(SosModel("pendulum"))["clf"].contains("prior"));
+  ExpectModelError(Edited(doc, [](json& j) { j["clf"]["prior"][0][1] = 5.0; }), "symmetric");
+  ExpectModelError(Edited(doc, [](json& j) { j["clf"]["prior"] = {{-1, 0, 0, 0}, {0, 1, 0, 0},
+                                                                   {0, 0, 1, 0}, {0, 0, 0, 1}}; }),
+                   "semidefinite");
+  ExpectModelError(Edited(doc, [](json& j) { j["clf"]["prior"] = {{1, 0}, {0, 1}}; }), "prior");
+}
+
+// Parsing `doc` fails with an InputError whose message contains `needle`.
 void ExpectModelError(const std::string& doc, const std::string& needle) {
   try {
     ParseModel(doc, Registry(), "model.json");
@@ -69,10 +106,7 @@ void ExpectModelError(const std::string& doc, const std::string& needle) {
   }
 }
 
-std::string Edited(json j, const std::function<void(json&)>& edit) {
-  edit(j);
-  return j.dump();
-}
+
 
 // Each broken document gives an InputError whose message names the problem.
 TEST(ModelIoTest, BadModelsGiveClearErrors) {

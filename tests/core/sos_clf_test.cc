@@ -117,6 +117,91 @@ TEST(SosClfTest, RejectsBadParameters) {
   EXPECT_THROW(SosClf(clf.phi(), 6.0, Vec::Zero(3)), InputError);
 }
 
+// An SOS CLF with a quadratic prior P: V = ||phi - phi*||^2 + k log(1 + sigma^2) + ds^T P ds.
+SosClf MakeClfWithPrior(uint64_t seed, int n, double network_scale = 1.0) {
+  SosClf base = MakeClf(seed, 1.0, n);
+  Mat L = Mat::Random(n, n);
+  const Mat P = L * L.transpose() + 0.5 * Mat::Identity(n, n);
+  SosClf clf(base.phi(), 0.7, base.s_star(), P);
+  const DenseLayer& last = clf.phi().layers().back();
+  Vec theta = clf.parameters();
+  theta.tail(last.W.size() + last.b.size()) *= network_scale;
+  clf.set_parameters(theta);
+  return clf;
+}
+
+TEST(SosClfTest, QuadraticPriorAddsItsFormAndGradient) {
+  std::mt19937_64 rng(12);
+  for (int n : {2, 4}) {
+    const Box box{Vec::Constant(n, -3.0), Vec::Constant(n, 3.0)};
+    const SosClf clf = MakeClfWithPrior(21, n);
+    const SosClf without(clf.phi(), clf.k(), clf.s_star());
+    // The prior is added exactly, in the block evaluation and the per-point (AD) path.
+    const int B = 23;
+    Mat S(n, B);
+    for (int c = 0; c < B; ++c) S.col(c) = testing::RandomPoint(box, rng);
+    auto ws = clf.CreateWorkspace(32);
+    Vec V(B);
+    Mat G(n, B);
+    clf.Evaluate(S, V, G, *ws);
+    for (int c = 0; c < B; ++c) {
+      const Vec ds = S.col(c) - clf.s_star();
+      Vec g0;
+      const double V0 = EvaluateV(without, S.col(c), &g0);
+      EXPECT_NEAR(V[c], V0 + ds.dot(clf.prior() * ds), 1e-12 * (1.0 + V[c]));
+      EXPECT_NEAR((G.col(c) - g0 - 2.0 * clf.prior() * ds).norm(), 0.0, 1e-12 * (1.0 + G.norm()));
+      Vec g;
+      EXPECT_NEAR(EvaluateV(clf, S.col(c), &g), V[c], 1e-12 * (1.0 + V[c]));
+      EXPECT_NEAR((g - G.col(c)).norm(), 0.0, 1e-12 * (1.0 + g.norm()));
+      ExpectGradientMatches(clf, S.col(c));
+    }
+    Vec grad;
+    EXPECT_EQ(EvaluateV(clf, clf.s_star(), &grad), 0.0);
+    EXPECT_LT(grad.norm(), 1e-15);
+    // A zero output layer leaves the prior alone (k = 0): V is the quadratic form itself.
+    const SosClf quadratic_only(MakeClfWithPrior(21, n, 0.0).phi(), 0.0, clf.s_star(), clf.prior());
+    const Vec s = testing::RandomPoint(box, rng), ds = s - clf.s_star();
+    EXPECT_NEAR(EvaluateV(quadratic_only, s), ds.dot(clf.prior() * ds), 1e-12);
+  }
+}
+
+// The training gradient is unchanged by the fixed prior (it has no parameters), and the float
+// pass agrees with double with a prior too.
+TEST(SosClfTest, QuadraticPriorKeepsTheParameterGradient) {
+  const int n = 4, B = 31;
+  const SosClf clf = MakeClfWithPrior(8, n);
+  const SosClf without(clf.phi(), clf.k(), clf.s_star());
+  std::mt19937_64 rng(2);
+  Mat S(n, B);
+  for (int c = 0; c < B; ++c)
+    S.col(c) = testing::RandomPoint({Vec::Constant(n, -2), Vec::Constant(n, 2)}, rng);
+  const Vec V_bar = Vec::LinSpaced(B, -1.0, 1.0);
+  const Mat grad_V_bar = Mat::Random(n, B);
+  auto gradient = [&](const SosClf& c, BlockPrecision precision) {
+    auto ws = c.CreateWorkspace(B, precision);
+    Vec V(B), g = Vec::Zero(c.num_parameters()), star = Vec::Zero(c.phi().output_dim());
+    Mat G(n, B);
+    c.Evaluate(S, V, G, *ws);
+    c.Backward(V_bar, grad_V_bar, *ws, g, star);
+    c.BackwardThroughPhiStar(star, g);
+    return g;
+  };
+  const Vec with = gradient(clf, BlockPrecision::kDouble);
+  EXPECT_LT((with - gradient(without, BlockPrecision::kDouble)).norm(), 1e-12 * with.norm());
+  EXPECT_LT((gradient(clf, BlockPrecision::kFloat) - with).norm(), 1e-5 * with.norm());
+}
+
+TEST(SosClfTest, RejectsBadPriors) {
+  const SosClf clf = MakeClf(1);
+  const Vec& s = clf.s_star();
+  EXPECT_THROW(SosClf(clf.phi(), 1.0, s, Mat::Identity(3, 3)), InputError);  // wrong size
+  EXPECT_THROW(SosClf(clf.phi(), 1.0, s, (Mat(2, 2) << 1, 0.5, 0, 1).finished()), InputError);
+  EXPECT_THROW(SosClf(clf.phi(), 1.0, s, (Mat(2, 2) << 1, 2, 2, 1).finished()), InputError);
+  EXPECT_THROW(SosClf(clf.phi(), 1.0, s, (Mat(2, 2) << 1, 0, 0, std::nan("")).finished()),
+               InputError);
+  EXPECT_NO_THROW(SosClf(clf.phi(), 1.0, s, (Mat(2, 2) << 1, 1, 1, 1).finished()));  // PSD
+}
+
 TEST(QuadraticClfTest, GradientAndValue) {
   Mat P(2, 2);
   P << 2.0, 0.5, 0.5, 1.0;

@@ -12,7 +12,7 @@ namespace {
 // Coarse grids so the whole loop runs in seconds.
 TrainerOptions Coarse(const SystemEntry& entry) {
   TrainerOptions o;
-  for (const auto& [k, v] : entry.training_defaults) SetTrainerOption(o, k, std::to_string(v));
+  for (const auto& [k, v] : entry.training_defaults) SetTrainerOption(o, k, v);
   o.sos.network.hidden = {16, 16};
   o.sos.network.output_dim = 8;
   o.learn_spacing *= 2.5;

@@ -8,6 +8,7 @@
 #include <random>
 
 #include "core/base/error.h"
+#include "core/clf/sos_clf.h"
 #include "core/math/riccati.h"
 #include "core/systems/system_registry.h"
 #include "tests/test_utilities.h"
@@ -244,6 +245,32 @@ TEST(SoundCertificateTest, FourStateTwoInputClfControllerCertified) {
   const ReplaySummary r = ReplayProof(loop, c.rho, boxes, forged);
   EXPECT_FALSE(r.valid);
   EXPECT_NE(r.problem.find("tile"), std::string::npos) << r.problem;
+}
+
+// The SOS CLF with the Riccati quadratic as its prior (train/loop/trainer.cc starts V so on
+// hcw): with a zero output layer V is the quadratic itself and is proven at the same level; a
+// small network on top (phi's output layer at 1e-3 of its random scale) is proven there too.
+TEST(SoundCertificateTest, SosClfWithQuadraticPriorCertified) {
+  Mat A = Mat::Zero(4, 4), B = Mat::Zero(4, 2);
+  A(0, 2) = A(1, 3) = 1.0;
+  B(2, 0) = B(3, 1) = 1.0;
+  const RiccatiClfCase k(A, B, 1.0, 0.3);
+  SosClfOptions small;
+  small.hidden = {4};
+  small.output_dim = 2;
+  for (double scale : {0.0, 1e-3}) {
+    SosClf clf(SosClf::Random(small, k.p.s_star, 5).phi(), 0.0, k.p.s_star, k.lqr.P);
+    const DenseLayer& last = clf.phi().layers().back();
+    Vec theta = clf.parameters();
+    theta.tail(last.W.size() + last.b.size()) *= scale;
+    clf.set_parameters(theta);
+    SoundCertificateOptions o;
+    o.rho = 0.3 / k.lqr.P.inverse().diagonal().maxCoeff();
+    const SoundCertificate c = CertifySound(ClosedLoop(k.p, clf, k.u), o);
+    EXPECT_EQ(c.verdict, SoundVerdict::kAsymptoticStability) << "scale " << scale << ": "
+                                                              << c.statement;
+    EXPECT_EQ(c.rho, o.rho);
+  }
 }
 
 // Six states, two inputs (the mean-value form and the local test go up to kJetMaxDim = 6):

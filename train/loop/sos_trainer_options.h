@@ -14,6 +14,13 @@ namespace lyap {
 struct SosTrainerOptions {
   // The SOS CLF (docs/training.md); widths and k as in SosClfOptions.
   SosClfOptions network;
+  // A fixed quadratic prior in V (SosClf's P): prior_weight ||H (s - s*)||^2 / eta2, with H the
+  // shaping target of loss.shape_target, so that with the shaping term the prior alone already
+  // fits the target and the network learns the correction; 0 (the default, the paper's V):
+  // none. With a prior, phi's output layer starts scaled by prior_network_scale, so that the
+  // first model is close to the prior (a zero layer would be a saddle: no gradient reaches it).
+  double prior_weight = 0.0;
+  double prior_network_scale = 0.1;
   // The CLF controller (paper: q1 = 2, q2 = 1000), one value used for every input.
   double q1 = 2.0;
   double q2 = 1000.0;

@@ -113,6 +113,12 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
        },
        [](const TrainerOptions& o) { return ToString(o.sos.network.hidden_activation); }},
       Real("k", "weight k of the log term of V", LYAP_FIELD(sos.network.k)),
+      Real("prior_weight",
+           "weight of V's fixed quadratic prior prior_weight ||H ds||^2 / eta2 (H: shape_target's; "
+           "0: none)",
+           LYAP_FIELD(sos.prior_weight)),
+      Real("prior_network_scale", "with a prior: the scale of phi's output layer at the start",
+           LYAP_FIELD(sos.prior_network_scale)),
       Real("q1", "amplitude q1 of the controller's tanh term and clip margin", LYAP_FIELD(sos.q1)),
       Real("q2", "gain q2 inside the controller's tanh term", LYAP_FIELD(sos.q2)),
       Real("epsilon", "regulariser of u1's denominator", LYAP_FIELD(sos.epsilon)),
@@ -341,6 +347,8 @@ void TrainerOptions::Validate() const {
     throw InputError(
         StrCat("option output_dim = ", sos.network.output_dim, " must be in [1, 4096]"));
   non_negative("k", sos.network.k);
+  non_negative("prior_weight", sos.prior_weight);
+  non_negative("prior_network_scale", sos.prior_network_scale);
   positive("q1", sos.q1);
   positive("q2", sos.q2);
   positive("epsilon", sos.epsilon);
@@ -391,6 +399,9 @@ void TrainerOptions::Validate() const {
   non_negative("decay_rate", sos.loss.decay_rate);
   non_negative("eta1", sos.loss.eta1);
   non_negative("eta2", sos.loss.eta2);
+  if (sos.prior_weight > 0.0 && !(sos.loss.eta2 > 0.0))
+    throw InputError(StrCat("option prior_weight = ", sos.prior_weight,
+                            " divides by eta2, which must then be > 0 (is ", sos.loss.eta2, ")"));
   positive("learn_spacing", learn_spacing);
   positive("check_spacing", check_spacing);
   positive("verify_spacing", verify_spacing);

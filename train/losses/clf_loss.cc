@@ -44,24 +44,24 @@ ClfLoss::ClfLoss(ClfLossOptions options, const Problem& problem)
       HaltonPointOnBoxBoundary(problem.domain, options_.roa_face_points, j,
                                face_points_.col(j).data());
   }
-  const Vec half = 0.5 * (problem.domain.hi - problem.domain.lo);
-  const std::string& target = options_.shape_target;
+  H_ = ShapeTargetFactor(options_.shape_target, problem);
+}
+
+Mat ShapeTargetFactor(const std::string& target, const Problem& problem) {
   ValidateShapeTarget(target);
-  const bool volume = target == "lqr_volume";
-  if (target == "box" || (target == "auto" && problem.n() <= 2)) {
-    H_ = (half.maxCoeff() * half.cwiseInverse()).asDiagonal();
-    return;
-  }
+  const Vec half = 0.5 * (problem.domain.hi - problem.domain.lo);
+  if (target == "box" || (target == "auto" && problem.n() <= 2))
+    return (half.maxCoeff() * half.cwiseInverse()).asDiagonal();
   const int n = problem.n();
-  const Mat P =
-      volume ? DesignLqrForVolume(problem).lqr.P
-             : DesignLqr(problem, Mat::Identity(n, n), Mat::Identity(problem.m(), problem.m())).P;
+  const Mat P = target == "lqr_volume"
+                    ? DesignLqrForVolume(problem).lqr.P
+                    : DesignLqr(problem, Mat::Identity(n, n), Mat::Identity(problem.m(), problem.m())).P;
   // The box target's smallest value on the faces is (max half-width)^2; the quadratic's on the
   // face ds_i = half_i is half_i^2 / (P^-1)_ii.
   const Vec inverse_diagonal = P.inverse().diagonal();
   const double face_min = (half.array().square() / inverse_diagonal.array()).minCoeff();
   const Mat scaled = P * (half.maxCoeff() * half.maxCoeff() / face_min);
-  H_ = Eigen::LLT<Mat>(scaled).matrixU();
+  return Eigen::LLT<Mat>(scaled).matrixU();
 }
 
 namespace {

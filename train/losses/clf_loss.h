@@ -24,6 +24,10 @@ namespace lyap {
 
 // Throws InputError unless `target` is a valid ClfLossOptions::shape_target.
 void ValidateShapeTarget(const std::string& target);
+// H of the shaping target ||H (s - s*)||^2 for ClfLossOptions::shape_target `target` on
+// `problem` (below); InputError as ValidateShapeTarget, or "lqr" on a linearisation that LQR
+// cannot stabilise.
+Mat ShapeTargetFactor(const std::string& target, const Problem& problem);
 
 enum class ClipLoss { kSurrogate, kPaper };
 std::string ToString(ClipLoss c);

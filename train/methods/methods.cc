@@ -174,7 +174,7 @@ const MethodEntry& FindMethod(const std::string& name) {
 
 TrainerOptions MethodTrainerOptions(const SystemEntry& system, const MethodEntry& method) {
   TrainerOptions options;
-  for (const auto& [k, v] : system.training_defaults) SetTrainerOption(options, k, StrCat(v));
+  for (const auto& [k, v] : system.training_defaults) SetTrainerOption(options, k, v);
   for (const auto& [k, v] : method.options) SetTrainerOption(options, k, v);
   for (const auto& [name, settings] : method.system_options)
     if (name == system.name)
