@@ -87,6 +87,10 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
   certify.sound_max_seconds = args.sound_max_seconds;
   certify.refute.simulations = args.simulations;
   certify.gate_simulations = std::min(certify.gate_simulations, args.simulations);
+  if (args.starts > 0) {  // as lyap verify's --starts: half seeded, half Halton
+    certify.refute.solver.grid_starts = (args.starts + 1) / 2;
+    certify.refute.solver.random_starts = args.starts / 2;
+  }
   TrainAndCertifyResult result;
   std::vector<std::filesystem::path> figures;
   try {
@@ -161,6 +165,11 @@ void AddTrain(CLI::App& app, TrainArgs& args) {
   t->add_option("--simulations", args.simulations,
                 "Beyond 2 states: simulations from inside the certified set that try to refute "
                 "it (default 100; the trainer's gate runs at most 20)")
+      ->check(CLI::Range(1, 100000));
+  t->add_option("--starts", args.starts,
+                "Beyond 2 states: Ipopt starts per search of the final refutation (half seeded, "
+                "half Halton; default 256; a level the sound verifier proved gets the training "
+                "gate's 24 as a cross-check)")
       ->check(CLI::Range(1, 100000));
   AddFigureOptions(t, args.figures, true);
 }

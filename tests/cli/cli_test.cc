@@ -72,7 +72,7 @@ TEST_F(CliTest, HigherDimensionalSystemsTrainVerifySimulateAndPlot) {
   const char* kShortPoints =
       " --set learn_points=2048 --set check_points=20000 --set verify_points=100000"
       " --set hidden=16,16 --set output_dim=8 --set max_epochs=40 --set grow_epochs=10"
-      " --set max_seconds=20 --simulations 8 --sound-max-seconds 20 --quiet";
+      " --set max_seconds=20 --simulations 8 --starts 16 --sound-max-seconds 20 --quiet";
   for (const std::string system : {"hcw", "quadrotor2d"}) {
     SCOPED_TRACE(system);
     const std::string dir = Path(system);

@@ -4,7 +4,9 @@
 
 #include "core/base/error.h"
 #include "core/systems/system_registry.h"
+#include "tests/test_utilities.h"
 #include "train/loop/trainer.h"
+#include "train/losses/clf_loss.h"
 
 namespace lyap {
 namespace {
@@ -154,6 +156,38 @@ TEST(TrainerTest, AnUncertifiedModelsGridClaimGoesToTheFinalCheck) {
     return true;
   };
   EXPECT_EQ(Trainer(o).Train(p).unproven_models, 0);
+}
+
+// With prior_weight w the first model's V is the prior (w / eta2) ||H ds||^2 plus the same
+// random network with its output layer at prior_network_scale: the network's part is exactly
+// scale^2 of the plain model's (phi - phi* is linear in the output layer). hcw, two inputs.
+TEST(TrainerTest, InitialModelStartsFromTheQuadraticPrior) {
+  const SystemRegistry registry = SystemRegistry::WithBuiltins();
+  const Problem p = Problem::Default(registry.Create("hcw", {}));
+  TrainerOptions plain = Coarse(registry.Find("hcw"));
+  plain.sos.prior_weight = 0.0;
+  plain.sos.network.k = 0.0;
+  TrainerOptions with = plain;
+  with.sos.prior_weight = 1.5;
+  with.sos.loss.eta2 = 0.5;
+  with.sos.prior_network_scale = 0.2;
+  const Model a = Trainer(plain).InitialModel(p), b = Trainer(with).InitialModel(p);
+  const Mat H = ShapeTargetFactor(with.sos.loss.shape_target, p);
+  std::mt19937_64 rng(4);
+  Mat S(4, 20);
+  for (int c = 0; c < S.cols(); ++c) S.col(c) = testing::RandomPoint(p.domain, rng);
+  Vec Va(20), Vb(20);
+  Mat G(4, 20);
+  auto wa = a.clf->CreateWorkspace(20), wb = b.clf->CreateWorkspace(20);
+  a.clf->Evaluate(S, Va, G, *wa);
+  b.clf->Evaluate(S, Vb, G, *wb);
+  for (int c = 0; c < S.cols(); ++c) {
+    const double prior = 3.0 * (H * (S.col(c) - p.s_star)).squaredNorm();
+    EXPECT_NEAR(Vb[c], prior + 0.04 * Va[c], 1e-10 * (1.0 + Vb[c])) << "point " << c;
+  }
+  // eta2 = 0 cannot scale a prior.
+  with.sos.loss.eta2 = 0.0;
+  EXPECT_THROW(with.Validate(), InputError);
 }
 
 TEST(TrainerTest, DeterministicForASeed) {
