@@ -120,6 +120,31 @@ TEST(AllocationTest, LearnedDynamicsBlockAllocatesPerCallNotPerPoint) {
   }
 }
 
+// The SOS CLF with a quadratic prior (hcw's default V): the prior's product P ds adds nothing
+// per call in 2-D and nothing of its own beyond the SOS block's fixed buffers in 4-D; its box
+// enclosure allocates nothing.
+TEST(AllocationTest, QuadraticPriorAddsNothingPerPoint) {
+  for (const Case& k : {Make("pendulum"), testing::MakeSosClfCase("hcw", 5, {16, 16}, 8,
+                                                                  /*q1=*/0.5)}) {
+    const int n = k.problem.n();
+    const SosClf with_prior(k.clf.phi(), k.clf.k(), k.problem.s_star,
+                            Mat::Identity(n, n) + Mat::Constant(n, n, 0.25));
+    const ClosedLoop loop(k.problem, with_prior, k.controller);
+    const ClosedLoop base(k.problem, k.clf, k.controller);
+    const Mat S = Points(k.problem.domain, 256);
+    EXPECT_EQ(BlockAllocations(loop, S, 256), BlockAllocations(base, S, 256)) << "n = " << n;
+    EXPECT_LE(BlockAllocations(loop, S, 256), 4) << "n = " << n;  // per point: 256 or more
+    if (n == 2) {
+      EXPECT_EQ(BlockAllocations(loop, S, 256), 0);
+    }
+    Interval box[kMaxStateDim];
+    for (int i = 0; i < n; ++i) box[i] = Interval(0.01 * i, 0.01 * i + 0.02);
+    ClosedLoop::BoxTerms terms;
+    loop.EncloseBox(box, terms, true);  // warm-up (thread-local scratch)
+    EXPECT_EQ(Allocations([&] { loop.EncloseBox(box, terms, true); }), 0) << "n = " << n;
+  }
+}
+
 // LSNNC's pair (a leaky ReLU V with a learned R, a network controller) on the grid verifier's
 // block with its Euler step (the discrete-time criterion), with one input (pendulum) and two
 // (hcw): nothing per point.
