@@ -453,6 +453,16 @@ TEST(BaselinesTest, ShortTrainingRunsToAVerdictWithTheBall) {
   // The gain moved from the LQR gain: K is trained.
   const LqrDesign lqr = DesignLqr(Pendulum(), Mat::Identity(2, 2), Mat::Identity(1, 1));
   EXPECT_GT((static_cast<const GainController&>(*r.model.controller).K() - lqr.K).norm(), 1e-6);
+  // ... unless nlc_train_gain is false: then V alone is trained and K stays the LQR gain.
+  TrainerOptions fixed = o;
+  SetTrainerOption(fixed, "nlc_train_gain", "false");
+  const TrainResult f = TrainNlc(Pendulum(), fixed);
+  EXPECT_EQ(static_cast<const GainController&>(*f.model.controller).K(), lqr.K);
+  const NetworkClf initial(
+      Mlp::Random(2, {o.nlc.hidden}, 1, Activation::kTanh, Activation::kTanh, o.seed));
+  EXPECT_GT((static_cast<const NetworkClf&>(*f.model.clf).parameters() - initial.parameters())
+                .norm(),
+            1e-6);  // V trained
   // Shaping is the circle-tuning term: on by default, gone with `shaping = false`.
   ASSERT_FALSE(r.history.empty());
   EXPECT_GT(r.history.front().loss.shape, 0.0);

@@ -202,6 +202,13 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
               "counterexamples",
               LYAP_FIELD(baseline.attempts)),
       Integer("nlc_hidden", "nlc/ulc: hidden tanh units of V", LYAP_FIELD(nlc.hidden)),
+      {"nlc_train_gain",
+       "nlc/ulc: train the controller's gain K with V (true, the originals') or keep its LQR "
+       "value (false)",
+       [](TrainerOptions& o, const std::string& t) {
+         o.nlc.train_gain = ParseBool("nlc_train_gain", t);
+       },
+       [](const TrainerOptions& o) { return std::string(o.nlc.train_gain ? "true" : "false"); }},
       {"lsnnc_activation", "lsnnc: activation of V and the controller, relu or leaky_relu",
        [](TrainerOptions& o, const std::string& t) {
          const Activation a = ActivationFromString(t);

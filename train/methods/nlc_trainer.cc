@@ -27,17 +27,21 @@ TrainResult TrainNlc(const Problem& problem, const TrainerOptions& options,
   const int P = clf.num_parameters();
 
   BaselineLearner learner;
+  // With a fixed gain the learner's parameters are V's alone.
+  const int gains = options.nlc.train_gain ? m * n : 0;
   learner.parameters = [&] {
-    Vec theta(P + m * n);
-    theta << clf.parameters(), Eigen::Map<const Vec>(controller->K().data(), m * n);
+    Vec theta(P + gains);
+    theta.head(P) = clf.parameters();
+    if (gains > 0) theta.tail(gains) = Eigen::Map<const Vec>(controller->K().data(), gains);
     return theta;
   };
   learner.set_parameters = [&](const Vec& theta) {
     clf.set_parameters(theta.head(P));
-    controller->set_K(Eigen::Map<const Mat>(theta.tail(m * n).data(), m, n));
+    if (gains > 0) controller->set_K(Eigen::Map<const Mat>(theta.tail(gains).data(), m, n));
   };
   learner.loss = [&](const Mat& points, Vec* gradient) {
     const NlcLossTerms t = loss.Evaluate(clf, *controller, points, gradient);
+    if (gradient && gains == 0) gradient->conservativeResize(P);
     return BaselineLossTerms{t.total, t.risk, t.tune, t.origin + t.grad_samples,
                              t.fraction_vdot_active};
   };
