@@ -106,7 +106,7 @@ double SublevelVolumeFraction(const Mat& P, const Problem& problem) {
   return std::exp(log_volume - log_omega);
 }
 
-VolumeLqrDesign DesignLqrForVolume(const Problem& problem) {
+VolumeLqrDesign DesignLqrForVolume(const Problem& problem, bool tilt) {
   const int n = problem.n(), m = problem.m();
   const Linearization lin = Linearize(problem);
   // log10 of q_1 .. q_n, then of r.
@@ -148,10 +148,44 @@ VolumeLqrDesign DesignLqrForVolume(const Problem& problem) {
       }
     }
   }
+  // Then Q = L L^T with L lower triangular: the diagonal weights cannot tilt the ellipsoid
+  // (cartpole: 5.5 % of Omega with the diagonal, 6.8 % with L). Each step perturbs every entry
+  // of L by a normal variate times the step and the larger of its two diagonal entries.
+  const double r = std::pow(10.0, w[n]);
+  Mat L = w.head(n).unaryExpr([](double x) { return std::pow(10.0, 0.5 * x); }).asDiagonal();
+  auto full_share = [&](const Mat& lower) {
+    try {
+      const Mat P = SolveContinuousRiccati(lin.A, lin.B, lower * lower.transpose(),
+                                           r * Mat::Identity(m, m));
+      const double f = SublevelVolumeFraction(P, problem);
+      return std::isfinite(f) ? f : -1.0;
+    } catch (const InputError&) {
+      return -1.0;
+    }
+  };
+  std::normal_distribution<double> normal(0.0, 1.0);
+  bool tilted = false;  // else Q stays diag(q) exactly
+  for (double step : {0.3, 0.1, 0.03}) {
+    for (int trial_count = 0; tilt && trial_count < 3000; ++trial_count) {
+      Mat trial = L;
+      for (int i = 0; i < n; ++i)
+        for (int j = 0; j <= i; ++j)
+          trial(i, j) += step * normal(rng) * std::max(std::abs(L(i, i)), std::abs(L(j, j)));
+      // Q must stay positive definite: a vanishing diagonal entry of L would make it singular.
+      if ((trial.diagonal().array().abs() < 1e-6).any()) continue;
+      const double f = full_share(trial);
+      if (f > best * (1.0 + 1e-9)) {
+        best = f;
+        L = trial;
+        tilted = true;
+      }
+    }
+  }
   VolumeLqrDesign out;
-  out.q = w.head(n).unaryExpr([](double x) { return std::pow(10.0, x); });
-  out.r = std::pow(10.0, w[n]);
-  out.lqr = DesignLqr(problem, out.q.asDiagonal().toDenseMatrix(), out.r * Mat::Identity(m, m));
+  out.Q = tilted ? Mat(L * L.transpose())
+                 : Mat(w.head(n).unaryExpr([](double x) { return std::pow(10.0, x); }).asDiagonal());
+  out.r = r;
+  out.lqr = DesignLqr(problem, out.Q, out.r * Mat::Identity(m, m));
   out.volume_fraction = SublevelVolumeFraction(out.lqr.P, problem);
   return out;
 }

@@ -30,17 +30,20 @@ LqrDesign DesignLqr(const Problem& problem, const Mat& Q, const Mat& R);
 // over the faces ds_i = d) as a share of Omega's volume.
 double SublevelVolumeFraction(const Mat& P, const Problem& problem);
 
-// A Riccati quadratic chosen for that share: Q = diag(q), R = r I, searched on log10 of the
-// weights from Q = I, R = I by random steps of 1, 1/2, 1/4, 1/8 in several weights at once
-// (reproducible; weights kept in [1e-4, 1e4]). Q = I, R = I fits s* well but can give a thin
-// ellipsoid: on hcw's [-1, 1]^4 it takes 20.6 % of Omega, the chosen weights 28 %. Whether V' < 0
-// holds on it with bounded inputs is not part of the search.
+// A Riccati quadratic chosen for that share, from Q = I, R = I: Q = diag(q), R = r I by random
+// steps of 1, 1/2, 1/4, 1/8 on log10 of several weights at once (weights kept in [1e-4, 1e4]);
+// with `tilt`, then a full Q = L L^T by random steps of L's lower triangle from diag(sqrt(q)),
+// relative sizes 0.3, 0.1, 0.03 (both reproducible). Q = I, R = I fits s* well but can give a
+// thin ellipsoid: on hcw's [-1, 1]^4 it takes 20.6 % of Omega, the chosen weights 30.8 % (the
+// tilt gains nothing there; on cartpole 5.5 % -> 7.4 %, on the quadrotor 0.29 % -> 0.69 %).
+// Whether V' < 0 holds on it with bounded inputs is not part of the search: the quadrotor's
+// tilted set is refuted with the CLF controller, its diagonal one is not (docs/systems.md).
 struct VolumeLqrDesign {
   LqrDesign lqr;
-  Vec q;
+  Mat Q;  // the state weight of lqr
   double r = 1.0;
   double volume_fraction = 0.0;
 };
-VolumeLqrDesign DesignLqrForVolume(const Problem& problem);
+VolumeLqrDesign DesignLqrForVolume(const Problem& problem, bool tilt = false);
 
 }  // namespace lyap

@@ -14,7 +14,9 @@ SystemEntry CartPole::Entry() {
       {"l", 0.5, 1e-6, 1e6, "pole half-length [m]", {}},
       {"g", 9.8, 0.0, 1e6, "gravity [m/s^2]", {}},
   };
-  // As hcw (docs/systems.md), with q1 = 1 inside |u| <= 10. Phase 1 does not meet the
+  // As hcw (docs/systems.md), with q1 = 1 inside |u| <= 10 and the prior's ellipsoid tilted
+  // (a full Riccati weight: 7.2 % of Omega proven against 5.3 % with the diagonal one; on
+  // the quadrotor the tilted set is refuted, so only here). Phase 1 does not meet the
   // whole-domain criterion here (measured: not in 300 epochs; 3.2 million of 10^7 sampled
   // points still violate), so the certified model is the best checked one, and 60 epochs
   // certify the same set as 300 in a sixth of the time (docs/systems.md).
@@ -25,7 +27,7 @@ SystemEntry CartPole::Entry() {
                          {"grow_lr", "0.001"},
                          {"k", "0.1"},
                          {"batch_size", "4096"},
-                         {"shape_target", "lqr_volume"},
+                         {"shape_target", "lqr_volume_tilted"},
                          {"prior_weight", "1"},
                          {"max_epochs", "60"}};
   e.make = [](const ParameterValues& p) { return std::make_unique<CartPole>(p); };

@@ -71,8 +71,7 @@ TEST(RiccatiTest, VolumeDesignEnlargesTheLargestLevelSetInsideOmega) {
   EXPECT_NEAR(unit, 0.2056, 2e-3);
   EXPECT_GT(design.volume_fraction, 0.27);
   const Linearization lin = Linearize(p);
-  EXPECT_LT(RiccatiResidual(lin.A, lin.B, design.q.asDiagonal().toDenseMatrix(),
-                            design.r * Mat::Identity(2, 2), design.lqr.P),
+  EXPECT_LT(RiccatiResidual(lin.A, lin.B, design.Q, design.r * Mat::Identity(2, 2), design.lqr.P),
             1e-8 * (1.0 + design.lqr.P.norm()));
   // The formula against a sample: the share of uniform points with V <= rho.
   const Vec inverse_diagonal = design.lqr.P.inverse().diagonal();
@@ -82,6 +81,27 @@ TEST(RiccatiTest, VolumeDesignEnlargesTheLargestLevelSetInsideOmega) {
   for (int k = 0; k < S.cols(); ++k) inside += S.col(k).dot(design.lqr.P * S.col(k)) <= rho;
   const double share = inside / 200000.0;
   EXPECT_NEAR(share, design.volume_fraction, 4.0 * std::sqrt(share * (1 - share) / 200000.0));
+}
+
+// On cartpole the diagonal weights give 5.5 % of Omega and the tilted ellipsoid of a full
+// Q = L L^T more (7.4 %, docs/training.md); the design still solves its own Riccati equation
+// with that Q. On hcw the full stage finds nothing better and Q stays diagonal.
+TEST(RiccatiTest, VolumeDesignTiltsTheEllipsoidWhereThatGains) {
+  const Problem cartpole = Problem::Default(SystemRegistry::WithBuiltins().Create("cartpole", {}));
+  const VolumeLqrDesign d = DesignLqrForVolume(cartpole, /*tilt=*/true);
+  EXPECT_GT(d.volume_fraction, 0.07);
+  EXPECT_GT((d.Q - Mat(d.Q.diagonal().asDiagonal())).norm(), 1e-3 * d.Q.norm());  // tilted
+  EXPECT_GT(Eigen::SelfAdjointEigenSolver<Mat>(d.Q).eigenvalues().minCoeff(), 0.0);
+  const Linearization lin = Linearize(cartpole);
+  EXPECT_LT(RiccatiResidual(lin.A, lin.B, d.Q, d.r * Mat::Identity(1, 1), d.lqr.P),
+            1e-8 * (1.0 + d.lqr.P.norm()));
+  const Problem hcw = Problem::Default(SystemRegistry::WithBuiltins().Create("hcw", {}));
+  const Mat Q = DesignLqrForVolume(hcw, /*tilt=*/true).Q;
+  EXPECT_EQ((Q - Mat(Q.diagonal().asDiagonal())).norm(), 0.0);
+  // Without the tilt cartpole's Q is diagonal, and its share smaller.
+  const VolumeLqrDesign diagonal = DesignLqrForVolume(cartpole);
+  EXPECT_EQ((diagonal.Q - Mat(diagonal.Q.diagonal().asDiagonal())).norm(), 0.0);
+  EXPECT_LT(diagonal.volume_fraction, d.volume_fraction);
 }
 
 }  // namespace

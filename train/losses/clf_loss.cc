@@ -20,8 +20,10 @@ ClipLoss ClipLossFromString(const std::string& name) {
 }
 
 void ValidateShapeTarget(const std::string& target) {
-  if (target != "auto" && target != "box" && target != "lqr" && target != "lqr_volume")
-    throw InputError("unknown shape_target '" + target + "'; valid: auto, box, lqr, lqr_volume");
+  if (target != "auto" && target != "box" && target != "lqr" && target != "lqr_volume" &&
+      target != "lqr_volume_tilted")
+    throw InputError("unknown shape_target '" + target +
+                     "'; valid: auto, box, lqr, lqr_volume, lqr_volume_tilted");
 }
 
 void ValidateSoftArea(const ClfLossOptions& o) {
@@ -53,8 +55,9 @@ Mat ShapeTargetFactor(const std::string& target, const Problem& problem) {
   if (target == "box" || (target == "auto" && problem.n() <= 2))
     return (half.maxCoeff() * half.cwiseInverse()).asDiagonal();
   const int n = problem.n();
-  const Mat P = target == "lqr_volume"
-                    ? DesignLqrForVolume(problem).lqr.P
+  const bool tilted = target == "lqr_volume_tilted";
+  const Mat P = target == "lqr_volume" || tilted
+                    ? DesignLqrForVolume(problem, tilted).lqr.P
                     : DesignLqr(problem, Mat::Identity(n, n), Mat::Identity(problem.m(), problem.m())).P;
   // The box target's smallest value on the faces is (max half-width)^2; the quadratic's on the
   // face ds_i = half_i is half_i^2 / (P^-1)_ii.

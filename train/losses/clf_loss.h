@@ -52,7 +52,8 @@ struct ClfLossOptions {
   // the velocities vanish), or "lqr_volume" (the same with the weights of
   // DesignLqrForVolume, core/math/riccati.h: the Riccati quadratic whose largest level set
   // inside Omega is largest; on hcw the SOS CLF trained towards it was refuted, docs/
-  // training.md). "auto": box up to 2 states, lqr beyond.
+  // training.md), or "lqr_volume_tilted" (the same with a full state weight Q, which tilts
+  // the ellipsoid: cartpole's default). "auto": box up to 2 states, lqr beyond.
   std::string shape_target = "auto";
   ClipLoss clip_loss = ClipLoss::kSurrogate;
   // Add the soft-area ROA objective (above). roa_temperature is the sigmoid's width in units
