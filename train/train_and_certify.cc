@@ -224,7 +224,8 @@ class CertifiedTraining {
       out_.certificate["refutation"]["solver_note"] =
           "a cross-check of the sound proof with the training gate's starts; the proof, not "
           "the search, is the certificate";
-      out_.refutation_text += "  (the solver's few starts cross-check the sound proof of this level)\n";
+      out_.refutation_text +=
+          "  (the solver's few starts cross-check the sound proof of this level)\n";
     }
     out_.verified = out_.verified && out_.refutation->survived();
   }

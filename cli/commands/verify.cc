@@ -164,8 +164,8 @@ int RunVerify(const SystemRegistry& registry, const VerifyArgs& args) {
     UseSampledCheck(grid, args.points, /*seed=*/1);
   } else {
     // The system's dense spacing when it has one (its paper setting), else the default.
-    grid.spacing = registry.Find(model.problem.system->name())
-                       .TrainingDefault("verify_spacing", grid.spacing);
+    grid.spacing =
+        registry.Find(model.problem.system->name()).TrainingDefault("verify_spacing", grid.spacing);
   }
   grid.threads = args.threads;
   if (!args.quiet)

@@ -10,17 +10,18 @@ namespace {
 
 void ValidatePrior(const Mat& P, int n) {
   if (P.rows() != n || P.cols() != n)
-    throw InputError(StrCat("SOS CLF: the quadratic prior must be ", n, " x ", n, ", is ",
-                            P.rows(), " x ", P.cols()));
+    throw InputError(StrCat("SOS CLF: the quadratic prior must be ", n, " x ", n, ", is ", P.rows(),
+                            " x ", P.cols()));
   if (!P.allFinite()) throw InputError("SOS CLF: the quadratic prior has non-finite entries");
   if (!((P - P.transpose()).cwiseAbs().maxCoeff() <= 1e-12 * P.cwiseAbs().maxCoeff()))
     throw InputError("SOS CLF: the quadratic prior must be symmetric");
   // Positive semidefinite, so that V >= 0 = V(s*) still holds by construction.
   const double smallest = Eigen::SelfAdjointEigenSolver<Mat>(P).eigenvalues().minCoeff();
   if (smallest < -1e-12 * P.cwiseAbs().maxCoeff())
-    throw InputError(StrCat("SOS CLF: the quadratic prior must be positive semidefinite (its "
-                            "smallest eigenvalue is ",
-                            smallest, ")"));
+    throw InputError(
+        StrCat("SOS CLF: the quadratic prior must be positive semidefinite (its "
+               "smallest eigenvalue is ",
+               smallest, ")"));
 }
 
 }  // namespace

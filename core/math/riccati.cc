@@ -148,15 +148,15 @@ VolumeLqrDesign DesignLqrForVolume(const Problem& problem, bool tilt) {
       }
     }
   }
-  // Then Q = L L^T with L lower triangular: the diagonal weights cannot tilt the ellipsoid
-  // (cartpole: 5.5 % of Omega with the diagonal, 6.8 % with L). Each step perturbs every entry
+  // With `tilt`, then Q = L L^T with L lower triangular: diagonal weights cannot tilt the ellipsoid
+  // (cartpole: 5.5 % of Omega with the diagonal, 7.4 % with L). Each step perturbs every entry
   // of L by a normal variate times the step and the larger of its two diagonal entries.
   const double r = std::pow(10.0, w[n]);
   Mat L = w.head(n).unaryExpr([](double x) { return std::pow(10.0, 0.5 * x); }).asDiagonal();
   auto full_share = [&](const Mat& lower) {
     try {
-      const Mat P = SolveContinuousRiccati(lin.A, lin.B, lower * lower.transpose(),
-                                           r * Mat::Identity(m, m));
+      const Mat P =
+          SolveContinuousRiccati(lin.A, lin.B, lower * lower.transpose(), r * Mat::Identity(m, m));
       const double f = SublevelVolumeFraction(P, problem);
       return std::isfinite(f) ? f : -1.0;
     } catch (const InputError&) {
@@ -166,7 +166,7 @@ VolumeLqrDesign DesignLqrForVolume(const Problem& problem, bool tilt) {
   std::normal_distribution<double> normal(0.0, 1.0);
   bool tilted = false;  // else Q stays diag(q) exactly
   for (double step : {0.3, 0.1, 0.03}) {
-    for (int trial_count = 0; tilt && trial_count < 3000; ++trial_count) {
+    for (int trial_count = 0; trial_count < (tilt ? 3000 : 0); ++trial_count) {
       Mat trial = L;
       for (int i = 0; i < n; ++i)
         for (int j = 0; j <= i; ++j)
@@ -182,8 +182,9 @@ VolumeLqrDesign DesignLqrForVolume(const Problem& problem, bool tilt) {
     }
   }
   VolumeLqrDesign out;
-  out.Q = tilted ? Mat(L * L.transpose())
-                 : Mat(w.head(n).unaryExpr([](double x) { return std::pow(10.0, x); }).asDiagonal());
+  out.Q = tilted
+              ? Mat(L * L.transpose())
+              : Mat(w.head(n).unaryExpr([](double x) { return std::pow(10.0, x); }).asDiagonal());
   out.r = r;
   out.lqr = DesignLqr(problem, out.Q, out.r * Mat::Identity(m, m));
   out.volume_fraction = SublevelVolumeFraction(out.lqr.P, problem);

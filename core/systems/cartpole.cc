@@ -20,16 +20,11 @@ SystemEntry CartPole::Entry() {
   // whole-domain criterion here (measured: not in 300 epochs; 3.2 million of 10^7 sampled
   // points still violate), so the certified model is the best checked one, and 60 epochs
   // certify the same set as 300 in a sixth of the time (docs/systems.md).
-  e.training_defaults = {{"q1", "1.0"},
-                         {"margin_b", "0.02"},
-                         {"lr", "0.01"},
-                         {"find_shaping_epochs", "300"},
-                         {"grow_lr", "0.001"},
-                         {"k", "0.1"},
-                         {"batch_size", "4096"},
-                         {"shape_target", "lqr_volume_tilted"},
-                         {"prior_weight", "1"},
-                         {"max_epochs", "60"}};
+  e.training_defaults = {{"q1", "1.0"},          {"margin_b", "0.02"},
+                         {"lr", "0.01"},         {"find_shaping_epochs", "300"},
+                         {"grow_lr", "0.001"},   {"k", "0.1"},
+                         {"batch_size", "4096"}, {"shape_target", "lqr_volume_tilted"},
+                         {"prior_weight", "1"},  {"max_epochs", "60"}};
   e.make = [](const ParameterValues& p) { return std::make_unique<CartPole>(p); };
   return e;
 }

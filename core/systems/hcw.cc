@@ -16,14 +16,10 @@ SystemEntry Hcw::Entry() {
   // (docs/systems.md). V starts from the Riccati quadratic whose level set fills most of
   // Omega (shape_target lqr_volume as the prior; docs/training.md): 26.2 % proven against
   // 17.8 % from the plain SOS network. The rest as for the paper's systems.
-  e.training_defaults = {{"q1", "0.5"},
-                         {"margin_b", "0.02"},
-                         {"lr", "0.01"},
-                         {"find_shaping_epochs", "300"},
-                         {"grow_lr", "0.001"},
-                         {"k", "0.1"},
-                         {"batch_size", "4096"},
-                         {"shape_target", "lqr_volume"},
+  e.training_defaults = {{"q1", "0.5"},          {"margin_b", "0.02"},
+                         {"lr", "0.01"},         {"find_shaping_epochs", "300"},
+                         {"grow_lr", "0.001"},   {"k", "0.1"},
+                         {"batch_size", "4096"}, {"shape_target", "lqr_volume"},
                          {"prior_weight", "1"}};
   e.make = [](const ParameterValues& p) { return std::make_unique<Hcw>(p); };
   return e;

@@ -16,14 +16,10 @@ SystemEntry Quadrotor2d::Entry() {
   };
   // |u_i - u*| <= m g / 2 = 2.38 at the defaults: q1 leaves room for the cancellation.
   // V starts from the volume-weighted Riccati quadratic, as on hcw (docs/systems.md).
-  e.training_defaults = {{"q1", "0.5"},
-                         {"margin_b", "0.02"},
-                         {"lr", "0.01"},
-                         {"find_shaping_epochs", "300"},
-                         {"grow_lr", "0.001"},
-                         {"k", "0.1"},
-                         {"batch_size", "4096"},
-                         {"shape_target", "lqr_volume"},
+  e.training_defaults = {{"q1", "0.5"},          {"margin_b", "0.02"},
+                         {"lr", "0.01"},         {"find_shaping_epochs", "300"},
+                         {"grow_lr", "0.001"},   {"k", "0.1"},
+                         {"batch_size", "4096"}, {"shape_target", "lqr_volume"},
                          {"prior_weight", "1"}};
   e.make = [](const ParameterValues& p) { return std::make_unique<Quadrotor2d>(p); };
   return e;

@@ -90,9 +90,12 @@ TEST(ModelIoTest, QuadraticPriorRoundTrips) {
   ExpectSameClosedLoop(model, ParseModel(doc.dump(), Registry(), "test"));
   EXPECT_FALSE(ModelToJson(SosModel("pendulum"))["clf"].contains("prior"));
   ExpectModelError(Edited(doc, [](json& j) { j["clf"]["prior"][0][1] = 5.0; }), "symmetric");
-  ExpectModelError(Edited(doc, [](json& j) { j["clf"]["prior"] = {{-1, 0, 0, 0}, {0, 1, 0, 0},
-                                                                   {0, 0, 1, 0}, {0, 0, 0, 1}}; }),
-                   "semidefinite");
+  ExpectModelError(
+      Edited(doc,
+             [](json& j) {
+               j["clf"]["prior"] = {{-1, 0, 0, 0}, {0, 1, 0, 0}, {0, 0, 1, 0}, {0, 0, 0, 1}};
+             }),
+      "semidefinite");
   ExpectModelError(Edited(doc, [](json& j) { j["clf"]["prior"] = {{1, 0}, {0, 1}}; }), "prior");
 }
 
@@ -105,8 +108,6 @@ void ExpectModelError(const std::string& doc, const std::string& needle) {
     EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
   }
 }
-
-
 
 // Each broken document gives an InputError whose message names the problem.
 TEST(ModelIoTest, BadModelsGiveClearErrors) {

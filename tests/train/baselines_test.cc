@@ -460,9 +460,9 @@ TEST(BaselinesTest, ShortTrainingRunsToAVerdictWithTheBall) {
   EXPECT_EQ(static_cast<const GainController&>(*f.model.controller).K(), lqr.K);
   const NetworkClf initial(
       Mlp::Random(2, {o.nlc.hidden}, 1, Activation::kTanh, Activation::kTanh, o.seed));
-  EXPECT_GT((static_cast<const NetworkClf&>(*f.model.clf).parameters() - initial.parameters())
-                .norm(),
-            1e-6);  // V trained
+  EXPECT_GT(
+      (static_cast<const NetworkClf&>(*f.model.clf).parameters() - initial.parameters()).norm(),
+      1e-6);  // V trained
   // Shaping is the circle-tuning term: on by default, gone with `shaping = false`.
   ASSERT_FALSE(r.history.empty());
   EXPECT_GT(r.history.front().loss.shape, 0.0);

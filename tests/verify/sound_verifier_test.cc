@@ -267,8 +267,8 @@ TEST(SoundCertificateTest, SosClfWithQuadraticPriorCertified) {
     SoundCertificateOptions o;
     o.rho = 0.3 / k.lqr.P.inverse().diagonal().maxCoeff();
     const SoundCertificate c = CertifySound(ClosedLoop(k.p, clf, k.u), o);
-    EXPECT_EQ(c.verdict, SoundVerdict::kAsymptoticStability) << "scale " << scale << ": "
-                                                              << c.statement;
+    EXPECT_EQ(c.verdict, SoundVerdict::kAsymptoticStability)
+        << "scale " << scale << ": " << c.statement;
     EXPECT_EQ(c.rho, o.rho);
   }
 }

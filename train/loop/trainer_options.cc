@@ -141,7 +141,8 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
       Real("eta1", "weight of the shaping term", LYAP_FIELD(sos.loss.eta1)),
       Real("eta2", "scale of V in the shaping term", LYAP_FIELD(sos.loss.eta2)),
       {"shape_target",
-       "what the shaping term fits V to: box, lqr, lqr_volume, lqr_volume_tilted, auto (box up to 2 states, lqr "
+       "what the shaping term fits V to: box, lqr, lqr_volume, lqr_volume_tilted, auto (box up to "
+       "2 states, lqr "
        "beyond)",
        [](TrainerOptions& o, const std::string& t) {
          ValidateShapeTarget(t);

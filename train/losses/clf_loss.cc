@@ -56,9 +56,10 @@ Mat ShapeTargetFactor(const std::string& target, const Problem& problem) {
     return (half.maxCoeff() * half.cwiseInverse()).asDiagonal();
   const int n = problem.n();
   const bool tilted = target == "lqr_volume_tilted";
-  const Mat P = target == "lqr_volume" || tilted
-                    ? DesignLqrForVolume(problem, tilted).lqr.P
-                    : DesignLqr(problem, Mat::Identity(n, n), Mat::Identity(problem.m(), problem.m())).P;
+  const Mat P =
+      target == "lqr_volume" || tilted
+          ? DesignLqrForVolume(problem, tilted).lqr.P
+          : DesignLqr(problem, Mat::Identity(n, n), Mat::Identity(problem.m(), problem.m())).P;
   // The box target's smallest value on the faces is (max half-width)^2; the quadratic's on the
   // face ds_i = half_i is half_i^2 / (P^-1)_ii.
   const Vec inverse_diagonal = P.inverse().diagonal();
