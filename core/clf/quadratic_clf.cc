@@ -32,13 +32,13 @@ void QuadraticClf::EvaluateAt(const T* s, T& V, T* grad_V) const {
   for (int j = 0; j < n; ++j) ds[j] = s[j] - s_star_[j];
   V = ConstantLike(s[0], 0.0);
   for (int i = 0; i < n; ++i) {
-    T Pds = ConstantLike(s[0], 0.0), grad = ConstantLike(s[0], 0.0);
-    for (int j = 0; j < n; ++j) {
-      Pds += P_(i, j) * ds[j];
+    // Diagonal terms as squares, each pair once: over a box tighter than ds_i (P ds)_i.
+    V += P_(i, i) * Square(ds[i]);
+    for (int j = 0; j < i; ++j) V += (P_(i, j) + P_(j, i)) * (ds[i] * ds[j]);
+    T grad = ConstantLike(s[0], 0.0);
+    for (int j = 0; j < n; ++j)
       grad += (P_(i, j) + P_(j, i)) * ds[j];  // the exact gradient, symmetric or not
-    }
     grad_V[i] = grad;
-    V += ds[i] * Pds;
   }
 }
 

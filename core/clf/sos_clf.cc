@@ -1,5 +1,6 @@
 #include "core/clf/sos_clf.h"
 
+#include <array>
 #include <cmath>
 
 #include "core/base/error.h"
@@ -8,33 +9,55 @@ namespace lyap {
 
 namespace {
 
-void ValidatePrior(const Mat& P, int n) {
-  if (P.rows() != n || P.cols() != n)
-    throw InputError(StrCat("SOS CLF: the quadratic prior must be ", n, " x ", n, ", is ", P.rows(),
-                            " x ", P.cols()));
-  if (!P.allFinite()) throw InputError("SOS CLF: the quadratic prior has non-finite entries");
-  if (!((P - P.transpose()).cwiseAbs().maxCoeff() <= 1e-12 * P.cwiseAbs().maxCoeff()))
-    throw InputError("SOS CLF: the quadratic prior must be symmetric");
-  // Positive semidefinite, so that V >= 0 = V(s*) still holds by construction.
-  const double smallest = Eigen::SelfAdjointEigenSolver<Mat>(P).eigenvalues().minCoeff();
-  if (smallest < -1e-12 * P.cwiseAbs().maxCoeff())
-    throw InputError(
-        StrCat("SOS CLF: the quadratic prior must be positive semidefinite (its "
-               "smallest eigenvalue is ",
-               smallest, ")"));
+// The prior's V and grad V in the scalar of the caller (AD, intervals, interval jets).
+void EvaluatePrior(const QuadraticClf& q, const ADScalar* s, ADScalar& V, ADScalar* g) {
+  q.EvaluatePointAD(s, V, g);
+}
+void EvaluatePrior(const QuadraticClf& q, const Interval* s, Interval& V, Interval* g) {
+  q.EvaluateBox(s, V, g);
+}
+void EvaluatePrior(const QuadraticClf& q, const IntervalJet* s, IntervalJet& V, IntervalJet* g) {
+  q.EvaluateBoxJet(s, V, g);
 }
 
 }  // namespace
 
 SosClf::SosClf(Mlp phi, double k, Vec s_star, Mat prior)
-    : phi_(std::move(phi)), k_(k), s_star_(std::move(s_star)), prior_(std::move(prior)) {
+    : phi_(std::move(phi)), k_(k), s_star_(std::move(s_star)) {
   if (!std::isfinite(k_) || k_ < 0.0)
     throw InputError(StrCat("SOS CLF: k = ", k_, " must be finite and >= 0"));
   if (phi_.input_dim() != s_star_.size())
     throw InputError(StrCat("SOS CLF: the network takes ", phi_.input_dim(),
                             " inputs but the state has ", s_star_.size(), " entries"));
-  if (prior_.size() > 0) ValidatePrior(prior_, static_cast<int>(s_star_.size()));
+  if (prior.size() > 0) {
+    try {
+      prior_.emplace(std::move(prior), s_star_);  // size, finiteness, symmetry
+    } catch (const InputError& e) {
+      throw InputError(StrCat("SOS CLF's quadratic prior: ", e.what()));
+    }
+    // Positive semidefinite too, so that V >= 0 = V(s*) still holds by construction.
+    const Mat& P = prior_->P();
+    const double smallest = Eigen::SelfAdjointEigenSolver<Mat>(P).eigenvalues().minCoeff();
+    if (smallest < -1e-12 * P.cwiseAbs().maxCoeff())
+      throw InputError(
+          StrCat("SOS CLF: the quadratic prior must be positive semidefinite (its "
+                 "smallest eigenvalue is ",
+                 smallest, ")"));
+  }
   set_parameters(phi_.parameters());
+}
+
+const Mat& SosClf::prior() const {
+  static const Mat kNone;
+  return prior_ ? prior_->P() : kNone;
+}
+
+void SosClf::ScaleOutputLayer(double factor) {
+  // The output layer's W and b are the last parameters (Mlp's flat order).
+  const DenseLayer& last = phi_.layers().back();
+  Vec theta = parameters();
+  theta.tail(last.W.size() + last.b.size()) *= factor;
+  set_parameters(theta);
 }
 
 SosClf SosClf::Random(const SosClfOptions& options, const Vec& s_star, uint64_t seed) {
@@ -70,9 +93,9 @@ std::unique_ptr<ClfWorkspace> SosClf::CreateWorkspace(int max_block,
   }
   ws->d.resize(phi_.output_dim(), max_block);
   ws->sigma.resize(max_block);
-  if (prior_.size() > 0) {
-    ws->ds.resize(state_dim(), max_block);
-    ws->P_ds.resize(state_dim(), max_block);
+  if (prior_) {
+    ws->prior_V.resize(max_block);
+    ws->prior_grad_V.resize(state_dim(), max_block);
   }
   ws->A_bar.resize(phi_.output_dim(), stack);
   return ws;
@@ -106,13 +129,10 @@ void SosClf::Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V, Eigen::
     sigma.array() = 2.0 * k_ * sigma.array() / (1.0 + sigma.array().square());  // the slope
     grad_V.array().rowwise() += sigma.transpose().array();
   }
-  if (prior_.size() > 0) {
-    auto ds = ws.ds.leftCols(B);
-    auto P_ds = ws.P_ds.leftCols(B);
-    ds = S.colwise() - s_star_;
-    P_ds.noalias() = prior_ * ds;
-    V += (ds.array() * P_ds.array()).colwise().sum().transpose().matrix();
-    grad_V += 2.0 * P_ds;
+  if (prior_) {
+    prior_->Evaluate(S, ws.prior_V.head(B), ws.prior_grad_V.leftCols(B), ws.prior_ws);
+    V += ws.prior_V.head(B);
+    grad_V += ws.prior_grad_V.leftCols(B);
   }
 }
 
@@ -144,19 +164,12 @@ void SosClf::EvaluateAt(const T* s, const Star* phi_star, T& V, T* grad_V) const
     NarrowTo(slope, -k_, k_);  // the range of 2 k sigma / (1 + sigma^2)
     for (int j = 0; j < n; ++j) grad_V[j] += slope;
   }
-  if (prior_.size() > 0) {
-    struct Ds;
-    std::vector<T>& ds = ThreadScratch<T, Ds>();
-    ds.resize(n);
-    for (int j = 0; j < n; ++j) ds[j] = s[j] - s_star_[j];
-    // Diagonal terms as squares (tighter over a box than ds_i * ds_i).
-    for (int i = 0; i < n; ++i) {
-      V += prior_(i, i) * Square(ds[i]);
-      for (int j = 0; j < i; ++j) V += (2.0 * prior_(i, j)) * (ds[i] * ds[j]);
-      T row = ConstantLike(s[0], 0.0);
-      for (int j = 0; j < n; ++j) row += prior_(i, j) * ds[j];
-      grad_V[i] += 2.0 * row;
-    }
+  if (prior_) {
+    T prior_V;
+    std::array<T, kMaxStateDim> prior_grad;
+    EvaluatePrior(*prior_, s, prior_V, prior_grad.data());
+    V += prior_V;
+    for (int j = 0; j < n; ++j) grad_V[j] += prior_grad[j];
   }
 }
 

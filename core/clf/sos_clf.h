@@ -6,7 +6,10 @@
 // trained) lets the network learn a correction to a known local CLF (docs/training.md).
 // V(s*) = 0 and V >= 0 by construction; V > 0 away from s* is NOT guaranteed (phi need not
 // be injective and the log term vanishes on sigma = 0), so verifiers check it.
+#include <optional>
+
 #include "core/clf/clf.h"
+#include "core/clf/quadratic_clf.h"
 #include "core/nn/mlp.h"
 
 namespace lyap {
@@ -26,7 +29,8 @@ struct SosClfOptions {
 class SosClf final : public Clf {
  public:
   // Throws InputError if k < 0 or not finite, phi's input size differs from s*'s, or `prior`
-  // is neither empty (no prior) nor a finite symmetric positive semidefinite n x n matrix.
+  // is neither empty (no prior) nor a finite symmetric positive semidefinite n x n matrix
+  // (symmetric as QuadraticClf asks). V's prior term is that QuadraticClf's V.
   SosClf(Mlp phi, double k, Vec s_star, Mat prior = Mat());
   static SosClf Random(const SosClfOptions& options, const Vec& s_star, uint64_t seed);
 
@@ -36,7 +40,10 @@ class SosClf final : public Clf {
   double k() const { return k_; }
   const Vec& s_star() const { return s_star_; }
   const Vec& phi_star() const { return phi_star_; }
-  const Mat& prior() const { return prior_; }  // empty: none
+  const Mat& prior() const;  // empty: none
+  // Scales phi's output layer (weights and bias) by `factor`: phi - phi* scales by it, so the
+  // network's part of V by factor^2 (a CLF that starts close to its prior).
+  void ScaleOutputLayer(double factor);
 
   int num_parameters() const { return phi_.num_parameters(); }
   Vec parameters() const { return phi_.parameters(); }
@@ -51,8 +58,10 @@ class SosClf final : public Clf {
     MatF A_bar_f;                      // kFloat: A_bar in float
     Mat d;                             // phi - phi*, l x B
     Vec sigma;                         // sum_i (s_i - s*_i), B
-    Mat ds, P_ds;                      // with a prior: s - s* and P (s - s*), n x B
-    Mat A_bar;                         // adjoint of the network output stack
+    Vec prior_V;                       // with a prior: its V (B) and grad V (n x B)
+    Mat prior_grad_V;
+    ClfWorkspace prior_ws;
+    Mat A_bar;  // adjoint of the network output stack
   };
   std::unique_ptr<ClfWorkspace> CreateWorkspace(int max_block) const override {
     return CreateWorkspace(max_block, BlockPrecision::kDouble);
@@ -82,7 +91,7 @@ class SosClf final : public Clf {
   Mlp phi_;
   double k_;
   Vec s_star_;
-  Mat prior_;
+  std::optional<QuadraticClf> prior_;
   Vec phi_star_;
   std::vector<Interval> phi_star_box_;  // phi(s*) enclosed (the exact value the weights define)
 

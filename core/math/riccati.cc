@@ -109,19 +109,24 @@ double SublevelVolumeFraction(const Mat& P, const Problem& problem) {
 VolumeLqrDesign DesignLqrForVolume(const Problem& problem, bool tilt) {
   const int n = problem.n(), m = problem.m();
   const Linearization lin = Linearize(problem);
-  // log10 of q_1 .. q_n, then of r.
-  Vec w = Vec::Zero(n + 1);
-  auto share = [&](const Vec& weights) {
-    if ((weights.array().abs() > 4.0).any()) return -1.0;
+  // The share of the Riccati quadratic of weights (Q, r I); -1 where none exists.
+  auto share_of = [&](const Mat& Q, double r) {
     try {
-      const Vec q = weights.head(n).unaryExpr([](double x) { return std::pow(10.0, x); });
-      const Mat P = SolveContinuousRiccati(lin.A, lin.B, q.asDiagonal().toDenseMatrix(),
-                                           std::pow(10.0, weights[n]) * Mat::Identity(m, m));
+      const Mat P = SolveContinuousRiccati(lin.A, lin.B, Q, r * Mat::Identity(m, m));
       const double f = SublevelVolumeFraction(P, problem);
       return std::isfinite(f) ? f : -1.0;
     } catch (const InputError&) {
       return -1.0;
     }
+  };
+  auto pow10 = [](const Vec& x) {
+    return Vec(x.unaryExpr([](double v) { return std::pow(10.0, v); }));
+  };
+  // log10 of q_1 .. q_n, then of r.
+  Vec w = Vec::Zero(n + 1);
+  auto share = [&](const Vec& weights) {
+    if ((weights.array().abs() > 4.0).any()) return -1.0;
+    return share_of(pow10(weights.head(n)).asDiagonal(), std::pow(10.0, weights[n]));
   };
   // Moves of one step in every subset of the weights (random signs in {-1, 0, 1} per weight,
   // reproducible): the share couples the weights through the smallest face level, so moving
@@ -148,43 +153,35 @@ VolumeLqrDesign DesignLqrForVolume(const Problem& problem, bool tilt) {
       }
     }
   }
-  // With `tilt`, then Q = L L^T with L lower triangular: diagonal weights cannot tilt the ellipsoid
-  // (cartpole: 5.5 % of Omega with the diagonal, 7.4 % with L). Each step perturbs every entry
-  // of L by a normal variate times the step and the larger of its two diagonal entries.
+  // With `tilt`, then Q = L L^T with L lower triangular: diagonal weights cannot tilt the
+  // ellipsoid (cartpole: 5.5 % of Omega with the diagonal, 7.4 % with L). Each step perturbs
+  // every entry of L by a normal variate times the step and the larger of its two diagonal
+  // entries.
   const double r = std::pow(10.0, w[n]);
-  Mat L = w.head(n).unaryExpr([](double x) { return std::pow(10.0, 0.5 * x); }).asDiagonal();
-  auto full_share = [&](const Mat& lower) {
-    try {
-      const Mat P =
-          SolveContinuousRiccati(lin.A, lin.B, lower * lower.transpose(), r * Mat::Identity(m, m));
-      const double f = SublevelVolumeFraction(P, problem);
-      return std::isfinite(f) ? f : -1.0;
-    } catch (const InputError&) {
-      return -1.0;
-    }
-  };
-  std::normal_distribution<double> normal(0.0, 1.0);
-  bool tilted = false;  // else Q stays diag(q) exactly
-  for (double step : {0.3, 0.1, 0.03}) {
-    for (int trial_count = 0; trial_count < (tilt ? 3000 : 0); ++trial_count) {
-      Mat trial = L;
-      for (int i = 0; i < n; ++i)
-        for (int j = 0; j <= i; ++j)
-          trial(i, j) += step * normal(rng) * std::max(std::abs(L(i, i)), std::abs(L(j, j)));
-      // Q must stay positive definite: a vanishing diagonal entry of L would make it singular.
-      if ((trial.diagonal().array().abs() < 1e-6).any()) continue;
-      const double f = full_share(trial);
-      if (f > best * (1.0 + 1e-9)) {
-        best = f;
-        L = trial;
-        tilted = true;
+  Mat Q = pow10(w.head(n)).asDiagonal();  // exactly diagonal unless a tilt gains
+  if (tilt) {
+    Mat L = pow10(0.5 * w.head(n)).asDiagonal();
+    std::normal_distribution<double> normal(0.0, 1.0);
+    for (double step : {0.3, 0.1, 0.03}) {
+      for (int trial_count = 0; trial_count < 3000; ++trial_count) {
+        Mat trial = L;
+        for (int i = 0; i < n; ++i)
+          for (int j = 0; j <= i; ++j)
+            trial(i, j) += step * normal(rng) * std::max(std::abs(L(i, i)), std::abs(L(j, j)));
+        // Q must stay positive definite: a vanishing diagonal entry of L would make it singular.
+        if ((trial.diagonal().array().abs() < 1e-6).any()) continue;
+        const Mat trial_Q = trial * trial.transpose();
+        const double f = share_of(trial_Q, r);
+        if (f > best * (1.0 + 1e-9)) {
+          best = f;
+          L = trial;
+          Q = trial_Q;
+        }
       }
     }
   }
   VolumeLqrDesign out;
-  out.Q = tilted
-              ? Mat(L * L.transpose())
-              : Mat(w.head(n).unaryExpr([](double x) { return std::pow(10.0, x); }).asDiagonal());
+  out.Q = Q;
   out.r = r;
   out.lqr = DesignLqr(problem, out.Q, out.r * Mat::Identity(m, m));
   out.volume_fraction = SublevelVolumeFraction(out.lqr.P, problem);

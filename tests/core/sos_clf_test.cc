@@ -123,10 +123,7 @@ SosClf MakeClfWithPrior(uint64_t seed, int n, double network_scale = 1.0) {
   Mat L = Mat::Random(n, n);
   const Mat P = L * L.transpose() + 0.5 * Mat::Identity(n, n);
   SosClf clf(base.phi(), 0.7, base.s_star(), P);
-  const DenseLayer& last = clf.phi().layers().back();
-  Vec theta = clf.parameters();
-  theta.tail(last.W.size() + last.b.size()) *= network_scale;
-  clf.set_parameters(theta);
+  clf.ScaleOutputLayer(network_scale);
   return clf;
 }
 

@@ -260,10 +260,7 @@ TEST(SoundCertificateTest, SosClfWithQuadraticPriorCertified) {
   small.output_dim = 2;
   for (double scale : {0.0, 1e-3}) {
     SosClf clf(SosClf::Random(small, k.p.s_star, 5).phi(), 0.0, k.p.s_star, k.lqr.P);
-    const DenseLayer& last = clf.phi().layers().back();
-    Vec theta = clf.parameters();
-    theta.tail(last.W.size() + last.b.size()) *= scale;
-    clf.set_parameters(theta);
+    clf.ScaleOutputLayer(scale);
     SoundCertificateOptions o;
     o.rho = 0.3 / k.lqr.P.inverse().diagonal().maxCoeff();
     const SoundCertificate c = CertifySound(ClosedLoop(k.p, clf, k.u), o);

@@ -27,12 +27,8 @@ Model Trainer::InitialModel(const Problem& problem) const {
   if (options_.sos.prior_weight > 0.0) {
     const Mat H = ShapeTargetFactor(options_.sos.loss.shape_target, problem);
     const Mat P = (options_.sos.prior_weight / options_.sos.loss.eta2) * (H.transpose() * H);
-    // The output layer's W and b are the last parameters (Mlp's flat order).
-    const DenseLayer& last = clf.phi().layers().back();
-    Vec theta = clf.parameters();
-    theta.tail(last.W.size() + last.b.size()) *= options_.sos.prior_network_scale;
     clf = SosClf(clf.phi(), clf.k(), problem.s_star, 0.5 * (P + P.transpose()));
-    clf.set_parameters(theta);
+    clf.ScaleOutputLayer(options_.sos.prior_network_scale);
   }
   return Model(problem, std::make_unique<SosClf>(std::move(clf)), std::move(controller));
 }
