@@ -65,15 +65,17 @@ namespace {
 constexpr double kLevelShortfall = 0.01;
 
 // The sound verifier's options for a proof of {V <= rho} with at most max_boxes boxes, within
-// the certify options' time and level-round limits, on the run's threads.
+// the certify options' time and level-round limits, on the run's threads; `sampled` (beyond
+// two states) with the looser boundary gap.
 SoundCertificateOptions ProofOptions(const TrainAndCertifyOptions& certify,
-                                     const TrainerOptions& options, double rho, int64_t max_boxes,
-                                     const std::atomic<bool>* cancel) {
+                                     const TrainerOptions& options, bool sampled, double rho,
+                                     int64_t max_boxes, const std::atomic<bool>* cancel) {
   SoundCertificateOptions so;
   so.rho = rho;
   so.boxes.max_boxes = max_boxes;
   so.boxes.max_seconds = certify.sound_max_seconds;
   so.level_rounds = certify.sound_level_rounds;
+  if (sampled) so.boundary.relative_gap = certify.sampled_boundary_gap;
   so.boxes.threads = static_cast<int>(options.threads);
   so.boxes.cancel = cancel;
   return so;
@@ -137,7 +139,8 @@ class CertifiedTraining {
   // The level a verdict certifies (beyond two states the sampled check's, outside its ball)
   // and the proof's options for it.
   SoundCertificateOptions SoundOptions(const GridVerificationSummary& verdict) const {
-    return ProofOptions(certify_, options_, sampled_ ? verdict.rho_outside_ball : verdict.rho,
+    return ProofOptions(certify_, options_, sampled_,
+                        sampled_ ? verdict.rho_outside_ball : verdict.rho,
                         sampled_ ? certify_.sampled_prove_max_boxes : certify_.sound_max_boxes,
                         cancel_);
   }
@@ -316,7 +319,8 @@ void CheckOnTrueSystem(TrainAndCertifyResult& r, const MethodEntry& method,
     try {
       r.true_system_sound =
           CertifySound(on_true.closed_loop(),
-                       ProofOptions(certify, options, kept, certify.sound_max_boxes, cancel));
+                       ProofOptions(certify, options, !UsesGrids(options, on_true.problem.n()), kept,
+                                    certify.sound_max_boxes, cancel));
     } catch (const InputError& e) {
       r.true_system_sound_not_applicable = e.what();
     }

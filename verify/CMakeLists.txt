@@ -1,8 +1,9 @@
-# check: the grid, the dense-grid verifier, contour areas and sampling. No solver: the
-# trainer's falsifier links this and nothing heavier.
+# check: the grid, the dense-grid verifier, contour areas and sampling. No Ipopt: the
+# trainer's falsifier links this and nothing heavier than NLopt, whose local search on the
+# faces of Omega polishes the sampled check's boundary minimum.
 lyap_library(lyap_check grid/grid.cc grid/grid_verifier.cc grid/contour_area.cc
-  grid/initial_states.cc)
-target_link_libraries(lyap_check PUBLIC lyap_core)
+  grid/initial_states.cc grid/boundary_minimum.cc)
+target_link_libraries(lyap_check PUBLIC lyap_core PRIVATE NLopt::nlopt)
 
 # search: the Ipopt multistart verifier and the NLopt level-set bisection.
 lyap_library(lyap_search search/ipopt_verifier.cc search/internal/closed_loop_nlp.cc

@@ -26,6 +26,8 @@ W& WorkspaceAs(ClfWorkspace& ws) {
   return *typed;
 }
 
+class QuadraticClf;
+
 class Clf {
  public:
   virtual ~Clf() = default;
@@ -52,6 +54,10 @@ class Clf {
   // True when grad V(s*) = 0 holds exactly by construction (V - V(s*) >= 0 and smooth, or a
   // quadratic form), which the sound verifier's local certificate needs; the default false.
   virtual bool GradientVanishesAtEquilibrium() const { return false; }
+  // A quadratic CLF q with V(s) >= q(s) for every s, when V's form guarantees one (the
+  // quadratic CLF itself; the SOS CLF's prior): the sound verifier's boundary level bounds V
+  // on the faces of Omega from below with it. Null by default.
+  virtual const QuadraticClf* QuadraticMinorant() const { return nullptr; }
   virtual std::unique_ptr<Clf> Clone() const = 0;
 };
 

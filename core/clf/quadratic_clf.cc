@@ -1,6 +1,11 @@
 #include "core/clf/quadratic_clf.h"
 
+#include <Eigen/Cholesky>
+#include <cmath>
+#include <limits>
+
 #include "core/base/error.h"
+#include "core/math/definite_form.h"
 
 namespace lyap {
 
@@ -12,6 +17,33 @@ QuadraticClf::QuadraticClf(Mat P, Vec s_star) : P_(std::move(P)), s_star_(std::m
   if (!P_.allFinite()) throw InputError("quadratic CLF: P has non-finite entries");
   if ((P_ - P_.transpose()).norm() > 1e-9 * (1.0 + P_.norm()))
     throw InputError("quadratic CLF: P must be symmetric");
+  if (n > kMaxStateDim) return;
+  IntervalMatrix form;
+  for (long i = 0; i < n; ++i)
+    for (long j = 0; j < n; ++j) form.e[i][j] = Interval(P_(i, j));
+  positive_definite_ = FormIsDefinite(form, static_cast<int>(n), +1);
+  if (positive_definite_) duals_ = (0.5 * (P_ + P_.transpose())).ldlt().solve(Mat::Identity(n, n));
+  positive_definite_ = positive_definite_ && duals_.allFinite();
+}
+
+double QuadraticClf::LowerBoundAlong(const Interval* s, int direction) const {
+  const int n = state_dim();
+  if (!positive_definite_) return -std::numeric_limits<double>::infinity();
+  // r = Sym(P) z and z^T Sym(P) z in intervals: V = ds^T Sym(P) ds whatever P's asymmetry.
+  Interval r_dot_ds(0.0), z_P_z(0.0);
+  for (int i = 0; i < n; ++i) {
+    Interval r(0.0);
+    for (int j = 0; j < n; ++j)
+      r += Interval(0.5) * (Interval(P_(i, j)) + Interval(P_(j, i))) * Interval(duals_(j, direction));
+    r_dot_ds += r * (s[i] - Interval(s_star_[i]));
+    z_P_z += Interval(duals_(i, direction)) * r;
+  }
+  if (!(z_P_z.lo > 0.0)) return -std::numeric_limits<double>::infinity();
+  // The smallest |r . ds| over the box (0 when the interval holds 0).
+  const double smallest = r_dot_ds.contains(0.0) ? 0.0 : std::min(std::abs(r_dot_ds.lo),
+                                                                   std::abs(r_dot_ds.hi));
+  const Interval m(smallest);
+  return (m * m / Interval(z_P_z.hi)).lo;
 }
 
 void QuadraticClf::Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V,

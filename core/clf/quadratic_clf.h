@@ -23,12 +23,21 @@ class QuadraticClf final : public Clf {
   void EvaluateBox(const Interval* s, Interval& V, Interval* grad_V) const override;
   bool EvaluateBoxJet(const IntervalJet* s, IntervalJet& V, IntervalJet* grad_V) const override;
   bool GradientVanishesAtEquilibrium() const override { return true; }  // (P + P^T) 0 = 0
+  const QuadraticClf* QuadraticMinorant() const override { return this; }
+  // A rigorous lower bound of V over the box s (n intervals) by Cauchy-Schwarz along one
+  // coordinate: with z ~ P^-1 e_direction and r = P z, (r . ds)^2 <= (z^T P z) V for positive
+  // definite P, so V >= min over the box of (r . ds)^2 / (z^T P z); for a box on the face
+  // s_direction = const this is near the face's minimum, h^2 / (P^-1)_ii on the whole face.
+  // -inf when P is not shown positive definite (core/math/definite_form.h).
+  double LowerBoundAlong(const Interval* s, int direction) const;
 
  private:
   template <typename T>
   void EvaluateAt(const T* s, T& V, T* grad_V) const;
   Mat P_;
   Vec s_star_;
+  bool positive_definite_ = false;  // Sym(P) shown positive definite, rigorously
+  Mat duals_;                       // column i: z ~ P^-1 e_i (any z keeps the bound rigorous)
 };
 
 }  // namespace lyap

@@ -2,6 +2,16 @@
 
 namespace lyap {
 
+void Quadrotor2d::EncloseDriftWithInput(const Interval* s, const double* u, Interval* out) const {
+  const Interval thrust = Interval(u[0]) + Interval(u[1]);
+  out[0] = s[3];
+  out[1] = s[4];
+  out[2] = s[5];
+  out[3] = -sin(s[2]) * thrust / m_;
+  out[4] = (cos(s[2]) * thrust - Interval(weight_)) / m_;
+  out[5] = Interval(l_) * (Interval(u[0]) - Interval(u[1])) / I_;
+}
+
 SystemEntry Quadrotor2d::Entry() {
   SystemEntry e;
   e.name = "quadrotor2d";
@@ -15,10 +25,12 @@ SystemEntry Quadrotor2d::Entry() {
       {"g", 9.81, 0.0, 1e6, "gravity [m/s^2]", {}},
   };
   // |u_i - u*| <= m g / 2 = 2.38 at the defaults: q1 leaves room for the cancellation.
-  // V starts from the volume-weighted Riccati quadratic, as on hcw (docs/systems.md).
+  // V starts from the volume-weighted Riccati quadratic, as on hcw (docs/systems.md). k = 0:
+  // the prior keeps V positive definite, and the log term's Hessian 2 k 1 1^T at s* breaks
+  // the linearisation's CLF condition here (on {g^T grad V = 0} near s*, V' > 0 with k = 0.1).
   e.training_defaults = {{"q1", "0.5"},          {"margin_b", "0.02"},
                          {"lr", "0.01"},         {"find_shaping_epochs", "300"},
-                         {"grow_lr", "0.001"},   {"k", "0.1"},
+                         {"grow_lr", "0.001"},   {"k", "0"},
                          {"batch_size", "4096"}, {"shape_target", "lqr_volume"},
                          {"prior_weight", "1"}};
   e.make = [](const ParameterValues& p) { return std::make_unique<Quadrotor2d>(p); };

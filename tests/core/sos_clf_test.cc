@@ -1,9 +1,13 @@
 #include <gtest/gtest.h>
 
+#include <limits>
+#include <random>
+
 #include "core/base/error.h"
 #include "core/clf/network_clf.h"
 #include "core/clf/quadratic_clf.h"
 #include "core/clf/sos_clf.h"
+#include "core/math/interval.h"
 #include "tests/test_utilities.h"
 
 namespace lyap {
@@ -210,6 +214,70 @@ TEST(QuadraticClfTest, GradientAndValue) {
   Mat asym = P;
   asym(0, 1) = 3.0;
   EXPECT_THROW(QuadraticClf(asym, Vec::Zero(2)), InputError);
+}
+
+// The Cauchy-Schwarz bound along a coordinate: below V at every sampled point of random boxes
+// (6-D, a random positive definite P, s* off the origin), equal to the known face minimum
+// h^2 / (P^-1)_ii on a whole face s_i = s*_i + h, and no bound (-inf) for an indefinite P.
+TEST(QuadraticClfTest, LowerBoundAlongACoordinateIsBelowVAndTightOnAFace) {
+  std::mt19937_64 rng(8);
+  std::normal_distribution<double> normal;
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const int n = 6;
+  Mat L(n, n);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) L(i, j) = normal(rng);
+  const Mat P = L * L.transpose() + 0.1 * Mat::Identity(n, n);
+  const Vec s_star = Vec::LinSpaced(n, -0.1, 0.2);
+  const QuadraticClf clf(P, s_star);
+  EXPECT_EQ(clf.QuadraticMinorant(), &clf);
+  const Mat P_inverse = P.inverse();
+  for (int trial = 0; trial < 200; ++trial) {
+    const int direction = trial % n;
+    Interval box[kMaxStateDim];
+    Vec lo(n), hi(n);
+    for (int i = 0; i < n; ++i) {
+      lo[i] = -1.0 + 2.0 * unit(rng);
+      hi[i] = lo[i] + 0.5 * unit(rng);
+      box[i] = Interval(lo[i], hi[i]);
+    }
+    const double bound = clf.LowerBoundAlong(box, direction);
+    for (int k = 0; k < 50; ++k) {
+      const Vec s = testing::RandomPoint({lo, hi}, rng);
+      EXPECT_LE(bound, (s - s_star).dot(P * (s - s_star))) << trial;
+    }
+  }
+  for (int i = 0; i < n; ++i) {
+    const double h = 0.7;
+    Interval face[kMaxStateDim];
+    for (int j = 0; j < n; ++j) face[j] = Interval(-10.0, 10.0);
+    face[i] = Interval(s_star[i] + h);
+    const double exact = h * h / P_inverse(i, i);
+    // Off the face's own coordinate the box is wide, so the residual of z ~ P^-1 e_i counts.
+    EXPECT_NEAR(clf.LowerBoundAlong(face, i), exact, 1e-9 * exact) << i;
+    EXPECT_LE(clf.LowerBoundAlong(face, i), exact);
+  }
+  const QuadraticClf indefinite((Mat(2, 2) << 1.0, 2.0, 2.0, 1.0).finished(), Vec::Zero(2));
+  const Interval b[2] = {Interval(1.0), Interval(-1.0, 1.0)};
+  EXPECT_EQ(indefinite.LowerBoundAlong(b, 0), -std::numeric_limits<double>::infinity());
+}
+
+// The SOS CLF offers its prior as the quadratic below V, and nothing without one.
+TEST(SosClfTest, PriorIsTheQuadraticMinorant) {
+  SosClfOptions o;
+  o.hidden = {4};
+  o.output_dim = 2;
+  const Vec s_star = Vec::Zero(2);
+  const SosClf plain = SosClf::Random(o, s_star, 1);
+  EXPECT_EQ(plain.QuadraticMinorant(), nullptr);
+  const SosClf with_prior(plain.phi(), 0.1, s_star, (Mat(2, 2) << 2.0, 0.5, 0.5, 1.0).finished());
+  ASSERT_NE(with_prior.QuadraticMinorant(), nullptr);
+  EXPECT_EQ(with_prior.QuadraticMinorant()->P(), with_prior.prior());
+  std::mt19937_64 rng(2);
+  for (int k = 0; k < 100; ++k) {
+    const Vec s = testing::RandomPoint({Vec::Constant(2, -3), Vec::Constant(2, 3)}, rng);
+    EXPECT_GE(EvaluateV(with_prior, s), EvaluateV(*with_prior.QuadraticMinorant(), s));
+  }
 }
 
 }  // namespace

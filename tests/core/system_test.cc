@@ -116,6 +116,45 @@ TEST(SystemTest, QuadrotorHoversAtHalfItsWeightPerRotor) {
   for (int i = 0; i < 6; ++i) EXPECT_NEAR(f[i] + g[i] * u[0] + g[6 + i] * u[1], acc[i], 1e-12);
 }
 
+// u* = W / 2 with W = fl(m g) is an exact equilibrium, and the grouped interval drift shows it
+// (its enclosure at (s*, u*) is the point 0); elsewhere that drift encloses f + g u at points
+// of random boxes and inputs.
+TEST(SystemTest, QuadrotorEquilibriumIsExactAndItsGroupedDriftEnclosesTheModel) {
+  const Quadrotor2d q({{"m", 0.486}, {"l", 0.25}, {"I", 0.00383}, {"g", 9.81}});
+  const Vec u_star = q.equilibrium_input();
+  Interval s[6], out[6];
+  for (int i = 0; i < 6; ++i) s[i] = Interval(0.0);
+  q.EncloseDriftWithInput(s, u_star.data(), out);
+  for (int i = 0; i < 6; ++i) {
+    EXPECT_EQ(out[i].lo, 0.0) << i;
+    EXPECT_EQ(out[i].hi, 0.0) << i;
+  }
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const Box domain = q.default_domain();
+  for (int trial = 0; trial < 200; ++trial) {
+    Vec lo(6), hi(6), point(6);
+    for (int i = 0; i < 6; ++i) {
+      const double a = domain.lo[i] + (domain.hi[i] - domain.lo[i]) * unit(rng);
+      const double w = (trial % 2 == 0 ? 0.0 : 0.1 * unit(rng));
+      lo[i] = a;
+      hi[i] = a + w;
+      point[i] = a + w * unit(rng);
+      s[i] = Interval(lo[i], hi[i]);
+    }
+    const double u[2] = {q.default_input_bounds().hi[0] * unit(rng),
+                         q.default_input_bounds().hi[1] * unit(rng)};
+    q.EncloseDriftWithInput(s, u, out);
+    double f[6], g[12];
+    q.Evaluate(point.data(), f, g);
+    for (int i = 0; i < 6; ++i) {
+      const double v = f[i] + g[i] * u[0] + g[6 + i] * u[1];
+      EXPECT_LE(out[i].lo, v + 1e-12) << trial << " " << i;
+      EXPECT_GE(out[i].hi, v - 1e-12) << trial << " " << i;
+    }
+  }
+}
+
 // The control-affine split against the cart-pole equations as usually written (Florian 2007,
 // frictionless): theta'' from the force, then x'' from theta''.
 TEST(SystemTest, CartPoleMatchesTheUnsplitEquations) {

@@ -4,6 +4,7 @@
 #include "core/clf/quadratic_clf.h"
 #include "core/math/riccati.h"
 #include "tests/test_utilities.h"
+#include "verify/grid/boundary_minimum.h"
 #include "verify/grid/contour_area.h"
 #include "verify/grid/grid_verifier.h"
 
@@ -300,6 +301,30 @@ TEST(GridVerifierTest, SampledCheckFindsTheKnownLevelIn4D) {
     EXPECT_LE(s.focus_box.hi[i], 1.0);
     EXPECT_GE(s.focus_box.hi[i], std::sqrt(rho_exact * inverse_diagonal[i]) * 0.99) << i;
   }
+}
+
+// Few boundary points miss the boundary minimum, so alone they set rho too high ({V <= rho}
+// would leave Omega); the local search on each face from its smallest sample finds the
+// known minimum min_i 1/(P^-1)_ii, and rho falls just below it.
+TEST(GridVerifierTest, SampledCheckSearchesTheFacesForTheBoundaryMinimum) {
+  const Model c = testing::DoubleIntegratorPairLqrModel();
+  const ClosedLoop loop = c.closed_loop();
+  const double rho_exact = 1.0 / testing::RiccatiP(c).inverse().diagonal().maxCoeff();
+  GridVerifierOptions o;
+  o.spacing = 0.0;
+  o.random_points = 20000;
+  o.boundary_points = 64;
+  o.boundary_searches = false;
+  const GridVerificationSummary sampled_only = GridVerifier(o).Verify(loop);
+  EXPECT_GT(sampled_only.rho, rho_exact * 1.001);
+  EXPECT_EQ(sampled_only.boundary_search_evaluations, 0);
+  o.boundary_searches = true;
+  const GridVerificationSummary searched = GridVerifier(o).Verify(loop);
+  EXPECT_GT(searched.boundary_search_evaluations, 0);
+  EXPECT_LT(searched.rho, rho_exact);
+  EXPECT_GT(searched.rho, rho_exact * (1 - 1e-5));
+  EXPECT_NEAR(searched.min_v_boundary, rho_exact, 1e-9 * rho_exact);
+  EXPECT_GE(FaceOf(loop.problem().domain, searched.argmin_v_boundary.data()), 0);
 }
 
 // A planted violation in 4-D: V = |s|^2 rises in a bump of radius ~0.1 around c (|c|^2 =

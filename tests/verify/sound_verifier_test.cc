@@ -270,6 +270,35 @@ TEST(SoundCertificateTest, SosClfWithQuadraticPriorCertified) {
   }
 }
 
+// The boundary level of an SOS CLF with a prior in 6-D: the prior's bound along each face's
+// normal lifts every face box to at least the prior's face minimum min_i h_i^2 / (P^-1)_ii, so
+// that level is proven from the first cut (3 cells a side), where the
+// enclosures alone of boxes that wide are far below it.
+TEST(SoundCertificateTest, BoundaryLevelStartsFromThePriorsBound) {
+  Mat A = -0.5 * Mat::Identity(6, 6), B = Mat::Zero(6, 2);
+  for (int i = 0; i < 3; ++i) {
+    A(i, 3 + i) = 1.0;
+    A(3 + i, i) = -1.0;
+  }
+  B(3, 0) = B(4, 1) = 1.0;
+  const RiccatiClfCase k(A, B, 1.0, 0.3);
+  SosClfOptions small;
+  small.hidden = {8};
+  small.output_dim = 3;
+  SosClf clf(SosClf::Random(small, k.p.s_star, 5).phi(), 0.0, k.p.s_star, k.lqr.P);
+  clf.ScaleOutputLayer(0.1);
+  const ClosedLoop loop(k.p, clf, k.u);
+  const double prior_level = 1.0 / k.lqr.P.inverse().diagonal().maxCoeff();  // Omega = [-1, 1]^6
+  BoundaryLevelOptions o;
+  o.max_boxes = 20000;
+  o.relative_gap = 0.5;  // settle every box the prior's bound already lifts above the level
+  const BoundaryLevel b = ProveBoundaryLevel(loop, prior_level, o);
+  EXPECT_GE(b.lower_bound, prior_level * (1 - 1e-9));
+  EXPECT_LE(b.lower_bound, b.upper_bound);
+  EXPECT_EQ(b.boxes, 2916);  // the first cut: 12 faces of 3^5 cells
+  EXPECT_FALSE(b.box_limit_reached);
+}
+
 // Six states, two inputs (the mean-value form and the local test go up to kJetMaxDim = 6):
 // three damped oscillators (x_i, v_i), the first two driven by u_1 and u_2 and the third
 // through x_1, with their Riccati CLF and the CLF controller (|u_i| <= 1). The whole
@@ -355,6 +384,31 @@ TEST(SoundCertificateTest, QuadraticFormTestProvesTheLqrCube) {
   const ClosedLoop broken(good.problem, *good.clf, zero);
   const LocalCertificate b = ProveNearEquilibrium(broken);
   EXPECT_FALSE(b.proven);
+}
+
+// The quadrotor's rotation input (|g| = l / I ~ 65) with q2 = 1000 makes the structured form's
+// damping weight huge on a small cube: its interval products b b^T are then wider than the
+// form's margin, and the cube is proven at a useful radius only through the split of b at its
+// midpoint. V: the SOS CLF with a Riccati prior and a small network on top (so that b varies
+// over the cube), k = 0.
+TEST(SoundCertificateTest, StiffDampingCubeProvenThroughTheMidpointSplit) {
+  const Problem p =
+      Problem::Default(SystemRegistry::WithBuiltins().Create("quadrotor2d", {}));
+  const LqrDesign lqr = DesignLqr(p, Mat::Identity(6, 6), Mat::Identity(2, 2));
+  SosClfOptions small;
+  small.hidden = {8};
+  small.output_dim = 4;
+  SosClf clf(SosClf::Random(small, p.s_star, 3).phi(), 0.0, p.s_star, lqr.P);
+  clf.ScaleOutputLayer(0.1);
+  ClfControllerOptions o;
+  o.q1 = Vec::Constant(2, 0.5);
+  o.q2 = Vec::Constant(2, 1000.0);
+  const ClfBoundedController u(o, p.input_bounds, p.u_star);
+  const LocalCertificate c = ProveNearEquilibrium(ClosedLoop(p, clf, u));
+  EXPECT_TRUE(c.proven) << c.reason;
+  EXPECT_NE(c.method.find("structured"), std::string::npos) << c.method;
+  // The interval products alone prove this cube only down at R = 3e-6; the split at 0.03.
+  EXPECT_GE(c.radius, 0.01);
 }
 
 // Four states: a bump of width 0.1 around (0.5, -0.3, 0.4, 0.2), 1e-4 of the volume.

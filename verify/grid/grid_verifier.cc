@@ -12,6 +12,7 @@
 #include "core/base/memory.h"
 #include "core/base/threads.h"
 #include "core/math/random_points.h"
+#include "verify/grid/boundary_minimum.h"
 #include "verify/grid/contour_area.h"
 #include "verify/grid/initial_states.h"
 
@@ -85,14 +86,18 @@ struct BlockStats {
   double max_step_change = -1e300, min_v_step_violation = 1e300;
   double min_v_violation_outside = 1e300;  // at violating points outside the overlooked ball
   int64_t argmax_vdot = -1, argmin_v = -1, argmin_v_boundary = -1;
+  // The smallest V among the sampled boundary points of each face, and where (2 n entries
+  // once a block has such points; FaceOf's numbering).
+  std::vector<double> min_v_face;
+  std::vector<int64_t> argmin_face;
   std::vector<int64_t> violating;
   bool equilibrium = false;
 
-  // Counts point `idx` (not s*) with its V, V', V at its Euler step (when the discrete-time
-  // criterion is asked) and |s - s*|^2 (0 when neither the ball nor the disc is asked): NaN
-  // counts as the worst value, V' = +inf, V = -inf.
-  void Tally(const PassContext& ctx, int64_t idx, bool on_boundary, double V_raw, double V_dot_raw,
-             double V_next_raw, double r2);
+  // Counts point `idx` (not s*) with its boundary flag (CheckPoints::Fill), V, V', V at its
+  // Euler step (when the discrete-time criterion is asked) and |s - s*|^2 (0 when neither the
+  // ball nor the disc is asked): NaN counts as the worst value, V' = +inf, V = -inf.
+  void Tally(const PassContext& ctx, int64_t idx, uint8_t boundary, double V_raw,
+             double V_dot_raw, double V_next_raw, double r2);
 };
 
 // The check set, point by point: grid points first, then the uniform points in Omega, on its
@@ -116,13 +121,16 @@ class CheckPoints {
   bool is_grid(int64_t index) const { return index < grid_size_; }
   bool is_random(int64_t index) const { return index >= grid_size_ && index < random_end_; }
   void set_focus_box(const Box& box) { focus_ = box; }
-  // Points first .. first+count-1 into S's columns, and whether each lies on a face.
+  // Points first .. first+count-1 into S's columns, and whether each lies on a face: 0 not,
+  // 1 a grid point on a face, 2 + face for a sampled boundary point (FaceOf's numbering).
   void Fill(int64_t first, int count, Mat& S, uint8_t* on_boundary) const {
     const int grid_count = static_cast<int>(std::clamp<int64_t>(grid_size_ - first, 0, count));
     if (grid_count > 0) grid_->Points(first, grid_count, S.data(), on_boundary);
     for (int c = grid_count; c < count; ++c) {
       Point(first + c, S.col(c).data());
-      on_boundary[c] = first + c >= random_end_ && first + c < boundary_end_;
+      const bool sampled_face = first + c >= random_end_ && first + c < boundary_end_;
+      on_boundary[c] =
+          sampled_face ? static_cast<uint8_t>(2 + FaceOf(domain_, S.col(c).data())) : 0;
     }
   }
   void Point(int64_t index, double* s) const {
@@ -158,8 +166,9 @@ struct PassContext {
   std::chrono::steady_clock::time_point start;  // of Verify, for the progress lines
 };
 
-void BlockStats::Tally(const PassContext& ctx, int64_t idx, bool on_boundary, double V_raw,
+void BlockStats::Tally(const PassContext& ctx, int64_t idx, uint8_t boundary, double V_raw,
                        double V_dot_raw, double V_next_raw, double r2) {
+  const bool on_boundary = boundary != 0;
   const double inf = std::numeric_limits<double>::infinity();
   const double vd = std::isnan(V_dot_raw) ? inf : V_dot_raw;
   const double v = std::isnan(V_raw) ? -inf : V_raw;
@@ -180,6 +189,15 @@ void BlockStats::Tally(const PassContext& ctx, int64_t idx, bool on_boundary, do
   if (argmin_v < 0 || v < min_v) min_v = v, argmin_v = idx;
   if (on_boundary && (argmin_v_boundary < 0 || v < min_v_boundary))
     min_v_boundary = v, argmin_v_boundary = idx;
+  if (boundary >= 2) {
+    const int face = boundary - 2;
+    if (min_v_face.empty()) {
+      min_v_face.assign(2 * ctx.loop.problem().n(), 1e300);
+      argmin_face.assign(2 * ctx.loop.problem().n(), -1);
+    }
+    if (argmin_face[face] < 0 || v < min_v_face[face])
+      min_v_face[face] = v, argmin_face[face] = idx;
+  }
   const bool bad_vdot = !(vd < 0.0);
   const bool bad_v = !(v > ctx.v_star);
   if (!bad_vdot && !bad_v) return;
@@ -251,7 +269,7 @@ std::vector<BlockStats> CheckRange(const PassContext& ctx, int64_t begin, int64_
         // |s - s*|^2 for the ball and the disc, computed once (only when either is asked).
         const double r2 =
             ctx.ball2 > 0.0 || ctx.disc2 > 0.0 ? (S.col(c) - problem.s_star).squaredNorm() : 0.0;
-        st.Tally(ctx, idx, on_boundary[c] != 0, V[c], V_dot[c], V_next[c], r2);
+        st.Tally(ctx, idx, on_boundary[c], V[c], V_dot[c], V_next[c], r2);
       }
     }
   }
@@ -264,6 +282,8 @@ std::vector<BlockStats> CheckRange(const PassContext& ctx, int64_t begin, int64_
 struct Totals {
   GridVerificationSummary out;
   int64_t argmax = -1, argmin = -1, argmin_b = -1;
+  std::vector<double> min_v_face;  // per face, over the sampled boundary points
+  std::vector<int64_t> argmin_face;
   double min_v_violation_outside = 1e300;
   double min_v_step_violation = 1e300;
 };
@@ -282,6 +302,14 @@ Totals Merge(const std::vector<BlockStats>& stats) {
       out.min_v = st.min_v, t.argmin = st.argmin_v;
     if (st.argmin_v_boundary >= 0 && (t.argmin_b < 0 || st.min_v_boundary < out.min_v_boundary))
       out.min_v_boundary = st.min_v_boundary, t.argmin_b = st.argmin_v_boundary;
+    if (t.min_v_face.empty() && !st.min_v_face.empty()) {
+      t.min_v_face = st.min_v_face;
+      t.argmin_face = st.argmin_face;
+    } else {
+      for (size_t f = 0; f < st.min_v_face.size(); ++f)
+        if (st.argmin_face[f] >= 0 && (t.argmin_face[f] < 0 || st.min_v_face[f] < t.min_v_face[f]))
+          t.min_v_face[f] = st.min_v_face[f], t.argmin_face[f] = st.argmin_face[f];
+    }
     out.min_v_violation = std::fmin(out.min_v_violation, st.min_v_violation);
     out.ball_violations += st.ball_violations;
     out.disc_points += st.disc_points;
@@ -311,6 +339,23 @@ void SampledVolume(int64_t inside, int64_t n_total, double volume, GridVerificat
   out.roa_volume_sampled = p * volume;
   out.roa_volume_ci_lo = std::max(0.0, center - half) * volume;
   out.roa_volume_ci_hi = std::min(1.0, center + half) * volume;
+}
+
+// The sampled check's boundary minimum, lowered by a local search on each face from the
+// face's smallest sampled value: in six dimensions uniform face points miss the minimum by
+// per cents (quadrotor2d: 0.272 sampled, 0.262 after the search), and a level above it would
+// leave Omega.
+template <typename PointOf>
+void PolishBoundaryMinimum(const ClosedLoop& loop, const Totals& totals, const PointOf& point,
+                           GridVerificationSummary& out) {
+  Vec gradient(loop.problem().n());
+  for (size_t face = 0; face < totals.argmin_face.size(); ++face) {
+    if (totals.argmin_face[face] < 0) continue;
+    const Vec s = LocalMinimumOnFace(loop, static_cast<int>(face), point(totals.argmin_face[face]),
+                                     {}, out.boundary_search_evaluations);
+    const double V = loop.VWithGradient(s.data(), gradient.data());
+    if (V < out.min_v_boundary) out.min_v_boundary = V, out.argmin_v_boundary = s;
+  }
 }
 
 }  // namespace
@@ -394,6 +439,7 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop, GridLevelDa
   out.argmax_vdot = point(totals.argmax);
   out.argmin_v = point(totals.argmin);
   out.argmin_v_boundary = point(totals.argmin_b);
+  if (sampled && options_.boundary_searches) PolishBoundaryMinimum(loop, totals, point, out);
 
   // Counterexamples: all, or an even subsample, in check-set order.
   auto subsample = [&](const auto& indices_of) {

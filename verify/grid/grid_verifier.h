@@ -52,6 +52,10 @@ struct GridVerifierOptions {
   // Uniform points on the faces of Omega, for the smallest V on the boundary (rho's cap)
   // where the grid's faces are missing or coarse.
   int64_t boundary_points = 0;
+  // Sampled check only: from each face's smallest sampled V, a local search on that face
+  // (NLopt's SLSQP, verify/grid/boundary_minimum.h) lowers the boundary minimum, rho's cap,
+  // where uniform points miss it. The search can only lower rho.
+  bool boundary_searches = true;
   // Uniform points in the estimated bounding box of {V <= rho} (SublevelBoundingBox, after
   // the first pass), where the claim lives when the set is a small part of Omega; a violation
   // among them lowers rho like any other. Not counted in the volume.
@@ -105,6 +109,7 @@ struct GridVerificationSummary {
   int64_t points_checked = 0;           // grid points other than s*
   int64_t random_points_checked = 0;    // uniform points in Omega (see GridVerifierOptions)
   int64_t boundary_points_checked = 0;  // uniform points on the faces of Omega
+  int64_t boundary_search_evaluations = 0;  // of V by the faces' local searches (sampled)
   int64_t focus_points_checked = 0;     // uniform points in focus_box
   int64_t extra_points_checked = 0;     // GridVerifierOptions::extra_points
   Box focus_box;                        // estimated bounding box of {V <= first-pass rho}

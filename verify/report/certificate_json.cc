@@ -51,8 +51,11 @@ std::string Statement(const GridVerificationSummary& s) {
       sampled ? " (in n dimensions the points are far apart: see the solver's and the simulation's "
                 "sections where present, and the sound certificate for a proof)"
               : "",
-      ". rho is the largest level below min V on the domain's boundary points and at every "
-      "violating point; the ROA {V <= rho} is certified on these points only",
+      ". rho is the largest level below min V on the domain's boundary points",
+      sampled && s.boundary_search_evaluations > 0
+          ? " (lowered by a local search on each face from its smallest sampled value)"
+          : "",
+      " and at every violating point; the ROA {V <= rho} is certified on these points only",
       sampled ? "; its volume is the share of the uniform points inside it (95 % Wilson interval)"
               : "",
       ". verified: the ROA claim holds on them; domain_verified: no violation anywhere in the "
@@ -126,6 +129,8 @@ json CertificateJson(const Model& model, const GridVerificationSummary& s,
   c["points_checked"] = s.points_checked;
   c["random_points_checked"] = s.random_points_checked;
   c["boundary_points_checked"] = s.boundary_points_checked;
+  if (s.boundary_search_evaluations > 0)
+    c["boundary_search_evaluations"] = s.boundary_search_evaluations;
   c["focus_points_checked"] = s.focus_points_checked;
   if (s.focus_points_checked > 0)
     c["focus_box"] = {{"lo", ToJson(s.focus_box.lo)}, {"hi", ToJson(s.focus_box.hi)}};

@@ -1,12 +1,11 @@
 #include "verify/search/level_set.h"
 
-#include <nlopt.hpp>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 
 #include "core/base/error.h"
+#include "verify/grid/boundary_minimum.h"
 
 namespace lyap {
 
@@ -19,34 +18,6 @@ void LevelSetOptions::Validate() const {
   solver.Validate();
 }
 
-namespace {
-
-// V restricted to a face: the face's fixed coordinate is inserted around the free ones.
-struct FaceObjective {
-  const ClosedLoop* loop;
-  int fixed;
-  double value;
-  int64_t evaluations = 0;
-  Vec Full(const std::vector<double>& x) const {
-    Vec s(x.size() + 1);
-    for (int i = 0, k = 0; i < s.size(); ++i) s[i] = i == fixed ? value : x[k++];
-    return s;
-  }
-};
-
-double FaceV(const std::vector<double>& x, std::vector<double>& grad, void* data) {
-  auto* face = static_cast<FaceObjective*>(data);
-  ++face->evaluations;
-  const Vec s = face->Full(x);
-  Vec g(s.size());
-  const double V = face->loop->VWithGradient(s.data(), g.data());
-  if (!grad.empty())
-    for (int i = 0, k = 0; i < s.size(); ++i)
-      if (i != face->fixed) grad[k++] = g[i];
-  return V;
-}
-
-}  // namespace
 
 namespace {
 
@@ -81,33 +52,6 @@ std::vector<std::pair<double, Vec>> FaceSeeds(const ClosedLoop& loop, int fixed,
   return seeds;
 }
 
-// NLopt's SLSQP on the face s_fixed = value from `start`: the point it reached (clamped into
-// the face), with its evaluations added to `evaluations`.
-Vec LocalMinimumOnFace(const ClosedLoop& loop, int fixed, double value, const Vec& start,
-                       double start_V, const LevelSetOptions& options, int64_t& evaluations) {
-  const Box& box = loop.problem().domain;
-  const int n = box.dim();
-  FaceObjective face{&loop, fixed, value};
-  nlopt::opt opt(nlopt::LD_SLSQP, n - 1);
-  std::vector<double> lo, hi, x;
-  for (int d = 0; d < n; ++d)
-    if (d != fixed) lo.push_back(box.lo[d]), hi.push_back(box.hi[d]), x.push_back(start[d]);
-  opt.set_lower_bounds(lo);
-  opt.set_upper_bounds(hi);
-  opt.set_min_objective(FaceV, &face);
-  opt.set_xtol_rel(options.xtol_rel);
-  opt.set_maxeval(options.max_evaluations);
-  double f = start_V;
-  try {
-    opt.optimize(x, f);
-  } catch (const std::exception&) {
-    // roundoff_limited and friends: x holds the best point NLopt reached.
-  }
-  evaluations += face.evaluations;
-  for (size_t d = 0; d < x.size(); ++d) x[d] = std::clamp(x[d], lo[d], hi[d]);
-  return face.Full(x);
-}
-
 }  // namespace
 
 double MinimumOfVOnBoundary(const ClosedLoop& loop, const LevelSetOptions& options, Vec* argmin,
@@ -127,8 +71,9 @@ double MinimumOfVOnBoundary(const ClosedLoop& loop, const LevelSetOptions& optio
       for (size_t i = 0; i < k; ++i) {
         if (seeds[i].first < best) best = seeds[i].first, best_s = seeds[i].second;
         if (n == 1) continue;  // a face of a 1-D box is a point
-        const Vec full =
-            LocalMinimumOnFace(loop, fixed, value, seeds[i].second, seeds[i].first, options, evals);
+        const int face = 2 * fixed + (value == box.lo[fixed] ? 0 : 1);
+        const Vec full = LocalMinimumOnFace(loop, face, seeds[i].second,
+                                            {options.xtol_rel, options.max_evaluations}, evals);
         const double V = loop.VWithGradient(full.data(), g.data());
         if (V < best) best = V, best_s = full;
       }

@@ -9,6 +9,7 @@
 
 #include "core/base/error.h"
 #include "core/base/threads.h"
+#include "core/clf/quadratic_clf.h"
 
 namespace lyap {
 
@@ -16,6 +17,7 @@ namespace {
 
 struct FaceBox {
   StateBuffer lo, hi;
+  int fixed;  // the face's fixed coordinate
   double v_lo;
   double v_centre;                                                  // V at the centre, in double
   bool operator<(const FaceBox& o) const { return v_lo > o.v_lo; }  // smallest bound first
@@ -39,7 +41,7 @@ std::vector<FaceBox> FirstCut(const Box& domain, int initial_cells, int64_t max_
     const int fixed = face / 2;
     const int64_t cells = static_cast<int64_t>(std::pow(per_side, n - 1));
     for (int64_t index = 0; index < cells; ++index) {
-      FaceBox b{StateBuffer(n), StateBuffer(n), 0.0, 0.0};
+      FaceBox b{StateBuffer(n), StateBuffer(n), fixed, 0.0, 0.0};
       domain.Cell(per_side, index, b.lo.data(), b.hi.data(), fixed);
       b.lo[fixed] = b.hi[fixed] = face % 2 == 0 ? domain.lo[fixed] : domain.hi[fixed];
       cut.push_back(std::move(b));
@@ -76,6 +78,9 @@ BoundaryLevel ProveBoundaryLevel(const ClosedLoop& loop, double rho_wanted,
   out.upper_bound = inf;
   std::vector<ClosedLoop::Workspace> ws;
   for (int t = 0; t < threads; ++t) ws.push_back(loop.CreateWorkspace(1));
+  // A quadratic below V (the SOS CLF's prior, the quadratic CLF itself) bounds V on a face
+  // box along the face's normal, often far better than the enclosure.
+  const QuadraticClf* minorant = loop.clf().QuadraticMinorant();
   // Encloses V on a box and V at its centre (a candidate minimum).
   auto evaluate = [&](FaceBox& b, ClosedLoop::Workspace& w) {
     Interval box[kMaxStateDim];
@@ -83,6 +88,7 @@ BoundaryLevel ProveBoundaryLevel(const ClosedLoop& loop, double rho_wanted,
     ClosedLoop::BoxTerms t;
     loop.EncloseBox(box, t);
     b.v_lo = t.V.lo;
+    if (minorant) b.v_lo = std::max(b.v_lo, minorant->LowerBoundAlong(box, b.fixed));
     const StateBuffer centre = 0.5 * (b.lo + b.hi);
     StateBuffer s_dot(n);
     InputBuffer u(p.m());

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "core/base/error.h"
+#include "core/math/definite_form.h"
 #include "verify/sound/structured_sup.h"
 
 namespace lyap {
@@ -78,45 +79,6 @@ struct Piece {
   Interval d[kMaxStateDim];
 };
 
-// An n x n interval matrix (row i, column j).
-struct IntervalMatrix {
-  Interval e[kMaxStateDim][kMaxStateDim];
-};
-
-// sign = +1: d^T S d > 0 for every d != 0 and every matrix S in [S]; -1: < 0. The symmetric
-// part of [S] is taken to the eigenbasis T of its midpoint (floating point: any T will do),
-// T^T [Sym S] T enclosed, and Gershgorin's discs of that interval matrix must lie on the
-// wanted side of 0. Then T is nonsingular (a singular one would leave an eigenvalue 0) and
-// the form has the sign for all d.
-bool FormIsDefinite(const IntervalMatrix& S, int n, int sign) {
-  IntervalMatrix sym;
-  Mat centre(n, n);
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < n; ++j) {
-      sym.e[i][j] = Interval(0.5) * (S.e[i][j] + S.e[j][i]);
-      centre(i, j) = sym.e[i][j].mid();
-    }
-  if (!centre.allFinite()) return false;
-  const Mat T = Eigen::SelfAdjointEigenSolver<Mat>(centre).eigenvectors();
-  for (int a = 0; a < n; ++a) {
-    Interval diagonal(0.0);
-    Interval off(0.0);  // sum of |entries| off the diagonal, rounded outward
-    for (int b = 0; b < n; ++b) {
-      Interval entry(0.0);
-      for (int i = 0; i < n; ++i)
-        for (int j = 0; j < n; ++j) entry += Interval(T(i, a)) * sym.e[i][j] * Interval(T(j, b));
-      if (b == a)
-        diagonal = entry;
-      else
-        off += Interval(entry.mag());
-    }
-    const bool ok =
-        sign > 0 ? (diagonal - Interval(off.hi)).lo > 0.0 : (diagonal + Interval(off.hi)).hi < 0.0;
-    if (!ok) return false;
-  }
-  return true;
-}
-
 // [H]^T [M]: V' / t^2 = (H d) . (M d) = d^T H^T M d on the cube.
 IntervalMatrix ClosedLoopForm(const IntervalMatrix& H, const IntervalMatrix& M, int n) {
   IntervalMatrix N;
@@ -186,12 +148,22 @@ bool StructuredFormProves(const CubeJets& j, int n, int m, const ClfBoundedContr
       A.e[r][c] = j.f[r].d[c];
     }
   if (!FormIsDefinite(H, n, +1)) return false;
-  IntervalMatrix S = ClosedLoopForm(H, A, n);
+  // Two bounds of S: with b_k b_k^T as intervals, and with b_k = b0_k + delta_k split at its
+  // midpoint b0_k, where for any 0 < e <= 1
+  //   -b b^T <= -(1 - e) b0 b0^T + (1/e - 1) |delta|^2 I   (e = 1/2 here).
+  // The damping weight grows like 1/R as the cube shrinks and the width of b like R, so the
+  // first bound's width (weight |b| |delta|) stays put, while the second's (weight |delta|^2)
+  // shrinks with R: a large damping (quadrotor2d: weights up to 1e6) needs the second.
+  IntervalMatrix S = ClosedLoopForm(H, A, n), split = S;
   for (int k = 0; k < m; ++k) {
-    Interval b[kMaxStateDim], c(0.0);
+    Interval b[kMaxStateDim], c(0.0), delta2(0.0);
+    double b0[kMaxStateDim];
     for (int col = 0; col < n; ++col) {
       b[col] = Interval(0.0);
       for (int i = 0; i < n; ++i) b[col] += H.e[i][col] * j.g[i + k * n].v;
+      b0[col] = b[col].mid();
+      const Interval d(Interval(b[col] - Interval(b0[col])).mag());
+      delta2 += d * d;
     }
     for (int i = 0; i < n; ++i) c += j.g[i + k * n].v * j.grad_V[i].v;
     const Interval q2(u.q2()[k]);
@@ -199,10 +171,16 @@ bool StructuredFormProves(const CubeJets& j, int n, int m, const ClfBoundedContr
     const double kappa = q2_c.hi > 0.0 ? (tanh(q2_c) / q2_c).lo : 1.0;
     if (!(kappa > 0.0)) return false;
     const Interval weight = Interval(u.q1()[k]) * q2 * Interval(kappa);
-    for (int r = 0; r < n; ++r)
-      for (int col = 0; col < n; ++col) S.e[r][col] -= weight * b[r] * b[col];
+    const Interval w(weight.lo);  // one value below the damping's coefficient, for the split
+    for (int r = 0; r < n; ++r) {
+      for (int col = 0; col < n; ++col) {
+        S.e[r][col] -= weight * b[r] * b[col];
+        split.e[r][col] -= Interval(0.5) * w * Interval(b0[r]) * Interval(b0[col]);
+      }
+      split.e[r][r] += w * delta2;
+    }
   }
-  return FormIsDefinite(S, n, -1);
+  return FormIsDefinite(S, n, -1) || FormIsDefinite(split, n, -1);
 }
 
 // The piece test over the directions [d]: d^T H d > 0, and V' / t^2 < 0 along s* + t d for

@@ -34,14 +34,16 @@ double MaxOfVOnCube(const ClosedLoop& loop, double R) {
   return t.V.hi;
 }
 
-// The boundary level runs on the decrease proof's threads, within its time limit.
+// The boundary level runs on the decrease proof's threads, within half of what is left of its
+// time limit: a bound that cannot close its gap (in six dimensions) would otherwise leave no
+// time for the decrease proof, and stopping early only lowers the level.
 BoundaryLevelOptions BoundaryOptions(const SoundCertificateOptions& o,
                                      std::chrono::steady_clock::time_point start) {
   BoundaryLevelOptions b = o.boundary;
   b.threads = o.boxes.threads;
   const double spent =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  b.max_seconds = std::min(b.max_seconds, std::max(o.boxes.max_seconds - spent, 1e-9));
+  b.max_seconds = std::min(b.max_seconds, std::max(0.5 * (o.boxes.max_seconds - spent), 1e-9));
   b.cancel = o.boxes.cancel;
   if (o.boxes.progress)
     b.progress = [progress = o.boxes.progress, spent](int64_t boxes, double bound, double seconds) {
