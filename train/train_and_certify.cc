@@ -139,10 +139,9 @@ class CertifiedTraining {
   // The level a verdict certifies (beyond two states the sampled check's, outside its ball)
   // and the proof's options for it.
   SoundCertificateOptions SoundOptions(const GridVerificationSummary& verdict) const {
-    return ProofOptions(certify_, options_, sampled_,
-                        sampled_ ? verdict.rho_outside_ball : verdict.rho,
-                        sampled_ ? certify_.sampled_prove_max_boxes : certify_.sound_max_boxes,
-                        cancel_);
+    return ProofOptions(
+        certify_, options_, sampled_, sampled_ ? verdict.rho_outside_ball : verdict.rho,
+        sampled_ ? certify_.sampled_prove_max_boxes : certify_.sound_max_boxes, cancel_);
   }
 
   // The sound verifier's say on a model the trainer is about to return. Beyond two states the
@@ -319,8 +318,8 @@ void CheckOnTrueSystem(TrainAndCertifyResult& r, const MethodEntry& method,
     try {
       r.true_system_sound =
           CertifySound(on_true.closed_loop(),
-                       ProofOptions(certify, options, !UsesGrids(options, on_true.problem.n()), kept,
-                                    certify.sound_max_boxes, cancel));
+                       ProofOptions(certify, options, !UsesGrids(options, on_true.problem.n()),
+                                    kept, certify.sound_max_boxes, cancel));
     } catch (const InputError& e) {
       r.true_system_sound_not_applicable = e.what();
     }

@@ -247,7 +247,7 @@ void AddVerify(CLI::App& app, VerifyArgs& args) {
       ->check(Positive());
   v->add_option("--boundary-gap", args.sound.boundary.relative_gap,
                 "sound: relative gap to min V on the boundary at which the boundary bound stops "
-                "refining (default 1e-7; beyond two states 0.02 saves minutes, as lyap train's "
+                "refining (default 1e-7; beyond two states 1e-3 saves minutes, as lyap train's "
                 "quick check does, for a level at most that much lower)")
       ->check(CLI::Range(1e-12, 0.5));
   v->add_option("--max-seconds", args.sound.boxes.max_seconds,
@@ -266,9 +266,8 @@ void AddVerify(CLI::App& app, VerifyArgs& args) {
   // An option the chosen verifier would ignore is refused, not dropped.
   v->callback([v, &args] {
     const bool sound = args.verifier == "sound" || !args.replay.empty();
-    for (const char* name :
-         {"--rho", "--boxes", "--ball-radius", "--min-half-width", "--max-boxes", "--boundary-gap",
-          "--max-seconds"})
+    for (const char* name : {"--rho", "--boxes", "--ball-radius", "--min-half-width", "--max-boxes",
+                             "--boundary-gap", "--max-seconds"})
       if (!sound && v->count(name) > 0)
         throw CLI::ValidationError(
             name, StrCat("applies only to --verifier sound, not to --verifier ", args.verifier));

@@ -34,14 +34,15 @@ double QuadraticClf::LowerBoundAlong(const Interval* s, int direction) const {
   for (int i = 0; i < n; ++i) {
     Interval r(0.0);
     for (int j = 0; j < n; ++j)
-      r += Interval(0.5) * (Interval(P_(i, j)) + Interval(P_(j, i))) * Interval(duals_(j, direction));
+      r += Interval(0.5) * (Interval(P_(i, j)) + Interval(P_(j, i))) *
+           Interval(duals_(j, direction));
     r_dot_ds += r * (s[i] - Interval(s_star_[i]));
     z_P_z += Interval(duals_(i, direction)) * r;
   }
   if (!(z_P_z.lo > 0.0)) return -std::numeric_limits<double>::infinity();
   // The smallest |r . ds| over the box (0 when the interval holds 0).
-  const double smallest = r_dot_ds.contains(0.0) ? 0.0 : std::min(std::abs(r_dot_ds.lo),
-                                                                   std::abs(r_dot_ds.hi));
+  const double smallest =
+      r_dot_ds.contains(0.0) ? 0.0 : std::min(std::abs(r_dot_ds.lo), std::abs(r_dot_ds.hi));
   const Interval m(smallest);
   return (m * m / Interval(z_P_z.hi)).lo;
 }

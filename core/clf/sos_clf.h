@@ -78,9 +78,7 @@ class SosClf final : public Clf {
   // V >= 0 = V(s*) and V is smooth, so s* is a minimum with grad V(s*) = 0.
   bool GradientVanishesAtEquilibrium() const override { return true; }
   // The prior: the network's terms are >= 0 (k >= 0), so V >= ds^T P ds.
-  const QuadraticClf* QuadraticMinorant() const override {
-    return prior_ ? &*prior_ : nullptr;
-  }
+  const QuadraticClf* QuadraticMinorant() const override { return prior_ ? &*prior_ : nullptr; }
 
   // Reverse mode for training. After Evaluate on a block, given the adjoints V_bar (B) and
   // grad_V_bar (n x B) of some loss, adds d(loss)/d(theta) along the path through phi(s) to

@@ -38,9 +38,7 @@ class Quadrotor2d final : public ControlAffineSystemT<Quadrotor2d> {
     hi << 0.5, 0.5, 0.3, 0.5, 0.5, 0.5;
     return {-hi, hi};
   }
-  Box default_input_bounds() const override {
-    return {Vec::Zero(2), Vec::Constant(2, weight_)};
-  }
+  Box default_input_bounds() const override { return {Vec::Zero(2), Vec::Constant(2, weight_)}; }
 
   template <typename T>
   void Dynamics(const T* s, T* f, T* g) const {

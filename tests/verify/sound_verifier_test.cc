@@ -392,8 +392,7 @@ TEST(SoundCertificateTest, QuadraticFormTestProvesTheLqrCube) {
 // midpoint. V: the SOS CLF with a Riccati prior and a small network on top (so that b varies
 // over the cube), k = 0.
 TEST(SoundCertificateTest, StiffDampingCubeProvenThroughTheMidpointSplit) {
-  const Problem p =
-      Problem::Default(SystemRegistry::WithBuiltins().Create("quadrotor2d", {}));
+  const Problem p = Problem::Default(SystemRegistry::WithBuiltins().Create("quadrotor2d", {}));
   const LqrDesign lqr = DesignLqr(p, Mat::Identity(6, 6), Mat::Identity(2, 2));
   SosClfOptions small;
   small.hidden = {8};

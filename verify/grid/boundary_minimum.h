@@ -11,7 +11,7 @@
 namespace lyap {
 
 struct FaceSearchOptions {
-  double xtol_rel = 1e-12;   // NLopt's stopping tolerance on s
+  double xtol_rel = 1e-12;    // NLopt's stopping tolerance on s
   int max_evaluations = 500;  // of V and its gradient
 };
 

@@ -96,8 +96,8 @@ struct BlockStats {
   // Counts point `idx` (not s*) with its boundary flag (CheckPoints::Fill), V, V', V at its
   // Euler step (when the discrete-time criterion is asked) and |s - s*|^2 (0 when neither the
   // ball nor the disc is asked): NaN counts as the worst value, V' = +inf, V = -inf.
-  void Tally(const PassContext& ctx, int64_t idx, uint8_t boundary, double V_raw,
-             double V_dot_raw, double V_next_raw, double r2);
+  void Tally(const PassContext& ctx, int64_t idx, uint8_t boundary, double V_raw, double V_dot_raw,
+             double V_next_raw, double r2);
 };
 
 // The check set, point by point: grid points first, then the uniform points in Omega, on its

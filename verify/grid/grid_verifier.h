@@ -106,14 +106,14 @@ struct GridVerificationSummary {
   std::string verifier = "grid";  // "grid", or "sampled" without a grid
   Vec spacing;                    // actual spacing per dimension (empty: no grid)
   Eigen::VectorXi points_per_dim;
-  int64_t points_checked = 0;           // grid points other than s*
-  int64_t random_points_checked = 0;    // uniform points in Omega (see GridVerifierOptions)
-  int64_t boundary_points_checked = 0;  // uniform points on the faces of Omega
+  int64_t points_checked = 0;               // grid points other than s*
+  int64_t random_points_checked = 0;        // uniform points in Omega (see GridVerifierOptions)
+  int64_t boundary_points_checked = 0;      // uniform points on the faces of Omega
   int64_t boundary_search_evaluations = 0;  // of V by the faces' local searches (sampled)
-  int64_t focus_points_checked = 0;     // uniform points in focus_box
-  int64_t extra_points_checked = 0;     // GridVerifierOptions::extra_points
-  Box focus_box;                        // estimated bounding box of {V <= first-pass rho}
-  bool equilibrium_on_grid = false;     // s* was a grid point (and skipped)
+  int64_t focus_points_checked = 0;         // uniform points in focus_box
+  int64_t extra_points_checked = 0;         // GridVerifierOptions::extra_points
+  Box focus_box;                            // estimated bounding box of {V <= first-pass rho}
+  bool equilibrium_on_grid = false;         // s* was a grid point (and skipped)
 
   int64_t violations = 0;  // points with V' >= 0 or V <= 0 (or non-finite)
   int64_t vdot_violations = 0;

@@ -18,7 +18,6 @@ void LevelSetOptions::Validate() const {
   solver.Validate();
 }
 
-
 namespace {
 
 // The grid of the face s_fixed = value (face_points per side, at most ~2e5 points) with V at
