@@ -241,7 +241,9 @@ class CertifiedTraining {
       out_.sound = std::move(returned_proof_);
       return;
     }
-    if (!t.certified) return;
+    // Beyond two states a returned model the paper's criterion did not certify still gets the
+    // proof when its sampled set survived the refutation: that set is what it claims.
+    if (!t.certified && !(sampled_ && out_.verified)) return;
     if (!out_.sound_not_applicable.empty() || sampled_proof_tried_ || (sampled_ && !out_.verified))
       return;
     out_.sound_options = SoundOptions(t.certificate);
