@@ -343,7 +343,7 @@ void SampledVolume(int64_t inside, int64_t n_total, double volume, GridVerificat
 
 // The sampled check's boundary minimum, lowered by a local search on each face from the
 // face's smallest sampled value: in six dimensions uniform face points miss the minimum by
-// per cents (quadrotor2d: 0.272 sampled, 0.262 after the search), and a level above it would
+// per cents (quadrotor2d: 0.2677 sampled, 0.2502 after the search), and a level above it would
 // leave Omega.
 template <typename PointOf>
 void PolishBoundaryMinimum(const ClosedLoop& loop, const Totals& totals, const PointOf& point,

@@ -2,7 +2,9 @@
 // rho proven, not taken from a grid: a rigorous lower bound of min V over
 // the boundary of Omega by branch and bound on its faces (each an (n-1)-dimensional box),
 // with the same outward-rounded enclosures of V as the box prover (natural intersected with
-// the mean-value form). Then V > rho on the boundary for every rho below that bound, so
+// the mean-value form), raised where V lies above a known quadratic (Clf::QuadraticMinorant:
+// QuadraticClf::LowerBoundAlong the face's normal). Then V > rho on the boundary for every rho
+// below that bound, so
 // {V <= rho} ∩ Omega cannot be left through the boundary. Boxes of smallest bound are refined
 // first, in batches evaluated on all threads; the result does not depend on the thread count.
 #include <atomic>
