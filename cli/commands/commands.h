@@ -87,6 +87,9 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args);
 struct VerifyArgs {
   std::string model, out, verifier = "grid", boxes, replay, dynamics = "model";
   double rho = 0.0;
+  // sound: the boundary bound's relative gap; 0: the library's 1e-7 up to two states, beyond
+  // them lyap train's (TrainAndCertifyOptions::sampled_boundary_gap).
+  double boundary_gap = 0.0;
   SoundCertificateOptions sound = [] {
     SoundCertificateOptions o;
     o.boxes.max_seconds = 600.0;  // the CLI's default limit (the library's is none)

@@ -8,6 +8,7 @@
 #include "core/base/error.h"
 #include "core/io/atomic_file.h"
 #include "core/io/model_io.h"
+#include "train/train_and_certify.h"
 #include "verify/report/sound_files.h"
 #include "verify/verify_model.h"
 
@@ -88,6 +89,10 @@ int RunSoundVerify(const Model& saved, const VerifyArgs& args) {
   // Without --rho, the claim of the certificate beside the model (the grid's level) is the
   // level wanted; without one, as high as the boundary allows.
   if (!(options.rho > 0.0) && args.replay.empty()) options.rho = CertificateLevel(saved, args);
+  if (args.boundary_gap > 0.0)
+    options.boundary.relative_gap = args.boundary_gap;
+  else if (model.problem.n() > 2)
+    options.boundary.relative_gap = TrainAndCertifyOptions{}.sampled_boundary_gap;
   options.boxes.threads = args.threads;
   // Progress on stderr, at most every 2 s, so a long proof is never silent.
   if (!args.quiet) options.boxes.progress = SoundProgressPrinter();
@@ -245,10 +250,10 @@ void AddVerify(CLI::App& app, VerifyArgs& args) {
   v->add_option("--max-boxes", args.sound.boxes.max_boxes,
                 "sound: boxes evaluated at most (default 2e6)")
       ->check(Positive());
-  v->add_option("--boundary-gap", args.sound.boundary.relative_gap,
+  v->add_option("--boundary-gap", args.boundary_gap,
                 "sound: relative gap to min V on the boundary at which the boundary bound stops "
-                "refining (default 1e-7; beyond two states 1e-3 saves minutes, as lyap train's "
-                "quick check does, for a level at most that much lower)")
+                "refining (default 1e-7 up to two states; beyond them 1e-3, as lyap train's "
+                "quick check: it saves minutes for a level at most that much lower)")
       ->check(CLI::Range(1e-12, 0.5));
   v->add_option("--max-seconds", args.sound.boxes.max_seconds,
                 "sound: wall-clock limit of the proof, seconds (default 600; then not proven)")

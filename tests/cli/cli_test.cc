@@ -104,6 +104,19 @@ TEST_F(CliTest, HigherDimensionalSystemsTrainVerifySimulateAndPlot) {
         RunLyap("verify " + dir + "/model.json --points 50000 --starts 8 --simulations 8");
     EXPECT_TRUE(v.code == 0 || v.code == 3) << v.output;
     EXPECT_NE(v.output.find("sampled check"), std::string::npos) << v.output;
+    // Beyond two states the sound verifier's boundary bound stops at lyap train's 1e-3 gap
+    // unless --boundary-gap says otherwise; the certificate records it.
+    auto expect_gap = [&](const std::string& option, double expected) {
+      const std::string out = dir + "/sound" + std::to_string(expected) + ".json";
+      const Result sound = RunLyap("verify " + dir + "/model.json --verifier sound --quiet " +
+                                   "--max-seconds 2 --out " + out + option);
+      EXPECT_TRUE(sound.code == 0 || sound.code == 3) << sound.output;
+      std::ifstream sound_in(out);
+      EXPECT_EQ(nlohmann::json::parse(sound_in)["boundary"]["relative_gap"].get<double>(),
+                expected);
+    };
+    expect_gap("", 1e-3);
+    if (system == "hcw") expect_gap(" --boundary-gap 1e-5", 1e-5);
     const Result sim =
         RunLyap("simulate " + dir + "/model.json --from box --n 4 --out " + dir + "/sim");
     EXPECT_TRUE(sim.code == 0 || sim.code == 3 || sim.code == 4) << sim.output;
