@@ -45,12 +45,8 @@ struct TrainAndCertifyOptions {
   // refutation accepts, with at most this many boxes (the 4-D hcw model takes 1.7 million).
   int64_t sampled_prove_max_boxes = 4'000'000;
   // Beyond two states the proof's boundary bound closes its gap to min V on the faces of
-  // Omega only to this fraction (BoundaryLevelOptions::relative_gap): in five-dimensional
-  // faces the last digits cost minutes, and the SOS CLF's prior bounds V within it
-  // (quadrotor2d: 0.25 from the prior against a boundary minimum of 0.2502). Looser would cost
-  // level: at 0.02 hcw's proof fell 2 % short of its sampled level, and the returned model
-  // lost its proof-backed cross-check.
-  double sampled_boundary_gap = 1e-3;
+  // Omega only to this fraction (BoundaryLevelOptions::relative_gap; see there).
+  double sampled_boundary_gap = kHighDimensionalBoundaryGap;
   // And at most this many seconds per proof (a model whose enclosures are slow, e.g. huge
   // weights, cannot hold training up for long).
   double sound_max_seconds = 120.0;

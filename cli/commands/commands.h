@@ -88,7 +88,7 @@ struct VerifyArgs {
   std::string model, out, verifier = "grid", boxes, replay, dynamics = "model";
   double rho = 0.0;
   // sound: the boundary bound's relative gap; 0: the library's 1e-7 up to two states, beyond
-  // them lyap train's (TrainAndCertifyOptions::sampled_boundary_gap).
+  // them kHighDimensionalBoundaryGap (verify/sound/boundary_level.h), as lyap train's.
   double boundary_gap = 0.0;
   SoundCertificateOptions sound = [] {
     SoundCertificateOptions o;

@@ -8,7 +8,6 @@
 #include "core/base/error.h"
 #include "core/io/atomic_file.h"
 #include "core/io/model_io.h"
-#include "train/train_and_certify.h"
 #include "verify/report/sound_files.h"
 #include "verify/verify_model.h"
 
@@ -92,7 +91,7 @@ int RunSoundVerify(const Model& saved, const VerifyArgs& args) {
   if (args.boundary_gap > 0.0)
     options.boundary.relative_gap = args.boundary_gap;
   else if (model.problem.n() > 2)
-    options.boundary.relative_gap = TrainAndCertifyOptions{}.sampled_boundary_gap;
+    options.boundary.relative_gap = kHighDimensionalBoundaryGap;
   options.boxes.threads = args.threads;
   // Progress on stderr, at most every 2 s, so a long proof is never silent.
   if (!args.quiet) options.boxes.progress = SoundProgressPrinter();

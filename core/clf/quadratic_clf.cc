@@ -21,30 +21,36 @@ QuadraticClf::QuadraticClf(Mat P, Vec s_star) : P_(std::move(P)), s_star_(std::m
   IntervalMatrix form;
   for (long i = 0; i < n; ++i)
     for (long j = 0; j < n; ++j) form.e[i][j] = Interval(P_(i, j));
-  positive_definite_ = FormIsDefinite(form, static_cast<int>(n), +1);
-  if (positive_definite_) duals_ = (0.5 * (P_ + P_.transpose())).ldlt().solve(Mat::Identity(n, n));
-  positive_definite_ = positive_definite_ && duals_.allFinite();
+  if (!FormIsDefinite(form, static_cast<int>(n), +1)) return;
+  const Mat duals = (0.5 * (P_ + P_.transpose())).ldlt().solve(Mat::Identity(n, n));
+  if (!duals.allFinite()) return;
+  images_.resize(n * n);
+  dual_norms_.resize(n);
+  for (long d = 0; d < n; ++d) {
+    Interval z_P_z(0.0);
+    for (long i = 0; i < n; ++i) {
+      Interval r(0.0);
+      for (long j = 0; j < n; ++j)
+        r += Interval(0.5) * (Interval(P_(i, j)) + Interval(P_(j, i))) * Interval(duals(j, d));
+      images_[d * n + i] = r;
+      z_P_z += Interval(duals(i, d)) * r;
+    }
+    // A direction whose z^T P z is not shown positive gives only V >= 0.
+    dual_norms_[d] = z_P_z.lo > 0.0 ? z_P_z.hi : std::numeric_limits<double>::infinity();
+  }
 }
 
 double QuadraticClf::LowerBoundAlong(const Interval* s, int direction) const {
+  if (images_.empty()) return -std::numeric_limits<double>::infinity();
   const int n = state_dim();
-  if (!positive_definite_) return -std::numeric_limits<double>::infinity();
-  // r = Sym(P) z and z^T Sym(P) z in intervals: V = ds^T Sym(P) ds whatever P's asymmetry.
-  Interval r_dot_ds(0.0), z_P_z(0.0);
-  for (int i = 0; i < n; ++i) {
-    Interval r(0.0);
-    for (int j = 0; j < n; ++j)
-      r += Interval(0.5) * (Interval(P_(i, j)) + Interval(P_(j, i))) *
-           Interval(duals_(j, direction));
-    r_dot_ds += r * (s[i] - Interval(s_star_[i]));
-    z_P_z += Interval(duals_(i, direction)) * r;
-  }
-  if (!(z_P_z.lo > 0.0)) return -std::numeric_limits<double>::infinity();
+  if (!std::isfinite(dual_norms_[direction])) return 0.0;  // V >= 0 is all it shows
+  const Interval* r = &images_[direction * n];
+  Interval r_dot_ds(0.0);
+  for (int i = 0; i < n; ++i) r_dot_ds += r[i] * (s[i] - Interval(s_star_[i]));
   // The smallest |r . ds| over the box (0 when the interval holds 0).
-  const double smallest =
-      r_dot_ds.contains(0.0) ? 0.0 : std::min(std::abs(r_dot_ds.lo), std::abs(r_dot_ds.hi));
-  const Interval m(smallest);
-  return (m * m / Interval(z_P_z.hi)).lo;
+  const Interval m(r_dot_ds.contains(0.0) ? 0.0
+                                          : std::min(std::abs(r_dot_ds.lo), std::abs(r_dot_ds.hi)));
+  return (m * m / Interval(dual_norms_[direction])).lo;
 }
 
 void QuadraticClf::Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V,

@@ -1,7 +1,10 @@
 #pragma once
 // V(s) = (s - s*)^T P (s - s*), grad V = 2 P (s - s*), P symmetric (the LQR CLF, and the
 // known-good CLF of linear test systems).
+#include <vector>
+
 #include "core/clf/clf.h"
+#include "core/math/interval.h"
 
 namespace lyap {
 
@@ -36,8 +39,11 @@ class QuadraticClf final : public Clf {
   void EvaluateAt(const T* s, T& V, T* grad_V) const;
   Mat P_;
   Vec s_star_;
-  bool positive_definite_ = false;  // Sym(P) shown positive definite, rigorously
-  Mat duals_;                       // column i: z ~ P^-1 e_i (any z keeps the bound rigorous)
+  // LowerBoundAlong's data, per direction i, set only when Sym(P) is shown positive definite
+  // (else empty): r = Sym(P) z enclosed (n intervals from images_[i n]) and an upper bound of
+  // z^T Sym(P) z, for z ~ P^-1 e_i (any z keeps the bound rigorous).
+  std::vector<Interval> images_;
+  std::vector<double> dual_norms_;
 };
 
 }  // namespace lyap

@@ -2,13 +2,10 @@
 
 namespace lyap {
 
+// The control-affine sum, except the two rows whose terms cancel at hover only when grouped.
 void Quadrotor2d::EncloseDriftWithInput(const Interval* s, const double* u, Interval* out) const {
-  const Interval thrust = Interval(u[0]) + Interval(u[1]);
-  out[0] = s[3];
-  out[1] = s[4];
-  out[2] = s[5];
-  out[3] = -sin(s[2]) * thrust / m_;
-  out[4] = (cos(s[2]) * thrust - Interval(weight_)) / m_;
+  ControlAffineSystem::EncloseDriftWithInput(s, u, out);
+  out[4] = (cos(s[2]) * (Interval(u[0]) + Interval(u[1])) - Interval(weight_)) / m_;
   out[5] = Interval(l_) * (Interval(u[0]) - Interval(u[1])) / I_;
 }
 

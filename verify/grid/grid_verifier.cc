@@ -302,14 +302,10 @@ Totals Merge(const std::vector<BlockStats>& stats) {
       out.min_v = st.min_v, t.argmin = st.argmin_v;
     if (st.argmin_v_boundary >= 0 && (t.argmin_b < 0 || st.min_v_boundary < out.min_v_boundary))
       out.min_v_boundary = st.min_v_boundary, t.argmin_b = st.argmin_v_boundary;
-    if (t.min_v_face.empty() && !st.min_v_face.empty()) {
-      t.min_v_face = st.min_v_face;
-      t.argmin_face = st.argmin_face;
-    } else {
-      for (size_t f = 0; f < st.min_v_face.size(); ++f)
-        if (st.argmin_face[f] >= 0 && (t.argmin_face[f] < 0 || st.min_v_face[f] < t.min_v_face[f]))
-          t.min_v_face[f] = st.min_v_face[f], t.argmin_face[f] = st.argmin_face[f];
-    }
+    if (t.argmin_face.empty()) t.min_v_face = st.min_v_face, t.argmin_face = st.argmin_face;
+    for (size_t f = 0; f < st.min_v_face.size(); ++f)
+      if (st.argmin_face[f] >= 0 && (t.argmin_face[f] < 0 || st.min_v_face[f] < t.min_v_face[f]))
+        t.min_v_face[f] = st.min_v_face[f], t.argmin_face[f] = st.argmin_face[f];
     out.min_v_violation = std::fmin(out.min_v_violation, st.min_v_violation);
     out.ball_violations += st.ball_violations;
     out.disc_points += st.disc_points;

@@ -5,15 +5,14 @@
 #include <cmath>
 
 #include "core/base/error.h"
-#include "verify/grid/boundary_minimum.h"
 
 namespace lyap {
 
 void LevelSetOptions::Validate() const {
-  if (starts_per_face < 1 || face_points < 2 || max_evaluations < 1 || max_rounds < 1)
+  if (starts_per_face < 1 || face_points < 2 || face_search.max_evaluations < 1 || max_rounds < 1)
     throw InputError(
         "level set: starts_per_face, max_evaluations, max_rounds >= 1, face_points >= 2");
-  if (!(xtol_rel > 0.0) || !(relative_margin >= 0.0 && relative_margin < 1.0))
+  if (!(face_search.xtol_rel > 0.0) || !(relative_margin >= 0.0 && relative_margin < 1.0))
     throw InputError("level set: xtol_rel > 0 and relative_margin in [0, 1)");
   solver.Validate();
 }
@@ -71,8 +70,8 @@ double MinimumOfVOnBoundary(const ClosedLoop& loop, const LevelSetOptions& optio
         if (seeds[i].first < best) best = seeds[i].first, best_s = seeds[i].second;
         if (n == 1) continue;  // a face of a 1-D box is a point
         const int face = 2 * fixed + (value == box.lo[fixed] ? 0 : 1);
-        const Vec full = LocalMinimumOnFace(loop, face, seeds[i].second,
-                                            {options.xtol_rel, options.max_evaluations}, evals);
+        const Vec full =
+            LocalMinimumOnFace(loop, face, seeds[i].second, options.face_search, evals);
         const double V = loop.VWithGradient(full.data(), g.data());
         if (V < best) best = V, best_s = full;
       }

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "core/control/closed_loop.h"
+#include "verify/grid/boundary_minimum.h"
 #include "verify/search/ipopt_verifier.h"
 
 namespace lyap {
@@ -16,8 +17,7 @@ struct LevelSetOptions {
   // face's grid points of smallest V (grid of `face_points` per side).
   int starts_per_face = 4;
   int face_points = 201;
-  double xtol_rel = 1e-12;  // NLopt's stopping tolerance on s
-  int max_evaluations = 500;
+  FaceSearchOptions face_search;  // each local solve's tolerance and evaluation cap
   // rho is taken this fraction below the limiting V (boundary minimum or a violation).
   double relative_margin = 1e-6;
   // Bisection: stop when (hi - lo) <= rho_tolerance * hi, or after max_rounds searches.

@@ -16,6 +16,13 @@
 
 namespace lyap {
 
+// The relative gap lyap uses beyond two states (lyap train's quick check, lyap verify's
+// default there): in five-dimensional faces the last digits of min V cost minutes, and the
+// SOS CLF's prior bounds V within this gap (quadrotor2d: 0.25 from the prior against a
+// boundary minimum of 0.2502). Looser costs level: at 0.02 hcw's proof fell 2 % short of its
+// sampled level.
+inline constexpr double kHighDimensionalBoundaryGap = 1e-3;
+
 struct BoundaryLevelOptions {
   // Stop refining a face box once its lower bound is within this relative gap of the best
   // point value found (or above the wanted level): the bound is then min V (1 - gap) or better.

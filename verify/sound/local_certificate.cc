@@ -153,7 +153,8 @@ bool StructuredFormProves(const CubeJets& j, int n, int m, const ClfBoundedContr
   //   -b b^T <= -(1 - e) b0 b0^T + (1/e - 1) |delta|^2 I   (e = 1/2 here).
   // The damping weight grows like 1/R as the cube shrinks and the width of b like R, so the
   // first bound's width (weight |b| |delta|) stays put, while the second's (weight |delta|^2)
-  // shrinks with R: a large damping (quadrotor2d: weights up to 1e6) needs the second.
+  // shrinks with R: a stiff damping needs the second (the default quadrotor2d model's form has
+  // eigenvalues down to -1.5e8 at R = 1e-6 against a margin of 0.49).
   IntervalMatrix S = ClosedLoopForm(H, A, n), split = S;
   for (int k = 0; k < m; ++k) {
     Interval b[kMaxStateDim], c(0.0), delta2(0.0);
@@ -162,7 +163,7 @@ bool StructuredFormProves(const CubeJets& j, int n, int m, const ClfBoundedContr
       b[col] = Interval(0.0);
       for (int i = 0; i < n; ++i) b[col] += H.e[i][col] * j.g[i + k * n].v;
       b0[col] = b[col].mid();
-      const Interval d(Interval(b[col] - Interval(b0[col])).mag());
+      const Interval d((b[col] - Interval(b0[col])).mag());
       delta2 += d * d;
     }
     for (int i = 0; i < n; ++i) c += j.g[i + k * n].v * j.grad_V[i].v;
