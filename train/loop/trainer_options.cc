@@ -67,6 +67,15 @@ TrainerOptionInfo Real(std::string name, std::string doc, Access field) {
 }
 
 template <typename Access>
+TrainerOptionInfo Bool(std::string name, std::string doc, Access field) {
+  return {name, doc,
+          [field, name](TrainerOptions& o, const std::string& t) { field(o) = ParseBool(name, t); },
+          [field](const TrainerOptions& o) {
+            return std::string(field(const_cast<TrainerOptions&>(o)) ? "true" : "false");
+          }};
+}
+
+template <typename Access>
 TrainerOptionInfo Integer(std::string name, std::string doc, Access field) {
   return {
       name, doc,
@@ -203,13 +212,10 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
               "counterexamples",
               LYAP_FIELD(baseline.attempts)),
       Integer("nlc_hidden", "nlc/ulc: hidden tanh units of V", LYAP_FIELD(nlc.hidden)),
-      {"nlc_train_gain",
-       "nlc/ulc: train the controller's gain K with V (true, the originals') or keep its LQR "
-       "value (false)",
-       [](TrainerOptions& o, const std::string& t) {
-         o.nlc.train_gain = ParseBool("nlc_train_gain", t);
-       },
-       [](const TrainerOptions& o) { return std::string(o.nlc.train_gain ? "true" : "false"); }},
+      Bool("nlc_train_gain",
+           "nlc/ulc: train the controller's gain K with V (true, the originals') or keep its "
+           "LQR value (false)",
+           LYAP_FIELD(nlc.train_gain)),
       {"lsnnc_activation", "lsnnc: activation of V and the controller, relu or leaky_relu",
        [](TrainerOptions& o, const std::string& t) {
          const Activation a = ActivationFromString(t);
