@@ -1,8 +1,8 @@
 #include "core/control/controller.h"
 
-#include <limits>
-
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "core/base/error.h"
 #include "core/nn/activation.h"
@@ -59,12 +59,17 @@ ClfBoundedController::ClfBoundedController(ClfControllerOptions options, const B
     throw InputError(StrCat("controller epsilon = ", epsilon_, " must be finite and positive"));
   u1_lo_ = input_bounds.lo - u_star + q1_;
   u1_hi_ = input_bounds.hi - u_star - q1_;
-  for (int i = 0; i < m; ++i)
-    if (!(u1_lo_[i] < 0.0 && 0.0 < u1_hi_[i]))
-      throw InputError(StrCat("controller: input ", i, " has bounds [", input_bounds.lo[i], ", ",
-                              input_bounds.hi[i], "] and u* = ", u_star[i], "; with q1 = ", q1_[i],
-                              " the cancellation range [", u1_lo_[i] + u_star[i], ", ",
-                              u1_hi_[i] + u_star[i], "] must contain u* strictly"));
+  for (int i = 0; i < m; ++i) {
+    if (u1_lo_[i] < 0.0 && 0.0 < u1_hi_[i]) continue;
+    // q1 must stay below the room between u* and the nearer bound; half of it is a sound pick.
+    const double room = std::min(u_star[i] - input_bounds.lo[i], input_bounds.hi[i] - u_star[i]);
+    throw InputError(StrCat(
+        "controller: input ", i, " has bounds [", input_bounds.lo[i], ", ", input_bounds.hi[i],
+        "] and u* = ", u_star[i], "; with q1 = ", q1_[i], " the cancellation range [",
+        u1_lo_[i] + u_star[i], ", ", u1_hi_[i] + u_star[i], "] must contain u* strictly",
+        room > 0.0 ? StrCat(": q1 must be below ", room, " (e.g. --set q1=", 0.5 * room, ")")
+                   : std::string(": u* must lie strictly inside the bounds")));
+  }
 }
 
 void ClfBoundedController::CancellationTerm(double a, const double* c, double* u1) const {

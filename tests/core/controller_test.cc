@@ -105,6 +105,17 @@ TEST(ClfBoundedControllerTest, PartialsMatchFiniteDifferences) {
 TEST(ClfBoundedControllerTest, RejectsBoundsWithoutRoomForUStar) {
   const Problem p = MakeProblem("path_following", {{"v", 4.0}});  // u* = 4, u_max - q1 = 3
   EXPECT_THROW(ClfBoundedController(PaperOptions(), p.input_bounds, p.u_star), InputError);
+  // The message names the largest q1 that fits (u_max - u* = 1) and a value that works.
+  try {
+    ClfBoundedController(PaperOptions(), p.input_bounds, p.u_star);
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("q1 must be below 1 (e.g. --set q1=0.5)"),
+              std::string::npos)
+        << e.what();
+  }
+  ClfControllerOptions fits = PaperOptions();
+  fits.q1[0] = 0.5;
+  EXPECT_NO_THROW(ClfBoundedController(fits, p.input_bounds, p.u_star));
   ClfControllerOptions bad = PaperOptions();
   bad.q2[0] = -1;
   EXPECT_THROW(ClfBoundedController(bad, p.input_bounds, p.u_star), InputError);
