@@ -487,6 +487,11 @@ std::string TrainingReportText(const TrainAndCertifyResult& r) {
                    : sc.decrease.time_limit_reached ? " (time limit of this quick check reached)"
                                                     : "",
                    ", ", FormatShort(sc.seconds), " s; sound_certificate.json\n");
+    // The quick check's budget is not the prover's: say how to give it more.
+    if (!sc.proven && (sc.decrease.box_limit_reached || sc.decrease.time_limit_reached))
+      text += StrCat("  a longer proof: lyap verify DIR/model.json --verifier sound --max-seconds ",
+                     FormatShort(10 * std::max(sc.seconds, 60.0)), " --max-boxes ",
+                     10 * std::max<int64_t>(sc.decrease.boxes, 3'000'000), "\n");
     if (sc.proven && t.model.problem.n() > 2)
       text += StrCat("  so {V <= ", FormatShort(sc.rho),
                      "} ∩ Omega is PROVEN (interval arithmetic) to be forward invariant and to lie "

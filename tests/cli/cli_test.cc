@@ -86,6 +86,18 @@ TEST_F(CliTest, HigherDimensionalSystemsTrainVerifySimulateAndPlot) {
     if (r.code == 0) {
       EXPECT_NE(r.output.find("sound verifier: "), std::string::npos) << r.output;
     }
+    // A quick check that ran out of time or boxes says how to run a longer proof.
+    if (fs::exists(dir + "/sound_certificate.json")) {
+      std::ifstream sound_in(dir + "/sound_certificate.json");
+      const nlohmann::json sc = nlohmann::json::parse(sound_in);
+      const nlohmann::json& d = sc["decrease"];
+      const bool limited =
+          d["time_limit_reached"].get<bool>() || d["box_limit_reached"].get<bool>();
+      EXPECT_EQ(r.output.find("a longer proof: lyap verify DIR/model.json --verifier sound") !=
+                    std::string::npos,
+                limited && !sc["verified"].get<bool>())
+          << r.output;
+    }
     std::ifstream in(dir + "/certificate.json");
     const nlohmann::json cert = nlohmann::json::parse(in);
     EXPECT_EQ(cert["verifier"], "sampled");
