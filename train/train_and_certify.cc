@@ -109,6 +109,7 @@ class CertifiedTraining {
         return Prove(model, d, lower);
       };
     out_.training = RunMethod(problem_, method, run_options, progress, cancel_);
+    if (sampled_ && out_.training.certificate.rho_outside_ball > 0.0) ProveReturnedClaim();
     WriteCertificate(method);
     if (sampled_ && out_.training.certificate.rho_outside_ball > 0.0) RefuteFinalRegion();
     AttachProof();
@@ -177,6 +178,37 @@ class CertifiedTraining {
     return true;
   }
 
+  // Beyond two states, a returned model the paper's criterion did not certify (so the trainer
+  // ran no proof on it) but whose sampled set passed: proven now, before the refutation, as a
+  // certified one is in training. A proof within kLevelShortfall of the sampled level restates
+  // the sampled check there (the boundary bound's gap puts it just below), so the volume is
+  // the proven set's and the solver only cross-checks it (RefuteFinalRegion).
+  void ProveReturnedClaim() {
+    TrainResult& t = out_.training;
+    if (!certify_.sound || t.certified || returned_proof_ || sampled_proof_tried_ ||
+        !out_.sound_not_applicable.empty() || !t.certificate.verified || problem_.n() > kJetMaxDim)
+      return;
+    sampled_proof_tried_ = true;
+    const SoundCertificateOptions so = SoundOptions(t.certificate);
+    try {
+      returned_proof_ = CertifySound(t.model.closed_loop(), so);
+    } catch (const InputError& e) {
+      out_.sound_not_applicable = e.what();
+      return;
+    }
+    if (cancel_ && cancel_->load()) throw Cancelled();
+    out_.sound_options = so;
+    const SoundCertificate& sc = *returned_proof_;
+    if (!sc.proven || !(sc.rho < so.rho) || sc.rho < (1.0 - kLevelShortfall) * so.rho) return;
+    GridVerifierOptions at_proof =
+        TrainingCheckOptions(options_, problem_.n(), CheckLevel::kDense, cancel_);
+    at_proof.max_rho = sc.rho;
+    GridVerificationSummary restated = GridVerifier(at_proof).Verify(t.model.closed_loop());
+    if (!restated.verified || restated.rho_outside_ball > sc.rho) return;
+    grid_rho_of_returned_ = so.rho;
+    t.certificate = std::move(restated);
+  }
+
   // certificate.json, with the level the proof restated or the claim it withdrew.
   void WriteCertificate(const MethodEntry& method) {
     const TrainResult& t = out_.training;
@@ -230,6 +262,15 @@ class CertifiedTraining {
           "  (the solver's few starts cross-check the sound proof of this level)\n";
     }
     out_.verified = out_.verified && out_.refutation->survived();
+    // The proof's true counterexamples lie in {V <= rho} at a level at most the sampled one.
+    if (returned_proof_ && returned_proof_->decrease.counterexamples > 0 && out_.verified) {
+      out_.verified = false;
+      out_.certificate["verified"] = false;
+      out_.certificate["domain_verified"] = false;
+      out_.refutation_text +=
+          "  REFUTED by the sound verifier: V' >= 0 at a point of the set "
+          "(sound_certificate.json); not verified\n";
+    }
   }
 
   // The proof reported: the returned model's from the trainer's hook, or, for a method whose

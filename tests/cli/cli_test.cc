@@ -97,6 +97,22 @@ TEST_F(CliTest, HigherDimensionalSystemsTrainVerifySimulateAndPlot) {
                     std::string::npos,
                 limited && !sc["verified"].get<bool>())
           << r.output;
+      // True counterexamples of the proof inside the sampled set refute it, whatever the
+      // sampled check, the solver and the simulations found.
+      if (d["counterexamples"].get<int64_t>() > 0) {
+        EXPECT_EQ(r.code, 3) << r.output;
+        EXPECT_NE(r.output.find("REFUTED by the sound verifier"), std::string::npos) << r.output;
+      }
+      // A proof within 1 % of the sampled level restates the sampled check at the proven
+      // level, so the volume reported is the proven set's.
+      std::ifstream cert_in(dir + "/certificate.json");
+      const nlohmann::json c = nlohmann::json::parse(cert_in);
+      if (sc["verified"].get<bool>() &&
+          sc["rho"].get<double>() >= 0.99 * sc["rho_wanted"].get<double>()) {
+        EXPECT_LE(c["rho"].get<double>(), sc["rho"].get<double>()) << r.output;
+        EXPECT_NE(r.output.find("its volume is the sampled estimate above"), std::string::npos)
+            << r.output;
+      }
     }
     std::ifstream in(dir + "/certificate.json");
     const nlohmann::json cert = nlohmann::json::parse(in);
