@@ -267,9 +267,9 @@ class CertifiedTraining {
       out_.verified = false;
       out_.certificate["verified"] = false;
       out_.certificate["domain_verified"] = false;
-      out_.refutation_text +=
-          "  REFUTED by the sound verifier: V' >= 0 at a point of the set "
-          "(sound_certificate.json); not verified\n";
+      out_.certificate["withdrawn"] =
+          StrCat("the sound verifier found ", returned_proof_->decrease.counterexamples,
+                 " true counterexamples (V' >= 0 at a point of the set; sound_certificate.json)");
     }
   }
 

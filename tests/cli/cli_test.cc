@@ -86,6 +86,8 @@ TEST_F(CliTest, HigherDimensionalSystemsTrainVerifySimulateAndPlot) {
     if (r.code == 0) {
       EXPECT_NE(r.output.find("sound verifier: "), std::string::npos) << r.output;
     }
+    std::ifstream cert_in(dir + "/certificate.json");
+    const nlohmann::json c = nlohmann::json::parse(cert_in);
     // A quick check that ran out of time or boxes says how to run a longer proof.
     if (fs::exists(dir + "/sound_certificate.json")) {
       std::ifstream sound_in(dir + "/sound_certificate.json");
@@ -101,12 +103,12 @@ TEST_F(CliTest, HigherDimensionalSystemsTrainVerifySimulateAndPlot) {
       // sampled check, the solver and the simulations found.
       if (d["counterexamples"].get<int64_t>() > 0) {
         EXPECT_EQ(r.code, 3) << r.output;
-        EXPECT_NE(r.output.find("REFUTED by the sound verifier"), std::string::npos) << r.output;
+        EXPECT_NE(r.output.find("NOT certified: the sound verifier found"), std::string::npos)
+            << r.output;
+        EXPECT_FALSE(c["verified"].get<bool>());
       }
       // A proof within 1 % of the sampled level restates the sampled check at the proven
       // level, so the volume reported is the proven set's.
-      std::ifstream cert_in(dir + "/certificate.json");
-      const nlohmann::json c = nlohmann::json::parse(cert_in);
       if (sc["verified"].get<bool>() &&
           sc["rho"].get<double>() >= 0.99 * sc["rho_wanted"].get<double>()) {
         EXPECT_LE(c["rho"].get<double>(), sc["rho"].get<double>()) << r.output;
