@@ -178,14 +178,15 @@ class CertifiedTraining {
     return true;
   }
 
-  // Beyond two states, a returned model the paper's criterion did not certify (so the trainer
-  // ran no proof on it) but whose sampled set passed: proven now, before the refutation, as a
-  // certified one is in training. A proof within kLevelShortfall of the sampled level restates
-  // the sampled check there (the boundary bound's gap puts it just below), so the volume is
-  // the proven set's and the solver only cross-checks it (RefuteFinalRegion).
+  // Beyond two states, a returned model whose sampled set passed and on which no proof was
+  // tried (the paper's criterion did not certify it, or a baseline's loop, which runs none):
+  // proven now, before the refutation, as a certified one is in training, so that its true
+  // counterexamples withdraw the claim. A proof within kLevelShortfall of the sampled level
+  // restates the sampled check there (the boundary bound's gap puts it just below), so the volume
+  // is the proven set's and the solver only cross-checks it (RefuteFinalRegion).
   void ProveReturnedClaim() {
     TrainResult& t = out_.training;
-    if (!certify_.sound || t.certified || returned_proof_ || sampled_proof_tried_ ||
+    if (!certify_.sound || returned_proof_ || sampled_proof_tried_ ||
         !out_.sound_not_applicable.empty() || !t.certificate.verified || problem_.n() > kJetMaxDim)
       return;
     sampled_proof_tried_ = true;
@@ -282,11 +283,8 @@ class CertifiedTraining {
       out_.sound = std::move(returned_proof_);
       return;
     }
-    // Beyond two states a returned model the paper's criterion did not certify still gets the
-    // proof when its sampled set survived the refutation: that set is what it claims.
-    if (!t.certified && !(sampled_ && out_.verified)) return;
-    if (!out_.sound_not_applicable.empty() || sampled_proof_tried_ || (sampled_ && !out_.verified))
-      return;
+    // Beyond two states the trainer's hook or ProveReturnedClaim has had the one try.
+    if (sampled_ || !t.certified || !out_.sound_not_applicable.empty()) return;
     out_.sound_options = SoundOptions(t.certificate);
     try {
       out_.sound = CertifySound(t.model.closed_loop(), out_.sound_options);
