@@ -64,6 +64,11 @@ namespace {
 // the one reported.
 constexpr double kLevelShortfall = 0.01;
 
+// Whether `sc` proves `wanted` or a level at most kLevelShortfall below it.
+bool ProvesNearLevel(const SoundCertificate& sc, double wanted) {
+  return sc.proven && sc.rho >= (1.0 - kLevelShortfall) * wanted;
+}
+
 // The sound verifier's options for a proof of {V <= rho} with at most max_boxes boxes, within
 // the certify options' time and level-round limits, on the run's threads; `sampled` (beyond
 // two states) with the looser boundary gap.
@@ -109,9 +114,10 @@ class CertifiedTraining {
         return Prove(model, d, lower);
       };
     out_.training = RunMethod(problem_, method, run_options, progress, cancel_);
-    if (sampled_ && out_.training.certificate.rho_outside_ball > 0.0) ProveReturnedClaim();
+    const bool sampled_claim = sampled_ && out_.training.certificate.rho_outside_ball > 0.0;
+    if (sampled_claim) ProveReturnedClaim();
     WriteCertificate(method);
-    if (sampled_ && out_.training.certificate.rho_outside_ball > 0.0) RefuteFinalRegion();
+    if (sampled_claim) RefuteFinalRegion();
     AttachProof();
     return std::move(out_);
   }
@@ -166,10 +172,10 @@ class CertifiedTraining {
     if (sampled_) {
       sampled_proof_tried_ = true;
       if (sc.decrease.counterexamples > 0) return false;
-    } else if (!sc.proven || sc.rho < (1.0 - kLevelShortfall) * d.rho) {
+    } else if (!ProvesNearLevel(sc, d.rho)) {
       return false;
     }
-    if (sc.proven && sc.rho >= (1.0 - kLevelShortfall) * so.rho) {
+    if (ProvesNearLevel(sc, so.rho)) {
       grid_rho_of_returned_ = so.rho;
       if (sc.rho < so.rho) lower(sc.rho, d);
     }
@@ -186,8 +192,9 @@ class CertifiedTraining {
   // is the proven set's and the solver only cross-checks it (RefuteFinalRegion).
   void ProveReturnedClaim() {
     TrainResult& t = out_.training;
+    // Beyond kJetMaxDim states sound_not_applicable is already set (Run).
     if (!certify_.sound || returned_proof_ || sampled_proof_tried_ ||
-        !out_.sound_not_applicable.empty() || !t.certificate.verified || problem_.n() > kJetMaxDim)
+        !out_.sound_not_applicable.empty() || !t.certificate.verified)
       return;
     sampled_proof_tried_ = true;
     const SoundCertificateOptions so = SoundOptions(t.certificate);
@@ -200,7 +207,7 @@ class CertifiedTraining {
     if (cancel_ && cancel_->load()) throw Cancelled();
     out_.sound_options = so;
     const SoundCertificate& sc = *returned_proof_;
-    if (!sc.proven || !(sc.rho < so.rho) || sc.rho < (1.0 - kLevelShortfall) * so.rho) return;
+    if (!ProvesNearLevel(sc, so.rho) || !(sc.rho < so.rho)) return;
     GridVerifierOptions at_proof =
         TrainingCheckOptions(options_, problem_.n(), CheckLevel::kDense, cancel_);
     at_proof.max_rho = sc.rho;
@@ -247,24 +254,26 @@ class CertifiedTraining {
     const TrainResult& t = out_.training;
     RefuteRegionOptions final_check = certify_.refute;
     final_check.simulator.threads = options_.threads;
-    // A level the sound verifier proved needs no search for counterexamples: the solver then
-    // runs the gate's few starts as a cross-check of the proof (a minute less on hcw), and the
-    // simulations still measure the coverage.
+    // A level the sound verifier proved, or refuted with true counterexamples (they lie in
+    // {V <= rho} at a level at most this one), needs no search: the solver then runs the
+    // gate's few starts as a cross-check (a minute less on hcw), and the simulations still
+    // measure the coverage.
     const bool proven = returned_proof_ && returned_proof_->proven &&
                         returned_proof_->rho >= t.certificate.rho_outside_ball;
-    if (proven) final_check.solver = gate_.solver;
+    const bool refuted_by_proof = returned_proof_ && returned_proof_->decrease.counterexamples > 0;
+    if (proven || refuted_by_proof) final_check.solver = gate_.solver;
     out_.refutation = RefuteRegion(t.model, t.certificate.rho_outside_ball, final_check);
     out_.refutation_text = RecordRefutation(*out_.refutation, final_check, out_.certificate);
-    if (proven) {
+    if (proven || refuted_by_proof) {
       out_.certificate["refutation"]["solver_note"] =
-          "a cross-check of the sound proof with the training gate's starts; the proof, not "
-          "the search, is the certificate";
+          StrCat("a cross-check of the sound ", proven ? "proof" : "refutation",
+                 " with the training gate's starts; the sound verifier, not the search, decides");
       out_.refutation_text +=
-          "  (the solver's few starts cross-check the sound proof of this level)\n";
+          StrCat("  (the solver's few starts cross-check the sound ",
+                 proven ? "proof of this level" : "verifier's refutation", ")\n");
     }
     out_.verified = out_.verified && out_.refutation->survived();
-    // The proof's true counterexamples lie in {V <= rho} at a level at most the sampled one.
-    if (returned_proof_ && returned_proof_->decrease.counterexamples > 0 && out_.verified) {
+    if (refuted_by_proof && out_.verified) {
       out_.verified = false;
       out_.certificate["verified"] = false;
       out_.certificate["domain_verified"] = false;

@@ -86,8 +86,8 @@ TEST_F(CliTest, HigherDimensionalSystemsTrainVerifySimulateAndPlot) {
     if (r.code == 0) {
       EXPECT_NE(r.output.find("sound verifier: "), std::string::npos) << r.output;
     }
-    std::ifstream cert_in(dir + "/certificate.json");
-    const nlohmann::json c = nlohmann::json::parse(cert_in);
+    std::ifstream in(dir + "/certificate.json");
+    const nlohmann::json cert = nlohmann::json::parse(in);
     // A quick check that ran out of time or boxes says how to run a longer proof.
     if (fs::exists(dir + "/sound_certificate.json")) {
       std::ifstream sound_in(dir + "/sound_certificate.json");
@@ -105,19 +105,17 @@ TEST_F(CliTest, HigherDimensionalSystemsTrainVerifySimulateAndPlot) {
         EXPECT_EQ(r.code, 3) << r.output;
         EXPECT_NE(r.output.find("NOT certified: the sound verifier found"), std::string::npos)
             << r.output;
-        EXPECT_FALSE(c["verified"].get<bool>());
+        EXPECT_FALSE(cert["verified"].get<bool>());
       }
       // A proof within 1 % of the sampled level restates the sampled check at the proven
       // level, so the volume reported is the proven set's.
       if (sc["verified"].get<bool>() &&
           sc["rho"].get<double>() >= 0.99 * sc["rho_wanted"].get<double>()) {
-        EXPECT_LE(c["rho"].get<double>(), sc["rho"].get<double>()) << r.output;
+        EXPECT_LE(cert["rho"].get<double>(), sc["rho"].get<double>()) << r.output;
         EXPECT_NE(r.output.find("its volume is the sampled estimate above"), std::string::npos)
             << r.output;
       }
     }
-    std::ifstream in(dir + "/certificate.json");
-    const nlohmann::json cert = nlohmann::json::parse(in);
     EXPECT_EQ(cert["verifier"], "sampled");
     EXPECT_EQ(cert["points_checked"], 0);
     EXPECT_EQ(cert["random_points_checked"], 100000);

@@ -108,6 +108,7 @@ TEST(ClfBoundedControllerTest, RejectsBoundsWithoutRoomForUStar) {
   // The message names the largest q1 that fits (u_max - u* = 1) and a value that works.
   try {
     ClfBoundedController(PaperOptions(), p.input_bounds, p.u_star);
+    ADD_FAILURE() << "u* = 4 leaves no room for q1 = 2";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("q1 must be below 1 (e.g. --set q1=0.5)"),
               std::string::npos)
@@ -116,6 +117,21 @@ TEST(ClfBoundedControllerTest, RejectsBoundsWithoutRoomForUStar) {
   ClfControllerOptions fits = PaperOptions();
   fits.q1[0] = 0.5;
   EXPECT_NO_THROW(ClfBoundedController(fits, p.input_bounds, p.u_star));
+  // Two inputs (hcw, |u_i| <= 1, u* = 0): the first fits, the second is named with its room.
+  const Problem h = MakeProblem("hcw", {});
+  ClfControllerOptions two;
+  two.q1 = (Vec(2) << 0.5, 1.5).finished();
+  two.q2 = Vec::Constant(2, 1000.0);
+  try {
+    ClfBoundedController(two, h.input_bounds, h.u_star);
+    ADD_FAILURE() << "q1 = 1.5 leaves no room on input 1";
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("input 1 has bounds"), std::string::npos) << what;
+    EXPECT_NE(what.find("q1 must be below 1 (e.g. --set q1=0.5)"), std::string::npos) << what;
+  }
+  two.q1[1] = 0.5;
+  EXPECT_NO_THROW(ClfBoundedController(two, h.input_bounds, h.u_star));
   ClfControllerOptions bad = PaperOptions();
   bad.q2[0] = -1;
   EXPECT_THROW(ClfBoundedController(bad, p.input_bounds, p.u_star), InputError);
