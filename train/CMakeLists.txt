@@ -2,7 +2,7 @@
 # counterexample falsifier), no solver.
 lyap_library(lyap_train optim/adam.cc
   losses/clf_loss.cc losses/nlc_loss.cc losses/lsnnc_loss.cc losses/lsnnc_pretraining.cc
-  loop/trainer_options.cc loop/initial_controller.cc loop/trainer.cc loop/counterexamples.cc loop/baseline_loop.cc
+  loop/trainer_options.cc loop/initial_controller.cc loop/trainer.cc loop/counterexamples.cc loop/switching_points.cc loop/baseline_loop.cc
   methods/methods.cc methods/lqr_baseline.cc methods/nlc_trainer.cc methods/lsnnc.cc
   dynamics/dynamics_fit.cc)
 target_link_libraries(lyap_train PUBLIC lyap_check)

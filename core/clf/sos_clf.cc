@@ -1,5 +1,6 @@
 #include "core/clf/sos_clf.h"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 
@@ -53,11 +54,38 @@ const Mat& SosClf::prior() const {
 }
 
 void SosClf::ScaleOutputLayer(double factor) {
-  // The output layer's W and b are the last parameters (Mlp's flat order).
+  // The output layer's W and b are the network's last parameters (Mlp's flat order).
   const DenseLayer& last = phi_.layers().back();
   Vec theta = parameters();
-  theta.tail(last.W.size() + last.b.size()) *= factor;
+  theta.segment(phi_.num_parameters() - last.W.size() - last.b.size(),
+                last.W.size() + last.b.size()) *= factor;
   set_parameters(theta);
+}
+
+namespace {
+int TriangleSize(int n) { return n * (n + 1) / 2; }
+}  // namespace
+
+void SosClf::MakePriorTrainable() {
+  if (!prior_) throw InputError("SOS CLF: a trainable prior needs a prior (prior_weight > 0)");
+  Eigen::LLT<Mat> llt(prior_->P());
+  if (llt.info() != Eigen::Success)
+    throw InputError("SOS CLF: a trainable prior must start positive definite");
+  prior_factor_ = llt.matrixL();
+  prior_trainable_ = true;
+}
+
+int SosClf::num_parameters() const {
+  return phi_.num_parameters() + (prior_trainable_ ? TriangleSize(state_dim()) : 0);
+}
+
+Vec SosClf::parameters() const {
+  Vec theta(num_parameters());
+  theta.head(phi_.num_parameters()) = phi_.parameters();
+  if (prior_trainable_)
+    for (int i = 0, k = phi_.num_parameters(); i < state_dim(); ++i)
+      for (int j = 0; j <= i; ++j) theta[k++] = prior_factor_(i, j);
+  return theta;
 }
 
 SosClf SosClf::Random(const SosClfOptions& options, const Vec& s_star, uint64_t seed) {
@@ -68,7 +96,22 @@ SosClf SosClf::Random(const SosClfOptions& options, const Vec& s_star, uint64_t 
 
 void SosClf::set_parameters(const Vec& theta) {
   if (!theta.allFinite()) throw InputError("SOS CLF: non-finite network parameters");
-  phi_.set_parameters(theta);
+  LYAP_DEMAND(theta.size() == num_parameters());
+  phi_.set_parameters(theta.head(phi_.num_parameters()));
+  if (prior_trainable_) {
+    const int n = state_dim();
+    for (int i = 0, k = phi_.num_parameters(); i < n; ++i)
+      for (int j = 0; j <= i; ++j) prior_factor_(i, j) = theta[k++];
+    // L L^T summed in the same order for (i, j) and (j, i): exactly symmetric.
+    Mat P(n, n);
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) {
+        double sum = 0.0;
+        for (int c = 0; c <= std::min(i, j); ++c) sum += prior_factor_(i, c) * prior_factor_(j, c);
+        P(i, j) = sum;
+      }
+    prior_.emplace(std::move(P), s_star_);
+  }
   Mlp::Workspace ws = phi_.CreateWorkspace(1);
   phi_.Forward(s_star_, ws);
   phi_star_ = phi_.output(ws).col(0);
@@ -97,6 +140,7 @@ std::unique_ptr<ClfWorkspace> SosClf::CreateWorkspace(int max_block,
     ws->prior_V.resize(max_block);
     ws->prior_grad_V.resize(state_dim(), max_block);
   }
+  if (prior_trainable_) ws->ds.resize(state_dim(), max_block);
   ws->A_bar.resize(phi_.output_dim(), stack);
   return ws;
 }
@@ -134,6 +178,7 @@ void SosClf::Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V, Eigen::
     V += ws.prior_V.head(B);
     grad_V += ws.prior_grad_V.leftCols(B);
   }
+  if (prior_trainable_) ws.ds.leftCols(B) = S.colwise() - s_star_;
 }
 
 // V and grad V in any scalar of the per-point and box code: ADScalar (phi* as doubles),
@@ -209,13 +254,24 @@ void SosClf::Backward(const Eigen::Ref<const Vec>& V_bar, const Eigen::Ref<const
     A_bar.middleCols((j + 1) * B, B) = 2.0 * (d.array().rowwise() * gj).matrix();
   }
   phi_star_bar -= d_bar.rowwise().sum();
+  auto phi_grad = grad.head(phi_.num_parameters());
   if (in_float) {
     auto A_bar_f = ws.A_bar_f.leftCols((n + 1) * B);
     A_bar_f = A_bar.cast<float>();
-    phi_.Backward<float>(A_bar_f, ws.net_f, grad);
+    phi_.Backward<float>(A_bar_f, ws.net_f, phi_grad);
   } else {
-    phi_.Backward<double>(A_bar, ws.net, grad);
+    phi_.Backward<double>(A_bar, ws.net, phi_grad);
   }
+  if (!prior_trainable_) return;
+  // V = ds^T P ds, grad V = 2 P ds: P_bar = sum V_bar ds ds^T + 2 g_bar ds^T; P = L L^T:
+  // L_bar = (P_bar + P_bar^T) L, of which the lower triangle are parameters.
+  const auto ds = ws.ds.leftCols(B);
+  const Mat P_bar = (ds.array().rowwise() * V_bar.transpose().array()).matrix() *
+                        ds.transpose() +
+                    2.0 * grad_V_bar * ds.transpose();
+  const Mat L_bar = (P_bar + P_bar.transpose()) * prior_factor_;
+  for (int i = 0, k = phi_.num_parameters(); i < n; ++i)
+    for (int j = 0; j <= i; ++j) grad[k++] += L_bar(i, j);
 }
 
 void SosClf::BackwardThroughPhiStar(const Eigen::Ref<const Vec>& phi_star_bar,
@@ -225,7 +281,7 @@ void SosClf::BackwardThroughPhiStar(const Eigen::Ref<const Vec>& phi_star_bar,
   phi_.Forward(s_star_, ws);
   Mat A_bar = Mat::Zero(phi_.output_dim(), n + 1);
   A_bar.col(0) = phi_star_bar;
-  phi_.Backward<double>(A_bar, ws, grad);
+  phi_.Backward<double>(A_bar, ws, grad.head(phi_.num_parameters()));
 }
 
 }  // namespace lyap

@@ -2,8 +2,10 @@
 // The sum-of-squares neural CLF of docs/training.md:
 //   V(s) = ||phi(s) - phi(s*)||^2 + k log(1 + sigma^2) [+ ds^T P ds],   sigma = sum_i ds_i,
 //   grad V = 2 (d phi/ds)^T (phi(s) - phi(s*)) + 2 k sigma / (1 + sigma^2) * 1 [+ 2 P ds],
-// ds = s - s*. The quadratic prior P (optional, symmetric positive semidefinite, fixed, not
-// trained) lets the network learn a correction to a known local CLF (docs/training.md).
+// ds = s - s*. The quadratic prior P (optional, symmetric positive semidefinite) lets the
+// network learn a correction to a known local CLF (docs/training.md). It is fixed unless
+// MakePriorTrainable: then P = L L^T with L lower triangular, and L's entries follow phi's
+// among the parameters.
 // V(s*) = 0 and V >= 0 by construction; V > 0 away from s* is NOT guaranteed (phi need not
 // be injective and the log term vanishes on sigma = 0), so verifiers check it.
 #include <optional>
@@ -45,9 +47,14 @@ class SosClf final : public Clf {
   // network's part of V by factor^2 (a CLF that starts close to its prior).
   void ScaleOutputLayer(double factor);
 
-  int num_parameters() const { return phi_.num_parameters(); }
-  Vec parameters() const { return phi_.parameters(); }
-  // Also recomputes phi(s*). Throws InputError on non-finite values.
+  // The prior becomes trainable (above): InputError unless it exists and is positive
+  // definite (its Cholesky factor starts L).
+  void MakePriorTrainable();
+  bool prior_trainable() const { return prior_trainable_; }
+
+  int num_parameters() const;
+  Vec parameters() const;
+  // Also recomputes phi(s*) (and P from L). Throws InputError on non-finite values.
   void set_parameters(const Vec& theta);
 
   struct Workspace final : ClfWorkspace {
@@ -60,6 +67,7 @@ class SosClf final : public Clf {
     Vec sigma;                         // sum_i (s_i - s*_i), B
     Vec prior_V;                       // with a prior: its V (B) and grad V (n x B)
     Mat prior_grad_V;
+    Mat ds;                            // with a trainable prior: s - s* (n x B)
     ClfWorkspace prior_ws;
     Mat A_bar;  // adjoint of the network output stack
   };
@@ -94,6 +102,8 @@ class SosClf final : public Clf {
   double k_;
   Vec s_star_;
   std::optional<QuadraticClf> prior_;
+  bool prior_trainable_ = false;
+  Mat prior_factor_;  // L, with a trainable prior
   Vec phi_star_;
   std::vector<Interval> phi_star_box_;  // phi(s*) enclosed (the exact value the weights define)
 

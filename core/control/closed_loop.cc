@@ -123,6 +123,19 @@ void ClosedLoop::VectorFieldJacobian(const double* s, double* jacobian, int side
   }
 }
 
+void ClosedLoop::SwitchingFunction(const double* s, double* c, double* jacobian,
+                                   double* grad_V) const {
+  const int n = problem_.n(), m = problem_.m();
+  ADTerms t;
+  EvaluateAD(s, t);
+  if (grad_V)
+    for (int j = 0; j < n; ++j) grad_V[j] = t.grad_V[j].value();
+  for (int k = 0; k < m; ++k) {
+    c[k] = t.c[k].value();
+    for (int j = 0; j < n; ++j) jacobian[k + j * m] = Derivative(t.c[k], j);
+  }
+}
+
 void ClosedLoop::EvaluateSurface(const double* s, SurfaceTerms& out) const {
   const int n = problem_.n();
   if (problem_.m() != 1) throw InputError("switching surfaces are handled for one input only");

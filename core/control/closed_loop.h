@@ -60,6 +60,12 @@ class ClosedLoop {
   // side as in EvaluatePoint.
   void VectorFieldJacobian(const double* s, double* jacobian, int side = 0) const;
 
+  // The switching function c = g^T grad V (m entries) at s and its exact Jacobian dc/ds
+  // (m x n, column-major), by forward mode through V's Hessian and g; grad V (n) too when
+  // asked.
+  void SwitchingFunction(const double* s, double* c, double* jacobian,
+                         double* grad_V = nullptr) const;
+
   // At a point, for the simulator's sliding mode (one input, a controller with a switching
   // surface): c = g^T grad V and its exact gradient, a, grad V, and the fields and inputs of
   // both side laws.

@@ -192,6 +192,64 @@ TEST(SosClfTest, QuadraticPriorKeepsTheParameterGradient) {
   EXPECT_LT((gradient(clf, BlockPrecision::kFloat) - with).norm(), 1e-5 * with.norm());
 }
 
+// With a trainable prior P = L L^T the parameters end with L's lower triangle: they start at
+// P's Cholesky factor (same V), round-trip, and the reverse pass's gradient of
+// sum V_bar V + sum grad_V_bar . grad V matches central differences in every parameter kind.
+TEST(SosClfTest, TrainablePriorGradientMatchesFiniteDifferences) {
+  const int n = 4, B = 19;
+  SosClf clf = MakeClfWithPrior(8, n, 0.5);
+  const Mat P0 = clf.prior();
+  const int network = clf.num_parameters();
+  clf.MakePriorTrainable();
+  EXPECT_TRUE(clf.prior_trainable());
+  EXPECT_EQ(clf.num_parameters(), network + n * (n + 1) / 2);
+  EXPECT_LT((clf.prior() - P0).norm(), 1e-12 * P0.norm());
+  // A different L: P follows it, exactly symmetric.
+  Vec theta = clf.parameters();
+  theta.tail(n * (n + 1) / 2) *= 1.3;
+  clf.set_parameters(theta);
+  EXPECT_LT((clf.prior() - 1.69 * P0).norm(), 1e-12 * P0.norm());
+  EXPECT_EQ((clf.prior() - clf.prior().transpose()).norm(), 0.0);
+  EXPECT_EQ((clf.parameters() - theta).norm(), 0.0);
+
+  std::mt19937_64 rng(4);
+  Mat S(n, B);
+  for (int c = 0; c < B; ++c)
+    S.col(c) = testing::RandomPoint({Vec::Constant(n, -2), Vec::Constant(n, 2)}, rng);
+  const Vec V_bar = Vec::LinSpaced(B, -1.0, 1.0);
+  const Mat grad_V_bar = Mat::Random(n, B);
+  auto objective = [&](const SosClf& c, Vec* gradient) {
+    auto ws = c.CreateWorkspace(B, BlockPrecision::kDouble);
+    Vec V(B);
+    Mat G(n, B);
+    c.Evaluate(S, V, G, *ws);
+    if (gradient) {
+      Vec star = Vec::Zero(c.phi().output_dim());
+      gradient->setZero(c.num_parameters());
+      c.Backward(V_bar, grad_V_bar, *ws, *gradient, star);
+      c.BackwardThroughPhiStar(star, *gradient);
+    }
+    return V_bar.dot(V) + (grad_V_bar.array() * G.array()).sum();
+  };
+  Vec gradient;
+  objective(clf, &gradient);
+  const int P = clf.num_parameters();
+  for (int i : {0, network / 2, network - 1, network, network + 3, P - 1}) {
+    const double h = 1e-6;
+    SosClf plus = clf, minus = clf;
+    Vec t = theta;
+    t[i] += h;
+    plus.set_parameters(t);
+    t[i] -= 2 * h;
+    minus.set_parameters(t);
+    const double fd = (objective(plus, nullptr) - objective(minus, nullptr)) / (2 * h);
+    EXPECT_NEAR(gradient[i], fd, 1e-6 * (1.0 + std::abs(fd))) << "parameter " << i;
+  }
+  // Only with a prior.
+  SosClf bare = MakeClf(1);
+  EXPECT_THROW(bare.MakePriorTrainable(), InputError);
+}
+
 TEST(SosClfTest, RejectsBadPriors) {
   const SosClf clf = MakeClf(1);
   const Vec& s = clf.s_star();

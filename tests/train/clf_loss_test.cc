@@ -1,5 +1,9 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <limits>
+#include <vector>
+
 #include "core/control/closed_loop.h"
 #include "core/math/random_points.h"
 #include "core/systems/system_registry.h"
@@ -39,11 +43,12 @@ TEST(ClfLossTest, VdotMatchesDirectionalDerivative) {
 
 // d(loss)/d(theta) against central differences, for both clip terms, with shaping, on random
 // points and on s* and the domain's corners (saturated input there); with the soft-area
-// objective once per system (its level depends on theta through V on the faces); hcw has 4
-// states and 2 inputs.
+// objective once per system (its level depends on theta through V on the faces); once with a
+// trainable quadratic prior and a risk level (the risk and clip term on V <= level only); hcw
+// has 4 states and 2 inputs.
 TEST(ClfLossTest, GradientMatchesFiniteDifferences) {
   for (const std::string system : {"pendulum", "path_following", "hcw"}) {
-    for (int variant = 0; variant < 4; ++variant) {
+    for (int variant = 0; variant < 5; ++variant) {
       const ClipLoss clip = variant == 1 ? ClipLoss::kPaper : ClipLoss::kSurrogate;
       LossCase s = Make(system, 5);
       ClfLossOptions o;
@@ -61,11 +66,25 @@ TEST(ClfLossTest, GradientMatchesFiniteDifferences) {
         o.decay_rate = 2.0;  // the risk is then max(V' + 2 V + b, 0)^2
         o.margin_b = 0.5;
       }
-      const ClfLoss loss(o, s.problem);
+      ClfLoss loss(o, s.problem);
       Mat S = RandomPoints(s.problem.domain, 60, 2);
       S.col(0) = s.problem.s_star;
       S.col(1) = s.problem.domain.hi;
       S.col(2) = s.problem.domain.lo;
+      double level = std::numeric_limits<double>::infinity();
+      if (variant == 4) {
+        const int n = s.problem.n();
+        const Mat L = Mat::Random(n, n);
+        s.clf = SosClf(s.clf.phi(), s.clf.k(), s.problem.s_star,
+                       L * L.transpose() + Mat::Identity(n, n));
+        s.clf.MakePriorTrainable();
+        std::vector<double> V;
+        for (int c = 0; c < S.cols(); ++c) V.push_back(testing::EvaluateV(s.clf, S.col(c)));
+        std::sort(V.begin(), V.end());
+        // Half the points count; no point within the differences' reach of the level.
+        level = 0.5 * (V[V.size() / 2] + V[V.size() / 2 + 1]);
+        loss.set_risk_level(level);
+      }
       Vec grad;
       const LossTerms terms = loss.Evaluate(s.clf, s.controller, S, &grad);
       EXPECT_GT(terms.lyapunov, 0.0);
@@ -74,6 +93,7 @@ TEST(ClfLossTest, GradientMatchesFiniteDifferences) {
       double risk = 0.0;
       for (int c = 0; c < S.cols(); ++c) {
         Vec scratch(s.problem.n());
+        if (loop.VWithGradient(S.col(c).data(), scratch.data()) > level) continue;
         const double excess = loop.VdotWithGradient(S.col(c).data(), scratch.data()) +
                               o.decay_rate * loop.VWithGradient(S.col(c).data(), scratch.data()) +
                               o.margin_b;

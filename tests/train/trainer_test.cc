@@ -1,10 +1,12 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <random>
 
 #include "core/base/error.h"
 #include "core/systems/system_registry.h"
 #include "tests/test_utilities.h"
+#include "train/loop/switching_points.h"
 #include "train/loop/trainer.h"
 #include "train/losses/clf_loss.h"
 
@@ -234,6 +236,99 @@ TEST(TrainerTest, GrowRiskFactorScalesOnlyPhaseTwosRisk) {
   }
   o.sos.grow_risk_factor = 0.0;
   EXPECT_THROW(Trainer{o}, InputError);
+}
+
+// Points moved onto the switching surface c = g^T grad V = 0 of a CLF with a quadratic prior,
+// two inputs (hcw): each returned point has c = 0 to the tolerance, lies in Omega, and most
+// starts converge.
+TEST(TrainerTest, SwitchingSurfacePointsHaveZeroSwitchingFunction) {
+  const SystemRegistry registry = SystemRegistry::WithBuiltins();
+  const Problem p = Problem::Default(registry.Create("hcw", {}));
+  TrainerOptions o = Coarse(registry.Find("hcw"));
+  const Model model = Trainer(o).InitialModel(p);
+  const ClosedLoop loop = model.closed_loop();
+  std::mt19937_64 rng(3);
+  Mat starts(4, 200);
+  for (int c = 0; c < starts.cols(); ++c) starts.col(c) = testing::RandomPoint(p.domain, rng);
+  const Mat on = SwitchingSurfacePoints(loop, starts, p.domain);
+  EXPECT_GT(on.cols(), 100);
+  for (int c = 0; c < on.cols(); ++c) {
+    Vec sw(2), grad_V(4);
+    Mat J(2, 4);
+    loop.SwitchingFunction(on.col(c).data(), sw.data(), J.data(), grad_V.data());
+    EXPECT_LE(sw.cwiseAbs().maxCoeff(), 1e-9 * (1.0 + grad_V.cwiseAbs().maxCoeff()));
+    EXPECT_TRUE(p.domain.Contains(Vec(on.col(c))));
+    // There the input cannot act on V: V' = a whatever u.
+    PointTerms pt;
+    loop.EvaluatePoint(on.col(c).data(), grad_V.data(), pt);
+    EXPECT_NEAR(pt.V_dot, pt.a, 1e-6 * (1.0 + std::abs(pt.a)));
+  }
+  // The Jacobian is exact: against central differences of c.
+  const Vec s = on.col(0);
+  Vec c0(2), grad_V(4);
+  Mat J(2, 4);
+  loop.SwitchingFunction(s.data(), c0.data(), J.data());
+  for (int j = 0; j < 4; ++j) {
+    Vec plus = s, minus = s, cp(2), cm(2);
+    Mat scratch(2, 4);
+    plus[j] += 1e-6;
+    minus[j] -= 1e-6;
+    loop.SwitchingFunction(plus.data(), cp.data(), scratch.data());
+    loop.SwitchingFunction(minus.data(), cm.data(), scratch.data());
+    EXPECT_LT(((cp - cm) / 2e-6 - J.col(j)).norm(), 1e-5 * (1.0 + J.col(j).norm())) << j;
+  }
+}
+
+// grow_from_best: where phase 1 stops at max_epochs without the paper's criterion (cartpole),
+// phase 2 starts from the best checked model, with the prior trained, the risk restricted
+// and switching-surface points; its start stays the fallback, so the run is certified and no
+// worse than it; grow_gate asks the second opinion about each new best phase-2 model.
+TEST(TrainerTest, GrowFromBestGrowsTheBestCheckedModel) {
+  const SystemRegistry registry = SystemRegistry::WithBuiltins();
+  const Problem p = Problem::Default(registry.Create("cartpole", {}));
+  TrainerOptions o = Coarse(registry.Find("cartpole"));
+  o.learn_points = 4096;
+  o.check_points = 20000;
+  o.verify_points = 100000;
+  o.sos.max_epochs = 0;
+  o.sos.grow_from_best = true;
+  o.sos.train_prior = true;
+  o.sos.roa_objective = "soft_area";
+  o.sos.network.k = 0.0;
+  o.sos.grow_risk_level = 1.2;
+  o.sos.grow_switching_points = 256;
+  o.sos.grow_counterexample_copies = 4;
+  o.sos.grow_verify_every = 1;
+  o.sos.grow_epochs = 6;
+  o.sos.grow_gate = true;
+  int asked = 0;
+  o.accept = [&](const Model&, const GridVerificationSummary& d, Mat* refuting) {
+    ++asked;
+    EXPECT_GT(d.rho_outside_ball, 0.0);
+    refuting->resize(4, 0);
+    return true;
+  };
+  const Model start = Trainer(o).InitialModel(p);
+  const TrainResult r = Trainer(o).Train(p);
+  ASSERT_FALSE(r.history.empty());
+  EXPECT_EQ(r.history.front().phase, TrainingPhase::kGrow);
+  EXPECT_EQ(r.paper_criterion_epoch, -1);
+  ASSERT_TRUE(r.certified) << r.stop_reason;
+  EXPECT_GT(asked, 0);
+  // The check's best area is at least the start's, and the prior moved.
+  EXPECT_GE(r.history.back().best_area, r.history.front().check_area);
+  const auto& trained = static_cast<const SosClf&>(*r.model.clf);
+  const auto& initial = static_cast<const SosClf&>(*start.clf);
+  if (r.certified_epoch > 0) {
+    EXPECT_GT((trained.prior() - initial.prior()).norm(), 0.0);
+  }
+  // The surface points (and counterexamples) joined the learn set S.
+  int64_t most = 0;
+  for (const EpochRecord& e : r.history) most = std::max(most, e.train_points);
+  EXPECT_GT(most, o.learn_points);
+  // Without a prior a trainable one is refused.
+  o.sos.prior_weight = 0.0;
+  EXPECT_THROW(Trainer(o).Train(p), InputError);
 }
 
 // Minibatches: several Adam steps per epoch, loss terms averaged over the batches.

@@ -1,5 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <vector>
+
 #include "core/base/error.h"
 #include "core/clf/quadratic_clf.h"
 #include "core/math/riccati.h"
@@ -417,6 +420,37 @@ TEST(GridVerifierTest, DeterministicAndCapsCounterexamples) {
   const GridVerificationSummary capped = VerifyOnGrid(loop, 0.01, 2, 10, 5000);
   EXPECT_EQ(capped.violations, a.violations);
   EXPECT_EQ(capped.counterexamples.cols(), 10);
+}
+
+// lowest_v_counterexamples keeps the capped counterexamples of smallest V (those that set
+// rho), where the even subsample keeps points from all over the violating set.
+TEST(GridVerifierTest, LowestVCounterexamplesAreTheViolationsThatSetRho) {
+  const Problem p = Problem::Default(
+      std::make_shared<testing::BumpSystem>((Vec(2) << 0.5, 0.5).finished(), 0.2, 3.0));
+  const QuadraticClf clf(Mat::Identity(2, 2), p.s_star);
+  const LqrController zero(Mat::Zero(1, 2), p.input_bounds, p.u_star);
+  const ClosedLoop loop(p, clf, zero);
+  GridVerifierOptions o;
+  o.spacing = 0.01;
+  o.random_points = 0;
+  const GridVerificationSummary all = GridVerifier(o).Verify(loop);
+  ASSERT_GT(all.violations, 100);
+  std::vector<double> V;
+  for (long i = 0; i < all.counterexamples.cols(); ++i)
+    V.push_back(all.counterexamples.col(i).squaredNorm());
+  std::sort(V.begin(), V.end());
+  o.max_counterexamples = 10;
+  o.lowest_v_counterexamples = true;
+  const GridVerificationSummary lowest = GridVerifier(o).Verify(loop);
+  ASSERT_EQ(lowest.counterexamples.cols(), 10);
+  EXPECT_EQ(lowest.violations, all.violations);
+  EXPECT_EQ(lowest.rho, all.rho);
+  for (long i = 0; i < 10; ++i)
+    EXPECT_EQ(lowest.counterexamples.col(i).squaredNorm(), V[i]) << "counterexample " << i;
+  EXPECT_EQ(V[0], all.min_v_violation);
+  o.lowest_v_counterexamples = false;
+  const GridVerificationSummary even = GridVerifier(o).Verify(loop);
+  EXPECT_GT(even.counterexamples.col(9).squaredNorm(), V[9]);
 }
 
 TEST(GridVerifierTest, RejectsBadOptions) {

@@ -21,6 +21,9 @@ struct SosTrainerOptions {
   // first model is close to the prior (a zero layer would be a saddle: no gradient reaches it).
   double prior_weight = 0.0;
   double prior_network_scale = 0.1;
+  // Train the prior too (SosClf::MakePriorTrainable: P = L L^T, L from P's Cholesky factor),
+  // so that the quadratic part of V can tilt and widen with the network (docs/training.md).
+  bool train_prior = false;
   // The CLF controller (paper: q1 = 2, q2 = 1000), one value used for every input.
   double q1 = 2.0;
   double q2 = 1000.0;
@@ -52,6 +55,26 @@ struct SosTrainerOptions {
   // 3 rescued pendulum runs whose growth stalled on a few counterexamples but stalled as many
   // others, so the default is 1 (docs/training.md).
   double grow_risk_factor = 1.0;
+  // Where phase 1 cannot meet the paper's whole-domain criterion (cartpole: V' < 0 on all of
+  // Omega is out of the input's reach), grow_from_best starts phase 2 after max_epochs from
+  // the best checked model instead of stopping; that model stays the fallback. With
+  // grow_risk_level r > 0, phase 2's risk and clip term count only the points with
+  // V <= r v_face, v_face the last check's smallest V on the faces of Omega (no certified set
+  // reaches beyond it), so the risk no longer fights for V' < 0 where no certificate can
+  // be (docs/training.md, "Growing a certified set").
+  bool grow_from_best = false;
+  double grow_risk_level = 0.0;
+  // Phase 2 adds to each counterexample this many Gaussian neighbours, of standard deviation
+  // grow_counterexample_spread times Omega's half-widths (0: the counterexamples alone).
+  int grow_counterexample_copies = 0;
+  // Phase 2 asks TrainerOptions::accept (the solver and simulations beyond two states) about
+  // each model that would be the best so far, and learns from the states that refute it.
+  bool grow_gate = false;
+  // At each phase-2 check, up to this many of the training points the risk counts are moved
+  // onto the switching surface c = g^T grad V = 0 and trained on (train/loop/
+  // switching_points.h); 0: none.
+  int64_t grow_switching_points = 0;
+  double grow_counterexample_spread = 0.01;
   int grow_verify_every = 5;
   int grow_epochs = 300;
   int patience = 8;

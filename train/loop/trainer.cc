@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <numeric>
 #include <random>
 
@@ -9,6 +10,7 @@
 #include "core/math/riccati.h"
 #include "train/loop/counterexamples.h"
 #include "train/loop/initial_controller.h"
+#include "train/loop/switching_points.h"
 #include "train/losses/clf_loss.h"
 #include "train/optim/adam.h"
 
@@ -29,6 +31,9 @@ Model Trainer::InitialModel(const Problem& problem) const {
     const Mat P = (options_.sos.prior_weight / options_.sos.loss.eta2) * (H.transpose() * H);
     clf = SosClf(clf.phi(), clf.k(), problem.s_star, 0.5 * (P + P.transpose()));
     clf.ScaleOutputLayer(options_.sos.prior_network_scale);
+    if (options_.sos.train_prior) clf.MakePriorTrainable();
+  } else if (options_.sos.train_prior) {
+    throw InputError("option train_prior = true needs a prior (prior_weight > 0)");
   }
   return Model(problem, std::make_unique<SosClf>(std::move(clf)), std::move(controller));
 }
@@ -39,6 +44,7 @@ struct Candidate {
   double check_area;
   int epoch;
   Vec theta;
+  double boundary_minimum = 0.0;  // the check's smallest V on the faces of Omega
 };
 
 // What training pursues: the claim outside the overlooked ball when there is one (NLC-style
@@ -121,6 +127,15 @@ struct PhaseLosses {
   ClfLoss find, unshaped, grow;
 };
 
+// Phase 2's check: the loop's, but with a risk level its counterexamples are the violations
+// of smallest V, which set the certified level (an even subsample misses the few inside it).
+GridVerifierOptions GrowCheckOptions(const TrainerOptions& o, int n,
+                                     const std::atomic<bool>* cancel) {
+  GridVerifierOptions g = TrainingCheckOptions(o, n, CheckLevel::kLoop, cancel);
+  g.lowest_v_counterexamples = o.sos.grow_risk_level > 0.0;
+  return g;
+}
+
 // One run of the SOS trainer: the model, its training set, the checks and what they decided
 // so far (the candidates, the phase-1 model, the plateau), and the final choice.
 class SosTrainingRun {
@@ -132,6 +147,7 @@ class SosTrainingRun {
         loop_(model_.closed_loop()),
         n_(model_.problem.n()),
         check_(TrainingCheckOptions(o, n_, CheckLevel::kLoop, cancel)),
+        grow_check_(GrowCheckOptions(o, n_, cancel)),
         dense_(TrainingCheckOptions(o, n_, CheckLevel::kDense, cancel)),
         learn_set_(TrainingPoints(o, model_.problem.domain)),
         train_set_(learn_set_),
@@ -143,6 +159,7 @@ class SosTrainingRun {
   // The memory of the checks, before the first epoch (InputError).
   void RequireMemory() const {
     check_.RequireMemory(model_.problem.domain);
+    grow_check_.RequireMemory(model_.problem.domain);
     dense_.RequireMemory(model_.problem.domain);
   }
 
@@ -151,21 +168,33 @@ class SosTrainingRun {
   void CheckIfDue(int epoch, EpochRecord& rec) {
     const int every = growing_ ? o_.sos.grow_verify_every : o_.sos.verify_every;
     if ((growing_ ? grow_epoch_ : epoch) % every != 0) return;
-    const GridVerificationSummary summary = check_.Verify(loop_);
+    const GridVerificationSummary summary = (growing_ ? grow_check_ : check_).Verify(loop_);
     const Claim s = ClaimOf(summary);
     rec.checked = true;
     rec.check_violations = summary.violations - summary.ball_violations;
     rec.check_rho = summary.rho_outside_ball;
     rec.check_area = s.area;
-    SetCounterexamples(summary.counterexamples);
-    if (s.verified && s.area > best_check_area_ * (1.0 + o_.sos.min_improvement)) {
+    if (growing_) SetRiskLevel(summary.min_v_boundary);
+    if (growing_) SetSurfacePoints();
+    bool best = s.verified && s.area > best_check_area_ * (1.0 + o_.sos.min_improvement);
+    // grow_gate: a phase-2 model that would be the best is refuted (or not) at once, and the
+    // states that refute it join the counterexamples.
+    if (best && growing_ && o_.sos.grow_gate && !Accepted(summary)) {
+      best = false;
+      Mat both(n_, summary.counterexamples.cols() + refuting_.cols());
+      both << summary.counterexamples, refuting_;
+      SetCounterexamples(both);
+    } else {
+      SetCounterexamples(summary.counterexamples);
+    }
+    if (best) {
       best_check_area_ = s.area;
-      candidates_.push_back({s.area, epoch, clf_.parameters()});
+      candidates_.push_back({s.area, epoch, clf_.parameters(), summary.min_v_boundary});
     }
     if (!growing_ && s.domain_verified) {
       MaybeStartGrowing(s.area, epoch);
     } else if (growing_) {
-      const bool grew = s.verified && s.area > grow_best_area_ * (1.0 + o_.sos.min_improvement);
+      const bool grew = best && s.area > grow_best_area_ * (1.0 + o_.sos.min_improvement);
       if (grew) grow_best_area_ = s.area;
       stale_ = grew ? 0 : stale_ + 1;
     }
@@ -189,9 +218,11 @@ class SosTrainingRun {
     int tried = 0;
     for (auto it = candidates_.rbegin();
          it != candidates_.rend() && tried < o_.sos.dense_confirmations; ++it, ++tried) {
-      if (found_ && it->epoch == found_->epoch) break;  // the phase-1 model: tried last
+      // The phase-1 model (or phase 2's start): tried last.
+      if ((found_ && it->epoch == found_->epoch) || (start_ && it->epoch == start_->epoch)) break;
       if (TryCandidate(*it)) return;
     }
+    if (start_ && TryCandidate(*start_)) return;
     if (found_) {
       clf_.set_parameters(found_->theta);
       bool confirmed = true;
@@ -213,6 +244,19 @@ class SosTrainingRun {
     ProveUncertifiedClaim();
   }
 
+  // Phase 1 ended without the paper's criterion (max_epochs): with grow_from_best, phase 2
+  // starts from the best checked model, whose certified set it grows.
+  void MaybeGrowFromBest(int epoch) {
+    if (growing_ || !o_.sos.grow_from_best || epoch < o_.sos.max_epochs || candidates_.empty())
+      return;
+    start_ = candidates_.back();
+    theta_ = start_->theta;
+    clf_.set_parameters(theta_);
+    StartGrowing(start_->check_area);
+    SetRiskLevel(start_->boundary_minimum);
+    SetCounterexamples(last_counterexamples_);
+  }
+
   bool growing() const { return growing_; }
   int stale() const { return stale_; }
   int grow_epoch() const { return grow_epoch_; }
@@ -223,10 +267,68 @@ class SosTrainingRun {
 
  private:
   void SetCounterexamples(const Mat& cex) {
-    const Mat kept = TrainingCounterexamples(cex, model_.problem.s_star, o_.overlooked_radius,
-                                             o_.max_train_counterexamples);
-    train_set_.resize(n_, learn_set_.cols() + kept.cols());
-    train_set_ << learn_set_, kept;
+    if (o_.sos.grow_from_best && !growing_) last_counterexamples_ = cex;
+    const int copies = growing_ ? o_.sos.grow_counterexample_copies : 0;
+    Mat kept =
+        TrainingCounterexamples(growing_ ? BelowRiskLevel(cex) : cex, model_.problem.s_star,
+                                o_.overlooked_radius, o_.max_train_counterexamples / (1 + copies));
+    if (copies > 0) kept = WithNeighbours(kept, copies);
+    train_set_.resize(n_, learn_set_.cols() + kept.cols() + surface_points_.cols());
+    train_set_ << learn_set_, kept, surface_points_;
+  }
+
+  // grow_switching_points of the training points the risk counts, moved onto the switching
+  // surface c = 0 (train/loop/switching_points.h), for the training set.
+  void SetSurfacePoints() {
+    const int64_t wanted = o_.sos.grow_switching_points;
+    if (wanted <= 0) return;
+    const Mat inside = BelowRiskLevel(learn_set_);
+    const int64_t take = std::min<int64_t>(wanted, inside.cols());
+    Mat starts(n_, take);
+    for (int64_t i = 0; i < take; ++i) starts.col(i) = inside.col(i * inside.cols() / take);
+    SwitchingPointsOptions so;
+    so.threads = o_.threads;
+    surface_points_ = SwitchingSurfacePoints(loop_, starts, model_.problem.domain, so);
+  }
+
+  // Each column of `points` followed by `copies` Gaussian neighbours (standard deviation
+  // grow_counterexample_spread times Omega's half-widths, kept in Omega): an isolated
+  // counterexample weighs 1 / N in the risk, and the sliver it lies in is often thinner than
+  // the training points' spacing.
+  Mat WithNeighbours(const Mat& points, int copies) {
+    const Box& domain = model_.problem.domain;
+    const Vec sigma = o_.sos.grow_counterexample_spread * 0.5 * (domain.hi - domain.lo);
+    std::normal_distribution<double> normal;
+    Mat out(n_, points.cols() * (1 + copies));
+    for (long j = 0, k = 0; j < points.cols(); ++j) {
+      out.col(k++) = points.col(j);
+      for (int c = 0; c < copies; ++c, ++k)
+        for (int i = 0; i < n_; ++i)
+          out(i, k) = std::clamp(points(i, j) + sigma[i] * normal(rng_), domain.lo[i],
+                                 domain.hi[i]);
+    }
+    return out;
+  }
+
+  // The columns of `points` the risk counts (V <= its level): the others would only dilute
+  // the capped counterexamples with points the loss ignores.
+  Mat BelowRiskLevel(const Mat& points) const {
+    const double level = losses_.grow.risk_level();
+    if (!std::isfinite(level) || points.cols() == 0) return points;
+    constexpr int kBlock = 512;
+    auto ws = clf_.CreateWorkspace(kBlock);
+    Vec V(kBlock);
+    Mat grad_V(n_, kBlock);
+    std::vector<long> keep;
+    for (long first = 0; first < points.cols(); first += kBlock) {
+      const int count = static_cast<int>(std::min<long>(kBlock, points.cols() - first));
+      clf_.Evaluate(points.middleCols(first, count), V.head(count), grad_V.leftCols(count), *ws);
+      for (int c = 0; c < count; ++c)
+        if (V[c] <= level) keep.push_back(first + c);
+    }
+    Mat out(n_, static_cast<long>(keep.size()));
+    for (size_t i = 0; i < keep.size(); ++i) out.col(static_cast<long>(i)) = points.col(keep[i]);
+    return out;
   }
 
   // The second opinion on a dense-checked model (TrainerOptions::accept); refusals counted.
@@ -273,9 +375,21 @@ class SosTrainingRun {
     found_ = Candidate{check_area, epoch, clf_.parameters()};
     result_.paper_criterion_epoch = epoch;
     found_summary_ = d;
+    StartGrowing(check_area);
+  }
+
+  void StartGrowing(double check_area) {
     grow_best_area_ = check_area;
     growing_ = true;
     adam_ = Adam(AdamOptions{o_.sos.grow_lr}, static_cast<int>(theta_.size()));
+  }
+
+  // Phase 2's risk covers {V <= grow_risk_level v_face}, v_face the check's smallest V on the
+  // faces of Omega: the largest sublevel set the ROA objective can ask for, whatever level
+  // a violation sets (all points when grow_risk_level is 0).
+  void SetRiskLevel(double v_face) {
+    if (o_.sos.grow_risk_level > 0.0 && v_face > 0.0 && std::isfinite(v_face))
+      losses_.grow.set_risk_level(o_.sos.grow_risk_level * v_face);
   }
 
   bool TryCandidate(const Candidate& c) {
@@ -298,8 +412,8 @@ class SosTrainingRun {
   SosClf& clf_;
   const ClosedLoop loop_;
   const int n_;
-  const PhaseLosses losses_{o_, model_.problem};
-  const GridVerifier check_, dense_;
+  PhaseLosses losses_{o_, model_.problem};
+  const GridVerifier check_, grow_check_, dense_;
   const Mat learn_set_;
   Mat train_set_;
   Mat refuting_;  // states that refuted the last model `accept` turned down
@@ -313,6 +427,9 @@ class SosTrainingRun {
   // The phase-1 model that met the paper's criterion, and its dense verdict once run.
   std::optional<Candidate> found_;
   std::optional<GridVerificationSummary> found_summary_;
+  Mat surface_points_;  // phase 2's points on the switching surface (grow_switching_points)
+  Mat last_counterexamples_;  // of the last phase-1 check, for grow_from_best's start
+  std::optional<Candidate> start_;  // phase 2's start without the criterion (grow_from_best)
   double best_check_area_ = 0.0;  // over all checks: decides candidates
   double grow_best_area_ = 0.0;   // over phase 2 only: decides the plateau
   int stale_ = 0, grow_epoch_ = 0;
@@ -336,6 +453,7 @@ TrainResult Trainer::Train(const Problem& problem,
     EpochRecord rec;
     rec.epoch = epoch;
     run.CheckIfDue(epoch, rec);
+    run.MaybeGrowFromBest(epoch);
     rec.best_area = run.best_check_area();
     rec.train_points = run.train_points();
     // The phase of this epoch's step: the check above may have just started phase 2.

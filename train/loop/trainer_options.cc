@@ -316,6 +316,25 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
       Real("grow_lr", "Adam learning rate, phase 2 (ROA growth)", LYAP_FIELD(sos.grow_lr)),
       Real("grow_risk_factor", "phase 2's Lyapunov-risk weight in units of lambda1",
            LYAP_FIELD(sos.grow_risk_factor)),
+      Bool("train_prior", "train the quadratic prior P = L L^T with the network (true/false)",
+           LYAP_FIELD(sos.train_prior)),
+      Bool("grow_gate", "phase 2: refute each new best model at once and learn from it",
+           LYAP_FIELD(sos.grow_gate)),
+      Integer("grow_switching_points",
+              "phase 2: training points moved onto the switching surface c = 0 per check",
+              LYAP_FIELD(sos.grow_switching_points)),
+      Bool("grow_from_best",
+           "phase 2 from the best checked model when phase 1 ends without the criterion",
+           LYAP_FIELD(sos.grow_from_best)),
+      Real("grow_risk_level",
+           "phase 2's risk only on V <= this times the smallest V on Omega's faces (0: everywhere)",
+           LYAP_FIELD(sos.grow_risk_level)),
+      Integer("grow_counterexample_copies",
+              "phase 2: Gaussian neighbours added to each counterexample",
+              LYAP_FIELD(sos.grow_counterexample_copies)),
+      Real("grow_counterexample_spread",
+           "phase 2: their standard deviation, share of Omega's half-widths",
+           LYAP_FIELD(sos.grow_counterexample_spread)),
       Integer("grow_verify_every", "epochs between checks, phase 2",
               LYAP_FIELD(sos.grow_verify_every)),
       Integer("grow_epochs", "epoch cap of phase 2", LYAP_FIELD(sos.grow_epochs)),
@@ -424,6 +443,14 @@ void TrainerOptions::Validate() const {
   positive("max_seconds", max_seconds);
   positive("grow_risk_factor", sos.grow_risk_factor);
   non_negative("min_improvement", sos.min_improvement);
+  non_negative("grow_risk_level", sos.grow_risk_level);
+  non_negative("grow_counterexample_spread", sos.grow_counterexample_spread);
+  if (sos.grow_switching_points < 0 || sos.grow_switching_points > (int64_t(1) << 22))
+    throw InputError(StrCat("option grow_switching_points must be in [0, 2^22] (is ",
+                            sos.grow_switching_points, ")"));
+  if (sos.grow_counterexample_copies < 0 || sos.grow_counterexample_copies > 10000)
+    throw InputError(StrCat("option grow_counterexample_copies must be in [0, 10000] (is ",
+                            sos.grow_counterexample_copies, ")"));
   if (sos.verify_every < 1 || sos.grow_verify_every < 1)
     throw InputError("options verify_every and grow_verify_every must be >= 1");
   if (sos.max_epochs < 0 || sos.grow_epochs < 0 || sos.patience < 1 ||

@@ -201,9 +201,11 @@ LossTerms ClfLoss::Evaluate(const SosClf& clf, const Controller& controller, con
       for (int c = 0; c < count; ++c) {
         loop.EvaluatePointWithDynamics(S.col(c).data(), dyn.F.col(c).data(), dyn.G.col(c).data(),
                                        grad_V.col(c).data(), pt, gradient ? &partials : nullptr);
-        // Lyapunov risk.
+        // Lyapunov risk, on the points below the risk level only.
+        const bool at_risk = V[c] <= risk_level_;
         const double alpha = options_.decay_rate;
-        const double excess = std::max(pt.V_dot + alpha * V[c] + options_.margin_b, 0.0);
+        const double excess =
+            at_risk ? std::max(pt.V_dot + alpha * V[c] + options_.margin_b, 0.0) : 0.0;
         r.lyapunov += options_.lambda1 * excess * excess;
         r.above += excess > 0.0;
         const double dL_dVdot = 2.0 * options_.lambda1 * excess;
@@ -214,7 +216,7 @@ LossTerms ClfLoss::Evaluate(const SosClf& clf, const Controller& controller, con
           dL_da += dL_dVdot * (1.0 + pt.c.dot(partials.du_da));
           dL_dc += dL_dVdot * (pt.u_tilde + partials.du_dc.transpose() * pt.c);
         }
-        if (clf_controller) AddClipTerm(*clf_controller, pt, r.clip, dL_da, dL_dc, u1);
+        if (clf_controller && at_risk) AddClipTerm(*clf_controller, pt, r.clip, dL_da, dL_dc, u1);
         double dL_dV = options_.shaping ? AddShapingTerm(S.col(c).data(), V[c], r.shape) : 0.0;
         if (excess > 0.0) dL_dV += dL_dVdot * alpha;
         // Soft area: sigma(z), z = (1 - V / rho) / tau.

@@ -13,6 +13,7 @@
 // the clipped cancellation cannot remove. Near g^T grad V = 0 the paper's term has huge,
 // erratic gradients that take over Adam; the surrogate penalises only clipping that costs
 // V' (docs/training.md, the clipping term).
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -109,6 +110,12 @@ class ClfLoss {
   LossTerms Evaluate(const SosClf& clf, const Controller& controller, const Mat& points,
                      Vec* gradient) const;
 
+  // Restricts the Lyapunov risk and the clip term to the points with V <= level (the
+  // trainer's phase 2 beyond the set it certified; docs/training.md, "Growing a certified
+  // set"); +infinity (the default) counts every point, as the paper's loss.
+  void set_risk_level(double level) { risk_level_ = level; }
+  double risk_level() const { return risk_level_; }
+
  private:
   // The soft-area objective's level over the face points, with what its backward pass needs.
   struct SoftLevelPass {
@@ -132,6 +139,7 @@ class ClfLoss {
   const Problem& problem_;
   Mat H_;            // ||H (s - s*)||^2 is the shaping target
   Mat face_points_;  // f_j of the soft-area objective (empty without it)
+  double risk_level_ = std::numeric_limits<double>::infinity();
 };
 
 }  // namespace lyap

@@ -2,11 +2,13 @@
 
 #include <omp.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <optional>
+#include <utility>
 
 #include "core/base/error.h"
 #include "core/base/memory.h"
@@ -91,6 +93,7 @@ struct BlockStats {
   std::vector<double> min_v_face;
   std::vector<int64_t> argmin_face;
   std::vector<int64_t> violating;
+  std::vector<double> violating_V;  // V at each of `violating`
   bool equilibrium = false;
 
   // Counts point `idx` (not s*) with its boundary flag (CheckPoints::Fill), V, V', V at its
@@ -206,10 +209,26 @@ void BlockStats::Tally(const PassContext& ctx, int64_t idx, uint8_t boundary, do
   v_violations += bad_v;
   min_v_violation = std::min(min_v_violation, v);
   violating.push_back(idx);
+  violating_V.push_back(v);
   if (ctx.ball2 > 0.0 && r2 < ctx.ball2)
     ++ball_violations;
   else
     min_v_violation_outside = std::min(min_v_violation_outside, v);
+}
+
+// The `keep` violating points of smallest V (all when there are fewer), by V.
+template <typename PointOf>
+Mat LowestVViolations(const std::vector<BlockStats>& stats, int64_t keep, int n,
+                      const PointOf& point) {
+  std::vector<std::pair<double, int64_t>> found;
+  for (const BlockStats& st : stats)
+    for (size_t i = 0; i < st.violating.size(); ++i)
+      found.emplace_back(st.violating_V[i], st.violating[i]);
+  keep = std::min<int64_t>(keep, static_cast<int64_t>(found.size()));
+  std::partial_sort(found.begin(), found.begin() + keep, found.end());
+  Mat out(n, keep);
+  for (int64_t i = 0; i < keep; ++i) out.col(i) = point(found[i].second);
+  return out;
 }
 
 // Seconds since `start`.
@@ -455,7 +474,10 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop, GridLevelDa
       }
     return out_points;
   };
-  out.counterexamples = subsample([](const BlockStats& st) -> const auto& { return st.violating; });
+  out.counterexamples =
+      options_.lowest_v_counterexamples
+          ? LowestVViolations(stats, options_.max_counterexamples, n, point)
+          : subsample([](const BlockStats& st) -> const auto& { return st.violating; });
   out.disc_outer_radius = options_.disc_outer_radius;
   out.disc_verified =
       options_.disc_outer_radius > 0.0 && out.disc_points > 0 && out.disc_violations == 0;

@@ -36,6 +36,9 @@ struct GridVerifierOptions {
   // At most this many counterexamples are returned (an even subsample when there are more);
   // the count is always exact.
   int64_t max_counterexamples = 100000;
+  // When there are more: keep those of smallest V instead of an even subsample, i.e. the
+  // violations that set rho (a loop that grows a certified set learns from them).
+  bool lowest_v_counterexamples = false;
   // rho is taken this fraction below the smallest V on the boundary or at a violating
   // point, so that those points lie strictly outside {V <= rho}.
   double rho_relative_margin = 1e-6;
