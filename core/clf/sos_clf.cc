@@ -266,8 +266,7 @@ void SosClf::Backward(const Eigen::Ref<const Vec>& V_bar, const Eigen::Ref<const
   // V = ds^T P ds, grad V = 2 P ds: P_bar = sum V_bar ds ds^T + 2 g_bar ds^T; P = L L^T:
   // L_bar = (P_bar + P_bar^T) L, of which the lower triangle are parameters.
   const auto ds = ws.ds.leftCols(B);
-  const Mat P_bar = (ds.array().rowwise() * V_bar.transpose().array()).matrix() *
-                        ds.transpose() +
+  const Mat P_bar = (ds.array().rowwise() * V_bar.transpose().array()).matrix() * ds.transpose() +
                     2.0 * grad_V_bar * ds.transpose();
   const Mat L_bar = (P_bar + P_bar.transpose()) * prior_factor_;
   for (int i = 0, k = phi_.num_parameters(); i < n; ++i)

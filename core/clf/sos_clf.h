@@ -67,7 +67,7 @@ class SosClf final : public Clf {
     Vec sigma;                         // sum_i (s_i - s*_i), B
     Vec prior_V;                       // with a prior: its V (B) and grad V (n x B)
     Mat prior_grad_V;
-    Mat ds;                            // with a trainable prior: s - s* (n x B)
+    Mat ds;  // with a trainable prior: s - s* (n x B)
     ClfWorkspace prior_ws;
     Mat A_bar;  // adjoint of the network output stack
   };

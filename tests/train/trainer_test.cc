@@ -26,6 +26,13 @@ TrainerOptions Coarse(const SystemEntry& entry) {
   return o;
 }
 
+// Small sampled training and check sets beyond two states.
+void UseFewPoints(TrainerOptions& o) {
+  o.learn_points = 4096;
+  o.check_points = 20000;
+  o.verify_points = 100000;
+}
+
 TEST(TrainerTest, ShortTrainingEndsCertified) {
   const SystemRegistry registry = SystemRegistry::WithBuiltins();
   for (const std::string name : {"pendulum", "path_following"}) {
@@ -53,9 +60,7 @@ TEST(TrainerTest, SampledTrainingIn4DAndTheSecondOpinionGate) {
   const SystemRegistry registry = SystemRegistry::WithBuiltins();
   const Problem p = Problem::Default(registry.Create("hcw", {}));
   TrainerOptions o = Coarse(registry.Find("hcw"));
-  o.learn_points = 4096;
-  o.check_points = 20000;
-  o.verify_points = 100000;
+  UseFewPoints(o);
   o.sos.max_epochs = 40;
   o.sos.grow_epochs = 10;
   o.max_seconds = 60;
@@ -280,16 +285,15 @@ TEST(TrainerTest, SwitchingSurfacePointsHaveZeroSwitchingFunction) {
 }
 
 // grow_from_best: where phase 1 stops at max_epochs without the paper's criterion (cartpole),
-// phase 2 starts from the best checked model, with the prior trained, the risk restricted
-// and switching-surface points; its start stays the fallback, so the run is certified and no
-// worse than it; grow_gate asks the second opinion about each new best phase-2 model.
+// phase 2 starts from the best checked model, with the prior trained, the risk restricted,
+// and points drawn inside the set and on the switching surface; its start stays the
+// fallback, so the run is certified and no worse than it; grow_gate asks the second opinion
+// about each new best phase-2 model.
 TEST(TrainerTest, GrowFromBestGrowsTheBestCheckedModel) {
   const SystemRegistry registry = SystemRegistry::WithBuiltins();
   const Problem p = Problem::Default(registry.Create("cartpole", {}));
   TrainerOptions o = Coarse(registry.Find("cartpole"));
-  o.learn_points = 4096;
-  o.check_points = 20000;
-  o.verify_points = 100000;
+  UseFewPoints(o);
   o.sos.max_epochs = 0;
   o.sos.grow_from_best = true;
   o.sos.train_prior = true;
@@ -297,6 +301,7 @@ TEST(TrainerTest, GrowFromBestGrowsTheBestCheckedModel) {
   o.sos.network.k = 0.0;
   o.sos.grow_risk_level = 1.2;
   o.sos.grow_switching_points = 256;
+  o.sos.grow_set_points = 512;
   o.sos.grow_counterexample_copies = 4;
   o.sos.grow_verify_every = 1;
   o.sos.grow_epochs = 6;
@@ -322,10 +327,12 @@ TEST(TrainerTest, GrowFromBestGrowsTheBestCheckedModel) {
   if (r.certified_epoch > 0) {
     EXPECT_GT((trained.prior() - initial.prior()).norm(), 0.0);
   }
-  // The surface points (and counterexamples) joined the learn set S.
-  int64_t most = 0;
-  for (const EpochRecord& e : r.history) most = std::max(most, e.train_points);
-  EXPECT_GT(most, o.learn_points);
+  // The points drawn in the set (and the surface points, counterexamples) joined the learn
+  // set S at every phase-2 check.
+  for (const EpochRecord& e : r.history)
+    if (e.checked) {
+      EXPECT_GE(e.train_points, o.learn_points + 512) << "epoch " << e.epoch;
+    }
   // Without a prior a trainable one is refused.
   o.sos.prior_weight = 0.0;
   EXPECT_THROW(Trainer(o).Train(p), InputError);

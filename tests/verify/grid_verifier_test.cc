@@ -45,6 +45,20 @@ GridVerificationSummary VerifyUnitQuadratic(std::shared_ptr<const ControlAffineS
   return VerifyUnitQuadratic(std::move(system), o);
 }
 
+// V = |s|^2 without feedback on a 2-D system whose drift has a planted bump at `center`
+// (testing::BumpSystem): V' > 0 there.
+struct PlantedBump {
+  PlantedBump(const Vec& center, double width, double height)
+      : problem(Problem::Default(std::make_shared<testing::BumpSystem>(center, width, height))),
+        clf(Mat::Identity(2, 2), problem.s_star),
+        zero(Mat::Zero(1, 2), problem.input_bounds, problem.u_star),
+        loop(problem, clf, zero) {}
+  Problem problem;
+  QuadraticClf clf;
+  LqrController zero;
+  ClosedLoop loop;
+};
+
 TEST(GridVerifierTest, CertifiesKnownGoodQuadraticClf) {
   const Model c = testing::LinearLqrModel();
   const ClosedLoop loop = c.closed_loop();
@@ -358,11 +372,8 @@ TEST(GridVerifierTest, SampledCheckRefutesAPlantedViolationIn4D) {
 
 TEST(GridVerifierTest, FindsPlantedViolation) {
   // The bump at (0.62, 0.37) of width 0.05: V = |s|^2 increases there.
-  const Problem p = Problem::Default(
-      std::make_shared<testing::BumpSystem>((Vec(2) << 0.62, 0.37).finished(), 0.05, 3.0));
-  const QuadraticClf clf(Mat::Identity(2, 2), p.s_star);
-  const LqrController zero(Mat::Zero(1, 2), p.input_bounds, p.u_star);
-  const ClosedLoop loop(p, clf, zero);
+  const PlantedBump bump((Vec(2) << 0.62, 0.37).finished(), 0.05, 3.0);
+  const ClosedLoop& loop = bump.loop;
   const GridVerificationSummary fine = VerifyOnGrid(loop, 0.01);
   EXPECT_FALSE(fine.domain_verified);
   EXPECT_GT(fine.vdot_violations, 0);
@@ -406,11 +417,8 @@ TEST(GridVerifierTest, FindsNonPositiveV) {
 }
 
 TEST(GridVerifierTest, DeterministicAndCapsCounterexamples) {
-  const Problem p = Problem::Default(
-      std::make_shared<testing::BumpSystem>((Vec(2) << 0.5, 0.5).finished(), 0.2, 3.0));
-  const QuadraticClf clf(Mat::Identity(2, 2), p.s_star);
-  const LqrController zero(Mat::Zero(1, 2), p.input_bounds, p.u_star);
-  const ClosedLoop loop(p, clf, zero);
+  const PlantedBump bump((Vec(2) << 0.5, 0.5).finished(), 0.2, 3.0);
+  const ClosedLoop& loop = bump.loop;
   const GridVerificationSummary a = VerifyOnGrid(loop, 0.01, 1, 100000, 5000),
                                 b = VerifyOnGrid(loop, 0.01, 2, 100000, 5000);
   EXPECT_EQ(a.violations, b.violations);
@@ -425,11 +433,8 @@ TEST(GridVerifierTest, DeterministicAndCapsCounterexamples) {
 // lowest_v_counterexamples keeps the capped counterexamples of smallest V (those that set
 // rho), where the even subsample keeps points from all over the violating set.
 TEST(GridVerifierTest, LowestVCounterexamplesAreTheViolationsThatSetRho) {
-  const Problem p = Problem::Default(
-      std::make_shared<testing::BumpSystem>((Vec(2) << 0.5, 0.5).finished(), 0.2, 3.0));
-  const QuadraticClf clf(Mat::Identity(2, 2), p.s_star);
-  const LqrController zero(Mat::Zero(1, 2), p.input_bounds, p.u_star);
-  const ClosedLoop loop(p, clf, zero);
+  const PlantedBump bump((Vec(2) << 0.5, 0.5).finished(), 0.2, 3.0);
+  const ClosedLoop& loop = bump.loop;
   GridVerifierOptions o;
   o.spacing = 0.01;
   o.random_points = 0;

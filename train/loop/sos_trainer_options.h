@@ -74,6 +74,10 @@ struct SosTrainerOptions {
   // onto the switching surface c = g^T grad V = 0 and trained on (train/loop/
   // switching_points.h); 0: none.
   int64_t grow_switching_points = 0;
+  // At each phase-2 check with a risk level, up to this many points uniform in {V <= that
+  // level} (from 16 times as many draws in its estimated bounding box) join the training set
+  // and seed the switching points; 0: none.
+  int64_t grow_set_points = 0;
   double grow_counterexample_spread = 0.01;
   int grow_verify_every = 5;
   int grow_epochs = 300;

@@ -10,9 +10,9 @@
 namespace lyap {
 
 struct SwitchingPointsOptions {
-  int newton_steps = 6;      // Gauss-Newton steps s <- s - J^T (J J^T)^-1 c from each start
-  double tolerance = 1e-9;   // accepted when max |c_i| <= tolerance (1 + max |grad V_j|)
-  int threads = 0;           // OpenMP threads, 0 = all
+  int newton_steps = 6;     // Gauss-Newton steps s <- s - J^T (J J^T)^-1 c from each start
+  double tolerance = 1e-9;  // accepted when max |c_i| <= tolerance (1 + max |grad V_j|)
+  int threads = 0;          // OpenMP threads, 0 = all
 };
 
 // The converged points (n x k, k <= starts.cols()) reached from the columns of `starts`,

@@ -13,6 +13,7 @@
 #include "train/loop/switching_points.h"
 #include "train/losses/clf_loss.h"
 #include "train/optim/adam.h"
+#include "verify/grid/initial_states.h"
 
 namespace lyap {
 
@@ -175,11 +176,12 @@ class SosTrainingRun {
     rec.check_rho = summary.rho_outside_ball;
     rec.check_area = s.area;
     if (growing_) SetRiskLevel(summary.min_v_boundary);
-    if (growing_) SetSurfacePoints();
+    if (growing_) SetPhaseTwoPoints();
     bool best = s.verified && s.area > best_check_area_ * (1.0 + o_.sos.min_improvement);
     // grow_gate: a phase-2 model that would be the best is refuted (or not) at once, and the
     // states that refute it join the counterexamples.
-    if (best && growing_ && o_.sos.grow_gate && !Accepted(summary)) {
+    const bool refuted = best && growing_ && o_.sos.grow_gate && !Accepted(summary);
+    if (refuted) {
       best = false;
       Mat both(n_, summary.counterexamples.cols() + refuting_.cols());
       both << summary.counterexamples, refuting_;
@@ -194,7 +196,8 @@ class SosTrainingRun {
     if (!growing_ && s.domain_verified) {
       MaybeStartGrowing(s.area, epoch);
     } else if (growing_) {
-      const bool grew = best && s.area > grow_best_area_ * (1.0 + o_.sos.min_improvement);
+      const bool grew =
+          s.verified && !refuted && s.area > grow_best_area_ * (1.0 + o_.sos.min_improvement);
       if (grew) grow_best_area_ = s.area;
       stale_ = grew ? 0 : stale_ + 1;
     }
@@ -254,6 +257,7 @@ class SosTrainingRun {
     clf_.set_parameters(theta_);
     StartGrowing(start_->check_area);
     SetRiskLevel(start_->boundary_minimum);
+    SetPhaseTwoPoints();
     SetCounterexamples(last_counterexamples_);
   }
 
@@ -273,16 +277,29 @@ class SosTrainingRun {
         TrainingCounterexamples(growing_ ? BelowRiskLevel(cex) : cex, model_.problem.s_star,
                                 o_.overlooked_radius, o_.max_train_counterexamples / (1 + copies));
     if (copies > 0) kept = WithNeighbours(kept, copies);
-    train_set_.resize(n_, learn_set_.cols() + kept.cols() + surface_points_.cols());
-    train_set_ << learn_set_, kept, surface_points_;
+    train_set_.resize(
+        n_, learn_set_.cols() + kept.cols() + set_points_.cols() + surface_points_.cols());
+    train_set_ << learn_set_, kept, set_points_, surface_points_;
   }
 
-  // grow_switching_points of the training points the risk counts, moved onto the switching
-  // surface c = 0 (train/loop/switching_points.h), for the training set.
-  void SetSurfacePoints() {
+  // Phase 2's extra training points: grow_set_points uniform in {V <= risk level} (a small set
+  // in a large box holds few of the learn set's points), and grow_switching_points of the
+  // points the risk counts moved onto the switching surface c = 0 (train/loop/
+  // switching_points.h).
+  void SetPhaseTwoPoints() {
+    const double level = losses_.grow.risk_level();
+    if (o_.sos.grow_set_points > 0 && std::isfinite(level)) {
+      // Uniform draws in the set's estimated bounding box, those inside kept: a bounded cost
+      // (16 draws a point) however small the set is.
+      const Box box =
+          SublevelBoundingBox(clf_, model_.problem.domain, level, model_.problem.s_star, rng_());
+      const int64_t wanted_inside = o_.sos.grow_set_points;
+      set_points_ = BelowRiskLevel(SampleBox(box, static_cast<int>(16 * wanted_inside), rng_()));
+      if (set_points_.cols() > wanted_inside) set_points_.conservativeResize(n_, wanted_inside);
+    }
     const int64_t wanted = o_.sos.grow_switching_points;
     if (wanted <= 0) return;
-    const Mat inside = BelowRiskLevel(learn_set_);
+    const Mat inside = set_points_.cols() > 0 ? set_points_ : BelowRiskLevel(learn_set_);
     const int64_t take = std::min<int64_t>(wanted, inside.cols());
     Mat starts(n_, take);
     for (int64_t i = 0; i < take; ++i) starts.col(i) = inside.col(i * inside.cols() / take);
@@ -304,8 +321,8 @@ class SosTrainingRun {
       out.col(k++) = points.col(j);
       for (int c = 0; c < copies; ++c, ++k)
         for (int i = 0; i < n_; ++i)
-          out(i, k) = std::clamp(points(i, j) + sigma[i] * normal(rng_), domain.lo[i],
-                                 domain.hi[i]);
+          out(i, k) =
+              std::clamp(points(i, j) + sigma[i] * normal(rng_), domain.lo[i], domain.hi[i]);
     }
     return out;
   }
@@ -427,11 +444,12 @@ class SosTrainingRun {
   // The phase-1 model that met the paper's criterion, and its dense verdict once run.
   std::optional<Candidate> found_;
   std::optional<GridVerificationSummary> found_summary_;
-  Mat surface_points_;  // phase 2's points on the switching surface (grow_switching_points)
+  Mat set_points_;            // phase 2's points in {V <= risk level} (grow_set_points)
+  Mat surface_points_;        // phase 2's points on the switching surface (grow_switching_points)
   Mat last_counterexamples_;  // of the last phase-1 check, for grow_from_best's start
   std::optional<Candidate> start_;  // phase 2's start without the criterion (grow_from_best)
-  double best_check_area_ = 0.0;  // over all checks: decides candidates
-  double grow_best_area_ = 0.0;   // over phase 2 only: decides the plateau
+  double best_check_area_ = 0.0;    // over all checks: decides candidates
+  double grow_best_area_ = 0.0;     // over phase 2 only: decides the plateau
   int stale_ = 0, grow_epoch_ = 0;
   bool growing_ = false;
 };

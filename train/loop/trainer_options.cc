@@ -323,6 +323,8 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
       Integer("grow_switching_points",
               "phase 2: training points moved onto the switching surface c = 0 per check",
               LYAP_FIELD(sos.grow_switching_points)),
+      Integer("grow_set_points", "phase 2: training points drawn in {V <= risk level} per check",
+              LYAP_FIELD(sos.grow_set_points)),
       Bool("grow_from_best",
            "phase 2 from the best checked model when phase 1 ends without the criterion",
            LYAP_FIELD(sos.grow_from_best)),
@@ -445,9 +447,12 @@ void TrainerOptions::Validate() const {
   non_negative("min_improvement", sos.min_improvement);
   non_negative("grow_risk_level", sos.grow_risk_level);
   non_negative("grow_counterexample_spread", sos.grow_counterexample_spread);
-  if (sos.grow_switching_points < 0 || sos.grow_switching_points > (int64_t(1) << 22))
-    throw InputError(StrCat("option grow_switching_points must be in [0, 2^22] (is ",
-                            sos.grow_switching_points, ")"));
+  if (sos.grow_switching_points < 0 || sos.grow_switching_points > (int64_t(1) << 22) ||
+      sos.grow_set_points < 0 || sos.grow_set_points > (int64_t(1) << 22))
+    throw InputError(
+        StrCat("options grow_switching_points and grow_set_points must be in "
+               "[0, 2^22] (are ",
+               sos.grow_switching_points, ", ", sos.grow_set_points, ")"));
   if (sos.grow_counterexample_copies < 0 || sos.grow_counterexample_copies > 10000)
     throw InputError(StrCat("option grow_counterexample_copies must be in [0, 10000] (is ",
                             sos.grow_counterexample_copies, ")"));
