@@ -93,7 +93,7 @@ struct BlockStats {
   std::vector<double> min_v_face;
   std::vector<int64_t> argmin_face;
   std::vector<int64_t> violating;
-  std::vector<double> violating_V;  // V at each of `violating`
+  std::vector<double> violating_V;  // V at each of `violating` (lowest_v_counterexamples only)
   bool equilibrium = false;
 
   // Counts point `idx` (not s*) with its boundary flag (CheckPoints::Fill), V, V', V at its
@@ -209,7 +209,7 @@ void BlockStats::Tally(const PassContext& ctx, int64_t idx, uint8_t boundary, do
   v_violations += bad_v;
   min_v_violation = std::min(min_v_violation, v);
   violating.push_back(idx);
-  violating_V.push_back(v);
+  if (ctx.options.lowest_v_counterexamples) violating_V.push_back(v);
   if (ctx.ball2 > 0.0 && r2 < ctx.ball2)
     ++ball_violations;
   else
