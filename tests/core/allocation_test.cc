@@ -17,6 +17,7 @@
 #include "core/systems/learned_system.h"
 #include "core/systems/system_registry.h"
 #include "tests/test_utilities.h"
+#include "train/loop/switching_points.h"
 #include "train/losses/clf_loss.h"
 
 namespace {
@@ -118,6 +119,27 @@ TEST(AllocationTest, LearnedDynamicsBlockAllocatesPerCallNotPerPoint) {
       EXPECT_EQ(learned, 0);
     }
   }
+}
+
+// The projection onto the switching surface (two inputs, hcw, with a prior): each call
+// allocates its result and bookkeeping, the same for 20 starts as for 200, nothing per
+// point or Gauss-Newton step.
+TEST(AllocationTest, SwitchingSurfacePointsAllocateNothingPerPoint) {
+  const Case k = testing::MakeSosClfCase("hcw", 5, {16, 16}, 8, /*q1=*/0.5);
+  const int n = k.problem.n();
+  const SosClf with_prior(k.clf.phi(), k.clf.k(), k.problem.s_star,
+                          Mat::Identity(n, n) + Mat::Constant(n, n, 0.25));
+  const ClosedLoop loop(k.problem, with_prior, k.controller);
+  const Mat S = Points(k.problem.domain, 200);
+  SwitchingPointsOptions o;
+  o.threads = 1;
+  const Mat warm = SwitchingSurfacePoints(loop, S, k.problem.domain, o);
+  ASSERT_GT(warm.cols(), 10);
+  const Mat few = S.leftCols(20);
+  const long per_call =
+      Allocations([&] { SwitchingSurfacePoints(loop, few, k.problem.domain, o); });
+  EXPECT_EQ(Allocations([&] { SwitchingSurfacePoints(loop, S, k.problem.domain, o); }), per_call);
+  EXPECT_LE(per_call, 8);
 }
 
 // The SOS CLF with a quadratic prior (hcw's default V): the prior's product P ds adds nothing

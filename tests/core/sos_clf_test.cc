@@ -166,6 +166,24 @@ TEST(SosClfTest, QuadraticPriorAddsItsFormAndGradient) {
   }
 }
 
+// sum V_bar V + sum grad_V_bar . grad V over the columns of S, and with `gradient` its
+// gradient in c's parameters by the reverse pass (Backward, then BackwardThroughPhiStar).
+double BlockObjective(const SosClf& c, const Mat& S, const Vec& V_bar, const Mat& grad_V_bar,
+                      BlockPrecision precision, Vec* gradient) {
+  const int n = static_cast<int>(S.rows()), B = static_cast<int>(S.cols());
+  auto ws = c.CreateWorkspace(B, precision);
+  Vec V(B);
+  Mat G(n, B);
+  c.Evaluate(S, V, G, *ws);
+  if (gradient) {
+    Vec star = Vec::Zero(c.phi().output_dim());
+    gradient->setZero(c.num_parameters());
+    c.Backward(V_bar, grad_V_bar, *ws, *gradient, star);
+    c.BackwardThroughPhiStar(star, *gradient);
+  }
+  return V_bar.dot(V) + (grad_V_bar.array() * G.array()).sum();
+}
+
 // The training gradient is unchanged by the fixed prior (it has no parameters), and the float
 // pass agrees with double with a prior too.
 TEST(SosClfTest, QuadraticPriorKeepsTheParameterGradient) {
@@ -179,12 +197,8 @@ TEST(SosClfTest, QuadraticPriorKeepsTheParameterGradient) {
   const Vec V_bar = Vec::LinSpaced(B, -1.0, 1.0);
   const Mat grad_V_bar = Mat::Random(n, B);
   auto gradient = [&](const SosClf& c, BlockPrecision precision) {
-    auto ws = c.CreateWorkspace(B, precision);
-    Vec V(B), g = Vec::Zero(c.num_parameters()), star = Vec::Zero(c.phi().output_dim());
-    Mat G(n, B);
-    c.Evaluate(S, V, G, *ws);
-    c.Backward(V_bar, grad_V_bar, *ws, g, star);
-    c.BackwardThroughPhiStar(star, g);
+    Vec g;
+    BlockObjective(c, S, V_bar, grad_V_bar, precision, &g);
     return g;
   };
   const Vec with = gradient(clf, BlockPrecision::kDouble);
@@ -219,17 +233,7 @@ TEST(SosClfTest, TrainablePriorGradientMatchesFiniteDifferences) {
   const Vec V_bar = Vec::LinSpaced(B, -1.0, 1.0);
   const Mat grad_V_bar = Mat::Random(n, B);
   auto objective = [&](const SosClf& c, Vec* gradient) {
-    auto ws = c.CreateWorkspace(B, BlockPrecision::kDouble);
-    Vec V(B);
-    Mat G(n, B);
-    c.Evaluate(S, V, G, *ws);
-    if (gradient) {
-      Vec star = Vec::Zero(c.phi().output_dim());
-      gradient->setZero(c.num_parameters());
-      c.Backward(V_bar, grad_V_bar, *ws, *gradient, star);
-      c.BackwardThroughPhiStar(star, *gradient);
-    }
-    return V_bar.dot(V) + (grad_V_bar.array() * G.array()).sum();
+    return BlockObjective(c, S, V_bar, grad_V_bar, BlockPrecision::kDouble, gradient);
   };
   Vec gradient;
   objective(clf, &gradient);

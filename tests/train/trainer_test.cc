@@ -287,8 +287,8 @@ TEST(TrainerTest, SwitchingSurfacePointsHaveZeroSwitchingFunction) {
 // grow_from_best: where phase 1 stops at max_epochs without the paper's criterion (cartpole),
 // phase 2 starts from the best checked model, with the prior trained, the risk restricted,
 // and points drawn inside the set and on the switching surface; its start stays the
-// fallback, so the run is certified and no worse than it; grow_gate asks the second opinion
-// about each new best phase-2 model.
+// fallback, so the run is certified; grow_gate's refusals keep refused models from becoming
+// candidates.
 TEST(TrainerTest, GrowFromBestGrowsTheBestCheckedModel) {
   const SystemRegistry registry = SystemRegistry::WithBuiltins();
   const Problem p = Problem::Default(registry.Create("cartpole", {}));
@@ -304,11 +304,12 @@ TEST(TrainerTest, GrowFromBestGrowsTheBestCheckedModel) {
   o.sos.grow_set_points = 512;
   o.sos.grow_counterexample_copies = 4;
   o.sos.grow_verify_every = 1;
-  o.sos.grow_epochs = 6;
+  o.sos.grow_epochs = 20;
+  o.sos.patience = 20;
+  o.sos.grow_lr = 3e-3;
+  o.sos.grow_risk_factor = 1000.0;
   o.sos.grow_gate = true;
-  int asked = 0;
   o.accept = [&](const Model&, const GridVerificationSummary& d, Mat* refuting) {
-    ++asked;
     EXPECT_GT(d.rho_outside_ball, 0.0);
     refuting->resize(4, 0);
     return true;
@@ -319,14 +320,31 @@ TEST(TrainerTest, GrowFromBestGrowsTheBestCheckedModel) {
   EXPECT_EQ(r.history.front().phase, TrainingPhase::kGrow);
   EXPECT_EQ(r.paper_criterion_epoch, -1);
   ASSERT_TRUE(r.certified) << r.stop_reason;
-  EXPECT_GT(asked, 0);
-  // The check's best area is at least the start's, and the prior moved.
-  EXPECT_GE(r.history.back().best_area, r.history.front().check_area);
+  // The returned model is the start itself (its exact parameters) or a grown one whose prior
+  // moved.
   const auto& trained = static_cast<const SosClf&>(*r.model.clf);
   const auto& initial = static_cast<const SosClf&>(*start.clf);
-  if (r.certified_epoch > 0) {
+  if (r.certified_epoch == 0) {
+    EXPECT_EQ((trained.parameters() - initial.parameters()).norm(), 0.0);
+  } else {
     EXPECT_GT((trained.prior() - initial.prior()).norm(), 0.0);
   }
+  // Phase 2 found better checked models (so the gate was asked about them) ...
+  const double start_area = r.history.front().best_area;
+  ASSERT_GT(r.history.back().best_area, start_area);
+  // ... and a gate that refuses every model keeps them all from becoming candidates: the best
+  // stays the start's and nothing is certified (the start is refused at the end too).
+  int refusals = 0;
+  o.accept = [&](const Model&, const GridVerificationSummary&, Mat* refuting) {
+    ++refusals;
+    refuting->resize(4, 0);
+    return false;
+  };
+  const TrainResult refused = Trainer(o).Train(p);
+  for (const EpochRecord& e : refused.history) EXPECT_EQ(e.best_area, start_area) << e.epoch;
+  EXPECT_FALSE(refused.certified);
+  EXPECT_GE(refusals, 2);  // at least one in the loop, and the start's at the end
+  EXPECT_EQ(refused.refuted_models, refusals);
   // The points drawn in the set (and the surface points, counterexamples) joined the learn
   // set S at every phase-2 check.
   for (const EpochRecord& e : r.history)

@@ -15,24 +15,30 @@ Mat SwitchingSurfacePoints(const ClosedLoop& loop, const Mat& starts, const Box&
   const long count = starts.cols();
   std::vector<char> converged(count, 0);
   Mat points = starts;
+  // Stack-sized buffers: no heap allocation per point or step.
+  using Jacobian = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxInputDim,
+                                 kMaxStateDim>;  // m x n
 #pragma omp parallel num_threads(ResolveThreads(options.threads))
   {
-    Vec c(m), grad_V(n);
-    Mat J(m, n);
+    InputBuffer c(m);
+    StateBuffer grad_V(n);
+    Jacobian J(m, n);
 #pragma omp for schedule(dynamic, 64)
     for (long p = 0; p < count; ++p) {
       auto s = points.col(p);
       for (int step = 0; step <= options.newton_steps; ++step) {
         loop.SwitchingFunction(s.data(), c.data(), J.data(), grad_V.data());
         if (c.cwiseAbs().maxCoeff() <= options.tolerance * (1.0 + grad_V.cwiseAbs().maxCoeff())) {
-          converged[p] = domain.Contains(Vec(s));
+          converged[p] =
+              (s.array() >= domain.lo.array()).all() && (s.array() <= domain.hi.array()).all();
           break;
         }
         if (step == options.newton_steps) break;
-        const Eigen::LDLT<Mat> normal(J * J.transpose());
+        const Eigen::LDLT<InputSquareBuffer> normal(InputSquareBuffer(J * J.transpose()));
         if (normal.info() != Eigen::Success || !(normal.vectorD().cwiseAbs().minCoeff() > 0.0))
           break;
-        s -= J.transpose() * normal.solve(c);
+        const InputBuffer multiplier = normal.solve(c);
+        s -= J.transpose() * multiplier;
         if (!s.allFinite()) break;
       }
     }

@@ -331,21 +331,7 @@ class SosTrainingRun {
   // the capped counterexamples with points the loss ignores.
   Mat BelowRiskLevel(const Mat& points) const {
     const double level = losses_.grow.risk_level();
-    if (!std::isfinite(level) || points.cols() == 0) return points;
-    constexpr int kBlock = 512;
-    auto ws = clf_.CreateWorkspace(kBlock);
-    Vec V(kBlock);
-    Mat grad_V(n_, kBlock);
-    std::vector<long> keep;
-    for (long first = 0; first < points.cols(); first += kBlock) {
-      const int count = static_cast<int>(std::min<long>(kBlock, points.cols() - first));
-      clf_.Evaluate(points.middleCols(first, count), V.head(count), grad_V.leftCols(count), *ws);
-      for (int c = 0; c < count; ++c)
-        if (V[c] <= level) keep.push_back(first + c);
-    }
-    Mat out(n_, static_cast<long>(keep.size()));
-    for (size_t i = 0; i < keep.size(); ++i) out.col(static_cast<long>(i)) = points.col(keep[i]);
-    return out;
+    return std::isfinite(level) ? PointsInSublevelSet(clf_, points, level) : points;
   }
 
   // The second opinion on a dense-checked model (TrainerOptions::accept); refusals counted.

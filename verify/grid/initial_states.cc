@@ -1,6 +1,8 @@
 #include "verify/grid/initial_states.h"
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "core/base/error.h"
 #include "core/math/random_points.h"
@@ -40,6 +42,24 @@ void DrawInside(const Clf& clf, const Box& from, double rho, uint64_t seed, int6
 }
 
 }  // namespace
+
+Mat PointsInSublevelSet(const Clf& clf, const Mat& points, double rho) {
+  constexpr int kBlock = 1024;
+  const int n = static_cast<int>(points.rows());
+  auto ws = clf.CreateWorkspace(kBlock);
+  Mat grad(n, kBlock);
+  Vec V(kBlock);
+  std::vector<long> keep;
+  for (long first = 0; first < points.cols(); first += kBlock) {
+    const int count = static_cast<int>(std::min<long>(kBlock, points.cols() - first));
+    clf.Evaluate(points.middleCols(first, count), V.head(count), grad.leftCols(count), *ws);
+    for (int c = 0; c < count; ++c)
+      if (V[c] <= rho) keep.push_back(first + c);
+  }
+  Mat out(n, static_cast<long>(keep.size()));
+  for (size_t i = 0; i < keep.size(); ++i) out.col(static_cast<long>(i)) = points.col(keep[i]);
+  return out;
+}
 
 Box SublevelBoundingBox(const Clf& clf, const Box& box, double rho, const Vec& center,
                         uint64_t seed, int samples) {

@@ -12,6 +12,9 @@ namespace lyap {
 // `count` points uniform in `box` (columns of an n x count matrix).
 Mat SampleBox(const Box& box, int count, uint64_t seed);
 
+// The columns of `points` with V <= rho, in order (V evaluated in blocks).
+Mat PointsInSublevelSet(const Clf& clf, const Mat& points, double rho);
+
 // An estimate of the bounding box of {s in box : V(s) <= rho} about `center` (s*), from
 // `samples` uniform points a round: while fewer than 64 fall inside, the search box halves
 // about center; while the points inside come within two sample spacings of a side of the
@@ -21,13 +24,12 @@ Mat SampleBox(const Box& box, int count, uint64_t seed);
 Box SublevelBoundingBox(const Clf& clf, const Box& box, double rho, const Vec& center,
                         uint64_t seed, int samples = 1 << 14);
 
-// `count` points uniform in {s in box : V(s) <= rho}; `center` (s*) lies in the set. Throws InputError if rho is not
-// positive and finite, or if fewer than `count` are found in `max_draws` draws. The draws are
-// uniform in `box` while that finds the set often enough (1 in 1000), else uniform in its
-// estimated bounding box (SublevelBoundingBox), so a set that is a tiny part of a
+// `count` points uniform in {s in box : V(s) <= rho}; `center` (s*) lies in the set. Throws
+// InputError if rho is not positive and finite, or if fewer than `count` are found in `max_draws`
+// draws. The draws are uniform in `box` while that finds the set often enough (1 in 1000), else
+// uniform in its estimated bounding box (SublevelBoundingBox), so a set that is a tiny part of a
 // high-dimensional box is still sampled quickly.
 Mat SampleSublevelSet(const Clf& clf, const Box& box, const Vec& center, double rho, int count,
-                      uint64_t seed,
-                      int64_t max_draws = 100'000'000);
+                      uint64_t seed, int64_t max_draws = 100'000'000);
 
 }  // namespace lyap
