@@ -164,6 +164,33 @@ void ClosedLoop::EvaluateSurface(const double* s, SurfaceTerms& out) const {
   out.u_minus.setConstant(1, problem_.u_star[0] + u_minus);
 }
 
+void ClosedLoop::EvaluateSwitchingSet(const double* s, SwitchingSetTerms& out) const {
+  const int n = problem_.n(), m = problem_.m();
+  ADTerms t;
+  EvaluateAD(s, t);
+  out.a = t.a.value();
+  out.V = t.V.value();
+  out.c.resize(m);
+  out.drift_rate.setZero(m);
+  out.grad_V.resize(n);
+  out.f_tilde.resize(n);
+  out.g.resize(n, m);
+  out.rate_matrix.setZero(m, m);
+  for (int j = 0; j < n; ++j) {
+    out.grad_V[j] = t.grad_V[j].value();
+    out.f_tilde[j] = t.f[j].value();
+    for (int k = 0; k < m; ++k) out.g(j, k) = t.g[j + k * n].value();
+  }
+  for (int k = 0; k < m; ++k) {
+    out.c[k] = t.c[k].value();
+    for (int j = 0; j < n; ++j) {
+      const double dc = Derivative(t.c[k], j);
+      out.drift_rate[k] += dc * out.f_tilde[j];
+      for (int l = 0; l < m; ++l) out.rate_matrix(k, l) += dc * out.g(j, l);
+    }
+  }
+}
+
 namespace {
 
 // f_tilde = f + g u*, a = grad V . f_tilde and c = g^T grad V, in Interval or IntervalJet.

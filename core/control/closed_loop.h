@@ -77,6 +77,18 @@ class ClosedLoop {
   };
   void EvaluateSurface(const double* s, SurfaceTerms& out) const;
 
+  // At a point, for the simulator's sliding on the set c = 0 of several inputs: V, grad V,
+  // f_tilde, g, a, c and c's rates, c' = drift_rate + rate_matrix u_tilde with drift_rate =
+  // (dc/ds) f_tilde (m) and rate_matrix = (dc/ds) g (m x m), dc/ds exact by forward mode.
+  struct SwitchingSetTerms {
+    double a = 0.0, V = 0.0;
+    InputBuffer c, drift_rate;
+    StateBuffer grad_V, f_tilde;
+    InputMatrixBuffer g;
+    InputSquareBuffer rate_matrix;
+  };
+  void EvaluateSwitchingSet(const double* s, SwitchingSetTerms& out) const;
+
   // Enclosures over a box (n intervals) of V, grad V, f_tilde = f + g u*, g, a = grad V .
   // f_tilde and c = g^T grad V: the smooth quantities the sound verifier bounds before it
   // applies the controller's structure. The natural interval extension, outward

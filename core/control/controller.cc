@@ -108,6 +108,21 @@ void ClfBoundedController::ComputeOnSideAD(const ADScalar*, const ADScalar& a, c
   Law(a, c, u_tilde, side);
 }
 
+void ClfBoundedController::SwitchingSetLimit(double a, const double* direction,
+                                             double* u_tilde) const {
+  for (int i = 0; i < input_dim(); ++i) {
+    const double push = -a * direction[i];  // the sign of u1_i along the direction
+    u_tilde[i] = push > 0.0 ? u1_hi_[i] : push < 0.0 ? u1_lo_[i] : 0.0;
+  }
+}
+
+void ClfBoundedController::SwitchingSetBox(double* lo, double* hi) const {
+  for (int i = 0; i < input_dim(); ++i) {
+    lo[i] = u1_lo_[i];
+    hi[i] = u1_hi_[i];
+  }
+}
+
 void ClfBoundedController::ComputeAD(const ADScalar*, const ADScalar& a, const ADScalar* c,
                                      ADScalar* u_tilde) const {
   Law(a, c, u_tilde);

@@ -62,6 +62,18 @@ class Controller {
                                int /*side*/, ADScalar* u_tilde) const {
     ComputeAD(ds, a, c, u_tilde);
   }
+
+  // Several inputs: a law that is continuous except on the set c = 0 (codimension m), where
+  // its limit depends on the direction c comes from, lets a trajectory slide on that set; the
+  // simulator finds such sliding with the equivalent control (verify/simulate/simulator.h).
+  // True only for such laws.
+  virtual bool HasSwitchingSet() const { return false; }
+  // The limit of u_tilde as c = r d -> 0 (r -> 0+) with a fixed, and the box of u_tilde those
+  // limits span: the convex set Filippov's definition allows on c = 0. Only called when
+  // HasSwitchingSet().
+  virtual void SwitchingSetLimit(double /*a*/, const double* /*direction*/,
+                                 double* /*u_tilde*/) const {}
+  virtual void SwitchingSetBox(double* /*lo*/, double* /*hi*/) const {}
 };
 
 struct ClfControllerOptions {
@@ -105,6 +117,12 @@ class ClfBoundedController final : public Controller {
                      double* u_tilde) const override;
   void ComputeOnSideAD(const ADScalar* ds, const ADScalar& a, const ADScalar* c, int side,
                        ADScalar* u_tilde) const override;
+  // Several inputs: u1 = -a c/(|c|^2 + eps) has the size |a| / |c| as c -> 0, so each
+  // component i with a d_i != 0 saturates at a bound of the cancellation range, and the
+  // damping term vanishes: the limits span [u1_lo, u1_hi].
+  bool HasSwitchingSet() const override { return input_dim() >= 2; }
+  void SwitchingSetLimit(double a, const double* direction, double* u_tilde) const override;
+  void SwitchingSetBox(double* lo, double* hi) const override;
   const Vec& q1() const { return q1_; }
   const Vec& q2() const { return q2_; }
   double epsilon() const { return epsilon_; }

@@ -317,6 +317,46 @@ TEST(ClfBoundedControllerTest, TwoInputPartialsMatchFiniteDifferences) {
   }
 }
 
+// Two inputs: along c = r d with r small but >> sqrt(eps), the cancellation term is the
+// limit the simulator slides with (SwitchingSetLimit), and the limits lie in its box.
+TEST(ClfBoundedControllerTest, SwitchingSetLimitIsTheLawNearCEqualsZero) {
+  const TwoInputs k;
+  const ClfBoundedController u(k.options, k.bounds, k.u_star);
+  ASSERT_TRUE(u.HasSwitchingSet());
+  double lo[2], hi[2];
+  u.SwitchingSetBox(lo, hi);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> U(0.1, 1.0);
+  int upper = 0, lower = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    const double a = U(rng) * (trial % 2 ? 1 : -1);
+    const double d[2] = {U(rng) * (trial % 3 ? 1 : -1), U(rng) * (trial % 5 ? -1 : 1)};
+    const double r = 1e-5, c[2] = {r * d[0], r * d[1]};
+    double ut[2], limit[2];
+    u.Compute(nullptr, a, c, ut, nullptr);
+    u.SwitchingSetLimit(a, d, limit);
+    for (int i = 0; i < 2; ++i) {
+      const double u1 = ut[i] + k.options.q1[i] * std::tanh(k.options.q2[i] * c[i]);
+      EXPECT_NEAR(u1, limit[i], 1e-12) << a << " " << d[0] << " " << d[1];
+      EXPECT_TRUE(limit[i] == lo[i] || limit[i] == hi[i]);
+      upper += limit[i] == hi[i];
+      lower += limit[i] == lo[i];
+    }
+  }
+  EXPECT_GT(upper, 50);
+  EXPECT_GT(lower, 50);
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_DOUBLE_EQ(lo[i], k.bounds.lo[i] - k.u_star[i] + k.options.q1[i]);
+    EXPECT_DOUBLE_EQ(hi[i], k.bounds.hi[i] - k.u_star[i] - k.options.q1[i]);
+  }
+  // One input has a switching surface with sides instead.
+  const ClfBoundedController one(
+      ClfControllerOptions{Vec::Constant(1, 1.0), Vec::Constant(1, 10.0)},
+      Box(Vec::Constant(1, -5.0), Vec::Constant(1, 5.0)), Vec::Zero(1));
+  EXPECT_FALSE(one.HasSwitchingSet());
+  EXPECT_TRUE(one.HasSwitchingSurface());
+}
+
 // A 4-state, 2-input closed loop (two double integrators, coupled in the inputs): with the
 // SOS CLF, V' of the closed loop is the derivative of V along s' = f + g u (central
 // differences), and s* stays an equilibrium of the implemented loop.
@@ -361,6 +401,29 @@ TEST(ClosedLoopTest, FourStatesTwoInputs) {
   EXPECT_EQ(at_star.u_tilde[0], 0.0);
   EXPECT_EQ(at_star.u_tilde[1], 0.0);
   EXPECT_EQ((at_star.f_tilde + at_star.g * at_star.u_tilde.head(2)).norm(), 0.0);
+
+  // The rates of c the simulator's sliding on c = 0 uses: c' = drift_rate + rate_matrix
+  // u_tilde, against central differences of c along f_tilde and along each column of g.
+  auto C = [&](const Vec& x) {
+    Vec c(2), J(8);
+    loop.SwitchingFunction(x.data(), c.data(), J.data());
+    return c;
+  };
+  for (int trial = 0; trial < 20; ++trial) {
+    const Vec s = RandomPoint(p.domain, rng);
+    ClosedLoop::SwitchingSetTerms t;
+    loop.EvaluateSwitchingSet(s.data(), t);
+    const double h = 1e-6;
+    const Vec f_tilde = t.f_tilde;
+    EXPECT_LT((C(s) - t.c).norm(), 1e-14);
+    EXPECT_LT(((C(s + h * f_tilde) - C(s - h * f_tilde)) / (2 * h) - t.drift_rate).norm(),
+              1e-6 * (1 + t.drift_rate.norm()));
+    for (int l = 0; l < 2; ++l) {
+      const Vec g_l = t.g.col(l);
+      EXPECT_LT(((C(s + h * g_l) - C(s - h * g_l)) / (2 * h) - t.rate_matrix.col(l)).norm(),
+                1e-6 * (1 + t.rate_matrix.norm()));
+    }
+  }
 }
 
 }  // namespace

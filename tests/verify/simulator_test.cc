@@ -99,6 +99,31 @@ TEST(SimulatorTest, TimeLimitAndBadStarts) {
   EXPECT_THROW(Simulator{o}, InputError);
 }
 
+// Integrates the implemented law of `loop` from the trajectory's start with the explicit midpoint
+// rule, step h, and returns the largest distance to the trajectory's samples at the same times (the
+// reference for the sliding treatments: its chattering at a step this small averages to the
+// sliding motion). `compared` counts the samples compared.
+double DistanceToFineReference(const ClosedLoop& loop, const Trajectory& t, double h,
+                               size_t& compared) {
+  const int n = loop.problem().n();
+  auto ws = loop.CreateWorkspace(1);
+  Vec s = t.start, k1(n), k2(n), mid(n), u(loop.problem().m());
+  compared = 1;
+  double worst = 0.0;
+  const int steps = static_cast<int>(std::lround(t.end_time / h));
+  for (int step = 1; step <= steps; ++step) {
+    loop.VectorField(s.data(), k1.data(), u.data(), ws);
+    mid = s + 0.5 * h * k1;
+    loop.VectorField(mid.data(), k2.data(), u.data(), ws);
+    s += h * k2;
+    while (compared < t.samples.size() && std::abs(t.samples[compared].t - step * h) < 0.5 * h) {
+      worst = std::max(worst, (t.samples[compared].s - s).norm());
+      ++compared;
+    }
+  }
+  return worst;
+}
+
 // The hybrid integration (side laws, Filippov sliding on c = 0) against a fine explicit
 // integration of the law exactly as implemented, whose chattering across the surface averages
 // to the sliding motion. The system s' = (-s2, u) with V = s1^2 + s1 s2 + s2^2 has a > 0 on
@@ -127,24 +152,71 @@ TEST(SimulatorTest, SlidingOnTheSwitchingSurfaceMatchesAFineReference) {
   EXPECT_NEAR(t.samples.back().s[0] + 2 * t.samples.back().s[1], 0.0, 1e-6);
   EXPECT_FALSE(t.v_decreasing);
 
-  auto ws = loop.CreateWorkspace(1);
-  Vec s = s0, k1(2), k2(2), mid(2);
-  double u;
-  const double h = 2e-6;
-  size_t next = 1;
-  double worst = 0.0;
-  for (int step = 1; step <= static_cast<int>(std::lround(o.time_limit / h)); ++step) {
-    loop.VectorField(s.data(), k1.data(), &u, ws);
-    mid = s + 0.5 * h * k1;
-    loop.VectorField(mid.data(), k2.data(), &u, ws);
-    s += h * k2;
-    while (next < t.samples.size() && std::abs(t.samples[next].t - step * h) < 0.5 * h) {
-      worst = std::max(worst, (t.samples[next].s - s).norm());
-      ++next;
-    }
+  size_t compared = 0;
+  EXPECT_LT(DistanceToFineReference(loop, t, 2e-6, compared), 1e-4);
+  EXPECT_GT(compared, 50u);
+}
+
+// Two inputs: s' = A s + B u on [-1, 1]^3 with B = [I; 0], V = |s|^2 / 2, so c = (s_1, s_2) and
+// the switching set c = 0 is the s_3 axis, where a = a33 s_3^2. With a33 > 0 the CLF law's
+// limits pull c to 0 from every direction, and on the axis s_3' = a33 s_3 with the equivalent
+// control u = -(a13, -0.2) s_3: V rises, as the certificate's condition a < 0 on c = 0 would
+// forbid. With a13 = 5 that control leaves the cancellation box [-4, 4] at s_3 = 0.8.
+Model SlidingSetModel(double a13, double a33) {
+  Mat A = Mat::Zero(3, 3), B = Mat::Zero(3, 2);
+  A(0, 2) = a13;
+  A(1, 2) = -0.2;
+  A(2, 2) = a33;
+  B(0, 0) = B(1, 1) = 1.0;
+  const Problem p = Problem::Default(std::make_shared<testing::LinearSystem>(A, B, 1.0, 5.0));
+  ClfControllerOptions co;
+  co.q1 = Vec::Constant(2, 1.0);
+  co.q2 = Vec::Constant(2, 1000.0);
+  return Model(p, std::make_unique<QuadraticClf>(Mat::Identity(3, 3), p.s_star),
+               std::make_unique<ClfBoundedController>(co, p.input_bounds, p.u_star));
+}
+
+TEST(SimulatorTest, SlidingOnTheSwitchingSetOfTwoInputsMatchesAFineReference) {
+  SimulatorOptions o;
+  o.time_limit = 0.6;
+  const Vec s0 = (Vec(3) << 0.2, -0.1, 0.5).finished();
+  {
+    // Slides until the equivalent control meets the box (s_3 = 0.8: t = ln 1.6 = 0.47 from
+    // s_3 = 0.5), then leaves the set. Integrated as it is, this loop stalls near that exit
+    // (CVODE's corrector fails at t = 0.438, measured).
+    const Model model = SlidingSetModel(5.0, 1.0);
+    const ClosedLoop loop = model.closed_loop();
+    ASSERT_TRUE(model.controller->HasSwitchingSet());
+    ASSERT_FALSE(model.controller->HasSwitchingSurface());
+    const Trajectory t = Simulator(o).Simulate(loop, s0);
+    ASSERT_EQ(t.outcome, TrajectoryOutcome::kTimeLimit) << t.message;
+    EXPECT_EQ(t.sliding_entries, 1);
+    EXPECT_EQ(t.mode_switches, 2);  // onto the set and off it
+    EXPECT_LT(t.steps, 5000);
+    EXPECT_FALSE(t.v_decreasing);
+    const auto on_axis = [](const TrajectorySample& x) { return std::hypot(x.s[0], x.s[1]); };
+    const auto at = [&](double time) {
+      return *std::min_element(t.samples.begin(), t.samples.end(), [&](auto& x, auto& y) {
+        return std::abs(x.t - time) < std::abs(y.t - time);
+      });
+    };
+    EXPECT_LT(on_axis(at(0.3)), 1e-6);           // sliding
+    EXPECT_GT(on_axis(t.samples.back()), 1e-4);  // left the set
+    size_t compared = 0;
+    EXPECT_LT(DistanceToFineReference(loop, t, 2e-6, compared), 1e-4);
+    EXPECT_GT(compared, 50u);
   }
-  EXPECT_GT(next, 50u);
-  EXPECT_LT(worst, 1e-4);
+  {
+    // a < 0 on the set: the limits push c away from it, so no sliding, and V falls.
+    const Model model = SlidingSetModel(5.0, -1.0);
+    const ClosedLoop loop = model.closed_loop();
+    const Trajectory t = Simulator(o).Simulate(loop, s0);
+    ASSERT_EQ(t.outcome, TrajectoryOutcome::kTimeLimit) << t.message;
+    EXPECT_EQ(t.sliding_entries, 0);
+    EXPECT_TRUE(t.v_decreasing);
+    size_t compared = 0;
+    EXPECT_LT(DistanceToFineReference(loop, t, 2e-6, compared), 1e-4);
+  }
 }
 
 TEST(SimulatorTest, CertifiedRegionConvergesWithVDecreasing) {

@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <memory>
 
 #include "core/base/error.h"
@@ -30,6 +31,7 @@ void SimulatorOptions::Validate() const {
   positive("v_increase_tolerance", v_increase_tolerance);
   positive("max_wall_seconds", max_wall_seconds);
   positive("max_run_seconds", max_run_seconds);
+  positive("switching_set_radius", switching_set_radius);
   // Looser tolerances make the integrator's error large enough to pass for V rising (a
   // contradiction) or to hide it; tighter ones than double can hold stall CVODE.
   if (relative_tolerance < 1e-14 || relative_tolerance > 1e-3 || absolute_tolerance > 1e-3)
@@ -61,24 +63,79 @@ std::string ToString(TrajectoryOutcome outcome) {
 
 namespace {
 
-// Sliding mode (Callbacks::mode); the other modes are 0 (the law as implemented) and +-1 (a
-// side law of a controller with a switching surface).
-constexpr int kSliding = 2;
+// Sliding modes (Callbacks::mode); the other modes are 0 (the law as implemented) and +-1 (a
+// side law of a controller with a switching surface, one input).
+constexpr int kSliding = 2;       // on the surface c = 0 of one input, Filippov's combination
+constexpr int kSlidingOnSet = 3;  // on the set c = 0 of several inputs, the equivalent control
+// Rate (1/s) at which the equivalent control pulls c back to 0 against the integration's drift.
+constexpr double kSetRelaxation = 100.0;
 
 // What CVODE's callbacks see.
 struct Callbacks {
   const ClosedLoop* loop = nullptr;
   ClosedLoop::Workspace ws;
   ClosedLoop::SurfaceTerms surface;
+  ClosedLoop::SwitchingSetTerms set;
   int mode = 0;
   double radius_squared = 0.0;
+  // Several inputs with a switching set: the capture radius squared (0: no such set), and
+  // the sign of a when sliding on it began.
+  double set_radius_squared = 0.0;
+  double a_sign = 0.0;
   std::string error;  // CVODE's last error message, or ours
 };
+
+// The equivalent control on the set c = 0 of several inputs: u_tilde with c' = drift_rate +
+// rate_matrix u_tilde = -kSetRelaxation c (0 on the set).
+InputBuffer EquivalentControl(const ClosedLoop::SwitchingSetTerms& t) {
+  return t.rate_matrix.partialPivLu().solve(-(t.drift_rate + kSetRelaxation * t.c));
+}
+
+// The conditions for sliding on c = 0 with several inputs, as margins that are positive
+// while they hold (2m + 2 entries): u_eq inside the box of the law's limits (2m: u_eq_i - lo_i,
+// hi_i - u_eq_i); the set attracting, |c| falling under the limit law from every orthant of
+// directions (one: -max over sign patterns sigma and i of sigma_i (M (u_lim(sigma) - u_eq))_i,
+// M the rate matrix; for a direction d with signs sigma, d . M (u_lim - u_eq) is d/dt |c|^2 / 2
+// over |c|, negative for every d of the orthant exactly when each term is); and a keeping the
+// sign it had when sliding began (one: a_sign a), since the limits flip with it.
+void SlidingOnSetMargins(const Controller& controller, const ClosedLoop::SwitchingSetTerms& t,
+                         double a_sign, double* margins) {
+  const int m = static_cast<int>(t.c.size());
+  const InputBuffer u_eq = EquivalentControl(t);
+  InputBuffer lo(m), hi(m), limit(m), sigma(m);
+  controller.SwitchingSetBox(lo.data(), hi.data());
+  for (int i = 0; i < m; ++i) {
+    margins[2 * i] = u_eq[i] - lo[i];
+    margins[2 * i + 1] = hi[i] - u_eq[i];
+  }
+  double worst = -std::numeric_limits<double>::infinity();
+  for (int pattern = 0; pattern < (1 << m); ++pattern) {
+    for (int i = 0; i < m; ++i) sigma[i] = (pattern >> i) & 1 ? 1.0 : -1.0;
+    controller.SwitchingSetLimit(t.a, sigma.data(), limit.data());
+    const InputBuffer rate = t.rate_matrix * (limit - u_eq);
+    worst = std::max(worst, sigma.cwiseProduct(rate).maxCoeff());
+  }
+  margins[2 * m] = -worst;
+  margins[2 * m + 1] = a_sign * t.a;
+  for (int i = 0; i < 2 * m + 2; ++i)
+    if (!std::isfinite(margins[i])) margins[i] = -1.0;  // a singular rate matrix: no sliding
+}
 
 // The field of the current mode, with u, V and V' along it. Sliding on c = 0: the Filippov
 // combination lambda F+ + (1 - lambda) F- of the side fields that keeps c' = 0.
 void ModeField(Callbacks& cb, const double* s, double* s_dot, double* u, double& V, double& V_dot) {
   const int n = cb.loop->problem().n();
+  if (cb.mode == kSlidingOnSet) {
+    const ClosedLoop::SwitchingSetTerms& t = cb.set;
+    cb.loop->EvaluateSwitchingSet(s, cb.set);
+    const InputBuffer u_tilde = EquivalentControl(t);
+    Eigen::Map<Vec> out(s_dot, n);
+    out = t.f_tilde + t.g * u_tilde;
+    Eigen::Map<Vec>(u, u_tilde.size()) = cb.loop->problem().u_star + u_tilde;
+    V = t.V;
+    V_dot = t.grad_V.dot(out);
+    return;
+  }
   if (cb.mode != kSliding) {
     cb.loop->VectorField(s, s_dot, u, cb.ws, cb.mode);
     V = cb.ws.V[0];
@@ -128,7 +185,9 @@ int Jacobian(sunrealtype, N_Vector y, N_Vector, SUNMatrix J, void* data, N_Vecto
 
 // Root 0: |s - s*|^2 - r^2 (convergence); roots 1 + 2i, 2 + 2i: s_i - lo_i, hi_i - s_i
 // (leaving the domain). On a side: root 1 + 2n is c (reaching the surface). Sliding: roots
-// 1 + 2n and 2 + 2n are c' under F+ and under F- (leaving the surface).
+// 1 + 2n and 2 + 2n are c' under F+ and under F- (leaving the surface). Several inputs with a
+// switching set: root 1 + 2n is |c|^2 - radius^2 under the law (reaching the set), and while
+// sliding on it roots 1 + 2n on are SlidingOnSetMargins (leaving it).
 int Roots(sunrealtype, N_Vector y, sunrealtype* out, void* data) {
   auto& cb = *static_cast<Callbacks*>(data);
   const Problem& p = cb.loop->problem();
@@ -142,10 +201,18 @@ int Roots(sunrealtype, N_Vector y, sunrealtype* out, void* data) {
   }
   out[0] = r2 - cb.radius_squared;
   try {
-    if (cb.mode == kSliding) {
+    if (cb.mode == kSlidingOnSet) {
+      cb.loop->EvaluateSwitchingSet(s, cb.set);
+      SlidingOnSetMargins(cb.loop->controller(), cb.set, cb.a_sign, out + 1 + 2 * n);
+    } else if (cb.mode == kSliding) {
       cb.loop->EvaluateSurface(s, cb.surface);
       out[1 + 2 * n] = cb.surface.grad_c.dot(cb.surface.field_plus);
       out[2 + 2 * n] = cb.surface.grad_c.dot(cb.surface.field_minus);
+    } else if (cb.mode == 0 && cb.set_radius_squared > 0.0) {
+      StateBuffer s_dot(n);
+      InputBuffer u(p.m());
+      cb.loop->VectorField(s, s_dot.data(), u.data(), cb.ws);
+      out[1 + 2 * n] = cb.ws.point.c.squaredNorm() - cb.set_radius_squared;
     } else if (cb.mode != 0) {
       StateBuffer s_dot(n);
       InputBuffer u(1);
@@ -183,18 +250,27 @@ void Demand(int flag, const char* call) {
   if (flag < 0) throw std::runtime_error(StrCat("CVODE: ", call, " failed (flag ", flag, ")"));
 }
 
+// How many roots Roots gives in the current mode.
+int RootCount(const Callbacks& cb, int n, int m) {
+  const int surface_roots = cb.mode == kSlidingOnSet                      ? 2 * m + 2
+                            : cb.mode == kSliding                         ? 2
+                            : cb.mode != 0 || cb.set_radius_squared > 0.0 ? 1  // reach it
+                                                                          : 0;
+  return 1 + 2 * n + surface_roots;
+}
+
 // Roots and Jacobian for the mode cb.mode (after CVodeInit or CVodeReInit).
-void ConfigureMode(void* memory, const Callbacks& cb, int n) {
-  const int surface_roots = cb.mode == kSliding ? 2 : cb.mode != 0 ? 1 : 0;
-  const int roots = 1 + 2 * n + surface_roots;
+void ConfigureMode(void* memory, const Callbacks& cb, int n, int m) {
+  const int roots = RootCount(cb, n, m);
   Demand(CVodeRootInit(memory, roots, Roots), "CVodeRootInit");
   std::vector<int> direction(roots, -1);
   if (cb.mode == kSliding)
     direction[1 + 2 * n] = +1;  // F+ turns away into c > 0
-  else if (cb.mode != 0)
+  else if (cb.mode == +1 || cb.mode == -1)
     direction[1 + 2 * n] = -cb.mode;  // c heads for the other side
   Demand(CVodeSetRootDirection(memory, direction.data()), "CVodeSetRootDirection");
-  Demand(CVodeSetJacFn(memory, cb.mode == kSliding ? nullptr : Jacobian), "CVodeSetJacFn");
+  const bool sliding = cb.mode == kSliding || cb.mode == kSlidingOnSet;
+  Demand(CVodeSetJacFn(memory, sliding ? nullptr : Jacobian), "CVodeSetJacFn");
 }
 
 // The mode after reaching the surface or leaving it, from the side fields' rates c'.
@@ -265,6 +341,8 @@ Trajectory Simulator::Simulate(const ClosedLoop& loop, const Vec& s0,
   cb.ws = loop.CreateWorkspace(1);
   cb.radius_squared = options_.convergence_radius * options_.convergence_radius;
   const bool surface = loop.controller().HasSwitchingSurface() && m == 1;
+  if (loop.controller().HasSwitchingSet() && m >= 2)
+    cb.set_radius_squared = options_.switching_set_radius * options_.switching_set_radius;
   if (surface) {
     StateBuffer s_dot(n);
     InputBuffer u(1);
@@ -305,10 +383,11 @@ Trajectory Simulator::Simulate(const ClosedLoop& loop, const Vec& s0,
   CvodeSession cv;
   OpenCvode(cv, cb, s0, options_);
   Eigen::Map<Vec> y(N_VGetArrayPointer(cv.y), n);
-  ConfigureMode(cv.memory, cb, n);
+  ConfigureMode(cv.memory, cb, n, m);
 
   TrajectoryOutcome outcome = TrajectoryOutcome::kTimeLimit;
-  std::vector<int> found(3 + 2 * n, 0);
+  std::vector<int> found(3 + 2 * n + 2 * m, 0);
+  std::vector<double> margins(2 * m + 2);
   double t = 0.0;
   int64_t next_output = 1;
   long steps_before = 0, rhs_before = 0;  // of the CVODE runs before the last restart
@@ -357,8 +436,20 @@ Trajectory Simulator::Simulate(const ClosedLoop& loop, const Vec& s0,
       outcome = TrajectoryOutcome::kLeftDomain;
       break;
     }
-    // The switching surface: reached (on a side) or left (sliding). Restart the multistep
-    // history in the next mode.
+    // Several inputs, |c| = radius under the law: slide on c = 0 if its conditions hold,
+    // else carry on with the law.
+    int next_mode = 0;
+    if (cb.mode == 0) {
+      cb.loop->EvaluateSwitchingSet(y.data(), cb.set);
+      cb.a_sign = cb.set.a > 0.0 ? 1.0 : -1.0;
+      SlidingOnSetMargins(loop.controller(), cb.set, cb.a_sign, margins.data());
+      if (*std::min_element(margins.begin(), margins.end()) <= 0.0) continue;
+      next_mode = kSlidingOnSet;
+    } else if (cb.mode != kSlidingOnSet) {
+      next_mode = NextMode(loop, y.data(), cb.mode, found.data(), n, cb.surface);
+    }
+    // The switching surface or set: reached or left. Restart the multistep history in the
+    // next mode.
     if (++traj.mode_switches > options_.max_mode_switches) {
       record(t, y.data());
       outcome = TrajectoryOutcome::kSolverFailure;
@@ -366,13 +457,13 @@ Trajectory Simulator::Simulate(const ClosedLoop& loop, const Vec& s0,
                             " switches at the surface c = 0 (chattering)");
       break;
     }
-    cb.mode = NextMode(loop, y.data(), cb.mode, found.data(), n, cb.surface);
-    traj.sliding_entries += cb.mode == kSliding;
+    cb.mode = next_mode;
+    traj.sliding_entries += cb.mode == kSliding || cb.mode == kSlidingOnSet;
     const auto [steps, rhs] = count();
     steps_before += steps;
     rhs_before += rhs;
     Demand(CVodeReInit(cv.memory, t, cv.y), "CVodeReInit");
-    ConfigureMode(cv.memory, cb, n);
+    ConfigureMode(cv.memory, cb, n, m);
   }
   const auto [steps, rhs] = count();
   traj.steps = steps_before + steps;

@@ -14,6 +14,11 @@
 // either on the other side or, when both sides' fields push onto c = 0, sliding along it
 // with Filippov's convex combination (the limit of the implemented law as the layer's
 // width, ~eps/|a|, goes to 0); it leaves the surface when one side's field turns away.
+// Several inputs: the CLF law is continuous except on the set c = 0 (codimension m), where its
+// limit depends on the direction c comes from (Controller::HasSwitchingSet). Once |c| falls
+// to a small radius the simulator tests whether c = 0 attracts from every direction and the
+// equivalent control (the input that keeps c' = 0) lies in the box those limits span; if so
+// it slides on the set with that input, V' = a there, until one of those conditions fails.
 // Every restart is counted; too many (chattering) and too many steps are reported as a solver
 // failure, never a hang. Other controllers are continuous and integrated as they are.
 #include <atomic>
@@ -40,7 +45,13 @@ struct SimulatorOptions {
   double output_interval = 0.01;
   // CVODE internal steps allowed per output interval before "solver_failure".
   int64_t max_steps = 200000;
-  // Restarts at a switching surface allowed per trajectory before "solver_failure".
+  // Several inputs: the CLF law's limit at c = g^T grad V = 0 depends on the direction of c
+  // (Controller::HasSwitchingSet), so once |c| falls to this radius under the law the
+  // simulator tests whether the trajectory slides on c = 0 and, if so, follows it there with
+  // the equivalent control (docs/simulation.md). Near sqrt(epsilon) = 1e-6 of the default law,
+  // inside which the law is smooth again.
+  double switching_set_radius = 1e-6;
+  // Restarts at a switching surface or set allowed per trajectory before "solver_failure".
   int64_t max_mode_switches = 10000;
   // V counts as decreasing while V(t_k+1) <= V(t_k) + tol * max(V(s0), 1e-12) at the samples:
   // room for the integrator's error (relative_tolerance) and nothing more.
