@@ -146,11 +146,31 @@ TEST(SoundVerifierTest, TwoInputBoundEnclosesTheLaw) {
     }
     negative_samples += worst < 0.0;
   }
-  // Not a vacuous bound: it decides half the boxes whose samples all decrease (863 of 1730
-  // with this seed; the rest are boxes across c_i = 0, where the shared D is bounded loosely
-  // and the prover splits).
-  EXPECT_GT(negative_bounds, 0.4 * negative_samples)
+  // Not a vacuous bound: it decides more than half the boxes whose samples all decrease (970
+  // of 1730 with this seed; 863 with the component-by-component bound alone; the rest are
+  // mostly boxes across c = 0 or with clipping, where the prover splits).
+  EXPECT_GT(negative_bounds, 0.5 * negative_samples)
       << negative_bounds << " of " << negative_samples;
+  // a > 0 and no component can clip (a |c_i| / D <= 3 against a range of 4.5): the whole
+  // cancellation, a |c|^2 / D, is removed at once, so V' = a eps / D - damping < 0 is decided;
+  // component by component (a beta_i^2 / D_max each) the bound was 0.6 - 0.15 - 0.2 > 0.
+  {
+    ClfControllerOptions wide;
+    wide.q1 = Vec::Constant(2, 0.5);
+    wide.q2 = Vec::Constant(2, 1000.0);
+    const Box five{Vec::Constant(2, -5.0), Vec::Constant(2, 5.0)};
+    const ClfBoundedController law(wide, five, Vec::Zero(2));
+    const Interval a_box(0.5, 0.6), c_box[2] = {Interval(0.2, 0.4), Interval(0.2, 0.4)};
+    const double bound = ClfVdotUpperBound(a_box, c_box, law);
+    EXPECT_LT(bound, 0.0);
+    for (int k = 0; k < 200; ++k) {
+      const double ap = 0.5 + 0.1 * unit(rng),
+                   cp[2] = {0.2 + 0.2 * unit(rng), 0.2 + 0.2 * unit(rng)};
+      double u_tilde[2];
+      law.Compute(nullptr, ap, cp, u_tilde, nullptr);
+      EXPECT_LE(ap + cp[0] * u_tilde[0] + cp[1] * u_tilde[1], bound);
+    }
+  }
   // a < 0 everywhere: Sontag's condition makes V' negative whatever c is.
   const Interval wide_c[2] = {Interval(-1.0, 1.0), Interval(-1.0, 1.0)};
   EXPECT_LT(ClfVdotUpperBound(Interval(-2.0, -1.0), wide_c, u), 0.0);

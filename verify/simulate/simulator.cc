@@ -121,8 +121,9 @@ void SlidingOnSetMargins(const Controller& controller, const ClosedLoop::Switchi
     if (!std::isfinite(margins[i])) margins[i] = -1.0;  // a singular rate matrix: no sliding
 }
 
-// The field of the current mode, with u, V and V' along it. Sliding on c = 0: the Filippov
-// combination lambda F+ + (1 - lambda) F- of the side fields that keeps c' = 0.
+// The field of the current mode, with u, V and V' along it. Sliding on c = 0 (one input): the
+// Filippov combination lambda F+ + (1 - lambda) F- of the side fields that keeps c' = 0; on
+// the set c = 0 of several inputs: the equivalent control.
 void ModeField(Callbacks& cb, const double* s, double* s_dot, double* u, double& V, double& V_dot) {
   const int n = cb.loop->problem().n();
   if (cb.mode == kSlidingOnSet) {

@@ -1,5 +1,6 @@
 #include "verify/sound/structured_sup.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -79,15 +80,42 @@ double ClfVdotUpperBound(const Interval& a, const Interval* c, const ClfBoundedC
   }
   const Interval D(D_max.hi);
   if (a.hi < 0.0) return (Interval(a.hi) * eps / D - Interval(damping)).hi;
-  Interval bound = Interval(a.hi) - Interval(damping);
+  // At a = a_hi the cancellation removes sum_i min(x_i, y_i), x_i = a_hi c_i^2 / D and y_i =
+  // |c_i| C_i. Component by component: at least min(a_hi beta_i^2 / D_max, beta_i C_i) each.
+  // (Sums of lower bounds are interval sums, so that their .lo stays below the real sum.)
+  const Interval A(a.hi);
+  Interval per_component(0.0), S(0.0);  // S: |c|^2 at the box's smallest |c_i|
   for (int i = 0; i < m; ++i) {
+    const Interval b(beta[i]);
+    S = S + Square(b);
     if (beta[i] == 0.0) continue;
     const double C = c[i].lo > 0.0 ? -u.u1_lo()[i] : u.u1_hi()[i];
-    const Interval b(beta[i]);
-    const double removed = std::min((Interval(a.hi) * Square(b) / D).lo, (b * C).lo);
-    bound = bound - Interval(std::max(removed, 0.0));
+    per_component =
+        per_component + Interval(std::max(std::min((A * Square(b) / D).lo, (b * C).lo), 0.0));
   }
-  return bound.hi;
+  // All together: sum_i x_i = a_hi |c|^2 / (|c|^2 + eps) increases with |c|^2, so it is at least
+  // its value at S. Component i can be clipped (y_i < x_i) only where a_hi |c_i| / D > C_i,
+  // so not if a_hi B_i / D_min <= min(|L_i|, H_i), D_min = S + eps. With K the components that
+  // can be, sum_i min(x_i, y_i) >= min(sum_i x_i, sum_{i not in K} x_i + min_{i in K} y_i):
+  // either none in K is clipped, or one clipped term alone is some y_i >= min_K y.
+  const Interval S_lo(S.lo), D_min = S_lo + Interval(eps);
+  double together = (A * S_lo / D_min).lo;
+  Interval never_clipped(0.0);
+  double smallest_clipped = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < m; ++i) {
+    const double C_min = std::min(-u.u1_lo()[i], u.u1_hi()[i]);
+    const Interval b(beta[i]);
+    if ((A * Interval(c[i].mag()) / D_min).hi <= C_min) {
+      never_clipped = never_clipped + A * Square(b) / D;
+      continue;
+    }
+    const double C = c[i].lo > 0.0 ? -u.u1_lo()[i] : c[i].hi < 0.0 ? u.u1_hi()[i] : C_min;
+    smallest_clipped = std::min(smallest_clipped, (b * C).lo);
+  }
+  if (std::isfinite(smallest_clipped))
+    together = std::min(together, (never_clipped + Interval(smallest_clipped)).lo);
+  const double removed = std::max({per_component.lo, together, 0.0});
+  return (A - Interval(damping) - Interval(removed)).hi;
 }
 
 }  // namespace lyap

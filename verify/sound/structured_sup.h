@@ -28,8 +28,11 @@ double ClfVdotUpperBound(const Interval& a, const Interval& b,
 // unclipped part removes at most |c|^2/D < 1 of it), and at a = a_hi each clipped or unclipped
 // cancellation c_i u1_i = -min(a c_i^2 / D, |c_i| C_i) (C_i = |L_i| for c_i > 0, H_i for
 // c_i < 0) removes at least min(a_hi beta_i^2 / D_max, beta_i C_i), beta_i the smallest |c_i|
-// in the box, D_max the largest D; the damping at least q1_i beta_i tanh(q2_i beta_i). Not the
-// exact supremum (the components share D), so boxes near c = 0 split more than with one input.
+// in the box, D_max the largest D; the damping at least q1_i beta_i tanh(q2_i beta_i). All
+// components together the cancellation removes at least a_hi S / (S + eps), S = sum beta_i^2,
+// where none can clip (and a bound mixing the two where some can); the larger removal is used.
+// Not the exact supremum (the components share D), so boxes near c = 0 split more than with one
+// input.
 double ClfVdotUpperBound(const Interval& a, const Interval* c, const ClfBoundedController& u);
 
 // The law as the CLF controller (any number of inputs: the bounds above and the local sector
