@@ -146,14 +146,14 @@ TEST(SoundVerifierTest, TwoInputBoundEnclosesTheLaw) {
     }
     negative_samples += worst < 0.0;
   }
-  // Not a vacuous bound: it decides more than half the boxes whose samples all decrease (970
-  // of 1730 with this seed; 863 with the component-by-component bound alone; the rest are
-  // mostly boxes across c = 0 or with clipping, where the prover splits).
-  EXPECT_GT(negative_bounds, 0.5 * negative_samples)
+  // Not a vacuous bound: it decides more than half the boxes whose samples all decrease (991
+  // of 1730 with this seed; 863 with a component-by-component bound; the rest are mostly
+  // boxes across c = 0, where the prover splits).
+  EXPECT_GT(negative_bounds, 0.55 * negative_samples)
       << negative_bounds << " of " << negative_samples;
   // a > 0 and no component can clip (a |c_i| / D <= 3 against a range of 4.5): the whole
   // cancellation, a |c|^2 / D, is removed at once, so V' = a eps / D - damping < 0 is decided;
-  // component by component (a beta_i^2 / D_max each) the bound was 0.6 - 0.15 - 0.2 > 0.
+  // component by component (a beta_i^2 / D_max each) a bound gives 0.6 - 0.15 - 0.2 > 0.
   {
     ClfControllerOptions wide;
     wide.q1 = Vec::Constant(2, 0.5);

@@ -80,41 +80,41 @@ double ClfVdotUpperBound(const Interval& a, const Interval* c, const ClfBoundedC
   }
   const Interval D(D_max.hi);
   if (a.hi < 0.0) return (Interval(a.hi) * eps / D - Interval(damping)).hi;
-  // At a = a_hi the cancellation removes sum_i min(x_i, y_i), x_i = a_hi c_i^2 / D and y_i =
-  // |c_i| C_i. Component by component: at least min(a_hi beta_i^2 / D_max, beta_i C_i) each.
+  // At a = a_hi the cancellation removes sum_i min(x_i, y_i), x_i = a_hi c_i^2 / D (unclipped)
+  // and y_i = |c_i| C_i (clipped): the smallest over the sets T of clipped components of
+  // sum_{i not in T} x_i + sum_{i in T} y_i. For a fixed T the first sum, a_hi S_T' / (S_T' +
+  // S_T + eps) with S_T' and S_T the sums of c_i^2 outside and inside T, grows with the c_i
+  // outside T and falls with those inside, so it is at least its value at the smallest |c_i|
+  // outside (beta_i) and the largest inside (B_i); y_i >= beta_i C_i. Only components that can
+  // clip belong to T: i cannot where a_hi B_i / D_min <= min(|L_i|, H_i), D_min the smallest D.
   // (Sums of lower bounds are interval sums, so that their .lo stays below the real sum.)
   const Interval A(a.hi);
-  Interval per_component(0.0), S(0.0);  // S: |c|^2 at the box's smallest |c_i|
-  for (int i = 0; i < m; ++i) {
-    const Interval b(beta[i]);
-    S = S + Square(b);
-    if (beta[i] == 0.0) continue;
-    const double C = c[i].lo > 0.0 ? -u.u1_lo()[i] : u.u1_hi()[i];
-    per_component =
-        per_component + Interval(std::max(std::min((A * Square(b) / D).lo, (b * C).lo), 0.0));
-  }
-  // All together: sum_i x_i = a_hi |c|^2 / (|c|^2 + eps) increases with |c|^2, so it is at least
-  // its value at S. Component i can be clipped (y_i < x_i) only where a_hi |c_i| / D > C_i,
-  // so not if a_hi B_i / D_min <= min(|L_i|, H_i), D_min = S + eps. With K the components that
-  // can be, sum_i min(x_i, y_i) >= min(sum_i x_i, sum_{i not in K} x_i + min_{i in K} y_i):
-  // either none in K is clipped, or one clipped term alone is some y_i >= min_K y.
-  const Interval S_lo(S.lo), D_min = S_lo + Interval(eps);
-  double together = (A * S_lo / D_min).lo;
-  Interval never_clipped(0.0);
-  double smallest_clipped = std::numeric_limits<double>::infinity();
-  for (int i = 0; i < m; ++i) {
-    const double C_min = std::min(-u.u1_lo()[i], u.u1_hi()[i]);
-    const Interval b(beta[i]);
-    if ((A * Interval(c[i].mag()) / D_min).hi <= C_min) {
-      never_clipped = never_clipped + A * Square(b) / D;
-      continue;
+  Interval S_min(eps);
+  for (int i = 0; i < m; ++i) S_min = S_min + Square(Interval(beta[i]));
+  const Interval D_min(S_min.lo);
+  int clippable[kMaxInputDim], k = 0;
+  for (int i = 0; i < m; ++i)
+    if (!((A * Interval(c[i].mag()) / D_min).hi <= std::min(-u.u1_lo()[i], u.u1_hi()[i])))
+      clippable[k++] = i;
+  double removed = std::numeric_limits<double>::infinity();
+  for (int set = 0; set < (1 << k); ++set) {
+    bool in_T[kMaxInputDim] = {};
+    for (int q = 0; q < k; ++q) in_T[clippable[q]] = (set >> q) & 1;
+    Interval outside(0.0), inside(eps), clipped(0.0);
+    for (int i = 0; i < m; ++i) {
+      if (!in_T[i]) {
+        outside = outside + Square(Interval(beta[i]));
+        continue;
+      }
+      inside = inside + Square(Interval(c[i].mag()));
+      const double C = c[i].lo > 0.0 ? -u.u1_lo()[i] : u.u1_hi()[i];  // beta_i = 0 across 0
+      clipped = clipped + Interval(beta[i]) * Interval(C);
     }
-    const double C = c[i].lo > 0.0 ? -u.u1_lo()[i] : c[i].hi < 0.0 ? u.u1_hi()[i] : C_min;
-    smallest_clipped = std::min(smallest_clipped, (b * C).lo);
+    const Interval lo(outside.lo);
+    const Interval unclipped = A * lo / (lo + Interval(inside.hi));
+    removed = std::min(removed, (Interval(unclipped.lo) + Interval(clipped.lo)).lo);
   }
-  if (std::isfinite(smallest_clipped))
-    together = std::min(together, (never_clipped + Interval(smallest_clipped)).lo);
-  const double removed = std::max({per_component.lo, together, 0.0});
+  removed = std::max(removed, 0.0);
   return (A - Interval(damping) - Interval(removed)).hi;
 }
 

@@ -27,12 +27,12 @@ double ClfVdotUpperBound(const Interval& a, const Interval& b,
 // |a| c_i^2 / D, so V' <= a eps / D - damping < 0. For a >= 0, V' is increasing in a (the
 // unclipped part removes at most |c|^2/D < 1 of it), and at a = a_hi each clipped or unclipped
 // cancellation c_i u1_i = -min(a c_i^2 / D, |c_i| C_i) (C_i = |L_i| for c_i > 0, H_i for
-// c_i < 0) removes at least min(a_hi beta_i^2 / D_max, beta_i C_i), beta_i the smallest |c_i|
-// in the box, D_max the largest D; the damping at least q1_i beta_i tanh(q2_i beta_i). All
-// components together the cancellation removes at least a_hi S / (S + eps), S = sum beta_i^2,
-// where none can clip (and a bound mixing the two where some can); the larger removal is used.
-// Not the exact supremum (the components share D), so boxes near c = 0 split more than with one
-// input.
+// c_i < 0): all together the smallest over the sets T of clipped components (only those that
+// can clip) of a_hi S_T' / (S_T' + S_T + eps) + sum_{i in T} beta_i C_i, with S_T' the sum of
+// beta_i^2 outside T, S_T that of B_i^2 inside, beta_i and B_i the smallest and largest |c_i|
+// in the box; the damping removes at least q1_i beta_i tanh(q2_i beta_i). Not the exact
+// supremum (the bounds of the terms are taken apart), so boxes near c = 0 split more than
+// with one input.
 double ClfVdotUpperBound(const Interval& a, const Interval* c, const ClfBoundedController& u);
 
 // The law as the CLF controller (any number of inputs: the bounds above and the local sector
