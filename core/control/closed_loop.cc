@@ -123,59 +123,17 @@ void ClosedLoop::VectorFieldJacobian(const double* s, double* jacobian, int side
   }
 }
 
-void ClosedLoop::SwitchingFunction(const double* s, double* c, double* jacobian,
-                                   double* grad_V) const {
-  const int n = problem_.n(), m = problem_.m();
-  ADTerms t;
-  EvaluateAD(s, t);
-  if (grad_V)
-    for (int j = 0; j < n; ++j) grad_V[j] = t.grad_V[j].value();
-  for (int k = 0; k < m; ++k) {
-    c[k] = t.c[k].value();
-    for (int j = 0; j < n; ++j) jacobian[k + j * m] = Derivative(t.c[k], j);
-  }
-}
-
-void ClosedLoop::EvaluateSurface(const double* s, SurfaceTerms& out) const {
-  const int n = problem_.n();
-  if (problem_.m() != 1) throw InputError("switching surfaces are handled for one input only");
-  ADTerms t;
-  EvaluateAD(s, t, +1);
-  out.c = t.c[0].value();
-  out.a = t.a.value();
-  out.V = t.V.value();
-  out.grad_c.resize(n);
-  out.grad_V.resize(n);
-  out.field_plus.resize(n);
-  out.field_minus.resize(n);
-  for (int j = 0; j < n; ++j) {
-    out.grad_c[j] = Derivative(t.c[0], j);
-    out.grad_V[j] = t.grad_V[j].value();
-  }
-  StateBuffer ds = Eigen::Map<const Vec>(s, n) - problem_.s_star;
-  double u_minus = 0.0;
-  controller_.ComputeOnSide(ds.data(), out.a, &out.c, -1, &u_minus);
-  const double u_plus = t.u[0].value();
-  for (int i = 0; i < n; ++i) {
-    out.field_plus[i] = t.f[i].value() + t.g[i].value() * u_plus;
-    out.field_minus[i] = t.f[i].value() + t.g[i].value() * u_minus;
-  }
-  out.u_plus.setConstant(1, problem_.u_star[0] + u_plus);
-  out.u_minus.setConstant(1, problem_.u_star[0] + u_minus);
-}
-
-void ClosedLoop::EvaluateSwitchingSet(const double* s, SwitchingSetTerms& out) const {
+void ClosedLoop::EvaluateSwitching(const double* s, SwitchingTerms& out) const {
   const int n = problem_.n(), m = problem_.m();
   ADTerms t;
   EvaluateAD(s, t);
   out.a = t.a.value();
   out.V = t.V.value();
   out.c.resize(m);
-  out.drift_rate.setZero(m);
   out.grad_V.resize(n);
   out.f_tilde.resize(n);
   out.g.resize(n, m);
-  out.rate_matrix.setZero(m, m);
+  out.dc_ds.resize(m, n);
   for (int j = 0; j < n; ++j) {
     out.grad_V[j] = t.grad_V[j].value();
     out.f_tilde[j] = t.f[j].value();
@@ -183,12 +141,27 @@ void ClosedLoop::EvaluateSwitchingSet(const double* s, SwitchingSetTerms& out) c
   }
   for (int k = 0; k < m; ++k) {
     out.c[k] = t.c[k].value();
-    for (int j = 0; j < n; ++j) {
-      const double dc = Derivative(t.c[k], j);
-      out.drift_rate[k] += dc * out.f_tilde[j];
-      for (int l = 0; l < m; ++l) out.rate_matrix(k, l) += dc * out.g(j, l);
-    }
+    for (int j = 0; j < n; ++j) out.dc_ds(k, j) = Derivative(t.c[k], j);
   }
+}
+
+void ClosedLoop::EvaluateSurface(const double* s, SurfaceTerms& out) const {
+  if (problem_.m() != 1) throw InputError("switching surfaces are handled for one input only");
+  SwitchingTerms t;
+  EvaluateSwitching(s, t);
+  out.c = t.c[0];
+  out.a = t.a;
+  out.V = t.V;
+  out.grad_c = t.dc_ds.row(0).transpose();
+  out.grad_V = t.grad_V;
+  const StateBuffer ds = Eigen::Map<const Vec>(s, problem_.n()) - problem_.s_star;
+  double u_plus = 0.0, u_minus = 0.0;
+  controller_.ComputeOnSide(ds.data(), out.a, &out.c, +1, &u_plus);
+  controller_.ComputeOnSide(ds.data(), out.a, &out.c, -1, &u_minus);
+  out.field_plus = t.f_tilde + t.g.col(0) * u_plus;
+  out.field_minus = t.f_tilde + t.g.col(0) * u_minus;
+  out.u_plus.setConstant(1, problem_.u_star[0] + u_plus);
+  out.u_minus.setConstant(1, problem_.u_star[0] + u_minus);
 }
 
 namespace {

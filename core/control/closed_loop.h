@@ -60,15 +60,22 @@ class ClosedLoop {
   // side as in EvaluatePoint.
   void VectorFieldJacobian(const double* s, double* jacobian, int side = 0) const;
 
-  // The switching function c = g^T grad V (m entries) at s and its exact Jacobian dc/ds
-  // (m x n, column-major), by forward mode through V's Hessian and g; grad V (n) too when
-  // asked.
-  void SwitchingFunction(const double* s, double* c, double* jacobian,
-                         double* grad_V = nullptr) const;
+  // At a point, what the switching surface or set c = g^T grad V = 0 is about: V, grad V,
+  // f_tilde, g, a, c and its exact Jacobian dc/ds (m x n), by forward mode through V's Hessian
+  // and g. Along the loop c' = dc/ds (f_tilde + g u_tilde). For the projection onto c = 0
+  // (train/loop/switching_points.h) and the simulator's sliding, with one input or several.
+  struct SwitchingTerms {
+    double a = 0.0, V = 0.0;
+    InputBuffer c;
+    StateBuffer grad_V, f_tilde;
+    InputMatrixBuffer g;  // n x m
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxInputDim, kMaxStateDim> dc_ds;
+  };
+  void EvaluateSwitching(const double* s, SwitchingTerms& out) const;
 
   // At a point, for the simulator's sliding mode (one input, a controller with a switching
-  // surface): c = g^T grad V and its exact gradient, a, grad V, and the fields and inputs of
-  // both side laws.
+  // surface): EvaluateSwitching's c, its gradient, a, V and grad V, and the fields and inputs
+  // of both side laws.
   struct SurfaceTerms {
     double c = 0.0, a = 0.0, V = 0.0;
     StateBuffer grad_c, grad_V;
@@ -76,18 +83,6 @@ class ClosedLoop {
     InputBuffer u_plus, u_minus;          // u = u* + u_tilde of each side
   };
   void EvaluateSurface(const double* s, SurfaceTerms& out) const;
-
-  // At a point, for the simulator's sliding on the set c = 0 of several inputs: V, grad V,
-  // f_tilde, g, a, c and c's rates, c' = drift_rate + rate_matrix u_tilde with drift_rate =
-  // (dc/ds) f_tilde (m) and rate_matrix = (dc/ds) g (m x m), dc/ds exact by forward mode.
-  struct SwitchingSetTerms {
-    double a = 0.0, V = 0.0;
-    InputBuffer c, drift_rate;
-    StateBuffer grad_V, f_tilde;
-    InputMatrixBuffer g;
-    InputSquareBuffer rate_matrix;
-  };
-  void EvaluateSwitchingSet(const double* s, SwitchingSetTerms& out) const;
 
   // Enclosures over a box (n intervals) of V, grad V, f_tilde = f + g u*, g, a = grad V .
   // f_tilde and c = g^T grad V: the smooth quantities the sound verifier bounds before it

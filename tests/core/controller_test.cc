@@ -402,26 +402,34 @@ TEST(ClosedLoopTest, FourStatesTwoInputs) {
   EXPECT_EQ(at_star.u_tilde[1], 0.0);
   EXPECT_EQ((at_star.f_tilde + at_star.g * at_star.u_tilde.head(2)).norm(), 0.0);
 
-  // The rates of c the simulator's sliding on c = 0 uses: c' = drift_rate + rate_matrix
-  // u_tilde, against central differences of c along f_tilde and along each column of g.
+  // EvaluateSwitching, which the simulator's sliding on c = 0 and the projection onto it use:
+  // c = g^T grad V as the point evaluation has it, and c' = dc/ds (f_tilde + g u_tilde), so its
+  // rates along f_tilde and along each column of g against central differences of c.
   auto C = [&](const Vec& x) {
-    Vec c(2), J(8);
-    loop.SwitchingFunction(x.data(), c.data(), J.data());
-    return c;
+    ClosedLoop::SwitchingTerms t;
+    loop.EvaluateSwitching(x.data(), t);
+    return Vec(t.c);
   };
   for (int trial = 0; trial < 20; ++trial) {
     const Vec s = RandomPoint(p.domain, rng);
-    ClosedLoop::SwitchingSetTerms t;
-    loop.EvaluateSwitchingSet(s.data(), t);
+    ClosedLoop::SwitchingTerms t;
+    loop.EvaluateSwitching(s.data(), t);
+    Vec grad;
+    testing::EvaluateV(clf, s, &grad);
+    PointTerms pt;
+    loop.EvaluatePoint(s.data(), grad.data(), pt);
+    EXPECT_LT((pt.c - t.c).norm(), 1e-12 * (1 + pt.c.norm()));
+    EXPECT_NEAR(t.a, pt.a, 1e-12 * (1 + std::abs(pt.a)));
     const double h = 1e-6;
     const Vec f_tilde = t.f_tilde;
-    EXPECT_LT((C(s) - t.c).norm(), 1e-14);
-    EXPECT_LT(((C(s + h * f_tilde) - C(s - h * f_tilde)) / (2 * h) - t.drift_rate).norm(),
-              1e-6 * (1 + t.drift_rate.norm()));
+    const Vec drift_rate = t.dc_ds * t.f_tilde;
+    const Mat rate_matrix = t.dc_ds * t.g;
+    EXPECT_LT(((C(s + h * f_tilde) - C(s - h * f_tilde)) / (2 * h) - drift_rate).norm(),
+              1e-6 * (1 + drift_rate.norm()));
     for (int l = 0; l < 2; ++l) {
       const Vec g_l = t.g.col(l);
-      EXPECT_LT(((C(s + h * g_l) - C(s - h * g_l)) / (2 * h) - t.rate_matrix.col(l)).norm(),
-                1e-6 * (1 + t.rate_matrix.norm()));
+      EXPECT_LT(((C(s + h * g_l) - C(s - h * g_l)) / (2 * h) - rate_matrix.col(l)).norm(),
+                1e-6 * (1 + rate_matrix.norm()));
     }
   }
 }

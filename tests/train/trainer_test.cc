@@ -257,30 +257,28 @@ TEST(TrainerTest, SwitchingSurfacePointsHaveZeroSwitchingFunction) {
   for (int c = 0; c < starts.cols(); ++c) starts.col(c) = testing::RandomPoint(p.domain, rng);
   const Mat on = SwitchingSurfacePoints(loop, starts, p.domain);
   EXPECT_GT(on.cols(), 100);
+  ClosedLoop::SwitchingTerms t;
   for (int c = 0; c < on.cols(); ++c) {
-    Vec sw(2), grad_V(4);
-    Mat J(2, 4);
-    loop.SwitchingFunction(on.col(c).data(), sw.data(), J.data(), grad_V.data());
-    EXPECT_LE(sw.cwiseAbs().maxCoeff(), 1e-9 * (1.0 + grad_V.cwiseAbs().maxCoeff()));
+    loop.EvaluateSwitching(on.col(c).data(), t);
+    EXPECT_LE(t.c.cwiseAbs().maxCoeff(), 1e-9 * (1.0 + t.grad_V.cwiseAbs().maxCoeff()));
     EXPECT_TRUE(p.domain.Contains(Vec(on.col(c))));
     // There the input cannot act on V: V' = a whatever u.
     PointTerms pt;
-    loop.EvaluatePoint(on.col(c).data(), grad_V.data(), pt);
+    loop.EvaluatePoint(on.col(c).data(), t.grad_V.data(), pt);
     EXPECT_NEAR(pt.V_dot, pt.a, 1e-6 * (1.0 + std::abs(pt.a)));
   }
   // The Jacobian is exact: against central differences of c.
   const Vec s = on.col(0);
-  Vec c0(2), grad_V(4);
-  Mat J(2, 4);
-  loop.SwitchingFunction(s.data(), c0.data(), J.data());
+  loop.EvaluateSwitching(s.data(), t);
+  const Mat J = t.dc_ds;
   for (int j = 0; j < 4; ++j) {
-    Vec plus = s, minus = s, cp(2), cm(2);
-    Mat scratch(2, 4);
+    Vec plus = s, minus = s;
     plus[j] += 1e-6;
     minus[j] -= 1e-6;
-    loop.SwitchingFunction(plus.data(), cp.data(), scratch.data());
-    loop.SwitchingFunction(minus.data(), cm.data(), scratch.data());
-    EXPECT_LT(((cp - cm) / 2e-6 - J.col(j)).norm(), 1e-5 * (1.0 + J.col(j).norm())) << j;
+    loop.EvaluateSwitching(plus.data(), t);
+    const Vec cp = t.c;
+    loop.EvaluateSwitching(minus.data(), t);
+    EXPECT_LT(((cp - t.c) / 2e-6 - J.col(j)).norm(), 1e-5 * (1.0 + J.col(j).norm())) << j;
   }
 }
 

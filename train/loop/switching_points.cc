@@ -11,24 +11,21 @@ namespace lyap {
 
 Mat SwitchingSurfacePoints(const ClosedLoop& loop, const Mat& starts, const Box& domain,
                            const SwitchingPointsOptions& options) {
-  const int n = loop.problem().n(), m = loop.problem().m();
+  const int n = loop.problem().n();
   const long count = starts.cols();
   std::vector<char> converged(count, 0);
   Mat points = starts;
-  // Stack-sized buffers: no heap allocation per point or step.
-  using Jacobian = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxInputDim,
-                                 kMaxStateDim>;  // m x n
 #pragma omp parallel num_threads(ResolveThreads(options.threads))
   {
-    InputBuffer c(m);
-    StateBuffer grad_V(n);
-    Jacobian J(m, n);
+    ClosedLoop::SwitchingTerms t;  // stack-sized: no heap allocation per point or step
 #pragma omp for schedule(dynamic, 64)
     for (long p = 0; p < count; ++p) {
       auto s = points.col(p);
       for (int step = 0; step <= options.newton_steps; ++step) {
-        loop.SwitchingFunction(s.data(), c.data(), J.data(), grad_V.data());
-        if (c.cwiseAbs().maxCoeff() <= options.tolerance * (1.0 + grad_V.cwiseAbs().maxCoeff())) {
+        loop.EvaluateSwitching(s.data(), t);
+        const auto& c = t.c;
+        const auto& J = t.dc_ds;
+        if (c.cwiseAbs().maxCoeff() <= options.tolerance * (1.0 + t.grad_V.cwiseAbs().maxCoeff())) {
           converged[p] =
               (s.array() >= domain.lo.array()).all() && (s.array() <= domain.hi.array()).all();
           break;

@@ -175,8 +175,10 @@ class SosTrainingRun {
     rec.check_violations = summary.violations - summary.ball_violations;
     rec.check_rho = summary.rho_outside_ball;
     rec.check_area = s.area;
-    if (growing_) SetRiskLevel(summary.min_v_boundary);
-    if (growing_) SetPhaseTwoPoints();
+    if (growing_) {
+      SetRiskLevel(summary.min_v_boundary);
+      SetPhaseTwoPoints();
+    }
     bool best = s.verified && s.area > best_check_area_ * (1.0 + o_.sos.min_improvement);
     // grow_gate: a phase-2 model that would be the best is refuted (or not) at once, and the
     // states that refute it join the counterexamples.

@@ -75,7 +75,7 @@ struct Callbacks {
   const ClosedLoop* loop = nullptr;
   ClosedLoop::Workspace ws;
   ClosedLoop::SurfaceTerms surface;
-  ClosedLoop::SwitchingSetTerms set;
+  ClosedLoop::SwitchingTerms set;
   int mode = 0;
   double radius_squared = 0.0;
   // Several inputs with a switching set: the capture radius squared (0: no such set), and
@@ -85,10 +85,20 @@ struct Callbacks {
   std::string error;  // CVODE's last error message, or ours
 };
 
-// The equivalent control on the set c = 0 of several inputs: u_tilde with c' = drift_rate +
-// rate_matrix u_tilde = -kSetRelaxation c (0 on the set).
-InputBuffer EquivalentControl(const ClosedLoop::SwitchingSetTerms& t) {
-  return t.rate_matrix.partialPivLu().solve(-(t.drift_rate + kSetRelaxation * t.c));
+// c's rates on the set c = 0 of several inputs, c' = drift + M u_tilde (drift = dc/ds f_tilde,
+// M = dc/ds g), and the equivalent control u_eq: c' = -kSetRelaxation c (0 on the set).
+struct SetRates {
+  InputSquareBuffer M;
+  InputBuffer u_eq;
+};
+SetRates RatesOnSet(const ClosedLoop::SwitchingTerms& t) {
+  SetRates r;
+  r.M.noalias() = t.dc_ds * t.g;
+  InputBuffer target(t.c.size());
+  target.noalias() = -(t.dc_ds * t.f_tilde);
+  target -= kSetRelaxation * t.c;
+  r.u_eq = r.M.partialPivLu().solve(target);
+  return r;
 }
 
 // The conditions for sliding on c = 0 with several inputs, as margins that are positive
@@ -98,10 +108,11 @@ InputBuffer EquivalentControl(const ClosedLoop::SwitchingSetTerms& t) {
 // M the rate matrix; for a direction d with signs sigma, d . M (u_lim - u_eq) is d/dt |c|^2 / 2
 // over |c|, negative for every d of the orthant exactly when each term is); and a keeping the
 // sign it had when sliding began (one: a_sign a), since the limits flip with it.
-void SlidingOnSetMargins(const Controller& controller, const ClosedLoop::SwitchingSetTerms& t,
+void SlidingOnSetMargins(const Controller& controller, const ClosedLoop::SwitchingTerms& t,
                          double a_sign, double* margins) {
   const int m = static_cast<int>(t.c.size());
-  const InputBuffer u_eq = EquivalentControl(t);
+  const SetRates rates = RatesOnSet(t);
+  const InputBuffer& u_eq = rates.u_eq;
   InputBuffer lo(m), hi(m), limit(m), sigma(m);
   controller.SwitchingSetBox(lo.data(), hi.data());
   for (int i = 0; i < m; ++i) {
@@ -112,7 +123,7 @@ void SlidingOnSetMargins(const Controller& controller, const ClosedLoop::Switchi
   for (int pattern = 0; pattern < (1 << m); ++pattern) {
     for (int i = 0; i < m; ++i) sigma[i] = (pattern >> i) & 1 ? 1.0 : -1.0;
     controller.SwitchingSetLimit(t.a, sigma.data(), limit.data());
-    const InputBuffer rate = t.rate_matrix * (limit - u_eq);
+    const InputBuffer rate = rates.M * (limit - u_eq);
     worst = std::max(worst, sigma.cwiseProduct(rate).maxCoeff());
   }
   margins[2 * m] = -worst;
@@ -127,9 +138,9 @@ void SlidingOnSetMargins(const Controller& controller, const ClosedLoop::Switchi
 void ModeField(Callbacks& cb, const double* s, double* s_dot, double* u, double& V, double& V_dot) {
   const int n = cb.loop->problem().n();
   if (cb.mode == kSlidingOnSet) {
-    const ClosedLoop::SwitchingSetTerms& t = cb.set;
-    cb.loop->EvaluateSwitchingSet(s, cb.set);
-    const InputBuffer u_tilde = EquivalentControl(t);
+    const ClosedLoop::SwitchingTerms& t = cb.set;
+    cb.loop->EvaluateSwitching(s, cb.set);
+    const InputBuffer u_tilde = RatesOnSet(t).u_eq;
     Eigen::Map<Vec> out(s_dot, n);
     out = t.f_tilde + t.g * u_tilde;
     Eigen::Map<Vec>(u, u_tilde.size()) = cb.loop->problem().u_star + u_tilde;
@@ -203,7 +214,7 @@ int Roots(sunrealtype, N_Vector y, sunrealtype* out, void* data) {
   out[0] = r2 - cb.radius_squared;
   try {
     if (cb.mode == kSlidingOnSet) {
-      cb.loop->EvaluateSwitchingSet(s, cb.set);
+      cb.loop->EvaluateSwitching(s, cb.set);
       SlidingOnSetMargins(cb.loop->controller(), cb.set, cb.a_sign, out + 1 + 2 * n);
     } else if (cb.mode == kSliding) {
       cb.loop->EvaluateSurface(s, cb.surface);
@@ -441,7 +452,7 @@ Trajectory Simulator::Simulate(const ClosedLoop& loop, const Vec& s0,
     // else carry on with the law.
     int next_mode = 0;
     if (cb.mode == 0) {
-      cb.loop->EvaluateSwitchingSet(y.data(), cb.set);
+      cb.loop->EvaluateSwitching(y.data(), cb.set);
       cb.a_sign = cb.set.a > 0.0 ? 1.0 : -1.0;
       SlidingOnSetMargins(loop.controller(), cb.set, cb.a_sign, margins.data());
       if (*std::min_element(margins.begin(), margins.end()) <= 0.0) continue;
