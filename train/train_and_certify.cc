@@ -47,6 +47,7 @@ nlohmann::json TrainingSummaryJson(const TrainResult& t) {
   return {{"certified", t.certified},
           {"epochs", t.epochs},
           {"certified_epoch", t.certified_epoch},
+          {"prior_alone", t.prior_alone},
           {"paper_criterion_epoch", t.paper_criterion_epoch},
           {"refuted_models", t.refuted_models},
           {"unproven_models", t.unproven_models},
@@ -514,7 +515,11 @@ std::string TrainingReportText(const TrainAndCertifyResult& r) {
   const TrainResult& t = r.training;
   std::string text = CertificateText(t.model, t.certificate, t.train_seconds);
   text += StrCat("  training: ", t.epochs, " epochs, ", t.stop_reason,
-                 t.certified ? StrCat(", certified model from epoch ", t.certified_epoch) : "",
+                 t.certified ? StrCat(", certified model from epoch ", t.certified_epoch,
+                                      t.prior_alone ? " (the quadratic prior alone: the "
+                                                      "network's output layer is zero)"
+                                                    : "")
+                             : "",
                  t.refuted_models > 0 ? StrCat("; ", t.refuted_models,
                                                " models passed the dense check but were refuted")
                                       : "",

@@ -98,6 +98,7 @@ void SosClf::set_parameters(const Vec& theta) {
   if (!theta.allFinite()) throw InputError("SOS CLF: non-finite network parameters");
   LYAP_DEMAND(theta.size() == num_parameters());
   phi_.set_parameters(theta.head(phi_.num_parameters()));
+  network_constant_ = (phi_.layers().back().W.array() == 0.0).all();
   if (prior_trainable_) {
     const int n = state_dim();
     for (int i = 0, k = phi_.num_parameters(); i < n; ++i)
@@ -190,15 +191,17 @@ void SosClf::EvaluateAt(const T* s, const Star* phi_star, T& V, T* grad_V) const
   struct Jacobian;
   std::vector<T>& phi = ThreadScratch<T, Phi>();
   std::vector<T>& J = ThreadScratch<T, Jacobian>();
-  phi.resize(l);
-  J.resize(l * n);
-  phi_.PointForward(s, phi.data(), J.data());
   V = ConstantLike(s[0], 0.0);
   for (int j = 0; j < n; ++j) grad_V[j] = ConstantLike(s[0], 0.0);
-  for (int o = 0; o < l; ++o) {
-    const T d = phi[o] - phi_star[o];
-    V += Square(d);
-    for (int j = 0; j < n; ++j) grad_V[j] += 2.0 * d * J[o + j * l];
+  if (!network_constant_) {  // a constant phi adds exactly 0 to V and grad V
+    phi.resize(l);
+    J.resize(l * n);
+    phi_.PointForward(s, phi.data(), J.data());
+    for (int o = 0; o < l; ++o) {
+      const T d = phi[o] - phi_star[o];
+      V += Square(d);
+      for (int j = 0; j < n; ++j) grad_V[j] += 2.0 * d * J[o + j * l];
+    }
   }
   if (k_ > 0.0) {
     T sigma = ConstantLike(s[0], 0.0);

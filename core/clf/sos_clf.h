@@ -56,6 +56,10 @@ class SosClf final : public Clf {
   Vec parameters() const;
   // Also recomputes phi(s*) (and P from L). Throws InputError on non-finite values.
   void set_parameters(const Vec& theta);
+  // phi's output weights are all exactly zero: phi is constant, phi(s) - phi(s*) = 0 and V is
+  // the prior and the log term alone (the trainer's "prior alone" candidate). The point, AD,
+  // box and jet evaluations then skip the network, exactly.
+  bool network_constant() const { return network_constant_; }
 
   struct Workspace final : ClfWorkspace {
     BlockPrecision precision = BlockPrecision::kDouble;
@@ -103,6 +107,7 @@ class SosClf final : public Clf {
   Vec s_star_;
   std::optional<QuadraticClf> prior_;
   bool prior_trainable_ = false;
+  bool network_constant_ = false;
   Mat prior_factor_;  // L, with a trainable prior
   Vec phi_star_;
   std::vector<Interval> phi_star_box_;  // phi(s*) enclosed (the exact value the weights define)

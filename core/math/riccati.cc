@@ -89,21 +89,29 @@ LqrDesign DesignLqr(const Problem& problem, const Mat& Q, const Mat& R) {
   return design;
 }
 
-double SublevelVolumeFraction(const Mat& P, const Problem& problem) {
-  const int n = problem.n();
+double LargestLevelInside(const Mat& P, const Problem& problem) {
   const Vec inverse_diagonal = P.inverse().diagonal();
   double rho = std::numeric_limits<double>::infinity();
-  for (int i = 0; i < n; ++i) {
+  for (int i = 0; i < problem.n(); ++i) {
     const double d = std::min(problem.s_star[i] - problem.domain.lo[i],
                               problem.domain.hi[i] - problem.s_star[i]);
     rho = std::min(rho, d * d / inverse_diagonal[i]);
   }
+  return rho;
+}
+
+double SublevelVolumeFraction(const Mat& P, const Problem& problem, double rho) {
+  const int n = problem.n();
   // Volume of {x^T P x <= rho}: pi^(n/2) / Gamma(n/2 + 1) rho^(n/2) / sqrt(det P).
   const double log_volume = 0.5 * n * std::log(std::numbers::pi) - std::lgamma(0.5 * n + 1.0) +
                             0.5 * n * std::log(rho) - 0.5 * std::log(P.determinant());
   double log_omega = 0.0;
   for (int i = 0; i < n; ++i) log_omega += std::log(problem.domain.hi[i] - problem.domain.lo[i]);
   return std::exp(log_volume - log_omega);
+}
+
+double SublevelVolumeFraction(const Mat& P, const Problem& problem) {
+  return SublevelVolumeFraction(P, problem, LargestLevelInside(P, problem));
 }
 
 VolumeLqrDesign DesignLqrForVolume(const Problem& problem, bool tilt) {

@@ -26,8 +26,12 @@ struct LqrDesign {
 };
 LqrDesign DesignLqr(const Problem& problem, const Mat& Q, const Mat& R);
 
-// The largest level set {ds^T P ds <= rho} inside Omega (rho = the smallest d^2 / (P^-1)_ii
-// over the faces ds_i = d) as a share of Omega's volume.
+// The largest level rho with {ds^T P ds <= rho} inside Omega: the smallest d^2 / (P^-1)_ii
+// over the faces ds_i = d.
+double LargestLevelInside(const Mat& P, const Problem& problem);
+// {ds^T P ds <= rho}'s share of Omega's volume (P positive definite; the set's volume,
+// whether or not it lies inside Omega); without rho, at LargestLevelInside.
+double SublevelVolumeFraction(const Mat& P, const Problem& problem, double rho);
 double SublevelVolumeFraction(const Mat& P, const Problem& problem);
 
 // A Riccati quadratic chosen for that share, from Q = I, R = I: Q = diag(q), R = r I by random

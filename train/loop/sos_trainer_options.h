@@ -21,6 +21,11 @@ struct SosTrainerOptions {
   // first model is close to the prior (a zero layer would be a saddle: no gradient reaches it).
   double prior_weight = 0.0;
   double prior_network_scale = 0.1;
+  // With a prior, the prior alone (phi's output layer zero, so V = ds^T P ds + the log term)
+  // is checked before epoch 0 and is a candidate like any checked model: where training only
+  // bends V away from a prior designed for the certified volume, that prior is the best model
+  // (and its proof skips the network: SosClf::network_constant).
+  bool prior_candidate = true;
   // Train the prior too (SosClf::MakePriorTrainable: P = L L^T, L from P's Cholesky factor),
   // so that the quadratic part of V can tilt and widen with the network (docs/training.md).
   bool train_prior = false;

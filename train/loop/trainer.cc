@@ -23,12 +23,16 @@ const char* TrainingPhaseName(TrainingPhase phase) {
 
 Trainer::Trainer(TrainerOptions options) : options_(std::move(options)) { options_.Validate(); }
 
-Model Trainer::InitialModel(const Problem& problem) const {
+Model Trainer::InitialModel(const Problem& problem, Mat* shape_factor) const {
   std::unique_ptr<Controller> controller =
       FindInitialControllerKind(options_.controller).make(problem, options_);
   SosClf clf = SosClf::Random(options_.sos.network, problem.s_star, options_.seed);
+  const bool needs_factor = shape_factor != nullptr || options_.sos.prior_weight > 0.0;
+  const Mat H = needs_factor
+                    ? ShapeTargetFactor(options_.sos.loss.shape_target, problem, controller.get())
+                    : Mat();
+  if (shape_factor) *shape_factor = H;
   if (options_.sos.prior_weight > 0.0) {
-    const Mat H = ShapeTargetFactor(options_.sos.loss.shape_target, problem);
     const Mat P = (options_.sos.prior_weight / options_.sos.loss.eta2) * (H.transpose() * H);
     clf = SosClf(clf.phi(), clf.k(), problem.s_star, 0.5 * (P + P.transpose()));
     clf.ScaleOutputLayer(options_.sos.prior_network_scale);
@@ -46,7 +50,12 @@ struct Candidate {
   int epoch;
   Vec theta;
   double boundary_minimum = 0.0;  // the check's smallest V on the faces of Omega
+  bool prior_alone = false;       // the prior without the network (checked before epoch 0)
 };
+
+bool SameCandidate(const Candidate& a, const Candidate& b) {
+  return a.epoch == b.epoch && a.prior_alone == b.prior_alone;
+}
 
 // What training pursues: the claim outside the overlooked ball when there is one (NLC-style
 // methods), which is the whole-domain verdict when there is none.
@@ -102,22 +111,26 @@ LossTerms StepEpoch(const ClfLoss& loss, SosClf& clf, const Controller& controll
 // The three losses of a run: phase 1 (the paper's, shaping as configured), phase 1 with
 // shaping paused (after find_shaping_epochs), and phase 2 (the ROA objective).
 struct PhaseLosses {
-  PhaseLosses(const TrainerOptions& o, const Problem& problem)
-      : find(Find(o), problem), unshaped(Unshaped(o), problem), grow(Grow(o, problem), problem) {}
-  static ClfLossOptions Find(const TrainerOptions& o) {
+  PhaseLosses(const TrainerOptions& o, const Problem& problem, const Mat& shape_factor)
+      : find(Find(o, shape_factor), problem),
+        unshaped(Unshaped(o, shape_factor), problem),
+        grow(Grow(o, problem, shape_factor), problem) {}
+  static ClfLossOptions Find(const TrainerOptions& o, const Mat& shape_factor) {
     ClfLossOptions l = o.sos.loss;
+    l.shape_factor = shape_factor;
     l.shaping = o.shaping;
     l.threads = o.threads;
     l.soft_area = false;
     return l;
   }
-  static ClfLossOptions Unshaped(const TrainerOptions& o) {
-    ClfLossOptions l = Find(o);
+  static ClfLossOptions Unshaped(const TrainerOptions& o, const Mat& shape_factor) {
+    ClfLossOptions l = Find(o, shape_factor);
     l.shaping = false;
     return l;
   }
-  static ClfLossOptions Grow(const TrainerOptions& o, const Problem& problem) {
-    ClfLossOptions l = Find(o);
+  static ClfLossOptions Grow(const TrainerOptions& o, const Problem& problem,
+                             const Mat& shape_factor) {
+    ClfLossOptions l = Find(o, shape_factor);
     l.lambda1 *= o.sos.grow_risk_factor;
     if (GrowsSoftArea(o, problem.n())) {
       l.shaping = false;
@@ -141,12 +154,15 @@ GridVerifierOptions GrowCheckOptions(const TrainerOptions& o, int n,
 // so far (the candidates, the phase-1 model, the plateau), and the final choice.
 class SosTrainingRun {
  public:
-  SosTrainingRun(const TrainerOptions& o, Model model, const std::atomic<bool>* cancel)
+  // shape_factor: the shaping target's H for the losses (Trainer::InitialModel's).
+  SosTrainingRun(const TrainerOptions& o, Model model, const Mat& shape_factor,
+                 const std::atomic<bool>* cancel)
       : o_(o),
         model_(std::move(model)),
         clf_(static_cast<SosClf&>(*model_.clf)),
         loop_(model_.closed_loop()),
         n_(model_.problem.n()),
+        losses_(o_, model_.problem, shape_factor),
         check_(TrainingCheckOptions(o, n_, CheckLevel::kLoop, cancel)),
         grow_check_(GrowCheckOptions(o, n_, cancel)),
         dense_(TrainingCheckOptions(o, n_, CheckLevel::kDense, cancel)),
@@ -205,6 +221,23 @@ class SosTrainingRun {
     }
   }
 
+  // The prior alone as the first candidate (SosTrainerOptions::prior_candidate): the loop's
+  // check of the model with phi's output layer zero. Its counterexamples are not kept: the
+  // network's epoch-0 check, which follows, sets the training set.
+  void CheckPriorAlone() {
+    if (!o_.sos.prior_candidate || clf_.prior().size() == 0) return;
+    SosClf alone = clf_;
+    alone.ScaleOutputLayer(0.0);
+    const Vec theta = alone.parameters();
+    clf_.set_parameters(theta);
+    const GridVerificationSummary summary = check_.Verify(loop_);
+    clf_.set_parameters(theta_);
+    const Claim s = ClaimOf(summary);
+    if (!s.verified || !(s.area > 0.0)) return;
+    best_check_area_ = s.area;
+    candidates_.push_back({s.area, 0, theta, summary.min_v_boundary, /*prior_alone=*/true});
+  }
+
   // One epoch of Adam with the loss of the current phase; false when training diverged.
   bool Step(int epoch, EpochRecord& rec) {
     const bool pause_shaping = !growing_ && epoch >= o_.sos.find_shaping_epochs;
@@ -224,7 +257,7 @@ class SosTrainingRun {
     for (auto it = candidates_.rbegin();
          it != candidates_.rend() && tried < o_.sos.dense_confirmations; ++it, ++tried) {
       // The phase-1 model (or phase 2's start): tried last.
-      if ((found_ && it->epoch == found_->epoch) || (start_ && it->epoch == start_->epoch)) break;
+      if ((found_ && SameCandidate(*it, *found_)) || (start_ && SameCandidate(*it, *start_))) break;
       if (TryCandidate(*it)) return;
     }
     if (start_ && TryCandidate(*start_)) return;
@@ -409,6 +442,7 @@ class SosTrainingRun {
     result_.certified = true;
     result_.certificate = d;
     result_.certified_epoch = c.epoch;
+    result_.prior_alone = c.prior_alone;
     return true;
   }
 
@@ -417,7 +451,7 @@ class SosTrainingRun {
   SosClf& clf_;
   const ClosedLoop loop_;
   const int n_;
-  PhaseLosses losses_{o_, model_.problem};
+  PhaseLosses losses_;
   const GridVerifier check_, grow_check_, dense_;
   const Mat learn_set_;
   Mat train_set_;
@@ -450,9 +484,12 @@ TrainResult Trainer::Train(const Problem& problem,
   using Clock = std::chrono::steady_clock;
   const auto start = Clock::now();
   auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
-  SosTrainingRun run(options_, InitialModel(problem), cancel);
+  Mat shape_factor;
+  Model initial = InitialModel(problem, &shape_factor);
+  SosTrainingRun run(options_, std::move(initial), shape_factor, cancel);
   run.RequireMemory();  // before the epochs, not after them
   TrainResult& result = run.result();
+  run.CheckPriorAlone();
   int epoch = 0;
   for (;; ++epoch) {
     if (cancel && cancel->load()) throw Cancelled();

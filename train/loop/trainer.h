@@ -58,6 +58,7 @@ struct TrainResult {
   GridVerificationSummary certificate;  // dense-grid verdict of `model`
   int epochs = 0;                       // Adam epochs run
   int certified_epoch = -1;             // epoch of the returned model
+  bool prior_alone = false;             // it is the prior without the network (epoch 0)
   // First epoch whose check met the method's own stop rule (the paper's success criterion:
   // no violation on the check anywhere in the domain outside the overlooked ball), -1 if none.
   int paper_criterion_epoch = -1;
@@ -78,8 +79,9 @@ class Trainer {
   TrainResult Train(const Problem& problem,
                     const std::function<void(const EpochRecord&)>& progress = {},
                     const std::atomic<bool>* cancel = nullptr) const;
-  // The SOS CLF with the CLF controller, as initialised from the seed.
-  Model InitialModel(const Problem& problem) const;
+  // The SOS CLF with the CLF controller, as initialised from the seed; with `shape_factor`,
+  // also the shaping target's H designed for that controller (ShapeTargetFactor, once).
+  Model InitialModel(const Problem& problem, Mat* shape_factor = nullptr) const;
 
  private:
   TrainerOptions options_;

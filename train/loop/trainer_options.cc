@@ -128,6 +128,10 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
            LYAP_FIELD(sos.prior_weight)),
       Real("prior_network_scale", "with a prior: the scale of phi's output layer at the start",
            LYAP_FIELD(sos.prior_network_scale)),
+      Bool("prior_candidate",
+           "with a prior: check the prior alone (phi's output layer zero) before epoch 0, a "
+           "candidate like any checked model",
+           LYAP_FIELD(sos.prior_candidate)),
       Real("q1", "amplitude q1 of the controller's tanh term and clip margin", LYAP_FIELD(sos.q1)),
       Real("q2", "gain q2 inside the controller's tanh term", LYAP_FIELD(sos.q2)),
       Real("epsilon", "regulariser of u1's denominator", LYAP_FIELD(sos.epsilon)),
@@ -150,9 +154,9 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
       Real("eta1", "weight of the shaping term", LYAP_FIELD(sos.loss.eta1)),
       Real("eta2", "scale of V in the shaping term", LYAP_FIELD(sos.loss.eta2)),
       {"shape_target",
-       "what the shaping term fits V to: box, lqr, lqr_volume, lqr_volume_tilted, auto (box up to "
-       "2 states, lqr "
-       "beyond)",
+       "what the shaping term (and the prior) fits V to: box, lqr, lqr_volume, lqr_volume_tilted, "
+       "clf_volume (a quadratic chosen for the volume the training's controller decreases on), "
+       "auto (box up to 2 states, lqr beyond)",
        [](TrainerOptions& o, const std::string& t) {
          ValidateShapeTarget(t);
          o.sos.loss.shape_target = t;

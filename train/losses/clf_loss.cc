@@ -8,6 +8,7 @@
 #include "core/base/threads.h"
 #include "core/math/random_points.h"
 #include "core/math/riccati.h"
+#include "train/losses/volume_quadratic.h"
 
 namespace lyap {
 
@@ -21,9 +22,9 @@ ClipLoss ClipLossFromString(const std::string& name) {
 
 void ValidateShapeTarget(const std::string& target) {
   if (target != "auto" && target != "box" && target != "lqr" && target != "lqr_volume" &&
-      target != "lqr_volume_tilted")
+      target != "lqr_volume_tilted" && target != "clf_volume")
     throw InputError("unknown shape_target '" + target +
-                     "'; valid: auto, box, lqr, lqr_volume, lqr_volume_tilted");
+                     "'; valid: auto, box, lqr, lqr_volume, lqr_volume_tilted, clf_volume");
 }
 
 void ValidateSoftArea(const ClfLossOptions& o) {
@@ -46,20 +47,29 @@ ClfLoss::ClfLoss(ClfLossOptions options, const Problem& problem)
       HaltonPointOnBoxBoundary(problem.domain, options_.roa_face_points, j,
                                face_points_.col(j).data());
   }
-  H_ = ShapeTargetFactor(options_.shape_target, problem);
+  H_ = options_.shape_factor.size() > 0 ? options_.shape_factor
+                                        : ShapeTargetFactor(options_.shape_target, problem);
+  if (H_.rows() != problem.n() || H_.cols() != problem.n() || !H_.allFinite())
+    throw InputError(StrCat("the shaping target's factor H must be a finite ", problem.n(), " x ",
+                            problem.n(), " matrix"));
 }
 
-Mat ShapeTargetFactor(const std::string& target, const Problem& problem) {
+Mat ShapeTargetFactor(const std::string& target, const Problem& problem,
+                      const Controller* controller) {
   ValidateShapeTarget(target);
   const Vec half = 0.5 * (problem.domain.hi - problem.domain.lo);
   if (target == "box" || (target == "auto" && problem.n() <= 2))
     return (half.maxCoeff() * half.cwiseInverse()).asDiagonal();
   const int n = problem.n();
-  const bool tilted = target == "lqr_volume_tilted";
-  const Mat P =
-      target == "lqr_volume" || tilted
-          ? DesignLqrForVolume(problem, tilted).lqr.P
-          : DesignLqr(problem, Mat::Identity(n, n), Mat::Identity(problem.m(), problem.m())).P;
+  if (target == "clf_volume" && controller == nullptr)
+    throw InputError(
+        "shape_target clf_volume is designed for the training's controller, which "
+        "was not given");
+  const bool tilted = target == "lqr_volume_tilted" || target == "clf_volume";
+  Mat P = target == "lqr_volume" || tilted
+              ? DesignLqrForVolume(problem, tilted).lqr.P
+              : DesignLqr(problem, Mat::Identity(n, n), Mat::Identity(problem.m(), problem.m())).P;
+  if (target == "clf_volume") P = DesignQuadraticForCertifiedVolume(problem, *controller, P).P;
   // The box target's smallest value on the faces is (max half-width)^2; the quadratic's on the
   // face ds_i = half_i is half_i^2 / (P^-1)_ii.
   const Vec inverse_diagonal = P.inverse().diagonal();

@@ -27,8 +27,9 @@ namespace lyap {
 void ValidateShapeTarget(const std::string& target);
 // H of the shaping target ||H (s - s*)||^2 for ClfLossOptions::shape_target `target` on
 // `problem` (below); InputError as ValidateShapeTarget, or "lqr" on a linearisation that LQR
-// cannot stabilise.
-Mat ShapeTargetFactor(const std::string& target, const Problem& problem);
+// cannot stabilise, or "clf_volume" without the controller it is designed for.
+Mat ShapeTargetFactor(const std::string& target, const Problem& problem,
+                      const Controller* controller = nullptr);
 
 enum class ClipLoss { kSurrogate, kPaper };
 std::string ToString(ClipLoss c);
@@ -54,8 +55,14 @@ struct ClfLossOptions {
   // DesignLqrForVolume, core/math/riccati.h: the Riccati quadratic whose largest level set
   // inside Omega is largest; on hcw the SOS CLF trained towards it was refuted, docs/
   // training.md), or "lqr_volume_tilted" (the same with a full state weight Q, which tilts
-  // the ellipsoid: cartpole's default). "auto": box up to 2 states, lqr beyond.
+  // the ellipsoid), or "clf_volume" (a free quadratic, from lqr_volume_tilted's, chosen for
+  // the volume of a level set inside Omega that the training's controller decreases at a
+  // fixed sample: DesignQuadraticForCertifiedVolume, train/losses/volume_quadratic.h;
+  // cartpole's default). "auto": box up to 2 states, lqr beyond.
   std::string shape_target = "auto";
+  // H itself when non-empty (the trainer designs it once for all its losses and the prior);
+  // else ShapeTargetFactor(shape_target, problem).
+  Mat shape_factor;
   ClipLoss clip_loss = ClipLoss::kSurrogate;
   // Add the soft-area ROA objective (above). roa_temperature is the sigmoid's width in units
   // of rho_soft; roa_softmin_power p sets how closely rho_soft follows the minimum
