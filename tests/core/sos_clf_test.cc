@@ -8,6 +8,7 @@
 #include "core/clf/quadratic_clf.h"
 #include "core/clf/sos_clf.h"
 #include "core/math/interval.h"
+#include "core/math/interval_jet.h"
 #include "tests/test_utilities.h"
 
 namespace lyap {
@@ -164,6 +165,45 @@ TEST(SosClfTest, QuadraticPriorAddsItsFormAndGradient) {
     const Vec s = testing::RandomPoint(box, rng), ds = s - clf.s_star();
     EXPECT_NEAR(EvaluateV(quadratic_only, s), ds.dot(clf.prior() * ds), 1e-12);
   }
+}
+
+// A zero output layer makes phi constant: network_constant() says so, and the point, box and
+// jet evaluations are the prior's (a QuadraticClf's) up to rounding, since the network is
+// skipped, not evaluated to an interval around 0. One nonzero output weight turns it off.
+TEST(SosClfTest, ConstantNetworkLeavesThePrior) {
+  const int n = 4;
+  const SosClf with_network = MakeClfWithPrior(5, n);
+  EXPECT_FALSE(with_network.network_constant());
+  SosClf alone(with_network.phi(), 0.0, with_network.s_star(), with_network.prior());
+  alone.ScaleOutputLayer(0.0);
+  EXPECT_TRUE(alone.network_constant());
+  const QuadraticClf quadratic(with_network.prior(), with_network.s_star());
+  Interval box[kMaxStateDim], V, grad[kMaxStateDim], qV, qgrad[kMaxStateDim];
+  for (int i = 0; i < n; ++i) box[i] = Interval(-0.3 + 0.1 * i, 0.2 + 0.15 * i);
+  alone.EvaluateBox(box, V, grad);
+  quadratic.EvaluateBox(box, qV, qgrad);
+  // Equal up to the outward rounding of adding the network's exact 0 (a few ulps).
+  auto expect_same = [](const Interval& a, const Interval& b) {
+    EXPECT_NEAR(a.lo, b.lo, 1e-13 * (1.0 + std::abs(b.lo)));
+    EXPECT_NEAR(a.hi, b.hi, 1e-13 * (1.0 + std::abs(b.hi)));
+  };
+  expect_same(V, qV);
+  for (int i = 0; i < n; ++i) expect_same(grad[i], qgrad[i]);
+  IntervalJet jets[kMaxStateDim], jV, jgrad[kMaxStateDim], qjV, qjgrad[kMaxStateDim];
+  for (int i = 0; i < n; ++i) jets[i] = IntervalJet::Variable(box[i], n, i);
+  ASSERT_TRUE(alone.EvaluateBoxJet(jets, jV, jgrad));
+  ASSERT_TRUE(quadratic.EvaluateBoxJet(jets, qjV, qjgrad));
+  expect_same(jV.v, qjV.v);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) expect_same(jgrad[i].Derivative(j), qjgrad[i].Derivative(j));
+  const Vec s = Vec::Constant(n, 0.4);
+  EXPECT_NEAR(EvaluateV(alone, s), EvaluateV(quadratic, s), 1e-15);
+  Vec theta = alone.parameters();
+  const DenseLayer& last = alone.phi().layers().back();
+  theta[alone.phi().num_parameters() - last.W.size() - last.b.size()] = 1e-3;
+  alone.set_parameters(theta);
+  EXPECT_FALSE(alone.network_constant());
+  EXPECT_GT(EvaluateV(alone, s), EvaluateV(quadratic, s));
 }
 
 // sum V_bar V + sum grad_V_bar . grad V over the columns of S, and with `gradient` its

@@ -1,9 +1,11 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <random>
 
 #include "core/base/error.h"
+#include "core/clf/sos_clf.h"
 #include "core/systems/system_registry.h"
 #include "tests/test_utilities.h"
 #include "train/loop/switching_points.h"
@@ -197,6 +199,34 @@ TEST(TrainerTest, InitialModelStartsFromTheQuadraticPrior) {
   EXPECT_THROW(with.Validate(), InputError);
 }
 
+// With a prior the prior alone (phi's output layer zero) is checked before epoch 0 and is a
+// candidate: when the epochs only spoil V (a learning rate of 3 on hcw), it is the model
+// returned, flagged as such, with a constant network; without the option it is not.
+TEST(TrainerTest, ThePriorAloneIsACandidate) {
+  const SystemRegistry registry = SystemRegistry::WithBuiltins();
+  const Problem p = Problem::Default(registry.Create("hcw", {}));
+  TrainerOptions o = Coarse(registry.Find("hcw"));
+  UseFewPoints(o);
+  o.lr = 3.0;
+  o.sos.max_epochs = 4;
+  o.sos.grow_epochs = 4;
+  const TrainResult r = Trainer(o).Train(p);
+  ASSERT_TRUE(r.certified) << r.stop_reason;
+  EXPECT_TRUE(r.prior_alone);
+  EXPECT_EQ(r.certified_epoch, 0);
+  const SosClf& clf = static_cast<const SosClf&>(*r.model.clf);
+  EXPECT_TRUE(clf.network_constant());
+  // V is the prior's quadratic form alone (hcw's k is 0.1: the log term stays).
+  const Mat& P = clf.prior();
+  const Vec ds = Vec::Constant(4, 0.3);
+  const double sigma = ds.sum();
+  EXPECT_NEAR(testing::EvaluateV(clf, p.s_star + ds),
+              ds.dot(P * ds) + clf.k() * std::log1p(sigma * sigma), 1e-12);
+  o.sos.prior_candidate = false;
+  const TrainResult without = Trainer(o).Train(p);
+  EXPECT_FALSE(without.prior_alone);
+}
+
 TEST(TrainerTest, DeterministicForASeed) {
   const SystemRegistry registry = SystemRegistry::WithBuiltins();
   const Problem p = Problem::Default(registry.Create("pendulum", {{"m", 1.2}}));
@@ -323,7 +353,9 @@ TEST(TrainerTest, GrowFromBestGrowsTheBestCheckedModel) {
   const auto& trained = static_cast<const SosClf&>(*r.model.clf);
   const auto& initial = static_cast<const SosClf&>(*start.clf);
   if (r.certified_epoch == 0) {
-    EXPECT_EQ((trained.parameters() - initial.parameters()).norm(), 0.0);
+    SosClf alone = initial;  // the prior alone (a candidate before epoch 0), or the start
+    if (r.prior_alone) alone.ScaleOutputLayer(0.0);
+    EXPECT_EQ((trained.parameters() - alone.parameters()).norm(), 0.0);
   } else {
     EXPECT_GT((trained.prior() - initial.prior()).norm(), 0.0);
   }

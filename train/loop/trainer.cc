@@ -170,6 +170,7 @@ class SosTrainingRun {
         train_set_(learn_set_),
         refuting_(n_, 0),
         theta_(clf_.parameters()),
+        initial_theta_(theta_),
         adam_(AdamOptions{o.lr}, static_cast<int>(theta_.size())),
         rng_(o.seed ^ 0x9e3779b97f4a7c15ull) {}
 
@@ -288,7 +289,10 @@ class SosTrainingRun {
     if (growing_ || !o_.sos.grow_from_best || epoch < o_.sos.max_epochs || candidates_.empty())
       return;
     start_ = candidates_.back();
-    theta_ = start_->theta;
+    // The prior alone cannot grow: with phi's output layer zero the network sits at a saddle
+    // of the loss (no gradient reaches it), so phase 2 then starts from the first model, the
+    // prior plus the small initial network; the prior alone stays the fallback.
+    theta_ = start_->prior_alone ? initial_theta_ : start_->theta;
     clf_.set_parameters(theta_);
     StartGrowing(start_->check_area);
     SetRiskLevel(start_->boundary_minimum);
@@ -457,6 +461,7 @@ class SosTrainingRun {
   Mat train_set_;
   Mat refuting_;  // states that refuted the last model `accept` turned down
   Vec theta_;
+  const Vec initial_theta_;  // the first model's parameters
   Adam adam_;
   std::mt19937_64 rng_;
   GridLevelData level_data_;  // of the dense verdicts of Choose, for `prove`'s lower level
