@@ -192,10 +192,6 @@ void Validate(const Problem& problem, const Mat& P_start, const VolumeQuadraticO
   ValidateThreads(o.threads, "the volume quadratic's threads");
 }
 
-}  // namespace
-
-namespace {
-
 // The sample: Halton points of Omega and of the central box, then counterexamples; f and g
 // at each, which do not depend on P.
 struct Sample {
@@ -215,14 +211,17 @@ struct Sample {
   }
 };
 
-// `count` points of the unit ball: Halton points of [-1, 1]^n inside it.
+// `count` points of the unit ball: Halton points z of [-1, 1]^n mapped radially,
+// z |z|_inf / |z|_2, so each cube shell lands on the ball shell of the same radius (no
+// rejection, whose acceptance falls like the ball's share of the cube: 8 % in 6-D).
 Mat UnitBallPoints(int n, int count) {
   Mat ball(n, count);
-  Box cube{Vec::Constant(n, -1.0), Vec::Constant(n, 1.0)};
+  const Box cube{Vec::Constant(n, -1.0), Vec::Constant(n, 1.0)};
   Vec z(n);
-  for (int64_t index = 1, found = 0; found < count; ++index) {
-    HaltonPointInBox(cube, index, z.data());
-    if (z.squaredNorm() <= 1.0) ball.col(found++) = z;
+  for (int j = 0; j < count; ++j) {
+    HaltonPointInBox(cube, j + 1, z.data());
+    const double norm = z.norm();
+    ball.col(j) = norm > 0.0 ? Vec(z * (z.lpNorm<Eigen::Infinity>() / norm)) : z;
   }
   return ball;
 }
@@ -329,8 +328,8 @@ VolumeQuadratic DesignQuadraticForCertifiedVolume(const Problem& problem,
     }
   };
   // Continuation in the margins: a start that decreases V only barely (the Riccati quadratic
-  // on the cart-pole holds 0.003 % of Omega at the full margins) leaves the search nowhere to
-  // climb, so it first climbs at a tenth and a third of them.
+  // on the cart-pole holds 0.12 % of Omega at the default margins) leaves the search nowhere
+  // to climb, so it first climbs at a tenth and a third of them.
   for (double stage : {0.1, 0.3}) {
     search.margin_scale = stage;
     search_from(x);
