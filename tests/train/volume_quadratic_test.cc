@@ -75,9 +75,8 @@ TEST(VolumeQuadraticTest, CartpoleDesignDecreasesOnALargerLevelSetThanItsStart) 
 
 // Two inputs: on hcw (two double integrators up to 1e-3 couplings) V = |ds|^2 has V' = 0 on
 // the switching set c = 2 (v_x, v_y) = 0 whatever the input, so every projected seed there is
-// a violation at the smallest margin; uniform points alone (a measure-zero set) never land on
-// it. The design from the Riccati quadratic decreases on its set at the seeds and at fresh
-// points.
+// a violation at the smallest margin; uniform points (the set has measure zero) find none. The
+// design from the Riccati quadratic decreases on its set at the seeds and at fresh points.
 TEST(VolumeQuadraticTest, SwitchingSetOfTwoInputsIsFoundAndAvoided) {
   const Problem p = Make("hcw");
   const ClfBoundedController u = Law(p, 0.5);
@@ -94,6 +93,15 @@ TEST(VolumeQuadraticTest, SwitchingSetOfTwoInputsIsFoundAndAvoided) {
   const SampledDecreaseLevel without =
       SampledCertifiedLevel(p, u, I, none, none, none, Mat(n, 0), {0.0, 1e-6, 1.0}, 0);
   EXPECT_EQ(without.level, 1.0);
+  // 20 000 uniform points of Omega find no violation at all: the level is the face level.
+  const Mat uniform = testing::RandomPoints(p.domain, 20000, 8);
+  const QuadraticClf identity(I, p.s_star);
+  const ClosedLoop loop(p, identity, u);
+  ClosedLoop::DynamicsWorkspace ws = loop.CreateDynamicsWorkspace(20000);
+  loop.EvaluateDynamicsBlock(uniform, ws);
+  const SampledDecreaseLevel sampled = SampledCertifiedLevel(
+      p, u, I, uniform, ws.F.leftCols(20000), ws.G.leftCols(20000), Mat(n, 0), {0.0, 1e-6, 1.0}, 0);
+  EXPECT_EQ(sampled.level, 1.0);
 
   VolumeQuadraticOptions o = Quick();
   o.domain_points = 10000;

@@ -28,9 +28,9 @@ Model Trainer::InitialModel(const Problem& problem, Mat* shape_factor) const {
       FindInitialControllerKind(options_.controller).make(problem, options_);
   SosClf clf = SosClf::Random(options_.sos.network, problem.s_star, options_.seed);
   const bool needs_factor = shape_factor != nullptr || options_.sos.prior_weight > 0.0;
-  const Mat H = needs_factor
-                    ? ShapeTargetFactor(options_.sos.loss.shape_target, problem, controller.get())
-                    : Mat();
+  const Mat H = needs_factor ? ShapeTargetFactor(options_.sos.loss.shape_target, problem,
+                                                 controller.get(), options_.threads)
+                             : Mat();
   if (shape_factor) *shape_factor = H;
   if (options_.sos.prior_weight > 0.0) {
     const Mat P = (options_.sos.prior_weight / options_.sos.loss.eta2) * (H.transpose() * H);
@@ -227,10 +227,8 @@ class SosTrainingRun {
   // network's epoch-0 check, which follows, sets the training set.
   void CheckPriorAlone() {
     if (!o_.sos.prior_candidate || clf_.prior().size() == 0) return;
-    SosClf alone = clf_;
-    alone.ScaleOutputLayer(0.0);
-    const Vec theta = alone.parameters();
-    clf_.set_parameters(theta);
+    clf_.ScaleOutputLayer(0.0);
+    const Vec theta = clf_.parameters();
     const GridVerificationSummary summary = check_.Verify(loop_);
     clf_.set_parameters(theta_);
     const Claim s = ClaimOf(summary);

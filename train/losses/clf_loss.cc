@@ -55,7 +55,7 @@ ClfLoss::ClfLoss(ClfLossOptions options, const Problem& problem)
 }
 
 Mat ShapeTargetFactor(const std::string& target, const Problem& problem,
-                      const Controller* controller) {
+                      const Controller* controller, int threads) {
   ValidateShapeTarget(target);
   const Vec half = 0.5 * (problem.domain.hi - problem.domain.lo);
   if (target == "box" || (target == "auto" && problem.n() <= 2))
@@ -69,7 +69,11 @@ Mat ShapeTargetFactor(const std::string& target, const Problem& problem,
   Mat P = target == "lqr_volume" || tilted
               ? DesignLqrForVolume(problem, tilted).lqr.P
               : DesignLqr(problem, Mat::Identity(n, n), Mat::Identity(problem.m(), problem.m())).P;
-  if (target == "clf_volume") P = DesignQuadraticForCertifiedVolume(problem, *controller, P).P;
+  if (target == "clf_volume") {
+    VolumeQuadraticOptions design;
+    design.threads = threads;
+    P = DesignQuadraticForCertifiedVolume(problem, *controller, P, design).P;
+  }
   // The box target's smallest value on the faces is (max half-width)^2; the quadratic's on the
   // face ds_i = half_i is half_i^2 / (P^-1)_ii.
   const Vec inverse_diagonal = P.inverse().diagonal();

@@ -27,9 +27,10 @@ namespace lyap {
 void ValidateShapeTarget(const std::string& target);
 // H of the shaping target ||H (s - s*)||^2 for ClfLossOptions::shape_target `target` on
 // `problem` (below); InputError as ValidateShapeTarget, or "lqr" on a linearisation that LQR
-// cannot stabilise, or "clf_volume" without the controller it is designed for.
+// cannot stabilise, or "clf_volume" without the controller it is designed for (its design
+// runs on `threads` OpenMP threads, 0 = all).
 Mat ShapeTargetFactor(const std::string& target, const Problem& problem,
-                      const Controller* controller = nullptr);
+                      const Controller* controller = nullptr, int threads = 0);
 
 enum class ClipLoss { kSurrogate, kPaper };
 std::string ToString(ClipLoss c);
