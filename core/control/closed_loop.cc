@@ -239,7 +239,10 @@ void ClosedLoop::EncloseBox(const Interval* box, BoxTerms& out, bool mean_value)
   out.a = MeanValue(a.v, at.a, a, offset);
   for (int k = 0; k < m; ++k) out.c[k] = MeanValue(c[k].v, at.c[k], c[k], offset);
   out.has_slopes = true;
+  out.a_centre = at.a;
+  for (int k = 0; k < m; ++k) out.c_centre[k] = at.c[k];
   for (int j = 0; j < n; ++j) {
+    out.offset[j] = offset[j];
     out.a_slope[j] = a.Derivative(j);
     out.vdot_slope[j] = generic ? vdot.Derivative(j) : Interval(-inf, inf);
     for (int k = 0; k < m; ++k) out.c_slope[k][j] = c[k].Derivative(j);

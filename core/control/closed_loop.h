@@ -108,6 +108,9 @@ class ClosedLoop {
     Interval a_slope[kMaxStateDim];
     Interval c_slope[kMaxInputDim][kMaxStateDim];
     Interval vdot_slope[kMaxStateDim];
+    // With the mean-value form: a and c at the box's centre (enclosed) and box - centre, so
+    // that a combination such as a - lambda . c can be enclosed by its own mean-value form.
+    Interval a_centre, c_centre[kMaxInputDim], offset[kMaxStateDim];
   };
   void EncloseBox(const Interval* box, BoxTerms& out, bool mean_value = true) const;
 

@@ -5,9 +5,11 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
 #include <random>
 
 #include "core/base/error.h"
+#include "core/clf/quadratic_clf.h"
 #include "core/clf/sos_clf.h"
 #include "core/math/riccati.h"
 #include "core/systems/system_registry.h"
@@ -99,8 +101,15 @@ TEST(SoundVerifierTest, ProvesTheRiccatiClfOfThePendulum) {
       break;
     }
   EXPECT_FALSE(ReplayProof(loop, 2.0, o, forged).valid);
-  EXPECT_FALSE(ReplayProof(loop, 2.5, o, s.leaves).valid)
-      << "outside leaves at rho = 2 need not be at 2.5";
+  // An outside leaf records V >= bound > 2 on its box; at a level above that bound the
+  // replay must refuse it.
+  double lowest_outside = std::numeric_limits<double>::infinity();
+  for (const ProofLeaf& leaf : s.leaves)
+    if (leaf.verdict == ProofLeaf::Verdict::kOutside)
+      lowest_outside = std::min(lowest_outside, leaf.bound);
+  ASSERT_GT(lowest_outside, 2.0);
+  EXPECT_FALSE(ReplayProof(loop, lowest_outside * 1.001, o, s.leaves).valid)
+      << "an outside leaf at rho = 2 is not outside at " << lowest_outside * 1.001;
 
   // The clipped LQR law with the same V: the generic enclosure of V'.
   const LqrController lqr_u(lqr.K, p.input_bounds, p.u_star);
@@ -174,6 +183,116 @@ TEST(SoundVerifierTest, TwoInputBoundEnclosesTheLaw) {
   // a < 0 everywhere: Sontag's condition makes V' negative whatever c is.
   const Interval wide_c[2] = {Interval(-1.0, 1.0), Interval(-1.0, 1.0)};
   EXPECT_LT(ClfVdotUpperBound(Interval(-2.0, -1.0), wide_c, u), 0.0);
+}
+
+// The slice bound (ClfVdotUpperBoundOnBox) on boxes of a real closed loop: the cart-pole (one
+// input) and a 4-state, 2-input linear system, each with its Riccati CLF and the CLF law. At
+// random points of random boxes, half of them centred on the switching set c = 0 where the
+// rectangle [a] x [c] mixes a's values from both sides, V' of the law as implemented is below
+// the bound; the bound is never above the rectangle's, and it decides boxes the rectangle
+// cannot.
+void ExpectSliceBoundEncloses(const ClosedLoop& loop, const ClfBoundedController& law,
+                              double scale_exponent) {
+  const Problem& p = loop.problem();
+  const int n = p.n(), m = p.m();
+  std::mt19937_64 rng(23);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  int decided_by_slices = 0, decided_by_rectangle = 0;
+  PointTerms t;
+  StateBuffer grad(n);
+  for (int box = 0; box < 1500; ++box) {
+    StateBuffer centre(n);
+    const double reach = std::pow(10.0, -2.0 * unit(rng));
+    for (int j = 0; j < n; ++j)
+      centre[j] = p.s_star[j] + reach * (unit(rng) - 0.5) * (p.domain.hi[j] - p.domain.lo[j]);
+    if (box % 2 == 0)  // Newton steps onto c = 0 along the columns of g
+      for (int it = 0; it < 3; ++it) {
+        loop.VWithGradient(centre.data(), grad.data());
+        loop.EvaluatePoint(centre.data(), grad.data(), t);
+        for (int k = 0; k < m; ++k) {
+          double gg = 0.0, dc = 0.0;
+          for (int j = 0; j < n; ++j) gg += t.g(j, k) * t.g(j, k);
+          const double h = 1e-7;
+          StateBuffer e = centre;
+          for (int j = 0; j < n; ++j) e[j] += h * t.g(j, k) / std::sqrt(gg);
+          PointTerms te;
+          StateBuffer ge(n);
+          loop.VWithGradient(e.data(), ge.data());
+          loop.EvaluatePoint(e.data(), ge.data(), te);
+          dc = (te.c[k] - t.c[k]) / h;
+          if (dc != 0.0)
+            for (int j = 0; j < n; ++j) centre[j] -= t.c[k] / dc * t.g(j, k) / std::sqrt(gg);
+        }
+      }
+    const double width = reach * std::pow(10.0, -scale_exponent * unit(rng));
+    Interval b[kMaxStateDim];
+    for (int j = 0; j < n; ++j) {
+      const double h = 0.5 * width * (p.domain.hi[j] - p.domain.lo[j]) * (0.2 + unit(rng));
+      b[j] = Interval(centre[j] - h, centre[j] + h);
+    }
+    ClosedLoop::BoxTerms terms;
+    loop.EncloseBox(b, terms);
+    const double rectangle = ClfVdotUpperBound(terms.a, terms.c, law);
+    const double sliced = ClfVdotUpperBoundOnBox(terms, n, law);
+    ASSERT_LE(sliced, rectangle);
+    decided_by_rectangle += rectangle < 0.0;
+    decided_by_slices += sliced < 0.0;
+    for (int k = 0; k < 100; ++k) {
+      StateBuffer s(n);
+      for (int j = 0; j < n; ++j) s[j] = b[j].lo + (b[j].hi - b[j].lo) * unit(rng);
+      if (k == 0) s = centre;
+      loop.VWithGradient(s.data(), grad.data());
+      loop.EvaluatePoint(s.data(), grad.data(), t);
+      ASSERT_LE(t.V_dot, sliced) << "box " << box << ", point " << k;
+    }
+  }
+  EXPECT_GE(decided_by_slices, decided_by_rectangle);
+}
+
+TEST(SoundVerifierTest, SliceBoundEnclosesTheLawOnOneAndTwoInputs) {
+  const Problem cartpole =
+      Problem::Default(SystemRegistry::WithBuiltins().Create("cartpole", {}));
+  const LqrDesign lqr = DesignLqr(cartpole, Mat::Identity(4, 4), Mat::Identity(1, 1));
+  const QuadraticClf clf(lqr.P, cartpole.s_star);
+  const ClfBoundedController u = ClfController(cartpole, 1.0);
+  ExpectSliceBoundEncloses(ClosedLoop(cartpole, clf, u), u, 3.0);
+
+  Mat A = Mat::Zero(4, 4), B = Mat::Zero(4, 2);
+  A << 0, 1, 0, 0, 1.5, -0.2, 0.3, 0, 0, 0, 0, 1, 0.2, 0, 2.0, -0.1;
+  B << 0, 0, 1, 0.3, 0, 0, -0.2, 1;
+  const RiccatiClfCase k(A, B, 5.0, 0.5);
+  ExpectSliceBoundEncloses(k.loop(), k.u, 3.0);
+}
+
+// The prover with and without slices on a quadratic designed for the cart-pole's CLF law
+// (`shape_target = clf_volume`, seed 10: its prior, 9.9 % of Omega at level 1): its V' = a
+// sits close to 0 along the switching set, where the rectangle [a] x [c] mixes a's values
+// from both sides of c = 0. With slices the level is proven; without, twice the boxes
+// do not prove it.
+TEST(SoundVerifierTest, SlicesProveWithFewerBoxes) {
+  const Problem p = Problem::Default(SystemRegistry::WithBuiltins().Create("cartpole", {}));
+  Mat P(4, 4);
+  P << 1.1248349763929177, 1.9992752122830064, 0.45097031525661063, 0.611844873544722,
+      1.9992752122830064, 35.368699758774845, 6.190871828783486, 9.432319301034335,
+      0.45097031525661063, 6.190871828783486, 2.178078517829425, 1.9613091398466884,
+      0.611844873544722, 9.432319301034335, 1.9613091398466884, 3.605934533476911;
+  const QuadraticClf clf(P, p.s_star);
+  const ClfBoundedController u = ClfController(p, 1.0);
+  const ClosedLoop loop(p, clf, u);
+  SoundVerifierOptions o;
+  o.ball_radius = 0.05;
+  const double rho = 0.9;
+  const SoundVerificationSummary sliced = ProveDecrease(loop, rho, o);
+  EXPECT_TRUE(sliced.proven) << sliced.boxes << " boxes, " << sliced.failed.size() << " failed";
+  EXPECT_EQ(sliced.counterexamples, 0);
+  EXPECT_NE(sliced.vdot_bound.find("slices"), std::string::npos);
+  o.slices = false;
+  o.max_boxes = 2 * sliced.boxes;
+  const SoundVerificationSummary rectangle = ProveDecrease(loop, rho, o);
+  EXPECT_FALSE(rectangle.proven) << rectangle.boxes << " boxes against " << sliced.boxes;
+  // A replay decides with slices too.
+  o.slices = true;
+  EXPECT_TRUE(ReplayProof(loop, rho, o, sliced.leaves).valid);
 }
 
 // Two inputs through the prover: a 2-state, 2-input linear system with its Riccati CLF and the

@@ -86,6 +86,7 @@ nlohmann::json SoundCertificateJson(const Model& model, const SoundCertificate& 
         {"min_half_width", o.boxes.min_half_width},
         {"initial_cells", d.initial_cells},
         {"mean_value_form", o.boxes.mean_value},
+        {"slices", o.boxes.slices},
         {"box_limit_reached", d.box_limit_reached},
         {"time_limit_reached", d.time_limit_reached},
         {"max_seconds", JsonNumber(o.boxes.max_seconds)}}},

@@ -159,7 +159,9 @@ Decision DecideBox(const ClosedLoop& loop, const ClfBoundedController* structure
   ClosedLoop::BoxTerms t;
   loop.EncloseBox(box, t, o.mean_value);
   if (t.V.lo > rho) return {ProofLeaf::Verdict::kOutside, t.V.lo, -1};
-  const double bound = structured ? ClfVdotUpperBound(t.a, t.c, *structured) : t.vdot.hi;
+  const double bound = !structured ? t.vdot.hi
+                       : o.slices  ? ClfVdotUpperBoundOnBox(t, n, *structured)
+                                   : ClfVdotUpperBound(t.a, t.c, *structured);
   if (bound < 0.0) return {ProofLeaf::Verdict::kProven, bound, -1};
   // Undecided. A centre inside {V <= rho} with V' > 0 there is a true counterexample: no
   // splitting can prove the box, so it fails now.
@@ -195,9 +197,11 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho,
   out.rho = rho;
   out.ball_radius = o.ball_radius;
   out.vdot_bound = !structured ? "interval enclosure of V'"
-                   : p.m() == 1
-                       ? "structured supremum over [a] x [b] (CLF controller)"
-                       : "structured upper bound over [a] x [c] (CLF controller, m inputs)";
+                   : StrCat(p.m() == 1
+                                ? "structured supremum over [a] x [b] (CLF controller)"
+                                : "structured upper bound over [a] x [c] (CLF controller, m inputs)",
+                            o.slices && o.mean_value ? ", also on slices of [c] along a - lambda . c"
+                                                     : "");
   out.smallest_half_width = std::numeric_limits<double>::infinity();
 
   std::vector<Cell> level;

@@ -3,7 +3,8 @@
 // {V <= rho} ∩ Omega outside the cube C_R = {|s - s*|_inf <= R} around s*, proven with
 // outward-rounded interval enclosures (ClosedLoop::EncloseBox: natural extension intersected
 // with the mean-value form) and, for the CLF controller, the exact structured supremum of its
-// V' (verify/sound/structured_sup.h); other controllers use the enclosure of V' itself.
+// V' over the box's [a] x [c], then over slices of [c] (verify/sound/structured_sup.h); other
+// controllers use the enclosure of V' itself.
 //
 // Adaptive bisection from a grid of cells: a box is dropped when V > rho on all of it or it
 // lies inside C_R, proven when the supremum of V' over it is < 0, and halved otherwise in the
@@ -50,6 +51,10 @@ struct SoundVerifierOptions {
   // minute or two on 2 cores and ~0.6 GB (the 2-D certificates take ~1e4).
   int64_t max_boxes = 2'000'000;
   bool mean_value = true;  // intersect with the mean-value form (false: natural only)
+  // CLF controller: bound V' on slices of the box's [c] as well as on its rectangle
+  // (ClfVdotUpperBoundOnBox, verify/sound/structured_sup.h; needs mean_value). On the cart-pole's
+  // quadratic prior it cut a proof from 41 million boxes to 0.7 million (docs/verification.md).
+  bool slices = true;
   int threads = 0;         // OpenMP threads, 0 = all
   // Wall-clock limit of one proof, seconds: beyond it the run stops within 64 boxes per
   // thread, unproven (time_limit_reached). CertifySound shares it among its level rounds.

@@ -8,6 +8,7 @@
 // a >= 0, F = max(a eps/(b^2+eps), a - |b| C) - q1 |b| tanh(q2 |b|) with C = |L| (b > 0) or
 // H (b < 0), nonincreasing in |b| on each side of 0. So the supremum is attained at a_hi and
 // the end of [b] nearest 0 (it is a_hi itself when [b] holds 0).
+#include "core/control/closed_loop.h"
 #include "core/control/controller.h"
 #include "core/math/interval.h"
 
@@ -34,6 +35,22 @@ double ClfVdotUpperBound(const Interval& a, const Interval& b,
 // supremum (the bounds of the terms are taken apart), so boxes near c = 0 split more than
 // with one input.
 double ClfVdotUpperBound(const Interval& a, const Interval* c, const ClfBoundedController& u);
+
+// The sound verifier's box test: the bound above over the box's rectangle [a] x [c], and,
+// where that is not negative and the box has mean-value slopes (ClosedLoop::EncloseBox), the
+// same bound on slices of [c]. a and c are correlated: a box across the switching set c = 0
+// holds in [a] values that a takes only away from it, where the damping acts. With phi =
+// a - lambda . c enclosed over the box by its own mean-value form e, every point of the box
+// has a <= e_hi + lambda . c; so on a piece Q of the box [c], a <= min(a_hi, e_hi + max over
+// Q of lambda . c), and the largest bound over pieces that cover [c] bounds V' on the box.
+// lambda minimises the width of e (weighted medians of the slopes' ratios); the pieces grow
+// geometrically away from c = 0 on the side where lambda_k c_k > 0, at most
+// kMaxSlicesPerInput per input for one input and fewer for several (their product is
+// evaluated). Rigorous, never above the rectangle's bound; on pieces where a < 0 a cheaper
+// negative bound stands in, so a box's recorded margin may be smaller than the rectangle's.
+inline constexpr int kMaxSlicesPerInput = 12;
+double ClfVdotUpperBoundOnBox(const ClosedLoop::BoxTerms& box, int n,
+                              const ClfBoundedController& u);
 
 // The law as the CLF controller (any number of inputs: the bounds above and the local sector
 // test apply), else null.
