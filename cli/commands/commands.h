@@ -75,7 +75,7 @@ struct TrainArgs {
   bool quiet = false;
   bool plot = false;
   bool sound = true;
-  double sound_max_seconds = 120.0;  // wall-clock limit of the sound check inside train
+  double sound_max_seconds = 180.0;  // wall-clock limit of the sound check inside train
   int simulations = 100;             // beyond 2 states: simulations that try to refute the result
   int starts = 0;                    // and the Ipopt starts per search (0: the refutation's own)
   FigureArgs figures;

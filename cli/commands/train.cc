@@ -160,7 +160,7 @@ void AddTrain(CLI::App& app, TrainArgs& args) {
       "--sound,!--no-sound", args.sound,
       "Prove the certified level with the sound verifier too (sound_certificate.json; default on)");
   t->add_option("--sound-max-seconds", args.sound_max_seconds,
-                "Wall-clock limit of that sound check, seconds (default 120; then not proven)")
+                "Wall-clock limit of that sound check, seconds (default 180; then not proven)")
       ->check(Positive());
   t->add_option("--simulations", args.simulations,
                 "Beyond 2 states: simulations from inside the certified set that try to refute "

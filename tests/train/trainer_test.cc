@@ -322,6 +322,9 @@ TEST(TrainerTest, GrowFromBestGrowsTheBestCheckedModel) {
   const Problem p = Problem::Default(registry.Create("cartpole", {}));
   TrainerOptions o = Coarse(registry.Find("cartpole"));
   UseFewPoints(o);
+  // The tilted Riccati prior leaves phase 2 room to grow; cartpole's default prior (clf_volume)
+  // is a design that the growth has not beaten (docs/training.md).
+  o.sos.loss.shape_target = "lqr_volume_tilted";
   o.sos.max_epochs = 0;
   o.sos.grow_from_best = true;
   o.sos.train_prior = true;
@@ -416,6 +419,19 @@ TEST(TrainerTest, OptionsAreValidated) {
   SetTrainerOption(o, "hidden", "8,4,2");
   EXPECT_EQ(o.sos.network.hidden, (std::vector<int>{8, 4, 2}));
   EXPECT_NO_THROW(Trainer{o});
+  // The clf_volume design's margins reach the loss options and are checked.
+  SetTrainerOption(o, "clf_volume_margin", "0.003");
+  SetTrainerOption(o, "clf_volume_switching_margin", "0.03");
+  SetTrainerOption(o, "clf_volume_floor", "1");
+  EXPECT_EQ(o.sos.loss.clf_volume_margins.decrease, 0.003);
+  EXPECT_EQ(o.sos.loss.clf_volume_margins.switching, 0.03);
+  EXPECT_EQ(o.sos.loss.clf_volume_margins.floor, 1.0);
+  EXPECT_NO_THROW(Trainer{o});
+  SetTrainerOption(o, "clf_volume_floor", "1.5");
+  EXPECT_THROW(Trainer{o}, InputError);
+  SetTrainerOption(o, "clf_volume_floor", "0.5");
+  SetTrainerOption(o, "clf_volume_margin", "-1e-3");
+  EXPECT_THROW(Trainer{o}, InputError);
 }
 
 }  // namespace

@@ -62,9 +62,11 @@ TEST(VolumeQuadraticTest, CartpoleDesignDecreasesOnALargerLevelSetThanItsStart) 
   const Problem p = Make("cartpole");
   const ClfBoundedController u = Law(p, 1.0);
   const Mat start = DesignLqrForVolume(p, /*tilt=*/true).lqr.P;
-  const VolumeQuadratic d = DesignQuadraticForCertifiedVolume(p, u, start, Quick());
+  VolumeQuadraticOptions o = Quick();
+  o.margins = {1e-2, 0.1, 0.5};  // wider than the defaults: the start barely decreases at 1e-2
+  const VolumeQuadratic d = DesignQuadraticForCertifiedVolume(p, u, start, o);
   EXPECT_GT(d.volume_fraction, 0.06);
-  EXPECT_GT(d.volume_fraction, 2.0 * d.start_fraction);  // the start barely decreases at 1e-2
+  EXPECT_GT(d.volume_fraction, 2.0 * d.start_fraction);
   EXPECT_LE(d.level, LargestLevelInside(d.P, p) * (1 + 1e-12));
   EXPECT_NEAR(SublevelVolumeFraction(d.P, p, d.level), d.volume_fraction, 1e-12);
   EXPECT_GT(Eigen::SelfAdjointEigenSolver<Mat>(d.P).eigenvalues().minCoeff(), 0.0);

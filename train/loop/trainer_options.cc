@@ -126,6 +126,14 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
            "weight of V's fixed quadratic prior prior_weight ||H ds||^2 / eta2 (H: shape_target's; "
            "0: none)",
            LYAP_FIELD(sos.prior_weight)),
+      Real("clf_volume_margin",
+           "clf_volume design: V' < -m V max(V / rho_faces, floor) at its sample points, this m",
+           LYAP_FIELD(sos.loss.clf_volume_margins.decrease)),
+      Real("clf_volume_switching_margin",
+           "clf_volume design: the same m on the switching set g^T grad V = 0",
+           LYAP_FIELD(sos.loss.clf_volume_margins.switching)),
+      Real("clf_volume_floor", "clf_volume design: the floor of the decay factor, in [0, 1]",
+           LYAP_FIELD(sos.loss.clf_volume_margins.floor)),
       Real("prior_network_scale", "with a prior: the scale of phi's output layer at the start",
            LYAP_FIELD(sos.prior_network_scale)),
       Bool("prior_candidate",
@@ -388,6 +396,11 @@ void TrainerOptions::Validate() const {
   non_negative("k", sos.network.k);
   non_negative("prior_weight", sos.prior_weight);
   non_negative("prior_network_scale", sos.prior_network_scale);
+  non_negative("clf_volume_margin", sos.loss.clf_volume_margins.decrease);
+  non_negative("clf_volume_switching_margin", sos.loss.clf_volume_margins.switching);
+  if (!(sos.loss.clf_volume_margins.floor >= 0.0 && sos.loss.clf_volume_margins.floor <= 1.0))
+    throw InputError(StrCat("option clf_volume_floor = ", sos.loss.clf_volume_margins.floor,
+                            " must be in [0, 1]"));
   positive("q1", sos.q1);
   positive("q2", sos.q2);
   positive("epsilon", sos.epsilon);

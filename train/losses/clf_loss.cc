@@ -55,7 +55,7 @@ ClfLoss::ClfLoss(ClfLossOptions options, const Problem& problem)
 }
 
 Mat ShapeTargetFactor(const std::string& target, const Problem& problem,
-                      const Controller* controller, int threads) {
+                      const Controller* controller, int threads, const DecreaseMargins& margins) {
   ValidateShapeTarget(target);
   const Vec half = 0.5 * (problem.domain.hi - problem.domain.lo);
   if (target == "box" || (target == "auto" && problem.n() <= 2))
@@ -72,6 +72,7 @@ Mat ShapeTargetFactor(const std::string& target, const Problem& problem,
   if (target == "clf_volume") {
     VolumeQuadraticOptions design;
     design.threads = threads;
+    design.margins = margins;
     P = DesignQuadraticForCertifiedVolume(problem, *controller, P, design).P;
   }
   // The box target's smallest value on the faces is (max half-width)^2; the quadratic's on the

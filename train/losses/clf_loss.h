@@ -20,6 +20,7 @@
 
 #include "core/clf/sos_clf.h"
 #include "core/control/closed_loop.h"
+#include "train/losses/volume_quadratic.h"
 
 namespace lyap {
 
@@ -29,8 +30,10 @@ void ValidateShapeTarget(const std::string& target);
 // `problem` (below); InputError as ValidateShapeTarget, or "lqr" on a linearisation that LQR
 // cannot stabilise, or "clf_volume" without the controller it is designed for (its design
 // runs on `threads` OpenMP threads, 0 = all).
+// `margins` are the clf_volume design's (DecreaseMargins).
 Mat ShapeTargetFactor(const std::string& target, const Problem& problem,
-                      const Controller* controller = nullptr, int threads = 0);
+                      const Controller* controller = nullptr, int threads = 0,
+                      const DecreaseMargins& margins = {});
 
 enum class ClipLoss { kSurrogate, kPaper };
 std::string ToString(ClipLoss c);
@@ -61,6 +64,8 @@ struct ClfLossOptions {
   // fixed sample: DesignQuadraticForCertifiedVolume, train/losses/volume_quadratic.h;
   // cartpole's default). "auto": box up to 2 states, lqr beyond.
   std::string shape_target = "auto";
+  // What "V decreases" means in the clf_volume design (train/losses/volume_quadratic.h).
+  DecreaseMargins clf_volume_margins;
   // H itself when non-empty (the trainer designs it once for all its losses and the prior);
   // else ShapeTargetFactor(shape_target, problem).
   Mat shape_factor;

@@ -33,9 +33,13 @@ namespace lyap {
 // a Riccati start may decay slowly (a full rate there cuts every level to nearly 0 and leaves
 // the search nowhere to climb), but not none: the prover's shells around s* grow with
 // 1 / rate (cart-pole, floor 0: 37 million boxes, not finished).
+// The defaults were 1e-2 / 0.1 while the prover needed tens of millions of boxes for less
+// slack; with its slices of [c] (verify/sound/structured_sup.h) a cart-pole design at 1e-3 /
+// 1e-2 (10.13 % of Omega) is proven in 10 s, and one at 3e-4 / 3e-3 is refuted by it
+// (docs/training.md).
 struct DecreaseMargins {
-  double decrease = 1e-2;
-  double switching = 0.1;
+  double decrease = 1e-3;
+  double switching = 1e-2;
   double floor = 0.5;
 };
 
