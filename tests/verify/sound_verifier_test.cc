@@ -250,8 +250,7 @@ void ExpectSliceBoundEncloses(const ClosedLoop& loop, const ClfBoundedController
 }
 
 TEST(SoundVerifierTest, SliceBoundEnclosesTheLawOnOneAndTwoInputs) {
-  const Problem cartpole =
-      Problem::Default(SystemRegistry::WithBuiltins().Create("cartpole", {}));
+  const Problem cartpole = Problem::Default(SystemRegistry::WithBuiltins().Create("cartpole", {}));
   const LqrDesign lqr = DesignLqr(cartpole, Mat::Identity(4, 4), Mat::Identity(1, 1));
   const QuadraticClf clf(lqr.P, cartpole.s_star);
   const ClfBoundedController u = ClfController(cartpole, 1.0);

@@ -28,10 +28,10 @@ Model Trainer::InitialModel(const Problem& problem, Mat* shape_factor) const {
       FindInitialControllerKind(options_.controller).make(problem, options_);
   SosClf clf = SosClf::Random(options_.sos.network, problem.s_star, options_.seed);
   const bool needs_factor = shape_factor != nullptr || options_.sos.prior_weight > 0.0;
-  const Mat H = needs_factor ? ShapeTargetFactor(options_.sos.loss.shape_target, problem,
-                                                 controller.get(), options_.threads,
-                                                 options_.sos.loss.clf_volume_margins)
-                             : Mat();
+  const Mat H = needs_factor
+                    ? ShapeTargetFactor(options_.sos.loss.shape_target, problem, controller.get(),
+                                        options_.threads, options_.sos.loss.clf_volume_margins)
+                    : Mat();
   if (shape_factor) *shape_factor = H;
   if (options_.sos.prior_weight > 0.0) {
     const Mat P = (options_.sos.prior_weight / options_.sos.loss.eta2) * (H.transpose() * H);

@@ -196,12 +196,12 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho,
   SoundVerificationSummary out;
   out.rho = rho;
   out.ball_radius = o.ball_radius;
-  out.vdot_bound = !structured ? "interval enclosure of V'"
-                   : StrCat(p.m() == 1
-                                ? "structured supremum over [a] x [b] (CLF controller)"
-                                : "structured upper bound over [a] x [c] (CLF controller, m inputs)",
-                            o.slices && o.mean_value ? ", also on slices of [c] along a - lambda . c"
-                                                     : "");
+  out.vdot_bound =
+      !structured
+          ? "interval enclosure of V'"
+          : StrCat(p.m() == 1 ? "structured supremum over [a] x [b] (CLF controller)"
+                              : "structured upper bound over [a] x [c] (CLF controller, m inputs)",
+                   o.slices && o.mean_value ? ", also on slices of [c] along a - lambda . c" : "");
   out.smallest_half_width = std::numeric_limits<double>::infinity();
 
   std::vector<Cell> level;

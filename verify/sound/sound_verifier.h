@@ -55,7 +55,7 @@ struct SoundVerifierOptions {
   // (ClfVdotUpperBoundOnBox, verify/sound/structured_sup.h; needs mean_value). On the cart-pole's
   // quadratic prior it cut a proof from 41 million boxes to 0.7 million (docs/verification.md).
   bool slices = true;
-  int threads = 0;         // OpenMP threads, 0 = all
+  int threads = 0;  // OpenMP threads, 0 = all
   // Wall-clock limit of one proof, seconds: beyond it the run stops within 64 boxes per
   // thread, unproven (time_limit_reached). CertifySound shares it among its level rounds.
   double max_seconds = std::numeric_limits<double>::infinity();

@@ -178,7 +178,9 @@ int SlicesOfInput(const Interval& c, double lambda, double first, int cap, Inter
     pieces[0] = c;
     return 1;
   }
-  auto to_c = [&](double b1, double b2) { return sgn > 0.0 ? Interval(b1, b2) : Interval(-b2, -b1); };
+  auto to_c = [&](double b1, double b2) {
+    return sgn > 0.0 ? Interval(b1, b2) : Interval(-b2, -b1);
+  };
   int count = 0;
   if (beta_lo < 0.0) pieces[count++] = to_c(beta_lo, 0.0);
   double b1 = std::max(beta_lo, 0.0);
@@ -200,8 +202,7 @@ int SlicesOfInput(const Interval& c, double lambda, double first, int cap, Inter
 
 }  // namespace
 
-double ClfVdotUpperBoundOnBox(const ClosedLoop::BoxTerms& t, int n,
-                              const ClfBoundedController& u) {
+double ClfVdotUpperBoundOnBox(const ClosedLoop::BoxTerms& t, int n, const ClfBoundedController& u) {
   const int m = u.input_dim();
   const double rectangle = ClfVdotUpperBound(t.a, t.c, u);
   if (rectangle < 0.0 || !t.has_slopes) return rectangle;
@@ -236,12 +237,13 @@ double ClfVdotUpperBoundOnBox(const ClosedLoop::BoxTerms& t, int n,
     for (int k = 0; k < m; ++k) {
       c[k] = pieces[k][rest % counts[k]];
       rest /= counts[k];
-      a_hi += Interval(std::max((lambda[k] * Interval(c[k].lo)).hi, (lambda[k] * Interval(c[k].hi)).hi));
+      a_hi += Interval(
+          std::max((lambda[k] * Interval(c[k].lo)).hi, (lambda[k] * Interval(c[k].hi)).hi));
     }
     const Interval a(std::min(t.a.lo, a_hi.hi), std::min(t.a.hi, a_hi.hi));
     // Where a < 0 on the piece any bound is negative: the cheap one serves.
-    bound = std::max(bound, a.hi < 0.0 ? NegativeDriftBound(a.hi, c, m, u)
-                                       : ClfVdotUpperBound(a, c, u));
+    bound = std::max(bound,
+                     a.hi < 0.0 ? NegativeDriftBound(a.hi, c, m, u) : ClfVdotUpperBound(a, c, u));
     if (bound >= rectangle) return rectangle;
   }
   return std::min(bound, rectangle);
