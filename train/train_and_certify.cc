@@ -84,6 +84,7 @@ SoundCertificateOptions ProofOptions(const TrainAndCertifyOptions& certify,
   if (sampled) so.boundary.relative_gap = certify.sampled_boundary_gap;
   so.boxes.threads = static_cast<int>(options.threads);
   so.boxes.cancel = cancel;
+  so.boxes.record_leaves = false;  // train writes no box list
   return so;
 }
 

@@ -93,6 +93,7 @@ int RunSoundVerify(const Model& saved, const VerifyArgs& args) {
   else if (model.problem.n() > 2)
     options.boundary.relative_gap = kHighDimensionalBoundaryGap;
   options.boxes.threads = args.threads;
+  options.boxes.record_leaves = !args.boxes.empty();  // only `--boxes` writes them
   // Progress on stderr, at most every 2 s, so a long proof is never silent.
   if (!args.quiet) options.boxes.progress = SoundProgressPrinter();
   if (!args.replay.empty()) return RunReplay(model, args, options);

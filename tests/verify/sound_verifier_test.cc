@@ -89,6 +89,16 @@ TEST(SoundVerifierTest, ProvesTheRiccatiClfOfThePendulum) {
   EXPECT_NE(c.statement.find("time limit"), std::string::npos) << c.statement;
   hurried.max_seconds = std::nan("");
   EXPECT_THROW(ProveDecrease(loop, 2.0, hurried), InputError);
+  // Without recording the leaves the proof is the same, and keeps none.
+  SoundVerifierOptions unrecorded = o;
+  unrecorded.record_leaves = false;
+  const SoundVerificationSummary bare = ProveDecrease(loop, 2.0, unrecorded);
+  EXPECT_TRUE(bare.proven);
+  EXPECT_EQ(bare.boxes, s.boxes);
+  EXPECT_EQ(bare.proven_leaves, s.proven_leaves);
+  EXPECT_TRUE(bare.leaves.empty());
+  EXPECT_EQ(static_cast<int64_t>(s.leaves.size()),
+            s.proven_leaves + s.outside_leaves + s.ball_leaves);
   // The replayed leaves show the same; a leaf dropped or a verdict changed is caught.
   EXPECT_TRUE(ReplayProof(loop, 2.0, o, s.leaves).valid);
   std::vector<ProofLeaf> missing = s.leaves;

@@ -245,7 +245,7 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho,
         next.push_back(Child(level[i], d.split_dim, 1));
         continue;
       }
-      out.leaves.push_back({level[i].cell, level[i].path, d.verdict, d.bound});
+      if (o.record_leaves) out.leaves.push_back({level[i].cell, level[i].path, d.verdict, d.bound});
       switch (d.verdict) {
         case ProofLeaf::Verdict::kProven:
           ++out.proven_leaves;

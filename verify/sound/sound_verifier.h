@@ -55,6 +55,9 @@ struct SoundVerifierOptions {
   // (ClfVdotUpperBoundOnBox, verify/sound/structured_sup.h; needs mean_value). On the cart-pole's
   // quadratic prior it cut a proof from 41 million boxes to 0.7 million (docs/verification.md).
   bool slices = true;
+  // Keep every leaf (cell, path, verdict) in the summary, for `--boxes` and a replay; a
+  // check that only needs the verdict saves the memory (about 100 bytes a leaf).
+  bool record_leaves = true;
   int threads = 0;  // OpenMP threads, 0 = all
   // Wall-clock limit of one proof, seconds: beyond it the run stops within 64 boxes per
   // thread, unproven (time_limit_reached). CertifySound shares it among its level rounds.
@@ -99,8 +102,8 @@ struct SoundVerificationSummary {
   int64_t counterexamples = 0;  // failed boxes that are true counterexamples
   bool box_limit_reached = false;
   bool time_limit_reached = false;  // max_seconds ran out first
-  std::vector<ProofLeaf> leaves;
-  int initial_cells = 0;  // per dimension, as resolved from the options
+  std::vector<ProofLeaf> leaves;    // empty unless SoundVerifierOptions::record_leaves
+  int initial_cells = 0;            // per dimension, as resolved from the options
   double seconds = 0.0;
 };
 
