@@ -256,7 +256,9 @@ void ExpectSliceBoundEncloses(const ClosedLoop& loop, const ClfBoundedController
       ASSERT_LE(t.V_dot, sliced) << "box " << box << ", point " << k;
     }
   }
-  EXPECT_GE(decided_by_slices, decided_by_rectangle);
+  // Strictly more (the slice bound is never above the rectangle's, asserted per box above):
+  // 1074 against 1065 boxes on the cart-pole and 1165 against 1145 on the linear system.
+  EXPECT_GT(decided_by_slices, decided_by_rectangle);
 }
 
 TEST(SoundVerifierTest, SliceBoundEnclosesTheLawOnOneAndTwoInputs) {
@@ -274,7 +276,8 @@ TEST(SoundVerifierTest, SliceBoundEnclosesTheLawOnOneAndTwoInputs) {
 }
 
 // The prover with and without slices on a quadratic designed for the cart-pole's CLF law
-// (`shape_target = clf_volume`, seed 10: its prior, 9.9 % of Omega at level 1): its V' = a
+// (`shape_target = clf_volume` with the earlier margins 1e-2 / 0.1 / 0.5: its prior, 9.9 % of
+// Omega at level 1): its V' = a
 // sits close to 0 along the switching set, where the rectangle [a] x [c] mixes a's values
 // from both sides of c = 0. With slices the level is proven; without, twice the boxes
 // do not prove it.

@@ -20,8 +20,13 @@ namespace lyap {
 
 namespace {
 
+// What "V decreases" means at a point (DecreaseMargins): V' < -margin V max(V / face, floor).
+bool Decreases(double V_dot, double V, double face, double margin, double floor) {
+  return V_dot < -margin * V * std::max(V / face, floor);
+}
+
 // The sample's decrease test under one P: with `violations` null, the smallest V at a point
-// below `cap` where V' >= -margin V (V / rho_faces) (cap if none); else every such point (V, index)
+// below `cap` where V does not decrease (cap if none); else every such point (V, index)
 // is collected and the smallest V returned. Per point, no temporaries of the sample's size; V' is
 // evaluated only below the lowest violation this thread has seen when only the minimum is asked for
 // (the minimum does not depend on the order or the thread count).
@@ -50,7 +55,7 @@ double ScanDecrease(const Problem& problem, const Controller& controller, const 
       grad_V *= 2.0;
       loop.EvaluatePointWithDynamics(S.col(j).data(), F.col(j).data(), G.col(j).data(),
                                      grad_V.data(), terms);
-      if (terms.V_dot < -margin * V * std::max(V / face, floor)) continue;
+      if (Decreases(terms.V_dot, V, face, margin, floor)) continue;
       local = std::min(local, V);
       if (violations) found.emplace_back(V, j);
     }
@@ -104,7 +109,7 @@ double ScanSwitchingSet(const Problem& problem, const Controller& controller, co
       }
       const double V = 0.5 * x.dot(grad_V);  // grad_V = 2 P x at the final x
       if (!(V < local) || V <= 0.0 || !x.allFinite()) continue;
-      if (!(terms.V_dot < -margin * V * std::max(V / face, floor))) local = V;
+      if (!Decreases(terms.V_dot, V, face, margin, floor)) local = V;
     }
 #pragma omp critical
     level = std::min(level, local);
@@ -327,9 +332,10 @@ VolumeQuadratic DesignQuadraticForCertifiedVolume(const Problem& problem,
       }
     }
   };
-  // Continuation in the margins: a start that decreases V only barely (the Riccati quadratic
-  // on the cart-pole holds 0.12 % of Omega at the default margins) leaves the search nowhere
-  // to climb, so it first climbs at a tenth and a third of them.
+  // Continuation in the margins: a start that decreases V only barely (the tilted Riccati
+  // quadratic on the cart-pole holds 0.04 % of Omega at margins 1e-2 / 0.1, 7.37 % at the
+  // defaults) leaves the search nowhere to climb, so it first climbs at a tenth and a third
+  // of them.
   for (double stage : {0.1, 0.3}) {
     search.margin_scale = stage;
     search_from(x);
