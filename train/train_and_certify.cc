@@ -51,6 +51,7 @@ nlohmann::json TrainingSummaryJson(const TrainResult& t) {
           {"paper_criterion_epoch", t.paper_criterion_epoch},
           {"refuted_models", t.refuted_models},
           {"unproven_models", t.unproven_models},
+          {"grow_restarts", t.grow_restarts},
           {"stop_reason", t.stop_reason}};
 }
 
@@ -516,6 +517,10 @@ std::string TrainingReportText(const TrainAndCertifyResult& r) {
   const TrainResult& t = r.training;
   std::string text = CertificateText(t.model, t.certificate, t.train_seconds);
   text += StrCat("  training: ", t.epochs, " epochs, ", t.stop_reason,
+                 t.grow_restarts > 0
+                     ? StrCat(" (after ", t.grow_restarts, " restart",
+                              t.grow_restarts > 1 ? "s" : "", " of phase 2 from its best model)")
+                     : "",
                  t.certified ? StrCat(", certified model from epoch ", t.certified_epoch,
                                       t.prior_alone ? " (the quadratic prior alone: the "
                                                       "network's output layer is zero)"

@@ -390,6 +390,41 @@ TEST(TrainerTest, GrowFromBestGrowsTheBestCheckedModel) {
 }
 
 // Minibatches: several Adam steps per epoch, loss terms averaged over the batches.
+// At a plateau phase 2 restarts from its best checked model (grow_restarts): the run is the
+// one without restarts up to that plateau, then goes on, and the model it returns is
+// certified with at least that run's ROA.
+TEST(TrainerTest, GrowthRestartsFromItsBestModelAtAPlateau) {
+  const SystemRegistry registry = SystemRegistry::WithBuiltins();
+  const Problem p =
+      Problem::Default(registry.Create("path_following", {{"kappa", 1.2}, {"v", 1.5}}));
+  TrainerOptions o = Coarse(registry.Find("path_following"));
+  o.sos.patience = 2;
+  o.sos.grow_epochs = 200;
+  o.sos.grow_restarts = 0;
+  const TrainResult once = Trainer(o).Train(p);
+  ASSERT_EQ(once.stop_reason, "ROA plateau");
+  ASSERT_TRUE(once.certified);
+  EXPECT_EQ(once.grow_restarts, 0);
+  o.sos.grow_restarts = 2;
+  const TrainResult again = Trainer(o).Train(p);
+  EXPECT_GE(again.grow_restarts, 1);
+  EXPECT_LE(again.grow_restarts, 2);
+  ASSERT_GT(again.history.size(), once.history.size());
+  // The last record of `once` is its stop; the restarted run stepped on from there.
+  for (size_t i = 0; i + 1 < once.history.size(); ++i) {
+    EXPECT_EQ(again.history[i].loss.total, once.history[i].loss.total) << "epoch " << i;
+    EXPECT_EQ(again.history[i].check_area, once.history[i].check_area) << "epoch " << i;
+  }
+  EXPECT_TRUE(again.history[once.history.size() - 1].stepped);
+  ASSERT_TRUE(again.certified);
+  EXPECT_GE(again.certificate.roa_area, once.certificate.roa_area);
+  o.sos.grow_restart_lr_factor = 0.0;
+  EXPECT_THROW(Trainer{o}, InputError);
+  o.sos.grow_restart_lr_factor = 0.5;
+  o.sos.grow_restarts = -1;
+  EXPECT_THROW(Trainer{o}, InputError);
+}
+
 TEST(TrainerTest, MinibatchesTrainAndAreDeterministic) {
   const SystemRegistry registry = SystemRegistry::WithBuiltins();
   const Problem p = Problem::Default(registry.Create("path_following", {}));

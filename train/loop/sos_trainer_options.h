@@ -88,6 +88,15 @@ struct SosTrainerOptions {
   int grow_epochs = 300;
   int patience = 8;
   double min_improvement = 0.005;
+  // At a plateau phase 2 restarts this many times from the best checked model, Adam's moments
+  // reset and its learning rate multiplied by grow_restart_lr_factor each time; the
+  // counterexamples of the check that followed that model stay in the training set. Growth
+  // that stepped onto a violation it cannot see between the training points tries again from
+  // its best, more slowly. 2 lifted the path-following kappa = 1.2 means by 0.05-0.13 and a
+  // stalled pendulum run from 26.5 to 60.7 at about 1.2-1.5 times the time (docs/training.md).
+  // 0: stop at the first plateau.
+  int grow_restarts = 2;
+  double grow_restart_lr_factor = 0.5;
   // The best few phase-2 candidates are re-checked on the dense grid at the end, best first.
   int dense_confirmations = 3;
 

@@ -209,6 +209,8 @@ class SosTrainingRun {
     } else {
       SetCounterexamples(summary.counterexamples);
     }
+    if (growing_ && last_check_was_best_) after_best_ = summary.counterexamples;
+    last_check_was_best_ = best;
     if (best) {
       best_check_area_ = s.area;
       candidates_.push_back({s.area, epoch, clf_.parameters(), summary.min_v_boundary});
@@ -253,9 +255,11 @@ class SosTrainingRun {
   // beats the phase-1 model's (if any) and that `prove` accepts is returned, else the
   // phase-1 model if `prove` accepts it, else the last model's verdict, not certified.
   void Choose() {
+    // Each restart's growth brings its own best few, so each gets the confirmations too.
+    const int confirmations = o_.sos.dense_confirmations * (1 + result_.grow_restarts);
     int tried = 0;
-    for (auto it = candidates_.rbegin();
-         it != candidates_.rend() && tried < o_.sos.dense_confirmations; ++it, ++tried) {
+    for (auto it = candidates_.rbegin(); it != candidates_.rend() && tried < confirmations;
+         ++it, ++tried) {
       // The phase-1 model (or phase 2's start): tried last.
       if ((found_ && SameCandidate(*it, *found_)) || (start_ && SameCandidate(*it, *start_))) break;
       if (TryCandidate(*it)) return;
@@ -299,6 +303,30 @@ class SosTrainingRun {
     SetCounterexamples(last_counterexamples_);
   }
 
+  // At a plateau with restarts left (SosTrainerOptions::grow_restarts): phase 2 goes on from
+  // the best checked model, Adam reset at a smaller learning rate, the training set kept.
+  void MaybeRestartGrowth() {
+    if (!growing_ || stale_ < o_.sos.patience || result_.grow_restarts >= o_.sos.grow_restarts ||
+        candidates_.empty())
+      return;
+    ++result_.grow_restarts;
+    const Candidate& best = candidates_.back();
+    theta_ = best.prior_alone ? initial_theta_ : best.theta;
+    clf_.set_parameters(theta_);
+    grow_lr_ *= o_.sos.grow_restart_lr_factor;
+    adam_ = Adam(AdamOptions{grow_lr_}, static_cast<int>(theta_.size()));
+    grow_best_area_ = best.check_area;
+    stale_ = 0;
+    SetRiskLevel(best.boundary_minimum);
+    // Where the growth from that model first failed stays in the training set from now on.
+    Mat kept(n_, restart_points_.cols() + after_best_.cols());
+    kept << restart_points_, after_best_;
+    after_best_.resize(n_, 0);
+    restart_points_ = TrainingCounterexamples(BelowRiskLevel(kept), model_.problem.s_star,
+                                              o_.overlooked_radius, o_.max_train_counterexamples);
+    SetCounterexamples(Mat(n_, 0));
+  }
+
   bool growing() const { return growing_; }
   int stale() const { return stale_; }
   int grow_epoch() const { return grow_epoch_; }
@@ -315,9 +343,9 @@ class SosTrainingRun {
         TrainingCounterexamples(growing_ ? BelowRiskLevel(cex) : cex, model_.problem.s_star,
                                 o_.overlooked_radius, o_.max_train_counterexamples / (1 + copies));
     if (copies > 0) kept = WithNeighbours(kept, copies);
-    train_set_.resize(
-        n_, learn_set_.cols() + kept.cols() + set_points_.cols() + surface_points_.cols());
-    train_set_ << learn_set_, kept, set_points_, surface_points_;
+    train_set_.resize(n_, learn_set_.cols() + kept.cols() + set_points_.cols() +
+                              surface_points_.cols() + restart_points_.cols());
+    train_set_ << learn_set_, kept, set_points_, surface_points_, restart_points_;
   }
 
   // Phase 2's extra training points: grow_set_points uniform in {V <= risk level} (a small set
@@ -422,7 +450,8 @@ class SosTrainingRun {
   void StartGrowing(double check_area) {
     grow_best_area_ = check_area;
     growing_ = true;
-    adam_ = Adam(AdamOptions{o_.sos.grow_lr}, static_cast<int>(theta_.size()));
+    grow_lr_ = o_.sos.grow_lr;
+    adam_ = Adam(AdamOptions{grow_lr_}, static_cast<int>(theta_.size()));
   }
 
   // Phase 2's risk covers {V <= grow_risk_level v_face}, v_face the check's smallest V on the
@@ -470,13 +499,17 @@ class SosTrainingRun {
   // The phase-1 model that met the paper's criterion, and its dense verdict once run.
   std::optional<Candidate> found_;
   std::optional<GridVerificationSummary> found_summary_;
-  Mat set_points_;            // phase 2's points in {V <= risk level} (grow_set_points)
-  Mat surface_points_;        // phase 2's points on the switching surface (grow_switching_points)
-  Mat last_counterexamples_;  // of the last phase-1 check, for grow_from_best's start
+  Mat set_points_;      // phase 2's points in {V <= risk level} (grow_set_points)
+  Mat surface_points_;  // phase 2's points on the switching surface (grow_switching_points)
+  Mat after_best_;      // counterexamples of the check after the latest best candidate
+  Mat restart_points_;  // those of each restart's best, kept to the end (grow_restarts)
+  bool last_check_was_best_ = false;
+  Mat last_counterexamples_;        // of the last phase-1 check, for grow_from_best's start
   std::optional<Candidate> start_;  // phase 2's start without the criterion (grow_from_best)
   double best_check_area_ = 0.0;    // over all checks: decides candidates
   double grow_best_area_ = 0.0;     // over phase 2 only: decides the plateau
   int stale_ = 0, grow_epoch_ = 0;
+  double grow_lr_ = 0.0;  // phase 2's learning rate, lowered at each restart
   bool growing_ = false;
 };
 
@@ -501,6 +534,7 @@ TrainResult Trainer::Train(const Problem& problem,
     rec.epoch = epoch;
     run.CheckIfDue(epoch, rec);
     run.MaybeGrowFromBest(epoch);
+    run.MaybeRestartGrowth();
     rec.best_area = run.best_check_area();
     rec.train_points = run.train_points();
     // The phase of this epoch's step: the check above may have just started phase 2.

@@ -64,6 +64,7 @@ struct TrainResult {
   int paper_criterion_epoch = -1;
   int refuted_models = 0;   // dense-checked models that TrainerOptions::accept turned down
   int unproven_models = 0;  // models about to be returned that TrainerOptions::prove refused
+  int grow_restarts = 0;    // phase-2 restarts from the best model (SosTrainerOptions)
   std::string stop_reason;
   double train_seconds = 0.0;   // everything except the final dense verdict
   double verify_seconds = 0.0;  // the final dense verdict
