@@ -389,7 +389,6 @@ TEST(TrainerTest, GrowFromBestGrowsTheBestCheckedModel) {
   EXPECT_THROW(Trainer(o).Train(p), InputError);
 }
 
-// Minibatches: several Adam steps per epoch, loss terms averaged over the batches.
 // At a plateau phase 2 restarts from its best checked model (grow_restarts): the run is the
 // one without restarts up to that plateau, then goes on, and the model it returns is
 // certified with at least that run's ROA.
@@ -425,6 +424,7 @@ TEST(TrainerTest, GrowthRestartsFromItsBestModelAtAPlateau) {
   EXPECT_THROW(Trainer{o}, InputError);
 }
 
+// Minibatches: several Adam steps per epoch, loss terms averaged over the batches.
 TEST(TrainerTest, MinibatchesTrainAndAreDeterministic) {
   const SystemRegistry registry = SystemRegistry::WithBuiltins();
   const Problem p = Problem::Default(registry.Create("path_following", {}));

@@ -304,7 +304,9 @@ class SosTrainingRun {
   }
 
   // At a plateau with restarts left (SosTrainerOptions::grow_restarts): phase 2 goes on from
-  // the best checked model, Adam reset at a smaller learning rate, the training set kept.
+  // the best checked model, Adam reset at a smaller learning rate. The last check's
+  // counterexamples go with the model they refuted; those of the check after the best one
+  // stay to the end of the run.
   void MaybeRestartGrowth() {
     if (!growing_ || stale_ < o_.sos.patience || result_.grow_restarts >= o_.sos.grow_restarts ||
         candidates_.empty())
