@@ -15,14 +15,12 @@ SystemEntry Hcw::Entry() {
   // |u_i| <= 1: q1 must leave room for the clipped cancellation inside the bounds
   // (docs/systems.md). V starts from the Riccati quadratic whose level set fills most of
   // Omega (shape_target lqr_volume as the prior; docs/training.md): 26.2 % proven against
-  // 17.8 % from the plain SOS network. No phase-2 restarts: each costs minutes of sampled
-  // checks here, and they were measured on the 2-state systems only. The rest as for the
-  // paper's systems.
+  // 17.8 % from the plain SOS network. The rest as for the paper's systems.
   e.training_defaults = {{"q1", "0.5"},          {"margin_b", "0.02"},
                          {"lr", "0.01"},         {"find_shaping_epochs", "300"},
                          {"grow_lr", "0.001"},   {"k", "0.1"},
                          {"batch_size", "4096"}, {"shape_target", "lqr_volume"},
-                         {"prior_weight", "1"},  {"grow_restarts", "0"}};
+                         {"prior_weight", "1"}};
   e.make = [](const ParameterValues& p) { return std::make_unique<Hcw>(p); };
   return e;
 }

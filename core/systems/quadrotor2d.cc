@@ -25,12 +25,11 @@ SystemEntry Quadrotor2d::Entry() {
   // V starts from the volume-weighted Riccati quadratic, as on hcw (docs/systems.md). k = 0:
   // the prior keeps V positive definite, and the log term's Hessian 2 k 1 1^T at s* breaks
   // the linearisation's CLF condition here (on {g^T grad V = 0} near s*, V' > 0 with k = 0.1).
-  // No phase-2 restarts, as on hcw.
   e.training_defaults = {{"q1", "0.5"},          {"margin_b", "0.02"},
                          {"lr", "0.01"},         {"find_shaping_epochs", "300"},
                          {"grow_lr", "0.001"},   {"k", "0"},
                          {"batch_size", "4096"}, {"shape_target", "lqr_volume"},
-                         {"prior_weight", "1"},  {"grow_restarts", "0"}};
+                         {"prior_weight", "1"}};
   e.make = [](const ParameterValues& p) { return std::make_unique<Quadrotor2d>(p); };
   return e;
 }

@@ -404,7 +404,7 @@ TEST(TrainerTest, GrowthRestartsFromItsBestModelAtAPlateau) {
   ASSERT_EQ(once.stop_reason, "ROA plateau");
   ASSERT_TRUE(once.certified);
   EXPECT_EQ(once.grow_restarts, 0);
-  o.sos.grow_restarts = 2;
+  o.sos.grow_restarts = -1;  // auto: 2 with grids
   const TrainResult again = Trainer(o).Train(p);
   EXPECT_GE(again.grow_restarts, 1);
   EXPECT_LE(again.grow_restarts, 2);
@@ -420,7 +420,7 @@ TEST(TrainerTest, GrowthRestartsFromItsBestModelAtAPlateau) {
   o.sos.grow_restart_lr_factor = 0.0;
   EXPECT_THROW(Trainer{o}, InputError);
   o.sos.grow_restart_lr_factor = 0.5;
-  o.sos.grow_restarts = -1;
+  o.sos.grow_restarts = -2;
   EXPECT_THROW(Trainer{o}, InputError);
 }
 

@@ -92,10 +92,12 @@ struct SosTrainerOptions {
   // reset and its learning rate multiplied by grow_restart_lr_factor each time; the
   // counterexamples of the check that followed that model stay in the training set. Growth
   // that stepped onto a violation it cannot see between the training points tries again from
-  // its best, more slowly. 2 lifted the path-following kappa = 1.2 means by 0.05-0.13 and a
-  // stalled pendulum run from 26.5 to 60.7 at about 1.2-1.5 times the time (docs/training.md).
-  // 0: stop at the first plateau.
-  int grow_restarts = 2;
+  // its best, more slowly. 2 lifted the path-following kappa = 1.2 means by 0.05-0.14 and a
+  // stalled pendulum run from 26.5 to 60.7, at 1.2-1.3 times the time of the default
+  // pendulum and path-following runs and up to 2.4 times on kappa = 1.2 (docs/training.md).
+  // 0: stop at the first plateau. -1 (auto): 2 where the loop checks on grids (UsesGrids), 0
+  // beyond, where each phase-2 check is sampled and slow and restarts were not measured.
+  int grow_restarts = -1;
   double grow_restart_lr_factor = 0.5;
   // The best few phase-2 candidates are re-checked on the dense grid at the end, best first.
   int dense_confirmations = 3;

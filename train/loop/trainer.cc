@@ -163,6 +163,9 @@ class SosTrainingRun {
         clf_(static_cast<SosClf&>(*model_.clf)),
         loop_(model_.closed_loop()),
         n_(model_.problem.n()),
+        max_restarts_(o.sos.grow_restarts >= 0 ? o.sos.grow_restarts
+                      : UsesGrids(o, n_)       ? 2
+                                               : 0),
         losses_(o_, model_.problem, shape_factor),
         check_(TrainingCheckOptions(o, n_, CheckLevel::kLoop, cancel)),
         grow_check_(GrowCheckOptions(o, n_, cancel)),
@@ -308,7 +311,7 @@ class SosTrainingRun {
   // counterexamples go with the model they refuted; those of the check after the best one
   // stay to the end of the run.
   void MaybeRestartGrowth() {
-    if (!growing_ || stale_ < o_.sos.patience || result_.grow_restarts >= o_.sos.grow_restarts ||
+    if (!growing_ || stale_ < o_.sos.patience || result_.grow_restarts >= max_restarts_ ||
         candidates_.empty())
       return;
     ++result_.grow_restarts;
@@ -485,6 +488,7 @@ class SosTrainingRun {
   SosClf& clf_;
   const ClosedLoop loop_;
   const int n_;
+  const int max_restarts_;  // SosTrainerOptions::grow_restarts, auto resolved
   PhaseLosses losses_;
   const GridVerifier check_, grow_check_, dense_;
   const Mat learn_set_;

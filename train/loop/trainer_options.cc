@@ -357,7 +357,8 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
       Real("min_improvement", "relative ROA gain that counts as an improvement",
            LYAP_FIELD(sos.min_improvement)),
       Integer("grow_restarts",
-              "phase-2 restarts from the best checked model at a plateau (0: stop there)",
+              "phase-2 restarts from the best checked model at a plateau (0: stop there; -1: "
+              "auto, 2 with grids, 0 beyond)",
               LYAP_FIELD(sos.grow_restarts)),
       Real("grow_restart_lr_factor",
            "phase 2's learning rate is multiplied by this at each restart",
@@ -481,9 +482,9 @@ void TrainerOptions::Validate() const {
                             sos.grow_counterexample_copies, ")"));
   if (sos.verify_every < 1 || sos.grow_verify_every < 1)
     throw InputError("options verify_every and grow_verify_every must be >= 1");
-  if (sos.grow_restarts < 0 || sos.grow_restarts > 100)
-    throw InputError(
-        StrCat("option grow_restarts must be in [0, 100] (is ", sos.grow_restarts, ")"));
+  if (sos.grow_restarts < -1 || sos.grow_restarts > 100)
+    throw InputError(StrCat("option grow_restarts must be -1 (auto) or in [0, 100] (is ",
+                            sos.grow_restarts, ")"));
   if (!(sos.grow_restart_lr_factor > 0.0 && sos.grow_restart_lr_factor <= 1.0))
     throw InputError(StrCat("option grow_restart_lr_factor must be in (0, 1] (is ",
                             sos.grow_restart_lr_factor, ")"));
