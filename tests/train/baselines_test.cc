@@ -540,9 +540,9 @@ TEST(BaselinesTest, LossIsEachOriginalsFormulaOnFixedPoints) {
     double w_origin;
     double w_grad_samples = 0.0;  // times the Frobenius norm of the points' dV/ds
   } cases[] = {
-      {"nlc", "pendulum",
+      {"nlc", "pendulum",  // its code's weights with the paper's tuned alpha, 4 (not 6)
        [](double v, double vd, double r) {
-         return std::max(-v, 0.0) + 1.5 * std::max(vd + 0.5, 0.0) + 2.2 * std::pow(r - 6 * v, 2);
+         return std::max(-v, 0.0) + 1.5 * std::max(vd + 0.5, 0.0) + 2.2 * std::pow(r - 4 * v, 2);
        },
        1.0},
       {"nlc", "path_following",
@@ -592,6 +592,11 @@ TEST(BaselinesTest, LossIsEachOriginalsFormulaOnFixedPoints) {
     const NlcLossTerms t = NlcLoss(o.nlc.loss, p).Evaluate(clf, *u, points, nullptr);
     EXPECT_NEAR(t.total, expected, 1e-9 * (1.0 + std::abs(expected)));
   }
+  // NLC's pendulum keeps the LQR gain (the paper's "LQR controller"); path following trains it
+  // as NLC's code does.
+  EXPECT_FALSE(MethodTrainerOptions(registry.Find("pendulum"), FindMethod("nlc")).nlc.train_gain);
+  EXPECT_TRUE(
+      MethodTrainerOptions(registry.Find("path_following"), FindMethod("nlc")).nlc.train_gain);
   // ULC's pendulum: margin 0.2 and 3000 iterations.
   const TrainerOptions ulc = MethodTrainerOptions(registry.Find("pendulum"), FindMethod("ulc"));
   EXPECT_EQ(ulc.nlc.loss.vdot_margin, 0.2);

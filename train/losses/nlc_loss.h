@@ -31,7 +31,8 @@ struct NlcOptions {
   // Train the gain K with V, as both originals do (from the LQR gain); false keeps K at its
   // initial LQR value. Measured on lyap's pendulum (docs/methods.md): the trained gain drifts
   // to K_theta above -m g l (an unstable upright loop) and 0 of 10 seeds meet the disc
-  // criterion; with K fixed 5 of 10 do.
+  // criterion; with K fixed 5 of 10 do, 9 of 10 with tune_alpha = 4, nlc's pendulum setting
+  // (train/methods/methods.cc).
   bool train_gain = true;
   // Its w_tune term is the originals' shaping: the seed paper's shaping rows for NLC and ULC
   // are these methods with it, its no-shaping rows without it (TrainerOptions::shaping false

@@ -52,6 +52,15 @@ Settings NlcRisk(const char* w_vdot, const char* margin, const char* w_tune, con
           {"nlc_tune_alpha", alpha}, {"nlc_w_origin", w_origin},  {"nlc_w_grad_origin", "0"}};
 }
 
+// NLC on the pendulum as the seed paper describes it rather than as its code runs: "an LQR
+// controller" (the gain fixed at the Riccati gain; the code trains it, and on lyap's pendulum
+// it drifts to an unstable upright loop: 0 of 10 seeds met the disc criterion) and its tuning
+// alpha (the paper's eta2, which it says it tuned per method) 4 instead of the code's 6, which
+// belongs to the code's [-6, 6]^2 samples: |s - s*| / alpha then reaches the tanh output's
+// bound 1 at the disc's edge, as 6 does there. Measured (docs/methods.md): 9 of 10 seeds.
+// `--set nlc_train_gain=true --set nlc_tune_alpha=6` runs the code's settings.
+Settings NlcPendulumAsThePaper() { return {{"nlc_train_gain", "false"}, {"nlc_tune_alpha", "4"}}; }
+
 // The ball around s* the method's verification leaves unchecked on a system (the paper's r0:
 // 0.2 for NLC and ULC on the pendulum; 0.1 for NLC, ULC, ours-t and ours-l on path
 // following). Methods and systems not listed leave none.
@@ -116,12 +125,14 @@ const std::vector<MethodEntry>& Methods() {
        /*trains=*/false,
        /*has_shaping_term=*/false},
       {"nlc",
-       "neural Lyapunov control (Chang et al. 2019): tanh MLP V, trained LQR controller "
-       "u* + K ds, unclipped as in its code (controller=lqr: the clipped variant)",
+       "neural Lyapunov control (Chang et al. 2019): tanh MLP V, LQR controller u* + K ds "
+       "(K trained as in its code; fixed on the pendulum, as the paper), unclipped as in its "
+       "code (controller=lqr: the clipped variant)",
        NlcLoop(Settings{{"controller", "lqr_unbounded"}}), TrainNlc,
        /*trains=*/true,
        /*has_shaping_term=*/true,
-       PerSystem{{"pendulum", Join(NlcRisk("1.5", "0.5", "2.2", "6", "1"), Ball("0.2"))},
+       PerSystem{{"pendulum", Join(Join(NlcRisk("1.5", "0.5", "2.2", "6", "1"), Ball("0.2")),
+                                   NlcPendulumAsThePaper())},
                  {"path_following", Join(NlcRisk("2", "0.8", "1.5", "1", "1.2"), Ball("0.1"))}},
        NlcMargin},
       {"ulc",
