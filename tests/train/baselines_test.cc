@@ -361,6 +361,53 @@ TEST(BaselinesTest, PretrainingLossesHaveExactGradientsAndTheCostToGoItsSum) {
   EXPECT_TRUE(std::isnan(open[1]));
 }
 
+// Pre-training's demonstrations: the clipped LQR law, or on the pendulum the LQR law inside
+// the largest LQR ellipse in Omega and outside it the energy-shaping law, written here from
+// its formula; energy shaping on another system is an error, not a silent LQR.
+TEST(BaselinesTest, DemonstrationsAreTheirLawsAndEnergyShapingNeedsThePendulum) {
+  const Problem p = Pendulum();  // m = l = 1, g = 9.81, D = 0.1, |u| <= 20
+  const LqrDesign lqr = DesignLqr(p, Mat::Identity(2, 2), Mat::Identity(1, 1));
+  const double level = LargestLevelInside(lqr.P, p);
+  Mat points(2, 4);
+  points << 0.05, 3.0, -2.5, 1.0,  //
+      -0.1, 0.5, 3.5, -3.9;
+  LsnncOptions o;
+  o.energy_gain = 0.7;
+  const Mat by_lqr = Demonstration(p, o, points);
+  o.demonstration = "energy_shaping";
+  const Mat by_energy = Demonstration(p, o, points);
+  int inside = 0;
+  for (int j = 0; j < points.cols(); ++j) {
+    const Vec s = points.col(j);
+    const double u_lqr = std::clamp((lqr.K * s)(0), -20.0, 20.0);
+    EXPECT_NEAR(by_lqr(0, j), u_lqr, 1e-12) << j;
+    if (s.dot(lqr.P * s) <= level) {
+      ++inside;
+      EXPECT_NEAR(by_energy(0, j), u_lqr, 1e-12) << j;
+      continue;
+    }
+    const double excess = 0.5 * s[1] * s[1] + 9.81 * (std::cos(s[0]) - 1.0);
+    EXPECT_NEAR(by_energy(0, j), std::clamp(0.1 * s[1] - 0.7 * s[1] * excess, -20.0, 20.0), 1e-12)
+        << j;
+  }
+  EXPECT_EQ(inside, 1);  // (0.05, -0.1) only: the others exercise the energy law
+  const Problem other =
+      Problem::Default(SystemRegistry::WithBuiltins().Create("path_following", {}));
+  EXPECT_THROW(Demonstration(other, o, Mat::Zero(2, 3)), InputError);
+  TrainerOptions t;
+  EXPECT_THROW(SetTrainerOption(t, "lsnnc_demonstration", "swing"), InputError);
+  SetTrainerOption(t, "lsnnc_energy_gain", "-1");
+  EXPECT_THROW(t.Validate(), InputError);
+  // LSNNC's pendulum imitates the energy-shaping law (its published demonstrations).
+  const SystemRegistry registry = SystemRegistry::WithBuiltins();
+  EXPECT_EQ(
+      MethodTrainerOptions(registry.Find("pendulum"), FindMethod("lsnnc")).lsnnc.demonstration,
+      "energy_shaping");
+  EXPECT_EQ(MethodTrainerOptions(registry.Find("path_following"), FindMethod("lsnnc"))
+                .lsnnc.demonstration,
+            "lqr");
+}
+
 TEST(BaselinesTest, NetworkControllerMatchesItsAdPathAndStaysInBounds) {
   const Problem p = Pendulum();
   NetworkController u(Mlp::Random(2, {16, 16}, 1, Activation::kRelu, Activation::kIdentity, 5),

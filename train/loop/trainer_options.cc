@@ -266,6 +266,17 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
               LYAP_FIELD(lsnnc.pretrain_iterations)),
       Integer("lsnnc_pretrain_horizon", "lsnnc: Euler steps of the pre-training cost-to-go",
               LYAP_FIELD(lsnnc.pretrain_horizon)),
+      {"lsnnc_demonstration",
+       "lsnnc: the law pre-training imitates, lqr or energy_shaping (the pendulum only)",
+       [](TrainerOptions& o, const std::string& t) {
+         if (t != "lqr" && t != "energy_shaping")
+           throw InputError(
+               StrCat("option lsnnc_demonstration: '", t, "' is not one of lqr, energy_shaping"));
+         o.lsnnc.demonstration = t;
+       },
+       [](const TrainerOptions& o) { return o.lsnnc.demonstration; }},
+      Real("lsnnc_energy_gain", "lsnnc: the energy-shaping demonstration's gain",
+           LYAP_FIELD(lsnnc.energy_gain)),
       Real("nlc_w_positive", "nlc/ulc: weight of relu(-V)", LYAP_FIELD(nlc.loss.w_positive)),
       Real("nlc_w_vdot", "nlc/ulc: weight of relu(V' + margin)", LYAP_FIELD(nlc.loss.w_vdot)),
       Real("nlc_vdot_margin", "nlc/ulc: margin of the V' term", LYAP_FIELD(nlc.loss.vdot_margin)),
@@ -436,6 +447,7 @@ void TrainerOptions::Validate() const {
   if (lsnnc.l1_extra_rows > 0 && !lsnnc.learn_l1_matrix)
     throw InputError("option lsnnc_l1_extra_rows needs lsnnc_l1_matrix = learned");
   non_negative("lsnnc_positivity", lsnnc.positivity);
+  non_negative("lsnnc_energy_gain", lsnnc.energy_gain);
   non_negative("nlc_w_positive", nlc.loss.w_positive);
   non_negative("disc_outer_radius", baseline.disc_outer_radius);
   if (baseline.criterion != "domain" && baseline.criterion != "disc" &&

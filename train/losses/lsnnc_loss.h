@@ -8,6 +8,7 @@
 // s+ = s + dt s'), V(s+) - V(s) + decay V(s), and in continuous time (dt = 0, lyap's variant
 // lsnnc-ct) V' + decay V. Exact gradients with respect to both networks' weights and R
 // (reverse mode through V, grad V and the unclipped inputs).
+#include <string>
 #include <vector>
 
 #include "core/clf/network_clf.h"
@@ -38,6 +39,13 @@ struct LsnncOptions {
   int pretrain_iterations = 0;
   // Euler steps of dt (0.01 s when dt = 0) over which the cost-to-go is summed.
   int pretrain_horizon = 500;
+  // The law stage 1 imitates: "lqr", the clipped LQR law on all of Omega, or
+  // "energy_shaping" (the pendulum only, as in the original's pendulum demonstrations): the
+  // clipped LQR law inside the largest LQR ellipse {ds^T P ds <= rho} that fits Omega, and
+  // outside it the energy-pumping law clip(D omega - energy_gain omega (E - E*)), E - E* =
+  // m l^2 omega^2 / 2 + m g l (cos theta - 1), which drives the energy to the upright's.
+  std::string demonstration = "lqr";
+  double energy_gain = 1.0;
 };
 
 struct LsnncLossTerms {

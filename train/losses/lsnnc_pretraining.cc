@@ -4,13 +4,51 @@
 #include <cmath>
 #include <limits>
 
+#include "core/base/error.h"
 #include "core/control/closed_loop.h"
+#include "core/control/controller.h"
+#include "core/math/riccati.h"
 
 namespace lyap {
 
 namespace {
 constexpr int kBlock = 256;
 }  // namespace
+
+Mat Demonstration(const Problem& problem, const LsnncOptions& o, const Mat& samples) {
+  const int n = problem.n(), m = problem.m();
+  const LqrDesign design = DesignLqr(problem, Mat::Identity(n, n), Mat::Identity(m, m));
+  const LqrController lqr(design.K, problem.input_bounds, problem.u_star);
+  const bool energy = o.demonstration == "energy_shaping";
+  if (energy && problem.system->name() != "pendulum")
+    throw InputError(
+        StrCat("lsnnc_demonstration = energy_shaping needs the pendulum (its energy), "
+               "not ",
+               problem.system->name()));
+  // The pendulum's energy above the upright's, in the terms of its Dynamics (core/systems/
+  // pendulum.h): s* = 0, so ds = (theta, omega).
+  const ParameterValues p = energy ? problem.system->parameters() : ParameterValues{};
+  const double mass = energy ? p.at("m") : 0.0, l = energy ? p.at("l") : 0.0;
+  const double g = energy ? p.at("g") : 0.0, D = energy ? p.at("D") : 0.0;
+  const double lqr_level = energy ? LargestLevelInside(design.P, problem) : 0.0;
+  Mat targets(m, samples.cols());
+  StateBuffer ds(n);
+  InputBuffer u_tilde(m);
+  for (long j = 0; j < samples.cols(); ++j) {
+    ds = samples.col(j) - problem.s_star;
+    if (!energy || ds.dot(design.P * ds) <= lqr_level) {
+      lqr.Compute(ds.data(), 0.0, nullptr, u_tilde.data(), nullptr);
+      targets.col(j) = problem.u_star + u_tilde;
+      continue;
+    }
+    const double theta = ds[0], omega = ds[1];
+    const double excess =
+        0.5 * mass * l * l * omega * omega + mass * g * l * (std::cos(theta) - 1.0);
+    const double u = D * omega - o.energy_gain * omega * excess;
+    targets(0, j) = std::clamp(u, problem.input_bounds.lo[0], problem.input_bounds.hi[0]);
+  }
+  return targets;
+}
 
 double ImitationLoss(const NetworkController& controller, const Problem& problem, const Mat& points,
                      const Mat& targets, Vec* gradient) {

@@ -10,8 +10,14 @@
 #include "core/clf/network_clf.h"
 #include "core/control/network_controller.h"
 #include "core/systems/problem.h"
+#include "train/losses/lsnnc_loss.h"
 
 namespace lyap {
+
+// Stage 1's targets u_demo at the columns of samples (LsnncOptions::demonstration): the
+// clipped LQR law (Q = I, R = I), or on the pendulum the energy-shaping law outside the
+// largest LQR ellipse inside Omega. Throws InputError for energy_shaping on another system.
+Mat Demonstration(const Problem& problem, const LsnncOptions& options, const Mat& samples);
 
 // Stage 1's loss; gradient (when non-null): d loss / d the controller's parameters. targets:
 // u_demo at the columns of points (m x N).

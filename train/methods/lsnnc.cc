@@ -5,7 +5,6 @@
 #include "core/base/error.h"
 #include "core/clf/network_clf.h"
 #include "core/control/network_controller.h"
-#include "core/math/riccati.h"
 #include "train/loop/baseline_loop.h"
 #include "train/losses/lsnnc_loss.h"
 #include "train/losses/lsnnc_pretraining.h"
@@ -56,25 +55,15 @@ void Pretrain(const Problem& problem, const TrainerOptions& options, NetworkClf&
   const LsnncOptions& o = options.lsnnc;
   const Mat samples =
       SampleBox(problem.domain, static_cast<int>(options.baseline.samples), options.seed);
-  const int n = problem.n(), m = problem.m();
-  // 1. The controller imitates clip(u* + K ds), K from LQR (Q = I, R = I).
-  const LqrController lqr(DesignLqr(problem, Mat::Identity(n, n), Mat::Identity(m, m)).K,
-                          problem.input_bounds, problem.u_star);
-  Mat targets(m, samples.cols());
-  StateBuffer ds(n);
-  InputBuffer u_tilde(m);
-  for (long j = 0; j < samples.cols(); ++j) {
-    ds = samples.col(j) - problem.s_star;
-    lqr.Compute(ds.data(), 0.0, nullptr, u_tilde.data(), nullptr);
-    targets.col(j) = problem.u_star + u_tilde;
-  }
+  // 1. The controller imitates the demonstration.
+  const Mat targets = Demonstration(problem, o, samples);
   controller.set_parameters(Minimise(
       [&](const Vec& theta, Vec* g) {
         NetworkController c = controller;
         c.set_parameters(theta);
         return ImitationLoss(c, problem, samples, targets, g);
       },
-      controller.parameters(), o.pretrain_iterations, options.lr, "LQR imitation"));
+      controller.parameters(), o.pretrain_iterations, options.lr, "imitation"));
   // 2. V regresses that controller's cost-to-go.
   const double dt = o.dt > 0.0 ? o.dt : 0.01;
   const Vec J = CostToGo(problem, clf, controller, samples, dt, o.pretrain_horizon);

@@ -92,6 +92,11 @@ Settings LsnncPublished() {
           {"baseline_criterion", "step"}};
 }
 
+// LSNNC's pendulum demonstrations: the energy-shaping swing-up law away from the upright, LQR
+// near it (train/losses/lsnnc_pretraining.h). Measured (docs/methods.md): the certified area
+// of seeds 10-14 went from 1.7-8.9 with the LQR demonstration alone to 22.5-33.2.
+Settings EnergyShapingDemonstration() { return {{"lsnnc_demonstration", "energy_shaping"}}; }
+
 double NlcMargin(const TrainerOptions& o) { return o.nlc.loss.vdot_margin; }
 // LSNNC asks V' <= -decay V: no constant margin.
 double NoMargin(const TrainerOptions&) { return 0.0; }
@@ -151,12 +156,9 @@ const std::vector<MethodEntry>& Methods() {
        "Lyapunov-stable neural network control (Dai et al. 2021) as published: leaky ReLU "
        "networks for V and u, V's learned l1 term, discrete-time decrease on the Euler step, "
        "LQR and cost-to-go pre-training",
-       LsnncPublished(),
-       TrainLsnnc,
+       LsnncPublished(), TrainLsnnc,
        /*trains=*/true,
-       /*has_shaping_term=*/false,
-       {},
-       NoMargin},
+       /*has_shaping_term=*/false, PerSystem{{"pendulum", EnergyShapingDemonstration()}}, NoMargin},
       {"lsnnc-ct",
        "lyap's continuous-time variant of LSNNC: ReLU networks 16-16 for V and u, R = I, "
        "V' <= -0.01 V, no pre-training",
