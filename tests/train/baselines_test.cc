@@ -539,7 +539,7 @@ TEST(BaselinesTest, ShortTrainingRunsToAVerdictWithTheBall) {
   EXPECT_EQ(l.certificate.step_dt, 0.0);
 
   // As published: its discrete-time stop rule, stated in the certificate and the model; R
-  // learned; the pre-training brings the controller near the LQR law it imitates.
+  // learned; the pre-training brings the controller near the law it imitates.
   const SystemRegistry registry = SystemRegistry::WithBuiltins();
   TrainerOptions pub = MethodTrainerOptions(registry.Find("pendulum"), FindMethod("lsnnc"));
   pub.check_spacing = 0.1;
@@ -557,15 +557,14 @@ TEST(BaselinesTest, ShortTrainingRunsToAVerdictWithTheBall) {
   const auto& v = static_cast<const NetworkClf&>(*d.model.clf);
   ASSERT_EQ(v.l1_matrix().rows(), 4);
   EXPECT_GT((v.l1_matrix() - (Mat(4, 2) << 1, 0, 0, 1, 1, 1, 1, -1).finished()).norm(), 1e-6);
-  const auto& net = static_cast<const NetworkController&>(*d.model.controller);
+  // The pre-training alone (no epoch of the loop after it).
+  TrainerOptions pre = pub;
+  pre.baseline.max_epochs = 0;
+  const TrainResult pretrained = TrainLsnnc(Pendulum(), pre);
+  const auto& net = static_cast<const NetworkController&>(*pretrained.model.controller);
   const Problem p = Pendulum();
   const Mat samples = SampleBox(p.domain, 500, 1);
-  const LqrController demo(lqr.K, p.input_bounds, p.u_star);
-  Mat targets(1, 500);
-  for (int j = 0; j < 500; ++j) {
-    const Vec ds = samples.col(j) - p.s_star;
-    demo.Compute(ds.data(), 0.0, nullptr, targets.col(j).data(), nullptr);
-  }
+  const Mat targets = Demonstration(p, pub.lsnnc, samples);  // energy shaping on the pendulum
   NetworkController fresh(
       Mlp::Random(2, {8, 8}, 1, Activation::kLeakyRelu, Activation::kIdentity, pub.seed + 1),
       p.input_bounds, p.s_star, p.u_star);
