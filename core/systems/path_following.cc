@@ -16,11 +16,13 @@ SystemEntry PathFollowing::Entry() {
       {"v", 1.0, 1e-6, 1e6, "forward speed [m/s]", {1.0, 1.5, 2.0}},
   };
   // The paper's PF settings except the training and check grids, four times as coarse as its
-  // delta_learn = 0.005 (docs/training.md).
+  // delta_learn = 0.005, and k = 1 instead of its 6: the untrained log term k log(1 + (d_e +
+  // theta_e)^2) shapes less of V, and the kappa = 1.2 cases' proven areas rose by 0.02-0.13
+  // (docs/training.md).
   e.training_defaults = {{"learn_spacing", "0.02"},
                          {"verify_spacing", "0.001"},
                          {"check_spacing", "0.008"},
-                         {"k", "6"},
+                         {"k", "1"},
                          {"q1", "2"},
                          {"q2", "1000"},
                          {"lambda1", "1"},

@@ -77,7 +77,10 @@ TEST(TrainAndCertifyTest, TheReturnedModelsLevelIsSoundlyProven) {
   ASSERT_TRUE(r.sound.has_value()) << r.sound_not_applicable;
   EXPECT_EQ(r.sound->verdict, SoundVerdict::kAsymptoticStability) << r.sound->statement;
   EXPECT_EQ(r.sound->rho, r.training.certificate.rho);
-  EXPECT_EQ(r.sound_options.rho, r.training.certificate.rho);
+  // The level asked for: the grid's, or just above the proven one when the proof came within
+  // its shortfall of it and the certificate was lowered to what it proved.
+  EXPECT_GE(r.sound_options.rho, r.training.certificate.rho);
+  EXPECT_GE(r.training.certificate.rho, 0.99 * r.sound_options.rho);
   // The proof holds for the returned model: replayed from scratch it is proven again.
   SoundCertificateOptions again = r.sound_options;
   again.boxes.cancel = nullptr;

@@ -73,6 +73,9 @@ Settings Ball(const char* radius) { return {{"overlooked_radius", radius}}; }
 // cannot. Measured (docs/methods.md): 0 of 3 seeds met the criterion with k = 6, 3 of 3 with
 // k = 0.1.
 Settings FixedGainLogTerm() { return {{"k", "0.1"}}; }
+// ours-t and ours-l on path following keep the k = 6 they were measured with (docs/
+// benchmarks.md); ours' default there is 1 since 2026-12-23 (core/systems/path_following.cc).
+Settings PathFollowingFixedGain() { return Join(Ball("0.1"), {{"k", "6"}}); }
 
 // LSNNC's published settings (docs/methods.md): V = phi(s) - phi(s*) + 0.8 |R ds|_1 with phi a
 // leaky ReLU 8-8-6 network and R 4 x 2 (at n = 2) learned, V >= 0.5 |R ds|_1, the decrease
@@ -115,14 +118,14 @@ const std::vector<MethodEntry>& Methods() {
        RunSosClfTrainer,
        /*trains=*/true,
        /*has_shaping_term=*/true,
-       PerSystem{{"pendulum", FixedGainLogTerm()}, {"path_following", Ball("0.1")}}},
+       PerSystem{{"pendulum", FixedGainLogTerm()}, {"path_following", PathFollowingFixedGain()}}},
       {"ours-l",
        "SOS neural CLF + clipped LQR controller clip(u* + K ds)",
        {{"controller", "lqr"}},
        RunSosClfTrainer,
        /*trains=*/true,
        /*has_shaping_term=*/true,
-       PerSystem{{"pendulum", FixedGainLogTerm()}, {"path_following", Ball("0.1")}}},
+       PerSystem{{"pendulum", FixedGainLogTerm()}, {"path_following", PathFollowingFixedGain()}}},
       {"lqr",
        "quadratic Riccati CLF (Q = I, R = I) + clipped LQR controller, certified, no training",
        {},
