@@ -158,7 +158,7 @@ const std::vector<MethodEntry>& Methods() {
       {"lsnnc",
        "Lyapunov-stable neural network control (Dai et al. 2021) as published: leaky ReLU "
        "networks for V and u, V's learned l1 term, discrete-time decrease on the Euler step, "
-       "LQR and cost-to-go pre-training",
+       "pre-training on a demonstration (LQR; energy shaping on the pendulum) and its cost-to-go",
        LsnncPublished(), TrainLsnnc,
        /*trains=*/true,
        /*has_shaping_term=*/false, PerSystem{{"pendulum", EnergyShapingDemonstration()}}, NoMargin},
