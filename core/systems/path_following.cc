@@ -17,8 +17,8 @@ SystemEntry PathFollowing::Entry() {
   };
   // The paper's PF settings except the training and check grids, four times as coarse as its
   // delta_learn = 0.005, and k = 1 instead of its 6: the untrained log term k log(1 + (d_e +
-  // theta_e)^2) shapes less of V, and the kappa = 1.2 cases' proven areas rose by 0.02-0.13
-  // (docs/training.md).
+  // theta_e)^2) shapes less of V; the proven area over the paper's 90 cases rose from 2.147 to
+  // 2.185 (docs/training.md).
   e.training_defaults = {{"learn_spacing", "0.02"},
                          {"verify_spacing", "0.001"},
                          {"check_spacing", "0.008"},
