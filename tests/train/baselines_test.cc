@@ -391,6 +391,22 @@ TEST(BaselinesTest, DemonstrationsAreTheirLawsAndEnergyShapingNeedsThePendulum) 
         << j;
   }
   EXPECT_EQ(inside, 1);  // (0.05, -0.1) only: the others exercise the energy law
+  // The LQR demonstration is the m-input law: with two inputs, clip(u* + K ds) per input.
+  const Problem two = TwoInputLinear();
+  const LqrDesign lqr2 = DesignLqr(two, Mat::Identity(2, 2), Mat::Identity(2, 2));
+  Mat starts(2, 3);
+  starts << 2.5, -0.5, 0.1,  // the first far enough out for the bounds to act
+      2.5, 0.7, 0.05;
+  const Mat u2 = Demonstration(two, LsnncOptions{}, starts);
+  ASSERT_EQ(u2.rows(), 2);
+  int clipped = 0;
+  for (int j = 0; j < starts.cols(); ++j) {
+    const Vec raw = two.u_star + lqr2.K * (starts.col(j) - two.s_star);
+    const Vec expected = raw.cwiseMax(two.input_bounds.lo).cwiseMin(two.input_bounds.hi);
+    clipped += (expected - raw).norm() > 0.0;
+    EXPECT_LT((u2.col(j) - expected).norm(), 1e-12) << j;
+  }
+  EXPECT_GT(clipped, 0);  // the bounds act at some start
   const Problem other =
       Problem::Default(SystemRegistry::WithBuiltins().Create("path_following", {}));
   EXPECT_THROW(Demonstration(other, o, Mat::Zero(2, 3)), InputError);

@@ -16,31 +16,33 @@ constexpr int kBlock = 256;
 }  // namespace
 
 Mat Demonstration(const Problem& problem, const LsnncOptions& o, const Mat& samples) {
-  const int n = problem.n(), m = problem.m();
-  const LqrDesign design = DesignLqr(problem, Mat::Identity(n, n), Mat::Identity(m, m));
-  const LqrController lqr(design.K, problem.input_bounds, problem.u_star);
   const bool energy = o.demonstration == "energy_shaping";
   if (energy && problem.system->name() != "pendulum")
     throw InputError(
-        StrCat("lsnnc_demonstration = energy_shaping needs the pendulum (its energy), "
-               "not ",
+        StrCat("lsnnc_demonstration = energy_shaping needs the pendulum (its energy), not ",
                problem.system->name()));
-  // The pendulum's energy above the upright's, in the terms of its Dynamics (core/systems/
-  // pendulum.h): s* = 0, so ds = (theta, omega).
-  const ParameterValues p = energy ? problem.system->parameters() : ParameterValues{};
-  const double mass = energy ? p.at("m") : 0.0, l = energy ? p.at("l") : 0.0;
-  const double g = energy ? p.at("g") : 0.0, D = energy ? p.at("D") : 0.0;
-  const double lqr_level = energy ? LargestLevelInside(design.P, problem) : 0.0;
+  const int n = problem.n(), m = problem.m();
+  const LqrDesign design = DesignLqr(problem, Mat::Identity(n, n), Mat::Identity(m, m));
+  const LqrController lqr(design.K, problem.input_bounds, problem.u_star);
   Mat targets(m, samples.cols());
   StateBuffer ds(n);
   InputBuffer u_tilde(m);
   for (long j = 0; j < samples.cols(); ++j) {
     ds = samples.col(j) - problem.s_star;
-    if (!energy || ds.dot(design.P * ds) <= lqr_level) {
-      lqr.Compute(ds.data(), 0.0, nullptr, u_tilde.data(), nullptr);
-      targets.col(j) = problem.u_star + u_tilde;
-      continue;
-    }
+    lqr.Compute(ds.data(), 0.0, nullptr, u_tilde.data(), nullptr);
+    targets.col(j) = problem.u_star + u_tilde;
+  }
+  if (!energy) return targets;
+  // Outside the largest LQR ellipse in Omega, the swing-up law on the pendulum's energy above
+  // the upright's, in the terms of its Dynamics (core/systems/pendulum.h: s* = 0, one input).
+  const ParameterValues p = problem.system->parameters();
+  const double mass = p.at("m"), l = p.at("l"), g = p.at("g"), D = p.at("D");
+  const double lqr_level = LargestLevelInside(design.P, problem);
+  StateBuffer P_ds(n);
+  for (long j = 0; j < samples.cols(); ++j) {
+    ds = samples.col(j) - problem.s_star;
+    P_ds.noalias() = design.P * ds;
+    if (ds.dot(P_ds) <= lqr_level) continue;
     const double theta = ds[0], omega = ds[1];
     const double excess =
         0.5 * mass * l * l * omega * omega + mass * g * l * (std::cos(theta) - 1.0);
