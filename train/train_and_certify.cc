@@ -1,5 +1,7 @@
 #include "train/train_and_certify.h"
 
+#include <chrono>
+
 #include "core/base/error.h"
 #include "core/io/atomic_file.h"
 #include "core/io/model_io.h"
@@ -17,13 +19,13 @@ std::string HistoryCsv(const TrainResult& r) {
   std::string csv =
       "epoch,phase,loss,loss_lyapunov,loss_clip,loss_shape,loss_roa,soft_area,"
       "fraction_above_margin,train_points,"
-      "checked,check_violations,check_rho,check_area,best_area,elapsed_s\n";
+      "checked,check_violations,check_rho,check_area,best_area,elapsed_s,attempt\n";
   for (const EpochRecord& e : r.history)
     csv += StrCat(e.epoch, ",", TrainingPhaseName(e.phase), ",", e.loss.total, ",", e.loss.lyapunov,
                   ",", e.loss.clip, ",", e.loss.shape, ",", e.loss.roa, ",", e.loss.soft_area, ",",
                   e.loss.fraction_above_margin, ",", e.train_points, ",", e.checked ? 1 : 0, ",",
                   e.check_violations, ",", e.check_rho, ",", e.check_area, ",", e.best_area, ",",
-                  e.elapsed, "\n");
+                  e.elapsed, ",", e.attempt, "\n");
   return csv;
 }
 
@@ -52,6 +54,9 @@ nlohmann::json TrainingSummaryJson(const TrainResult& t) {
           {"refuted_models", t.refuted_models},
           {"unproven_models", t.unproven_models},
           {"grow_restarts", t.grow_restarts},
+          {"attempts_run", t.attempts_run},
+          {"attempt", t.attempt},
+          {"attempt_seed", t.attempt_seed},
           {"stop_reason", t.stop_reason}};
 }
 
@@ -435,6 +440,64 @@ void CheckOnTrueSystem(TrainAndCertifyResult& r, const MethodEntry& method,
       {"true_system", true_json}};
 }
 
+// Which of two finished attempts is returned (TrainerOptions::attempts): the verified one
+// (beyond two states after its refutation), then the certified (proven on a grid) one, then
+// the larger certified region, which is the proven region's where a proof lowered the level;
+// on a tie the earlier.
+bool BetterAttempt(const TrainAndCertifyResult& a, const TrainAndCertifyResult& b) {
+  if (a.verified != b.verified) return a.verified;
+  if (a.training.certified != b.training.certified) return a.training.certified;
+  return a.verified && a.training.certificate.roa_area_outside_ball >
+                           b.training.certificate.roa_area_outside_ball;
+}
+
+// TrainerOptions::attempts independent CertifiedTraining runs, each with its own seed, its own
+// proof and (beyond two states) its own refutation; the best by BetterAttempt is returned
+// with every attempt's epochs in its history.
+TrainAndCertifyResult CertifiedAttempts(const Problem& problem, const MethodEntry& method,
+                                        const TrainerOptions& options,
+                                        const TrainAndCertifyOptions& certify,
+                                        const std::function<void(const EpochRecord&)>& progress,
+                                        const std::atomic<bool>* cancel) {
+  using Clock = std::chrono::steady_clock;
+  const auto start = Clock::now();
+  auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
+  std::optional<TrainAndCertifyResult> best;
+  std::vector<EpochRecord> history;
+  int run = 0;
+  for (int a = 0; a < options.attempts; ++a) {
+    TrainerOptions o = options;
+    o.seed = options.seed + kAttemptSeedStride * static_cast<uint64_t>(a);
+    const double offset = elapsed();
+    o.max_seconds = options.max_seconds - offset;
+    if (a > 0 && !(o.max_seconds > 0.0)) break;  // the first attempt always runs
+    const auto tagged = [&](const EpochRecord& e) {
+      EpochRecord r = e;
+      r.attempt = a;
+      r.elapsed += offset;
+      if (progress) progress(r);
+    };
+    TrainAndCertifyResult r = CertifiedTraining(problem, o, certify, cancel).Run(method, tagged);
+    for (EpochRecord& e : r.training.history) {
+      e.attempt = a;
+      e.elapsed += offset;
+      history.push_back(e);
+    }
+    r.training.attempt = a;
+    r.training.attempt_seed = o.seed;
+    ++run;
+    if (!best || BetterAttempt(r, *best)) best = std::move(r);
+  }
+  TrainResult& t = best->training;
+  t.history = std::move(history);
+  t.attempts_run = run;
+  // Training is everything but the returned attempt's final verdict.
+  t.train_seconds = elapsed() - t.verify_seconds;
+  if (best->certificate.contains("training")) best->certificate["training"] = TrainingSummaryJson(t);
+  if (best->certificate.contains("train_seconds")) best->certificate["train_seconds"] = t.train_seconds;
+  return std::move(*best);
+}
+
 }  // namespace
 
 TrainAndCertifyResult TrainAndCertify(const Problem& problem, const MethodEntry& method,
@@ -444,14 +507,13 @@ TrainAndCertifyResult TrainAndCertify(const Problem& problem, const MethodEntry&
                                       const std::atomic<bool>* cancel) {
   options.Validate();
   if (options.dynamics != "learned")
-    return CertifiedTraining(problem, options, certify, cancel).Run(method, progress);
+    return CertifiedAttempts(problem, method, options, certify, progress, cancel);
   LearnedDynamics fit =
       FitDynamics(problem, options.dynamics_fit, options.seed, options.threads, cancel);
   Problem learned = problem;
   learned.system = fit.system;
   learned.Validate();
-  TrainAndCertifyResult r =
-      CertifiedTraining(learned, options, certify, cancel).Run(method, progress);
+  TrainAndCertifyResult r = CertifiedAttempts(learned, method, options, certify, progress, cancel);
   r.dynamics_fit = fit.report;
   CheckOnTrueSystem(r, method, options, certify, cancel);
   return r;
@@ -520,6 +582,10 @@ std::string TrainingReportText(const TrainAndCertifyResult& r) {
                  t.grow_restarts > 0
                      ? StrCat(" (after ", t.grow_restarts, " restart",
                               t.grow_restarts > 1 ? "s" : "", " of phase 2 from its best model)")
+                     : "",
+                 t.attempts_run > 1
+                     ? StrCat("; attempt ", t.attempt + 1, " of ", t.attempts_run, " (seed ",
+                              t.attempt_seed, "), the one with the largest certified region")
                      : "",
                  t.certified ? StrCat(", certified model from epoch ", t.certified_epoch,
                                       t.prior_alone ? " (the quadratic prior alone: the "

@@ -55,8 +55,14 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
   outputs.push_back(kFigureNames);
   AtomicDirectory out(args.out, "model.json", outputs);
 
+  int last_attempt = 0;
   auto progress = [&](const EpochRecord& e) {
     if (options.quiet || !e.checked) return;
+    if (e.attempt != last_attempt) {
+      last_attempt = e.attempt;
+      std::fprintf(stderr, "attempt %d of %d, seed %llu\n", e.attempt + 1, options.attempts,
+                   static_cast<unsigned long long>(options.seed + kAttemptSeedStride * e.attempt));
+    }
     if (!e.stepped) {
       std::fprintf(
           stderr,

@@ -89,6 +89,72 @@ TEST(TrainAndCertifyTest, TheReturnedModelsLevelIsSoundlyProven) {
   EXPECT_EQ(replay.rho, r.sound->rho);
 }
 
+// Two attempts return the one of the two single runs (seeds S and S + 1000) with the larger
+// certified region, with its own proof and seed, and keep both runs' epochs in the history.
+TEST(TrainAndCertifyTest, TwoAttemptsReturnTheLargerOfTwoSingleRuns) {
+  const SystemRegistry registry = SystemRegistry::WithBuiltins();
+  const Problem problem = Problem::Default(registry.Create("path_following", {}));
+  const MethodEntry& ours = FindMethod("ours");
+  TrainerOptions options = MethodTrainerOptions(registry.Find("path_following"), ours);
+  EXPECT_EQ(options.attempts, 2);  // ours' path-following default (train/methods/methods.cc)
+  options.sos.network.hidden = {16, 16};
+  options.sos.network.output_dim = 8;
+  options.learn_spacing = 0.04;
+  options.check_spacing = 0.02;
+  options.verify_spacing = 0.005;
+  options.random_points = 1000;
+  options.sos.grow_epochs = 30;
+  options.seed = 12;
+  TrainAndCertifyResult single[2];
+  for (int a = 0; a < 2; ++a) {
+    TrainerOptions o = options;
+    o.attempts = 1;
+    o.seed = options.seed + kAttemptSeedStride * a;
+    single[a] = TrainAndCertify(problem, ours, o);
+    ASSERT_TRUE(single[a].verified) << a << ": " << single[a].training.stop_reason;
+    EXPECT_EQ(single[a].training.attempts_run, 1);
+  }
+  const double area0 = single[0].training.certificate.roa_area;
+  const double area1 = single[1].training.certificate.roa_area;
+  // With seed 12 the second attempt certifies more (2.09 against 1.86 when written), so the
+  // first attempt is not simply kept; another seed if training changes that.
+  ASSERT_GT(area1, area0) << "choose a seed whose second attempt certifies more";
+  const int larger = 1;
+
+  const TrainAndCertifyResult r = TrainAndCertify(problem, ours, options);
+  ASSERT_TRUE(r.verified);
+  EXPECT_EQ(r.training.attempts_run, 2);
+  EXPECT_EQ(r.training.attempt, larger);
+  EXPECT_EQ(r.training.attempt_seed, options.seed + kAttemptSeedStride * larger);
+  EXPECT_EQ(r.training.certificate.roa_area, std::max(area0, area1));
+  EXPECT_EQ(ModelHash(r.training.model), ModelHash(single[larger].training.model));
+  EXPECT_EQ(r.certificate.at("seed").get<uint64_t>(), r.training.attempt_seed);
+  EXPECT_EQ(r.certificate.at("training").at("attempt").get<int>(), larger);
+  // The proof reported is the returned attempt's.
+  ASSERT_TRUE(r.sound.has_value() && single[larger].sound.has_value());
+  EXPECT_EQ(r.sound->rho, single[larger].sound->rho);
+  EXPECT_EQ(r.sound->rho, r.training.certificate.rho);
+  // Both runs' epochs, in order, on one clock.
+  ASSERT_EQ(r.training.history.size(),
+            single[0].training.history.size() + single[1].training.history.size());
+  const size_t first = single[0].training.history.size();
+  for (size_t i = 0; i < r.training.history.size(); ++i) {
+    EXPECT_EQ(r.training.history[i].attempt, i < first ? 0 : 1) << i;
+    if (i > 0) {
+      EXPECT_GE(r.training.history[i].elapsed, r.training.history[i - 1].elapsed) << i;
+    }
+  }
+  EXPECT_NE(TrainingReportText(r).find(StrCat("attempt ", larger + 1, " of 2")),
+            std::string::npos);
+
+  // A second attempt gets only what is left of max_seconds: none here.
+  TrainerOptions short_run = options;
+  short_run.max_seconds = 1e-3;
+  EXPECT_EQ(TrainAndCertify(problem, ours, short_run).training.attempts_run, 1);
+  short_run.attempts = 0;
+  EXPECT_THROW(short_run.Validate(), InputError);
+}
+
 // The soft-area objective certifies, and proves, a larger ROA than the shaping growth on the
 // same short, seeded run, on both built-in 2-D systems.
 TEST(TrainAndCertifyTest, SoftAreaProvesALargerRegionThanShaping) {

@@ -50,6 +50,7 @@ struct EpochRecord {
   double check_area = 0.0;
   double best_area = 0.0;  // best certified ROA so far (check grid in phase 2)
   double elapsed = 0.0;    // seconds since the start
+  int attempt = 0;         // TrainerOptions::attempts: which run, from 0
 };
 
 struct TrainResult {
@@ -65,6 +66,11 @@ struct TrainResult {
   int refuted_models = 0;   // dense-checked models that TrainerOptions::accept turned down
   int unproven_models = 0;  // models about to be returned that TrainerOptions::prove refused
   int grow_restarts = 0;    // phase-2 restarts from the best model (SosTrainerOptions)
+  // TrainerOptions::attempts: how many ran, which one `model` comes from (from 0) and its
+  // seed; `history` holds every attempt's epochs, the other fields are the returned one's.
+  int attempts_run = 1;
+  int attempt = 0;
+  uint64_t attempt_seed = 0;
   std::string stop_reason;
   double train_seconds = 0.0;   // everything except the final dense verdict
   double verify_seconds = 0.0;  // the final dense verdict

@@ -380,6 +380,9 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
               LYAP_FIELD(max_train_counterexamples)),
       Integer("batch_size", "minibatch size, 0 = full batch", LYAP_FIELD(sos.batch_size)),
       Real("max_seconds", "wall-clock cap of the run, seconds", LYAP_FIELD(max_seconds)),
+      Integer("attempts",
+              "independent runs (attempt a: seed + 1000 a); the largest certified region wins",
+              LYAP_FIELD(attempts)),
       Integer("threads", "OpenMP threads, 0 = all", LYAP_FIELD(threads)),
   };
   return table;
@@ -494,6 +497,8 @@ void TrainerOptions::Validate() const {
                             sos.grow_counterexample_copies, ")"));
   if (sos.verify_every < 1 || sos.grow_verify_every < 1)
     throw InputError("options verify_every and grow_verify_every must be >= 1");
+  if (attempts < 1 || attempts > 100)
+    throw InputError(StrCat("option attempts must be in [1, 100] (is ", attempts, ")"));
   if (sos.grow_restarts < -1 || sos.grow_restarts > 100)
     throw InputError(StrCat("option grow_restarts must be -1 (auto) or in [0, 100] (is ",
                             sos.grow_restarts, ")"));

@@ -22,8 +22,16 @@
 
 namespace lyap {
 
+// Attempt a of a run with TrainerOptions::attempts > 1 trains with seed + kAttemptSeedStride a,
+// so each attempt can be rerun alone with --seed.
+constexpr uint64_t kAttemptSeedStride = 1000;
+
 struct TrainerOptions {
   uint64_t seed = 10;  // network initialisation; the run is deterministic given the seed
+  // Independent training runs (train/train_and_certify.h): attempt a uses the seed
+  // seed + kAttemptSeedStride a and what is left of max_seconds; the certified one with the
+  // largest certified region is returned (the first when none is certified). 1: one run.
+  int attempts = 1;
 
   // The controller trained with the SOS CLF: "clf_bounded" (the paper's, lyap's default),
   // "tanh_lqr" (ours-t: u* + u_amp tanh(K ds)) or "lqr" (ours-l: clip(u* + K ds)); K is the

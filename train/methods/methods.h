@@ -34,7 +34,8 @@ struct MethodEntry {
   // lsnnc's loss has none, and lqr trains nothing.
   bool has_shaping_term = true;
   // And per system, after `options`: the settings of the method's original code for that
-  // system where it has one (docs/methods.md gives the source of every number).
+  // system where it has one (docs/methods.md gives the source of every number), and lyap's
+  // own per-system choices for its methods (train/methods/methods.cc says why).
   std::vector<std::pair<std::string, std::vector<std::pair<std::string, std::string>>>>
       system_options = {};
   // The b of the decrease its loss asks for (V' < -b), which is what must absorb a learned
