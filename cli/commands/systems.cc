@@ -4,6 +4,7 @@
 #include "cli/commands/commands.h"
 #include "core/base/error.h"
 #include "train/loop/trainer_options.h"
+#include "train/methods/methods.h"
 
 namespace lyap::cli {
 
@@ -27,7 +28,22 @@ int RunSystems(const SystemRegistry& registry) {
               << p.input_bounds.hi.transpose() << "]\n  s* = (" << p.s_star.transpose()
               << "), u* = (" << p.u_star.transpose() << ") at the defaults\n  training defaults:";
     for (const auto& [k, v] : e.training_defaults) std::cout << " " << k << "=" << v;
-    std::cout << "\n\n";
+    std::cout << "\n";
+    // What a method sets on top of them for this system (docs/methods.md).
+    for (const MethodEntry& m : Methods())
+      for (const auto& [name, settings] : m.system_options) {
+        if (name != e.name) continue;
+        std::cout << "  " << m.name << " here also:";
+        // A later setting of the same name wins, as in MethodTrainerOptions: print that one.
+        for (size_t i = 0; i < settings.size(); ++i) {
+          bool overridden = false;
+          for (size_t j = i + 1; j < settings.size(); ++j)
+            overridden = overridden || settings[j].first == settings[i].first;
+          if (!overridden) std::cout << " " << settings[i].first << "=" << settings[i].second;
+        }
+        std::cout << "\n";
+      }
+    std::cout << "\n";
   }
   std::cout << "Training options (lyap train --set NAME=VALUE, or [train] in a config file):\n";
   TrainerOptions defaults;

@@ -63,6 +63,12 @@ TEST_F(CliTest, HelpOnEverySubcommand) {
   EXPECT_NE(sys.output.find("path_following"), std::string::npos);
   EXPECT_NE(sys.output.find("paper's cases: 0.5, 0.8, 1, 1.2, 1.5"), std::string::npos)
       << sys.output;
+  // A method's own settings for a system, the final value of each (nlc sets alpha twice).
+  EXPECT_NE(sys.output.find("ours here also: attempts=2"), std::string::npos) << sys.output;
+  EXPECT_NE(sys.output.find("nlc_train_gain=false nlc_tune_alpha=4"), std::string::npos);
+  EXPECT_EQ(sys.output.find("nlc_tune_alpha=6 nlc_w_origin=1 nlc_w_grad_origin=0 "
+                            "overlooked_radius=0.2 nlc_train_gain"),
+            std::string::npos);
 }
 
 // Beyond two states (HCW: 4 states, 2 inputs; the quadrotor: 6 and 2), short runs through the
