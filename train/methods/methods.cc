@@ -78,7 +78,7 @@ Settings FixedGainLogTerm() { return {{"k", "0.1"}}; }
 Settings PathFollowingFixedGain() { return Join(Ball("0.1"), {{"k", "6"}}); }
 
 // ours on path following: two independent runs, the larger proven region returned. A run
-// there can settle early: phase 2's second check certifies a set with violations just outside
+// there can settle early: phase 2's second check certifies a set with many violations outside
 // it, the next checks shrink it, and both restarts go back to that model and stall again (on
 // kappa = 1.2, v = 1, 7 of 20 seeds returned the model of epoch 7). Measured over the paper's
 // 90 cases (docs/training.md): the kappa = 1.2 case means rose from 1.965-1.993 to
