@@ -493,8 +493,10 @@ TrainAndCertifyResult CertifiedAttempts(const Problem& problem, const MethodEntr
   t.attempts_run = run;
   // Training is everything but the returned attempt's final verdict.
   t.train_seconds = elapsed() - t.verify_seconds;
-  if (best->certificate.contains("training")) best->certificate["training"] = TrainingSummaryJson(t);
-  if (best->certificate.contains("train_seconds")) best->certificate["train_seconds"] = t.train_seconds;
+  if (best->certificate.contains("training"))
+    best->certificate["training"] = TrainingSummaryJson(t);
+  if (best->certificate.contains("train_seconds"))
+    best->certificate["train_seconds"] = t.train_seconds;
   return std::move(*best);
 }
 
@@ -578,29 +580,29 @@ std::string TrueSystemText(const TrainAndCertifyResult& r) {
 std::string TrainingReportText(const TrainAndCertifyResult& r) {
   const TrainResult& t = r.training;
   std::string text = CertificateText(t.model, t.certificate, t.train_seconds);
-  text += StrCat("  training: ", t.epochs, " epochs, ", t.stop_reason,
-                 t.grow_restarts > 0
-                     ? StrCat(" (after ", t.grow_restarts, " restart",
-                              t.grow_restarts > 1 ? "s" : "", " of phase 2 from its best model)")
-                     : "",
-                 t.attempts_run > 1
-                     ? StrCat("; attempt ", t.attempt + 1, " of ", t.attempts_run, " (seed ",
-                              t.attempt_seed, "), the one with the largest certified region")
-                     : "",
-                 t.certified ? StrCat(", certified model from epoch ", t.certified_epoch,
-                                      t.prior_alone ? " (the quadratic prior alone: the "
-                                                      "network's output layer is zero)"
-                                                    : "")
-                             : "",
-                 t.refuted_models > 0 ? StrCat("; ", t.refuted_models,
-                                               " models passed the dense check but were refuted")
-                                      : "",
-                 t.unproven_models > 0
-                     ? StrCat("; ", t.unproven_models,
-                              " models passed the dense check but the sound verifier did not prove "
-                              "their level")
-                     : "",
-                 "\n");
+  text += StrCat(
+      "  training: ", t.epochs, " epochs, ", t.stop_reason,
+      t.grow_restarts > 0
+          ? StrCat(" (after ", t.grow_restarts, " restart", t.grow_restarts > 1 ? "s" : "",
+                   " of phase 2 from its best model)")
+          : "",
+      t.attempts_run > 1 ? StrCat("; attempt ", t.attempt + 1, " of ", t.attempts_run, " (seed ",
+                                  t.attempt_seed, "), the one with the largest certified region")
+                         : "",
+      t.certified ? StrCat(", certified model from epoch ", t.certified_epoch,
+                           t.prior_alone ? " (the quadratic prior alone: the "
+                                           "network's output layer is zero)"
+                                         : "")
+                  : "",
+      t.refuted_models > 0
+          ? StrCat("; ", t.refuted_models, " models passed the dense check but were refuted")
+          : "",
+      t.unproven_models > 0
+          ? StrCat("; ", t.unproven_models,
+                   " models passed the dense check but the sound verifier did not prove "
+                   "their level")
+          : "",
+      "\n");
   text += r.refutation_text;
   if (r.certificate.contains("withdrawn"))
     text += StrCat("  NOT certified: ", r.certificate["withdrawn"].get<std::string>(), "\n");

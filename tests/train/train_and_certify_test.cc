@@ -57,20 +57,29 @@ TEST(TrainAndCertifyTest, CertifiesProvesAndWritesTheOutputs) {
   EXPECT_EQ(TrainingReportText(plain).find("sound verifier"), std::string::npos);
 }
 
+// ours on path following, shortened: a small network, coarse training and check grids, a
+// dense grid of 0.005 and a short phase 2.
+TrainerOptions ShortPathFollowing(const SystemRegistry& registry, double learn_spacing,
+                                  double check_spacing, int grow_epochs) {
+  TrainerOptions options =
+      MethodTrainerOptions(registry.Find("path_following"), FindMethod("ours"));
+  options.sos.network.hidden = {16, 16};
+  options.sos.network.output_dim = 8;
+  options.learn_spacing = learn_spacing;
+  options.check_spacing = check_spacing;
+  options.verify_spacing = 0.005;
+  options.random_points = 1000;
+  options.sos.grow_epochs = grow_epochs;
+  return options;
+}
+
 // The SOS trainer on a grid returns only a model whose dense-grid level the sound verifier
 // proves, and the proof reported is that model's, at that level.
 TEST(TrainAndCertifyTest, TheReturnedModelsLevelIsSoundlyProven) {
   const SystemRegistry registry = SystemRegistry::WithBuiltins();
   const Problem problem = Problem::Default(registry.Create("path_following", {}));
   const MethodEntry& ours = FindMethod("ours");
-  TrainerOptions options = MethodTrainerOptions(registry.Find("path_following"), ours);
-  options.sos.network.hidden = {16, 16};
-  options.sos.network.output_dim = 8;
-  options.learn_spacing = 0.02;
-  options.check_spacing = 0.01;
-  options.verify_spacing = 0.005;
-  options.random_points = 1000;
-  options.sos.grow_epochs = 40;
+  const TrainerOptions options = ShortPathFollowing(registry, 0.02, 0.01, 40);
   const TrainAndCertifyResult r = TrainAndCertify(problem, ours, options);
   ASSERT_TRUE(r.training.certified) << r.training.stop_reason;
   ASSERT_TRUE(r.verified);
@@ -95,15 +104,8 @@ TEST(TrainAndCertifyTest, TwoAttemptsReturnTheLargerOfTwoSingleRuns) {
   const SystemRegistry registry = SystemRegistry::WithBuiltins();
   const Problem problem = Problem::Default(registry.Create("path_following", {}));
   const MethodEntry& ours = FindMethod("ours");
-  TrainerOptions options = MethodTrainerOptions(registry.Find("path_following"), ours);
+  TrainerOptions options = ShortPathFollowing(registry, 0.04, 0.02, 30);
   EXPECT_EQ(options.attempts, 2);  // ours' path-following default (train/methods/methods.cc)
-  options.sos.network.hidden = {16, 16};
-  options.sos.network.output_dim = 8;
-  options.learn_spacing = 0.04;
-  options.check_spacing = 0.02;
-  options.verify_spacing = 0.005;
-  options.random_points = 1000;
-  options.sos.grow_epochs = 30;
   options.seed = 12;
   TrainAndCertifyResult single[2];
   for (int a = 0; a < 2; ++a) {
@@ -144,8 +146,7 @@ TEST(TrainAndCertifyTest, TwoAttemptsReturnTheLargerOfTwoSingleRuns) {
       EXPECT_GE(r.training.history[i].elapsed, r.training.history[i - 1].elapsed) << i;
     }
   }
-  EXPECT_NE(TrainingReportText(r).find(StrCat("attempt ", larger + 1, " of 2")),
-            std::string::npos);
+  EXPECT_NE(TrainingReportText(r).find(StrCat("attempt ", larger + 1, " of 2")), std::string::npos);
 
   // A second attempt gets only what is left of max_seconds: none here.
   TrainerOptions short_run = options;
