@@ -93,6 +93,8 @@ json OutcomeJson(const TrainAndCertifyResult& r, bool trains, double proven_area
           {"epochs", t.epochs},
           {"certified_epoch", t.certified_epoch},
           {"paper_criterion_epoch", t.paper_criterion_epoch},
+          {"attempts_run", t.attempts_run},
+          {"attempt", t.attempt},
           {"stop_reason", t.stop_reason}};
 }
 

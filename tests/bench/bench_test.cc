@@ -219,7 +219,14 @@ TEST_F(BenchTest, SmokeSuiteResumesAfterAKillAndShardsUnite) {
   ASSERT_EQ(first.code, 0) << first.output;
   const auto outcomes = Outcomes(whole);
   ASSERT_EQ(outcomes.size(), 5u);
-  for (const auto& [key, o] : outcomes) EXPECT_EQ(o.at("status"), "ok") << key;
+  for (const auto& [key, o] : outcomes) {
+    EXPECT_EQ(o.at("status"), "ok") << key;
+    // ours runs two attempts on path following (train/methods/methods.cc), one elsewhere.
+    const json c = json::parse(key);  // the case, as CaseKey writes it
+    const bool two = c.at("system") == "path_following" && c.at("method") == "ours";
+    EXPECT_EQ(o.at("outcome").at("attempts_run").get<int>(), two ? 2 : 1) << key;
+    EXPECT_LT(o.at("outcome").at("attempt").get<int>(), two ? 2 : 1) << key;
+  }
 
   const std::string before = Read(whole);
   const CommandResult again = Bench("run smoke --results " + whole);
