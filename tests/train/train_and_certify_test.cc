@@ -156,6 +156,36 @@ TEST(TrainAndCertifyTest, TwoAttemptsReturnTheLargerOfTwoSingleRuns) {
   EXPECT_THROW(short_run.Validate(), InputError);
 }
 
+// Beyond two states (hcw: 4 states, 2 inputs) each attempt gets the sampled check and the
+// refutation of its own. The LQR baseline trains nothing, so both attempts are the same model
+// and the tie goes to the first.
+TEST(TrainAndCertifyTest, AttemptsBeyondTwoStatesAreRefutedEachOnItsOwn) {
+  const SystemRegistry registry = SystemRegistry::WithBuiltins();
+  const Problem problem = Problem::Default(registry.Create("hcw", {}));
+  ASSERT_EQ(problem.m(), 2);
+  const MethodEntry& lqr = FindMethod("lqr");
+  TrainerOptions options = MethodTrainerOptions(registry.Find("hcw"), lqr);
+  options.verify_points = 100000;
+  TrainAndCertifyOptions certify;
+  certify.sound = false;
+  certify.refute.simulations = 8;
+  certify.refute.solver.grid_starts = 8;
+  certify.refute.solver.random_starts = 8;
+  const TrainAndCertifyResult one = TrainAndCertify(problem, lqr, options, certify);
+  ASSERT_TRUE(one.verified) << one.refutation_text;
+  options.attempts = 2;
+  const TrainAndCertifyResult r = TrainAndCertify(problem, lqr, options, certify);
+  EXPECT_EQ(r.training.attempts_run, 2);
+  EXPECT_EQ(r.training.attempt, 0);
+  EXPECT_TRUE(r.verified);
+  EXPECT_EQ(r.certificate.at("verifier"), "sampled");
+  ASSERT_TRUE(r.refutation.has_value());
+  EXPECT_TRUE(r.refutation->survived());
+  EXPECT_EQ(ModelHash(r.training.model), ModelHash(one.training.model));
+  EXPECT_EQ(r.training.certificate.rho_outside_ball, one.training.certificate.rho_outside_ball);
+  EXPECT_EQ(r.certificate.at("training").at("attempts_run").get<int>(), 2);
+}
+
 // The soft-area objective certifies, and proves, a larger ROA than the shaping growth on the
 // same short, seeded run, on both built-in 2-D systems.
 TEST(TrainAndCertifyTest, SoftAreaProvesALargerRegionThanShaping) {
