@@ -467,7 +467,7 @@ TrainAndCertifyResult CertifiedAttempts(const Problem& problem, const MethodEntr
   int run = 0;
   for (int a = 0; a < options.attempts; ++a) {
     TrainerOptions o = options;
-    o.seed = options.seed + kAttemptSeedStride * static_cast<uint64_t>(a);
+    o.seed = AttemptSeed(options.seed, a);
     const double offset = elapsed();
     o.max_seconds = options.max_seconds - offset;
     if (a > 0 && !(o.max_seconds > 0.0)) break;  // the first attempt always runs

@@ -61,7 +61,7 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
     if (e.attempt != last_attempt) {
       last_attempt = e.attempt;
       std::fprintf(stderr, "attempt %d of %d, seed %llu\n", e.attempt + 1, options.attempts,
-                   static_cast<unsigned long long>(options.seed + kAttemptSeedStride * e.attempt));
+                   static_cast<unsigned long long>(AttemptSeed(options.seed, e.attempt)));
     }
     if (!e.stepped) {
       std::fprintf(

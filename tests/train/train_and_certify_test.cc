@@ -111,7 +111,7 @@ TEST(TrainAndCertifyTest, TwoAttemptsReturnTheLargerOfTwoSingleRuns) {
   for (int a = 0; a < 2; ++a) {
     TrainerOptions o = options;
     o.attempts = 1;
-    o.seed = options.seed + kAttemptSeedStride * a;
+    o.seed = options.seed + 1000 * a;  // docs/training.md, "Attempts"
     single[a] = TrainAndCertify(problem, ours, o);
     ASSERT_TRUE(single[a].verified) << a << ": " << single[a].training.stop_reason;
     EXPECT_EQ(single[a].training.attempts_run, 1);
@@ -127,7 +127,7 @@ TEST(TrainAndCertifyTest, TwoAttemptsReturnTheLargerOfTwoSingleRuns) {
   ASSERT_TRUE(r.verified);
   EXPECT_EQ(r.training.attempts_run, 2);
   EXPECT_EQ(r.training.attempt, larger);
-  EXPECT_EQ(r.training.attempt_seed, options.seed + kAttemptSeedStride * larger);
+  EXPECT_EQ(r.training.attempt_seed, options.seed + 1000 * larger);  // the documented rule
   EXPECT_EQ(r.training.certificate.roa_area, std::max(area0, area1));
   EXPECT_EQ(ModelHash(r.training.model), ModelHash(single[larger].training.model));
   EXPECT_EQ(r.certificate.at("seed").get<uint64_t>(), r.training.attempt_seed);

@@ -22,15 +22,20 @@
 
 namespace lyap {
 
-// Attempt a of a run with TrainerOptions::attempts > 1 trains with seed + kAttemptSeedStride a,
-// so each attempt can be rerun alone with --seed.
+// Attempt a (from 0) of a run with TrainerOptions::attempts > 1 trains with this seed, so each
+// attempt can be rerun alone with --seed.
 constexpr uint64_t kAttemptSeedStride = 1000;
+constexpr uint64_t AttemptSeed(uint64_t seed, int attempt) {
+  return seed + kAttemptSeedStride * static_cast<uint64_t>(attempt);
+}
 
 struct TrainerOptions {
   uint64_t seed = 10;  // network initialisation; the run is deterministic given the seed
-  // Independent training runs (train/train_and_certify.h): attempt a uses the seed
-  // seed + kAttemptSeedStride a and what is left of max_seconds; the certified one with the
-  // largest certified region is returned (the first when none is certified). 1: one run.
+  // Independent training runs, each with its own checks and proof: attempt a uses
+  // AttemptSeed(seed, a) and what is left of max_seconds; the certified one with the largest
+  // certified region is returned (the first when none is certified). 1: one run. Applied by
+  // TrainAndCertify (train/train_and_certify.h); Trainer::Train runs one. Not
+  // baseline.attempts, NLC's second try from the same initialisation inside one run.
   int attempts = 1;
 
   // The controller trained with the SOS CLF: "clf_bounded" (the paper's, lyap's default),

@@ -24,30 +24,36 @@ Mat Demonstration(const Problem& problem, const LsnncOptions& o, const Mat& samp
   const int n = problem.n(), m = problem.m();
   const LqrDesign design = DesignLqr(problem, Mat::Identity(n, n), Mat::Identity(m, m));
   const LqrController lqr(design.K, problem.input_bounds, problem.u_star);
+  // Energy shaping: outside the largest LQR ellipse in Omega, the swing-up law on the
+  // pendulum's energy above the upright's, in the terms of its Dynamics (core/systems/
+  // pendulum.h: s* = 0, one input).
+  double lqr_level = 0.0, mass = 0.0, l = 0.0, g = 0.0, D = 0.0;
+  if (energy) {
+    const ParameterValues p = problem.system->parameters();
+    mass = p.at("m");
+    l = p.at("l");
+    g = p.at("g");
+    D = p.at("D");
+    lqr_level = LargestLevelInside(design.P, problem);
+  }
   Mat targets(m, samples.cols());
-  StateBuffer ds(n);
+  StateBuffer ds(n), P_ds(n);
   InputBuffer u_tilde(m);
   for (long j = 0; j < samples.cols(); ++j) {
     ds = samples.col(j) - problem.s_star;
+    if (energy) {
+      P_ds.noalias() = design.P * ds;
+      if (ds.dot(P_ds) > lqr_level) {
+        const double theta = ds[0], omega = ds[1];
+        const double excess =
+            0.5 * mass * l * l * omega * omega + mass * g * l * (std::cos(theta) - 1.0);
+        const double u = D * omega - o.energy_gain * omega * excess;
+        targets(0, j) = std::clamp(u, problem.input_bounds.lo[0], problem.input_bounds.hi[0]);
+        continue;
+      }
+    }
     lqr.Compute(ds.data(), 0.0, nullptr, u_tilde.data(), nullptr);
     targets.col(j) = problem.u_star + u_tilde;
-  }
-  if (!energy) return targets;
-  // Outside the largest LQR ellipse in Omega, the swing-up law on the pendulum's energy above
-  // the upright's, in the terms of its Dynamics (core/systems/pendulum.h: s* = 0, one input).
-  const ParameterValues p = problem.system->parameters();
-  const double mass = p.at("m"), l = p.at("l"), g = p.at("g"), D = p.at("D");
-  const double lqr_level = LargestLevelInside(design.P, problem);
-  StateBuffer P_ds(n);
-  for (long j = 0; j < samples.cols(); ++j) {
-    ds = samples.col(j) - problem.s_star;
-    P_ds.noalias() = design.P * ds;
-    if (ds.dot(P_ds) <= lqr_level) continue;
-    const double theta = ds[0], omega = ds[1];
-    const double excess =
-        0.5 * mass * l * l * omega * omega + mass * g * l * (std::cos(theta) - 1.0);
-    const double u = D * omega - o.energy_gain * omega * excess;
-    targets(0, j) = std::clamp(u, problem.input_bounds.lo[0], problem.input_bounds.hi[0]);
   }
   return targets;
 }
