@@ -136,6 +136,7 @@ class CertifiedTraining {
                                          const TrainerOptions& options) {
     RefuteRegionOptions gate = certify.refute;
     gate.simulations = certify.gate_simulations;
+    gate.coverage_starts = 0;  // the final refutation measures the coverage, once
     gate.simulator.max_wall_seconds = std::min(gate.simulator.max_wall_seconds, 1.0);
     gate.solver.grid_starts = std::min(gate.solver.grid_starts, 16);
     gate.solver.random_starts = std::min(gate.solver.random_starts, 8);

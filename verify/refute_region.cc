@@ -5,10 +5,27 @@
 
 #include "core/base/error.h"
 #include "core/io/json_reader.h"
+#include "core/math/wilson_interval.h"
 #include "verify/grid/initial_states.h"
 #include "verify/report/certificate_json.h"
 
 namespace lyap {
+namespace {
+
+// The trajectories from the columns of `starts`, summarised against {V <= rho}.
+SimulationReport SimulateFrom(const ClosedLoop& loop, const Mat& starts, double rho,
+                              const SimulatorOptions& options) {
+  const auto clock = std::chrono::steady_clock::now();
+  const std::vector<Trajectory> trajectories = Simulator(options).SimulateMany(loop, starts);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - clock).count();
+  Vec start_V(static_cast<long>(trajectories.size()));
+  for (size_t j = 0; j < trajectories.size(); ++j)
+    start_V[static_cast<long>(j)] = trajectories[j].samples.front().V;
+  return Summarise(trajectories, start_V, rho, seconds);
+}
+
+}  // namespace
 
 RegionRefutation RefuteRegion(const Model& model, double rho, const RefuteRegionOptions& options) {
   if (!std::isfinite(rho) || !(rho > 0.0))
@@ -33,15 +50,7 @@ RegionRefutation RefuteRegion(const Model& model, double rho, const RefuteRegion
     }
   }
   if (starts.cols() > 0) {
-    const auto clock = std::chrono::steady_clock::now();
-    const std::vector<Trajectory> trajectories =
-        Simulator(options.simulator).SimulateMany(loop, starts);
-    const double seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - clock).count();
-    Vec start_V(static_cast<long>(trajectories.size()));
-    for (size_t j = 0; j < trajectories.size(); ++j)
-      start_V[static_cast<long>(j)] = trajectories[j].samples.front().V;
-    out.simulation = Summarise(trajectories, start_V, rho, seconds);
+    out.simulation = SimulateFrom(loop, starts, rho, options.simulator);
     for (int j : out.simulation.contradictions) points.push_back(starts.col(j));
     if (out.simulation.unfinished > 0)
       out.incomplete = StrCat(out.simulation.unfinished, " of ", starts.cols(),
@@ -53,11 +62,48 @@ RegionRefutation RefuteRegion(const Model& model, double rho, const RefuteRegion
                  " simulations neither converged within ", options.simulator.time_limit,
                  " s nor contradicted the set (time limit or integrator failure)");
   }
+  if (options.coverage_starts > 0) {
+    // Another stream than the set's starts, so the two samples are independent.
+    const Mat box_starts = SampleBox(p.domain, options.coverage_starts, options.seed + 1);
+    out.coverage = SimulateFrom(loop, box_starts, rho, options.simulator);
+    for (int j : out.coverage.contradictions) points.push_back(box_starts.col(j));
+  }
 
   out.points.resize(p.n(), static_cast<long>(points.size()));
   for (size_t j = 0; j < points.size(); ++j) out.points.col(static_cast<long>(j)) = points[j];
   return out;
 }
+
+namespace {
+
+// The coverage section of RefutationJson.
+nlohmann::json CoverageJson(const SimulationReport& c, const RefuteRegionOptions& options) {
+  const int outside = c.total - c.started_in_roa;
+  const ProportionInterval share =
+      c.total > 0 ? WilsonInterval95(c.converged, c.total) : ProportionInterval{};
+  return {{"starts", c.total},
+          {"converged", c.converged},
+          {"fraction_converged",
+           c.total > 0 ? JsonNumber(double(c.converged) / c.total) : nlohmann::json(nullptr)},
+          {"fraction_converged_ci95",
+           c.total > 0 ? nlohmann::json::array({share.lo, share.hi}) : nlohmann::json(nullptr)},
+          {"in_set", c.started_in_roa},
+          {"converged_in_set", c.converged_in_roa},
+          {"outside_set", outside},
+          {"converged_outside_set", c.converged - c.converged_in_roa},
+          {"contradictions", c.contradictions.size()},
+          {"unfinished", c.unfinished},
+          {"time_limit", options.simulator.time_limit},
+          {"convergence_radius", options.simulator.convergence_radius},
+          {"seconds", c.seconds},
+          {"statement",
+           "Closed-loop simulations (CVODE) from uniform starts in Omega: the share that "
+           "converge within the time limit, inside and outside {V <= rho}. How much of Omega "
+           "the loop stabilises beside the certified set: no part of the certificate's claim, "
+           "except that a start inside the set that contradicts it refutes it."}};
+}
+
+}  // namespace
 
 nlohmann::json RefutationJson(const RegionRefutation& r, const RefuteRegionOptions& options) {
   nlohmann::json points = nlohmann::json::array();
@@ -67,9 +113,9 @@ nlohmann::json RefutationJson(const RegionRefutation& r, const RefuteRegionOptio
           {"incomplete", r.incomplete},
           {"statement",
            "Attempts to refute {V <= rho}: Ipopt local searches for V' >= 0 or V <= V(s*) "
-           "inside it, and closed-loop simulations (CVODE) from uniform starts inside it. A "
-           "violating optimum or a contradicting trajectory is a true counterexample; finding "
-           "none is evidence, not a proof."},
+           "inside it, and closed-loop simulations (CVODE) from uniform starts inside it (and, "
+           "for the coverage, in Omega). A violating optimum or a contradicting trajectory is a "
+           "true counterexample; finding none is evidence, not a proof."},
           {"ipopt", IpoptSectionJson(r.solver, options.solver)},
           {"simulation",
            {{"starts", r.simulation.total},
@@ -79,6 +125,7 @@ nlohmann::json RefutationJson(const RegionRefutation& r, const RefuteRegionOptio
             {"time_limit", options.simulator.time_limit},
             {"convergence_radius", options.simulator.convergence_radius},
             {"seconds", r.simulation.seconds}}},
+          {"coverage", CoverageJson(r.coverage, options)},
           {"refuting_states", points}};
 }
 
@@ -104,6 +151,17 @@ std::string RegionRefutation::BriefReport() const {
                    simulation.converged_in_roa, " converged, V decreasing along ",
                    simulation.v_decreasing, ", ", simulation.contradictions.size(),
                    " contradict the certificate, ", simulation.seconds, " s\n");
+  if (coverage.total > 0) {
+    const int outside = coverage.total - coverage.started_in_roa;
+    const ProportionInterval share = WilsonInterval95(coverage.converged, coverage.total);
+    text += StrCat("  coverage: ", coverage.converged, " of ", coverage.total,
+                   " uniform starts in Omega converge (",
+                   FormatShort(100.0 * coverage.converged / coverage.total), " %, 95 % interval [",
+                   FormatShort(100 * share.lo), ", ", FormatShort(100 * share.hi),
+                   "] %): ", coverage.converged_in_roa, " of ", coverage.started_in_roa,
+                   " inside the set, ", coverage.converged - coverage.converged_in_roa, " of ",
+                   outside, " outside; ", FormatShort(coverage.seconds), " s\n");
+  }
   return text;
 }
 

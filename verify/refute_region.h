@@ -4,6 +4,8 @@
 // the set, and closed-loop simulations from uniform starts inside it (a start that does not
 // converge, or along which V rises, contradicts the certificate). Finding nothing is evidence,
 // not a proof; what is found is a true counterexample (a state, with its V' or trajectory).
+// Beside them, simulations from uniform starts in Omega measure the coverage: how much of Omega
+// the loop stabilises, inside and outside the set.
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -26,7 +28,12 @@ struct RefuteRegionOptions {
     o.random_starts = 128;
     return o;
   }();
-  int simulations = 100;           // starts uniform in {V <= rho}; 0 = no simulation
+  int simulations = 100;  // starts uniform in {V <= rho}; 0 = no simulation
+  // Starts uniform in Omega (0 = none): the coverage, the share of Omega from which the closed
+  // loop converges, inside and outside the set, beside the set's volume. A start inside the set
+  // that contradicts it refutes it like the simulations above; the rest is no verdict: starts
+  // outside may leave Omega or converge, and the set claims nothing about them.
+  int coverage_starts = 100;
   int64_t max_draws = 10'000'000;  // draws to find them (SampleSublevelSet)
   // Each trajectory gets 2 s of computing and 20000 solver steps per output sample at most
   // (an unfinished one leaves the refutation incomplete, so the certificate unverified), and
@@ -47,6 +54,8 @@ struct RegionRefutation {
   double rho = 0.0;
   IpoptVerificationSummary solver;
   SimulationReport simulation;
+  // From coverage_starts uniform starts in Omega (total 0: none ran); against the same rho.
+  SimulationReport coverage;
   // The states that refute the certificate: solver optima that violate (inside the set) and
   // the starts of contradicting trajectories (columns; none: not refuted).
   Mat points;

@@ -77,6 +77,7 @@ struct TrainArgs {
   bool sound = true;
   double sound_max_seconds = 180.0;  // wall-clock limit of the sound check inside train
   int simulations = 100;             // beyond 2 states: simulations that try to refute the result
+  int coverage = 100;                // and those from uniform starts in Omega (0: none)
   int starts = 0;                    // and the Ipopt starts per search (0: the refutation's own)
   FigureArgs figures;
 };
@@ -100,6 +101,7 @@ struct VerifyArgs {
   int64_t random_points = 250000;
   int64_t points = 10'000'000;  // the sampled check's, beyond 2 states
   int simulations = 100;        // and the simulations that try to refute it
+  int coverage = 100;           // and those from uniform starts in Omega (0: none)
   int starts = 0;               // 0: each search's default (cli/commands/verify.cc)
   int threads = 0;
   bool ipopt_print = false;

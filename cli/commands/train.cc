@@ -92,6 +92,7 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
   certify.sound = args.sound;
   certify.sound_max_seconds = args.sound_max_seconds;
   certify.refute.simulations = args.simulations;
+  certify.refute.coverage_starts = args.coverage;
   certify.gate_simulations = std::min(certify.gate_simulations, args.simulations);
   if (args.starts > 0) {  // as lyap verify's --starts: half seeded, half Halton
     certify.refute.solver.grid_starts = (args.starts + 1) / 2;
@@ -172,6 +173,10 @@ void AddTrain(CLI::App& app, TrainArgs& args) {
                 "Beyond 2 states: simulations from inside the certified set that try to refute "
                 "it (default 100; the trainer's gate runs at most 20)")
       ->check(CLI::Range(1, 100000));
+  t->add_option("--coverage", args.coverage,
+                "Beyond 2 states: simulations from uniform starts in the domain, the share that "
+                "converge inside and outside the certified set (default 100; 0 = none)")
+      ->check(CLI::Range(0, 100000));
   t->add_option("--starts", args.starts,
                 "Beyond 2 states: Ipopt starts per search of the final refutation (half seeded, "
                 "half Halton; default 256; a level the sound verifier proved gets the training "

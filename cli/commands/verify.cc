@@ -179,6 +179,7 @@ int RunVerify(const SystemRegistry& registry, const VerifyArgs& args) {
     };
   options.refute.simulator.threads = args.threads;
   options.refute.simulations = args.simulations;
+  options.refute.coverage_starts = args.coverage;
   grid.overlooked_radius =
       args.overlooked_radius >= 0 ? args.overlooked_radius : model.overlooked_radius;
   // The method's own disc criterion, stated beside lyap's verdicts (when the model has one and
@@ -226,6 +227,10 @@ void AddVerify(CLI::App& app, VerifyArgs& args) {
                 "Beyond 2 states: simulations from inside the sampled set that try to refute it "
                 "(default 100)")
       ->check(CLI::Range(1, 100000));
+  v->add_option("--coverage", args.coverage,
+                "Beyond 2 states: simulations from uniform starts in the domain, the share that "
+                "converge inside and outside the sampled set (default 100; 0 = none)")
+      ->check(CLI::Range(0, 100000));
   AddModelDynamicsOption(v, args.dynamics);
   v->add_option("--threads", args.threads, "OpenMP threads (0 = all)")->check(NonNegative());
   v->add_flag("--quiet,-q", args.quiet, "No progress lines (one every 2 s otherwise)");
@@ -277,7 +282,7 @@ void AddVerify(CLI::App& app, VerifyArgs& args) {
         throw CLI::ValidationError(
             name, StrCat("applies only to --verifier sound, not to --verifier ", args.verifier));
     for (const char* name : {"--spacing", "--random-points", "--points", "--simulations",
-                             "--starts", "--ipopt-print", "--overlooked-radius"})
+                             "--coverage", "--starts", "--ipopt-print", "--overlooked-radius"})
       if (sound && v->count(name) > 0)
         throw CLI::ValidationError(name, "does not apply to --verifier sound or --replay");
     if (v->count("--out") > 0 && args.out.empty())

@@ -78,7 +78,8 @@ TEST_F(CliTest, HigherDimensionalSystemsTrainVerifySimulateAndPlot) {
   const char* kShortPoints =
       " --set learn_points=2048 --set check_points=20000 --set verify_points=100000"
       " --set hidden=16,16 --set output_dim=8 --set max_epochs=40 --set grow_epochs=10"
-      " --set max_seconds=20 --simulations 8 --starts 16 --sound-max-seconds 20 --quiet";
+      " --set max_seconds=20 --simulations 8 --coverage 12 --starts 16 --sound-max-seconds 20"
+      " --quiet";
   for (const std::string system : {"hcw", "quadrotor2d"}) {
     SCOPED_TRACE(system);
     const std::string dir = Path(system);
@@ -133,11 +134,23 @@ TEST_F(CliTest, HigherDimensionalSystemsTrainVerifySimulateAndPlot) {
       EXPECT_TRUE(!incomplete || !cert["verified"].get<bool>());
       EXPECT_EQ(cert["refutation"]["refuted"].get<bool>(),
                 !cert["refutation"]["refuting_states"].empty());
+      // The coverage from uniform starts in Omega, as --coverage asked, each start counted
+      // once; a start inside the set that contradicts it refutes it.
+      const nlohmann::json& coverage = cert["refutation"]["coverage"];
+      EXPECT_EQ(coverage["starts"].get<int>(), 12);
+      EXPECT_EQ(coverage["in_set"].get<int>() + coverage["outside_set"].get<int>(), 12);
+      EXPECT_LE(coverage["converged_in_set"].get<int>(), coverage["in_set"].get<int>());
+      if (coverage["contradictions"].get<int>() > 0) {
+        EXPECT_TRUE(cert["refutation"]["refuted"].get<bool>());
+      }
+      EXPECT_NE(r.output.find("  coverage: "), std::string::npos) << r.output;
     }
-    const Result v =
-        RunLyap("verify " + dir + "/model.json --points 50000 --starts 8 --simulations 8");
+    const Result v = RunLyap("verify " + dir +
+                             "/model.json --points 50000 --starts 8 --simulations 8 "
+                             "--coverage 0");
     EXPECT_TRUE(v.code == 0 || v.code == 3) << v.output;
     EXPECT_NE(v.output.find("sampled check"), std::string::npos) << v.output;
+    EXPECT_EQ(v.output.find("  coverage: "), std::string::npos) << v.output;  // --coverage 0
     // Beyond two states the sound verifier's boundary bound stops at lyap train's 1e-3 gap
     // unless --boundary-gap says otherwise; the certificate records it.
     auto expect_gap = [&](const std::string& option, double expected) {
@@ -810,6 +823,8 @@ TEST_F(CliTest, OptionsAVerifierIgnoresAreRefused) {
   ExpectError(RunLyap("verify " + model + " --verifier grid --rho 5"), "--rho");
   ExpectError(RunLyap("verify " + model + " --max-boxes 100"), "applies only to --verifier sound");
   ExpectError(RunLyap("verify " + model + " --verifier sound --spacing 0.1"),
+              "does not apply to --verifier sound");
+  ExpectError(RunLyap("verify " + model + " --verifier sound --coverage 10"),
               "does not apply to --verifier sound");
   ExpectError(RunLyap("verify " + model + " --spacing 0.05 --out ''"), "needs a file name");
   EXPECT_EQ(RunLyap("verify " + model + " --verifier sound --rho 0.01 --max-boxes 100000").code, 0);

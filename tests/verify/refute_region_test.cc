@@ -1,6 +1,7 @@
 // The attempts to refute a sampled certificate: a known-good 4-D certificate survives them, a
-// planted violation inside the set is found by the solver, and a set too thin to sample is
-// reported as not checked rather than as surviving.
+// planted violation inside the set is found by the solver, a set too thin to sample is
+// reported as not checked rather than as surviving, and the coverage from starts in Omega
+// adds up and refutes a set its starts contradict.
 #include <gtest/gtest.h>
 
 #include "core/base/error.h"
@@ -25,6 +26,58 @@ TEST(RefuteRegionTest, KnownGood4DCertificateSurvives) {
   EXPECT_LT(r.solver.max_vdot, 0.0);
   EXPECT_THROW(RefuteRegion(model, 0.0, o), InputError);
   EXPECT_FALSE(RefutationJson(r, o)["refuted"].get<bool>());
+
+  // The coverage: every start counted once, inside or outside the set; those inside converge
+  // (the set is invariant), some outside leave the box (the LQR loop overshoots from its
+  // corners) or converge.
+  const SimulationReport& c = r.coverage;
+  EXPECT_EQ(c.total, o.coverage_starts);
+  EXPECT_GT(c.started_in_roa, 0);
+  EXPECT_LT(c.started_in_roa, c.total);
+  EXPECT_EQ(c.converged_in_roa, c.started_in_roa);
+  EXPECT_TRUE(c.contradictions.empty());
+  const nlohmann::json cj = RefutationJson(r, o)["coverage"];
+  EXPECT_EQ(cj["starts"].get<int>(), c.total);
+  EXPECT_EQ(cj["in_set"].get<int>() + cj["outside_set"].get<int>(), c.total);
+  EXPECT_EQ(cj["converged_in_set"].get<int>() + cj["converged_outside_set"].get<int>(),
+            c.converged);
+  const double share = cj["fraction_converged"].get<double>();
+  EXPECT_DOUBLE_EQ(share, static_cast<double>(c.converged) / c.total);
+  EXPECT_LE(cj["fraction_converged_ci95"][0].get<double>(), share);
+  EXPECT_GE(cj["fraction_converged_ci95"][1].get<double>(), share);
+  EXPECT_NE(r.BriefReport().find("coverage: "), std::string::npos) << r.BriefReport();
+
+  o.coverage_starts = 0;  // none: nothing simulated, nothing reported
+  const RegionRefutation none = RefuteRegion(model, rho, o);
+  EXPECT_EQ(none.coverage.total, 0);
+  EXPECT_EQ(none.BriefReport().find("coverage: "), std::string::npos);
+}
+
+// The same set with the input off (x' = v, v' = 0): a start inside it with v != 0 drifts out
+// of Omega. The coverage's starts inside the set contradict it and join the refuting states,
+// here with no simulation from inside the set at all.
+TEST(RefuteRegionTest, CoverageStartsInsideTheSetThatContradictItRefuteIt) {
+  const Model good = testing::DoubleIntegratorPairLqrModel();
+  const Mat P = testing::RiccatiP(good);
+  const Problem& p = good.problem;
+  const Model open_loop(p, std::make_unique<QuadraticClf>(P, p.s_star),
+                        std::make_unique<LqrController>(Mat::Zero(2, 4), p.input_bounds, p.u_star));
+  RefuteRegionOptions o;
+  o.simulations = 0;
+  o.coverage_starts = 40;
+  const double rho = 1.0 / P.inverse().diagonal().maxCoeff();
+  const RegionRefutation r = RefuteRegion(open_loop, rho, o);
+  EXPECT_EQ(r.simulation.total, 0);
+  ASSERT_GT(r.coverage.started_in_roa, 0);
+  EXPECT_FALSE(r.coverage.contradictions.empty());
+  EXPECT_TRUE(r.refuted());
+  int solver_violations = 0;
+  for (const LocalOptimum& opt : r.solver.optima) solver_violations += opt.violates;
+  EXPECT_EQ(r.points.cols(),
+            solver_violations + static_cast<long>(r.coverage.contradictions.size()));
+  for (long j = solver_violations; j < r.points.cols(); ++j) {  // the coverage's, after
+    EXPECT_LE(testing::EvaluateV(*open_loop.clf, r.points.col(j)), rho);
+  }
 }
 
 TEST(RefuteRegionTest, PlantedViolationInsideTheSetIsFound) {

@@ -14,6 +14,7 @@
 #include "core/base/memory.h"
 #include "core/base/threads.h"
 #include "core/math/random_points.h"
+#include "core/math/wilson_interval.h"
 #include "verify/grid/boundary_minimum.h"
 #include "verify/grid/contour_area.h"
 #include "verify/grid/initial_states.h"
@@ -348,12 +349,10 @@ double LevelBelow(double cap, double v_star, double margin) {
 // The share p of n_total uniform points inside, as a volume of Omega with its 95 % Wilson score
 // interval.
 void SampledVolume(int64_t inside, int64_t n_total, double volume, GridVerificationSummary& out) {
-  const double N = static_cast<double>(n_total), p = inside / N, z = 1.96;
-  const double center = (p + z * z / (2 * N)) / (1 + z * z / N);
-  const double half = z * std::sqrt(p * (1 - p) / N + z * z / (4 * N * N)) / (1 + z * z / N);
-  out.roa_volume_sampled = p * volume;
-  out.roa_volume_ci_lo = std::max(0.0, center - half) * volume;
-  out.roa_volume_ci_hi = std::min(1.0, center + half) * volume;
+  const ProportionInterval share = WilsonInterval95(inside, n_total);
+  out.roa_volume_sampled = static_cast<double>(inside) / static_cast<double>(n_total) * volume;
+  out.roa_volume_ci_lo = share.lo * volume;
+  out.roa_volume_ci_hi = share.hi * volume;
 }
 
 // The sampled check's boundary minimum, lowered by a local search on each face from the
