@@ -615,8 +615,16 @@ std::string TrainingReportText(const TrainAndCertifyResult& r) {
                    : sc.decrease.time_limit_reached ? " (time limit of this quick check reached)"
                                                     : "",
                    ", ", FormatShort(sc.seconds), " s; sound_certificate.json\n");
-    // The quick check's budget is not the prover's: say how to give it more.
-    if (!sc.proven && (sc.decrease.box_limit_reached || sc.decrease.time_limit_reached))
+    // Its true counterexamples, also where the search had refuted the set first (then the
+    // claim is not withdrawn on their account, and nothing else would name them).
+    if (sc.decrease.counterexamples > 0 && !r.certificate.contains("withdrawn"))
+      text += StrCat("  the sound verifier found ", sc.decrease.counterexamples,
+                     " true counterexamples (V' >= 0 at a point of the set; "
+                     "sound_certificate.json)\n");
+    // The quick check's budget is not the prover's: say how to give it more, unless it found
+    // counterexamples, which no budget proves away.
+    if (!sc.proven && sc.decrease.counterexamples == 0 &&
+        (sc.decrease.box_limit_reached || sc.decrease.time_limit_reached))
       text += StrCat("  a longer proof: lyap verify DIR/model.json --verifier sound --max-seconds ",
                      FormatShort(10 * std::max(sc.seconds, 60.0)), " --max-boxes ",
                      10 * std::max<int64_t>(sc.decrease.boxes, 3'000'000), "\n");

@@ -9,16 +9,22 @@
 
 namespace lyap {
 
-inline uint64_t SplitMix64(uint64_t& x) {
-  uint64_t z = (x += 0x9e3779b97f4a7c15ull);
+// splitmix64's output function alone: a bijection of 64-bit words that mixes every bit.
+inline uint64_t Mix64(uint64_t z) {
   z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
   z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
   return z ^ (z >> 31);
 }
 
+inline uint64_t SplitMix64(uint64_t& x) { return Mix64(x += 0x9e3779b97f4a7c15ull); }
+
 // Point `index` of the stream `seed`, uniform in `box` (box.dim() entries into s).
+// Each point's generator starts at a hash of (seed, index). A start linear in the index (as
+// before 2026-12-23) met the next point's start after one draw whenever seed's bits did not
+// disturb the carries, so point j + 1 repeated point j's coordinates shifted by one: always
+// for seed 0, for half the points with seed 2, which made the points far from independent.
 inline void UniformPointInBox(const Box& box, uint64_t seed, int64_t index, double* s) {
-  uint64_t state = seed ^ (0x9e3779b97f4a7c15ull * static_cast<uint64_t>(index + 1));
+  uint64_t state = Mix64(Mix64(seed) ^ (0x9e3779b97f4a7c15ull * static_cast<uint64_t>(index + 1)));
   for (int i = 0; i < box.dim(); ++i) {
     const double u = static_cast<double>(SplitMix64(state) >> 11) * 0x1.0p-53;
     s[i] = box.lo[i] + u * (box.hi[i] - box.lo[i]);

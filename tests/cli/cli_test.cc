@@ -95,7 +95,8 @@ TEST_F(CliTest, HigherDimensionalSystemsTrainVerifySimulateAndPlot) {
     }
     std::ifstream in(dir + "/certificate.json");
     const nlohmann::json cert = nlohmann::json::parse(in);
-    // A quick check that ran out of time or boxes says how to run a longer proof.
+    // A quick check that ran out of time or boxes says how to run a longer proof, unless it
+    // found true counterexamples.
     if (fs::exists(dir + "/sound_certificate.json")) {
       std::ifstream sound_in(dir + "/sound_certificate.json");
       const nlohmann::json sc = nlohmann::json::parse(sound_in);
@@ -104,14 +105,15 @@ TEST_F(CliTest, HigherDimensionalSystemsTrainVerifySimulateAndPlot) {
           d["time_limit_reached"].get<bool>() || d["box_limit_reached"].get<bool>();
       EXPECT_EQ(r.output.find("a longer proof: lyap verify DIR/model.json --verifier sound") !=
                     std::string::npos,
-                limited && !sc["verified"].get<bool>())
+                limited && !sc["verified"].get<bool>() && d["counterexamples"].get<int64_t>() == 0)
           << r.output;
       // True counterexamples of the proof inside the sampled set refute it, whatever the
-      // sampled check, the solver and the simulations found.
+      // sampled check, the solver and the simulations found, and the terminal names them:
+      // as the withdrawal of the claim, or beside the search's refutation.
       if (d["counterexamples"].get<int64_t>() > 0) {
         EXPECT_EQ(r.code, 3) << r.output;
-        EXPECT_NE(r.output.find("NOT certified: the sound verifier found"), std::string::npos)
-            << r.output;
+        EXPECT_NE(r.output.find("the sound verifier found"), std::string::npos) << r.output;
+        EXPECT_EQ(r.output.find("a longer proof:"), std::string::npos) << r.output;
         EXPECT_FALSE(cert["verified"].get<bool>());
       }
       // A proof within 1 % of the sampled level restates the sampled check at the proven

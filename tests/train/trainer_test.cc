@@ -147,7 +147,9 @@ TEST(TrainerTest, AnUncertifiedModelsGridClaimGoesToTheFinalCheck) {
   TrainerOptions o = Coarse(registry.Find("pendulum"));
   SetTrainerOption(o, "controller", "tanh_lqr");
   SetTrainerOption(o, "k", "6");
-  SetTrainerOption(o, "max_epochs", "30");
+  // 60 epochs: after 30 the final check's random points refute the grid's claim (a violation
+  // at V = 3e-4), and nothing is left for the final check to be asked about.
+  SetTrainerOption(o, "max_epochs", "60");
   int asked = 0;
   double last_rho = 0.0;
   o.prove = [&](const Model&, GridVerificationSummary& d, const TrainerOptions::LowerLevel&) {
