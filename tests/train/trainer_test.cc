@@ -28,6 +28,15 @@ TrainerOptions Coarse(const SystemEntry& entry) {
   return o;
 }
 
+// The same with the Riccati prior (shape_target lqr_volume) instead of a designed one: for the
+// tests of the trainer's mechanics beyond two states, where the clf_volume design of hcw's
+// default (docs/training.md) would add 20-90 s a test here and is not what they test.
+TrainerOptions CoarseRiccatiPrior(const SystemEntry& entry) {
+  TrainerOptions o = Coarse(entry);
+  SetTrainerOption(o, "shape_target", "lqr_volume");
+  return o;
+}
+
 // Small sampled training and check sets beyond two states.
 void UseFewPoints(TrainerOptions& o) {
   o.learn_points = 4096;
@@ -61,7 +70,7 @@ TEST(TrainerTest, ShortTrainingEndsCertified) {
 TEST(TrainerTest, SampledTrainingIn4DAndTheSecondOpinionGate) {
   const SystemRegistry registry = SystemRegistry::WithBuiltins();
   const Problem p = Problem::Default(registry.Create("hcw", {}));
-  TrainerOptions o = Coarse(registry.Find("hcw"));
+  TrainerOptions o = CoarseRiccatiPrior(registry.Find("hcw"));
   UseFewPoints(o);
   o.sos.max_epochs = 40;
   o.sos.grow_epochs = 10;
@@ -175,7 +184,7 @@ TEST(TrainerTest, AnUncertifiedModelsGridClaimGoesToTheFinalCheck) {
 TEST(TrainerTest, InitialModelStartsFromTheQuadraticPrior) {
   const SystemRegistry registry = SystemRegistry::WithBuiltins();
   const Problem p = Problem::Default(registry.Create("hcw", {}));
-  TrainerOptions plain = Coarse(registry.Find("hcw"));
+  TrainerOptions plain = CoarseRiccatiPrior(registry.Find("hcw"));
   plain.sos.prior_weight = 0.0;
   plain.sos.network.k = 0.0;
   TrainerOptions with = plain;
@@ -207,7 +216,7 @@ TEST(TrainerTest, InitialModelStartsFromTheQuadraticPrior) {
 TEST(TrainerTest, ThePriorAloneIsACandidate) {
   const SystemRegistry registry = SystemRegistry::WithBuiltins();
   const Problem p = Problem::Default(registry.Create("hcw", {}));
-  TrainerOptions o = Coarse(registry.Find("hcw"));
+  TrainerOptions o = CoarseRiccatiPrior(registry.Find("hcw"));
   UseFewPoints(o);
   o.lr = 3.0;
   o.sos.max_epochs = 4;
@@ -281,7 +290,7 @@ TEST(TrainerTest, GrowRiskFactorScalesOnlyPhaseTwosRisk) {
 TEST(TrainerTest, SwitchingSurfacePointsHaveZeroSwitchingFunction) {
   const SystemRegistry registry = SystemRegistry::WithBuiltins();
   const Problem p = Problem::Default(registry.Create("hcw", {}));
-  TrainerOptions o = Coarse(registry.Find("hcw"));
+  TrainerOptions o = CoarseRiccatiPrior(registry.Find("hcw"));
   const Model model = Trainer(o).InitialModel(p);
   const ClosedLoop loop = model.closed_loop();
   std::mt19937_64 rng(3);
