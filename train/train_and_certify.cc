@@ -282,7 +282,9 @@ class CertifiedTraining {
                  proven ? "proof of this level" : "verifier's refutation", ")\n");
     }
     out_.verified = out_.verified && out_.refutation->survived();
-    if (refuted_by_proof && out_.verified) {
+    // Also when the search refuted the set first: the certificate and the terminal then name
+    // the proof's counterexamples too.
+    if (refuted_by_proof) {
       out_.verified = false;
       out_.certificate["verified"] = false;
       out_.certificate["domain_verified"] = false;
@@ -615,12 +617,6 @@ std::string TrainingReportText(const TrainAndCertifyResult& r) {
                    : sc.decrease.time_limit_reached ? " (time limit of this quick check reached)"
                                                     : "",
                    ", ", FormatShort(sc.seconds), " s; sound_certificate.json\n");
-    // Its true counterexamples, also where the search had refuted the set first (then the
-    // claim is not withdrawn on their account, and nothing else would name them).
-    if (sc.decrease.counterexamples > 0 && !r.certificate.contains("withdrawn"))
-      text += StrCat("  the sound verifier found ", sc.decrease.counterexamples,
-                     " true counterexamples (V' >= 0 at a point of the set; "
-                     "sound_certificate.json)\n");
     // The quick check's budget is not the prover's: say how to give it more, unless it found
     // counterexamples, which no budget proves away.
     if (!sc.proven && sc.decrease.counterexamples == 0 &&

@@ -108,11 +108,13 @@ TEST_F(CliTest, HigherDimensionalSystemsTrainVerifySimulateAndPlot) {
                 limited && !sc["verified"].get<bool>() && d["counterexamples"].get<int64_t>() == 0)
           << r.output;
       // True counterexamples of the proof inside the sampled set refute it, whatever the
-      // sampled check, the solver and the simulations found, and the terminal names them:
-      // as the withdrawal of the claim, or beside the search's refutation.
+      // sampled check, the solver and the simulations found, and withdraw the claim by name,
+      // also when the search refuted it first.
       if (d["counterexamples"].get<int64_t>() > 0) {
         EXPECT_EQ(r.code, 3) << r.output;
-        EXPECT_NE(r.output.find("the sound verifier found"), std::string::npos) << r.output;
+        EXPECT_NE(r.output.find("NOT certified: the sound verifier found"), std::string::npos)
+            << r.output;
+        EXPECT_NE(cert.value("withdrawn", "").find("true counterexamples"), std::string::npos);
         EXPECT_EQ(r.output.find("a longer proof:"), std::string::npos) << r.output;
         EXPECT_FALSE(cert["verified"].get<bool>());
       }
