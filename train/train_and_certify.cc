@@ -1,6 +1,8 @@
 #include "train/train_and_certify.h"
 
 #include <chrono>
+#include <limits>
+#include <utility>
 
 #include "core/base/error.h"
 #include "core/io/atomic_file.h"
@@ -71,6 +73,15 @@ namespace {
 // the one reported.
 constexpr double kLevelShortfall = 0.01;
 
+// Beyond two states, a level refuted by true counterexamples near its top is lowered below
+// them (ProveBelowFailures, RefuteFinalRegion): to this factor of the lowest V among them,
+// once the rest has gone below kLowestRetainedLevel of the level, the model is refused
+// instead, and a retried proof needs kShortestRetrySeconds of the quick check's time left.
+constexpr double kLowerPastFailures = 0.99;
+constexpr double kLowestRetainedLevel = 0.5;
+constexpr double kShortestRetrySeconds = 5.0;
+constexpr int kRefutationLowerings = 2;
+
 // Whether `sc` proves `wanted` or a level at most kLevelShortfall below it.
 bool ProvesNearLevel(const SoundCertificate& sc, double wanted) {
   return sc.proven && sc.rho >= (1.0 - kLevelShortfall) * wanted;
@@ -124,8 +135,9 @@ class CertifiedTraining {
     out_.training = RunMethod(problem_, method, run_options, progress, cancel_);
     const bool sampled_claim = sampled_ && out_.training.certificate.rho_outside_ball > 0.0;
     if (sampled_claim) ProveReturnedClaim();
-    WriteCertificate(method);
     if (sampled_claim) RefuteFinalRegion();
+    WriteCertificate(method);
+    if (sampled_claim) RecordFinalRefutation();
     AttachProof();
     return std::move(out_);
   }
@@ -180,7 +192,7 @@ class CertifiedTraining {
     if (cancel_ && cancel_->load()) throw Cancelled();
     if (sampled_) {
       sampled_proof_tried_ = true;
-      if (sc.decrease.counterexamples > 0) return false;
+      if (sc.decrease.counterexamples > 0) return ProveBelowFailures(model, sc, d, lower);
     } else if (!ProvesNearLevel(sc, d.rho)) {
       return false;
     }
@@ -190,6 +202,45 @@ class CertifiedTraining {
     }
     returned_proof_ = std::move(sc);
     out_.sound_options = so;
+    return true;
+  }
+
+  // Beyond two states, the proof of a model that passed the gate found true counterexamples
+  // near the top of its set (typically where the set meets a thin region of V' > 0 that the
+  // sample missed): the level drops below every failed box, to no less than
+  // kLowestRetainedLevel of it, and the proof is tried once more there with the time left.
+  // The sampled evidence holds at the lower level (its set is a subset of the one that
+  // passed). True: the model stands at the lower level (proven, or on the sampled evidence
+  // when the retry stops at its limits); false: refused.
+  bool ProveBelowFailures(const Model& model, const SoundCertificate& first,
+                          GridVerificationSummary& d, const TrainerOptions::LowerLevel& lower) {
+    double lowest = std::numeric_limits<double>::infinity();
+    for (const FailedBox& f : first.decrease.failed) lowest = std::min(lowest, f.v_lo);
+    const double wanted = d.rho_outside_ball;
+    const double below = kLowerPastFailures * lowest;
+    if (!(below >= kLowestRetainedLevel * wanted) || !(below < wanted)) return false;
+    lower(below, d);
+    if (!d.verified || !(d.rho_outside_ball > 0.0)) return false;
+    const std::string note = StrCat(
+        "the sound verifier found ", first.decrease.counterexamples,
+        " true counterexamples in {V <= ", wanted, "}, the lowest failed box at V >= ", lowest,
+        ": the level was lowered to ", d.rho_outside_ball, ", below all of them");
+    SoundCertificateOptions so = SoundOptions(d);
+    so.boxes.max_seconds = certify_.sound_max_seconds - first.seconds;
+    if (!(so.boxes.max_seconds >= kShortestRetrySeconds)) {  // no proof at the lower level
+      out_.level_lowered = StrCat(note, " (no time left to prove it)");
+      return true;
+    }
+    SoundCertificate sc = CertifySound(model.closed_loop(), so);
+    if (cancel_ && cancel_->load()) throw Cancelled();
+    if (sc.decrease.counterexamples > 0) return false;
+    if (ProvesNearLevel(sc, so.rho)) {
+      grid_rho_of_returned_ = so.rho;
+      if (sc.rho < so.rho) lower(sc.rho, d);
+    }
+    out_.level_lowered = note;
+    out_.sound_options = so;
+    returned_proof_ = std::move(sc);
     return true;
   }
 
@@ -216,14 +267,29 @@ class CertifiedTraining {
     if (cancel_ && cancel_->load()) throw Cancelled();
     out_.sound_options = so;
     const SoundCertificate& sc = *returned_proof_;
+    if (sc.decrease.counterexamples > 0) {
+      const SoundCertificate first = *std::exchange(returned_proof_, std::nullopt);
+      const auto restate = [this](double max_rho, GridVerificationSummary& v) {
+        v = SampledCheckAtMost(max_rho);
+      };
+      // Refused: the first proof's counterexamples withdraw the claim (RecordFinalRefutation).
+      if (!ProveBelowFailures(t.model, first, t.certificate, restate)) returned_proof_ = first;
+      return;
+    }
     if (!ProvesNearLevel(sc, so.rho) || !(sc.rho < so.rho)) return;
-    GridVerifierOptions at_proof =
-        TrainingCheckOptions(options_, problem_.n(), CheckLevel::kDense, cancel_);
-    at_proof.max_rho = sc.rho;
-    GridVerificationSummary restated = GridVerifier(at_proof).Verify(t.model.closed_loop());
+    GridVerificationSummary restated = SampledCheckAtMost(sc.rho);
     if (!restated.verified || restated.rho_outside_ball > sc.rho) return;
     grid_rho_of_returned_ = so.rho;
     t.certificate = std::move(restated);
+  }
+
+  // The sampled check of the returned model, as the trainer's dense one, with its level at
+  // most max_rho.
+  GridVerificationSummary SampledCheckAtMost(double max_rho) const {
+    GridVerifierOptions o =
+        TrainingCheckOptions(options_, problem_.n(), CheckLevel::kDense, cancel_);
+    o.max_rho = max_rho;
+    return GridVerifier(o).Verify(out_.training.model.closed_loop());
   }
 
   // certificate.json, with the level the proof restated or the claim it withdrew.
@@ -238,6 +304,7 @@ class CertifiedTraining {
     ctx.training = TrainingSummaryJson(t);
     out_.certificate = CertificateJson(t.model, t.certificate, ctx);
     out_.verified = t.certificate.verified;
+    if (!out_.level_lowered.empty()) out_.certificate["level_lowered"] = out_.level_lowered;
     if (returned_proof_ && grid_rho_of_returned_ > 0.0) {
       out_.certificate["level"] = {
           {"source", "sound verifier"},
@@ -258,21 +325,64 @@ class CertifiedTraining {
     }
   }
 
-  // Beyond two states: the full refutation of the returned model's set.
-  void RefuteFinalRegion() {
-    const TrainResult& t = out_.training;
+  // The sound verifier proved the returned level, or refuted it with true counterexamples
+  // (they lie in {V <= rho} at a level at most this one).
+  bool LevelProven() const {
+    return returned_proof_ && returned_proof_->proven &&
+           returned_proof_->rho >= out_.training.certificate.rho_outside_ball;
+  }
+  bool RefutedByProof() const {
+    return returned_proof_ && returned_proof_->decrease.counterexamples > 0;
+  }
+
+  // The final refutation's options. A level the sound verifier decided needs no search: the
+  // solver then runs the gate's few starts as a cross-check (a minute less on hcw), and the
+  // simulations still measure the coverage.
+  RefuteRegionOptions FinalCheckOptions() const {
     RefuteRegionOptions final_check = certify_.refute;
     final_check.simulator.threads = options_.threads;
-    // A level the sound verifier proved, or refuted with true counterexamples (they lie in
-    // {V <= rho} at a level at most this one), needs no search: the solver then runs the
-    // gate's few starts as a cross-check (a minute less on hcw), and the simulations still
-    // measure the coverage.
-    const bool proven = returned_proof_ && returned_proof_->proven &&
-                        returned_proof_->rho >= t.certificate.rho_outside_ball;
-    const bool refuted_by_proof = returned_proof_ && returned_proof_->decrease.counterexamples > 0;
-    if (proven || refuted_by_proof) final_check.solver = gate_.solver;
-    out_.refutation = RefuteRegion(t.model, t.certificate.rho_outside_ball, final_check);
-    out_.refutation_text = RecordRefutation(*out_.refutation, final_check, out_.certificate);
+    if (LevelProven() || RefutedByProof()) final_check.solver = gate_.solver;
+    return final_check;
+  }
+
+  // Beyond two states: the full refutation of the returned model's set. Where it finds true
+  // counterexamples only near the top of a set the sound verifier did not decide, the level
+  // drops below the violating regions they lie in (as in ProveBelowFailures) and the
+  // refutation runs again there, at most kRefutationLowerings times.
+  void RefuteFinalRegion() {
+    TrainResult& t = out_.training;
+    const RefuteRegionOptions final_check = FinalCheckOptions();
+    const double first_rho = t.certificate.rho_outside_ball;
+    out_.refutation = RefuteRegion(t.model, first_rho, final_check);
+    const bool decided = LevelProven() || RefutedByProof();
+    for (int round = 0; round < kRefutationLowerings && !decided && out_.refutation->refuted();
+         ++round) {
+      // The bottom of the violating regions they lie in: a level just below the states found
+      // would keep those regions' lower parts (the solver's maxima sit on the set's boundary).
+      const double lowest =
+          LowestViolatingV(t.model.closed_loop(), out_.refutation->points, final_check.solver);
+      const double below = kLowerPastFailures * lowest;
+      if (!(below >= kLowestRetainedLevel * first_rho) || !(below < t.certificate.rho_outside_ball))
+        break;
+      GridVerificationSummary restated = SampledCheckAtMost(below);
+      if (!restated.verified || !(restated.rho_outside_ball > 0.0)) break;
+      out_.level_lowered = StrCat(
+          out_.level_lowered.empty() ? "" : StrCat(out_.level_lowered, "; then "),
+          "the refutation found ", out_.refutation->points.cols(),
+          " true counterexamples in {V <= ", t.certificate.rho_outside_ball,
+          "}; the lowest V where V' >= 0 near them (Ipopt) is ", lowest,
+          ": the level was lowered to ", restated.rho_outside_ball, " and refuted again there");
+      t.certificate = std::move(restated);
+      out_.refutation = RefuteRegion(t.model, t.certificate.rho_outside_ball, final_check);
+    }
+  }
+
+  // The final refutation in certificate.json and the terminal.
+  void RecordFinalRefutation() {
+    const RefuteRegionOptions final_check = FinalCheckOptions();
+    const bool proven = LevelProven(), refuted_by_proof = RefutedByProof();
+    out_.refutation_text =
+        RecordRefutation(*out_.refutation, final_check, out_.certificate, proven);
     if (proven || refuted_by_proof) {
       out_.certificate["refutation"]["solver_note"] =
           StrCat("a cross-check of the sound ", proven ? "proof" : "refutation",
@@ -281,7 +391,7 @@ class CertifiedTraining {
           StrCat("  (the solver's few starts cross-check the sound ",
                  proven ? "proof of this level" : "verifier's refutation", ")\n");
     }
-    out_.verified = out_.verified && out_.refutation->survived();
+    out_.verified = out_.verified && out_.refutation->stands(proven);
     // Also when the search refuted the set first: the certificate and the terminal then name
     // the proof's counterexamples too.
     if (refuted_by_proof) {
@@ -606,6 +716,7 @@ std::string TrainingReportText(const TrainAndCertifyResult& r) {
                    "their level")
           : "",
       "\n");
+  if (!r.level_lowered.empty()) text += StrCat("  level lowered: ", r.level_lowered, "\n");
   text += r.refutation_text;
   if (r.certificate.contains("withdrawn"))
     text += StrCat("  NOT certified: ", r.certificate["withdrawn"].get<std::string>(), "\n");

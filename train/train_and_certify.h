@@ -31,8 +31,9 @@ struct TrainAndCertifyOptions {
   // is the SOS trainer's final check (TrainerOptions::prove): a model is returned as
   // certified only when its dense-grid level is proven; for the baselines it runs after.
   // With the sampled check (3 to 6 states) the SOS trainer's first accepted model is proven
-  // once: a proof lowers the level to the one proven, true counterexamples refuse the model,
-  // and a proof that stops at its limits leaves the sampled evidence as it was.
+  // once: a proof lowers the level to the one proven, true counterexamples lower it below them
+  // (keeping at least half of it; the proof is then tried once more there) or else refuse the
+  // model, and a proof that stops at its limits leaves the sampled evidence as it was.
   bool sound = true;
   // The proof's bounds: a failing proof stops at this many boxes and, after training, level
   // rounds (`lyap verify --verifier sound` goes further).
@@ -68,6 +69,10 @@ struct TrainAndCertifyResult {
   // With the sampled check: the attempts to refute the returned model's {V <= rho}.
   std::optional<RegionRefutation> refutation;
   std::string refutation_text;  // its terminal lines (RecordRefutation)
+  // Beyond two states: why the level is below the one the sampled check first certified (true
+  // counterexamples near the top of the set, found by the sound verifier or the final
+  // refutation), empty when it is not (certificate.json's "level_lowered").
+  std::string level_lowered;
   SoundCertificateOptions sound_options;
   // Why the sound check did not run although asked for (e.g. a controller it cannot bound);
   // empty otherwise.

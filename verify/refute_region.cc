@@ -71,6 +71,12 @@ RegionRefutation RefuteRegion(const Model& model, double rho, const RefuteRegion
 
   out.points.resize(p.n(), static_cast<long>(points.size()));
   for (size_t j = 0; j < points.size(); ++j) out.points.col(static_cast<long>(j)) = points[j];
+  out.points_V.resize(out.points.cols());
+  if (out.points.cols() > 0) {
+    auto ws = model.clf->CreateWorkspace(static_cast<int>(out.points.cols()));
+    Mat grad(p.n(), out.points.cols());
+    model.clf->Evaluate(out.points, out.points_V, grad, *ws);
+  }
   return out;
 }
 
@@ -108,6 +114,8 @@ nlohmann::json CoverageJson(const SimulationReport& c, const RefuteRegionOptions
 nlohmann::json RefutationJson(const RegionRefutation& r, const RefuteRegionOptions& options) {
   nlohmann::json points = nlohmann::json::array();
   for (long j = 0; j < r.points.cols(); ++j) points.push_back(ToJson(Vec(r.points.col(j))));
+  nlohmann::json points_V = nlohmann::json::array();
+  for (long j = 0; j < r.points_V.size(); ++j) points_V.push_back(JsonNumber(r.points_V[j]));
   return {{"rho", JsonNumber(r.rho)},
           {"refuted", r.refuted()},
           {"incomplete", r.incomplete},
@@ -126,21 +134,31 @@ nlohmann::json RefutationJson(const RegionRefutation& r, const RefuteRegionOptio
             {"convergence_radius", options.simulator.convergence_radius},
             {"seconds", r.simulation.seconds}}},
           {"coverage", CoverageJson(r.coverage, options)},
-          {"refuting_states", points}};
+          {"refuting_states", points},
+          {"refuting_states_V", points_V}};
 }
 
 std::string RecordRefutation(const RegionRefutation& r, const RefuteRegionOptions& options,
-                             nlohmann::json& certificate) {
+                             nlohmann::json& certificate, bool level_proven) {
   certificate["refutation"] = RefutationJson(r, options);
-  if (!r.survived()) {
+  if (!r.stands(level_proven)) {
     certificate["verified"] = false;
     certificate["domain_verified"] = false;
   }
+  if (r.refuted())
+    return r.BriefReport() + "  REFUTED: the set holds true counterexamples; not verified\n";
+  if (r.incomplete.empty())
+    return r.BriefReport() +
+           "  no counterexample found by the sampled check, the solver or the simulations: "
+           "evidence, not a proof\n";
+  if (!level_proven)
+    return r.BriefReport() + "  NOT verified: the simulations could not run or finish\n";
+  certificate["refutation"]["incomplete_note"] =
+      "the sound verifier proved this level: the simulations that could not finish are no "
+      "evidence against it, and the proof, not they, establishes convergence";
   return r.BriefReport() +
-         (r.refuted()             ? "  REFUTED: the set holds true counterexamples; not verified\n"
-          : !r.incomplete.empty() ? "  NOT verified: the simulations could not run or finish\n"
-                                  : "  no counterexample found by the sampled check, the solver "
-                                    "or the simulations: evidence, not a proof\n");
+         "  no counterexample found; the simulations that could not finish leave the claim to "
+         "the sound proof of this level\n";
 }
 
 std::string RegionRefutation::BriefReport() const {

@@ -37,14 +37,17 @@ struct RefuteRegionOptions {
   int64_t max_draws = 10'000'000;  // draws to find them (SampleSublevelSet)
   // Each trajectory gets 2 s of computing and 20000 solver steps per output sample at most
   // (an unfinished one leaves the refutation incomplete, so the certificate unverified), and
-  // 300 s of simulated time: a certificate claims convergence, not a rate, and a loop that
-  // decays slowly (hcw's at about 0.15/s: 40-90 s to reach |s - s*| < 1e-3) is no
-  // counterexample; trajectories stop when they converge, so fast loops pay nothing for it.
+  // 3000 s of simulated time: a certificate claims convergence, not a rate, and a loop that
+  // decays slowly is no counterexample (hcw's default at about 0.15/s takes 40-90 s to reach
+  // |s - s*| < 1e-3; with n = 0.002 and the textbook coupling a trained loop took 320-400 s).
+  // Trajectories stop when they converge, so fast loops pay nothing for it, and only a
+  // trajectory's ends are kept (SimulatorOptions::keep_samples).
   SimulatorOptions simulator = [] {
     SimulatorOptions o;
     o.max_wall_seconds = 2.0;
     o.max_steps = 20000;
-    o.time_limit = 300.0;
+    o.time_limit = 3000.0;
+    o.keep_samples = false;
     return o;
   }();
   uint64_t seed = 1;
@@ -59,12 +62,17 @@ struct RegionRefutation {
   // The states that refute the certificate: solver optima that violate (inside the set) and
   // the starts of contradicting trajectories (columns; none: not refuted).
   Mat points;
+  Vec points_V;  // V at each of them
   // Why the simulations could not run (no `simulations` starts found in max_draws draws: the
   // set is too thin to sample) or finish, empty when they all did.
   std::string incomplete;
   bool refuted() const { return points.cols() > 0; }
   // Nothing refuted it and every attempt ran: the model may be accepted.
   bool survived() const { return !refuted() && incomplete.empty(); }
+  // The claim stands: it survived, or nothing refuted it and the sound verifier proved the
+  // level, which establishes the convergence that simulations cut off by their limits could
+  // not show.
+  bool stands(bool level_proven) const { return survived() || (level_proven && !refuted()); }
   std::string BriefReport() const;  // one line per check
 };
 
@@ -76,8 +84,9 @@ RegionRefutation RefuteRegion(const Model& model, double rho, const RefuteRegion
 nlohmann::json RefutationJson(const RegionRefutation& r, const RefuteRegionOptions& options);
 
 // Adds that section to `certificate`, withdraws its claim ("verified", "domain_verified")
-// unless the region survived, and returns the terminal lines: each check, then the verdict.
+// unless it stands (RegionRefutation::stands, `level_proven` as there), and returns the
+// terminal lines: each check, then the verdict.
 std::string RecordRefutation(const RegionRefutation& r, const RefuteRegionOptions& options,
-                             nlohmann::json& certificate);
+                             nlohmann::json& certificate, bool level_proven = false);
 
 }  // namespace lyap

@@ -10,6 +10,7 @@
 #include "core/io/model_io.h"
 #include "core/systems/learned_system.h"
 #include "core/systems/system_registry.h"
+#include "tests/test_utilities.h"
 #include "train/train_and_certify.h"
 
 namespace lyap {
@@ -184,6 +185,76 @@ TEST(TrainAndCertifyTest, AttemptsBeyondTwoStatesAreRefutedEachOnItsOwn) {
   EXPECT_EQ(ModelHash(r.training.model), ModelHash(one.training.model));
   EXPECT_EQ(r.training.certificate.rho_outside_ball, one.training.certificate.rho_outside_ball);
   EXPECT_EQ(r.certificate.at("training").at("attempts_run").get<int>(), 2);
+}
+
+// Beyond two states a thin violation near the top of the returned set, which the sampled
+// check and the solver's few starts miss, is found by the sound verifier: the level drops
+// below its failed boxes and is proven there, instead of the claim being withdrawn. The bump
+// system's LQR set is {0.5 (s1^2 + s2^2 + s3^2) + 0.414 s4^2 <= 0.41}; the bump of width 0.01
+// sits at s1 = 0.85, V = 0.36, where V' > 0.
+TEST(TrainAndCertifyTest, CounterexamplesNearTheTopOfTheSetLowerTheLevel) {
+  const SystemRegistry registry = SystemRegistry::WithBuiltins();
+  const Vec bump_at = (Vec(4) << 0.85, 0.0, 0.0, 0.0).finished();
+  const Problem problem =
+      Problem::Default(std::make_shared<testing::BumpSystem>(bump_at, 0.01, 3.0));
+  const MethodEntry& lqr = FindMethod("lqr");
+  TrainerOptions options = MethodTrainerOptions(registry.Find("hcw"), lqr);
+  options.verify_points = 100000;
+  TrainAndCertifyOptions certify;
+  certify.refute.simulations = 8;
+  certify.refute.coverage_starts = 0;
+  certify.refute.solver.grid_starts = 8;
+  certify.refute.solver.random_starts = 8;
+  const TrainAndCertifyResult r = TrainAndCertify(problem, lqr, options, certify);
+  const std::string report = TrainingReportText(r);
+  ASSERT_TRUE(r.certificate.contains("level_lowered")) << report;
+  EXPECT_NE(report.find("level lowered: the sound verifier found "), std::string::npos) << report;
+  EXPECT_TRUE(r.verified) << report;
+  ASSERT_TRUE(r.sound.has_value());
+  // The decrease is proven on the lowered set (s* itself is not shown to be an exact
+  // equilibrium here: the bump's interval exp leaves 4e-308 at s*, so "ultimate bound").
+  EXPECT_TRUE(r.sound->decrease.proven) << r.sound->statement;
+  EXPECT_EQ(r.sound->decrease.counterexamples, 0);
+  const double rho = r.training.certificate.rho_outside_ball;
+  EXPECT_LE(rho, r.sound->rho);
+  const double v_bump = testing::EvaluateV(*r.training.model.clf, bump_at);
+  EXPECT_LT(rho, v_bump);        // the bump is outside the set
+  EXPECT_GT(rho, 0.5 * 0.41);    // and the set keeps more than half of the level
+  EXPECT_GT(rho, 0.8 * v_bump);  // just below the bump, not far
+  EXPECT_EQ(r.certificate.at("rho_outside_ball").get<double>(), rho);
+  EXPECT_FALSE(r.certificate.contains("withdrawn"));
+}
+
+// The same without the sound check, with a wider bump (width 0.05, beta 20: V' > 0 within
+// about 0.087 of its centre at s1 = 0.88) and a sample too small to see it: the final
+// refutation's solver finds it, the level drops below the bottom of the bump's violating
+// region that Ipopt finds from there (V = 0.5 (0.88 - 0.087)^2 = 0.315), and the refutation
+// finds nothing below it.
+TEST(TrainAndCertifyTest, RefutingStatesNearTheTopOfTheSetLowerTheLevel) {
+  const SystemRegistry registry = SystemRegistry::WithBuiltins();
+  const Vec bump_at = (Vec(4) << 0.88, 0.0, 0.0, 0.0).finished();
+  const Problem problem =
+      Problem::Default(std::make_shared<testing::BumpSystem>(bump_at, 0.05, 20.0));
+  const MethodEntry& lqr = FindMethod("lqr");
+  TrainerOptions options = MethodTrainerOptions(registry.Find("hcw"), lqr);
+  options.verify_points = 2000;
+  TrainAndCertifyOptions certify;
+  certify.sound = false;
+  certify.refute.simulations = 8;
+  certify.refute.coverage_starts = 0;
+  const TrainAndCertifyResult r = TrainAndCertify(problem, lqr, options, certify);
+  const std::string report = TrainingReportText(r);
+  ASSERT_TRUE(r.certificate.contains("level_lowered")) << report;
+  EXPECT_NE(report.find("level lowered: the refutation found "), std::string::npos) << report;
+  EXPECT_TRUE(r.verified) << report;
+  ASSERT_TRUE(r.refutation.has_value());
+  EXPECT_FALSE(r.refutation->refuted());
+  const double rho = r.training.certificate.rho_outside_ball;
+  const double bottom = 0.5 * std::pow(0.88 - 0.05 * std::sqrt(std::log(20.0)), 2);
+  EXPECT_LT(rho, bottom);
+  EXPECT_GT(rho, 0.9 * bottom);
+  EXPECT_EQ(r.certificate.at("rho_outside_ball").get<double>(), rho);
+  EXPECT_EQ(r.certificate.at("refutation").at("rho").get<double>(), rho);
 }
 
 // The soft-area objective certifies, and proves, a larger ROA than the shaping growth on the

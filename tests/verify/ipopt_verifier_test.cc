@@ -119,6 +119,29 @@ TEST(IpoptVerifierTest, FindsViolationBetweenGridPoints) {
     }
 }
 
+// The bump's violating region is the ball |s - c| <= R = w sqrt(ln beta) (V = |s|^2, no input:
+// V' = 2 |s|^2 (beta exp(-|s - c|^2 / w^2) - 1)), whose lowest V is (|c| - R)^2. From a
+// violating start Ipopt finds that bottom; from none there is nothing.
+TEST(IpoptVerifierTest, LowestViolatingVFindsTheBottomOfAViolatingRegion) {
+  const Vec center = (Vec(3) << 0.5, 0.3, -0.2).finished();
+  const double w = 0.05, beta = 20.0, R = w * std::sqrt(std::log(beta));
+  const Problem p = Problem::Default(std::make_shared<testing::BumpSystem>(center, w, beta));
+  const QuadraticClf clf(Mat::Identity(3, 3), p.s_star);
+  const LqrController zero(Mat::Zero(1, 3), p.input_bounds, p.u_star);
+  const ClosedLoop loop(p, clf, zero);
+  const double bottom = std::pow(center.norm() - R, 2);
+  const IpoptVerifierOptions o;
+  Mat starts(3, 2);
+  starts.col(0) = center;
+  starts.col(1) = center + Vec::Constant(3, 0.02);
+  const double lowest = LowestViolatingV(loop, starts, o);
+  EXPECT_LT(lowest, center.squaredNorm() - 0.05);  // well below the starts
+  EXPECT_NEAR(lowest, bottom, 1e-4 * bottom);
+  EXPECT_GE(lowest, bottom * (1 - 1e-6));  // never below the true bottom
+  EXPECT_EQ(LowestViolatingV(loop, Mat(3, 0), o), std::numeric_limits<double>::infinity());
+  EXPECT_THROW(LowestViolatingV(loop, Mat::Zero(2, 1), o), InputError);
+}
+
 // On a neural CLF with the CLF controller: every reported value is what the closed loop
 // gives at the reported point, inside the region and the sublevel constraint.
 TEST(IpoptVerifierTest, ReportsConsistentOptimaOnNeuralClf) {

@@ -1,7 +1,8 @@
 // The attempts to refute a sampled certificate: a known-good 4-D certificate survives them, a
 // planted violation inside the set is found by the solver, a set too thin to sample is
 // reported as not checked rather than as surviving, and the coverage from starts in Omega
-// adds up and refutes a set its starts contradict.
+// adds up and refutes a set its starts contradict; simulations cut off by their limits leave
+// the claim to a proof.
 #include <gtest/gtest.h>
 
 #include "core/base/error.h"
@@ -91,12 +92,46 @@ TEST(RefuteRegionTest, PlantedViolationInsideTheSetIsFound) {
   EXPECT_TRUE(r.refuted()) << r.BriefReport();
   EXPECT_FALSE(r.survived());
   EXPECT_TRUE(r.solver.violation_found);
+  ASSERT_EQ(r.points_V.size(), r.points.cols());
   for (long j = 0; j < r.points.cols(); ++j) {
     EXPECT_LE(r.points.col(j).squaredNorm(), 0.5 + 1e-9);
+    EXPECT_NEAR(r.points_V[j], r.points.col(j).squaredNorm(), 1e-12);  // V = |s|^2
   }
   const nlohmann::json json = RefutationJson(r, o);
   EXPECT_TRUE(json["refuted"].get<bool>());
   EXPECT_EQ(json["refuting_states"].size(), static_cast<size_t>(r.points.cols()));
+}
+
+// Simulations cut off by their horizon are no evidence either way: the claim is withdrawn
+// unless the sound verifier proved the level, and true counterexamples withdraw it even then.
+TEST(RefuteRegionTest, UnfinishedSimulationsWithdrawAClaimOnlyWithoutAProof) {
+  const Model model = testing::DoubleIntegratorPairLqrModel();
+  const double rho = 1.0 / testing::RiccatiP(model).inverse().diagonal().maxCoeff();
+  RefuteRegionOptions o;
+  o.simulations = 10;
+  o.coverage_starts = 0;
+  o.simulator.time_limit = 0.05;  // far too short to converge
+  o.solver.grid_starts = 8;
+  o.solver.random_starts = 8;
+  const RegionRefutation r = RefuteRegion(model, rho, o);
+  ASSERT_FALSE(r.refuted()) << r.BriefReport();
+  ASSERT_FALSE(r.incomplete.empty());
+  EXPECT_FALSE(r.stands(false));
+  EXPECT_TRUE(r.stands(true));
+  for (const bool proven : {false, true}) {
+    nlohmann::json cert = {{"verified", true}, {"domain_verified", true}};
+    const std::string text = RecordRefutation(r, o, cert, proven);
+    EXPECT_EQ(cert["verified"].get<bool>(), proven) << text;
+    EXPECT_EQ(text.find("NOT verified") != std::string::npos, !proven) << text;
+    EXPECT_EQ(cert["refutation"].contains("incomplete_note"), proven);
+  }
+
+  RegionRefutation refuted = r;  // the same, with a refuting state
+  refuted.points = Mat::Zero(4, 1);
+  EXPECT_FALSE(refuted.stands(true));
+  nlohmann::json cert = {{"verified", true}};
+  EXPECT_NE(RecordRefutation(refuted, o, cert, true).find("REFUTED"), std::string::npos);
+  EXPECT_FALSE(cert["verified"].get<bool>());
 }
 
 TEST(RefuteRegionTest, ASetTooThinToSampleIsNotCountedAsSurviving) {

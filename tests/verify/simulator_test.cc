@@ -99,6 +99,29 @@ TEST(SimulatorTest, TimeLimitAndBadStarts) {
   EXPECT_THROW(Simulator{o}, InputError);
 }
 
+// keep_samples = false keeps a trajectory's ends only, and changes nothing else.
+TEST(SimulatorTest, KeepingOnlyTheEndsChangesNoVerdict) {
+  const Model model = LinearLqrModel();
+  SimulatorOptions all;
+  all.time_limit = 2.0;
+  SimulatorOptions ends = all;
+  ends.keep_samples = false;
+  for (const Vec& s0 : {Vec2(0.6, -0.4), Vec2(-0.9, 0.9)}) {
+    const Trajectory a = Simulator(all).Simulate(model.closed_loop(), s0);
+    const Trajectory b = Simulator(ends).Simulate(model.closed_loop(), s0);
+    ASSERT_GT(a.samples.size(), 10u);
+    ASSERT_EQ(b.samples.size(), 2u);
+    EXPECT_EQ(b.sample_count, a.sample_count);
+    EXPECT_EQ(b.outcome, a.outcome);
+    EXPECT_EQ(b.v_decreasing, a.v_decreasing);
+    EXPECT_DOUBLE_EQ(b.max_v_increase, a.max_v_increase);
+    EXPECT_DOUBLE_EQ(b.max_abs_u, a.max_abs_u);
+    EXPECT_DOUBLE_EQ(b.end_time, a.end_time);
+    EXPECT_EQ(b.samples.front().s, a.samples.front().s);
+    EXPECT_EQ(b.samples.back().s, a.samples.back().s);
+  }
+}
+
 // Integrates the implemented law of `loop` from the trajectory's start with the explicit midpoint
 // rule, step h, and returns the largest distance to the trajectory's samples at the same times (the
 // reference for the sliding treatments: its chattering at a step this small averages to the

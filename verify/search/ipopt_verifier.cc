@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <optional>
 
 #include "core/base/error.h"
@@ -194,8 +195,24 @@ const char* ObjectiveName(internal::NlpObjective objective) {
       return "min_v";
     case internal::NlpObjective::kMaxStepChange:
       return "max_step_change";
+    case internal::NlpObjective::kLowestViolation:
+      return "lowest_violation";
   }
   return "";
+}
+
+// Ipopt set up for the local solves: quiet (unless asked), limited-memory Hessian, the options'
+// tolerance and iterations.
+Ipopt::SmartPtr<Ipopt::IpoptApplication> MakeApplication(const IpoptVerifierOptions& options) {
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
+  app->Options()->SetIntegerValue("print_level", options.print ? 5 : 0);
+  app->Options()->SetStringValue("sb", "yes");
+  app->Options()->SetStringValue("hessian_approximation", "limited-memory");
+  app->Options()->SetNumericValue("tol", options.tolerance);
+  app->Options()->SetIntegerValue("max_iter", options.max_iterations);
+  if (app->Initialize() != Ipopt::Solve_Succeeded)
+    throw std::runtime_error("ipopt verifier: Ipopt failed to initialise");
+  return app;
 }
 
 }  // namespace
@@ -231,14 +248,7 @@ IpoptVerificationSummary IpoptVerifier::Verify(const ClosedLoop& loop, double rh
   by_vdot.insert(by_vdot.end(), by_rate.begin(), by_rate.end());
   top(by_v, options_.grid_starts);
 
-  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
-  app->Options()->SetIntegerValue("print_level", options_.print ? 5 : 0);
-  app->Options()->SetStringValue("sb", "yes");
-  app->Options()->SetStringValue("hessian_approximation", "limited-memory");
-  app->Options()->SetNumericValue("tol", options_.tolerance);
-  app->Options()->SetIntegerValue("max_iter", options_.max_iterations);
-  if (app->Initialize() != Ipopt::Solve_Succeeded)
-    throw std::runtime_error("ipopt verifier: Ipopt failed to initialise");
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = MakeApplication(options_);
 
   // One local solve from `start`, within `half_width` of it, in {V <= level} (level 0: all of
   // Omega).
@@ -295,6 +305,30 @@ IpoptVerificationSummary IpoptVerifier::Verify(const ClosedLoop& loop, double rh
 
   out.seconds = std::chrono::duration<double>(Clock::now() - start_time).count();
   return out;
+}
+
+double LowestViolatingV(const ClosedLoop& loop, const Mat& violations,
+                        const IpoptVerifierOptions& options) {
+  options.Validate();
+  const Problem& problem = loop.problem();
+  const int n = problem.n();
+  if (violations.rows() != n) throw InputError("LowestViolatingV: the states must have n rows");
+  double lowest = std::numeric_limits<double>::infinity();
+  if (violations.cols() == 0) return lowest;
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = MakeApplication(options);
+  Vec grad(n);
+  for (long j = 0; j < violations.cols(); ++j) {
+    const Vec start = violations.col(j);
+    lowest = std::min(lowest, loop.VWithGradient(start.data(), grad.data()));
+    auto* raw = new internal::ClosedLoopNlp(loop, internal::NlpObjective::kLowestViolation,
+                                            problem.domain.lo, problem.domain.hi, start,
+                                            options.exclusion_radius, 0.0);
+    Ipopt::SmartPtr<Ipopt::TNLP> nlp = raw;
+    app->OptimizeTNLP(nlp);
+    // Whatever the status: a point where V' >= 0 holds exactly is a true violation.
+    if (raw->feasible() && std::isfinite(raw->value())) lowest = std::min(lowest, raw->value());
+  }
+  return lowest;
 }
 
 std::string IpoptVerificationSummary::BriefReport() const {

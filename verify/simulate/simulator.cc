@@ -377,7 +377,10 @@ Trajectory Simulator::Simulate(const ClosedLoop& loop, const Vec& s0,
       if (rise > options_.v_increase_tolerance * std::max(V0, 1e-12)) traj.v_decreasing = false;
     }
     traj.max_abs_u = std::max(traj.max_abs_u, sample.u.cwiseAbs().maxCoeff());
-    traj.samples.push_back(sample);
+    if (!options_.keep_samples && traj.samples.size() == 2)
+      traj.samples.back() = sample;
+    else
+      traj.samples.push_back(sample);
     ++traj.sample_count;
   };
   auto finish = [&](double t, TrajectoryOutcome outcome) {

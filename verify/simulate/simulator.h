@@ -43,6 +43,10 @@ struct SimulatorOptions {
   // Samples of the trajectory (what the CSV holds and the V check sees) every this many
   // seconds, plus the start and the end.
   double output_interval = 0.01;
+  // Keep every sample in Trajectory::samples (the CSV's rows), or only the start and the
+  // latest: the V check and the summary see every sample either way, and a long horizon then
+  // costs no memory (the refutation's 100 trajectories of up to 3000 s would hold 3 GB).
+  bool keep_samples = true;
   // CVODE internal steps allowed per output interval before "solver_failure".
   int64_t max_steps = 200000;
   // Several inputs: the CLF law's limit at c = g^T grad V = 0 depends on the direction of c
@@ -93,7 +97,8 @@ struct TrajectorySample {
 
 struct Trajectory {
   Vec start;
-  std::vector<TrajectorySample> samples;  // start, every output_interval, end
+  // Start, every output_interval, end (SimulatorOptions::keep_samples false: start and end).
+  std::vector<TrajectorySample> samples;
   // Samples recorded; `samples` may hold only the first and last of them (SimulateModel
   // trims the trajectories of a large run, whose samples went to trajectories.csv).
   int64_t sample_count = 0;

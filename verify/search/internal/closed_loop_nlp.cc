@@ -22,6 +22,7 @@ double ClosedLoopNlp::Objective(const double* x, double* gradient) const {
     case NlpObjective::kMaxVdot:
       return loop_.VdotWithGradient(x, gradient);
     case NlpObjective::kMinV:
+    case NlpObjective::kLowestViolation:
       return loop_.VWithGradient(x, gradient);
     case NlpObjective::kMaxStepChange:
       return loop_.EulerStepChangeWithGradient(x, step_.dt, step_.rate, gradient);
@@ -42,9 +43,12 @@ bool ClosedLoopNlp::get_nlp_info(Index& n, Index& m, Index& nnz_jac_g, Index& nn
 bool ClosedLoopNlp::get_bounds_info(Index n, Number* x_l, Number* x_u, Index m, Number* g_l,
                                     Number* g_u) {
   for (Index i = 0; i < n; ++i) x_l[i] = lo_[i], x_u[i] = hi_[i];
-  g_l[0] = r0_ > 0.0 ? 1.0 : -2e19;         // ||s - s*||^2 / r0^2 >= 1 (scaled: r0^2 is tiny)
-  g_u[0] = 2e19;                            // Ipopt's "infinity"
-  if (m > 1) g_l[1] = -2e19, g_u[1] = 1.0;  // V(s) / rho <= 1 (scaled like the first)
+  g_l[0] = r0_ > 0.0 ? 1.0 : -2e19;  // ||s - s*||^2 / r0^2 >= 1 (scaled: r0^2 is tiny)
+  g_u[0] = 2e19;                     // Ipopt's "infinity"
+  if (m > 1 && objective_ == NlpObjective::kLowestViolation)
+    g_l[1] = kViolationMargin, g_u[1] = 2e19;  // V'(s) >= 0 after Ipopt's tolerance
+  else if (m > 1)
+    g_l[1] = -2e19, g_u[1] = 1.0;  // V(s) / rho <= 1 (scaled like the first)
   return true;
 }
 
@@ -58,14 +62,14 @@ bool ClosedLoopNlp::eval_f(Index n, const Number* x, bool, Number& obj_value) {
   Vec grad(n);
   ++evaluations_;
   const double value = Objective(x, grad.data());
-  obj_value = objective_ == NlpObjective::kMinV ? value : -value;  // Ipopt minimises
+  obj_value = minimised() ? value : -value;  // Ipopt minimises
   return std::isfinite(obj_value);
 }
 
 bool ClosedLoopNlp::eval_grad_f(Index n, const Number* x, bool, Number* grad_f) {
   ++evaluations_;
   Objective(x, grad_f);
-  if (objective_ != NlpObjective::kMinV)
+  if (!minimised())
     for (Index i = 0; i < n; ++i) grad_f[i] = -grad_f[i];
   return true;
 }
@@ -77,7 +81,9 @@ bool ClosedLoopNlp::eval_g(Index n, const Number* x, bool, Index m, Number* g) {
   g[0] *= inv_r0_squared();
   if (m > 1) {
     Vec grad(n);
-    g[1] = loop_.VWithGradient(x, grad.data()) / rho_;
+    g[1] = objective_ == NlpObjective::kLowestViolation
+               ? loop_.VdotWithGradient(x, grad.data())
+               : loop_.VWithGradient(x, grad.data()) / rho_;
   }
   return true;
 }
@@ -91,7 +97,9 @@ bool ClosedLoopNlp::eval_jac_g(Index n, const Number* x, bool, Index m, Index, I
   }
   for (Index j = 0; j < n; ++j)
     values[j] = 2.0 * (x[j] - loop_.problem().s_star[j]) * inv_r0_squared();
-  if (m > 1) {
+  if (m > 1 && objective_ == NlpObjective::kLowestViolation) {
+    loop_.VdotWithGradient(x, values + n);
+  } else if (m > 1) {
     loop_.VWithGradient(x, values + n);
     for (Index j = 0; j < n; ++j) values[n + j] /= rho_;
   }
@@ -109,7 +117,10 @@ void ClosedLoopNlp::finalize_solution(Ipopt::SolverReturn, Index n, const Number
   value_ = Objective(solution_.data(), grad.data());
   const double r2 = (solution_ - loop_.problem().s_star).squaredNorm();
   bool ok = r2 >= r0_ * r0_ * (1.0 - 1e-3);  // Ipopt's constraint tolerance, relative
-  if (m > 1) ok = ok && loop_.VWithGradient(solution_.data(), grad.data()) <= rho_ * (1.0 + 1e-4);
+  if (objective_ == NlpObjective::kLowestViolation)
+    ok = ok && loop_.VdotWithGradient(solution_.data(), grad.data()) >= 0.0;  // exactly
+  else if (m > 1)
+    ok = ok && loop_.VWithGradient(solution_.data(), grad.data()) <= rho_ * (1.0 + 1e-4);
   (void)g;
   feasible_ = ok;
 }

@@ -3,6 +3,8 @@
 // be tested). One local problem over a box:
 //   maximise V'(s)  or  minimise V(s)  or  maximise V(s + dt s') - V(s) + rate (V(s) - V(s*))
 //   subject to  lo <= s <= hi,  ||s - s*||^2 >= r0^2,  [V(s) <= rho]
+// or (kLowestViolation) minimise V(s) subject to the box, the ball and V'(s) >= 0: the bottom
+// of a region where the decrease fails.
 // with exact first derivatives (ClosedLoop::VdotWithGradient) and Ipopt's limited-memory
 // Hessian approximation.
 #include <IpTNLP.hpp>
@@ -13,7 +15,11 @@
 
 namespace lyap::internal {
 
-enum class NlpObjective { kMaxVdot, kMinV, kMaxStepChange };
+enum class NlpObjective { kMaxVdot, kMinV, kMaxStepChange, kLowestViolation };
+
+// kLowestViolation asks V' >= this: Ipopt meets constraints to about its tolerance (1e-8), and
+// the solution must have V' >= 0 exactly.
+inline constexpr double kViolationMargin = 1e-6;
 
 // The Euler step and rate of the kMaxStepChange objective (LSNNC's discrete-time criterion).
 struct EulerStep {
@@ -54,10 +60,15 @@ class ClosedLoopNlp final : public Ipopt::TNLP {
   int64_t evaluations() const { return evaluations_; }
 
  private:
-  int constraint_count() const { return rho_ > 0.0 ? 2 : 1; }
+  int constraint_count() const {
+    return rho_ > 0.0 || objective_ == NlpObjective::kLowestViolation ? 2 : 1;
+  }
   // The objective's value (as maximised or minimised: not negated) and gradient at x.
   double Objective(const double* x, double* gradient) const;
   double inv_r0_squared() const { return r0_ > 0.0 ? 1.0 / (r0_ * r0_) : 1.0; }
+  bool minimised() const {
+    return objective_ == NlpObjective::kMinV || objective_ == NlpObjective::kLowestViolation;
+  }
 
   const ClosedLoop& loop_;
   NlpObjective objective_;
