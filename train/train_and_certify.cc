@@ -76,10 +76,13 @@ constexpr double kLevelShortfall = 0.01;
 // Beyond two states, a level refuted by true counterexamples near its top is lowered below
 // them (ProveBelowFailures, RefuteFinalRegion): to this factor of the lowest V among them,
 // once the rest has gone below kLowestRetainedLevel of the level, the model is refused
-// instead, and a retried proof needs kShortestRetrySeconds of the quick check's time left.
+// instead. The proof retried at the lower level gets the quick check's time again and
+// kRetryBoxFactor times its boxes: a set just below a violating region needs fine boxes
+// along it (a cart-pole prior lowered past 1104 counterexamples was proven with 5.0 million
+// boxes, where the quick check stops at 4 million).
 constexpr double kLowerPastFailures = 0.99;
 constexpr double kLowestRetainedLevel = 0.5;
-constexpr double kShortestRetrySeconds = 5.0;
+constexpr int64_t kRetryBoxFactor = 3;
 constexpr int kRefutationLowerings = 2;
 
 // Whether `sc` proves `wanted` or a level at most kLevelShortfall below it.
@@ -208,7 +211,7 @@ class CertifiedTraining {
   // Beyond two states, the proof of a model that passed the gate found true counterexamples
   // near the top of its set (typically where the set meets a thin region of V' > 0 that the
   // sample missed): the level drops below every failed box, to no less than
-  // kLowestRetainedLevel of it, and the proof is tried once more there with the time left.
+  // kLowestRetainedLevel of it, and the proof is tried once more there.
   // The sampled evidence holds at the lower level (its set is a subset of the one that
   // passed). True: the model stands at the lower level (proven, or on the sampled evidence
   // when the retry stops at its limits); false: refused.
@@ -221,16 +224,8 @@ class CertifiedTraining {
     if (!(below >= kLowestRetainedLevel * wanted) || !(below < wanted)) return false;
     lower(below, d);
     if (!d.verified || !(d.rho_outside_ball > 0.0)) return false;
-    const std::string note = StrCat(
-        "the sound verifier found ", first.decrease.counterexamples,
-        " true counterexamples in {V <= ", wanted, "}, the lowest failed box at V >= ", lowest,
-        ": the level was lowered to ", d.rho_outside_ball, ", below all of them");
     SoundCertificateOptions so = SoundOptions(d);
-    so.boxes.max_seconds = certify_.sound_max_seconds - first.seconds;
-    if (!(so.boxes.max_seconds >= kShortestRetrySeconds)) {  // no proof at the lower level
-      out_.level_lowered = StrCat(note, " (no time left to prove it)");
-      return true;
-    }
+    so.boxes.max_boxes *= kRetryBoxFactor;
     SoundCertificate sc = CertifySound(model.closed_loop(), so);
     if (cancel_ && cancel_->load()) throw Cancelled();
     if (sc.decrease.counterexamples > 0) return false;
@@ -238,7 +233,10 @@ class CertifiedTraining {
       grid_rho_of_returned_ = so.rho;
       if (sc.rho < so.rho) lower(sc.rho, d);
     }
-    out_.level_lowered = note;
+    out_.level_lowered = StrCat("the sound verifier found ", first.decrease.counterexamples,
+                                " true counterexamples in {V <= ", wanted,
+                                "}, the lowest failed box at V >= ", lowest,
+                                ": the level was lowered to ", so.rho, ", below all of them");
     out_.sound_options = so;
     returned_proof_ = std::move(sc);
     return true;
