@@ -311,8 +311,9 @@ class CertifiedTraining {
           {"note",
            "the grid's certified level lowered to the level the sound verifier proved "
            "(when they differ), so the area is the proven region's"}};
-    } else if (!t.certified && t.unproven_models > 0) {
-      // Every model the grid passed was refused by the proof: its claim is withdrawn.
+    } else if (!sampled_ && !t.certified && t.unproven_models > 0) {
+      // Every model the grid passed was refused by the proof: its claim is withdrawn. (Beyond
+      // two states the returned claim has its own proof and refutation, which decide it.)
       out_.verified = false;
       out_.certificate["verified"] = false;
       out_.certificate["domain_verified"] = false;
@@ -690,6 +691,8 @@ std::string TrueSystemText(const TrainAndCertifyResult& r) {
 
 std::string TrainingReportText(const TrainAndCertifyResult& r) {
   const TrainResult& t = r.training;
+  const bool sampled = t.certificate.verifier == "sampled";
+  const char* check = sampled ? "sampled" : "dense";
   std::string text = CertificateText(t.model, t.certificate, t.train_seconds);
   text += StrCat(
       "  training: ", t.epochs, " epochs, ", t.stop_reason,
@@ -706,12 +709,13 @@ std::string TrainingReportText(const TrainAndCertifyResult& r) {
                                          : "")
                   : "",
       t.refuted_models > 0
-          ? StrCat("; ", t.refuted_models, " models passed the dense check but were refuted")
+          ? StrCat("; ", t.refuted_models, " models passed the ", check, " check but were refuted")
           : "",
       t.unproven_models > 0
-          ? StrCat("; ", t.unproven_models,
-                   " models passed the dense check but the sound verifier did not prove "
-                   "their level")
+          ? StrCat("; ", t.unproven_models, " models passed the ", check,
+                   sampled ? " check but the sound verifier found true counterexamples in their "
+                             "sets"
+                           : " check but the sound verifier did not prove their level")
           : "",
       "\n");
   if (!r.level_lowered.empty()) text += StrCat("  level lowered: ", r.level_lowered, "\n");

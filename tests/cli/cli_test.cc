@@ -127,6 +127,9 @@ TEST_F(CliTest, HigherDimensionalSystemsTrainVerifySimulateAndPlot) {
             << r.output;
       }
     }
+    // A level lowered past counterexamples near its top says so, in both places.
+    EXPECT_EQ(cert.contains("level_lowered"), r.output.find("level lowered: ") != std::string::npos)
+        << r.output;
     EXPECT_EQ(cert["verifier"], "sampled");
     EXPECT_EQ(cert["points_checked"], 0);
     EXPECT_EQ(cert["random_points_checked"], 100000);
