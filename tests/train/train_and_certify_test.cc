@@ -192,20 +192,28 @@ TEST(TrainAndCertifyTest, AttemptsBeyondTwoStatesAreRefutedEachOnItsOwn) {
 // below its failed boxes and is proven there, instead of the claim being withdrawn. The bump
 // system's LQR set is {0.5 (s1^2 + s2^2 + s3^2) + 0.414 s4^2 <= 0.41}; the bump of width 0.01
 // sits at s1 = 0.85, V = 0.36, where V' > 0.
-TEST(TrainAndCertifyTest, CounterexamplesNearTheTopOfTheSetLowerTheLevel) {
+// The LQR baseline on the 4-D bump system with a bump at (s1, 0, 0, 0), its sampled check
+// with `verify_points` uniform points, 8 simulations and no coverage.
+TrainAndCertifyResult LqrOnABump(double s1, double width, double beta, int64_t verify_points,
+                                 TrainAndCertifyOptions certify) {
   const SystemRegistry registry = SystemRegistry::WithBuiltins();
-  const Vec bump_at = (Vec(4) << 0.85, 0.0, 0.0, 0.0).finished();
+  const Vec bump_at = (Vec(4) << s1, 0.0, 0.0, 0.0).finished();
   const Problem problem =
-      Problem::Default(std::make_shared<testing::BumpSystem>(bump_at, 0.01, 3.0));
+      Problem::Default(std::make_shared<testing::BumpSystem>(bump_at, width, beta));
   const MethodEntry& lqr = FindMethod("lqr");
   TrainerOptions options = MethodTrainerOptions(registry.Find("hcw"), lqr);
-  options.verify_points = 100000;
-  TrainAndCertifyOptions certify;
+  options.verify_points = verify_points;
   certify.refute.simulations = 8;
   certify.refute.coverage_starts = 0;
+  return TrainAndCertify(problem, lqr, options, certify);
+}
+
+TEST(TrainAndCertifyTest, CounterexamplesNearTheTopOfTheSetLowerTheLevel) {
+  TrainAndCertifyOptions certify;
   certify.refute.solver.grid_starts = 8;
   certify.refute.solver.random_starts = 8;
-  const TrainAndCertifyResult r = TrainAndCertify(problem, lqr, options, certify);
+  const TrainAndCertifyResult r = LqrOnABump(0.85, 0.01, 3.0, 100000, certify);
+  const Vec bump_at = (Vec(4) << 0.85, 0.0, 0.0, 0.0).finished();
   const std::string report = TrainingReportText(r);
   ASSERT_TRUE(r.certificate.contains("level_lowered")) << report;
   EXPECT_NE(report.find("level lowered: the sound verifier found "), std::string::npos) << report;
@@ -231,18 +239,9 @@ TEST(TrainAndCertifyTest, CounterexamplesNearTheTopOfTheSetLowerTheLevel) {
 // region that Ipopt finds from there (V = 0.5 (0.88 - 0.087)^2 = 0.315), and the refutation
 // finds nothing below it.
 TEST(TrainAndCertifyTest, RefutingStatesNearTheTopOfTheSetLowerTheLevel) {
-  const SystemRegistry registry = SystemRegistry::WithBuiltins();
-  const Vec bump_at = (Vec(4) << 0.88, 0.0, 0.0, 0.0).finished();
-  const Problem problem =
-      Problem::Default(std::make_shared<testing::BumpSystem>(bump_at, 0.05, 20.0));
-  const MethodEntry& lqr = FindMethod("lqr");
-  TrainerOptions options = MethodTrainerOptions(registry.Find("hcw"), lqr);
-  options.verify_points = 2000;
   TrainAndCertifyOptions certify;
   certify.sound = false;
-  certify.refute.simulations = 8;
-  certify.refute.coverage_starts = 0;
-  const TrainAndCertifyResult r = TrainAndCertify(problem, lqr, options, certify);
+  const TrainAndCertifyResult r = LqrOnABump(0.88, 0.05, 20.0, 2000, certify);
   const std::string report = TrainingReportText(r);
   ASSERT_TRUE(r.certificate.contains("level_lowered")) << report;
   EXPECT_NE(report.find("level lowered: the refutation found "), std::string::npos) << report;
