@@ -99,12 +99,12 @@ class IpoptVerifier {
   IpoptVerifierOptions options_;
 };
 
-// The smallest V at a point outside the exclusion ball where V' >= 0 holds exactly, among
-// the columns of `violations` (states known to violate the decrease, or to lie where it
-// fails) and the local minima of V subject to V' >= 0 that Ipopt finds from each of them over
-// all of Omega: the bottom of the violating regions they lie in, as far as local search finds
-// it (the starts' own V count whatever their V'). Infinity when there are none. For lowering a
-// refuted level below its counterexamples (train/train_and_certify.cc).
+// The smallest of: V at the columns of `violations` (states that violate the decrease or lie
+// where it fails; their V counts whatever their V'), and V at the local minima of V subject to
+// V' >= 0 (exactly, at the point returned) that Ipopt finds from each of them over all of
+// Omega outside the exclusion ball. That is the bottom of the violating regions they lie in,
+// as far as local search finds it; infinity when there are no columns. For lowering a refuted
+// level below its counterexamples (train/train_and_certify.cc).
 double LowestViolatingV(const ClosedLoop& loop, const Mat& violations,
                         const IpoptVerifierOptions& options);
 
