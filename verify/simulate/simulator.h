@@ -45,7 +45,8 @@ struct SimulatorOptions {
   double output_interval = 0.01;
   // Keep every sample in Trajectory::samples (the CSV's rows), or only the start and the
   // latest: the V check and the summary see every sample either way, and a long horizon then
-  // costs no memory (the refutation's 100 trajectories of up to 3000 s would hold 3 GB).
+  // costs no memory (the refutation's 100 trajectories of up to 3000 s, a sample of about
+  // 230 bytes every 0.01 s, would hold up to 7 GB).
   bool keep_samples = true;
   // CVODE internal steps allowed per output interval before "solver_failure".
   int64_t max_steps = 200000;
