@@ -76,13 +76,9 @@ constexpr double kLevelShortfall = 0.01;
 // Beyond two states, a level refuted by true counterexamples near its top is lowered below
 // them (ProveBelowFailures, RefuteFinalRegion): to this factor of the lowest V among them,
 // once the rest has gone below kLowestRetainedLevel of the level, the model is refused
-// instead. The proof retried at the lower level gets the quick check's time again and
-// kRetryBoxFactor times its boxes: a set just below a violating region needs fine boxes
-// along it (a cart-pole prior lowered past 1104 counterexamples was proven with 5.0 million
-// boxes, where the quick check stops at 4 million).
+// instead. The proof retried at the lower level gets the quick check's time and boxes again.
 constexpr double kLowerPastFailures = 0.99;
 constexpr double kLowestRetainedLevel = 0.5;
-constexpr int64_t kRetryBoxFactor = 3;
 constexpr int kRefutationLowerings = 2;
 
 // Whether `sc` proves `wanted` or a level at most kLevelShortfall below it.
@@ -224,8 +220,7 @@ class CertifiedTraining {
     if (!(below >= kLowestRetainedLevel * wanted) || !(below < wanted)) return false;
     lower(below, d);
     if (!d.verified || !(d.rho_outside_ball > 0.0)) return false;
-    SoundCertificateOptions so = SoundOptions(d);
-    so.boxes.max_boxes *= kRetryBoxFactor;
+    const SoundCertificateOptions so = SoundOptions(d);
     SoundCertificate sc = CertifySound(model.closed_loop(), so);
     if (cancel_ && cancel_->load()) throw Cancelled();
     if (sc.decrease.counterexamples > 0) return false;

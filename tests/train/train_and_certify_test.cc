@@ -210,6 +210,7 @@ TrainAndCertifyResult LqrOnABump(double s1, double width, double beta, int64_t v
 
 TEST(TrainAndCertifyTest, CounterexamplesNearTheTopOfTheSetLowerTheLevel) {
   TrainAndCertifyOptions certify;
+  certify.sampled_prove_max_boxes = 4'000'000;  // the first proof stops there: test time
   certify.refute.solver.grid_starts = 8;
   certify.refute.solver.random_starts = 8;
   const TrainAndCertifyResult r = LqrOnABump(0.85, 0.01, 3.0, 100000, certify);
