@@ -210,7 +210,8 @@ class CertifiedTraining {
   // kLowestRetainedLevel of it, and the proof is tried once more there.
   // The sampled evidence holds at the lower level (its set is a subset of the one that
   // passed). True: the model stands at the lower level (proven, or on the sampled evidence
-  // when the retry stops at its limits); false: refused.
+  // when the retry stops at its limits) and `d` is restated there; false: refused, `d` as it
+  // was.
   bool ProveBelowFailures(const Model& model, const SoundCertificate& first,
                           GridVerificationSummary& d, const TrainerOptions::LowerLevel& lower) {
     double lowest = std::numeric_limits<double>::infinity();
@@ -218,16 +219,18 @@ class CertifiedTraining {
     const double wanted = d.rho_outside_ball;
     const double below = kLowerPastFailures * lowest;
     if (!(below >= kLowestRetainedLevel * wanted) || !(below < wanted)) return false;
-    lower(below, d);
-    if (!d.verified || !(d.rho_outside_ball > 0.0)) return false;
-    const SoundCertificateOptions so = SoundOptions(d);
+    GridVerificationSummary lowered = d;
+    lower(below, lowered);
+    if (!lowered.verified || !(lowered.rho_outside_ball > 0.0)) return false;
+    const SoundCertificateOptions so = SoundOptions(lowered);
     SoundCertificate sc = CertifySound(model.closed_loop(), so);
     if (cancel_ && cancel_->load()) throw Cancelled();
     if (sc.decrease.counterexamples > 0) return false;
     if (ProvesNearLevel(sc, so.rho)) {
       grid_rho_of_returned_ = so.rho;
-      if (sc.rho < so.rho) lower(sc.rho, d);
+      if (sc.rho < so.rho) lower(sc.rho, lowered);
     }
+    d = std::move(lowered);
     out_.level_lowered = StrCat("the sound verifier found ", first.decrease.counterexamples,
                                 " true counterexamples in {V <= ", wanted,
                                 "}, the lowest failed box at V >= ", lowest,

@@ -30,6 +30,13 @@ double ClosedLoopNlp::Objective(const double* x, double* gradient) const {
   return 0.0;
 }
 
+double ClosedLoopNlp::SecondConstraint(const double* x, double* gradient) const {
+  if (objective_ == NlpObjective::kLowestViolation) return loop_.VdotWithGradient(x, gradient);
+  const double V = loop_.VWithGradient(x, gradient);
+  for (Index j = 0; j < static_cast<Index>(lo_.size()); ++j) gradient[j] /= rho_;
+  return V / rho_;
+}
+
 bool ClosedLoopNlp::get_nlp_info(Index& n, Index& m, Index& nnz_jac_g, Index& nnz_h_lag,
                                  IndexStyleEnum& index_style) {
   n = static_cast<Index>(lo_.size());
@@ -81,9 +88,7 @@ bool ClosedLoopNlp::eval_g(Index n, const Number* x, bool, Index m, Number* g) {
   g[0] *= inv_r0_squared();
   if (m > 1) {
     Vec grad(n);
-    g[1] = objective_ == NlpObjective::kLowestViolation
-               ? loop_.VdotWithGradient(x, grad.data())
-               : loop_.VWithGradient(x, grad.data()) / rho_;
+    g[1] = SecondConstraint(x, grad.data());
   }
   return true;
 }
@@ -97,12 +102,7 @@ bool ClosedLoopNlp::eval_jac_g(Index n, const Number* x, bool, Index m, Index, I
   }
   for (Index j = 0; j < n; ++j)
     values[j] = 2.0 * (x[j] - loop_.problem().s_star[j]) * inv_r0_squared();
-  if (m > 1 && objective_ == NlpObjective::kLowestViolation) {
-    loop_.VdotWithGradient(x, values + n);
-  } else if (m > 1) {
-    loop_.VWithGradient(x, values + n);
-    for (Index j = 0; j < n; ++j) values[n + j] /= rho_;
-  }
+  if (m > 1) SecondConstraint(x, values + n);
   return true;
 }
 

@@ -66,6 +66,9 @@ class ClosedLoopNlp final : public Ipopt::TNLP {
   // The objective's value (as maximised or minimised: not negated) and gradient at x.
   double Objective(const double* x, double* gradient) const;
   double inv_r0_squared() const { return r0_ > 0.0 ? 1.0 / (r0_ * r0_) : 1.0; }
+  // The second constraint, when there is one: V'(s) (kLowestViolation) or V(s) / rho, with
+  // its gradient.
+  double SecondConstraint(const double* x, double* gradient) const;
   bool minimised() const {
     return objective_ == NlpObjective::kMinV || objective_ == NlpObjective::kLowestViolation;
   }
