@@ -5,7 +5,7 @@ lyap_library(lyap_core
   systems/system_registry.cc systems/pendulum.cc systems/path_following.cc systems/problem.cc
   systems/hcw.cc systems/quadrotor2d.cc systems/cartpole.cc systems/learned_system.cc
   nn/activation.cc nn/mlp.cc nn/interval_layer.cc
-  clf/sos_clf.cc clf/quadratic_clf.cc clf/network_clf.cc
+  clf/sos_clf.cc clf/power_terms.cc clf/quadratic_clf.cc clf/network_clf.cc
   control/controller.cc control/network_controller.cc control/closed_loop.cc
   model/model.cc
   io/json_reader.cc io/component_formats.cc io/model_io.cc io/atomic_file.cc io/text_file.cc)

@@ -24,6 +24,7 @@ endfunction()
 
 lyap_test(core/system_test)
 lyap_test(core/sos_clf_test)
+lyap_test(core/power_terms_test)
 lyap_test(core/controller_test)
 lyap_test(core/riccati_test)
 lyap_test(core/closed_loop_test)

@@ -48,6 +48,14 @@ SosClf::SosClf(Mlp phi, double k, Vec s_star, Mat prior)
   set_parameters(phi_.parameters());
 }
 
+void SosClf::SetPriorPowers(PowerTerms powers) {
+  if (!prior_) throw InputError("SOS CLF: power terms need a quadratic prior");
+  if (prior_trainable_) throw InputError("SOS CLF: a trainable prior cannot take power terms");
+  if (powers.forms().front().s_star() != s_star_)
+    throw InputError("SOS CLF: the power terms' forms are centred elsewhere than s*");
+  powers_.emplace(std::move(powers));
+}
+
 const Mat& SosClf::prior() const {
   static const Mat kNone;
   return prior_ ? prior_->P() : kNone;
@@ -68,6 +76,7 @@ int TriangleSize(int n) { return n * (n + 1) / 2; }
 
 void SosClf::MakePriorTrainable() {
   if (!prior_) throw InputError("SOS CLF: a trainable prior needs a prior (prior_weight > 0)");
+  if (powers_) throw InputError("SOS CLF: a prior with power terms cannot be trained");
   Eigen::LLT<Mat> llt(prior_->P());
   if (llt.info() != Eigen::Success)
     throw InputError("SOS CLF: a trainable prior must start positive definite");
@@ -141,6 +150,7 @@ std::unique_ptr<ClfWorkspace> SosClf::CreateWorkspace(int max_block,
     ws->prior_V.resize(max_block);
     ws->prior_grad_V.resize(state_dim(), max_block);
   }
+  if (powers_) ws->powers = powers_->CreateWorkspace(state_dim(), max_block);
   if (prior_trainable_) ws->ds.resize(state_dim(), max_block);
   ws->A_bar.resize(phi_.output_dim(), stack);
   return ws;
@@ -179,6 +189,7 @@ void SosClf::Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V, Eigen::
     V += ws.prior_V.head(B);
     grad_V += ws.prior_grad_V.leftCols(B);
   }
+  if (powers_) powers_->Add(S, V, grad_V, ws.powers);
   if (prior_trainable_) ws.ds.leftCols(B) = S.colwise() - s_star_;
 }
 
@@ -219,6 +230,7 @@ void SosClf::EvaluateAt(const T* s, const Star* phi_star, T& V, T* grad_V) const
     V += prior_V;
     for (int j = 0; j < n; ++j) grad_V[j] += prior_grad[j];
   }
+  if (powers_) powers_->AddAt(s, V, grad_V);
 }
 
 void SosClf::EvaluatePointAD(const ADScalar* s, ADScalar& V, ADScalar* grad_V) const {

@@ -1,16 +1,20 @@
 #pragma once
 // The sum-of-squares neural CLF of docs/training.md:
-//   V(s) = ||phi(s) - phi(s*)||^2 + k log(1 + sigma^2) [+ ds^T P ds],   sigma = sum_i ds_i,
-//   grad V = 2 (d phi/ds)^T (phi(s) - phi(s*)) + 2 k sigma / (1 + sigma^2) * 1 [+ 2 P ds],
-// ds = s - s*. The quadratic prior P (optional, symmetric positive semidefinite) lets the
-// network learn a correction to a known local CLF (docs/training.md). It is fixed unless
-// MakePriorTrainable: then P = L L^T with L lower triangular, and L's entries follow phi's
-// among the parameters.
+//   V(s) = ||phi(s) - phi(s*)||^2 + k log(1 + sigma^2) [+ ds^T P ds [+ W(s)]],
+//   grad V = 2 (d phi/ds)^T (phi(s) - phi(s*)) + 2 k sigma / (1 + sigma^2) * 1 [+ 2 P ds
+//            [+ grad W]],
+// sigma = sum_i ds_i, ds = s - s*. The quadratic prior P (optional, symmetric positive
+// semidefinite) lets the network learn a correction to a known local CLF (docs/training.md).
+// It is fixed unless MakePriorTrainable: then P = L L^T with L lower triangular, and L's
+// entries follow phi's among the parameters. W, optional and fixed, is a sum of powers of
+// quadratic forms (core/clf/power_terms.h), whose level sets can fill more of Omega than an
+// ellipsoid.
 // V(s*) = 0 and V >= 0 by construction; V > 0 away from s* is NOT guaranteed (phi need not
 // be injective and the log term vanishes on sigma = 0), so verifiers check it.
 #include <optional>
 
 #include "core/clf/clf.h"
+#include "core/clf/power_terms.h"
 #include "core/clf/quadratic_clf.h"
 #include "core/nn/mlp.h"
 
@@ -48,8 +52,13 @@ class SosClf final : public Clf {
   void ScaleOutputLayer(double factor);
 
   // The prior becomes trainable (above): InputError unless it exists and is positive
-  // definite (its Cholesky factor starts L).
+  // definite (its Cholesky factor starts L), and there are no power terms.
   void MakePriorTrainable();
+  // Adds the fixed power terms W to the prior: InputError without a quadratic prior (the
+  // verifiers' minorant of V, which W keeps), with a trainable one, or when W's forms are not
+  // centred at s*. Call before any workspace is created.
+  void SetPriorPowers(PowerTerms powers);
+  const PowerTerms* prior_powers() const { return powers_ ? &*powers_ : nullptr; }
   bool prior_trainable() const { return prior_trainable_; }
 
   int num_parameters() const;
@@ -71,6 +80,7 @@ class SosClf final : public Clf {
     Vec sigma;                         // sum_i (s_i - s*_i), B
     Vec prior_V;                       // with a prior: its V (B) and grad V (n x B)
     Mat prior_grad_V;
+    PowerTerms::Workspace powers;  // with power terms
     Mat ds;  // with a trainable prior: s - s* (n x B)
     ClfWorkspace prior_ws;
     Mat A_bar;  // adjoint of the network output stack
@@ -89,7 +99,7 @@ class SosClf final : public Clf {
   bool EvaluateBoxJet(const IntervalJet* s, IntervalJet& V, IntervalJet* grad_V) const override;
   // V >= 0 = V(s*) and V is smooth, so s* is a minimum with grad V(s*) = 0.
   bool GradientVanishesAtEquilibrium() const override { return true; }
-  // The prior: the network's terms are >= 0 (k >= 0), so V >= ds^T P ds.
+  // The prior: the network's terms and W are >= 0 (k >= 0), so V >= ds^T P ds.
   const QuadraticClf* QuadraticMinorant() const override { return prior_ ? &*prior_ : nullptr; }
 
   // Reverse mode for training. After Evaluate on a block, given the adjoints V_bar (B) and
@@ -106,6 +116,7 @@ class SosClf final : public Clf {
   double k_;
   Vec s_star_;
   std::optional<QuadraticClf> prior_;
+  std::optional<PowerTerms> powers_;
   bool prior_trainable_ = false;
   bool network_constant_ = false;
   Mat prior_factor_;  // L, with a trainable prior

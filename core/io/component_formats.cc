@@ -1,5 +1,6 @@
 #include "core/io/component_formats.h"
 
+#include <cmath>
 #include <stdexcept>
 
 #include "core/base/error.h"
@@ -31,13 +32,36 @@ std::vector<ClfFormat>& MutableClfFormats() {
          json out{{"k", sos.k()}, {"layers", LayersToJson(sos.phi())}};
          // Only with a prior, so other models (and their hashes) are unchanged.
          if (sos.prior().size() > 0) out["prior"] = ToJson(sos.prior());
+         if (const PowerTerms* w = sos.prior_powers()) {
+           json forms = json::array();
+           for (const QuadraticClf& form : w->forms()) forms.push_back(ToJson(form.P()));
+           out["prior_powers"] = {{"power", w->power()}, {"weight", w->weight()}, {"forms", forms}};
+         }
          return out;
        },
        [](const JsonReader& r, const Problem& p) -> std::unique_ptr<Clf> {
-         r.only({"kind", "k", "layers", "prior"});
+         r.only({"kind", "k", "layers", "prior", "prior_powers"});
          const double k = r.at("k").number();
          const Mat prior = r.has("prior") ? r.at("prior").matrix(p.n(), p.n()) : Mat();
-         return std::make_unique<SosClf>(ReadLayers(r.at("layers"), p.n()), k, p.s_star, prior);
+         auto clf =
+             std::make_unique<SosClf>(ReadLayers(r.at("layers"), p.n()), k, p.s_star, prior);
+         if (r.has("prior_powers")) {
+           const JsonReader w = r.at("prior_powers");
+           w.only({"power", "weight", "forms"});
+           const double power = w.at("power").number();
+           if (power != std::round(power) || std::abs(power) > 1e6)
+             w.at("power").fail("must be an integer");
+           const JsonReader forms = w.at("forms");
+           if (!forms.raw().is_array() || forms.raw().empty())
+             forms.fail("must be a non-empty array of matrices");
+           std::vector<Mat> matrices;
+           for (size_t i = 0; i < forms.raw().size(); ++i)
+             matrices.push_back(
+                 JsonReader(forms.raw()[i], StrCat(forms.path(), "[", i, "]")).matrix(p.n(), p.n()));
+           clf->SetPriorPowers(PowerTerms(std::move(matrices), static_cast<int>(power),
+                                          w.at("weight").number(), p.s_star));
+         }
+         return clf;
        }},
       {"mlp",
        [](const Clf& clf) {

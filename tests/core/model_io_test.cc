@@ -110,6 +110,45 @@ void ExpectModelError(const std::string& doc, const std::string& needle) {
 }
 
 // Each broken document gives an InputError whose message names the problem.
+// The prior's power terms (core/clf/power_terms.h) are stored as clf.prior_powers and read
+// back bit-exactly; malformed ones are refused with the field named.
+TEST(ModelIoTest, PriorPowersRoundTrip) {
+  TrainerOptions o;
+  o.sos.network.hidden = {8, 8};
+  o.sos.network.output_dim = 4;
+  o.sos.loss.shape_target = "lqr";
+  o.sos.prior_weight = 1.0;
+  o.sos.q1 = 0.5;
+  const Problem p = Problem::Default(Registry().Create("quadrotor2d", {}));
+  Model model = Trainer(o).InitialModel(p);
+  auto& clf = dynamic_cast<SosClf&>(*model.clf);
+  Mat y = Mat::Zero(6, 6), x = Mat::Zero(6, 6);
+  y(1, 1) = y(4, 4) = 4.0;
+  y(1, 4) = y(4, 1) = 0.5;
+  for (int i : {0, 2, 3, 5}) x(i, i) = 2.0 + i;
+  clf.SetPriorPowers(PowerTerms({y, x}, 4, 10.0, p.s_star));
+  const json doc = ModelToJson(model);
+  ASSERT_TRUE(doc["clf"].contains("prior_powers"));
+  EXPECT_EQ(doc["clf"]["prior_powers"]["power"], 4);
+  const Model back = ParseModel(doc.dump(), Registry(), "test");
+  ASSERT_NE(dynamic_cast<const SosClf&>(*back.clf).prior_powers(), nullptr);
+  ExpectSameClosedLoop(model, back);
+  EXPECT_FALSE(ModelToJson(SosModel("quadrotor2d"))["clf"].contains("prior_powers"));
+  ExpectModelError(Edited(doc, [](json& j) { j["clf"]["prior_powers"]["power"] = 2.5; }),
+                   "clf.prior_powers.power");
+  ExpectModelError(Edited(doc, [](json& j) { j["clf"]["prior_powers"]["power"] = 1; }), "power 1");
+  ExpectModelError(Edited(doc, [](json& j) { j["clf"]["prior_powers"]["weight"] = -1; }), "weight");
+  ExpectModelError(Edited(doc, [](json& j) { j["clf"]["prior_powers"]["forms"] = json::array(); }),
+                   "clf.prior_powers.forms");
+  ExpectModelError(
+      Edited(doc, [](json& j) { j["clf"]["prior_powers"]["forms"][1] = {{1, 0}, {0, 1}}; }),
+      "clf.prior_powers.forms[1]");
+  ExpectModelError(Edited(doc, [](json& j) { j["clf"]["prior_powers"]["forms"][0][1][1] = -9; }),
+                   "semidefinite");
+  ExpectModelError(Edited(doc, [](json& j) { j["clf"]["prior_powers"]["p"] = 4; }), "p");
+  ExpectModelError(Edited(doc, [](json& j) { j["clf"].erase("prior"); }), "quadratic prior");
+}
+
 TEST(ModelIoTest, BadModelsGiveClearErrors) {
   const json good = ModelToJson(SosModel("pendulum"));
   const std::string text = good.dump();
