@@ -52,6 +52,7 @@ nlohmann::json TrainingSummaryJson(const TrainResult& t) {
           {"epochs", t.epochs},
           {"certified_epoch", t.certified_epoch},
           {"prior_alone", t.prior_alone},
+          {"prior_powers", t.prior_powers},
           {"paper_criterion_epoch", t.paper_criterion_epoch},
           {"refuted_models", t.refuted_models},
           {"unproven_models", t.unproven_models},
@@ -701,11 +702,15 @@ std::string TrainingReportText(const TrainAndCertifyResult& r) {
       t.attempts_run > 1 ? StrCat("; attempt ", t.attempt + 1, " of ", t.attempts_run, " (seed ",
                                   t.attempt_seed, "), the one with the largest certified region")
                          : "",
-      t.certified ? StrCat(", certified model from epoch ", t.certified_epoch,
-                           t.prior_alone ? " (the quadratic prior alone: the "
-                                           "network's output layer is zero)"
-                                         : "")
-                  : "",
+      t.certified
+          ? StrCat(", certified model from epoch ", t.certified_epoch,
+                   t.prior_alone ? (t.prior_powers.empty() || t.prior_powers.rfind("none", 0) == 0
+                                        ? " (the quadratic prior alone: the "
+                                          "network's output layer is zero)"
+                                        : " (the block-power prior alone: the "
+                                          "network's output layer is zero)")
+                                 : "")
+          : "",
       t.refuted_models > 0
           ? StrCat("; ", t.refuted_models, " models passed the ", check, " check but were refuted")
           : "",
@@ -716,6 +721,7 @@ std::string TrainingReportText(const TrainAndCertifyResult& r) {
                            : " check but the sound verifier did not prove their level")
           : "",
       "\n");
+  if (!t.prior_powers.empty()) text += StrCat("  block-power prior: ", t.prior_powers, "\n");
   if (!r.level_lowered.empty()) text += StrCat("  level lowered: ", r.level_lowered, "\n");
   text += r.refutation_text;
   if (r.certificate.contains("withdrawn"))

@@ -67,6 +67,21 @@ void PowerTerms::Add(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V, Eigen::R
   }
 }
 
+double PowerTerms::ValueAt(const double* s) const {
+  const QuadraticClf& first = forms_.front();
+  const int n = first.state_dim();
+  std::array<double, kMaxStateDim> ds;
+  for (int j = 0; j < n; ++j) ds[j] = s[j] - first.s_star()[j];
+  double W = 0.0;
+  for (const QuadraticClf& form : forms_) {
+    double q = 0.0;
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) q += ds[i] * form.P()(i, j) * ds[j];
+    W += weight_ * IntegerPower(q, power_);
+  }
+  return W;
+}
+
 template <typename T>
 void PowerTerms::AddAt(const T* s, T& V, T* grad_V) const {
   const int n = forms_.front().state_dim();

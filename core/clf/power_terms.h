@@ -47,6 +47,8 @@ class PowerTerms {
   // IntervalJet): the forms' own enclosures, raised by IntegerPower.
   template <typename T>
   void AddAt(const T* s, T& V, T* grad_V) const;
+  // W alone at one point (the training's shaping target); allocates nothing.
+  double ValueAt(const double* s) const;
 
  private:
   std::vector<QuadraticClf> forms_;

@@ -10,6 +10,7 @@
 #include "tests/test_utilities.h"
 #include "train/loop/switching_points.h"
 #include "train/loop/trainer.h"
+#include "train/losses/block_powers.h"
 #include "train/losses/clf_loss.h"
 
 namespace lyap {
@@ -208,6 +209,65 @@ TEST(TrainerTest, InitialModelStartsFromTheQuadraticPrior) {
   // eta2 = 0 cannot scale a prior.
   with.sos.loss.eta2 = 0.0;
   EXPECT_THROW(with.Validate(), InputError);
+}
+
+// With prior_power the first model's prior is the block-power design (two double integrators,
+// two inputs: one block each), V is its quadratic part plus its powers, and the shaping target
+// follows it: at prior_weight 1 the prior alone fits it exactly (shape term 0), the network
+// does not.
+TEST(TrainerTest, BlockPowerPriorIsTheShapingTarget) {
+  Mat A = Mat::Zero(4, 4), B = Mat::Zero(4, 2);
+  A(0, 2) = A(1, 3) = 1.0;
+  B(2, 0) = B(3, 1) = 1.0;
+  const Problem p = Problem::Default(std::make_shared<testing::LinearSystem>(A, B, 1.0, 1.0));
+  TrainerOptions o;
+  o.sos.network.hidden = {8};
+  o.sos.network.output_dim = 4;
+  o.sos.network.k = 0.0;
+  o.sos.q1 = 0.5;
+  o.sos.loss.shape_target = "lqr";
+  o.sos.prior_weight = 1.0;
+  o.sos.loss.eta2 = 0.5;
+  o.sos.prior_power = 4;
+  Mat H;
+  BlockPowersDesign design;
+  const Model model = Trainer(o).InitialModel(p, &H, &design);
+  ASSERT_EQ(design.forms.size(), 2u);
+  const auto& clf = dynamic_cast<const SosClf&>(*model.clf);
+  ASSERT_NE(clf.prior_powers(), nullptr);
+  EXPECT_EQ(clf.prior_powers()->power(), 4);
+  EXPECT_LT((clf.prior() - design.P).norm(), 1e-12 * design.P.norm());
+  EXPECT_LT((H.transpose() * H - 0.5 * design.P).norm(), 1e-10 * design.P.norm());
+  SosClf alone = clf;
+  alone.ScaleOutputLayer(0.0);
+  std::mt19937_64 rng(6);
+  Mat S(4, 64);
+  for (int c = 0; c < S.cols(); ++c) S.col(c) = testing::RandomPoint(p.domain, rng);
+  for (int c = 0; c < 5; ++c) {
+    const Vec ds = S.col(c) - p.s_star;
+    double expected = ds.dot(design.P * ds);
+    for (const Mat& P : design.forms) expected += 10.0 * std::pow(ds.dot(P * ds), 4);
+    EXPECT_NEAR(testing::EvaluateV(alone, S.col(c)), expected, 1e-12 * (1.0 + expected));
+  }
+  ClfLossOptions l = o.sos.loss;
+  l.shape_factor = H;
+  l.shape_powers_scale = o.sos.loss.eta2 / o.sos.prior_weight;
+  l.shaping = true;
+  const ClfLoss loss(l, p);
+  EXPECT_LT(loss.Evaluate(alone, *model.controller, S, nullptr).shape, 1e-20);
+  EXPECT_GT(loss.Evaluate(clf, *model.controller, S, nullptr).shape, 1e-8);
+  // Without the powers in the target, the prior alone would not fit it.
+  l.shape_powers_scale = 0.0;
+  EXPECT_GT(ClfLoss(l, p).Evaluate(alone, *model.controller, S, nullptr).shape, 1e-3);
+  // The option needs a fixed prior.
+  o.sos.train_prior = true;
+  EXPECT_THROW(o.Validate(), InputError);
+  o.sos.train_prior = false;
+  o.sos.prior_weight = 0.0;
+  EXPECT_THROW(o.Validate(), InputError);
+  o.sos.prior_weight = 1.0;
+  o.sos.prior_power = 1;
+  EXPECT_THROW(o.Validate(), InputError);
 }
 
 // With a prior the prior alone (phi's output layer zero) is checked before epoch 0 and is a

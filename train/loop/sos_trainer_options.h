@@ -29,6 +29,13 @@ struct SosTrainerOptions {
   // Train the prior too (SosClf::MakePriorTrainable: P = L L^T, L from P's Cholesky factor),
   // so that the quadratic part of V can tilt and widen with the network (docs/training.md).
   bool train_prior = false;
+  // With a prior on a system whose linearisation splits into decoupled blocks of states:
+  // prior_power >= 2 replaces it by sum_k (q_k + prior_power_weight q_k^prior_power), one
+  // quadratic q_k per block, shaped by the sampled check (train/losses/block_powers.h), whose
+  // level sets fill more of Omega than one ellipsoid (docs/training.md, "Block powers");
+  // 0 (the default): the quadratic prior as it is. Fixed, so not with train_prior.
+  int prior_power = 0;
+  double prior_power_weight = 10.0;
   // The CLF controller (paper: q1 = 2, q2 = 1000), one value used for every input.
   double q1 = 2.0;
   double q2 = 1000.0;

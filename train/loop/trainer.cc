@@ -1,5 +1,6 @@
 #include "train/loop/trainer.h"
 
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -11,6 +12,7 @@
 #include "train/loop/counterexamples.h"
 #include "train/loop/initial_controller.h"
 #include "train/loop/switching_points.h"
+#include "train/losses/block_powers.h"
 #include "train/losses/clf_loss.h"
 #include "train/optim/adam.h"
 #include "verify/grid/initial_states.h"
@@ -23,7 +25,8 @@ const char* TrainingPhaseName(TrainingPhase phase) {
 
 Trainer::Trainer(TrainerOptions options) : options_(std::move(options)) { options_.Validate(); }
 
-Model Trainer::InitialModel(const Problem& problem, Mat* shape_factor) const {
+Model Trainer::InitialModel(const Problem& problem, Mat* shape_factor,
+                            BlockPowersDesign* block_powers) const {
   std::unique_ptr<Controller> controller =
       FindInitialControllerKind(options_.controller).make(problem, options_);
   SosClf clf = SosClf::Random(options_.sos.network, problem.s_star, options_.seed);
@@ -35,7 +38,26 @@ Model Trainer::InitialModel(const Problem& problem, Mat* shape_factor) const {
   if (shape_factor) *shape_factor = H;
   if (options_.sos.prior_weight > 0.0) {
     const Mat P = (options_.sos.prior_weight / options_.sos.loss.eta2) * (H.transpose() * H);
-    clf = SosClf(clf.phi(), clf.k(), problem.s_star, 0.5 * (P + P.transpose()));
+    const Mat prior = 0.5 * (P + P.transpose());
+    BlockPowersDesign powers;
+    if (options_.sos.prior_power > 0) {
+      BlockPowersOptions design;
+      design.power = options_.sos.prior_power;
+      design.weight = options_.sos.prior_power_weight;
+      design.threads = options_.threads;
+      design.seed = options_.seed;
+      powers = DesignBlockPowers(problem, *controller, clf, prior, design);
+      if (block_powers) *block_powers = powers;
+      // The shaping target follows the prior (ClfLossOptions::shape_powers_scale):
+      // H^T H = (eta2 / prior_weight) P with H upper triangular.
+      if (shape_factor && !powers.forms.empty())
+        *shape_factor = std::sqrt(options_.sos.loss.eta2 / options_.sos.prior_weight) *
+                        Mat(Eigen::LLT<Mat>(powers.P).matrixL()).transpose();
+    }
+    clf = SosClf(clf.phi(), clf.k(), problem.s_star, powers.forms.empty() ? prior : powers.P);
+    if (!powers.forms.empty())
+      clf.SetPriorPowers(PowerTerms(powers.forms, options_.sos.prior_power,
+                                    options_.sos.prior_power_weight, problem.s_star));
     clf.ScaleOutputLayer(options_.sos.prior_network_scale);
     if (options_.sos.train_prior) clf.MakePriorTrainable();
   } else if (options_.sos.train_prior) {
@@ -119,6 +141,7 @@ struct PhaseLosses {
   static ClfLossOptions Find(const TrainerOptions& o, const Mat& shape_factor) {
     ClfLossOptions l = o.sos.loss;
     l.shape_factor = shape_factor;
+    if (o.sos.prior_power > 0) l.shape_powers_scale = o.sos.loss.eta2 / o.sos.prior_weight;
     l.shaping = o.shaping;
     l.threads = o.threads;
     l.soft_area = false;
@@ -528,10 +551,23 @@ TrainResult Trainer::Train(const Problem& problem,
   const auto start = Clock::now();
   auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
   Mat shape_factor;
-  Model initial = InitialModel(problem, &shape_factor);
+  BlockPowersDesign powers;
+  Model initial = InitialModel(problem, &shape_factor, &powers);
   SosTrainingRun run(options_, std::move(initial), shape_factor, cancel);
   run.RequireMemory();  // before the epochs, not after them
   TrainResult& result = run.result();
+  if (!powers.forms.empty())
+    result.prior_powers =
+        StrCat("p = ", options_.sos.prior_power, ", weight ", options_.sos.prior_power_weight,
+               " over ", powers.Describe(problem.system->state_names()),
+               " (sampled: ", 100.0 * powers.volume_fraction, " % of Omega, the quadratic prior ",
+               100.0 * powers.start_fraction, " %)");
+  else if (options_.sos.prior_power > 0)
+    result.prior_powers =
+        StrCat("none: ",
+               powers.blocks.size() < 2 ? "the linearisation does not split into blocks"
+                                        : "no blend beat the quadratic prior's ",
+               powers.blocks.size() < 2 ? "" : StrCat(100.0 * powers.start_fraction, " %"));
   run.CheckPriorAlone();
   int epoch = 0;
   for (;; ++epoch) {

@@ -33,6 +33,10 @@
 #include "verify/grid/grid_verifier.h"
 
 namespace lyap {
+struct BlockPowersDesign;  // train/losses/block_powers.h
+}
+
+namespace lyap {
 
 // Phase 1 finds a first certificate, phase 2 grows its ROA (above).
 enum class TrainingPhase { kFind, kGrow };
@@ -60,6 +64,9 @@ struct TrainResult {
   int epochs = 0;                       // Adam epochs run
   int certified_epoch = -1;             // epoch of the returned model
   bool prior_alone = false;             // it is the prior without the network (epoch 0)
+  // The block-power prior (SosTrainerOptions::prior_power): its blocks and blends, and the
+  // sampled shares of Omega that chose it; empty when there is none.
+  std::string prior_powers;
   // First epoch whose check met the method's own stop rule (the paper's success criterion:
   // no violation on the check anywhere in the domain outside the overlooked ball), -1 if none.
   int paper_criterion_epoch = -1;
@@ -87,8 +94,11 @@ class Trainer {
                     const std::function<void(const EpochRecord&)>& progress = {},
                     const std::atomic<bool>* cancel = nullptr) const;
   // The SOS CLF with the CLF controller, as initialised from the seed; with `shape_factor`,
-  // also the shaping target's H designed for that controller (ShapeTargetFactor, once).
-  Model InitialModel(const Problem& problem, Mat* shape_factor = nullptr) const;
+  // also the shaping target's H designed for that controller (ShapeTargetFactor, once); with
+  // `block_powers`, the block-power prior's design when SosTrainerOptions::prior_power asks
+  // for one.
+  Model InitialModel(const Problem& problem, Mat* shape_factor = nullptr,
+                     BlockPowersDesign* block_powers = nullptr) const;
 
  private:
   TrainerOptions options_;

@@ -134,6 +134,12 @@ const std::vector<TrainerOptionInfo>& TrainerOptionTable() {
            LYAP_FIELD(sos.loss.clf_volume_margins.switching)),
       Real("clf_volume_floor", "clf_volume design: the floor of the decay factor, in [0, 1]",
            LYAP_FIELD(sos.loss.clf_volume_margins.floor)),
+      Integer("prior_power",
+              "with a prior and decoupled blocks of states: the power p of the block-power prior "
+              "sum_k (q_k + prior_power_weight q_k^p) (0: none; else 2 to 16)",
+              LYAP_FIELD(sos.prior_power)),
+      Real("prior_power_weight", "the weight of the block-power prior's powers",
+           LYAP_FIELD(sos.prior_power_weight)),
       Real("prior_network_scale", "with a prior: the scale of phi's output layer at the start",
            LYAP_FIELD(sos.prior_network_scale)),
       Bool("prior_candidate",
@@ -476,6 +482,16 @@ void TrainerOptions::Validate() const {
   if (sos.prior_weight > 0.0 && !(sos.loss.eta2 > 0.0))
     throw InputError(StrCat("option prior_weight = ", sos.prior_weight,
                             " divides by eta2, which must then be > 0 (is ", sos.loss.eta2, ")"));
+  if (sos.prior_power != 0) {
+    if (sos.prior_power < 2 || sos.prior_power > 16)
+      throw InputError(
+          StrCat("option prior_power = ", sos.prior_power, " must be 0 or in [2, 16]"));
+    if (!(sos.prior_weight > 0.0))
+      throw InputError("option prior_power needs a prior (prior_weight > 0)");
+    if (sos.train_prior)
+      throw InputError("option prior_power keeps the prior fixed: not with train_prior = true");
+    positive("prior_power_weight", sos.prior_power_weight);
+  }
   positive("learn_spacing", learn_spacing);
   positive("check_spacing", check_spacing);
   positive("verify_spacing", verify_spacing);

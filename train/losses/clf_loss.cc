@@ -162,7 +162,8 @@ void ClfLoss::AddClipTerm(const ClfBoundedController& controller, const PointTer
   dL_dc += -pt.a * (w / D - 2.0 * pt.c * (w.dot(pt.c)) / (D * D));
 }
 
-double ClfLoss::AddShapingTerm(const double* s, double V, double& shape) const {
+double ClfLoss::AddShapingTerm(const double* s, double V, const PowerTerms* powers,
+                               double& shape) const {
   const int n = problem_.n();
   double target = 0.0;  // ||H ds||^2, H upper triangular (no temporaries)
   for (int i = 0; i < n; ++i) {
@@ -170,6 +171,7 @@ double ClfLoss::AddShapingTerm(const double* s, double V, double& shape) const {
     for (int j = i; j < n; ++j) row += H_(i, j) * (s[j] - problem_.s_star[j]);
     target += row * row;
   }
+  if (powers) target += options_.shape_powers_scale * powers->ValueAt(s);
   const double h = target - options_.eta2 * V;
   shape += options_.eta1 * h * h;
   return -2.0 * options_.eta1 * options_.eta2 * h;
@@ -232,7 +234,9 @@ LossTerms ClfLoss::Evaluate(const SosClf& clf, const Controller& controller, con
           dL_dc += dL_dVdot * (pt.u_tilde + partials.du_dc.transpose() * pt.c);
         }
         if (clf_controller && at_risk) AddClipTerm(*clf_controller, pt, r.clip, dL_da, dL_dc, u1);
-        double dL_dV = options_.shaping ? AddShapingTerm(S.col(c).data(), V[c], r.shape) : 0.0;
+        double dL_dV = options_.shaping
+                           ? AddShapingTerm(S.col(c).data(), V[c], clf.prior_powers(), r.shape)
+                           : 0.0;
         if (excess > 0.0) dL_dV += dL_dVdot * alpha;
         // Soft area: sigma(z), z = (1 - V / rho) / tau.
         if (rho > 0.0) {

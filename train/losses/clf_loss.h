@@ -69,6 +69,10 @@ struct ClfLossOptions {
   // H itself when non-empty (the trainer designs it once for all its losses and the prior);
   // else ShapeTargetFactor(shape_target, problem).
   Mat shape_factor;
+  // With the block-power prior (SosClf::prior_powers) the shaping target is ||H ds||^2 +
+  // shape_powers_scale W(s); the trainer sets eta2 / prior_weight (and H from the prior's
+  // quadratic part), so that the prior alone fits the target as a quadratic prior does.
+  double shape_powers_scale = 0.0;
   ClipLoss clip_loss = ClipLoss::kSurrogate;
   // Add the soft-area ROA objective (above). roa_temperature is the sigmoid's width in units
   // of rho_soft; roa_softmin_power p sets how closely rho_soft follows the minimum
@@ -146,7 +150,7 @@ class ClfLoss {
                    double& dL_da, InputBuffer& dL_dc, InputBuffer& u1) const;
   // One point's shaping term (||H ds||^2 - eta2 V)^2, added to `shape`; returns its
   // derivative with respect to V.
-  double AddShapingTerm(const double* s, double V, double& shape) const;
+  double AddShapingTerm(const double* s, double V, const PowerTerms* powers, double& shape) const;
 
   ClfLossOptions options_;
   const Problem& problem_;
