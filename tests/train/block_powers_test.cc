@@ -142,6 +142,9 @@ TEST(BlockPowersTest, BadOptionsAreRefused) {
   o = {};
   o.check_points = 0;
   refused(o, P);
+  o = {};
+  o.switching_points = -1;
+  refused(o, P);
   refused({}, Mat::Identity(3, 3));
   Mat indefinite = P;
   indefinite(2, 2) = -1.0;

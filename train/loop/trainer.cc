@@ -557,17 +557,17 @@ TrainResult Trainer::Train(const Problem& problem,
   run.RequireMemory();  // before the epochs, not after them
   TrainResult& result = run.result();
   if (!powers.forms.empty())
-    result.prior_powers =
-        StrCat("p = ", options_.sos.prior_power, ", weight ", options_.sos.prior_power_weight,
-               " over ", powers.Describe(problem.system->state_names()),
-               " (sampled: ", 100.0 * powers.volume_fraction, " % of Omega, the quadratic prior ",
-               100.0 * powers.start_fraction, " %)");
+    result.prior_powers = StrCat(
+        "p = ", options_.sos.prior_power, ", weight ", options_.sos.prior_power_weight, " over ",
+        powers.Describe(problem.system->state_names()),
+        " (sampled: ", FormatShort(100.0 * powers.volume_fraction),
+        " % of Omega, the quadratic prior ", FormatShort(100.0 * powers.start_fraction), " %)");
   else if (options_.sos.prior_power > 0)
     result.prior_powers =
-        StrCat("none: ",
-               powers.blocks.size() < 2 ? "the linearisation does not split into blocks"
-                                        : "no blend beat the quadratic prior's ",
-               powers.blocks.size() < 2 ? "" : StrCat(100.0 * powers.start_fraction, " %"));
+        powers.blocks.size() < 2
+            ? "none: the linearisation does not split into blocks"
+            : StrCat("none: no blend beat the quadratic prior's ",
+                     FormatShort(100.0 * powers.start_fraction), " % of Omega (sampled)");
   run.CheckPriorAlone();
   int epoch = 0;
   for (;; ++epoch) {

@@ -82,8 +82,8 @@ BlockPowersDesign DesignBlockPowers(const Problem& problem, const Controller& co
     throw InputError(StrCat("block powers: the power ", options.power, " must be in [2, 16]"));
   if (!(options.weight > 0.0) || !std::isfinite(options.weight))
     throw InputError(StrCat("block powers: the weight ", options.weight, " must be > 0"));
-  if (options.blends.empty() || options.check_points <= 0)
-    throw InputError("block powers: needs blends and check_points > 0");
+  if (options.blends.empty() || options.check_points <= 0 || options.switching_points < 0)
+    throw InputError("block powers: needs blends, check_points > 0 and switching_points >= 0");
   for (double t : options.blends)
     if (!(t >= 0.0 && t <= 1.0))
       throw InputError(StrCat("block powers: the blend ", t, " is outside [0, 1]"));

@@ -4,7 +4,8 @@
 // v_x, w and the vertical one y, v_y). One quadratic's level set is an ellipsoid, which fills
 // at most 8.07 % of a six-dimensional box; the powers make V0's level sets approach the
 // product of the blocks' sets, each filling far more of its own face box. Each P_k is a blend
-// (1 - t) P_start's block + t diag(1 / h^2) (h: Omega's half-widths), scaled so that
+// (1 - t) S_k + t diag(1 / h^2) (h: Omega's half-widths), S_k P_start's block or that block
+// with its diagonal made 1 in box-normalised coordinates (its correlations), scaled so that
 // {q_k <= 1} touches its block's faces; the blends are chosen by the sampled check of the
 // closed loop with the prior alone (docs/training.md, "Block powers").
 #include <string>
@@ -22,10 +23,12 @@ namespace lyap {
 std::vector<std::vector<int>> DecoupledBlocks(const Mat& A);
 
 struct BlockPowersOptions {
-  int power = 4;         // p; the quadrotor's 4.04 % (docs/training.md) needed p >= 4
+  int power = 4;         // p: the larger, the closer the level set to the product of the blocks
   double weight = 10.0;  // the weight of the powers against the quadratic part
-  // The blends tried for each block, in turn, the others kept: coordinate ascent on the
-  // sampled volume, the first block first, one pass.
+  // The blends tried on both paths for each block, in turn, the others kept: coordinate
+  // ascent on the sampled volume, the first block first, one pass. Not 1: the box's diagonal
+  // has no cross terms, and on a chain of integrators V' = 0 wherever the velocities vanish
+  // (the CLF law stalls there; docs/training.md).
   std::vector<double> blends = {0.0, 0.2, 0.4, 0.6, 0.8};
   int64_t check_points = 1000000;  // uniform points of each sampled check (plus a tenth on faces)
   // Points of the switching set g^T grad V = 0 added to each check (Gauss-Newton from as many
@@ -58,7 +61,8 @@ struct BlockPowersDesign {
 
 // `base` gives the network (its output layer is zeroed: the prior alone is checked) and k.
 // Throws InputError unless P_start is n x n symmetric positive definite, power in [2, 16],
-// weight > 0 and finite, blends in [0, 1] and non-empty, check_points > 0.
+// weight > 0 and finite, blends in [0, 1] and non-empty, check_points > 0, switching_points
+// >= 0.
 BlockPowersDesign DesignBlockPowers(const Problem& problem, const Controller& controller,
                                     const SosClf& base, const Mat& P_start,
                                     const BlockPowersOptions& options);
