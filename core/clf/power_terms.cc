@@ -8,20 +8,6 @@
 
 namespace lyap {
 
-namespace {
-
-void FormAt(const QuadraticClf& q, const ADScalar* s, ADScalar& V, ADScalar* g) {
-  q.EvaluatePointAD(s, V, g);
-}
-void FormAt(const QuadraticClf& q, const Interval* s, Interval& V, Interval* g) {
-  q.EvaluateBox(s, V, g);
-}
-void FormAt(const QuadraticClf& q, const IntervalJet* s, IntervalJet& V, IntervalJet* g) {
-  q.EvaluateBoxJet(s, V, g);
-}
-
-}  // namespace
-
 PowerTerms::PowerTerms(std::vector<Mat> forms, int power, double weight, const Vec& s_star)
     : power_(power), weight_(weight) {
   if (forms.empty()) throw InputError("power terms: at least one form is needed");
@@ -88,7 +74,7 @@ void PowerTerms::AddAt(const T* s, T& V, T* grad_V) const {
   std::array<T, kMaxStateDim> grad_q;
   for (const QuadraticClf& form : forms_) {
     T q;
-    FormAt(form, s, q, grad_q.data());
+    form.EvaluateIn(s, q, grad_q.data());
     const T lower = IntegerPower(q, power_ - 1);
     V += weight_ * IntegerPower(q, power_);
     const T slope = (weight_ * power_) * lower;

@@ -8,21 +8,6 @@
 
 namespace lyap {
 
-namespace {
-
-// The prior's V and grad V in the scalar of the caller (AD, intervals, interval jets).
-void EvaluatePrior(const QuadraticClf& q, const ADScalar* s, ADScalar& V, ADScalar* g) {
-  q.EvaluatePointAD(s, V, g);
-}
-void EvaluatePrior(const QuadraticClf& q, const Interval* s, Interval& V, Interval* g) {
-  q.EvaluateBox(s, V, g);
-}
-void EvaluatePrior(const QuadraticClf& q, const IntervalJet* s, IntervalJet& V, IntervalJet* g) {
-  q.EvaluateBoxJet(s, V, g);
-}
-
-}  // namespace
-
 SosClf::SosClf(Mlp phi, double k, Vec s_star, Mat prior)
     : phi_(std::move(phi)), k_(k), s_star_(std::move(s_star)) {
   if (!std::isfinite(k_) || k_ < 0.0)
@@ -226,7 +211,7 @@ void SosClf::EvaluateAt(const T* s, const Star* phi_star, T& V, T* grad_V) const
   if (prior_) {
     T prior_V;
     std::array<T, kMaxStateDim> prior_grad;
-    EvaluatePrior(*prior_, s, prior_V, prior_grad.data());
+    prior_->EvaluateIn(s, prior_V, prior_grad.data());
     V += prior_V;
     for (int j = 0; j < n; ++j) grad_V[j] += prior_grad[j];
   }
