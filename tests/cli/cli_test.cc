@@ -130,6 +130,19 @@ TEST_F(CliTest, HigherDimensionalSystemsTrainVerifySimulateAndPlot) {
     // A level lowered past counterexamples near its top says so, in both places.
     EXPECT_EQ(cert.contains("level_lowered"), r.output.find("level lowered: ") != std::string::npos)
         << r.output;
+    // The quadrotor's prior is the block-power prior over its two chains (its default); hcw's
+    // linearisation is one block, and it has none. The report and the file say which.
+    const std::string powers = cert["training"]["prior_powers"].get<std::string>();
+    if (system == "quadrotor2d") {
+      EXPECT_EQ(powers.rfind("p = 4, weight 10 over {x, theta, v_x, w} ", 0), 0u) << powers;
+      EXPECT_NE(r.output.find("  block-power prior: p = 4"), std::string::npos) << r.output;
+      std::ifstream model_in(dir + "/model.json");
+      const nlohmann::json model = nlohmann::json::parse(model_in);
+      EXPECT_EQ(model["clf"]["prior_powers"]["forms"].size(), 2u);
+    } else {
+      EXPECT_EQ(powers, "");
+      EXPECT_EQ(r.output.find("block-power prior"), std::string::npos) << r.output;
+    }
     EXPECT_EQ(cert["verifier"], "sampled");
     EXPECT_EQ(cert["points_checked"], 0);
     EXPECT_EQ(cert["random_points_checked"], 100000);
