@@ -5,6 +5,7 @@
 #include <utility>
 
 #include "core/base/error.h"
+#include "core/clf/sos_clf.h"
 #include "core/io/atomic_file.h"
 #include "core/io/model_io.h"
 #include "core/math/interval_jet.h"
@@ -688,6 +689,11 @@ std::string TrueSystemText(const TrainAndCertifyResult& r) {
 
 }  // namespace
 
+bool PriorHasPowers(const Model& model) {
+  const auto* sos = dynamic_cast<const SosClf*>(model.clf.get());
+  return sos && sos->prior_powers();
+}
+
 std::string TrainingReportText(const TrainAndCertifyResult& r) {
   const TrainResult& t = r.training;
   const bool sampled = t.certificate.verifier == "sampled";
@@ -704,12 +710,10 @@ std::string TrainingReportText(const TrainAndCertifyResult& r) {
                          : "",
       t.certified
           ? StrCat(", certified model from epoch ", t.certified_epoch,
-                   t.prior_alone ? (t.prior_powers.empty() || t.prior_powers.rfind("none", 0) == 0
-                                        ? " (the quadratic prior alone: the "
-                                          "network's output layer is zero)"
-                                        : " (the block-power prior alone: the "
-                                          "network's output layer is zero)")
-                                 : "")
+                   t.prior_alone
+                       ? StrCat(" (the ", PriorHasPowers(t.model) ? "block-power" : "quadratic",
+                                " prior alone: the network's output layer is zero)")
+                       : "")
           : "",
       t.refuted_models > 0
           ? StrCat("; ", t.refuted_models, " models passed the ", check, " check but were refuted")

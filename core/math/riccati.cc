@@ -89,15 +89,20 @@ LqrDesign DesignLqr(const Problem& problem, const Mat& Q, const Mat& R) {
   return design;
 }
 
-double LargestLevelInside(const Mat& P, const Problem& problem) {
+Vec FaceDistances(const Problem& problem) {
+  return (problem.s_star - problem.domain.lo).cwiseMin(problem.domain.hi - problem.s_star);
+}
+
+double LargestLevelInside(const Mat& P, const Vec& face_distance) {
   const Vec inverse_diagonal = P.inverse().diagonal();
   double rho = std::numeric_limits<double>::infinity();
-  for (int i = 0; i < problem.n(); ++i) {
-    const double d = std::min(problem.s_star[i] - problem.domain.lo[i],
-                              problem.domain.hi[i] - problem.s_star[i]);
-    rho = std::min(rho, d * d / inverse_diagonal[i]);
-  }
+  for (long i = 0; i < face_distance.size(); ++i)
+    rho = std::min(rho, face_distance[i] * face_distance[i] / inverse_diagonal[i]);
   return rho;
+}
+
+double LargestLevelInside(const Mat& P, const Problem& problem) {
+  return LargestLevelInside(P, FaceDistances(problem));
 }
 
 double SublevelVolumeFraction(const Mat& P, const Problem& problem, double rho) {

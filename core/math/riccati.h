@@ -29,6 +29,10 @@ LqrDesign DesignLqr(const Problem& problem, const Mat& Q, const Mat& R);
 // The largest level rho with {ds^T P ds <= rho} inside Omega: the smallest d^2 / (P^-1)_ii
 // over the faces ds_i = d.
 double LargestLevelInside(const Mat& P, const Problem& problem);
+// The same for the box |ds_i| <= face_distance[i] (the nearer face on each side of s*).
+double LargestLevelInside(const Mat& P, const Vec& face_distance);
+// The distance from s* to Omega's nearer face in each coordinate, min(s* - lo, hi - s*).
+Vec FaceDistances(const Problem& problem);
 // {ds^T P ds <= rho}'s share of Omega's volume (P positive definite; the set's volume,
 // whether or not it lies inside Omega); without rho, at LargestLevelInside.
 double SublevelVolumeFraction(const Mat& P, const Problem& problem, double rho);

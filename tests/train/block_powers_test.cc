@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
 #include "core/base/error.h"
 #include "core/control/closed_loop.h"
@@ -105,6 +106,39 @@ TEST(BlockPowersTest, DesignOnTwoDoubleIntegratorsBeatsEveryEllipsoid) {
   EXPECT_TRUE(s.verified);
   EXPECT_NEAR(s.rho_outside_ball, s.min_v_boundary, 1e-5 * s.min_v_boundary);
   EXPECT_NEAR(s.roa_volume_sampled / p.domain.Volume(), d.volume_fraction, 0.01);
+}
+
+// With s* off Omega's centre (x_1 in [-0.4, 1]) the forms touch the nearer faces: V0 = sum_k
+// (q_k + w q_k^p) is at least 1 + w on every face of Omega, so its level set at 1 + w lies
+// inside Omega, which fresh points confirm.
+TEST(BlockPowersTest, FormsTouchTheNearerFacesWhenSStarIsOffCentre) {
+  Problem p = DoubleIntegratorPair();
+  p.domain.lo[0] = -0.4;
+  p.Validate();
+  const ClfBoundedController law = Law(p, 0.5);
+  const SosClf base = NetworkOf(p);
+  BlockPowersOptions o;
+  o.check_points = 100000;
+  o.switching_points = 2000;
+  const BlockPowersDesign d =
+      DesignBlockPowers(p, law, base, DesignLqr(p, Mat::Identity(4, 4), Mat::Identity(2, 2)).P, o);
+  ASSERT_EQ(d.forms.size(), 2u);
+  SosClf clf(base.phi(), 0.0, p.s_star, d.P);
+  clf.ScaleOutputLayer(0.0);
+  clf.SetPriorPowers(PowerTerms(d.forms, o.power, o.weight, p.s_star));
+  GridVerifierOptions fresh;
+  UseSampledCheck(fresh, 200000, 78);
+  const GridVerificationSummary s = GridVerifier(fresh).Verify(ClosedLoop(p, clf, law));
+  EXPECT_GE(s.min_v_boundary, (1.0 + o.weight) * (1.0 - 1e-9));
+  // The x_1 face at -0.4 is touched: V there comes down to 1 + w (within the search's reach).
+  Vec face = Vec::Zero(4);
+  face[0] = -0.4;
+  double lowest = std::numeric_limits<double>::infinity();
+  for (double v = -1.0; v <= 1.0; v += 1e-3) {
+    face[2] = v;
+    lowest = std::min(lowest, testing::EvaluateV(clf, face));
+  }
+  EXPECT_LT(lowest, (1.0 + o.weight) * 1.01);
 }
 
 // One block (the cart-pole's linearisation couples all four states): no powers, the start kept.

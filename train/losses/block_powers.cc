@@ -4,10 +4,10 @@
 #include <cmath>
 #include <cstdlib>
 #include <numeric>
-#include <random>
 
 #include "core/base/error.h"
 #include "core/control/closed_loop.h"
+#include "core/math/random_points.h"
 #include "core/math/riccati.h"
 #include "train/loop/switching_points.h"
 #include "verify/grid/grid_verifier.h"
@@ -41,15 +41,16 @@ std::vector<std::vector<int>> DecoupledBlocks(const Mat& A) {
 namespace {
 
 // Q restricted to `block` (zero elsewhere), scaled so that {ds^T Q ds <= 1} touches the
-// block's faces: the smallest h_i^2 / (Q_bb^-1)_ii over its states is 1.
-Mat TouchingForm(const Mat& Q, const std::vector<int>& block, const Vec& half) {
+// block's faces: LargestLevelInside of the block's submatrix and face distances d is 1.
+Mat TouchingForm(const Mat& Q, const std::vector<int>& block, const Vec& d) {
   const int b = static_cast<int>(block.size()), n = static_cast<int>(Q.rows());
   Mat Qbb(b, b);
-  for (int i = 0; i < b; ++i)
+  Vec db(b);
+  for (int i = 0; i < b; ++i) {
+    db[i] = d[block[i]];
     for (int j = 0; j < b; ++j) Qbb(i, j) = Q(block[i], block[j]);
-  const Vec inverse_diagonal = Qbb.inverse().diagonal();
-  double level = std::numeric_limits<double>::infinity();
-  for (int i = 0; i < b; ++i) level = std::min(level, Square(half[block[i]]) / inverse_diagonal[i]);
+  }
+  const double level = LargestLevelInside(Qbb, db);
   Mat P = Mat::Zero(n, n);
   for (int i = 0; i < b; ++i)
     for (int j = 0; j < b; ++j) P(block[i], block[j]) = Qbb(i, j) / level;
@@ -94,7 +95,8 @@ BlockPowersDesign DesignBlockPowers(const Problem& problem, const Controller& co
   const int blocks = static_cast<int>(design.blocks.size());
   if (blocks < 2) return design;
 
-  const Vec half = 0.5 * (problem.domain.hi - problem.domain.lo);
+  // Distances from s* to the nearer faces: s* need not be Omega's centre.
+  const Vec d = FaceDistances(problem);
   SosClf network_zero = base;
   network_zero.ScaleOutputLayer(0.0);
   GridVerifierOptions check;
@@ -102,13 +104,8 @@ BlockPowersDesign DesignBlockPowers(const Problem& problem, const Controller& co
   check.threads = options.threads;
   const double domain_volume = problem.domain.Volume();
   Mat starts(n, options.switching_points);
-  {
-    std::mt19937_64 rng(options.seed ^ 0x5eedb10cULL);
-    for (int j = 0; j < options.switching_points; ++j)
-      for (int i = 0; i < n; ++i)
-        starts(i, j) =
-            std::uniform_real_distribution<double>(problem.domain.lo[i], problem.domain.hi[i])(rng);
-  }
+  for (int j = 0; j < options.switching_points; ++j)
+    UniformPointInBox(problem.domain, options.seed ^ 0x5eedb10cULL, j, starts.col(j).data());
   SwitchingPointsOptions surface;
   surface.threads = options.threads;
   auto certified_fraction = [&](const Mat& P, const std::vector<Mat>* forms) {
@@ -133,20 +130,20 @@ BlockPowersDesign DesignBlockPowers(const Problem& problem, const Controller& co
   std::vector<Mat> start_forms(blocks), correlation_forms(blocks), box_forms(blocks);
   for (int k = 0; k < blocks; ++k) {
     const std::vector<int>& block = design.blocks[k];
-    start_forms[k] = TouchingForm(P_start, block, half);
+    start_forms[k] = TouchingForm(P_start, block, d);
     Mat C = Mat::Zero(n, n);
     for (int i : block)
       for (int j : block)
         C(i, j) = start_forms[k](i, j) / std::sqrt(start_forms[k](i, i) * start_forms[k](j, j)) /
-                  (half[i] * half[j]);
-    correlation_forms[k] = TouchingForm(C, block, half);
-    box_forms[k] = TouchingForm(Mat(half.cwiseInverse().cwiseAbs2().asDiagonal()), block, half);
+                  (d[i] * d[j]);
+    correlation_forms[k] = TouchingForm(C, block, d);
+    box_forms[k] = TouchingForm(Mat(d.cwiseInverse().cwiseAbs2().asDiagonal()), block, d);
   }
   auto forms_of = [&](const std::vector<double>& t, const std::vector<int>& path) {
     std::vector<Mat> forms(blocks);
     for (int k = 0; k < blocks; ++k) {
       const Mat& from = path[k] == 0 ? start_forms[k] : correlation_forms[k];
-      forms[k] = TouchingForm((1.0 - t[k]) * from + t[k] * box_forms[k], design.blocks[k], half);
+      forms[k] = TouchingForm((1.0 - t[k]) * from + t[k] * box_forms[k], design.blocks[k], d);
     }
     return forms;
   };

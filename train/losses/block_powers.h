@@ -4,10 +4,10 @@
 // v_x, w and the vertical one y, v_y). One quadratic's level set is an ellipsoid, which fills
 // at most 8.07 % of a six-dimensional box; the powers make V0's level sets approach the
 // product of the blocks' sets, each filling far more of its own face box. Each P_k is a blend
-// (1 - t) S_k + t diag(1 / h^2) (h: Omega's half-widths), S_k P_start's block or that block
-// with its diagonal made 1 in box-normalised coordinates (its correlations), scaled so that
-// {q_k <= 1} touches its block's faces; the blends are chosen by the sampled check of the
-// closed loop with the prior alone (docs/training.md, "Block powers").
+// (1 - t) S_k + t diag(1 / d^2), d the distances from s* to Omega's nearer faces and S_k
+// P_start's block or that block with its diagonal made 1 in coordinates ds / d (its
+// correlations), scaled so that {q_k <= 1} touches its block's faces; the blends are chosen by the
+// sampled check of the closed loop with the prior alone (docs/training.md, "Block powers").
 #include <string>
 #include <vector>
 
