@@ -6,7 +6,7 @@ lyap_library(lyap_core
   systems/hcw.cc systems/quadrotor2d.cc systems/cartpole.cc systems/learned_system.cc
   nn/activation.cc nn/mlp.cc nn/interval_layer.cc
   clf/sos_clf.cc clf/power_terms.cc clf/quadratic_clf.cc clf/network_clf.cc
-  control/controller.cc control/network_controller.cc control/closed_loop.cc
+  control/controller.cc control/network_controller.cc control/closed_loop.cc control/switching_points.cc
   model/model.cc
   io/json_reader.cc io/component_formats.cc io/model_io.cc io/atomic_file.cc io/text_file.cc)
 target_link_libraries(lyap_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)

@@ -63,7 +63,7 @@ class ClosedLoop {
   // At a point, what the switching surface or set c = g^T grad V = 0 is about: V, grad V,
   // f_tilde, g, a, c and its exact Jacobian dc/ds (m x n), by forward mode through V's Hessian
   // and g. Along the loop c' = dc/ds (f_tilde + g u_tilde). For the projection onto c = 0
-  // (train/loop/switching_points.h) and the simulator's sliding, with one input or several.
+  // (core/control/switching_points.h) and the simulator's sliding, with one input or several.
   struct SwitchingTerms {
     double a = 0.0, V = 0.0;
     InputBuffer c;

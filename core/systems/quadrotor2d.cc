@@ -28,11 +28,17 @@ SystemEntry Quadrotor2d::Entry() {
   // prior_power 4: the prior's two blocks (the horizontal and the vertical chain) as block
   // powers, whose level set fills 3.98 % of Omega where the quadratic's fills 0.29 %
   // (docs/training.md, "Block powers"); prior_power = 0 gives the quadratic prior back.
-  e.training_defaults = {{"q1", "0.5"},          {"margin_b", "0.02"},
-                         {"lr", "0.01"},         {"find_shaping_epochs", "300"},
-                         {"grow_lr", "0.001"},   {"k", "0"},
-                         {"batch_size", "4096"}, {"shape_target", "lqr_volume"},
-                         {"prior_weight", "1"},  {"prior_power", "4"}};
+  e.training_defaults = {{"q1", "0.5"},
+                         {"margin_b", "0.02"},
+                         {"lr", "0.01"},
+                         {"find_shaping_epochs", "300"},
+                         {"grow_lr", "0.001"},
+                         {"k", "0"},
+                         {"batch_size", "4096"},
+                         {"shape_target", "lqr_volume"},
+                         {"prior_weight", "1"},
+                         {"prior_power", "12"},
+                         {"prior_power_weight", "100"}};
   e.make = [](const ParameterValues& p) { return std::make_unique<Quadrotor2d>(p); };
   return e;
 }

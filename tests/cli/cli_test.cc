@@ -134,11 +134,11 @@ TEST_F(CliTest, HigherDimensionalSystemsTrainVerifySimulateAndPlot) {
     // linearisation is one block, and it has none. The report and the file say which.
     const std::string powers = cert["training"]["prior_powers"].get<std::string>();
     if (system == "quadrotor2d") {
-      EXPECT_EQ(powers.rfind("p = 4, weight 10 over {x, theta, v_x, w} ", 0), 0u) << powers;
-      EXPECT_NE(r.output.find("  block-power prior: p = 4"), std::string::npos) << r.output;
+      EXPECT_EQ(powers.rfind("p = 12, weight 100 over {x, theta, v_x, w} ", 0), 0u) << powers;
+      EXPECT_NE(r.output.find("  block-power prior: p = 12"), std::string::npos) << r.output;
       std::ifstream model_in(dir + "/model.json");
       const nlohmann::json model = nlohmann::json::parse(model_in);
-      EXPECT_EQ(model["clf"]["prior_powers"]["forms"].size(), 2u);
+      EXPECT_GE(model["clf"]["prior_powers"]["forms"].size(), 2u);  // one or more per block
     } else {
       EXPECT_EQ(powers, "");
       EXPECT_EQ(r.output.find("block-power prior"), std::string::npos) << r.output;

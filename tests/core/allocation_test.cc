@@ -17,7 +17,7 @@
 #include "core/systems/learned_system.h"
 #include "core/systems/system_registry.h"
 #include "tests/test_utilities.h"
-#include "train/loop/switching_points.h"
+#include "core/control/switching_points.h"
 #include "train/losses/clf_loss.h"
 
 namespace {

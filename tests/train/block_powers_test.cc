@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Cholesky>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -58,11 +60,11 @@ TEST(BlockPowersTest, DecoupledBlocksAreTheLinearisationsComponents) {
   EXPECT_EQ(DecoupledBlocks(A), (Blocks{{0, 4}, {1}, {2, 3}}));
 }
 
-// On the pair of double integrators the design's blocks are the two integrators, each form
-// lives on its block and touches its faces, both are blended towards the box, and its
-// level set holds more of Omega than any ellipsoid inside the box can (pi^2 / 32 in four
-// dimensions), which fresh uniform points, not the design's, confirm: no violation below the
-// faces' level and about the design's volume.
+// On the pair of double integrators the design's blocks are the two integrators, each
+// block's forms live on it, both blocks leave their start, and its level set holds more of
+// Omega than any ellipsoid inside the box can (pi^2 / 32 in four dimensions), which fresh
+// uniform points, not the design's, confirm: no violation below the faces' level and about
+// the design's volume.
 TEST(BlockPowersTest, DesignOnTwoDoubleIntegratorsBeatsEveryEllipsoid) {
   const Problem p = DoubleIntegratorPair();
   const ClfBoundedController law = Law(p, 0.5);
@@ -70,29 +72,24 @@ TEST(BlockPowersTest, DesignOnTwoDoubleIntegratorsBeatsEveryEllipsoid) {
   const LqrDesign lqr = DesignLqr(p, Mat::Identity(4, 4), Mat::Identity(2, 2));
   BlockPowersOptions o;
   o.check_points = 200000;
-  o.switching_points = 4000;
+  o.switching_starts = 40000;
   const BlockPowersDesign d = DesignBlockPowers(p, law, base, lqr.P, o);
   ASSERT_EQ(d.blocks.size(), 2u);
-  ASSERT_EQ(d.forms.size(), 2u);
-  EXPECT_GT(std::min(d.blends[0], d.blends[1]), 0.0);   // both blocks leave their LQR shape
-  EXPECT_EQ(d.trials.size(), 2 * 2 * o.blends.size());  // blocks x paths x blends
-  for (size_t k = 0; k < 2; ++k) {
-    const std::vector<int>& block = d.blocks[k];
+  ASSERT_EQ(d.shapes.size(), 2u);
+  ASSERT_FALSE(d.forms.empty());
+  for (const BlockShape& shape : d.shapes) EXPECT_NE(shape.kind, BlockShape::kStart);
+  // The start, then per block every decay (all feasible here) and every horizon.
+  EXPECT_EQ(d.trials.size(), 1 + 2 * (o.decays.size() + o.horizons.size()));
+  for (const Mat& form : d.forms) {
+    const int block = form(0, 0) != 0.0 || form(2, 2) != 0.0 ? 0 : 1;
     for (int i = 0; i < 4; ++i)
-      for (int j = 0; j < 4; ++j) {
-        const bool inside =
-            std::count(block.begin(), block.end(), i) && std::count(block.begin(), block.end(), j);
-        if (!inside) {
-          EXPECT_EQ(d.forms[k](i, j), 0.0);
+      for (int j = 0; j < 4; ++j)
+        if (!std::count(d.blocks[block].begin(), d.blocks[block].end(), i) ||
+            !std::count(d.blocks[block].begin(), d.blocks[block].end(), j)) {
+          EXPECT_EQ(form(i, j), 0.0);
         }
-      }
-    const Mat Q = (Mat(2, 2) << d.forms[k](block[0], block[0]), d.forms[k](block[0], block[1]),
-                   d.forms[k](block[1], block[0]), d.forms[k](block[1], block[1]))
-                      .finished();
-    const Vec inverse_diagonal = Q.inverse().diagonal();
-    EXPECT_NEAR(std::min(1.0 / inverse_diagonal[0], 1.0 / inverse_diagonal[1]), 1.0, 1e-12);
   }
-  EXPECT_LT((d.P - d.forms[0] - d.forms[1]).norm(), 1e-12);
+  EXPECT_EQ(Eigen::LLT<Mat>(d.P).info(), Eigen::Success);
   const double ellipsoid_bound = M_PI * M_PI / 32.0;
   EXPECT_GT(d.volume_fraction, ellipsoid_bound);
   EXPECT_GT(d.volume_fraction, 1.5 * d.start_fraction);
@@ -108,6 +105,34 @@ TEST(BlockPowersTest, DesignOnTwoDoubleIntegratorsBeatsEveryEllipsoid) {
   EXPECT_NEAR(s.roa_volume_sampled / p.domain.Volume(), d.volume_fraction, 0.01);
 }
 
+// The look-ahead rows of a double integrator (z' = v, v' = u): the faces z and v, and
+// z + h v for the position (relative degree 2); of a triple chain x' = y, y' = -2 w, w' = u:
+// x + h y - h^2 w, y - 2 h w and the faces; a state the input never reaches gets its face only.
+TEST(BlockPowersTest, LookAheadRowsFollowTheRelativeDegree) {
+  const Mat A2 = (Mat(2, 2) << 0, 1, 0, 0).finished();
+  const Mat B2 = (Mat(2, 1) << 0, 1).finished();
+  const std::vector<Vec> rows = LookAheadRows(A2, B2, 0.3);
+  ASSERT_EQ(rows.size(), 3u);
+  EXPECT_EQ(rows[0], Vec::Unit(2, 0));
+  EXPECT_NEAR((rows[1] - Vec((Vec(2) << 1, 0.3).finished())).norm(), 0.0, 1e-15);
+  EXPECT_EQ(rows[2], Vec::Unit(2, 1));
+
+  const Mat A3 = (Mat(3, 3) << 0, 1, 0, 0, 0, -2, 0, 0, 0).finished();
+  const Mat B3 = (Mat(3, 2) << 0, 0, 0, 0, 1, 0.5).finished();  // two inputs
+  const double h = 0.4;
+  const std::vector<Vec> chain = LookAheadRows(A3, B3, h);
+  ASSERT_EQ(chain.size(), 5u);
+  EXPECT_NEAR((chain[1] - Vec((Vec(3) << 1, h, -h * h).finished())).norm(), 0.0, 1e-15);
+  EXPECT_NEAR((chain[3] - Vec((Vec(3) << 0, 1, -2 * h).finished())).norm(), 0.0, 1e-15);
+  EXPECT_EQ(chain[4], Vec::Unit(3, 2));
+
+  // With A = 0 the input never reaches the first state: both states get their faces only.
+  const std::vector<Vec> free_rows = LookAheadRows(Mat::Zero(2, 2), B2, 0.5);
+  ASSERT_EQ(free_rows.size(), 2u);
+  EXPECT_EQ(free_rows[0], Vec::Unit(2, 0));
+  EXPECT_EQ(free_rows[1], Vec::Unit(2, 1));
+}
+
 // With s* off Omega's centre (x_1 in [-0.4, 1]) the forms touch the nearer faces: V0 = sum_k
 // (q_k + w q_k^p) is at least 1 + w on every face of Omega, so its level set at 1 + w lies
 // inside Omega, which fresh points confirm.
@@ -119,10 +144,10 @@ TEST(BlockPowersTest, FormsTouchTheNearerFacesWhenSStarIsOffCentre) {
   const SosClf base = NetworkOf(p);
   BlockPowersOptions o;
   o.check_points = 100000;
-  o.switching_points = 2000;
+  o.switching_starts = 20000;
   const BlockPowersDesign d =
       DesignBlockPowers(p, law, base, DesignLqr(p, Mat::Identity(4, 4), Mat::Identity(2, 2)).P, o);
-  ASSERT_EQ(d.forms.size(), 2u);
+  ASSERT_FALSE(d.forms.empty());
   SosClf clf(base.phi(), 0.0, p.s_star, d.P);
   clf.ScaleOutputLayer(0.0);
   clf.SetPriorPowers(PowerTerms(d.forms, o.power, o.weight, p.s_star));
@@ -130,7 +155,9 @@ TEST(BlockPowersTest, FormsTouchTheNearerFacesWhenSStarIsOffCentre) {
   UseSampledCheck(fresh, 200000, 78);
   const GridVerificationSummary s = GridVerifier(fresh).Verify(ClosedLoop(p, clf, law));
   EXPECT_GE(s.min_v_boundary, (1.0 + o.weight) * (1.0 - 1e-9));
-  // The x_1 face at -0.4 is touched: V there comes down to 1 + w (within the search's reach).
+  // The x_1 face at -0.4 is touched: V there comes down to about 1 + w (the other forms of
+  // the block, a look-ahead slab say, add a little; forms scaled to a farther face would
+  // leave V far above it, to a nearer one below it).
   Vec face = Vec::Zero(4);
   face[0] = -0.4;
   double lowest = std::numeric_limits<double>::infinity();
@@ -138,7 +165,7 @@ TEST(BlockPowersTest, FormsTouchTheNearerFacesWhenSStarIsOffCentre) {
     face[2] = v;
     lowest = std::min(lowest, testing::EvaluateV(clf, face));
   }
-  EXPECT_LT(lowest, (1.0 + o.weight) * 1.01);
+  EXPECT_LT(lowest, (1.0 + o.weight) * 1.05);
 }
 
 // One block (the cart-pole's linearisation couples all four states): no powers, the start kept.
@@ -168,16 +195,19 @@ TEST(BlockPowersTest, BadOptionsAreRefused) {
   o.weight = 0.0;
   refused(o, P);
   o = {};
-  o.blends = {0.5, 1.5};
+  o.decays = {0.05, -0.1};
   refused(o, P);
   o = {};
-  o.blends.clear();
+  o.horizons = {0.0};
+  refused(o, P);
+  o = {};
+  o.horizons = {std::numeric_limits<double>::quiet_NaN()};
   refused(o, P);
   o = {};
   o.check_points = 0;
   refused(o, P);
   o = {};
-  o.switching_points = -1;
+  o.switching_starts = -1;
   refused(o, P);
   refused({}, Mat::Identity(3, 3));
   Mat indefinite = P;

@@ -320,6 +320,44 @@ TEST(GridVerifierTest, SampledCheckFindsTheKnownLevelIn4D) {
   }
 }
 
+// A violation on the switching set alone: s' = A s + B u in 3 states and 2 inputs, with s_3'
+// = s_3 out of the inputs' reach and V = |s|^2. Then c = g^T grad V = 2 (s_1, s_2), a = 2 s_3^2,
+// and the CLF law cancels a wherever c != 0 (the bounds, 1e6, leave a tube of radius about 1e-6
+// around the s_3 axis): V' = a > 0 only on that axis, which uniform points never hit. The
+// sampled check passes; with switching-set starts it finds the axis and rho falls to nothing.
+TEST(GridVerifierTest, SwitchingStartsFindAViolationOnlyTheSwitchingSetHolds) {
+  Mat A = Mat::Zero(3, 3), B = Mat::Zero(3, 2);
+  A(2, 2) = 1.0;
+  B(0, 0) = B(1, 1) = 1.0;
+  const Problem p = Problem::Default(std::make_shared<testing::LinearSystem>(A, B, 1.0, 1e6));
+  const QuadraticClf clf(Mat::Identity(3, 3), p.s_star);
+  ClfControllerOptions law;
+  law.q1 = Vec::Constant(2, 0.5);
+  law.q2 = Vec::Constant(2, 1000.0);
+  const ClfBoundedController controller(law, p.input_bounds, p.u_star);
+  const ClosedLoop loop(p, clf, controller);
+  GridVerifierOptions o;
+  UseSampledCheck(o, 200000, 3);
+  EXPECT_EQ(o.switching_starts, 2000);
+  o.switching_starts = 0;
+  const GridVerificationSummary blind = GridVerifier(o).Verify(loop);
+  EXPECT_TRUE(blind.domain_verified) << blind.BriefReport();
+  EXPECT_NEAR(blind.rho, 1.0, 1e-3);
+  EXPECT_EQ(blind.switching_points_checked, 0);
+  o.switching_starts = 2000;
+  const GridVerificationSummary seen = GridVerifier(o).Verify(loop);
+  EXPECT_EQ(seen.switching_starts, 2000);
+  EXPECT_GT(seen.switching_points_checked, 1900);  // one Gauss-Newton step reaches the axis
+  EXPECT_EQ(seen.extra_points_checked, 0);
+  EXPECT_GT(seen.vdot_violations, 1900);
+  EXPECT_LT(seen.rho, 1e-4);
+  ASSERT_GT(seen.counterexamples.cols(), 0);
+  for (long i = 0; i < seen.counterexamples.cols(); ++i)
+    EXPECT_LT(seen.counterexamples.col(i).head(2).norm(), 1e-5);  // on the axis or its tube
+  o.switching_starts = -1;
+  EXPECT_THROW(GridVerifier{o}, InputError);
+}
+
 // Few boundary points miss the boundary minimum, so alone they set rho too high ({V <= rho}
 // would leave Omega); the local search on each face from its smallest sample finds the
 // known minimum min_i 1/(P^-1)_ii, and rho falls just below it.

@@ -11,7 +11,7 @@
 #include "core/math/riccati.h"
 #include "train/loop/counterexamples.h"
 #include "train/loop/initial_controller.h"
-#include "train/loop/switching_points.h"
+#include "core/control/switching_points.h"
 #include "train/losses/block_powers.h"
 #include "train/losses/clf_loss.h"
 #include "train/optim/adam.h"

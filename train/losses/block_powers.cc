@@ -7,9 +7,8 @@
 
 #include "core/base/error.h"
 #include "core/control/closed_loop.h"
-#include "core/math/random_points.h"
 #include "core/math/riccati.h"
-#include "train/loop/switching_points.h"
+#include "train/losses/clf_ellipsoid.h"
 #include "verify/grid/grid_verifier.h"
 
 namespace lyap {
@@ -59,13 +58,51 @@ Mat TouchingForm(const Mat& Q, const std::vector<int>& block, const Vec& d) {
 
 }  // namespace
 
+std::vector<Vec> LookAheadRows(const Mat& A, const Mat& B, double horizon) {
+  const int b = static_cast<int>(A.rows());
+  const double tolerance = 1e-12 * (1.0 + B.norm()) * (1.0 + A.norm());
+  std::vector<Vec> rows;
+  for (int i = 0; i < b; ++i) {
+    Vec row = Vec::Unit(b, i);
+    rows.push_back(row);
+    // e_i^T A^k, and the look-ahead summed until the input appears in its derivative.
+    Vec power = row, look_ahead = row;
+    double factor = 1.0;
+    int k = 0;
+    while ((B.transpose() * power).norm() <= tolerance * power.norm() && k < b) {
+      ++k;
+      power = A.transpose() * power;
+      factor *= horizon / k;
+      look_ahead += factor * power;
+    }
+    // k = b with the input still absent: it never reaches the state (Cayley-Hamilton).
+    if (k >= 1 && (B.transpose() * power).norm() > tolerance * power.norm())
+      rows.push_back(look_ahead);
+  }
+  return rows;
+}
+
+std::string BlockShape::Describe() const {
+  switch (kind) {
+    case kStart:
+      return "start";
+    case kClfEllipsoid:
+      return StrCat("CLF ellipsoid (decay ", parameter, ")");
+    case kLookAheadSlabs:
+      return StrCat(
+          "look-ahead slabs (horizon ", parameter, ") on ",
+          base == kStart ? "the start" : StrCat("the CLF ellipsoid (decay ", base_decay, ")"));
+  }
+  return "";
+}
+
 std::string BlockPowersDesign::Describe(const std::vector<std::string>& names) const {
   if (forms.empty()) return "";
   std::string text;
   for (size_t k = 0; k < blocks.size(); ++k) {
     text += k ? ", {" : "{";
     for (size_t i = 0; i < blocks[k].size(); ++i) text += (i ? ", " : "") + names[blocks[k][i]];
-    text += StrCat("} ", paths[k] == 0 ? "blend " : "correlations blend ", blends[k]);
+    text += "} " + shapes[k].Describe();
   }
   return text;
 }
@@ -83,14 +120,18 @@ BlockPowersDesign DesignBlockPowers(const Problem& problem, const Controller& co
     throw InputError(StrCat("block powers: the power ", options.power, " must be in [2, 16]"));
   if (!(options.weight > 0.0) || !std::isfinite(options.weight))
     throw InputError(StrCat("block powers: the weight ", options.weight, " must be > 0"));
-  if (options.blends.empty() || options.check_points <= 0 || options.switching_points < 0)
-    throw InputError("block powers: needs blends, check_points > 0 and switching_points >= 0");
-  for (double t : options.blends)
-    if (!(t >= 0.0 && t <= 1.0))
-      throw InputError(StrCat("block powers: the blend ", t, " is outside [0, 1]"));
+  if (options.check_points <= 0 || options.switching_starts < 0)
+    throw InputError("block powers: needs check_points > 0 and switching_starts >= 0");
+  for (double decay : options.decays)
+    if (!(decay >= 0.0) || !std::isfinite(decay))
+      throw InputError(StrCat("block powers: the decay ", decay, " must be finite and >= 0"));
+  for (double horizon : options.horizons)
+    if (!(horizon > 0.0) || !std::isfinite(horizon))
+      throw InputError(StrCat("block powers: the horizon ", horizon, " must be finite and > 0"));
 
   BlockPowersDesign design;
-  design.blocks = DecoupledBlocks(Linearize(problem).A);
+  const Linearization linear = Linearize(problem);
+  design.blocks = DecoupledBlocks(linear.A);
   design.P = P_start;
   const int blocks = static_cast<int>(design.blocks.size());
   if (blocks < 2) return design;
@@ -101,86 +142,119 @@ BlockPowersDesign DesignBlockPowers(const Problem& problem, const Controller& co
   network_zero.ScaleOutputLayer(0.0);
   GridVerifierOptions check;
   UseSampledCheck(check, options.check_points, options.seed);
+  check.switching_starts = options.switching_starts;
   check.threads = options.threads;
   const double domain_volume = problem.domain.Volume();
-  Mat starts(n, options.switching_points);
-  for (int j = 0; j < options.switching_points; ++j)
-    UniformPointInBox(problem.domain, options.seed ^ 0x5eedb10cULL, j, starts.col(j).data());
-  SwitchingPointsOptions surface;
-  surface.threads = options.threads;
   auto certified_fraction = [&](const Mat& P, const std::vector<Mat>* forms) {
     SosClf clf(network_zero.phi(), network_zero.k(), problem.s_star, P);
     if (forms)
       clf.SetPriorPowers(PowerTerms(*forms, options.power, options.weight, problem.s_star));
-    const ClosedLoop loop(problem, clf, controller);
-    GridVerifierOptions with_surface = check;
-    if (options.switching_points > 0)
-      with_surface.extra_points = SwitchingSurfacePoints(loop, starts, problem.domain, surface);
-    const GridVerificationSummary s = GridVerifier(with_surface).Verify(loop);
+    const GridVerificationSummary s =
+        GridVerifier(check).Verify(ClosedLoop(problem, clf, controller));
     ++design.checks;
     return s.verified ? std::max(s.roa_volume_sampled, 0.0) / domain_volume : 0.0;
   };
   design.start_fraction = certified_fraction(P_start, nullptr);
 
-  // Two paths from each block's start to the box's diagonal: the matrices blended as they
-  // are, and the start's correlations (its form with unit diagonal in box-normalised
-  // coordinates) shrunk towards none. A thin start (the quadrotor's vertical block) reaches
-  // round shapes only near the end of the first path; a chain whose shape matters (its
-  // horizontal block) loses it at once on the second.
-  std::vector<Mat> start_forms(blocks), correlation_forms(blocks), box_forms(blocks);
+  // A block's shape as matrices: its quadratic part and its power forms (n x n).
+  struct Candidate {
+    BlockShape shape;
+    Mat quadratic;
+    std::vector<Mat> forms;
+  };
+  auto embed = [&](const Mat& Q, const std::vector<int>& block) {
+    Mat out = Mat::Zero(n, n);
+    for (size_t i = 0; i < block.size(); ++i)
+      for (size_t j = 0; j < block.size(); ++j) out(block[i], block[j]) = Q(i, j);
+    return out;
+  };
+  std::vector<Candidate> chosen(blocks);
+  std::vector<Mat> A_block(blocks), B_block(blocks), P_block(blocks);
+  std::vector<Vec> d_block(blocks);
   for (int k = 0; k < blocks; ++k) {
     const std::vector<int>& block = design.blocks[k];
-    start_forms[k] = TouchingForm(P_start, block, d);
-    Mat C = Mat::Zero(n, n);
-    for (int i : block)
-      for (int j : block)
-        C(i, j) = start_forms[k](i, j) / std::sqrt(start_forms[k](i, i) * start_forms[k](j, j)) /
-                  (d[i] * d[j]);
-    correlation_forms[k] = TouchingForm(C, block, d);
-    box_forms[k] = TouchingForm(Mat(d.cwiseInverse().cwiseAbs2().asDiagonal()), block, d);
-  }
-  auto forms_of = [&](const std::vector<double>& t, const std::vector<int>& path) {
-    std::vector<Mat> forms(blocks);
-    for (int k = 0; k < blocks; ++k) {
-      const Mat& from = path[k] == 0 ? start_forms[k] : correlation_forms[k];
-      forms[k] = TouchingForm((1.0 - t[k]) * from + t[k] * box_forms[k], design.blocks[k], d);
-    }
-    return forms;
-  };
-  auto quadratic_part = [&](const std::vector<Mat>& forms) {
-    Mat P = Mat::Zero(n, n);
-    for (const Mat& f : forms) P += f;
-    return P;
-  };
-  std::vector<double> t(blocks, 0.0);
-  std::vector<int> path(blocks, 0);
-  double best = -1.0;
-  for (int k = 0; k < blocks; ++k) {
-    double best_t = t[k];
-    int best_path = path[k];
-    for (int p = 0; p < 2; ++p)
-      for (double candidate : options.blends) {
-        std::vector<double> trial = t;
-        std::vector<int> trial_path = path;
-        trial[k] = candidate;
-        trial_path[k] = p;
-        const std::vector<Mat> forms = forms_of(trial, trial_path);
-        const double fraction = certified_fraction(quadratic_part(forms), &forms);
-        design.trials.push_back({trial, trial_path, fraction});
-        if (fraction > best) {
-          best = fraction;
-          best_t = candidate;
-          best_path = p;
-        }
+    const int b = static_cast<int>(block.size());
+    A_block[k].resize(b, b);
+    B_block[k].resize(b, problem.m());
+    P_block[k].resize(b, b);
+    d_block[k].resize(b);
+    for (int i = 0; i < b; ++i) {
+      d_block[k][i] = d[block[i]];
+      B_block[k].row(i) = linear.B.row(block[i]);
+      for (int j = 0; j < b; ++j) {
+        A_block[k](i, j) = linear.A(block[i], block[j]);
+        P_block[k](i, j) = P_start(block[i], block[j]);
       }
-    t[k] = best_t;
-    path[k] = best_path;
+    }
+    const Mat start = TouchingForm(P_start, block, d);
+    chosen[k] = {BlockShape{}, start, {start}};
+  }
+  auto check_design = [&](const std::vector<Candidate>& design_blocks) {
+    Mat P = Mat::Zero(n, n);
+    std::vector<Mat> forms;
+    std::vector<BlockShape> shapes;
+    for (const Candidate& c : design_blocks) {
+      P += c.quadratic;
+      forms.insert(forms.end(), c.forms.begin(), c.forms.end());
+      shapes.push_back(c.shape);
+    }
+    const double fraction = certified_fraction(P, &forms);
+    design.trials.push_back({shapes, fraction});
+    return fraction;
+  };
+
+  double best = check_design(chosen);
+  for (int k = 0; k < blocks; ++k) {
+    const std::vector<int>& block = design.blocks[k];
+    Candidate best_candidate = chosen[k], best_quadratic = chosen[k];
+    double best_quadratic_fraction = best;
+    auto try_candidate = [&](const Candidate& candidate) {
+      std::vector<Candidate> trial = chosen;
+      trial[k] = candidate;
+      const double fraction = check_design(trial);
+      if (fraction > best) {
+        best = fraction;
+        best_candidate = candidate;
+      }
+      return fraction;
+    };
+    for (double decay : options.decays) {
+      ClfEllipsoidOptions ellipsoid_options;
+      ellipsoid_options.decay = decay;
+      const ClfEllipsoid e =
+          LargestClfEllipsoid(A_block[k], B_block[k], d_block[k], P_block[k], ellipsoid_options);
+      if (!e.feasible) continue;
+      const Mat form = TouchingForm(embed(e.P, block), block, d);
+      const Candidate candidate{{BlockShape::kClfEllipsoid, decay}, form, {form}};
+      if (try_candidate(candidate) > best_quadratic_fraction) {
+        best_quadratic_fraction = design.trials.back().fraction;
+        best_quadratic = candidate;
+      }
+    }
+    // The slabs in box-normalised coordinates, on the block's best quadratic.
+    const Vec inverse_d = d_block[k].cwiseInverse();
+    const Mat A_normalised = inverse_d.asDiagonal() * A_block[k] * d_block[k].asDiagonal();
+    const Mat B_normalised = inverse_d.asDiagonal() * B_block[k];
+    for (double horizon : options.horizons) {
+      Candidate candidate{{BlockShape::kLookAheadSlabs, horizon, best_quadratic.shape.kind,
+                           best_quadratic.shape.parameter},
+                          best_quadratic.quadratic,
+                          {}};
+      for (const Vec& row : LookAheadRows(A_normalised, B_normalised, horizon)) {
+        const Vec c = row.cwiseProduct(inverse_d);
+        candidate.forms.push_back(embed(c * c.transpose(), block));
+      }
+      try_candidate(candidate);
+    }
+    chosen[k] = best_candidate;
   }
   if (!(best > design.start_fraction)) return design;
-  design.blends = t;
-  design.paths = path;
-  design.forms = forms_of(t, path);
-  design.P = quadratic_part(design.forms);
+  design.P = Mat::Zero(n, n);
+  for (const Candidate& c : chosen) {
+    design.P += c.quadratic;
+    design.forms.insert(design.forms.end(), c.forms.begin(), c.forms.end());
+    design.shapes.push_back(c.shape);
+  }
   design.volume_fraction = best;
   return design;
 }

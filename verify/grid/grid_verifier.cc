@@ -13,6 +13,7 @@
 #include "core/base/error.h"
 #include "core/base/memory.h"
 #include "core/base/threads.h"
+#include "core/control/switching_points.h"
 #include "core/math/random_points.h"
 #include "core/math/wilson_interval.h"
 #include "verify/grid/boundary_minimum.h"
@@ -31,6 +32,9 @@ void GridVerifierOptions::Validate() const {
   if (!std::isfinite(overlooked_radius) || overlooked_radius < 0.0)
     throw InputError(
         StrCat("grid verifier: overlooked_radius = ", overlooked_radius, " must be >= 0"));
+  if (switching_starts < 0)
+    throw InputError(
+        StrCat("grid verifier: switching_starts = ", switching_starts, " must be >= 0"));
   if (!std::isfinite(step_dt) || step_dt < 0.0 || !std::isfinite(step_rate) || step_rate < 0.0 ||
       step_rate >= 1.0)
     throw InputError(StrCat("grid verifier: step_dt = ", step_dt,
@@ -66,6 +70,7 @@ void UseSampledCheck(GridVerifierOptions& options, int64_t points, uint64_t seed
   options.random_points = points;
   options.boundary_points = std::max<int64_t>(points / 10, 1);
   options.focus_points = std::max<int64_t>(points / 10, 1);
+  options.switching_starts = points / 100;
   options.random_seed = seed;
 }
 
@@ -392,6 +397,30 @@ GridVerificationSummary GridVerifier::Verify(const ClosedLoop& loop, GridLevelDa
   const auto start = std::chrono::steady_clock::now();
   const Problem& problem = loop.problem();
   const int n = problem.n();
+  if (options_.switching_starts > 0) {
+    // The switching set's points join the extra points, and the check runs on them all.
+    if (options_.switching_starts > options_.max_random_points)
+      throw InputError(StrCat("grid verifier: ", options_.switching_starts,
+                              " switching-set starts exceed the limit of ",
+                              options_.max_random_points));
+    Mat starts(n, options_.switching_starts);
+    for (int64_t j = 0; j < options_.switching_starts; ++j)
+      UniformPointInBox(problem.domain, options_.random_seed ^ 0x5317c41e5ULL, j,
+                        starts.col(j).data());
+    SwitchingPointsOptions projection;
+    projection.threads = options_.threads;
+    const Mat on_set = SwitchingSurfacePoints(loop, starts, problem.domain, projection);
+    GridVerifierOptions with_set = options_;
+    with_set.switching_starts = 0;
+    with_set.extra_points.resize(n, options_.extra_points.cols() + on_set.cols());
+    with_set.extra_points << options_.extra_points, on_set;
+    GridVerificationSummary out = GridVerifier(std::move(with_set)).Verify(loop, kept);
+    out.extra_points_checked = options_.extra_points.cols();
+    out.switching_starts = options_.switching_starts;
+    out.switching_points_checked = on_set.cols();
+    out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return out;
+  }
   const bool sampled = options_.spacing == 0.0;
   if (options_.extra_points.cols() > 0 && options_.extra_points.rows() != n)
     throw InputError(StrCat("grid verifier: extra_points have ", options_.extra_points.rows(),
@@ -603,8 +632,8 @@ std::string GridVerificationSummary::BriefReport() const {
                                           : "ROA VERIFIED on the grid";
   return StrCat(verdict, ": ", points_checked, " grid points + ", random_points_checked,
                 " random + ", boundary_points_checked, " boundary + ", focus_points_checked,
-                " focus points, ", violations, " violations, max V' = ", max_vdot,
-                ", min V = ", min_v, ", rho = ", rho,
+                " focus + ", switching_points_checked, " switching-set points, ", violations,
+                " violations, max V' = ", max_vdot, ", min V = ", min_v, ", rho = ", rho,
                 sampled || spacing.size() != 2 ? ", ROA volume = " : ", ROA area = ", roa_area,
                 " (", 100.0 * roa_fraction, "% of the domain), ", seconds, " s");
 }

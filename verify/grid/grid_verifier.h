@@ -67,6 +67,12 @@ struct GridVerifierOptions {
   // counterexamples when they violate), not counted in the volume: a training loop's known
   // counterexamples, so that a coarse check does not pass while they still violate.
   Mat extra_points;
+  // Uniform starts in Omega (reproducibly, from random_seed) projected by Gauss-Newton onto the
+  // switching set c = g^T grad V = 0 (core/control/switching_points.h); the points reached
+  // are checked like extra_points. There V' = a whatever the input, and a violation there
+  // sits in a set of codimension m that uniform points do not hit (docs/verification.md).
+  // 0: none.
+  int64_t switching_starts = 0;
   // The overlooked ball of NLC, ULC and LSNNC-style certificates: violations at points with
   // |s - s*| < overlooked_radius (Euclidean) are not held against the *_outside_ball claim,
   // which is what those methods certify; the plain verdict (verified, rho, ...) always checks
@@ -102,7 +108,8 @@ struct GridVerifierOptions {
 };
 
 // The sampled check (no grid) on `points` uniform points of Omega, with a tenth as many on its
-// faces and in the focus box, from the stream `seed`: what lyap uses beyond 2 states.
+// faces and in the focus box and a hundredth as many switching-set starts, from the stream
+// `seed`: what lyap uses beyond 2 states.
 void UseSampledCheck(GridVerifierOptions& options, int64_t points, uint64_t seed);
 
 struct GridVerificationSummary {
@@ -115,6 +122,8 @@ struct GridVerificationSummary {
   int64_t boundary_search_evaluations = 0;  // of V by the faces' local searches (sampled)
   int64_t focus_points_checked = 0;         // uniform points in focus_box
   int64_t extra_points_checked = 0;         // GridVerifierOptions::extra_points
+  int64_t switching_starts = 0;             // GridVerifierOptions::switching_starts
+  int64_t switching_points_checked = 0;     // the points they reached on the switching set
   Box focus_box;                            // estimated bounding box of {V <= first-pass rho}
   bool equilibrium_on_grid = false;         // s* was a grid point (and skipped)
 

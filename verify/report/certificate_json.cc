@@ -43,8 +43,10 @@ std::string Statement(const GridVerificationSummary& s) {
               : StrCat("at every point of a regular grid over the domain (spacing ",
                        s.spacing.maxCoeff(), ", ", s.points_checked, " points, s* excluded)"),
       " at ", s.random_points_checked, " uniformly random points of the domain, ",
-      s.boundary_points_checked, " on its faces and ", s.focus_points_checked,
-      " in the estimated bounding box of {V <= rho}. ",
+      s.boundary_points_checked, " on its faces, ", s.focus_points_checked,
+      " in the estimated bounding box of {V <= rho} and ", s.switching_points_checked,
+      " on the switching set g^T grad V = 0 (Gauss-Newton projections of ", s.switching_starts,
+      " uniform starts; there dV/dt = grad V . f whatever the input). ",
       sampled ? "A sampled check is not a proof between its points"
               : "A grid check is not a proof between grid points",
       ": a violation narrower than their spacing, or arbitrarily close to s*, can be missed",
@@ -132,6 +134,8 @@ json CertificateJson(const Model& model, const GridVerificationSummary& s,
   if (s.boundary_search_evaluations > 0)
     c["boundary_search_evaluations"] = s.boundary_search_evaluations;
   c["focus_points_checked"] = s.focus_points_checked;
+  c["switching_starts"] = s.switching_starts;
+  c["switching_points_checked"] = s.switching_points_checked;
   if (s.focus_points_checked > 0)
     c["focus_box"] = {{"lo", ToJson(s.focus_box.lo)}, {"hi", ToJson(s.focus_box.hi)}};
   c["random_seed"] = ctx.verifier_options.random_seed;
@@ -312,8 +316,8 @@ std::string CertificateText(const Model& model, const GridVerificationSummary& s
     out += StrCat("certificate: ROA ",
                   s.verified ? "NOT REFUTED (no violation found; not a proof)" : "NOT VERIFIED",
                   " by the sampled check (", s.random_points_checked, " random + ",
-                  s.boundary_points_checked, " boundary + ", s.focus_points_checked,
-                  " focus points, no grid)\n");
+                  s.boundary_points_checked, " boundary + ", s.focus_points_checked, " focus + ",
+                  s.switching_points_checked, " switching-set points, no grid)\n");
   else
     out += StrCat("certificate: ROA ", s.verified ? "VERIFIED" : "NOT VERIFIED",
                   " by the dense grid (spacing ", s.spacing.maxCoeff(), ", ", s.points_checked,

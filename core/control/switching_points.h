@@ -1,8 +1,9 @@
 #pragma once
-// Training points on the CLF controller's switching surface {c(s) = g^T grad V = 0}: there
-// the input cannot act on V, V' = a, and a > 0 makes a violating slab whose width shrinks with
+// Points on the closed loop's switching set {c(s) = g^T grad V = 0} (codimension m): there the
+// input cannot act on V, V' = a, and a > 0 makes a violating slab whose width shrinks with
 // |c|, thinner than any sample's spacing (docs/training.md, "Growing a certified set"). The
-// risk learns a < 0 there only from points on the surface itself.
+// training's risk learns a < 0 there only from points on the set itself, and the sampled
+// check sees such a violation only there (GridVerifierOptions::switching_starts).
 #include "core/base/types.h"
 #include "core/control/closed_loop.h"
 #include "core/math/box.h"

@@ -1,4 +1,4 @@
-#include "train/loop/switching_points.h"
+#include "core/control/switching_points.h"
 
 #include <omp.h>
 
