@@ -25,8 +25,9 @@ SystemEntry Quadrotor2d::Entry() {
   // V starts from the volume-weighted Riccati quadratic, as on hcw (docs/systems.md). k = 0:
   // the prior keeps V positive definite, and the log term's Hessian 2 k 1 1^T at s* breaks
   // the linearisation's CLF condition here (on {g^T grad V = 0} near s*, V' > 0 with k = 0.1).
-  // prior_power 4: the prior's two blocks (the horizontal and the vertical chain) as block
-  // powers, whose level set fills 3.98 % of Omega where the quadratic's fills 0.29 %
+  // prior_power 12, weight 100: the prior's two blocks (the horizontal and the vertical chain)
+  // as block powers, the horizontal block its largest CLF ellipsoid and the vertical one
+  // look-ahead slabs, whose level set fills 8.8 % of Omega where the quadratic's fills 0.29 %
   // (docs/training.md, "Block powers"); prior_power = 0 gives the quadratic prior back.
   e.training_defaults = {{"q1", "0.5"},
                          {"margin_b", "0.02"},

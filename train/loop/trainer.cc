@@ -46,6 +46,10 @@ Model Trainer::InitialModel(const Problem& problem, Mat* shape_factor,
       design.weight = options_.sos.prior_power_weight;
       design.threads = options_.threads;
       design.seed = options_.seed;
+      // A tenth of the final check's points, and as many switching-set starts (10^6 each at
+      // the default verify_points).
+      design.check_points = std::max<int64_t>(options_.verify_points / 10, 1000);
+      design.switching_starts = design.check_points;
       powers = DesignBlockPowers(problem, *controller, clf, prior, design);
       if (block_powers) *block_powers = powers;
       // The shaping target follows the prior (ClfLossOptions::shape_powers_scale):

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/base/error.h"
+#include "core/math/lower_factor.h"
 
 namespace lyap {
 
@@ -23,13 +24,6 @@ struct Search {
   int b;
 };
 
-Mat FromFactor(const double* x, int b) {
-  Mat L = Mat::Zero(b, b);
-  for (int i = 0, k = 0; i < b; ++i)
-    for (int j = 0; j <= i; ++j) L(i, j) = x[k++];
-  return L * L.transpose();
-}
-
 double LargestConditionEigenvalue(const Search& s, const Mat& X) {
   if (s.N.cols() == 0) return -std::numeric_limits<double>::infinity();
   const Mat M = s.N.transpose() * (s.A * X + X * s.A.transpose() + 2.0 * s.decay * X) * s.N;
@@ -39,14 +33,17 @@ double LargestConditionEigenvalue(const Search& s, const Mat& X) {
 double LogDeterminant(unsigned, const double* x, double*, void* data) {
   const Search& s = *static_cast<const Search*>(data);
   double log_det = 0.0;
-  for (int i = 0, k = 0; i < s.b; ++i, k += i + 1) log_det += std::log(x[k] * x[k] + 1e-300);
+  for (int i = 0; i < s.b; ++i) {
+    const double diagonal = x[LowerFactorDiagonalIndex(i)];
+    log_det += std::log(diagonal * diagonal + 1e-300);
+  }
   return log_det;
 }
 
 // c_i = X_ii - 1 <= 0 (inside the cube) and the condition's largest eigenvalue <= 0.
 void Constraints(unsigned count, double* c, unsigned, const double* x, double*, void* data) {
   const Search& s = *static_cast<const Search*>(data);
-  const Mat X = FromFactor(x, s.b);
+  const Mat X = FromLowerFactor(x, s.b);
   for (int i = 0; i < s.b; ++i) c[i] = X(i, i) - 1.0;
   // With a margin (X's diagonal is at most 1), so that COBYLA's end, which meets its
   // constraints only to a tolerance, still meets the inequality itself.
@@ -81,9 +78,7 @@ ClfEllipsoid LargestClfEllipsoid(const Mat& A, const Mat& B, const Vec& d, const
   // The start's factor, scaled so that its largest X_ii is 1.
   const double scale = std::sqrt(X_start_raw.diagonal().maxCoeff());
   const Mat L0 = Mat(start.matrixL()) / scale;
-  std::vector<double> x;
-  for (int i = 0; i < b; ++i)
-    for (int j = 0; j <= i; ++j) x.push_back(L0(i, j));
+  std::vector<double> x = LowerFactorParameters(L0);
   const unsigned dim = static_cast<unsigned>(x.size());
   const unsigned constraints = static_cast<unsigned>(b + (s.N.cols() > 0 ? 1 : 0));
   nlopt_opt opt = nlopt_create(NLOPT_LN_COBYLA, dim);
@@ -97,7 +92,7 @@ ClfEllipsoid LargestClfEllipsoid(const Mat& A, const Mat& B, const Vec& d, const
   nlopt_destroy(opt);
 
   ClfEllipsoid out;
-  Mat X = FromFactor(x.data(), b);
+  Mat X = FromLowerFactor(x.data(), b);
   // Into the cube exactly (COBYLA's constraints hold to its tolerance); the condition is
   // homogeneous in X, so the scaling keeps it.
   X /= X.diagonal().maxCoeff();

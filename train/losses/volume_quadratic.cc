@@ -13,6 +13,7 @@
 #include "core/base/threads.h"
 #include "core/clf/quadratic_clf.h"
 #include "core/control/closed_loop.h"
+#include "core/math/lower_factor.h"
 #include "core/math/random_points.h"
 #include "core/math/riccati.h"
 
@@ -154,18 +155,11 @@ struct Search {
   }
 };
 
-Mat FactorToMatrix(const double* x, int n) {
-  Mat L = Mat::Zero(n, n);
-  for (int i = 0, k = 0; i < n; ++i)
-    for (int j = 0; j <= i; ++j) L(i, j) = x[k++];
-  return L * L.transpose();
-}
-
 double LogShare(unsigned /*dim*/, const double* x, double* /*gradient*/, void* data) {
   Search& search = *static_cast<Search*>(data);
   ++search.evaluations;
   const int n = search.problem.n();
-  const Mat P = FactorToMatrix(x, n);
+  const Mat P = FromLowerFactor(x, n);
   // A singular or non-finite factor is no candidate (its "ellipsoid" is unbounded).
   if (!P.allFinite() || !(Eigen::LLT<Mat>(P).info() == Eigen::Success) || !(P.determinant() > 0.0))
     return -std::numeric_limits<double>::max();
@@ -297,9 +291,7 @@ VolumeQuadratic DesignQuadraticForCertifiedVolume(const Problem& problem,
 
   VolumeQuadratic out;
   const Mat L0 = Eigen::LLT<Mat>(start_clf.P()).matrixL();
-  std::vector<double> x;
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j <= i; ++j) x.push_back(L0(i, j));
+  std::vector<double> x = LowerFactorParameters(L0);
   const unsigned dim = static_cast<unsigned>(x.size());
   const Mat ball = UnitBallPoints(n, options.switching_points);
   Search search{problem, controller, sample.S, sample.F, sample.G, ball, options};
@@ -317,7 +309,7 @@ VolumeQuadratic DesignQuadraticForCertifiedVolume(const Problem& problem,
       nlopt_set_maxeval(opt, options.evaluations_per_round);
       // Steps relative to the factor's scale: the share does not change with P's.
       double scale = 0.0;
-      for (int i = 0; i < n; ++i) scale = std::max(scale, std::abs(x[i * (i + 1) / 2 + i]));
+      for (int i = 0; i < n; ++i) scale = std::max(scale, std::abs(x[LowerFactorDiagonalIndex(i)]));
       std::vector<double> step(dim);
       for (unsigned k = 0; k < dim; ++k) step[k] = 0.05 * std::max(std::abs(x[k]), 0.01 * scale);
       nlopt_set_initial_step(opt, step.data());
@@ -343,7 +335,7 @@ VolumeQuadratic DesignQuadraticForCertifiedVolume(const Problem& problem,
   search.margin_scale = 1.0;
   for (int check = 0;; ++check) {
     search_from(x);
-    out.P = FactorToMatrix(x.data(), n);
+    out.P = FromLowerFactor(x.data(), n);
     out.P = 0.5 * (out.P + out.P.transpose());
     const SampledDecreaseLevel level =
         SampledCertifiedLevel(problem, controller, out.P, sample.S, sample.F, sample.G, ball,
