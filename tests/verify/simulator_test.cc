@@ -99,6 +99,31 @@ TEST(SimulatorTest, TimeLimitAndBadStarts) {
   EXPECT_THROW(Simulator{o}, InputError);
 }
 
+// A solver failure is integrated again with tolerances 100 times tighter (once by default):
+// too few steps per output interval fail at both, and the trajectory says it was retried and
+// counts both integrations' steps; without retries it is not; a good trajectory is never.
+TEST(SimulatorTest, SolverFailuresAreRetriedWithTighterTolerances) {
+  const Model model = LinearLqrModel();
+  const ClosedLoop loop = model.closed_loop();
+  SimulatorOptions o;
+  o.max_steps = 5;
+  const Trajectory retried = Simulator(o).Simulate(loop, Vec2(0.6, -0.4));
+  EXPECT_EQ(retried.outcome, TrajectoryOutcome::kSolverFailure);
+  EXPECT_EQ(retried.retries, 1);
+  o.solver_failure_retries = 0;
+  const Trajectory once = Simulator(o).Simulate(loop, Vec2(0.6, -0.4));
+  EXPECT_EQ(once.outcome, TrajectoryOutcome::kSolverFailure);
+  EXPECT_EQ(once.retries, 0);
+  EXPECT_GT(retried.steps, once.steps);
+  const Trajectory good = Simulator().Simulate(loop, Vec2(0.6, -0.4));
+  EXPECT_TRUE(good.converged());
+  EXPECT_EQ(good.retries, 0);
+  for (int bad : {-1, 6}) {
+    o.solver_failure_retries = bad;
+    EXPECT_THROW(Simulator{o}, InputError) << bad;
+  }
+}
+
 // keep_samples = false keeps a trajectory's ends only, and changes nothing else.
 TEST(SimulatorTest, KeepingOnlyTheEndsChangesNoVerdict) {
   const Model model = LinearLqrModel();

@@ -144,6 +144,7 @@ nlohmann::json SimulationJson(const std::vector<Trajectory>& trajectories, const
                     {"max_abs_u", JsonNumber(t.max_abs_u)},
                     {"steps", t.steps},
                     {"rhs_evaluations", t.rhs_evaluations},
+                    {"tighter_tolerance_retries", t.retries},
                     {"samples", t.sample_count},
                     {"message", t.message}});
   }
@@ -152,6 +153,7 @@ nlohmann::json SimulationJson(const std::vector<Trajectory>& trajectories, const
   out["integrator"] = "SUNDIALS CVODE, BDF, Newton with a dense solver and the exact (AD) Jacobian";
   out["options"] = {{"relative_tolerance", o.relative_tolerance},
                     {"absolute_tolerance", o.absolute_tolerance},
+                    {"solver_failure_retries", o.solver_failure_retries},
                     {"time_limit", o.time_limit},
                     {"convergence_radius", o.convergence_radius},
                     {"output_interval", o.output_interval},

@@ -42,6 +42,9 @@ void SimulatorOptions::Validate() const {
                "integration error"));
   if (max_steps < 1)
     throw InputError(StrCat("simulator: max_steps = ", max_steps, " must be >= 1"));
+  if (solver_failure_retries < 0 || solver_failure_retries > 5)
+    throw InputError(StrCat("simulator: solver_failure_retries = ", solver_failure_retries,
+                            " must be in [0, 5]"));
   ValidateThreads(threads, "simulator");
 }
 
@@ -338,6 +341,27 @@ Trajectory Simulator::Simulate(const ClosedLoop& loop, const Vec& s0) const {
 
 Trajectory Simulator::Simulate(const ClosedLoop& loop, const Vec& s0,
                                std::chrono::steady_clock::time_point deadline) const {
+  Trajectory traj = Integrate(loop, s0, deadline, options_);
+  // CVODE's error control can fail in a layer far steeper than the state's scale (the
+  // damping's tanh across one component of c, on a stiff V); tighter tolerances resolve it.
+  SimulatorOptions tighter = options_;
+  for (int retry = 0;
+       retry < options_.solver_failure_retries && traj.outcome == TrajectoryOutcome::kSolverFailure;
+       ++retry) {
+    tighter.relative_tolerance = std::max(tighter.relative_tolerance / 100.0, 1e-14);
+    tighter.absolute_tolerance /= 100.0;
+    const int64_t steps = traj.steps, evaluations = traj.rhs_evaluations;
+    traj = Integrate(loop, s0, deadline, tighter);
+    traj.steps += steps;
+    traj.rhs_evaluations += evaluations;
+    traj.retries = retry + 1;
+  }
+  return traj;
+}
+
+Trajectory Simulator::Integrate(const ClosedLoop& loop, const Vec& s0,
+                                std::chrono::steady_clock::time_point deadline,
+                                const SimulatorOptions& options) const {
   const Problem& p = loop.problem();
   const int n = p.n(), m = p.m();
   if (s0.size() != n)
@@ -351,10 +375,10 @@ Trajectory Simulator::Simulate(const ClosedLoop& loop, const Vec& s0,
   Callbacks cb;
   cb.loop = &loop;
   cb.ws = loop.CreateWorkspace(1);
-  cb.radius_squared = options_.convergence_radius * options_.convergence_radius;
+  cb.radius_squared = options.convergence_radius * options.convergence_radius;
   const bool surface = loop.controller().HasSwitchingSurface() && m == 1;
   if (loop.controller().HasSwitchingSet() && m >= 2)
-    cb.set_radius_squared = options_.switching_set_radius * options_.switching_set_radius;
+    cb.set_radius_squared = options.switching_set_radius * options.switching_set_radius;
   if (surface) {
     StateBuffer s_dot(n);
     InputBuffer u(1);
@@ -374,10 +398,10 @@ Trajectory Simulator::Simulate(const ClosedLoop& loop, const Vec& s0,
     else {
       const double rise = sample.V - traj.samples.back().V;
       traj.max_v_increase = std::max(traj.max_v_increase, rise);
-      if (rise > options_.v_increase_tolerance * std::max(V0, 1e-12)) traj.v_decreasing = false;
+      if (rise > options.v_increase_tolerance * std::max(V0, 1e-12)) traj.v_decreasing = false;
     }
     traj.max_abs_u = std::max(traj.max_abs_u, sample.u.cwiseAbs().maxCoeff());
-    if (!options_.keep_samples && traj.samples.size() == 2)
+    if (!options.keep_samples && traj.samples.size() == 2)
       traj.samples.back() = sample;
     else
       traj.samples.push_back(sample);
@@ -392,11 +416,11 @@ Trajectory Simulator::Simulate(const ClosedLoop& loop, const Vec& s0,
   };
 
   record(0.0, s0.data());
-  if ((s0 - p.s_star).norm() < options_.convergence_radius)
+  if ((s0 - p.s_star).norm() < options.convergence_radius)
     return finish(0.0, TrajectoryOutcome::kConverged);
 
   CvodeSession cv;
-  OpenCvode(cv, cb, s0, options_);
+  OpenCvode(cv, cb, s0, options);
   Eigen::Map<Vec> y(N_VGetArrayPointer(cv.y), n);
   ConfigureMode(cv.memory, cb, n, m);
 
@@ -417,9 +441,9 @@ Trajectory Simulator::Simulate(const ClosedLoop& loop, const Vec& s0,
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   };
   while (true) {
-    if (wall_seconds() > options_.max_wall_seconds) {
+    if (wall_seconds() > options.max_wall_seconds) {
       outcome = TrajectoryOutcome::kWallClockLimit;
-      traj.message = StrCat("stopped after ", options_.max_wall_seconds, " s of computing");
+      traj.message = StrCat("stopped after ", options.max_wall_seconds, " s of computing");
       break;
     }
     if (std::chrono::steady_clock::now() >= deadline) {
@@ -427,7 +451,7 @@ Trajectory Simulator::Simulate(const ClosedLoop& loop, const Vec& s0,
       traj.message = "stopped at the run's time limit";
       break;
     }
-    const double t_out = std::min(next_output * options_.output_interval, options_.time_limit);
+    const double t_out = std::min(next_output * options.output_interval, options.time_limit);
     const int flag = CVode(cv.memory, t_out, cv.y, &t, CV_NORMAL);
     if (flag < 0) {
       outcome = TrajectoryOutcome::kSolverFailure;
@@ -437,7 +461,7 @@ Trajectory Simulator::Simulate(const ClosedLoop& loop, const Vec& s0,
     if (flag != CV_ROOT_RETURN) {
       record(t, y.data());
       ++next_output;
-      if (t >= options_.time_limit) break;
+      if (t >= options.time_limit) break;
       continue;
     }
     Demand(CVodeGetRootInfo(cv.memory, found.data()), "CVodeGetRootInfo");
@@ -465,10 +489,10 @@ Trajectory Simulator::Simulate(const ClosedLoop& loop, const Vec& s0,
     }
     // The switching surface or set: reached or left. Restart the multistep history in the
     // next mode.
-    if (++traj.mode_switches > options_.max_mode_switches) {
+    if (++traj.mode_switches > options.max_mode_switches) {
       record(t, y.data());
       outcome = TrajectoryOutcome::kSolverFailure;
-      traj.message = StrCat("more than ", options_.max_mode_switches,
+      traj.message = StrCat("more than ", options.max_mode_switches,
                             " switches at the surface c = 0 (chattering)");
       break;
     }

@@ -50,6 +50,11 @@ struct SimulatorOptions {
   bool keep_samples = true;
   // CVODE internal steps allowed per output interval before "solver_failure".
   int64_t max_steps = 200000;
+  // A trajectory that ends in "solver_failure" is integrated again from its start with both
+  // tolerances 100 times tighter (the relative one at least 1e-14), up to this many times:
+  // on the quadrotor's block-power model CVODE failed on 4 of 300 starts at 1e-8 / 1e-10
+  // and on none of them at 1e-10 / 1e-12 (docs/simulation.md). 0: no retry.
+  int solver_failure_retries = 1;
   // Several inputs: the CLF law's limit at c = g^T grad V = 0 depends on the direction of c
   // (Controller::HasSwitchingSet), so once |c| falls to this radius under the law the
   // simulator tests whether the trajectory slides on c = 0 and, if so, follows it there with
@@ -116,6 +121,7 @@ struct Trajectory {
   int64_t mode_switches = 0;    // arrivals at and departures from the switching surface
   int64_t sliding_entries = 0;  // of which entries into sliding along it
   std::string message;          // CVODE's error for a solver failure
+  int retries = 0;              // integrations again after a solver failure (the last one kept)
 };
 
 // How a batch of trajectories is run: a wall-clock deadline for all of them (trajectories
@@ -146,6 +152,10 @@ class Simulator {
  private:
   Trajectory Simulate(const ClosedLoop& loop, const Vec& s0,
                       std::chrono::steady_clock::time_point deadline) const;
+  // One integration with `options` (options_ or tighter tolerances).
+  Trajectory Integrate(const ClosedLoop& loop, const Vec& s0,
+                       std::chrono::steady_clock::time_point deadline,
+                       const SimulatorOptions& options) const;
 
   SimulatorOptions options_;
 };
