@@ -34,6 +34,24 @@ SosClf NetworkOf(const Problem& p) {
   return SosClf::Random(o, p.s_star, 3);
 }
 
+// The design's prior without the network (its output layer zeroed; the network's k is 0).
+SosClf PriorAlone(const SosClf& base, const Problem& p, const BlockPowersDesign& d,
+                  const BlockPowersOptions& o) {
+  SosClf network_zero = base;
+  network_zero.ScaleOutputLayer(0.0);
+  return WithBlockPowerPrior(network_zero, p.s_star, d.P, d.forms, o.power, o.weight);
+}
+
+// The sampled check of that prior on fresh points, not the design's.
+GridVerificationSummary FreshCheckOfThePriorAlone(const Problem& p, const Controller& law,
+                                                  const SosClf& base, const BlockPowersDesign& d,
+                                                  const BlockPowersOptions& o, int64_t points,
+                                                  uint64_t seed) {
+  GridVerifierOptions fresh;
+  UseSampledCheck(fresh, points, seed);
+  return GridVerifier(fresh).Verify(ClosedLoop(p, PriorAlone(base, p, d, o), law));
+}
+
 // Two double integrators with |u_i| <= 1 (two inputs) on [-1, 1]^4, s = (x_1, x_2, v_1, v_2).
 Problem DoubleIntegratorPair() {
   Mat A = Mat::Zero(4, 4), B = Mat::Zero(4, 2);
@@ -94,12 +112,7 @@ TEST(BlockPowersTest, DesignOnTwoDoubleIntegratorsBeatsEveryEllipsoid) {
   EXPECT_GT(d.volume_fraction, ellipsoid_bound);
   EXPECT_GT(d.volume_fraction, 1.5 * d.start_fraction);
 
-  SosClf clf(base.phi(), 0.0, p.s_star, d.P);
-  clf.ScaleOutputLayer(0.0);
-  clf.SetPriorPowers(PowerTerms(d.forms, o.power, o.weight, p.s_star));
-  GridVerifierOptions fresh;
-  UseSampledCheck(fresh, 400000, 77);
-  const GridVerificationSummary s = GridVerifier(fresh).Verify(ClosedLoop(p, clf, law));
+  const GridVerificationSummary s = FreshCheckOfThePriorAlone(p, law, base, d, o, 400000, 77);
   EXPECT_TRUE(s.verified);
   EXPECT_NEAR(s.rho_outside_ball, s.min_v_boundary, 1e-5 * s.min_v_boundary);
   EXPECT_NEAR(s.roa_volume_sampled / p.domain.Volume(), d.volume_fraction, 0.01);
@@ -148,12 +161,8 @@ TEST(BlockPowersTest, FormsTouchTheNearerFacesWhenSStarIsOffCentre) {
   const BlockPowersDesign d =
       DesignBlockPowers(p, law, base, DesignLqr(p, Mat::Identity(4, 4), Mat::Identity(2, 2)).P, o);
   ASSERT_FALSE(d.forms.empty());
-  SosClf clf(base.phi(), 0.0, p.s_star, d.P);
-  clf.ScaleOutputLayer(0.0);
-  clf.SetPriorPowers(PowerTerms(d.forms, o.power, o.weight, p.s_star));
-  GridVerifierOptions fresh;
-  UseSampledCheck(fresh, 200000, 78);
-  const GridVerificationSummary s = GridVerifier(fresh).Verify(ClosedLoop(p, clf, law));
+  const SosClf clf = PriorAlone(base, p, d, o);
+  const GridVerificationSummary s = FreshCheckOfThePriorAlone(p, law, base, d, o, 200000, 78);
   EXPECT_GE(s.min_v_boundary, (1.0 + o.weight) * (1.0 - 1e-9));
   // The x_1 face at -0.4 is touched: V there comes down to about 1 + w (the other forms of
   // the block, a look-ahead slab say, add a little; forms scaled to a farther face would

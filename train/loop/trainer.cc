@@ -8,10 +8,10 @@
 #include <random>
 
 #include "core/base/error.h"
+#include "core/control/switching_points.h"
 #include "core/math/riccati.h"
 #include "train/loop/counterexamples.h"
 #include "train/loop/initial_controller.h"
-#include "core/control/switching_points.h"
 #include "train/losses/block_powers.h"
 #include "train/losses/clf_loss.h"
 #include "train/optim/adam.h"
@@ -58,10 +58,9 @@ Model Trainer::InitialModel(const Problem& problem, Mat* shape_factor,
         *shape_factor = std::sqrt(options_.sos.loss.eta2 / options_.sos.prior_weight) *
                         Mat(Eigen::LLT<Mat>(powers.P).matrixL()).transpose();
     }
-    clf = SosClf(clf.phi(), clf.k(), problem.s_star, powers.forms.empty() ? prior : powers.P);
-    if (!powers.forms.empty())
-      clf.SetPriorPowers(PowerTerms(powers.forms, options_.sos.prior_power,
-                                    options_.sos.prior_power_weight, problem.s_star));
+    clf = WithBlockPowerPrior(clf, problem.s_star, powers.forms.empty() ? prior : powers.P,
+                              powers.forms, options_.sos.prior_power,
+                              options_.sos.prior_power_weight);
     clf.ScaleOutputLayer(options_.sos.prior_network_scale);
     if (options_.sos.train_prior) clf.MakePriorTrainable();
   } else if (options_.sos.train_prior) {

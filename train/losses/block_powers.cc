@@ -58,6 +58,13 @@ Mat TouchingForm(const Mat& Q, const std::vector<int>& block, const Vec& d) {
 
 }  // namespace
 
+SosClf WithBlockPowerPrior(const SosClf& base, const Vec& s_star, const Mat& P,
+                           const std::vector<Mat>& forms, int power, double weight) {
+  SosClf clf(base.phi(), base.k(), s_star, P);
+  if (!forms.empty()) clf.SetPriorPowers(PowerTerms(forms, power, weight, s_star));
+  return clf;
+}
+
 std::vector<Vec> LookAheadRows(const Mat& A, const Mat& B, double horizon) {
   const int b = static_cast<int>(A.rows());
   const double tolerance = 1e-12 * (1.0 + B.norm()) * (1.0 + A.norm());
@@ -145,16 +152,15 @@ BlockPowersDesign DesignBlockPowers(const Problem& problem, const Controller& co
   check.switching_starts = options.switching_starts;
   check.threads = options.threads;
   const double domain_volume = problem.domain.Volume();
-  auto certified_fraction = [&](const Mat& P, const std::vector<Mat>* forms) {
-    SosClf clf(network_zero.phi(), network_zero.k(), problem.s_star, P);
-    if (forms)
-      clf.SetPriorPowers(PowerTerms(*forms, options.power, options.weight, problem.s_star));
+  auto certified_fraction = [&](const Mat& P, const std::vector<Mat>& forms) {
+    const SosClf clf =
+        WithBlockPowerPrior(network_zero, problem.s_star, P, forms, options.power, options.weight);
     const GridVerificationSummary s =
         GridVerifier(check).Verify(ClosedLoop(problem, clf, controller));
     ++design.checks;
     return s.verified ? std::max(s.roa_volume_sampled, 0.0) / domain_volume : 0.0;
   };
-  design.start_fraction = certified_fraction(P_start, nullptr);
+  design.start_fraction = certified_fraction(P_start, {});
 
   // A block's shape as matrices: its quadratic part and its power forms (n x n).
   struct Candidate {
@@ -198,7 +204,7 @@ BlockPowersDesign DesignBlockPowers(const Problem& problem, const Controller& co
       forms.insert(forms.end(), c.forms.begin(), c.forms.end());
       shapes.push_back(c.shape);
     }
-    const double fraction = certified_fraction(P, &forms);
+    const double fraction = certified_fraction(P, forms);
     design.trials.push_back({shapes, fraction});
     return fraction;
   };

@@ -84,6 +84,12 @@ struct BlockPowersDesign {
 // never reaches (r > b) gets its face row only.
 std::vector<Vec> LookAheadRows(const Mat& A, const Mat& B, double horizon);
 
+// `base`'s network and k with the prior P about s* and, when `forms` is non-empty, the powers
+// weight sum_k (ds^T P_k ds)^power: the SOS CLF of a design (the trainer's first model, the
+// design's own checks).
+SosClf WithBlockPowerPrior(const SosClf& base, const Vec& s_star, const Mat& P,
+                           const std::vector<Mat>& forms, int power, double weight);
+
 // `base` gives the network (its output layer is zeroed: the prior alone is checked) and k.
 // Throws InputError unless P_start is n x n symmetric positive definite, power in [2, 16],
 // weight > 0 and finite, decays >= 0 and horizons > 0 (finite), check_points > 0,
