@@ -14,6 +14,21 @@ double RiccatiResidual(const Mat& A, const Mat& B, const Mat& Q, const Mat& R, c
   return (A.transpose() * P + P * A - P * S * P + Q).norm();
 }
 
+Mat SolveContinuousLyapunov(const Mat& A, const Mat& Q) {
+  const long n = A.rows();
+  if (A.cols() != n || Q.rows() != n || Q.cols() != n)
+    throw InputError("Lyapunov: A and Q have inconsistent sizes");
+  // vec(A^T P + P A) = (I kron A^T + A^T kron I) vec(P); n is small.
+  Mat L = Mat::Zero(n * n, n * n);
+  for (long i = 0; i < n; ++i) {
+    L.block(i * n, i * n, n, n) += A.transpose();
+    for (long j = 0; j < n; ++j) L.block(i * n, j * n, n, n).diagonal().array() += A(j, i);
+  }
+  const Vec p = L.fullPivLu().solve(-Q.reshaped());
+  Mat P = p.reshaped(n, n);
+  return 0.5 * (P + P.transpose());
+}
+
 Mat SolveContinuousRiccati(const Mat& A, const Mat& B, const Mat& Q, const Mat& R) {
   const long n = A.rows(), m = B.cols();
   if (A.cols() != n || B.rows() != n || Q.rows() != n || Q.cols() != n || R.rows() != m ||
@@ -45,22 +60,11 @@ Mat SolveContinuousRiccati(const Mat& A, const Mat& B, const Mat& Q, const Mat& 
   rhs << -(Z.topLeftCorner(n, n) + I), -Z.bottomLeftCorner(n, n);
   Mat P = M.colPivHouseholderQr().solve(rhs);
   P = 0.5 * (P + P.transpose());
-  // Newton-Kleinman polish: solve the Lyapunov equation of the closed loop, by Kronecker
-  // products (n is small).
+  // Newton-Kleinman polish: the Lyapunov equation of the closed loop.
   for (int it = 0; it < 5; ++it) {
     const Mat K = R_llt.solve(B.transpose() * P);
     const Mat Acl = A - B * K;
-    const Mat Qk = Q + K.transpose() * R * K;
-    Mat L = Mat::Zero(n * n, n * n);
-    for (long i = 0; i < n; ++i)
-      for (long j = 0; j < n; ++j) {
-        // vec(Acl^T P + P Acl) = (I kron Acl^T + Acl^T kron I) vec(P)
-        L.block(j * n, j * n, n, n) += Acl.transpose();
-        L.block(i * n, j * n, n, n).diagonal().array() += Acl(j, i);
-      }
-    const Vec p = L.fullPivLu().solve(-Qk.reshaped());
-    Mat P_next = p.reshaped(n, n);
-    P_next = 0.5 * (P_next + P_next.transpose());
+    Mat P_next = SolveContinuousLyapunov(Acl, Q + K.transpose() * R * K);
     if (!P_next.allFinite()) break;
     const bool better = RiccatiResidual(A, B, Q, R, P_next) < RiccatiResidual(A, B, Q, R, P);
     if (!better) break;

@@ -10,6 +10,9 @@ namespace lyap {
 // Kleinman refinement. Throws InputError if (A, B) is not stabilisable enough for the
 // iteration to converge, or the dimensions disagree, or R is not positive definite.
 Mat SolveContinuousRiccati(const Mat& A, const Mat& B, const Mat& Q, const Mat& R);
+// The solution P of A^T P + P A + Q = 0 (Kronecker products: for small n), symmetrised; P is
+// positive definite when A is Hurwitz and Q is. Throws InputError on inconsistent sizes.
+Mat SolveContinuousLyapunov(const Mat& A, const Mat& Q);
 // || A^T P + P A - P B R^-1 B^T P + Q ||_F.
 double RiccatiResidual(const Mat& A, const Mat& B, const Mat& Q, const Mat& R, const Mat& P);
 

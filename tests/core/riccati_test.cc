@@ -1,5 +1,10 @@
 #include <gtest/gtest.h>
 
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <random>
+
+#include "core/base/error.h"
 #include "core/math/riccati.h"
 #include "core/systems/system_registry.h"
 #include "tests/test_utilities.h"
@@ -23,6 +28,26 @@ TEST(RiccatiTest, ResidualIsSmallOnRandomSystems) {
       EXPECT_LT(Acl.eigenvalues().real().maxCoeff(), 0.0);
     }
   }
+}
+
+// A^T P + P A + Q = 0 on random Hurwitz A (A - (max Re lambda + 1) I), and the known answer
+// of a scalar: P = q / (-2 a).
+TEST(RiccatiTest, LyapunovSolutionMeetsItsEquation) {
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> N(0.0, 1.0);
+  for (int n : {1, 3, 6}) {
+    Mat A(n, n), G(n, n);
+    for (auto* M : {&A, &G})
+      for (long i = 0; i < M->size(); ++i) M->data()[i] = N(rng);
+    A -= (A.eigenvalues().real().maxCoeff() + 1.0) * Mat::Identity(n, n);
+    const Mat Q = G * G.transpose() + Mat::Identity(n, n);
+    const Mat P = SolveContinuousLyapunov(A, Q);
+    EXPECT_LT((A.transpose() * P + P * A + Q).norm(), 1e-10 * (1.0 + P.norm()));
+    EXPECT_EQ(Eigen::LLT<Mat>(P).info(), Eigen::Success);
+  }
+  const Mat scalar = SolveContinuousLyapunov(Mat::Constant(1, 1, -2.0), Mat::Constant(1, 1, 3.0));
+  EXPECT_NEAR(scalar(0, 0), 0.75, 1e-15);
+  EXPECT_THROW(SolveContinuousLyapunov(Mat::Zero(2, 3), Mat::Identity(2, 2)), InputError);
 }
 
 TEST(RiccatiTest, DoubleIntegratorKnownSolution) {

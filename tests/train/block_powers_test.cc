@@ -53,10 +53,10 @@ GridVerificationSummary FreshCheckOfThePriorAlone(const Problem& p, const Contro
 }
 
 // Two double integrators with |u_i| <= 1 (two inputs) on [-1, 1]^4, s = (x_1, x_2, v_1, v_2).
-Problem DoubleIntegratorPair() {
+Problem DoubleIntegratorPair(double input_gain = 1.0) {
   Mat A = Mat::Zero(4, 4), B = Mat::Zero(4, 2);
   A(0, 2) = A(1, 3) = 1.0;
-  B(2, 0) = B(3, 1) = 1.0;
+  B(2, 0) = B(3, 1) = input_gain;
   return Problem::Default(std::make_shared<LinearSystem>(A, B, 1.0, 1.0));
 }
 
@@ -96,8 +96,11 @@ TEST(BlockPowersTest, DesignOnTwoDoubleIntegratorsBeatsEveryEllipsoid) {
   ASSERT_EQ(d.shapes.size(), 2u);
   ASSERT_FALSE(d.forms.empty());
   for (const BlockShape& shape : d.shapes) EXPECT_NE(shape.kind, BlockShape::kStart);
-  // The start, then per block every decay (all feasible here) and every horizon.
-  EXPECT_EQ(d.trials.size(), 1 + 2 * (o.decays.size() + o.horizons.size()));
+  // The start, then per block every decay (all feasible here), every horizon and every
+  // driven ellipsoid (feasible: v drives x).
+  EXPECT_EQ(d.trials.size(),
+            1 + 2 * (o.decays.size() + o.horizons.size() +
+                     o.driven_bound_shares.size() * o.driven_look_aheads.size()));
   for (const Mat& form : d.forms) {
     const int block = form(0, 0) != 0.0 || form(2, 2) != 0.0 ? 0 : 1;
     for (int i = 0; i < 4; ++i)
@@ -115,6 +118,47 @@ TEST(BlockPowersTest, DesignOnTwoDoubleIntegratorsBeatsEveryEllipsoid) {
   const GridVerificationSummary s = FreshCheckOfThePriorAlone(p, law, base, d, o, 400000, 77);
   EXPECT_TRUE(s.verified);
   EXPECT_NEAR(s.rho_outside_ball, s.min_v_boundary, 1e-5 * s.min_v_boundary);
+  EXPECT_NEAR(s.roa_volume_sampled / p.domain.Volume(), d.volume_fraction, 0.01);
+}
+
+// With a strong input (v_i' = 40 u_i) each velocity is nearly free: the position with the
+// velocity as a bounded input keeps all of |x_i| <= 1, and the driven ellipsoid's level set is
+// near the hexagon |x_i + tau v_i| <= 1, |x_i| <= 1, |v_i| <= 1 (tau = 6 / 40 s: 96 % of the
+// square, computed), which no ellipsoid reaches, nor the look-ahead hexagon of the shortest
+// horizon tried (h = 0.35: 91 %). The design takes it for both blocks, and fresh points
+// confirm its volume.
+TEST(BlockPowersTest, StrongInputsChooseTheDrivenEllipsoid) {
+  const Problem p = DoubleIntegratorPair(40.0);
+  const ClfBoundedController law = Law(p, 0.5);
+  const SosClf base = NetworkOf(p);
+  BlockPowersOptions o;
+  o.check_points = 100000;
+  o.switching_starts = 20000;
+  o.driven_look_aheads = {6.0};
+  o.power = 12;
+  o.weight = 100.0;
+  o.decays = {0.1};
+  o.horizons = {0.35};
+  const BlockPowersDesign d = DesignBlockPowers(
+      p, law, base, DesignLqr(p, Mat::Identity(4, 4), Mat::Identity(2, 2)).P, o);
+  ASSERT_EQ(d.shapes.size(), 2u);
+  for (const BlockShape& shape : d.shapes) {
+    EXPECT_EQ(shape.kind, BlockShape::kDrivenEllipsoid);
+    EXPECT_EQ(shape.look_ahead, 6.0);
+  }
+  // Per block the driven ellipsoid's forms: its ellipsoid and the faces of x and v.
+  EXPECT_EQ(d.forms.size(), 6u);
+  EXPECT_EQ(Eigen::LLT<Mat>(d.P).info(), Eigen::Success);
+  double best_other = 0.0;
+  for (const BlockPowersDesign::Trial& trial : d.trials)
+    if (std::none_of(trial.shapes.begin(), trial.shapes.end(), [](const BlockShape& s) {
+          return s.kind == BlockShape::kDrivenEllipsoid;
+        }))
+      best_other = std::max(best_other, trial.fraction);
+  EXPECT_GT(d.volume_fraction, 0.85);
+  EXPECT_GT(d.volume_fraction, best_other + 0.05);
+  const GridVerificationSummary s = FreshCheckOfThePriorAlone(p, law, base, d, o, 200000, 79);
+  EXPECT_TRUE(s.verified);
   EXPECT_NEAR(s.roa_volume_sampled / p.domain.Volume(), d.volume_fraction, 0.01);
 }
 
@@ -211,6 +255,15 @@ TEST(BlockPowersTest, BadOptionsAreRefused) {
   refused(o, P);
   o = {};
   o.horizons = {std::numeric_limits<double>::quiet_NaN()};
+  refused(o, P);
+  o = {};
+  o.driven_bound_shares = {1.5};
+  refused(o, P);
+  o = {};
+  o.driven_look_aheads = {-1.0};
+  refused(o, P);
+  o = {};
+  o.driven_decay = std::numeric_limits<double>::quiet_NaN();
   refused(o, P);
   o = {};
   o.check_points = 0;

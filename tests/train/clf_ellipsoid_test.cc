@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <cmath>
 #include <random>
@@ -89,6 +91,67 @@ TEST(ClfEllipsoidTest, FullyActuatedIsTheBallAndUnreachableIsInfeasible) {
   EXPECT_FALSE(none.feasible);
 }
 
+// The bounded variant on z' = u, |u| <= ubar, |z| <= 1: u = K z decays at rate a when
+// K <= -a, and |K z| <= ubar on {|z| <= sqrt(X)} needs K^2 X <= ubar^2, so X = min(1,
+// (ubar / a)^2) with K = -a.
+TEST(ClfEllipsoidTest, BoundedIntegratorKnownAnswer) {
+  ClfEllipsoidOptions o;
+  o.decay = 0.1;
+  o.input_bounds = Vec::Constant(1, 0.05);
+  const Mat one = Mat::Identity(1, 1);
+  const ClfEllipsoid tight = LargestClfEllipsoid(Mat::Zero(1, 1), one, Vec::Ones(1), one, o);
+  ASSERT_TRUE(tight.feasible);
+  EXPECT_NEAR(tight.P(0, 0), 4.0, 1e-4);
+  EXPECT_NEAR(tight.K(0, 0), -0.1, 1e-4);
+  EXPECT_NEAR(tight.box_fraction, 0.5, 1e-4);
+  o.input_bounds[0] = 1.0;
+  const ClfEllipsoid loose = LargestClfEllipsoid(Mat::Zero(1, 1), one, Vec::Ones(1), one, o);
+  ASSERT_TRUE(loose.feasible);
+  EXPECT_NEAR(loose.P(0, 0), 1.0, 1e-6);
+  EXPECT_NEAR(loose.box_fraction, 1.0, 1e-6);
+}
+
+// Two double integrators whose two bounded inputs mix, in a box: the feedback's closed loop
+// decays at the rate on the whole ellipsoid, each input stays within its bound there, the
+// ellipsoid lies in the box, and it is no larger than the unbounded variant's (whose
+// condition the feedback implies) and grows as the bounds do.
+TEST(ClfEllipsoidTest, BoundedFeedbackKeepsItsPromiseWithTwoInputs) {
+  Mat A = Mat::Zero(4, 4), B = Mat::Zero(4, 2);
+  A(0, 2) = A(1, 3) = 1.0;
+  B(2, 0) = B(3, 1) = 1.0;
+  B(3, 0) = 0.5;
+  const Vec d = (Vec(4) << 1.0, 2.0, 0.5, 1.0).finished();
+  ClfEllipsoidOptions o;
+  o.decay = 0.2;
+  o.input_bounds = (Vec(2) << 0.1, 0.2).finished();
+  const Mat I = Mat::Identity(4, 4);
+  const ClfEllipsoid e = LargestClfEllipsoid(A, B, d, I, o);
+  ASSERT_TRUE(e.feasible);
+  ASSERT_EQ(e.K.rows(), 2);
+  ASSERT_EQ(e.K.cols(), 4);
+  const Mat closed = A + B * e.K;
+  const Mat X = e.P.inverse();
+  const Eigen::LLT<Mat> llt(e.P);
+  const Mat L_inverse = Mat(llt.matrixL()).inverse();  // P = L L^T
+  const Mat condition = L_inverse * (closed.transpose() * e.P + e.P * closed + 2.0 * o.decay * e.P) *
+                        L_inverse.transpose();
+  EXPECT_LE(Eigen::SelfAdjointEigenSolver<Mat>(condition).eigenvalues().maxCoeff(), 1e-6);
+  for (int j = 0; j < 2; ++j)
+    EXPECT_LE(std::sqrt(e.K.row(j).dot(X * e.K.row(j).transpose())),
+              o.input_bounds[j] * (1.0 + 1e-6));
+  for (int i = 0; i < 4; ++i) EXPECT_LE(std::sqrt(X(i, i)), d[i] * (1.0 + 1e-9));
+
+  ClfEllipsoidOptions unbounded = o;
+  unbounded.input_bounds.resize(0);
+  const double unbounded_fraction = LargestClfEllipsoid(A, B, d, I, unbounded).box_fraction;
+  EXPECT_LT(e.box_fraction, 0.95 * unbounded_fraction);  // these bounds bind
+  ClfEllipsoidOptions looser = o;
+  looser.input_bounds *= 2.0;
+  const double looser_fraction = LargestClfEllipsoid(A, B, d, I, looser).box_fraction;
+  EXPECT_GT(looser_fraction, 1.05 * e.box_fraction);
+  EXPECT_LE(looser_fraction, unbounded_fraction * 1.001);
+}
+
 TEST(ClfEllipsoidTest, BadInputIsRefused) {
   const Mat A = Mat::Zero(2, 2), B = Mat::Ones(2, 1), I = Mat::Identity(2, 2);
   const Vec d = Vec::Ones(2);
@@ -100,6 +163,11 @@ TEST(ClfEllipsoidTest, BadInputIsRefused) {
   EXPECT_THROW(LargestClfEllipsoid(A, B, d, I, o), InputError);
   o.decay = std::nan("");
   EXPECT_THROW(LargestClfEllipsoid(A, B, d, I, o), InputError);
+  o.decay = 0.1;
+  for (const Vec& bounds : {Vec(Vec::Ones(2)), Vec(Vec::Zero(1)), Vec(Vec::Constant(1, NAN))}) {
+    o.input_bounds = bounds;
+    EXPECT_THROW(LargestClfEllipsoid(A, B, d, I, o), InputError);
+  }
 }
 
 }  // namespace

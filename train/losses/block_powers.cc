@@ -56,6 +56,60 @@ Mat TouchingForm(const Mat& Q, const std::vector<int>& block, const Vec& d) {
   return P;
 }
 
+// A block's driven ellipsoid (b x b matrices: the quadratic, then the forms), or nothing when
+// the block has no actuated or no unactuated state, its actuated states do not drive the
+// others, or the bounded ellipsoid is infeasible. `input_reach`: how far each input moves
+// from u*.
+std::vector<Mat> DrivenEllipsoid(const Mat& A, const Mat& B, const Vec& d, const Vec& input_reach,
+                                 double share, double look_ahead, double decay) {
+  const int b = static_cast<int>(A.rows());
+  std::vector<int> actuated, driven;
+  for (int i = 0; i < b; ++i) (B.row(i).norm() > 0.0 ? actuated : driven).push_back(i);
+  if (actuated.empty() || driven.empty()) return {};
+  const int r = static_cast<int>(actuated.size()), u = static_cast<int>(driven.size());
+  Mat A_driven(u, u), B_driven(u, r);
+  Vec d_driven(u), bounds(r), tau(r);
+  for (int i = 0; i < u; ++i) {
+    d_driven[i] = d[driven[i]];
+    for (int j = 0; j < u; ++j) A_driven(i, j) = A(driven[i], driven[j]);
+    for (int j = 0; j < r; ++j) B_driven(i, j) = A(driven[i], actuated[j]);
+  }
+  if (B_driven.norm() == 0.0) return {};
+  for (int j = 0; j < r; ++j) {
+    bounds[j] = share * d[actuated[j]];
+    // The actuation time: the full input sweeps the state over its face distance.
+    const double rate = B.row(actuated[j]).cwiseAbs().dot(input_reach);
+    tau[j] = look_ahead * d[actuated[j]] / rate;
+  }
+  ClfEllipsoidOptions options;
+  options.decay = decay;
+  options.input_bounds = bounds;
+  const ClfEllipsoid e =
+      LargestClfEllipsoid(A_driven, B_driven, d_driven, Mat::Identity(u, u), options);
+  if (!e.feasible) return {};
+  // T maps the block's state to the looked-ahead driven states z_U + A_UR diag(tau) z_R; the
+  // tracking rows are (z_r - K_r z_U) / d_r.
+  Mat T = Mat::Zero(u, b), tracking = Mat::Zero(r, b);
+  const Mat look = B_driven * tau.asDiagonal();
+  for (int i = 0; i < u; ++i) {
+    T(i, driven[i]) = 1.0;
+    for (int j = 0; j < r; ++j) T(i, actuated[j]) = look(i, j);
+  }
+  for (int j = 0; j < r; ++j) {
+    tracking(j, actuated[j]) = 1.0 / d[actuated[j]];
+    for (int i = 0; i < u; ++i) tracking(j, driven[i]) = -e.K(j, i) / d[actuated[j]];
+  }
+  const Mat ellipsoid = T.transpose() * e.P * T;
+  // The faces of every state: the look-ahead lets the ellipsoid reach past the driven
+  // states' faces (where z_r points back inside), and the actuated states are held by theirs.
+  std::vector<Mat> parts = {ellipsoid + tracking.transpose() * tracking, ellipsoid};
+  for (int i = 0; i < b; ++i) {
+    const Vec face = Vec::Unit(b, i) / d[i];
+    parts.push_back(face * face.transpose());
+  }
+  return parts;
+}
+
 }  // namespace
 
 SosClf WithBlockPowerPrior(const SosClf& base, const Vec& s_star, const Mat& P,
@@ -99,6 +153,9 @@ std::string BlockShape::Describe() const {
       return StrCat(
           "look-ahead slabs (horizon ", parameter, ") on ",
           base == kStart ? "the start" : StrCat("the CLF ellipsoid (decay ", base_decay, ")"));
+    case kDrivenEllipsoid:
+      return StrCat("driven ellipsoid (decay ", base_decay, ", actuated states within ",
+                    parameter, " of their faces, look-ahead ", look_ahead, " actuation times)");
   }
   return "";
 }
@@ -135,6 +192,16 @@ BlockPowersDesign DesignBlockPowers(const Problem& problem, const Controller& co
   for (double horizon : options.horizons)
     if (!(horizon > 0.0) || !std::isfinite(horizon))
       throw InputError(StrCat("block powers: the horizon ", horizon, " must be finite and > 0"));
+  for (double share : options.driven_bound_shares)
+    if (!(share > 0.0 && share <= 1.0))
+      throw InputError(StrCat("block powers: the driven bound share ", share, " must be in (0, 1]"));
+  for (double look_ahead : options.driven_look_aheads)
+    if (!(look_ahead >= 0.0) || !std::isfinite(look_ahead))
+      throw InputError(
+          StrCat("block powers: the driven look-ahead ", look_ahead, " must be finite and >= 0"));
+  if (!(options.driven_decay >= 0.0) || !std::isfinite(options.driven_decay))
+    throw InputError(
+        StrCat("block powers: the driven decay ", options.driven_decay, " must be finite and >= 0"));
 
   BlockPowersDesign design;
   const Linearization linear = Linearize(problem);
@@ -145,6 +212,9 @@ BlockPowersDesign DesignBlockPowers(const Problem& problem, const Controller& co
 
   // Distances from s* to the nearer faces: s* need not be Omega's centre.
   const Vec d = FaceDistances(problem);
+  // How far each input can move from u*, either way.
+  const Vec input_reach =
+      (problem.input_bounds.hi - problem.u_star).cwiseMin(problem.u_star - problem.input_bounds.lo);
   SosClf network_zero = base;
   network_zero.ScaleOutputLayer(0.0);
   GridVerifierOptions check;
@@ -252,6 +322,19 @@ BlockPowersDesign DesignBlockPowers(const Problem& problem, const Controller& co
       }
       try_candidate(candidate);
     }
+    for (double share : options.driven_bound_shares)
+      for (double look_ahead : options.driven_look_aheads) {
+        std::vector<Mat> parts = DrivenEllipsoid(A_block[k], B_block[k], d_block[k],
+                                                 input_reach, share, look_ahead,
+                                                 options.driven_decay);
+        if (parts.empty()) continue;
+        Candidate candidate{{BlockShape::kDrivenEllipsoid, share, BlockShape::kStart,
+                             options.driven_decay, look_ahead},
+                            embed(parts[0], block),
+                            {}};
+        for (size_t i = 1; i < parts.size(); ++i) candidate.forms.push_back(embed(parts[i], block));
+        try_candidate(candidate);
+      }
     chosen[k] = best_candidate;
   }
   if (!(best > design.start_fraction)) return design;
