@@ -26,9 +26,10 @@ SystemEntry Quadrotor2d::Entry() {
   // the prior keeps V positive definite, and the log term's Hessian 2 k 1 1^T at s* breaks
   // the linearisation's CLF condition here (on {g^T grad V = 0} near s*, V' > 0 with k = 0.1).
   // prior_power 12, weight 100: the prior's two blocks (the horizontal and the vertical chain)
-  // as block powers, the horizontal block its largest CLF ellipsoid and the vertical one
-  // look-ahead slabs, whose level set fills 8.8 % of Omega where the quadratic's fills 0.29 %
-  // (docs/training.md, "Block powers"); prior_power = 0 gives the quadratic prior back.
+  // as block powers, each shaped by the design's sampled checks (at seed 10 both driven
+  // ellipsoids: w and v_y as bounded inputs of the other states), whose level set fills
+  // 23.7 % of Omega where the quadratic's fills 0.29 % (docs/training.md, "Block powers");
+  // prior_power = 0 gives the quadratic prior back.
   e.training_defaults = {{"q1", "0.5"},
                          {"margin_b", "0.02"},
                          {"lr", "0.01"},

@@ -98,9 +98,8 @@ TEST(BlockPowersTest, DesignOnTwoDoubleIntegratorsBeatsEveryEllipsoid) {
   for (const BlockShape& shape : d.shapes) EXPECT_NE(shape.kind, BlockShape::kStart);
   // The start, then per block every decay (all feasible here), every horizon and every
   // driven ellipsoid (feasible: v drives x).
-  EXPECT_EQ(d.trials.size(),
-            1 + 2 * (o.decays.size() + o.horizons.size() +
-                     o.driven_bound_shares.size() * o.driven_look_aheads.size()));
+  EXPECT_EQ(d.trials.size(), 1 + 2 * (o.decays.size() + o.horizons.size() +
+                                      o.driven_bound_shares.size() * o.driven_look_aheads.size()));
   for (const Mat& form : d.forms) {
     const int block = form(0, 0) != 0.0 || form(2, 2) != 0.0 ? 0 : 1;
     for (int i = 0; i < 4; ++i)
@@ -139,8 +138,8 @@ TEST(BlockPowersTest, StrongInputsChooseTheDrivenEllipsoid) {
   o.weight = 100.0;
   o.decays = {0.1};
   o.horizons = {0.35};
-  const BlockPowersDesign d = DesignBlockPowers(
-      p, law, base, DesignLqr(p, Mat::Identity(4, 4), Mat::Identity(2, 2)).P, o);
+  const BlockPowersDesign d =
+      DesignBlockPowers(p, law, base, DesignLqr(p, Mat::Identity(4, 4), Mat::Identity(2, 2)).P, o);
   ASSERT_EQ(d.shapes.size(), 2u);
   for (const BlockShape& shape : d.shapes) {
     EXPECT_EQ(shape.kind, BlockShape::kDrivenEllipsoid);
@@ -151,9 +150,8 @@ TEST(BlockPowersTest, StrongInputsChooseTheDrivenEllipsoid) {
   EXPECT_EQ(Eigen::LLT<Mat>(d.P).info(), Eigen::Success);
   double best_other = 0.0;
   for (const BlockPowersDesign::Trial& trial : d.trials)
-    if (std::none_of(trial.shapes.begin(), trial.shapes.end(), [](const BlockShape& s) {
-          return s.kind == BlockShape::kDrivenEllipsoid;
-        }))
+    if (std::none_of(trial.shapes.begin(), trial.shapes.end(),
+                     [](const BlockShape& s) { return s.kind == BlockShape::kDrivenEllipsoid; }))
       best_other = std::max(best_other, trial.fraction);
   EXPECT_GT(d.volume_fraction, 0.85);
   EXPECT_GT(d.volume_fraction, best_other + 0.05);

@@ -133,7 +133,8 @@ TEST(ClfEllipsoidTest, BoundedFeedbackKeepsItsPromiseWithTwoInputs) {
   const Mat X = e.P.inverse();
   const Eigen::LLT<Mat> llt(e.P);
   const Mat L_inverse = Mat(llt.matrixL()).inverse();  // P = L L^T
-  const Mat condition = L_inverse * (closed.transpose() * e.P + e.P * closed + 2.0 * o.decay * e.P) *
+  const Mat condition = L_inverse *
+                        (closed.transpose() * e.P + e.P * closed + 2.0 * o.decay * e.P) *
                         L_inverse.transpose();
   EXPECT_LE(Eigen::SelfAdjointEigenSolver<Mat>(condition).eigenvalues().maxCoeff(), 1e-6);
   for (int j = 0; j < 2; ++j)

@@ -229,6 +229,7 @@ TEST(TrainerTest, BlockPowerPriorIsTheShapingTarget) {
   o.sos.prior_weight = 1.0;
   o.sos.loss.eta2 = 0.5;
   o.sos.prior_power = 4;
+  o.verify_points = 200000;  // the design's checks: a tenth of it (the relations below hold for any)
   Mat H;
   BlockPowersDesign design;
   const Model model = Trainer(o).InitialModel(p, &H, &design);

@@ -154,8 +154,8 @@ std::string BlockShape::Describe() const {
           "look-ahead slabs (horizon ", parameter, ") on ",
           base == kStart ? "the start" : StrCat("the CLF ellipsoid (decay ", base_decay, ")"));
     case kDrivenEllipsoid:
-      return StrCat("driven ellipsoid (decay ", base_decay, ", actuated states within ",
-                    parameter, " of their faces, look-ahead ", look_ahead, " actuation times)");
+      return StrCat("driven ellipsoid (decay ", base_decay, ", actuated states within ", parameter,
+                    " of their faces, look-ahead ", look_ahead, " actuation times)");
   }
   return "";
 }
@@ -194,14 +194,15 @@ BlockPowersDesign DesignBlockPowers(const Problem& problem, const Controller& co
       throw InputError(StrCat("block powers: the horizon ", horizon, " must be finite and > 0"));
   for (double share : options.driven_bound_shares)
     if (!(share > 0.0 && share <= 1.0))
-      throw InputError(StrCat("block powers: the driven bound share ", share, " must be in (0, 1]"));
+      throw InputError(
+          StrCat("block powers: the driven bound share ", share, " must be in (0, 1]"));
   for (double look_ahead : options.driven_look_aheads)
     if (!(look_ahead >= 0.0) || !std::isfinite(look_ahead))
       throw InputError(
           StrCat("block powers: the driven look-ahead ", look_ahead, " must be finite and >= 0"));
   if (!(options.driven_decay >= 0.0) || !std::isfinite(options.driven_decay))
-    throw InputError(
-        StrCat("block powers: the driven decay ", options.driven_decay, " must be finite and >= 0"));
+    throw InputError(StrCat("block powers: the driven decay ", options.driven_decay,
+                            " must be finite and >= 0"));
 
   BlockPowersDesign design;
   const Linearization linear = Linearize(problem);
@@ -324,9 +325,8 @@ BlockPowersDesign DesignBlockPowers(const Problem& problem, const Controller& co
     }
     for (double share : options.driven_bound_shares)
       for (double look_ahead : options.driven_look_aheads) {
-        std::vector<Mat> parts = DrivenEllipsoid(A_block[k], B_block[k], d_block[k],
-                                                 input_reach, share, look_ahead,
-                                                 options.driven_decay);
+        std::vector<Mat> parts = DrivenEllipsoid(A_block[k], B_block[k], d_block[k], input_reach,
+                                                 share, look_ahead, options.driven_decay);
         if (parts.empty()) continue;
         Candidate candidate{{BlockShape::kDrivenEllipsoid, share, BlockShape::kStart,
                              options.driven_decay, look_ahead},

@@ -64,8 +64,8 @@ Mat FeedbackTerm(const Search& s, const double* x) {
 }
 
 double LargestFeedbackEigenvalue(const Search& s, const Mat& X, const Mat& Y) {
-  const Mat M = s.A * X + X * s.A.transpose() + s.B * Y + Y.transpose() * s.B.transpose() +
-                2.0 * s.decay * X;
+  const Mat M =
+      s.A * X + X * s.A.transpose() + s.B * Y + Y.transpose() * s.B.transpose() + 2.0 * s.decay * X;
   return Eigen::SelfAdjointEigenSolver<Mat>(0.5 * (M + M.transpose())).eigenvalues().maxCoeff();
 }
 
@@ -95,8 +95,8 @@ void BoundedConstraints(unsigned, double* c, unsigned, const double* x, double*,
 // COBYLA (NLopt) from x, restarted from its end while that gains: on the Cholesky factor the
 // convex problem is not convex, and one run can stall short of the optimum. A stop by the
 // evaluation limit is a normal end.
-void MaximiseLogDeterminant(Search* s, nlopt_mfunc constraints, unsigned count,
-                            int max_evaluations, std::vector<double>& x) {
+void MaximiseLogDeterminant(Search* s, nlopt_mfunc constraints, unsigned count, int max_evaluations,
+                            std::vector<double>& x) {
   const std::vector<double> tolerance(count, 1e-10);
   auto Feasible = [&](std::vector<double>& point) {
     std::vector<double> c(count);
@@ -148,8 +148,8 @@ ClfEllipsoid LargestBoundedClfEllipsoid(const Mat& A, const Mat& B, const Vec& d
   auto riccati_start = [&](double q, std::vector<double>& x_q) {
     Mat P;
     try {
-      P = SolveContinuousRiccati(s.A + s.decay * Mat::Identity(b, b), s.B,
-                                 q * Mat::Identity(b, b), Mat::Identity(m, m));
+      P = SolveContinuousRiccati(s.A + s.decay * Mat::Identity(b, b), s.B, q * Mat::Identity(b, b),
+                                 Mat::Identity(m, m));
     } catch (const InputError&) {
       return false;  // not stabilisable with this decay
     }
