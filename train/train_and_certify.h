@@ -51,8 +51,9 @@ struct TrainAndCertifyOptions {
   // Omega only to this fraction (BoundaryLevelOptions::relative_gap; see there).
   double sampled_boundary_gap = kHighDimensionalBoundaryGap;
   // And at most this many seconds per proof (a model whose enclosures are slow, e.g. huge
-  // weights, cannot hold training up for long). 180: the default quadrotor2d model's proof
-  // takes about 155 s on 2 cores (docs/verification.md).
+  // weights, cannot hold training up for long). 180: quadrotor2d's proof with the quadratic
+  // prior takes about 155 s on 2 cores (docs/verification.md); with its block-power default
+  // the quick proof stops at this limit unproven.
   double sound_max_seconds = 180.0;
   // With the sampled check (n > 2; TrainerOptions::sampling), the solver search and the
   // simulations that must fail to refute the returned model, and with gate_simulations
