@@ -66,7 +66,8 @@ struct BlockPowersOptions {
 
 // One block's shape: its start, a CLF ellipsoid (parameter: the decay), look-ahead slabs
 // (parameter: the horizon) on the quadratic `base` (the start, or the ellipsoid of that decay),
-// or a driven ellipsoid (parameter: the bound share; look_ahead in actuation times).
+// or a driven ellipsoid (parameter: the bound share, base_decay its decay, look_ahead in
+// actuation times).
 struct BlockShape {
   enum Kind { kStart, kClfEllipsoid, kLookAheadSlabs, kDrivenEllipsoid };
   Kind kind = kStart;
