@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <numeric>
+#include <optional>
 
 #include "core/base/error.h"
 #include "core/control/closed_loop.h"
@@ -56,16 +57,23 @@ Mat TouchingForm(const Mat& Q, const std::vector<int>& block, const Vec& d) {
   return P;
 }
 
-// A block's driven ellipsoid (b x b matrices: the quadratic, then the forms), or nothing when
+// A block's shape as b x b matrices: its quadratic part and its power forms.
+struct BlockMatrices {
+  Mat quadratic;
+  std::vector<Mat> forms;
+};
+
+// A block's driven ellipsoid, or nothing when
 // the block has no actuated or no unactuated state, its actuated states do not drive the
 // others, or the bounded ellipsoid is infeasible. `input_reach`: how far each input moves
 // from u*.
-std::vector<Mat> DrivenEllipsoid(const Mat& A, const Mat& B, const Vec& d, const Vec& input_reach,
-                                 double share, double look_ahead, double decay) {
+std::optional<BlockMatrices> DrivenEllipsoid(const Mat& A, const Mat& B, const Vec& d,
+                                             const Vec& input_reach, double share,
+                                             double look_ahead, double decay) {
   const int b = static_cast<int>(A.rows());
   std::vector<int> actuated, driven;
   for (int i = 0; i < b; ++i) (B.row(i).norm() > 0.0 ? actuated : driven).push_back(i);
-  if (actuated.empty() || driven.empty()) return {};
+  if (actuated.empty() || driven.empty()) return std::nullopt;
   const int r = static_cast<int>(actuated.size()), u = static_cast<int>(driven.size());
   Mat A_driven(u, u), B_driven(u, r);
   Vec d_driven(u), bounds(r), tau(r);
@@ -74,7 +82,7 @@ std::vector<Mat> DrivenEllipsoid(const Mat& A, const Mat& B, const Vec& d, const
     for (int j = 0; j < u; ++j) A_driven(i, j) = A(driven[i], driven[j]);
     for (int j = 0; j < r; ++j) B_driven(i, j) = A(driven[i], actuated[j]);
   }
-  if (B_driven.norm() == 0.0) return {};
+  if (B_driven.norm() == 0.0) return std::nullopt;
   for (int j = 0; j < r; ++j) {
     bounds[j] = share * d[actuated[j]];
     // The actuation time: the full input sweeps the state over its face distance.
@@ -86,7 +94,7 @@ std::vector<Mat> DrivenEllipsoid(const Mat& A, const Mat& B, const Vec& d, const
   options.input_bounds = bounds;
   const ClfEllipsoid e =
       LargestClfEllipsoid(A_driven, B_driven, d_driven, Mat::Identity(u, u), options);
-  if (!e.feasible) return {};
+  if (!e.feasible) return std::nullopt;
   // T maps the block's state to the looked-ahead driven states z_U + A_UR diag(tau) z_R; the
   // tracking rows are (z_r - K_r z_U) / d_r.
   Mat T = Mat::Zero(u, b), tracking = Mat::Zero(r, b);
@@ -102,12 +110,12 @@ std::vector<Mat> DrivenEllipsoid(const Mat& A, const Mat& B, const Vec& d, const
   const Mat ellipsoid = T.transpose() * e.P * T;
   // The faces of every state: the look-ahead lets the ellipsoid reach past the driven
   // states' faces (where z_r points back inside), and the actuated states are held by theirs.
-  std::vector<Mat> parts = {ellipsoid + tracking.transpose() * tracking, ellipsoid};
+  BlockMatrices out{ellipsoid + tracking.transpose() * tracking, {ellipsoid}};
   for (int i = 0; i < b; ++i) {
     const Vec face = Vec::Unit(b, i) / d[i];
-    parts.push_back(face * face.transpose());
+    out.forms.push_back(face * face.transpose());
   }
-  return parts;
+  return out;
 }
 
 }  // namespace
@@ -325,14 +333,15 @@ BlockPowersDesign DesignBlockPowers(const Problem& problem, const Controller& co
     }
     for (double share : options.driven_bound_shares)
       for (double look_ahead : options.driven_look_aheads) {
-        std::vector<Mat> parts = DrivenEllipsoid(A_block[k], B_block[k], d_block[k], input_reach,
-                                                 share, look_ahead, options.driven_decay);
-        if (parts.empty()) continue;
+        const std::optional<BlockMatrices> driven =
+            DrivenEllipsoid(A_block[k], B_block[k], d_block[k], input_reach, share, look_ahead,
+                            options.driven_decay);
+        if (!driven) continue;
         Candidate candidate{{BlockShape::kDrivenEllipsoid, share, BlockShape::kStart,
                              options.driven_decay, look_ahead},
-                            embed(parts[0], block),
+                            embed(driven->quadratic, block),
                             {}};
-        for (size_t i = 1; i < parts.size(); ++i) candidate.forms.push_back(embed(parts[i], block));
+        for (const Mat& form : driven->forms) candidate.forms.push_back(embed(form, block));
         try_candidate(candidate);
       }
     chosen[k] = best_candidate;

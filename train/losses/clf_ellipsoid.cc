@@ -18,6 +18,11 @@ namespace lyap {
 
 namespace {
 
+// The margin the searches keep on the conditions (COBYLA's end meets its constraints only to a
+// tolerance), and the largest constraint value of a point that still keeps most of it.
+constexpr double kConditionMargin = 1e-7;
+constexpr double kWithinMargin = 0.9 * kConditionMargin;
+
 // In box-normalised coordinates z = ds / d: the box is the unit cube.
 struct Search {
   Mat A;  // D^-1 A D
@@ -53,7 +58,8 @@ void Constraints(unsigned count, double* c, unsigned, const double* x, double*, 
   for (int i = 0; i < s.b; ++i) c[i] = X(i, i) - 1.0;
   // With a margin (X's diagonal is at most 1), so that COBYLA's end, which meets its
   // constraints only to a tolerance, still meets the inequality itself.
-  if (count > static_cast<unsigned>(s.b)) c[s.b] = LargestConditionEigenvalue(s, X) + 1e-7;
+  if (count > static_cast<unsigned>(s.b))
+    c[s.b] = LargestConditionEigenvalue(s, X) + kConditionMargin;
 }
 
 Mat FeedbackTerm(const Search& s, const double* x) {
@@ -85,11 +91,11 @@ void BoundedConstraints(unsigned, double* c, unsigned, const double* x, double*,
   const Search& s = *static_cast<const Search*>(data);
   const Mat X = FromLowerFactor(x, s.b), Y = FeedbackTerm(s, x);
   for (int i = 0; i < s.b; ++i) c[i] = X(i, i) - 1.0;
-  c[s.b] = LargestFeedbackEigenvalue(s, X, Y) + 1e-7;
+  c[s.b] = LargestFeedbackEigenvalue(s, X, Y) + kConditionMargin;
   const Vec excess = InputExcess(s, X, Y);
   // Relative to the bound, with the same margin.
   for (int j = 0; j < s.m; ++j)
-    c[s.b + 1 + j] = std::min(excess[j] / (s.bounds[j] * s.bounds[j]), 1e300) + 1e-7;
+    c[s.b + 1 + j] = std::min(excess[j] / (s.bounds[j] * s.bounds[j]), 1e300) + kConditionMargin;
 }
 
 // COBYLA (NLopt) from x, restarted from its end while that gains: on the Cholesky factor the
@@ -101,7 +107,7 @@ void MaximiseLogDeterminant(Search* s, nlopt_mfunc constraints, unsigned count, 
   auto Feasible = [&](std::vector<double>& point) {
     std::vector<double> c(count);
     constraints(count, c.data(), static_cast<unsigned>(point.size()), point.data(), nullptr, s);
-    return *std::max_element(c.begin(), c.end()) <= 0.9e-7;  // within the margins
+    return *std::max_element(c.begin(), c.end()) <= kWithinMargin;
   };
   double previous = -std::numeric_limits<double>::infinity();
   for (int run = 0; run < 8; ++run) {
@@ -189,7 +195,7 @@ ClfEllipsoid LargestBoundedClfEllipsoid(const Mat& A, const Mat& B, const Vec& d
       std::vector<double> c(constraints);
       BoundedConstraints(constraints, c.data(), 0, start.data(), nullptr, &s);
       const double log_det = LogDeterminant(0, start.data(), nullptr, &s);
-      if (*std::max_element(c.begin(), c.end()) <= 0.9e-7 && log_det > best_log_det) {
+      if (*std::max_element(c.begin(), c.end()) <= kWithinMargin && log_det > best_log_det) {
         best_log_det = log_det;
         x = start;
       }
