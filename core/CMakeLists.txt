@@ -1,7 +1,7 @@
 # core: systems, networks, CLFs, controllers, the closed loop, arithmetic, model I/O.
 lyap_library(lyap_core
   base/error.cc base/memory.cc base/threads.cc base/version.cc
-  math/box.cc math/riccati.cc math/interval_product.cc math/definite_form.cc
+  math/box.cc math/quadratic_range.cc math/riccati.cc math/interval_product.cc math/definite_form.cc
   systems/system_registry.cc systems/pendulum.cc systems/path_following.cc systems/problem.cc
   systems/hcw.cc systems/quadrotor2d.cc systems/cartpole.cc systems/learned_system.cc
   nn/activation.cc nn/mlp.cc nn/interval_layer.cc

@@ -3,9 +3,11 @@
 #include <Eigen/Cholesky>
 #include <cmath>
 #include <limits>
+#include <type_traits>
 
 #include "core/base/error.h"
 #include "core/math/definite_form.h"
+#include "core/math/interval_jet.h"
 
 namespace lyap {
 
@@ -18,6 +20,7 @@ QuadraticClf::QuadraticClf(Mat P, Vec s_star) : P_(std::move(P)), s_star_(std::m
   if ((P_ - P_.transpose()).norm() > 1e-9 * (1.0 + P_.norm()))
     throw InputError("quadratic CLF: P must be symmetric");
   if (n > kMaxStateDim) return;
+  SetConvexForm();
   IntervalMatrix form;
   for (long i = 0; i < n; ++i)
     for (long j = 0; j < n; ++j) form.e[i][j] = Interval(P_(i, j));
@@ -38,6 +41,22 @@ QuadraticClf::QuadraticClf(Mat P, Vec s_star) : P_(std::move(P)), s_star_(std::m
     // A direction whose z^T P z is not shown positive gives only V >= 0.
     dual_norms_[d] = z_P_z.lo > 0.0 ? z_P_z.hi : std::numeric_limits<double>::infinity();
   }
+}
+
+void QuadraticClf::SetConvexForm() {
+  const int n = state_dim();
+  const double scale = P_.cwiseAbs().maxCoeff();
+  if (!(scale > 0.0)) return;
+  // A slack far below the form's scale: the range loses slack |box|^2, ~1e-9 of q's.
+  ConvexQuadraticForm f{P_, s_star_, {}, 1e-9 * scale};
+  IntervalMatrix shifted;
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) shifted.e[i][j] = Interval(P_(i, j));
+    shifted.e[i][i] += Interval(f.slack);
+    if (P_.row(i).cwiseAbs().maxCoeff() > 0.0 || P_.col(i).cwiseAbs().maxCoeff() > 0.0)
+      f.support.push_back(i);
+  }
+  if (FormIsDefinite(shifted, n, +1)) convex_ = std::move(f);
 }
 
 double QuadraticClf::LowerBoundAlong(const Interval* s, int direction) const {
@@ -78,6 +97,14 @@ void QuadraticClf::EvaluateAt(const T* s, T& V, T* grad_V) const {
     for (int j = 0; j < n; ++j)
       grad += (P_(i, j) + P_(j, i)) * ds[j];  // the exact gradient, symmetric or not
     grad_V[i] = grad;
+  }
+  if constexpr (std::is_same_v<T, Interval> || std::is_same_v<T, IntervalJet>) {
+    if (convex_) {
+      Interval box[kMaxStateDim];
+      for (int j = 0; j < n; ++j) box[j] = IntervalValue(s[j]);
+      const Interval range = QuadraticFormRange(*convex_, box);
+      NarrowTo(V, range.lo, range.hi);
+    }
   }
 }
 

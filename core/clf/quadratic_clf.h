@@ -1,10 +1,12 @@
 #pragma once
 // V(s) = (s - s*)^T P (s - s*), grad V = 2 P (s - s*), P symmetric (the LQR CLF, and the
 // known-good CLF of linear test systems).
+#include <optional>
 #include <vector>
 
 #include "core/clf/clf.h"
 #include "core/math/interval.h"
+#include "core/math/quadratic_range.h"
 
 namespace lyap {
 
@@ -46,6 +48,7 @@ class QuadraticClf final : public Clf {
   double LowerBoundAlong(const Interval* s, int direction) const;
 
  private:
+  void SetConvexForm();
   template <typename T>
   void EvaluateAt(const T* s, T& V, T* grad_V) const;
   Mat P_;
@@ -55,6 +58,10 @@ class QuadraticClf final : public Clf {
   // z^T Sym(P) z, for z ~ P^-1 e_i (any z keeps the bound rigorous).
   std::vector<Interval> images_;
   std::vector<double> dual_norms_;
+  // Set when Sym(P) + slack I is shown positive definite (P convex up to its rounding): then
+  // the box and jet evaluations narrow V to its near-exact range over the box
+  // (core/math/quadratic_range.h).
+  std::optional<ConvexQuadraticForm> convex_;
 };
 
 }  // namespace lyap

@@ -246,6 +246,8 @@ inline Interval Intersect(const Interval& a, const Interval& b) {
 }
 
 inline Interval ConstantLike(const Interval&, double value) { return Interval(value); }
+// The enclosure of a box scalar's value (a jet's is its .v).
+inline const Interval& IntervalValue(const Interval& x) { return x; }
 // Narrows x to [lo, hi], a range known from the math (e.g. of 2 k s / (1 + s^2)).
 inline void NarrowTo(Interval& x, double lo, double hi) { x = Intersect(x, Interval(lo, hi)); }
 

@@ -123,6 +123,7 @@ inline IntervalJet abs(const IntervalJet& x) {
 }
 
 inline IntervalJet ConstantLike(const IntervalJet&, double value) { return IntervalJet(value); }
+inline const Interval& IntervalValue(const IntervalJet& x) { return x.v; }
 // clip(x, lo, hi): where the box may cross a bound, the value is clipped and the derivative
 // is Clarke's [0, 1] times x's.
 inline IntervalJet Clip(const IntervalJet& x, double lo, double hi) {
