@@ -734,9 +734,10 @@ std::string TrainingReportText(const TrainAndCertifyResult& r) {
     const SoundCertificate& sc = *r.sound;
     text += StrCat("  sound verifier: ", SoundVerdictName(sc.verdict),
                    " on {V <= ", FormatShort(sc.rho), "}",
-                   sc.decrease.box_limit_reached    ? " (box limit of this quick check reached)"
-                   : sc.decrease.time_limit_reached ? " (time limit of this quick check reached)"
-                                                    : "",
+                   sc.decrease.box_limit_reached      ? " (box limit of this quick check reached)"
+                   : sc.decrease.time_limit_reached   ? " (time limit of this quick check reached)"
+                   : sc.decrease.memory_limit_reached ? " (out of memory for its next level)"
+                                                      : "",
                    ", ", FormatShort(sc.seconds), " s; sound_certificate.json\n");
     // The quick check's budget is not the prover's: say how to give it more, unless it found
     // counterexamples, which no budget proves away.

@@ -101,9 +101,15 @@ void QuadraticClf::EvaluateAt(const T* s, T& V, T* grad_V) const {
   if constexpr (std::is_same_v<T, Interval> || std::is_same_v<T, IntervalJet>) {
     if (convex_) {
       Interval box[kMaxStateDim];
-      for (int j = 0; j < n; ++j) box[j] = IntervalValue(s[j]);
-      const Interval range = QuadraticFormRange(*convex_, box);
-      NarrowTo(V, range.lo, range.hi);
+      bool point = true;  // at a point (a box's centre) the sum is as tight as the range
+      for (int j = 0; j < n; ++j) {
+        box[j] = IntervalValue(s[j]);
+        point = point && box[j].lo == box[j].hi;
+      }
+      if (!point) {
+        const Interval range = QuadraticFormRange(*convex_, box);
+        NarrowTo(V, range.lo, range.hi);
+      }
     }
   }
 }

@@ -89,6 +89,18 @@ TEST(SoundVerifierTest, ProvesTheRiccatiClfOfThePendulum) {
   EXPECT_NE(c.statement.find("time limit"), std::string::npos) << c.statement;
   hurried.max_seconds = std::nan("");
   EXPECT_THROW(ProveDecrease(loop, 2.0, hurried), InputError);
+  // With too little memory for its next level the proof stops there, unproven, and says so.
+  {
+    const testing::ScopedMemoryLimit small("1000");
+    const SoundVerificationSummary m = ProveDecrease(loop, 2.0, o);
+    EXPECT_TRUE(m.memory_limit_reached);
+    EXPECT_FALSE(m.proven);
+    EXPECT_LT(m.boxes, s.boxes);
+    co.boxes = o;
+    const SoundCertificate mc = CertifySound(loop, co);
+    EXPECT_FALSE(mc.proven);
+    EXPECT_NE(mc.statement.find("memory"), std::string::npos) << mc.statement;
+  }
   // Without recording the leaves the proof is the same, and keeps none.
   SoundVerifierOptions unrecorded = o;
   unrecorded.record_leaves = false;

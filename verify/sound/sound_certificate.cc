@@ -92,6 +92,8 @@ void State(SoundCertificate& out, double rho, double floor, double R, const std:
     out.statement =
         StrCat(refuted, "No level could be proven: ",
                out.decrease.box_limit_reached ? "the box limit was reached. "
+               : out.decrease.memory_limit_reached
+                   ? "the next level of boxes would not fit in the memory left. "
                : out.decrease.time_limit_reached
                    ? StrCat("the time limit of ", FormatShort(max_seconds), " s was reached. ")
                : rho > floor
@@ -142,7 +144,8 @@ SoundCertificate CertifySound(const ClosedLoop& loop, const SoundCertificateOpti
       boxes.max_seconds = std::max(o.boxes.max_seconds - spent, 1e-9);
       out.decrease = ProveDecrease(loop, rho, boxes);
       if (out.decrease.proven || out.decrease.box_limit_reached ||
-          out.decrease.time_limit_reached || out.rounds > o.level_rounds)
+          out.decrease.time_limit_reached || out.decrease.memory_limit_reached ||
+          out.rounds > o.level_rounds)
         break;
       // Exclude every failed box: the next level lies below V on all of them.
       double lowest = std::numeric_limits<double>::infinity();

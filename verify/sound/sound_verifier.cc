@@ -9,6 +9,7 @@
 #include <limits>
 
 #include "core/base/error.h"
+#include "core/base/memory.h"
 #include "core/base/threads.h"
 #include "verify/sound/structured_sup.h"
 
@@ -38,6 +39,15 @@ namespace {
 
 constexpr int kMaxProverDim = 8;
 
+// A box of the bisection as stored between levels: its initial cell and path of halvings
+// (as in ProofLeaf). Its bounds are rebuilt from them when it is evaluated, which costs
+// nothing next to its enclosure and keeps a level of millions of boxes to ~50 bytes each.
+struct BoxId {
+  int64_t cell = 0;
+  std::string path;
+};
+
+// A box with its bounds.
 struct Cell {
   StateBuffer lo, hi;
   int64_t cell = 0;
@@ -63,12 +73,9 @@ Cell InitialCell(const Problem& p, int cells, int64_t index) {
   return c;
 }
 
-// The half of `parent` on `side` (0 lower, 1 upper) of dimension `dim`; its path byte is
-// 2 dim + side.
-Cell Child(const Cell& parent, int dim, int side) {
-  Cell c = parent;
-  const double mid = 0.5 * (parent.lo[dim] + parent.hi[dim]);
-  (side ? c.lo : c.hi)[dim] = mid;
+// The half of `parent` on `side` (0 lower, 1 upper) of dimension `dim`: path byte 2 dim + side.
+BoxId Child(const BoxId& parent, int dim, int side) {
+  BoxId c = parent;
   c.path.push_back(static_cast<char>(2 * dim + side));
   return c;
 }
@@ -174,14 +181,22 @@ Decision DecideBox(const ClosedLoop& loop, const ClfBoundedController* structure
 
 namespace {
 
-Cell CellOfLeaf(const Problem& p, int initial_cells, const ProofLeaf& leaf) {
-  Cell c = InitialCell(p, initial_cells, leaf.cell);
-  for (char step : leaf.path) {
+// The box of an initial cell and a path, halved as the prover halved it (the same doubles).
+Cell BoxOf(const Problem& p, int initial_cells, int64_t cell, const std::string& path) {
+  Cell c = InitialCell(p, initial_cells, cell);
+  for (char step : path) {
     const int byte = static_cast<unsigned char>(step);
-    c = Child(c, byte / 2, byte % 2);
+    const int dim = byte / 2;
+    const double mid = 0.5 * (c.lo[dim] + c.hi[dim]);
+    (byte % 2 ? c.lo : c.hi)[dim] = mid;
   }
+  c.path = path;
   return c;
 }
+
+// Heap bytes of a stored box or leaf beyond its struct: the path, once past std::string's
+// inline buffer (15 bytes in libstdc++).
+size_t PathHeapBytes(size_t length) { return length > 15 ? length + 1 : 0; }
 
 }  // namespace
 
@@ -204,11 +219,11 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho,
                    o.slices && o.mean_value ? ", also on slices of [c] along a - lambda . c" : "");
   out.smallest_half_width = std::numeric_limits<double>::infinity();
 
-  std::vector<Cell> level;
+  std::vector<BoxId> level;
   const int per_side = InitialCells(o, n);
   out.initial_cells = per_side;
   const int64_t cells = static_cast<int64_t>(std::pow(per_side, n));
-  for (int64_t index = 0; index < cells; ++index) level.push_back(InitialCell(p, per_side, index));
+  for (int64_t index = 0; index < cells; ++index) level.push_back({index, {}});
   const int threads = ResolveThreads(o.threads);
   double max_bound = -std::numeric_limits<double>::infinity();
   std::vector<ClosedLoop::Workspace> ws = Workspaces(loop, threads);
@@ -231,13 +246,28 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho,
         out_of_time.store(true);
         continue;
       }
-      decision[i] = DecideBox(loop, structured, level[i], rho, o, ws[omp_get_thread_num()]);
+      decision[i] = DecideBox(loop, structured, BoxOf(p, per_side, level[i].cell, level[i].path),
+                              rho, o, ws[omp_get_thread_num()]);
     }
     if (out_of_time.load()) {
       out.time_limit_reached = true;
       break;
     }
-    std::vector<Cell> next;
+    // The next level, the new leaves and the next level's decisions must fit in the memory
+    // left (with the leaves' possible reallocation); else the proof stops here, unproven.
+    size_t splits = 0, new_leaves = 0;
+    for (const Decision& d : decision) (d.split_dim >= 0 ? splits : new_leaves) += 1;
+    const size_t path = depth + 1;  // every box of a level has a path of its depth
+    double bytes = 2.0 * splits * (sizeof(BoxId) + PathHeapBytes(path + 1) + sizeof(Decision));
+    if (o.record_leaves)
+      bytes += new_leaves * (sizeof(ProofLeaf) + PathHeapBytes(path)) +
+               out.leaves.capacity() * sizeof(ProofLeaf);
+    if (bytes > static_cast<double>(AvailableMemoryBytes())) {
+      out.memory_limit_reached = true;
+      break;
+    }
+    std::vector<BoxId> next;
+    next.reserve(2 * splits);
     for (size_t i = 0; i < level.size(); ++i) {
       const Decision& d = decision[i];
       if (d.split_dim >= 0) {
@@ -247,13 +277,14 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho,
       }
       if (o.record_leaves) out.leaves.push_back({level[i].cell, level[i].path, d.verdict, d.bound});
       switch (d.verdict) {
-        case ProofLeaf::Verdict::kProven:
+        case ProofLeaf::Verdict::kProven: {
           ++out.proven_leaves;
           max_bound = std::max(max_bound, d.bound);
+          const Cell c = BoxOf(p, per_side, level[i].cell, level[i].path);
           for (int j = 0; j < n; ++j)
-            out.smallest_half_width =
-                std::min(out.smallest_half_width, 0.5 * (level[i].hi[j] - level[i].lo[j]));
+            out.smallest_half_width = std::min(out.smallest_half_width, 0.5 * (c.hi[j] - c.lo[j]));
           break;
+        }
         case ProofLeaf::Verdict::kOutside:
           ++out.outside_leaves;
           break;
@@ -261,9 +292,9 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho,
           ++out.ball_leaves;
           break;
         case ProofLeaf::Verdict::kFailed: {
-          const CentreCheck centre = CheckCentre(loop, level[i], rho, ws[0]);
-          FailedBox f{level[i].lo, level[i].hi, 0.5 * (level[i].lo + level[i].hi),
-                      centre.vdot, d.bound,     centre.counterexample};
+          const Cell c = BoxOf(p, per_side, level[i].cell, level[i].path);
+          const CentreCheck centre = CheckCentre(loop, c, rho, ws[0]);
+          FailedBox f{c.lo, c.hi, 0.5 * (c.lo + c.hi), centre.vdot, d.bound, centre.counterexample};
           out.counterexamples += f.counterexample;
           out.failed.push_back(std::move(f));
           break;
@@ -278,7 +309,8 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho,
                   .seconds = elapsed()});
     level.swap(next);
   }
-  out.proven = !out.box_limit_reached && !out.time_limit_reached && out.failed.empty();
+  out.proven = !out.box_limit_reached && !out.time_limit_reached && !out.memory_limit_reached &&
+               out.failed.empty();
   out.delta = out.proven_leaves > 0 ? -max_bound : 0.0;
   if (out.proven_leaves == 0) out.smallest_half_width = 0.0;
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -353,8 +385,9 @@ ReplaySummary ReplayProof(const ClosedLoop& loop, double rho, const SoundVerifie
   std::vector<ClosedLoop::Workspace> ws = Workspaces(loop, threads);
 #pragma omp parallel for schedule(dynamic, 64) num_threads(threads)
   for (size_t i = 0; i < leaves.size(); ++i) {
-    const Decision d = DecideBox(loop, structured, CellOfLeaf(p, per_side, leaves[i]), rho, o,
-                                 ws[omp_get_thread_num()]);
+    const Decision d =
+        DecideBox(loop, structured, BoxOf(p, per_side, leaves[i].cell, leaves[i].path), rho, o,
+                  ws[omp_get_thread_num()]);
     ok[i] = leaves[i].verdict != ProofLeaf::Verdict::kFailed && d.verdict == leaves[i].verdict;
   }
   for (size_t i = 0; i < leaves.size(); ++i) {

@@ -102,8 +102,11 @@ struct SoundVerificationSummary {
   int64_t counterexamples = 0;  // failed boxes that are true counterexamples
   bool box_limit_reached = false;
   bool time_limit_reached = false;  // max_seconds ran out first
-  std::vector<ProofLeaf> leaves;    // empty unless SoundVerifierOptions::record_leaves
-  int initial_cells = 0;            // per dimension, as resolved from the options
+  // The next level of boxes would not fit in the memory left (AvailableMemoryBytes,
+  // core/base/memory.h; about 50 bytes a box and 100 a recorded leaf).
+  bool memory_limit_reached = false;
+  std::vector<ProofLeaf> leaves;  // empty unless SoundVerifierOptions::record_leaves
+  int initial_cells = 0;          // per dimension, as resolved from the options
   double seconds = 0.0;
 };
 
