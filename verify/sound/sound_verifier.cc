@@ -195,8 +195,9 @@ Cell BoxOf(const Problem& p, int initial_cells, int64_t cell, const std::string&
 }
 
 // Heap bytes of a stored box or leaf beyond its struct: the path, once past std::string's
-// inline buffer (15 bytes in libstdc++).
-size_t PathHeapBytes(size_t length) { return length > 15 ? length + 1 : 0; }
+// inline buffer (15 bytes in libstdc++), in a malloc chunk (8 bytes of header, 16-byte
+// multiples).
+size_t PathHeapBytes(size_t length) { return length > 15 ? (length + 1 + 8 + 15) / 16 * 16 : 0; }
 
 }  // namespace
 
