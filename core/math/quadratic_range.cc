@@ -28,7 +28,8 @@ Interval QuadraticFormRange(const ConvexQuadraticForm& f, const Interval* box) {
   // Upper end: every vertex of the support's box, visited in binary order.
   double hi = 0.0;
   Interval slack_hi(0.0);
-  for (int k : f.support) slack_hi += Square(Interval(box[k].rad()));
+  for (int k : f.support)
+    slack_hi += Square(0.5 * (Interval(box[k].hi) - box[k].lo));  // rounded up
   for (int bits = 0; bits < (1 << r); ++bits) {
     for (int t = 0; t < r; ++t) {
       const int k = f.support[t];
