@@ -20,7 +20,7 @@ QuadraticClf::QuadraticClf(Mat P, Vec s_star) : P_(std::move(P)), s_star_(std::m
   if ((P_ - P_.transpose()).norm() > 1e-9 * (1.0 + P_.norm()))
     throw InputError("quadratic CLF: P must be symmetric");
   if (n > kMaxStateDim) return;
-  SetConvexForm();
+  convex_ = ProveConvex(P_);
   IntervalMatrix form;
   for (long i = 0; i < n; ++i)
     for (long j = 0; j < n; ++j) form.e[i][j] = Interval(P_(i, j));
@@ -41,22 +41,6 @@ QuadraticClf::QuadraticClf(Mat P, Vec s_star) : P_(std::move(P)), s_star_(std::m
     // A direction whose z^T P z is not shown positive gives only V >= 0.
     dual_norms_[d] = z_P_z.lo > 0.0 ? z_P_z.hi : std::numeric_limits<double>::infinity();
   }
-}
-
-void QuadraticClf::SetConvexForm() {
-  const int n = state_dim();
-  const double scale = P_.cwiseAbs().maxCoeff();
-  if (!(scale > 0.0)) return;
-  // A slack far below the form's scale: the range loses slack |box|^2, ~1e-9 of q's.
-  ConvexQuadraticForm f{P_, s_star_, {}, 1e-9 * scale};
-  IntervalMatrix shifted;
-  for (int i = 0; i < n; ++i) {
-    for (int j = 0; j < n; ++j) shifted.e[i][j] = Interval(P_(i, j));
-    shifted.e[i][i] += Interval(f.slack);
-    if (P_.row(i).cwiseAbs().maxCoeff() > 0.0 || P_.col(i).cwiseAbs().maxCoeff() > 0.0)
-      f.support.push_back(i);
-  }
-  if (FormIsDefinite(shifted, n, +1)) convex_ = std::move(f);
 }
 
 double QuadraticClf::LowerBoundAlong(const Interval* s, int direction) const {
@@ -107,7 +91,7 @@ void QuadraticClf::EvaluateAt(const T* s, T& V, T* grad_V) const {
         point = point && box[j].lo == box[j].hi;
       }
       if (!point) {
-        const Interval range = QuadraticFormRange(*convex_, box);
+        const Interval range = QuadraticFormRange(P_, s_star_, *convex_, box);
         NarrowTo(V, range.lo, range.hi);
       }
     }

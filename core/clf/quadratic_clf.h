@@ -48,7 +48,6 @@ class QuadraticClf final : public Clf {
   double LowerBoundAlong(const Interval* s, int direction) const;
 
  private:
-  void SetConvexForm();
   template <typename T>
   void EvaluateAt(const T* s, T& V, T* grad_V) const;
   Mat P_;
@@ -58,10 +57,9 @@ class QuadraticClf final : public Clf {
   // z^T Sym(P) z, for z ~ P^-1 e_i (any z keeps the bound rigorous).
   std::vector<Interval> images_;
   std::vector<double> dual_norms_;
-  // Set when Sym(P) + slack I is shown positive definite (P convex up to its rounding): then
-  // the box and jet evaluations narrow V to its near-exact range over the box
-  // (core/math/quadratic_range.h).
-  std::optional<ConvexQuadraticForm> convex_;
+  // Set when P is shown convex (up to a slack far below its scale): then the box and jet
+  // evaluations narrow V to its near-exact range over the box (core/math/quadratic_range.h).
+  std::optional<ConvexForm> convex_;
 };
 
 }  // namespace lyap

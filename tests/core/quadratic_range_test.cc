@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <optional>
 #include <random>
 
 #include "core/clf/quadratic_clf.h"
@@ -50,10 +51,13 @@ TEST(QuadraticRangeTest, EnclosesTheFormAndIsNearItsRange) {
       const double half = 0.05 + 0.5 * std::abs(uniform(rng));
       lo[j] = centre - half, hi[j] = centre + half;
     }
-    const ConvexQuadraticForm form{P, s_star, support, 1e-9 * P.cwiseAbs().maxCoeff()};
+    // Positive semidefinite in exact arithmetic, so shown convex up to the slack.
+    const std::optional<ConvexForm> form = ProveConvex(P);
+    ASSERT_TRUE(form.has_value()) << "trial " << trial;
+    EXPECT_EQ(form->support, support) << "trial " << trial;
     Interval box[kMaxStateDim];
     for (int j = 0; j < n; ++j) box[j] = Interval(lo[j], hi[j]);
-    const Interval range = QuadraticFormRange(form, box);
+    const Interval range = QuadraticFormRange(P, s_star, *form, box);
     const double scale = 1.0 + P.cwiseAbs().maxCoeff() * (hi - lo).squaredNorm();
     double vertex_max = 0.0;
     for (int bits = 0; bits < (1 << n); ++bits) {
@@ -100,10 +104,12 @@ TEST(QuadraticRangeTest, QuadraticClfNarrowsToTheKnownRange) {
 }
 
 // An indefinite form is not convex: its maximum over [-1, 1]^2 (1, at (1, 0)) is no vertex's
-// (each gives 0), so the CLF must not narrow it to the vertices' range.
+// (each gives 0), so it is not shown convex and the CLF must not narrow it to the vertices'
+// range.
 TEST(QuadraticRangeTest, IndefiniteFormIsNotNarrowed) {
   Mat P(2, 2);
   P << 1.0, 0.0, 0.0, -1.0;
+  EXPECT_FALSE(ProveConvex(P).has_value());
   const QuadraticClf clf(P, Vec::Zero(2));
   const Interval box[2] = {Interval(-1.0, 1.0), Interval(-1.0, 1.0)};
   Interval V, grad[2];

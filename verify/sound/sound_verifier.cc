@@ -41,17 +41,15 @@ constexpr int kMaxProverDim = 8;
 
 // A box of the bisection as stored between levels: its initial cell and path of halvings
 // (as in ProofLeaf). Its bounds are rebuilt from them when it is evaluated, which costs
-// nothing next to its enclosure and keeps a level of millions of boxes to ~50 bytes each.
+// nothing next to its enclosure and keeps a box of a level to ~105 bytes (measured).
 struct BoxId {
   int64_t cell = 0;
   std::string path;
 };
 
-// A box with its bounds.
+// A box's bounds.
 struct Cell {
   StateBuffer lo, hi;
-  int64_t cell = 0;
-  std::string path;
 };
 
 void CheckProblem(const ClosedLoop& loop, double rho) {
@@ -65,12 +63,6 @@ void CheckProblem(const ClosedLoop& loop, double rho) {
     throw InputError(StrCat("the sound verifier has no bound of V' for the '",
                             loop.controller().kind(), "' controller with ", loop.problem().m(),
                             " inputs"));
-}
-
-Cell InitialCell(const Problem& p, int cells, int64_t index) {
-  Cell c{StateBuffer(p.n()), StateBuffer(p.n()), index, {}};
-  p.domain.Cell(cells, index, c.lo.data(), c.hi.data());
-  return c;
 }
 
 // The half of `parent` on `side` (0 lower, 1 upper) of dimension `dim`: path byte 2 dim + side.
@@ -183,21 +175,24 @@ namespace {
 
 // The box of an initial cell and a path, halved as the prover halved it (the same doubles).
 Cell BoxOf(const Problem& p, int initial_cells, int64_t cell, const std::string& path) {
-  Cell c = InitialCell(p, initial_cells, cell);
+  Cell c{StateBuffer(p.n()), StateBuffer(p.n())};
+  p.domain.Cell(initial_cells, cell, c.lo.data(), c.hi.data());
   for (char step : path) {
     const int byte = static_cast<unsigned char>(step);
     const int dim = byte / 2;
     const double mid = 0.5 * (c.lo[dim] + c.hi[dim]);
     (byte % 2 ? c.lo : c.hi)[dim] = mid;
   }
-  c.path = path;
   return c;
 }
 
-// Heap bytes of a stored box or leaf beyond its struct: the path, once past std::string's
-// inline buffer (15 bytes in libstdc++), in a malloc chunk (8 bytes of header, 16-byte
+// Heap bytes of a stored box's or leaf's path of `length` bytes beyond its struct, at most:
+// none within std::string's inline buffer (15 bytes in libstdc++), else a capacity of up to
+// twice the length (the string's growth) in a malloc chunk (8 bytes of header, 16-byte
 // multiples).
-size_t PathHeapBytes(size_t length) { return length > 15 ? (length + 1 + 8 + 15) / 16 * 16 : 0; }
+size_t PathHeapBytes(size_t length) {
+  return length > 15 ? (2 * length + 1 + 8 + 15) / 16 * 16 : 0;
+}
 
 }  // namespace
 
@@ -258,10 +253,10 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho,
     // left (with the leaves' possible reallocation); else the proof stops here, unproven.
     size_t splits = 0, new_leaves = 0;
     for (const Decision& d : decision) (d.split_dim >= 0 ? splits : new_leaves) += 1;
-    const size_t path = depth + 1;  // every box of a level has a path of its depth
-    double bytes = 2.0 * splits * (sizeof(BoxId) + PathHeapBytes(path + 1) + sizeof(Decision));
+    // Every box of this level has a path of `depth` bytes, its children one more.
+    double bytes = 2.0 * splits * (sizeof(BoxId) + PathHeapBytes(depth + 1) + sizeof(Decision));
     if (o.record_leaves)
-      bytes += new_leaves * (sizeof(ProofLeaf) + PathHeapBytes(path)) +
+      bytes += new_leaves * (sizeof(ProofLeaf) + PathHeapBytes(depth)) +
                out.leaves.capacity() * sizeof(ProofLeaf);
     if (bytes > static_cast<double>(AvailableMemoryBytes())) {
       out.memory_limit_reached = true;

@@ -103,7 +103,7 @@ struct SoundVerificationSummary {
   bool box_limit_reached = false;
   bool time_limit_reached = false;  // max_seconds ran out first
   // The next level of boxes would not fit in the memory left (AvailableMemoryBytes,
-  // core/base/memory.h; about 50 bytes a box and 100 a recorded leaf).
+  // core/base/memory.h; about 105 bytes a stored box, measured: docs/verification.md).
   bool memory_limit_reached = false;
   std::vector<ProofLeaf> leaves;  // empty unless SoundVerifierOptions::record_leaves
   int initial_cells = 0;          // per dimension, as resolved from the options
