@@ -76,6 +76,28 @@ TEST(SoundVerifierTest, ProvesTheRiccatiClfOfThePendulum) {
   ASSERT_FALSE(reports.empty());
   EXPECT_EQ(reports.back().boxes, w.boxes);
   for (size_t i = 0; i < reports.size(); ++i) EXPECT_EQ(reports[i].depth, static_cast<int>(i));
+  // Every completed depth's boxes are kept, in order; they add up to the boxes evaluated.
+  ASSERT_EQ(w.level_boxes.size(), reports.size());
+  int64_t summed = 0;
+  for (size_t i = 0; i < reports.size(); ++i) {
+    EXPECT_EQ(w.level_boxes[i], reports[i].level_boxes);
+    summed += w.level_boxes[i];
+  }
+  EXPECT_EQ(summed, w.boxes);
+  // Stopped by the box limit before a depth: the depths before it are reported, with the
+  // growth of the last one.
+  ASSERT_GE(w.level_boxes.size(), 4u);
+  SoundVerifierOptions capped = o;
+  capped.max_boxes = w.level_boxes[0] + w.level_boxes[1] + w.level_boxes[2];
+  const SoundVerificationSummary b = ProveDecrease(loop, 2.0, capped);
+  EXPECT_TRUE(b.box_limit_reached);
+  EXPECT_EQ(b.level_boxes, std::vector<int64_t>(w.level_boxes.begin(), w.level_boxes.begin() + 3));
+  const double percent = std::round(100.0 * w.level_boxes[2] / w.level_boxes[1]);
+  EXPECT_EQ(LevelGrowthText(b),
+            StrCat("boxes per depth at the stop: ", w.level_boxes[1], " at depth 1, then ",
+                   w.level_boxes[2], " (x", FormatShort(percent / 100.0), ")"));
+  capped.max_boxes = w.level_boxes[0];
+  EXPECT_EQ(LevelGrowthText(ProveDecrease(loop, 2.0, capped)), "");
   SoundVerifierOptions hurried = o;
   hurried.max_seconds = 1e-9;
   const SoundVerificationSummary t = ProveDecrease(loop, 2.0, hurried);

@@ -90,6 +90,7 @@ nlohmann::json SoundCertificateJson(const Model& model, const SoundCertificate& 
         {"box_limit_reached", d.box_limit_reached},
         {"time_limit_reached", d.time_limit_reached},
         {"memory_limit_reached", d.memory_limit_reached},
+        {"level_boxes", d.level_boxes},
         {"max_seconds", JsonNumber(o.boxes.max_seconds)}}},
       {"local", local},
       {"v_max_on_cube", JsonNumber(c.v_max_on_ball)},

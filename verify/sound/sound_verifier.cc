@@ -249,6 +249,7 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho,
       out.time_limit_reached = true;
       break;
     }
+    out.level_boxes.push_back(static_cast<int64_t>(level.size()));
     // The next level, the new leaves and the next level's decisions must fit in the memory
     // left (with the leaves' possible reallocation); else the proof stops here, unproven.
     size_t splits = 0, new_leaves = 0;
@@ -311,6 +312,14 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho,
   if (out.proven_leaves == 0) out.smallest_half_width = 0.0;
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;
+}
+
+std::string LevelGrowthText(const SoundVerificationSummary& s) {
+  const size_t depths = s.level_boxes.size();
+  if (depths < 2) return "";
+  const int64_t before = s.level_boxes[depths - 2], last = s.level_boxes[depths - 1];
+  return StrCat("boxes per depth at the stop: ", before, " at depth ", depths - 2, ", then ", last,
+                " (x", FormatShort(std::round(100.0 * last / before) / 100.0), ")");
 }
 
 namespace {

@@ -106,9 +106,17 @@ struct SoundVerificationSummary {
   // core/base/memory.h; about 105 bytes a stored box, measured: docs/verification.md).
   bool memory_limit_reached = false;
   std::vector<ProofLeaf> leaves;  // empty unless SoundVerifierOptions::record_leaves
+  // Boxes of each depth whose evaluation completed, from depth 0: how fast the undecided
+  // part grows tells whether a larger budget could finish the proof.
+  std::vector<int64_t> level_boxes;
   int initial_cells = 0;          // per dimension, as resolved from the options
   double seconds = 0.0;
 };
+
+// For a proof stopped at a limit: "boxes per depth at the stop: A at depth d, then B (xr)"
+// from the last two completed depths ("" with fewer). A proof ends only once this ratio
+// falls well below 1; near 2 the undecided boxes are all split again.
+std::string LevelGrowthText(const SoundVerificationSummary& summary);
 
 // The initial cells per dimension the options give in n dimensions.
 int InitialCells(const SoundVerifierOptions& options, int n);
