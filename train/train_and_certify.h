@@ -46,7 +46,7 @@ struct TrainAndCertifyOptions {
   // refutation accepts, with at most this many boxes (the default cart-pole and quadrotor
   // models take 2.6 and 3.2 million, cart-pole variants 4.8 and 5.0 million in 19-20 s and
   // 0.27 GB, docs/systems.md); sound_max_seconds bounds its time.
-  int64_t sampled_prove_max_boxes = 10'000'000;
+  int64_t sampled_prove_max_boxes = kHighDimensionalMaxBoxes;
   // Beyond two states the proof's boundary bound closes its gap to min V on the faces of
   // Omega only to this fraction (BoundaryLevelOptions::relative_gap; see there).
   double sampled_boundary_gap = kHighDimensionalBoundaryGap;

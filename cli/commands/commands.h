@@ -91,6 +91,9 @@ struct VerifyArgs {
   // sound: the boundary bound's relative gap; 0: the library's 1e-7 up to two states, beyond
   // them kHighDimensionalBoundaryGap (verify/sound/boundary_level.h), as lyap train's.
   double boundary_gap = 0.0;
+  // sound: the box limit; 0: SoundVerifierOptions' 2e6 up to two states, beyond them
+  // kHighDimensionalMaxBoxes (verify/sound/sound_verifier.h), as lyap train's quick check.
+  int64_t max_boxes = 0;
   SoundCertificateOptions sound = [] {
     SoundCertificateOptions o;
     o.boxes.max_seconds = 600.0;  // the CLI's default limit (the library's is none)

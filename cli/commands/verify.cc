@@ -92,6 +92,10 @@ int RunSoundVerify(const Model& saved, const VerifyArgs& args) {
     options.boundary.relative_gap = args.boundary_gap;
   else if (model.problem.n() > 2)
     options.boundary.relative_gap = kHighDimensionalBoundaryGap;
+  if (args.max_boxes > 0)
+    options.boxes.max_boxes = args.max_boxes;
+  else if (model.problem.n() > 2)
+    options.boxes.max_boxes = kHighDimensionalMaxBoxes;
   options.boxes.threads = args.threads;
   options.boxes.record_leaves = !args.boxes.empty();  // only `--boxes` writes them
   // Progress on stderr, at most every 2 s, so a long proof is never silent.
@@ -256,8 +260,9 @@ void AddVerify(CLI::App& app, VerifyArgs& args) {
   v->add_option("--min-half-width", args.sound.boxes.min_half_width,
                 "sound: smallest box half-width (default 1e-7)")
       ->check(Positive());
-  v->add_option("--max-boxes", args.sound.boxes.max_boxes,
-                "sound: boxes evaluated at most (default 2e6)")
+  v->add_option("--max-boxes", args.max_boxes,
+                "sound: boxes evaluated at most (default 2e6 up to two states, beyond them 1e7 as "
+                "lyap train's quick check)")
       ->check(Positive());
   v->add_option("--boundary-gap", args.boundary_gap,
                 "sound: relative gap to min V on the boundary at which the boundary bound stops "

@@ -14,6 +14,7 @@
 
 #include "tests/run_command.h"
 #include "tests/scratch_directory.h"
+#include "verify/sound/sound_verifier.h"
 
 namespace {
 
@@ -172,18 +173,20 @@ TEST_F(CliTest, HigherDimensionalSystemsTrainVerifySimulateAndPlot) {
     EXPECT_NE(v.output.find("sampled check"), std::string::npos) << v.output;
     EXPECT_EQ(v.output.find("  coverage: "), std::string::npos) << v.output;  // --coverage 0
     // Beyond two states the sound verifier's boundary bound stops at lyap train's 1e-3 gap
-    // unless --boundary-gap says otherwise; the certificate records it.
-    auto expect_gap = [&](const std::string& option, double expected) {
-      const std::string out = dir + "/sound" + std::to_string(expected) + ".json";
+    // and its box limit is lyap train's 1e7, unless --boundary-gap and --max-boxes say
+    // otherwise; the certificate records both.
+    auto expect_limits = [&](const std::string& option, double gap, int64_t max_boxes) {
+      const std::string out = dir + "/sound" + std::to_string(gap) + ".json";
       const Result sound = RunLyap("verify " + dir + "/model.json --verifier sound --quiet " +
                                    "--max-seconds 2 --out " + out + option);
       EXPECT_TRUE(sound.code == 0 || sound.code == 3) << sound.output;
       std::ifstream sound_in(out);
-      EXPECT_EQ(nlohmann::json::parse(sound_in)["boundary"]["relative_gap"].get<double>(),
-                expected);
+      const nlohmann::json written = nlohmann::json::parse(sound_in);
+      EXPECT_EQ(written["boundary"]["relative_gap"].get<double>(), gap);
+      EXPECT_EQ(written["decrease"]["max_boxes"].get<int64_t>(), max_boxes);
     };
-    expect_gap("", 1e-3);
-    if (system == "hcw") expect_gap(" --boundary-gap 1e-5", 1e-5);
+    expect_limits("", 1e-3, lyap::kHighDimensionalMaxBoxes);
+    if (system == "hcw") expect_limits(" --boundary-gap 1e-5 --max-boxes 123456", 1e-5, 123456);
     const Result sim =
         RunLyap("simulate " + dir + "/model.json --from box --n 4 --out " + dir + "/sim");
     EXPECT_TRUE(sim.code == 0 || sim.code == 3 || sim.code == 4) << sim.output;

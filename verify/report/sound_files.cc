@@ -89,6 +89,7 @@ nlohmann::json SoundCertificateJson(const Model& model, const SoundCertificate& 
         {"slices", o.boxes.slices},
         {"box_limit_reached", d.box_limit_reached},
         {"time_limit_reached", d.time_limit_reached},
+        {"max_boxes", o.boxes.max_boxes},
         {"memory_limit_reached", d.memory_limit_reached},
         {"level_boxes", d.level_boxes},
         {"max_seconds", JsonNumber(o.boxes.max_seconds)}}},

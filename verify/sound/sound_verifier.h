@@ -41,6 +41,12 @@ struct SoundProgress {
   double seconds = 0.0;         // since the proof started
 };
 
+// The box limit lyap uses beyond two states (lyap train's quick check, lyap verify's
+// default there): the default cart-pole and quadrotor models take 2.6 and 3.2 million boxes,
+// cart-pole variants 4.4 to 5.0 million (docs/systems.md), all in well under a minute on 2
+// cores; a failing 6-D proof reaches it in about 10 minutes (docs/verification.md).
+inline constexpr int64_t kHighDimensionalMaxBoxes = 10'000'000;
+
 struct SoundVerifierOptions {
   double ball_radius = 1e-4;     // R: boxes inside the cube C_R are left to the local certificate
   double min_half_width = 1e-7;  // boxes are not split below this half-width
