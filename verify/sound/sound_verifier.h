@@ -42,9 +42,10 @@ struct SoundProgress {
 };
 
 // The box limit lyap uses beyond two states (lyap train's quick check, lyap verify's
-// default there): the default cart-pole and quadrotor models take 2.6 and 3.2 million boxes,
-// cart-pole variants 4.4 to 5.0 million (docs/systems.md), all in well under a minute on 2
-// cores; a failing 6-D proof reaches it in about 10 minutes (docs/verification.md).
+// default there): the default cart-pole model and the quadrotor's quadratic prior take 2.6
+// and 3.2 million boxes, cart-pole variants 4.4 to 5.0 million (docs/systems.md), the cart-pole
+// ones in under half a minute on 2 cores; a failing 6-D proof runs at 11 000 to 16 000 boxes a
+// second there, so the time limits (train's 180 s, verify's 600 s) stop it first.
 inline constexpr int64_t kHighDimensionalMaxBoxes = 10'000'000;
 
 struct SoundVerifierOptions {
@@ -115,7 +116,7 @@ struct SoundVerificationSummary {
   // Boxes of each depth whose evaluation completed, from depth 0: how fast the undecided
   // part grows tells whether a larger budget could finish the proof.
   std::vector<int64_t> level_boxes;
-  int initial_cells = 0;          // per dimension, as resolved from the options
+  int initial_cells = 0;  // per dimension, as resolved from the options
   double seconds = 0.0;
 };
 
