@@ -739,16 +739,15 @@ std::string TrainingReportText(const TrainAndCertifyResult& r) {
                    : sc.decrease.memory_limit_reached ? " (out of memory for its next level)"
                                                       : "",
                    ", ", FormatShort(sc.seconds), " s; sound_certificate.json\n");
+    if (const std::string growth = LevelGrowthText(sc.decrease); !growth.empty())
+      text += StrCat("  ", growth, "\n");
     // The quick check's budget is not the prover's: say how to give it more, unless it found
     // counterexamples, which no budget proves away.
     if (!sc.proven && sc.decrease.counterexamples == 0 &&
-        (sc.decrease.box_limit_reached || sc.decrease.time_limit_reached)) {
-      const std::string growth = LevelGrowthText(sc.decrease);
-      if (!growth.empty()) text += StrCat("  ", growth, "\n");
+        (sc.decrease.box_limit_reached || sc.decrease.time_limit_reached))
       text += StrCat("  a longer proof: lyap verify DIR/model.json --verifier sound --max-seconds ",
                      FormatShort(10 * std::max(sc.seconds, 60.0)), " --max-boxes ",
                      10 * std::max<int64_t>(sc.decrease.boxes, 3'000'000), "\n");
-    }
     if (sc.proven && t.model.problem.n() > 2)
       text += StrCat("  so {V <= ", FormatShort(sc.rho),
                      "} ∩ Omega is PROVEN (interval arithmetic) to be forward invariant and to lie "

@@ -43,9 +43,9 @@ struct TrainAndCertifyOptions {
   // boxes (and sound_level_rounds): a refused model costs at most this much before the next.
   int64_t prove_max_boxes = 200'000;
   // Beyond two states (the sampled check) the proof is tried once, on the first model the
-  // refutation accepts, with at most this many boxes (the default cart-pole and quadrotor
-  // models take 2.6 and 3.2 million, cart-pole variants 4.8 and 5.0 million in 19-20 s and
-  // 0.27 GB, docs/systems.md); sound_max_seconds bounds its time.
+  // refutation accepts, with at most this many boxes (kHighDimensionalMaxBoxes, which `lyap
+  // verify` uses there too: what it takes is measured beside it); sound_max_seconds bounds
+  // its time.
   int64_t sampled_prove_max_boxes = kHighDimensionalMaxBoxes;
   // Beyond two states the proof's boundary bound closes its gap to min V on the faces of
   // Omega only to this fraction (BoundaryLevelOptions::relative_gap; see there).

@@ -114,10 +114,8 @@ int RunSoundVerify(const Model& saved, const VerifyArgs& args) {
             << (cert.local.proven ? StrCat("cube half-width ", FormatShort(cert.local.radius))
                                   : cert.local.reason)
             << "\n";
-  if (!cert.proven && (d.box_limit_reached || d.time_limit_reached || d.memory_limit_reached)) {
-    const std::string growth = LevelGrowthText(d);
-    if (!growth.empty()) std::cout << "  " << growth << "\n";
-  }
+  if (const std::string growth = LevelGrowthText(d); !growth.empty())
+    std::cout << "  " << growth << "\n";
   for (size_t i = 0; i < d.failed.size() && i < 5; ++i)
     std::cout << "  failed box centre (" << d.failed[i].centre.transpose()
               << "): V' = " << d.failed[i].vdot_centre

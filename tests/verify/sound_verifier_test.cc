@@ -84,6 +84,7 @@ TEST(SoundVerifierTest, ProvesTheRiccatiClfOfThePendulum) {
     summed += w.level_boxes[i];
   }
   EXPECT_EQ(summed, w.boxes);
+  EXPECT_EQ(LevelGrowthText(w), "");  // it ran to its end: no growth to report
   // Stopped by the box limit before a depth: the depths before it are reported, with the
   // growth of the last one.
   ASSERT_GE(w.level_boxes.size(), 4u);

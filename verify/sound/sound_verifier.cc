@@ -316,7 +316,8 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho,
 
 std::string LevelGrowthText(const SoundVerificationSummary& s) {
   const size_t depths = s.level_boxes.size();
-  if (depths < 2) return "";
+  const bool stopped = s.box_limit_reached || s.time_limit_reached || s.memory_limit_reached;
+  if (!stopped || depths < 2) return "";
   const int64_t before = s.level_boxes[depths - 2], last = s.level_boxes[depths - 1];
   return StrCat("boxes per depth at the stop: ", before, " at depth ", depths - 2, ", then ", last,
                 " (x", FormatShort(std::round(100.0 * last / before) / 100.0), ")");

@@ -44,8 +44,9 @@ struct SoundProgress {
 // The box limit lyap uses beyond two states (lyap train's quick check, lyap verify's
 // default there): the default cart-pole model and the quadrotor's quadratic prior take 2.6
 // and 3.2 million boxes, cart-pole variants 4.4 to 5.0 million (docs/systems.md), the cart-pole
-// ones in under half a minute on 2 cores; a failing 6-D proof runs at 11 000 to 16 000 boxes a
-// second there, so the time limits (train's 180 s, verify's 600 s) stop it first.
+// ones in under half a minute on 2 cores. Failing 6-D proofs of the quadrotor's block-power
+// models: the p = 12 one reached verify's 600 s limit after 9.79 million boxes (621 MB), the
+// p = 4 one this limit after 7.05 million boxes in 136 s (docs/verification.md).
 inline constexpr int64_t kHighDimensionalMaxBoxes = 10'000'000;
 
 struct SoundVerifierOptions {
@@ -120,9 +121,10 @@ struct SoundVerificationSummary {
   double seconds = 0.0;
 };
 
-// For a proof stopped at a limit: "boxes per depth at the stop: A at depth d, then B (xr)"
-// from the last two completed depths ("" with fewer). A proof ends only once this ratio
-// falls well below 1; near 2 the undecided boxes are all split again.
+// For a proof stopped at its box, time or memory limit: "boxes per depth at the stop: A at
+// depth d, then B (xr)" from the last two completed depths; "" for a proof that ran to its
+// end or completed fewer depths. A proof ends only once this ratio falls well below 1; near
+// 2 the undecided boxes are all split again.
 std::string LevelGrowthText(const SoundVerificationSummary& summary);
 
 // The initial cells per dimension the options give in n dimensions.
