@@ -262,6 +262,9 @@ void AddVerify(CLI::App& app, VerifyArgs& args) {
                 "sound: boxes evaluated at most (default 2e6 up to two states, beyond them 1e7 as "
                 "lyap train's quick check)")
       ->check(Positive());
+  v->add_flag("--second-order", args.sound.boxes.second_order,
+              "sound: where the mean-value form leaves a box undecided, also try the second-order "
+              "forms of V, a and c (fewer boxes, more time per box; docs/verification.md)");
   v->add_option("--boundary-gap", args.boundary_gap,
                 "sound: relative gap to min V on the boundary at which the boundary bound stops "
                 "refining (default 1e-7 up to two states; beyond them 1e-3, as lyap train's "
@@ -284,7 +287,7 @@ void AddVerify(CLI::App& app, VerifyArgs& args) {
   v->callback([v, &args] {
     const bool sound = args.verifier == "sound" || !args.replay.empty();
     for (const char* name : {"--rho", "--boxes", "--ball-radius", "--min-half-width", "--max-boxes",
-                             "--boundary-gap", "--max-seconds"})
+                             "--second-order", "--boundary-gap", "--max-seconds"})
       if (!sound && v->count(name) > 0)
         throw CLI::ValidationError(
             name, StrCat("applies only to --verifier sound, not to --verifier ", args.verifier));

@@ -7,6 +7,7 @@
 #include "core/base/error.h"
 #include "core/base/types.h"
 #include "core/math/autodiff.h"
+#include "core/math/interval_hessian_jet.h"
 #include "core/math/interval_jet.h"
 
 namespace lyap {
@@ -49,6 +50,13 @@ class Clf {
   // differentiable (then only EvaluateBox holds); the default.
   virtual bool EvaluateBoxJet(const IntervalJet* /*s*/, IntervalJet& /*V*/,
                               IntervalJet* /*grad_V*/) const {
+    return false;
+  }
+  // The same over second-order jets: the Hessians of grad_V enclose V's third derivatives
+  // over the box, for the second-order form. Returns false when V is not three times
+  // differentiable or does not provide them; the default.
+  virtual bool EvaluateBoxHessianJet(const IntervalHessianJet* /*s*/, IntervalHessianJet& /*V*/,
+                                     IntervalHessianJet* /*grad_V*/) const {
     return false;
   }
   // True when grad V(s*) = 0 holds exactly by construction (V - V(s*) >= 0 and smooth, or a

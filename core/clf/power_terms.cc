@@ -85,5 +85,7 @@ void PowerTerms::AddAt(const T* s, T& V, T* grad_V) const {
 template void PowerTerms::AddAt(const ADScalar*, ADScalar&, ADScalar*) const;
 template void PowerTerms::AddAt(const Interval*, Interval&, Interval*) const;
 template void PowerTerms::AddAt(const IntervalJet*, IntervalJet&, IntervalJet*) const;
+template void PowerTerms::AddAt(const IntervalHessianJet*, IntervalHessianJet&,
+                                IntervalHessianJet*) const;
 
 }  // namespace lyap

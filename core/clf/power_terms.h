@@ -44,7 +44,7 @@ class PowerTerms {
   void Add(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V, Eigen::Ref<Mat> grad_V,
            Workspace& ws) const;
   // The same at one point in the scalars of the per-point and box code (ADScalar, Interval,
-  // IntervalJet): the forms' own enclosures, raised by IntegerPower.
+  // IntervalJet, IntervalHessianJet): the forms' own enclosures, raised by IntegerPower.
   template <typename T>
   void AddAt(const T* s, T& V, T* grad_V) const;
   // W alone at one point (the training's shaping target); allocates nothing.

@@ -82,7 +82,8 @@ void QuadraticClf::EvaluateAt(const T* s, T& V, T* grad_V) const {
       grad += (P_(i, j) + P_(j, i)) * ds[j];  // the exact gradient, symmetric or not
     grad_V[i] = grad;
   }
-  if constexpr (std::is_same_v<T, Interval> || std::is_same_v<T, IntervalJet>) {
+  if constexpr (std::is_same_v<T, Interval> || std::is_same_v<T, IntervalJet> ||
+                std::is_same_v<T, IntervalHessianJet>) {
     if (convex_) {
       Interval box[kMaxStateDim];
       bool point = true;  // at a point (a box's centre) the sum is as tight as the range
@@ -105,6 +106,11 @@ void QuadraticClf::EvaluateBox(const Interval* s, Interval& V, Interval* grad_V)
   EvaluateAt(s, V, grad_V);
 }
 bool QuadraticClf::EvaluateBoxJet(const IntervalJet* s, IntervalJet& V, IntervalJet* grad_V) const {
+  EvaluateAt(s, V, grad_V);
+  return true;
+}
+bool QuadraticClf::EvaluateBoxHessianJet(const IntervalHessianJet* s, IntervalHessianJet& V,
+                                         IntervalHessianJet* grad_V) const {
   EvaluateAt(s, V, grad_V);
   return true;
 }

@@ -27,6 +27,8 @@ class QuadraticClf final : public Clf {
   void EvaluatePointAD(const ADScalar* s, ADScalar& V, ADScalar* grad_V) const override;
   void EvaluateBox(const Interval* s, Interval& V, Interval* grad_V) const override;
   bool EvaluateBoxJet(const IntervalJet* s, IntervalJet& V, IntervalJet* grad_V) const override;
+  bool EvaluateBoxHessianJet(const IntervalHessianJet* s, IntervalHessianJet& V,
+                             IntervalHessianJet* grad_V) const override;
   // The point (AD), box and jet evaluations under one name, for callers templated on the
   // scalar (the SOS CLF's prior and its power terms).
   void EvaluateIn(const ADScalar* s, ADScalar& V, ADScalar* grad_V) const {
@@ -37,6 +39,10 @@ class QuadraticClf final : public Clf {
   }
   void EvaluateIn(const IntervalJet* s, IntervalJet& V, IntervalJet* grad_V) const {
     EvaluateBoxJet(s, V, grad_V);
+  }
+  void EvaluateIn(const IntervalHessianJet* s, IntervalHessianJet& V,
+                  IntervalHessianJet* grad_V) const {
+    EvaluateBoxHessianJet(s, V, grad_V);
   }
   bool GradientVanishesAtEquilibrium() const override { return true; }  // (P + P^T) 0 = 0
   const QuadraticClf* QuadraticMinorant() const override { return this; }

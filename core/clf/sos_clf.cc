@@ -179,7 +179,7 @@ void SosClf::Evaluate(const Eigen::Ref<const Mat>& S, Eigen::Ref<Vec> V, Eigen::
 }
 
 // V and grad V in any scalar of the per-point and box code: ADScalar (phi* as doubles),
-// Interval and IntervalJet (phi* enclosed: the exact network value at s*).
+// Interval, IntervalJet and IntervalHessianJet (phi* enclosed: the exact network value at s*).
 template <typename T, typename Star>
 void SosClf::EvaluateAt(const T* s, const Star* phi_star, T& V, T* grad_V) const {
   const int n = state_dim(), l = phi_.output_dim();
@@ -229,6 +229,12 @@ void SosClf::EvaluateBox(const Interval* s, Interval& V, Interval* grad_V) const
 bool SosClf::EvaluateBoxJet(const IntervalJet* s, IntervalJet& V, IntervalJet* grad_V) const {
   // Twice differentiable unless phi has a ReLU (its jets then carry unbounded slopes where a
   // kink is crossed, which is still sound, but the mean-value form gains nothing).
+  EvaluateAt(s, phi_star_box_.data(), V, grad_V);
+  return true;
+}
+
+bool SosClf::EvaluateBoxHessianJet(const IntervalHessianJet* s, IntervalHessianJet& V,
+                                   IntervalHessianJet* grad_V) const {
   EvaluateAt(s, phi_star_box_.data(), V, grad_V);
   return true;
 }

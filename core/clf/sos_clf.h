@@ -81,7 +81,7 @@ class SosClf final : public Clf {
     Vec prior_V;                       // with a prior: its V (B) and grad V (n x B)
     Mat prior_grad_V;
     PowerTerms::Workspace powers;  // with power terms
-    Mat ds;  // with a trainable prior: s - s* (n x B)
+    Mat ds;                        // with a trainable prior: s - s* (n x B)
     ClfWorkspace prior_ws;
     Mat A_bar;  // adjoint of the network output stack
   };
@@ -97,6 +97,8 @@ class SosClf final : public Clf {
   void EvaluatePointAD(const ADScalar* s, ADScalar& V, ADScalar* grad_V) const override;
   void EvaluateBox(const Interval* s, Interval& V, Interval* grad_V) const override;
   bool EvaluateBoxJet(const IntervalJet* s, IntervalJet& V, IntervalJet* grad_V) const override;
+  bool EvaluateBoxHessianJet(const IntervalHessianJet* s, IntervalHessianJet& V,
+                             IntervalHessianJet* grad_V) const override;
   // V >= 0 = V(s*) and V is smooth, so s* is a minimum with grad V(s*) = 0.
   bool GradientVanishesAtEquilibrium() const override { return true; }
   // The prior: the network's terms and W are >= 0 (k >= 0), so V >= ds^T P ds.

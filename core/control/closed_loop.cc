@@ -166,7 +166,7 @@ void ClosedLoop::EvaluateSurface(const double* s, SurfaceTerms& out) const {
 
 namespace {
 
-// f_tilde = f + g u*, a = grad V . f_tilde and c = g^T grad V, in Interval or IntervalJet.
+// f_tilde = f + g u*, a = grad V . f_tilde and c = g^T grad V, in Interval or either jet.
 template <typename T>
 void DriftTerms(const Problem& p, const T* grad_V, T* f_tilde, const T* g, T& a, T* c) {
   const int n = p.n(), m = p.m();
@@ -181,6 +181,9 @@ void DriftTerms(const Problem& p, const T* grad_V, T* f_tilde, const T* g, T& a,
   }
 }
 
+// The point about which the box forms expand: the rounded midpoint, kept inside the box.
+double Midpoint(const Interval& x) { return std::clamp(x.mid(), x.lo, x.hi); }
+
 // q(m) + sum_j [d q / d s_j](box) (box_j - m_j), intersected with the natural q(box).
 Interval MeanValue(const Interval& natural, const Interval& at_centre, const IntervalJet& q,
                    const Interval* offset) {
@@ -191,8 +194,9 @@ Interval MeanValue(const Interval& natural, const Interval& at_centre, const Int
 
 }  // namespace
 
-void ClosedLoop::EncloseBox(const Interval* box, BoxTerms& out, bool mean_value) const {
+void ClosedLoop::EncloseBox(const Interval* box, BoxTerms& out, BoxForm form) const {
   const int n = problem_.n(), m = problem_.m();
+  bool mean_value = form != BoxForm::kNatural;
   IntervalJet x[kMaxStateDim], ds[kMaxStateDim], V, grad_V[kMaxStateDim], f[kMaxStateDim],
       g[kMaxStateDim * kMaxInputDim], a, c[kMaxInputDim], u[kMaxInputDim], vdot;
   const double inf = std::numeric_limits<double>::infinity();
@@ -224,12 +228,12 @@ void ClosedLoop::EncloseBox(const Interval* box, BoxTerms& out, bool mean_value)
   // The same quantities at the centre (a point, enclosed), and box - centre.
   Interval centre[kMaxStateDim], offset[kMaxStateDim];
   for (int j = 0; j < n; ++j) {
-    const double mid = std::clamp(box[j].mid(), box[j].lo, box[j].hi);
+    const double mid = Midpoint(box[j]);
     centre[j] = Interval(mid);
     offset[j] = box[j] - mid;
   }
   BoxTerms at;
-  EncloseBox(centre, at, false);
+  EncloseBox(centre, at, BoxForm::kNatural);
   out.V = MeanValue(V.v, at.V, V, offset);
   for (int i = 0; i < n; ++i) {
     out.grad_V[i] = MeanValue(grad_V[i].v, at.grad_V[i], grad_V[i], offset);
@@ -248,6 +252,45 @@ void ClosedLoop::EncloseBox(const Interval* box, BoxTerms& out, bool mean_value)
     for (int k = 0; k < m; ++k) out.c_slope[k][j] = c[k].Derivative(j);
   }
   out.vdot = generic ? MeanValue(vdot.v, at.vdot, vdot, offset) : Interval(-inf, inf);
+  if (form == BoxForm::kSecondOrder) NarrowBySecondOrder(box, out);
+}
+
+void ClosedLoop::NarrowBySecondOrder(const Interval* box, BoxTerms& out) const {
+  const int n = problem_.n(), m = problem_.m();
+  if (!out.has_slopes || n > kJetMaxDim) return;
+  Interval centre[kJetMaxDim];
+  for (int j = 0; j < n; ++j) centre[j] = Interval(Midpoint(box[j]));  // as EncloseBox's
+  // Over the box: the Hessians of V, a and c (V's third derivatives, the system's second).
+  IntervalHessianJet x[kJetMaxDim], V, grad_V[kJetMaxDim], f[kJetMaxDim],
+      g[kJetMaxDim * kMaxInputDim], a, c[kMaxInputDim];
+  for (int j = 0; j < n; ++j) x[j] = IntervalHessianJet::Variable(box[j], n, j);
+  if (!clf_.EvaluateBoxHessianJet(x, V, grad_V)) return;
+  problem_.system->EvaluateIntervalHessianJet(x, f, g);
+  DriftTerms(problem_, grad_V, f, g, a, c);
+  // At the centre: the values and gradients of V, a and c (first-order jets over a point).
+  IntervalJet y[kJetMaxDim], V_m, grad_V_m[kJetMaxDim], f_m[kJetMaxDim],
+      g_m[kJetMaxDim * kMaxInputDim], a_m, c_m[kMaxInputDim];
+  for (int j = 0; j < n; ++j) y[j] = IntervalJet::Variable(centre[j], n, j);
+  if (!clf_.EvaluateBoxJet(y, V_m, grad_V_m)) return;
+  problem_.system->EvaluateIntervalJet(y, f_m, g_m);
+  DriftTerms(problem_, grad_V_m, f_m, g_m, a_m, c_m);
+  // V's Hessian over the box is the derivative of grad V (already in the second-order jets).
+  Interval V_gradient[kJetMaxDim], V_hessian[kHessianEntries];
+  for (int i = 0, k = 0; i < n; ++i) {
+    V_gradient[i] = V_m.Derivative(i);
+    for (int j = 0; j <= i; ++j, ++k) V_hessian[k] = V.Hessian(i, j);
+  }
+  out.V = Intersect(out.V, TaylorForm(V_m.v, V_gradient, V_hessian, out.offset, n));
+  for (int j = 0; j < n; ++j) out.a_gradient_centre[j] = a_m.Derivative(j);
+  for (int k = 0; k < HessianEntries(n); ++k) out.a_hessian[k] = a.h[k];
+  out.a = Intersect(out.a, TaylorForm(a_m.v, out.a_gradient_centre, out.a_hessian, out.offset, n));
+  for (int l = 0; l < m; ++l) {
+    for (int j = 0; j < n; ++j) out.c_gradient_centre[l][j] = c_m[l].Derivative(j);
+    for (int k = 0; k < HessianEntries(n); ++k) out.c_hessian[l][k] = c[l].h[k];
+    out.c[l] = Intersect(
+        out.c[l], TaylorForm(c_m[l].v, out.c_gradient_centre[l], out.c_hessian[l], out.offset, n));
+  }
+  out.has_hessians = true;
 }
 
 double ClosedLoop::VAtEquilibrium() const {

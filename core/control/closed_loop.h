@@ -84,13 +84,23 @@ class ClosedLoop {
   };
   void EvaluateSurface(const double* s, SurfaceTerms& out) const;
 
+  // How EncloseBox encloses the smooth quantities over a box.
+  enum class BoxForm {
+    kNatural,    // the natural interval extension alone
+    kMeanValue,  // intersected with the mean-value forms (first-order jets)
+    // also V, a and c intersected with their second-order forms (second-order jets)
+    kSecondOrder,
+  };
   // Enclosures over a box (n intervals) of V, grad V, f_tilde = f + g u*, g, a = grad V .
   // f_tilde and c = g^T grad V: the smooth quantities the sound verifier bounds before it
   // applies the controller's structure. The natural interval extension, outward
-  // rounded; with mean_value (and a twice-differentiable V, n <= kJetMaxDim) V, grad V, a
+  // rounded; with kMeanValue (and a twice-differentiable V, n <= kJetMaxDim) V, grad V, a
   // and c are intersected with their mean-value forms q(m) + [grad q](box) (box - m) about
   // the centre m, from jets (interval Hessian of V, interval Df): tighter by a factor that
-  // grows as the box shrinks (docs/verification.md, sound verification).
+  // grows as the box shrinks (docs/verification.md, sound verification). kSecondOrder (a V
+  // with third derivatives, Clf::EvaluateBoxHessianJet) also intersects V, a and c with
+  // q(m) + grad q(m) . h + h^T [H q](box) h / 2, h = box - m, whose excess width is of second
+  // order in the box's width where the mean-value form's is of first.
   struct BoxTerms {
     Interval V;
     Interval grad_V[kMaxStateDim];
@@ -111,8 +121,20 @@ class ClosedLoop {
     // With the mean-value form: a and c at the box's centre (enclosed) and box - centre, so
     // that a combination such as a - lambda . c can be enclosed by its own mean-value form.
     Interval a_centre, c_centre[kMaxInputDim], offset[kMaxStateDim];
+    // With the second-order form: the gradients of a and c at the centre (enclosed) and
+    // their Hessians over the box (lower triangles, core/math/interval_hessian_jet.h), so
+    // that a - lambda . c has its own second-order form too.
+    bool has_hessians = false;
+    Interval a_gradient_centre[kJetMaxDim], c_gradient_centre[kMaxInputDim][kJetMaxDim];
+    Interval a_hessian[kHessianEntries], c_hessian[kMaxInputDim][kHessianEntries];
   };
-  void EncloseBox(const Interval* box, BoxTerms& out, bool mean_value = true) const;
+  void EncloseBox(const Interval* box, BoxTerms& out, BoxForm form = BoxForm::kMeanValue) const;
+  // kSecondOrder's step on its own, for terms EncloseBox gave for the same box with
+  // kMeanValue: narrows V, a and c by their second-order forms about the box's centre and
+  // sets the Hessian fields. Costs several mean-value enclosures (it runs second-order
+  // jets), so the sound verifier calls it only for boxes the mean-value form leaves
+  // undecided. Leaves `out` as it is where there are no slopes or V has no second-order jets.
+  void NarrowBySecondOrder(const Interval* box, BoxTerms& out) const;
 
   // The system's batched evaluation of a block: f (n x B) and g (n*m x B).
   struct DynamicsWorkspace {

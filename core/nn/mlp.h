@@ -52,10 +52,13 @@ void AffineLayer(const DenseLayer& L, int n, const T* h, const T* t, T* z, T* dz
 }
 struct Interval;
 struct IntervalJet;
+struct IntervalHessianJet;
 void AffineLayer(const DenseLayer& L, int n, const Interval* h, const Interval* t, Interval* z,
                  Interval* dz);
 void AffineLayer(const DenseLayer& L, int n, const IntervalJet* h, const IntervalJet* t,
                  IntervalJet* z, IntervalJet* dz);
+void AffineLayer(const DenseLayer& L, int n, const IntervalHessianJet* h,
+                 const IntervalHessianJet* t, IntervalHessianJet* z, IntervalHessianJet* dz);
 
 class Mlp {
  public:

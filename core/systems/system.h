@@ -13,6 +13,7 @@
 #include "core/base/types.h"
 #include "core/math/autodiff.h"
 #include "core/math/box.h"
+#include "core/math/interval_hessian_jet.h"
 #include "core/math/interval_jet.h"
 
 namespace lyap {
@@ -55,6 +56,10 @@ class ControlAffineSystem {
   virtual void EvaluateInterval(const Interval* s, Interval* f, Interval* g) const = 0;
   // The same over jets: their derivatives enclose Df and Dg over the box (mean-value form).
   virtual void EvaluateIntervalJet(const IntervalJet* s, IntervalJet* f, IntervalJet* g) const = 0;
+  // The same over second-order jets: their Hessians enclose those of f and g over the box
+  // (the second-order form).
+  virtual void EvaluateIntervalHessianJet(const IntervalHessianJet* s, IntervalHessianJet* f,
+                                          IntervalHessianJet* g) const = 0;
 
   // f and g at the columns of S (n x B): F is n x B, G is n*m x B (column c holds the g of
   // point c, column-major). The default evaluates point by point; a model that batches well
@@ -105,6 +110,10 @@ class ControlAffineSystemT : public ControlAffineSystem {
   }
   void EvaluateIntervalJet(const IntervalJet* s, IntervalJet* f, IntervalJet* g) const final {
     derived().template Dynamics<IntervalJet>(s, f, g);
+  }
+  void EvaluateIntervalHessianJet(const IntervalHessianJet* s, IntervalHessianJet* f,
+                                  IntervalHessianJet* g) const final {
+    derived().template Dynamics<IntervalHessianJet>(s, f, g);
   }
 
   void EvaluateJacobians(const double* s, double* Df, double* Dg) const final {

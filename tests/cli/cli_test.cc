@@ -294,6 +294,23 @@ TEST_F(CliTest, TrainVerifyAndNeverClobber) {
     EXPECT_TRUE(sj.contains(key)) << key;
   EXPECT_EQ(RunLyap("verify " + Path("run/model.json") + " --replay " + Path("proof.boxes")).code,
             0);
+  // The second-order forms: the same verdict with no more boxes, recorded in the certificate
+  // and the box list, whose replay uses them; refused by the other verifiers.
+  const Result second =
+      RunLyap("verify " + Path("run/model.json") + " --verifier sound --second-order --out " +
+              Path("sound2.json") + " --boxes " + Path("proof2.boxes"));
+  EXPECT_EQ(second.code, 0) << second.output;
+  const auto sj2 = nlohmann::json::parse(Read(Path("sound2.json")));
+  EXPECT_EQ(sj2["verdict"], "asymptotic stability");
+  EXPECT_EQ(sj2["decrease"]["second_order_form"], true);
+  EXPECT_EQ(sj["decrease"]["second_order_form"], false);
+  EXPECT_LE(sj2["decrease"]["boxes_evaluated"].get<int64_t>(),
+            sj["decrease"]["boxes_evaluated"].get<int64_t>());
+  EXPECT_NE(Read(Path("proof2.boxes")).find("\nsecond_order 1\n"), std::string::npos);
+  EXPECT_NE(Read(Path("proof.boxes")).find("\nsecond_order 0\n"), std::string::npos);
+  EXPECT_EQ(RunLyap("verify " + Path("run/model.json") + " --replay " + Path("proof2.boxes")).code,
+            0);
+  ExpectError(RunLyap("verify " + Path("run/model.json") + " --second-order"), "--second-order");
   // The proof's wall-clock limit: unproven, and the statement says why.
   const Result hurried =
       RunLyap("verify " + Path("run/model.json") + " --verifier sound --max-seconds 1e-9");

@@ -14,10 +14,10 @@
 #include "core/clf/sos_clf.h"
 #include "core/control/closed_loop.h"
 #include "core/control/network_controller.h"
+#include "core/control/switching_points.h"
 #include "core/systems/learned_system.h"
 #include "core/systems/system_registry.h"
 #include "tests/test_utilities.h"
-#include "core/control/switching_points.h"
 #include "train/losses/clf_loss.h"
 
 namespace {
@@ -144,7 +144,7 @@ TEST(AllocationTest, SwitchingSurfacePointsAllocateNothingPerPoint) {
 
 // The SOS CLF with a quadratic prior (hcw's default V): the prior's product P ds adds nothing
 // per call in 2-D and nothing of its own beyond the SOS block's fixed buffers in 4-D; its box
-// enclosure allocates nothing.
+// enclosures (mean-value and second-order) allocate nothing.
 TEST(AllocationTest, QuadraticPriorAddsNothingPerPoint) {
   for (const Case& k : {Make("pendulum"), testing::MakeSosClfCase("hcw", 5, {16, 16}, 8,
                                                                   /*q1=*/0.5)}) {
@@ -162,8 +162,13 @@ TEST(AllocationTest, QuadraticPriorAddsNothingPerPoint) {
     Interval box[kMaxStateDim];
     for (int i = 0; i < n; ++i) box[i] = Interval(0.01 * i, 0.01 * i + 0.02);
     ClosedLoop::BoxTerms terms;
-    loop.EncloseBox(box, terms, true);  // warm-up (thread-local scratch)
-    EXPECT_EQ(Allocations([&] { loop.EncloseBox(box, terms, true); }), 0) << "n = " << n;
+    loop.EncloseBox(box, terms, ClosedLoop::BoxForm::kMeanValue);  // warm-up (thread-local scratch)
+    EXPECT_EQ(Allocations([&] { loop.EncloseBox(box, terms, ClosedLoop::BoxForm::kMeanValue); }), 0)
+        << "n = " << n;
+    // The second-order step too (its jets' network scratch is thread-local as well).
+    loop.NarrowBySecondOrder(box, terms);
+    EXPECT_TRUE(terms.has_hessians);
+    EXPECT_EQ(Allocations([&] { loop.NarrowBySecondOrder(box, terms); }), 0) << "n = " << n;
   }
 }
 
@@ -221,11 +226,11 @@ TEST(AllocationTest, BoxEnclosureAllocatesNothing) {
     Interval box[kMaxStateDim];
     for (int i = 0; i < n; ++i) box[i] = Interval(0.01 * i, 0.01 * i + 0.02);
     ClosedLoop::BoxTerms terms;
-    loop.EncloseBox(box, terms, true);  // warm-up
+    loop.EncloseBox(box, terms, ClosedLoop::BoxForm::kMeanValue);  // warm-up
     EXPECT_EQ(Allocations([&] {
                 for (int r = 0; r < 10; ++r) {
-                  loop.EncloseBox(box, terms, true);
-                  loop.EncloseBox(box, terms, false);
+                  loop.EncloseBox(box, terms, ClosedLoop::BoxForm::kMeanValue);
+                  loop.EncloseBox(box, terms, ClosedLoop::BoxForm::kNatural);
                 }
               }),
               0)

@@ -147,7 +147,7 @@ TEST(IntervalTest, BoxEnclosuresHoldThePointValues) {
             box[j] = Interval(std::max(c[j] - half, p.domain.lo[j]),
                               std::min(c[j] + half, p.domain.hi[j]));
           ClosedLoop::BoxTerms natural, t;
-          loop.EncloseBox(box, natural, false);
+          loop.EncloseBox(box, natural, ClosedLoop::BoxForm::kNatural);
           loop.EncloseBox(box, t);  // with the mean-value form where V is twice differentiable
           ++boxes;
           for (int k = 0; k < 12; ++k) {

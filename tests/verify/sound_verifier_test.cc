@@ -342,6 +342,36 @@ TEST(SoundVerifierTest, SlicesProveWithFewerBoxes) {
   EXPECT_TRUE(ReplayProof(loop, rho, o, sliced.leaves).valid);
 }
 
+// The second-order forms (tried where the mean-value ones leave a box undecided) prove the
+// same cart-pole level with fewer boxes, say so in the bound's description, and the proof
+// replays with them; the leaves they proved are not all provable without them.
+TEST(SoundVerifierTest, SecondOrderFormProvesWithFewerBoxes) {
+  const Problem p = Problem::Default(SystemRegistry::WithBuiltins().Create("cartpole", {}));
+  Mat P(4, 4);
+  P << 1.1248349763929177, 1.9992752122830064, 0.45097031525661063, 0.611844873544722,
+      1.9992752122830064, 35.368699758774845, 6.190871828783486, 9.432319301034335,
+      0.45097031525661063, 6.190871828783486, 2.178078517829425, 1.9613091398466884,
+      0.611844873544722, 9.432319301034335, 1.9613091398466884, 3.605934533476911;
+  const QuadraticClf clf(P, p.s_star);
+  const ClfBoundedController u = ClfController(p, 1.0);
+  const ClosedLoop loop(p, clf, u);
+  SoundVerifierOptions o;
+  o.ball_radius = 0.05;
+  const double rho = 0.9;
+  const SoundVerificationSummary first = ProveDecrease(loop, rho, o);
+  o.second_order = true;
+  const SoundVerificationSummary second = ProveDecrease(loop, rho, o);
+  ASSERT_TRUE(first.proven);
+  EXPECT_TRUE(second.proven) << second.boxes << " boxes, " << second.failed.size() << " failed";
+  EXPECT_EQ(second.counterexamples, 0);
+  EXPECT_LT(second.boxes, first.boxes);
+  EXPECT_NE(second.vdot_bound.find("second-order"), std::string::npos) << second.vdot_bound;
+  EXPECT_EQ(first.vdot_bound.find("second-order"), std::string::npos) << first.vdot_bound;
+  EXPECT_TRUE(ReplayProof(loop, rho, o, second.leaves).valid);
+  o.second_order = false;
+  EXPECT_FALSE(ReplayProof(loop, rho, o, second.leaves).valid);
+}
+
 // Two inputs through the prover: a 2-state, 2-input linear system with its Riccati CLF and the
 // CLF controller: V' < 0 outside a small ball is proven on a level inside the box.
 TEST(SoundVerifierTest, ProvesATwoInputClfController) {
@@ -363,7 +393,8 @@ TEST(SoundVerifierTest, ProvesATwoInputClfController) {
 // V = |s|^2 rises in a bump of the given width around `centre` (tests/test_utilities.h),
 // which the controller cannot cancel within its bounds: the proof fails there, with true
 // counterexamples (violating centres), every failed box within `near` of the bump.
-void ExpectPlantedBumpRefuted(const Vec& centre, double width, double near) {
+void ExpectPlantedBumpRefuted(const Vec& centre, double width, double near,
+                              bool second_order = false) {
   const int n = static_cast<int>(centre.size());
   const Problem p = Problem::Default(std::make_shared<testing::BumpSystem>(centre, width, 3.0));
   const QuadraticClf clf(Mat::Identity(n, n), p.s_star);
@@ -372,6 +403,7 @@ void ExpectPlantedBumpRefuted(const Vec& centre, double width, double near) {
   SoundVerifierOptions o;
   o.ball_radius = 0.05;
   o.min_half_width = 1e-3;
+  o.second_order = second_order;
   const SoundVerificationSummary s = ProveDecrease(loop, 0.99, o);
   EXPECT_FALSE(s.proven);
   ASSERT_FALSE(s.failed.empty());
@@ -599,6 +631,8 @@ TEST(SoundCertificateTest, StiffDampingCubeProvenThroughTheMidpointSplit) {
 // Four states: a bump of width 0.1 around (0.5, -0.3, 0.4, 0.2), 1e-4 of the volume.
 TEST(SoundVerifierTest, PlantedViolationFoundInFourStates) {
   ExpectPlantedBumpRefuted((Vec(4) << 0.5, -0.3, 0.4, 0.2).finished(), 0.1, 0.4);
+  // The second-order forms find it too (they only narrow enclosures of the same quantities).
+  ExpectPlantedBumpRefuted((Vec(4) << 0.5, -0.3, 0.4, 0.2).finished(), 0.1, 0.4, true);
 }
 
 // Six states: a bump of width 0.2 around (0.5, -0.3, 0.4, 0.2, -0.4, 0.3).

@@ -87,6 +87,7 @@ nlohmann::json SoundCertificateJson(const Model& model, const SoundCertificate& 
         {"initial_cells", d.initial_cells},
         {"mean_value_form", o.boxes.mean_value},
         {"slices", o.boxes.slices},
+        {"second_order_form", o.boxes.second_order},
         {"box_limit_reached", d.box_limit_reached},
         {"time_limit_reached", d.time_limit_reached},
         {"max_boxes", o.boxes.max_boxes},
@@ -130,9 +131,10 @@ void WriteProofBoxes(const std::filesystem::path& path, const ProofBoxesHeader& 
   std::snprintf(
       line, sizeof line,
       "model_hash %s\nsystem %s\nrho %.17g\nball_radius %.17g\ninitial_cells %d\nmean_value %d\n"
-      "min_half_width %.17g\nleaves %zu\n",
+      "second_order %d\nmin_half_width %.17g\nleaves %zu\n",
       h.model_hash.c_str(), h.system.c_str(), h.rho, h.options.ball_radius, h.options.initial_cells,
-      h.options.mean_value ? 1 : 0, h.options.min_half_width, leaves.size());
+      h.options.mean_value ? 1 : 0, h.options.second_order ? 1 : 0, h.options.min_half_width,
+      leaves.size());
   text += line;
   for (const ProofLeaf& leaf : leaves) {
     std::string hex;
@@ -178,6 +180,10 @@ class BoxListReader {
   }
   // The next line that is not a comment.
   std::istringstream Next() {
+    if (held_) {
+      held_ = false;
+      return std::istringstream(line_);
+    }
     do {
       if (!std::getline(in_, line_)) Fail("unexpected end of file");
       ++number_;
@@ -187,9 +193,19 @@ class BoxListReader {
   // The value of a "KEY VALUE" line.
   std::string Field(const char* key) {
     std::istringstream s = Next();
-    std::string k, value, extra;
-    if (!(s >> k >> value) || k != key || (s >> extra)) Fail(StrCat("expected '", key, " VALUE'"));
-    return value;
+    return ValueOf(key, s);
+  }
+  // The value of a "KEY VALUE" line that lists written before the key existed lack: `absent`
+  // when the next line is another one (which the next read then gets).
+  std::string OptionalField(const char* key, const std::string& absent) {
+    std::istringstream s = Next();
+    std::string k;
+    if (s >> k && k == key) {
+      std::istringstream again(line_);
+      return ValueOf(key, again);
+    }
+    held_ = true;  // the next Next() returns this line again
+    return absent;
   }
   double Number(const std::string& text) const {
     size_t used = 0;
@@ -235,10 +251,17 @@ class BoxListReader {
   }
 
  private:
+  std::string ValueOf(const char* key, std::istringstream& s) const {
+    std::string k, value, extra;
+    if (!(s >> k >> value) || k != key || (s >> extra)) Fail(StrCat("expected '", key, " VALUE'"));
+    return value;
+  }
+
   std::istream& in_;
   const std::string name_;
   std::string line_;
   int number_ = 0;
+  bool held_ = false;  // line_ was read ahead by OptionalField
 };
 
 }  // namespace
@@ -254,6 +277,7 @@ std::vector<ProofLeaf> ParseProofBoxes(std::istream& in, const std::string& name
   h.options.initial_cells =
       static_cast<int>(r.Integer(r.Field("initial_cells"), 0, 4096, "initial_cells"));
   h.options.mean_value = r.Number(r.Field("mean_value")) != 0.0;
+  h.options.second_order = r.Number(r.OptionalField("second_order", "0")) != 0.0;
   h.options.min_half_width = r.Number(r.Field("min_half_width"));
   const double count = r.Number(r.Field("leaves"));
   if (count < 0 || count > 1e9 || count != std::floor(count)) r.Fail("bad leaf count");

@@ -156,12 +156,24 @@ Decision DecideBox(const ClosedLoop& loop, const ClfBoundedController* structure
   }
   if (in_ball) return {ProofLeaf::Verdict::kBall, 0.0, -1};
   ClosedLoop::BoxTerms t;
-  loop.EncloseBox(box, t, o.mean_value);
+  loop.EncloseBox(box, t,
+                  o.mean_value ? ClosedLoop::BoxForm::kMeanValue : ClosedLoop::BoxForm::kNatural);
+  auto vdot_bound = [&] {
+    return !structured ? t.vdot.hi
+           : o.slices  ? ClfVdotUpperBoundOnBox(t, n, *structured)
+                       : ClfVdotUpperBound(t.a, t.c, *structured);
+  };
   if (t.V.lo > rho) return {ProofLeaf::Verdict::kOutside, t.V.lo, -1};
-  const double bound = !structured ? t.vdot.hi
-                       : o.slices  ? ClfVdotUpperBoundOnBox(t, n, *structured)
-                                   : ClfVdotUpperBound(t.a, t.c, *structured);
+  double bound = vdot_bound();
   if (bound < 0.0) return {ProofLeaf::Verdict::kProven, bound, -1};
+  // The second-order forms, only where the mean-value ones leave the box undecided: they
+  // cost several times as much (ClosedLoop::NarrowBySecondOrder).
+  if (o.second_order && o.mean_value && t.has_slopes) {
+    loop.NarrowBySecondOrder(box, t);
+    if (t.V.lo > rho) return {ProofLeaf::Verdict::kOutside, t.V.lo, -1};
+    bound = std::min(bound, vdot_bound());
+    if (bound < 0.0) return {ProofLeaf::Verdict::kProven, bound, -1};
+  }
   // Undecided. A centre inside {V <= rho} with V' > 0 there is a true counterexample: no
   // splitting can prove the box, so it fails now.
   const int dim = SplitDimension(loop, structured, t, c, rho, o.min_half_width);
@@ -207,12 +219,20 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho,
   SoundVerificationSummary out;
   out.rho = rho;
   out.ball_radius = o.ball_radius;
+  // The second-order step narrows V, a and c: for the CLF controller V' through a and c,
+  // for another controller only the test against rho.
+  const std::string second_order =
+      !(o.second_order && o.mean_value) ? ""
+      : structured ? "; second-order forms of V, a and c where the mean-value ones leave a box "
+                     "undecided"
+                   : "; second-order form of V where the mean-value one leaves a box undecided";
   out.vdot_bound =
       !structured
-          ? "interval enclosure of V'"
+          ? StrCat("interval enclosure of V'", second_order)
           : StrCat(p.m() == 1 ? "structured supremum over [a] x [b] (CLF controller)"
                               : "structured upper bound over [a] x [c] (CLF controller, m inputs)",
-                   o.slices && o.mean_value ? ", also on slices of [c] along a - lambda . c" : "");
+                   o.slices && o.mean_value ? ", also on slices of [c] along a - lambda . c" : "",
+                   second_order);
   out.smallest_half_width = std::numeric_limits<double>::infinity();
 
   std::vector<BoxId> level;

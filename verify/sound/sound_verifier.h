@@ -59,6 +59,12 @@ struct SoundVerifierOptions {
   // minute or two on 2 cores and ~0.6 GB (the 2-D certificates take ~1e4).
   int64_t max_boxes = 2'000'000;
   bool mean_value = true;  // intersect with the mean-value form (false: natural only)
+  // Where the mean-value forms leave a box undecided, narrow V, a and c (and the slices'
+  // a - lambda . c) by their second-order forms too (ClosedLoop::NarrowBySecondOrder; needs
+  // mean_value, n <= 6 and a V with third derivatives: the SOS and quadratic CLFs). Off by
+  // default: on the cart-pole's seed-12 model it took 2.6 times fewer boxes and 16 % more time
+  // (docs/verification.md), each undecided box costing 3 to 5 mean-value enclosures.
+  bool second_order = false;
   // CLF controller: bound V' on slices of the box's [c] as well as on its rectangle
   // (ClfVdotUpperBoundOnBox, verify/sound/structured_sup.h; needs mean_value). On the cart-pole's
   // quadratic prior it cut a proof from 41 million boxes to 0.7 million (docs/verification.md).

@@ -217,6 +217,20 @@ double ClfVdotUpperBoundOnBox(const ClosedLoop::BoxTerms& t, int n, const ClfBou
     for (int k = 0; k < m; ++k) slope -= lambda[k] * t.c_slope[k][j];
     e += slope * t.offset[j];
   }
+  if (t.has_hessians) {  // and phi's second-order form, from those of a and c
+    Interval gradient[kJetMaxDim], hessian[kHessianEntries];
+    Interval at_centre = t.a_centre;
+    for (int k = 0; k < m; ++k) at_centre -= lambda[k] * t.c_centre[k];
+    for (int j = 0; j < n; ++j) {
+      gradient[j] = t.a_gradient_centre[j];
+      for (int k = 0; k < m; ++k) gradient[j] -= lambda[k] * t.c_gradient_centre[k][j];
+    }
+    for (int q = 0; q < HessianEntries(n); ++q) {
+      hessian[q] = t.a_hessian[q];
+      for (int k = 0; k < m; ++k) hessian[q] -= lambda[k] * t.c_hessian[k][q];
+    }
+    e = Intersect(e, TaylorForm(at_centre, gradient, hessian, t.offset, n));
+  }
   if (!(e.hi < 0.0)) return rectangle;  // the slice through c = 0 already allows a >= 0
   // At most kMaxSlicesPerInput pieces per input for one input, fewer for several (6 each for
   // two, 3 each beyond), since the pieces of the inputs multiply.
