@@ -226,21 +226,28 @@ void WriteSoundSection(std::ostringstream& md, const TimingsRun& timing) {
         "cube |s - s*|_inf <= R, the cube by the sector test. "
      << timing.options.grid_repeats
      << " runs, median [min, max] "
-        "seconds; the dense grid's seconds are the training's final verdict of the same model.\n\n"
+        "seconds; the dense grid's seconds are the training's final verdict of the same model. "
+        "The last two columns: the same proof with the second-order forms where the mean-value "
+        "ones leave a box undecided (`--second-order`, docs/verification.md).\n\n"
      << "| system | seed | verdict | grid rho | proven rho | cube R | boxes | proven | failed "
         "(counterexamples) | delta | "
-        "seconds | dense grid s |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+        "seconds | dense grid s | second-order: boxes | second-order: seconds |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   std::map<std::string, std::vector<double>> sound_seconds;
   for (const Run& r : timing.runs) {
     if (!r.result.certified) continue;
     const ClosedLoop loop = r.result.model.closed_loop();
     SoundCertificateOptions so;
     so.rho = r.result.certificate.rho;
-    std::vector<double> secs;
-    SoundCertificate c;
+    std::vector<double> secs, second_secs;
+    SoundCertificate c, second;
+    SoundCertificateOptions second_options = so;
+    second_options.boxes.second_order = true;
     for (int i = 0; i < timing.options.grid_repeats; ++i) {
       c = CertifySound(loop, so);
       secs.push_back(c.seconds);
+      second = CertifySound(loop, second_options);
+      second_secs.push_back(second.seconds);
     }
     if (c.proven) sound_seconds[r.system].push_back(Median(secs));
     md << "| " << r.system << " | " << r.seed << " | " << SoundVerdictName(c.verdict) << " | "
@@ -250,7 +257,8 @@ void WriteSoundSection(std::ostringstream& md, const TimingsRun& timing) {
        << c.decrease.counterexamples << ") | " << c.decrease.delta << " | "
        << Fixed(Median(secs), 2) << " [" << Fixed(*std::min_element(secs.begin(), secs.end()), 2)
        << ", " << Fixed(*std::max_element(secs.begin(), secs.end()), 2) << "] | "
-       << Fixed(r.result.verify_seconds, 2) << " |\n";
+       << Fixed(r.result.verify_seconds, 2) << " | " << second.decrease.boxes << " ("
+       << SoundVerdictName(second.verdict) << ") | " << Fixed(Median(second_secs), 2) << " |\n";
   }
   for (const auto& [name, secs] : sound_seconds)
     md << "\n"

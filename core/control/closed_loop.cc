@@ -181,6 +181,36 @@ void DriftTerms(const Problem& p, const T* grad_V, T* f_tilde, const T* g, T& a,
   }
 }
 
+// V's jets of either order (false where V has none) and the system's.
+bool ClfJets(const Clf& clf, const IntervalJet* x, IntervalJet& V, IntervalJet* grad_V) {
+  return clf.EvaluateBoxJet(x, V, grad_V);
+}
+bool ClfJets(const Clf& clf, const IntervalHessianJet* x, IntervalHessianJet& V,
+             IntervalHessianJet* grad_V) {
+  return clf.EvaluateBoxHessianJet(x, V, grad_V);
+}
+void SystemJets(const ControlAffineSystem& s, const IntervalJet* x, IntervalJet* f,
+                IntervalJet* g) {
+  s.EvaluateIntervalJet(x, f, g);
+}
+void SystemJets(const ControlAffineSystem& s, const IntervalHessianJet* x, IntervalHessianJet* f,
+                IntervalHessianJet* g) {
+  s.EvaluateIntervalHessianJet(x, f, g);
+}
+
+// V, grad V, a and c as jets of type J over the box (n <= kJetMaxDim); false where V has no
+// such jets.
+template <typename J>
+bool DriftJets(const Problem& p, const Clf& clf, const Interval* box, J& V, J* grad_V, J& a, J* c) {
+  const int n = p.n();
+  J x[kJetMaxDim], f[kJetMaxDim], g[kJetMaxDim * kMaxInputDim];
+  for (int j = 0; j < n; ++j) x[j] = J::Variable(box[j], n, j);
+  if (!ClfJets(clf, x, V, grad_V)) return false;
+  SystemJets(*p.system, x, f, g);
+  DriftTerms(p, grad_V, f, g, a, c);
+  return true;
+}
+
 // The point about which the box forms expand: the rounded midpoint, kept inside the box.
 double Midpoint(const Interval& x) { return std::clamp(x.mid(), x.lo, x.hi); }
 
@@ -261,19 +291,11 @@ void ClosedLoop::NarrowBySecondOrder(const Interval* box, BoxTerms& out) const {
   Interval centre[kJetMaxDim];
   for (int j = 0; j < n; ++j) centre[j] = Interval(Midpoint(box[j]));  // as EncloseBox's
   // Over the box: the Hessians of V, a and c (V's third derivatives, the system's second).
-  IntervalHessianJet x[kJetMaxDim], V, grad_V[kJetMaxDim], f[kJetMaxDim],
-      g[kJetMaxDim * kMaxInputDim], a, c[kMaxInputDim];
-  for (int j = 0; j < n; ++j) x[j] = IntervalHessianJet::Variable(box[j], n, j);
-  if (!clf_.EvaluateBoxHessianJet(x, V, grad_V)) return;
-  problem_.system->EvaluateIntervalHessianJet(x, f, g);
-  DriftTerms(problem_, grad_V, f, g, a, c);
+  IntervalHessianJet V, grad_V[kJetMaxDim], a, c[kMaxInputDim];
+  if (!DriftJets(problem_, clf_, box, V, grad_V, a, c)) return;
   // At the centre: the values and gradients of V, a and c (first-order jets over a point).
-  IntervalJet y[kJetMaxDim], V_m, grad_V_m[kJetMaxDim], f_m[kJetMaxDim],
-      g_m[kJetMaxDim * kMaxInputDim], a_m, c_m[kMaxInputDim];
-  for (int j = 0; j < n; ++j) y[j] = IntervalJet::Variable(centre[j], n, j);
-  if (!clf_.EvaluateBoxJet(y, V_m, grad_V_m)) return;
-  problem_.system->EvaluateIntervalJet(y, f_m, g_m);
-  DriftTerms(problem_, grad_V_m, f_m, g_m, a_m, c_m);
+  IntervalJet V_m, grad_V_m[kJetMaxDim], a_m, c_m[kMaxInputDim];
+  if (!DriftJets(problem_, clf_, centre, V_m, grad_V_m, a_m, c_m)) return;
   // V's Hessian over the box is the derivative of grad V (already in the second-order jets).
   Interval V_gradient[kJetMaxDim], V_hessian[kHessianEntries];
   for (int i = 0, k = 0; i < n; ++i) {

@@ -310,6 +310,16 @@ TEST(SoundVerifierTest, SliceBoundEnclosesTheLawOnOneAndTwoInputs) {
   ExpectSliceBoundEncloses(k.loop(), k.u, 3.0);
 }
 
+// A quadratic prior the cart-pole's design chose (below).
+Mat CartPolePrior() {
+  Mat P(4, 4);
+  P << 1.1248349763929177, 1.9992752122830064, 0.45097031525661063, 0.611844873544722,
+      1.9992752122830064, 35.368699758774845, 6.190871828783486, 9.432319301034335,
+      0.45097031525661063, 6.190871828783486, 2.178078517829425, 1.9613091398466884,
+      0.611844873544722, 9.432319301034335, 1.9613091398466884, 3.605934533476911;
+  return P;
+}
+
 // The prover with and without slices on a quadratic designed for the cart-pole's CLF law
 // (`shape_target = clf_volume` with the earlier margins 1e-2 / 0.1 / 0.5: its prior, 9.9 % of
 // Omega at level 1): its V' = a
@@ -318,12 +328,7 @@ TEST(SoundVerifierTest, SliceBoundEnclosesTheLawOnOneAndTwoInputs) {
 // do not prove it.
 TEST(SoundVerifierTest, SlicesProveWithFewerBoxes) {
   const Problem p = Problem::Default(SystemRegistry::WithBuiltins().Create("cartpole", {}));
-  Mat P(4, 4);
-  P << 1.1248349763929177, 1.9992752122830064, 0.45097031525661063, 0.611844873544722,
-      1.9992752122830064, 35.368699758774845, 6.190871828783486, 9.432319301034335,
-      0.45097031525661063, 6.190871828783486, 2.178078517829425, 1.9613091398466884,
-      0.611844873544722, 9.432319301034335, 1.9613091398466884, 3.605934533476911;
-  const QuadraticClf clf(P, p.s_star);
+  const QuadraticClf clf(CartPolePrior(), p.s_star);
   const ClfBoundedController u = ClfController(p, 1.0);
   const ClosedLoop loop(p, clf, u);
   SoundVerifierOptions o;
@@ -347,12 +352,7 @@ TEST(SoundVerifierTest, SlicesProveWithFewerBoxes) {
 // replays with them; the leaves they proved are not all provable without them.
 TEST(SoundVerifierTest, SecondOrderFormProvesWithFewerBoxes) {
   const Problem p = Problem::Default(SystemRegistry::WithBuiltins().Create("cartpole", {}));
-  Mat P(4, 4);
-  P << 1.1248349763929177, 1.9992752122830064, 0.45097031525661063, 0.611844873544722,
-      1.9992752122830064, 35.368699758774845, 6.190871828783486, 9.432319301034335,
-      0.45097031525661063, 6.190871828783486, 2.178078517829425, 1.9613091398466884,
-      0.611844873544722, 9.432319301034335, 1.9613091398466884, 3.605934533476911;
-  const QuadraticClf clf(P, p.s_star);
+  const QuadraticClf clf(CartPolePrior(), p.s_star);
   const ClfBoundedController u = ClfController(p, 1.0);
   const ClosedLoop loop(p, clf, u);
   SoundVerifierOptions o;
