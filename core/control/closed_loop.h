@@ -99,8 +99,10 @@ class ClosedLoop {
   // the centre m, from jets (interval Hessian of V, interval Df): tighter by a factor that
   // grows as the box shrinks (docs/verification.md, sound verification). kSecondOrder (a V
   // with third derivatives, Clf::EvaluateBoxHessianJet) also intersects V, a and c with
-  // q(m) + grad q(m) . h + h^T [H q](box) h / 2, h = box - m, whose excess width is of second
-  // order in the box's width where the mean-value form's is of first.
+  // q(m) + grad q(m) . h + h^T [H q](box) h / 2, h = box - m: its excess width is the
+  // interval products of the Hessian's terms plus the Hessian's spread times h^2 (third
+  // order), where the mean-value form's is the slopes' spread times h, both of second order
+  // in the width but the first with the smaller constant.
   struct BoxTerms {
     Interval V;
     Interval grad_V[kMaxStateDim];

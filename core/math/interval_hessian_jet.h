@@ -4,8 +4,10 @@
 // verifier's second-order (Taylor) form needs them (docs/verification.md, sound
 // verification): run V's gradient code on these jets and the Hessians of grad V enclose V's
 // third derivatives over the box; then a = grad V . f_tilde and c = g^T grad V come with
-// their Hessians, and q(m) + grad q(m) . h + h^T [H q](box) h / 2 encloses q over the box
-// with an error quadratic in the box's width where the mean-value form's is linear.
+// their Hessians, and q(m) + grad q(m) . h + h^T [H q](box) h / 2 encloses q over the box.
+// Its excess over q's range is the interval products of the quadratic terms plus the
+// Hessian's spread times h^2; the mean-value form's is the slopes' spread times h, of the
+// same order in the width but with a larger constant.
 //
 // The one templated code that defines V and f gives these, as it gives the first-order jets
 // (core/math/interval_jet.h). Non-smooth functions (abs, ReLU, a clip) have no second
