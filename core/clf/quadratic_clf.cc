@@ -82,8 +82,9 @@ void QuadraticClf::EvaluateAt(const T* s, T& V, T* grad_V) const {
       grad += (P_(i, j) + P_(j, i)) * ds[j];  // the exact gradient, symmetric or not
     grad_V[i] = grad;
   }
-  if constexpr (std::is_same_v<T, Interval> || std::is_same_v<T, IntervalJet> ||
-                std::is_same_v<T, IntervalHessianJet>) {
+  // (Not for second-order jets: what they give is V's Hessian; their value decides nothing,
+  // the first-order enclosure already has the tight range.)
+  if constexpr (std::is_same_v<T, Interval> || std::is_same_v<T, IntervalJet>) {
     if (convex_) {
       Interval box[kMaxStateDim];
       bool point = true;  // at a point (a box's centre) the sum is as tight as the range

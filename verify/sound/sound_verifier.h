@@ -62,7 +62,7 @@ struct SoundVerifierOptions {
   // Where the mean-value forms leave a box undecided, narrow V, a and c (and the slices'
   // a - lambda . c) by their second-order forms too (ClosedLoop::NarrowBySecondOrder; needs
   // mean_value, n <= 6 and a V with third derivatives: the SOS and quadratic CLFs). Off by
-  // default: on the cart-pole's seed-12 model it took 2.6 times fewer boxes and 16 % more time
+  // default: on the cart-pole's seed-12 model it took 2.6 times fewer boxes and 9 % more time
   // (docs/verification.md), each undecided box costing 3 to 5 mean-value enclosures.
   bool second_order = false;
   // CLF controller: bound V' on slices of the box's [c] as well as on its rectangle
