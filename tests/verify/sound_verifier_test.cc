@@ -310,7 +310,7 @@ TEST(SoundVerifierTest, SliceBoundEnclosesTheLawOnOneAndTwoInputs) {
   ExpectSliceBoundEncloses(k.loop(), k.u, 3.0);
 }
 
-// A quadratic prior the cart-pole's design chose (below).
+// The cart-pole with a quadratic prior its design chose (below) and the CLF controller.
 Mat CartPolePrior() {
   Mat P(4, 4);
   P << 1.1248349763929177, 1.9992752122830064, 0.45097031525661063, 0.611844873544722,
@@ -319,6 +319,12 @@ Mat CartPolePrior() {
       0.611844873544722, 9.432319301034335, 1.9613091398466884, 3.605934533476911;
   return P;
 }
+struct CartPolePriorCase {
+  Problem p = Problem::Default(SystemRegistry::WithBuiltins().Create("cartpole", {}));
+  QuadraticClf clf{CartPolePrior(), p.s_star};
+  ClfBoundedController u = ClfController(p, 1.0);
+  ClosedLoop loop() const { return ClosedLoop(p, clf, u); }
+};
 
 // The prover with and without slices on a quadratic designed for the cart-pole's CLF law
 // (`shape_target = clf_volume` with the earlier margins 1e-2 / 0.1 / 0.5: its prior, 9.9 % of
@@ -327,10 +333,8 @@ Mat CartPolePrior() {
 // from both sides of c = 0. With slices the level is proven; without, twice the boxes
 // do not prove it.
 TEST(SoundVerifierTest, SlicesProveWithFewerBoxes) {
-  const Problem p = Problem::Default(SystemRegistry::WithBuiltins().Create("cartpole", {}));
-  const QuadraticClf clf(CartPolePrior(), p.s_star);
-  const ClfBoundedController u = ClfController(p, 1.0);
-  const ClosedLoop loop(p, clf, u);
+  const CartPolePriorCase k;
+  const ClosedLoop loop = k.loop();
   SoundVerifierOptions o;
   o.ball_radius = 0.05;
   const double rho = 0.9;
@@ -351,10 +355,8 @@ TEST(SoundVerifierTest, SlicesProveWithFewerBoxes) {
 // same cart-pole level with fewer boxes, say so in the bound's description, and the proof
 // replays with them; the leaves they proved are not all provable without them.
 TEST(SoundVerifierTest, SecondOrderFormProvesWithFewerBoxes) {
-  const Problem p = Problem::Default(SystemRegistry::WithBuiltins().Create("cartpole", {}));
-  const QuadraticClf clf(CartPolePrior(), p.s_star);
-  const ClfBoundedController u = ClfController(p, 1.0);
-  const ClosedLoop loop(p, clf, u);
+  const CartPolePriorCase k;
+  const ClosedLoop loop = k.loop();
   SoundVerifierOptions o;
   o.ball_radius = 0.05;
   const double rho = 0.9;
