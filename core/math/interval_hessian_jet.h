@@ -240,6 +240,7 @@ inline void ActivationAt(Activation a, const IntervalHessianJet& z, IntervalHess
 // The largest value of b t + A t^2 / 2 over t in [0, r] (r >= 0), rounded up: at an end where
 // the parabola is convex or monotone on [0, r], else its vertex value b^2 / (2 |A|).
 inline double ParabolaMaxUp(double b, double A, double r) {
+  if (r == 0.0) return 0.0;  // (and no 0 times an unbounded coefficient below)
   const Interval R(r);
   const double at_r = (Interval(b) * R + 0.5 * (Interval(A) * Square(R))).hi;
   if (A >= 0.0) return std::max(0.0, at_r);
