@@ -82,8 +82,9 @@ void QuadraticClf::EvaluateAt(const T* s, T& V, T* grad_V) const {
       grad += (P_(i, j) + P_(j, i)) * ds[j];  // the exact gradient, symmetric or not
     grad_V[i] = grad;
   }
-  // (Not for second-order jets: what they give is V's Hessian; their value decides nothing,
-  // the first-order enclosure already has the tight range.)
+  // Not for second-order jets: their value enters only the power terms' Hessians through q,
+  // and the range's cost there outweighed what it gave (docs/verification.md, "Second-order
+  // forms").
   if constexpr (std::is_same_v<T, Interval> || std::is_same_v<T, IntervalJet>) {
     if (convex_) {
       Interval box[kMaxStateDim];

@@ -282,20 +282,19 @@ void ClosedLoop::EncloseBox(const Interval* box, BoxTerms& out, BoxForm form) co
     for (int k = 0; k < m; ++k) out.c_slope[k][j] = c[k].Derivative(j);
   }
   out.vdot = generic ? MeanValue(vdot.v, at.vdot, vdot, offset) : Interval(-inf, inf);
-  if (form == BoxForm::kSecondOrder) NarrowBySecondOrder(box, out);
 }
 
-void ClosedLoop::NarrowBySecondOrder(const Interval* box, BoxTerms& out) const {
+bool ClosedLoop::NarrowBySecondOrder(const Interval* box, BoxTerms& out) const {
   const int n = problem_.n(), m = problem_.m();
-  if (!out.has_slopes || n > kJetMaxDim) return;
+  if (!out.has_slopes || n > kJetMaxDim) return false;
   Interval centre[kJetMaxDim];
   for (int j = 0; j < n; ++j) centre[j] = Interval(Midpoint(box[j]));  // as EncloseBox's
   // Over the box: the Hessians of V, a and c (V's third derivatives, the system's second).
   IntervalHessianJet V, grad_V[kJetMaxDim], a, c[kMaxInputDim];
-  if (!DriftJets(problem_, clf_, box, V, grad_V, a, c)) return;
+  if (!DriftJets(problem_, clf_, box, V, grad_V, a, c)) return false;
   // At the centre: the values and gradients of V, a and c (first-order jets over a point).
   IntervalJet V_m, grad_V_m[kJetMaxDim], a_m, c_m[kMaxInputDim];
-  if (!DriftJets(problem_, clf_, centre, V_m, grad_V_m, a_m, c_m)) return;
+  if (!DriftJets(problem_, clf_, centre, V_m, grad_V_m, a_m, c_m)) return false;
   // V's Hessian over the box is the derivative of grad V (already in the second-order jets).
   Interval V_gradient[kJetMaxDim], V_hessian[kHessianEntries];
   for (int i = 0, k = 0; i < n; ++i) {
@@ -313,6 +312,7 @@ void ClosedLoop::NarrowBySecondOrder(const Interval* box, BoxTerms& out) const {
         out.c[l], TaylorForm(c_m[l].v, out.c_gradient_centre[l], out.c_hessian[l], out.offset, n));
   }
   out.has_hessians = true;
+  return true;
 }
 
 double ClosedLoop::VAtEquilibrium() const {

@@ -88,8 +88,6 @@ class ClosedLoop {
   enum class BoxForm {
     kNatural,    // the natural interval extension alone
     kMeanValue,  // intersected with the mean-value forms (first-order jets)
-    // also V, a and c intersected with their second-order forms (second-order jets)
-    kSecondOrder,
   };
   // Enclosures over a box (n intervals) of V, grad V, f_tilde = f + g u*, g, a = grad V .
   // f_tilde and c = g^T grad V: the smooth quantities the sound verifier bounds before it
@@ -97,12 +95,7 @@ class ClosedLoop {
   // rounded; with kMeanValue (and a twice-differentiable V, n <= kJetMaxDim) V, grad V, a
   // and c are intersected with their mean-value forms q(m) + [grad q](box) (box - m) about
   // the centre m, from jets (interval Hessian of V, interval Df): tighter by a factor that
-  // grows as the box shrinks (docs/verification.md, sound verification). kSecondOrder (a V
-  // with third derivatives, Clf::EvaluateBoxHessianJet) also intersects V, a and c with
-  // q(m) + grad q(m) . h + h^T [H q](box) h / 2, h = box - m: its excess width is the
-  // interval products of the Hessian's terms plus the Hessian's spread times h^2 (third
-  // order), where the mean-value form's is the slopes' spread times h, both of second order
-  // in the width but the first with the smaller constant.
+  // grows as the box shrinks (docs/verification.md, sound verification).
   struct BoxTerms {
     Interval V;
     Interval grad_V[kMaxStateDim];
@@ -131,12 +124,16 @@ class ClosedLoop {
     Interval a_hessian[kHessianEntries], c_hessian[kMaxInputDim][kHessianEntries];
   };
   void EncloseBox(const Interval* box, BoxTerms& out, BoxForm form = BoxForm::kMeanValue) const;
-  // kSecondOrder's step on its own, for terms EncloseBox gave for the same box with
-  // kMeanValue: narrows V, a and c by their second-order forms about the box's centre and
-  // sets the Hessian fields. Costs several mean-value enclosures (it runs second-order
-  // jets), so the sound verifier calls it only for boxes the mean-value form leaves
-  // undecided. Leaves `out` as it is where there are no slopes or V has no second-order jets.
-  void NarrowBySecondOrder(const Interval* box, BoxTerms& out) const;
+  // For terms EncloseBox gave for the same box with kMeanValue: narrows V, a and c by their
+  // second-order forms q(m) + grad q(m) . h + h^T [H q](box) h / 2 about the centre m (h =
+  // box - m; a V with third derivatives, Clf::EvaluateBoxHessianJet) and sets the Hessian
+  // fields. The excess width is the interval products of the Hessian's terms plus the
+  // Hessian's spread times h^2, where the mean-value form's is the slopes' spread times h:
+  // of the same order in the width, with a smaller constant. Costs several mean-value
+  // enclosures (second-order jets), so the sound verifier calls it only for boxes the
+  // mean-value forms leave undecided. Returns false, leaving `out` as it is, where there are
+  // no slopes (kNatural, n > kJetMaxDim) or V has no second-order jets.
+  bool NarrowBySecondOrder(const Interval* box, BoxTerms& out) const;
 
   // The system's batched evaluation of a block: f (n x B) and g (n*m x B).
   struct DynamicsWorkspace {

@@ -166,8 +166,7 @@ TEST(AllocationTest, QuadraticPriorAddsNothingPerPoint) {
     EXPECT_EQ(Allocations([&] { loop.EncloseBox(box, terms, ClosedLoop::BoxForm::kMeanValue); }), 0)
         << "n = " << n;
     // The second-order step too (its jets' network scratch is thread-local as well).
-    loop.NarrowBySecondOrder(box, terms);
-    EXPECT_TRUE(terms.has_hessians);
+    EXPECT_TRUE(loop.NarrowBySecondOrder(box, terms));
     EXPECT_EQ(Allocations([&] { loop.NarrowBySecondOrder(box, terms); }), 0) << "n = " << n;
   }
 }

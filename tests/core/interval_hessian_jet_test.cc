@@ -183,7 +183,7 @@ TEST(IntervalHessianJetTest, SecondOrderFormHoldsTheRangeAndIsTighter) {
   EXPECT_LT(width_second_order, 0.9 * width_mean_value);
 }
 
-// The closed loop's second-order enclosures (ClosedLoop::BoxForm::kSecondOrder) of V, a and c
+// The closed loop's second-order enclosures (ClosedLoop::NarrowBySecondOrder) of V, a and c
 // hold the point values on random boxes of the six-state, two-input quadrotor with an SOS CLF
 // carrying a network, a quadratic prior and block powers, and are no wider than the
 // mean-value ones.
@@ -218,7 +218,8 @@ TEST(IntervalHessianJetTest, ClosedLoopSecondOrderEnclosuresHoldThePointValues) 
       for (int j = 0; j < n; ++j) box[j] = Interval(c[j] - half, c[j] + half);
       ClosedLoop::BoxTerms first, second;
       loop.EncloseBox(box, first, ClosedLoop::BoxForm::kMeanValue);
-      loop.EncloseBox(box, second, ClosedLoop::BoxForm::kSecondOrder);
+      loop.EncloseBox(box, second, ClosedLoop::BoxForm::kMeanValue);
+      ASSERT_TRUE(loop.NarrowBySecondOrder(box, second));
       ASSERT_TRUE(second.has_hessians);
       EXPECT_FALSE(first.has_hessians);
       EXPECT_LE(second.a.width(), first.a.width());

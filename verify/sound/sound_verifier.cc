@@ -168,8 +168,7 @@ Decision DecideBox(const ClosedLoop& loop, const ClfBoundedController* structure
   if (bound < 0.0) return {ProofLeaf::Verdict::kProven, bound, -1};
   // The second-order forms, only where the mean-value ones leave the box undecided: they
   // cost several times as much (ClosedLoop::NarrowBySecondOrder).
-  if (o.second_order && o.mean_value && t.has_slopes) {
-    loop.NarrowBySecondOrder(box, t);
+  if (o.second_order && loop.NarrowBySecondOrder(box, t)) {
     if (t.V.lo > rho) return {ProofLeaf::Verdict::kOutside, t.V.lo, -1};
     bound = std::min(bound, vdot_bound());
     if (bound < 0.0) return {ProofLeaf::Verdict::kProven, bound, -1};
