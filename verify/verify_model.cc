@@ -124,7 +124,10 @@ ModelVerification VerifyModel(const Model& model, const VerifyModelOptions& opti
       for (const Vec& p : cmp.missed_by_grid)
         text << "  missed by the grid: (" << p.transpose() << ")\n";
       if (!cmp.inside_roa.empty()) {
-        text << "  the solver refutes the grid's ROA: it is NOT verified\n";
+        text << "  the solver refutes the grid's ROA: it is NOT verified (a violation at ("
+             << cmp.inside_roa.front().transpose() << ")";
+        if (cmp.inside_roa.size() > 1) text << " and " << cmp.inside_roa.size() - 1 << " more";
+        text << ")\n";
         cert["verified"] = false;
         cert["domain_verified"] = false;
         out.verified = false;

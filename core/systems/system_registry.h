@@ -35,7 +35,8 @@ struct SystemEntry {
 
 class SystemRegistry {
  public:
-  // The systems of docs/systems.md that lyap ships: "pendulum" and "path_following".
+  // The systems lyap ships (docs/systems.md): pendulum, path_following, hcw, quadrotor2d and
+  // cartpole.
   static SystemRegistry WithBuiltins();
 
   // Throws InputError if the name is taken or the entry is incomplete.

@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "core/base/error.h"
 #include "core/clf/quadratic_clf.h"
 #include "core/math/riccati.h"
@@ -7,6 +9,7 @@
 #include "tests/test_utilities.h"
 #include "train/loop/trainer.h"
 #include "verify/grid/grid_verifier.h"
+#include "verify/report/certificate_json.h"
 #include "verify/search/ipopt_verifier.h"
 
 namespace lyap {
@@ -117,6 +120,47 @@ TEST(IpoptVerifierTest, FindsViolationBetweenGridPoints) {
       EXPECT_EQ(opt.objective, "max_vdot");
       EXPECT_GE(BlockVdot(loop, opt.location), 0.0);
     }
+}
+
+// A violation at the edge of {V <= rho}: the bump straddles the level set, so V' is largest
+// on V = rho, which Ipopt meets only to its tolerance. Every optimum it reports lies in the set
+// and Omega, with the objective's value there, so the comparison with a grid that claims that
+// level (too coarse to see the bump) counts each violation as refuting the claim.
+TEST(IpoptVerifierTest, ViolationsAtTheEdgeOfTheSetLieInsideIt) {
+  const Vec center = (Vec(2) << 0.611, 0.371).finished();
+  const double width = 0.05, beta = 3.0, radius = width * std::sqrt(std::log(beta));
+  const Problem p = Problem::Default(std::make_shared<testing::BumpSystem>(center, width, beta));
+  const Model model(p, std::make_unique<QuadraticClf>(Mat::Identity(2, 2), p.s_star),
+                    std::make_unique<LqrController>(Mat::Zero(1, 2), p.input_bounds, p.u_star));
+  const ClosedLoop loop = model.closed_loop();
+  const double rho = std::pow(center.norm() - radius / 2, 2);
+  IpoptVerifierOptions o;
+  o.seed_spacing = 0.02;
+  const IpoptVerificationSummary s = IpoptVerifier(o).Verify(loop, rho);
+  ASSERT_TRUE(s.violation_found) << s.BriefReport();
+  size_t violations = 0;
+  for (const LocalOptimum& opt : s.optima) {
+    if (!opt.feasible) continue;
+    double V = 0.0;
+    const double vdot = BlockVdot(loop, opt.location, &V);
+    EXPECT_LE(V, rho) << opt.objective << " at " << opt.location.transpose();
+    EXPECT_TRUE(p.domain.Contains(opt.location));
+    if (opt.objective != "max_vdot") continue;
+    EXPECT_NEAR(vdot, opt.value, 1e-12);
+    if (opt.violates) {
+      ++violations;
+      EXPECT_GE(vdot, 0.0);
+      EXPECT_LT((opt.location - center).norm(), radius);
+    }
+  }
+  EXPECT_GT(violations, 0u);
+
+  GridVerificationSummary grid;
+  grid.rho = rho;
+  grid.spacing = Vec::Constant(2, 0.1);
+  const VerifierComparison cmp = CompareVerifiers(model, grid, s);
+  EXPECT_EQ(cmp.inside_roa.size(), violations);
+  EXPECT_EQ(cmp.missed_by_grid.size(), violations);
 }
 
 // The bump's violating region is the ball |s - c| <= R = w sqrt(ln beta) (V = |s|^2, no input:

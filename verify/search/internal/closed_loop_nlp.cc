@@ -1,5 +1,7 @@
 #include "verify/search/internal/closed_loop_nlp.h"
 
+#include <cmath>
+
 namespace lyap::internal {
 
 using Ipopt::Index;
@@ -111,18 +113,38 @@ void ClosedLoopNlp::finalize_solution(Ipopt::SolverReturn, Index n, const Number
                                       Number, const Ipopt::IpoptData*,
                                       Ipopt::IpoptCalculatedQuantities*) {
   // Ipopt relaxes bounds by ~1e-8 (bound_relax_factor): project back into the box, and
-  // report the value at the projected point, which is the one checked.
+  // report the value at the projected point, which is the one checked. It meets V <= rho to
+  // its tolerance too: a point just outside is moved into the set (a violation reported
+  // "inside {V <= rho}" must be inside), and the value is the one there.
   solution_ = Eigen::Map<const Vec>(x, n).cwiseMax(lo_).cwiseMin(hi_);
   Vec grad(n);
-  value_ = Objective(solution_.data(), grad.data());
+  bool ok = true;
+  if (objective_ == NlpObjective::kLowestViolation) {
+    ok = loop_.VdotWithGradient(solution_.data(), grad.data()) >= 0.0;  // exactly
+  } else if (m > 1) {
+    ok = loop_.VWithGradient(solution_.data(), grad.data()) <= rho_ * (1.0 + 1e-4) &&
+         MoveIntoSublevelSet(solution_);
+  }
   const double r2 = (solution_ - loop_.problem().s_star).squaredNorm();
-  bool ok = r2 >= r0_ * r0_ * (1.0 - 1e-3);  // Ipopt's constraint tolerance, relative
-  if (objective_ == NlpObjective::kLowestViolation)
-    ok = ok && loop_.VdotWithGradient(solution_.data(), grad.data()) >= 0.0;  // exactly
-  else if (m > 1)
-    ok = ok && loop_.VWithGradient(solution_.data(), grad.data()) <= rho_ * (1.0 + 1e-4);
+  ok = ok && r2 >= r0_ * r0_ * (1.0 - 1e-3);  // Ipopt's constraint tolerance, relative
+  value_ = Objective(solution_.data(), grad.data());
   (void)g;
   feasible_ = ok;
+}
+
+bool ClosedLoopNlp::MoveIntoSublevelSet(Vec& s) const {
+  // Newton steps on V(s) = target along grad V, clamped to the box, aiming a little below
+  // rho so that rounding leaves the point inside.
+  const double target = rho_ * (1.0 - 1e-9);
+  Vec grad(s.size());
+  for (int step = 0; step < 8; ++step) {
+    const double V = loop_.VWithGradient(s.data(), grad.data());
+    if (V <= rho_) return true;
+    const double g2 = grad.squaredNorm();
+    if (!std::isfinite(V) || !(g2 > 0.0)) return false;
+    s = (s - ((V - target) / g2) * grad).cwiseMax(lo_).cwiseMin(hi_);
+  }
+  return loop_.VWithGradient(s.data(), grad.data()) <= rho_;
 }
 
 }  // namespace lyap::internal

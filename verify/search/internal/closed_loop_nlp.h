@@ -69,6 +69,9 @@ class ClosedLoopNlp final : public Ipopt::TNLP {
   // The second constraint, when there is one: V'(s) (kLowestViolation) or V(s) / rho, with
   // its gradient.
   double SecondConstraint(const double* x, double* gradient) const;
+  // Moves s, a point with V(s) a little above rho, into {V <= rho} within the box; false
+  // where it cannot.
+  bool MoveIntoSublevelSet(Vec& s) const;
   bool minimised() const {
     return objective_ == NlpObjective::kMinV || objective_ == NlpObjective::kLowestViolation;
   }
