@@ -99,6 +99,46 @@ TEST(TrainAndCertifyTest, TheReturnedModelsLevelIsSoundlyProven) {
   EXPECT_EQ(replay.rho, r.sound->rho);
 }
 
+// Two states and two inputs, on the grid path (the dense grid, the contour area, the sound
+// verifier's structured bound for m inputs): the unstable s' = [1 0.5; 1 0.5] s + u, |u_i| <= 1,
+// on [-1, 1]^2. The returned model is certified, its level proven, and its controller keeps
+// both inputs in their bounds with u(s*) = u*.
+TEST(TrainAndCertifyTest, TwoInputsOnTheGrid) {
+  Mat A(2, 2);
+  A << 1.0, 0.5, 1.0, 0.5;
+  const Problem problem =
+      Problem::Default(std::make_shared<testing::LinearSystem>(A, Mat::Identity(2, 2), 1.0, 1.0));
+  SystemEntry entry;
+  entry.name = "linear";
+  entry.training_defaults = {{"q1", "0.25"}};
+  TrainerOptions options = MethodTrainerOptions(entry, FindMethod("ours"));
+  options.sos.network.hidden = {16, 16};
+  options.sos.network.output_dim = 8;
+  options.learn_spacing = 0.04;
+  options.check_spacing = 0.02;
+  options.verify_spacing = 0.005;
+  options.random_points = 1000;
+  options.sos.grow_epochs = 40;
+  const TrainAndCertifyResult r = TrainAndCertify(problem, FindMethod("ours"), options);
+  ASSERT_TRUE(r.verified) << r.training.stop_reason;
+  EXPECT_GT(r.training.certificate.roa_area, 0.05 * problem.domain.Volume());
+  ASSERT_TRUE(r.sound.has_value()) << r.sound_not_applicable;
+  EXPECT_EQ(r.sound->verdict, SoundVerdict::kAsymptoticStability) << r.sound->statement;
+  EXPECT_EQ(r.sound->rho, r.training.certificate.rho);
+
+  const Model& model = r.training.model;
+  ASSERT_EQ(model.controller->input_dim(), 2);
+  auto ws = model.closed_loop().CreateWorkspace(1);
+  Vec s_dot(2), u(2);
+  model.closed_loop().VectorField(problem.s_star.data(), s_dot.data(), u.data(), ws);
+  EXPECT_EQ(u, problem.u_star);
+  const Mat S = testing::RandomPoints(problem.domain, 2000, 5);
+  for (long c = 0; c < S.cols(); ++c) {
+    model.closed_loop().VectorField(S.col(c).data(), s_dot.data(), u.data(), ws);
+    EXPECT_TRUE(problem.input_bounds.Contains(u)) << u.transpose();
+  }
+}
+
 // Two attempts return the one of the two single runs (seeds S and S + 1000) with the larger
 // certified region, with its own proof and seed, and keep both runs' epochs in the history.
 TEST(TrainAndCertifyTest, TwoAttemptsReturnTheLargerOfTwoSingleRuns) {
