@@ -23,6 +23,7 @@
 #include "verify/grid/initial_states.h"
 #include "verify/search/ipopt_verifier.h"
 #include "verify/search/level_set.h"
+#include "verify/simulate/horizon.h"
 #include "verify/simulate/simulator.h"
 #include "verify/sound/sound_certificate.h"
 
@@ -177,22 +178,27 @@ void WriteSimulationSection(std::ostringstream& md, const TimingsRun& timing) {
   md << "\n## Closed-loop simulation\n\n"
      << "100 initial states uniform in each certified ROA {V <= rho} (seed 1), simulated with "
         "CVODE "
-        "(BDF, exact Jacobian, rtol 1e-8, atol 1e-10) until |s - s*| < 1e-3, leaving Omega, or 30 "
-        "s "
-        "(verify/simulate/simulator.h). Seconds for the 100 in all (both cores), one run per "
-        "model; "
-        "sliding: trajectories that slid along the CLF controller's switching surface c = 0.\n\n"
-     << "| system | seed | converged | V decreasing | sliding | median time to converge s | median "
-        "steps | seconds |\n"
-     << "|---|---|---|---|---|---|---|---|\n";
+        "(BDF, exact Jacobian, rtol 1e-8, atol 1e-10) until |s - s*| < 1e-3, leaving Omega, or "
+        "the horizon that `lyap simulate` chooses (verify/simulate/horizon.h: 3 times what the "
+        "slowest linear mode at s* takes from the farthest start, within [30, 3000] s). Seconds "
+        "for the 100 in all (both cores), one run per model; sliding: trajectories that slid "
+        "along the CLF controller's switching surface c = 0.\n\n"
+     << "| system | seed | horizon s | converged | V decreasing | sliding | median time to "
+        "converge s | median steps | seconds |\n"
+     << "|---|---|---|---|---|---|---|---|---|\n";
   std::map<std::string, std::vector<double>> sim_seconds;
   for (const Run& r : timing.runs) {
     if (!r.result.certified) continue;
     const Model& model = r.result.model;
     const Mat starts = SampleSublevelSet(*model.clf, model.problem.domain, model.problem.s_star,
                                          r.result.certificate.rho, 100, 1);
+    SimulatorOptions options;
+    const SimulationHorizon horizon =
+        ChooseSimulationHorizon(model.closed_loop(), starts, options.convergence_radius);
+    options.time_limit = horizon.time_limit;
+    options.output_interval = horizon.output_interval;
     const auto t0 = std::chrono::steady_clock::now();
-    const auto trajectories = Simulator().SimulateMany(model.closed_loop(), starts);
+    const auto trajectories = Simulator(options).SimulateMany(model.closed_loop(), starts);
     const double secs =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     sim_seconds[r.system].push_back(secs);
@@ -205,9 +211,10 @@ void WriteSimulationSection(std::ostringstream& md, const TimingsRun& timing) {
       if (t.converged()) times.push_back(t.time_to_converge);
       steps.push_back(static_cast<double>(t.steps));
     }
-    md << "| " << r.system << " | " << r.seed << " | " << converged << " / 100 | " << decreasing
-       << " / 100 | " << sliding << " | " << (times.empty() ? "-" : Fixed(Median(times), 2))
-       << " | " << Fixed(Median(steps), 0) << " | " << Fixed(secs, 2) << " |\n";
+    md << "| " << r.system << " | " << r.seed << " | " << Fixed(horizon.time_limit, 0) << " | "
+       << converged << " / 100 | " << decreasing << " / 100 | " << sliding << " | "
+       << (times.empty() ? "-" : Fixed(Median(times), 2)) << " | " << Fixed(Median(steps), 0)
+       << " | " << Fixed(secs, 2) << " |\n";
   }
   for (const auto& [name, secs] : sim_seconds)
     md << "\n"

@@ -16,7 +16,7 @@ lyap_library(lyap_sound sound/structured_sup.cc sound/sound_verifier.cc sound/bo
 target_link_libraries(lyap_sound PUBLIC lyap_core)
 
 # simulate: CVODE closed-loop trajectories.
-lyap_library(lyap_simulate simulate/simulator.cc)
+lyap_library(lyap_simulate simulate/simulator.cc simulate/horizon.cc)
 target_link_libraries(lyap_simulate PUBLIC lyap_core PRIVATE SUNDIALS::cvode SUNDIALS::nvecserial
   SUNDIALS::sunmatrixdense SUNDIALS::sunlinsoldense)
 

@@ -120,6 +120,8 @@ struct SimulateArgs {
   int64_t seed = 1;
   double rho = 0.0;
   SimulatorOptions options;
+  // --time-limit and --output-interval; 0: chosen from the loop (verify/simulate/horizon.h).
+  double time_limit = 0.0, output_interval = 0.0;
   bool plot = false, quiet = false;
   FigureArgs figures;
 };

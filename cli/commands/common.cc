@@ -11,6 +11,7 @@
 #include "core/base/error.h"
 #include "core/systems/learned_system.h"
 #include "verify/grid/initial_states.h"
+#include "verify/simulate/horizon.h"
 
 namespace lyap::cli {
 
@@ -138,6 +139,10 @@ std::vector<Trajectory> FigureTrajectories(const Model& model, const CertifiedRe
   SimulatorOptions options;
   options.max_wall_seconds = 20.0;
   options.max_run_seconds = 60.0;
+  const SimulationHorizon horizon =
+      ChooseSimulationHorizon(model.closed_loop(), starts, options.convergence_radius);
+  options.time_limit = horizon.time_limit;
+  options.output_interval = horizon.output_interval;
   return Simulator(options).SimulateMany(model.closed_loop(), starts);
 }
 

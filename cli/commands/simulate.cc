@@ -8,6 +8,7 @@
 #include "core/base/error.h"
 #include "core/io/atomic_file.h"
 #include "core/io/model_io.h"
+#include "verify/simulate/horizon.h"
 #include "verify/simulate_model.h"
 
 namespace lyap::cli {
@@ -23,7 +24,10 @@ int RunSimulate(const SystemRegistry& registry, const SimulateArgs& args) {
   std::signal(SIGTERM, OnSignal);
   const Model saved = LoadModel(args.model, registry);
   const Model model = SelectDynamics(saved, args.dynamics);
-  [[maybe_unused]] const Simulator validated(args.options);  // bad options fail first
+  SimulatorOptions options = args.options;
+  if (args.time_limit > 0.0) options.time_limit = args.time_limit;
+  if (args.output_interval > 0.0) options.output_interval = args.output_interval;
+  [[maybe_unused]] const Simulator validated(options);  // bad options fail first
   const FigureOptions figure_options =
       args.plot ? ParseFigureArgs(args.figures, model.problem) : FigureOptions{};
 
@@ -42,6 +46,15 @@ int RunSimulate(const SystemRegistry& registry, const SimulateArgs& args) {
         "box");
   const Mat starts =
       SimulationStarts(model, args.from, args.count, static_cast<uint64_t>(args.seed), region);
+  std::string horizon = "given by --time-limit";
+  if (!(args.time_limit > 0.0)) {
+    const SimulationHorizon chosen =
+        ChooseSimulationHorizon(model.closed_loop(), starts, options.convergence_radius);
+    options.time_limit = chosen.time_limit;
+    if (!(args.output_interval > 0.0)) options.output_interval = chosen.output_interval;
+    horizon = chosen.reason;
+    std::cout << "horizon: " << horizon << "\n";
+  }
   std::vector<std::string> outputs = kSimulationOutputNames;
   outputs.push_back(kFigureNames);
   AtomicDirectory out(args.out, "simulation.json", outputs);
@@ -60,13 +73,13 @@ int RunSimulate(const SystemRegistry& registry, const SimulateArgs& args) {
                    seconds, static_cast<long long>(done), static_cast<long long>(total),
                    seconds / static_cast<double>(done) * static_cast<double>(total - done));
     };
-  SimulatorOptions options = args.options;
   options.cancel = &g_cancel;
   ModelSimulation simulation;
   try {
     simulation = SimulateModelInto(
         model, starts, options, region, description,
-        {{"model", args.model}, {"from", args.from}, {"seed", args.seed}}, out.staging(), stream);
+        {{"model", args.model}, {"from", args.from}, {"seed", args.seed}, {"horizon", horizon}},
+        out.staging(), stream);
   } catch (const Cancelled&) {
     std::cerr << "lyap: interrupted; " << args.out << " left as it was\n";
     return kExitInterrupted;
@@ -115,7 +128,9 @@ void AddSimulate(CLI::App& app, SimulateArgs& args) {
   AddModelDynamicsOption(sim, args.dynamics);
   sim->add_option("--rho", args.rho, "Use {V <= RHO} as the region instead of the certificate's")
       ->check(Positive());
-  sim->add_option("--time-limit", args.options.time_limit, "Seconds simulated at most (default 30)")
+  sim->add_option("--time-limit", args.time_limit,
+                  "Seconds simulated at most (default: 3 times what the slowest linear mode at "
+                  "s* takes from the farthest start to the radius, within [30, 3000])")
       ->check(Positive());
   sim->add_option("--radius", args.options.convergence_radius,
                   "Converged when |s - s*| < RADIUS (default 1e-3)")
@@ -126,8 +141,8 @@ void AddSimulate(CLI::App& app, SimulateArgs& args) {
   sim->add_option("--atol", args.options.absolute_tolerance,
                   "CVODE absolute tolerance (default 1e-10)")
       ->check(Positive());
-  sim->add_option("--output-interval", args.options.output_interval,
-                  "Seconds between samples (default 0.01)")
+  sim->add_option("--output-interval", args.output_interval,
+                  "Seconds between samples (default: the horizon / 3000, at least 0.01)")
       ->check(Positive());
   sim->add_option("--threads", args.options.threads, "OpenMP threads (0 = all)")
       ->check(NonNegative());

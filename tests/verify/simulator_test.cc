@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <fstream>
 
 #include "core/base/error.h"
@@ -17,6 +18,7 @@
 #include "core/systems/system_registry.h"
 #include "tests/test_utilities.h"
 #include "verify/grid/initial_states.h"
+#include "verify/simulate/horizon.h"
 #include "verify/simulate_model.h"
 
 namespace lyap {
@@ -63,6 +65,49 @@ TEST(SimulatorTest, LinearClosedLoopMatchesTheMatrixExponential) {
   const Mat M = Mat::Identity(2, 2) + lqr.K().transpose() * lqr.K();
   for (size_t k = 0; k < t.samples.size(); k += 50)
     EXPECT_NEAR(t.samples[k].V_dot, -t.samples[k].s.dot(M * t.samples[k].s), 1e-9);
+}
+
+// The horizon from the linearisation at s*: s' = diag(-0.01, -2) s + u with a zero gain has
+// its slowest mode at rate 0.01, so a start at distance 0.8 needs ln(0.8 / 1e-3) / 0.01 =
+// 668 s; the horizon is 3 times that, and with it the slow start converges where 30 s does
+// not. A fast loop gets the minimum, a loop without a decaying mode the minimum too.
+TEST(SimulatorTest, HorizonFollowsTheSlowestLinearMode) {
+  auto linear_loop_model = [](double a0, double a1) {
+    Mat A = Mat::Zero(2, 2);
+    A(0, 0) = a0;
+    A(1, 1) = a1;
+    const Problem p =
+        Problem::Default(std::make_shared<testing::LinearSystem>(A, Mat::Identity(2, 2)));
+    return Model(p, std::make_unique<QuadraticClf>(Mat::Identity(2, 2), p.s_star),
+                 std::make_unique<LqrController>(Mat::Zero(2, 2), p.input_bounds, p.u_star));
+  };
+  Mat starts(2, 2);
+  starts << 0.8, 0.1, 0.0, 0.3;
+  const Model slow = linear_loop_model(-0.01, -2.0);
+  const SimulationHorizon h = ChooseSimulationHorizon(slow.closed_loop(), starts, 1e-3);
+  EXPECT_NEAR(h.slowest_rate, 0.01, 1e-12);
+  const double linear = std::log(0.8 / 1e-3) / 0.01;
+  EXPECT_NEAR(h.time_limit, 3.0 * linear, 1e-9 * linear);
+  EXPECT_NEAR(h.output_interval, h.time_limit / 3000.0, 1e-12);
+  EXPECT_NE(h.reason.find("slowest linear mode"), std::string::npos) << h.reason;
+  SimulatorOptions o;
+  o.time_limit = h.time_limit;
+  o.output_interval = h.output_interval;
+  EXPECT_TRUE(Simulator(o).Simulate(slow.closed_loop(), starts.col(0)).converged());
+  EXPECT_FALSE(Simulator().Simulate(slow.closed_loop(), starts.col(0)).converged());
+
+  const SimulationHorizon fast =
+      ChooseSimulationHorizon(linear_loop_model(-3.0, -2.0).closed_loop(), starts, 1e-3);
+  EXPECT_EQ(fast.time_limit, 30.0);
+  EXPECT_EQ(fast.output_interval, 0.01);
+  const SimulationHorizon none =
+      ChooseSimulationHorizon(linear_loop_model(0.5, -2.0).closed_loop(), starts, 1e-3);
+  EXPECT_LT(none.slowest_rate, 0.0);
+  EXPECT_EQ(none.time_limit, 30.0);
+  EXPECT_NE(none.reason.find("no decaying mode"), std::string::npos) << none.reason;
+  SimulationHorizonOptions bad;
+  bad.maximum = 10.0;
+  EXPECT_THROW(ChooseSimulationHorizon(slow.closed_loop(), starts, 1e-3, bad), InputError);
 }
 
 TEST(SimulatorTest, LeavingTheDomainIsDetectedOnItsBoundary) {

@@ -1,0 +1,60 @@
+#include "verify/simulate/horizon.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+
+#include <Eigen/Eigenvalues>
+
+#include "core/base/error.h"
+
+namespace lyap {
+
+SimulationHorizon ChooseSimulationHorizon(const ClosedLoop& loop, const Mat& starts,
+                                          double convergence_radius,
+                                          const SimulationHorizonOptions& options) {
+  if (!(options.minimum > 0.0) || !(options.maximum >= options.minimum) ||
+      !(options.margin > 0.0) || !(options.max_samples >= 1.0) || !(options.min_interval > 0.0))
+    throw InputError(
+        "simulation horizon: need 0 < minimum <= maximum, margin > 0, "
+        "max_samples >= 1 and min_interval > 0");
+  if (!(convergence_radius > 0.0)) throw InputError("simulation horizon: radius must be > 0");
+  const Vec& s_star = loop.problem().s_star;
+  const int n = loop.problem().n();
+  Mat jacobian(n, n);
+  loop.VectorFieldJacobian(s_star.data(), jacobian.data());
+  SimulationHorizon out;
+  out.slowest_rate = std::numeric_limits<double>::quiet_NaN();
+  if (jacobian.allFinite()) {
+    const Eigen::EigenSolver<Mat> eigen(jacobian, /*computeEigenvectors=*/false);
+    if (eigen.info() == Eigen::Success)
+      out.slowest_rate = (-eigen.eigenvalues().real().array()).minCoeff();
+  }
+  double farthest = 0.0;
+  for (long c = 0; c < starts.cols(); ++c)
+    farthest = std::max(farthest, (starts.col(c) - s_star).norm());
+
+  const double decades = std::log(std::max(farthest / convergence_radius, 1.0));
+  char line[256];
+  if (out.slowest_rate > 0.0) {
+    const double linear = decades / out.slowest_rate;
+    out.time_limit = std::clamp(options.margin * linear, options.minimum, options.maximum);
+    std::snprintf(line, sizeof line,
+                  "%.4g s: %g times the %.3g s the slowest linear mode at s* (rate %.3g / s) takes "
+                  "from |s - s*| = %.3g to %g, within [%g, %g] s",
+                  out.time_limit, options.margin, linear, out.slowest_rate, farthest,
+                  convergence_radius, options.minimum, options.maximum);
+  } else {
+    out.time_limit = options.minimum;
+    std::snprintf(line, sizeof line,
+                  "%.4g s: the closed loop's linearisation at s* has no decaying mode (slowest "
+                  "rate %.3g / s), so no rate to scale by",
+                  out.time_limit, out.slowest_rate);
+  }
+  out.reason = line;
+  out.output_interval = std::max(options.min_interval, out.time_limit / options.max_samples);
+  return out;
+}
+
+}  // namespace lyap
