@@ -379,6 +379,17 @@ void WriteMethodsSection(std::ostringstream& md, const TimingsRun& timing) {
   }
 }
 
+// The settings that shape these timings, read from the options (not restated by hand).
+std::string DefaultSettingsLine(const TrainerOptions& o) {
+  std::string line;
+  for (const char* name : {"hidden", "output_dim", "activation", "k", "q1", "q2", "attempts",
+                           "learn_spacing", "check_spacing", "verify_spacing", "random_points"}) {
+    for (const TrainerOptionInfo& info : TrainerOptionTable())
+      if (info.name == name) line += (line.empty() ? "" : ", ") + info.name + " = " + info.get(o);
+  }
+  return line;
+}
+
 }  // namespace
 
 int RunTimings(const TimingsOptions& options) {
@@ -415,10 +426,12 @@ int RunTimings(const TimingsOptions& options) {
      << "- machine: " << CpuModel() << ", " << omp_get_max_threads() << " OpenMP threads\n"
      << "- build: lyap " << LyapVersion() << " (" << LyapGitRevision() << "), g++ " << __VERSION__
      << ", " << LYAP_BUILD_DESCRIPTION << "\n"
-     << "- configuration: each system's default settings (`lyap systems`): SOS CLF 2-32-32-16 "
-        "tanh, "
-        "k = 6, q1 = 2, q2 = 1000, surrogate clip term, shaping on; dense grid = the paper's "
-        "delta_verify (IP 0.002: 4001^2 points, PF 0.001: 1601^2)\n\n";
+     << "- configuration: each system's default settings for ours (`lyap systems`), as run:\n";
+  for (const std::string& name : systems)
+    md << "  - " << name << ": "
+       << DefaultSettingsLine(MethodTrainerOptions(registry.Find(name), FindMethod("ours")))
+       << "\n";
+  md << "\n";
 
   const TimingsRun timing{options, registry, std::move(runs), std::move(first_model)};
   for (const auto& write : {WriteTrainSection, WriteGridSection, WriteSolverSection,
