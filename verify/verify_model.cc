@@ -115,12 +115,13 @@ ModelVerification VerifyModel(const Model& model, const VerifyModelOptions& opti
     if (use_grid) {
       const VerifierComparison cmp = CompareVerifiers(model, grid, solver);
       cert["comparison"] = ComparisonJson(cmp, grid, solver);
-      text << "comparison: grid max dV/dt " << grid.max_vdot << " (" << grid.points_checked
-           << " points, " << grid.seconds << " s) vs ipopt " << solver.max_vdot << " ("
-           << solver.evaluations << " evaluations, " << solver.seconds << " s)\n  "
-           << cmp.missed_by_grid.size() << " solver violations missed by the grid, "
-           << cmp.missed_by_solver << " grid counterexamples missed by the solver, "
-           << cmp.inside_roa.size() << " solver violations inside the grid's ROA\n";
+      text << "comparison: " << grid.verifier << " max dV/dt " << grid.max_vdot << " ("
+           << grid.points_checked + grid.random_points_checked << " points, " << grid.seconds
+           << " s) vs ipopt " << solver.max_vdot << " (" << solver.evaluations << " evaluations, "
+           << solver.seconds << " s)\n  " << cmp.missed_by_grid.size()
+           << " solver violations missed by the grid, " << cmp.missed_by_solver
+           << " grid counterexamples missed by the solver, " << cmp.inside_roa.size()
+           << " solver violations inside the grid's ROA\n";
       for (const Vec& p : cmp.missed_by_grid)
         text << "  missed by the grid: (" << p.transpose() << ")\n";
       if (!cmp.inside_roa.empty()) {
