@@ -35,10 +35,10 @@ SimulationHorizon ChooseSimulationHorizon(const ClosedLoop& loop, const Mat& sta
   for (long c = 0; c < starts.cols(); ++c)
     farthest = std::max(farthest, (starts.col(c) - s_star).norm());
 
-  const double decades = std::log(std::max(farthest / convergence_radius, 1.0));
+  const double e_folds = std::log(std::max(farthest / convergence_radius, 1.0));
   char line[256];
   if (out.slowest_rate > 0.0) {
-    const double linear = decades / out.slowest_rate;
+    const double linear = e_folds / out.slowest_rate;
     out.time_limit = std::clamp(options.margin * linear, options.minimum, options.maximum);
     std::snprintf(line, sizeof line,
                   "%.4g s: %g times the %.3g s the slowest linear mode at s* (rate %.3g / s) takes "
