@@ -195,8 +195,7 @@ void WriteSimulationSection(std::ostringstream& md, const TimingsRun& timing) {
     SimulatorOptions options;
     const SimulationHorizon horizon =
         ChooseSimulationHorizon(model.closed_loop(), starts, options.convergence_radius);
-    options.time_limit = horizon.time_limit;
-    options.output_interval = horizon.output_interval;
+    horizon.ApplyTo(options);
     const auto t0 = std::chrono::steady_clock::now();
     const auto trajectories = Simulator(options).SimulateMany(model.closed_loop(), starts);
     const double secs =

@@ -139,10 +139,7 @@ std::vector<Trajectory> FigureTrajectories(const Model& model, const CertifiedRe
   SimulatorOptions options;
   options.max_wall_seconds = 20.0;
   options.max_run_seconds = 60.0;
-  const SimulationHorizon horizon =
-      ChooseSimulationHorizon(model.closed_loop(), starts, options.convergence_radius);
-  options.time_limit = horizon.time_limit;
-  options.output_interval = horizon.output_interval;
+  ChooseSimulationHorizon(model.closed_loop(), starts, options.convergence_radius).ApplyTo(options);
   return Simulator(options).SimulateMany(model.closed_loop(), starts);
 }
 

@@ -50,8 +50,8 @@ int RunSimulate(const SystemRegistry& registry, const SimulateArgs& args) {
   if (!(args.time_limit > 0.0)) {
     const SimulationHorizon chosen =
         ChooseSimulationHorizon(model.closed_loop(), starts, options.convergence_radius);
-    options.time_limit = chosen.time_limit;
-    if (!(args.output_interval > 0.0)) options.output_interval = chosen.output_interval;
+    chosen.ApplyTo(options);
+    if (args.output_interval > 0.0) options.output_interval = args.output_interval;
     horizon = chosen.reason;
     std::cout << "horizon: " << horizon << "\n";
   }

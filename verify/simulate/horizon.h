@@ -7,6 +7,7 @@
 #include <string>
 
 #include "core/control/closed_loop.h"
+#include "verify/simulate/simulator.h"
 
 namespace lyap {
 
@@ -27,6 +28,12 @@ struct SimulationHorizon {
   // closed-loop Jacobian of -Re(lambda), 1/s (<= 0 or NaN: no decaying linear mode).
   double slowest_rate = 0.0;
   std::string reason;  // one line: how the horizon was chosen
+
+  // Sets options' time_limit and output_interval to these.
+  void ApplyTo(SimulatorOptions& options) const {
+    options.time_limit = time_limit;
+    options.output_interval = output_interval;
+  }
 };
 
 // For trajectories from the columns of `starts` (n x k) that count as converged once

@@ -122,8 +122,7 @@ void ClosedLoopNlp::finalize_solution(Ipopt::SolverReturn, Index n, const Number
   if (objective_ == NlpObjective::kLowestViolation) {
     ok = loop_.VdotWithGradient(solution_.data(), grad.data()) >= 0.0;  // exactly
   } else if (m > 1) {
-    ok = loop_.VWithGradient(solution_.data(), grad.data()) <= rho_ * (1.0 + 1e-4) &&
-         MoveIntoSublevelSet(solution_);
+    ok = MoveIntoSublevelSet(solution_);
   }
   const double r2 = (solution_ - loop_.problem().s_star).squaredNorm();
   ok = ok && r2 >= r0_ * r0_ * (1.0 - 1e-3);  // Ipopt's constraint tolerance, relative
@@ -140,6 +139,7 @@ bool ClosedLoopNlp::MoveIntoSublevelSet(Vec& s) const {
   for (int step = 0; step < 8; ++step) {
     const double V = loop_.VWithGradient(s.data(), grad.data());
     if (V <= rho_) return true;
+    if (step == 0 && !(V <= rho_ * (1.0 + 1e-4))) return false;  // Ipopt's tolerance, relative
     const double g2 = grad.squaredNorm();
     if (!std::isfinite(V) || !(g2 > 0.0)) return false;
     s = (s - ((V - target) / g2) * grad).cwiseMax(lo_).cwiseMin(hi_);

@@ -69,8 +69,8 @@ class ClosedLoopNlp final : public Ipopt::TNLP {
   // The second constraint, when there is one: V'(s) (kLowestViolation) or V(s) / rho, with
   // its gradient.
   double SecondConstraint(const double* x, double* gradient) const;
-  // Moves s, a point with V(s) a little above rho, into {V <= rho} within the box; false
-  // where it cannot.
+  // Moves s, a point with V(s) at most 1e-4 of rho above rho, into {V <= rho} within the
+  // box; false for a point farther out or one it cannot move in.
   bool MoveIntoSublevelSet(Vec& s) const;
   bool minimised() const {
     return objective_ == NlpObjective::kMinV || objective_ == NlpObjective::kLowestViolation;
