@@ -128,7 +128,7 @@ json RunBenchCase(const SystemRegistry& registry, const BenchCase& c, const RunC
     const SystemEntry& entry = registry.Find(c.system);
     const Problem problem = Problem::Default(registry.Create(c.system, c.parameters));
     const MethodEntry& method = FindMethod(c.method);
-    TrainerOptions options = MethodTrainerOptions(entry, method);
+    TrainerOptions options = MethodTrainerOptions(entry, method, problem);
     options.seed = c.seed;
     options.shaping = c.shaping;
     for (const auto& [k, v] : c.overrides) SetTrainerOption(options, k, v);

@@ -5,6 +5,7 @@
 #include "core/base/error.h"
 #include "train/loop/trainer_options.h"
 #include "train/methods/methods.h"
+#include "train/methods/problem_defaults.h"
 
 namespace lyap::cli {
 
@@ -26,7 +27,18 @@ int RunSystems(const SystemRegistry& registry) {
     std::cout << "  domain: [" << p.domain.lo.transpose() << "] to [" << p.domain.hi.transpose()
               << "], input bounds: [" << p.input_bounds.lo.transpose() << "] to ["
               << p.input_bounds.hi.transpose() << "]\n  s* = (" << p.s_star.transpose()
-              << "), u* = (" << p.u_star.transpose() << ") at the defaults\n  training defaults:";
+              << "), u* = (" << p.u_star.transpose() << ") at the defaults\n";
+    // Those of its shape (train/methods/problem_defaults.h) that its own do not replace.
+    std::string from_shape;
+    for (const auto& [k, v] : ProblemTrainingDefaults(p)) {
+      bool own = false;
+      for (const auto& entry_setting : e.training_defaults) own = own || entry_setting.first == k;
+      if (!own) from_shape += " " + k + "=" + v;
+    }
+    if (!from_shape.empty())
+      std::cout << "  training defaults from its shape:" << from_shape << "\n";
+    std::cout << "  its own training defaults:";
+    if (e.training_defaults.empty()) std::cout << " none";
     for (const auto& [k, v] : e.training_defaults) std::cout << " " << k << "=" << v;
     std::cout << "\n";
     // What a method sets on top of them for this system (docs/methods.md).

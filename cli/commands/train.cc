@@ -30,9 +30,10 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args) {
   if (config.input_bounds) problem.input_bounds = *config.input_bounds;
   problem.Validate();
 
-  // Precedence: built-in defaults < the system's paper settings < the method < config < flags.
+  // Precedence: built-in defaults < the problem's shape < the system's settings < the method <
+  // config < flags.
   const MethodEntry& method = FindMethod(args.method);
-  TrainerOptions options = MethodTrainerOptions(entry, method);
+  TrainerOptions options = MethodTrainerOptions(entry, method, problem);
   for (const auto& [k, v] : config.train) SetTrainerOption(options, k, v);
   for (const auto& text : args.sets) {
     const auto [k, v] = SplitAssignment(text, "--set");

@@ -14,17 +14,13 @@ SystemEntry CartPole::Entry() {
       {"l", 0.5, 1e-6, 1e6, "pole half-length [m]", {}},
       {"g", 9.8, 0.0, 1e6, "gravity [m/s^2]", {}},
   };
-  // As hcw (docs/systems.md), with q1 = 1 inside |u| <= 10, but the prior is the quadratic
-  // designed for the volume the clipped CLF law decreases on (`clf_volume`, k = 0 so that V
-  // is that quadratic alone): 10.13 % of Omega, proven, against 7.12 % with the tilted
-  // Riccati ellipsoid (docs/systems.md). Phase 1 does not meet the whole-domain criterion here
-  // (not in 300 epochs; 3.2 million of 10^7 sampled points still violate) and its models never
-  // beat the prior alone, so 20 epochs stand for it.
-  e.training_defaults = {{"q1", "1.0"},          {"margin_b", "0.02"},
-                         {"lr", "0.01"},         {"find_shaping_epochs", "300"},
-                         {"grow_lr", "0.001"},   {"k", "0"},
-                         {"batch_size", "4096"}, {"shape_target", "clf_volume"},
-                         {"prior_weight", "1"},  {"max_epochs", "20"}};
+  // The problem-shape defaults beyond two states (train/methods/problem_defaults.h), with
+  // q1 = 1 inside |u| <= 10 and k = 0, so that V is the prior alone: the quadratic designed
+  // for the volume the clipped CLF law decreases on (`clf_volume`): 10.13 % of Omega, proven,
+  // against 7.12 % with the tilted Riccati ellipsoid (docs/systems.md). Phase 1 does not meet the
+  // whole-domain criterion here (not in 300 epochs; 3.2 million of 10^7 sampled points still
+  // violate) and its models never beat the prior alone, so 20 epochs stand for it.
+  e.training_defaults = {{"q1", "1.0"}, {"k", "0"}, {"max_epochs", "20"}};
   e.make = [](const ParameterValues& p) { return std::make_unique<CartPole>(p); };
   return e;
 }

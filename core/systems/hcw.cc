@@ -12,18 +12,11 @@ SystemEntry Hcw::Entry() {
       {"n", 1.1127e-3, 0.0, 1.0, "orbital rate [rad/s] (the paper's low earth orbit)", {}},
       {"textbook", 0.0, 0.0, 1.0, "1: textbook coupling v_y' = -2 n v_x (paper: -2 n v_y)", {}},
   };
-  // |u_i| <= 1: q1 must leave room for the clipped cancellation inside the bounds
-  // (docs/systems.md). V starts from the quadratic designed for the volume the CLF law
-  // decreases on (shape_target clf_volume as the prior; docs/training.md): the prior alone is
-  // proven on 31 % of Omega. The Riccati quadratic of the largest level set in Omega
-  // (lqr_volume, the default until 2026-12-23) holds violations at its level, and the proven
-  // model then had to come from training: on seed 10 it came (26.2 %) only while the random
-  // points were correlated (docs/verification.md). The rest as for the paper's systems.
-  e.training_defaults = {{"q1", "0.5"},          {"margin_b", "0.02"},
-                         {"lr", "0.01"},         {"find_shaping_epochs", "300"},
-                         {"grow_lr", "0.001"},   {"k", "0.1"},
-                         {"batch_size", "4096"}, {"shape_target", "clf_volume"},
-                         {"prior_weight", "1"}};
+  // No settings of its own: the problem-shape defaults (train/methods/problem_defaults.h) were
+  // chosen on hcw and give q1 = 0.5 inside |u_i| <= 1. V starts from the quadratic designed
+  // for the volume the CLF law decreases on (shape_target clf_volume; docs/training.md): the
+  // prior alone is proven on 31 % of Omega. The Riccati quadratic of the largest level set in
+  // Omega (lqr_volume, hcw's until 2026-12-23) holds violations at its level (docs/systems.md).
   e.make = [](const ParameterValues& p) { return std::make_unique<Hcw>(p); };
   return e;
 }

@@ -22,7 +22,8 @@ SystemEntry Quadrotor2d::Entry() {
       {"g", 9.81, 0.0, 1e6, "gravity [m/s^2]", {}},
   };
   // |u_i - u*| <= m g / 2 = 2.38 at the defaults: q1 leaves room for the cancellation.
-  // V starts from the volume-weighted Riccati quadratic, as on hcw (docs/systems.md). k = 0:
+  // The problem-shape defaults beyond two states (train/methods/problem_defaults.h), but V
+  // starts from the volume-weighted Riccati quadratic (docs/systems.md). k = 0:
   // the prior keeps V positive definite, and the log term's Hessian 2 k 1 1^T at s* breaks
   // the linearisation's CLF condition here (on {g^T grad V = 0} near s*, V' > 0 with k = 0.1).
   // prior_power 12, weight 100: the prior's two blocks (the horizontal and the vertical chain)
@@ -31,14 +32,8 @@ SystemEntry Quadrotor2d::Entry() {
   // 23.7 % of Omega where the quadratic's fills 0.29 % (docs/training.md, "Block powers");
   // prior_power = 0 gives the quadratic prior back.
   e.training_defaults = {{"q1", "0.5"},
-                         {"margin_b", "0.02"},
-                         {"lr", "0.01"},
-                         {"find_shaping_epochs", "300"},
-                         {"grow_lr", "0.001"},
                          {"k", "0"},
-                         {"batch_size", "4096"},
                          {"shape_target", "lqr_volume"},
-                         {"prior_weight", "1"},
                          {"prior_power", "12"},
                          {"prior_power_weight", "100"}};
   e.make = [](const ParameterValues& p) { return std::make_unique<Quadrotor2d>(p); };

@@ -64,6 +64,11 @@ TEST_F(CliTest, HelpOnEverySubcommand) {
   EXPECT_NE(sys.output.find("path_following"), std::string::npos);
   EXPECT_NE(sys.output.find("paper's cases: 0.5, 0.8, 1, 1.2, 1.5"), std::string::npos)
       << sys.output;
+  // hcw's settings all follow from its shape (train/methods/problem_defaults.h).
+  EXPECT_NE(sys.output.find("training defaults from its shape: q1=0.5 margin_b=0.02"),
+            std::string::npos)
+      << sys.output;
+  EXPECT_NE(sys.output.find("its own training defaults: none"), std::string::npos);
   // A method's own settings for a system, the final value of each (nlc sets alpha twice).
   EXPECT_NE(sys.output.find("ours here also: attempts=2"), std::string::npos) << sys.output;
   EXPECT_NE(sys.output.find("nlc_train_gain=false nlc_tune_alpha=4"), std::string::npos);

@@ -111,7 +111,7 @@ TEST(TrainAndCertifyTest, TwoInputsOnTheGrid) {
   SystemEntry entry;
   entry.name = "linear";
   entry.training_defaults = {{"q1", "0.25"}};
-  TrainerOptions options = MethodTrainerOptions(entry, FindMethod("ours"));
+  TrainerOptions options = MethodTrainerOptions(entry, FindMethod("ours"), problem);
   options.sos.network.hidden = {16, 16};
   options.sos.network.output_dim = 8;
   options.learn_spacing = 0.04;

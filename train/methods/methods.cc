@@ -4,6 +4,7 @@
 #include "train/methods/lqr_baseline.h"
 #include "train/methods/lsnnc.h"
 #include "train/methods/nlc_trainer.h"
+#include "train/methods/problem_defaults.h"
 
 namespace lyap {
 
@@ -199,14 +200,23 @@ const MethodEntry& FindMethod(const std::string& name) {
   throw InputError("unknown method '" + name + "'; known: " + known);
 }
 
-TrainerOptions MethodTrainerOptions(const SystemEntry& system, const MethodEntry& method) {
+TrainerOptions MethodTrainerOptions(const SystemEntry& system, const MethodEntry& method,
+                                    const Problem& problem) {
   TrainerOptions options;
+  for (const auto& [k, v] : ProblemTrainingDefaults(problem)) SetTrainerOption(options, k, v);
   for (const auto& [k, v] : system.training_defaults) SetTrainerOption(options, k, v);
   for (const auto& [k, v] : method.options) SetTrainerOption(options, k, v);
   for (const auto& [name, settings] : method.system_options)
     if (name == system.name)
       for (const auto& [k, v] : settings) SetTrainerOption(options, k, v);
   return options;
+}
+
+TrainerOptions MethodTrainerOptions(const SystemEntry& system, const MethodEntry& method) {
+  if (!system.make) throw InputError(StrCat("system '", system.name, "' has no factory"));
+  ParameterValues defaults;
+  for (const auto& p : system.parameters) defaults[p.name] = p.default_value;
+  return MethodTrainerOptions(system, method, Problem::Default(system.make(defaults)));
 }
 
 TrainResult RunMethod(const Problem& problem, const MethodEntry& method,

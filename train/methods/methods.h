@@ -49,8 +49,12 @@ const std::vector<MethodEntry>& Methods();
 // Throws InputError naming the known methods.
 const MethodEntry& FindMethod(const std::string& name);
 
-// lyap's defaults, then the system's training defaults, then the method's options and its
-// options for that system (a config file and flags come after, in the front end).
+// lyap's defaults, then those of the problem's shape (train/methods/problem_defaults.h), then
+// the system's training defaults, then the method's options and its options for that system
+// (a config file and flags come after, in the front end).
+TrainerOptions MethodTrainerOptions(const SystemEntry& system, const MethodEntry& method,
+                                    const Problem& problem);
+// The same for the system at its default parameters, domain and input bounds.
 TrainerOptions MethodTrainerOptions(const SystemEntry& system, const MethodEntry& method);
 
 // Runs the method's loop; the returned model records the method and its ball.
