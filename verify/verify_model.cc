@@ -75,7 +75,8 @@ ModelVerification VerifyModel(const Model& model, const VerifyModelOptions& opti
   if (use_grid) {
     grid = GridVerifier(options.grid).Verify(loop);
     cert = CertificateJson(model, grid, ctx);
-    text << CertificateText(model, grid, 0.0);
+    // With the solver after it, the grid's verdict is one of two: the last line gives both.
+    text << CertificateText(model, grid, 0.0, use_ipopt ? "grid check" : "certificate");
     out.verified = grid.verified;
     if (grid.verifier == "sampled" && options.verifier == GridOrSolver::kGrid &&
         grid.rho_outside_ball > 0.0) {
@@ -134,6 +135,15 @@ ModelVerification VerifyModel(const Model& model, const VerifyModelOptions& opti
         out.verified = false;
       }
       if (solver.violation_found) cert["domain_verified"] = false;
+      const bool sampled = grid.verifier == "sampled";
+      const std::string check = sampled ? "the sampled check" : "the dense grid";
+      if (out.verified)
+        text << "certificate: ROA " << (sampled ? "NOT REFUTED" : "VERIFIED") << " by " << check
+             << ", and the solver found no violation inside it" << (sampled ? " (not a proof)" : "")
+             << "\n";
+      else
+        text << "certificate: ROA NOT VERIFIED: "
+             << (grid.verified ? "the solver refutes " + check + "'s ROA" : "by " + check) << "\n";
     }
   }
   out.report = text.str();

@@ -17,6 +17,13 @@ double SystemEntry::TrainingDefault(const std::string& key, double fallback) con
   return fallback;
 }
 
+Problem SystemEntry::DefaultProblem() const {
+  if (!make) throw InputError(StrCat("system '", name, "' has no factory"));
+  ParameterValues defaults;
+  for (const auto& p : parameters) defaults[p.name] = p.default_value;
+  return Problem::Default(make(defaults));
+}
+
 SystemRegistry SystemRegistry::WithBuiltins() {
   SystemRegistry registry;
   registry.Add(InvertedPendulum::Entry());

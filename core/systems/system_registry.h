@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "core/systems/problem.h"
 #include "core/systems/system.h"
 
 namespace lyap {
@@ -31,6 +32,9 @@ struct SystemEntry {
   double TrainingDefault(const std::string& name, double fallback) const;
   // Builds the system from a complete, validated set of parameters.
   std::function<std::unique_ptr<ControlAffineSystem>(const ParameterValues&)> make;
+  // The system at its default parameters, with its own domain and bounds; InputError without
+  // a factory.
+  Problem DefaultProblem() const;
 };
 
 class SystemRegistry {

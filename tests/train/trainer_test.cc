@@ -6,20 +6,20 @@
 
 #include "core/base/error.h"
 #include "core/clf/sos_clf.h"
+#include "core/control/switching_points.h"
 #include "core/systems/system_registry.h"
 #include "tests/test_utilities.h"
-#include "core/control/switching_points.h"
 #include "train/loop/trainer.h"
 #include "train/losses/block_powers.h"
 #include "train/losses/clf_loss.h"
+#include "train/methods/methods.h"
 
 namespace lyap {
 namespace {
 
 // Coarse grids so the whole loop runs in seconds.
 TrainerOptions Coarse(const SystemEntry& entry) {
-  TrainerOptions o;
-  for (const auto& [k, v] : entry.training_defaults) SetTrainerOption(o, k, v);
+  TrainerOptions o = SystemTrainerOptions(entry, entry.DefaultProblem());
   o.sos.network.hidden = {16, 16};
   o.sos.network.output_dim = 8;
   o.learn_spacing *= 2.5;
@@ -229,7 +229,8 @@ TEST(TrainerTest, BlockPowerPriorIsTheShapingTarget) {
   o.sos.prior_weight = 1.0;
   o.sos.loss.eta2 = 0.5;
   o.sos.prior_power = 4;
-  o.verify_points = 200000;  // the design's checks: a tenth of it (the relations below hold for any)
+  o.verify_points =
+      200000;  // the design's checks: a tenth of it (the relations below hold for any)
   Mat H;
   BlockPowersDesign design;
   const Model model = Trainer(o).InitialModel(p, &H, &design);

@@ -11,6 +11,7 @@
 #include "verify/grid/grid_verifier.h"
 #include "verify/report/certificate_json.h"
 #include "verify/search/ipopt_verifier.h"
+#include "verify/verify_model.h"
 
 namespace lyap {
 namespace {
@@ -220,6 +221,42 @@ TEST(IpoptVerifierTest, RejectsBadOptions) {
   o.random_starts = 4;
   o.exclusion_radius = -1;
   EXPECT_THROW(IpoptVerifier{o}, InputError);
+}
+
+// `lyap verify --verifier both` (VerifyModel): a bump of width 0.03 at (0.55, 0.35), V' > 0
+// there, lies between the points of a grid of spacing 0.1, so the grid verifies V = |s|^2 on
+// its level; the solver finds the bump inside that set. The grid's verdict is labelled as
+// such, and the last line, the certificate and the result all say NOT verified. Without the
+// bump (beta = 0) both agree and the last line says so.
+TEST(VerifyModelTest, BothEndsWithTheVerdictOfBothVerifiers) {
+  for (const double beta : {3.0, 0.0}) {
+    const Vec c = (Vec(2) << 0.55, 0.35).finished();
+    const Problem p = Problem::Default(std::make_shared<testing::BumpSystem>(c, 0.03, beta));
+    const Model model(p, std::make_unique<QuadraticClf>(Mat::Identity(2, 2), p.s_star),
+                      std::make_unique<LqrController>(Mat::Zero(1, 2), p.input_bounds, p.u_star));
+    VerifyModelOptions o;
+    o.verifier = GridOrSolver::kBoth;
+    o.grid.spacing = 0.1;
+    o.grid.random_points = 0;
+    const ModelVerification v = VerifyModel(model, o);
+    const std::string& text = v.report;
+    EXPECT_NE(text.find("grid check: ROA VERIFIED by the dense grid"), std::string::npos) << text;
+    EXPECT_EQ(text.find("certificate: ROA VERIFIED by the dense grid (spacing"), std::string::npos);
+    const std::string last = text.substr(text.rfind('\n', text.size() - 2) + 1);
+    if (beta > 0) {
+      EXPECT_FALSE(v.verified) << text;
+      EXPECT_EQ(v.certificate.at("verified"), false);
+      EXPECT_EQ(last, "certificate: ROA NOT VERIFIED: the solver refutes the dense grid's ROA\n")
+          << text;
+    } else {
+      EXPECT_TRUE(v.verified) << text;
+      EXPECT_EQ(v.certificate.at("verified"), true);
+      EXPECT_EQ(last,
+                "certificate: ROA VERIFIED by the dense grid, and the solver found no violation "
+                "inside it\n")
+          << text;
+    }
+  }
 }
 
 }  // namespace

@@ -200,11 +200,16 @@ const MethodEntry& FindMethod(const std::string& name) {
   throw InputError("unknown method '" + name + "'; known: " + known);
 }
 
-TrainerOptions MethodTrainerOptions(const SystemEntry& system, const MethodEntry& method,
-                                    const Problem& problem) {
+TrainerOptions SystemTrainerOptions(const SystemEntry& system, const Problem& problem) {
   TrainerOptions options;
   for (const auto& [k, v] : ProblemTrainingDefaults(problem)) SetTrainerOption(options, k, v);
   for (const auto& [k, v] : system.training_defaults) SetTrainerOption(options, k, v);
+  return options;
+}
+
+TrainerOptions MethodTrainerOptions(const SystemEntry& system, const MethodEntry& method,
+                                    const Problem& problem) {
+  TrainerOptions options = SystemTrainerOptions(system, problem);
   for (const auto& [k, v] : method.options) SetTrainerOption(options, k, v);
   for (const auto& [name, settings] : method.system_options)
     if (name == system.name)
@@ -213,10 +218,7 @@ TrainerOptions MethodTrainerOptions(const SystemEntry& system, const MethodEntry
 }
 
 TrainerOptions MethodTrainerOptions(const SystemEntry& system, const MethodEntry& method) {
-  if (!system.make) throw InputError(StrCat("system '", system.name, "' has no factory"));
-  ParameterValues defaults;
-  for (const auto& p : system.parameters) defaults[p.name] = p.default_value;
-  return MethodTrainerOptions(system, method, Problem::Default(system.make(defaults)));
+  return MethodTrainerOptions(system, method, system.DefaultProblem());
 }
 
 TrainResult RunMethod(const Problem& problem, const MethodEntry& method,

@@ -50,8 +50,10 @@ const std::vector<MethodEntry>& Methods();
 const MethodEntry& FindMethod(const std::string& name);
 
 // lyap's defaults, then those of the problem's shape (train/methods/problem_defaults.h), then
-// the system's training defaults, then the method's options and its options for that system
-// (a config file and flags come after, in the front end).
+// the system's training defaults: what every method starts from.
+TrainerOptions SystemTrainerOptions(const SystemEntry& system, const Problem& problem);
+// Those, then the method's options and its options for that system (a config file and flags
+// come after, in the front end).
 TrainerOptions MethodTrainerOptions(const SystemEntry& system, const MethodEntry& method,
                                     const Problem& problem);
 // The same for the system at its default parameters, domain and input bounds.

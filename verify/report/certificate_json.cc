@@ -302,7 +302,7 @@ json ComparisonJson(const VerifierComparison& c, const GridVerificationSummary& 
 }
 
 std::string CertificateText(const Model& model, const GridVerificationSummary& s,
-                            double train_seconds) {
+                            double train_seconds, const std::string& label) {
   const Problem& p = model.problem;
   std::string params;
   for (const auto& [k, v] : p.system->parameters())
@@ -313,13 +313,13 @@ std::string CertificateText(const Model& model, const GridVerificationSummary& s
                   " is not clipped: it leaves the input bounds, and the verdict is for that "
                   "unbounded law\n");
   if (s.verifier == "sampled")
-    out += StrCat("certificate: ROA ",
+    out += StrCat(label, ": ROA ",
                   s.verified ? "NOT REFUTED (no violation found; not a proof)" : "NOT VERIFIED",
                   " by the sampled check (", s.random_points_checked, " random + ",
                   s.boundary_points_checked, " boundary + ", s.focus_points_checked, " focus + ",
                   s.switching_points_checked, " switching-set points, no grid)\n");
   else
-    out += StrCat("certificate: ROA ", s.verified ? "VERIFIED" : "NOT VERIFIED",
+    out += StrCat(label, ": ROA ", s.verified ? "VERIFIED" : "NOT VERIFIED",
                   " by the dense grid (spacing ", s.spacing.maxCoeff(), ", ", s.points_checked,
                   " points + ", s.random_points_checked, " random points)\n");
   out += s.violations == 0 && s.domain_verified

@@ -25,9 +25,10 @@ struct CertificateContext {
 
 nlohmann::json CertificateJson(const Model& model, const GridVerificationSummary& summary,
                                const CertificateContext& context);
-// A few lines for the terminal.
+// A few lines for the terminal. `label` heads the verdict line ("certificate: ROA VERIFIED
+// ..."): another name where the grid's verdict is not the last word (verify --verifier both).
 std::string CertificateText(const Model& model, const GridVerificationSummary& summary,
-                            double train_seconds);
+                            double train_seconds, const std::string& label = "certificate");
 // The solver verifier's section: options, best values, every local optimum.
 nlohmann::json IpoptSectionJson(const IpoptVerificationSummary& s, const IpoptVerifierOptions& o);
 // Grid vs solver on the same CLF: solver violations with no grid counterexample within one
