@@ -76,7 +76,10 @@ ModelVerification VerifyModel(const Model& model, const VerifyModelOptions& opti
     grid = GridVerifier(options.grid).Verify(loop);
     cert = CertificateJson(model, grid, ctx);
     // With the solver after it, the grid's verdict is one of two: the last line gives both.
-    text << CertificateText(model, grid, 0.0, use_ipopt ? "grid check" : "certificate");
+    text << CertificateText(model, grid, 0.0,
+                            !use_ipopt                   ? "certificate"
+                            : grid.verifier == "sampled" ? "sampled check"
+                                                         : "grid check");
     out.verified = grid.verified;
     if (grid.verifier == "sampled" && options.verifier == GridOrSolver::kGrid &&
         grid.rho_outside_ball > 0.0) {
