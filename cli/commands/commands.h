@@ -87,6 +87,7 @@ int RunTrain(const SystemRegistry& registry, const TrainArgs& args);
 // ---- lyap verify ----------------------------------------------------------------------
 struct VerifyArgs {
   std::string model, out, verifier = "grid", boxes, replay, dynamics = "model";
+  std::string open_boxes;  // sound: where the boxes still open at a stop are written (CSV)
   double rho = 0.0;
   // sound: the boundary bound's relative gap; 0: the library's 1e-7 up to two states, beyond
   // them kHighDimensionalBoundaryGap (verify/sound/boundary_level.h), as lyap train's.

@@ -15,6 +15,21 @@ namespace lyap::cli {
 
 namespace {
 
+// `--open-boxes`: one row per box still open at the stop, full precision.
+std::string OpenBoxesCsv(const Model& model, const std::vector<OpenBox>& boxes) {
+  const std::vector<std::string> names = model.problem.system->state_names();
+  std::string csv;
+  for (const char* side : {"lo_", "hi_"})
+    for (const std::string& name : names) csv += side + name + ",";
+  csv += "V_centre,V_dot_centre\n";
+  for (const OpenBox& b : boxes) {
+    for (const Vec* v : {&b.lo, &b.hi})
+      for (long i = 0; i < v->size(); ++i) csv += FormatNumber((*v)[i]) + ",";
+    csv += FormatNumber(b.v_centre) + "," + FormatNumber(b.vdot_centre) + "\n";
+  }
+  return csv;
+}
+
 // Prints the proof's progress on stderr, at most every 2 s.
 std::function<void(const SoundProgress&)> SoundProgressPrinter() {
   auto last_report =
@@ -98,6 +113,7 @@ int RunSoundVerify(const Model& saved, const VerifyArgs& args) {
     options.boxes.max_boxes = kHighDimensionalMaxBoxes;
   options.boxes.threads = args.threads;
   options.boxes.record_leaves = !args.boxes.empty();  // only `--boxes` writes them
+  if (!args.open_boxes.empty()) options.boxes.open_boxes = 100000;
   // Progress on stderr, at most every 2 s, so a long proof is never silent.
   if (!args.quiet) options.boxes.progress = SoundProgressPrinter();
   if (!args.replay.empty()) return RunReplay(model, args, options);
@@ -146,6 +162,10 @@ int RunSoundVerify(const Model& saved, const VerifyArgs& args) {
               << " leaves; replay with lyap verify " << args.model << " --replay " << args.boxes
               << ")\n";
   }
+  if (!args.open_boxes.empty()) {
+    WriteFileAtomically(args.open_boxes, OpenBoxesCsv(model, d.open));
+    std::cout << "wrote " << args.open_boxes << " (" << d.open.size() << " boxes still open)\n";
+  }
   if (!args.out.empty()) {
     WriteFileAtomically(args.out, json.dump(2) + "\n");
     std::cout << "wrote " << args.out << "\n";
@@ -157,6 +177,7 @@ int RunVerify(const SystemRegistry& registry, const VerifyArgs& args) {
   // Outputs that cannot be written are refused before the work, not after it.
   if (!args.out.empty()) RequireWritableFilePath(args.out);
   if (!args.boxes.empty()) RequireWritableFilePath(args.boxes);
+  if (!args.open_boxes.empty()) RequireWritableFilePath(args.open_boxes);
   const Model saved = LoadModel(args.model, registry);
   if (args.verifier == "sound" || !args.replay.empty()) return RunSoundVerify(saved, args);
   const Model model = SelectDynamics(saved, args.dynamics);
@@ -248,6 +269,9 @@ void AddVerify(CLI::App& app, VerifyArgs& args) {
                 "sound: the level to prove (default: as high as V on the boundary allows)")
       ->check(Positive());
   v->add_option("--boxes", args.boxes, "sound: write the proof's box list here (for --replay)");
+  v->add_option("--open-boxes", args.open_boxes,
+                "sound: when a limit stops the proof, write up to 100000 of the boxes still open "
+                "here (CSV: lo and hi of each state, V and V' at the centre): where it is stuck");
   v->add_option("--replay", args.replay,
                 "Re-check a box list written by --boxes against this model")
       ->check(CLI::ExistingFile);
@@ -286,8 +310,9 @@ void AddVerify(CLI::App& app, VerifyArgs& args) {
   // An option the chosen verifier would ignore is refused, not dropped.
   v->callback([v, &args] {
     const bool sound = args.verifier == "sound" || !args.replay.empty();
-    for (const char* name : {"--rho", "--boxes", "--ball-radius", "--min-half-width", "--max-boxes",
-                             "--second-order", "--boundary-gap", "--max-seconds"})
+    for (const char* name :
+         {"--rho", "--boxes", "--open-boxes", "--ball-radius", "--min-half-width", "--max-boxes",
+          "--second-order", "--boundary-gap", "--max-seconds"})
       if (!sound && v->count(name) > 0)
         throw CLI::ValidationError(
             name, StrCat("applies only to --verifier sound, not to --verifier ", args.verifier));

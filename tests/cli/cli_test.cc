@@ -442,6 +442,31 @@ TEST_F(CliTest, HandWrittenModels) {
   EXPECT_EQ(nlohmann::json::parse(Read(Path("sound.json")))["decrease"]["vdot_bound"],
             "interval enclosure of V'");
   EXPECT_EQ(nlohmann::json::parse(Read(Path("sound.json")))["wanted_rho"], 0.04);
+  // Stopped by a box limit, --open-boxes writes where the proof is stuck: a header naming the
+  // states, then boxes inside Omega with V at their centres. Another verifier refuses it.
+  r = RunLyap("verify " + Path("lqr.json") + " --verifier sound --rho 0.04 --max-boxes 300 " +
+              "--open-boxes " + Path("open.csv"));
+  EXPECT_EQ(r.code, 3) << r.output;
+  {
+    std::istringstream csv(Read(Path("open.csv")));
+    std::string line;
+    ASSERT_TRUE(std::getline(csv, line));
+    EXPECT_EQ(line, "lo_theta,lo_omega,hi_theta,hi_omega,V_centre,V_dot_centre");
+    int rows = 0;
+    while (std::getline(csv, line)) {
+      std::vector<double> x;
+      std::istringstream fields(line);
+      for (std::string f; std::getline(fields, f, ',');) x.push_back(std::stod(f));
+      ASSERT_EQ(x.size(), 6u) << line;
+      EXPECT_TRUE(-0.5 <= x[0] && x[0] < x[2] && x[2] <= 0.5) << line;
+      EXPECT_TRUE(-0.5 <= x[1] && x[1] < x[3] && x[3] <= 0.5) << line;
+      EXPECT_GE(x[4], 0.0) << line;
+      ++rows;
+    }
+    EXPECT_GT(rows, 0);
+  }
+  ExpectError(RunLyap("verify " + Path("lqr.json") + " --open-boxes " + Path("open2.csv")),
+              "--open-boxes");
   // A level far above what V on the boundary allows is lowered, said, and fails --rho.
   r = RunLyap("verify " + Path("lqr.json") + " --verifier sound --rho 1e308 --out " +
               Path("sound_high.json"));

@@ -72,6 +72,7 @@ TEST(SoundVerifierTest, ProvesTheRiccatiClfOfThePendulum) {
   std::vector<SoundProgress> reports;
   SoundVerifierOptions watched = o;
   watched.progress = [&](const SoundProgress& r) { reports.push_back(r); };
+  watched.open_boxes = 5;
   const SoundVerificationSummary w = ProveDecrease(loop, 2.0, watched);
   ASSERT_FALSE(reports.empty());
   EXPECT_EQ(reports.back().boxes, w.boxes);
@@ -90,8 +91,22 @@ TEST(SoundVerifierTest, ProvesTheRiccatiClfOfThePendulum) {
   ASSERT_GE(w.level_boxes.size(), 4u);
   SoundVerifierOptions capped = o;
   capped.max_boxes = w.level_boxes[0] + w.level_boxes[1] + w.level_boxes[2];
+  capped.open_boxes = 5;
   const SoundVerificationSummary b = ProveDecrease(loop, 2.0, capped);
   EXPECT_TRUE(b.box_limit_reached);
+  // A sample of the boxes of depth 3, all still open: at most 5, spread over them, each inside
+  // Omega with V and V' at its centre; a proof that ran to its end has none.
+  const size_t open = static_cast<size_t>(w.level_boxes[3]);
+  const size_t stride = (open + 4) / 5;
+  EXPECT_EQ(b.open.size(), (open + stride - 1) / stride);
+  EXPECT_LE(b.open.size(), 5u);
+  for (const OpenBox& box : b.open) {
+    EXPECT_TRUE((box.lo.array() < box.hi.array()).all());
+    EXPECT_TRUE(p.domain.Contains(box.lo) && p.domain.Contains(box.hi));
+    const Vec centre = 0.5 * (box.lo + box.hi);
+    EXPECT_DOUBLE_EQ(box.v_centre, testing::EvaluateV(clf, centre));
+  }
+  EXPECT_TRUE(w.open.empty());
   EXPECT_EQ(b.level_boxes, std::vector<int64_t>(w.level_boxes.begin(), w.level_boxes.begin() + 3));
   const double percent = std::round(100.0 * w.level_boxes[2] / w.level_boxes[1]);
   EXPECT_EQ(LevelGrowthText(b),

@@ -21,8 +21,8 @@ void SoundVerifierOptions::Validate() const {
   if (!std::isfinite(min_half_width) || !(min_half_width > 0.0))
     throw InputError(
         StrCat("sound verifier: min_half_width = ", min_half_width, " must be positive"));
-  if (initial_cells < 0 || initial_cells > 4096 || max_boxes < 1)
-    throw InputError("sound verifier: initial_cells in [0, 4096], max_boxes >= 1");
+  if (initial_cells < 0 || initial_cells > 4096 || max_boxes < 1 || open_boxes < 0)
+    throw InputError("sound verifier: initial_cells in [0, 4096], max_boxes >= 1, open_boxes >= 0");
   if (!(max_seconds > 0.0))
     throw InputError(StrCat("sound verifier: max_seconds = ", max_seconds, " must be positive"));
   ValidateThreads(threads, "sound verifier");
@@ -116,6 +116,7 @@ int SplitDimension(const ClosedLoop& loop, const ClfBoundedController* structure
 // The implemented loop (in double) at the box's centre: V' there, and whether that is a true
 // counterexample (V' >= 0 with the centre inside {V <= rho}).
 struct CentreCheck {
+  double v;
   double vdot;
   bool counterexample;
 };
@@ -125,7 +126,7 @@ CentreCheck CheckCentre(const ClosedLoop& loop, const Cell& c, double rho,
   StateBuffer s_dot(loop.problem().n());
   InputBuffer u(loop.problem().m());
   loop.VectorField(centre.data(), s_dot.data(), u.data(), ws);
-  return {ws.point.V_dot, ws.point.V_dot >= 0.0 && ws.V[0] <= rho};
+  return {ws.V[0], ws.point.V_dot, ws.point.V_dot >= 0.0 && ws.V[0] <= rho};
 }
 
 // Per-thread workspaces for the centre checks (no allocation per box).
@@ -327,6 +328,14 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho,
   }
   out.proven = !out.box_limit_reached && !out.time_limit_reached && !out.memory_limit_reached &&
                out.failed.empty();
+  if (!level.empty() && o.open_boxes > 0) {
+    const size_t stride = (level.size() + o.open_boxes - 1) / o.open_boxes;
+    for (size_t i = 0; i < level.size(); i += stride) {
+      const Cell c = BoxOf(p, per_side, level[i].cell, level[i].path);
+      const CentreCheck centre = CheckCentre(loop, c, rho, ws[0]);
+      out.open.push_back({c.lo, c.hi, centre.v, centre.vdot});
+    }
+  }
   out.delta = out.proven_leaves > 0 ? -max_bound : 0.0;
   if (out.proven_leaves == 0) out.smallest_half_width = 0.0;
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -72,6 +72,10 @@ struct SoundVerifierOptions {
   // Keep every leaf (cell, path, verdict) in the summary, for `--boxes` and a replay; a
   // check that only needs the verdict saves the memory (about 100 bytes a leaf).
   bool record_leaves = true;
+  // When a limit stops the proof: keep up to this many of the boxes still open, evenly spread
+  // over them, with V and V' at their centres (SoundVerificationSummary::open): where a proof
+  // that does not finish is stuck. 0: none.
+  int64_t open_boxes = 0;
   int threads = 0;  // OpenMP threads, 0 = all
   // Wall-clock limit of one proof, seconds: beyond it the run stops within 64 boxes per
   // thread, unproven (time_limit_reached). CertifySound shares it among its level rounds.
@@ -90,6 +94,13 @@ struct FailedBox {
   double vdot_centre;   // V' of the implemented loop at the centre
   double v_lo;          // the lower bound of V on the box
   bool counterexample;  // V'(centre) >= 0 with the centre inside {V <= rho}: a true counterexample
+};
+
+// A box still undecided when a limit stopped the proof.
+struct OpenBox {
+  Vec lo, hi;
+  double v_centre;     // V at the centre
+  double vdot_centre;  // V' of the implemented loop at the centre
 };
 
 // A leaf of the bisection: initial cell, halvings taken (one byte each: 2 j for the lower
@@ -120,6 +131,8 @@ struct SoundVerificationSummary {
   // core/base/memory.h; about 105 bytes a stored box, measured: docs/verification.md).
   bool memory_limit_reached = false;
   std::vector<ProofLeaf> leaves;  // empty unless SoundVerifierOptions::record_leaves
+  // A sample of the boxes open at a stop by a limit (SoundVerifierOptions::open_boxes).
+  std::vector<OpenBox> open;
   // Boxes of each depth whose evaluation completed, from depth 0: how fast the undecided
   // part grows tells whether a larger budget could finish the proof.
   std::vector<int64_t> level_boxes;
