@@ -25,7 +25,6 @@ int RunSimulate(const SystemRegistry& registry, const SimulateArgs& args) {
   const Model saved = LoadModel(args.model, registry);
   const Model model = SelectDynamics(saved, args.dynamics);
   SimulatorOptions options = args.options;
-  if (args.time_limit > 0.0) options.time_limit = args.time_limit;
   if (args.output_interval > 0.0) options.output_interval = args.output_interval;
   [[maybe_unused]] const Simulator validated(options);  // bad options fail first
   const FigureOptions figure_options =
@@ -46,15 +45,15 @@ int RunSimulate(const SystemRegistry& registry, const SimulateArgs& args) {
         "box");
   const Mat starts =
       SimulationStarts(model, args.from, args.count, static_cast<uint64_t>(args.seed), region);
-  std::string horizon = "given by --time-limit";
-  if (!(args.time_limit > 0.0)) {
-    const SimulationHorizon chosen =
-        ChooseSimulationHorizon(model.closed_loop(), starts, options.convergence_radius);
-    chosen.ApplyTo(options);
-    if (args.output_interval > 0.0) options.output_interval = args.output_interval;
-    horizon = chosen.reason;
-    std::cout << "horizon: " << horizon << "\n";
-  }
+  // The samples' spacing follows the horizon, given or chosen, unless given itself.
+  const SimulationHorizon chosen =
+      args.time_limit > 0.0
+          ? GivenSimulationHorizon(args.time_limit)
+          : ChooseSimulationHorizon(model.closed_loop(), starts, options.convergence_radius);
+  chosen.ApplyTo(options);
+  if (args.output_interval > 0.0) options.output_interval = args.output_interval;
+  const std::string& horizon = chosen.reason;
+  if (!(args.time_limit > 0.0)) std::cout << "horizon: " << horizon << "\n";
   std::vector<std::string> outputs = kSimulationOutputNames;
   outputs.push_back(kFigureNames);
   AtomicDirectory out(args.out, "simulation.json", outputs);
@@ -142,7 +141,8 @@ void AddSimulate(CLI::App& app, SimulateArgs& args) {
                   "CVODE absolute tolerance (default 1e-10)")
       ->check(Positive());
   sim->add_option("--output-interval", args.output_interval,
-                  "Seconds between samples (default: the horizon / 3000, at least 0.01)")
+                  "Seconds between samples (default: the horizon, given or chosen, / 3000, at "
+                  "least 0.01)")
       ->check(Positive());
   sim->add_option("--threads", args.options.threads, "OpenMP threads (0 = all)")
       ->check(NonNegative());

@@ -15,8 +15,7 @@ void AddSystems(CLI::App& app) {
 
 int RunSystems(const SystemRegistry& registry) {
   for (const SystemEntry& e : registry.entries()) {
-    auto system = registry.Create(e.name, {});
-    const Problem p = Problem::Default(std::move(system));
+    const Problem p = e.DefaultProblem();
     std::cout << e.name << ": " << e.description << "\n  parameters:\n";
     for (const auto& ps : e.parameters) {
       std::cout << "    " << ps.name << " = " << ps.default_value << "  (" << ps.description

@@ -17,11 +17,15 @@ double SystemEntry::TrainingDefault(const std::string& key, double fallback) con
   return fallback;
 }
 
-Problem SystemEntry::DefaultProblem() const {
-  if (!make) throw InputError(StrCat("system '", name, "' has no factory"));
+ParameterValues SystemEntry::DefaultParameters() const {
   ParameterValues defaults;
   for (const auto& p : parameters) defaults[p.name] = p.default_value;
-  return Problem::Default(make(defaults));
+  return defaults;
+}
+
+Problem SystemEntry::DefaultProblem() const {
+  if (!make) throw InputError(StrCat("system '", name, "' has no factory"));
+  return Problem::Default(make(DefaultParameters()));
 }
 
 SystemRegistry SystemRegistry::WithBuiltins() {
@@ -54,8 +58,7 @@ const SystemEntry& SystemRegistry::Find(const std::string& name) const {
 std::unique_ptr<ControlAffineSystem> SystemRegistry::Create(
     const std::string& name, const ParameterValues& overrides) const {
   const SystemEntry& entry = Find(name);
-  ParameterValues values;
-  for (const auto& p : entry.parameters) values[p.name] = p.default_value;
+  ParameterValues values = entry.DefaultParameters();
   for (const auto& [key, value] : overrides) {
     auto it = values.find(key);
     if (it == values.end()) {

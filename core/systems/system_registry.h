@@ -32,6 +32,8 @@ struct SystemEntry {
   double TrainingDefault(const std::string& name, double fallback) const;
   // Builds the system from a complete, validated set of parameters.
   std::function<std::unique_ptr<ControlAffineSystem>(const ParameterValues&)> make;
+  // Every parameter at its default value.
+  ParameterValues DefaultParameters() const;
   // The system at its default parameters, with its own domain and bounds; InputError without
   // a factory.
   Problem DefaultProblem() const;

@@ -91,9 +91,15 @@ TEST(SimulatorTest, HorizonFollowsTheSlowestLinearMode) {
   EXPECT_NEAR(h.output_interval, h.time_limit / 3000.0, 1e-12);
   EXPECT_NE(h.reason.find("slowest linear mode"), std::string::npos) << h.reason;
   SimulatorOptions o;
-  o.time_limit = h.time_limit;
-  o.output_interval = h.output_interval;
+  h.ApplyTo(o);
+  EXPECT_EQ(o.time_limit, h.time_limit);
+  EXPECT_EQ(o.output_interval, h.output_interval);
   EXPECT_TRUE(Simulator(o).Simulate(slow.closed_loop(), starts.col(0)).converged());
+  // A given horizon keeps its length and gets the same bounded sampling.
+  EXPECT_EQ(GivenSimulationHorizon(300.0).time_limit, 300.0);
+  EXPECT_DOUBLE_EQ(GivenSimulationHorizon(300.0).output_interval, 0.1);
+  EXPECT_EQ(GivenSimulationHorizon(10.0).output_interval, 0.01);
+  EXPECT_THROW(GivenSimulationHorizon(0.0), InputError);
   EXPECT_FALSE(Simulator().Simulate(slow.closed_loop(), starts.col(0)).converged());
 
   const SimulationHorizon fast =

@@ -36,6 +36,10 @@ struct SimulationHorizon {
   }
 };
 
+// A horizon given by the user: time_limit as is, with the same bounded sampling.
+SimulationHorizon GivenSimulationHorizon(double time_limit,
+                                         const SimulationHorizonOptions& options = {});
+
 // For trajectories from the columns of `starts` (n x k) that count as converged once
 // |s - s*| < convergence_radius: margin times the time the slowest linear mode takes from the
 // farthest start to that radius, within [minimum, maximum].
