@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <limits>
 #include <random>
 
@@ -243,6 +244,27 @@ TEST(SoundVerifierTest, TwoInputBoundEnclosesTheLaw) {
   // a < 0 everywhere: Sontag's condition makes V' negative whatever c is.
   const Interval wide_c[2] = {Interval(-1.0, 1.0), Interval(-1.0, 1.0)};
   EXPECT_LT(ClfVdotUpperBound(Interval(-2.0, -1.0), wide_c, u), 0.0);
+  // The bound from a lower bound of |c| alone: at random points with a <= a_hi and |c| >=
+  // norm_lo (any direction, each component of either sign) V' stays below it, and it decides
+  // where every component of c may be 0 but c as a whole may not.
+  int decided_by_norm = 0;
+  for (int trial = 0; trial < 2000; ++trial) {
+    const Interval a(-1.0, std::pow(10.0, -3.0 * unit(rng)));
+    const double norm_lo = std::pow(10.0, -4.0 + 4.0 * unit(rng));
+    const double bound = ClfVdotUpperBoundByNorm(a, norm_lo, u);
+    decided_by_norm += bound < 0.0;
+    for (int k = 0; k < 20; ++k) {
+      const double angle = 6.283185307179586 * unit(rng), r = norm_lo * (1.0 + 3.0 * unit(rng));
+      const double ap = k == 0 ? a.hi : a.lo + (a.hi - a.lo) * unit(rng);
+      const double cp[2] = {r * std::cos(angle), r * std::sin(angle)};
+      double u_tilde[2];
+      u.Compute(nullptr, ap, cp, u_tilde, nullptr);
+      ASSERT_LE(ap + cp[0] * u_tilde[0] + cp[1] * u_tilde[1], bound)
+          << "a_hi " << a.hi << ", |c| >= " << norm_lo;
+    }
+  }
+  EXPECT_GT(decided_by_norm, 500);
+  EXPECT_GE(ClfVdotUpperBoundByNorm(Interval(0.0, 0.5), 0.0, u), 0.0);  // no norm: undecided
 }
 
 // The slice bound (ClfVdotUpperBoundOnBox) on boxes of a real closed loop: the cart-pole (one
@@ -311,6 +333,17 @@ void ExpectSliceBoundEncloses(const ClosedLoop& loop, const ClfBoundedController
   EXPECT_GT(decided_by_slices, decided_by_rectangle);
 }
 
+// Two inputs through a lever, as on the planar quadrotor: x' = v, theta' = w, v' = theta / 2 +
+// u_1 + u_2 (thrust), w' = 20 (u_1 - u_2) (torque). c_1 and c_2 each sweep a wide range
+// through the lever on a small box, while c_1 + c_2 moves little.
+RiccatiClfCase LeverCase() {
+  Mat A = Mat::Zero(4, 4), B = Mat::Zero(4, 2);
+  A(0, 2) = A(1, 3) = 1.0;
+  A(2, 1) = 0.5;
+  B << 0, 0, 0, 0, 1, 1, 20, -20;
+  return RiccatiClfCase(A, B, 1.0, 0.3);
+}
+
 TEST(SoundVerifierTest, SliceBoundEnclosesTheLawOnOneAndTwoInputs) {
   const Problem cartpole = Problem::Default(SystemRegistry::WithBuiltins().Create("cartpole", {}));
   const LqrDesign lqr = DesignLqr(cartpole, Mat::Identity(4, 4), Mat::Identity(1, 1));
@@ -323,6 +356,26 @@ TEST(SoundVerifierTest, SliceBoundEnclosesTheLawOnOneAndTwoInputs) {
   B << 0, 0, 1, 0.3, 0, 0, -0.2, 1;
   const RiccatiClfCase k(A, B, 5.0, 0.5);
   ExpectSliceBoundEncloses(k.loop(), k.u, 3.0);
+
+  const RiccatiClfCase lever = LeverCase();
+  ExpectSliceBoundEncloses(lever.loop(), lever.u, 3.0);
+}
+
+// The lever's Riccati level is proven with few boxes: across the switching set the bounds
+// from |c| and the split along a - lambda . c decide what the rectangle [a] x [c] cannot
+// (COUNT boxes here; BEFORE before them, not proven).
+TEST(SoundVerifierTest, LeverInputsProvenAcrossTheSwitchingSet) {
+  const RiccatiClfCase k = LeverCase();
+  const ClosedLoop loop = k.loop();
+  SoundVerifierOptions o;
+  o.ball_radius = 0.01;
+  o.max_boxes = 400'000;
+  const double rho = 0.5 / k.lqr.P.inverse().diagonal().maxCoeff();
+  const SoundVerificationSummary s = ProveDecrease(loop, rho, o);
+  std::printf("lever: %lld boxes, proven %d\n", static_cast<long long>(s.boxes), s.proven);
+  EXPECT_TRUE(s.proven) << s.boxes << " boxes";
+  EXPECT_EQ(s.counterexamples, 0);
+  EXPECT_TRUE(ReplayProof(loop, rho, o, s.leaves).valid);
 }
 
 // The cart-pole with a quadratic prior its design chose (below) and the CLF controller.

@@ -75,39 +75,42 @@ BoxId Child(const BoxId& parent, int dim, int side) {
 // The dimension to split an undecided box in: the one whose width times the slope of V'
 // (and, where V straddles rho, of V) is largest, each measure relative to its largest over
 // the dimensions ("smear"). The CLF controller's V' = a + c . u_tilde weighs dc_k/ds_j by
-// the reach of u_tilde_k. Without slopes, the widest side relative to Omega's. Only sides
-// wider than 2 min_half_width qualify; -1 when none does.
+// the reach of u_tilde_k (ClfSplitMeasure). Without slopes, the widest side relative to
+// Omega's. A box that holds s*, where V' = 0 and no bound decides, is halved along its widest
+// side until its parts fit the local cube: the measure alone can starve a side along which V'
+// hardly changes (on the quadrotor, y, a pure integrator). Only sides wider than 2
+// min_half_width qualify; -1 when none does.
 int SplitDimension(const ClosedLoop& loop, const ClfBoundedController* structured,
                    const ClosedLoop::BoxTerms& t, const Cell& c, double rho,
                    double min_half_width) {
   const Problem& p = loop.problem();
-  const int n = p.n(), m = p.m();
-  double vdot_smear[kMaxStateDim], v_smear[kMaxStateDim], vdot_max = 0.0, v_max = 0.0;
+  const int n = p.n();
+  double vdot_smear[kMaxStateDim], v_smear[kMaxStateDim], widths[kMaxStateDim];
+  double vdot_max = 0.0, v_max = 0.0;
   const bool straddles = t.V.hi > rho;
+  for (int j = 0; j < n; ++j) widths[j] = c.hi[j] - c.lo[j];
+  if (structured && t.has_slopes) ClfSplitMeasure(t, n, *structured, widths, vdot_smear);
   for (int j = 0; j < n; ++j) {
-    const double w = c.hi[j] - c.lo[j];
-    double slope = 0.0;
-    if (!t.has_slopes) {
-      slope = 1.0 / (p.domain.hi[j] - p.domain.lo[j]);
-    } else if (structured) {
-      slope = t.a_slope[j].mag();
-      for (int k = 0; k < m; ++k)
-        slope += t.c_slope[k][j].mag() *
-                 (std::max(-structured->u1_lo()[k], structured->u1_hi()[k]) + structured->q1()[k]);
-    } else {
-      slope = t.vdot_slope[j].mag();
-    }
-    vdot_smear[j] = std::isfinite(slope) ? w * slope : w;
+    const double w = widths[j];
+    if (!t.has_slopes)
+      vdot_smear[j] = w / (p.domain.hi[j] - p.domain.lo[j]);
+    else if (!structured)
+      vdot_smear[j] = w * t.vdot_slope[j].mag();
+    if (!std::isfinite(vdot_smear[j])) vdot_smear[j] = w;
     v_smear[j] = straddles && t.has_slopes ? w * t.grad_V[j].mag() : 0.0;
     vdot_max = std::max(vdot_max, vdot_smear[j]);
     v_max = std::max(v_max, v_smear[j]);
   }
+  bool holds_equilibrium = true;
+  for (int j = 0; j < n; ++j)
+    holds_equilibrium = holds_equilibrium && c.lo[j] <= p.s_star[j] && p.s_star[j] <= c.hi[j];
   int best = -1;
   double best_score = -1.0;
   for (int j = 0; j < n; ++j) {
     if (!(0.5 * (c.hi[j] - c.lo[j]) > min_half_width)) continue;
-    const double score = (vdot_max > 0.0 ? vdot_smear[j] / vdot_max : 0.0) +
-                         (v_max > 0.0 ? v_smear[j] / v_max : 0.0);
+    const double score = holds_equilibrium ? widths[j]
+                                           : (vdot_max > 0.0 ? vdot_smear[j] / vdot_max : 0.0) +
+                                                 (v_max > 0.0 ? v_smear[j] / v_max : 0.0);
     if (score > best_score) best = j, best_score = score;
   }
   return best;

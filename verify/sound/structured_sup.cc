@@ -3,6 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <cstdio>
+#include <cstdlib>
+
+#include <Eigen/Eigenvalues>
 
 #include "core/base/error.h"
 
@@ -132,6 +136,122 @@ double ClfVdotUpperBound(const Interval& a, const Interval* c, const ClfBoundedC
 
 namespace {
 
+// Encloses w_a a + sum_k w_c[k] c_k over the box by its own mean-value form, phi(centre) + sum_j
+// phi_j' (s_j - centre_j) with phi_j' in w_a [a_slope_j] + sum_k w_c[k] [c_slope_kj], and, with
+// the Hessian fields, intersected with its second-order form. Needs t.has_slopes.
+Interval EncloseCombination(const ClosedLoop::BoxTerms& t, int n, int m, double w_a,
+                            const double* w_c) {
+  Interval at_centre = w_a * t.a_centre;
+  for (int k = 0; k < m; ++k) at_centre += w_c[k] * t.c_centre[k];
+  Interval e = at_centre;
+  for (int j = 0; j < n; ++j) {
+    Interval slope = w_a * t.a_slope[j];
+    for (int k = 0; k < m; ++k) slope += w_c[k] * t.c_slope[k][j];
+    e += slope * t.offset[j];
+  }
+  if (!t.has_hessians) return e;
+  Interval gradient[kJetMaxDim], hessian[kHessianEntries];
+  for (int j = 0; j < n; ++j) {
+    gradient[j] = w_a * t.a_gradient_centre[j];
+    for (int k = 0; k < m; ++k) gradient[j] += w_c[k] * t.c_gradient_centre[k][j];
+  }
+  for (int q = 0; q < HessianEntries(n); ++q) {
+    hessian[q] = w_a * t.a_hessian[q];
+    for (int k = 0; k < m; ++k) hessian[q] += w_c[k] * t.c_hessian[k][q];
+  }
+  return Intersect(e, TaylorForm(at_centre, gradient, hessian, t.offset, n));
+}
+
+// The distance from 0 of the enclosure of mu . c over the box, for a unit vector mu (2-norm):
+// a lower bound of |c| there, since |mu . c| <= |c|. Rounding: mu's norm is taken as computed
+// and the distance is shrunk by a relative 1e-12, far above the error of normalising.
+double NormLowerBoundAlong(const ClosedLoop::BoxTerms& t, int n, int m, const double* mu) {
+  const Interval e = EncloseCombination(t, n, m, 0.0, mu);
+  if (e.contains(0.0)) return 0.0;
+  double norm = 0.0;
+  for (int k = 0; k < m; ++k) norm += mu[k] * mu[k];
+  return std::min(std::abs(e.lo), std::abs(e.hi)) / std::sqrt(norm) * (1.0 - 1e-12);
+}
+
+}  // namespace
+
+double ClfNormLowerBound(const ClosedLoop::BoxTerms& t, int n, int m) {
+  if (!t.has_slopes || m < 2) return 0.0;
+  // Directions tried: c at the centre, the axes and, for each pair of inputs, their sum and
+  // difference (the quadrotor's rotors: c_1 + c_2 carries the thrust, c_1 - c_2 the torque);
+  // then a few halving steps of a pattern search about the best.
+  double best = 0.0, mu[kMaxInputDim], best_mu[kMaxInputDim];
+  auto consider = [&](const double* candidate) {
+    const double beta = NormLowerBoundAlong(t, n, m, candidate);
+    if (beta > best) {
+      best = beta;
+      std::copy(candidate, candidate + m, best_mu);
+    }
+  };
+  for (int k = 0; k < m; ++k) mu[k] = t.c_centre[k].mid();
+  consider(mu);
+  for (int k = 0; k < m; ++k) {
+    std::fill(mu, mu + m, 0.0);
+    mu[k] = 1.0;
+    consider(mu);
+    for (int l = k + 1; l < m; ++l)
+      for (double sign : {1.0, -1.0}) {
+        std::fill(mu, mu + m, 0.0);
+        mu[k] = 1.0, mu[l] = sign;
+        consider(mu);
+      }
+  }
+  if (!(best > 0.0)) return 0.0;
+  double scale = 0.0;
+  for (int k = 0; k < m; ++k) scale = std::max(scale, std::abs(best_mu[k]));
+  for (double step = 0.25 * scale; step > 0.01 * scale; step *= 0.5)
+    for (int k = 0; k < m; ++k)
+      for (double sign : {1.0, -1.0}) {
+        std::copy(best_mu, best_mu + m, mu);
+        mu[k] += sign * step;
+        consider(mu);
+      }
+  return best;
+}
+
+double ClfVdotUpperBoundByNorm(const Interval& a, double norm_lo, const ClfBoundedController& u) {
+  const int m = u.input_dim();
+  if (a.hi < 0.0 || !(norm_lo > 0.0)) return std::max(a.hi, 0.0);
+  double C = std::numeric_limits<double>::infinity(), q1 = C, q2 = C;
+  for (int i = 0; i < m; ++i) {
+    C = std::min({C, -u.u1_lo()[i], u.u1_hi()[i]});
+    q1 = std::min(q1, u.q1()[i]);
+    q2 = std::min(q2, u.q2()[i]);
+  }
+  // |c|_inf >= |c| / sqrt(m), shrunk by a relative 1e-12 for the rounding of the division.
+  const Interval A(a.hi), beta(norm_lo), beta_max(norm_lo / std::sqrt(m) * (1.0 - 1e-12));
+  const Interval unclipped = A * u.epsilon() / (Square(beta) + u.epsilon());
+  const Interval clipped = A - C * beta;
+  const Interval damping = q1 * beta_max * tanh(q2 * beta_max);
+  return (Interval(std::max(unclipped.hi, clipped.hi)) - Interval(damping.lo)).hi;
+}
+
+namespace {
+
+// The kappa minimising sum_j w_j |r_j - kappa gamma_j| among 0 and the ratios r_j / gamma_j,
+// where the minimum of this convex piecewise-linear function lies (a weighted median).
+double BestCoefficient(const double* r, const double* gamma, const double* w, int n,
+                       double start) {
+  auto width = [&](double kappa) {
+    double sum = 0.0;
+    for (int j = 0; j < n; ++j) sum += w[j] * std::abs(r[j] - kappa * gamma[j]);
+    return sum;
+  };
+  double best = start, best_width = width(start);
+  for (int j = 0; j < n; ++j) {
+    if (!(std::abs(gamma[j]) > 0.0)) continue;
+    const double candidate = r[j] / gamma[j];
+    const double cw = width(candidate);
+    if (std::isfinite(candidate) && cw < best_width) best = candidate, best_width = cw;
+  }
+  return best;
+}
+
 // lambda_k minimising sum_j w_j |alpha_j - sum_k lambda_k gamma_kj| (w_j the box's half-widths,
 // alpha and gamma the slopes' midpoints): per input a weighted median of alpha_j / gamma_kj,
 // in a few sweeps for several inputs. Only the width of the enclosure depends on it.
@@ -143,28 +263,15 @@ void SliceDirection(const ClosedLoop::BoxTerms& t, int n, int m, double* lambda)
     for (int k = 0; k < m; ++k) gamma[k][j] = t.c_slope[k][j].mid();
   }
   for (int k = 0; k < m; ++k) lambda[k] = 0.0;
-  auto width = [&](int k, double value) {
-    double sum = 0.0;
-    for (int j = 0; j < n; ++j) {
-      double r = alpha[j];
-      for (int l = 0; l < m; ++l) r -= (l == k ? value : lambda[l]) * gamma[l][j];
-      sum += w[j] * std::abs(r);
-    }
-    return sum;
-  };
   for (int sweep = 0; sweep < (m == 1 ? 1 : 3); ++sweep)
     for (int k = 0; k < m; ++k) {
-      double best = lambda[k], best_width = width(k, best);
+      double r[kMaxStateDim];  // alpha less the other inputs' part
       for (int j = 0; j < n; ++j) {
-        if (!(std::abs(gamma[k][j]) > 0.0)) continue;
-        double r = alpha[j];
+        r[j] = alpha[j];
         for (int l = 0; l < m; ++l)
-          if (l != k) r -= lambda[l] * gamma[l][j];
-        const double candidate = r / gamma[k][j];
-        const double cw = width(k, candidate);
-        if (std::isfinite(candidate) && cw < best_width) best = candidate, best_width = cw;
+          if (l != k) r[j] -= lambda[l] * gamma[l][j];
       }
-      lambda[k] = best;
+      lambda[k] = BestCoefficient(r, gamma[k], w, n, lambda[k]);
     }
 }
 
@@ -200,37 +307,119 @@ int SlicesOfInput(const Interval& c, double lambda, double first, int cap, Inter
   return count;
 }
 
+// m >= 2 inputs: V' on slices of the box along nu = w . c, w the unit direction in which c
+// spreads most over the box (the top eigenvector of sum_j d_j d_j^T, d_j the midpoints of
+// dc/ds_j times the half-width). With v a unit vector orthogonal to w and beta_v the distance
+// from 0 of the enclosure of v . c, every point of a piece nu in [t1, t2] has |c|^2 >=
+// min nu^2 + beta_v^2, and a <= e_hi + max(kappa t1, kappa t2), e enclosing a - kappa nu
+// (kappa a weighted median, as for lambda). So near the switching set c = 0, where a < 0,
+// the pieces carry a's own sign, and away from it |c| bounds the cancellation: the largest
+// ClfVdotUpperBoundByNorm over the pieces bounds V' on the box. Pieces grow geometrically
+// away from nu = 0 on both sides, kNormSlices in all.
+double NormSliceBound(const ClosedLoop::BoxTerms& t, int n, const ClfBoundedController& u) {
+  const int m = u.input_dim();
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxInputDim, kMaxInputDim> spread =
+      Eigen::MatrixXd::Zero(m, m);
+  for (int j = 0; j < n; ++j) {
+    double d[kMaxInputDim];
+    for (int k = 0; k < m; ++k) d[k] = t.c_slope[k][j].mid() * t.offset[j].mag();
+    for (int k = 0; k < m; ++k)
+      for (int l = 0; l < m; ++l) spread(k, l) += d[k] * d[l];
+  }
+  Eigen::SelfAdjointEigenSolver<decltype(spread)> eig(spread);
+  if (eig.info() != Eigen::Success) return std::numeric_limits<double>::infinity();
+  double w[kMaxInputDim], v[kMaxInputDim];
+  for (int k = 0; k < m; ++k) w[k] = eig.eigenvectors()(k, m - 1);
+  // v: the centre's c less its part along w, normalised (for m = 2 the one direction left).
+  double along = 0.0, v_norm = 0.0;
+  for (int k = 0; k < m; ++k) along += w[k] * t.c_centre[k].mid();
+  for (int k = 0; k < m; ++k) v[k] = t.c_centre[k].mid() - along * w[k];
+  if (m == 2) v[0] = -w[1], v[1] = w[0];
+  for (int k = 0; k < m; ++k) v_norm += v[k] * v[k];
+  double beta_v = 0.0;
+  if (v_norm > 0.0) {
+    for (int k = 0; k < m; ++k) v[k] /= std::sqrt(v_norm);
+    // Any v serves: orthogonality is only needed up to rounding, which the shrink covers.
+    beta_v = NormLowerBoundAlong(t, n, m, v) * (1.0 - 1e-9);
+  }
+  // nu's and v . c's ranges, and a <= e_hi + lambda . c with lambda as for the slices below:
+  // lambda . c = (lambda . w) nu + (lambda . v) (v . c) for orthonormal w and v (m = 2; beyond,
+  // lambda's part outside their span is bounded over [c] itself).
+  Interval nu(0.0), along_v(0.0);
+  for (int k = 0; k < m; ++k) nu += w[k] * t.c[k], along_v += v[k] * t.c[k];
+  nu = Intersect(nu, EncloseCombination(t, n, m, 0.0, w));
+  if (v_norm > 0.0) along_v = Intersect(along_v, EncloseCombination(t, n, m, 0.0, v));
+  double lambda[kMaxInputDim], minus_lambda[kMaxInputDim];
+  SliceDirection(t, n, m, lambda);
+  double kappa = 0.0, lambda_v = 0.0;
+  for (int k = 0; k < m; ++k) kappa += lambda[k] * w[k], lambda_v += lambda[k] * v[k];
+  Interval rest(0.0);  // lambda . c - kappa nu - lambda_v (v . c), over [c]
+  for (int k = 0; k < m; ++k) {
+    rest += (lambda[k] - kappa * w[k] - lambda_v * v[k]) * t.c[k];
+    minus_lambda[k] = -lambda[k];
+  }
+  const Interval e = EncloseCombination(t, n, m, 1.0, minus_lambda) + rest +
+                     Interval(std::max((lambda_v * Interval(along_v.lo)).hi,
+                                       (lambda_v * Interval(along_v.hi)).hi));
+  // |c|^2 >= (w . c)^2 + (v . c)^2 for orthonormal w and v; the relative 1e-9 covers
+  // their rounding.
+  auto piece_bound = [&](double t1, double t2) {
+    const double nu_min = t1 <= 0.0 && 0.0 <= t2 ? 0.0 : std::min(std::abs(t1), std::abs(t2));
+    const Interval reach =
+        Interval(e.hi) + Interval(std::max((kappa * Interval(t1)).hi, (kappa * Interval(t2)).hi));
+    const Interval a(std::min(t.a.lo, reach.hi), std::min(t.a.hi, reach.hi));
+    if (a.hi < 0.0) return NegativeDriftBound(a.hi, t.c, m, u);
+    const double norm_sq = (Square(Interval(nu_min)) + Square(Interval(beta_v))).lo;
+    return ClfVdotUpperBoundByNorm(a, std::sqrt(norm_sq) * (1.0 - 1e-9), u);
+  };
+  // Pieces: [-first, first] about 0 (within it kappa nu moves a by at most |e_hi| / 2 when
+  // e_hi < 0), then geometric pieces out to each end.
+  constexpr int kNormSlices = 24;
+  const double reach = std::max(std::abs(nu.lo), std::abs(nu.hi));
+  if (!(reach > 0.0) || !std::isfinite(reach)) return piece_bound(nu.lo, nu.hi);
+  static const bool debug = std::getenv("LYAP_DEBUG_NS") != nullptr;
+  if (debug)
+    std::fprintf(stderr, "DBG w %g %g beta_v %g nu [%g %g] kappa %g e [%g %g] a [%g %g]\n", w[0],
+                 w[1], beta_v, nu.lo, nu.hi, kappa, e.lo, e.hi, t.a.lo, t.a.hi);
+  double first = e.hi < 0.0 && kappa != 0.0 ? -e.hi / (2.0 * std::abs(kappa)) : 1e-3 * reach;
+  first = std::clamp(first, 1e-6 * reach, reach);
+  double bound = -std::numeric_limits<double>::infinity();
+  const double lo_in = std::max(nu.lo, -first), hi_in = std::min(nu.hi, first);
+  if (lo_in <= hi_in) bound = piece_bound(lo_in, hi_in);
+  const double ratio = std::max(1.001, std::pow(reach / first, 2.0 / (kNormSlices - 1)));
+  for (int side : {1, -1}) {
+    const double end = side > 0 ? nu.hi : -nu.lo;  // the side's far end, as a distance
+    double b1 = std::max(first, side > 0 ? nu.lo : -nu.hi);
+    while (b1 < end) {
+      const double b2 = std::min(end, b1 * ratio);
+      bound = std::max(bound, side > 0 ? piece_bound(b1, b2) : piece_bound(-b2, -b1));
+      if (bound >= 0.0) return bound;
+      b1 = b2;
+    }
+  }
+  return bound;
+}
+
 }  // namespace
 
 double ClfVdotUpperBoundOnBox(const ClosedLoop::BoxTerms& t, int n, const ClfBoundedController& u) {
   const int m = u.input_dim();
   const double rectangle = ClfVdotUpperBound(t.a, t.c, u);
   if (rectangle < 0.0 || !t.has_slopes) return rectangle;
+  // Several inputs: the bound from a lower bound of |c| over the box, which the rectangle of
+  // [c] loses when the components straddle 0 apart but not together.
+  if (m >= 2) {
+    const double by_norm = ClfVdotUpperBoundByNorm(t.a, ClfNormLowerBound(t, n, m), u);
+    if (by_norm < 0.0) return std::min(by_norm, rectangle);
+    const double by_slices = NormSliceBound(t, n, u);
+    if (by_slices < 0.0) return std::min(by_slices, rectangle);
+  }
   double lambda[kMaxInputDim];
   SliceDirection(t, n, m, lambda);
-  // e encloses phi = a - lambda . c over the box: phi(centre) + sum_j phi_j' (s_j - centre_j)
-  // with phi_j' in [a_slope_j] - sum_k lambda_k [c_slope_kj] (the mean-value theorem for phi).
-  Interval e = t.a_centre;
-  for (int k = 0; k < m; ++k) e -= lambda[k] * t.c_centre[k];
-  for (int j = 0; j < n; ++j) {
-    Interval slope = t.a_slope[j];
-    for (int k = 0; k < m; ++k) slope -= lambda[k] * t.c_slope[k][j];
-    e += slope * t.offset[j];
-  }
-  if (t.has_hessians) {  // and phi's second-order form, from those of a and c
-    Interval gradient[kJetMaxDim], hessian[kHessianEntries];
-    Interval at_centre = t.a_centre;
-    for (int k = 0; k < m; ++k) at_centre -= lambda[k] * t.c_centre[k];
-    for (int j = 0; j < n; ++j) {
-      gradient[j] = t.a_gradient_centre[j];
-      for (int k = 0; k < m; ++k) gradient[j] -= lambda[k] * t.c_gradient_centre[k][j];
-    }
-    for (int q = 0; q < HessianEntries(n); ++q) {
-      hessian[q] = t.a_hessian[q];
-      for (int k = 0; k < m; ++k) hessian[q] -= lambda[k] * t.c_hessian[k][q];
-    }
-    e = Intersect(e, TaylorForm(at_centre, gradient, hessian, t.offset, n));
-  }
+  // e encloses phi = a - lambda . c over the box.
+  double minus_lambda[kMaxInputDim];
+  for (int k = 0; k < m; ++k) minus_lambda[k] = -lambda[k];
+  const Interval e = EncloseCombination(t, n, m, 1.0, minus_lambda);
   if (!(e.hi < 0.0)) return rectangle;  // the slice through c = 0 already allows a >= 0
   // At most kMaxSlicesPerInput pieces per input for one input, fewer for several (6 each for
   // two, 3 each beyond), since the pieces of the inputs multiply.
@@ -261,6 +450,31 @@ double ClfVdotUpperBoundOnBox(const ClosedLoop::BoxTerms& t, int n, const ClfBou
     if (bound >= rectangle) return rectangle;
   }
   return std::min(bound, rectangle);
+}
+
+}  // namespace lyap
+
+namespace lyap {
+
+void ClfSplitMeasure(const ClosedLoop::BoxTerms& t, int n, const ClfBoundedController& u,
+                     const double* widths, double* smear) {
+  const int m = u.input_dim();
+  if (m >= 2 && !(ClfNormLowerBound(t, n, m) > 0.0)) {
+    double lambda[kMaxInputDim];
+    SliceDirection(t, n, m, lambda);
+    for (int j = 0; j < n; ++j) {
+      Interval slope = t.a_slope[j];
+      for (int k = 0; k < m; ++k) slope -= lambda[k] * t.c_slope[k][j];
+      smear[j] = widths[j] * slope.mag();
+    }
+    return;
+  }
+  for (int j = 0; j < n; ++j) {
+    double slope = t.a_slope[j].mag();
+    for (int k = 0; k < m; ++k)
+      slope += t.c_slope[k][j].mag() * (std::max(-u.u1_lo()[k], u.u1_hi()[k]) + u.q1()[k]);
+    smear[j] = widths[j] * slope;
+  }
 }
 
 }  // namespace lyap

@@ -36,6 +36,22 @@ double ClfVdotUpperBound(const Interval& a, const Interval& b,
 // with one input.
 double ClfVdotUpperBound(const Interval& a, const Interval* c, const ClfBoundedController& u);
 
+// m >= 2 inputs: a lower bound of |c| (2-norm) over a box with mean-value slopes: the largest
+// distance from 0, over a few unit directions mu, of the enclosure of mu . c by its own
+// mean-value (and, with the Hessian fields, second-order) form. 0 when none excludes 0, with
+// one input or without slopes. The rectangle of [c] loses this where the components straddle
+// 0 apart but not together: on the quadrotor c_1 and c_2 each sweep +-10 over a small box
+// through the torque lever l / I, while c_1 + c_2 stays away from 0.
+double ClfNormLowerBound(const ClosedLoop::BoxTerms& t, int n, int m);
+
+// An upper bound of V' over points with a <= a_hi and |c| >= norm_lo > 0, rigorous: with C the
+// smallest clip limit min_i min(|L_i|, H_i), each term of the cancellation removes at least
+// c_i^2 min(a / D, C / |c|), so V' <= max(a eps / D, a - C |c|) - damping, decreasing in |c|;
+// the damping is at least min_i q1_i b tanh(min_i q2_i b) with b = |c|_inf >= |c| / sqrt(m).
+// Returns max(a_hi, 0) (undecided) for a_hi < 0, where the rectangle's bound decides, or
+// norm_lo = 0.
+double ClfVdotUpperBoundByNorm(const Interval& a, double norm_lo, const ClfBoundedController& u);
+
 // The sound verifier's box test: the bound above over the box's rectangle [a] x [c], and,
 // where that is not negative and the box has mean-value slopes (ClosedLoop::EncloseBox), the
 // same bound on slices of [c]. a and c are correlated: a box across the switching set c = 0
@@ -46,11 +62,22 @@ double ClfVdotUpperBound(const Interval& a, const Interval* c, const ClfBoundedC
 // lambda minimises the width of e (weighted medians of the slopes' ratios); the pieces grow
 // geometrically away from c = 0 on the side where lambda_k c_k > 0, at most
 // kMaxSlicesPerInput per input for one input and fewer for several (their product is
-// evaluated). Rigorous, never above the rectangle's bound; on pieces where a < 0 a cheaper
+// evaluated). With several inputs, first the bound from |c|'s lower bound above (it needs no
+// slices). Rigorous, never above the rectangle's bound; on pieces where a < 0 a cheaper
 // negative bound stands in, so a box's recorded margin may be smaller than the rectangle's.
 inline constexpr int kMaxSlicesPerInput = 12;
 double ClfVdotUpperBoundOnBox(const ClosedLoop::BoxTerms& box, int n,
                               const ClfBoundedController& u);
+
+// Per dimension, how much of the box's V' bound its width carries: the sound verifier splits
+// the largest. widths[j] * (|da/ds_j| + sum_k |dc_k/ds_j| (the reach of u_tilde_k)), V''s
+// slope; with several inputs, where no enclosure of a direction of c excludes 0
+// (ClfNormLowerBound is 0) the box likely holds the switching set c = 0, on which V' = a, and
+// the measure is widths[j] |d(a - lambda . c)/ds_j| (lambda as for the slices): a's variation
+// along that set, which the bound cannot resolve, whereas splitting across it leaves one child
+// on it with a as wide as before. Needs the box's slopes.
+void ClfSplitMeasure(const ClosedLoop::BoxTerms& t, int n, const ClfBoundedController& u,
+                     const double* widths, double* smear);
 
 // The law as the CLF controller (any number of inputs: the bounds above and the local sector
 // test apply), else null.
