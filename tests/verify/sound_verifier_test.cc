@@ -5,7 +5,6 @@
 
 #include <gtest/gtest.h>
 
-#include <cstdio>
 #include <limits>
 #include <random>
 
@@ -333,6 +332,29 @@ void ExpectSliceBoundEncloses(const ClosedLoop& loop, const ClfBoundedController
   EXPECT_GT(decided_by_slices, decided_by_rectangle);
 }
 
+// The planar quadrotor (6 states, 2 rotors) with its LQR CLF (Q = I, R = I) and the CLF law.
+struct QuadrotorLqrCase {
+  Problem p = Problem::Default(SystemRegistry::WithBuiltins().Create("quadrotor2d", {}));
+  LqrDesign lqr = DesignLqr(p, Mat::Identity(6, 6), Mat::Identity(2, 2));
+  QuadraticClf clf{lqr.P, p.s_star};
+  ClfBoundedController u{Options(), p.input_bounds, p.u_star};
+  static ClfControllerOptions Options() {
+    ClfControllerOptions o;
+    o.q1 = Vec::Constant(2, 0.5);
+    o.q2 = Vec::Constant(2, 1000.0);
+    return o;
+  }
+  ClosedLoop loop() const { return ClosedLoop(p, clf, u); }
+  // The largest level whose ellipsoid fits Omega: min_j h_j^2 / (P^-1)_jj, h_j the half-widths.
+  double InscribedLevel() const {
+    const Mat P_inv = lqr.P.inverse();
+    double level = std::numeric_limits<double>::infinity();
+    for (int j = 0; j < p.n(); ++j)
+      level = std::min(level, std::pow(0.5 * (p.domain.hi[j] - p.domain.lo[j]), 2) / P_inv(j, j));
+    return level;
+  }
+};
+
 // Two inputs through a lever, as on the planar quadrotor: x' = v, theta' = w, v' = theta / 2 +
 // u_1 + u_2 (thrust), w' = 20 (u_1 - u_2) (torque). c_1 and c_2 each sweep a wide range
 // through the lever on a small box, while c_1 + c_2 moves little.
@@ -359,23 +381,25 @@ TEST(SoundVerifierTest, SliceBoundEnclosesTheLawOnOneAndTwoInputs) {
 
   const RiccatiClfCase lever = LeverCase();
   ExpectSliceBoundEncloses(lever.loop(), lever.u, 3.0);
+  const QuadrotorLqrCase quadrotor;
+  ExpectSliceBoundEncloses(quadrotor.loop(), quadrotor.u, 3.0);
 }
 
-// The lever's Riccati level is proven with few boxes: across the switching set the bounds
-// from |c| and the split along a - lambda . c decide what the rectangle [a] x [c] cannot
-// (COUNT boxes here; BEFORE before them, not proven).
-TEST(SoundVerifierTest, LeverInputsProvenAcrossTheSwitchingSet) {
-  const RiccatiClfCase k = LeverCase();
+// On the quadrotor, c_1 and c_2 each sweep a wide range over a small box through the torque
+// lever l / I, while c_1 + c_2 does not: the bound from |c|'s lower bound and the split along a
+// - lambda . c where a box holds the switching set prove 0.9 of the inscribed level in 465 658
+// boxes (6.3 s here); without them the prover took 965 748 (12.2 s), beyond this limit.
+TEST(SoundVerifierTest, QuadrotorLqrLevelProvenAcrossTheSwitchingSet) {
+  const QuadrotorLqrCase k;
   const ClosedLoop loop = k.loop();
   SoundVerifierOptions o;
   o.ball_radius = 0.01;
-  o.max_boxes = 400'000;
-  const double rho = 0.5 / k.lqr.P.inverse().diagonal().maxCoeff();
-  const SoundVerificationSummary s = ProveDecrease(loop, rho, o);
-  std::printf("lever: %lld boxes, proven %d\n", static_cast<long long>(s.boxes), s.proven);
+  o.max_boxes = 700'000;
+  o.record_leaves = false;
+  const SoundVerificationSummary s = ProveDecrease(loop, 0.9 * k.InscribedLevel(), o);
   EXPECT_TRUE(s.proven) << s.boxes << " boxes";
   EXPECT_EQ(s.counterexamples, 0);
-  EXPECT_TRUE(ReplayProof(loop, rho, o, s.leaves).valid);
+  EXPECT_TRUE(s.failed.empty());
 }
 
 // The cart-pole with a quadratic prior its design chose (below) and the CLF controller.

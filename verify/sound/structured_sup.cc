@@ -3,8 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <cstdio>
-#include <cstdlib>
 
 #include <Eigen/Eigenvalues>
 
@@ -377,10 +375,6 @@ double NormSliceBound(const ClosedLoop::BoxTerms& t, int n, const ClfBoundedCont
   constexpr int kNormSlices = 24;
   const double reach = std::max(std::abs(nu.lo), std::abs(nu.hi));
   if (!(reach > 0.0) || !std::isfinite(reach)) return piece_bound(nu.lo, nu.hi);
-  static const bool debug = std::getenv("LYAP_DEBUG_NS") != nullptr;
-  if (debug)
-    std::fprintf(stderr, "DBG w %g %g beta_v %g nu [%g %g] kappa %g e [%g %g] a [%g %g]\n", w[0],
-                 w[1], beta_v, nu.lo, nu.hi, kappa, e.lo, e.hi, t.a.lo, t.a.hi);
   double first = e.hi < 0.0 && kappa != 0.0 ? -e.hi / (2.0 * std::abs(kappa)) : 1e-3 * reach;
   first = std::clamp(first, 1e-6 * reach, reach);
   double bound = -std::numeric_limits<double>::infinity();
