@@ -234,7 +234,10 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho,
           ? StrCat("interval enclosure of V'", second_order)
           : StrCat(p.m() == 1 ? "structured supremum over [a] x [b] (CLF controller)"
                               : "structured upper bound over [a] x [c] (CLF controller, m inputs)",
-                   o.slices && o.mean_value ? ", also on slices of [c] along a - lambda . c" : "",
+                   !(o.slices && o.mean_value) ? ""
+                   : p.m() == 1 ? ", also on slices of [c] along a - lambda . c"
+                                : ", also from lower bounds of |c| and on slices of [c] along a - "
+                                  "lambda . c",
                    second_order);
   out.smallest_half_width = std::numeric_limits<double>::infinity();
 
