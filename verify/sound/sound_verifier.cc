@@ -235,7 +235,7 @@ SoundVerificationSummary ProveDecrease(const ClosedLoop& loop, double rho,
           : StrCat(p.m() == 1 ? "structured supremum over [a] x [b] (CLF controller)"
                               : "structured upper bound over [a] x [c] (CLF controller, m inputs)",
                    !(o.slices && o.mean_value) ? ""
-                   : p.m() == 1 ? ", also on slices of [c] along a - lambda . c"
+                   : p.m() == 1                ? ", also on slices of [c] along a - lambda . c"
                                 : ", also from lower bounds of |c| and on slices of [c] along a - "
                                   "lambda . c",
                    second_order);

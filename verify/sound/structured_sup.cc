@@ -233,8 +233,7 @@ namespace {
 
 // The kappa minimising sum_j w_j |r_j - kappa gamma_j| among 0 and the ratios r_j / gamma_j,
 // where the minimum of this convex piecewise-linear function lies (a weighted median).
-double BestCoefficient(const double* r, const double* gamma, const double* w, int n,
-                       double start) {
+double BestCoefficient(const double* r, const double* gamma, const double* w, int n, double start) {
   auto width = [&](double kappa) {
     double sum = 0.0;
     for (int j = 0; j < n; ++j) sum += w[j] * std::abs(r[j] - kappa * gamma[j]);
@@ -351,9 +350,9 @@ double NormSliceBound(const ClosedLoop::BoxTerms& t, int n, const ClfBoundedCont
   SliceDirection(t, n, m, lambda);
   double kappa = 0.0, lambda_v = 0.0;
   for (int k = 0; k < m; ++k) kappa += lambda[k] * w[k], lambda_v += lambda[k] * v[k];
-  Interval rest(0.0);  // lambda . c - kappa nu - lambda_v (v . c), over [c]
+  Interval rest(0.0);  // lambda . c - kappa nu - lambda_v (v . c) over [c], its weights enclosed
   for (int k = 0; k < m; ++k) {
-    rest += (lambda[k] - kappa * w[k] - lambda_v * v[k]) * t.c[k];
+    rest += (Interval(lambda[k]) - Interval(kappa) * w[k] - Interval(lambda_v) * v[k]) * t.c[k];
     minus_lambda[k] = -lambda[k];
   }
   const Interval e = EncloseCombination(t, n, m, 1.0, minus_lambda) + rest +
