@@ -308,22 +308,25 @@ int SlicesOfInput(const Interval& c, double lambda, double first, int cap, Inter
 // spreads most over the box (the top eigenvector of sum_j d_j d_j^T, d_j the midpoints of
 // dc/ds_j times the half-width). With v a unit vector orthogonal to w and beta_v the distance
 // from 0 of the enclosure of v . c, every point of a piece nu in [t1, t2] has |c|^2 >=
-// min nu^2 + beta_v^2, and a <= e_hi + max(kappa t1, kappa t2), e enclosing a - kappa nu
-// (kappa a weighted median, as for lambda). So near the switching set c = 0, where a < 0,
-// the pieces carry a's own sign, and away from it |c| bounds the cancellation: the largest
-// ClfVdotUpperBoundByNorm over the pieces bounds V' on the box. Pieces grow geometrically
-// away from nu = 0 on both sides, kNormSlices in all.
+// min nu^2 + beta_v^2; and with e enclosing a - lambda . c (lambda as for the slices of
+// [c] below), a <= e_hi + lambda . c, where lambda . c = kappa nu + (lambda . v) (v . c) + a
+// remainder bounded over [c] (kappa = lambda . w). So near the switching set c = 0, where
+// a < 0, the pieces carry a's own sign, and away from it |c| bounds the cancellation: the
+// largest ClfVdotUpperBoundByNorm over the pieces bounds V' on the box. Pieces grow
+// geometrically away from nu = 0 on both sides, kNormSlices in all. Fixed-size storage only:
+// no allocation per box.
 double NormSliceBound(const ClosedLoop::BoxTerms& t, int n, const ClfBoundedController& u) {
   const int m = u.input_dim();
-  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxInputDim, kMaxInputDim> spread =
-      Eigen::MatrixXd::Zero(m, m);
+  using Spread =
+      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxInputDim, kMaxInputDim>;
+  Spread spread = Spread::Zero(m, m);
   for (int j = 0; j < n; ++j) {
     double d[kMaxInputDim];
     for (int k = 0; k < m; ++k) d[k] = t.c_slope[k][j].mid() * t.offset[j].mag();
     for (int k = 0; k < m; ++k)
       for (int l = 0; l < m; ++l) spread(k, l) += d[k] * d[l];
   }
-  Eigen::SelfAdjointEigenSolver<decltype(spread)> eig(spread);
+  Eigen::SelfAdjointEigenSolver<Spread> eig(spread);
   if (eig.info() != Eigen::Success) return std::numeric_limits<double>::infinity();
   double w[kMaxInputDim], v[kMaxInputDim];
   for (int k = 0; k < m; ++k) w[k] = eig.eigenvectors()(k, m - 1);
