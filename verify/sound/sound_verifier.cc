@@ -85,10 +85,22 @@ int SplitDimension(const ClosedLoop& loop, const ClfBoundedController* structure
                    double min_half_width) {
   const Problem& p = loop.problem();
   const int n = p.n();
-  double vdot_smear[kMaxStateDim], v_smear[kMaxStateDim], widths[kMaxStateDim];
+  double widths[kMaxStateDim];
+  bool holds_equilibrium = true;
+  for (int j = 0; j < n; ++j) {
+    widths[j] = c.hi[j] - c.lo[j];
+    holds_equilibrium = holds_equilibrium && c.lo[j] <= p.s_star[j] && p.s_star[j] <= c.hi[j];
+  }
+  auto splittable = [&](int j) { return 0.5 * widths[j] > min_half_width; };
+  if (holds_equilibrium) {
+    int widest = -1;
+    for (int j = 0; j < n; ++j)
+      if (splittable(j) && (widest < 0 || widths[j] > widths[widest])) widest = j;
+    return widest;
+  }
+  double vdot_smear[kMaxStateDim], v_smear[kMaxStateDim];
   double vdot_max = 0.0, v_max = 0.0;
   const bool straddles = t.V.hi > rho;
-  for (int j = 0; j < n; ++j) widths[j] = c.hi[j] - c.lo[j];
   if (structured && t.has_slopes) ClfSplitMeasure(t, n, *structured, widths, vdot_smear);
   for (int j = 0; j < n; ++j) {
     const double w = widths[j];
@@ -101,16 +113,12 @@ int SplitDimension(const ClosedLoop& loop, const ClfBoundedController* structure
     vdot_max = std::max(vdot_max, vdot_smear[j]);
     v_max = std::max(v_max, v_smear[j]);
   }
-  bool holds_equilibrium = true;
-  for (int j = 0; j < n; ++j)
-    holds_equilibrium = holds_equilibrium && c.lo[j] <= p.s_star[j] && p.s_star[j] <= c.hi[j];
   int best = -1;
   double best_score = -1.0;
   for (int j = 0; j < n; ++j) {
-    if (!(0.5 * (c.hi[j] - c.lo[j]) > min_half_width)) continue;
-    const double score = holds_equilibrium ? widths[j]
-                                           : (vdot_max > 0.0 ? vdot_smear[j] / vdot_max : 0.0) +
-                                                 (v_max > 0.0 ? v_smear[j] / v_max : 0.0);
+    if (!splittable(j)) continue;
+    const double score = (vdot_max > 0.0 ? vdot_smear[j] / vdot_max : 0.0) +
+                         (v_max > 0.0 ? v_smear[j] / v_max : 0.0);
     if (score > best_score) best = j, best_score = score;
   }
   return best;

@@ -315,7 +315,8 @@ int SlicesOfInput(const Interval& c, double lambda, double first, int cap, Inter
 // largest ClfVdotUpperBoundByNorm over the pieces bounds V' on the box. Pieces grow
 // geometrically away from nu = 0 on both sides, kNormSlices in all. Fixed-size storage only:
 // no allocation per box.
-double NormSliceBound(const ClosedLoop::BoxTerms& t, int n, const ClfBoundedController& u) {
+double NormSliceBound(const ClosedLoop::BoxTerms& t, int n, const ClfBoundedController& u,
+                      const double* lambda, const Interval& a_less_lambda_c) {
   const int m = u.input_dim();
   using Spread =
       Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxInputDim, kMaxInputDim>;
@@ -330,11 +331,16 @@ double NormSliceBound(const ClosedLoop::BoxTerms& t, int n, const ClfBoundedCont
   if (eig.info() != Eigen::Success) return std::numeric_limits<double>::infinity();
   double w[kMaxInputDim], v[kMaxInputDim];
   for (int k = 0; k < m; ++k) w[k] = eig.eigenvectors()(k, m - 1);
-  // v: the centre's c less its part along w, normalised (for m = 2 the one direction left).
-  double along = 0.0, v_norm = 0.0;
-  for (int k = 0; k < m; ++k) along += w[k] * t.c_centre[k].mid();
-  for (int k = 0; k < m; ++k) v[k] = t.c_centre[k].mid() - along * w[k];
-  if (m == 2) v[0] = -w[1], v[1] = w[0];
+  // v: for m = 2 the one direction left; beyond, the centre's c less its part along w,
+  // normalised.
+  if (m == 2) {
+    v[0] = -w[1], v[1] = w[0];
+  } else {
+    double along = 0.0;
+    for (int k = 0; k < m; ++k) along += w[k] * t.c_centre[k].mid();
+    for (int k = 0; k < m; ++k) v[k] = t.c_centre[k].mid() - along * w[k];
+  }
+  double v_norm = 0.0;
   for (int k = 0; k < m; ++k) v_norm += v[k] * v[k];
   double beta_v = 0.0;
   if (v_norm > 0.0) {
@@ -349,16 +355,12 @@ double NormSliceBound(const ClosedLoop::BoxTerms& t, int n, const ClfBoundedCont
   for (int k = 0; k < m; ++k) nu += w[k] * t.c[k], along_v += v[k] * t.c[k];
   nu = Intersect(nu, EncloseCombination(t, n, m, 0.0, w));
   if (v_norm > 0.0) along_v = Intersect(along_v, EncloseCombination(t, n, m, 0.0, v));
-  double lambda[kMaxInputDim], minus_lambda[kMaxInputDim];
-  SliceDirection(t, n, m, lambda);
   double kappa = 0.0, lambda_v = 0.0;
   for (int k = 0; k < m; ++k) kappa += lambda[k] * w[k], lambda_v += lambda[k] * v[k];
   Interval rest(0.0);  // lambda . c - kappa nu - lambda_v (v . c) over [c], its weights enclosed
-  for (int k = 0; k < m; ++k) {
+  for (int k = 0; k < m; ++k)
     rest += (Interval(lambda[k]) - Interval(kappa) * w[k] - Interval(lambda_v) * v[k]) * t.c[k];
-    minus_lambda[k] = -lambda[k];
-  }
-  const Interval e = EncloseCombination(t, n, m, 1.0, minus_lambda) + rest +
+  const Interval e = a_less_lambda_c + rest +
                      Interval(std::max((lambda_v * Interval(along_v.lo)).hi,
                                        (lambda_v * Interval(along_v.hi)).hi));
   // |c|^2 >= (w . c)^2 + (v . c)^2 for orthonormal w and v; the relative 1e-9 covers
@@ -407,15 +409,17 @@ double ClfVdotUpperBoundOnBox(const ClosedLoop::BoxTerms& t, int n, const ClfBou
   if (m >= 2) {
     const double by_norm = ClfVdotUpperBoundByNorm(t.a, ClfNormLowerBound(t, n, m), u);
     if (by_norm < 0.0) return std::min(by_norm, rectangle);
-    const double by_slices = NormSliceBound(t, n, u);
-    if (by_slices < 0.0) return std::min(by_slices, rectangle);
   }
   double lambda[kMaxInputDim];
   SliceDirection(t, n, m, lambda);
-  // e encloses phi = a - lambda . c over the box.
+  // e encloses phi = a - lambda . c over the box; both kinds of slices use it.
   double minus_lambda[kMaxInputDim];
   for (int k = 0; k < m; ++k) minus_lambda[k] = -lambda[k];
   const Interval e = EncloseCombination(t, n, m, 1.0, minus_lambda);
+  if (m >= 2) {
+    const double by_slices = NormSliceBound(t, n, u, lambda, e);
+    if (by_slices < 0.0) return std::min(by_slices, rectangle);
+  }
   if (!(e.hi < 0.0)) return rectangle;  // the slice through c = 0 already allows a >= 0
   // At most kMaxSlicesPerInput pieces per input for one input, fewer for several (6 each for
   // two, 3 each beyond), since the pieces of the inputs multiply.
@@ -447,10 +451,6 @@ double ClfVdotUpperBoundOnBox(const ClosedLoop::BoxTerms& t, int n, const ClfBou
   }
   return std::min(bound, rectangle);
 }
-
-}  // namespace lyap
-
-namespace lyap {
 
 void ClfSplitMeasure(const ClosedLoop::BoxTerms& t, int n, const ClfBoundedController& u,
                      const double* widths, double* smear) {
